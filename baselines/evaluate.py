@@ -3,6 +3,10 @@
     python baselines/evaluate.py --env fpgym/PumaPolish-v0 --policy expert
     python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 --json results.json --csv results.csv
     python baselines/evaluate.py --policy expert --rerun episode.rrd --plots plots/
+    python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
+
+Episodes (env × policy × randomisation level × seed, in that order) run in this process, in --workers local
+processes, or as Ray tasks (--backend ray, extra ``ray``); the rows and their order are the same either way.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import os
 import sys
 
 import fpgym
-from fpgym.evaluation import POLICIES, aggregate, markdown_table, run_jobs, supports
+from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports
 from fpgym.plots import episode_figure
 
 
@@ -31,9 +35,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="env kwargs, e.g. --set path=circle force_n=50 (values parsed as Python literals)")
     parser.add_argument("--json", help="write every episode's scorecard and the aggregate here")
     parser.add_argument("--csv", help="write the aggregate table here")
-    parser.add_argument("--randomize", choices=("none", "train", "test"), default="none",
-                        help="randomisation level of the envs (fpgym.randomization)")
-    parser.add_argument("--workers", type=int, default=1, help="parallel processes (not with --rerun)")
+    parser.add_argument("--randomize", nargs="+", choices=LEVELS, default=["none"],
+                        help="randomisation levels of the envs (fpgym.randomization); each is a group of episodes")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="local: parallel processes (not with --rerun); ray: CPUs of a local Ray instance")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local processes, or Ray tasks (extra ray; fpgym must be installed on every node)")
+    parser.add_argument("--address", help="--backend ray: the cluster (default: $RAY_ADDRESS, else a local instance)")
     parser.add_argument("--rerun", metavar="FILE.rrd", help="record the episodes to this Rerun file (extra viz)")
     parser.add_argument("--plots", metavar="DIR", help="write a PNG per episode (errors and forces over time)")
     args = parser.parse_args(argv)
@@ -48,11 +56,11 @@ def main(argv: list[str] | None = None) -> int:
             env_kwargs[key] = ast.literal_eval(value)
         except (ValueError, SyntaxError):
             env_kwargs[key] = value
-    if args.randomize != "none":
-        env_kwargs["randomize"] = args.randomize
+    if "randomize" in env_kwargs:
+        parser.error("give the randomisation level with --randomize, not --set")
     recording = None
-    if args.rerun and args.workers > 1:
-        parser.error("--rerun records in this process: use --workers 1")
+    if args.rerun and (args.workers > 1 or args.backend != "local"):
+        parser.error("--rerun records in this process: use the local backend with --workers 1")
     if args.rerun:
         import rerun as rr
 
@@ -60,18 +68,23 @@ def main(argv: list[str] | None = None) -> int:
         recording.save(args.rerun)
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
-    jobs = [(env_id, policy, args.seed + k) for env_id in env_ids for policy in args.policy for k in range(args.episodes)
-            if supports(policy, env_id)]
+    jobs = [(env_id, policy, args.seed + k, level) for env_id in env_ids for policy in args.policy
+            for level in args.randomize for k in range(args.episodes) if supports(policy, env_id)]
     for env_id in env_ids:
         for policy in args.policy:
             if not supports(policy, env_id):
                 print(f"skipping {policy} on {env_id}: it needs the PUMA's voltage interface", file=sys.stderr)
     rows = []
-    for row, traces in run_jobs(jobs, env_kwargs, bool(args.plots), recording, args.workers):
+    results = run_jobs(jobs, env_kwargs, bool(args.plots), recording, args.workers, backend=args.backend,
+                       address=args.address)
+    for row, traces in results:
         rows.append(row)
         if args.plots:
-            name = f"{row['env'].replace('/', '_')}_{row['policy']}_seed{row['seed']}.png"
-            episode_figure(traces, os.path.join(args.plots, name), f"{row['env']} · {row['policy']} · seed {row['seed']}")
+            level = "" if row["randomize"] == "none" else f"_{row['randomize']}"
+            policy = os.path.basename(row["policy"]).removesuffix(".zip")
+            name = f"{row['env'].replace('/', '_')}_{policy}{level}_seed{row['seed']}.png"
+            episode_figure(traces, os.path.join(args.plots, name),
+                           f"{row['env']} · {policy} · {row['randomize']} · seed {row['seed']}")
     if recording is not None:
         recording.flush()
     table = aggregate(rows)

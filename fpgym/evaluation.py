@@ -116,22 +116,75 @@ def run_episode(
     return rollout(env_id, policy, seed, env_kwargs, recording=recording)[0]
 
 
-def _job(args: tuple[str, str, int, dict[str, Any], bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    env_id, policy, seed, env_kwargs, trace = args
-    return rollout(env_id, policy, seed, env_kwargs, trace=trace)
+Job = tuple[str, str, int] | tuple[str, str, int, str]
+"""An episode: ``(env_id, policy, seed)`` or ``(env_id, policy, seed, randomize)`` (a randomisation level of
+:mod:`fpgym.randomization`; default: the ``randomize`` of the shared env kwargs, else ``"none"``)."""
+
+LEVELS = ("none", "train", "test")
+
+
+def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, int, dict[str, Any]]:
+    """``(env_id, policy, seed, kwargs)`` of a job: the shared env kwargs with the job's randomisation level."""
+    env_id, policy, seed = job[:3]
+    kwargs = dict(env_kwargs or {})
+    if len(job) > 3:
+        level = job[3]  # type: ignore[misc]
+        if level not in LEVELS:
+            raise ValueError(f"unknown randomisation level {level!r}; choose one of {LEVELS}")
+        kwargs.pop("randomize", None)
+        if level != "none":
+            kwargs["randomize"] = level
+    return env_id, policy, int(seed), kwargs
+
+
+def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
+            recording: Any = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level."""
+    env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
+    row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording)
+    return {**row, "randomize": kwargs.get("randomize", "none")}, traces
+
+
+def _job(args: tuple[Job, dict[str, Any], bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    job, env_kwargs, trace = args
+    return run_job(job, env_kwargs, trace)
+
+
+BACKENDS = ("local", "ray")
 
 
 def run_jobs(
-    jobs: Sequence[tuple[str, str, int]],
+    jobs: Sequence[Job],
     env_kwargs: dict[str, Any] | None = None,
     trace: bool = False,
     recording: Any = None,
     workers: int = 1,
     progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[tuple[dict[str, Any], dict[str, np.ndarray]]]:
-    """Runs ``(env_id, policy, seed)`` episodes, in this process or in ``workers`` processes; the results come
-    back in the order of ``jobs`` whatever the backend. A progress bar (tqdm, if installed) goes to stderr."""
+    """Runs episodes (see :data:`Job`) and returns ``(row, traces)`` per job, in the order of ``jobs`` whatever
+    the backend.
+
+    Args:
+        jobs: the episodes.
+        env_kwargs: kwargs of every env (a job's level overrides their ``randomize``).
+        trace: also return the per-step signals (:func:`rollout`).
+        recording: a Rerun recording stream (local backend, one worker).
+        workers: ``local``: processes (1: this one). ``ray``: CPUs of the local Ray instance it starts, if it
+            starts one (default: all).
+        progress: a progress bar (tqdm, if installed) on stderr.
+        backend: ``"local"`` (this process or a process pool) or ``"ray"`` (Ray tasks, :mod:`fpgym.scaleout`;
+            extra ``ray``).
+        address: ``ray``: the cluster to connect to (default: ``$RAY_ADDRESS``, else a local instance).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
+    if recording is not None and (backend != "local" or workers > 1):
+        raise ValueError("a Rerun recording is written in this process: use the local backend with one worker")
     kwargs = dict(env_kwargs or {})
+    for job in jobs:
+        job_kwargs(job, kwargs)  # bad levels fail here, before anything runs
     bar = None
     if progress:
         try:
@@ -140,33 +193,40 @@ def run_jobs(
             bar = tqdm(total=len(jobs), desc="episodes", unit="ep", file=sys.stderr)
         except ImportError:
             bar = None
+    tick = bar.update if bar is not None else (lambda n=1: None)
     results: list[tuple[dict[str, Any], dict[str, np.ndarray]]] = []
-    if workers <= 1:
-        for env_id, policy, seed in jobs:
-            results.append(rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording))
-            if bar is not None:
-                bar.update()
-    else:
-        from concurrent.futures import ProcessPoolExecutor
+    try:
+        if backend == "ray":
+            from fpgym.scaleout import run_jobs_ray
 
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for result in pool.map(_job, [(e, p, s, kwargs, trace) for e, p, s in jobs]):
-                results.append(result)
-                if bar is not None:
-                    bar.update()
-    if bar is not None:
-        bar.close()
+            results = run_jobs_ray(jobs, kwargs, trace, address=address, num_cpus=workers if workers > 1 else None,
+                                   on_done=tick)
+        elif workers <= 1:
+            for job in jobs:
+                results.append(run_job(job, kwargs, trace, recording))
+                tick()
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for result in pool.map(_job, [(job, kwargs, trace) for job in jobs]):
+                    results.append(result)
+                    tick()
+    finally:
+        if bar is not None:
+            bar.close()
     return results
 
 
 def aggregate(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (env, policy): the mean and the worst (max; min for ``success``) of every scorecard key."""
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    """One row per (env, policy, randomisation level): the mean and the worst (max; min for ``success`` and
+    ``return``) of every scorecard key, in the order the groups first appear."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for row in rows:
-        groups.setdefault((row["env"], row["policy"]), []).append(row)
+        groups.setdefault((row["env"], row["policy"], row.get("randomize", "none")), []).append(row)
     out = []
-    for (env_id, policy), group in groups.items():
-        agg: dict[str, Any] = {"env": env_id, "policy": policy, "episodes": len(group)}
+    for (env_id, policy, level), group in groups.items():
+        agg: dict[str, Any] = {"env": env_id, "policy": policy, "randomize": level, "episodes": len(group)}
         for key in ("return", *SCORECARD_KEYS):
             values = np.array([float(r[key]) for r in group])
             if np.isnan(values).all():
@@ -193,13 +253,17 @@ TABLE_KEYS = (
 
 
 def markdown_table(aggregated: Sequence[dict[str, Any]]) -> str:
-    """Markdown table: one row per (env, policy), each cell ``mean (worst)``."""
-    head = "| env | policy | episodes | " + " | ".join(label for _, label in TABLE_KEYS) + " |"
-    lines = [head, "|" + "---|" * (3 + len(TABLE_KEYS))]
+    """Markdown table: one row per (env, policy[, randomisation level]), each cell ``mean (worst)``; the level
+    column appears when some group is randomised."""
+    levels = any(row.get("randomize", "none") != "none" for row in aggregated)
+    head = "| env | policy | " + ("randomize | " if levels else "") + "episodes | "
+    head += " | ".join(label for _, label in TABLE_KEYS) + " |"
+    lines = [head, "|" + "---|" * (3 + levels + len(TABLE_KEYS))]
     for row in aggregated:
         cells = []
         for key, _ in TABLE_KEYS:
             mean, worst = row[f"{key}_mean"], row[f"{key}_worst"]
             cells.append("–" if math.isnan(mean) else f"{mean:.3g} ({worst:.3g})")
-        lines.append(f"| {row['env']} | {row['policy']} | {row['episodes']} | " + " | ".join(cells) + " |")
+        level = f"{row.get('randomize', 'none')} | " if levels else ""
+        lines.append(f"| {row['env']} | {row['policy']} | {level}{row['episodes']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -5,9 +5,11 @@ Imported only by ``train.py`` (never by ``import fpgym``): it imports torch thro
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
-from dataclasses import asdict, dataclass
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import gymnasium as gym
@@ -77,7 +79,8 @@ def evaluate_policy_scorecards(
                 obs, _, terminated, truncated, info = env.step(action)
                 if terminated or truncated:
                     break
-            rows.append({"env": cfg.env, "policy": label, "seed": seed, "return": 0.0, **info["scorecard"]})
+            rows.append({"env": cfg.env, "policy": label, "seed": seed, "randomize": level, "return": 0.0,
+                         **info["scorecard"]})
             env.close()
     return rows
 
@@ -132,4 +135,66 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     return summary
 
 
-__all__ = ["ALGOS", "TrainConfig", "evaluate_policy_scorecards", "fpgym", "make_env", "train"]
+SWEPT = ("env", "algo", "seed", "scale", "policy_period", "randomize")
+"""The settings a sweep may vary (``train.py --sweep``)."""
+
+
+def sweep_configs(base: TrainConfig, grid: dict[str, Sequence[Any]]) -> list[TrainConfig]:
+    """The runs of a sweep: ``base`` with every combination of the ``grid``'s values (keys from :data:`SWEPT`),
+    each writing to its own folder under ``base.out``, named after its env, algorithm, seed and every other
+    setting that varies (e.g. ``runs/sweep/PumaPolish-v0_sac_seed1_scale0.02``)."""
+    unknown = set(grid) - set(SWEPT)
+    if unknown:
+        raise ValueError(f"a sweep varies only {SWEPT}, not {sorted(unknown)}")
+    keys = list(grid)
+    configs = []
+    for values in itertools.product(*(grid[k] for k in keys)):
+        setting = dict(zip(keys, values))
+        cfg = replace(base, **setting)
+        name = [cfg.env.split("/")[-1], cfg.algo, f"seed{cfg.seed}"]
+        name += [f"{k.replace('_', '')}{setting[k]}" for k in keys
+                 if k not in ("env", "algo", "seed") and len(grid[k]) > 1]
+        configs.append(replace(cfg, out=os.path.join(base.out, "_".join(name))))
+    return configs
+
+
+def sweep_table(summaries: Sequence[dict[str, Any]]) -> str:
+    """Markdown table of a sweep: per run, expert vs learned force-error RMS and position-error max (means over
+    the held-out test episodes) and the success rate."""
+    lines = ["| run | expert e3 RMS [N] | learned e3 RMS [N] | expert e1 max [m] | learned e1 max [m] | learned success |",
+             "|---|---|---|---|---|---|"]
+    for summary in summaries:
+        by = {row["policy"]: row for row in summary["aggregate"]}
+        e, lrn = by["expert"], by["learned"]
+        lines.append(f"| {os.path.basename(summary['config']['out'])} | {e['force_err_rms_n_mean']:.3g} | "
+                     f"{lrn['force_err_rms_n_mean']:.3g} | {e['pos_err_max_m_mean']:.3g} | "
+                     f"{lrn['pos_err_max_m_mean']:.3g} | {lrn['success_mean']:.2f} |")
+    return "\n".join(lines)
+
+
+def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str | None = None,
+              num_cpus: int | None = None) -> list[dict[str, Any]]:
+    """Runs a sweep's configs — ``"ray"``: as Ray tasks (:func:`fpgym.scaleout.run_sweep`), ``"local"``: one
+    after another here — and writes ``sweep.json`` / ``sweep.md`` (:func:`sweep_table`) in the folder above the
+    runs'. Returns the runs' summaries in the order of ``configs``."""
+    if backend == "ray":
+        from fpgym.scaleout import run_sweep as ray_sweep
+
+        summaries = ray_sweep(configs, address=address, num_cpus=num_cpus,
+                              on_done=lambda c: print(f"done: {c.out}", flush=True))
+    elif backend == "local":
+        summaries = [train(c) for c in configs]
+    else:
+        raise ValueError("backend must be 'ray' or 'local'")
+    root = os.path.dirname(os.path.abspath(configs[0].out)) if configs else "."
+    table = sweep_table(summaries)
+    with open(os.path.join(root, "sweep.json"), "w", encoding="utf-8") as f:
+        json.dump({"runs": [{"config": s["config"], "model": s["model"], "aggregate": s["aggregate"]}
+                            for s in summaries], "table": table}, f, indent=2, default=float)
+    with open(os.path.join(root, "sweep.md"), "w", encoding="utf-8") as f:
+        f.write(table + "\n")
+    return summaries
+
+
+__all__ = ["ALGOS", "SWEPT", "TrainConfig", "evaluate_policy_scorecards", "fpgym", "make_env", "run_sweep",
+           "sweep_configs", "sweep_table", "train"]

@@ -186,7 +186,8 @@ def test_make_without_importing_fpgym_first(env_id: str) -> None:
 
 
 def test_import_fpgym_imports_neither_torch_nor_rerun() -> None:
-    code = "import sys, fpgym; assert 'torch' not in sys.modules and 'rerun' not in sys.modules, 'heavy import'"
+    code = ("import sys, fpgym, fpgym.evaluation; "
+            "assert not {'torch', 'rerun', 'ray'} & set(sys.modules), 'heavy import'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
 
 
