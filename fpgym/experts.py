@@ -102,7 +102,23 @@ class TorqueSplitPolicy:
             robot if robot is not None else self.env.robot, self.env.control_dt, TorqueSplitConfig(variant=variant, **options)
         )
         self.u_max = np.array([d.u_max for d in self.env.robot.drives])
+        self._inv_u_max = 1.0 / self.u_max
+        self._contact = bool(self.env.task.contact)
         self.variant = variant
+        self._ref: Any = None
+
+    def _desired(self, ref: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Per reference sample: the force the tool exerts per newton (eq. 24) and the desired joint torques
+        n_d = Jᵀ(α_d)·F·unit (recursion 23) of the controller's model — planned data, computed once per
+        reference (the env caches its reference across episodes) instead of once per step."""
+        if ref is not self._ref:
+            friction, ctrl = self.env.task.friction, self.controller
+            self._units = np.array([friction_deflected_force(1.0, friction, v) for v in ref.v])
+            self._tau_d = np.array([ctrl.joint_torques_for_force(q, f * u)
+                                    for q, f, u in zip(ref.q, ref.force_n, self._units)])
+            self._forces = ref.force_n.tolist()
+            self._ref = ref
+        return self._units, self._tau_d
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Normalised action for an observation."""
@@ -110,16 +126,14 @@ class TorqueSplitPolicy:
         k = base.step_index
         if k == 0:
             ctrl.reset()
-        ref = base.reference
-        force = float(ref.force_n[k])
-        unit = friction_deflected_force(1.0, base.task.friction, ref.v[k])  # eq. (24) per newton
-        q_d = obs[_Q_D]
-        tau_d = ctrl.joint_torques_for_force(q_d, force * unit)  # recursion (23)
+        units, tau_d = self._desired(base.reference)
+        force = self._forces[k]
         u = ctrl(
-            obs[_Q], obs[_SPEED], obs[_CURRENT], q_d, obs[_SPEED_D], obs[_ACCEL_D], tau_d, force,
-            force_direction=unit, force_control=base.task.contact and force > 0.0,
+            obs[_Q], obs[_SPEED], obs[_CURRENT], obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D], tau_d[k], force,
+            force_direction=units[k], force_control=self._contact and force > 0.0,
         )
-        return np.clip(u / self.u_max, -1.0, 1.0).astype(np.float32)
+        u *= self._inv_u_max
+        return np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u).astype(np.float32)  # clip (np.clip is slower)
 
 
 EXPERT_VARIANTS = ("ours", "lq", "paper")

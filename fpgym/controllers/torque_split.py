@@ -166,6 +166,12 @@ class TorqueSplitController:
         self._a32, self._a33 = -self.km * self.kc / self.L, -self.R / self.L
         self._a23_rotor, self._a23_nominal = 1.0 / self.J, 1.0 / self.jn
         self._ez = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # the force-controlled world axis: S = I − e_z e_zᵀ
+        self._down = np.array([0.0, 0.0, -1.0])
+        self._inv_coulomb_speed = 1.0 / config.coulomb_speed
+        # correction unit (20): (R/km)/ku on the torque, (L/km)/(ku·dt) on its backward difference
+        self._corr_r, self._corr_l = self.R / (self.km * self.ku), self.L / (self.km * self.ku * self.dt)
+        # law (15)/(16) with Θ2 = a23 (n*d − n̂*) and ε3 = x3 − x3d folded (see __call__)
+        self._neg_d1, self._neg_d2 = -self.d1, -self.d2
         self.reset()
 
     def reset(self) -> None:
@@ -204,36 +210,40 @@ class TorqueSplitController:
         inv_ri = self._inv_ri
         qd = omega * inv_ri
         qdd_c = omegadot * inv_ri if coupling_accel is None else coupling_accel
-        # diagonal inertia H, diagonal Coriolis h, coupling + gravity M (joint side), eq. (17)
-        # crba and rnea include the reflected rotor inertia ri² J (model.armature) on the diagonal
-        m_diag = pin.crba(m, d, q).diagonal().copy()
-        c_diag = pin.computeCoriolisMatrix(m, d, q, qd).diagonal().copy()
-        coupling = pin.rnea(m, d, q, qd, qdd_c) - m_diag * qdd_c - c_diag * qd  # = g + off-diagonal terms
+        # diagonal inertia H, diagonal Coriolis h, coupling + gravity M (joint side), eq. (17); crba and rnea
+        # include the reflected rotor inertia ri² J (model.armature) on the diagonal. rnea − H·qdd_c is
+        # h·qd + M, which is all the load needs; h alone (the Coriolis matrix) only for the printed law (22).
+        m_diag = pin.crba(m, d, q).diagonal()
         hs = (m_diag - self._armature) * self._inv_ri2  # H* (the links' diagonal inertia H, motor side)
-        hcs, ms = c_diag * self._inv_ri2, coupling * inv_ri  # h*, M*
+        load = (pin.rnea(m, d, q, qd, qdd_c) - m_diag * qdd_c) * inv_ri  # h*·ω + M*
         jt = self.J + hs
-        t_load = (self.kv + hcs) * omega + ms + self.mdf * np.tanh(omega_sign / cfg.coulomb_speed)
+        t_load = self.kv * omega + load + self.mdf * np.tanh(omega_sign * self._inv_coulomb_speed)
         n_hat = self.km * current - jt * omegadot - t_load  # §A6.4
-        return {"omegadot": omegadot, "hs": hs, "hcs": hcs, "ms": ms, "jt": jt, "t_load": t_load, "n_hat": n_hat}
+        terms = {"omegadot": omegadot, "hs": hs, "jt": jt, "t_load": t_load, "n_hat": n_hat}
+        if cfg.variant == "paper":
+            hcs = pin.computeCoriolisMatrix(m, d, q, qd).diagonal() * self._inv_ri2
+            terms.update(hcs=hcs, ms=load - hcs * omega)
+        return terms
 
     def _correct(self, u: np.ndarray, t: dict[str, np.ndarray]) -> np.ndarray:
         """Correction unit (20) in closed form (module docstring): U of the nominal drive → Ũ of the loaded one."""
         if not self.config.correction:
             return u
-        prev, dt, omegadot = self._prev, self.dt, t["omegadot"]
-        t_load_dot = (t["t_load"] - prev["t_load"]) / dt if prev is not None else 0.0
-        hs_dot = (t["hs"] - prev["hs"]) / dt if prev is not None else 0.0
-        omegaddot = (omegadot - prev["omegadot"]) / dt if prev is not None and self.config.jerk_term else 0.0
+        prev, omegadot = self._prev, t["omegadot"]
         excess = t["jt"] - self.jn
-        t_corr = t["t_load"] + excess * omegadot
-        t_corr_dot = t_load_dot + hs_dot * omegadot + excess * omegaddot
-        return u + ((self.R / self.km) * t_corr + (self.L / self.km) * t_corr_dot) / self.ku
+        u_tilde = u + self._corr_r * (t["t_load"] + excess * omegadot)
+        if prev is None:
+            return u_tilde
+        # (L/km)/ku · [Ṫ_load + Ḣ*·ω' + (Jt − Jn)·ω''], the rates as backward differences (× dt in _corr_l)
+        rate = (t["t_load"] - prev["t_load"]) + (t["hs"] - prev["hs"]) * omegadot
+        if self.config.jerk_term:
+            rate += excess * (omegadot - prev["omegadot"])
+        return u_tilde + self._corr_l * rate
 
     def _remember(self, omega: np.ndarray, t: dict[str, np.ndarray], **extra: np.ndarray) -> None:
         prev = self._prev
         self._prev = {"omega": omega.copy(), "omega2": None if prev is None else prev["omega"],
-                      "omegadot": t["omegadot"],
-                      "hs": t["hs"], "ms": t["ms"], "t_load": t["t_load"], **extra}
+                      "omegadot": t["omegadot"], "hs": t["hs"], "ms": t.get("ms"), "t_load": t["t_load"], **extra}
 
     def correction_only(self, u: np.ndarray, q: np.ndarray, omega: np.ndarray, current: np.ndarray) -> np.ndarray:
         """The correction unit alone: Ũ that makes the loaded drives follow the nominal drive (19) under the
@@ -272,33 +282,33 @@ class TorqueSplitController:
         cfg, ri, km, dt, prev, inv_ri = self.config, self.ri, self.km, self.dt, self._prev, self._inv_ri
         sign = omega if cfg.friction_sign == "measured" else omega_d
         t = self._model_terms(q, omega, current, omegadot_d * inv_ri, sign)
-        omegadot, jt, hs, hcs, ms, n_hat = t["omegadot"], t["jt"], t["hs"], t["hcs"], t["ms"], t["n_hat"]
+        omegadot, jt, n_hat = t["omegadot"], t["jt"], t["n_hat"]
 
         nd = tau_ext_d * inv_ri  # n*d
-        force_hat = np.nan
+        force_hat = math.nan
         if cfg.variant == "ours" and force_control:
             jac = pin.computeFrameJacobian(self.model, self.data, q, self.fid, LWA)
             # Normal force from the joint-torque estimates by least squares over the joints with the contact
             # wrench known up to its size: F·(unit force of eq. 24) at the TCP, so n = F·g, g = J_vᵀ f_unit.
             # (The full J⁻ᵀ n̂ has six unknowns for six noisy torques: measured e3 RMS 3.2 N against 2.3 N.)
-            f_unit = np.array([0.0, 0.0, -1.0]) if force_direction is None else force_direction
-            g = jac[:3].T @ f_unit
+            g = (self._down if force_direction is None else force_direction) @ jac[:3]
             force_hat = float(g @ (ri * n_hat)) / float(g @ g)
             err = force_d_n - force_hat
             self.force_integral += dt * err
             df = cfg.force_ki * self.force_integral + cfg.force_kp * err
-            jz = jac[2]
-            nd = nd - jz * (df * inv_ri)  # more push along −z when the estimate is too small
+            jz_r = jac[2] * inv_ri  # J_z per motor radian
+            nd = nd - jz_r * df  # more push along −z when the estimate is too small
             # J⁻¹ S J Δq with S = I − e_z e_zᵀ:  Δq − (J⁻¹ e_z)(J_z Δq)   (motor side for the speeds)
-            jinv_ez = np.linalg.solve(jac, self._ez)
+            jinv_ez = solve(jac, self._ez)
             dq, dw = q - q_d, omega - omega_d
-            e1 = dq - jinv_ez * (jz @ dq)
-            e2 = dw - (ri * jinv_ez) * ((jz * inv_ri) @ dw)
+            e1 = dq - jinv_ez * (jac[2] @ dq)
+            e2 = dw - (ri * jinv_ez) * (jz_r @ dw)
         else:
             e1, e2 = q - q_d, omega - omega_d
 
         a32, a33 = self._a32, self._a33
         if cfg.variant == "paper":  # law (22) on the real motor torque, rotor-only a23
+            hs, hcs, ms = t["hs"], t["hcs"], t["ms"]
             a23 = self._a23_rotor
             x3 = km * current
             fric_d = self.mdf * np.tanh(omega_d / cfg.coulomb_speed)
@@ -312,9 +322,25 @@ class TorqueSplitController:
             x3d_dot = (x3d - prev["x3d"]) / dt if prev is not None else 0.0
         theta2 = a23 * (nd - n_hat)
         theta3 = a32 * omega_d + a33 * x3d - x3d_dot
-        u = -self.d1 * e1 - self.d2 * e2 - self.d3 * (x3 - x3d) + self.d2en * theta2 + self.d3en * theta3
+        u = self._neg_d1 * e1 + self._neg_d2 * e2 - self.d3 * (x3 - x3d) + self.d2en * theta2 + self.d3en * theta3
 
         u_tilde = self._correct(u, t)
         self._remember(omega, t, nd=nd, x3d=x3d)
         self.last = {"n_hat": n_hat, "force_hat_n": force_hat, "omegadot": omegadot}
         return u_tilde
+
+
+try:  # LAPACK's gesv without np.linalg.solve's Python wrapper (≈ 1 µs instead of 4 µs for 6 × 6; same numbers)
+    from numpy.linalg._umath_linalg import solve1 as _solve1
+except ImportError:  # pragma: no cover - a numpy without the private module
+    _solve1 = None
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for one square system; raises ``LinAlgError`` for a singular ``a`` (after
+    numpy's "invalid value" warning from LAPACK)."""
+    if _solve1 is not None:
+        x = _solve1(a, b)
+        if math.isfinite(x @ x):
+            return x
+    return np.linalg.solve(a, b)
