@@ -1,9 +1,12 @@
-"""Throughput benchmark of an fpgym env against raw MuJoCo (see ``fpgym/bench.py``).
+"""The benchmark suite over every registered id (see ``fpgym/bench.py``; same as ``python -m fpgym.bench``).
 
-    python baselines/benchmark.py --env fpgym/PumaPolish-v0
+    python baselines/benchmark.py                                     # every id, defaults
+    python baselines/benchmark.py --set timestep=0.0002 --set-for Puma --markdown bench.md
 """
+
+import sys
 
 from fpgym.bench import main
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

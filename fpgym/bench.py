@@ -1,144 +1,293 @@
-"""Throughput benchmark (a script, never a timed test): ``python -m fpgym.bench [--env ID] [--steps N]``.
+"""Benchmark suite (a script, never a timed test): ``python -m fpgym.bench [--env ID ... | all]``.
 
-Measured in one run on the same scene, from the same initial state, with zero voltage:
+For every id, in one run, each id in a fresh child process (so that its peak memory is its own):
 
-* raw MuJoCo: a Python loop of ``mj_step(m, d)`` (one physics step per call), and a loop of
-  ``mj_step(m, d, nstep=substeps)`` (the call pattern ``env.step`` uses);
-* ``env.step`` with a zero action (``gym.make`` wrappers included);
-* ``env.step`` with the ``"pd"`` baseline policy in the loop;
-* ``env.step`` with the expert (the torque-split controller) in the loop, and the expert's own cost per call.
+* **raw** — a Python loop of ``mj_step(m, d)`` (one physics step per call) on the env's own scene from its
+  reset state, the controls held;
+* **zero** — ``env.step`` with a zero action (``gym.make``'s wrappers included);
+* **expert** — ``env.step`` with the expert in the loop, whole seeded episodes (its cost per call timed
+  apart);
+* **residual** — :class:`fpgym.wrappers.Residual` (scale 0.01, a policy step per env step) with a zero
+  residual: the expert plus the wrapper, what SB3 steps during residual training;
 
-The loops are interleaved and timed in process CPU time (``time.process_time``), and each loop's best run is
-reported, so that other load on a shared machine disturbs the ratios as little as possible.
+each loop over the same number of physics steps (one expert episode's, at least ``--physics-steps``),
+interleaved, timed in process CPU time, best of ``--repeats`` (on a shared machine noise only ever slows a
+run down). Reported: physics steps/s, env steps/s, the ratio of physics steps/s inside ``env.step`` to the raw
+loop's, the real-time factor (simulated s per CPU s, one core), the peak resident memory of the child process
+(and of its imports alone), and — in this process — ``evaluate.py``'s episode throughput (expert episodes per
+wall-clock second) with 1 and 2 local workers.
 
-It prints physics steps/s, env steps/s, the ratio of physics steps/s inside ``env.step`` (env steps/s ×
-substeps) to each raw loop's, and the real-time factor (simulated seconds per wall-clock second).
+Targets (DESIGN): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers ≥ 1.6× one worker
+where the machine has two physical cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from typing import Any
 
-import gymnasium as gym
-import mujoco
-import numpy as np
-
-import fpgym  # noqa: F401  (registers the ids)
-from fpgym.experts import make_baseline, make_expert
+TARGET_RATIO, TARGET_RTF, TARGET_SPEEDUP = 0.8, 10.0, 1.6
 
 
-def measure(env_id: str, env_steps: int = 2000, repeats: int = 9) -> dict[str, float]:
-    """Runs the benchmark and returns its figures (steps/s, ratios, real-time factors)."""
-    env = gym.make(env_id)
+def _rss_mb() -> float:
+    with open("/proc/self/status", encoding="ascii") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")  # pragma: no cover - not Linux
+
+
+def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwargs: dict[str, Any] | None = None,
+            seed: int = 0) -> dict[str, Any]:
+    """The single-process figures of one id (see the module docstring)."""
+    rss_imports = _rss_mb()
+    import gymnasium as gym
+    import mujoco
+    import numpy as np
+
+    import fpgym
+    from fpgym.wrappers import Residual
+
+    rss_imports = max(rss_imports, _rss_mb())
+    kwargs = dict(env_kwargs or {})
+    env = gym.make(env_id, **kwargs)
     base = env.unwrapped
-    substeps = base.plant.substeps
     model, data = base.model, base.data
-    dt = model.opt.timestep
+    substeps = base.plant.substeps
+    dt = float(model.opt.timestep)
+    expert = fpgym.make_expert(env)
+    residual = Residual(gym.make(env_id, **kwargs), scale=0.01)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
 
-    def raw(nstep: int) -> float:
-        base.reset(seed=0)
-        data.ctrl[:] = 0.0
-        n = env_steps * substeps // nstep
-        t0 = time.process_time()
-        for _ in range(n):
-            mujoco.mj_step(model, data, nstep)
-        return n * nstep / (time.process_time() - t0)
-
-    def run_env(policy: Callable[[np.ndarray], np.ndarray] | None) -> float:
-        obs, _ = env.reset(seed=0)
-        zero = np.zeros(6, dtype=np.float32)
-        t0 = time.process_time()
-        for _ in range(env_steps):
-            obs, _, terminated, truncated, _ = env.step(zero if policy is None else policy(obs))
+    def episode_steps() -> int:
+        obs, _ = env.reset(seed=seed)
+        n = 0
+        while True:
+            obs, _, terminated, truncated, _ = env.step(expert(obs))
+            n += 1
             if terminated or truncated:
-                obs, _ = env.reset()
-        return env_steps / (time.process_time() - t0)
+                return n
 
-    policy = make_baseline(env, "pd")
-    expert = make_expert(env)
+    n_env = max(episode_steps(), -(-physics_steps // substeps))  # whole episodes, at least physics_steps
+    n_phys = n_env * substeps
 
-    def expert_cost() -> float:
-        obs, _ = env.reset(seed=0)
-        for _ in range(200):
-            obs, *_ = env.step(expert(obs))
+    def raw() -> float:
+        env.reset(seed=seed)
         t0 = time.process_time()
-        for _ in range(env_steps):
-            expert(obs)
-        return (time.process_time() - t0) / env_steps
+        for _ in range(n_phys):
+            mujoco.mj_step(model, data)
+        return n_phys / (time.process_time() - t0)
 
-    # Interleave the loops so that machine noise hits them alike; report each loop's best run (the least
-    # disturbed one: on a shared machine noise only ever slows a run down).
-    runs: dict[str, list[float]] = {"raw1": [], "rawn": [], "zero": [], "pd": [], "expert": [], "cost": []}
+    def run(e: Any, policy: Any) -> tuple[float, float]:
+        obs, _ = e.reset(seed=seed)
+        spent = 0
+        t0 = time.process_time()
+        for _ in range(n_env):
+            if policy is None:
+                action = zero
+            else:
+                c0 = time.perf_counter_ns()
+                action = policy(obs)
+                spent += time.perf_counter_ns() - c0
+            obs, _, terminated, truncated, _ = e.step(action)
+            if terminated or truncated:
+                obs, _ = e.reset(seed=seed)
+        return n_env / (time.process_time() - t0), spent * 1e-3 / n_env
+
+    runs: dict[str, list[float]] = {"raw": [], "zero": [], "expert": [], "residual": [], "expert_us": []}
     for _ in range(repeats):
-        runs["raw1"].append(raw(1))
-        runs["rawn"].append(raw(substeps))
-        runs["zero"].append(run_env(None))
-        runs["pd"].append(run_env(policy))
-        runs["expert"].append(run_env(expert))
-        runs["cost"].append(-expert_cost())
-    raw_single, raw_batched, env_zero, env_pd, env_expert = (
-        max(runs[k]) for k in ("raw1", "rawn", "zero", "pd", "expert")
-    )
-    expert_s = -max(runs["cost"])
+        runs["raw"].append(raw())
+        runs["zero"].append(run(env, None)[0])
+        rate, cost = run(env, expert)
+        runs["expert"].append(rate)
+        runs["expert_us"].append(-cost)
+        runs["residual"].append(run(residual, lambda obs: zero)[0])
+    raw_rate, zero_rate, expert_rate, residual_rate = (max(runs[k]) for k in ("raw", "zero", "expert", "residual"))
     env.close()
+    residual.close()
     return {
+        "env": env_id,
+        "env_kwargs": kwargs,
         "timestep_s": dt,
         "substeps": substeps,
-        "raw_physics_steps_per_s": raw_single,
-        "raw_batched_physics_steps_per_s": raw_batched,
-        "env_steps_per_s_zero": env_zero,
-        "ratio_zero_vs_raw": env_zero * substeps / raw_single,
-        "ratio_zero_vs_raw_batched": env_zero * substeps / raw_batched,
-        "rtf_zero": env_zero * substeps * dt,
-        "env_steps_per_s_pd": env_pd,
-        "ratio_pd_vs_raw": env_pd * substeps / raw_single,
-        "rtf_pd": env_pd * substeps * dt,
-        "env_steps_per_s_expert": env_expert,
-        "ratio_expert_vs_raw": env_expert * substeps / raw_single,
-        "rtf_expert": env_expert * substeps * dt,
-        "expert_us_per_call": expert_s * 1e6,
-        "rtf_raw": raw_single * dt,
+        "control_dt_s": dt * substeps,
+        "env_steps": n_env,
+        "raw_physics_steps_per_s": raw_rate,
+        "zero_env_steps_per_s": zero_rate,
+        "expert_env_steps_per_s": expert_rate,
+        "residual_env_steps_per_s": residual_rate,
+        "ratio_zero_vs_raw": zero_rate * substeps / raw_rate,
+        "ratio_expert_vs_raw": expert_rate * substeps / raw_rate,
+        "ratio_residual_vs_expert": residual_rate / expert_rate,
+        "rtf_raw": raw_rate * dt,
+        "rtf_zero": zero_rate * substeps * dt,
+        "rtf_expert": expert_rate * substeps * dt,
+        "rtf_residual": residual_rate * substeps * dt,
+        "expert_us_per_step": -max(runs["expert_us"]),
+        "rss_imports_mb": rss_imports,
+        "rss_peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
 
-def format_table(env_id: str, r: dict[str, float]) -> str:
-    """Markdown table of :func:`measure`'s figures."""
-    rows = [
-        ("raw `mj_step` loop (1 step/call)", f"{r['raw_physics_steps_per_s']:,.0f} physics steps/s", "1.00",
-         f"{r['rtf_raw']:.1f}×"),
-        (f"raw `mj_step(nstep={r['substeps']})` loop", f"{r['raw_batched_physics_steps_per_s']:,.0f} physics steps/s",
-         f"{r['raw_batched_physics_steps_per_s'] / r['raw_physics_steps_per_s']:.2f}",
-         f"{r['raw_batched_physics_steps_per_s'] * r['timestep_s']:.1f}×"),
-        ("`env.step`, zero action", f"{r['env_steps_per_s_zero']:,.0f} env steps/s", f"{r['ratio_zero_vs_raw']:.2f}",
-         f"{r['rtf_zero']:.1f}×"),
-        ("`env.step` + `pd` baseline", f"{r['env_steps_per_s_pd']:,.0f} env steps/s", f"{r['ratio_pd_vs_raw']:.2f}",
-         f"{r['rtf_pd']:.1f}×"),
-        ("`env.step` + expert (torque-split)", f"{r['env_steps_per_s_expert']:,.0f} env steps/s",
-         f"{r['ratio_expert_vs_raw']:.2f}", f"{r['rtf_expert']:.1f}×"),
-    ]
-    lines = [
-        f"{env_id}: timestep {r['timestep_s'] * 1e3:g} ms, {r['substeps']} physics steps per env step",
+def worker_throughput(env_id: str, episodes: int = 4, env_kwargs: dict[str, Any] | None = None) -> dict[str, float]:
+    """``evaluate.py``'s expert episodes per wall-clock second with 1 and 2 local workers (the process pool's
+    start-up included), the same seeds."""
+    from fpgym.evaluation import run_jobs
+
+    jobs = [(env_id, "expert", seed) for seed in range(episodes)]
+    out: dict[str, float] = {}
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        run_jobs(jobs, env_kwargs, workers=workers, progress=False)
+        out[f"episodes_per_s_{workers}"] = episodes / (time.perf_counter() - t0)
+    out["speedup_2_vs_1"] = out["episodes_per_s_2"] / out["episodes_per_s_1"]
+    return out
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import mujoco
+    import numpy as np
+
+    model, cores = platform.processor() or platform.machine(), set()
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            physical = core = None
+            for line in f:
+                key, _, value = line.partition(":")
+                key, value = key.strip(), value.strip()
+                if key == "model name":
+                    model = value
+                elif key == "physical id":
+                    physical = value
+                elif key == "core id":
+                    core = value
+                elif not key and core is not None:
+                    cores.add((physical, core))
+                    physical = core = None
+            if core is not None:
+                cores.add((physical, core))
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return {
+        "cpu": model,
+        "logical_cpus": os.cpu_count(),
+        "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "physical_cores": len(cores) or None,
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "date": datetime.date.today().isoformat(),
+    }
+
+
+def _child(env_id: str, physics_steps: int, repeats: int, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    code = ("import json, sys; from fpgym.bench import measure; "
+            "print(json.dumps(measure(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4]))))")
+    proc = subprocess.run([sys.executable, "-c", code, env_id, str(physics_steps), str(repeats), json.dumps(env_kwargs)],
+                          capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"benchmark of {env_id} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
+    """The README's table of :func:`run`'s results, with the machine and a line per target."""
+    head = ("| id | physics dt / control dt | raw `mj_step` [steps/s] | zero action [env steps/s] | ratio zero/raw "
+            "| expert [env steps/s] | expert RTF | expert [µs/step] | Residual [env steps/s] | Residual/expert "
+            "| peak RSS (imports) [MB] | evaluate.py 1 → 2 workers [episodes/s] |")
+    lines = [head, "|" + "---|" * 12]
+    for r in results:
+        w = r.get("workers", {})
+        workers = (f"{w['episodes_per_s_1']:.2f} → {w['episodes_per_s_2']:.2f} ({w['speedup_2_vs_1']:.2f}×)"
+                   if w else "–")
+        setting = "".join(f", {k}={v}" for k, v in r["env_kwargs"].items())
+        lines.append(
+            f"| {r['env'].removeprefix('fpgym/')}{setting} | {r['timestep_s'] * 1e3:g} ms / {r['control_dt_s'] * 1e3:g} ms "
+            f"| {r['raw_physics_steps_per_s']:,.0f} | {r['zero_env_steps_per_s']:,.0f} | {r['ratio_zero_vs_raw']:.2f} "
+            f"| {r['expert_env_steps_per_s']:,.0f} | {r['rtf_expert']:.1f}× | {r['expert_us_per_step']:.0f} "
+            f"| {r['residual_env_steps_per_s']:,.0f} | {r['ratio_residual_vs_expert']:.2f} "
+            f"| {r['rss_peak_mb']:.0f} ({r['rss_imports_mb']:.0f}) | {workers} |"
+        )
+    ratio_ok = [r["env"] for r in results if r["ratio_zero_vs_raw"] >= TARGET_RATIO]
+    rtf_ok = [r["env"] for r in results if r["rtf_expert"] >= TARGET_RTF]
+    speed = [r["workers"]["speedup_2_vs_1"] for r in results if r.get("workers")]
+    cores = info.get("physical_cores")
+    lines += [
         "",
-        "| loop | throughput | physics steps/s ÷ raw loop | real-time factor |",
-        "|---|---|---|---|",
+        f"Machine: {info['cpu']}, {info['physical_cores']} physical cores / {info['usable_cpus']} usable CPUs, "
+        f"Python {info['python']}, MuJoCo {info['mujoco']}, NumPy {info['numpy']}, {info['date']}.",
+        "",
+        f"- zero-action ratio ≥ {TARGET_RATIO}: {len(ratio_ok)}/{len(results)} rows",
+        f"- expert ≥ {TARGET_RTF:g}× real time: {len(rtf_ok)}/{len(results)} rows",
     ]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
-    lines += ["", f"env overhead ratio vs the batched raw loop: {r['ratio_zero_vs_raw_batched']:.2f}",
-              f"expert: {r['expert_us_per_call']:.0f} µs per control step"]
+    if speed:
+        verdict = ("" if (cores or 0) >= 2 else f" (the machine has {cores} physical core(s): not expected)")
+        lines.append(f"- 2 workers ≥ {TARGET_SPEEDUP}× one: {sum(s >= TARGET_SPEEDUP for s in speed)}/{len(speed)} rows, "
+                     f"speed-up {min(speed):.2f}–{max(speed):.2f}×{verdict}")
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> None:
+def run(env_ids: list[str], physics_steps: int, repeats: int, episodes: int,
+        extra: dict[str, Any] | None = None, extra_for: str = "", progress: bool = True) -> list[dict[str, Any]]:
+    """Measures every id (each in a child process), then its worker throughput; one result per id with its
+    defaults, and one more with the ``extra`` kwargs for the ids containing ``extra_for``."""
+    results = []
+    for env_id in env_ids:
+        for kwargs in [{}] + ([extra] if extra and extra_for in env_id else []):
+            if progress:
+                print(f"measuring {env_id} {kwargs or ''}", file=sys.stderr, flush=True)
+            result = _child(env_id, physics_steps, repeats, kwargs)
+            if episodes > 0:
+                result["workers"] = worker_throughput(env_id, episodes, kwargs)
+            results.append(result)
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="fpgym/PumaPolish-v0")
-    parser.add_argument("--steps", type=int, default=2000, help="env steps per measurement")
-    parser.add_argument("--repeats", type=int, default=9, help="interleaved runs of each loop (best reported)")
+    parser.add_argument("--env", nargs="+", default=["all"], help="ids, or 'all' (default)")
+    parser.add_argument("--physics-steps", type=int, default=20_000,
+                        help="physics steps per loop at least (whole expert episodes)")
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved runs of each loop (best reported)")
+    parser.add_argument("--episodes", type=int, default=4, help="episodes per worker-throughput run (0: skip)")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults")
+    parser.add_argument("--set-for", default="", metavar="TEXT",
+                        help="only ids containing TEXT get the --set row (e.g. Puma)")
+    parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)
-    print(format_table(args.env, measure(args.env, args.steps, args.repeats)))
+    import ast
+
+    import fpgym
+
+    env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
+    extra = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        extra[key] = ast.literal_eval(value)
+    results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
+    info = machine()
+    table = markdown(results, info)
+    print(table)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"machine": info, "results": results}, f, indent=2)
+    if args.markdown:
+        with open(args.markdown, "w", encoding="utf-8") as f:
+            f.write(table + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -3,6 +3,8 @@ signals (from MuJoCo sensors computed inside ``mj_step``), and the divergence ch
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -82,11 +84,11 @@ class ScenePlant:
         sd = self.data.sensordata
         a = self._contact_adr
         tau = np.zeros(self.model.nv)
-        if sd[a] == 0.0 and sd[a + 1] == 0.0 and sd[a + 2] == 0.0:
-            return sd[a : a + 3].copy(), 0.0, tau[: self.dof]
         f = sd[a : a + 3].copy()
+        if not f.any():
+            return f, 0.0, tau[: self.dof]
         mujoco.mj_applyFT(self.model, self.data, f, _ZERO3, sd[a + 3 : a + 6], self.tool_body, tau)
-        return f, float(-f[2]), tau[: self.dof]
+        return f, -float(f[2]), tau[: self.dof]
 
     def contact_point(self) -> np.ndarray:
         """Where the net contact force acts (world) [m]; meaningful only while in contact."""
@@ -110,7 +112,8 @@ class ScenePlant:
         if counts.tobytes() != self._warn_bytes:
             names = [w.name for k, w in enumerate(_WARNINGS) if counts[int(w)] > self._warn0[k]]
             return f"MuJoCo warning {', '.join(names) or 'count changed'}"
-        if not np.isfinite(d.time) or d.time < self._t_expected - 1e-9:
+        time_s = d.time
+        if not math.isfinite(time_s) or time_s < self._t_expected - 1e-9:
             return "simulation was reset by MuJoCo"
         if normal_force_n > self.max_contact_force_n:
             return f"contact force {normal_force_n:.0f} N above {self.max_contact_force_n:.0f} N"
