@@ -343,11 +343,10 @@ class PumaEnv(RenderMixin, gym.Env):
         s = self._edge_coordinate()
         speed = (s - self._s_prev) / self.control_dt
         self._s_prev = s
-        before = float(self.burrs.heights_m.sum())
         force = self.burrs.step(s, speed, info["force_n"], self.control_dt)
-        info["reward_task"] = self.w_task * (before - float(self.burrs.heights_m.sum())) / 1e-3
-        direction = -np.sign(speed) if abs(speed) > 1e-4 else 0.0
-        self.plant.data.xfrc_applied[self.plant.tool_body, :3] = direction * force * self._edge_dir
+        info["reward_task"] = self.w_task * self.burrs.removed_m / 1e-3
+        along = math.copysign(force, -speed) if abs(speed) > 1e-4 else 0.0  # force ≥ 0, against the motion
+        self.plant.data.xfrc_applied[self.plant.tool_body, :3] = along * self._edge_dir
         info["process_force_n"] = force
         info["burr_residual_max_m"] = self.burrs.residual_max_m
 

@@ -132,3 +132,26 @@ def test_correction_unit_makes_the_loaded_drives_follow_the_nominal_model() -> N
         err = np.abs(omega[:, joint] - nominal[:, joint]).max() / scale
         errs.append(err)
     assert max(errs) < 0.02, f"relative errors {np.round(errs, 3)}"
+
+
+@pytest.mark.parametrize(
+    "options",
+    [dict(variant="ours"), dict(variant="lq"), dict(variant="ours", correction=False),
+     dict(variant="lq", jerk_term=False), dict(variant="ours", accel_order=1, friction_sign="measured")],
+)
+def test_fused_law_equals_the_step_by_step_law(options: dict) -> None:
+    """The nominal variants' law (16) + correction unit (20) as one linear map gives the step-by-step numbers."""
+    robot = make_robot("paper")
+    fused = TorqueSplitController(robot, 1e-3, TorqueSplitConfig(**options))
+    plain = TorqueSplitController(robot, 1e-3, TorqueSplitConfig(**options))
+    plain.fused = False
+    rng = np.random.default_rng(0)
+    q0 = np.asarray(robot.ik_seed, dtype=float)
+    for k in range(40):
+        q = q0 + 0.05 * np.sin(0.1 * k + np.arange(6))
+        args = (q, 30.0 * rng.standard_normal(6), 2.0 * rng.standard_normal(6), q + 1e-3 * rng.standard_normal(6),
+                30.0 * rng.standard_normal(6), 500.0 * rng.standard_normal(6), 5.0 * rng.standard_normal(6), 100.0)
+        a, b = fused(*args), plain(*args)
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-9 * np.abs(b).max()), (k, a, b)
+    assert fused.force_integral == pytest.approx(plain.force_integral, rel=1e-12)
+    assert not np.allclose(fused(*args), 1.01 * plain(*args), rtol=1e-10, atol=0.0)  # the comparison can fail

@@ -170,9 +170,34 @@ class TorqueSplitController:
         self._inv_coulomb_speed = 1.0 / config.coulomb_speed
         # correction unit (20): (R/km)/ku on the torque, (L/km)/(ku·dt) on its backward difference
         self._corr_r, self._corr_l = self.R / (self.km * self.ku), self.L / (self.km * self.ku * self.dt)
-        # law (15)/(16) with Θ2 = a23 (n*d − n̂*) and ε3 = x3 − x3d folded (see __call__)
         self._neg_d1, self._neg_d2 = -self.d1, -self.d2
+        self._law = self._nominal_law_matrix()
+        self.fused = True  # False: the step-by-step law and correction (the reference the fused map is tested on)
         self.reset()
+
+    _SIGNALS = ("e1", "e2", "omegadot", "omegadot_d", "n_hat", "nd", "omega_d", "x3d_prev", "t_load", "t_load_prev",
+                "excess*omegadot", "dhs*omegadot", "excess*omegadot_prev")
+
+    def _nominal_law_matrix(self) -> np.ndarray:
+        """Law (16) and the correction unit (20) of the nominal variants as one linear map, for every step but
+        the first: ``Ũ = A · concat(signals)`` with the signals of :attr:`_SIGNALS` (6 each) — 2 numpy calls
+        instead of ~30 on 6-vectors. Expanding ``ε3 = x3 − x3d`` (x3 = Jn ω' + n̂*, x3d = Jn ωd' + n*d),
+        ``Θ2 = a23 (n*d − n̂*)``, ``Θ3 = a32 ωd + a33 x3d − (x3d − x3d⁻)/dt`` and the correction
+        ``(R/km)/ku [T + (Jt − Jn) ω'] + (L/km)/(ku dt) [ΔT + ΔH* ω' + (Jt − Jn) Δω']`` gives the coefficients
+        below; :meth:`__call__` checks nothing of it — ``tests/test_controllers.py`` holds it against the
+        step-by-step form (:meth:`_nominal_law`)."""
+        d1, d2, d3, d2en, d3en, jn, dt = self.d1, self.d2, self.d3, self.d2en, self.d3en, self.jn, self.dt
+        a23, a32, a33 = self._a23_nominal, self._a32, self._a33
+        cr, cl = (self._corr_r, self._corr_l) if self.config.correction else (0.0 * self.R, 0.0 * self.R)
+        jerk = cl if self.config.jerk_term else 0.0 * cl
+        k33 = d3en * (a33 - 1.0 / dt)
+        coef = [-d1, -d2, -d3 * jn, d3 * jn + k33 * jn, -(d3 + d2en * a23), d3 + d2en * a23 + k33, d3en * a32,
+                d3en / dt, cr + cl, -cl, cr + jerk, cl, -jerk]
+        n = len(self.J)
+        law = np.zeros((n, n * len(coef)))
+        for i, c in enumerate(coef):
+            law[:, i * n : (i + 1) * n] = np.diag(np.broadcast_to(c, (n,)))
+        return law
 
     def reset(self) -> None:
         """Clears the memory (backward differences, force integral)."""
@@ -316,10 +341,18 @@ class TorqueSplitController:
             rate = (lambda key, v: (v - prev[key]) / dt) if prev is not None else (lambda key, v: 0.0)
             x3d_dot = (rate("hs", hs) + hcs + self.kv) * omegadot_d + rate("nd", nd) + rate("ms", ms)
         else:  # law (16) on the nominal drive: nominal torque km·In = Jn ω' + n̂*
-            a23 = self._a23_nominal
-            x3 = self.jn * omegadot + n_hat
             x3d = self.jn * omegadot_d + nd
-            x3d_dot = (x3d - prev["x3d"]) / dt if prev is not None else 0.0
+            if prev is not None and self.fused:  # law and correction as one linear map (_nominal_law_matrix)
+                excess = jt - self.jn
+                signals = (e1, e2, omegadot, omegadot_d, n_hat, nd, omega_d, prev["x3d"], t["t_load"],
+                           prev["t_load"], excess * omegadot, (t["hs"] - prev["hs"]) * omegadot,
+                           excess * prev["omegadot"])
+                u_tilde = self._law @ np.concatenate(signals)
+            else:
+                u_tilde = self._correct(self._nominal_law(e1, e2, t, omegadot_d, omega_d, nd, x3d), t)
+            self._remember(omega, t, nd=nd, x3d=x3d)
+            self.last = {"n_hat": n_hat, "force_hat_n": force_hat, "omegadot": omegadot}
+            return u_tilde
         theta2 = a23 * (nd - n_hat)
         theta3 = a32 * omega_d + a33 * x3d - x3d_dot
         u = self._neg_d1 * e1 + self._neg_d2 * e2 - self.d3 * (x3 - x3d) + self.d2en * theta2 + self.d3en * theta3
@@ -328,6 +361,18 @@ class TorqueSplitController:
         self._remember(omega, t, nd=nd, x3d=x3d)
         self.last = {"n_hat": n_hat, "force_hat_n": force_hat, "omegadot": omegadot}
         return u_tilde
+
+    def _nominal_law(
+        self, e1: np.ndarray, e2: np.ndarray, t: dict[str, np.ndarray], omegadot_d: np.ndarray,
+        omega_d: np.ndarray, nd: np.ndarray, x3d: np.ndarray,
+    ) -> np.ndarray:
+        """Law (16) step by step (U before the correction unit), ``x3d_dot`` from the remembered x3d."""
+        prev = self._prev
+        x3 = self.jn * t["omegadot"] + t["n_hat"]
+        x3d_dot = (x3d - prev["x3d"]) / self.dt if prev is not None else 0.0
+        theta2 = self._a23_nominal * (nd - t["n_hat"])
+        theta3 = self._a32 * omega_d + self._a33 * x3d - x3d_dot
+        return self._neg_d1 * e1 + self._neg_d2 * e2 - self.d3 * (x3 - x3d) + self.d2en * theta2 + self.d3en * theta3
 
 
 try:  # LAPACK's gesv without np.linalg.solve's Python wrapper (≈ 1 µs instead of 4 µs for 6 × 6; same numbers)

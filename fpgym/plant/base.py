@@ -3,7 +3,9 @@ signals (from MuJoCo sensors computed inside ``mj_step``), and the divergence ch
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 
 import mujoco
 import numpy as np
@@ -12,6 +14,7 @@ from fpgym.robots.mjcf import FT_SITE, TCP_SITE, TOOL_BODY, TOOL_TIP_GEOM
 from fpgym.robots.model import RobotParams
 
 _ZERO3 = np.zeros(3)
+_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 _WARNINGS = tuple(w for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING")
 
 
@@ -46,6 +49,18 @@ class ScenePlant:
         self._warn_bytes = b""
         self._t_expected = 0.0
         self._step_s = float(step_s)
+
+    @contextlib.contextmanager
+    def sensors_off(self) -> Iterator[None]:
+        """MuJoCo's sensor stage disabled inside the block (``mjDSBL_SENSOR``): for the physics steps of a control
+        period whose sensor values nobody reads. ``sensordata`` keeps its last values meanwhile."""
+        opt = self.model.opt
+        flags = opt.disableflags
+        opt.disableflags = flags | _SENSOR_OFF
+        try:
+            yield
+        finally:
+            opt.disableflags = flags
 
     def mark_healthy(self) -> None:
         """Takes the current warning counts and time as the baseline of :meth:`divergence`."""

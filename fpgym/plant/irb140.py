@@ -110,10 +110,14 @@ class Irb140Plant(ScenePlant):
         self.setpoint = start + step
         ramp = start + self._ramp * step  # the interpolated setpoints of the period's physics steps
         m, d = self.model, self.data
+        ctrl, copyto, step_ = d.ctrl, np.copyto, mujoco.mj_step
         self._t_expected += self._step_s
-        for k in range(self.substeps):
-            d.ctrl[:] = ramp[k]
-            mujoco.mj_step(m, d)
+        with self.sensors_off():  # only the last physics step's sensor values are read
+            for setpoint in ramp[:-1]:  # np.copyto into the ctrl view: a third of ``d.ctrl[:] = ramp[k]``'s cost
+                copyto(ctrl, setpoint)
+                step_(m, d)
+        copyto(ctrl, ramp[-1])
+        step_(m, d)
 
     def raw_wrench(self) -> np.ndarray:
         """The wrench the flange exerts on the tool, in the sensor (flange) frame [N, N·m] — MuJoCo's force and

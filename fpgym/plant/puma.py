@@ -84,14 +84,22 @@ class PumaPlant(ScenePlant):
         cost as much as a sixth of the physics; the env compares them with the reference at that instant.
         """
         self.data.ctrl[:] = voltage
-        self._t_expected += self._step_s
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        self._advance()
 
     def step_normalized(self, command: np.ndarray) -> None:
         """:meth:`step` with ``voltage = command · voltage_max`` (command in [-1, 1])."""
         np.multiply(command, self.voltage_max, out=self.data.ctrl)
+        self._advance()
+
+    def _advance(self) -> None:
+        """One control period of physics; MuJoCo's sensors are evaluated in its last physics step only (the
+        values read afterwards; the dynamics do not depend on them)."""
+        m, d = self.model, self.data
         self._t_expected += self._step_s
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        if self.substeps > 1:
+            with self.sensors_off():
+                mujoco.mj_step(m, d, self.substeps - 1)
+        mujoco.mj_step(m, d)
 
     @property
     def measurement_lag_s(self) -> float:

@@ -64,22 +64,38 @@ class Burrs:
         heights = rng.uniform(*params.height_m, n)
         return cls(params, centers, widths, heights, heights.copy())
 
+    def __post_init__(self) -> None:
+        # extents along the path and the heights as Python floats: a step looks up ≤ 5 burrs at 1 kHz
+        self._extents = list(zip((self.centers_m - 0.5 * self.widths_m).tolist(),
+                                 (self.centers_m + 0.5 * self.widths_m).tolist()))
+        self._max = float(self.heights_m.max()) if self.heights_m.size else 0.0
+        self.removed_m = 0.0  # height removed by the last step [m]
+
     def under(self, s_m: float) -> int:
         """Index of the burr under the tool at path coordinate s, or −1."""
-        hits = np.nonzero(np.abs(self.centers_m - s_m) <= 0.5 * self.widths_m)[0]
-        return int(hits[0]) if hits.size else -1
+        for i, (lo, hi) in enumerate(self._extents):
+            if lo <= s_m <= hi:
+                return i
+        return -1
 
     def step(self, s_m: float, speed_mps: float, normal_force_n: float, dt: float) -> float:
-        """Process force magnitude [N] at the tool, and removal over ``dt`` (Preston's law)."""
+        """Process force magnitude [N] at the tool, and removal over ``dt`` (Preston's law; the height removed
+        is :attr:`removed_m` afterwards). Heights change only through this method."""
+        self.removed_m = 0.0
         i = self.under(s_m)
         if i < 0 or normal_force_n <= 0.0:
             return 0.0
         p = self.params
-        force = p.resistance * normal_force_n * self.heights_m[i] / p.h_ref_m
-        self.heights_m[i] = max(0.0, self.heights_m[i] - p.preston * normal_force_n * abs(speed_mps) * dt)
-        return float(force)
+        height = float(self.heights_m[i])
+        force = p.resistance * normal_force_n * height / p.h_ref_m
+        left = max(0.0, height - p.preston * normal_force_n * abs(speed_mps) * dt)
+        if left != height:
+            self.heights_m[i] = left
+            self.removed_m = height - left
+            self._max = float(self.heights_m.max())
+        return force
 
     @property
     def residual_max_m(self) -> float:
         """The highest remaining burr [m]."""
-        return float(self.heights_m.max()) if self.heights_m.size else 0.0
+        return self._max
