@@ -7,6 +7,8 @@ For every id, in one run, each id in a fresh child process (so that its peak mem
 * **zero** — ``env.step`` with a zero action (``gym.make``'s wrappers included);
 * **expert** — ``env.step`` with the expert in the loop, whole seeded episodes (its cost per call timed
   apart);
+* **physics alone on the expert's trajectory** — the expert episode's physics replayed from its recorded
+  states without env or controller: the ceiling of any real-time factor with a controller in the loop;
 * **residual** — :class:`fpgym.wrappers.Residual` (scale 0.01, a policy step per env step) with a zero
   residual: the expert plus the wrapper, what SB3 steps during residual training;
 
@@ -15,7 +17,7 @@ interleaved, timed in process CPU time, best of ``--repeats`` (on a shared machi
 run down). Reported: physics steps/s, env steps/s, the ratio of physics steps/s inside ``env.step`` to the raw
 loop's, the real-time factor (simulated s per CPU s, one core), the peak resident memory of the child process
 (and of its imports alone), and — in this process — ``evaluate.py``'s episode throughput (expert episodes per
-wall-clock second) with 1 and 2 local workers.
+wall-clock second) with 1 and 2 local workers (best of 2 interleaved runs each).
 
 Targets (DESIGN): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers ≥ 1.6× one worker
 where the machine has two physical cores.
@@ -67,17 +69,35 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwar
     residual = Residual(gym.make(env_id, **kwargs), scale=0.01)
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
 
-    def episode_steps() -> int:
-        obs, _ = env.reset(seed=seed)
-        n = 0
-        while True:
-            obs, _, terminated, truncated, _ = env.step(expert(obs))
-            n += 1
-            if terminated or truncated:
-                return n
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    size = mujoco.mj_stateSize(model, spec)
 
-    n_env = max(episode_steps(), -(-physics_steps // substeps))  # whole episodes, at least physics_steps
+    def expert_episode() -> np.ndarray:
+        """One expert episode; returns the physics state (controls and applied forces included) at the start
+        of every control period."""
+        obs, _ = env.reset(seed=seed)
+        states = []
+        while True:
+            state = np.empty(size)
+            mujoco.mj_getState(model, data, state, spec)
+            states.append(state)
+            obs, _, terminated, truncated, _ = env.step(expert(obs))
+            if terminated or truncated:
+                return np.array(states)
+
+    states = expert_episode()
+    n_env = max(len(states), -(-physics_steps // substeps))  # whole episodes, at least physics_steps
     n_phys = n_env * substeps
+
+    def replay() -> float:
+        """Physics alone along the expert's trajectory: from each period's state, its physics steps (controls
+        held over the period: exact for the PUMA, the IRB140's interpolated setpoints held at the period's
+        start) — the real-time factor no controller in the loop can beat."""
+        t0 = time.process_time()
+        for state in states:
+            mujoco.mj_setState(model, data, state, spec)
+            mujoco.mj_step(model, data, substeps)
+        return len(states) * substeps / (time.process_time() - t0)
 
     def raw() -> float:
         env.reset(seed=seed)
@@ -102,9 +122,11 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwar
                 obs, _ = e.reset(seed=seed)
         return n_env / (time.process_time() - t0), spent * 1e-3 / n_env
 
-    runs: dict[str, list[float]] = {"raw": [], "zero": [], "expert": [], "residual": [], "expert_us": []}
+    runs: dict[str, list[float]] = {"raw": [], "zero": [], "expert": [], "residual": [], "expert_us": [],
+                                    "replay": []}
     for _ in range(repeats):
         runs["raw"].append(raw())
+        runs["replay"].append(replay())
         runs["zero"].append(run(env, None)[0])
         rate, cost = run(env, expert)
         runs["expert"].append(rate)
@@ -128,6 +150,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwar
         "ratio_expert_vs_raw": expert_rate * substeps / raw_rate,
         "ratio_residual_vs_expert": residual_rate / expert_rate,
         "rtf_raw": raw_rate * dt,
+        "rtf_physics_on_expert_trajectory": max(runs["replay"]) * dt,
         "rtf_zero": zero_rate * substeps * dt,
         "rtf_expert": expert_rate * substeps * dt,
         "rtf_residual": residual_rate * substeps * dt,
@@ -137,19 +160,20 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwar
     }
 
 
-def worker_throughput(env_id: str, episodes: int = 4, env_kwargs: dict[str, Any] | None = None) -> dict[str, float]:
+def worker_throughput(env_id: str, episodes: int = 6, env_kwargs: dict[str, Any] | None = None,
+                      repeats: int = 2) -> dict[str, float]:
     """``evaluate.py``'s expert episodes per wall-clock second with 1 and 2 local workers (the process pool's
-    start-up included), the same seeds."""
+    start-up included), the same seeds; the runs interleaved, best of ``repeats`` each."""
     from fpgym.evaluation import run_jobs
 
     jobs = [(env_id, "expert", seed) for seed in range(episodes)]
-    out: dict[str, float] = {}
-    for workers in (1, 2):
-        t0 = time.perf_counter()
-        run_jobs(jobs, env_kwargs, workers=workers, progress=False)
-        out[f"episodes_per_s_{workers}"] = episodes / (time.perf_counter() - t0)
-    out["speedup_2_vs_1"] = out["episodes_per_s_2"] / out["episodes_per_s_1"]
-    return out
+    best = {1: 0.0, 2: 0.0}
+    for _ in range(repeats):
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            run_jobs(jobs, env_kwargs, workers=workers, progress=False)
+            best[workers] = max(best[workers], episodes / (time.perf_counter() - t0))
+    return {"episodes_per_s_1": best[1], "episodes_per_s_2": best[2], "speedup_2_vs_1": best[2] / best[1]}
 
 
 def machine() -> dict[str, Any]:
@@ -202,9 +226,10 @@ def _child(env_id: str, physics_steps: int, repeats: int, env_kwargs: dict[str, 
 def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
     """The README's table of :func:`run`'s results, with the machine and a line per target."""
     head = ("| id | physics dt / control dt | raw `mj_step` [steps/s] | zero action [env steps/s] | ratio zero/raw "
-            "| expert [env steps/s] | expert RTF | expert [µs/step] | Residual [env steps/s] | Residual/expert "
-            "| peak RSS (imports) [MB] | evaluate.py 1 → 2 workers [episodes/s] |")
-    lines = [head, "|" + "---|" * 12]
+            "| expert [env steps/s] | expert RTF | physics alone on the expert's path, RTF | expert [µs/step] "
+            "| Residual [env steps/s] | Residual/expert | peak RSS (imports) [MB] "
+            "| evaluate.py 1 → 2 workers [episodes/s] |")
+    lines = [head, "|" + "---|" * 13]
     for r in results:
         w = r.get("workers", {})
         workers = (f"{w['episodes_per_s_1']:.2f} → {w['episodes_per_s_2']:.2f} ({w['speedup_2_vs_1']:.2f}×)"
@@ -213,7 +238,8 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
         lines.append(
             f"| {r['env'].removeprefix('fpgym/')}{setting} | {r['timestep_s'] * 1e3:g} ms / {r['control_dt_s'] * 1e3:g} ms "
             f"| {r['raw_physics_steps_per_s']:,.0f} | {r['zero_env_steps_per_s']:,.0f} | {r['ratio_zero_vs_raw']:.2f} "
-            f"| {r['expert_env_steps_per_s']:,.0f} | {r['rtf_expert']:.1f}× | {r['expert_us_per_step']:.0f} "
+            f"| {r['expert_env_steps_per_s']:,.0f} | {r['rtf_expert']:.1f}× | {r['rtf_physics_on_expert_trajectory']:.1f}× "
+            f"| {r['expert_us_per_step']:.0f} "
             f"| {r['residual_env_steps_per_s']:,.0f} | {r['ratio_residual_vs_expert']:.2f} "
             f"| {r['rss_peak_mb']:.0f} ({r['rss_imports_mb']:.0f}) | {workers} |"
         )
@@ -247,7 +273,7 @@ def run(env_ids: list[str], physics_steps: int, repeats: int, episodes: int,
                 print(f"measuring {env_id} {kwargs or ''}", file=sys.stderr, flush=True)
             result = _child(env_id, physics_steps, repeats, kwargs)
             if episodes > 0:
-                result["workers"] = worker_throughput(env_id, episodes, kwargs)
+                result["workers"] = worker_throughput(env_id, episodes, kwargs, max(1, min(repeats, 2)))
             results.append(result)
     return results
 
@@ -259,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--physics-steps", type=int, default=20_000,
                         help="physics steps per loop at least (whole expert episodes)")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved runs of each loop (best reported)")
-    parser.add_argument("--episodes", type=int, default=4, help="episodes per worker-throughput run (0: skip)")
+    parser.add_argument("--episodes", type=int, default=6, help="episodes per worker-throughput run (0: skip)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults")
     parser.add_argument("--set-for", default="", metavar="TEXT",

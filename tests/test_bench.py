@@ -18,7 +18,7 @@ def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     data = json.loads(out.read_text())
     (r,) = data["results"]
     assert r["env"] == "fpgym/Irb140Polish-v0" and r["substeps"] == 60 and r["env_steps"] * 60 >= 1000
-    for key in ("raw_physics_steps_per_s", "zero_env_steps_per_s", "expert_env_steps_per_s",
+    for key in ("raw_physics_steps_per_s", "zero_env_steps_per_s", "expert_env_steps_per_s", "rtf_physics_on_expert_trajectory",
                 "residual_env_steps_per_s", "expert_us_per_step", "rss_peak_mb"):
         assert r[key] > 0, key
     assert r["ratio_zero_vs_raw"] == r["zero_env_steps_per_s"] * 60 / r["raw_physics_steps_per_s"]

@@ -14,7 +14,7 @@ from fpgym.robots.mjcf import FT_SITE, TCP_SITE, TOOL_BODY, TOOL_TIP_GEOM
 from fpgym.robots.model import RobotParams
 
 _ZERO3 = np.zeros(3)
-_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 _WARNINGS = tuple(w for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING")
 
 
@@ -56,7 +56,7 @@ class ScenePlant:
         period whose sensor values nobody reads. ``sensordata`` keeps its last values meanwhile."""
         opt = self.model.opt
         flags = opt.disableflags
-        opt.disableflags = flags | _SENSOR_OFF
+        opt.disableflags = flags | SENSOR_OFF
         try:
             yield
         finally:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -53,13 +54,15 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        check = np.asarray(action, dtype=np.float64)
+        if check.shape != self.action_space.shape or not math.isfinite(check @ check):
+            raise ValueError(f"residual action must be finite with shape {self.action_space.shape}, got {action}")
         a = np.asarray(action, dtype=np.float32)
-        if a.shape != self.action_space.shape or not np.isfinite(a).all():
-            raise ValueError(f"residual action must be finite with shape {self.action_space.shape}, got {a}")
-        residual = self.scale * np.clip(a, -1.0, 1.0)
+        residual = self.scale * np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip, without its overhead
         total = 0.0
+        low, high = -1.0, 1.0
         for k in range(self.policy_period):
-            command = np.clip(self.expert(self._obs) + residual, -1.0, 1.0)
+            command = np.minimum(np.maximum(self.expert(self._obs) + residual, low), high)
             obs, reward, terminated, truncated, info = self.env.step(command)
             self._obs = obs
             total += float(reward)
