@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import math
 import os
 import platform
 import resource
@@ -47,7 +48,7 @@ def _rss_mb() -> float:
     return float("nan")  # pragma: no cover - not Linux
 
 
-def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwargs: dict[str, Any] | None = None,
+def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwargs: dict[str, Any] | None = None,
             seed: int = 0) -> dict[str, Any]:
     """The single-process figures of one id (see the module docstring)."""
     rss_imports = _rss_mb()
@@ -142,6 +143,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 3, env_kwar
         "substeps": substeps,
         "control_dt_s": dt * substeps,
         "env_steps": n_env,
+        "episode_steps": len(states),
         "raw_physics_steps_per_s": raw_rate,
         "zero_env_steps_per_s": zero_rate,
         "expert_env_steps_per_s": expert_rate,
@@ -232,8 +234,8 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
     lines = [head, "|" + "---|" * 13]
     for r in results:
         w = r.get("workers", {})
-        workers = (f"{w['episodes_per_s_1']:.2f} → {w['episodes_per_s_2']:.2f} ({w['speedup_2_vs_1']:.2f}×)"
-                   if w else "–")
+        workers = (f"{w['episodes_per_s_1']:.2f} → {w['episodes_per_s_2']:.2f} ({w['speedup_2_vs_1']:.2f}×; "
+                   f"{w.get('episodes', '?')} ep.)" if w else "–")
         setting = "".join(f", {k}={v}" for k, v in r["env_kwargs"].items())
         lines.append(
             f"| {r['env'].removeprefix('fpgym/')}{setting} | {r['timestep_s'] * 1e3:g} ms / {r['control_dt_s'] * 1e3:g} ms "
@@ -272,8 +274,11 @@ def run(env_ids: list[str], physics_steps: int, repeats: int, episodes: int,
             if progress:
                 print(f"measuring {env_id} {kwargs or ''}", file=sys.stderr, flush=True)
             result = _child(env_id, physics_steps, repeats, kwargs)
-            if episodes > 0:
-                result["workers"] = worker_throughput(env_id, episodes, kwargs, max(1, min(repeats, 2)))
+            if episodes > 0:  # at least ≈ 5 s of one worker's episodes: a pool's start-up must not dominate
+                episode_s = result["episode_steps"] / result["expert_env_steps_per_s"]
+                n = max(episodes, 2 * math.ceil(2.5 / episode_s))
+                result["workers"] = worker_throughput(env_id, n, kwargs, max(1, min(repeats, 2)))
+                result["workers"]["episodes"] = n
             results.append(result)
     return results
 
@@ -284,8 +289,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", nargs="+", default=["all"], help="ids, or 'all' (default)")
     parser.add_argument("--physics-steps", type=int, default=20_000,
                         help="physics steps per loop at least (whole expert episodes)")
-    parser.add_argument("--repeats", type=int, default=3, help="interleaved runs of each loop (best reported)")
-    parser.add_argument("--episodes", type=int, default=6, help="episodes per worker-throughput run (0: skip)")
+    parser.add_argument("--repeats", type=int, default=5, help="interleaved runs of each loop (best reported)")
+    parser.add_argument("--episodes", type=int, default=6,
+                        help="episodes per worker-throughput run, at least (more for short episodes; 0: skip)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults")
     parser.add_argument("--set-for", default="", metavar="TEXT",
