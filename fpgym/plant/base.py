@@ -100,7 +100,7 @@ class ScenePlant:
         a = self._contact_adr
         tau = np.zeros(self.model.nv)
         f = sd[a : a + 3].copy()
-        if not f.any():
+        if sd[a + 2] == 0.0 and sd[a] == 0.0 and sd[a + 1] == 0.0:  # in contact, the first test decides
             return f, 0.0, tau[: self.dof]
         mujoco.mj_applyFT(self.model, self.data, f, _ZERO3, sd[a + 3 : a + 6], self.tool_body, tau)
         return f, -float(f[2]), tau[: self.dof]
