@@ -245,22 +245,32 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
             f"| {r['residual_env_steps_per_s']:,.0f} | {r['ratio_residual_vs_expert']:.2f} "
             f"| {r['rss_peak_mb']:.0f} ({r['rss_imports_mb']:.0f}) | {workers} |"
         )
-    ratio_ok = [r["env"] for r in results if r["ratio_zero_vs_raw"] >= TARGET_RATIO]
-    rtf_ok = [r["env"] for r in results if r["rtf_expert"] >= TARGET_RTF]
-    speed = [r["workers"]["speedup_2_vs_1"] for r in results if r.get("workers")]
     cores = info.get("physical_cores")
     lines += [
         "",
         f"Machine: {info['cpu']}, {info['physical_cores']} physical cores / {info['usable_cpus']} usable CPUs, "
         f"Python {info['python']}, MuJoCo {info['mujoco']}, NumPy {info['numpy']}, {info['date']}.",
         "",
-        f"- zero-action ratio ≥ {TARGET_RATIO}: {len(ratio_ok)}/{len(results)} rows",
-        f"- expert ≥ {TARGET_RTF:g}× real time: {len(rtf_ok)}/{len(results)} rows",
     ]
-    if speed:
-        verdict = ("" if (cores or 0) >= 2 else f" (the machine has {cores} physical core(s): not expected)")
-        lines.append(f"- 2 workers ≥ {TARGET_SPEEDUP}× one: {sum(s >= TARGET_SPEEDUP for s in speed)}/{len(speed)} rows, "
-                     f"speed-up {min(speed):.2f}–{max(speed):.2f}×{verdict}")
+    checks = [
+        ("zero-action ratio", f"≥ {TARGET_RATIO}", "ratio_zero_vs_raw", TARGET_RATIO, "{:.2f}"),
+        ("expert-in-the-loop real-time factor", f"≥ {TARGET_RTF:g}×", "rtf_expert", TARGET_RTF, "{:.1f}×"),
+        ("2 workers vs 1", f"≥ {TARGET_SPEEDUP}×", "speedup_2_vs_1", TARGET_SPEEDUP, "{:.2f}×"),
+    ]
+    for label, target, key, bound, fmt in checks:
+        for title, group in (("defaults", [r for r in results if not r["env_kwargs"]]),
+                             ("other settings", [r for r in results if r["env_kwargs"]])):
+            rows = [r for r in group if key in r or key in r.get("workers", {})]
+            if not rows:
+                continue
+            value = {id(r): r.get(key, r.get("workers", {}).get(key)) for r in rows}
+            missed = [f"{r['env'].removeprefix('fpgym/')}{''.join(f', {k}={v}' for k, v in r['env_kwargs'].items())} "
+                      f"{fmt.format(value[id(r)])}" for r in rows if value[id(r)] < bound]
+            line = f"- {label} {target}, {title}: {len(rows) - len(missed)}/{len(rows)} met"
+            line += f" (missed: {'; '.join(missed)})" if missed else ""
+            if key == "speedup_2_vs_1" and (cores or 0) < 2:
+                line += f" — the machine has {cores} physical core(s)"
+            lines.append(line)
     return "\n".join(lines)
 
 

@@ -335,7 +335,7 @@ class PumaEnv(RenderMixin, gym.Env):
         info["task_success"] = depth >= self.task.depth_m - 1e-3
 
     def _edge_coordinate(self) -> float:
-        return float((self.plant.tcp_position() - self._edge_start) @ self._edge_dir)
+        return float(self.plant.tcp_position() @ self._edge_dir) - self._edge_offset
 
     def _deburr(self, info: dict[str, Any]) -> None:
         """Burr resistance and removal (:mod:`fpgym.tasks.deburr`) for the last step; the process force acts on
@@ -346,7 +346,7 @@ class PumaEnv(RenderMixin, gym.Env):
         force = self.burrs.step(s, speed, info["force_n"], self.control_dt)
         info["reward_task"] = self.w_task * self.burrs.removed_m / 1e-3
         along = math.copysign(force, -speed) if abs(speed) > 1e-4 else 0.0  # force ≥ 0, against the motion
-        self.plant.data.xfrc_applied[self.plant.tool_body, :3] = along * self._edge_dir
+        np.multiply(self._edge_dir, along, out=self.plant.tool_force)
         info["process_force_n"] = force
         info["burr_residual_max_m"] = self.burrs.residual_max_m
 
@@ -386,6 +386,7 @@ class PumaEnv(RenderMixin, gym.Env):
             line = self.task.make_path()
             self._edge_start = np.asarray(line.start, dtype=float)
             self._edge_dir = np.subtract(line.end, line.start) / line.length_m
+            self._edge_offset = float(self._edge_start @ self._edge_dir)
             self.burrs = Burrs.draw(self.burr_params, line.length_m, self.np_random)
             self._s_prev = self._edge_coordinate()
             self._process_force = 0.0
@@ -453,6 +454,7 @@ class PumaEnv(RenderMixin, gym.Env):
             self._apply_randomization(state["randomization"])
         if state["burrs"] is not None:
             self.burrs, self._s_prev, self._edge_start, self._edge_dir = state["burrs"]
+            self._edge_offset = float(self._edge_start @ self._edge_dir)
         d = self.data
         self._restore_physics(state["physics"])
         d.xfrc_applied[:] = state["xfrc"]

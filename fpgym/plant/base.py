@@ -38,6 +38,7 @@ class ScenePlant:
         self.tcp_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, TCP_SITE)
         self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, FT_SITE)
         self.tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
+        self.tool_force = self.data.xfrc_applied[self.tool_body, :3]  # a view: force applied at the tool [N]
         self.tip_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TOOL_TIP_GEOM)
         sensor_adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._ft_adr = sensor_adr["ft_force"]  # ft_force (3) then ft_torque (3)
