@@ -184,8 +184,8 @@ class TorqueSplitController:
         instead of ~30 on 6-vectors. Expanding ``ε3 = x3 − x3d`` (x3 = Jn ω' + n̂*, x3d = Jn ωd' + n*d),
         ``Θ2 = a23 (n*d − n̂*)``, ``Θ3 = a32 ωd + a33 x3d − (x3d − x3d⁻)/dt`` and the correction
         ``(R/km)/ku [T + (Jt − Jn) ω'] + (L/km)/(ku dt) [ΔT + ΔH* ω' + (Jt − Jn) Δω']`` gives the coefficients
-        below; :meth:`__call__` checks nothing of it — ``tests/test_controllers.py`` holds it against the
-        step-by-step form (:meth:`_nominal_law`)."""
+        below; ``tests/test_controllers.py`` holds the map against the step-by-step form (:meth:`_nominal_law`
+        with :meth:`_correct`, ``fused = False``) for every option."""
         d1, d2, d3, d2en, d3en, jn, dt = self.d1, self.d2, self.d3, self.d2en, self.d3en, self.jn, self.dt
         a23, a32, a33 = self._a23_nominal, self._a32, self._a33
         cr, cl = (self._corr_r, self._corr_l) if self.config.correction else (0.0 * self.R, 0.0 * self.R)
@@ -193,6 +193,7 @@ class TorqueSplitController:
         k33 = d3en * (a33 - 1.0 / dt)
         coef = [-d1, -d2, -d3 * jn, d3 * jn + k33 * jn, -(d3 + d2en * a23), d3 + d2en * a23 + k33, d3en * a32,
                 d3en / dt, cr + cl, -cl, cr + jerk, cl, -jerk]
+        assert len(coef) == len(self._SIGNALS)
         n = len(self.J)
         law = np.zeros((n, n * len(coef)))
         for i, c in enumerate(coef):
