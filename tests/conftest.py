@@ -16,3 +16,16 @@ def short_kwargs(env_id: str) -> dict:
     if "Irb140" in env_id:
         return dict(max_time_s=4.0)
     return dict(duration_s=0.4, ramp_s=0.1)
+
+
+def save_tiny_ppo(path: str, max_time_s: float, steps: int = 64, env_id: str = "fpgym/Irb140Polish-v0") -> str:
+    """A PPO model briefly trained on a short episode of ``env_id``, saved to ``path`` (needs the ``train``
+    extra); returns the path."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    env = gym.make(env_id, max_time_s=max_time_s)
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(steps)
+    model.save(path)
+    return path

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs
+from conftest import ENV_IDS, save_tiny_ppo, short_kwargs
 from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, Range
 
 
@@ -84,14 +84,8 @@ def test_evaluation_workers_give_the_same_rows_in_order() -> None:
 
 def test_evaluate_a_saved_sb3_model(tmp_path) -> None:
     pytest.importorskip("stable_baselines3")
-    from stable_baselines3 import PPO
-
     from fpgym.evaluation import rollout
 
-    env = gym.make("fpgym/Irb140Polish-v0", max_time_s=1.0)
-    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
-    model.learn(64)
-    path = str(tmp_path / "ppo.zip")
-    model.save(path)
+    path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=1.0)
     row, _ = rollout("fpgym/Irb140Polish-v0", path, 0, {"max_time_s": 1.0})
     assert row["policy"] == path and row["steps"] > 0

@@ -67,14 +67,9 @@ def test_ray_traces_come_back(local_ray) -> None:
 
 def test_a_saved_model_is_shipped_to_the_workers(local_ray, tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
-    import gymnasium as gym
-    from stable_baselines3 import PPO
+    from conftest import save_tiny_ppo
 
-    env = gym.make("fpgym/Irb140Polish-v0", max_time_s=0.6)
-    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
-    model.learn(32)
-    path = str(tmp_path / "ppo.zip")
-    model.save(path)
+    path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=0.6, steps=32)
     jobs = [("fpgym/Irb140Polish-v0", path, 0), ("fpgym/Irb140Polish-v0", path, 1)]
     kwargs = {"max_time_s": 0.6}
     local = [row for row, _ in run_jobs(jobs, kwargs, progress=False)]
