@@ -50,9 +50,11 @@ def test_ray_rows_equal_the_local_rows_in_order(local_ray) -> None:
         ("fpgym/PumaInsert-v0", "zero", 7, "none"),
     ]
     local = [row for row, _ in run_jobs(jobs, PUMA_SHORT, workers=1, progress=False)]
+    pool = [row for row, _ in run_jobs(jobs, PUMA_SHORT, workers=2, progress=False)]
     remote = [row for row, _ in run_jobs(jobs, PUMA_SHORT, progress=False, backend="ray")]
     assert [(r["env"], r["policy"], r["seed"], r["randomize"]) for r in remote] == [j for j in jobs]
     assert all(_same(a, b) for a, b in zip(local, remote)), (local, remote)
+    assert all(_same(a, b) for a, b in zip(pool, remote)), (pool, remote)
     assert local[1]["randomize"] == "test" and local[0]["randomize"] == "none"
     assert not _same(local[0], {**local[0], "return": local[0]["return"] + 1.0})  # the comparison can fail
 
