@@ -389,7 +389,6 @@ class PumaEnv(RenderMixin, gym.Env):
             self._edge_offset = float(self._edge_start @ self._edge_dir)
             self.burrs = Burrs.draw(self.burr_params, line.length_m, self.np_random)
             self._s_prev = self._edge_coordinate()
-            self._process_force = 0.0
         info = self._signals(None)
         info["randomization"] = dict(self.randomization)
         if self.burrs is not None:
