@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
+from pathlib import Path
+from types import ModuleType
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -16,6 +19,19 @@ def short_kwargs(env_id: str) -> dict:
     if "Irb140" in env_id:
         return dict(max_time_s=4.0)
     return dict(duration_s=0.4, ramp_s=0.1)
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def load_script(relative_path: str) -> ModuleType:
+    """A script of the repository (``baselines/evaluate.py``, ``train.py``, ...) imported as a module, so that a
+    test can call its ``main(argv)`` in this process."""
+    path = REPO / relative_path
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def save_tiny_ppo(path: str, max_time_s: float, steps: int = 64, env_id: str = "fpgym/Irb140Polish-v0") -> str:

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+from conftest import load_script
 
-SCRIPT = Path(__file__).resolve().parents[1] / "baselines" / "reproduce_filaretov2013.py"
+SCRIPT = "baselines/reproduce_filaretov2013.py"
 
 
 def test_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     pytest.importorskip("matplotlib")
-    spec = importlib.util.spec_from_file_location("reproduce_filaretov2013", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script(SCRIPT)
     assert module.main(["--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "paper [FZ]" in out and "| ours |" in out and "| paper |" in out
@@ -30,9 +28,7 @@ def test_scorecard_equals_the_reproduction_figures() -> None:
     """The PUMA polish expert's scorecard (evaluate.py's numbers) is what the reproduction script reports."""
     from fpgym.evaluation import rollout
 
-    spec = importlib.util.spec_from_file_location("reproduce_filaretov2013", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script(SCRIPT)
     card, _ = rollout("fpgym/PumaPolish-v0", "expert", 0)
     free, _ = rollout("fpgym/PumaPolish-v0", "expert", 0, {"contact": False})
     row = next(r for r in module.run({})[0] if r["variant"] == "ours")

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+from conftest import load_script
 
-SCRIPT = Path(__file__).resolve().parents[1] / "baselines" / "reproduce_irb140_thesis.py"
+SCRIPT = "baselines/reproduce_irb140_thesis.py"
 
 
 def test_irb140_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     pytest.importorskip("matplotlib")
-    spec = importlib.util.spec_from_file_location("reproduce_irb140_thesis", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script(SCRIPT)
     assert module.main(["--seeds", "1", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "moment experiment" in out and "FORCE_STAB" in out

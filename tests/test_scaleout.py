@@ -12,6 +12,8 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
+from conftest import load_script  # noqa: E402
+
 from fpgym import scaleout  # noqa: E402
 from fpgym.evaluation import run_jobs  # noqa: E402
 
@@ -82,12 +84,7 @@ def test_a_saved_model_is_shipped_to_the_workers(local_ray, tmp_path: Path) -> N
 
 
 def test_evaluate_cli_on_ray(local_ray, tmp_path: Path, capsys) -> None:
-    import importlib.util
-
-    script = Path(__file__).resolve().parents[1] / "baselines" / "evaluate.py"
-    spec = importlib.util.spec_from_file_location("evaluate_cli", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("baselines/evaluate.py")
     args = ["--env", "fpgym/PumaPolish-v0", "--policy", "expert", "zero", "--episodes", "2", "--randomize", "none",
             "test", "--set", "duration_s=0.4", "ramp_s=0.1"]
     assert module.main([*args, "--json", str(tmp_path / "local.json")]) == 0
@@ -103,12 +100,7 @@ def test_evaluate_cli_on_ray(local_ray, tmp_path: Path, capsys) -> None:
 
 def test_train_sweep_on_ray(local_ray, tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
-    import importlib.util
-
-    script = Path(__file__).resolve().parents[1] / "train.py"
-    spec = importlib.util.spec_from_file_location("train_cli", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("train.py")
     out = tmp_path / "sweep"
     assert module.main(["--sweep", "--env", "fpgym/Irb140Polish-v0", "--seed", "0", "1", "--timesteps", "200",
                         "--n-envs", "1", "--eval-episodes", "1", "--eval-freq", "100000", "--checkpoint-freq",
