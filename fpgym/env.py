@@ -14,7 +14,7 @@ from fpgym.plant.overlay import draw_force, draw_path
 from fpgym.plant.puma import PumaPlant
 from fpgym.plant.scene import ContactParams
 from fpgym.randomization import PUMA_RANGES, check_level, draw_all
-from fpgym.rendering import RENDER_MODES, RenderMixin, check_action, check_arguments
+from fpgym.rendering import RENDER_MODES, RenderMixin, check_action, check_arguments, constructor_kwargs
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.deburr import BurrParams, Burrs
 from fpgym.tasks.insert import InsertTask
@@ -174,28 +174,15 @@ class PumaEnv(RenderMixin, gym.Env):
         height: int = 480,
         camera: str = "overview",
     ) -> None:
+        self._kwargs = constructor_kwargs(locals())
         substeps = check_arguments(render_mode, timestep, control_dt)
-        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / control_dt))}  # one frame per env step
+        self._init_rendering(render_mode, width, height, camera, control_dt)
         if task not in ("polish", "deburr", "insert"):
             raise ValueError(f"unknown task {task!r}; choose 'polish', 'deburr' or 'insert'")
         if task == "deburr" and path != "line":
             raise ValueError("deburring runs along an edge: path must be 'line'")
-        self._kwargs = dict(
-            robot=robot, task=task, path=path, force_n=force_n, friction=friction, duration_s=duration_s, ramp_s=ramp_s,
-            contact=contact, surface_z_m=surface_z_m, path_center=tuple(path_center), timestep=timestep,
-            control_dt=control_dt, scene=scene, solref=tuple(solref), solimp=tuple(solimp),
-            solreffriction=tuple(solreffriction), w_pos=w_pos, w_force=w_force, w_ctrl=w_ctrl, w_task=w_task,
-            max_contact_force_n=max_contact_force_n, init_qpos_noise_rad=init_qpos_noise_rad, randomize=randomize,
-            render_mode=render_mode, width=width, height=height, camera=camera,
-            burr_count=tuple(burr_count), burr_height_m=tuple(burr_height_m), burr_width_m=tuple(burr_width_m),
-            burr_resistance=burr_resistance, burr_preston=burr_preston,
-            insert_depth_m=insert_depth_m, hole_clearance_m=hole_clearance_m,
-        )
         self.task_name = task
-        self.burr_params = BurrParams(
-            count=(int(burr_count[0]), int(burr_count[1])), height_m=tuple(burr_height_m),
-            width_m=tuple(burr_width_m), resistance=float(burr_resistance), preston=float(burr_preston),
-        )
+        self.burr_params = BurrParams.from_kwargs(burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston)
         self.burrs: Burrs | None = None
         self._depth_prev = 0.0
         self.robot = make_robot(robot, peg=task == "insert")
@@ -248,10 +235,6 @@ class PumaEnv(RenderMixin, gym.Env):
         self.init_qpos_noise_rad = float(init_qpos_noise_rad)
         self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
-        self.render_mode = render_mode
-        self._width, self._height, self._camera = int(width), int(height), camera
-        self._renderer: Any = None
-        self._viewer: Any = None
         self._k = 0
         self._obs = np.zeros(OBS_SIZE)
         self._action = np.zeros(N_JOINTS)

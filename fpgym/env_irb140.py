@@ -15,7 +15,7 @@ from fpgym.plant.overlay import draw_force, draw_path
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import IRB140_RANGES, check_level, draw_all
-from fpgym.rendering import RENDER_MODES, RenderMixin, check_action, check_arguments
+from fpgym.rendering import RENDER_MODES, RenderMixin, check_action, check_arguments, constructor_kwargs
 from fpgym.robots.irb140 import irb140
 from fpgym.tasks.deburr import BurrParams, Burrs
 from fpgym.robots.kinematics import solve_ik
@@ -153,16 +153,12 @@ class Irb140Env(RenderMixin, gym.Env):
         height: int = 480,
         camera: str = "overview",
     ) -> None:
-        self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        self._kwargs = constructor_kwargs(locals())
         check_arguments(render_mode, timestep, control_dt)
-        self._kwargs["start_xy"] = tuple(start_xy)
-        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / control_dt))}
+        self._init_rendering(render_mode, width, height, camera, control_dt)
         if task not in ("polish", "deburr", "insert"):
             raise ValueError(f"unknown task {task!r}; choose 'polish', 'deburr' or 'insert'")
-        self.burr_params = BurrParams(
-            count=(int(burr_count[0]), int(burr_count[1])), height_m=tuple(burr_height_m),
-            width_m=tuple(burr_width_m), resistance=float(burr_resistance), preston=float(burr_preston),
-        )
+        self.burr_params = BurrParams.from_kwargs(burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston)
         self.burrs: Burrs | None = None
         self.task_name = task
         self.robot = irb140(peg=task == "insert")
@@ -203,10 +199,6 @@ class Irb140Env(RenderMixin, gym.Env):
         self.q_half = 0.5 * (self.plant.upper - self.plant.lower)
         self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (IRB140_OBS_SIZE,), np.float64)
-        self.render_mode = render_mode
-        self._width, self._height, self._camera = int(width), int(height), camera
-        self._renderer: Any = None
-        self._viewer: Any = None
         self.policy_info: dict[str, Any] = {}
         self._done = True
         self._k = 0

@@ -41,10 +41,15 @@ def check_action(action: Any, size: int) -> np.ndarray:
     return a
 
 
+def constructor_kwargs(arguments: dict[str, Any]) -> dict[str, Any]:
+    """An env's constructor arguments (``locals()`` at the top of its ``__init__``) as pickling re-creates the
+    env from them: without ``self``, lists (as a TOML spec gives them) made tuples."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in arguments.items() if k not in ("self", "__class__")}
+
+
 class RenderMixin:
     """Adds ``model``/``data`` (of ``self.plant``), the physics snapshot used by pickling, ``render()`` and
-    ``close()`` to an env that has ``plant``, ``render_mode``, ``_width``, ``_height``, ``_camera``,
-    ``_renderer``, ``_viewer`` and a ``_decorate(scene)`` method."""
+    ``close()`` to an env that has ``plant``, a ``_decorate(scene)`` method and called :meth:`_init_rendering`."""
 
     plant: Any
     render_mode: str | None
@@ -53,6 +58,15 @@ class RenderMixin:
     _camera: str
     _renderer: Any
     _viewer: Any
+
+    def _init_rendering(self, render_mode: str | None, width: int, height: int, camera: str,
+                        control_dt: float) -> None:
+        """The render settings; one frame per control step (``metadata["render_fps"]``)."""
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / control_dt))}  # type: ignore[has-type]
+        self.render_mode = render_mode
+        self._width, self._height, self._camera = int(width), int(height), camera
+        self._renderer = None
+        self._viewer = None
 
     @property
     def model(self) -> mujoco.MjModel:

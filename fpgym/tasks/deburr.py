@@ -15,6 +15,7 @@ Both models are ours (documented, not from the papers); their constants are task
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +42,15 @@ class BurrParams:
     resistance: float = 0.3
     h_ref_m: float = 1e-3
     preston: float = 5e-4
+
+    @classmethod
+    def from_kwargs(
+        cls, count: Sequence[int], height_m: Sequence[float], width_m: Sequence[float], resistance: float,
+        preston: float,
+    ) -> "BurrParams":
+        """From an env's ``burr_*`` kwargs (lists, as a TOML spec gives them, are fine)."""
+        return cls(count=(int(count[0]), int(count[1])), height_m=tuple(height_m), width_m=tuple(width_m),
+                   resistance=float(resistance), preston=float(preston))
 
 
 @dataclass
