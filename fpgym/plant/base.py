@@ -3,9 +3,7 @@ signals (from MuJoCo sensors computed inside ``mj_step``), and the divergence ch
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator
 
 import mujoco
 import numpy as np
@@ -14,7 +12,26 @@ from fpgym.robots.mjcf import FT_SITE, TCP_SITE, TOOL_BODY, TOOL_TIP_GEOM
 from fpgym.robots.model import RobotParams
 
 _ZERO3 = np.zeros(3)
-SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+class _SensorsOff:
+    """``with``: MuJoCo's sensor stage off, the previous flags back on exit (not reentrant)."""
+
+    __slots__ = ("_opt", "_flags")
+
+    def __init__(self, opt: mujoco.MjOption) -> None:
+        self._opt = opt
+        self._flags = 0
+
+    def __enter__(self) -> None:
+        self._flags = self._opt.disableflags
+        self._opt.disableflags = self._flags | _SENSOR_OFF
+
+    def __exit__(self, *exc: object) -> None:
+        self._opt.disableflags = self._flags
+
+
 _WARNINGS = tuple(w for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING")
 
 
@@ -39,6 +56,7 @@ class ScenePlant:
         self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, FT_SITE)
         self.tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
         self.tool_force = self.data.xfrc_applied[self.tool_body, :3]  # a view: force applied at the tool [N]
+        self._sensors_off = _SensorsOff(m.opt)
         self.tip_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TOOL_TIP_GEOM)
         sensor_adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._ft_adr = sensor_adr["ft_force"]  # ft_force (3) then ft_torque (3)
@@ -51,17 +69,11 @@ class ScenePlant:
         self._t_expected = 0.0
         self._step_s = float(step_s)
 
-    @contextlib.contextmanager
-    def sensors_off(self) -> Iterator[None]:
-        """MuJoCo's sensor stage disabled inside the block (``mjDSBL_SENSOR``): for the physics steps of a control
-        period whose sensor values nobody reads. ``sensordata`` keeps its last values meanwhile."""
-        opt = self.model.opt
-        flags = opt.disableflags
-        opt.disableflags = flags | SENSOR_OFF
-        try:
-            yield
-        finally:
-            opt.disableflags = flags
+    def sensors_off(self) -> "_SensorsOff":
+        """A context in which MuJoCo's sensor stage is disabled (``mjDSBL_SENSOR``): for the physics steps of a
+        control period whose sensor values nobody reads. ``sensordata`` keeps its last values meanwhile. (One
+        reusable object per plant, not a generator context: it is entered once per control step.)"""
+        return self._sensors_off
 
     def mark_healthy(self) -> None:
         """Takes the current warning counts and time as the baseline of :meth:`divergence`."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from fpgym.plant.base import SENSOR_OFF, ScenePlant
+from fpgym.plant.base import ScenePlant
 from fpgym.plant.hole import hole_scene_placeholders
 from fpgym.plant.scene import ContactParams, build_scene_xml, compile_scene, gravity_holding_current
 from fpgym.robots.model import RobotParams
@@ -96,14 +96,9 @@ class PumaPlant(ScenePlant):
         values read afterwards; the dynamics do not depend on them)."""
         m, d = self.model, self.data
         self._t_expected += self._step_s
-        if self.substeps > 1:  # as sensors_off() does, inline (a generator context costs a microsecond)
-            opt = m.opt
-            flags = opt.disableflags
-            opt.disableflags = flags | SENSOR_OFF
-            try:
+        if self.substeps > 1:
+            with self.sensors_off():
                 mujoco.mj_step(m, d, self.substeps - 1)
-            finally:
-                opt.disableflags = flags
         mujoco.mj_step(m, d)
 
     @property
