@@ -12,11 +12,16 @@ import gymnasium as gym
 import numpy as np
 import pinocchio as pin
 
-from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController, friction_deflected_force
 from fpgym.controllers.impedance import ImpedanceGains, drive_friction_torque, drive_voltage, impedance_torque
+from fpgym.controllers.position_force import (
+    ContactFSM, ContactState, ForceLaw, MomentLaw, quat_from_matrix, quat_to_matrix,
+)
+from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController, friction_deflected_force
 from fpgym.env import OBS_LAYOUT, PumaEnv
+from fpgym.env_irb140 import IRB140_OBS_LAYOUT, TOOL_DOWN_IRB140, Irb140Env
 from fpgym.robots.kinematics import LWA, IKError, solve_ik
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.tasks.planner import cubic
 
 
 def _puma_env(env: gym.Env) -> PumaEnv:
@@ -145,8 +150,6 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     """The expert policy of an fpgym env: for the PUMA envs the torque-split controller (``variant`` =
     ``"ours"`` — the default, the only one that regulates force in rigid contact —, ``"lq"`` or ``"paper"``);
     for the IRB140 envs the thesis' position-based force controller (:class:`PositionForcePolicy`)."""
-    from fpgym.env_irb140 import Irb140Env
-
     if isinstance(env.unwrapped, Irb140Env):
         return PositionForcePolicy(env, **options)
     if variant not in EXPERT_VARIANTS:
@@ -189,9 +192,6 @@ class PositionForcePolicy:
     """
 
     def __init__(self, env: gym.Env, force_law: Any = None, moment_law: Any = None, fsm: Any = None) -> None:
-        from fpgym.controllers.position_force import ContactFSM, ForceLaw, MomentLaw, quat_from_matrix
-        from fpgym.env_irb140 import TOOL_DOWN_IRB140, Irb140Env
-
         base = env.unwrapped
         if not isinstance(base, Irb140Env):
             raise TypeError(f"expected an IRB140 env, got {type(base).__name__}")
@@ -224,9 +224,6 @@ class PositionForcePolicy:
         self.done = False
 
     def _planned(self, t: float) -> np.ndarray:
-        from fpgym.controllers.position_force import ContactState
-        from fpgym.tasks.planner import cubic
-
         state = self.fsm.state
         if state is ContactState.APPROACH:
             s, _, _ = cubic(t, 0.0, self.approach_time, self.approach_depth)
@@ -246,14 +243,11 @@ class PositionForcePolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Normalised joint targets for an observation."""
-        from fpgym.controllers.position_force import ContactState, quat_to_matrix
-        from fpgym.env_irb140 import IRB140_OBS_LAYOUT as L
-
         base = self.env
         if base._k == 0:
             self.reset()
-        q_cmd, f_e, mu_e = obs[L["q_cmd"]], obs[L["force"]], obs[L["moment"]]
-        t = float(obs[L["time"]][0])
+        q_cmd, f_e, mu_e = obs[_Q_CMD], obs[_FORCE], obs[_MOMENT]
+        t = float(obs[_TIME][0])
         before = self.fsm.state
         state = self.fsm.update(t, float(f_e[2]), trajectory_done=self.done)
         if before is ContactState.APPROACH and state is ContactState.FORCE_STAB:
@@ -275,3 +269,6 @@ class PositionForcePolicy:
                 pass
         base.report(fsm_state=state.name)
         return base.normalize(q_target)
+
+
+_Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
