@@ -51,7 +51,6 @@ def _rss_mb() -> float:
 def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwargs: dict[str, Any] | None = None,
             seed: int = 0) -> dict[str, Any]:
     """The single-process figures of one id (see the module docstring)."""
-    rss_imports = _rss_mb()
     import gymnasium as gym
     import mujoco
     import numpy as np
@@ -59,7 +58,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     import fpgym
     from fpgym.wrappers import Residual
 
-    rss_imports = max(rss_imports, _rss_mb())
+    rss_imports = _rss_mb()
     kwargs = dict(env_kwargs or {})
     env = gym.make(env_id, **kwargs)
     base = env.unwrapped
@@ -107,7 +106,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
             mujoco.mj_step(model, data)
         return n_phys / (time.process_time() - t0)
 
-    def run(e: Any, policy: Any) -> tuple[float, float]:
+    def loop(e: Any, policy: Any) -> tuple[float, float]:
         obs, _ = e.reset(seed=seed)
         spent = 0
         t0 = time.process_time()
@@ -128,11 +127,11 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     for _ in range(repeats):
         runs["raw"].append(raw())
         runs["replay"].append(replay())
-        runs["zero"].append(run(env, None)[0])
-        rate, cost = run(env, expert)
+        runs["zero"].append(loop(env, None)[0])
+        rate, cost = loop(env, expert)
         runs["expert"].append(rate)
         runs["expert_us"].append(-cost)
-        runs["residual"].append(run(residual, lambda obs: zero)[0])
+        runs["residual"].append(loop(residual, lambda obs: zero)[0])
     raw_rate, zero_rate, expert_rate, residual_rate = (max(runs[k]) for k in ("raw", "zero", "expert", "residual"))
     env.close()
     residual.close()
