@@ -34,6 +34,21 @@ def load_script(relative_path: str) -> ModuleType:
     return module
 
 
+def assert_clone_continues_identically(env, policy, obs, steps: int) -> None:
+    """A pickled copy of ``env`` (mid-episode at ``obs``) steps exactly as the original under ``policy``."""
+    import pickle
+
+    import numpy as np
+
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(steps):
+        action = policy(obs)
+        o1, r1, *_ = env.step(action)
+        o2, r2, *_ = clone.step(action)
+        assert np.array_equal(o1, o2) and r1 == r2
+        obs = o1
+
+
 def save_tiny_ppo(path: str, max_time_s: float, steps: int = 64, env_id: str = "fpgym/Irb140Polish-v0") -> str:
     """A PPO model briefly trained on a short episode of ``env_id``, saved to ``path`` (needs the ``train``
     extra); returns the path."""

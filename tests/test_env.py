@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pickle
 import subprocess
 import sys
 
@@ -12,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs
+from conftest import ENV_IDS, assert_clone_continues_identically, short_kwargs
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -63,13 +62,7 @@ def test_pickle_round_trip_continues_identically(env_id: str) -> None:
     policy = fpgym.make_expert(env)
     for _ in range(50):
         obs, *_ = env.step(policy(obs))
-    clone = pickle.loads(pickle.dumps(env))
-    for _ in range(50):
-        action = policy(obs)
-        o1, r1, *_ = env.step(action)
-        o2, r2, *_ = clone.step(action)
-        assert np.array_equal(o1, o2) and r1 == r2
-        obs = o1
+    assert_clone_continues_identically(env, policy, obs, 50)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import pickle
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, save_tiny_ppo, short_kwargs
+from conftest import ENV_IDS, assert_clone_continues_identically, save_tiny_ppo, short_kwargs
 from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, Range
 
 
@@ -50,13 +49,7 @@ def test_randomized_env_pickles(env_id: str) -> None:
     expert = fpgym.make_expert(env)
     for _ in range(30):
         obs, *_ = env.step(expert(obs))
-    clone = pickle.loads(pickle.dumps(env))
-    for _ in range(30):
-        action = expert(obs)
-        o1, r1, *_ = env.step(action)
-        o2, r2, *_ = clone.step(action)
-        assert np.array_equal(o1, o2) and r1 == r2
-        obs = o1
+    assert_clone_continues_identically(env, expert, obs, 30)
 
 
 def test_mismatch_reaches_the_plant_not_the_controller() -> None:
