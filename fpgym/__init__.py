@@ -24,6 +24,16 @@ def make_baseline(env: Any, name: str = "pd") -> Any:
     return _make_baseline(env, name)
 
 
+def __getattr__(name: str) -> Any:
+    """``fpgym.wrappers`` (and the other subpackages) on first use, so that ``import fpgym`` stays light (no
+    MuJoCo, Pinocchio, torch or rerun until an env, expert or wrapper is used)."""
+    if name in ("wrappers", "experts", "evaluation", "tasks", "interfaces", "plant", "robots", "controllers"):
+        import importlib
+
+        return importlib.import_module(f"fpgym.{name}")
+    raise AttributeError(f"module 'fpgym' has no attribute {name!r}")
+
+
 def make_expert(env: Any, variant: str = "ours", **options: Any) -> Any:
     """The env's expert policy ``obs → action`` (see :func:`fpgym.experts.make_expert`): for the PUMA envs the
     torque-split controller of Filaretov & Zuev (2013), ``variant`` ``"ours"`` (default), ``"lq"`` or ``"paper"``."""

@@ -1,7 +1,12 @@
-"""Run policies on fpgym envs and tabulate their scorecards (the logic behind ``baselines/evaluate.py``)."""
+"""Run policies on fpgym envs and tabulate their scorecards (the logic behind ``baselines/evaluate.py``).
+
+Episodes run here, in a local process pool, or as Ray tasks (:func:`run_jobs`, ``backend="ray"``: the episode
+task is defined here, Ray's start-up and the map over tasks are :mod:`fpgym.scaleout`'s).
+"""
 
 from __future__ import annotations
 
+import io
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -11,42 +16,50 @@ import gymnasium as gym
 import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
+from fpgym.experts import supports as _supports
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
 POLICIES = ("expert", "expert-lq", "expert-paper", "pd", "zero", "random")
 
 
-PUMA_ONLY = frozenset({"pd", "expert-lq", "expert-paper"})
+def interface_kind(env_id: str) -> str:
+    """The robot interface of a registered fpgym id (``"drives"`` or ``"link"``), as its env class declares it
+    (:attr:`fpgym.env.ContactEnv.interface_kind`), without building the env."""
+    from gymnasium.envs.registration import load_env_creator
+
+    return str(load_env_creator(gym.spec(env_id).entry_point).interface_kind)
 
 
 def supports(policy: str, env_id: str) -> bool:
     """Whether a named policy applies to an env (the ``pd`` baseline and the torque-split variants need the
     PUMA's voltage interface; a saved model is assumed to match the env it is evaluated on)."""
-    return policy not in PUMA_ONLY or "fpgym.env:" in str(gym.spec(env_id).entry_point)
+    return policy.endswith(".zip") or _supports(policy, interface_kind(env_id))
 
 
-def load_sb3_policy(path: str) -> Policy:
-    """A policy from a stable-baselines3 model file (SAC, TD3, PPO, A2C or DDPG; deterministic actions)."""
+def load_sb3_policy(source: str | bytes) -> Policy:
+    """A policy from a stable-baselines3 model — a ``.zip`` path or its bytes (SAC, TD3, PPO, A2C or DDPG;
+    deterministic actions). Bytes are loaded from memory: no temporary file."""
     import stable_baselines3 as sb3
 
     errors = []
     for name in ("SAC", "TD3", "PPO", "A2C", "DDPG"):
         try:
-            model = getattr(sb3, name).load(path, device="cpu")
+            model = getattr(sb3, name).load(io.BytesIO(source) if isinstance(source, bytes) else source, device="cpu")
         except Exception as exc:  # noqa: BLE001 - try the next algorithm class
             errors.append(f"{name}: {type(exc).__name__}")
             continue
         return lambda obs: model.predict(obs, deterministic=True)[0]
-    raise ValueError(f"{path} is not a stable-baselines3 model this version can load ({'; '.join(errors)})")
+    what = "these bytes are" if isinstance(source, bytes) else f"{source} is"
+    raise ValueError(f"{what} not a stable-baselines3 model this version can load ({'; '.join(errors)})")
 
 
-def make_policy(name: str, env: gym.Env, seed: int) -> Policy:
+def make_policy(name: str, env: gym.Env, seed: int, model: bytes | None = None) -> Policy:
     """A policy by name: ``"expert"`` (the env's expert, default variant), ``"expert-lq"`` / ``"expert-paper"``
     (its other variants), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), or the
-    path of a stable-baselines3 model ``.zip``."""
+    path of a stable-baselines3 model ``.zip`` (``model``: its bytes, already read)."""
     if name.endswith(".zip"):
-        return load_sb3_policy(name)
+        return load_sb3_policy(model if model is not None else name)
     if name == "expert":
         return make_expert(env)
     if name.startswith("expert-"):
@@ -61,8 +74,12 @@ def make_policy(name: str, env: gym.Env, seed: int) -> Policy:
     return make_baseline(env, name)
 
 
-TRACE_KEYS = ("time_s", "pos_err_m", "force_n", "force_d_n", "force_err_n", "joint_err_deg", "tau_ext_nm",
-              "torque_err_nm")
+def _numeric(value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (int, float, np.floating, np.integer)):
+        return True
+    return isinstance(value, np.ndarray) and value.dtype.kind in "fiub"
 
 
 def rollout(
@@ -72,20 +89,21 @@ def rollout(
     env_kwargs: dict[str, Any] | None = None,
     trace: bool = False,
     recording: Any = None,
+    model: bytes | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One episode with a named policy (logged to the Rerun ``recording`` if one is given).
 
     Returns:
-        ``(row, traces)``: the scorecard plus ``env``, ``policy``, ``seed``, ``return``; and, with ``trace``, the
-        per-step info signals of :data:`TRACE_KEYS` and the observed reference (``q_d``, ``tau_ext_d``) as
-        arrays (empty otherwise).
+        ``(row, traces)``: the scorecard plus ``env``, ``policy``, ``seed``, ``return``; and, with ``trace``, every
+        numeric per-step ``info`` signal of the env (its task's and its robot interface's) as an array, and each
+        named part of the observation (``obs/<name>``, from ``env.unwrapped.obs_layout``) — empty otherwise.
     """
     env: gym.Env = Scorecard(gym.make(env_id, **(env_kwargs or {})))
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import RerunRecorder
 
         env = RerunRecorder(env, recording=recording, prefix=f"{env_id}/{policy}/seed{seed}")
-    act = make_policy(policy, env, seed)
+    act = make_policy(policy, env, seed, model)
     obs, _ = env.reset(seed=seed)
     total = 0.0
     steps: list[dict[str, Any]] = []
@@ -94,17 +112,18 @@ def rollout(
         obs, reward, terminated, truncated, info = env.step(act(obs))
         total += float(reward)
         if trace:
-            steps.append({k: info[k] for k in TRACE_KEYS})
+            steps.append(info)
             observations.append(obs)
         if terminated or truncated:
             break
+    layout = env.unwrapped.obs_layout
     env.close()
     traces: dict[str, np.ndarray] = {}
     if trace:
-        traces = {k: np.array([s[k] for s in steps]) for k in TRACE_KEYS}
+        keys = [k for k, v in steps[0].items() if _numeric(v) and all(k in s for s in steps)]
+        traces = {k: np.array([s[k] for s in steps]) for k in keys}
         obs_arr = np.array(observations[1:])
-        traces["q_d"] = obs_arr[:, 18:24]
-        traces["tau_ext_d"] = obs_arr[:, 36:42]
+        traces.update({f"obs/{name}": obs_arr[:, part] for name, part in layout.items()})
     row = {"env": env_id, "policy": policy, "seed": seed, "return": total, **info["scorecard"]}
     return row, traces
 
@@ -138,11 +157,19 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
 
 
 def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
-            recording: Any = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level."""
+            recording: Any = None, model: bytes | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
+    ``model``: the bytes of the job's saved model, if it names one (read once by the caller)."""
     env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
-    row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording)
+    row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model)
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
+
+
+def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: bytes | None) -> Any:
+    """A Ray task: one episode, its env built in the worker (a saved model arrives as bytes)."""
+    import fpgym  # noqa: F401  (registers the ids in the worker process)
+
+    return run_job(job, env_kwargs, trace, model=model)
 
 
 def _job(args: tuple[Job, dict[str, Any], bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -197,10 +224,16 @@ def run_jobs(
     results: list[tuple[dict[str, Any], dict[str, np.ndarray]]] = []
     try:
         if backend == "ray":
-            from fpgym.scaleout import run_jobs_ray
+            from fpgym import scaleout
 
-            results = run_jobs_ray(jobs, kwargs, trace, address=address, num_cpus=workers if workers > 1 else None,
-                                   on_done=tick)
+            ray = scaleout.init(address, workers if workers > 1 else None)
+            models: dict[str, Any] = {}
+            for job in jobs:  # a saved model is read here once and shipped through the object store
+                if job[1].endswith(".zip") and job[1] not in models:
+                    with open(job[1], "rb") as f:
+                        models[job[1]] = ray.put(f.read())
+            calls = [(job, kwargs, trace, models.get(job[1])) for job in jobs]
+            results = scaleout.ray_map(_ray_episode, calls, on_done=lambda _: tick())
         elif workers <= 1:
             for job in jobs:
                 results.append(run_job(job, kwargs, trace, recording))

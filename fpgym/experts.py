@@ -1,7 +1,10 @@
 """Controller ↔ env adapters: policies ``obs → action`` built on the pure laws in :mod:`fpgym.controllers`.
 
-A policy may read the env's documented model data (robot parameters, a Pinocchio model of its own) but never
-ground-truth contact forces.
+A policy reads the observation, the env's public step index (to know when an episode starts) and the frozen
+:attr:`fpgym.env.ContactEnv.description` it takes once per episode — the task's planned geometry and targets and
+the robot's nominal parameters — never the ground truth (contact forces, the surface's real height, the hole's
+real pose) nor env privates. The IRB140 expert publishes its state machine's state as :attr:`PositionForcePolicy.
+state`.
 """
 
 from __future__ import annotations
@@ -17,17 +20,20 @@ from fpgym.controllers.position_force import (
     ContactFSM, ContactState, ForceLaw, MomentLaw, quat_from_matrix, quat_to_matrix,
 )
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController, friction_deflected_force
-from fpgym.env import OBS_LAYOUT, PumaEnv
-from fpgym.env_irb140 import IRB140_OBS_LAYOUT, TOOL_DOWN_IRB140, Irb140Env
+from fpgym.env import ContactEnv
+from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT
+from fpgym.interfaces.puma import OBS_LAYOUT
 from fpgym.robots.kinematics import LWA, IKError, solve_ik
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.planner import cubic
 
 
-def _puma_env(env: gym.Env) -> PumaEnv:
+def _env_with(env: gym.Env, kind: str) -> ContactEnv:
+    """The unwrapped fpgym env, checked to have the robot interface ``kind`` (``"drives"`` or ``"link"``)."""
     base = env.unwrapped
-    if not isinstance(base, PumaEnv):
-        raise TypeError(f"expected a PUMA env, got {type(base).__name__}")
+    if not isinstance(base, ContactEnv) or base.interface.kind != kind:
+        what = "the PUMA's voltage interface (drives)" if kind == "drives" else "the IRB140's joint-target link"
+        raise TypeError(f"this policy needs {what}, got {type(base).__name__}")
     return base
 
 
@@ -44,7 +50,7 @@ class ImpedancePolicy:
     """
 
     def __init__(self, env: gym.Env, gains: ImpedanceGains = ImpedanceGains()) -> None:
-        robot = _puma_env(env).robot
+        robot = _env_with(env, "drives").description.robot.robot
         self.gains = gains
         self.model = build_pinocchio(robot)
         self.data = self.model.createData()
@@ -91,47 +97,51 @@ class TorqueSplitPolicy:
 
     It observes joint angles, motor speeds and currents (no force sensor, no ground-truth contact force) and the
     reference α_d, ω_d, ω_d'; the desired joint torques come from the task's desired force by recursion (23)
-    with eq. (24) — the documented reference data ``env.unwrapped.reference`` (force_n, v) and the task's
-    friction. Its memory is cleared when the env is at step 0.
+    with eq. (24), from the frozen description (the plan's force and tool velocity, the task's friction) taken
+    at the start of each episode. Its memory is cleared when the env is at step 0.
 
     Args:
         env: a PUMA env (possibly wrapped).
         variant: ``"ours"`` (default), ``"lq"`` or ``"paper"``.
-        robot: the controller's model of the robot (default: the env's — no mismatch).
+        robot: the controller's model of the robot (default: the env's nominal — no mismatch).
         **options: more :class:`~fpgym.controllers.torque_split.TorqueSplitConfig` fields.
     """
 
     def __init__(self, env: gym.Env, variant: str = "ours", robot: Any = None, **options: Any) -> None:
-        self.env = _puma_env(env)
+        self.env = _env_with(env, "drives")
+        desc = self.env.description
+        nominal = desc.robot.robot
         self.controller = TorqueSplitController(
-            robot if robot is not None else self.env.robot, self.env.control_dt, TorqueSplitConfig(variant=variant, **options)
+            robot if robot is not None else nominal, desc.robot.control_dt, TorqueSplitConfig(variant=variant, **options)
         )
-        self.u_max = np.array([d.u_max for d in self.env.robot.drives])
+        self.u_max = np.array([d.u_max for d in nominal.drives])
         self._inv_u_max = 1.0 / self.u_max
-        self._contact = bool(self.env.task.contact)
         self.variant = variant
         self._ref: Any = None
+        self._take(desc)
 
-    def _desired(self, ref: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Per reference sample: the force the tool exerts per newton (eq. 24) and the desired joint torques
-        n_d = Jᵀ(α_d)·F·unit (recursion 23) of the controller's model — planned data, computed once per
+    def _take(self, desc: Any) -> None:
+        """The episode's plan: per reference sample, the force the tool exerts per newton (eq. 24) and the
+        desired joint torques n_d = Jᵀ(α_d)·F·unit (recursion 23) of the controller's model — computed once per
         reference (the env caches its reference across episodes) instead of once per step."""
+        self._contact = bool(desc.task_spec.contact)
+        ref = desc.robot.extra["reference"]
         if ref is not self._ref:
-            friction, ctrl = self.env.task.friction, self.controller
+            friction, ctrl = desc.task_spec.friction, self.controller
             self._units = np.array([friction_deflected_force(1.0, friction, v) for v in ref.v])
             self._tau_d = np.array([ctrl.joint_torques_for_force(q, f * u)
                                     for q, f, u in zip(ref.q, ref.force_n, self._units)])
             self._forces = ref.force_n.tolist()
             self._ref = ref
-        return self._units, self._tau_d
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Normalised action for an observation."""
-        base, ctrl = self.env, self.controller
-        k = base.step_index
+        ctrl = self.controller
+        k = self.env.step_index
         if k == 0:
             ctrl.reset()
-        units, tau_d = self._desired(base.reference)
+            self._take(self.env.description)
+        units, tau_d = self._units, self._tau_d
         force = self._forces[k]
         u = ctrl(
             obs[_Q], obs[_SPEED], obs[_CURRENT], obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D], tau_d[k], force,
@@ -150,14 +160,32 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     """The expert policy of an fpgym env: for the PUMA envs the torque-split controller (``variant`` =
     ``"ours"`` — the default, the only one that regulates force in rigid contact —, ``"lq"`` or ``"paper"``);
     for the IRB140 envs the thesis' position-based force controller (:class:`PositionForcePolicy`)."""
-    if isinstance(env.unwrapped, Irb140Env):
+    if _kind(env) == "link":
         return PositionForcePolicy(env, **options)
     if variant not in EXPERT_VARIANTS:
         raise ValueError(f"unknown expert variant {variant!r}; choose one of {EXPERT_VARIANTS}")
     return TorqueSplitPolicy(env, variant, **options)
 
 
+def _kind(env: gym.Env) -> str:
+    base = env.unwrapped
+    if not isinstance(base, ContactEnv):
+        raise TypeError(f"expected an fpgym env, got {type(base).__name__}")
+    return base.interface.kind
+
+
 BASELINES: dict[str, Any] = {"pd": ImpedancePolicy}
+
+NEEDS: dict[str, str | None] = {"expert": None, "expert-ours": "drives", "expert-lq": "drives",
+                                "expert-paper": "drives", "pd": "drives", "zero": None, "random": None}
+"""The robot interface a named policy needs (``None``: any)."""
+
+
+def supports(policy: str, interface_kind: str) -> bool:
+    """Whether a named policy (:data:`NEEDS`) applies to envs with this robot interface (``"drives"`` or
+    ``"link"``; a saved model is assumed to fit the env it is evaluated on)."""
+    need = NEEDS.get(policy)
+    return need is None or need == interface_kind
 
 
 def make_baseline(env: gym.Env, name: str = "pd") -> ImpedancePolicy:
@@ -169,7 +197,7 @@ def make_baseline(env: gym.Env, name: str = "pd") -> ImpedancePolicy:
 
 
 class PositionForcePolicy:
-    """The thesis' position-based force/moment controller on the IRB140 (REFERENCE §B1–B7) as a policy.
+    """The thesis' position-based force/moment controller on the IRB140 (``docs/position_force.md``) as a policy.
 
     Per link period: the contact machine (APPROACH → FORCE_STAB → TASK → STOP) watches the measured force along
     the tool axis; the planner gives the desired TCP position (a cubic-law approach straight down at the
@@ -177,9 +205,9 @@ class PositionForcePolicy:
     the hole for insertion); the PI force law adds the displacement ``p_c = R_e u_f`` (R_e from the *commanded*
     joints: the IRC5 link is one-way); for insertion the PI moment law with quaternion accommodation regulates
     the moment about y_e to zero (orientation ``Q_r``); the joint target is the damped-least-squares IK of
-    ``(p_d + p_c, Q_r)``. It reads the observation (targets, wrist sensor, time) and the task's documented
-    parameters from ``env.unwrapped`` — never the true contact force, the surface height or the hole's pose —
-    and reports its state with ``env.unwrapped.report``.
+    ``(p_d + p_c, Q_r)``. It reads the observation (targets, wrist sensor, time) and the frozen description
+    (the task's planned geometry, the robot, its start pose) — never the true contact force, the surface's
+    height or the hole's pose — and publishes its machine's state as :attr:`state`.
 
     Force gains: polishing (27) K_Pf = diag(0, 1, 1) mm/N, K_If = diag(0, 1, 5) mm/(N·s); insertion (ours) the same
     with x compliant too (diag(1, 1, 1), diag(1, 1, 5)), so that the peg can centre itself in the hole.
@@ -192,26 +220,38 @@ class PositionForcePolicy:
     """
 
     def __init__(self, env: gym.Env, force_law: Any = None, moment_law: Any = None, fsm: Any = None) -> None:
-        base = env.unwrapped
-        if not isinstance(base, Irb140Env):
-            raise TypeError(f"expected an IRB140 env, got {type(base).__name__}")
-        self.env = base
-        self.insert = base.hole is not None
+        self.env = _env_with(env, "link")
+        desc = self.env.description
+        spec, robot = desc.task_spec, desc.robot
+        self.insert = desc.task == "insert"
+        dt = robot.control_dt
         default_kp = (1.0, 1.0, 1.0) if self.insert else (0.0, 1.0, 1.0)
         default_ki = (1.0, 1.0, 5.0) if self.insert else (0.0, 1.0, 5.0)
-        self.force_law = force_law if force_law is not None else ForceLaw(default_kp, default_ki, dt=base.control_dt)
-        self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=base.control_dt)
-        self.fsm = fsm if fsm is not None else ContactFSM(h_d=base.force_n)
-        self.model = build_pinocchio(base.robot)
+        self.force_law = force_law if force_law is not None else ForceLaw(default_kp, default_ki, dt=dt)
+        self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
+        self.fsm = fsm if fsm is not None else ContactFSM(h_d=spec.force_n)
+        self.model = build_pinocchio(robot.robot)
         self.data = self.model.createData()
         self.tcp = self.model.getFrameId(TOOL_FRAME)
-        self.rot_d = TOOL_DOWN_IRB140
-        self.q_d = quat_from_matrix(TOOL_DOWN_IRB140)
-        self.approach_from = base.start_pose.translation.copy()
-        extra = base.hole[1] if self.insert else base.surface_range_m + 0.02
-        self.approach_depth = base.start_gap_m + extra  # goes below any possible surface / to the hole's bottom
-        self.approach_time = self.approach_depth / base.approach_speed_mps  # cubic law: this average, 1.5× peak
+        self.rot_d = robot.extra["tool_rotation"]
+        self.q_d = quat_from_matrix(self.rot_d)
+        self.q_mid, self.q_half = robot.extra["q_mid"], robot.extra["q_half"]
+        self.force_d = spec.force_n
+        self.approach_from = robot.extra["start_pose"].translation.copy()
+        # down to below any surface the task may draw (its documented range) / to the hole's bottom
+        extra = spec.hole_depth_m if self.insert else 0.02 - min(0.0, getattr(spec.surface_offset, "low", 0.0))
+        self.approach_depth = spec.start_gap_m + extra
+        self.approach_time = self.approach_depth / spec.approach_speed_mps  # cubic law: this average, 1.5× peak
+        if self.insert:  # 5 mm past the target depth: the force law then seats the peg on the bottom
+            self._motion = (spec.insert_depth_m + 0.005, 4.0, np.array([0.0, 0.0, -1.0]))
+        else:
+            self._motion = (spec.path_length_m, spec.task_duration_s, np.array([0.0, 1.0, 0.0]))
         self.reset()
+
+    @property
+    def state(self) -> ContactState:
+        """The contact machine's state (APPROACH, FORCE_STAB, TASK, STOP)."""
+        return self.fsm.state
 
     def reset(self) -> None:
         """A new episode."""
@@ -232,19 +272,14 @@ class PositionForcePolicy:
             return self.p_hold
         if self.t_task is None:
             self.t_task = t
-        base = self.env
-        if self.insert:
-            length, duration, direction = base.insert_depth_m + 0.005, 4.0, np.array([0.0, 0.0, -1.0])
-        else:
-            length, duration, direction = base.path_length_m, base.task_duration_s, np.array([0.0, 1.0, 0.0])
+        length, duration, direction = self._motion
         s, _, _ = cubic(t, self.t_task, self.t_task + duration, length)
         self.done = t >= self.t_task + duration
         return self.p_hold + s * direction
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Normalised joint targets for an observation."""
-        base = self.env
-        if base._k == 0:
+        if self.env.step_index == 0:
             self.reset()
         q_cmd, f_e, mu_e = obs[_Q_CMD], obs[_FORCE], obs[_MOMENT]
         t = float(obs[_TIME][0])
@@ -257,7 +292,7 @@ class PositionForcePolicy:
         pin.framesForwardKinematics(self.model, self.data, q_cmd)
         r_e = self.data.oMf[self.tcp].rotation  # sensor frame = TCP frame (same rotation), from the targets
         active = self.fsm.pi_active
-        p_c = self.force_law(np.array([0.0, 0.0, base.force_n]), f_e, r_e, active=active)
+        p_c = self.force_law(np.array([0.0, 0.0, self.force_d]), f_e, r_e, active=active)
         rot = self.rot_d
         if self.insert:
             rot = quat_to_matrix(self.moment_law(np.zeros(3), mu_e, r_e, self.q_d, active=active))
@@ -267,8 +302,7 @@ class PositionForcePolicy:
                 q_target = solve_ik(self.model, self.data, self.tcp, pin.SE3(rot, p_d + p_c), q_cmd, tol=1e-14)
             except IKError:  # unreachable this period: hold the last target
                 pass
-        base.report(fsm_state=state.name)
-        return base.normalize(q_target)
+        return ((q_target - self.q_mid) / self.q_half).astype(np.float32)
 
 
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))

@@ -1,9 +1,11 @@
 """Domain randomisation levels shared by the envs: ``randomize="none" | "train" | "test"``.
 
 Each parameter has a training range and test ranges disjoint from it (so that a policy is evaluated on
-conditions it was not trained on); every draw comes from the env's seeded ``np_random``. The tables below are
-what each env family randomises; the env applies the drawn values to its plant (and never to the controller's
-model: a mismatch between the two is what residual learning is for).
+conditions it was not trained on); every draw comes from the env's seeded ``np_random``. The plant tables below
+are **scale factors or offsets around the env's kwargs** (``friction=0.3`` with ``randomize="test"`` draws a
+friction around 0.3, never around the spec's default): the robot interface multiplies the compiled model's
+values by them, and never touches the controller's model (a mismatch between the two is what residual learning
+is for). Where the workpiece really is (its height, a hole's pose) is the task's draw (:mod:`fpgym.tasks`).
 """
 
 from __future__ import annotations
@@ -46,6 +48,19 @@ class Range:
         return float(rng.uniform(a, b))
 
 
+@dataclass(frozen=True)
+class Uniform:
+    """Uniform draws in ``(low, high)`` at every level (``"none"`` included): something the task always draws,
+    e.g. the unknown height of the IRB140's workpiece."""
+
+    low: float
+    high: float
+
+    def draw(self, level: str, rng: np.random.Generator) -> float:
+        """A value (the level does not matter)."""
+        return float(rng.uniform(self.low, self.high)) if self.high > self.low else float(self.low)
+
+
 def check_level(level: str) -> str:
     """Validates a randomisation level."""
     if level not in LEVELS:
@@ -58,19 +73,22 @@ def draw_all(table: dict[str, Range], level: str, rng: np.random.Generator) -> d
     return {name: r.draw(level, rng) for name, r in table.items()}
 
 
+PUMA_SURFACE_OFFSET = Range((-1e-3, 0.0), ((-2e-3, -1e-3),), 0.0)
+"""The PUMA workpiece's top (or the hole's mouth) lower than planned [m] (the controller does not know it); never
+higher, so that the tool does not start inside the workpiece. A task draw (:mod:`fpgym.tasks`)."""
+
 PUMA_RANGES: dict[str, Range] = {
-    # the workpiece top lower than planned (the controller does not know it) [m]; never higher, so that the
-    # tool does not start inside the workpiece
-    "surface_offset_m": Range((-1e-3, 0.0), ((-2e-3, -1e-3),), 0.0),
-    "friction": Range((0.09, 0.15), ((0.05, 0.09), (0.15, 0.19)), 0.12),  # ζ tool/workpiece
-    "contact_timeconst_s": Range((0.0015, 0.0025), ((0.001, 0.0015), (0.0025, 0.003)), 0.002),  # stiffness
+    "friction_scale": Range((0.75, 1.25), ((0.4, 0.75), (1.25, 1.6)), 1.0),  # × friction (ζ tool/workpiece)
+    "contact_timeconst_scale": Range((0.75, 1.25), ((0.5, 0.75), (1.25, 1.5)), 1.0),  # × solref[0]: stiffness
     "mass_scale": Range((0.9, 1.1), ((0.8, 0.9), (1.1, 1.2)), 1.0),  # plant link + tool masses vs the model
     "coulomb_scale": Range((0.8, 1.2), ((0.6, 0.8), (1.2, 1.4)), 1.0),  # plant joint Coulomb friction
 }
+"""The PUMA plant's parameters, as factors of the compiled model's (the kwargs)."""
 
 IRB140_RANGES: dict[str, Range] = {
     "stiffness_scale": Range((0.67, 1.33), ((0.33, 0.67), (1.33, 1.67)), 1.0),  # workpiece / fixture springs
-    "friction": Range((0.05, 0.15), ((0.0, 0.05), (0.15, 0.2)), 0.1),
+    "friction_scale": Range((0.5, 1.5), ((0.1, 0.5), (1.5, 2.0)), 1.0),  # × the contact friction
     "sensor_noise_scale": Range((0.5, 1.5), ((1.5, 2.0),), 1.0),
     "sensor_bias_scale": Range((0.5, 1.5), ((1.5, 2.0),), 1.0),
 }
+"""The IRB140 plant's and sensor's parameters, as factors of the kwargs."""

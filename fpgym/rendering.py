@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import mujoco
@@ -33,10 +32,13 @@ def check_action(action: Any, size: int) -> np.ndarray:
     Raises:
         ValueError: for a wrong shape or a non-finite value.
     """
-    a = np.asarray(action, dtype=np.float64)
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"action must be {size} numbers, got {action!r}") from exc
     if a.shape != (size,):
         raise ValueError(f"action must have shape ({size},), got {a.shape}")
-    if not math.isfinite(a @ a):
+    if not np.isfinite(a).all():  # (not ``a @ a``: 1e200 is finite, its square is not)
         raise ValueError(f"action must be finite, got {a}")
     return a
 

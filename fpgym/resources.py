@@ -27,13 +27,21 @@ def envs_dir() -> Path:
     raise FileNotFoundError(f"fpgym env specs not found next to {here} (is the installation complete?)")
 
 
-@lru_cache(maxsize=None)
 def scene_template(name: str) -> str:
-    """Text of the scene template ``envs/scenes/<name>``."""
+    """Text of a scene template: ``envs/scenes/<name>``, or the file at the path ``name`` (your own template,
+    with the same placeholders)."""
     path = envs_dir() / "scenes" / name
     if not path.is_file():
+        own = Path(name).expanduser()
+        if own.suffix == ".xml" and own.is_file():
+            return own.read_text(encoding="utf-8")
         available = sorted(p.name for p in (envs_dir() / "scenes").glob("*.xml"))
-        raise ValueError(f"unknown scene {name!r}; available: {available}")
+        raise ValueError(f"unknown scene {name!r}; available: {available}, or the path of an .xml template")
+    return _shipped_template(path)
+
+
+@lru_cache(maxsize=None)
+def _shipped_template(path: Path) -> str:
     return path.read_text(encoding="utf-8")
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -172,14 +172,70 @@ def sweep_table(summaries: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _train_task(config: dict[str, Any]) -> dict[str, Any]:
+    """A Ray task: one training run in a scratch folder of its worker; returns its summary and every file of
+    the run (path relative to the run's folder → bytes)."""
+    import tempfile
+
+    import fpgym as _  # noqa: F401  (registers the ids in this worker process)
+
+    with tempfile.TemporaryDirectory(prefix="fpgym-run-") as scratch:
+        summary = train(TrainConfig(**{**config, "out": scratch, "progress_bar": False}))
+        files = {}
+        for root, _dirs, names in os.walk(scratch):
+            for name in names:
+                full = os.path.join(root, name)
+                with open(full, "rb") as f:
+                    files[os.path.relpath(full, scratch)] = f.read()
+    return {"summary": summary, "files": files}
+
+
+def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cpus: int | None = None,
+              on_done: Callable[[TrainConfig], Any] | None = None) -> list[dict[str, Any]]:
+    """Independent training runs as Ray tasks (:func:`fpgym.scaleout.ray_map`), each asking for ``n_envs``
+    CPUs; every run's files land in its own ``cfg.out`` on this machine as soon as it finishes. Returns the runs'
+    summaries (``scorecards.json``'s content, ``model`` pointing at the local copy), in the order of ``configs``.
+
+    Args:
+        configs: one per run; their ``out`` folders must differ.
+        address, num_cpus: where to run (:func:`fpgym.scaleout.init`).
+        on_done: called with each run's config when its files are written.
+    """
+    from fpgym import scaleout
+
+    outs = [os.path.abspath(c.out) for c in configs]
+    if len(set(outs)) != len(outs):
+        raise ValueError("every run of a sweep needs its own output folder")
+    scaleout.init(address, num_cpus)
+    summaries: list[dict[str, Any]] = [{} for _ in configs]
+
+    def write(k: int, result: dict[str, Any]) -> None:
+        out = configs[k].out
+        for rel, content in result["files"].items():
+            path = os.path.join(out, rel)
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+            with open(path, "wb") as f:
+                f.write(content)
+        summary = result["summary"]
+        summary["model"] = os.path.join(out, "model.zip")
+        summary["config"]["out"] = out
+        with open(os.path.join(out, "scorecards.json"), "w", encoding="utf-8") as f:
+            json.dump(summary, f, indent=2, default=float)  # with this machine's paths
+        summaries[k] = summary
+        if on_done is not None:
+            on_done(configs[k])
+
+    scaleout.ray_map(_train_task, [(asdict(c),) for c in configs], num_cpus=[max(int(c.n_envs), 1) for c in configs],
+                     on_result=write)
+    return summaries
+
+
 def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str | None = None,
               num_cpus: int | None = None) -> list[dict[str, Any]]:
-    """Runs a sweep's configs — ``"ray"``: as Ray tasks (:func:`fpgym.scaleout.run_sweep`), ``"local"``: one
-    after another here — and writes ``sweep.json`` / ``sweep.md`` (:func:`sweep_table`) in the folder above the
-    runs'. Returns the runs' summaries in the order of ``configs``."""
+    """Runs a sweep's configs — ``"ray"``: as Ray tasks (:func:`ray_sweep`), ``"local"``: one after another
+    here — and writes ``sweep.json`` / ``sweep.md`` (:func:`sweep_table`) in the folder above the runs'. Returns
+    the runs' summaries in the order of ``configs``."""
     if backend == "ray":
-        from fpgym.scaleout import run_sweep as ray_sweep
-
         summaries = ray_sweep(configs, address=address, num_cpus=num_cpus,
                               on_done=lambda c: print(f"done: {c.out}", flush=True))
     elif backend == "local":
@@ -196,5 +252,5 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
     return summaries
 
 
-__all__ = ["ALGOS", "SWEPT", "TrainConfig", "evaluate_policy_scorecards", "fpgym", "make_env", "run_sweep",
-           "sweep_configs", "sweep_table", "train"]
+__all__ = ["ALGOS", "SWEPT", "TrainConfig", "evaluate_policy_scorecards", "fpgym", "make_env", "ray_sweep",
+           "run_sweep", "sweep_configs", "sweep_table", "train"]

@@ -9,7 +9,8 @@ import pytest
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, quintic
-from fpgym.tasks.polish import TOOL_DOWN, PolishTask, build_reference, desired_wrench
+from fpgym.interfaces.reference import TOOL_DOWN, build_reference, desired_wrench
+from fpgym.tasks.polish import PolishSpec
 
 DT = 5e-4
 
@@ -44,7 +45,7 @@ def test_path_derivatives(path) -> None:
 @pytest.mark.parametrize("path", ["line", "circle"])
 def test_reference_is_consistent(robot: str, path: str) -> None:
     params = make_robot(robot)
-    task = PolishTask(path=path)
+    task = PolishSpec(path=path)
     ref = build_reference(task, params, DT)
     assert ref.steps == int(round(task.total_s / DT))
     model = build_pinocchio(params)
@@ -74,11 +75,11 @@ def test_desired_wrench_is_tilted_by_the_friction_angle() -> None:
 
 
 def test_position_only_mode_has_zero_desired_force() -> None:
-    ref = build_reference(PolishTask(contact=False, duration_s=1.0), make_robot("paper"), DT)
+    ref = build_reference(PolishSpec(contact=False, duration_s=1.0), make_robot("paper"), DT)
     assert not ref.force_n.any() and not ref.tau_ext.any()
 
 
 @pytest.mark.parametrize("bad", [dict(path="spiral"), dict(force_n=-1.0), dict(duration_s=0.0)])
 def test_bad_task_kwargs_are_clear_errors(bad: dict) -> None:
     with pytest.raises(ValueError):
-        PolishTask(**bad)
+        PolishSpec(**bad)

@@ -30,6 +30,7 @@
     <body name="workpiece" pos="$workpiece_pos" gravcomp="1">
       <joint name="workpiece_spring" type="slide" axis="0 0 1" stiffness="$stiffness" damping="$damping" springref="0"/>
       <geom name="workpiece_top" type="box" size="$workpiece_half" material="workpiece" mass="0.05" contype="0" conaffinity="0"/>
+      <site name="workpiece_top" pos="0 0 $workpiece_top_z" size="0.002" group="5"/>
     </body>
   </worldbody>
   <contact>
@@ -43,5 +44,9 @@
     <torque name="ft_torque" site="ft_site"/>
     <framepos name="tcp_pos" objtype="site" objname="tcp"/>
     <contact name="tool_contact" geom1="tool_tip" geom2="workpiece_top" data="force pos" reduce="netforce" num="1"/>
+    <!-- the same net force at every physics step of the last control period (MuJoCo keeps the samples in
+         mjData.history): its mean is the force the tool carried over the period -->
+    <contact name="tool_contact_period" geom1="tool_tip" geom2="workpiece_top" data="force" reduce="netforce" num="1"
+             nsample="$substeps" interp="zoh"/>
   </sensor>
 </mujoco>

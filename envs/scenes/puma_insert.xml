@@ -43,5 +43,9 @@
          tip (geom1) on the workpiece (geom2), world axes, with the point it acts at -->
     <framepos name="tcp_pos" objtype="site" objname="tcp"/>
     <contact name="tool_contact" geom1="tool_tip" body2="workpiece" data="force pos" reduce="netforce" num="1"/>
+    <!-- the same net force at every physics step of the last control period (MuJoCo keeps the samples in
+         mjData.history): its mean is the force the tool carried over the period -->
+    <contact name="tool_contact_period" geom1="tool_tip" body2="workpiece" data="force" reduce="netforce" num="1"
+             nsample="$substeps" interp="zoh"/>
   </sensor>
 </mujoco>

@@ -27,6 +27,7 @@
     <!-- The workpiece is rigid and fixed: its top face is the polished surface (height $surface_z m). -->
     <body name="workpiece" pos="$workpiece_pos">
       <geom name="workpiece_top" type="box" size="$workpiece_half" material="workpiece" contype="0" conaffinity="0"/>
+      <site name="workpiece_top" pos="0 0 $workpiece_top_z" size="0.002" group="5"/>
     </body>
     $robot
   </worldbody>
@@ -46,5 +47,9 @@
          tip (geom1) on the workpiece (geom2), world axes, with the point it acts at -->
     <framepos name="tcp_pos" objtype="site" objname="tcp"/>
     <contact name="tool_contact" geom1="tool_tip" geom2="workpiece_top" data="force pos" reduce="netforce" num="1"/>
+    <!-- the same net force at every physics step of the last control period (MuJoCo keeps the samples in
+         mjData.history): its mean is the force the tool carried over the period -->
+    <contact name="tool_contact_period" geom1="tool_tip" geom2="workpiece_top" data="force" reduce="netforce" num="1"
+             nsample="$substeps" interp="zoh"/>
   </sensor>
 </mujoco>

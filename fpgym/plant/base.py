@@ -1,5 +1,7 @@
 """What every fpgym plant shares: the compiled scene, ids and sensor addresses, the ground-truth contact
-signals (from MuJoCo sensors computed inside ``mj_step``), and the divergence checks."""
+signals (from MuJoCo sensors computed inside ``mj_step``: the instantaneous net contact force, and its samples at
+every physics step of the last control period, which MuJoCo keeps in ``mjData.history``), the workpiece's
+reference frame, and the divergence checks."""
 
 from __future__ import annotations
 
@@ -12,24 +14,6 @@ from fpgym.robots.mjcf import FT_SITE, TCP_SITE, TOOL_BODY, TOOL_TIP_GEOM
 from fpgym.robots.model import RobotParams
 
 _ZERO3 = np.zeros(3)
-_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-
-
-class _SensorsOff:
-    """``with``: MuJoCo's sensor stage off, the previous flags back on exit (not reentrant)."""
-
-    __slots__ = ("_opt", "_flags")
-
-    def __init__(self, opt: mujoco.MjOption) -> None:
-        self._opt = opt
-        self._flags = 0
-
-    def __enter__(self) -> None:
-        self._flags = self._opt.disableflags
-        self._opt.disableflags = self._flags | _SENSOR_OFF
-
-    def __exit__(self, *exc: object) -> None:
-        self._opt.disableflags = self._flags
 
 
 _WARNINGS = tuple(w for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING")
@@ -40,7 +24,9 @@ class ScenePlant:
 
     Args:
         robot: the robot parameter set.
-        model: the compiled scene (with the sensors ``ft_force``, ``ft_torque``, ``tcp_pos``, ``tool_contact``).
+        model: the compiled scene (with the sensors ``ft_force``, ``ft_torque``, ``tcp_pos``, ``tool_contact``,
+            ``tool_contact_period`` — the latter with one history sample per physics step of a control period —
+            and the site ``workpiece_top``).
         max_contact_force_n: a normal force above this counts as divergence [N].
         step_s: simulated time per control step [s].
     """
@@ -56,7 +42,7 @@ class ScenePlant:
         self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, FT_SITE)
         self.tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
         self.tool_force = self.data.xfrc_applied[self.tool_body, :3]  # a view: force applied at the tool [N]
-        self._sensors_off = _SensorsOff(m.opt)
+        self.workpiece_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "workpiece_top")
         self.tip_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TOOL_TIP_GEOM)
         sensor_adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._ft_adr = sensor_adr["ft_force"]  # ft_force (3) then ft_torque (3)
@@ -64,16 +50,14 @@ class ScenePlant:
         self._contact_adr = sensor_adr["tool_contact"]  # force (3), pos (3)
         if sensor_adr["ft_torque"] != self._ft_adr + 3:
             raise ValueError("the scene must declare ft_torque right after ft_force")
+        period = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "tool_contact_period")
+        self.period_samples = int(m.sensor_history[period][0])
+        adr = int(m.sensor_historyadr[period]) + 2 + self.period_samples  # after the cursor and the sample times
+        self._period_force = self.data.history[adr : adr + 3 * self.period_samples].reshape(self.period_samples, 3)
         self._warn0 = np.zeros(len(_WARNINGS), dtype=np.int64)
         self._warn_bytes = b""
         self._t_expected = 0.0
         self._step_s = float(step_s)
-
-    def sensors_off(self) -> "_SensorsOff":
-        """A context in which MuJoCo's sensor stage is disabled (``mjDSBL_SENSOR``): for the physics steps of a
-        control period whose sensor values nobody reads. ``sensordata`` keeps its last values meanwhile. (One
-        reusable object per plant, not a generator context: it is entered once per control step.)"""
-        return self._sensors_off
 
     def mark_healthy(self) -> None:
         """Takes the current warning counts and time as the baseline of :meth:`divergence`."""
@@ -117,6 +101,19 @@ class ScenePlant:
             return f, 0.0, tau[: self.dof]
         mujoco.mj_applyFT(self.model, self.data, f, _ZERO3, sd[a + 3 : a + 6], self.tool_body, tau)
         return f, -float(f[2]), tau[: self.dof]
+
+    def period_force(self) -> tuple[np.ndarray, int]:
+        """The net force exerted by the tool on the workpiece (world) at every physics step of the last control
+        period, averaged, and the number of those steps in contact (``(zeros, 0)`` after a reset). MuJoCo records
+        the ``tool_contact_period`` sensor's samples itself (``mjData.history``), so this costs one mean."""
+        samples = self._period_force
+        return samples.mean(axis=0), int(np.count_nonzero(samples.any(axis=1)))
+
+    def workpiece_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """The workpiece's reference point (centre of its top face / of the hole's mouth) and its outward normal
+        (the hole's axis), world [m] (ground truth; views)."""
+        d = self.data
+        return d.site_xpos[self.workpiece_site], d.site_xmat[self.workpiece_site].reshape(3, 3)[:, 2]
 
     def contact_point(self) -> np.ndarray:
         """Where the net contact force acts (world) [m]; meaningful only while in contact."""

@@ -64,10 +64,11 @@ def hole_body_xml(
             ("fixture_z", "slide", "0 0 1", k, c), ("fixture_ry", "hinge", "0 1 0", kr, cr),
         )
     )
+    site = '<site name="workpiece_top" size="0.002" group="5"/>'  # the mouth's centre; z = the hole's axis, out
     if not fixture:
-        return f'<body name="{HOLE_BODY}" pos="{center[0]:.17g} {center[1]:.17g} {center[2]:.17g}">{geoms}</body>'
+        return f'<body name="{HOLE_BODY}" pos="{center[0]:.17g} {center[1]:.17g} {center[2]:.17g}">{geoms}{site}</body>'
     return (f'<body name="{HOLE_BODY}" pos="{center[0]:.17g} {center[1]:.17g} {center[2]:.17g}" gravcomp="1">'
-            f"{joints}{geoms}</body>")
+            f"{joints}{geoms}{site}</body>")
 
 
 def hole_pairs_xml(contact: ContactParams, half_width_m: float, depth_m: float) -> str:

@@ -67,6 +67,7 @@ class Irb140Plant(ScenePlant):
             workpiece_half_xy=(0.15, 0.2) if hole is None else (0.05, 0.05),
             contact=contact,
             workpiece_thickness_m=0.02 if hole is None else (hole[1] + 0.01),
+            substeps=self.substeps,
             **extra,
         )
         model = compile_scene(self.xml)
@@ -112,12 +113,9 @@ class Irb140Plant(ScenePlant):
         m, d = self.model, self.data
         ctrl, copyto, step_ = d.ctrl, np.copyto, mujoco.mj_step
         self._t_expected += self._step_s
-        with self.sensors_off():  # only the last physics step's sensor values are read
-            for setpoint in ramp[:-1]:  # np.copyto into the ctrl view: a third of ``d.ctrl[:] = ramp[k]``'s cost
-                copyto(ctrl, setpoint)
-                step_(m, d)
-        copyto(ctrl, ramp[-1])
-        step_(m, d)
+        for setpoint in ramp:  # np.copyto into the ctrl view: a third of ``d.ctrl[:] = ramp[k]``'s cost
+            copyto(ctrl, setpoint)
+            step_(m, d)
 
     def raw_wrench(self) -> np.ndarray:
         """The wrench the flange exerts on the tool, in the sensor (flange) frame [N, N·m] — MuJoCo's force and
@@ -134,6 +132,16 @@ class Irb140Plant(ScenePlant):
             self.model.qpos_spring[adr] = value
             self.data.qpos[adr] = value
         mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def has_spring(self) -> bool:
+        """The scene's workpiece sits on a vertical spring (polishing)."""
+        return self._spring_qpos is not None
+
+    @property
+    def has_fixture(self) -> bool:
+        """The scene's hole block sits on a compliant fixture (insertion)."""
+        return self._fixture_qpos is not None
 
     @property
     def surface_height_m(self) -> float:

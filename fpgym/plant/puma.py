@@ -55,6 +55,7 @@ class PumaPlant(ScenePlant):
             workpiece_half_xy=(0.2, 0.25) if hole is None else (0.05, 0.05),
             contact=contact,
             workpiece_thickness_m=None if hole is None else hole[1] + 0.01,
+            substeps=self.substeps,
             **extra,
         )
         model = compile_scene(self.xml)
@@ -92,14 +93,10 @@ class PumaPlant(ScenePlant):
         self._advance()
 
     def _advance(self) -> None:
-        """One control period of physics; MuJoCo's sensors are evaluated in its last physics step only (the
-        values read afterwards; the dynamics do not depend on them)."""
-        m, d = self.model, self.data
+        """One control period of physics (MuJoCo records the contact force of every physics step in its sensor
+        history, :meth:`period_force`)."""
         self._t_expected += self._step_s
-        if self.substeps > 1:
-            with self.sensors_off():
-                mujoco.mj_step(m, d, self.substeps - 1)
-        mujoco.mj_step(m, d)
+        mujoco.mj_step(self.model, self.data, self.substeps)
 
     @property
     def measurement_lag_s(self) -> float:

@@ -17,13 +17,15 @@ WORKPIECE_GEOM = "workpiece_top"
 
 @dataclass(frozen=True)
 class ContactParams:
-    """Tool–workpiece contact (an explicit MuJoCo ``<pair>``; DESIGN.md "Plant realism").
+    """Tool–workpiece contact (an explicit MuJoCo ``<pair>``; measured choices in ``docs/plant.md``).
 
-    Measured for this scene with the impedance baseline (``tests/test_plant.py``; scan in the Foundation issue
-    note): with MuJoCo's default contact a 100 N sliding contact hops (the force drops to 0 hundreds of times per
-    stroke); with a hard impedance (dmin 0.95) the circle path still chatters, worse the faster ``solreffriction``
-    is; dmin 0.7 with ``solreffriction`` 25× slower than ``solref`` is steady on every path and robot (step-to-step
-    force jitter ≈ 0.02–0.1 N) with 28 µm of penetration at 100 N (≈ 3.6 MN/m, a stiff workpiece).
+    With MuJoCo's default contact a 100 N sliding contact hops (the force drops to 0 hundreds of times per stroke);
+    ``solreffriction`` 25× slower than ``solref`` keeps the sliding steady. The impedance starts almost at zero
+    (``dmin`` 0.05) and reaches ``dmax`` within 50 µm of penetration: MuJoCo's soft contact then carries no force
+    at zero penetration and its force grows continuously with it. With a large ``dmin`` (0.7, the earlier
+    default) the contact delivered 70 % of a rigid contact's force the instant it activated, so a tool riding at
+    zero penetration (joints held by their Coulomb friction) switched the whole load on and off between single
+    0.1 ms physics steps (``tests/test_plant.py``: the flicker grid). Penetration at 30–150 N: 20–35 µm.
 
     Attributes:
         friction: dry friction ζ, set on the pair (both geoms) [-].
@@ -34,7 +36,7 @@ class ContactParams:
 
     friction: float = 0.12
     solref: tuple[float, float] = (0.002, 1.0)
-    solimp: tuple[float, float, float] = (0.7, 0.95, 0.001)
+    solimp: tuple[float, float, float] = (0.05, 0.95, 5e-5)
     solreffriction: tuple[float, float] = (0.05, 1.0)
 
     def pair_xml(self) -> str:
@@ -58,6 +60,7 @@ def build_scene_xml(
     workpiece_half_xy: tuple[float, float] = (0.2, 0.25),
     contact: ContactParams | None = ContactParams(),
     workpiece_thickness_m: float | None = None,
+    substeps: int = 1,
     **extra: str,
 ) -> str:
     """MJCF text of the full scene.
@@ -72,6 +75,7 @@ def build_scene_xml(
         contact: tool–workpiece contact, or ``None`` for no collision (position-only mode).
         workpiece_thickness_m: a plate of this thickness with its top at ``surface_z_m`` (default: a block from
             the floor); the placeholders ``stand_pos``/``stand_half`` then describe the block under it.
+        substeps: physics steps per control period (the samples of the contact-force history).
         extra: further template placeholders (e.g. ``stiffness``, ``damping``).
     """
     half_z = surface_z_m / 2 if workpiece_thickness_m is None else workpiece_thickness_m / 2
@@ -87,6 +91,8 @@ def build_scene_xml(
         stand_half=f"{0.8 * workpiece_half_xy[0]:.17g} {0.8 * workpiece_half_xy[1]:.17g} "
         f"{max((surface_z_m - 2 * half_z - 0.03) / 2, 1e-3):.17g}",
         workpiece_half=f"{workpiece_half_xy[0]:.17g} {workpiece_half_xy[1]:.17g} {half_z:.17g}",
+        workpiece_top_z=f"{half_z:.17g}",
+        substeps=str(int(substeps)),
         robot=robot_bodies(robot),
         contact_pair=contact.pair_xml() if contact is not None else "",
         actuators=robot_actuators(robot),

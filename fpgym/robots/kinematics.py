@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from fpgym.robots.model import RobotParams
+
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -87,3 +89,27 @@ def joint_rates(
     drift = pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector
     qdd = np.linalg.solve(jac, accel - drift)
     return qd, qdd, jac
+
+
+def reach_sphere(robot: RobotParams) -> tuple[np.ndarray, float]:
+    """A sphere that holds every point the robot's TCP can reach (world): centred on joint 1's axis at the height
+    of joint 2's origin, its radius the distance of joint 2's origin from that axis plus the lengths of every
+    later link and of the tool — a conservative bound, for refusing a target before any IK runs."""
+    pose = robot.mount * robot.joints[0].placement * robot.joints[1].placement  # joint 2's frame at q = 0
+    base = robot.mount * robot.joints[0].placement
+    axis = base.rot[:, 2]
+    rel = pose.pos - base.pos
+    along = float(rel @ axis)
+    center = base.pos + along * axis
+    radius = float(np.linalg.norm(rel - along * axis))
+    radius += sum(float(np.linalg.norm(j.placement.pos)) for j in robot.joints[2:])
+    return center, radius + float(np.linalg.norm(robot.tool.pos))
+
+
+def check_reach(robot: RobotParams, points: np.ndarray, name: str) -> None:
+    """Raises a ``ValueError`` naming the kwarg ``name`` if a point [m] lies outside :func:`reach_sphere`."""
+    center, radius = reach_sphere(robot)
+    distance = np.linalg.norm(np.atleast_2d(points) - center, axis=1)
+    if distance.max() > radius:
+        raise ValueError(f"{name} puts the task out of the robot's reach: a point {distance.max():.3f} m from the "
+                         f"shoulder, which reaches {radius:.3f} m at most")

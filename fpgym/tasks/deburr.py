@@ -10,15 +10,24 @@ and loses material by Preston's law (removal rate ∝ pressure × sliding speed)
 
     dh/dt = −k_p · F_n · |v|           (k_p [1/N])
 
-Both models are ours (documented, not from the papers); their constants are task kwargs.
+Both models are ours (documented, not from the papers); their constants are task kwargs. :class:`DeburrTask` is
+the polishing task along a line (the edge) with burrs across it: the process force acts on the tool against its
+motion along the edge, the task's progress term rewards the height removed, and success also needs every burr
+down to ``residual_tolerance_m``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from fpgym.tasks.base import MM, Measurement
+from fpgym.tasks.polish import PolishSpec, PolishTask
+from fpgym.validation import interval, non_negative, positive
 
 
 @dataclass(frozen=True)
@@ -48,9 +57,13 @@ class BurrParams:
         cls, count: Sequence[int], height_m: Sequence[float], width_m: Sequence[float], resistance: float,
         preston: float,
     ) -> "BurrParams":
-        """From an env's ``burr_*`` kwargs (lists, as a TOML spec gives them, are fine)."""
-        return cls(count=(int(count[0]), int(count[1])), height_m=tuple(height_m), width_m=tuple(width_m),
-                   resistance=float(resistance), preston=float(preston))
+        """From an env's ``burr_*`` kwargs (lists, as a TOML spec gives them, are fine); a bad value is a
+        ``ValueError`` that names its kwarg."""
+        return cls(count=interval("burr_count", count, low=1, whole=True),
+                   height_m=interval("burr_height_m", height_m, low=1e-9),
+                   width_m=interval("burr_width_m", width_m, low=1e-9),
+                   resistance=non_negative("burr_resistance", resistance),
+                   preston=non_negative("burr_preston", preston))
 
 
 @dataclass
@@ -109,3 +122,71 @@ class Burrs:
     def residual_max_m(self) -> float:
         """The highest remaining burr [m]."""
         return self._max
+
+
+@dataclass(frozen=True)
+class DeburrSpec(PolishSpec):
+    """:class:`~fpgym.tasks.polish.PolishSpec` along a line (the edge), plus the burrs.
+
+    Attributes:
+        burrs: the burr ranges and the process model.
+        residual_tolerance_m: success: the highest burr left [m].
+    """
+
+    burrs: BurrParams = field(default_factory=BurrParams)
+    residual_tolerance_m: float = 1e-4
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.path != "line":
+            raise ValueError("deburring runs along an edge: path must be 'line'")
+        positive("path_length_m", self.path_length_m)
+        if self.path_length_m <= 2 * self.burrs.margin_m:
+            raise ValueError(f"path_length_m must exceed {2 * self.burrs.margin_m} m to leave room for burrs")
+
+
+class DeburrTask(PolishTask):
+    """Deburring: :class:`~fpgym.tasks.polish.PolishTask` over burrs (module docstring). ``info`` adds
+    ``process_force_n`` and ``burr_residual_max_m``; ``reward_progress`` adds ``w_progress`` per mm removed; the
+    scorecard adds ``burr_residual_max_m``.
+
+    Args:
+        spec: the parameters.
+    """
+
+    name = "deburr"
+
+    def __init__(self, spec: DeburrSpec) -> None:
+        super().__init__(spec)
+        self.burrs: Burrs | None = None
+        self._s_prev = 0.0
+
+    def reset(self, rng: np.random.Generator, level: str) -> dict[str, float]:
+        """The surface offset, then this episode's burrs (from the same seeded generator)."""
+        draws = super().reset(rng, level)
+        self.burrs = Burrs.draw(self.spec.burrs, self.spec.path_length_m, rng)
+        self._s_prev = 0.0
+        return draws
+
+    def update(self, k: int, meas: Measurement) -> dict[str, Any]:
+        info = super().update(k, meas)
+        s = info["progress_m"]
+        force = 0.0
+        if k == 0:
+            self._s_prev = s
+        else:
+            speed = (s - self._s_prev) / self.control_dt
+            self._s_prev = s
+            force = self.burrs.step(s, speed, info["force_n"], self.control_dt)
+            info["reward_progress"] += self.spec.w_progress * self.burrs.removed_m / MM
+            along = math.copysign(force, -speed) if abs(speed) > 1e-4 else 0.0  # ≥ 0, against the motion
+            ux, uy, uz = self._u
+            self.tool_force[0], self.tool_force[1], self.tool_force[2] = along * ux, along * uy, along * uz
+        info["process_force_n"] = force
+        info["burr_residual_max_m"] = self.burrs.residual_max_m
+        return info
+
+    def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
+        super().score(infos, card)
+        card["burr_residual_max_m"] = float(infos[-1]["burr_residual_max_m"])
+        card["success"] = bool(card["success"] and card["burr_residual_max_m"] <= self.spec.residual_tolerance_m)

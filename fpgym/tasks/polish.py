@@ -1,96 +1,118 @@
-"""The polishing task: a path on a flat surface, run out and back while pressing a desired normal force.
+"""The polishing task: a path on a flat surface, run while pressing a desired normal force.
 
-[FZ] §6 (REFERENCE §A8): "the end effector moves forward along the trajectory in 3 s and back in 3 s", mode 2 adds
-a constant |F| = 100 N normal to the surface with dry friction ζ = 0.12. The force the tool must exert on the
-surface is tilted from the normal by the friction angle, eq. (24) (REFERENCE §A7, direction by atan2 of the tool
-velocity):  ``f = F·(−n) + ζ F v/|v|``  (n = outward surface normal, v = tool velocity). The reference joint
-trajectory is computed once (per task, robot and control step) by inverse kinematics with Pinocchio.
+Timed ([FZ] §6, the PUMA envs): "the end effector moves forward along the trajectory in 3 s and back in 3 s",
+after a force ramp-in at rest with the tool touching; mode 2 adds a constant 100 N normal force with dry friction
+ζ = 0.12; ``contact=False`` is the paper's mode 1 (position tracking only). Event ([TH]'s force experiment, the
+IRB140 envs): approach a surface whose height is unknown, detect contact, hold the force while moving along the
+path; the controller decides when.
+
+Errors are measured in the task frame (``docs/scorecard.md``): in force mode the position error ``pos_err_m`` is
+the paper's e1 — the error *along the surface* (the tangential components of the tool's offset from the planned
+point, timed; its distance from the path, event) — and ``normal_offset_m`` is the offset along the surface normal
+from the planned surface (penetration plus the surface's unknown height error). In position-only mode
+``pos_err_m`` is the 3-D error e2.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from fpgym.robots.kinematics import joint_rates, solve_ik
-from fpgym.robots.model import RobotParams
-from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.randomization import Range, Uniform
+from fpgym.tasks.base import MM, Measurement, Task
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
 
-PHASES = ("ramp", "out", "back")
-"""Task phases, in order: ``ramp`` (at rest on the start point while the desired force ramps in from 0),
-``out`` (forward stroke), ``back`` (return stroke)."""
-
-TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
-"""Desired tool orientation: tool axis (TCP z) pointing down, into the surface."""
+TIMED_PHASES = ("ramp", "out", "back")
+"""Timed phases: ``ramp`` (at rest on the start point while the desired force ramps in from 0), ``out`` (forward
+stroke), ``back`` (return stroke). The strokes are scored."""
+EVENT_PHASES = ("approach", "contact", "task")
+"""Event phases, from the ground truth: ``approach`` (before the first contact), ``contact`` (touching, not yet
+moving along the path), ``task`` (moving along it: scored)."""
 
 
 @dataclass(frozen=True)
-class PolishTask:
-    """Parameters of the polishing task (every one is an env kwarg of the same name).
+class PolishSpec:
+    """Parameters of a polishing task (frozen: also the description the experts plan with).
 
     Attributes:
-        path: ``"line"`` (along y through ``path_center``) or ``"circle"`` (around ``path_center``).
-        force_n: desired normal force on the surface after the ramp [N] ([FZ] §6: 100 N).
-        friction: dry friction coefficient ζ between tool and workpiece ([FZ] §6: 0.12).
-        duration_s: out + back time [s] ([FZ] §6: 3 s + 3 s).
-        ramp_s: time at rest on the start point while the force ramps in from 0 [s] (not in [FZ]; the tool
-            starts touching the surface with zero force).
-        contact: ``False`` is [FZ]'s mode 1 (position tracking only): the workpiece does not collide and the
-            desired force is zero.
-        surface_z_m: height of the workpiece's top face [m].
+        timed: the task plans the motion in time (:meth:`sample`); else the controller times it (event).
+        path: ``"line"`` (along +y, centred on ``path_center``) or ``"circle"`` (around it; timed only).
+        force_n: desired normal force [N].
+        friction: dry friction ζ between tool and workpiece (its compiled value; randomised around it).
+        contact: force mode; ``False`` = position tracking only (the workpiece does not collide).
+        surface_z_m: planned height of the workpiece's top face [m].
         path_center: (x, y) of the path's centre on the surface [m].
         path_length_m: length of the line [m].
         circle_radius_m: radius of the circle [m].
-        friction_speed_eps: speed that regularises v/|v| in eq. (24) near standstill [m/s].
+        duration_s: timed: out + back [s].
+        ramp_s: timed: force ramp-in at rest [s].
+        start_gap_m: event: start height of the tool tip above the planned surface [m].
+        approach_speed_mps: event: average approach speed (planning data for the controller) [m/s].
+        task_duration_s: event: planned duration of the motion along the path (planning data) [s].
+        max_time_s: event: episode time limit [s].
+        settle_s: event: the goal must hold this long to end the episode [s].
+        end_tolerance_m: event: the path counts as covered this close to its end [m] (the thesis' force law
+            slows the feed against friction, so the planned end may be reached a little short).
+        surface_offset: the draw of the surface's real height offset per level [m].
+        w_pos, w_force, w_progress: reward weights.
+        force_scale_n: the force error that costs ``w_force`` per step [N].
+        pos_tolerance_m: success: the largest position error (e1 in force mode, e2 without) [m].
+        force_rms_fraction: success: the force-error RMS, as a fraction of ``force_n``.
+        friction_speed_eps: regularises v/|v| in eq. (24) near standstill [m/s].
     """
 
+    timed: bool = True
     path: str = "line"
     force_n: float = 100.0
     friction: float = 0.12
-    duration_s: float = 6.0
-    ramp_s: float = 0.5
     contact: bool = True
     surface_z_m: float = 0.3
     path_center: tuple[float, float] = (0.65, 0.0)
     path_length_m: float = 0.2
     circle_radius_m: float = 0.08
+    duration_s: float = 6.0
+    ramp_s: float = 0.5
+    start_gap_m: float = 0.05
+    approach_speed_mps: float = 0.015
+    task_duration_s: float = 8.0
+    max_time_s: float = 30.0
+    settle_s: float = 0.3
+    end_tolerance_m: float = 3e-3
+    surface_offset: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
+    w_pos: float = 1.0
+    w_force: float = 1.0
+    w_progress: float = 1.0
+    force_scale_n: float = 10.0
+    pos_tolerance_m: float = 1e-3
+    force_rms_fraction: float = 0.1
     friction_speed_eps: float = 1e-3
 
     def __post_init__(self) -> None:
         if self.path not in ("line", "circle"):
             raise ValueError(f"unknown path {self.path!r}; choose 'line' or 'circle'")
-        if self.force_n < 0 or not np.isfinite(self.force_n):
-            raise ValueError(f"force_n must be a finite value >= 0, got {self.force_n}")
-        if self.friction < 0:
-            raise ValueError(f"friction must be >= 0, got {self.friction}")
-        if self.duration_s <= 0 or self.ramp_s < 0:
-            raise ValueError("duration_s must be > 0 and ramp_s >= 0")
+        if not self.timed and self.path != "line":
+            raise ValueError("an event-driven polishing task runs along a line")
 
     @property
     def total_s(self) -> float:
-        """Episode length [s]: ramp + out + back."""
+        """Timed: the episode's length [s], ramp + out + back."""
         return self.ramp_s + self.duration_s
 
-    phases = PHASES
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
-        """``(p, v, a, F_d, phase)`` of the reference at time t: out and back along the path after the ramp."""
-        s, ds, dds, stroke = out_and_back(t, self.ramp_s, self.duration_s / 2)
-        pos, dp, ddp = self._path(s)
-        force = self.force_n * smooth_ramp(t, self.ramp_s) if self.contact else 0.0
-        return pos, dp * ds, dp * dds + ddp * ds * ds, force, stroke
+    @property
+    def phases(self) -> tuple[str, ...]:
+        """The phase names (timed or event)."""
+        return TIMED_PHASES if self.timed else EVENT_PHASES
 
     @cached_property
     def _path(self) -> LinePath | CirclePath:
         return self.make_path()
 
     def make_path(self) -> LinePath | CirclePath:
-        """The geometric path on the surface."""
+        """The geometric path on the planned surface."""
         cx, cy = self.path_center
         z = self.surface_z_m
         if self.path == "line":
@@ -98,85 +120,160 @@ class PolishTask:
             return LinePath((cx, cy - h, z), (cx, cy + h, z))
         return CirclePath((cx, cy, z), self.circle_radius_m)
 
-
-@dataclass(frozen=True)
-class Reference:
-    """Reference signals sampled at the control instants ``t[k] = k·dt``, k = 0..N (read-only arrays).
-
-    Attributes:
-        t: time [s], (N+1,).
-        p: TCP position [m], (N+1, 3).
-        v: TCP velocity [m/s], (N+1, 3).
-        q, qd, qdd: joint angle [rad], velocity [rad/s], acceleration [rad/s²], (N+1, 6).
-        force_n: desired normal force [N], (N+1,).
-        wrench: desired force exerted BY the tool ON the surface, world axes [N], (N+1, 3) (eq. 24).
-        tau_ext: desired joint external torques ``Jᵀ [wrench; 0]`` at q [N·m], joint side, (N+1, 6).
-        phase: index into :data:`PHASES`, (N+1,).
-    """
-
-    t: np.ndarray
-    p: np.ndarray
-    v: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    force_n: np.ndarray
-    wrench: np.ndarray
-    tau_ext: np.ndarray
-    phase: np.ndarray = field(repr=False)
+    @property
+    def start_point(self) -> np.ndarray:
+        """Where the path starts, on the planned surface [m]."""
+        return self._path(0.0)[0]
 
     @property
-    def steps(self) -> int:
-        """N, the number of control steps."""
-        return len(self.t) - 1
+    def tool_start(self) -> np.ndarray:
+        """Event: where the tool's tip starts, ``start_gap_m`` above the path's start [m]."""
+        return self.start_point + np.array([0.0, 0.0, self.start_gap_m])
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
+        """Timed: ``(p, v, a, F_d, phase)`` of the plan at time t — out and back along the path after the ramp
+        (quintic timing), the desired force ramped in from 0 at rest."""
+        s, ds, dds, stroke = out_and_back(t, self.ramp_s, self.duration_s / 2)
+        pos, dp, ddp = self._path(s)
+        force = self.force_n * smooth_ramp(t, self.ramp_s) if self.contact else 0.0
+        return pos, dp * ds, dp * dds + ddp * ds * ds, force, stroke
 
 
-def desired_wrench(force_n: float, friction: float, v: np.ndarray, eps: float) -> np.ndarray:
-    """Eq. (24): force the tool must exert on a horizontal surface, ``F·(−z) + ζ F v/√(|v|²+ε²)`` [N]."""
-    tangential = friction * force_n * v / np.sqrt(v @ v + eps * eps)
-    return np.array([tangential[0], tangential[1], -force_n])
+class PolishTask(Task):
+    """Polishing (see the module docstring). Success: the episode completed without divergence; in force mode
+    no contact lost while scored, e1 ≤ ``pos_tolerance_m`` and the force-error RMS ≤ ``force_rms_fraction``
+    of the target; in position-only mode e2 ≤ ``pos_tolerance_m``.
 
-
-_CACHE: dict[tuple[Any, str, float], Reference] = {}
-_CACHE_SIZE = 16
-
-
-def build_reference(task: Any, robot: RobotParams, dt: float) -> Reference:
-    """Samples a task (anything with ``total_s``, ``sample(t)``, ``friction``, ``friction_speed_eps``: the
-    polishing task, the insertion task) at the control rate and solves IK along it.
-
-    The result (read-only arrays) is cached per (task, robot parameter-set name, dt): parameter sets are
-    identified by name, so a robot whose kinematics differ must carry another name.
+    Args:
+        spec: the parameters.
     """
-    key = (task, robot.name, round(dt, 12))
-    if key not in _CACHE:
-        if len(_CACHE) >= _CACHE_SIZE:
-            _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = _compute_reference(task, robot, dt)
-    return _CACHE[key]
 
+    name = "polish"
 
-def _compute_reference(task: Any, robot: RobotParams, dt: float) -> Reference:
-    """Samples ``task.sample(t)`` at the control instants and solves IK along it (tool pointing down)."""
-    model = build_pinocchio(robot)
-    data = model.createData()
-    fid = model.getFrameId(TOOL_FRAME)
-    n = int(round(task.total_s / dt))
-    t = np.arange(n + 1) * dt
-    p, v = np.zeros((n + 1, 3)), np.zeros((n + 1, 3))
-    q, qd, qdd = (np.zeros((n + 1, robot.dof)) for _ in range(3))
-    force, wrench, tau = np.zeros(n + 1), np.zeros((n + 1, 3)), np.zeros((n + 1, robot.dof))
-    phase = np.zeros(n + 1, dtype=np.int64)
-    q_prev = solve_ik(model, data, fid, pin.SE3(TOOL_DOWN, task.sample(0.0)[0]), np.array(robot.ik_seed), max_iters=200)
-    zero3 = np.zeros(3)
-    for k, tk in enumerate(t):
-        pos, vel, acc, f, ph = task.sample(tk)
-        q_prev = solve_ik(model, data, fid, pin.SE3(TOOL_DOWN, pos), q_prev)
-        qd_k, qdd_k, jac = joint_rates(model, data, fid, q_prev, np.r_[vel, zero3], np.r_[acc, zero3])
-        w = desired_wrench(f, task.friction, vel, task.friction_speed_eps)
-        p[k], v[k], q[k], qd[k], qdd[k] = pos, vel, q_prev, qd_k, qdd_k
-        force[k], wrench[k], tau[k], phase[k] = f, w, jac[:3].T @ w, ph
-    ref = Reference(t, p, v, q, qd, qdd, force, wrench, tau, phase)
-    for arr in (t, p, v, q, qd, qdd, force, wrench, tau, phase):
-        arr.setflags(write=False)
-    return ref
+    def __init__(self, spec: PolishSpec) -> None:
+        super().__init__(spec)
+        self.phases = spec.phases
+        self.scored_phases = frozenset({"out", "back"} if spec.timed else {"task"})
+        path = spec.make_path()
+        self._circle = isinstance(path, CirclePath)
+        start = np.asarray(spec.start_point, dtype=float)
+        self._start = start.tolist()
+        if not self._circle:
+            u = np.subtract(path.end, path.start) / path.length_m
+            self._u = u.tolist()
+        self._reset_episode()
+
+    # ------------------------------------------------------------------ plan (timed)
+    def bind(self, control_dt: float, tcp_lag_s: float, force_lag_s: float) -> None:
+        """Timed: the plan at the instants the interface measures the TCP and the force, per control step."""
+        super().bind(control_dt, tcp_lag_s, force_lag_s)
+        if not self.spec.timed:
+            return
+        spec = self.spec
+        n = int(round(spec.total_s / control_dt))
+        t = np.arange(n + 1) * control_dt
+        self.steps = n
+        self._p = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
+        self._f = [spec.sample(max(tk - force_lag_s, 0.0))[3] for tk in t]
+        self._phase_at = [self.phases[spec.sample(tk)[4]] for tk in t]
+        self._p[0] = tuple(spec.sample(0.0)[0].tolist())
+        self._f[0] = spec.sample(0.0)[3]
+
+    # ------------------------------------------------------------------ episode
+    def _reset_episode(self) -> None:
+        self.terminated = False
+        self.phase = self.phases[0]
+        self.progress_m = 0.0
+        self._settled = 0
+        self.tool_force = np.zeros(3)
+
+    def reset(self, rng: np.random.Generator, level: str) -> dict[str, float]:
+        """Draws the surface's real height offset (``spec.surface_offset``)."""
+        self._reset_episode()
+        self.draws = {"surface_offset_m": self.spec.surface_offset.draw(level, rng)}
+        return dict(self.draws)
+
+    def placement(self) -> dict[str, Any]:
+        return {"surface_offset_m": self.draws.get("surface_offset_m", 0.0)}
+
+    def _along(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """(coordinate along the path from its start, distance from the path in the surface plane, offset along
+        the normal from the planned surface) of a point [m]."""
+        sx, sy, sz = self._start
+        rx, ry, rz = x - sx, y - sy, z - sz
+        if self._circle:
+            cx, cy = self.spec.path_center
+            dx, dy = x - cx, y - cy
+            radius = self.spec.circle_radius_m
+            angle = (math.atan2(dy, dx) + math.pi / 2) % (2 * math.pi)  # the circle starts at −90°
+            return radius * angle, abs(math.hypot(dx, dy) - radius), rz
+        ux, uy, uz = self._u
+        along = rx * ux + ry * uy + rz * uz
+        cx, cy = rx - along * ux, ry - along * uy
+        return along, math.hypot(cx, cy), rz
+
+    def update(self, k: int, meas: Measurement) -> dict[str, Any]:
+        spec = self.spec
+        x, y, z = meas.tcp_m.tolist()
+        along, across, normal = self._along(x, y, z)
+        contact = meas.contact_steps > 0
+        before = self.progress_m
+        self.progress_m = along
+        if spec.timed:
+            px, py, pz = self._p[k]
+            ex, ey, ez = x - px, y - py, z - pz
+            normal = ez  # the surface normal is +z
+            pos_err = math.sqrt(ex * ex + ey * ey) if spec.contact else math.sqrt(ex * ex + ey * ey + ez * ez)
+            force_d = self._f[k]
+            self.phase = self._phase_at[k]
+            self.terminated = k >= self.steps
+            scored_force = True
+            r_progress = 0.0
+        else:
+            pos_err = across if spec.contact else math.sqrt(across * across + normal * normal)
+            if self.phase == "approach" and contact:
+                self.phase = "contact"
+            if self.phase == "contact" and contact and along > 2e-3:
+                self.phase = "task"
+            scored_force = self.phase != "approach"
+            force_d = spec.force_n if scored_force and spec.contact else 0.0
+            moving = abs(along - before) > 1e-3 * self.control_dt
+            at_end = contact and along >= spec.path_length_m - spec.end_tolerance_m and not moving
+            self._settled = self._settled + 1 if at_end else 0
+            self.terminated = self._settled * self.control_dt >= spec.settle_s - 1e-9
+            r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
+        force = meas.force_n
+        force_err = force - force_d
+        if k == 0:
+            r_pos = r_force = 0.0
+        else:
+            r_pos = -spec.w_pos * pos_err / MM
+            r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
+        return {
+            "time_s": meas.time_s,
+            "phase": self.phase,
+            "pos_err_m": pos_err,
+            "normal_offset_m": normal,
+            "progress_m": along,
+            "force_n": force,
+            "force_d_n": force_d,
+            "force_err_n": force_err,
+            "contact": contact,
+            "reward_pos": r_pos,
+            "reward_force": r_force,
+            "reward_progress": r_progress,
+        }
+
+    def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
+        spec = self.spec
+        complete = bool(card["complete"])
+        if spec.contact:
+            ok = (card["contact_loss_s"] == 0.0
+                  and card["force_err_rms_n"] <= spec.force_rms_fraction * max(spec.force_n, 1e-9)
+                  and card["pos_err_max_m"] <= spec.pos_tolerance_m)
+        else:
+            ok = card["pos_err_free_max_m"] <= spec.pos_tolerance_m
+        if not spec.timed:  # the largest force before the scored motion: the impact of finding the surface
+            before = [i["force_n"] for i in infos if i["phase"] not in self.scored_phases]
+            card["impact_peak_n"] = float(max(before)) if before else math.nan
+        card["success"] = bool(complete and ok)

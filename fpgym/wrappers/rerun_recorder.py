@@ -66,9 +66,9 @@ class RerunRecorder(gym.Wrapper):
 
     def _log_static(self) -> None:
         rr, rec, base = self._rr, self.recording, self.env.unwrapped
-        ref = getattr(base, "reference", None)
-        if ref is not None:
-            rec.log(self._path("world/reference_path"), rr.LineStrips3D([ref.p], colors=[[30, 200, 80]]), static=True)
+        if len(base.path_points):
+            rec.log(self._path("world/reference_path"), rr.LineStrips3D([base.path_points], colors=[[30, 200, 80]]),
+                    static=True)
         model, data = base.model, base.data
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
         boxes = [g for g in range(model.ngeom)
@@ -115,7 +115,7 @@ class RerunRecorder(gym.Wrapper):
             elif isinstance(value, np.ndarray) and value.ndim == 1 and value.size <= 12:
                 for j, v in enumerate(value):
                     rec.log(self._path(f"signals/{key}/j{j + 1}"), rr.Scalars(float(v)))
-        phase = info.get("phase", info.get("fsm_state"))
+        phase = info.get("phase")
         if phase is not None and phase != self._phase:
             rec.log(self._path("phase"), rr.TextLog(f"phase: {phase}"))
             self._phase = phase

@@ -1,15 +1,18 @@
 """One scorecard for every policy: the papers' own figures, aggregated over an episode.
 
-:class:`Scorecard` reads the per-step ``info`` signals of an fpgym env and, on the last step of each episode,
-adds ``info["scorecard"]``: a flat dict with the keys of :data:`SCORECARD_KEYS` (a key a task does not have is
-``nan``, not missing).
+:class:`Scorecard` reads the per-step ``info`` of an fpgym env and, on the last step of each episode, adds
+``info["scorecard"]``: a flat dict with the keys of :data:`SCORECARD_KEYS` (a key an env does not have is
+``nan``, not missing). It reads the env's task (``env.unwrapped.task``) the same way for every id: the task says
+which phases are scored, whether it is in force mode, and adds its own fields and its success
+(:meth:`fpgym.tasks.base.Task.score`).
 
-Phases (defined here, once): the *scored* steps are those whose ``info["phase"]`` is in :data:`SCORED_PHASES`
-(the task motion: PUMA out and back — the force ramp-in at rest is excluded —, IRB140 ``task`` — the approach
-and the stabilisation are excluded; the IRB140's impact peak is the largest force before ``task``). In force mode (``contact=True``) the
-position error of the scored steps is the paper's e1 (``pos_err_*``) and the force error is e3; in
-position-only mode (``contact=False``, [FZ] mode 1) the position error is e2 (``pos_err_free_max_m``) and the
-force keys are ``nan``.
+Over the *scored* steps (the task motion: PUMA out and back / in the hole and pressing, IRB140 ``task``; the
+force ramp-in, the approach and the stabilisation are not scored), in force mode the position error is the
+papers' e1 in the task frame (``pos_err_*``: along the surface, or the peg's distance from the hole's axis) and
+the force error is e3 (on the force the tool carried over each control period); in position-only mode
+(``contact=False``, [FZ] mode 1) the position error is e2 (``pos_err_free_max_m``, 3-D) and the force keys are
+``nan``. Contact loss counts the scored control periods with a positive desired force in which the tool really
+lifted (no contact at any physics step of the period).
 """
 
 from __future__ import annotations
@@ -20,12 +23,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-SCORED_PHASES = frozenset({"out", "back", "task", "press"})
-
 SCORECARD_KEYS = (
     "pos_err_max_m",
     "pos_err_rms_m",
     "pos_err_free_max_m",
+    "normal_offset_max_m",
     "force_err_max_n",
     "force_err_rms_n",
     "force_mean_err_n",
@@ -35,73 +37,57 @@ SCORECARD_KEYS = (
     "impact_peak_n",
     "contact_loss_s",
     "steps",
+    "complete",
     "diverged",
     "success",
     "burr_residual_max_m",
     "insert_depth_m",
+    "lateral_offset_m",
 )
-
-SUCCESS_POS_ERR_M = 1e-3
-SUCCESS_FORCE_RMS_FRACTION = 0.1
-SUCCESS_BURR_M = 1e-4
+"""Every scorecard key (same names and units for every id; ``docs/scorecard.md``)."""
 
 
-def summarize(infos: list[dict[str, Any]], contact: bool, control_dt: float, force_d_n: float) -> dict[str, Any]:
-    """Aggregates per-step infos of one episode into the scorecard dict.
+def _abs_max(values: list[Any]) -> float:
+    return float(np.abs(np.asarray(values, dtype=float)).max())
+
+
+def summarize(infos: list[dict[str, Any]], task: Any, control_dt: float, terminated: bool) -> dict[str, Any]:
+    """Aggregates the per-step infos of one episode into the scorecard dict.
 
     Args:
         infos: the ``info`` of every step (reset excluded).
-        contact: whether the env is in force mode.
+        task: the env's task (:class:`fpgym.tasks.base.Task`): its scored phases, force mode, own fields and
+            success.
         control_dt: control period [s].
-        force_d_n: the task's target normal force [N] (for the success criterion).
-
-    Success (polishing): the episode ran to its end without divergence, never lost contact while scored (force
-    mode), kept the position error ≤ 1 mm and the force-error RMS ≤ 10 % of the target. A task that reports
-    ``info["task_success"]`` (insertion: the target depth reached) is scored by it instead; deburring also needs
-    the highest remaining burr ≤ 0.1 mm.
+        terminated: whether the episode ended by the task's goal (not truncated).
     """
-    nan = math.nan
-    card: dict[str, Any] = dict.fromkeys(SCORECARD_KEYS, nan)
-    scored = [i for i in infos if i["phase"] in SCORED_PHASES and not i["diverged"]]
+    card: dict[str, Any] = dict.fromkeys(SCORECARD_KEYS, math.nan)
     diverged = bool(infos and infos[-1]["diverged"])
-    card.update(steps=len(infos), diverged=diverged)
-    if not scored:
-        card["success"] = False
+    card.update(steps=len(infos), diverged=diverged, complete=bool(terminated and not diverged), success=False)
+    if not infos:
         return card
-    pos = np.array([i["pos_err_m"] for i in scored])
-    joint = np.array([i["joint_err_deg"] for i in scored])
-    card["joint_err_max_deg"] = float(np.abs(joint).max())
-    if contact:
-        force = np.array([i["force_err_n"] for i in scored])
-        lost = sum(1 for i in scored if not i["contact"])
-        card.update(
-            pos_err_max_m=float(pos.max()),
-            pos_err_rms_m=float(np.sqrt(np.mean(pos**2))),
-            force_err_max_n=float(np.abs(force).max()),
-            force_err_rms_n=float(np.sqrt(np.mean(force**2))),
-            force_mean_err_n=float(force.mean()),
-            contact_loss_s=lost * control_dt,
-        )
-        if "torque_err_nm" in scored[0]:
-            card["torque_err_max_nm"] = float(np.abs(np.array([i["torque_err_nm"] for i in scored])).max())
-        if "moment_err_nm" in scored[0]:
-            card["moment_err_max_nm"] = float(np.abs(np.array([i["moment_err_nm"] for i in scored])).max())
-        before = [i["force_n"] for i in infos if i["phase"] not in SCORED_PHASES]
-        if before and "fsm_state" in infos[0]:
-            card["impact_peak_n"] = float(max(before))
-        if "insert_depth_m" in infos[-1]:
-            card["insert_depth_m"] = float(infos[-1]["insert_depth_m"])
-        ok = lost == 0 and card["force_err_rms_n"] <= SUCCESS_FORCE_RMS_FRACTION * max(force_d_n, 1e-9)
-    else:
-        card["pos_err_free_max_m"] = float(pos.max())
-        ok = True
-    complete = not diverged and infos[-1]["phase"] in SCORED_PHASES
-    card["success"] = bool(ok and complete and pos.max() <= SUCCESS_POS_ERR_M)
-    if "burr_residual_max_m" in infos[-1]:  # deburring: also the burrs must be gone
-        card["burr_residual_max_m"] = float(infos[-1]["burr_residual_max_m"])
-        card["success"] = bool(card["success"] and card["burr_residual_max_m"] <= SUCCESS_BURR_M)
-    if "task_success" in infos[-1]:  # a task with its own goal (insertion: the depth reached)
-        card["success"] = bool(infos[-1]["task_success"]) and not diverged
+    scored = [i for i in infos if i["phase"] in task.scored_phases and not i["diverged"]]
+    if scored:
+        pos = np.array([i["pos_err_m"] for i in scored])
+        card["joint_err_max_deg"] = _abs_max([i["joint_err_deg"] for i in scored])
+        if task.contact:
+            force = np.array([i["force_err_n"] for i in scored])
+            lost = sum(1 for i in scored if not i["contact"] and i["force_d_n"] > 0.0)  # where contact is wanted
+            card.update(
+                pos_err_max_m=float(pos.max()),
+                pos_err_rms_m=float(np.sqrt(np.mean(pos**2))),
+                normal_offset_max_m=_abs_max([i["normal_offset_m"] for i in scored]),
+                force_err_max_n=float(np.abs(force).max()),
+                force_err_rms_n=float(np.sqrt(np.mean(force**2))),
+                force_mean_err_n=float(force.mean()),
+                contact_loss_s=lost * control_dt,
+            )
+            for key, field in (("torque_err_nm", "torque_err_max_nm"), ("moment_err_nm", "moment_err_max_nm")):
+                if key in scored[0]:  # the robot interface's signals (PUMA joint torques, IRB140 wrist moment)
+                    card[field] = _abs_max([i[key] for i in scored])
+        else:
+            card["pos_err_free_max_m"] = float(pos.max())
+    task.score(infos, card)
     return card
 
 
@@ -125,8 +111,5 @@ class Scorecard(gym.Wrapper):
         self._infos.append(info)
         if terminated or truncated:
             base = self.env.unwrapped
-            task = getattr(base, "task", None)
-            contact = task.contact if task is not None else True
-            force_d = task.force_n if task is not None else base.force_n
-            info["scorecard"] = summarize(self._infos, contact, base.control_dt, force_d)
+            info["scorecard"] = summarize(self._infos, base.task, base.control_dt, terminated)
         return obs, reward, terminated, truncated, info

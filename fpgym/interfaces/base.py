@@ -1,0 +1,142 @@
+"""What a robot interface is: the robot side of an env (dm_control's *Physics*, with the robot's I/O).
+
+An interface owns the plant (MuJoCo scene, drives, sensors) and everything robot-specific: the action space and
+what an action does for one control period, the observation and its layout, the plant's randomised parameters
+(as factors of the kwargs), the robot's own ``info`` signals (joint errors, joint torques, the wrist sensor) and
+the control-effort reward term ``reward_ctrl``, and the ground truth the task is scored on (a
+:class:`~fpgym.tasks.base.Measurement` per period). It computes no task error: that is the task's.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from fpgym.plant.base import ScenePlant
+from fpgym.robots.model import RobotParams
+from fpgym.tasks.base import Measurement, Task
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """The robot side as a controller may know it (frozen; :attr:`fpgym.env.ContactEnv.description`).
+
+    Attributes:
+        interface: ``"drives"`` (the PUMA: motor voltages) or ``"link"`` (the IRB140: joint targets).
+        robot: the nominal robot parameters (kinematics, inertia, drives, tool) — the controller's model.
+        control_dt: control period [s].
+        obs_layout: observation name → slice.
+        extra: interface-specific planning data (the PUMA's joint reference; the IRB140's start pose and joint
+            ranges).
+    """
+
+    interface: str
+    robot: RobotParams
+    control_dt: float
+    obs_layout: dict[str, slice]
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class RobotInterface(ABC):
+    """Base of the robot interfaces (module docstring).
+
+    Attributes:
+        kind: ``"drives"`` or ``"link"`` (what a policy must speak: :func:`fpgym.experts.supports`).
+        plant: the MuJoCo plant.
+        robot: the robot's nominal parameters.
+        control_dt: control period [s].
+        obs_layout: observation name → slice.
+        action_space, observation_space: the env's spaces.
+    """
+
+    kind: str = ""
+    obs_layout: dict[str, slice] = {}
+
+    plant: ScenePlant
+    robot: RobotParams
+    control_dt: float
+    action_space: spaces.Box
+    observation_space: spaces.Box
+
+    def bind(self, task: Task) -> None:
+        """Called once with the env's task (e.g. to build a joint reference from its plan)."""
+        self.task = task
+
+    # --------------------------------------------------------------- episodes
+    @abstractmethod
+    def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
+        """Draws this episode's plant parameters (factors of the kwargs), applies them, returns them."""
+
+    @abstractmethod
+    def apply_randomization(self, values: dict[str, float]) -> None:
+        """Applies given plant parameters (as :meth:`randomize` drew them)."""
+
+    @abstractmethod
+    def reset(self, rng: np.random.Generator, placement: dict[str, Any]) -> None:
+        """The robot at rest at its start, the workpiece where the task placed it (``Task.placement``)."""
+
+    @abstractmethod
+    def apply(self, action: np.ndarray) -> None:
+        """One control period with a checked action (``float64``, right shape, finite; clipped here)."""
+
+    @abstractmethod
+    def observe(self, k: int) -> np.ndarray:
+        """The observation after control step ``k`` (a fresh array)."""
+
+    @abstractmethod
+    def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
+        """The robot's own per-step ``info`` (e.g. ``joint_err_deg``) and ``reward_ctrl`` (0 at k = 0)."""
+
+    @property
+    @abstractmethod
+    def spec(self) -> RobotSpec:
+        """The frozen description a controller may plan with."""
+
+    # ---------------------------------------------------------------- ground truth
+    @property
+    def tcp_lag_s(self) -> float:
+        """How long before a control instant the measured TCP position was computed [s] (MuJoCo computes
+        positions at the start of a physics step: one physics step)."""
+        return float(self.plant.model.opt.timestep)
+
+    @property
+    def force_lag_s(self) -> float:
+        """The mean instant of a period's force samples before its end [s]: the samples are taken at the start
+        of each physics step, so their mean instant is (T + dt)/2 before the control instant."""
+        return 0.5 * (self.control_dt + float(self.plant.model.opt.timestep))
+
+    def measure(self) -> Measurement:
+        """The ground truth of the last control period."""
+        plant = self.plant
+        force, steps = plant.period_force()
+        top, axis = plant.workpiece_frame()
+        return Measurement(plant.time_s, plant.tcp_position(), force, -float(force @ axis), steps,
+                           plant.period_samples, top, axis)
+
+    def divergence(self, meas: Measurement) -> str | None:
+        """Why the simulation can no longer be trusted (:meth:`fpgym.plant.base.ScenePlant.divergence`)."""
+        return self.plant.divergence(meas.force_n)
+
+    def apply_tool_force(self, force_n: np.ndarray) -> None:
+        """A force on the tool over the next period (a task's process force), world axes [N]."""
+        self.plant.tool_force[:] = force_n
+
+    # ---------------------------------------------------------------- pickling
+    def state(self) -> dict[str, Any]:
+        """What a pickled env needs beyond MuJoCo's physics state (interface-specific)."""
+        return {"xfrc": self.plant.data.xfrc_applied.copy()}
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`state` (the physics state is restored by the env, then ``mj_forward``)."""
+        self.plant.data.xfrc_applied[:] = state["xfrc"]
+
+    def set_rng(self, rng: np.random.Generator) -> None:
+        """The generator an interface's sensor noise is drawn from after unpickling (the env's ``np_random``)."""
+
+    def decorate(self, scene: mujoco.MjvScene) -> None:
+        """Extra geoms drawn into a rendered scene (the env adds the task's path and the contact force)."""

@@ -1,0 +1,160 @@
+"""The IRB140's robot interface: an industrial position-only link (joint targets at 33 Hz, IRC5-like) and a
+JR3-like wrist force/torque sensor. The policy never commands torque and sees no measured pose (the link is
+one-way): it observes the targets it sent, the sensor and the time."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from gymnasium import spaces
+
+from fpgym.interfaces.base import RobotInterface, RobotSpec
+from fpgym.plant.irb140 import Irb140Plant
+from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
+from fpgym.randomization import IRB140_RANGES, draw_all
+from fpgym.robots.kinematics import solve_ik
+from fpgym.robots.model import RobotParams
+from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.tasks.base import Measurement, Task
+
+N_JOINTS = 6
+IRB140_OBS_LAYOUT: dict[str, slice] = {
+    "q_cmd": slice(0, 6),  # the last joint targets the controller accepted [rad]
+    "force": slice(6, 9),  # wrist sensor: force exerted by the tool, sensor frame (z = tool axis) [N]
+    "moment": slice(9, 12),  # wrist sensor: moment, sensor frame [N·m]
+    "time": slice(12, 13),  # time since reset [s]
+}
+"""IRB140 observation layout: name → slice."""
+IRB140_OBS_SIZE = 13
+TOOL_DOWN_IRB140 = np.diag([-1.0, 1.0, -1.0])
+"""TCP orientation with the probe pointing down (x backwards, y along the base y)."""
+
+
+class Irb140Link(RobotInterface):
+    """Joint targets over the IRC5-like link on an :class:`~fpgym.plant.irb140.Irb140Plant`, with a wrist sensor.
+
+    Action: 6 joint targets normalised to the joint ranges (``q = mid + a·half_range``), clipped, accepted once
+    per ``control_dt`` and interpolated by the plant. Observation: :data:`IRB140_OBS_LAYOUT`. Signals:
+    ``joint_err_deg`` (servo tracking error against the accepted targets), ``moment_err_nm`` (the true moment
+    about y of the sensor frame; desired 0), ``wrist_wrench`` (the sensor reading),
+    ``reward_ctrl = −w_ctrl·mean((a_k − a_{k−1})²)`` (target rate). Randomised:
+    :data:`fpgym.randomization.IRB140_RANGES` (workpiece/fixture stiffness, friction, sensor noise and bias, as
+    factors of the kwargs).
+
+    Args:
+        robot: the robot parameters.
+        plant: the plant (its scene built for the task).
+        sensor: the wrist sensor's imperfections.
+        w_ctrl: weight of the target-rate reward term.
+    """
+
+    kind = "link"
+    obs_layout = IRB140_OBS_LAYOUT
+
+    def __init__(self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, w_ctrl: float) -> None:
+        self.robot, self.plant = robot, plant
+        self.control_dt = plant.substeps * float(plant.model.opt.timestep)
+        self.sensor = WrenchSensor(sensor, self.control_dt)
+        self.w_ctrl = float(w_ctrl)
+        self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (IRB140_OBS_SIZE,), np.float64)
+        self.q_mid = 0.5 * (plant.lower + plant.upper)
+        self.q_half = 0.5 * (plant.upper - plant.lower)
+        m = plant.model
+        self._nominal = {"jnt_stiffness": m.jnt_stiffness.copy(), "pair_friction": m.pair_friction.copy()}
+        self._sensor_std = self.sensor.std.copy()
+        self._bias_scale = 1.0
+        self._wrench = np.zeros(6)
+        self._a_prev = np.zeros(N_JOINTS)
+        self._a = np.zeros(N_JOINTS)
+
+    def bind(self, task: Task) -> None:
+        """The start pose: the tool pointing down ``start_gap_m`` above the task's start point (IK)."""
+        super().bind(task)
+        model = build_pinocchio(self.robot)
+        data = model.createData()
+        self.start_pose = pin.SE3(TOOL_DOWN_IRB140, np.asarray(task.spec.tool_start, dtype=float))
+        self.q_start = solve_ik(model, data, model.getFrameId(TOOL_FRAME), self.start_pose,
+                                np.array(self.robot.ik_seed), max_iters=200)
+
+    @property
+    def spec(self) -> RobotSpec:
+        return RobotSpec("link", self.robot, self.control_dt, IRB140_OBS_LAYOUT,
+                         {"start_pose": self.start_pose, "q_start": self.q_start, "q_mid": self.q_mid,
+                          "q_half": self.q_half, "tool_rotation": TOOL_DOWN_IRB140})
+
+    def normalize(self, q: np.ndarray) -> np.ndarray:
+        """Joint angles [rad] → actions in [-1, 1]."""
+        return ((np.asarray(q) - self.q_mid) / self.q_half).astype(np.float32)
+
+    # --------------------------------------------------------------- episodes
+    def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
+        values = draw_all(IRB140_RANGES, level, rng)
+        self.apply_randomization(values)
+        return values
+
+    def apply_randomization(self, values: dict[str, float]) -> None:
+        m, nom = self.plant.model, self._nominal
+        m.jnt_stiffness[:] = nom["jnt_stiffness"]
+        m.jnt_stiffness[self.robot.dof:] *= values["stiffness_scale"]  # the workpiece's springs
+        m.pair_friction[:, :2] = nom["pair_friction"][:, :2] * values["friction_scale"]
+        self.sensor.std = self._sensor_std * values["sensor_noise_scale"]
+        self._bias_scale = values["sensor_bias_scale"]
+
+    def reset(self, rng: np.random.Generator, placement: dict[str, Any]) -> None:
+        """The probe at rest at the start pose (the servos settled there for one period), the workpiece at its
+        drawn height or the hole block at its drawn pose; the sensor tared on the unloaded tool."""
+        plant = self.plant
+        plant.reset(self.q_start, placement.get("surface_offset_m", 0.0) if plant.has_spring else 0.0)
+        if "tilt_y_rad" in placement and plant.has_fixture:
+            plant.place_workpiece(np.asarray(placement["offset_m"]), placement["tilt_y_rad"])
+        plant.data.xfrc_applied[:] = 0.0
+        plant.command(self.q_start)  # settle the servos on the start pose
+        self.sensor.reset(rng, plant.raw_wrench())
+        self.sensor.bias = self.sensor.bias * self._bias_scale
+        self._wrench = self.sensor.sample(plant.raw_wrench(), rng)
+        self._rng = rng
+        self._a_prev = self.normalize(self.q_start).astype(np.float64)
+        self._a = self._a_prev.copy()
+        plant.mark_healthy()
+
+    def apply(self, action: np.ndarray) -> None:
+        self._a_prev = self._a
+        self._a = np.clip(action, -1.0, 1.0)
+        self.plant.command(self.q_mid + self._a * self.q_half)
+        self._wrench = self.sensor.sample(self.plant.raw_wrench(), self._rng)
+
+    def observe(self, k: int) -> np.ndarray:
+        return np.concatenate((self.plant.setpoint, self._wrench, [self.plant.time_s]))
+
+    def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
+        p = self.plant
+        da = self._a - self._a_prev
+        return {
+            "joint_err_deg": np.degrees(p.q - p.setpoint),
+            "moment_err_nm": float(p.raw_wrench()[4] - self.sensor.tare[4]),  # true μ_y (μ_d = 0)
+            "wrist_wrench": self._wrench.copy(),
+            "reward_ctrl": -self.w_ctrl * float(da @ da) / N_JOINTS if k > 0 else 0.0,
+        }
+
+    # ---------------------------------------------------------------- pickling
+    def state(self) -> dict[str, Any]:
+        p, s = self.plant, self.sensor
+        return {**super().state(), "setpoint": p.setpoint.copy(), "pending": p.pending.copy(),
+                "qpos_spring": p.model.qpos_spring.copy(), "tare": s.tare.copy(), "bias": s.bias.copy(),
+                "value": s.value.copy(), "wrench": self._wrench.copy(), "a": self._a.copy(),
+                "a_prev": self._a_prev.copy()}
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        super().load_state(state)
+        p, s = self.plant, self.sensor
+        p.setpoint, p.pending = state["setpoint"].copy(), state["pending"].copy()
+        p.model.qpos_spring[:] = state["qpos_spring"]
+        s.tare, s.bias, s.value = state["tare"].copy(), state["bias"].copy(), state["value"].copy()
+        self._wrench, self._a, self._a_prev = state["wrench"].copy(), state["a"].copy(), state["a_prev"].copy()
+
+    def set_rng(self, rng: np.random.Generator) -> None:
+        """The generator the sensor noise is drawn from (the env's ``np_random``, after unpickling)."""
+        self._rng = rng

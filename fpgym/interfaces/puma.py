@@ -1,0 +1,154 @@
+"""The PUMA's robot interface: motor voltages in, encoders, tachometers and armature currents out, plus the
+task's plan as a joint reference (what the torque-split controller of [FZ] consumes)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from fpgym.interfaces.base import RobotInterface, RobotSpec
+from fpgym.interfaces.reference import Reference, build_reference
+from fpgym.plant.puma import PumaPlant
+from fpgym.plant.scene import ContactParams
+from fpgym.randomization import PUMA_RANGES, draw_all
+from fpgym.robots.model import RobotParams
+from fpgym.tasks.base import Measurement, Task
+
+N_JOINTS = 6
+OBS_LAYOUT: dict[str, slice] = {
+    "q": slice(0, 6),  # joint angles α [rad] (encoders)
+    "motor_speed": slice(6, 12),  # motor speeds ω = ri·α' [rad/s] (tachometers)
+    "current": slice(12, 18),  # armature currents I [A] (current sensors)
+    "q_d": slice(18, 24),  # desired joint angles α_d [rad]
+    "motor_speed_d": slice(24, 30),  # desired motor speeds ω_d = ri·α_d' [rad/s]
+    "motor_accel_d": slice(30, 36),  # desired motor accelerations ω_d' = ri·α_d'' [rad/s²]
+    "tau_ext_d": slice(36, 42),  # desired joint external torques n_d, joint side [N·m]
+    "phase": slice(42, 45),  # task phase one-hot (the task's three phases)
+}
+"""PUMA observation layout: name → slice. Everything is what the torque-split controller of [FZ] consumes."""
+OBS_SIZE = 45
+_DEG = 180.0 / math.pi
+
+
+class PumaDrives(RobotInterface):
+    """DC-motor drives at ``control_dt`` (zero-order hold) on a :class:`~fpgym.plant.puma.PumaPlant`.
+
+    Action: 6 normalised amplifier inputs in [-1, 1] (armature voltage ``ku·u_max·a``), clipped. Observation:
+    :data:`OBS_LAYOUT`. Signals: ``joint_err_deg`` (α − α_d), ``tau_ext_nm`` (the joint torques of the period's
+    mean contact force, ground truth), ``torque_err_nm`` (− n_d), ``reward_ctrl = −w_ctrl·mean(a²)``.
+    Randomised: :data:`fpgym.randomization.PUMA_RANGES` (friction, contact stiffness, link masses and joint
+    Coulomb friction, as factors of the kwargs).
+
+    Args:
+        robot: the robot parameters (plant and nominal controller model).
+        plant: the plant (its scene built for the task).
+        control_dt: control period [s].
+        w_ctrl: weight of the control-effort reward term.
+        init_qpos_noise_rad: std of Gaussian noise on the initial joint angles [rad].
+    """
+
+    kind = "drives"
+    obs_layout = OBS_LAYOUT
+
+    def __init__(self, robot: RobotParams, plant: PumaPlant, control_dt: float, w_ctrl: float,
+                 init_qpos_noise_rad: float) -> None:
+        self.robot, self.plant, self.control_dt = robot, plant, float(control_dt)
+        self.w_ctrl = float(w_ctrl)
+        self.init_qpos_noise_rad = float(init_qpos_noise_rad)
+        self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
+        m = plant.model
+        self._wp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
+        names = [f"link{i}" for i in range(1, N_JOINTS + 1)] + ["tool"]
+        self._robot_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names]
+        self._nominal = {
+            "workpiece_pos": m.body_pos[self._wp].copy(), "pair_friction": m.pair_friction.copy(),
+            "pair_solref": m.pair_solref.copy(), "body_mass": m.body_mass.copy(),
+            "body_inertia": m.body_inertia.copy(), "dof_frictionloss": m.dof_frictionloss.copy(),
+        }
+        self._action = np.zeros(N_JOINTS)
+        self._tau = np.zeros(m.nv)
+        self._zero3 = np.zeros(3)
+
+    def bind(self, task: Task) -> None:
+        """The task's plan as a joint reference (:func:`~fpgym.interfaces.reference.build_reference`)."""
+        super().bind(task)
+        if not task.timed:
+            raise ValueError("the PUMA's drives need a timed task (a planned reference)")
+        self.reference: Reference = build_reference(task.spec, self.robot, self.control_dt)
+        ref, gear = self.reference, self.plant.gear
+        onehot = np.eye(len(task.phases))[ref.phase]
+        table = np.hstack([ref.q, ref.qd * gear, ref.qdd * gear, ref.tau_ext, onehot])
+        table.setflags(write=False)
+        self._ref_obs = table
+        w = self.force_lag_s / self.control_dt  # n_d at the mean instant of the period's force samples
+        tau = np.array(ref.tau_ext, dtype=float)
+        tau[1:] = ref.tau_ext[1:] - w * (ref.tau_ext[1:] - ref.tau_ext[:-1])
+        tau.setflags(write=False)
+        self._tau_meas = tau
+        self._q_ref = ref.q
+
+    @property
+    def spec(self) -> RobotSpec:
+        return RobotSpec("drives", self.robot, self.control_dt, OBS_LAYOUT, {"reference": self.reference})
+
+    # --------------------------------------------------------------- episodes
+    def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
+        values = draw_all(PUMA_RANGES, level, rng)
+        self.apply_randomization(values)
+        return values
+
+    def apply_randomization(self, values: dict[str, float]) -> None:
+        m, nom = self.plant.model, self._nominal
+        if m.npair:
+            m.pair_friction[:, :2] = nom["pair_friction"][:, :2] * values["friction_scale"]
+            m.pair_solref[:, 0] = nom["pair_solref"][:, 0] * values["contact_timeconst_scale"]
+        m.body_mass[:] = nom["body_mass"]
+        m.body_inertia[:] = nom["body_inertia"]
+        m.body_mass[self._robot_bodies] *= values["mass_scale"]
+        m.body_inertia[self._robot_bodies] *= values["mass_scale"]
+        m.dof_frictionloss[:] = nom["dof_frictionloss"] * values["coulomb_scale"]
+        self.randomization = dict(values)
+
+    def reset(self, rng: np.random.Generator, placement: dict[str, Any]) -> None:
+        """At rest on the reference's first point (the tool touching the surface, or above the hole), the
+        workpiece ``surface_offset_m`` lower or higher than planned."""
+        m = self.plant.model
+        m.body_pos[self._wp] = self._nominal["workpiece_pos"] + np.array([0.0, 0.0, placement["surface_offset_m"]])
+        mujoco.mj_setConst(m, self.plant.data)
+        q0 = np.array(self.reference.q[0])
+        if self.init_qpos_noise_rad > 0:
+            q0 = q0 + rng.normal(0.0, self.init_qpos_noise_rad, N_JOINTS)
+        self.plant.reset(q0)
+        self.plant.tool_force[:] = 0.0
+
+    def apply(self, action: np.ndarray) -> None:
+        act = np.minimum(np.maximum(action, -1.0, out=self._action), 1.0, out=self._action)  # clip (np.clip is slower)
+        self.plant.step_normalized(act)
+
+    def observe(self, k: int) -> np.ndarray:
+        d = self.plant.data  # the arm's joints are the model's only dofs and the drives its only activations
+        return np.concatenate((d.qpos, d.qvel * self.plant.gear, d.act, self._ref_obs[k]))
+
+    def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
+        plant = self.plant
+        tau = self._tau
+        force = meas.force
+        if meas.contact_steps:
+            point = plant.contact_point() if plant.contact_force()[1] > 0.0 else plant.tcp_position()
+            tau[:] = 0.0
+            mujoco.mj_applyFT(plant.model, plant.data, force, self._zero3, point, plant.tool_body, tau)
+            tau_ext = tau[:N_JOINTS].copy()
+        else:
+            tau_ext = np.zeros(N_JOINTS)
+        a = self._action
+        return {
+            "joint_err_deg": (plant.q - self._q_ref[k]) * _DEG,
+            "tau_ext_nm": tau_ext,
+            "torque_err_nm": tau_ext - self._tau_meas[k],
+            "reward_ctrl": -self.w_ctrl * float(a @ a) / N_JOINTS if k > 0 else 0.0,
+        }

@@ -1,0 +1,99 @@
+"""Checks of constructor arguments shared by every fpgym env: a bad kwarg is a ``ValueError`` that names it.
+
+Every check returns the value converted to the type the env uses (``float``, ``int``, a tuple of floats), so a
+constructor reads ``force_n = positive("force_n", force_n)`` and never sees a string, a NaN or a list of the
+wrong length.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from numbers import Integral, Real
+from typing import Any
+
+
+def number(name: str, value: Any) -> float:
+    """A finite real number (``bool`` and strings are refused)."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise ValueError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def positive(name: str, value: Any) -> float:
+    """A finite number > 0."""
+    out = number(name, value)
+    if out <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return out
+
+
+def non_negative(name: str, value: Any) -> float:
+    """A finite number ≥ 0."""
+    out = number(name, value)
+    if out < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return out
+
+
+def fraction(name: str, value: Any, low: float = 0.0, high: float = 1.0) -> float:
+    """A finite number in the closed interval [low, high]."""
+    out = number(name, value)
+    if not low <= out <= high:
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
+    return out
+
+
+def integer(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
+    """A whole number (``bool`` refused) in [low, high]."""
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise ValueError(f"{name} must be a whole number, got {value!r} ({type(value).__name__})")
+    out = int(value)
+    if (low is not None and out < low) or (high is not None and out > high):
+        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+    return out
+
+
+def vector(name: str, value: Any, size: int) -> tuple[float, ...]:
+    """A sequence of ``size`` finite numbers."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) and not hasattr(value, "__len__"):
+        raise ValueError(f"{name} must be a sequence of {size} numbers, got {value!r}")
+    items = list(value)
+    if len(items) != size:
+        raise ValueError(f"{name} must have {size} values, got {len(items)}: {value!r}")
+    return tuple(number(f"{name}[{k}]", x) for k, x in enumerate(items))
+
+
+def interval(name: str, value: Any, low: float = 0.0, whole: bool = False) -> tuple[Any, Any]:
+    """A ``(min, max)`` pair with ``low ≤ min ≤ max`` (whole numbers with ``whole``)."""
+    pair = vector(name, value, 2)
+    if whole:
+        ints = tuple(integer(f"{name}[{k}]", v) for k, v in enumerate(value))
+        pair = ints  # type: ignore[assignment]
+    if pair[0] < low or pair[1] < pair[0]:
+        raise ValueError(f"{name} must be (min, max) with {low:g} <= min <= max, got {value!r}")
+    return pair
+
+
+def choice(name: str, value: Any, options: Sequence[str]) -> str:
+    """One of the named options."""
+    if value not in options:
+        raise ValueError(f"unknown {name} {value!r}; choose one of {tuple(options)}")
+    return str(value)
+
+
+def flag(name: str, value: Any) -> bool:
+    """A boolean (``0``/``1`` accepted, strings refused)."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, Integral) and value in (0, 1):
+        return bool(value)
+    raise ValueError(f"{name} must be True or False, got {value!r}")
+
+
+def solver_params(name: str, value: Any, size: int) -> tuple[float, ...]:
+    """A MuJoCo ``solref``/``solimp``-like tuple: ``size`` finite numbers."""
+    return vector(name, value, size)
