@@ -76,9 +76,9 @@ def plots(traces: dict, out: str) -> list[str]:
     force, free = traces["force"], traces["free"]
     t = force["time_s"]
     paths = [
-        joint_series_figure(t, np.degrees(force["q_d"]), "desired joint angles α_d [deg]",
+        joint_series_figure(t, np.degrees(force["obs/q_d"]), "desired joint angles α_d [deg]",
                             os.path.join(out, "fig11_desired_joint_angles.png")),
-        joint_series_figure(t, force["tau_ext_d"], "desired joint external torques n_d [N·m]",
+        joint_series_figure(t, force["obs/tau_ext_d"], "desired joint external torques n_d [N·m]",
                             os.path.join(out, "fig12_desired_external_torques.png")),
         joint_series_figure(t, force["joint_err_deg"], "joint errors α − α_d [deg]",
                             os.path.join(out, "fig13_joint_errors.png")),

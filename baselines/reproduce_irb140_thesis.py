@@ -24,6 +24,7 @@ import numpy as np
 import fpgym
 from fpgym.controllers.position_force import ContactState
 from fpgym.plots import errors_figure
+from fpgym.wrappers import Scorecard
 
 
 def run(seed: int) -> tuple[dict, dict]:
@@ -31,12 +32,12 @@ def run(seed: int) -> tuple[dict, dict]:
     env = gym.make("fpgym/Irb140Polish-v0")
     base = env.unwrapped
     expert = fpgym.make_expert(env)
-    obs, _ = env.reset(seed=seed)
+    obs, reset_info = env.reset(seed=seed)
     rows = []
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
         rows.append((info["time_s"], info["force_n"], obs[8], base.plant.tcp_position()[2], info["progress_m"],
-                     info["fsm_state"]))
+                     expert.state.name))
         if terminated or truncated:
             break
     t, force, measured, z, progress = (np.array([r[k] for r in rows]) for k in range(5))
@@ -45,10 +46,10 @@ def run(seed: int) -> tuple[dict, dict]:
     t_contact = next(tt for tt, s in expert.fsm.history if s is ContactState.FORCE_STAB)
     t_task = next((tt for tt, s in expert.fsm.history if s is ContactState.TASK), np.nan)
     task = np.array([s == "TASK" for s in states])
-    err = force[task] - base.force_n
+    err = force[task] - base.task.force_n
     figures = {
         "seed": seed,
-        "surface_offset_mm": 1e3 * info["surface_offset_m"],
+        "surface_offset_mm": 1e3 * reset_info["randomization"]["surface_offset_m"],
         "contact_time_s": t_contact,
         "impact_peak_n": float(force[t < t_task].max()) if np.isfinite(t_task) else float(force.max()),
         "time_to_stabilise_s": t_task - t_contact,
@@ -67,10 +68,10 @@ def run_insert(seed: int, moment_law: bool = True) -> tuple[dict, dict]:
     """One insertion episode of the expert (optionally without the moment law)."""
     from fpgym.controllers.position_force import MomentLaw
 
-    env = gym.make("fpgym/Irb140Insert-v0")
+    env = Scorecard(gym.make("fpgym/Irb140Insert-v0"))
     options = {} if moment_law else {"moment_law": MomentLaw(kp=0.0, ki=0.0, dt=env.unwrapped.control_dt)}
     expert = fpgym.make_expert(env, **options)
-    obs, _ = env.reset(seed=seed)
+    obs, reset_info = env.reset(seed=seed)
     rows = []
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
@@ -84,14 +85,14 @@ def run_insert(seed: int, moment_law: bool = True) -> tuple[dict, dict]:
     figures = {
         "seed": seed,
         "moment_law": moment_law,
-        "hole_tilt_deg": info["hole_tilt_deg"],
+        "hole_tilt_deg": reset_info["randomization"]["hole_tilt_deg"],
         "contact_time_s": t_contact,
         "peak_force_n": float(force.max()),
         "moment_mean_nm": float(moment[after].mean()) if after.any() else np.nan,
         "moment_rms_nm": float(np.sqrt(np.mean(moment[after] ** 2))) if after.any() else np.nan,
         "moment_max_nm": float(np.abs(moment).max()),
         "depth_mm": 1e3 * float(depth[-1]),
-        "success": bool(info["task_success"]),
+        "success": bool(info["scorecard"]["success"]),
         "timeline": [(round(tt, 2), s.name) for tt, s in expert.fsm.history],
     }
     return figures, {"t": t, "force": force, "moment": moment, "q5": q5}

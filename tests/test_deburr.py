@@ -30,7 +30,7 @@ def test_expert_removes_the_burrs(env_id: str) -> None:
     env = Scorecard(gym.make(env_id))
     expert = fpgym.make_expert(env)
     obs, _ = env.reset(seed=1)
-    initial = env.unwrapped.burrs.residual_max_m
+    initial = env.unwrapped.task.burrs.residual_max_m
     forces = []
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
@@ -53,7 +53,7 @@ def test_irb140_feed_slows_on_the_burrs() -> None:
         obs, _, terminated, truncated, info = env.step(expert(obs))
         speed = (info["progress_m"] - prev) / env.unwrapped.control_dt
         prev = info["progress_m"]
-        if info["fsm_state"] == "TASK" and 0.02 < info["progress_m"] < 0.08:
+        if expert.state.name == "TASK" and 0.02 < info["progress_m"] < 0.08:
             (speeds_on if info["process_force_n"] > 0 else speeds_off).append(speed)
         if terminated or truncated:
             break

@@ -20,7 +20,7 @@ def _episode(seed: int, **kwargs) -> tuple[dict, list[dict], object, list[np.nda
     infos, targets = [], []
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
-        infos.append(info)
+        infos.append({**info, "fsm_state": expert.state.name})  # the expert publishes its machine's state
         targets.append(obs[0:6].copy())
         if terminated or truncated:
             return info["scorecard"], infos, expert, targets
@@ -51,25 +51,25 @@ def test_impact_peak_does_not_move_the_pose_during_the_wait() -> None:
 
 def test_surface_height_is_unknown_and_drawn_per_seed() -> None:
     env = gym.make(ID)
-    offsets = {round(env.reset(seed=s)[1]["surface_offset_m"], 6) for s in range(5)}
+    offsets = {round(env.reset(seed=s)[1]["randomization"]["surface_offset_m"], 6) for s in range(5)}
     assert len(offsets) == 5 and all(abs(o) <= 0.01 for o in offsets)
 
 
 def _insert(seed: int, expert_options: dict | None = None) -> tuple[dict, list[dict]]:
     env = Scorecard(gym.make("fpgym/Irb140Insert-v0"))
     expert = fpgym.make_expert(env, **(expert_options or {}))
-    obs, _ = env.reset(seed=seed)
+    obs, reset_info = env.reset(seed=seed)
     infos = []
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
         infos.append(info)
         if terminated or truncated:
-            return info, infos
+            return {**info, "draws": reset_info["randomization"]}, infos
 
 
 def test_insert_expert_succeeds_on_nine_of_ten_seeds() -> None:
     results = [_insert(seed)[0] for seed in range(10)]
-    assert sum(bool(r["task_success"]) for r in results) >= 9
+    assert sum(bool(r["scorecard"]["success"]) for r in results) >= 9
     assert all(r["insert_depth_m"] > 0 for r in results)
     assert results[0]["scorecard"]["insert_depth_m"] == results[0]["insert_depth_m"]
 
@@ -80,7 +80,7 @@ def test_moment_accommodation_lowers_the_moment() -> None:
     from fpgym.controllers.position_force import MomentLaw
 
     last, with_law = _insert(0)
-    assert abs(last["hole_tilt_deg"]) > 3.0
+    assert abs(last["draws"]["hole_tilt_deg"]) > 3.0
     _, without = _insert(0, dict(moment_law=MomentLaw(kp=0.0, ki=0.0, dt=0.03)))
     peak = lambda infos: max(abs(i["moment_err_nm"]) for i in infos)  # noqa: E731
     assert peak(with_law) < 0.5 * peak(without)

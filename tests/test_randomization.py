@@ -36,8 +36,10 @@ def test_levels_on_every_id(env_id: str) -> None:
         env = gym.make(env_id, randomize=level, **short_kwargs(env_id))
         draws[level] = [env.reset(seed=s)[1]["randomization"] for s in (0, 0, 1)]
         assert draws[level][0] == draws[level][1]  # seeded
-    assert draws["none"][0] == draws["none"][2]
-    assert draws["train"][0] != draws["train"][2] and draws["train"][0] != draws["test"][0]
+    table = PUMA_RANGES if "friction_scale" in draws["none"][0] and "mass_scale" in draws["none"][0] else IRB140_RANGES
+    plant = lambda d: {k: d[k] for k in table}  # noqa: E731  (the plant's factors; the task's placement is drawn always)
+    assert plant(draws["none"][0]) == plant(draws["none"][2]) == {k: r.nominal for k, r in table.items()}
+    assert plant(draws["train"][0]) != plant(draws["train"][2]) and plant(draws["train"][0]) != plant(draws["test"][0])
     with pytest.raises(ValueError, match="randomize"):
         gym.make(env_id, randomize="hard")
 

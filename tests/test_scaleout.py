@@ -118,7 +118,7 @@ def test_train_sweep_on_ray(local_ray, tmp_path: Path) -> None:
 
 
 def test_sweep_needs_distinct_folders_and_known_settings(tmp_path: Path) -> None:
-    from fpgym.training import TrainConfig, sweep_configs
+    from fpgym.training import TrainConfig, ray_sweep, sweep_configs
 
     base = TrainConfig(out=str(tmp_path))
     configs = sweep_configs(base, {"seed": [0, 1], "scale": [0.01, 0.02]})
@@ -127,7 +127,7 @@ def test_sweep_needs_distinct_folders_and_known_settings(tmp_path: Path) -> None
     with pytest.raises(ValueError, match="varies only"):
         sweep_configs(base, {"timesteps": [1, 2]})
     with pytest.raises(ValueError, match="own output folder"):
-        scaleout.run_sweep([base, base])
+        ray_sweep([base, base])
 
 
 def test_train_sweep_local_backend(tmp_path: Path) -> None:

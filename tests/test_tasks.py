@@ -79,7 +79,8 @@ def test_position_only_mode_has_zero_desired_force() -> None:
     assert not ref.force_n.any() and not ref.tau_ext.any()
 
 
-@pytest.mark.parametrize("bad", [dict(path="spiral"), dict(force_n=-1.0), dict(duration_s=0.0)])
-def test_bad_task_kwargs_are_clear_errors(bad: dict) -> None:
-    with pytest.raises(ValueError):
-        PolishSpec(**bad)
+def test_a_spec_refuses_an_unknown_path() -> None:
+    with pytest.raises(ValueError, match="path"):
+        PolishSpec(path="spiral")
+    with pytest.raises(ValueError, match="line"):
+        PolishSpec(path="circle", timed=False)

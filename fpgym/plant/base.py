@@ -52,8 +52,10 @@ class ScenePlant:
             raise ValueError("the scene must declare ft_torque right after ft_force")
         period = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "tool_contact_period")
         self.period_samples = int(m.sensor_history[period][0])
-        adr = int(m.sensor_historyadr[period]) + 2 + self.period_samples  # after the cursor and the sample times
-        self._period_force = self.data.history[adr : adr + 3 * self.period_samples].reshape(self.period_samples, 3)
+        adr = int(m.sensor_historyadr[period]) + 2  # the block: 2 header values, n sample times, n × 3 samples
+        n = self.period_samples
+        self._period_times = self.data.history[adr : adr + n]
+        self._period_force = self.data.history[adr + n : adr + 4 * n].reshape(n, 3)
         self._warn0 = np.zeros(len(_WARNINGS), dtype=np.int64)
         self._warn_bytes = b""
         self._t_expected = 0.0
@@ -108,6 +110,12 @@ class ScenePlant:
         the ``tool_contact_period`` sensor's samples itself (``mjData.history``), so this costs one mean."""
         samples = self._period_force
         return samples.mean(axis=0), int(np.count_nonzero(samples.any(axis=1)))
+
+    def period_force_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """The samples behind :meth:`period_force`, in time order: the instants (the start of each physics step
+        of the last control period) [s] and the net contact force at each, world [N] (copies)."""
+        order = np.argsort(self._period_times)
+        return self._period_times[order].copy(), self._period_force[order].copy()
 
     def workpiece_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """The workpiece's reference point (centre of its top face / of the hole's mouth) and its outward normal

@@ -23,7 +23,7 @@ import numpy as np
 
 from fpgym.randomization import Range, Uniform
 from fpgym.tasks.base import MM, Measurement, Task
-from fpgym.tasks.paths import quintic, smooth_ramp
+from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
 
 TIMED_PHASES = ("approach", "task", "press")
 """Timed phases: ``approach`` (the peg's end above the hole's mouth), ``task`` (in the hole, descending),
@@ -128,6 +128,11 @@ class InsertSpec:
     def tool_start(self) -> np.ndarray:
         """Where the peg's end starts: ``start_gap_m`` above the planned mouth [m]."""
         return self.start_point + np.array([0.0, 0.0, self.start_gap_m])
+
+    def make_path(self) -> LinePath:
+        """The planned path of the peg's end: from its start down the planned axis to the target depth."""
+        end = self.start_point - np.array([0.0, 0.0, self.insert_depth_m])
+        return LinePath(tuple(self.tool_start.tolist()), tuple(end.tolist()))
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
         """Timed: ``(p, v, a, F_d, phase)`` of the plan at time t."""

@@ -1,0 +1,87 @@
+"""Contact quality per physics step: does the tool–workpiece contact flicker (drop for single physics steps
+while the tool carries its load), and does the tool really lift?
+
+Behind ``baselines/contact_grid.py`` (the full grid of paths × forces × friction × durations, a table for the
+README) and ``tests/test_plant.py`` (a coarse grid). It reads the contact force at every physics step from the
+plant's sensor history (:meth:`fpgym.plant.base.ScenePlant.period_force_samples`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+FLICKER_STEPS = 2
+"""A contact drop of at most this many physics steps counts as flicker (a real lift lasts longer)."""
+
+
+def drop_runs(in_contact: np.ndarray) -> list[int]:
+    """Lengths of the runs of ``False`` between ``True`` samples (drops with contact before and after)."""
+    runs, n, seen = [], 0, False
+    for c in in_contact:
+        if c:
+            if seen and n:
+                runs.append(n)
+            seen, n = True, 0
+        elif seen:
+            n += 1
+    return runs
+
+
+def episode_contact(env_id: str = "fpgym/PumaPolish-v0", policy: Any = None, seed: int = 0,
+                    **env_kwargs: Any) -> dict[str, Any]:
+    """One episode (the env's expert unless ``policy`` is given: ``env → obs → action``) with the contact
+    recorded at every physics step of the scored steps that want contact (desired force > 0).
+
+    Returns:
+        ``flicker`` (drops of ≤ :data:`FLICKER_STEPS` physics steps), ``lifts`` (longer drops), ``lifted_s``
+        (time in them), ``steps`` (physics steps examined), ``max_drop_steps``, the scorecard's
+        ``force_err_rms_n`` and ``contact_loss_s``, and ``diverged``.
+    """
+    import fpgym
+    from fpgym.wrappers import Scorecard
+
+    env = Scorecard(gym.make(env_id, **env_kwargs))
+    base = env.unwrapped
+    act = fpgym.make_expert(env) if policy is None else policy(env)
+    obs, _ = env.reset(seed=seed)
+    samples: list[np.ndarray] = []
+    dt = float(base.model.opt.timestep)
+    while True:
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        if info["phase"] in base.task.scored_phases and info["force_d_n"] > 0.0:
+            _, force = base.plant.period_force_samples()
+            samples.append(force.any(axis=1))
+        if terminated or truncated:
+            break
+    env.close()
+    contact = np.concatenate(samples) if samples else np.zeros(0, dtype=bool)
+    runs = drop_runs(contact)
+    flicker = [r for r in runs if r <= FLICKER_STEPS]
+    lifts = [r for r in runs if r > FLICKER_STEPS]
+    card = info["scorecard"]
+    return {"flicker": len(flicker), "lifts": len(lifts), "lifted_s": sum(lifts) * dt, "steps": int(contact.size),
+            "max_drop_steps": max(runs, default=0), "force_err_rms_n": card["force_err_rms_n"],
+            "contact_loss_s": card["contact_loss_s"], "diverged": bool(card["diverged"])}
+
+
+def grid(paths: Sequence[str], forces_n: Sequence[float], frictions: Sequence[float], durations_s: Sequence[float],
+         env_id: str = "fpgym/PumaPolish-v0", **env_kwargs: Any) -> Iterable[dict[str, Any]]:
+    """:func:`episode_contact` over every combination (yields one row per cell, with its settings)."""
+    for path, force, friction, duration in itertools.product(paths, forces_n, frictions, durations_s):
+        cell = dict(path=path, force_n=float(force), friction=float(friction), duration_s=float(duration))
+        yield {**cell, **episode_contact(env_id, **cell, **env_kwargs)}
+
+
+def markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """The grid as a Markdown table."""
+    lines = ["| path | F [N] | ζ | duration [s] | single-step drops | longest drop [steps] | lifts (> 2 steps) "
+             "| lifted [s] | e3 RMS [N] |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['path']} | {r['force_n']:g} | {r['friction']:g} | {r['duration_s']:g} | {r['flicker']} "
+                     f"| {r['max_drop_steps']} | {r['lifts']} | {r['lifted_s']:.4f} | {r['force_err_rms_n']:.2f} |")
+    return "\n".join(lines)
