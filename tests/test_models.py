@@ -64,6 +64,42 @@ def test_reflected_rotor_inertia_is_in_both_mass_matrices(robot: str) -> None:
     assert np.allclose(model.actuator_gear[:, 0], [d.gear for d in params.drives])
 
 
+def _standard_dh(q: np.ndarray, d: list[float], a: list[float], alpha: list[float]) -> np.ndarray:
+    """Forward kinematics of a standard-DH table (the last frame in the base), written out independently."""
+    pose = np.eye(4)
+    for qi, di, ai, al in zip(q, d, a, alpha):
+        ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(al), np.sin(al)
+        pose = pose @ np.array([[ct, -st * ca, st * sa, ai * ct], [st, ct * ca, -ct * sa, ai * st],
+                                [0.0, sa, ca, di], [0.0, 0.0, 0.0, 1.0]])
+    return pose
+
+
+def test_puma560_kinematics_are_corkes() -> None:
+    """``robot="puma560"`` against Corke's Robotics Toolbox ``Puma560`` (its standard-DH table, d1 = 26.45 in):
+    the flange (DH frame 6) agrees to 1e-6 m in Pinocchio and in MuJoCo over random poses."""
+    inch = 0.0254
+    rtb = dict(d=[26.45 * inch, 0.0, 0.15005, 0.4318, 0.0, 0.0], a=[0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+               alpha=[np.pi / 2, 0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, 0.0])
+    params = make_robot("puma560")
+    pmodel = build_pinocchio(params)
+    pdata = pmodel.createData()
+    model = compile_scene(robot_only_xml(params))
+    data = mujoco.MjData(model)
+    tool = model.body("tool").id
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        expected = _standard_dh(q, **rtb)
+        pin.framesForwardKinematics(pmodel, pdata, q)
+        flange = pdata.oMf[pmodel.getFrameId(FLANGE_FRAME)]
+        assert np.abs(flange.translation - expected[:3, 3]).max() < 1e-6
+        assert np.abs(flange.rotation - expected[:3, :3]).max() < 1e-9
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        assert np.abs(data.xpos[tool] - expected[:3, 3]).max() < 1e-6  # the tool body sits on the flange
+    # (fpgym's earlier d1 = 0.672 m, the rounded value, put the flange 0.17 mm off: this test fails with it)
+
+
 def test_irb140_zero_pose_is_abbs() -> None:
     """At q = 0 (ABB's calibration pose) the flange is at (515, 0, 712) mm, its z axis along +x."""
     params = irb140()

@@ -128,9 +128,10 @@ def paper(peg: bool = False) -> RobotParams:
 def puma560(peg: bool = False) -> RobotParams:
     """PUMA 560: Corke's standard-DH table with Armstrong–Khatib–Burdick dynamics (two inertias fixed)."""
     deg = np.pi / 180
+    inch = 0.0254
     # Standard DH rows (d_i, a_i, α_i) [Corke RTB Puma560; Corke & Armstrong-Hélouvry 1994].
     table = [
-        (0.672, 0.0, np.pi / 2),  # d1 = 0.672 m: mounting surface to shoulder axis [Corke]
+        (26.45 * inch, 0.0, np.pi / 2),  # d1 = 26.45 in = 0.67183 m: mounting surface to shoulder axis [Corke RTB]
         (0.0, 0.4318, 0.0),
         (0.15005, 0.0203, -np.pi / 2),
         (0.4318, 0.0, np.pi / 2),
