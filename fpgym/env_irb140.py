@@ -18,7 +18,7 @@ from fpgym.robots.kinematics import check_reach
 from fpgym.tasks.deburr import BurrParams, DeburrSpec, DeburrTask
 from fpgym.tasks.insert import InsertSpec, InsertTask
 from fpgym.tasks.polish import PolishSpec, PolishTask
-from fpgym.validation import choice, integer, non_negative, number, positive, vector
+from fpgym.validation import choice, integer, non_negative, number, positive, task_kwarg, vector
 
 __all__ = ["IRB140_OBS_LAYOUT", "TOOL_DOWN_IRB140", "Irb140Env"]
 
@@ -85,13 +85,14 @@ class Irb140Env(ContactEnv):
         friction: probe/peg–workpiece dry friction ζ, ≥ 0.
         stiffness_n_per_m, damping_n_s_per_m: the workpiece's spring (insert: the fixture's) k_e, c_e, > 0.
         surface_z_m: planned height of the workpiece top (insert: the hole's mouth) [m].
-        surface_range_m: the top's real height is drawn uniformly in ±this around the plan on reset [m].
+        surface_range_m: the top's real height is drawn uniformly in ±this around the plan on reset [m]
+            (polish/deburr; default 10 mm).
         start_xy: (x, y) of the probe over the workpiece at the start (insert: the planned hole axis) [m];
             refused if out of reach.
         start_gap_m: start height of the probe tip above the planned surface [m].
-        path_length_m: task motion along +y [m].
+        path_length_m: task motion along +y [m] (polish/deburr; default 0.1 m).
         approach_speed_mps: average approach speed of the thesis' experiment (15 mm/s), for the expert.
-        task_duration_s: planned duration of the task motion [s] (for the expert).
+        task_duration_s: planned duration of the task motion [s] (for the expert; polish/deburr; default 8 s).
         timestep: physics step [s]; control_dt: link period [s] (a multiple of it).
         latency_steps: 0 or 1 link periods of delay.
         ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm: the sensor's white-noise std and bias range (≥ 0).
@@ -99,11 +100,14 @@ class Irb140Env(ContactEnv):
         max_time_s: episode time limit [s].
         w_force, w_pos, w_progress, w_ctrl: reward weights.
         max_contact_force_n: divergence threshold [N], > 0.
-        hole_half_width_m, hole_depth_m: the square hole (insert) [m].
-        insert_depth_m: target depth of the peg's end (insert; ≤ ``hole_depth_m``) [m].
-        hole_offset_range_m, hole_tilt_range_deg: the hole's pose drawn per episode at every level (insert).
+        hole_half_width_m, hole_depth_m: the square hole (insert only; default 10.25 mm, 30 mm) [m].
+        insert_depth_m: target depth of the peg's end (insert only; ≤ ``hole_depth_m``; default 30 mm) [m].
+        hole_offset_range_m, hole_tilt_range_deg: the hole's pose drawn per episode at every level (insert only;
+            default ±1 mm, ±4°).
         burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston: the burrs and the process model
-            (deburr; :mod:`fpgym.tasks.deburr`).
+            (deburr only; :mod:`fpgym.tasks.deburr`; default 3–5 burrs, 0.2–0.8 mm, 6–12 mm, μ_b 2, k_p 0.08 /N).
+
+    A kwarg of another task (e.g. ``hole_depth_m`` with ``task="polish"``) is refused, not ignored.
         randomize: ``"none"``, ``"train"`` or ``"test"``: per-episode workpiece/fixture stiffness, friction,
             sensor noise and bias as factors of these kwargs (:data:`fpgym.randomization.IRB140_RANGES`,
             disjoint train and test ranges; the draws are in the reset ``info["randomization"]``). The surface
@@ -122,12 +126,12 @@ class Irb140Env(ContactEnv):
         stiffness_n_per_m: float = 300.0,
         damping_n_s_per_m: float = 2.0,
         surface_z_m: float = 0.25,
-        surface_range_m: float = 0.01,
+        surface_range_m: float | None = None,
         start_xy: tuple[float, float] | list[float] = (0.5, -0.05),
         start_gap_m: float = 0.05,
-        path_length_m: float = 0.1,
+        path_length_m: float | None = None,
         approach_speed_mps: float = 0.015,
-        task_duration_s: float = 8.0,
+        task_duration_s: float | None = None,
         timestep: float = 5e-4,
         control_dt: float = 0.03,
         latency_steps: int = 0,
@@ -142,17 +146,17 @@ class Irb140Env(ContactEnv):
         w_progress: float = 1.0,
         w_ctrl: float = 1.0,
         max_contact_force_n: float = 200.0,
-        hole_half_width_m: float = 0.01025,
-        hole_depth_m: float = 0.03,
-        insert_depth_m: float = 0.03,
-        hole_offset_range_m: float = 0.001,
-        hole_tilt_range_deg: float = 4.0,
+        hole_half_width_m: float | None = None,
+        hole_depth_m: float | None = None,
+        insert_depth_m: float | None = None,
+        hole_offset_range_m: float | None = None,
+        hole_tilt_range_deg: float | None = None,
         randomize: str = "none",
-        burr_count: tuple[int, int] | list[int] = (3, 5),
-        burr_height_m: tuple[float, float] | list[float] = (2e-4, 8e-4),
-        burr_width_m: tuple[float, float] | list[float] = (0.006, 0.012),
-        burr_resistance: float = 2.0,
-        burr_preston: float = 0.08,
+        burr_count: tuple[int, int] | list[int] | None = None,
+        burr_height_m: tuple[float, float] | list[float] | None = None,
+        burr_width_m: tuple[float, float] | list[float] | None = None,
+        burr_resistance: float | None = None,
+        burr_preston: float | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -160,6 +164,21 @@ class Irb140Env(ContactEnv):
     ) -> None:
         self._kwargs = constructor_kwargs(locals())
         task = choice("task", task, TASKS)
+        burr = BurrParams()
+        burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston = (
+            task_kwarg(name, value, task, ("deburr",), default) for name, value, default in (
+                ("burr_count", burr_count, burr.count), ("burr_height_m", burr_height_m, burr.height_m),
+                ("burr_width_m", burr_width_m, burr.width_m), ("burr_resistance", burr_resistance, 2.0),
+                ("burr_preston", burr_preston, 0.08)))
+        surface = ("polish", "deburr")
+        surface_range_m = task_kwarg("surface_range_m", surface_range_m, task, surface, 0.01)
+        path_length_m = task_kwarg("path_length_m", path_length_m, task, surface, 0.1)
+        task_duration_s = task_kwarg("task_duration_s", task_duration_s, task, surface, 8.0)
+        hole_half_width_m = task_kwarg("hole_half_width_m", hole_half_width_m, task, ("insert",), 0.01025)
+        hole_depth_m = task_kwarg("hole_depth_m", hole_depth_m, task, ("insert",), 0.03)
+        insert_depth_m = task_kwarg("insert_depth_m", insert_depth_m, task, ("insert",), 0.03)
+        hole_offset_range_m = task_kwarg("hole_offset_range_m", hole_offset_range_m, task, ("insert",), 0.001)
+        hole_tilt_range_deg = task_kwarg("hole_tilt_range_deg", hole_tilt_range_deg, task, ("insert",), 4.0)
         timestep, control_dt = positive("timestep", timestep), positive("control_dt", control_dt)
         check_arguments(render_mode, timestep, control_dt)
         robot = irb140(peg=task == "insert")

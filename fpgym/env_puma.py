@@ -17,7 +17,7 @@ from fpgym.robots.puma import make_robot
 from fpgym.tasks.deburr import BurrParams, DeburrSpec, DeburrTask
 from fpgym.tasks.insert import InsertSpec, InsertTask
 from fpgym.tasks.polish import PolishSpec, PolishTask
-from fpgym.validation import choice, flag, non_negative, number, positive, solver_params, vector
+from fpgym.validation import choice, flag, non_negative, number, positive, solver_params, task_kwarg, vector
 
 __all__ = ["OBS_LAYOUT", "PumaEnv"]
 
@@ -106,17 +106,21 @@ class PumaEnv(ContactEnv):
         path_center: (x, y) of the path centre (insert: of the hole's axis) [m]; refused if out of reach.
         timestep: physics step [s].
         control_dt: control period [s] (a multiple of ``timestep``).
-        scene: scene template: a name in ``envs/scenes`` or the path of your own template file.
+        scene: scene template: a name in ``envs/scenes`` or the path of your own template file (default: the
+            task's, ``puma_polish.xml`` or ``puma_insert.xml``).
         solref, solimp, solreffriction: MuJoCo parameters of the tool–workpiece contact pair (normal time
             constant/damping ratio, impedance, tangential time constant/damping ratio); the defaults keep a
             30–150 N sliding contact steady and free of single-step drop-outs (``docs/plant.md``).
         w_pos, w_force, w_progress, w_ctrl: reward weights.
         max_contact_force_n: divergence threshold on the normal force [N], > 0.
         init_qpos_noise_rad: std of Gaussian noise on the initial joint angles [rad] (seeded).
-        burr_count, burr_height_m, burr_width_m: (min, max) of the burrs drawn per episode (deburr).
-        burr_resistance, burr_preston: μ_b and k_p of the process model (deburr).
+        burr_count, burr_height_m, burr_width_m: (min, max) of the burrs drawn per episode (deburr only; default
+            3–5 burrs, 0.2–0.8 mm high, 6–12 mm wide).
+        burr_resistance, burr_preston: μ_b and k_p of the process model (deburr only; default 0.3, 5e-4 /N).
         insert_depth_m, hole_clearance_m: depth of the hole (= insertion depth) and radial clearance of the peg
-            (insert) [m].
+            (insert only; default 30 mm, 0.5 mm) [m].
+
+    A kwarg of another task (e.g. ``burr_count`` with ``task="polish"``) is refused, not ignored.
         randomize: ``"none"``, ``"train"`` or ``"test"``: per episode the workpiece's height (up to 2 mm lower
             than planned, unknown to the controller) and the plant's parameters as factors of these kwargs
             (:data:`fpgym.randomization.PUMA_RANGES`: friction, contact stiffness, link masses and joint friction
@@ -146,7 +150,7 @@ class PumaEnv(ContactEnv):
         path_center: tuple[float, float] | list[float] = (0.65, 0.0),
         timestep: float = 1e-4,
         control_dt: float = 1e-3,
-        scene: str = "puma_polish.xml",
+        scene: str | None = None,
         solref: tuple[float, float] | list[float] = (0.002, 1.0),
         solimp: tuple[float, float, float] | list[float] = (0.05, 0.95, 5e-5),
         solreffriction: tuple[float, float] | list[float] = (0.05, 1.0),
@@ -157,13 +161,13 @@ class PumaEnv(ContactEnv):
         max_contact_force_n: float = 5000.0,
         init_qpos_noise_rad: float = 0.0,
         randomize: str = "none",
-        burr_count: tuple[int, int] | list[int] = (3, 5),
-        burr_height_m: tuple[float, float] | list[float] = (2e-4, 8e-4),
-        burr_width_m: tuple[float, float] | list[float] = (0.006, 0.012),
-        burr_resistance: float = 0.3,
-        burr_preston: float = 5e-4,
-        insert_depth_m: float = 0.03,
-        hole_clearance_m: float = 5e-4,
+        burr_count: tuple[int, int] | list[int] | None = None,
+        burr_height_m: tuple[float, float] | list[float] | None = None,
+        burr_width_m: tuple[float, float] | list[float] | None = None,
+        burr_resistance: float | None = None,
+        burr_preston: float | None = None,
+        insert_depth_m: float | None = None,
+        hole_clearance_m: float | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -172,12 +176,23 @@ class PumaEnv(ContactEnv):
         self._kwargs = constructor_kwargs(locals())
         task = choice("task", task, TASKS)
         path = choice("path", path, ("line", "circle"))
+        burr = BurrParams()
+        burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston = (
+            task_kwarg(name, value, task, ("deburr",), default) for name, value, default in (
+                ("burr_count", burr_count, burr.count), ("burr_height_m", burr_height_m, burr.height_m),
+                ("burr_width_m", burr_width_m, burr.width_m), ("burr_resistance", burr_resistance, burr.resistance),
+                ("burr_preston", burr_preston, burr.preston)))
+        insert_depth_m = task_kwarg("insert_depth_m", insert_depth_m, task, ("insert",), 0.03)
+        hole_clearance_m = task_kwarg("hole_clearance_m", hole_clearance_m, task, ("insert",), 5e-4)
+        scene = scene if scene is not None else ("puma_insert.xml" if task == "insert" else "puma_polish.xml")
         if task != "polish" and path != "line":
             raise ValueError(f"path must be 'line' for task={task!r} (deburring runs along an edge; insertion "
                              "plunges along the hole's axis)")
         timestep, control_dt = positive("timestep", timestep), positive("control_dt", control_dt)
         substeps = check_arguments(render_mode, timestep, control_dt)
         contact = flag("contact", contact)
+        if task == "insert" and not contact:
+            raise ValueError("contact=False is position-only tracking; task='insert' needs the hole's contact")
         center = vector("path_center", path_center, 2)
         weights = dict(w_pos=non_negative("w_pos", w_pos), w_force=non_negative("w_force", w_force),
                        w_progress=non_negative("w_progress", w_progress))

@@ -97,3 +97,13 @@ def flag(name: str, value: Any) -> bool:
 def solver_params(name: str, value: Any, size: int) -> tuple[float, ...]:
     """A MuJoCo ``solref``/``solimp``-like tuple: ``size`` finite numbers."""
     return vector(name, value, size)
+
+
+def task_kwarg(name: str, value: Any, task: str, applies_to: Sequence[str], default: Any) -> Any:
+    """A kwarg that only some tasks use: its ``default`` when not given (``None``); a ``ValueError`` naming it
+    when it is given to a task that does not use it (it would reach nothing)."""
+    if value is None:
+        return default
+    if task not in applies_to:
+        raise ValueError(f"{name} applies to task {' or '.join(repr(t) for t in applies_to)}, not {task!r}")
+    return value

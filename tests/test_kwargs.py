@@ -1,0 +1,259 @@
+"""Every documented kwarg of every id reaches what it names — the compiled model, the plant, the interface or the
+task — after ``reset``, at every randomisation level (the randomiser draws around the kwarg, never over it); a
+kwarg of another task is refused, naming it; bad values are refused with a ``ValueError`` that names the kwarg."""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.envs.registration import load_env_creator
+
+import fpgym
+from conftest import ENV_IDS, short_kwargs
+
+LEVELS = ("none", "train", "test")
+Probe = Callable[[Any, Any], bool]  # (env.unwrapped, value) -> carries it?
+
+
+def _scaled(base: Any, key: str) -> float:
+    return base.randomization[key]
+
+
+def _site(base: Any) -> np.ndarray:
+    return base.plant.workpiece_frame()[0]
+
+
+def _spec(name: str) -> Probe:
+    return lambda b, v: getattr(b.task.spec, name) == pytest.approx(v)
+
+
+def _own_scene(tmp: Path, template: str) -> str:
+    path = tmp / "my_scene.xml"
+    text = (Path(fpgym.resources.envs_dir()) / "scenes" / template).read_text()
+    path.write_text(text.replace('<mujoco model="', '<mujoco model="mine_'))
+    return str(path)
+
+
+def _frame(base: Any) -> np.ndarray:
+    return base.render()
+
+
+# kwarg → (a non-default value, or a function of the id and a temp dir giving one; the probe)
+PUMA: dict[str, tuple[Any, Probe]] = {
+    "path": ("circle", lambda b, v: b.task.spec.path == v and np.ptp(b.reference.p[:, 0]) > 0.05),  # leaves x = const
+    "robot": ("puma560", lambda b, v: b.interface.robot.name.startswith("puma560")
+              and b.model.body_mass[b.model.body("link2").id] == pytest.approx(17.4 * _scaled(b, "mass_scale"))),
+    "force_n": (50.0, lambda b, v: b.task.spec.force_n == v and b.reference.force_n[-1] == pytest.approx(v)),
+    "friction": (0.3, lambda b, v: b.task.spec.friction == v
+                 and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))),
+    "duration_s": (0.6, lambda b, v: b.reference.steps == round((b.task.spec.total_s) / b.control_dt)
+                   and (b.task.spec.duration_s == v if b.task.name != "insert" else b.task.spec.descend_s == v / 2)),
+    "ramp_s": (0.2, lambda b, v: (b.task.spec.ramp_s if b.task.name != "insert" else b.task.spec.press_ramp_s) == v),
+    "contact": (False, lambda b, v: b.model.npair == 0 and not b.task.contact and not b.reference.force_n.any()),
+    "surface_z_m": (0.29, lambda b, v: _site(b)[2] == pytest.approx(v + b.randomization["surface_offset_m"])),
+    "path_center": ((0.6, 0.05), lambda b, v: np.allclose(_site(b)[:2], v) and b.task.spec.path_center == v),
+    "timestep": (2e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 5),
+    "control_dt": (2e-3, lambda b, v: b.control_dt == pytest.approx(v) and b.plant.substeps == 20),
+    "scene": (lambda eid, tmp: _own_scene(tmp, "puma_insert.xml" if "Insert" in eid else "puma_polish.xml"),
+              lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
+    "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, 1], 0.9)
+               and np.allclose(b.model.pair_solref[:, 0], 0.003 * _scaled(b, "contact_timeconst_scale"))),
+    "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),
+    "solreffriction": ((0.04, 0.8), lambda b, v: np.allclose(b.model.pair_solreffriction, v)),
+    "w_pos": (2.0, _spec("w_pos")),
+    "w_force": (2.0, _spec("w_force")),
+    "w_progress": (2.0, _spec("w_progress")),
+    "w_ctrl": (0.5, lambda b, v: b.interface.w_ctrl == v),
+    "max_contact_force_n": (1000.0, lambda b, v: b.plant.max_contact_force_n == v),
+    "init_qpos_noise_rad": (1e-3, lambda b, v: b.interface.init_qpos_noise_rad == v
+                            and not np.allclose(b.plant.q, b.reference.q[0], atol=1e-6)),
+    "randomize": ("train", lambda b, v: b.randomize == v),
+    "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
+    "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
+    "burr_width_m": ((0.004, 0.005), lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all()),
+    "burr_resistance": (0.5, lambda b, v: b.task.spec.burrs.resistance == v),
+    "burr_preston": (1e-3, lambda b, v: b.task.spec.burrs.preston == v),
+    "insert_depth_m": (0.025, lambda b, v: b.task.spec.insert_depth_m == v
+                       and b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
+    "hole_clearance_m": (3e-4, lambda b, v: b.task.spec.clearance_m == pytest.approx(v)
+                         and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
+                         - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(0.01 + v)),
+    "render_mode": ("rgb_array", lambda b, v: b.render_mode == v and _frame(b).ndim == 3),
+    "width": (64, lambda b, v: _frame(b).shape[1] == v),
+    "height": (48, lambda b, v: _frame(b).shape[0] == v),
+    "camera": ("closeup", lambda b, v: b._camera == v and _frame(b).std() > 5),
+}
+
+IRB140: dict[str, tuple[Any, Probe]] = {
+    "force_n": (2.0, lambda b, v: b.task.spec.force_n == v),
+    "friction": (0.2, lambda b, v: b.task.spec.friction == v
+                 and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))),
+    "stiffness_n_per_m": (500.0, lambda b, v: np.allclose(b.model.jnt_stiffness[6:9] if b.task.name == "insert"
+                                                          else b.model.jnt_stiffness[6:],
+                                                          v * _scaled(b, "stiffness_scale"))),
+    "damping_n_s_per_m": (3.0, lambda b, v: np.allclose(b.model.dof_damping[6:9] if b.task.name == "insert"
+                                                        else b.model.dof_damping[6:], v)),
+    "surface_z_m": (0.24, lambda b, v: b.task.spec.surface_z_m == v and _site(b)[2] == pytest.approx(
+        v + b.randomization.get("surface_offset_m", 0.0), abs=2e-4)),
+    "surface_range_m": (0.004, lambda b, v: abs(b.randomization["surface_offset_m"]) <= v
+                        and b.task.spec.surface_offset.high == v),
+    "start_xy": ((0.48, -0.04), lambda b, v: np.allclose(b.plant.tcp_position()[:2], v, atol=2e-3)),
+    "start_gap_m": (0.04, lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(b.task.spec.surface_z_m + v)),
+    "path_length_m": (0.08, _spec("path_length_m")),
+    "approach_speed_mps": (0.02, _spec("approach_speed_mps")),
+    "task_duration_s": (6.0, _spec("task_duration_s")),
+    "timestep": (2.5e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 120),
+    "control_dt": (0.02, lambda b, v: b.control_dt == pytest.approx(v) and b.plant.substeps == 40),
+    "latency_steps": (1, lambda b, v: b.plant.latency_steps == 1),
+    "ft_noise_n": (0.1, lambda b, v: np.allclose(b.interface.sensor.std[:3], v * _scaled(b, "sensor_noise_scale"))),
+    "ft_noise_nm": (0.004, lambda b, v: np.allclose(b.interface.sensor.std[3:], v * _scaled(b, "sensor_noise_scale"))),
+    "ft_bias_n": (0.2, lambda b, v: b.interface.sensor.params.bias_n == v
+                  and (np.abs(b.interface.sensor.bias[:3]) <= v * _scaled(b, "sensor_bias_scale")).all()),
+    "ft_bias_nm": (0.004, lambda b, v: b.interface.sensor.params.bias_nm == v
+                   and (np.abs(b.interface.sensor.bias[3:]) <= v * _scaled(b, "sensor_bias_scale")).all()),
+    "ft_cutoff_hz": (5.0, lambda b, v: b.interface.sensor.alpha == pytest.approx(
+        b.control_dt / (b.control_dt + 1 / (2 * math.pi * v)))),
+    "max_time_s": (10.0, _spec("max_time_s")),
+    "w_force": (2.0, _spec("w_force")),
+    "w_pos": (2.0, _spec("w_pos")),
+    "w_progress": (2.0, _spec("w_progress")),
+    "w_ctrl": (0.5, lambda b, v: b.interface.w_ctrl == v),
+    "max_contact_force_n": (150.0, lambda b, v: b.plant.max_contact_force_n == v),
+    "hole_half_width_m": (0.0104, lambda b, v: b.task.spec.hole_half_width_m == v
+                          and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
+                          - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(v)),
+    "hole_depth_m": (0.035, lambda b, v: b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
+    "insert_depth_m": (0.025, _spec("insert_depth_m")),
+    "hole_offset_range_m": (0.002, lambda b, v: b.task.spec.hole_offset_range_m == v
+                            and max(abs(b.randomization["hole_offset_x_m"]), abs(b.randomization["hole_offset_y_m"])) <= v),
+    "hole_tilt_range_deg": (2.0, lambda b, v: abs(b.randomization["hole_tilt_deg"]) <= v
+                            and b.task.spec.hole_tilt_range_rad == pytest.approx(math.radians(v))),
+    "randomize": ("test", lambda b, v: b.randomize == v),
+    "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
+    "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
+    "burr_width_m": ((0.004, 0.005), lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all()),
+    "burr_resistance": (1.0, lambda b, v: b.task.spec.burrs.resistance == v),
+    "burr_preston": (0.04, lambda b, v: b.task.spec.burrs.preston == v),
+    "render_mode": ("rgb_array", lambda b, v: b.render_mode == v and _frame(b).ndim == 3),
+    "width": (64, lambda b, v: _frame(b).shape[1] == v),
+    "height": (48, lambda b, v: _frame(b).shape[0] == v),
+    "camera": ("closeup", lambda b, v: b._camera == v and _frame(b).std() > 5),
+}
+RENDERED = {"width", "height", "camera"}  # probed on a rendering env (render_mode="rgb_array", small frames)
+REFUSED = {("insert", "contact"): "contact", ("insert", "path"): "path", ("deburr", "path"): "path"}
+"""(task, kwarg) → what the error names: the task has no such mode (insertion needs contact; deburring and
+insertion run along a line)."""
+
+ONLY = {  # kwargs that only some tasks use: refused by the others
+    "burr_count": ("deburr",), "burr_height_m": ("deburr",), "burr_width_m": ("deburr",),
+    "burr_resistance": ("deburr",), "burr_preston": ("deburr",), "insert_depth_m": ("insert",),
+    "hole_clearance_m": ("insert",), "hole_half_width_m": ("insert",), "hole_depth_m": ("insert",),
+    "hole_offset_range_m": ("insert",), "hole_tilt_range_deg": ("insert",), "surface_range_m": ("polish", "deburr"),
+    "path_length_m": ("polish", "deburr"), "task_duration_s": ("polish", "deburr"),
+}
+
+
+def _table(env_id: str) -> dict[str, tuple[Any, Probe]]:
+    return PUMA if "Puma" in env_id else IRB140  # the test's own table per robot family
+
+
+def _documented(env_id: str) -> list[str]:
+    cls = load_env_creator(gym.spec(env_id).entry_point)
+    return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+
+
+def _task(env_id: str) -> str:
+    return gym.spec(env_id).kwargs.get("task", "polish")
+
+
+CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id) if name != "task"]
+
+
+def test_every_documented_kwarg_has_a_probe() -> None:
+    for env_id in ENV_IDS:
+        missing = set(_documented(env_id)) - set(_table(env_id)) - {"task"}
+        assert not missing, f"{env_id}: kwargs without a probe: {sorted(missing)}"
+        doc = load_env_creator(gym.spec(env_id).entry_point).__doc__
+        for name in _documented(env_id):
+            assert name in doc, f"{env_id}: {name} is not documented in the class docstring"
+
+
+@pytest.mark.parametrize("env_id, name", CASES, ids=[f"{e.split('/')[1]}-{n}" for e, n in CASES])
+def test_kwarg_reaches_what_it_names(env_id: str, name: str, tmp_path: Path) -> None:
+    value, probe = _table(env_id)[name]
+    if callable(value):
+        value = value(env_id, tmp_path)
+    task = _task(env_id)
+    short = {k: v for k, v in short_kwargs(env_id).items() if k != name}
+    if name in ONLY and task not in ONLY[name]:
+        with pytest.raises(ValueError, match=name):
+            gym.make(env_id, **{**short, name: value})
+        return
+    if (task, name) in REFUSED:
+        with pytest.raises(ValueError, match=REFUSED[task, name]):
+            gym.make(env_id, **{**short, name: value})
+        return
+    if name in RENDERED:
+        short = {**short, "render_mode": "rgb_array", "width": 64, "height": 48}
+    levels = LEVELS if name != "randomize" else (value,)
+    for level in levels:
+        kwargs = {**short, name: value} if name == "randomize" else {**short, name: value, "randomize": level}
+        env = gym.make(env_id, **kwargs)
+        env.reset(seed=3)
+        assert probe(env.unwrapped, value), f"{env_id}: {name}={value!r} at level {level}"
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_task_kwarg_switches_the_task(env_id: str) -> None:
+    """``task=`` builds that task, or — where the id's spec sets kwargs only its own task uses — refuses,
+    naming such a kwarg."""
+    spec_kwargs = set(gym.spec(env_id).kwargs)
+    built = 0
+    for task in ("polish", "deburr", "insert"):
+        foreign = sorted(k for k in spec_kwargs if k in ONLY and task not in ONLY[k])
+        if foreign:
+            with pytest.raises(ValueError, match="|".join(foreign)):
+                gym.make(env_id, task=task)
+            continue
+        env = gym.make(env_id, task=task)
+        env.reset(seed=0)
+        assert env.unwrapped.task.name == task
+        built += 1
+    assert built >= 1
+
+
+BAD = [
+    ("force_n", -1.0), ("force_n", math.nan), ("force_n", math.inf), ("force_n", "100"), ("timestep", "fast"),
+    ("timestep", 0.0), ("control_dt", -1e-3), ("max_contact_force_n", 0.0), ("max_contact_force_n", -5.0),
+    ("friction", -0.1), ("w_pos", math.nan),
+]
+BAD_PUMA = [("duration_s", 0.0), ("duration_s", -1.0), ("ramp_s", -0.1), ("solref", (math.nan, 1.0)),
+            ("solimp", (0.05, math.nan, 1e-4)), ("solreffriction", (0.05,)), ("path_center", (5.0, 0.0)),
+            ("path_center", "middle"), ("path", "spiral"), ("robot", "kuka"), ("init_qpos_noise_rad", -1.0)]
+BAD_IRB140 = [("stiffness_n_per_m", 0.0), ("stiffness_n_per_m", -300.0), ("damping_n_s_per_m", 0.0),
+              ("ft_cutoff_hz", 0.0), ("ft_cutoff_hz", -10.0), ("ft_noise_n", -0.1), ("max_time_s", 0.0),
+              ("start_xy", (3.0, 0.0)), ("latency_steps", 2), ("latency_steps", 0.5), ("start_gap_m", 0.0)]
+BAD_CASES = [(e, n, v) for e in ENV_IDS for n, v in BAD + (BAD_PUMA if "Puma" in e else BAD_IRB140)]
+
+
+@pytest.mark.parametrize("env_id, name, value", BAD_CASES,
+                         ids=[f"{e.split('/')[1]}-{n}={v!r}" for e, n, v in BAD_CASES])
+def test_bad_kwarg_is_a_value_error_naming_it(env_id: str, name: str, value: Any) -> None:
+    with pytest.raises(ValueError, match=name):
+        gym.make(env_id, **{name: value})
+
+
+def test_out_of_reach_is_refused_before_any_ik() -> None:
+    """The reach check needs no inverse kinematics: it is refused at once, with the distance."""
+    with pytest.raises(ValueError, match="reach"):
+        gym.make("fpgym/PumaPolish-v0", path_center=(1.2, 0.0))
+    with pytest.raises(ValueError, match="reach"):
+        gym.make("fpgym/PumaInsert-v0", path_center=(0.0, 1.5))
