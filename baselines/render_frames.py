@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> None:
             env = gym.make(env_id, render_mode="rgb_array", camera=camera, width=args.width, height=args.height)
             expert = fpgym.make_expert(env)
             obs, _ = env.reset(seed=0)
-            t_frame = 8.0 if "Irb140" in env_id else 1.5
+            t_frame = 1.5 if env.unwrapped.task.timed else 8.0  # in contact and moving: planned / found by the expert
             while True:
                 obs, _, terminated, truncated, info = env.step(expert(obs))
                 if terminated or truncated or info["time_s"] >= t_frame:

@@ -276,10 +276,14 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
 def run(env_ids: list[str], physics_steps: int, repeats: int, episodes: int,
         extra: dict[str, Any] | None = None, extra_for: str = "", progress: bool = True) -> list[dict[str, Any]]:
     """Measures every id (each in a child process), then its worker throughput; one result per id with its
-    defaults, and one more with the ``extra`` kwargs for the ids containing ``extra_for``."""
+    defaults, and one more with the ``extra`` kwargs for the ids whose robot interface is ``extra_for``
+    (``"drives"``: the PUMA ids, ``"link"``: the IRB140 ids; empty: every id)."""
+    from fpgym.evaluation import interface_kind
+
     results = []
     for env_id in env_ids:
-        for kwargs in [{}] + ([extra] if extra and extra_for in env_id else []):
+        wanted = extra and (not extra_for or interface_kind(env_id) == extra_for)
+        for kwargs in [{}] + ([extra] if wanted else []):
             if progress:
                 print(f"measuring {env_id} {kwargs or ''}", file=sys.stderr, flush=True)
             result = _child(env_id, physics_steps, repeats, kwargs)
@@ -303,8 +307,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="episodes per worker-throughput run, at least (more for short episodes; 0: skip)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults")
-    parser.add_argument("--set-for", default="", metavar="TEXT",
-                        help="only ids containing TEXT get the --set row (e.g. Puma)")
+    parser.add_argument("--set-for", default="", choices=("", "drives", "link"),
+                        help="only the ids with this robot interface get the --set row: drives (the PUMA) or link "
+                        "(the IRB140)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)

@@ -116,7 +116,7 @@ class PumaEnv(ContactEnv):
         init_qpos_noise_rad: std of Gaussian noise on the initial joint angles [rad] (seeded).
         burr_count, burr_height_m, burr_width_m: (min, max) of the burrs drawn per episode (deburr only; default
             3–5 burrs, 0.2–0.8 mm high, 6–12 mm wide).
-        burr_resistance, burr_preston: μ_b and k_p of the process model (deburr only; default 0.3, 5e-4 /N).
+        burr_resistance, burr_preston: μ_b and k_p of the process model (deburr only; default 0.3, 1e-3 /N).
         insert_depth_m, hole_clearance_m: depth of the hole (= insertion depth) and radial clearance of the peg
             (insert only; default 30 mm, 0.5 mm) [m].
 

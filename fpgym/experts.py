@@ -9,6 +9,7 @@ state`.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -24,6 +25,7 @@ from fpgym.env import ContactEnv
 from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT
 from fpgym.interfaces.puma import OBS_LAYOUT
 from fpgym.robots.kinematics import LWA, IKError, solve_ik
+from fpgym.robots.model import Inertial, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.planner import cubic
 
@@ -92,6 +94,19 @@ class ImpedancePolicy:
         return np.clip(volts / self.voltage_max, -1.0, 1.0).astype(np.float32)
 
 
+def true_robot(nominal: RobotParams, draws: dict[str, float]) -> RobotParams:
+    """The plant's robot of an episode: the nominal parameters with its drawn mismatch (link and tool masses and
+    inertias × ``mass_scale``, joint Coulomb friction × ``coulomb_scale``; :data:`fpgym.randomization.PUMA_RANGES`)."""
+    m, c = draws.get("mass_scale", 1.0), draws.get("coulomb_scale", 1.0)
+    if m == 1.0 and c == 1.0:
+        return nominal
+    scaled = lambda i: Inertial(i.mass * m, i.com, i.inertia * m)  # noqa: E731
+    return replace(nominal, name=f"{nominal.name}_mass{m:.9g}_coulomb{c:.9g}",
+                   joints=tuple(replace(j, link=scaled(j.link)) for j in nominal.joints),
+                   drives=tuple(replace(d, coulomb=d.coulomb * c) for d in nominal.drives),
+                   tool_mass=scaled(nominal.tool_mass))
+
+
 class TorqueSplitPolicy:
     """The torque-split expert of Filaretov & Zuev (2013) on a PUMA env (:mod:`fpgym.controllers.torque_split`).
 
@@ -100,23 +115,31 @@ class TorqueSplitPolicy:
     with eq. (24), from the frozen description (the plan's force and tool velocity, the task's friction) taken
     at the start of each episode. Its memory is cleared when the env is at step 0.
 
+    With ``oracle=True`` it is a *privileged* controller, the reference for what is reachable: at each episode
+    start it also takes the episode's ground truth (``env.unwrapped.randomization``) — its model is the plant's
+    true robot (:func:`true_robot`) and it plans on the surface's true height (its own joint reference).
+
     Args:
         env: a PUMA env (possibly wrapped).
         variant: ``"ours"`` (default), ``"lq"`` or ``"paper"``.
         robot: the controller's model of the robot (default: the env's nominal — no mismatch).
+        oracle: the privileged controller (above).
         **options: more :class:`~fpgym.controllers.torque_split.TorqueSplitConfig` fields.
     """
 
-    def __init__(self, env: gym.Env, variant: str = "ours", robot: Any = None, **options: Any) -> None:
+    def __init__(self, env: gym.Env, variant: str = "ours", robot: Any = None, oracle: bool = False,
+                 **options: Any) -> None:
         self.env = _env_with(env, "drives")
         desc = self.env.description
         nominal = desc.robot.robot
-        self.controller = TorqueSplitController(
-            robot if robot is not None else nominal, desc.robot.control_dt, TorqueSplitConfig(variant=variant, **options)
-        )
+        self.config = TorqueSplitConfig(variant=variant, **options)
+        self.controller = TorqueSplitController(robot if robot is not None else nominal, desc.robot.control_dt,
+                                                self.config)
         self.u_max = np.array([d.u_max for d in nominal.drives])
         self._inv_u_max = 1.0 / self.u_max
+        self._gear = np.array([d.gear for d in nominal.drives])
         self.variant = variant
+        self.oracle = bool(oracle)
         self._ref: Any = None
         self._take(desc)
 
@@ -126,6 +149,18 @@ class TorqueSplitPolicy:
         reference (the env caches its reference across episodes) instead of once per step."""
         self._contact = bool(desc.task_spec.contact)
         ref = desc.robot.extra["reference"]
+        if self.oracle:
+            from fpgym.interfaces.reference import build_reference
+
+            draws = self.env.randomization
+            robot = true_robot(desc.robot.robot, draws)
+            if robot.name != self.controller.robot.name:
+                self.controller = TorqueSplitController(robot, desc.robot.control_dt, self.config)
+                self._ref = None
+            spec = desc.task_spec
+            true_spec = replace(spec, surface_z_m=spec.surface_z_m + draws.get("surface_offset_m", 0.0))
+            ref = build_reference(true_spec, desc.robot.robot, desc.robot.control_dt)
+            self._plan = (ref.q, ref.qd * self._gear, ref.qdd * self._gear)
         if ref is not self._ref:
             friction, ctrl = desc.task_spec.friction, self.controller
             self._units = np.array([friction_deflected_force(1.0, friction, v) for v in ref.v])
@@ -143,8 +178,12 @@ class TorqueSplitPolicy:
             self._take(self.env.description)
         units, tau_d = self._units, self._tau_d
         force = self._forces[k]
+        if self.oracle:
+            q_d, speed_d, accel_d = (table[k] for table in self._plan)
+        else:
+            q_d, speed_d, accel_d = obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D]
         u = ctrl(
-            obs[_Q], obs[_SPEED], obs[_CURRENT], obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D], tau_d[k], force,
+            obs[_Q], obs[_SPEED], obs[_CURRENT], q_d, speed_d, accel_d, tau_d[k], force,
             force_direction=units[k], force_control=self._contact and force > 0.0,
         )
         u *= self._inv_u_max
@@ -197,7 +236,7 @@ def make_baseline(env: gym.Env, name: str = "pd") -> ImpedancePolicy:
 
 
 class PositionForcePolicy:
-    """The thesis' position-based force/moment controller on the IRB140 (``docs/position_force.md``) as a policy.
+    """The thesis' position-based force/moment controller on the IRB140 ([TH] §B1–B7 as decoded for this project) as a policy.
 
     Per link period: the contact machine (APPROACH → FORCE_STAB → TASK → STOP) watches the measured force along
     the tool axis; the planner gives the desired TCP position (a cubic-law approach straight down at the

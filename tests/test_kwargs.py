@@ -79,7 +79,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
     "burr_width_m": ((0.004, 0.005), lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all()),
     "burr_resistance": (0.5, lambda b, v: b.task.spec.burrs.resistance == v),
-    "burr_preston": (1e-3, lambda b, v: b.task.spec.burrs.preston == v),
+    "burr_preston": (2e-3, lambda b, v: b.task.spec.burrs.preston == v),
     "insert_depth_m": (0.025, lambda b, v: b.task.spec.insert_depth_m == v
                        and b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
     "hole_clearance_m": (3e-4, lambda b, v: b.task.spec.clearance_m == pytest.approx(v)

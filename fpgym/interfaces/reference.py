@@ -3,7 +3,7 @@ the tool pointing down, and the desired joint torques of its desired force (what
 
 The force the tool must exert on the surface is tilted from the normal by the friction angle, [FZ] eq. (24)
 (direction by atan2 of the tool velocity): ``f = F·(−n) + ζ F v/|v|`` (n = outward surface normal, v = tool
-velocity); its joint torques are ``Jᵀ [f; 0]`` ([FZ]'s recursion (23), ``docs/torque_split.md``).
+velocity); its joint torques are ``Jᵀ [f; 0]`` ([FZ]'s recursion (23)).
 """
 
 from __future__ import annotations

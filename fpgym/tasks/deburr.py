@@ -50,7 +50,7 @@ class BurrParams:
     margin_m: float = 0.02
     resistance: float = 0.3
     h_ref_m: float = 1e-3
-    preston: float = 5e-4
+    preston: float = 1e-3  # two passes at 100 N wear 1.2 mm off the narrowest (6 mm) burr: every burr can go
 
     @classmethod
     def from_kwargs(
