@@ -102,7 +102,7 @@ class ContactEnv(RenderMixin, gym.Env):
 
     @property
     def path_points(self) -> np.ndarray:
-        """The task's planned path on the planned surface, 200 points [m] (none for insertion)."""
+        """The task's planned path, 200 points [m] (on the planned surface; insertion: down the planned axis)."""
         return self._path_points
 
     @property
@@ -163,20 +163,14 @@ class ContactEnv(RenderMixin, gym.Env):
 
     # ---------------------------------------------------------------- rendering
     def _sample_path(self) -> np.ndarray:
-        spec = self.task.spec
-        if not hasattr(spec, "make_path"):
-            return np.zeros((0, 3))
-        path = spec.make_path()
+        path = self.task.spec.make_path()
         return np.array([path(s)[0] for s in np.linspace(0.0, 1.0, 200)])
 
     def _decorate(self, scene: mujoco.MjvScene) -> None:
-        """The task's path (green, on the workpiece's real top) and the contact force (red arrow: 0.15 m at the
-        target force)."""
-        if len(self._path_points):
-            lift = np.array([0.0, 0.0, self.randomization.get("surface_offset_m", 0.0)])
-            if hasattr(self.plant, "surface_height_m"):
-                lift[2] += self.plant.surface_height_m
-            draw_path(scene, self._path_points + lift)
+        """The task's path (green, moved to the workpiece's real height) and the contact force (red arrow: 0.15 m
+        at the target force)."""
+        top = self.plant.workpiece_frame()[0][2] - self.task.spec.surface_z_m  # the workpiece's real height
+        draw_path(scene, self._path_points + np.array([0.0, 0.0, top]))
         force, normal, _ = self.plant.contact_force()
         if normal > 0:
             draw_force(scene, self.plant.contact_point(), force * (100.0 / max(self.task.spec.force_n, 1e-6)))

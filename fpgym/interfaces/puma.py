@@ -112,7 +112,6 @@ class PumaDrives(RobotInterface):
         m.body_mass[self._robot_bodies] *= values["mass_scale"]
         m.body_inertia[self._robot_bodies] *= values["mass_scale"]
         m.dof_frictionloss[:] = nom["dof_frictionloss"] * values["coulomb_scale"]
-        self.randomization = dict(values)
 
     def reset(self, rng: np.random.Generator, placement: dict[str, Any]) -> None:
         """At rest on the reference's first point (the tool touching the surface, or above the hole), the

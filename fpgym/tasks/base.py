@@ -20,7 +20,6 @@ Reward terms have the same names on every task and robot: ``reward_pos``, ``rewa
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
@@ -150,13 +149,3 @@ def _copy(value: Any) -> Any:
 
         return copy.deepcopy(value)
     return value
-
-
-def contact_ok(card: dict[str, Any]) -> bool:
-    """No contact lost while scored, and the force error RMS within the tolerance of the target."""
-    return card["contact_loss_s"] == 0.0 and card["force_err_rms_n"] <= card["force_tolerance_n"]
-
-
-def finite_max(values: list[float]) -> float:
-    """The largest absolute value, ``nan`` for none."""
-    return float(max(abs(v) for v in values)) if values else math.nan
