@@ -15,9 +15,9 @@ from fpgym.randomization import Uniform
 from fpgym.rendering import RENDER_MODES, check_arguments, constructor_kwargs
 from fpgym.robots.irb140 import irb140
 from fpgym.robots.kinematics import check_reach
-from fpgym.tasks.deburr import BurrParams, DeburrSpec, DeburrTask
+from fpgym.robots.model import RobotParams
+from fpgym.tasks.deburr import BurrParams, burr_kwargs, surface_task
 from fpgym.tasks.insert import InsertSpec, InsertTask
-from fpgym.tasks.polish import PolishSpec, PolishTask
 from fpgym.validation import choice, integer, non_negative, number, positive, task_kwarg, vector
 
 __all__ = ["IRB140_OBS_LAYOUT", "TOOL_DOWN_IRB140", "Irb140Env"]
@@ -164,12 +164,8 @@ class Irb140Env(ContactEnv):
     ) -> None:
         self._kwargs = constructor_kwargs(locals())
         task = choice("task", task, TASKS)
-        burr = BurrParams()
-        burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston = (
-            task_kwarg(name, value, task, ("deburr",), default) for name, value, default in (
-                ("burr_count", burr_count, burr.count), ("burr_height_m", burr_height_m, burr.height_m),
-                ("burr_width_m", burr_width_m, burr.width_m), ("burr_resistance", burr_resistance, 2.0),
-                ("burr_preston", burr_preston, 0.08)))
+        burrs = burr_kwargs(task, burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston,
+                            BurrParams(resistance=2.0, preston=0.08))  # one pass at 1.5 N wears 0.72 mm off 6 mm
         surface = ("polish", "deburr")
         surface_range_m = task_kwarg("surface_range_m", surface_range_m, task, surface, 0.01)
         path_length_m = task_kwarg("path_length_m", path_length_m, task, surface, 0.1)
@@ -206,16 +202,10 @@ class Irb140Env(ContactEnv):
         else:
             length = positive("path_length_m", path_length_m)
             r = non_negative("surface_range_m", surface_range_m)
-            polish = dict(path="line", path_center=(x0, y0 + length / 2), path_length_m=length,
-                          task_duration_s=positive("task_duration_s", task_duration_s),
-                          surface_offset=Uniform(-r, r), **common)
-            if task == "deburr":
-                burrs = BurrParams.from_kwargs(burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston)
-                spec = DeburrSpec(burrs=burrs, **polish)
-                the_task = DeburrTask(spec)
-            else:
-                spec = PolishSpec(**polish)
-                the_task = PolishTask(spec)
+            the_task = surface_task(task, burrs, path="line", path_center=(x0, y0 + length / 2), path_length_m=length,
+                                    task_duration_s=positive("task_duration_s", task_duration_s),
+                                    surface_offset=Uniform(-r, r), **common)
+            spec = the_task.spec
             hole, center, scene = None, spec.path_center, "irb140_polish.xml"
             points = np.array([spec.tool_start, spec.start_point + np.array([0.0, length, 0.0])])
         check_reach(robot, points, "start_xy")
@@ -233,7 +223,7 @@ class Irb140Env(ContactEnv):
         self._setup(interface, the_task, randomize, render_mode, width, height, camera)
 
     @property
-    def robot(self):  # noqa: ANN201 - RobotParams
+    def robot(self) -> RobotParams:
         """The robot's nominal parameters."""
         return self.interface.robot
 

@@ -8,15 +8,16 @@ import numpy as np
 
 from fpgym.env import ContactEnv
 from fpgym.interfaces.puma import OBS_LAYOUT, PumaDrives
+from fpgym.interfaces.reference import Reference
 from fpgym.plant.puma import PumaPlant
 from fpgym.plant.scene import ContactParams
 from fpgym.randomization import PUMA_SURFACE_OFFSET
 from fpgym.rendering import RENDER_MODES, check_arguments, constructor_kwargs
 from fpgym.robots.kinematics import check_reach
+from fpgym.robots.model import RobotParams
 from fpgym.robots.puma import make_robot
-from fpgym.tasks.deburr import BurrParams, DeburrSpec, DeburrTask
+from fpgym.tasks.deburr import BurrParams, burr_kwargs, surface_task
 from fpgym.tasks.insert import InsertSpec, InsertTask
-from fpgym.tasks.polish import PolishSpec, PolishTask
 from fpgym.validation import choice, flag, non_negative, number, positive, solver_params, task_kwarg, vector
 
 __all__ = ["OBS_LAYOUT", "PumaEnv"]
@@ -176,12 +177,7 @@ class PumaEnv(ContactEnv):
         self._kwargs = constructor_kwargs(locals())
         task = choice("task", task, TASKS)
         path = choice("path", path, ("line", "circle"))
-        burr = BurrParams()
-        burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston = (
-            task_kwarg(name, value, task, ("deburr",), default) for name, value, default in (
-                ("burr_count", burr_count, burr.count), ("burr_height_m", burr_height_m, burr.height_m),
-                ("burr_width_m", burr_width_m, burr.width_m), ("burr_resistance", burr_resistance, burr.resistance),
-                ("burr_preston", burr_preston, burr.preston)))
+        burrs = burr_kwargs(task, burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston, BurrParams())
         insert_depth_m = task_kwarg("insert_depth_m", insert_depth_m, task, ("insert",), 0.03)
         hole_clearance_m = task_kwarg("hole_clearance_m", hole_clearance_m, task, ("insert",), 5e-4)
         scene = scene if scene is not None else ("puma_insert.xml" if task == "insert" else "puma_polish.xml")
@@ -211,14 +207,9 @@ class PumaEnv(ContactEnv):
             points = np.array([spec.tool_start, spec.tool_start - np.array([0.0, 0.0, spec.start_gap_m + depth])])
             hole = (spec.hole_half_width_m, depth)
         else:
-            polish = dict(timed=True, path=path, contact=contact, duration_s=duration_s, ramp_s=ramp_s, **common)
-            if task == "deburr":
-                burrs = BurrParams.from_kwargs(burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston)
-                spec = DeburrSpec(burrs=burrs, **polish)
-                the_task = DeburrTask(spec)
-            else:
-                spec = PolishSpec(**polish)
-                the_task = PolishTask(spec)
+            the_task = surface_task(task, burrs, timed=True, path=path, contact=contact, duration_s=duration_s,
+                                    ramp_s=ramp_s, **common)
+            spec = the_task.spec
             route = spec.make_path()
             points = np.array([route(s)[0] for s in np.linspace(0.0, 1.0, 33)])
             hole = None
@@ -237,11 +228,11 @@ class PumaEnv(ContactEnv):
         self._setup(interface, the_task, randomize, render_mode, width, height, camera)
 
     @property
-    def robot(self):  # noqa: ANN201 - RobotParams
+    def robot(self) -> RobotParams:
         """The robot's nominal parameters."""
         return self.interface.robot
 
     @property
-    def reference(self):  # noqa: ANN201 - Reference
+    def reference(self) -> Reference:
         """The joint reference of the task's plan (:class:`~fpgym.interfaces.reference.Reference`)."""
         return self.interface.reference

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
@@ -38,7 +39,7 @@ def check_action(action: Any, size: int) -> np.ndarray:
         raise ValueError(f"action must be {size} numbers, got {action!r}") from exc
     if a.shape != (size,):
         raise ValueError(f"action must have shape ({size},), got {a.shape}")
-    if not np.isfinite(a).all():  # (not ``a @ a``: 1e200 is finite, its square is not)
+    if not math.isfinite(a @ a) and not np.isfinite(a).all():  # the square overflows for 1e200: look closer then
         raise ValueError(f"action must be finite, got {a}")
     return a
 

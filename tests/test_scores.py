@@ -5,13 +5,11 @@ inserted; the scorecard and the traces read every id the same way; no consumer b
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-import fpgym
 from conftest import ENV_IDS, REPO, short_kwargs
 from fpgym.evaluation import rollout, run_jobs
 from fpgym.experts import TorqueSplitPolicy

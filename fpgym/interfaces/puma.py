@@ -13,7 +13,6 @@ from gymnasium import spaces
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.plant.puma import PumaPlant
-from fpgym.plant.scene import ContactParams
 from fpgym.randomization import PUMA_RANGES, draw_all
 from fpgym.robots.model import RobotParams
 from fpgym.tasks.base import Measurement, Task
@@ -135,12 +134,11 @@ class PumaDrives(RobotInterface):
 
     def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
         plant = self.plant
-        tau = self._tau
-        force = meas.force
-        if meas.contact_steps:
-            point = plant.contact_point() if plant.contact_force()[1] > 0.0 else plant.tcp_position()
-            tau[:] = 0.0
-            mujoco.mj_applyFT(plant.model, plant.data, force, self._zero3, point, plant.tool_body, tau)
+        if meas.contact_steps:  # the period's mean force, at the last contact point (the TCP if none just now)
+            tau = self._tau
+            tau.fill(0.0)
+            point = plant.contact_point() if plant.touching() else plant.tcp_position()
+            mujoco.mj_applyFT(plant.model, plant.data, meas.force, self._zero3, point, plant.tool_body, tau)
             tau_ext = tau[:N_JOINTS].copy()
         else:
             tau_ext = np.zeros(N_JOINTS)

@@ -56,6 +56,7 @@ class ScenePlant:
         n = self.period_samples
         self._period_times = self.data.history[adr : adr + n]
         self._period_force = self.data.history[adr + n : adr + 4 * n].reshape(n, 3)
+        self._inv_samples = 1.0 / n
         self._warn0 = np.zeros(len(_WARNINGS), dtype=np.int64)
         self._warn_bytes = b""
         self._t_expected = 0.0
@@ -109,7 +110,9 @@ class ScenePlant:
         period, averaged, and the number of those steps in contact (``(zeros, 0)`` after a reset). MuJoCo records
         the ``tool_contact_period`` sensor's samples itself (``mjData.history``), so this costs one mean."""
         samples = self._period_force
-        return samples.mean(axis=0), int(np.count_nonzero(samples.any(axis=1)))
+        mean = samples.sum(axis=0)
+        mean *= self._inv_samples
+        return mean, int(np.count_nonzero(samples.any(axis=1)))
 
     def period_force_samples(self) -> tuple[np.ndarray, np.ndarray]:
         """The samples behind :meth:`period_force`, in time order: the instants (the start of each physics step
@@ -122,6 +125,11 @@ class ScenePlant:
         (the hole's axis), world [m] (ground truth; views)."""
         d = self.data
         return d.site_xpos[self.workpiece_site], d.site_xmat[self.workpiece_site].reshape(3, 3)[:, 2]
+
+    def touching(self) -> bool:
+        """The tool touches the workpiece at the last computed instant (the contact sensor's force is not zero)."""
+        sd, a = self.data.sensordata, self._contact_adr
+        return sd[a + 2] != 0.0 or sd[a] != 0.0 or sd[a + 1] != 0.0
 
     def contact_point(self) -> np.ndarray:
         """Where the net contact force acts (world) [m]; meaningful only while in contact."""

@@ -30,7 +30,7 @@ MM = 1e-3  # [m]
 Z = np.array([0.0, 0.0, 1.0])
 
 
-@dataclass
+@dataclass(slots=True)
 class Measurement:
     """Ground truth of one control period, measured by the robot interface (for scoring and rewards only).
 

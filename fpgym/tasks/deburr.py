@@ -27,7 +27,7 @@ import numpy as np
 
 from fpgym.tasks.base import MM, Measurement
 from fpgym.tasks.polish import PolishSpec, PolishTask
-from fpgym.validation import interval, non_negative, positive
+from fpgym.validation import interval, non_negative, positive, task_kwarg
 
 
 @dataclass(frozen=True)
@@ -190,3 +190,21 @@ class DeburrTask(PolishTask):
         super().score(infos, card)
         card["burr_residual_max_m"] = float(infos[-1]["burr_residual_max_m"])
         card["success"] = bool(card["success"] and card["burr_residual_max_m"] <= self.spec.residual_tolerance_m)
+
+
+def burr_kwargs(task: str, count: Any, height_m: Any, width_m: Any, resistance: Any, preston: Any,
+                default: BurrParams) -> BurrParams:
+    """An env's ``burr_*`` kwargs: ``default``'s values where not given (``None``), a ``ValueError`` naming the
+    kwarg where one is given to a task other than deburring, checked values otherwise."""
+    given = (("burr_count", count, default.count), ("burr_height_m", height_m, default.height_m),
+             ("burr_width_m", width_m, default.width_m), ("burr_resistance", resistance, default.resistance),
+             ("burr_preston", preston, default.preston))
+    values = [task_kwarg(name, value, task, ("deburr",), fallback) for name, value, fallback in given]
+    return BurrParams.from_kwargs(*values)
+
+
+def surface_task(task: str, burrs: BurrParams, **params: Any) -> PolishTask:
+    """The polishing task, or (``task="deburr"``) the deburring task with ``burrs``, from spec parameters."""
+    if task == "deburr":
+        return DeburrTask(DeburrSpec(burrs=burrs, **params))
+    return PolishTask(PolishSpec(**params))
