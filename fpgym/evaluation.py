@@ -20,7 +20,7 @@ from fpgym.experts import supports as _supports
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
-POLICIES = ("expert", "expert-lq", "expert-paper", "pd", "zero", "random")
+POLICIES = ("expert", "expert-lq", "expert-paper", "oracle", "pd", "zero", "random")
 
 
 def interface_kind(env_id: str) -> str:
@@ -56,12 +56,15 @@ def load_sb3_policy(source: str | bytes) -> Policy:
 
 def make_policy(name: str, env: gym.Env, seed: int, model: bytes | None = None) -> Policy:
     """A policy by name: ``"expert"`` (the env's expert, default variant), ``"expert-lq"`` / ``"expert-paper"``
-    (its other variants), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), or the
+    (its other variants), ``"oracle"`` (the privileged expert: true surface and plant,
+    :class:`fpgym.experts.TorqueSplitPolicy`), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), or the
     path of a stable-baselines3 model ``.zip`` (``model``: its bytes, already read)."""
     if name.endswith(".zip"):
         return load_sb3_policy(model if model is not None else name)
     if name == "expert":
         return make_expert(env)
+    if name == "oracle":
+        return make_expert(env, oracle=True)
     if name.startswith("expert-"):
         return make_expert(env, name.removeprefix("expert-"))
     if name == "zero":

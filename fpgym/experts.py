@@ -216,7 +216,8 @@ def _kind(env: gym.Env) -> str:
 BASELINES: dict[str, Any] = {"pd": ImpedancePolicy}
 
 NEEDS: dict[str, str | None] = {"expert": None, "expert-ours": "drives", "expert-lq": "drives",
-                                "expert-paper": "drives", "pd": "drives", "zero": None, "random": None}
+                                "expert-paper": "drives", "oracle": "drives", "pd": "drives", "zero": None,
+                                "random": None}
 """The robot interface a named policy needs (``None``: any)."""
 
 
