@@ -4,6 +4,10 @@
     python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 --json results.json --csv results.csv
     python baselines/evaluate.py --policy expert --rerun episode.rrd --plots plots/
     python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
+    python baselines/evaluate.py --protocol [--policy expert zero random] [--env all] --workers 2
+
+--protocol runs the benchmark protocol (fpgym.benchmark): every id (default) × policy × level (none, train, test)
+× the 20 evaluation seeds, and prints mean / interquartile mean [95 % bootstrap CI] per cell.
 
 Episodes (env × policy × randomisation level × seed, in that order) run in this process, in --workers local
 processes, or as Ray tasks (--backend ray, extra ``ray``); the rows and their order are the same either way.
@@ -19,6 +23,7 @@ import os
 import sys
 
 import fpgym
+from fpgym import benchmark
 from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports
 from fpgym.plots import episode_figure
 
@@ -26,9 +31,13 @@ from fpgym.plots import episode_figure
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", nargs="+", default=["fpgym/PumaPolish-v0"], help="env ids, or 'all'")
-    parser.add_argument("--policy", nargs="+", default=["expert"],
-                        help=f"any of {', '.join(POLICIES)}, or the path of a stable-baselines3 model .zip")
+    parser.add_argument("--env", nargs="+", default=None,
+                        help="env ids, or 'all' (default: fpgym/PumaPolish-v0; with --protocol: all)")
+    parser.add_argument("--protocol", action="store_true",
+                        help="the benchmark protocol: every level, the fixed evaluation seeds, mean/IQM/95 %% CI")
+    parser.add_argument("--policy", nargs="+", default=None,
+                        help=f"any of {', '.join(POLICIES)}, or the path of a stable-baselines3 model .zip "
+                        "(default: expert; with --protocol: expert zero random)")
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
@@ -45,6 +54,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rerun", metavar="FILE.rrd", help="record the episodes to this Rerun file (extra viz)")
     parser.add_argument("--plots", metavar="DIR", help="write a PNG per episode (errors and forces over time)")
     args = parser.parse_args(argv)
+    if args.policy is None:
+        args.policy = list(benchmark.DEFAULT_POLICIES) if args.protocol else ["expert"]
+    if args.env is None:
+        args.env = ["all"] if args.protocol else ["fpgym/PumaPolish-v0"]
     for policy in args.policy:
         if policy not in POLICIES and not (policy.endswith(".zip") and os.path.isfile(policy)):
             parser.error(f"unknown policy {policy!r}: use one of {POLICIES} or an existing SB3 model .zip")
@@ -68,8 +81,11 @@ def main(argv: list[str] | None = None) -> int:
         recording.save(args.rerun)
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
-    jobs = [(env_id, policy, args.seed + k, level) for env_id in env_ids for policy in args.policy
-            for level in args.randomize for k in range(args.episodes) if supports(policy, env_id)]
+    if args.protocol:
+        jobs = benchmark.protocol_jobs(env_ids, args.policy)
+    else:
+        jobs = [(env_id, policy, args.seed + k, level) for env_id in env_ids for policy in args.policy
+                for level in args.randomize for k in range(args.episodes) if supports(policy, env_id)]
     for env_id in env_ids:
         for policy in args.policy:
             if not supports(policy, env_id):
@@ -88,10 +104,17 @@ def main(argv: list[str] | None = None) -> int:
     if recording is not None:
         recording.flush()
     table = aggregate(rows)
-    print(markdown_table(table))
+    if args.protocol:
+        summary = benchmark.summarize(rows)
+        print(benchmark.protocol_table(summary))
+        print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {benchmark.EVAL_SEEDS[0]}–"
+              f"{benchmark.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.benchmark)")
+    else:
+        print(markdown_table(table))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"episodes": rows, "aggregate": table}, f, indent=2)
+            extra = {"protocol": benchmark.summarize(rows)} if args.protocol else {}
+            json.dump({"episodes": rows, "aggregate": table, **extra}, f, indent=2)
     if args.csv:
         with open(args.csv, "w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=list(table[0]))

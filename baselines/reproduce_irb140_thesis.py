@@ -8,7 +8,10 @@
   moment after contact (mean/RMS/max), inserted depth, the timeline — with the moment law on and off; a figure
   like Fig. 6 (moment, force, joint 5 target).
 
-    python baselines/reproduce_irb140_thesis.py [--seeds 3] [--out results/irb140_thesis]
+    python baselines/reproduce_irb140_thesis.py [--seeds 3] [--ablation-seeds 20] [--out results/irb140_thesis]
+
+The moment ablation runs the insertion with and without the moment law over ``--ablation-seeds`` seeds and
+reports the success rate and how often the contact threshold was crossed (the state machine left APPROACH).
 """
 
 from __future__ import annotations
@@ -102,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--ablation-seeds", type=int, default=20, help="insertion with/without the moment law")
     parser.add_argument("--out", default="results/irb140_thesis")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
@@ -135,9 +139,19 @@ def main(argv: list[str] | None = None) -> int:
                   f"{figures['peak_force_n']:.2f} | {figures['moment_mean_nm']:+.3f} / {figures['moment_rms_nm']:.3f} / "
                   f"{figures['moment_max_nm']:.3f} | {figures['depth_mm']:.1f} | {figures['success']} | "
                   + " → ".join(f"{name} {tt}" for tt, name in figures["timeline"]) + " |")
+    ablation = {}
+    if args.ablation_seeds > 0:
+        print(f"\nmoment-law ablation (fpgym/Irb140Insert-v0, seeds 0–{args.ablation_seeds - 1}):\n")
+        print("| moment law | inserted | contact threshold crossed |\n|---|---|---|")
+        for law in (True, False):
+            runs = [run_insert(seed, law)[0] for seed in range(args.ablation_seeds)]
+            inserted = sum(r["success"] for r in runs)
+            crossed = sum(len(r["timeline"]) > 1 for r in runs)
+            ablation["on" if law else "off"] = {"inserted": inserted, "crossed": crossed, "seeds": len(runs)}
+            print(f"| {'on' if law else 'off'} | {inserted}/{len(runs)} | {crossed}/{len(runs)} |")
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "results.json"), "w", encoding="utf-8") as f:
-        json.dump({"force_experiment": results, "moment_experiment": inserts}, f, indent=2)
+        json.dump({"force_experiment": results, "moment_experiment": inserts, "moment_ablation": ablation}, f, indent=2)
     if not args.no_plots and first is not None:
         try:
             path = errors_figure(

@@ -18,7 +18,7 @@ from fpgym.robots.kinematics import check_reach
 from fpgym.robots.model import RobotParams
 from fpgym.tasks.deburr import BurrParams, burr_kwargs, surface_task
 from fpgym.tasks.insert import InsertSpec, InsertTask
-from fpgym.validation import choice, integer, non_negative, number, positive, task_kwarg, vector
+from fpgym.validation import choice, integer, interval, non_negative, number, positive, task_kwarg, vector
 
 __all__ = ["IRB140_OBS_LAYOUT", "TOOL_DOWN_IRB140", "Irb140Env"]
 
@@ -35,7 +35,8 @@ class Irb140Env(ContactEnv):
     ``task="insert"`` (``fpgym/Irb140Insert-v0``, the moment experiment turned into a task): seat a Ø 20 mm peg
     at the bottom of a 30 mm deep square hole (0.25 mm clearance, 3 mm entry funnel) in a block on a compliant
     fixture (``stiffness_n_per_m`` along x, y, z; 100 N·m/rad about y) whose position (±1 mm) and tilt about y
-    (±4°) are drawn on reset and unknown to the controller. The tasks are event-driven: the controller decides
+    (3°–5° either way: a tilt the peg cannot enter without the moment law) are drawn on reset and unknown to the
+    controller. The tasks are event-driven: the controller decides
     when to move; phases follow the ground truth (approach → contact → task).
 
     ## Action Space
@@ -102,8 +103,9 @@ class Irb140Env(ContactEnv):
         max_contact_force_n: divergence threshold [N], > 0.
         hole_half_width_m, hole_depth_m: the square hole (insert only; default 10.25 mm, 30 mm) [m].
         insert_depth_m: target depth of the peg's end (insert only; ≤ ``hole_depth_m``; default 30 mm) [m].
-        hole_offset_range_m, hole_tilt_range_deg: the hole's pose drawn per episode at every level (insert only;
-            default ±1 mm, ±4°).
+        hole_offset_range_m, hole_tilt_range_deg: the hole's pose drawn per episode at every level (insert only):
+            its (x, y) offset uniformly in ±``hole_offset_range_m`` (default 1 mm), the magnitude of its tilt about y
+            uniformly in (min, max) ``hole_tilt_range_deg`` (default 3°–5°) with a random sign.
         burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston: the burrs and the process model
             (deburr only; :mod:`fpgym.tasks.deburr`; default 3–5 burrs, 0.2–0.8 mm, 6–12 mm, μ_b 2, k_p 0.08 /N).
 
@@ -150,7 +152,7 @@ class Irb140Env(ContactEnv):
         hole_depth_m: float | None = None,
         insert_depth_m: float | None = None,
         hole_offset_range_m: float | None = None,
-        hole_tilt_range_deg: float | None = None,
+        hole_tilt_range_deg: tuple[float, float] | list[float] | None = None,
         randomize: str = "none",
         burr_count: tuple[int, int] | list[int] | None = None,
         burr_height_m: tuple[float, float] | list[float] | None = None,
@@ -174,7 +176,7 @@ class Irb140Env(ContactEnv):
         hole_depth_m = task_kwarg("hole_depth_m", hole_depth_m, task, ("insert",), 0.03)
         insert_depth_m = task_kwarg("insert_depth_m", insert_depth_m, task, ("insert",), 0.03)
         hole_offset_range_m = task_kwarg("hole_offset_range_m", hole_offset_range_m, task, ("insert",), 0.001)
-        hole_tilt_range_deg = task_kwarg("hole_tilt_range_deg", hole_tilt_range_deg, task, ("insert",), 4.0)
+        hole_tilt_range_deg = task_kwarg("hole_tilt_range_deg", hole_tilt_range_deg, task, ("insert",), (3.0, 5.0))
         timestep, control_dt = positive("timestep", timestep), positive("control_dt", control_dt)
         check_arguments(render_mode, timestep, control_dt)
         robot = irb140(peg=task == "insert")
@@ -191,7 +193,7 @@ class Irb140Env(ContactEnv):
                 hole_depth_m=positive("hole_depth_m", hole_depth_m),
                 hole_half_width_m=positive("hole_half_width_m", hole_half_width_m), peg_radius_m=robot.tool_radius_m,
                 hole_offset_range_m=non_negative("hole_offset_range_m", hole_offset_range_m),
-                hole_tilt_range_rad=float(np.radians(non_negative("hole_tilt_range_deg", hole_tilt_range_deg))),
+                hole_tilt_range_rad=tuple(float(np.radians(a)) for a in interval("hole_tilt_range_deg", hole_tilt_range_deg)),
                 **common,
             )
             the_task = InsertTask(spec)

@@ -216,7 +216,7 @@ def _kind(env: gym.Env) -> str:
 BASELINES: dict[str, Any] = {"pd": ImpedancePolicy}
 
 NEEDS: dict[str, str | None] = {"expert": None, "expert-ours": "drives", "expert-lq": "drives",
-                                "expert-paper": "drives", "oracle": "drives", "pd": "drives", "zero": None,
+                                "expert-paper": "drives", "oracle": None, "pd": "drives", "zero": None,
                                 "random": None}
 """The robot interface a named policy needs (``None``: any)."""
 
@@ -252,14 +252,21 @@ class PositionForcePolicy:
     Force gains: polishing (27) K_Pf = diag(0, 1, 1) mm/N, K_If = diag(0, 1, 5) mm/(N·s); insertion (ours) the same
     with x compliant too (diag(1, 1, 1), diag(1, 1, 5)), so that the peg can centre itself in the hole.
 
+    With ``oracle=True`` it is a *privileged* controller, the reference for what is reachable: at each episode
+    start it takes the ground truth (``env.unwrapped.randomization``) — polishing: the gains along the tool axis
+    divided by the workpiece's true stiffness factor (a constant loop gain k_e·K: the fixed gains ring on stiff
+    workpieces); insertion: the hole's true pose (the approach along its true axis, the peg tilted with it).
+
     Args:
         env: an IRB140 env (possibly wrapped).
         force_law: PI force law (default as above).
         moment_law: PI moment law (default: gains (28) on μ_y; used by the insertion task).
         fsm: contact machine options (default: t1 0.3 s, t2 0.9 s, band 10 %, 8 samples).
+        oracle: the privileged controller (above).
     """
 
-    def __init__(self, env: gym.Env, force_law: Any = None, moment_law: Any = None, fsm: Any = None) -> None:
+    def __init__(self, env: gym.Env, force_law: Any = None, moment_law: Any = None, fsm: Any = None,
+                 oracle: bool = False) -> None:
         self.env = _env_with(env, "link")
         desc = self.env.description
         spec, robot = desc.task_spec, desc.robot
@@ -268,25 +275,55 @@ class PositionForcePolicy:
         default_kp = (1.0, 1.0, 1.0) if self.insert else (0.0, 1.0, 1.0)
         default_ki = (1.0, 1.0, 5.0) if self.insert else (0.0, 1.0, 5.0)
         self.force_law = force_law if force_law is not None else ForceLaw(default_kp, default_ki, dt=dt)
+        self._gains = (self.force_law.kp_mm_per_n, self.force_law.ki_mm_per_ns)
+        self.oracle = bool(oracle)
         self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
         self.fsm = fsm if fsm is not None else ContactFSM(h_d=spec.force_n)
         self.model = build_pinocchio(robot.robot)
         self.data = self.model.createData()
         self.tcp = self.model.getFrameId(TOOL_FRAME)
-        self.rot_d = robot.extra["tool_rotation"]
-        self.q_d = quat_from_matrix(self.rot_d)
+        self._spec = spec
+        self._tool_down = robot.extra["tool_rotation"]
         self.q_mid, self.q_half = robot.extra["q_mid"], robot.extra["q_half"]
         self.force_d = spec.force_n
-        self.approach_from = robot.extra["start_pose"].translation.copy()
-        # down to below any surface the task may draw (its documented range) / to the hole's bottom
-        extra = spec.hole_depth_m if self.insert else 0.02 - min(0.0, getattr(spec.surface_offset, "low", 0.0))
+        self._start = robot.extra["start_pose"].translation.copy()
+        self._plan(np.zeros(3), 0.0)
+        self.reset()
+
+    def _plan(self, offset: np.ndarray, tilt_y_rad: float) -> None:
+        """The approach and the task motion, for a hole shifted by ``offset`` and tilted about y (the planned
+        hole: zero; the oracle: the true ones)."""
+        spec = self._spec
+        c, s = np.cos(tilt_y_rad), np.sin(tilt_y_rad)
+        tilt = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        self.rot_d = tilt @ self._tool_down
+        self.q_d = quat_from_matrix(self.rot_d)
+        down = -tilt[:, 2]  # along the (true) axis, into the hole
+        # 20 mm below any surface the task may draw (its documented range) / below the hole's bottom: the approach
+        # ends in contact, so the measured force crosses the threshold even on a soft workpiece or fixture
+        extra = 0.02 + (spec.hole_depth_m if self.insert else -min(0.0, getattr(spec.surface_offset, "low", 0.0)))
         self.approach_depth = spec.start_gap_m + extra
+        mouth = np.asarray(spec.start_point, dtype=float) + offset if self.insert else None
+        self.approach_from = self._start if mouth is None else mouth - spec.start_gap_m * down
+        self._down = np.array([0.0, 0.0, -1.0]) if mouth is None else down
         self.approach_time = self.approach_depth / spec.approach_speed_mps  # cubic law: this average, 1.5× peak
         if self.insert:  # 5 mm past the target depth: the force law then seats the peg on the bottom
-            self._motion = (spec.insert_depth_m + 0.005, 4.0, np.array([0.0, 0.0, -1.0]))
+            self._motion = (spec.insert_depth_m + 0.005, 4.0, down)
         else:
             self._motion = (spec.path_length_m, spec.task_duration_s, np.array([0.0, 1.0, 0.0]))
-        self.reset()
+
+    def _take_truth(self) -> None:
+        """The oracle's episode ground truth (class docstring)."""
+        draws = self.env.randomization
+        kp, ki = self._gains
+        if self.insert:
+            offset = np.array([draws.get("hole_offset_x_m", 0.0), draws.get("hole_offset_y_m", 0.0),
+                               draws.get("surface_offset_m", 0.0)])
+            self._plan(offset, np.radians(draws.get("hole_tilt_deg", 0.0)))
+        else:
+            k = 1.0 / draws.get("stiffness_scale", 1.0)
+            self.force_law.kp_mm_per_n = (kp[0], kp[1], kp[2] * k)
+            self.force_law.ki_mm_per_ns = (ki[0], ki[1], ki[2] * k)
 
     @property
     def state(self) -> ContactState:
@@ -295,6 +332,8 @@ class PositionForcePolicy:
 
     def reset(self) -> None:
         """A new episode."""
+        if self.oracle:
+            self._take_truth()
         self.force_law.reset()
         self.moment_law.reset(self.q_d)
         self.fsm.reset(0.0)
@@ -307,7 +346,7 @@ class PositionForcePolicy:
         state = self.fsm.state
         if state is ContactState.APPROACH:
             s, _, _ = cubic(t, 0.0, self.approach_time, self.approach_depth)
-            return self.approach_from - np.array([0.0, 0.0, s])
+            return self.approach_from + s * self._down
         if state is ContactState.FORCE_STAB or not self.fsm.task_started:
             return self.p_hold
         if self.t_task is None:

@@ -86,7 +86,9 @@ PUMA_RANGES: dict[str, Range] = {
 """The PUMA plant's parameters, as factors of the compiled model's (the kwargs)."""
 
 IRB140_RANGES: dict[str, Range] = {
-    "stiffness_scale": Range((0.67, 1.33), ((0.33, 0.67), (1.33, 1.67)), 1.0),  # workpiece / fixture springs
+    # workpiece / fixture springs: test also 4–12× (1.2–3.6 kN/m at the default), where the fixed-gain PI at
+    # 33 Hz still holds but its force error grows (it rings from ≈ 4 kN/m)
+    "stiffness_scale": Range((0.67, 1.33), ((0.33, 0.67), (4.0, 12.0)), 1.0),
     "friction_scale": Range((0.5, 1.5), ((0.1, 0.5), (1.5, 2.0)), 1.0),  # × the contact friction
     "sensor_noise_scale": Range((0.5, 1.5), ((1.5, 2.0),), 1.0),
     "sensor_bias_scale": Range((0.5, 1.5), ((1.5, 2.0),), 1.0),

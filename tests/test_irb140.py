@@ -74,6 +74,30 @@ def test_insert_expert_succeeds_on_nine_of_ten_seeds() -> None:
     assert results[0]["scorecard"]["insert_depth_m"] == results[0]["insert_depth_m"]
 
 
+def test_insertion_needs_the_moment_law() -> None:
+    """The hole's tilt (3°–5° either way, unknown) is one the peg cannot enter without accommodating: over 20
+    seeds the thesis' controller succeeds on ≥ 90 % with the moment law and on ≤ 50 % without it, and the contact
+    threshold is crossed in every episode (the state machine leaves APPROACH) — with and without."""
+    from fpgym.controllers.position_force import MomentLaw
+
+    def run(seed: int, law: bool) -> tuple[bool, bool]:
+        env = Scorecard(gym.make("fpgym/Irb140Insert-v0"))
+        options = {} if law else {"moment_law": MomentLaw(kp=0.0, ki=0.0, dt=env.unwrapped.control_dt)}
+        expert = fpgym.make_expert(env, **options)
+        obs, _ = env.reset(seed=seed)
+        crossed = False
+        while True:
+            obs, _, terminated, truncated, info = env.step(expert(obs))
+            crossed |= expert.state is not ContactState.APPROACH
+            if terminated or truncated:
+                return bool(info["scorecard"]["success"]), crossed
+
+    with_law = [run(seed, True) for seed in range(20)]
+    without = [run(seed, False) for seed in range(20)]
+    assert all(crossed for _, crossed in with_law + without)
+    assert sum(ok for ok, _ in with_law) >= 18 and sum(ok for ok, _ in without) <= 10
+
+
 def test_moment_accommodation_lowers_the_moment() -> None:
     """On a strongly tilted hole (seed 0: −3.7°) the moment law turns the peg: the largest moment about y_e is
     several times smaller than with the moment law switched off."""

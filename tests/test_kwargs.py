@@ -133,8 +133,8 @@ IRB140: dict[str, tuple[Any, Probe]] = {
     "insert_depth_m": (0.025, _spec("insert_depth_m")),
     "hole_offset_range_m": (0.002, lambda b, v: b.task.spec.hole_offset_range_m == v
                             and max(abs(b.randomization["hole_offset_x_m"]), abs(b.randomization["hole_offset_y_m"])) <= v),
-    "hole_tilt_range_deg": (2.0, lambda b, v: abs(b.randomization["hole_tilt_deg"]) <= v
-                            and b.task.spec.hole_tilt_range_rad == pytest.approx(math.radians(v))),
+    "hole_tilt_range_deg": ((1.0, 2.0), lambda b, v: 1.0 <= abs(b.randomization["hole_tilt_deg"]) <= 2.0
+                            and b.task.spec.hole_tilt_range_rad == pytest.approx(tuple(map(math.radians, v)))),
     "randomize": ("test", lambda b, v: b.randomize == v),
     "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
     "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
@@ -241,7 +241,10 @@ BAD_PUMA = [("duration_s", 0.0), ("duration_s", -1.0), ("ramp_s", -0.1), ("solre
 BAD_IRB140 = [("stiffness_n_per_m", 0.0), ("stiffness_n_per_m", -300.0), ("damping_n_s_per_m", 0.0),
               ("ft_cutoff_hz", 0.0), ("ft_cutoff_hz", -10.0), ("ft_noise_n", -0.1), ("max_time_s", 0.0),
               ("start_xy", (3.0, 0.0)), ("latency_steps", 2), ("latency_steps", 0.5), ("start_gap_m", 0.0)]
+BAD_INSERT = [("hole_tilt_range_deg", (5.0, 3.0)), ("hole_tilt_range_deg", 4.0), ("hole_half_width_m", 0.009),
+              ("insert_depth_m", 0.05)]  # (max < min), not a pair, no clearance, deeper than the hole
 BAD_CASES = [(e, n, v) for e in ENV_IDS for n, v in BAD + (BAD_PUMA if "Puma" in e else BAD_IRB140)]
+BAD_CASES += [("fpgym/Irb140Insert-v0", n, v) for n, v in BAD_INSERT]
 
 
 @pytest.mark.parametrize("env_id, name, value", BAD_CASES,

@@ -55,7 +55,8 @@ class InsertSpec:
         settle_s: event: the peg must rest seated this long to end the episode [s].
         surface_offset: draw of the mouth's height offset per level [m].
         hole_offset_range_m: the hole's (x, y) drawn uniformly in ± this at every level [m].
-        hole_tilt_range_rad: the hole's tilt about y drawn uniformly in ± this at every level [rad].
+        hole_tilt_range_rad: (min, max) of the magnitude of the hole's tilt about y, drawn uniformly at every level
+            with a random sign [rad].
         w_pos, w_force, w_progress: reward weights.
         force_scale_n: the force error that costs ``w_force`` per step [N].
         depth_tolerance_m: success: |depth − insert_depth_m| ≤ this [m].
@@ -81,7 +82,7 @@ class InsertSpec:
     settle_s: float = 0.3
     surface_offset: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
     hole_offset_range_m: float = 0.0
-    hole_tilt_range_rad: float = 0.0
+    hole_tilt_range_rad: tuple[float, float] = (0.0, 0.0)
     w_pos: float = 1.0
     w_force: float = 1.0
     w_progress: float = 1.0
@@ -192,11 +193,12 @@ class InsertTask(Task):
         self._reset_episode()
         spec = self.spec
         draws = {"surface_offset_m": spec.surface_offset.draw(level, rng)}
-        if spec.hole_offset_range_m > 0 or spec.hole_tilt_range_rad > 0:
+        low, high = spec.hole_tilt_range_rad
+        if spec.hole_offset_range_m > 0 or high > 0:
             r = spec.hole_offset_range_m
             dx, dy = rng.uniform(-r, r, 2)
-            draws.update(hole_offset_x_m=float(dx), hole_offset_y_m=float(dy),
-                         hole_tilt_deg=math.degrees(rng.uniform(-spec.hole_tilt_range_rad, spec.hole_tilt_range_rad)))
+            tilt = rng.uniform(low, high) * (1.0 if rng.uniform() < 0.5 else -1.0)
+            draws.update(hole_offset_x_m=float(dx), hole_offset_y_m=float(dy), hole_tilt_deg=math.degrees(tilt))
         self.draws = draws
         return dict(draws)
 
