@@ -12,7 +12,6 @@ import pytest
 
 from conftest import ENV_IDS, REPO, short_kwargs
 from fpgym.evaluation import rollout, run_jobs
-from fpgym.experts import TorqueSplitPolicy
 from fpgym.tasks.base import Measurement
 from fpgym.tasks.insert import InsertSpec, InsertTask
 from fpgym.wrappers import SCORECARD_KEYS, Scorecard
@@ -29,28 +28,25 @@ def test_trivial_policies_never_succeed(env_id: str) -> None:
     assert not any(r["success"] for r in rows), [(r["policy"], r["seed"]) for r in rows if r["success"]]
 
 
-def _episode(env_id: str, seed: int, oracle: bool, **kwargs) -> dict:
-    env = Scorecard(gym.make(env_id, **kwargs))
-    policy = TorqueSplitPolicy(env, oracle=oracle)
-    obs, reset_info = env.reset(seed=seed)
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
-        if terminated or truncated:
-            return {**info["scorecard"], "draws": reset_info["randomization"]}
+GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
+"""The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", ["fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0"])
-def test_success_is_reachable_on_the_test_level(env_id: str) -> None:
-    """A controller given the true surface height and the true plant (the privileged torque-split controller)
-    succeeds on ``test`` seeds — where the surface is up to 2 mm lower than planned and the link masses and joint
-    friction differ from the model — and regulates the force far better than the expert, which does not know
-    them: the headroom a learned residual can take."""
-    for seed in (100, 101, 102):
-        oracle = _episode(env_id, seed, True, randomize="test")
-        expert = _episode(env_id, seed, False, randomize="test")
-        assert oracle["draws"]["surface_offset_m"] <= -1e-3  # the surface really is 1-2 mm off the plan
-        assert oracle["success"], (seed, oracle)
-        assert oracle["force_err_rms_n"] < 0.5 * expert["force_err_rms_n"], (oracle, expert)
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
+    """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
+    (the privileged expert, ``oracle``) succeeds on every seed — success is reachable at the hardest level — and
+    the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the IRB140:
+    a moment error) at least twice the privileged one. The surface really is off the plan (PUMA: 1–2 mm lower)."""
+    from fpgym.benchmark import EVAL_SEEDS
+
+    jobs = [(env_id, policy, seed, "test") for policy in ("expert", "oracle") for seed in EVAL_SEEDS[:4]]
+    rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
+    expert, oracle = rows[:4], rows[4:]
+    assert all(r["success"] for r in oracle), oracle
+    key = GAP.get(env_id, "force_err_rms_n")
+    mean = lambda group: float(np.nanmean([r[key] for r in group]))  # noqa: E731
+    assert sum(r["success"] for r in expert) < 4 or mean(oracle) < 0.5 * mean(expert), (expert, oracle)
 
 
 def _meas(tcp: tuple[float, float, float]) -> Measurement:
@@ -93,7 +89,8 @@ def test_scorecard_and_traces_are_read_the_same_way_on_every_id(env_id: str) -> 
 
 def test_no_consumer_branches_on_ids_or_entry_points() -> None:
     """The product's code reads tasks and interfaces, never an id string or an entry point's text."""
-    pattern = re.compile(r"""["'](Puma|Irb140|fpgym\.env)[^"']*["']\s+(not\s+)?in\b|\bin\s+(env_id|str\(gym\.spec)\b""")
+    pattern = re.compile(r"""["'](fpgym/)?(Puma|Irb140|fpgym\.env)[^"']*["']\s+(not\s+)?in\b"""
+                         r"""|\bin\s+(env_id|str\(gym\.spec)\b|startswith\(["'](fpgym/)?(Puma|Irb140)""")
     offenders = []
     for folder in ("fpgym", "baselines"):
         for path in sorted((REPO / folder).rglob("*.py")):

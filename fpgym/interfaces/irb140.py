@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
@@ -40,8 +41,8 @@ class Irb140Link(RobotInterface):
     ``joint_err_deg`` (servo tracking error against the accepted targets), ``moment_err_nm`` (the true moment
     about y of the sensor frame; desired 0), ``wrist_wrench`` (the sensor reading),
     ``reward_ctrl = −w_ctrl·mean((a_k − a_{k−1})²)`` (target rate). Randomised:
-    :data:`fpgym.randomization.IRB140_RANGES` (workpiece/fixture stiffness, friction, sensor noise and bias, as
-    factors of the kwargs).
+    :data:`fpgym.randomization.IRB140_RANGES` (the workpiece's / the hole fixture's linear springs, friction,
+    sensor noise and bias, as factors of the kwargs).
 
     Args:
         robot: the robot parameters.
@@ -64,6 +65,10 @@ class Irb140Link(RobotInterface):
         self.q_half = 0.5 * (plant.upper - plant.lower)
         m = plant.model
         self._nominal = {"jnt_stiffness": m.jnt_stiffness.copy(), "pair_friction": m.pair_friction.copy()}
+        # the slide joints after the arm's: the plate's spring, the hole block's x, y, z springs (not its hinge, a
+        # 100 N·m/rad spring on a light block: scaled 12× it would oscillate at ≈ 390 Hz, beyond a 0.5 ms step)
+        slide = int(mujoco.mjtJoint.mjJNT_SLIDE)
+        self._springs = [j for j in range(robot.dof, m.njnt) if int(m.jnt_type[j]) == slide]
         self._sensor_std = self.sensor.std.copy()
         self._bias_scale = 1.0
         self._wrench = np.zeros(6)
@@ -98,7 +103,7 @@ class Irb140Link(RobotInterface):
     def apply_randomization(self, values: dict[str, float]) -> None:
         m, nom = self.plant.model, self._nominal
         m.jnt_stiffness[:] = nom["jnt_stiffness"]
-        m.jnt_stiffness[self.robot.dof:] *= values["stiffness_scale"]  # the workpiece's springs
+        m.jnt_stiffness[self._springs] *= values["stiffness_scale"]  # the workpiece's (fixture's) linear springs
         m.pair_friction[:, :2] = nom["pair_friction"][:, :2] * values["friction_scale"]
         self.sensor.std = self._sensor_std * values["sensor_noise_scale"]
         self._bias_scale = values["sensor_bias_scale"]
