@@ -115,6 +115,11 @@ class TorqueSplitPolicy:
     with eq. (24), from the frozen description (the plan's force and tool velocity, the task's friction) taken
     at the start of each episode. Its memory is cleared when the env is at step 0.
 
+    The range it is meant for (:mod:`fpgym.expert_range`, ``baselines/expert_range.py``: every cell holds, no
+    contact lost and e3 RMS ≤ 10 % of the force): lines and circles, 30–150 N, ζ 0.05–0.3, out and back in 4–12 s,
+    on the nominal plant. On the ``train``/``test`` levels the model mismatch biases its force estimate (the
+    headroom of the benchmark).
+
     With ``oracle=True`` it is a *privileged* controller, the reference for what is reachable: at each episode
     start it also takes the episode's ground truth (``env.unwrapped.randomization``) — its model is the plant's
     true robot (:func:`true_robot`) and it plans on the surface's true height (its own joint reference).
@@ -252,10 +257,15 @@ class PositionForcePolicy:
     Force gains: polishing (27) K_Pf = diag(0, 1, 1) mm/N, K_If = diag(0, 1, 5) mm/(N·s); insertion (ours) the same
     with x compliant too (diag(1, 1, 1), diag(1, 1, 5)), so that the peg can centre itself in the hole.
 
+    The range it is meant for (:mod:`fpgym.expert_range`): the ``train`` randomisation level — workpiece/fixture
+    stiffness 0.67–1.33× (200–400 N/m), friction 0.5–1.5×, sensor noise and bias up to 1.5×. The ``test`` level
+    goes beyond it (workpieces to 3.6 kN/m, noise and bias to 2×), where its fixed gains lose accuracy.
+
     With ``oracle=True`` it is a *privileged* controller, the reference for what is reachable: at each episode
     start it takes the ground truth (``env.unwrapped.randomization``) — polishing: the gains along the tool axis
-    divided by the workpiece's true stiffness factor (a constant loop gain k_e·K: the fixed gains ring on stiff
-    workpieces); insertion: the hole's true pose (the approach along its true axis, the peg tilted with it).
+    divided by the workpiece's true stiffness factor where it is above 1 (a constant loop gain k_e·K: the fixed
+    gains ring on stiff workpieces); insertion: the hole's true pose (the approach along its true axis, the peg
+    tilted with it).
 
     Args:
         env: an IRB140 env (possibly wrapped).
@@ -321,7 +331,9 @@ class PositionForcePolicy:
                                draws.get("surface_offset_m", 0.0)])
             self._plan(offset, np.radians(draws.get("hole_tilt_deg", 0.0)))
         else:
-            k = 1.0 / draws.get("stiffness_scale", 1.0)
+            k = 1.0 / max(1.0, draws.get("stiffness_scale", 1.0))  # lowered on stiffer workpieces only: raised
+            # on softer ones (×2–3) the gains met the sensor's lag in a limit cycle (measured), and the fixed gains
+            # hold there
             self.force_law.kp_mm_per_n = (kp[0], kp[1], kp[2] * k)
             self.force_law.ki_mm_per_ns = (ki[0], ki[1], ki[2] * k)
 
