@@ -1,8 +1,14 @@
-"""Train a (residual) policy with stable-baselines3 on an fpgym env; ends with expert-vs-learned scorecards.
+"""Train a residual policy with stable-baselines3 on an fpgym env; ends with expert-vs-learned scorecards.
 
-    python train.py --env fpgym/Irb140Polish-v0 --residual --algo sac --timesteps 20000 --n-envs 2
+    python train.py --env fpgym/PumaPolish-v0 --algo sac --timesteps 40000 --out runs/puma_sac
+    python train.py --env fpgym/PumaPolish-v0 --no-residual --out runs/puma_scratch     # SAC from scratch
+    python baselines/evaluate.py --policy runs/puma_sac/model.zip --randomize test --episodes 20
 
-Writes ``model.zip``, ``checkpoints/``, ``scorecards.json`` and ``scorecards.md`` under ``--out``.
+The policy acts every --policy-period env steps as a residual over the env's expert (fpgym.wrappers.Residual: its
+observation — the expert's signals, task-frame errors, a history — and its reward), trained on the `train` level
+behind VecNormalize. The run folder gets model.zip with run.json and obs_norm.npz (how it was trained: evaluate.py
+scores it exactly so), vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
+learning_curve.csv, scorecards.json and scorecards.md (expert vs learned on the protocol's test seeds).
 
 A sweep runs independent trainings, one per combination of the values given to --env, --algo, --seed,
 --scale, --policy-period and --randomize, as Ray tasks (extra ``ray``; --address for a cluster), each in its
@@ -14,48 +20,100 @@ own folder under --out, and writes sweep.json / sweep.md there:
 from __future__ import annotations
 
 import argparse
+import ast
+import os
 import sys
-
-from fpgym.training import ALGOS, TrainConfig, run_sweep, sweep_configs, train
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
+    from fpgym.training import ALGOS, TrainConfig, run_sweep, sweep_configs, train
+
     d = TrainConfig()
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
     p.add_argument("--env", nargs="+", default=[d.env], help="env id (several with --sweep)")
+    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="more env kwargs (Python literals), e.g. --set wrist_sensor=True")
     p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo])
     p.add_argument("--timesteps", type=int, default=d.timesteps, help="policy steps")
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="parallel envs (SubprocVecEnv when > 1)")
     p.add_argument("--seed", type=int, nargs="+", default=[d.seed])
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
-                   help="learn a residual over the expert (--no-residual: the whole action)")
+                   help="learn a residual over the expert (--no-residual: the whole action, from scratch)")
     p.add_argument("--scale", type=float, nargs="+", default=[d.scale],
-                   help="residual authority (normalised action units)")
+                   help="residual authority (normalised action units; from scratch: 1)")
     p.add_argument("--policy-period", type=int, nargs="+", default=[d.policy_period], help="env steps per policy step")
+    p.add_argument("--observation", choices=("policy", "env"), default=d.observation,
+                   help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)")
+    p.add_argument("--history", type=int, default=d.history, help="policy steps of error history in the observation")
+    p.add_argument("--reward", choices=("residual", "env"), default=d.reward, help="the residual reward, or the env's")
     p.add_argument("--randomize", nargs="+", choices=("none", "train", "test"), default=[d.randomize],
-                   help="training level")
-    p.add_argument("--out", default=d.out, help="output folder (of the sweep's run folders with --sweep)")
-    p.add_argument("--eval-episodes", type=int, default=d.eval_episodes, help="held-out test-level episodes")
-    p.add_argument("--eval-freq", type=int, default=d.eval_freq, help="steps between scorecard logs")
-    p.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq, help="steps between checkpoints")
+                   help="training level (the protocol trains on train and reports test)")
+    p.add_argument("--out", default=d.out, help="run folder (of the sweep's run folders with --sweep)")
+    p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
+    p.add_argument("--eval-episodes", type=int, default=d.eval_episodes, help="held-out test-level episodes at the end")
+    p.add_argument("--eval-freq", type=int, default=d.eval_freq, help="policy steps between scorecard logs")
+    p.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq, help="policy steps between checkpoints")
+    p.add_argument("--torch-threads", type=int, default=d.torch_threads,
+                   help="torch threads of the learner (more are far slower on a 2-core machine)")
+    p.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch), help="hidden layer sizes")
+    p.add_argument("--batch-size", type=int, default=d.batch_size)
+    p.add_argument("--learning-starts", type=int, default=d.learning_starts,
+                   help="SAC/TD3: policy steps with a zero residual (plus noise) before learning")
+    p.add_argument("--train-freq", type=int, default=d.train_freq, help="SAC/TD3: vector-env steps between updates")
+    p.add_argument("--gradient-steps", type=int, default=d.gradient_steps, help="SAC/TD3: gradient steps per update")
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--sweep", action="store_true", help="run every combination of the listed values")
     p.add_argument("--backend", choices=("ray", "local"), default="ray",
-                   help="--sweep: Ray tasks (default) or one run after another in this process")
+                   help="--sweep: Ray tasks or one run after another in this process")
     p.add_argument("--address", help="--sweep on Ray: the cluster (default: $RAY_ADDRESS, else a local instance)")
     p.add_argument("--num-cpus", type=int, help="--sweep on a local Ray instance: its CPUs (default: all)")
     a = p.parse_args(argv)
+    for name in ("timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq", "torch_threads",
+                 "batch_size", "train_freq", "gradient_steps"):
+        if getattr(a, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(a, name)}")
+    if a.learning_starts < 0 or a.history < 0:
+        p.error("--learning-starts and --history must be >= 0")
+    if any(period < 1 for period in a.policy_period) or any(scale < 0 for scale in a.scale):
+        p.error("--policy-period must be >= 1 and --scale >= 0")
+    import fpgym
+
+    for env_id in a.env:
+        if env_id not in fpgym.registered_ids():
+            p.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    env_kwargs = {}
+    for item in a.set:
+        key, _, value = item.partition("=")
+        try:
+            env_kwargs[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            env_kwargs[key] = value
+    if "randomize" in env_kwargs:
+        p.error("give the training level with --randomize, not --set")
+    import gymnasium as gym
+
+    for env_id in a.env:  # a bad kwarg is refused here, in one line, before any worker starts
+        try:
+            gym.make(env_id, **env_kwargs).close()
+        except (TypeError, ValueError) as exc:
+            p.error(f"{env_id}: {exc}")
     grid = {"env": a.env, "algo": a.algo, "seed": a.seed, "scale": a.scale, "policy_period": a.policy_period,
             "randomize": a.randomize}
     base = TrainConfig(
-        env=a.env[0], algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0], residual=a.residual,
-        scale=a.scale[0], policy_period=a.policy_period[0], randomize=a.randomize[0], out=a.out,
+        env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],
+        residual=a.residual, scale=a.scale[0], policy_period=a.policy_period[0], observation=a.observation,
+        history=a.history, reward=a.reward, randomize=a.randomize[0], out=a.out, overwrite=a.overwrite,
         eval_episodes=a.eval_episodes, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
+        torch_threads=a.torch_threads, net_arch=tuple(a.net_arch), batch_size=a.batch_size,
+        learning_starts=a.learning_starts, train_freq=a.train_freq, gradient_steps=a.gradient_steps,
         progress_bar=not a.no_progress_bar,
     )
     if a.sweep:
         configs = sweep_configs(base, grid)
+        taken = [c.out for c in configs if os.path.exists(os.path.join(c.out, "run.json"))]
+        if taken and not a.overwrite:
+            p.error(f"{taken[0]} holds a run already (pass --overwrite to replace it)")
         print(f"sweep: {len(configs)} runs on the {a.backend} backend", flush=True)
         summaries = run_sweep(configs, a.backend, a.address, a.num_cpus)
         from fpgym.training import sweep_table
@@ -65,10 +123,16 @@ def main(argv: list[str] | None = None) -> int:
     several = [f"--{k.replace('_', '-')}" for k, v in grid.items() if len(v) > 1]
     if several:
         p.error(f"several values for {', '.join(several)}: add --sweep to run every combination")
+    if os.path.exists(os.path.join(a.out, "run.json")) and not a.overwrite:
+        p.error(f"{a.out} holds a run already (pass --overwrite to replace it)")
     summary = train(base)
     print(summary["table"])
-    print(f"\nmodel: {summary['model']}")
+    print(f"\nmodel: {summary['model']} ({summary['policy_steps_per_s']:.0f} policy steps/s)")
     return 0
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """--help shows the defaults and keeps the description's layout."""
 
 
 if __name__ == "__main__":

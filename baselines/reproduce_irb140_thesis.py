@@ -1,4 +1,4 @@
-"""Reproduce the IRB140 thesis' two experiments (REFERENCE §B9).
+"""Reproduce the IRB140 thesis' two experiments (``docs/position_force.md``, "Experiments").
 
 * Force experiment, fpgym/Irb140Polish-v0: approach an unknown compliant surface at 15 mm/s average, detect
   contact, stabilise at 1.5 N, then move along y holding it. Per seed: contact time, impact peak, time to

@@ -19,8 +19,8 @@ loop's, the real-time factor (simulated s per CPU s, one core), the peak residen
 (and of its imports alone), and — in this process — ``evaluate.py``'s episode throughput (expert episodes per
 wall-clock second) with 1 and 2 local workers (best of 2 interleaved runs each).
 
-Targets (DESIGN): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers ≥ 1.6× one worker
-where the machine has two physical cores.
+Targets (the project's own speed targets): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers
+≥ 1.6× one worker where the machine has two physical cores.
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ from fpgym.interfaces.puma import OBS_LAYOUT, PumaDrives
 from fpgym.interfaces.reference import Reference
 from fpgym.plant.puma import PumaPlant
 from fpgym.plant.scene import ContactParams
+from fpgym.plant.sensors import WrenchSensorParams
 from fpgym.randomization import PUMA_SURFACE_OFFSET
 from fpgym.rendering import RENDER_MODES, check_arguments, constructor_kwargs
 from fpgym.robots.kinematics import check_reach
@@ -120,6 +121,11 @@ class PumaEnv(ContactEnv):
         burr_resistance, burr_preston: μ_b and k_p of the process model (deburr only; default 0.3, 1e-3 /N).
         insert_depth_m, hole_clearance_m: depth of the hole (= insertion depth) and radial clearance of the peg
             (insert only; default 30 mm, 0.5 mm) [m].
+        wrist_sensor: add the wrist F/T reading to the observation (6 floats, ``obs_layout["wrist_wrench"]``): for
+            learned policies; the torque-split expert stays sensorless.
+        ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm, ft_cutoff_hz: the wrist sensor's white-noise std, bias
+            range and low-pass cut-off (with ``wrist_sensor=True`` only; default 0.5 N, 0.02 N·m, 0.5 N, 0.02 N·m,
+            200 Hz).
 
     A kwarg of another task (e.g. ``burr_count`` with ``task="polish"``) is refused, not ignored.
         randomize: ``"none"``, ``"train"`` or ``"test"``: per episode the workpiece's height (up to 2 mm lower
@@ -169,6 +175,12 @@ class PumaEnv(ContactEnv):
         burr_preston: float | None = None,
         insert_depth_m: float | None = None,
         hole_clearance_m: float | None = None,
+        wrist_sensor: bool = False,
+        ft_noise_n: float | None = None,
+        ft_noise_nm: float | None = None,
+        ft_bias_n: float | None = None,
+        ft_bias_nm: float | None = None,
+        ft_cutoff_hz: float | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -223,8 +235,21 @@ class PumaEnv(ContactEnv):
             workpiece_center_xy=spec.path_center, contact=contact_params,
             max_contact_force_n=positive("max_contact_force_n", max_contact_force_n), hole=hole,
         )
+        sensor = None
+        if flag("wrist_sensor", wrist_sensor):
+            sensor = WrenchSensorParams(non_negative("ft_noise_n", 0.5 if ft_noise_n is None else ft_noise_n),
+                                        non_negative("ft_noise_nm", 0.02 if ft_noise_nm is None else ft_noise_nm),
+                                        non_negative("ft_bias_n", 0.5 if ft_bias_n is None else ft_bias_n),
+                                        non_negative("ft_bias_nm", 0.02 if ft_bias_nm is None else ft_bias_nm),
+                                        positive("ft_cutoff_hz", 200.0 if ft_cutoff_hz is None else ft_cutoff_hz))
+        else:
+            for name, value in (("ft_noise_n", ft_noise_n), ("ft_noise_nm", ft_noise_nm), ("ft_bias_n", ft_bias_n),
+                                ("ft_bias_nm", ft_bias_nm), ("ft_cutoff_hz", ft_cutoff_hz)):
+                if value is not None:
+                    raise ValueError(f"{name} sets the wrist sensor: give wrist_sensor=True too")
         interface = PumaDrives(robot_params, plant, control_dt, w_ctrl=non_negative("w_ctrl", w_ctrl),
-                               init_qpos_noise_rad=non_negative("init_qpos_noise_rad", init_qpos_noise_rad))
+                               init_qpos_noise_rad=non_negative("init_qpos_noise_rad", init_qpos_noise_rad),
+                               sensor=sensor)
         self._setup(interface, the_task, randomize, render_mode, width, height, camera)
 
     @property

@@ -6,7 +6,6 @@ task is defined here, Ray's start-up and the map over tasks are :mod:`fpgym.scal
 
 from __future__ import annotations
 
-import io
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -38,29 +37,24 @@ def supports(policy: str, env_id: str) -> bool:
 
 
 def load_sb3_policy(source: str | bytes) -> Policy:
-    """A policy from a stable-baselines3 model — a ``.zip`` path or its bytes (SAC, TD3, PPO, A2C or DDPG;
-    deterministic actions). Bytes are loaded from memory: no temporary file."""
-    import stable_baselines3 as sb3
+    """A policy from a stable-baselines3 model — a ``.zip`` path or its bytes — with its run files if it has them
+    (:class:`fpgym.runs.RunPolicy`; deterministic actions). Bytes are loaded from memory: no temporary file."""
+    from fpgym.runs import MODEL_FILE, RunPolicy, pack
 
-    errors = []
-    for name in ("SAC", "TD3", "PPO", "A2C", "DDPG"):
-        try:
-            model = getattr(sb3, name).load(io.BytesIO(source) if isinstance(source, bytes) else source, device="cpu")
-        except Exception as exc:  # noqa: BLE001 - try the next algorithm class
-            errors.append(f"{name}: {type(exc).__name__}")
-            continue
-        return lambda obs: model.predict(obs, deterministic=True)[0]
-    what = "these bytes are" if isinstance(source, bytes) else f"{source} is"
-    raise ValueError(f"{what} not a stable-baselines3 model this version can load ({'; '.join(errors)})")
+    if isinstance(source, bytes):
+        return RunPolicy({MODEL_FILE: source}, "these bytes")
+    return RunPolicy(pack(source), source)
 
 
-def make_policy(name: str, env: gym.Env, seed: int, model: bytes | None = None) -> Policy:
+def make_policy(name: str, env: gym.Env, seed: int, model: dict[str, bytes] | None = None) -> Policy:
     """A policy by name: ``"expert"`` (the env's expert, default variant), ``"expert-lq"`` / ``"expert-paper"``
     (its other variants), ``"oracle"`` (the privileged expert: true surface and plant,
     :class:`fpgym.experts.TorqueSplitPolicy`), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), or the
-    path of a stable-baselines3 model ``.zip`` (``model``: its bytes, already read)."""
+    path of a stable-baselines3 model ``.zip`` (``model``: its files as :func:`fpgym.runs.pack` reads them)."""
     if name.endswith(".zip"):
-        return load_sb3_policy(model if model is not None else name)
+        from fpgym.runs import RunPolicy, pack
+
+        return RunPolicy(model if model is not None else pack(name), name)
     if name == "expert":
         return make_expert(env)
     if name == "oracle":
@@ -92,7 +86,7 @@ def rollout(
     env_kwargs: dict[str, Any] | None = None,
     trace: bool = False,
     recording: Any = None,
-    model: bytes | None = None,
+    model: dict[str, bytes] | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One episode with a named policy (logged to the Rerun ``recording`` if one is given).
 
@@ -101,12 +95,26 @@ def rollout(
         numeric per-step ``info`` signal of the env (its task's and its robot interface's) as an array, and each
         named part of the observation (``obs/<name>``, from ``env.unwrapped.obs_layout``) — empty otherwise.
     """
-    env: gym.Env = Scorecard(gym.make(env_id, **(env_kwargs or {})))
+    run = None
+    if policy.endswith(".zip"):  # a trained model: in the wrappers it was trained in, if it says which
+        from fpgym.runs import RunPolicy, make_run_env, pack
+
+        run = RunPolicy(model if model is not None else pack(policy), policy)
+    if run is not None and run.spec is not None:
+        if run.spec.env != env_id:
+            raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
+        env: gym.Env = make_run_env(run.spec, {"randomize": "none", **(env_kwargs or {})})  # not its training level
+    else:
+        env = Scorecard(gym.make(env_id, **(env_kwargs or {})))
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import RerunRecorder
 
         env = RerunRecorder(env, recording=recording, prefix=f"{env_id}/{policy}/seed{seed}")
-    act = make_policy(policy, env, seed, model)
+    if run is not None:
+        run.check(env)
+        act: Policy = run
+    else:
+        act = make_policy(policy, env, seed)
     obs, _ = env.reset(seed=seed)
     total = 0.0
     steps: list[dict[str, Any]] = []
@@ -153,14 +161,12 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
         level = job[3]  # type: ignore[misc]
         if level not in LEVELS:
             raise ValueError(f"unknown randomisation level {level!r}; choose one of {LEVELS}")
-        kwargs.pop("randomize", None)
-        if level != "none":
-            kwargs["randomize"] = level
+        kwargs["randomize"] = level  # explicit, also "none": a trained run's own level must not leak in
     return env_id, policy, int(seed), kwargs
 
 
 def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
-            recording: Any = None, model: bytes | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+            recording: Any = None, model: dict[str, bytes] | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
     ``model``: the bytes of the job's saved model, if it names one (read once by the caller)."""
     env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
@@ -168,8 +174,8 @@ def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = Fa
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
 
 
-def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: bytes | None) -> Any:
-    """A Ray task: one episode, its env built in the worker (a saved model arrives as bytes)."""
+def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None) -> Any:
+    """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes)."""
     import fpgym  # noqa: F401  (registers the ids in the worker process)
 
     return run_job(job, env_kwargs, trace, model=model)
@@ -231,10 +237,11 @@ def run_jobs(
 
             ray = scaleout.init(address, workers if workers > 1 else None)
             models: dict[str, Any] = {}
-            for job in jobs:  # a saved model is read here once and shipped through the object store
+            for job in jobs:  # a saved model (with its run files) is read here once, shipped through the object store
                 if job[1].endswith(".zip") and job[1] not in models:
-                    with open(job[1], "rb") as f:
-                        models[job[1]] = ray.put(f.read())
+                    from fpgym.runs import pack
+
+                    models[job[1]] = ray.put(pack(job[1]))
             calls = [(job, kwargs, trace, models.get(job[1])) for job in jobs]
             results = scaleout.ray_map(_ray_episode, calls, on_done=lambda _: tick())
         elif workers <= 1:

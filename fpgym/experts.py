@@ -9,6 +9,7 @@ state`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -192,7 +193,22 @@ class TorqueSplitPolicy:
             force_direction=units[k], force_control=self._contact and force > 0.0,
         )
         u *= self._inv_u_max
-        return np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u).astype(np.float32)  # clip (np.clip is slower)
+        self._force_d = force
+        self.action = np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u).astype(np.float32)  # clip (np.clip is slower)
+        return self.action
+
+    SIGNALS = ("force_hat_n", "force_d_n", "force_integral_ns", "action")
+    """The internal signals :meth:`signals` returns, in order (``action`` is 6 values)."""
+
+    def signals(self) -> np.ndarray:
+        """What the controller computed at its last call, for a policy that corrects it: its current-based normal
+        force estimate F̂ [N] (0 where its force loop is off), the desired force [N], its force integral
+        ∫(F_d − F̂) dt [N·s] and the action it returned (9 floats; zeros before the first call)."""
+        ctrl = self.controller
+        if not hasattr(self, "action"):
+            return np.zeros(9)
+        force_hat = ctrl.last.get("force_hat_n", math.nan)
+        return np.r_[force_hat if math.isfinite(force_hat) else 0.0, self._force_d, ctrl.force_integral, self.action]
 
 
 EXPERT_VARIANTS = ("ours", "lq", "paper")
@@ -216,6 +232,23 @@ def _kind(env: gym.Env) -> str:
     if not isinstance(base, ContactEnv):
         raise TypeError(f"expected an fpgym env, got {type(base).__name__}")
     return base.interface.kind
+
+
+class ZeroPolicy:
+    """The zero action (no expert): under :class:`fpgym.wrappers.Residual` with ``scale=1`` a policy learns the
+    whole action ("from scratch")."""
+
+    SIGNALS: tuple[str, ...] = ()
+
+    def __init__(self, env: gym.Env) -> None:
+        self._zero = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self._zero
+
+    def signals(self) -> np.ndarray:
+        """No internal signals."""
+        return np.zeros(0)
 
 
 BASELINES: dict[str, Any] = {"pd": ImpedancePolicy}
@@ -242,7 +275,7 @@ def make_baseline(env: gym.Env, name: str = "pd") -> ImpedancePolicy:
 
 
 class PositionForcePolicy:
-    """The thesis' position-based force/moment controller on the IRB140 ([TH] §B1–B7 as decoded for this project) as a policy.
+    """The thesis' position-based force/moment controller on the IRB140 ([TH]; docs/position_force.md) as a policy.
 
     Per link period: the contact machine (APPROACH → FORCE_STAB → TASK → STOP) watches the measured force along
     the tool axis; the planner gives the desired TCP position (a cubic-law approach straight down at the
@@ -393,7 +426,21 @@ class PositionForcePolicy:
                 q_target = solve_ik(self.model, self.data, self.tcp, pin.SE3(rot, p_d + p_c), q_cmd, tol=1e-14)
             except IKError:  # unreachable this period: hold the last target
                 pass
-        return ((q_target - self.q_mid) / self.q_half).astype(np.float32)
+        self.action = ((q_target - self.q_mid) / self.q_half).astype(np.float32)
+        return self.action
+
+    SIGNALS = ("fsm_state", "force_integral_ns", "moment_integral_nms", "action")
+    """The internal signals :meth:`signals` returns, in order (``fsm_state`` one-hot of 4, the integrals 3 each,
+    ``action`` 6)."""
+
+    def signals(self) -> np.ndarray:
+        """What the controller computed at its last call, for a policy that corrects it: its contact machine's
+        state (one-hot APPROACH, FORCE_STAB, TASK, STOP), its force-law and moment-law integrals (sensor frame
+        [N·s], [N·m·s]) and the action it returned (16 floats)."""
+        onehot = np.zeros(4)
+        onehot[int(self.fsm.state)] = 1.0
+        action = getattr(self, "action", np.zeros(6, dtype=np.float32))
+        return np.r_[onehot, self.force_law.integral, self.moment_law.integral, action]
 
 
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))

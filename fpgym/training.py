@@ -1,6 +1,13 @@
 """Residual-policy training with stable-baselines3 (the logic behind ``train.py``; extra ``train``).
 
-Imported only by ``train.py`` (never by ``import fpgym``): it imports torch through stable-baselines3.
+A run trains SAC, TD3 or PPO on :func:`fpgym.runs.make_run_env` — the fpgym env at the ``train`` level, inside
+:class:`fpgym.wrappers.Residual` (its policy observation and reward; from scratch: a zero expert with full
+authority) — behind SB3's ``VecNormalize`` (observations), with one torch thread by default, TensorBoard logs of
+the training episodes' scorecards, checkpoints, and ends with expert-vs-learned scorecards on the protocol's
+``test`` seeds, evaluated exactly as ``evaluate.py`` evaluates the saved model (:mod:`fpgym.runs`).
+
+Imported only by ``train.py`` and the training tests (never by ``import fpgym``): it imports torch through
+stable-baselines3.
 """
 
 from __future__ import annotations
@@ -8,131 +15,308 @@ from __future__ import annotations
 import itertools
 import json
 import os
+import sys
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 import fpgym
 from fpgym.evaluation import aggregate, markdown_table
-from fpgym.wrappers import Residual, Scorecard
+from fpgym.runs import MODEL_FILE, RUN_FILE, RunSpec, make_run_env, save_run
 
 ALGOS = ("sac", "td3", "ppo")
 
 
 @dataclass
 class TrainConfig:
-    """What ``train.py`` takes (see its ``--help``)."""
+    """What ``train.py`` takes (see its ``--help``).
 
-    env: str = "fpgym/Irb140Polish-v0"
+    Attributes:
+        env: the env id; env_kwargs: more of its kwargs (e.g. ``wrist_sensor=True``).
+        algo: ``"sac"``, ``"td3"`` or ``"ppo"``.
+        timesteps: policy steps to train for (> 0).
+        n_envs: parallel envs (``SubprocVecEnv`` when > 1).
+        seed: the training seed (algorithm and env seeds; never the protocol's evaluation seeds).
+        residual: learn a residual over the expert (``False``: the whole action, from scratch).
+        scale: residual authority (from scratch: 1).
+        policy_period: env steps per policy step.
+        observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
+        randomize: the training level (the protocol's: ``"train"``).
+        out: the run folder; overwrite: replace an existing run there.
+        eval_episodes: held-out ``test`` episodes (the protocol's first evaluation seeds) at the end.
+        eval_freq: policy steps between scorecard logs; checkpoint_freq: between checkpoints.
+        torch_threads: torch's threads in the learner (1: on a 2-core machine more threads are many times slower).
+        net_arch: hidden layers of the actor and critic networks.
+        batch_size, learning_starts, train_freq, gradient_steps, buffer_size: SAC/TD3 settings (learning starts
+            after ``learning_starts`` policy steps with a zero residual, plus a little noise, not random actions).
+        progress_bar: a progress bar on a terminal (lines when piped).
+    """
+
+    env: str = "fpgym/PumaPolish-v0"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo: str = "sac"
-    timesteps: int = 20_000
+    timesteps: int = 40_000
     n_envs: int = 2
     seed: int = 0
     residual: bool = True
     scale: float = 0.01
     policy_period: int = 10
+    observation: str = "policy"
+    history: int = 3
+    reward: str = "residual"
     randomize: str = "train"
     out: str = "runs/residual"
+    overwrite: bool = False
     eval_episodes: int = 5
     eval_freq: int = 5_000
     checkpoint_freq: int = 10_000
+    torch_threads: int = 1
+    net_arch: tuple[int, ...] = (128, 128)
+    batch_size: int = 256
+    learning_starts: int = 2_000
+    train_freq: int = 2
+    gradient_steps: int = 1
+    buffer_size: int = 200_000
     progress_bar: bool = True
 
+    def __post_init__(self) -> None:
+        for name in ("timesteps", "n_envs", "eval_episodes", "policy_period", "torch_threads", "batch_size",
+                     "train_freq", "gradient_steps", "buffer_size", "eval_freq", "checkpoint_freq"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.learning_starts < 0:
+            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+        self.net_arch = tuple(int(n) for n in self.net_arch)
 
-def make_env(env_id: str, residual: bool, scale: float, policy_period: int, randomize: str, **kwargs: Any) -> gym.Env:
-    """The training env: the fpgym env (at a randomisation level), as a residual env over its expert, with the
-    scorecard on the last step."""
-    env: gym.Env = Scorecard(gym.make(env_id, randomize=randomize, **kwargs))
-    if residual:
-        env = Residual(env, scale=scale, policy_period=policy_period)
-    return env
+    def run_spec(self, obs_shape: tuple[int, ...] = ()) -> RunSpec:
+        """How this run's model acts (:mod:`fpgym.runs`)."""
+        extra = {k: v for k, v in asdict(self).items() if k not in ("env", "env_kwargs", "algo", "residual", "scale",
+                                                                     "policy_period", "observation", "history",
+                                                                     "reward", "out")}
+        extra["fpgym"] = fpgym.__version__
+        return RunSpec(env=self.env, env_kwargs={**self.env_kwargs, "randomize": self.randomize}, algo=self.algo,
+                       residual=self.residual, scale=self.scale if self.residual else 1.0,
+                       policy_period=self.policy_period, observation=self.observation, history=self.history,
+                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra)
 
 
-def _env_fn(cfg: TrainConfig, rank: int):
+def make_env(cfg: TrainConfig) -> gym.Env:
+    """The training env of a run (:func:`fpgym.runs.make_run_env`): the fpgym env at the training level, with the
+    scorecard, in the residual wrapper — the same construction evaluation uses."""
+    return make_run_env(cfg.run_spec())
+
+
+def _env_fn(cfg: TrainConfig, rank: int) -> Callable[[], gym.Env]:
     def thunk() -> gym.Env:
         import fpgym as _  # noqa: F401  (registration in the worker)
 
-        env = make_env(cfg.env, cfg.residual, cfg.scale, cfg.policy_period, cfg.randomize)
-        env.reset(seed=cfg.seed + 1000 * rank)
+        env = make_env(cfg)
+        env.reset(seed=1_000_000 * (cfg.seed + 1) + rank)  # far from the protocol's evaluation seeds
         return env
 
     return thunk
 
 
-def evaluate_policy_scorecards(
-    cfg: TrainConfig, model: Any, seeds: list[int], level: str = "test"
-) -> list[dict[str, Any]]:
-    """Scorecards of the expert alone and of the learned policy on the same held-out seeds."""
+def _zero_warmup(cls: type, noise: float = 0.1) -> type:
+    """An off-policy algorithm whose warm-up acts with a zero residual plus Gaussian noise of ``noise`` (of the
+    residual's authority), instead of SB3's uniform random actions over the whole range."""
+
+    class ZeroWarmup(cls):  # type: ignore[misc, valid-type]
+        def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1) -> Any:
+            if self.num_timesteps < learning_starts:
+                shape = (n_envs, *self.action_space.shape)
+                action = np.clip(noise * np.random.standard_normal(shape), -1.0, 1.0).astype(np.float32)
+                return action, action
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+
+    ZeroWarmup.__name__ = ZeroWarmup.__qualname__ = cls.__name__
+    return ZeroWarmup
+
+
+def build_model(cfg: TrainConfig, venv: Any) -> Any:
+    """The SB3 model with this task's settings (module docstring of ``train.py``; TensorBoard if installed)."""
+    import stable_baselines3 as sb3
+
+    try:
+        import tensorboard  # noqa: F401
+
+        log = os.path.join(cfg.out, "tb")
+    except ImportError:  # pragma: no cover - the train extra installs it
+        log = None
+    common: dict[str, Any] = {"seed": cfg.seed, "device": "cpu", "verbose": 0, "tensorboard_log": log,
+                              "policy_kwargs": {"net_arch": list(cfg.net_arch)}}
+    if cfg.algo == "ppo":
+        return sb3.PPO("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs), batch_size=min(cfg.batch_size, 256),
+                       n_epochs=5, learning_rate=3e-4, gamma=0.98, **common)
+    off = dict(learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, buffer_size=cfg.buffer_size,
+               train_freq=cfg.train_freq, gradient_steps=cfg.gradient_steps, gamma=0.98, learning_rate=3e-4)
+    if cfg.algo == "sac":
+        return _zero_warmup(sb3.SAC)("MlpPolicy", venv, **off, **common)
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    noise = NormalActionNoise(np.zeros(venv.action_space.shape), 0.1 * np.ones(venv.action_space.shape))
+    return _zero_warmup(sb3.TD3)("MlpPolicy", venv, action_noise=noise, **off, **common)
+
+
+def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test") -> list[dict[str, Any]]:
+    """The expert's and the learned policy's scorecards on the same held-out seeds — the learned one evaluated
+    exactly as ``evaluate.py --policy model.zip`` evaluates it (:func:`fpgym.evaluation.rollout`)."""
+    from fpgym.evaluation import rollout
+
     rows = []
-    for label in ("expert", "learned"):
+    for label, policy in (("expert", "expert"), ("learned", model_path)):
         for seed in seeds:
-            env = make_env(cfg.env, True, cfg.scale, cfg.policy_period, level)
-            obs, _ = env.reset(seed=seed)
-            while True:
-                if label == "learned" and model is not None:
-                    action, _ = model.predict(obs, deterministic=True)
-                else:
-                    action = np.zeros(env.action_space.shape, dtype=np.float32)  # zero residual = the expert
-                obs, _, terminated, truncated, info = env.step(action)
-                if terminated or truncated:
-                    break
-            rows.append({"env": cfg.env, "policy": label, "seed": seed, "randomize": level, "return": 0.0,
-                         **info["scorecard"]})
-            env.close()
+            row, _ = rollout(cfg.env, policy, seed, {**cfg.env_kwargs, "randomize": level})
+            rows.append({**row, "policy": label, "randomize": level})
     return rows
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
-    """Trains, saves ``model.zip`` and checkpoints under ``cfg.out``, and writes the expert-vs-learned scorecard
-    table on the ``test`` level (``scorecards.json``, ``scorecards.md``). Returns the summary."""
-    import stable_baselines3 as sb3
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """Trains, saves ``model.zip`` with its run files (``run.json``, ``obs_norm.npz``, ``vecnormalize.pkl``),
+    checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``) under ``cfg.out``, and writes the
+    expert-vs-learned scorecards on the ``test`` level (``scorecards.json``, ``scorecards.md``). Returns the
+    summary.
 
-    if cfg.algo not in ALGOS:
-        raise ValueError(f"algo must be one of {ALGOS}")
+    Raises:
+        FileExistsError: ``cfg.out`` holds a run already and ``cfg.overwrite`` is not set.
+    """
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    from fpgym.benchmark import EVAL_SEEDS, REPORT_LEVEL
+
+    if os.path.exists(os.path.join(cfg.out, RUN_FILE)) and not cfg.overwrite:
+        raise FileExistsError(f"{cfg.out} holds a run already (pass --overwrite to replace it)")
+    torch.set_num_threads(cfg.torch_threads)
     os.makedirs(cfg.out, exist_ok=True)
     fns = [_env_fn(cfg, k) for k in range(cfg.n_envs)]
-    venv = SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
-    algo = {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}[cfg.algo]
-    kwargs: dict[str, Any] = {"seed": cfg.seed, "device": "cpu", "verbose": 0}
-    if cfg.algo in ("sac", "td3"):
-        kwargs.update(learning_starts=min(1000, cfg.timesteps // 4), buffer_size=200_000)
-    model = algo("MlpPolicy", venv, **kwargs)
-
-    class ScorecardLogger(BaseCallback):
-        """Every ``eval_freq`` steps, one evaluation episode on the ``train`` level; its scorecard keys go to the
-        SB3 logger (``scorecard/<key>``)."""
-
-        def _on_step(self) -> bool:
-            if self.num_timesteps % max(cfg.eval_freq // cfg.n_envs, 1) < cfg.n_envs:
-                rows = evaluate_policy_scorecards(cfg, self.model, [10_000], level="train")
-                for key, value in rows[-1].items():
-                    if isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value):
-                        self.logger.record(f"scorecard/{key}", float(value))
-            return True
-
+    venv = VecNormalize(SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns), norm_obs=True, norm_reward=False,
+                        clip_obs=10.0, gamma=0.98)
+    model = build_model(cfg, venv)
+    curve = LearningCurve(cfg.eval_freq)
     callbacks = CallbackList([
         CheckpointCallback(max(cfg.checkpoint_freq // cfg.n_envs, 1), os.path.join(cfg.out, "checkpoints"), "model"),
-        ScorecardLogger(),
+        curve,
+        Progress(cfg.timesteps, enabled=cfg.progress_bar),
     ])
-    model.learn(cfg.timesteps, callback=callbacks, progress_bar=cfg.progress_bar)
-    path = os.path.join(cfg.out, "model.zip")
+    started = time.perf_counter()
+    model.learn(cfg.timesteps, callback=callbacks, tb_log_name="run")
+    seconds = time.perf_counter() - started
+    path = os.path.join(cfg.out, MODEL_FILE)
     model.save(path)
+    venv.save(os.path.join(cfg.out, "vecnormalize.pkl"))
+    save_run(cfg.out, cfg.run_spec(venv.observation_space.shape), venv.obs_rms, venv.clip_obs, venv.epsilon)
     venv.close()
-    seeds = list(range(20_000, 20_000 + cfg.eval_episodes))
-    rows = evaluate_policy_scorecards(cfg, model, seeds, level="test")
+    curve.write(os.path.join(cfg.out, "learning_curve.csv"))
+    rows = scorecard_rows(cfg, path, EVAL_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
     table = aggregate(rows)
     summary = {"config": asdict(cfg), "model": path, "episodes": rows, "aggregate": table,
-               "table": markdown_table(table)}
+               "table": markdown_table(table), "train_seconds": seconds,
+               "policy_steps_per_s": cfg.timesteps / seconds}
     with open(os.path.join(cfg.out, "scorecards.json"), "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2, default=float)
     with open(os.path.join(cfg.out, "scorecards.md"), "w", encoding="utf-8") as f:
         f.write(summary["table"] + "\n")
     return summary
+
+
+class LearningCurve(BaseCallback):
+    """Logs the scorecard of every finished training episode (``scorecard/<key>`` in the SB3 logger and
+    TensorBoard, averaged per ``eval_freq`` interval) and keeps the learning curve: per interval, the policy steps,
+    the episodes and their mean e3 RMS, e3 max, e1 max and success.
+
+    Args:
+        eval_freq: policy steps per interval.
+    """
+
+    KEYS = ("force_err_rms_n", "force_err_max_n", "pos_err_max_m", "success")
+
+    def __init__(self, eval_freq: int) -> None:
+        super().__init__()
+        self.eval_freq = int(eval_freq)
+        self.rows: list[dict[str, float]] = []
+        self._episodes: list[dict[str, Any]] = []
+        self._next = self.eval_freq
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            card = info.get("scorecard")
+            if card is not None:
+                self._episodes.append(card)
+                for key in self.KEYS:
+                    value = float(card[key])
+                    if np.isfinite(value):
+                        self.logger.record_mean(f"scorecard/{key}", value)
+        if self.num_timesteps >= self._next:
+            self._next += self.eval_freq
+            self._close_interval()
+            self.logger.dump(self.num_timesteps)
+        return True
+
+    def _close_interval(self) -> None:
+        if not self._episodes:
+            return
+        row = {"timesteps": float(self.num_timesteps), "episodes": float(len(self._episodes))}
+        for key in self.KEYS:
+            values = [float(c[key]) for c in self._episodes if np.isfinite(float(c[key]))]
+            row[key] = float(np.mean(values)) if values else float("nan")
+        self.rows.append(row)
+        self._episodes = []
+
+    def _on_training_end(self) -> None:
+        self._close_interval()
+
+    def write(self, path: str) -> None:
+        """The curve as CSV."""
+        keys = ("timesteps", "episodes", *self.KEYS)
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(",".join(keys) + "\n")
+            for row in self.rows:
+                f.write(",".join(f"{row[k]:.6g}" for k in keys) + "\n")
+
+
+class Progress(BaseCallback):
+    """A tqdm bar on a terminal; one line per 5 % of the run (with the rate) when stderr is not one (piped).
+
+    Args:
+        total: the run's policy steps.
+        enabled: ``False``: silent.
+    """
+
+    def __init__(self, total: int, enabled: bool = True) -> None:
+        super().__init__()
+        self.total, self.enabled = int(total), bool(enabled)
+        self._bar: Any = None
+        self._next = 0
+        self._t0 = 0.0
+
+    def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
+        if self.enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.total, desc="policy steps", unit="step", file=sys.stderr)
+
+    def _on_step(self) -> bool:
+        if self._bar is not None:
+            self._bar.update(self.num_timesteps - self._bar.n)
+        elif self.enabled and self.num_timesteps >= self._next:
+            rate = self.num_timesteps / max(time.perf_counter() - self._t0, 1e-9)
+            print(f"{self.num_timesteps}/{self.total} policy steps ({rate:.0f}/s)", file=sys.stderr, flush=True)
+            self._next += max(self.total // 20, 1)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
 SWEPT = ("env", "algo", "seed", "scale", "policy_period", "randomize")
@@ -252,5 +436,5 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
     return summaries
 
 
-__all__ = ["ALGOS", "SWEPT", "TrainConfig", "evaluate_policy_scorecards", "fpgym", "make_env", "ray_sweep",
-           "run_sweep", "sweep_configs", "sweep_table", "train"]
+__all__ = ["ALGOS", "SWEPT", "TrainConfig", "build_model", "fpgym", "make_env", "ray_sweep", "run_sweep",
+           "scorecard_rows", "sweep_configs", "sweep_table", "train"]

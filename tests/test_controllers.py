@@ -32,7 +32,7 @@ def test_synthesized_gains_reproduce_the_printed_feedback() -> None:
 
 @pytest.mark.parametrize("eps", [(5e-3, 85.5, np.inf), (2e-3, 10.0, 1.0), (1e-2, 100.0, 0.1)])
 def test_structural_identities_and_stability(eps: tuple[float, float, float]) -> None:
-    """REFERENCE §A3.1: Den is fixed by Dλ and the plant, for any diagonal weights; the loop is stable."""
+    """docs/torque_split.md, "LQ synthesis": Den is fixed by Dλ and the plant, for any diagonal weights; the loop is stable."""
     g = synthesize(D, eps_max=eps, u_max=10.0)
     phi, psi = rule9_weights(eps, (10.0,))
     d1, d2, d3 = g.d_lambda
@@ -45,11 +45,11 @@ def test_structural_identities_and_stability(eps: tuple[float, float, float]) ->
 
 
 def test_printed_signs_are_opposite_to_the_lq_design() -> None:
-    """REFERENCE §A10.3: the printed D2en, D3en are positive; the LQ formula gives negative values."""
+    """docs/torque_split.md, "Inconsistencies in the paper": the printed D2en, D3en are positive; the LQ formula gives negative values."""
     g = synthesize(D)
     assert PRINTED_GAINS.d_en[1] > 0 > g.d_en[1] and PRINTED_GAINS.d_en[2] > 0 > g.d_en[2]
     assert abs(g.d_en[2]) == pytest.approx(PRINTED_GAINS.d_en[2])  # |D3en| = L/(km ku) = 2e-3 reproduced
-    assert abs(g.d_en[1]) == pytest.approx(2.0e-4, rel=0.01)  # printed 4e-4: not reproducible (§A9.1)
+    assert abs(g.d_en[1]) == pytest.approx(2.0e-4, rel=0.01)  # printed 4e-4: not reproducible (docs/torque_split.md, "What LQ reproduces")
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
@@ -104,7 +104,7 @@ def test_correction_unit_makes_the_loaded_drives_follow_the_nominal_model() -> N
     jn = ctrl.jn
     obs, _ = env.reset(seed=0)
     # an input that keeps every motor turning one way: Coulomb stiction at standstill is outside (19)
-    # (REFERENCE §A6.3: 0.4 % error with velocity reversals even in the ideal check)
+    # (docs/torque_split.md, "Correction unit": 0.4 % error with velocity reversals even in the ideal check)
     u_of_t = lambda t: 0.01 * (1.0 + np.sin(2 * np.pi * np.array([1.0, 1.5, 2.0, 2.5, 3.0, 3.5]) * t))  # noqa: E731 [V]
     dt, steps = base.control_dt, 1500
     omega = np.zeros((steps + 1, 6))

@@ -49,7 +49,7 @@ def test_default_expert_position_only(kwargs: dict) -> None:
 
 
 def test_lq_variant_pins_the_tool_and_barely_presses() -> None:
-    """REFERENCE §A9.2 case S3: with LQ-consistent signs the current loop is neutral; in rigid contact the
+    """docs/torque_split.md, "Rigid contact": with LQ-consistent signs the current loop is neutral; in rigid contact the
     position loop holds the tool at the planned height and the force is not regulated."""
     card, forces = _episode("lq")
     assert card["pos_err_max_m"] < 1e-5

@@ -89,6 +89,14 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "width": (64, lambda b, v: _frame(b).shape[1] == v),
     "height": (48, lambda b, v: _frame(b).shape[0] == v),
     "camera": ("closeup", lambda b, v: b._camera == v and _frame(b).std() > 5),
+    "wrist_sensor": (True, lambda b, v: b.observation_space.shape == (51,) and "wrist_wrench" in b.obs_layout
+                     and b.interface.sensor is not None),
+    "ft_noise_n": (0.3, lambda b, v: np.allclose(b.interface.sensor.std[:3], v)),
+    "ft_noise_nm": (0.03, lambda b, v: np.allclose(b.interface.sensor.std[3:], v)),
+    "ft_bias_n": (0.2, lambda b, v: b.interface.sensor.params.bias_n == v and (np.abs(b.interface.sensor.bias[:3]) <= v).all()),
+    "ft_bias_nm": (0.01, lambda b, v: b.interface.sensor.params.bias_nm == v),
+    "ft_cutoff_hz": (50.0, lambda b, v: b.interface.sensor.alpha == pytest.approx(
+        b.control_dt / (b.control_dt + 1 / (2 * math.pi * v)))),
 }
 
 IRB140: dict[str, tuple[Any, Probe]] = {
@@ -146,6 +154,8 @@ IRB140: dict[str, tuple[Any, Probe]] = {
     "height": (48, lambda b, v: _frame(b).shape[0] == v),
     "camera": ("closeup", lambda b, v: b._camera == v and _frame(b).std() > 5),
 }
+PUMA_SENSOR = {"ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm", "ft_cutoff_hz"}
+"""The PUMA's wrist-sensor kwargs: they need ``wrist_sensor=True`` (refused without it, naming them)."""
 RENDERED = {"width", "height", "camera"}  # probed on a rendering env (render_mode="rgb_array", small frames)
 REFUSED = {("insert", "contact"): "contact", ("insert", "path"): "path", ("deburr", "path"): "path"}
 """(task, kwarg) → what the error names: the task has no such mode (insertion needs contact; deburring and
@@ -202,6 +212,10 @@ def test_kwarg_reaches_what_it_names(env_id: str, name: str, tmp_path: Path) -> 
         return
     if name in RENDERED:
         short = {**short, "render_mode": "rgb_array", "width": 64, "height": 48}
+    if name in PUMA_SENSOR and "Puma" in env_id:
+        with pytest.raises(ValueError, match=name):
+            gym.make(env_id, **{**short, name: value})
+        short = {**short, "wrist_sensor": True}
     levels = LEVELS if name != "randomize" else (value,)
     for level in levels:
         kwargs = {**short, name: value} if name == "randomize" else {**short, name: value, "randomize": level}

@@ -1,4 +1,4 @@
-"""The thesis' trajectory planner (REFERENCE §B2–B4)."""
+"""The thesis' trajectory planner (docs/position_force.md, "Path primitives" to "Timing law")."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def test_cubic_boundary_conditions(ti: float, tf: float, sf: float) -> None:
 
 
 def test_printed_a2_is_wrong_when_ti_is_not_zero() -> None:
-    """REFERENCE §B4: with the printed a2 = 3(tf − ti)sf/T³, ti = 11.4 s, tf = 15.4 s: s(ti) = −6.9 instead of 0."""
+    """docs/position_force.md, "Timing law": with the printed a2 = 3(tf − ti)sf/T³, ti = 11.4 s, tf = 15.4 s: s(ti) = −6.9 instead of 0."""
     ti, tf, sf = 11.4, 15.4, 0.05
     a0, a1, _, a3 = cubic_coefficients(ti, tf, sf)
     printed_a2 = 3 * (tf - ti) * sf / (tf - ti) ** 3

@@ -26,7 +26,7 @@
     <!-- rigid stand under the compliant workpiece -->
     <geom name="stand" type="box" size="$stand_half" pos="$stand_pos" rgba="0.4 0.4 0.42 1" contype="0" conaffinity="0" group="1"/>
     <!-- The workpiece: a weightless plate on a vertical spring of stiffness k_e [N/m] and damping c_e [N·s/m]
-         (the thesis' linear environment, REFERENCE §B8); its rest height is drawn per episode. -->
+         (the thesis' linear environment, docs/position_force.md, "Environment model"); its rest height is drawn per episode. -->
     <body name="workpiece" pos="$workpiece_pos" gravcomp="1">
       <joint name="workpiece_spring" type="slide" axis="0 0 1" stiffness="$stiffness" damping="$damping" springref="0"/>
       <geom name="workpiece_top" type="box" size="$workpiece_half" material="workpiece" mass="0.05" contype="0" conaffinity="0"/>

@@ -33,7 +33,7 @@
   </worldbody>
   <contact>
     <!-- The one collision of the scene. Friction on both geoms is the pair's; soft normal, 10x slower friction
-         (DESIGN.md: a steady 100 N sliding contact needs solreffriction ~10x solref). -->
+         (docs/plant.md, "Tool–workpiece contact": a steady 100 N sliding contact needs solreffriction ~10x solref). -->
     $contact_pair
   </contact>
   <actuator>

@@ -5,11 +5,12 @@ State ``X = [α, ω, Tm]`` (output angle [rad], motor speed [rad/s], motor torqu
     α' = a12 ω,   ω' = a23 (Tm − n*),   Tm' = a32 ω + a33 Tm + b3 Ũ
     a12 = 1/ri,   a23 = 1/J,   a32 = −km kc / L,   a33 = −R / L,   b3 = +km ku / L
 
-(REFERENCE §A2: b3 is printed with a minus sign, which contradicts eq. (10)). The infinite-horizon Riccati
-solution K gives the feedback ``Dλ = Ψ⁻¹ Bᵀ K`` and the disturbance feedforward
-``Den = Ψ⁻¹ Bᵀ (A_clᵀ)⁻¹ K`` (eqs. 7–8, A_cl = A − B Dλ), used as ``Ũ = −Dλ ε + Den Θ``. The weights come from
-admissible error and control bounds by rule (9): every state's maximum error and every control's maximum
-contribute equally, and the two totals are equal (REFERENCE §A4).
+(b3 is printed with a minus sign, which contradicts eq. (10): ``docs/torque_split.md``, "Inconsistencies in the
+paper"). The infinite-horizon Riccati solution K gives the feedback ``Dλ = Ψ⁻¹ Bᵀ K`` and the disturbance
+feedforward ``Den = Ψ⁻¹ Bᵀ (A_clᵀ)⁻¹ K`` (eqs. 7–8, A_cl = A − B Dλ), used as ``Ũ = −Dλ ε + Den Θ``
+(``docs/torque_split.md``, "LQ synthesis"). The weights come from admissible error and control bounds by rule (9):
+every state's maximum error and every control's maximum contribute equally, and the two totals are equal
+(``docs/torque_split.md``, "Weighting rule (9)").
 """
 
 from __future__ import annotations
@@ -38,8 +39,9 @@ class DriveGains:
 
 
 PRINTED_GAINS = DriveGains(
-    d_lambda=(1.224e3, 0.1, 1.8),  # [FZ] §6, decoded (REFERENCE §A8)
-    d_en=(0.0, 4e-4, 2e-3),  # [FZ] §6, decoded; signs as printed (REFERENCE §A10.3: opposite to the LQ design)
+    d_lambda=(1.224e3, 0.1, 1.8),  # [FZ] §6, decoded (docs/torque_split.md, "Parameters and printed gains")
+    # [FZ] §6, decoded; signs as printed: opposite to the LQ design (docs/torque_split.md, "Inconsistencies in the paper")
+    d_en=(0.0, 4e-4, 2e-3),
     source="Filaretov & Zuev 2013, printed",
 )
 
@@ -75,9 +77,9 @@ def synthesize(
 ) -> DriveGains:
     """LQ gains by the paper's method (eqs. 5, 7, 8 with rule 9).
 
-    The default bounds reproduce the printed Dλ (REFERENCE §A9.1): u_max/ε1 = 1224·√3 V/rad (10.6 V over 5 mrad),
-    ε2 = 85.5 rad/s, and the torque error unweighted (φ33 = 0: the printed D3λ = 1.8 is the rounded edge of
-    the feasible set, ≥ 1.81).
+    The default bounds reproduce the printed Dλ (``docs/torque_split.md``, "What LQ reproduces"):
+    u_max/ε1 = 1224·√3 V/rad (10.6 V over 5 mrad), ε2 = 85.5 rad/s, and the torque error unweighted (φ33 = 0: the
+    printed D3λ = 1.8 is the rounded edge of the feasible set, ≥ 1.81).
 
     Args:
         drive: the drive.

@@ -1,13 +1,17 @@
-"""Position-based force/moment control of the IRB140 thesis [TH] (REFERENCE §B5–B7): pure laws at the link rate.
+"""Position-based force/moment control of the IRB140 thesis [TH]: pure laws at the link rate (the theory is in
+``docs/position_force.md``).
 
 * Force law (21)–(22): ``Δf = f_d − f_e`` (sensor frame; f_e = force exerted by the tool on the surface),
   ``u_f,k = K_Pf Δf_k + K_If T Σ_{j≤k} Δf_j`` — a displacement — rotated to the base, ``p_c = R_e u_f``, and
   composed in parallel, ``p_r = p_d + p_c``. Gains (27) K_Pf = diag(0, 1, 1) mm/N, K_If = diag(0, 1, 5) mm/(N·s):
-  the units REFERENCE §B5 shows are stable (in m/N they would be stable only for k_e < 0.93 N/m).
+  the units in which they are stable (in m/N they would be stable only for k_e < 0.93 N/m;
+  ``docs/position_force.md``, "Gain units and stability").
 * Moment law (23)–(26): ``u_m = K_Pm Δμ + K_Im ∫Δμ`` (an angular velocity), ``ω_c = R_e u_m``,
   ``ω_r = ω_c + K_O e_O`` with ``e_O = vec(Q_d ⊗ Q_r*)``, and ``Q_r`` propagated by ``Q_{k+1} = exp(ω_r T) ⊗ Q_k``
-  from the undeformed orientation. Gains (28): K_Pm = 0.3, K_Im = 2, K_O = 100.
-* A four-state contact machine (§B7): APPROACH → FORCE_STAB → TASK → STOP, never back.
+  from the undeformed orientation. Gains (28): K_Pm = 0.3, K_Im = 2, K_O = 100 (``docs/position_force.md``,
+  "Moment law").
+* A four-state contact machine (``docs/position_force.md``, "Contact state machine"): APPROACH → FORCE_STAB →
+  TASK → STOP, never back.
 
 Quaternions are ``[w, x, y, z]`` (Hamilton), R(Q) maps body vectors to the base.
 """
@@ -123,7 +127,8 @@ class MomentLaw:
     Attributes:
         kp: K_Pm [(rad/s)/(N·m)] ((28): 0.3).
         ki: K_Im [(rad/s)/(N·m·s)] ((28): 2).
-        ko: K_O [1/s] ((28): 100; REFERENCE §B6: at 33 Hz the loop factor is 1 − K_O T/2 = −0.5).
+        ko: K_O [1/s] ((28): 100; at 33 Hz the loop factor is 1 − K_O T/2 = −0.5: ``docs/position_force.md``,
+            "Orientation loop at 33 Hz").
         axes: which sensor-frame moment components are controlled (1) or ignored (0).
         dt: link period T [s].
     """
@@ -162,7 +167,7 @@ class MomentLaw:
 
 
 class ContactState(IntEnum):
-    """States of the contact machine (§B7)."""
+    """States of the contact machine (``docs/position_force.md``, "Contact state machine")."""
 
     APPROACH = 0
     FORCE_STAB = 1
@@ -172,7 +177,8 @@ class ContactState(IntEnum):
 
 @dataclass
 class ContactFSM:
-    """APPROACH → FORCE_STAB → TASK → STOP on a monitored component h (§B7); there are no transitions back.
+    """APPROACH → FORCE_STAB → TASK → STOP on a monitored component h (``docs/position_force.md``, "Contact state
+    machine"); there are no transitions back.
 
     Attributes:
         h_d: desired value of the monitored component (e.g. f_z,e = 1.5 N) (> 0).

@@ -1,17 +1,21 @@
 """The torque-split force/position controller of Filaretov & Zuev (2013) for DC-motor-driven joints.
 
-Per joint (motor side, vectorised over the joints; REFERENCE Part A):
+Per joint (motor side, vectorised over the joints; the theory is in ``docs/torque_split.md``):
 
 * **Self-adjusting correction unit (20)**: turns the loaded drive (18) — rotor J plus the link's diagonal
   inertia H* = H/ri², Coriolis h*, coupling and gravity M*, Coulomb Mdf, viscous kv — into the nominal drive (19)
-  with inertia Jn. Solved in closed form with the rate formula of §A6.4 (a finite-difference torque rate makes
-  (20) an algebraic loop of gain c = 1 − Jt/Jn, unstable once |c| > 1):
+  with inertia Jn. Solved in closed form with the torque-rate formula of the sensorless estimate (a
+  finite-difference torque rate makes (20) an algebraic loop of gain c = 1 − Jt/Jn, unstable once |c| > 1;
+  ``docs/torque_split.md``, "Correction unit"):
 
-      ku Ũ = ku U + (R/km)·[T_load + (Jt − Jn)·ω'] + (L/km)·[Ṫ_load + Ḣ*·ω'],   T_load = (kv + h*)ω + M* + Mdf
+      ku Ũ = ku U + (R/km)·[T_load + (Jt − Jn)·ω'] + (L/km)·[Ṫ_load + Ḣ*·ω' + (Jt − Jn)·ω''],
+      T_load = (kv + h*)ω + M* + Mdf          (the ω'' term only with ``jerk_term``)
 
-  (the contact torque n* cancels out: the plant then reacts to it like the nominal motor).
-* **Sensorless external torque (§A6.4)**: ``n̂* = km I − (J + H*) ω' − (kv + h*) ω − M* − Mdf``.
-* **Force/position law**: ``U = −D1λ ε1 − D2λ ε2 − D3λ ε3 + D2en Θ2 + D3en Θ3`` (eqs. 15/8), with
+  (the contact torque n* drops out of the formula: the plant then reacts to it like the nominal motor).
+* **Sensorless external torque**: ``n̂* = km I − (J + H*) ω' − (kv + h*) ω − M* − Mdf`` (``docs/torque_split.md``,
+  "Sensorless torque estimate").
+* **Force/position law**: ``U = −D1λ ε1 − D2λ ε2 − D3λ ε3 + D2en Θ2 + D3en Θ3`` (eqs. 15/8;
+  ``docs/torque_split.md``, "The laws and the variants"), with
   - variant ``"paper"``: the law (22) as published — ε3 on the real motor torque km·I against
     ``x3d = (J+H*) ωd' + (kv+h*) ωd + n*d + M* + Mdf`` — and the printed gains and signs;
   - variant ``"lq"``: the law (16) on the nominal drive, i.e. with the nominal current
@@ -21,9 +25,10 @@ Per joint (motor side, vectorised over the joints; REFERENCE Part A):
     an integral of the current-based normal-force error is added to the desired joint torques through
     ``Jᵀ e_z``; the normal force F̂ is the least-squares fit of ``ri n̂* = F̂·J_vᵀ f_unit`` (f_unit: eq. 24 per
     newton). Without it the position loop pins the tool at the planned height and the force
-    is left to a neutral current integrator (REFERENCE §A9.2 case S3).
+    is left to a neutral current integrator (``docs/torque_split.md``, "Rigid contact").
 * **Desired joint torques**: recursion (23) from the end-effector wrench, the force tilted by the friction
-  angle (24) with the direction of motion from atan2 of the tool velocity.
+  angle (24) with the direction of motion from atan2 of the tool velocity (``docs/torque_split.md``, "Desired joint
+  torques").
 
 The controller reads only what the paper measures: joint angles (encoders), motor speeds (tachometers) and
 armature currents; motor accelerations are backward differences of the speeds.
@@ -225,7 +230,8 @@ class TorqueSplitController:
         self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, coupling_accel: np.ndarray | None,
         omega_sign: np.ndarray,
     ) -> dict[str, np.ndarray]:
-        """Motor acceleration estimate and the controller model's load terms (motor side), §A6.1–A6.4."""
+        """Motor acceleration estimate and the controller model's load terms (motor side): ``docs/torque_split.md``,
+        "Loaded joint" and "Sensorless torque estimate"."""
         cfg, m, d, dt, prev = self.config, self.model, self.data, self.dt, self._prev
         if prev is None:
             omegadot = np.zeros_like(omega)
@@ -244,7 +250,7 @@ class TorqueSplitController:
         load = (pin.rnea(m, d, q, qd, qdd_c) - m_diag * qdd_c) * inv_ri  # h*·ω + M*
         jt = self.J + hs
         t_load = self.kv * omega + load + self.mdf * np.tanh(omega_sign * self._inv_coulomb_speed)
-        n_hat = self.km * current - jt * omegadot - t_load  # §A6.4
+        n_hat = self.km * current - jt * omegadot - t_load  # docs/torque_split.md, "Sensorless torque estimate"
         terms = {"omegadot": omegadot, "hs": hs, "jt": jt, "t_load": t_load, "n_hat": n_hat}
         if cfg.variant == "paper":
             hcs = pin.computeCoriolisMatrix(m, d, q, qd).diagonal() * self._inv_ri2

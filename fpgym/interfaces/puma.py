@@ -13,6 +13,7 @@ from gymnasium import spaces
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.plant.puma import PumaPlant
+from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
 from fpgym.robots.model import RobotParams
 from fpgym.tasks.base import Measurement, Task
@@ -30,6 +31,7 @@ OBS_LAYOUT: dict[str, slice] = {
 }
 """PUMA observation layout: name → slice. Everything is what the torque-split controller of [FZ] consumes."""
 OBS_SIZE = 45
+WRIST_LAYOUT = {"wrist_wrench": slice(45, 51)}  # with wrist_sensor=True: the wrist F/T reading, sensor frame [N, N·m]
 _DEG = 180.0 / math.pi
 
 
@@ -42,24 +44,32 @@ class PumaDrives(RobotInterface):
     Randomised: :data:`fpgym.randomization.PUMA_RANGES` (friction, contact stiffness, link masses and joint
     Coulomb friction, as factors of the kwargs).
 
+    With a wrist sensor (``sensor``), the observation has 6 more floats (:data:`WRIST_LAYOUT`): the wrist F/T
+    reading in the sensor frame — MuJoCo's force and torque at the flange, tared on the unloaded tool at reset, with
+    noise, bias and a low-pass filter — for a learned policy; the torque-split expert ignores it (it stays
+    sensorless, as in [FZ]).
+
     Args:
         robot: the robot parameters (plant and nominal controller model).
         plant: the plant (its scene built for the task).
         control_dt: control period [s].
         w_ctrl: weight of the control-effort reward term.
         init_qpos_noise_rad: std of Gaussian noise on the initial joint angles [rad].
+        sensor: the wrist sensor's imperfections, or ``None`` for no sensor in the observation.
     """
 
     kind = "drives"
-    obs_layout = OBS_LAYOUT
 
     def __init__(self, robot: RobotParams, plant: PumaPlant, control_dt: float, w_ctrl: float,
-                 init_qpos_noise_rad: float) -> None:
+                 init_qpos_noise_rad: float, sensor: WrenchSensorParams | None = None) -> None:
         self.robot, self.plant, self.control_dt = robot, plant, float(control_dt)
         self.w_ctrl = float(w_ctrl)
         self.init_qpos_noise_rad = float(init_qpos_noise_rad)
+        self.sensor = WrenchSensor(sensor, self.control_dt) if sensor is not None else None
+        self.obs_layout = {**OBS_LAYOUT, **(WRIST_LAYOUT if sensor is not None else {})}
+        size = OBS_SIZE + (6 if sensor is not None else 0)
         self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         m = plant.model
         self._wp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
         names = [f"link{i}" for i in range(1, N_JOINTS + 1)] + ["tool"]
@@ -93,7 +103,7 @@ class PumaDrives(RobotInterface):
 
     @property
     def spec(self) -> RobotSpec:
-        return RobotSpec("drives", self.robot, self.control_dt, OBS_LAYOUT, {"reference": self.reference})
+        return RobotSpec("drives", self.robot, self.control_dt, dict(self.obs_layout), {"reference": self.reference})
 
     # --------------------------------------------------------------- episodes
     def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
@@ -123,13 +133,21 @@ class PumaDrives(RobotInterface):
             q0 = q0 + rng.normal(0.0, self.init_qpos_noise_rad, N_JOINTS)
         self.plant.reset(q0)
         self.plant.tool_force[:] = 0.0
+        if self.sensor is not None:
+            self._rng = rng
+            self.sensor.reset(rng, self.plant.wrist_wrench())
+            self._wrench = self.sensor.sample(self.plant.wrist_wrench(), rng)
 
     def apply(self, action: np.ndarray) -> None:
         act = np.minimum(np.maximum(action, -1.0, out=self._action), 1.0, out=self._action)  # clip (np.clip is slower)
         self.plant.step_normalized(act)
+        if self.sensor is not None:
+            self._wrench = self.sensor.sample(self.plant.wrist_wrench(), self._rng)
 
     def observe(self, k: int) -> np.ndarray:
         d = self.plant.data  # the arm's joints are the model's only dofs and the drives its only activations
+        if self.sensor is not None:
+            return np.concatenate((d.qpos, d.qvel * self.plant.gear, d.act, self._ref_obs[k], self._wrench))
         return np.concatenate((d.qpos, d.qvel * self.plant.gear, d.act, self._ref_obs[k]))
 
     def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
@@ -149,3 +167,21 @@ class PumaDrives(RobotInterface):
             "torque_err_nm": tau_ext - self._tau_meas[k],
             "reward_ctrl": -self.w_ctrl * float(a @ a) / N_JOINTS if k > 0 else 0.0,
         }
+
+    # ---------------------------------------------------------------- pickling
+    def state(self) -> dict[str, Any]:
+        out = super().state()
+        if self.sensor is not None:
+            s = self.sensor
+            out.update(tare=s.tare.copy(), bias=s.bias.copy(), value=s.value.copy(), wrench=self._wrench.copy())
+        return out
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        super().load_state(state)
+        if self.sensor is not None:
+            s = self.sensor
+            s.tare, s.bias, s.value = state["tare"].copy(), state["bias"].copy(), state["value"].copy()
+            self._wrench = state["wrench"].copy()
+
+    def set_rng(self, rng: np.random.Generator) -> None:
+        self._rng = rng

@@ -47,7 +47,8 @@ def hole_body_xml(
     fixture: bool = True,
 ) -> str:
     """The block on a compliant fixture: springs along x, y, z [N/m] and about y [N·m/rad] (the thesis'
-    position-based PI laws need a compliant environment: k_e·(K_P + K_I T) ≲ 1, REFERENCE §B5), weightless
+    position-based PI laws need a compliant environment: k_e·(K_P + K_I T) ≲ 1, ``docs/position_force.md``, "Gain
+    units and stability"), weightless
     (gravity-compensated). Its rest pose (position and tilt) is set per episode through the springs' reference
     positions (:meth:`fpgym.plant.irb140.Irb140Plant.place_workpiece`). With ``fixture=False`` the block is
     rigid and static."""

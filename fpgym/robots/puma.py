@@ -2,10 +2,11 @@
 
 Two sets, chosen by the env kwarg ``robot=``:
 
-* ``"paper"`` — the arm of Filaretov & Zuev (2013) [FZ], §6 "PUMA simulation" (decoded in
-  shared/REFERENCE.md §A8): l1 = 0.2, l2 = 0.5, l3 = 0.4, lt = 0.08 m; m2 = 3.5, m3 = 3, mt = 0.5 kg; m1 decoded
-  as 5.83 kg (the garble also admits 35.8 kg; m1 does not enter the dynamics, see below). The paper gives no
-  mass distribution, no wrist and no DH offsets; the assumptions added here are marked ``[assumption]``.
+* ``"paper"`` — the arm of Filaretov & Zuev (2013) [FZ], §6 "PUMA simulation" (decoded as described in
+  ``docs/robots.md``, "PUMA: the paper's arm"): l1 = 0.2, l2 = 0.5, l3 = 0.4, lt = 0.08 m; m2 = 3.5, m3 = 3,
+  mt = 0.5 kg; m1 decoded as 5.83 kg (the garble also admits 35.8 kg; m1 enters the dynamics only through link 1's
+  inertia about the vertical axis 1, see below). The paper gives no mass distribution, no wrist and no DH offsets;
+  the assumptions added here are marked ``[assumption]``.
 * ``"puma560"`` — the standard PUMA 560 kinematics (standard DH) and Armstrong–Khatib–Burdick dynamics as
   tabulated in Corke's Robotics Toolbox (``Puma560`` / ``mdl_puma560``; Corke & Armstrong-Hélouvry, ICRA 1994).
   Two published inertias are not physically consistent and are fixed identically for MuJoCo and Pinocchio
@@ -18,8 +19,9 @@ Two sets, chosen by the env kwarg ``robot=``:
   - link 3: I = diag(0.066, 0.086, 0.0125) violates Ixx + Izz ≥ Iyy (0.0785 < 0.086). Fix: the smallest single
     change, Iyy := Ixx + Izz = 0.0785 kg·m² (a planar body about y).
 
-Both sets use the paper's DC-motor drives on every joint (REFERENCE §A8) and the paper's tool (lt, mt), so the
-torque-split controller's gains apply to both.
+Both sets use the paper's DC-motor drives on every joint (``docs/torque_split.md``, "Parameters and printed
+gains") and the paper's tool (lt, mt), so the torque-split controller's gains apply to both. Sources and
+assumptions of both sets are collected in ``docs/robots.md``.
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ from fpgym.robots.model import (
 
 JOINT_NAMES = [f"joint{i}" for i in range(1, 7)]
 
-# [FZ] eq. (10), §6 (REFERENCE §A8, tags C/D): identical for all six joints.
+# [FZ] eq. (10), §6 (docs/torque_split.md, "Drive model" and "Parameters and printed gains"): identical for all
+# six joints.
 PAPER_DRIVE = DCMotorDrive(
     rotor_inertia=1e-4,  # J [kg·m²], motor side [FZ §6, D]
     gear=100.0,  # ri [FZ §6, C]
@@ -86,7 +89,9 @@ def _with_paper_drives_and_tool(
 def paper(peg: bool = False) -> RobotParams:
     """The arm of [FZ]'s PUMA simulation, completed with stated assumptions (module docstring)."""
     l1, l2, l3 = 0.2, 0.5, 0.4  # [m] [FZ §6, D]; lt = TOOL_LENGTH_M
-    # Modified DH (Craig), REFERENCE §A7/§A8 [G]: d1 = l1, a2 = l2, d4 = l3, spherical wrist. Rows (α_{i-1}, a_{i-1}, d_i).
+    # Modified DH (Craig) [assumption] (docs/robots.md, "PUMA: the paper's arm"; the convention of recursion (23),
+    # docs/torque_split.md, "Desired joint torques"): d1 = l1, a2 = l2, d4 = l3, spherical wrist.
+    # Rows (α_{i-1}, a_{i-1}, d_i).
     table = [
         (0.0, 0.0, l1),
         (-np.pi / 2, 0.0, 0.0),
@@ -115,9 +120,9 @@ def paper(peg: bool = False) -> RobotParams:
         frames[-1],
         mount=Pose(pos=np.array([0.0, 0.0, 0.5])),  # [assumption] 0.5 m pedestal: shoulder at 0.7 m
         provenance=(
-            "Filaretov & Zuev 2013 §6 (REFERENCE §A8): l1 0.2, l2 0.5, l3 0.4, lt 0.08 m; m1 5.83 (decoded), m2 3.5, "
+            "Filaretov & Zuev 2013 §6 (docs/robots.md): l1 0.2, l2 0.5, l3 0.4, lt 0.08 m; m1 5.83 (decoded), m2 3.5, "
             "m3 3, mt 0.5 kg; drives eq. (10) values",
-            "assumed: modified DH d1=l1, a2=l2, d4=l3, spherical wrist (REFERENCE §A8); uniform rods/cylinders; "
+            "assumed: modified DH d1=l1, a2=l2, d4=l3, spherical wrist (docs/robots.md); uniform rods/cylinders; "
             "wrist 0.3 + 0.2 kg spheres and a 0.05 kg flange; joint ranges ±180°; 0.5 m pedestal",
         ),
         ik_seed=(0.0, -0.1, -0.29, 0.0, 0.39, 0.0),  # elbow up over the workpiece (found by IK search)

@@ -1,4 +1,5 @@
-"""Trajectory planner of the position-based force/moment controller thesis [TH] (REFERENCE §B2–B4).
+"""Trajectory planner of the position-based force/moment controller thesis [TH] (``docs/position_force.md``, "Path
+primitives", "Orientation interpolation" and "Timing law").
 
 Path primitives parameterised by arc length (line (13), circle (14)–(15)), axis–angle orientation
 interpolation (16)–(17), and the cubic timing law (18)–(20) with the corrected coefficient a2 = 3(tf + ti)sf/T³
