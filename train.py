@@ -34,10 +34,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--env", nargs="+", default=[d.env], help="env id (several with --sweep)")
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="more env kwargs (Python literals), e.g. --set wrist_sensor=True")
-    p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo])
+    p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo], help="SB3 algorithm (several with --sweep)")
     p.add_argument("--timesteps", type=int, default=d.timesteps, help="policy steps")
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="parallel envs (SubprocVecEnv when > 1)")
-    p.add_argument("--seed", type=int, nargs="+", default=[d.seed])
+    p.add_argument("--seed", type=int, nargs="+", default=[d.seed], help="training seed (several with --sweep)")
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
                    help="learn a residual over the expert (--no-residual: the whole action, from scratch)")
     p.add_argument("--scale", type=float, nargs="+", default=[d.scale],
@@ -66,8 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sweep", action="store_true", help="run every combination of the listed values")
     p.add_argument("--backend", choices=("ray", "local"), default="ray",
                    help="--sweep: Ray tasks or one run after another in this process")
-    p.add_argument("--address", help="--sweep on Ray: the cluster (default: $RAY_ADDRESS, else a local instance)")
-    p.add_argument("--num-cpus", type=int, help="--sweep on a local Ray instance: its CPUs (default: all)")
+    p.add_argument("--address", help="--sweep on Ray: the cluster (None: $RAY_ADDRESS, else a local instance)")
+    p.add_argument("--num-cpus", type=int, help="--sweep on a local Ray instance: its CPUs (None: all)")
     a = p.parse_args(argv)
     for name in ("timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq", "torch_threads",
                  "batch_size", "train_freq", "gradient_steps"):

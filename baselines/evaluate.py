@@ -54,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rerun", metavar="FILE.rrd", help="record the episodes to this Rerun file (extra viz)")
     parser.add_argument("--plots", metavar="DIR", help="write a PNG per episode (errors and forces over time)")
     args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.policy is None:
         args.policy = list(benchmark.DEFAULT_POLICIES) if args.protocol else ["expert"]
     if args.env is None:
@@ -71,6 +73,17 @@ def main(argv: list[str] | None = None) -> int:
             env_kwargs[key] = value
     if "randomize" in env_kwargs:
         parser.error("give the randomisation level with --randomize, not --set")
+    for env_id in env_ids:
+        if env_id not in fpgym.registered_ids():
+            parser.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())} or all")
+        for policy in args.policy:
+            if policy.endswith(".zip"):  # a model that cannot act in this env: one line, before anything runs
+                from fpgym.runs import check_compatible
+
+                try:
+                    check_compatible(policy, env_id, env_kwargs)
+                except ValueError as exc:
+                    parser.error(str(exc))
     recording = None
     if args.rerun and (args.workers > 1 or args.backend != "local"):
         parser.error("--rerun records in this process: use the local backend with --workers 1")

@@ -10,7 +10,7 @@ For every id, in one run, each id in a fresh child process (so that its peak mem
 * **physics alone on the expert's trajectory** — the expert episode's physics replayed from its recorded
   states without env or controller: the ceiling of any real-time factor with a controller in the loop;
 * **residual** — :class:`fpgym.wrappers.Residual` (scale 0.01, a policy step per env step) with a zero
-  residual: the expert plus the wrapper, what SB3 steps during residual training;
+  residual: the expert plus the wrapper (its policy observation and reward);
 
 each loop over the same number of physics steps (one expert episode's, at least ``--physics-steps``),
 interleaved, timed in process CPU time, best of ``--repeats`` (on a shared machine noise only ever slows a
@@ -18,6 +18,9 @@ run down). Reported: physics steps/s, env steps/s, the ratio of physics steps/s 
 loop's, the real-time factor (simulated s per CPU s, one core), the peak resident memory of the child process
 (and of its imports alone), and — in this process — ``evaluate.py``'s episode throughput (expert episodes per
 wall-clock second) with 1 and 2 local workers (best of 2 interleaved runs each).
+
+Then, for the ``--training`` ids, residual SAC's training throughput with ``train.py``'s defaults (policy steps
+per second of ``model.learn``) beside its env's own (the same wrappers, a zero residual).
 
 Targets (the project's own speed targets): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers
 ≥ 1.6× one worker where the machine has two physical cores.
@@ -177,6 +180,39 @@ def worker_throughput(env_id: str, episodes: int = 6, env_kwargs: dict[str, Any]
     return {"episodes_per_s_1": best[1], "episodes_per_s_2": best[2], "speedup_2_vs_1": best[2] / best[1]}
 
 
+def training_throughput(env_id: str, steps: int = 3000, warmup: int = 600) -> dict[str, float]:
+    """Residual SAC training with ``train.py``'s defaults (one torch thread, one env in the learner's process,
+    one update per 8 transitions): policy steps per wall-clock second of ``model.learn`` after a warm-up that
+    fills the buffer, beside the run's env alone (zero residual, same wrappers) — in this process (needs the
+    ``train`` extra)."""
+    import tempfile
+
+    import numpy as np
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from fpgym.training import TrainConfig, _env_fn, build_model
+
+    torch.set_num_threads(1)
+    with tempfile.TemporaryDirectory(prefix="fpgym-bench-") as out:
+        cfg = TrainConfig(env=env_id, out=out, learning_starts=min(warmup, steps))
+        venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0)]), norm_reward=False)
+        venv.reset()
+        zero = np.zeros((1, *venv.action_space.shape), dtype=np.float32)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            venv.step(zero)
+        env_rate = steps / (time.perf_counter() - t0)
+        model = build_model(cfg, venv)
+        model.learn(warmup)
+        t0 = time.perf_counter()
+        model.learn(steps, reset_num_timesteps=False)
+        rate = steps / (time.perf_counter() - t0)
+        venv.close()
+    return {"env": env_id, "train_policy_steps_per_s": rate, "env_policy_steps_per_s": env_rate,
+            "policy_period": cfg.policy_period}
+
+
 def machine() -> dict[str, Any]:
     """What the figures were measured on."""
     import mujoco
@@ -221,6 +257,16 @@ def _child(env_id: str, physics_steps: int, repeats: int, env_kwargs: dict[str, 
                           capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise RuntimeError(f"benchmark of {env_id} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _training_child(env_id: str, steps: int) -> dict[str, Any]:
+    code = ("import json, sys; from fpgym.bench import training_throughput; "
+            "print(json.dumps(training_throughput(sys.argv[1], int(sys.argv[2]), min(600, int(sys.argv[2])))))")
+    proc = subprocess.run([sys.executable, "-c", code, env_id, str(steps)], capture_output=True, text=True,
+                          check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"training benchmark of {env_id} failed:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
@@ -310,6 +356,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set-for", default="", choices=("", "drives", "link"),
                         help="only the ids with this robot interface get the --set row: drives (the PUMA) or link "
                         "(the IRB140)")
+    parser.add_argument("--training", nargs="*", default=["fpgym/PumaPolish-v0"], metavar="ID",
+                        help="ids whose residual-SAC training throughput to measure (none: skip; needs the train extra)")
+    parser.add_argument("--training-steps", type=int, default=3000, help="policy steps of each training measurement")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)
@@ -325,10 +374,16 @@ def main(argv: list[str] | None = None) -> int:
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)
+    training = [_training_child(env_id, args.training_steps) for env_id in args.training]
+    if training:
+        table += ("\n\n| id | residual SAC training [policy steps/s] | its env alone, zero residual [policy steps/s] "
+                  "| env steps per policy step |\n|---|---|---|---|\n")
+        table += "\n".join(f"| {t['env'].removeprefix('fpgym/')} | {t['train_policy_steps_per_s']:.0f} "
+                            f"| {t['env_policy_steps_per_s']:.0f} | {t['policy_period']} |" for t in training)
     print(table)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"machine": info, "results": results}, f, indent=2)
+            json.dump({"machine": info, "results": results, "training": training}, f, indent=2)
     if args.markdown:
         with open(args.markdown, "w", encoding="utf-8") as f:
             f.write(table + "\n")

@@ -147,6 +147,22 @@ def _load_sb3(data: bytes, source: str) -> Any:
     raise ValueError(f"{source} is not a stable-baselines3 model this version can load ({'; '.join(errors)})")
 
 
+def check_compatible(model_path: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> None:
+    """Refuses (a one-line ``ValueError`` naming both) a saved model that cannot act in ``env_id``: a run trained
+    on another env, or a model whose observation space does not fit the env's (as the run's wrappers shape it)."""
+    run = load_run(model_path)
+    if run.spec is not None:
+        if run.spec.env != env_id:
+            raise ValueError(f"{model_path} was trained on {run.spec.env}, not {env_id}")
+        env = make_run_env(run.spec, {"randomize": "none", **(env_kwargs or {})}, scorecard=False)
+    else:
+        env = gym.make(env_id, **(env_kwargs or {}))
+    try:
+        run.check(env)
+    finally:
+        env.close()
+
+
 def load_run(model_path: str) -> RunPolicy:
     """The policy saved at ``model_path`` (with its run files, if any)."""
     return RunPolicy(pack(model_path), model_path)

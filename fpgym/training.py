@@ -40,7 +40,9 @@ class TrainConfig:
         env: the env id; env_kwargs: more of its kwargs (e.g. ``wrist_sensor=True``).
         algo: ``"sac"``, ``"td3"`` or ``"ppo"``.
         timesteps: policy steps to train for (> 0).
-        n_envs: parallel envs (``SubprocVecEnv`` when > 1).
+        n_envs: parallel envs (``SubprocVecEnv`` when > 1; on 2 cores one env in the learner's process is the
+            fastest: a policy step's 10 PUMA env steps cost ≈ 1.6 ms, and the pipes of subprocess envs eat their
+            parallelism).
         seed: the training seed (algorithm and env seeds; never the protocol's evaluation seeds).
         residual: learn a residual over the expert (``False``: the whole action, from scratch).
         scale: residual authority (from scratch: 1).
@@ -60,11 +62,11 @@ class TrainConfig:
     env: str = "fpgym/PumaPolish-v0"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo: str = "sac"
-    timesteps: int = 40_000
-    n_envs: int = 2
+    timesteps: int = 100_000
+    n_envs: int = 1
     seed: int = 0
     residual: bool = True
-    scale: float = 0.01
+    scale: float = 0.03
     policy_period: int = 10
     observation: str = "policy"
     history: int = 3
@@ -79,7 +81,7 @@ class TrainConfig:
     net_arch: tuple[int, ...] = (128, 128)
     batch_size: int = 256
     learning_starts: int = 2_000
-    train_freq: int = 2
+    train_freq: int = 8
     gradient_steps: int = 1
     buffer_size: int = 200_000
     progress_bar: bool = True
@@ -132,8 +134,8 @@ def _zero_warmup(cls: type, noise: float = 0.1) -> type:
         def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1) -> Any:
             if self.num_timesteps < learning_starts:
                 shape = (n_envs, *self.action_space.shape)
-                action = np.clip(noise * np.random.standard_normal(shape), -1.0, 1.0).astype(np.float32)
-                return action, action
+                scaled = np.clip(noise * np.random.standard_normal(shape), -1.0, 1.0).astype(np.float32)
+                return self.policy.unscale_action(scaled), scaled  # (the env's action, the buffer's)
             return super()._sample_action(learning_starts, action_noise, n_envs)
 
     ZeroWarmup.__name__ = ZeroWarmup.__qualname__ = cls.__name__
@@ -196,6 +198,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if os.path.exists(os.path.join(cfg.out, RUN_FILE)) and not cfg.overwrite:
         raise FileExistsError(f"{cfg.out} holds a run already (pass --overwrite to replace it)")
     torch.set_num_threads(cfg.torch_threads)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by subprocess envs:
+        os.environ.setdefault(var, "1")  # BLAS threads on 6×6 matrices only contend for the 2 cores (measured)
     os.makedirs(cfg.out, exist_ok=True)
     fns = [_env_fn(cfg, k) for k in range(cfg.n_envs)]
     venv = VecNormalize(SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns), norm_obs=True, norm_reward=False,

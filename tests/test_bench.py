@@ -14,7 +14,8 @@ def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
     assert bench.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "2",
-                       "--physics-steps", "1000", "--json", str(out), "--markdown", str(md)]) == 0
+                       "--physics-steps", "1000", "--training", "fpgym/Irb140Polish-v0", "--training-steps", "150",
+                       "--json", str(out), "--markdown", str(md)]) == 0
     data = json.loads(out.read_text())
     (r,) = data["results"]
     assert r["env"] == "fpgym/Irb140Polish-v0" and r["substeps"] == 60 and r["env_steps"] * 60 >= 1000
@@ -28,3 +29,5 @@ def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     assert data["machine"]["usable_cpus"] >= 1
     table = md.read_text()
     assert "| Irb140Polish-v0 | 0.5 ms / 30 ms |" in table and "Machine:" in table
+    (t,) = data["training"]
+    assert t["train_policy_steps_per_s"] > 0 and t["env_policy_steps_per_s"] > 0 and "residual SAC training" in table

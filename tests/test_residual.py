@@ -1,4 +1,5 @@
-"""fpgym.wrappers.Residual: zero residual ≡ expert (bit-identical), slower policy rate, API conformance."""
+"""fpgym.wrappers.Residual: zero residual ≡ expert (bit-identical), slower policy rate, the policy observation and
+the residual reward, API conformance."""
 
 from __future__ import annotations
 
@@ -10,10 +11,12 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 import fpgym
 from conftest import ENV_IDS, short_kwargs
 from fpgym.wrappers import Residual
+from fpgym.wrappers.residual import REWARD_TERMS, huber
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_zero_residual_is_the_expert(env_id: str) -> None:
+@pytest.mark.parametrize("observation", ["env", "policy"])
+def test_zero_residual_is_the_expert(env_id: str, observation: str) -> None:
     plain = gym.make(env_id, **short_kwargs(env_id))
     expert = fpgym.make_expert(plain)
     obs, _ = plain.reset(seed=0)
@@ -24,12 +27,13 @@ def test_zero_residual_is_the_expert(env_id: str) -> None:
         expert_rewards.append(reward)
         if terminated or truncated:
             break
-    wrapped = Residual(gym.make(env_id, **short_kwargs(env_id)), scale=0.2)
+    wrapped = Residual(gym.make(env_id, **short_kwargs(env_id)), scale=0.2, observation=observation, reward="env")
     obs, _ = wrapped.reset(seed=0)
-    residual_obs, residual_rewards = [obs], []
+    part = wrapped.policy_layout["env"] if observation == "policy" else slice(None)
+    residual_obs, residual_rewards = [obs[part]], []
     while True:
         obs, reward, terminated, truncated, _ = wrapped.step(np.zeros(6, dtype=np.float32))
-        residual_obs.append(obs)
+        residual_obs.append(obs[part])
         residual_rewards.append(reward)
         if terminated or truncated:
             break
@@ -49,6 +53,46 @@ def test_policy_period_and_residual_effect() -> None:
     assert not np.array_equal(pushed, obs)  # the residual acts
     with pytest.raises(ValueError):
         env.step(np.full(6, np.nan, dtype=np.float32))
+
+
+@pytest.mark.parametrize("env_id, kwargs, size", [
+    ("fpgym/PumaPolish-v0", {}, 45 + 9 + 3 + 3),
+    ("fpgym/PumaPolish-v0", {"wrist_sensor": True}, 51 + 9 + 3 + 2 * 3),
+    ("fpgym/Irb140Polish-v0", {}, 13 + 16 + 3 + 2 * 3),
+])
+def test_the_policy_observation(env_id: str, kwargs: dict, size: int) -> None:
+    """Documented parts: the env's observation, the expert's signals, the task-frame errors, the history."""
+    period = 10 if "Puma" in env_id else 1  # 30 policy steps: 0.3 s of the PUMA, 0.9 s of the IRB140
+    env = Residual(gym.make(env_id, **{**short_kwargs(env_id), **kwargs}), scale=0.02, history=3, policy_period=period)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape == (size,)
+    layout = env.policy_layout
+    assert [layout[k].start for k in ("env", "expert", "task_error", "history")] == sorted(
+        layout[k].start for k in layout)
+    assert not obs[layout["history"]].any()  # nothing yet
+    for _ in range(30):
+        obs, *_ = env.step(np.zeros(6, dtype=np.float32))
+    assert np.isfinite(obs).all() and obs[layout["history"]].any()
+    expert = env.expert
+    assert np.array_equal(obs[layout["expert"]], expert.signals())
+    if "Puma" in env_id:  # the expert's force estimate is its first signal, near the 100 N it holds
+        assert abs(obs[layout["expert"]][0] - 100.0) < 15.0 and abs(obs[layout["expert"]][1] - 100.0) < 1e-6
+
+
+def test_the_residual_reward() -> None:
+    """O(1) per policy step, its terms in info adding up to it, larger for a worse force error and for a
+    larger or jumpier residual."""
+    env = Residual(gym.make("fpgym/PumaPolish-v0", duration_s=0.6, ramp_s=0.1), scale=0.05, policy_period=10)
+    env.reset(seed=0)
+    rewards = {}
+    for label, action in (("zero", np.zeros(6)), ("push", np.ones(6)), ("jump", -np.ones(6))):
+        _, reward, _, _, info = env.step(action.astype(np.float32))
+        assert reward == sum(info[t] for t in REWARD_TERMS)
+        rewards[label] = info
+        assert -50.0 < reward <= 0.0 + info["residual_reward_progress"]
+    assert rewards["push"]["residual_reward_size"] < rewards["zero"]["residual_reward_size"] == 0.0
+    assert rewards["jump"]["residual_reward_change"] < rewards["push"]["residual_reward_change"]
+    assert huber(0.5) == 0.125 and huber(3.0) == 2.5
 
 
 def test_residual_passes_check_env() -> None:

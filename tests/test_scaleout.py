@@ -128,7 +128,7 @@ def test_sweep_needs_distinct_folders_and_known_settings(tmp_path: Path) -> None
     base = TrainConfig(out=str(tmp_path))
     configs = sweep_configs(base, {"seed": [0, 1], "scale": [0.01, 0.02]})
     assert len({c.out for c in configs}) == 4
-    assert os.path.basename(configs[1].out) == "Irb140Polish-v0_sac_seed0_scale0.02"
+    assert os.path.basename(configs[1].out) == "PumaPolish-v0_sac_seed0_scale0.02"
     with pytest.raises(ValueError, match="varies only"):
         sweep_configs(base, {"timesteps": [1, 2]})
     with pytest.raises(ValueError, match="own output folder"):
