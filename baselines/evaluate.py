@@ -113,9 +113,13 @@ def main(argv: list[str] | None = None) -> int:
             policy = os.path.basename(row["policy"]).removesuffix(".zip")
             name = f"{row['env'].replace('/', '_')}_{policy}{level}_seed{row['seed']}.png"
             episode_figure(traces, os.path.join(args.plots, name),
-                           f"{row['env']} · {policy} · {row['randomize']} · seed {row['seed']}")
+                           f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}")
     if recording is not None:
+        from fpgym.wrappers.rerun_recorder import optimize_rrd
+
         recording.flush()
+        recording.disconnect()
+        optimize_rrd(args.rerun)  # compacted: one chunk per logged step and entity merged into few
     table = aggregate(rows)
     if args.protocol:
         summary = benchmark.summarize(rows)

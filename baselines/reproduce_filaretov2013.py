@@ -20,7 +20,7 @@ import numpy as np
 
 import fpgym  # noqa: F401
 from fpgym.evaluation import rollout
-from fpgym.plots import errors_figure, joint_series_figure
+from fpgym.plots import errors_figure, joint_series_figure, phase_changes
 
 ENV = "fpgym/PumaPolish-v0"
 PAPER = {"e1_max_m": 3.2e-4, "e2_max_m": 2.1e-4, "e3_max_n": 7e-2, "joint_err_max_deg": 0.018, "torque_err_max_nm": 0.0135}
@@ -47,7 +47,7 @@ def run(env_kwargs: dict) -> tuple[list[dict], dict]:
             "e3_max_n": force["force_err_max_n"],
             "e3_rms_n": force["force_err_rms_n"],
             "force_mean_err_n": force["force_mean_err_n"],
-            "joint_err_max_deg": max(force["joint_err_max_deg"], free["joint_err_max_deg"]),
+            "joint_err_max_deg": force["joint_err_max_deg"],  # the scorecard's, as evaluate.py reports it
             "torque_err_max_nm": force["torque_err_max_nm"],
             "contact_loss_s": force["contact_loss_s"],
             "diverged": bool(force["diverged"] or free["diverged"]),
@@ -85,11 +85,12 @@ def plots(traces: dict, out: str) -> list[str]:
         joint_series_figure(t, force["torque_err_nm"], "external-torque errors n − n_d [N·m]",
                             os.path.join(out, "fig14_torque_errors.png")),
         errors_figure(
-            [(t, force["pos_err_m"], "e1 [m]\n(force/position)"),
+            [(t, force["pos_err_m"], "e1 [m]\n(along the surface)"),
              (free["time_s"], free["pos_err_m"], "e2 [m]\n(position only)"),
              (t, force["force_err_n"], "e3 [N]\n(F − F_d)")],
             os.path.join(out, "fig15_e1_e2_e3.png"),
-            "fpgym/PumaPolish-v0, torque-split expert (ours), 100 N, ζ = 0.12",
+            "fpgym/PumaPolish-v0, torque-split expert (ours), 100 N, ζ = 0.12 (dotted: the task's phases)",
+            phase_changes(t, force["phase"]),
         ),
     ]
     return paths

@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|")
     for seed in range(args.seeds):
         figures, traces = run(seed)
-        first = first or traces
+        first = first or {**traces, "timeline": figures["timeline"]}
         results.append(figures)
         print(f"| {seed} | {figures['surface_offset_mm']:+.2f} | {figures['contact_time_s']:.2f} | "
               f"{figures['impact_peak_n']:.2f} | {figures['time_to_stabilise_s']:.2f} | "
@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         for law in (True, False):
             figures, traces = run_insert(seed, law)
             if law and first_insert is None:
-                first_insert = traces
+                first_insert = {**traces, "timeline": figures["timeline"]}
             inserts.append(figures)
             print(f"| {seed} | {'on' if law else 'off'} | {figures['hole_tilt_deg']:+.2f} | {figures['contact_time_s']:.2f} | "
                   f"{figures['peak_force_n']:.2f} | {figures['moment_mean_nm']:+.3f} / {figures['moment_rms_nm']:.3f} / "
@@ -155,19 +155,23 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_plots and first is not None:
         try:
             path = errors_figure(
-                [(first["t"], np.stack([first["force"], first["measured"]], axis=1), "force [N]\n(true, sensor)"),
+                [(first["t"], np.stack([first["force"], first["measured"]], axis=1), "force along the tool [N]",
+                  ["true", "wrist sensor"]),
                  (first["t"], first["z"], "probe height [m]"),
                  (first["t"], 1e3 * first["speed"], "speed along y [mm/s]")],
                 os.path.join(args.out, "fig4_force_experiment.png"),
-                "fpgym/Irb140Polish-v0, position-based PI force control, seed 0",
+                "fpgym/Irb140Polish-v0, position-based PI force control, seed 0 (dotted: the state machine)",
+                phases=first["timeline"],
             )
             print(f"\nplot: {path}")
             path = errors_figure(
-                [(first_insert["t"], first_insert["moment"], "μ_y [N·m]"),
-                 (first_insert["t"], first_insert["force"], "force [N]"),
-                 (first_insert["t"], np.degrees(first_insert["q5"]), "q5 target [deg]")],
+                [(first_insert["t"], first_insert["moment"], "μ_y (true) [N·m]"),
+                 (first_insert["t"], first_insert["force"], "axial force (true) [N]"),
+                 (first_insert["t"], np.degrees(first_insert["q5"]), "joint 5 target [deg]")],
                 os.path.join(args.out, "fig6_moment_experiment.png"),
-                "fpgym/Irb140Insert-v0, PI moment law with quaternion accommodation, seed 0",
+                "fpgym/Irb140Insert-v0, PI moment law with quaternion accommodation, seed 0 (dotted: the state "
+                "machine)",
+                phases=first_insert["timeline"],
             )
             print(f"plot: {path}")
         except ImportError:

@@ -92,8 +92,9 @@ def rollout(
 
     Returns:
         ``(row, traces)``: the scorecard plus ``env``, ``policy``, ``seed``, ``return``; and, with ``trace``, every
-        numeric per-step ``info`` signal of the env (its task's and its robot interface's) as an array, and each
-        named part of the observation (``obs/<name>``, from ``env.unwrapped.obs_layout``) — empty otherwise.
+        numeric per-step ``info`` signal of the env (its task's and its robot interface's) as an array, the phase
+        names (``phase``), and each named part of the observation (``obs/<name>``, from
+        ``env.unwrapped.obs_layout``) — empty otherwise.
     """
     run = None
     if policy.endswith(".zip"):  # a trained model: in the wrappers it was trained in, if it says which
@@ -133,6 +134,7 @@ def rollout(
     if trace:
         keys = [k for k, v in steps[0].items() if _numeric(v) and all(k in s for s in steps)]
         traces = {k: np.array([s[k] for s in steps]) for k in keys}
+        traces["phase"] = np.array([s["phase"] for s in steps])  # the task's phase names (plots mark them)
         obs_arr = np.array(observations[1:])
         traces.update({f"obs/{name}": obs_arr[:, part] for name, part in layout.items()})
     row = {"env": env_id, "policy": policy, "seed": seed, "return": total, **info["scorecard"]}
@@ -189,6 +191,37 @@ def _job(args: tuple[Job, dict[str, Any], bool]) -> tuple[dict[str, Any], dict[s
 BACKENDS = ("local", "ray")
 
 
+class _Progress:
+    """Episodes done: a tqdm bar on a terminal; when stderr is not one (piped, a log file), one line per episode
+    (at most 50 lines: every ⌈n/50⌉ episodes) with the elapsed time."""
+
+    def __init__(self, total: int) -> None:
+        import time
+
+        self.total, self.done, self._clock = total, 0, time.perf_counter
+        self._t0 = self._clock()
+        self._every = max(1, -(-total // 50))
+        self._bar = None
+        if sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, desc="episodes", unit="ep", file=sys.stderr)
+            except ImportError:  # pragma: no cover - tqdm comes with the train extra
+                self._bar = None
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self._bar is not None:
+            self._bar.update(n)
+        elif self.done % self._every == 0 or self.done == self.total:
+            print(f"episodes: {self.done}/{self.total} ({self._clock() - self._t0:.0f} s)", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
 def run_jobs(
     jobs: Sequence[Job],
     env_kwargs: dict[str, Any] | None = None,
@@ -221,14 +254,7 @@ def run_jobs(
     kwargs = dict(env_kwargs or {})
     for job in jobs:
         job_kwargs(job, kwargs)  # bad levels fail here, before anything runs
-    bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(jobs), desc="episodes", unit="ep", file=sys.stderr)
-        except ImportError:
-            bar = None
+    bar = _Progress(len(jobs)) if progress else None
     tick = bar.update if bar is not None else (lambda n=1: None)
     results: list[tuple[dict[str, Any], dict[str, np.ndarray]]] = []
     try:

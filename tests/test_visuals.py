@@ -104,3 +104,32 @@ def test_evaluate_cli_writes_rerun_and_plots(tmp_path: Path) -> None:
     subprocess.run([sys.executable, str(script), "--policy", "expert", "--rerun", str(rrd), "--plots", str(plots),
                     "--set", "duration_s=0.2", "ramp_s=0.05"], check=True, capture_output=True)
     assert rrd.stat().st_size > 10_000 and len(list(plots.glob("*.png"))) == 1
+
+
+def _chunks(path: Path) -> int:
+    out = subprocess.run([*_rerun_cli(), "rrd", "stats", str(path)], capture_output=True, text=True, check=True,
+                         env={**os.environ, "RERUN_ANALYTICS": "0"}).stdout
+    return int(next(line for line in out.splitlines() if line.strip().startswith("num_chunks =")).split("=")[1])
+
+
+def test_rerun_recordings_are_compacted_on_close(tmp_path: Path) -> None:
+    """The recorder's file is optimised when it is closed: far fewer chunks than it was written with."""
+    pytest.importorskip("rerun")
+    from fpgym.wrappers import RerunRecorder
+
+    def record(path: Path, compact: bool) -> int:
+        env = RerunRecorder(gym.make("fpgym/PumaPolish-v0", **SHORT), path=str(path), every=5)
+        obs, _ = env.reset(seed=0)
+        expert = fpgym.make_expert(env)
+        while True:
+            obs, _, terminated, truncated, _ = env.step(expert(obs))
+            if terminated or truncated:
+                break
+        if not compact:
+            env._owns_file = False  # as written, for the comparison
+            env.recording.disconnect()
+        env.close()
+        return _chunks(path)
+
+    raw, compacted = record(tmp_path / "raw.rrd", False), record(tmp_path / "compact.rrd", True)
+    assert compacted < 0.6 * raw, (compacted, raw)

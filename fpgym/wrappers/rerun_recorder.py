@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import numbers
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -33,6 +34,9 @@ class RerunRecorder(gym.Wrapper):
         prefix: entity-path prefix, e.g. one per episode or policy.
         recording: an existing ``rerun.RecordingStream`` to log into (shared by several recorders).
         spawn: open a live viewer instead of a file.
+
+    A file it writes is compacted when the recorder is closed (``rerun rrd optimize``: one chunk per logged step
+    and entity becomes a few per entity).
     """
 
     def __init__(
@@ -48,12 +52,15 @@ class RerunRecorder(gym.Wrapper):
         import rerun as rr
 
         self._rr = rr
+        self._owns_file = False
+        self._path_rrd = path
         if recording is None:
             recording = rr.RecordingStream("fpgym")
             if spawn:
                 recording.spawn()
             elif path is not None:
                 recording.save(path)
+                self._owns_file = True
         self.recording = recording
         self.every = max(1, int(every))
         self.prefix = prefix.strip("/")
@@ -137,5 +144,31 @@ class RerunRecorder(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
     def close(self) -> None:
+        """Flushes the recording; a file this recorder writes (``path``) is closed and compacted
+        (:func:`optimize_rrd`)."""
         self.recording.flush()
+        if self._owns_file:
+            self.recording.disconnect()
+            optimize_rrd(self._path_rrd)
+            self._owns_file = False
         super().close()
+
+
+def optimize_rrd(path: str) -> bool:
+    """Compacts a written ``.rrd`` file in place — its many small chunks (one per logged step and entity) merged
+    into few (``rerun rrd optimize``, the CLI that ships with rerun-sdk). Returns whether it did; on a failure the
+    file is left as written."""
+    import shutil
+    import subprocess
+    import sys
+
+    exe = shutil.which("rerun", path=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
+    cmd = [exe] if exe else [sys.executable, "-m", "rerun"]
+    tmp = path + ".optimized"
+    proc = subprocess.run([*cmd, "rrd", "optimize", path, "-o", tmp], capture_output=True, text=True, check=False)
+    if proc.returncode != 0 or not os.path.isfile(tmp):
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        return False
+    os.replace(tmp, path)
+    return True

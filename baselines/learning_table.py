@@ -1,0 +1,86 @@
+"""Score trained runs by the benchmark protocol and draw their learning curves.
+
+Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv. Runs are grouped by method
+(their folder name without the ``_seed<N>`` suffix, or --label); every model is evaluated on the protocol's 20
+test-level seeds, with the expert alone beside them; a table gives per method the e3 RMS and e3 max (mean / IQM
+[95 % bootstrap CI] over runs × seeds) and the success rate, and a PNG the learning curves.
+
+    python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import re
+import sys
+
+from fpgym import benchmark
+from fpgym.evaluation import run_jobs
+
+
+def _method(folder: str) -> str:
+    return re.sub(r"_seed\d+$", "", os.path.basename(os.path.normpath(folder)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("runs", nargs="+", help="run folders")
+    parser.add_argument("--level", default=benchmark.REPORT_LEVEL)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--png", help="write the learning curves here")
+    parser.add_argument("--json", help="write every episode's row here")
+    args = parser.parse_args(argv)
+    runs = []
+    for folder in args.runs:
+        path = os.path.join(folder, "model.zip")
+        if not os.path.isfile(path):
+            parser.error(f"{folder} holds no model.zip")
+        with open(os.path.join(folder, "run.json"), encoding="utf-8") as f:
+            spec = json.load(f)
+        runs.append((folder, path, spec))
+    env_ids = sorted({spec["env"] for _, _, spec in runs})
+    kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
+    jobs = [(env_id, "expert", seed, args.level) for env_id in env_ids for seed in benchmark.EVAL_SEEDS]
+    jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in benchmark.EVAL_SEEDS]
+    rows = []
+    for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
+        env_jobs = [j for j in jobs if j[0] == env_id]
+        rows += [row for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False)]
+    label = {path: _method(folder) for folder, path, _ in runs}
+    for row in rows:
+        row["method"] = label.get(row["policy"], row["policy"])
+    print("| env | method | runs × episodes | e3 RMS [N] | e3 max [N] | success |\n|---|---|---|---|---|---|")
+    for env_id in env_ids:
+        methods = ["expert"] + sorted({r["method"] for r in rows if r["env"] == env_id and r["method"] != "expert"})
+        for method in methods:
+            group = [r for r in rows if r["env"] == env_id and r["method"] == method]
+            rms = benchmark.statistics([r["force_err_rms_n"] for r in group])
+            peak = benchmark.statistics([r["force_err_max_n"] for r in group])
+            success = sum(bool(r["success"]) for r in group) / len(group)
+            n_runs = len({r["policy"] for r in group})
+            cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"  # noqa: E731
+            print(f"| {env_id.removeprefix('fpgym/')} | {method} | {n_runs} × {len(group) // n_runs} | {cell(rms)} "
+                  f"| {cell(peak)} | {success:.2f} |")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(rows, f, indent=2, default=float)
+    if args.png:
+        from fpgym.plots import learning_curves_figure
+
+        curves: dict[str, list[list[dict[str, float]]]] = {}
+        for folder, _, _ in runs:
+            with open(os.path.join(folder, "learning_curve.csv"), encoding="utf-8") as f:
+                curves.setdefault(_method(folder), []).append([{k: float(v) for k, v in r.items()}
+                                                               for r in csv.DictReader(f)])
+        expert = benchmark.statistics([r["force_err_rms_n"] for r in rows if r["method"] == "expert"])["mean"]
+        print(learning_curves_figure(curves, args.png, title=f"{', '.join(env_ids)}: training episodes (train level); "
+                                                             f"dashed: the expert on {args.level}", expert=expert))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
