@@ -20,7 +20,6 @@ own folder under --out, and writes sweep.json / sweep.md there:
 from __future__ import annotations
 
 import argparse
-import ast
 import os
 import sys
 
@@ -78,17 +77,15 @@ def main(argv: list[str] | None = None) -> int:
     if any(period < 1 for period in a.policy_period) or any(scale < 0 for scale in a.scale):
         p.error("--policy-period must be >= 1 and --scale >= 0")
     import fpgym
+    from fpgym.validation import parse_kwargs
 
     for env_id in a.env:
         if env_id not in fpgym.registered_ids():
             p.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())}")
-    env_kwargs = {}
-    for item in a.set:
-        key, _, value = item.partition("=")
-        try:
-            env_kwargs[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            env_kwargs[key] = value
+    try:
+        env_kwargs = parse_kwargs(a.set)
+    except ValueError as e:
+        p.error(str(e))
     if "randomize" in env_kwargs:
         p.error("give the training level with --randomize, not --set")
     import gymnasium as gym

@@ -10,11 +10,11 @@ and the force-error RMS; read from MuJoCo's per-physics-step contact history (fp
 from __future__ import annotations
 
 import argparse
-import ast
 import sys
 import time
 
 from fpgym.contactgrid import grid, markdown
+from fpgym.validation import parse_kwargs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -27,10 +27,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="more env kwargs (Python literals)")
     parser.add_argument("--markdown", help="write the table here too")
     args = parser.parse_args(argv)
-    kwargs = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        kwargs[key] = ast.literal_eval(value)
+    try:
+        kwargs = parse_kwargs(args.set)
+    except ValueError as e:
+        parser.error(str(e))
     rows, t0 = [], time.perf_counter()
     for row in grid(args.paths, args.forces, args.frictions, args.durations, **kwargs):
         rows.append(row)

@@ -16,7 +16,6 @@ processes, or as Ray tasks (--backend ray, extra ``ray``); the rows and their or
 from __future__ import annotations
 
 import argparse
-import ast
 import csv
 import json
 import os
@@ -26,6 +25,7 @@ import fpgym
 from fpgym import benchmark
 from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports
 from fpgym.plots import episode_figure
+from fpgym.validation import parse_kwargs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,13 +64,10 @@ def main(argv: list[str] | None = None) -> int:
         if policy not in POLICIES and not (policy.endswith(".zip") and os.path.isfile(policy)):
             parser.error(f"unknown policy {policy!r}: use one of {POLICIES} or an existing SB3 model .zip")
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
-    env_kwargs = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        try:
-            env_kwargs[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            env_kwargs[key] = value
+    try:
+        env_kwargs = parse_kwargs(args.set)
+    except ValueError as e:
+        parser.error(str(e))
     if "randomize" in env_kwargs:
         parser.error("give the randomisation level with --randomize, not --set")
     for env_id in env_ids:

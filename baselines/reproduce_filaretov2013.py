@@ -11,7 +11,6 @@ torques, joint errors, external-torque errors, e1/e2/e3 over time) for the defau
 from __future__ import annotations
 
 import argparse
-import ast
 import json
 import os
 import sys
@@ -21,6 +20,7 @@ import numpy as np
 import fpgym  # noqa: F401
 from fpgym.evaluation import rollout
 from fpgym.plots import errors_figure, joint_series_figure, phase_changes
+from fpgym.validation import parse_kwargs
 
 ENV = "fpgym/PumaPolish-v0"
 PAPER = {"e1_max_m": 3.2e-4, "e2_max_m": 2.1e-4, "e3_max_n": 7e-2, "joint_err_max_deg": 0.018, "torque_err_max_nm": 0.0135}
@@ -103,10 +103,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="env kwargs (Python literals)")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
-    env_kwargs = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        env_kwargs[key] = ast.literal_eval(value)
+    try:
+        env_kwargs = parse_kwargs(args.set)
+    except ValueError as e:
+        parser.error(str(e))
     rows, traces = run(env_kwargs)
     print(f"{ENV} {env_kwargs or '(defaults)'}: (a) position only, (b) 100 N with ζ = 0.12\n")
     print(table(rows))

@@ -362,15 +362,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)
-    import ast
+    from fpgym.validation import parse_kwargs
 
     import fpgym
 
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
-    extra = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        extra[key] = ast.literal_eval(value)
+    try:
+        extra = parse_kwargs(args.set)
+    except ValueError as e:
+        parser.error(str(e))
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)

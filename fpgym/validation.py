@@ -107,3 +107,24 @@ def task_kwarg(name: str, value: Any, task: str, applies_to: Sequence[str], defa
     if task not in applies_to:
         raise ValueError(f"{name} applies to task {' or '.join(repr(t) for t in applies_to)}, not {task!r}")
     return value
+
+
+def parse_kwargs(items: Sequence[str]) -> dict[str, Any]:
+    """Env kwargs from command-line ``KEY=VALUE`` items (``--set``): each value read as a Python literal
+    (``True``, ``50``, ``[0.1, 0.2]``), else kept as a string (``path=circle``).
+
+    Raises:
+        ValueError: an item without ``=`` or with an empty key.
+    """
+    import ast
+
+    kwargs: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set takes KEY=VALUE items, got {item!r}")
+        try:
+            kwargs[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            kwargs[key] = value
+    return kwargs

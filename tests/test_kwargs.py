@@ -274,3 +274,13 @@ def test_out_of_reach_is_refused_before_any_ik() -> None:
         gym.make("fpgym/PumaPolish-v0", path_center=(1.2, 0.0))
     with pytest.raises(ValueError, match="reach"):
         gym.make("fpgym/PumaInsert-v0", path_center=(0.0, 1.5))
+
+
+def test_command_line_kwargs_are_literals_or_strings() -> None:
+    from fpgym.validation import parse_kwargs
+
+    assert parse_kwargs(["force_n=50", "path=circle", "wrist_sensor=True", "solref=[0.01, 1]"]) == {
+        "force_n": 50, "path": "circle", "wrist_sensor": True, "solref": [0.01, 1]}
+    for bad in (["force_n"], ["=3"]):
+        with pytest.raises(ValueError, match="KEY=VALUE"):
+            parse_kwargs(bad)
