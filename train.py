@@ -77,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     if any(period < 1 for period in a.policy_period) or any(scale < 0 for scale in a.scale):
         p.error("--policy-period must be >= 1 and --scale >= 0")
     import fpgym
+    from fpgym.registration import check_kwargs
     from fpgym.validation import parse_kwargs
 
     for env_id in a.env:
@@ -92,8 +93,11 @@ def main(argv: list[str] | None = None) -> int:
 
     for env_id in a.env:  # a bad kwarg is refused here, in one line, before any worker starts
         try:
+            check_kwargs(env_id, env_kwargs)
             gym.make(env_id, **env_kwargs).close()
-        except (TypeError, ValueError) as exc:
+        except ValueError as exc:
+            p.error(str(exc) if str(exc).startswith(env_id) else f"{env_id}: {exc}")
+        except TypeError as exc:
             p.error(f"{env_id}: {exc}")
     grid = {"env": a.env, "algo": a.algo, "seed": a.seed, "scale": a.scale, "policy_period": a.policy_period,
             "randomize": a.randomize}

@@ -14,6 +14,7 @@ import sys
 import time
 
 from fpgym.contactgrid import grid, markdown
+from fpgym.registration import check_kwargs
 from fpgym.validation import parse_kwargs
 
 
@@ -29,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         kwargs = parse_kwargs(args.set)
+        check_kwargs("fpgym/PumaPolish-v0", kwargs)
     except ValueError as e:
         parser.error(str(e))
     rows, t0 = [], time.perf_counter()

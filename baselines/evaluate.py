@@ -25,6 +25,7 @@ import fpgym
 from fpgym import benchmark
 from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports
 from fpgym.plots import episode_figure
+from fpgym.registration import check_kwargs
 from fpgym.validation import parse_kwargs
 
 
@@ -73,6 +74,10 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
             parser.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())} or all")
+        try:
+            check_kwargs(env_id, env_kwargs)
+        except ValueError as exc:
+            parser.error(str(exc))
         for policy in args.policy:
             if policy.endswith(".zip"):  # a model that cannot act in this env: one line, before anything runs
                 from fpgym.runs import check_compatible

@@ -20,6 +20,7 @@ import numpy as np
 import fpgym  # noqa: F401
 from fpgym.evaluation import rollout
 from fpgym.plots import errors_figure, joint_series_figure, phase_changes
+from fpgym.registration import check_kwargs
 from fpgym.validation import parse_kwargs
 
 ENV = "fpgym/PumaPolish-v0"
@@ -105,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         env_kwargs = parse_kwargs(args.set)
+        check_kwargs(ENV, env_kwargs)
     except ValueError as e:
         parser.error(str(e))
     rows, traces = run(env_kwargs)

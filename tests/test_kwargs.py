@@ -284,3 +284,31 @@ def test_command_line_kwargs_are_literals_or_strings() -> None:
     for bad in (["force_n"], ["=3"]):
         with pytest.raises(ValueError, match="KEY=VALUE"):
             parse_kwargs(bad)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None:
+    from fpgym.registration import check_kwargs, known_kwargs
+
+    known = known_kwargs(env_id)
+    assert "randomize" in known and "self" not in known
+    check_kwargs(env_id, {name: None for name in known})  # every constructor argument is a kwarg
+    with pytest.raises(ValueError, match=r"takes no kwarg 'force_newtons', 'nosuch'; it takes "):
+        check_kwargs(env_id, {"nosuch": 1, "force_newtons": 2, "randomize": "train"})
+    with pytest.raises(ValueError, match="unknown env"):
+        check_kwargs(env_id.replace("-v0", "-v9"), {})
+
+
+@pytest.mark.parametrize("script", ["baselines/evaluate.py", "baselines/collect_demos.py", "baselines/contact_grid.py",
+                                    "baselines/reproduce_filaretov2013.py"])
+def test_scripts_refuse_an_unknown_kwarg_before_running(script: str, tmp_path) -> None:
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    proc = subprocess.run([sys.executable, str(REPO / script), "--set", "nosuch=1"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "takes no kwarg 'nosuch'" in proc.stderr.splitlines()[-1]
+    assert list(tmp_path.iterdir()) == []  # nothing written

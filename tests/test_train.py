@@ -77,6 +77,7 @@ def test_a_raw_model_with_other_observations_is_refused(tmp_path: Path) -> None:
     (["--n-envs", "0"], "--n-envs must be >= 1"), (["--eval-episodes", "0"], "--eval-episodes must be >= 1"),
     (["--env", "fpgym/NoSuch-v0"], "unknown env"), (["--set", "force_n=-3"], "force_n must be >= 0"),
     (["--set", "randomize=test"], "--randomize"), (["--set", "wrist_sensor"], "KEY=VALUE"),
+    (["--set", "nosuch=1"], "takes no kwarg 'nosuch'"),
 ])
 def test_bad_arguments_are_one_line_errors(args: list[str], message: str, tmp_path: Path) -> None:
     proc = _run("train.py", *args, "--out", str(tmp_path / "never"), check=False)

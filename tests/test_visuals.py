@@ -109,12 +109,18 @@ def test_evaluate_cli_writes_rerun_and_plots(tmp_path: Path) -> None:
 def _chunks(path: Path) -> int:
     out = subprocess.run([*_rerun_cli(), "rrd", "stats", str(path)], capture_output=True, text=True, check=True,
                          env={**os.environ, "RERUN_ANALYTICS": "0"}).stdout
-    return int(next(line for line in out.splitlines() if line.strip().startswith("num_chunks =")).split("=")[1])
+    line = next(line for line in out.splitlines() if line.strip().startswith("num_chunks ="))
+    return int("".join(ch for ch in line.split("=")[1] if ch.isdigit()))  # "2 505": digit groups separated
 
 
-def test_rerun_recordings_are_compacted_on_close(tmp_path: Path) -> None:
-    """The recorder's file is optimised when it is closed: far fewer chunks than it was written with."""
+def test_rerun_recordings_are_compacted_on_close(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The recorder's file is optimised when it is closed: far fewer chunks than it was written with.
+
+    How many chunks the SDK writes depends on its flush timer (a fast machine logs a short episode in one tick), so
+    the SDK is told to write one chunk per logged row, as a long recording written over many ticks does.
+    """
     pytest.importorskip("rerun")
+    monkeypatch.setenv("RERUN_FLUSH_NUM_ROWS", "1")
     from fpgym.wrappers import RerunRecorder
 
     def record(path: Path, compact: bool) -> int:
@@ -132,4 +138,4 @@ def test_rerun_recordings_are_compacted_on_close(tmp_path: Path) -> None:
         return _chunks(path)
 
     raw, compacted = record(tmp_path / "raw.rrd", False), record(tmp_path / "compact.rrd", True)
-    assert compacted < 0.6 * raw, (compacted, raw)
+    assert raw > 1000 and compacted < 0.1 * raw, (compacted, raw)

@@ -1,0 +1,75 @@
+"""Record the experts' episodes as Minari datasets (extra ``offline``; logic in ``fpgym/datasets.py``).
+
+    python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --path datasets
+    python baselines/collect_demos.py --env all --episodes 20 --level train --seed 0
+    python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --set wrist_sensor=True --id fpgym/PumaPolish/expert-wrist-train-v0
+
+One dataset per id, ``fpgym/<EnvName>/expert-<level>-v0`` by default, under ``--path`` (default: Minari's root,
+``$MINARI_DATASETS_PATH`` or ``~/.minari/datasets``). Episode i is reset with seed ``--seed + i`` at ``--level``
+(default ``train``: the protocol trains there and reports on ``test``); the protocol's evaluation seeds are refused.
+Each episode's scorecard is in its Minari episode metadata. Prints, per dataset, its id, episodes, steps, the
+expert's success rate and e3 RMS over them, and where it is on disk.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import fpgym
+from fpgym.benchmark import TRAIN_LEVEL
+from fpgym.datasets import LEVELS
+from fpgym.registration import check_kwargs
+from fpgym.validation import parse_kwargs
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", nargs="+", default=["fpgym/PumaPolish-v0"], help="env ids, or 'all'")
+    parser.add_argument("--episodes", type=int, default=10, help="episodes per env")
+    parser.add_argument("--level", choices=LEVELS, default=TRAIN_LEVEL, help="randomisation level of the episodes")
+    parser.add_argument("--seed", type=int, default=0, help="reset seed of the first episode (then seed+1, ...)")
+    parser.add_argument("--path", default=None, help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    parser.add_argument("--id", default=None, help="dataset id (one env only; default fpgym/<EnvName>/expert-<level>-v0)")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="env kwargs, e.g. --set wrist_sensor=True")
+    args = parser.parse_args(argv)
+    env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
+    for env_id in env_ids:
+        if env_id not in fpgym.registered_ids():
+            parser.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())} or all")
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.id is not None and len(env_ids) != 1:
+        parser.error("--id names one dataset: give one --env")
+    try:
+        env_kwargs = parse_kwargs(args.set)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if "randomize" in env_kwargs:
+        parser.error("give the randomisation level with --level, not --set")
+    for env_id in env_ids:
+        try:
+            check_kwargs(env_id, env_kwargs)
+        except ValueError as exc:
+            parser.error(str(exc))
+    from fpgym.datasets import collect, summary
+
+    print("| dataset | episodes | steps | expert success | expert e3 RMS [N] | seconds | path |")
+    print("|---|---|---|---|---|---|---|")
+    for env_id in env_ids:
+        started = time.perf_counter()
+        try:
+            dataset = collect(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path)
+        except ValueError as exc:
+            print(f"{env_id}: {exc}", file=sys.stderr)
+            return 2
+        s = summary(dataset)
+        print(f"| {s['id']} | {s['episodes']} | {s['steps']} | {s['success']:.2f} | {s['force_err_rms_n']:.3g} | "
+              f"{time.perf_counter() - started:.1f} | {s['path']} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+# RL Baselines3 Zoo hyperparameters: residual PPO over each fpgym id's expert, with the settings of
+# fpgym.training.build_model for PPO (n_steps 1024, minibatch 256, 5 epochs, learning rate 3e-4, gamma 0.98) and
+# TrainConfig's residual. See fpgym_sac.yml for the wrappers, the commands, the fpgym.zoo hook and the IRB140
+# caveat (--algo ppo -conf hyperparams/fpgym_ppo.yml).
+
+fpgym/PumaPolish-v0: &puma
+  n_timesteps: 100000
+  policy: MlpPolicy
+  n_envs: 1
+  env_kwargs:
+    wrist_sensor: True
+    randomize: train
+  env_wrapper:
+    - fpgym.wrappers.Scorecard
+    - fpgym.wrappers.Residual:
+        scale: 0.03
+        policy_period: 10
+    - stable_baselines3.common.monitor.Monitor
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  learning_rate: !!float 3e-4
+  gamma: 0.98
+  policy_kwargs: "dict(net_arch=[128, 128])"
+  callback:
+    - fpgym.training.LearningCurve:
+        eval_freq: 5000
+
+fpgym/PumaDeburr-v0: *puma
+fpgym/PumaInsert-v0: *puma
+
+fpgym/Irb140Polish-v0: &irb140
+  <<: *puma
+  env_kwargs:
+    randomize: train
+  env_wrapper:
+    - fpgym.wrappers.Scorecard
+    - fpgym.wrappers.Residual:
+        scale: 0.0003
+        policy_period: 1
+    - stable_baselines3.common.monitor.Monitor
+
+fpgym/Irb140Deburr-v0: *irb140
+fpgym/Irb140Insert-v0: *irb140

@@ -1,0 +1,48 @@
+# RL Baselines3 Zoo hyperparameters: residual TD3 over each fpgym id's expert, with the settings of
+# fpgym.training.TrainConfig (train.py --algo td3: Gaussian action noise 0.1). See fpgym_sac.yml for the wrappers
+# and the commands, the fpgym.zoo hook and the IRB140 caveat (--algo td3 -conf hyperparams/fpgym_td3.yml).
+
+fpgym/PumaPolish-v0: &puma
+  n_timesteps: 100000
+  policy: MlpPolicy
+  n_envs: 1
+  env_kwargs:
+    wrist_sensor: True
+    randomize: train
+  env_wrapper:
+    - fpgym.wrappers.Scorecard
+    - fpgym.wrappers.Residual:
+        scale: 0.03
+        policy_period: 10
+    - stable_baselines3.common.monitor.Monitor
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_rate: !!float 3e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 2000
+  train_freq: 8
+  gradient_steps: 1
+  gamma: 0.98
+  noise_type: normal
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[128, 128])"
+  callback:
+    - fpgym.training.LearningCurve:
+        eval_freq: 5000
+
+fpgym/PumaDeburr-v0: *puma
+fpgym/PumaInsert-v0: *puma
+
+fpgym/Irb140Polish-v0: &irb140
+  <<: *puma
+  env_kwargs:
+    randomize: train
+  env_wrapper:
+    - fpgym.wrappers.Scorecard
+    - fpgym.wrappers.Residual:
+        scale: 0.0003
+        policy_period: 1
+    - stable_baselines3.common.monitor.Monitor
+
+fpgym/Irb140Deburr-v0: *irb140
+fpgym/Irb140Insert-v0: *irb140
