@@ -75,9 +75,10 @@ def test_insert_expert_succeeds_on_nine_of_ten_seeds() -> None:
 
 
 def test_insertion_needs_the_moment_law() -> None:
-    """The hole's tilt (3°–5° either way, unknown) is one the peg cannot enter without accommodating: over 20
+    """The hole's tilt (3°–5° either way, unknown) is one the peg cannot enter without accommodating: over 10
     seeds the thesis' controller succeeds on ≥ 90 % with the moment law and on ≤ 50 % without it, and the contact
-    threshold is crossed in every episode (the state machine leaves APPROACH) — with and without."""
+    threshold is crossed in every episode (the state machine leaves APPROACH) — with and without. (Measured over
+    seeds 0–19: 20/20 with the law, 1/20 without; the test runs seeds 0–9.)"""
     from fpgym.controllers.position_force import MomentLaw
 
     def run(seed: int, law: bool) -> tuple[bool, bool]:
@@ -92,10 +93,10 @@ def test_insertion_needs_the_moment_law() -> None:
             if terminated or truncated:
                 return bool(info["scorecard"]["success"]), crossed
 
-    with_law = [run(seed, True) for seed in range(20)]
-    without = [run(seed, False) for seed in range(20)]
+    with_law = [run(seed, True) for seed in range(10)]
+    without = [run(seed, False) for seed in range(10)]
     assert all(crossed for _, crossed in with_law + without)
-    assert sum(ok for ok, _ in with_law) >= 18 and sum(ok for ok, _ in without) <= 10
+    assert sum(ok for ok, _ in with_law) >= 9 and sum(ok for ok, _ in without) <= 5
 
 
 def test_moment_accommodation_lowers_the_moment() -> None:

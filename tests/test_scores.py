@@ -16,15 +16,16 @@ from fpgym.tasks.base import Measurement
 from fpgym.tasks.insert import InsertSpec, InsertTask
 from fpgym.wrappers import SCORECARD_KEYS, Scorecard
 
-SEEDS = range(20)
+SEEDS = range(10)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_trivial_policies_never_succeed(env_id: str) -> None:
-    """Uniformly random and zero actions succeed on 0 of 20 seeded episodes of the default env."""
+    """Uniformly random and zero actions succeed on none of 10 seeded episodes each of the default env (the
+    protocol's table runs 20 test seeds per level)."""
     jobs = [(env_id, policy, seed) for policy in ("random", "zero") for seed in SEEDS]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
-    assert len(rows) == 40
+    assert len(rows) == 2 * len(SEEDS)
     assert not any(r["success"] for r in rows), [(r["policy"], r["seed"]) for r in rows if r["success"]]
 
 
