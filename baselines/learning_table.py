@@ -31,9 +31,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("runs", nargs="+", help="run folders")
     parser.add_argument("--level", default=benchmark.REPORT_LEVEL)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--episodes", type=int, default=len(benchmark.EVAL_SEEDS),
+                        help="evaluation seeds per model (the protocol's first N)")
     parser.add_argument("--png", help="write the learning curves here")
     parser.add_argument("--json", help="write every episode's row here")
     args = parser.parse_args(argv)
+    if not 1 <= args.episodes <= len(benchmark.EVAL_SEEDS):
+        parser.error(f"--episodes must be in 1..{len(benchmark.EVAL_SEEDS)} (the protocol's evaluation seeds)")
+    seeds = benchmark.EVAL_SEEDS[: args.episodes]
     runs = []
     for folder in args.runs:
         path = os.path.join(folder, "model.zip")
@@ -44,8 +49,8 @@ def main(argv: list[str] | None = None) -> int:
         runs.append((folder, path, spec))
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
-    jobs = [(env_id, "expert", seed, args.level) for env_id in env_ids for seed in benchmark.EVAL_SEEDS]
-    jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in benchmark.EVAL_SEEDS]
+    jobs = [(env_id, "expert", seed, args.level) for env_id in env_ids for seed in seeds]
+    jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in seeds]
     rows = []
     for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
         env_jobs = [j for j in jobs if j[0] == env_id]

@@ -113,3 +113,20 @@ def test_warm_up_acts_with_a_zero_residual() -> None:
     plain._last_obs = model._last_obs
     uniform = np.array([plain._sample_action(100)[1] for _ in range(200)])
     assert np.abs(warm).max() < 0.5 and np.abs(uniform).max() > 0.9
+
+
+def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Path) -> None:
+    """baselines/learning_table.py: the expert and each method on the protocol's seeds, and the learning curves."""
+    png, rows = tmp_path / "curves.png", tmp_path / "rows.json"
+    proc = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "1", "--workers", "1", "--png", str(png),
+                "--json", str(rows))
+    table = [line for line in proc.stdout.splitlines() if line.startswith("| PumaPolish-v0 |")]
+    assert [line.split("|")[2].strip() for line in table] == ["expert", "tiny"]
+    assert all(line.split("|")[3].strip() == "1 × 1" for line in table)
+    episodes = json.loads(rows.read_text())
+    assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [("expert", 20_000, "test"),
+                                                                            ("tiny", 20_000, "test")]
+    assert episodes[1]["force_err_rms_n"] == pytest.approx(episodes[0]["force_err_rms_n"], rel=0.05)  # scale 5e-4
+    assert png.stat().st_size > 10_000
+    bad = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "0", check=False)
+    assert bad.returncode == 2 and "--episodes" in bad.stderr.splitlines()[-1]
