@@ -77,27 +77,21 @@ def main(argv: list[str] | None = None) -> int:
     if any(period < 1 for period in a.policy_period) or any(scale < 0 for scale in a.scale):
         p.error("--policy-period must be >= 1 and --scale >= 0")
     import fpgym
-    from fpgym.registration import check_kwargs
-    from fpgym.validation import parse_kwargs
+    from fpgym.registration import command_line_kwargs
 
     for env_id in a.env:
         if env_id not in fpgym.registered_ids():
             p.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())}")
     try:
-        env_kwargs = parse_kwargs(a.set)
+        env_kwargs = command_line_kwargs(a.set, a.env, "--randomize")
     except ValueError as e:
         p.error(str(e))
-    if "randomize" in env_kwargs:
-        p.error("give the training level with --randomize, not --set")
     import gymnasium as gym
 
-    for env_id in a.env:  # a bad kwarg is refused here, in one line, before any worker starts
+    for env_id in a.env:  # a bad value is refused here, in one line, before any worker starts
         try:
-            check_kwargs(env_id, env_kwargs)
             gym.make(env_id, **env_kwargs).close()
-        except ValueError as exc:
-            p.error(str(exc) if str(exc).startswith(env_id) else f"{env_id}: {exc}")
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             p.error(f"{env_id}: {exc}")
     grid = {"env": a.env, "algo": a.algo, "seed": a.seed, "scale": a.scale, "policy_period": a.policy_period,
             "randomize": a.randomize}

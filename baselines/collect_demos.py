@@ -20,8 +20,7 @@ import time
 import fpgym
 from fpgym.benchmark import TRAIN_LEVEL
 from fpgym.datasets import LEVELS
-from fpgym.registration import check_kwargs
-from fpgym.validation import parse_kwargs
+from fpgym.registration import command_line_kwargs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,16 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.id is not None and len(env_ids) != 1:
         parser.error("--id names one dataset: give one --env")
     try:
-        env_kwargs = parse_kwargs(args.set)
+        env_kwargs = command_line_kwargs(args.set, env_ids, "--level")
     except ValueError as exc:
         parser.error(str(exc))
-    if "randomize" in env_kwargs:
-        parser.error("give the randomisation level with --level, not --set")
-    for env_id in env_ids:
-        try:
-            check_kwargs(env_id, env_kwargs)
-        except ValueError as exc:
-            parser.error(str(exc))
     from fpgym.datasets import collect, summary
 
     print("| dataset | episodes | steps | expert success | expert e3 RMS [N] | seconds | path |")

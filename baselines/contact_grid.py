@@ -14,8 +14,7 @@ import sys
 import time
 
 from fpgym.contactgrid import grid, markdown
-from fpgym.registration import check_kwargs
-from fpgym.validation import parse_kwargs
+from fpgym.registration import command_line_kwargs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,8 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--markdown", help="write the table here too")
     args = parser.parse_args(argv)
     try:
-        kwargs = parse_kwargs(args.set)
-        check_kwargs("fpgym/PumaPolish-v0", kwargs)
+        kwargs = command_line_kwargs(args.set, ["fpgym/PumaPolish-v0"])
     except ValueError as e:
         parser.error(str(e))
     rows, t0 = [], time.perf_counter()

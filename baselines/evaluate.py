@@ -25,8 +25,7 @@ import fpgym
 from fpgym import benchmark
 from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports
 from fpgym.plots import episode_figure
-from fpgym.registration import check_kwargs
-from fpgym.validation import parse_kwargs
+from fpgym.registration import command_line_kwargs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,19 +64,14 @@ def main(argv: list[str] | None = None) -> int:
         if policy not in POLICIES and not (policy.endswith(".zip") and os.path.isfile(policy)):
             parser.error(f"unknown policy {policy!r}: use one of {POLICIES} or an existing SB3 model .zip")
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
-    try:
-        env_kwargs = parse_kwargs(args.set)
-    except ValueError as e:
-        parser.error(str(e))
-    if "randomize" in env_kwargs:
-        parser.error("give the randomisation level with --randomize, not --set")
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
             parser.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())} or all")
-        try:
-            check_kwargs(env_id, env_kwargs)
-        except ValueError as exc:
-            parser.error(str(exc))
+    try:
+        env_kwargs = command_line_kwargs(args.set, env_ids, "--randomize")
+    except ValueError as exc:
+        parser.error(str(exc))
+    for env_id in env_ids:
         for policy in args.policy:
             if policy.endswith(".zip"):  # a model that cannot act in this env: one line, before anything runs
                 from fpgym.runs import check_compatible

@@ -20,8 +20,7 @@ import numpy as np
 import fpgym  # noqa: F401
 from fpgym.evaluation import rollout
 from fpgym.plots import errors_figure, joint_series_figure, phase_changes
-from fpgym.registration import check_kwargs
-from fpgym.validation import parse_kwargs
+from fpgym.registration import command_line_kwargs
 
 ENV = "fpgym/PumaPolish-v0"
 PAPER = {"e1_max_m": 3.2e-4, "e2_max_m": 2.1e-4, "e3_max_n": 7e-2, "joint_err_max_deg": 0.018, "torque_err_max_nm": 0.0135}
@@ -105,8 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
     try:
-        env_kwargs = parse_kwargs(args.set)
-        check_kwargs(ENV, env_kwargs)
+        env_kwargs = command_line_kwargs(args.set, [ENV])
     except ValueError as e:
         parser.error(str(e))
     rows, traces = run(env_kwargs)

@@ -48,3 +48,27 @@ def check_kwargs(env_id: str, kwargs: dict[str, object]) -> None:
     unknown = sorted(set(kwargs) - set(known))
     if unknown:
         raise ValueError(f"{env_id} takes no kwarg {', '.join(map(repr, unknown))}; it takes {', '.join(known)}")
+
+
+def command_line_kwargs(items: list[str], env_ids: list[str], level_flag: str | None = None) -> dict[str, object]:
+    """The env kwargs of a script's ``--set KEY=VALUE`` items (:func:`fpgym.validation.parse_kwargs`), checked
+    against every id they are for (:func:`check_kwargs`).
+
+    Args:
+        items: the ``--set`` items.
+        env_ids: the ids the kwargs go to (each must be an fpgym id).
+        level_flag: the script's own option for the randomisation level (e.g. ``"--randomize"``): ``randomize``
+            is then refused in ``--set``; ``None`` accepts it.
+
+    Raises:
+        ValueError: a malformed item, ``randomize`` where the script has its own flag, or a kwarg an id does not
+            take; the message is one line.
+    """
+    from fpgym.validation import parse_kwargs
+
+    kwargs = parse_kwargs(items)
+    if level_flag is not None and "randomize" in kwargs:
+        raise ValueError(f"give the randomisation level with {level_flag}, not --set")
+    for env_id in env_ids:
+        check_kwargs(env_id, kwargs)
+    return kwargs
