@@ -312,3 +312,17 @@ def test_scripts_refuse_an_unknown_kwarg_before_running(script: str, tmp_path) -
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert "takes no kwarg 'nosuch'" in proc.stderr.splitlines()[-1]
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_command_line_kwargs_are_parsed_and_checked_for_every_id() -> None:
+    from fpgym.registration import command_line_kwargs
+
+    ids = ["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"]
+    assert command_line_kwargs(["force_n=50", "friction=0.2"], ids) == {"force_n": 50, "friction": 0.2}
+    assert command_line_kwargs(["randomize=test"], ids) == {"randomize": "test"}  # no level flag: a kwarg
+    with pytest.raises(ValueError, match="with --level, not --set"):
+        command_line_kwargs(["randomize=test"], ids, "--level")
+    with pytest.raises(ValueError, match="Irb140Polish-v0 takes no kwarg 'wrist_sensor'"):
+        command_line_kwargs(["wrist_sensor=True"], ids)  # a PUMA kwarg, not the IRB140's
+    with pytest.raises(ValueError, match="KEY=VALUE"):
+        command_line_kwargs(["force_n"], ids)
