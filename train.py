@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
                    help="learn a residual over the expert (--no-residual: the whole action, from scratch)")
     p.add_argument("--scale", type=float, nargs="+", default=[d.scale],
-                   help="residual authority (normalised action units; from scratch: 1)")
+                   help="residual authority (normalised action units; from scratch: 1). The default suits the PUMA's "
+                        "voltages; IRB140 ids: 0.0003 with --policy-period 1 (docs/residual.md)")
     p.add_argument("--policy-period", type=int, nargs="+", default=[d.policy_period], help="env steps per policy step")
     p.add_argument("--observation", choices=("policy", "env"), default=d.observation,
                    help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)")
