@@ -1,12 +1,13 @@
 """Train a residual policy with stable-baselines3 on an fpgym env; ends with expert-vs-learned scorecards.
 
-    python train.py --env fpgym/PumaPolish-v0 --algo sac --timesteps 40000 --out runs/puma_sac
-    python train.py --env fpgym/PumaPolish-v0 --no-residual --out runs/puma_scratch     # SAC from scratch
+    python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 --out runs/puma_sac
+    python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --no-residual --out runs/puma_scratch  # from scratch
     python baselines/evaluate.py --policy runs/puma_sac/model.zip --randomize test --episodes 20
 
 The policy acts every --policy-period env steps as a residual over the env's expert (fpgym.wrappers.Residual: its
 observation — the expert's signals, task-frame errors, a history — and its reward), trained on the `train` level
-behind VecNormalize. The run folder gets model.zip with run.json and obs_norm.npz (how it was trained: evaluate.py
+behind VecNormalize. The PUMA's wrist sensor (--set wrist_sensor=True) is what lets it see the force error the
+sensorless expert cannot (docs/residual.md). The run folder gets model.zip with run.json and obs_norm.npz (how it was trained: evaluate.py
 scores it exactly so), vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
 learning_curve.csv, scorecards.json and scorecards.md (expert vs learned on the protocol's test seeds).
 
@@ -14,7 +15,7 @@ A sweep runs independent trainings, one per combination of the values given to -
 --scale, --policy-period and --randomize, as Ray tasks (extra ``ray``; --address for a cluster), each in its
 own folder under --out, and writes sweep.json / sweep.md there:
 
-    python train.py --sweep --env fpgym/PumaPolish-v0 --seed 0 1 2 --scale 0.01 0.02 --out runs/sweep
+    python train.py --sweep --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 1 --scale 0.02 0.03 --out runs/sweep
 """
 
 from __future__ import annotations
