@@ -92,10 +92,9 @@ def main(argv: list[str] | None = None) -> int:
     kwargs = dict(policy.info.get("env_kwargs") or {})
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
-    expert = [row for row, _ in run_jobs([(env_id, "expert", s, REPORT_LEVEL) for s in seeds], kwargs,
-                                         workers=args.workers, progress=False)]
-    learned = bc.rollouts(path, env_id, seeds, {**kwargs, "randomize": REPORT_LEVEL}, "bc", args.workers)
-    rows = expert + learned
+    jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
+    rows = [{**row, "policy": "bc" if row["policy"] == path else row["policy"]}
+            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
     summary = benchmark.summarize(rows)
     print(benchmark.protocol_table(summary))
     print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "

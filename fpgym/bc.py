@@ -8,9 +8,9 @@ torch thread by default. The result is a :class:`BCPolicy`: the network's weight
 normalisation, saved as one ``.npz`` (:meth:`BCPolicy.save`, :meth:`BCPolicy.load`) — acting needs neither torch nor
 Minari, and costs a few microseconds per step, so a policy runs inside the PUMA's 1 kHz loop.
 
-:func:`rollout` scores a policy on one seeded episode exactly as :func:`fpgym.evaluation.rollout` scores a named
-one (the env wrapped in :class:`fpgym.wrappers.Scorecard`, the same row keys), so BC rows and the expert's go
-through :func:`fpgym.benchmark.summarize` together.
+:func:`fpgym.evaluation.rollout` and :func:`fpgym.evaluation.run_jobs` take a saved policy's ``.npz`` path as a
+policy name (and :func:`rollout` a policy object), so BC rows and the expert's are the same rows and go through
+:func:`fpgym.benchmark.summarize` together.
 
 A BC policy sees only the observation: the experts' internal states (the torque-split controller's correction
 units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing corrects the
@@ -22,7 +22,6 @@ Torch is imported only inside :func:`train`.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import os
@@ -254,45 +253,15 @@ def train(datasets: Any, config: BCConfig | None = None, progress: Callable[[int
 
 def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int, env_kwargs: dict[str, Any] | None = None,
             label: str = "bc") -> dict[str, Any]:
-    """One seeded episode of ``policy`` in ``Scorecard(gym.make(env_id, **env_kwargs))``; returns the row
-    :func:`fpgym.evaluation.rollout` would (the scorecard plus ``env``, ``policy`` = ``label``, ``seed``,
-    ``return``) with ``randomize``."""
-    from fpgym.wrappers import Scorecard
+    """One seeded episode of ``policy`` as :func:`fpgym.evaluation.rollout` runs it (the env in
+    :class:`fpgym.wrappers.Scorecard`, a :class:`BCPolicy` checked against the env first); returns its row (the
+    scorecard plus ``env``, ``policy`` = ``label``, ``seed``, ``return``) with ``randomize``. A saved policy's path
+    goes to :func:`fpgym.evaluation.run_jobs` like any named policy."""
+    from fpgym.evaluation import rollout as evaluation_rollout
 
     kwargs = dict(env_kwargs or {})
-    env = Scorecard(gym.make(env_id, **kwargs))
-    if isinstance(policy, BCPolicy):
-        policy.check(env)
-    obs, _ = env.reset(seed=int(seed))
-    total = 0.0
-    while True:
-        obs, reward, terminated, truncated, info = env.step(policy(obs))
-        total += float(reward)
-        if terminated or truncated:
-            break
-    env.close()
-    return {"env": env_id, "policy": label, "seed": int(seed), "return": total, **info["scorecard"],
-            "randomize": kwargs.get("randomize", "none")}
+    row, _ = evaluation_rollout(env_id, policy, int(seed), kwargs, label=label)
+    return {**row, "randomize": kwargs.get("randomize", "none")}
 
 
-def _rollout_file(args: tuple[str, str, int, dict[str, Any], str]) -> dict[str, Any]:
-    path, env_id, seed, kwargs, label = args
-    importlib.import_module("fpgym")  # registers the ids in a worker process
-
-    return rollout(BCPolicy.load(path), env_id, seed, kwargs, label)
-
-
-def rollouts(path: str, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None,
-             label: str = "bc", workers: int = 1) -> list[dict[str, Any]]:
-    """:func:`rollout` of the policy saved at ``path`` on each seed, in this process or in ``workers`` local
-    processes (the rows in the order of ``seeds`` either way)."""
-    jobs = [(path, env_id, int(s), dict(env_kwargs or {}), label) for s in seeds]
-    if workers <= 1:
-        return [_rollout_file(job) for job in jobs]
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_rollout_file, jobs))
-
-
-__all__ = ["BCConfig", "BCPolicy", "rollout", "rollouts", "train"]
+__all__ = ["BCConfig", "BCPolicy", "rollout", "train"]

@@ -49,12 +49,17 @@ def load_sb3_policy(source: str | bytes) -> Policy:
 def make_policy(name: str, env: gym.Env, seed: int, model: dict[str, bytes] | None = None) -> Policy:
     """A policy by name: ``"expert"`` (the env's expert, default variant), ``"expert-lq"`` / ``"expert-paper"``
     (its other variants), ``"oracle"`` (the privileged expert: true surface and plant,
-    :class:`fpgym.experts.TorqueSplitPolicy`), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), or the
-    path of a stable-baselines3 model ``.zip`` (``model``: its files as :func:`fpgym.runs.pack` reads them)."""
+    :class:`fpgym.experts.TorqueSplitPolicy`), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), the
+    path of a stable-baselines3 model ``.zip`` (``model``: its files as :func:`fpgym.runs.pack` reads them), or the
+    path of a behaviour-cloning policy ``.npz`` (:class:`fpgym.bc.BCPolicy`, read from that path)."""
     if name.endswith(".zip"):
         from fpgym.runs import RunPolicy, pack
 
         return RunPolicy(model if model is not None else pack(name), name)
+    if name.endswith(".npz"):
+        from fpgym.bc import BCPolicy
+
+        return BCPolicy.load(name)
     if name == "expert":
         return make_expert(env)
     if name == "oracle":
@@ -81,14 +86,17 @@ def _numeric(value: Any) -> bool:
 
 def rollout(
     env_id: str,
-    policy: str,
+    policy: str | Policy,
     seed: int,
     env_kwargs: dict[str, Any] | None = None,
     trace: bool = False,
     recording: Any = None,
     model: dict[str, bytes] | None = None,
+    label: str | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """One episode with a named policy (logged to the Rerun ``recording`` if one is given).
+    """One episode with a named policy, or a policy given as a callable ``obs → action`` (named ``label`` in the
+    row), logged to the Rerun ``recording`` if one is given. A policy with a ``check(env)`` method (a saved model,
+    a BC policy) is asked first whether it fits the env.
 
     Returns:
         ``(row, traces)``: the scorecard plus ``env``, ``policy``, ``seed``, ``return``; and, with ``trace``, every
@@ -96,8 +104,9 @@ def rollout(
         names (``phase``), and each named part of the observation (``obs/<name>``, from
         ``env.unwrapped.obs_layout``) — empty otherwise.
     """
+    policy_name = policy if isinstance(policy, str) else (label or "policy")
     run = None
-    if policy.endswith(".zip"):  # a trained model: in the wrappers it was trained in, if it says which
+    if isinstance(policy, str) and policy.endswith(".zip"):  # a trained model: in the wrappers it was trained in
         from fpgym.runs import RunPolicy, make_run_env, pack
 
         run = RunPolicy(model if model is not None else pack(policy), policy)
@@ -110,12 +119,16 @@ def rollout(
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import RerunRecorder
 
-        env = RerunRecorder(env, recording=recording, prefix=f"{env_id}/{policy}/seed{seed}")
+        env = RerunRecorder(env, recording=recording, prefix=f"{env_id}/{policy_name}/seed{seed}")
     if run is not None:
-        run.check(env)
         act: Policy = run
-    else:
+    elif isinstance(policy, str):
         act = make_policy(policy, env, seed)
+    else:
+        act = policy
+    check = getattr(act, "check", None)
+    if check is not None:
+        check(env)
     obs, _ = env.reset(seed=seed)
     total = 0.0
     steps: list[dict[str, Any]] = []
@@ -137,7 +150,7 @@ def rollout(
         traces["phase"] = np.array([s["phase"] for s in steps])  # the task's phase names (plots mark them)
         obs_arr = np.array(observations[1:])
         traces.update({f"obs/{name}": obs_arr[:, part] for name, part in layout.items()})
-    row = {"env": env_id, "policy": policy, "seed": seed, "return": total, **info["scorecard"]}
+    row = {"env": env_id, "policy": policy_name, "seed": seed, "return": total, **info["scorecard"]}
     return row, traces
 
 
