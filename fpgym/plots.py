@@ -16,6 +16,14 @@ def _pyplot() -> Any:
     return plt
 
 
+def _save(fig: Any, path: str) -> str:
+    """Lays the figure out, writes it to ``path`` (120 dpi), closes it and returns ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _pyplot().close(fig)
+    return path
+
+
 def joint_series_figure(t: np.ndarray, values: np.ndarray, ylabel: str, path: str, title: str = "") -> str:
     """One line per joint over time (e.g. desired joint angles, joint errors); returns ``path``."""
     plt = _pyplot()
@@ -28,10 +36,7 @@ def joint_series_figure(t: np.ndarray, values: np.ndarray, ylabel: str, path: st
         ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(ncol=3, fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def phase_changes(t: np.ndarray, phases: np.ndarray) -> list[tuple[float, str]]:
@@ -73,10 +78,7 @@ def errors_figure(panels: list[Panel], path: str, title: str = "",
     axes[-1, 0].set_xlabel("t [s]")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def episode_figure(traces: dict[str, np.ndarray], path: str, title: str = "") -> str:
@@ -120,7 +122,4 @@ def learning_curves_figure(curves: dict[str, list[dict[str, float]]], path: str,
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
