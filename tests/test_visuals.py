@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -19,9 +18,22 @@ from conftest import ENV_IDS, short_kwargs
 SHORT = dict(duration_s=0.2, ramp_s=0.05)  # the PUMA polish env, for the plot tests
 
 
-def _rerun_cli() -> list[str]:
-    exe = shutil.which("rerun", path=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    return [exe] if exe else [sys.executable, "-m", "rerun"]
+def _rerun(*args: str) -> str:
+    """What the ``rerun`` CLI (the one :func:`fpgym.wrappers.rerun_recorder.optimize_rrd` runs) prints."""
+    from fpgym.wrappers.rerun_recorder import rerun_command
+
+    return subprocess.run([*rerun_command(), *args], capture_output=True, text=True, check=True,
+                          env={**os.environ, "RERUN_ANALYTICS": "0"}).stdout
+
+
+def _expert_episode(env: gym.Env) -> None:
+    """Runs the env's expert from a seeded reset to the end of the episode."""
+    obs, _ = env.reset(seed=0)
+    expert = fpgym.make_expert(env)
+    while True:
+        obs, _, terminated, truncated, _ = env.step(expert(obs))
+        if terminated or truncated:
+            return
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -51,12 +63,7 @@ def test_record_video(env_id: str, tmp_path: Path) -> None:
     tiny = dict(max_time_s=0.3) if "Irb140" in env_id else dict(duration_s=0.05, ramp_s=0.01)
     env = gym.make(env_id, render_mode="rgb_array", width=96, height=64, **tiny)
     env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda _: True, disable_logger=True)
-    obs, _ = env.reset(seed=0)
-    expert = fpgym.make_expert(env)
-    while True:
-        obs, _, terminated, truncated, _ = env.step(expert(obs))
-        if terminated or truncated:
-            break
+    _expert_episode(env)
     env.close()
     videos = list(tmp_path.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
@@ -69,16 +76,10 @@ def test_rerun_recording_is_written_and_reads_back(env_id: str, tmp_path: Path) 
 
     path = tmp_path / "episode.rrd"
     env = RerunRecorder(gym.make(env_id, **short_kwargs(env_id)), path=str(path), every=5)
-    obs, _ = env.reset(seed=0)
-    expert = fpgym.make_expert(env)
-    while True:
-        obs, _, terminated, truncated, _ = env.step(expert(obs))
-        if terminated or truncated:
-            break
+    _expert_episode(env)
     env.close()
     del env
-    out = subprocess.run([*_rerun_cli(), "rrd", "print", str(path)], capture_output=True, text=True, check=True,
-                         env={**os.environ, "RERUN_ANALYTICS": "0"}).stdout
+    out = _rerun("rrd", "print", str(path))
     entities = ["/world/bodies/tool", "/world/workpiece", "/signals/force_n", "/signals/joint_err_deg/j1", "/phase"]
     if "Puma" in env_id:
         entities += ["/world/reference_path", "/world/contact_force", "/motor/current/j1"]
@@ -107,9 +108,8 @@ def test_evaluate_cli_writes_rerun_and_plots(tmp_path: Path) -> None:
 
 
 def _chunks(path: Path) -> int:
-    out = subprocess.run([*_rerun_cli(), "rrd", "stats", str(path)], capture_output=True, text=True, check=True,
-                         env={**os.environ, "RERUN_ANALYTICS": "0"}).stdout
-    line = next(line for line in out.splitlines() if line.strip().startswith("num_chunks ="))
+    stats = _rerun("rrd", "stats", str(path)).splitlines()
+    line = next(line for line in stats if line.strip().startswith("num_chunks ="))
     return int("".join(ch for ch in line.split("=")[1] if ch.isdigit()))  # "2 505": digit groups separated
 
 
@@ -125,12 +125,7 @@ def test_rerun_recordings_are_compacted_on_close(tmp_path: Path, monkeypatch: py
 
     def record(path: Path, compact: bool) -> int:
         env = RerunRecorder(gym.make("fpgym/PumaPolish-v0", **SHORT), path=str(path), every=5)
-        obs, _ = env.reset(seed=0)
-        expert = fpgym.make_expert(env)
-        while True:
-            obs, _, terminated, truncated, _ = env.step(expert(obs))
-            if terminated or truncated:
-                break
+        _expert_episode(env)
         if not compact:
             env._owns_file = False  # as written, for the comparison
             env.recording.disconnect()

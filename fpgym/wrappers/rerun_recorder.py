@@ -154,18 +154,25 @@ class RerunRecorder(gym.Wrapper):
         super().close()
 
 
+def rerun_command() -> list[str]:
+    """The ``rerun`` CLI that ships with rerun-sdk: the executable beside this Python if there is one (a venv's
+    ``bin/``), else on ``PATH``, else ``python -m rerun``."""
+    import shutil
+    import sys
+
+    exe = shutil.which("rerun", path=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
+    return [exe] if exe else [sys.executable, "-m", "rerun"]
+
+
 def optimize_rrd(path: str) -> bool:
     """Compacts a written ``.rrd`` file in place — its many small chunks (one per logged step and entity) merged
     into few (``rerun rrd optimize``, the CLI that ships with rerun-sdk). Returns whether it did; on a failure the
     file is left as written."""
-    import shutil
     import subprocess
-    import sys
 
-    exe = shutil.which("rerun", path=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    cmd = [exe] if exe else [sys.executable, "-m", "rerun"]
     tmp = path + ".optimized"
-    proc = subprocess.run([*cmd, "rrd", "optimize", path, "-o", tmp], capture_output=True, text=True, check=False)
+    proc = subprocess.run([*rerun_command(), "rrd", "optimize", path, "-o", tmp], capture_output=True, text=True,
+                          check=False)
     if proc.returncode != 0 or not os.path.isfile(tmp):
         if os.path.exists(tmp):
             os.remove(tmp)
