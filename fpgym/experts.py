@@ -22,6 +22,7 @@ from fpgym.controllers.position_force import (
     ContactFSM, ContactState, ForceLaw, MomentLaw, quat_from_matrix, quat_to_matrix,
 )
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController, friction_deflected_force
+from fpgym.controllers.torque_split_kernel import scale_clip as _scale_clip
 from fpgym.env import ContactEnv
 from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT
 from fpgym.interfaces.puma import OBS_LAYOUT
@@ -143,6 +144,8 @@ class TorqueSplitPolicy:
                                                 self.config)
         self.u_max = np.array([d.u_max for d in nominal.drives])
         self._inv_u_max = 1.0 / self.u_max
+        self._u = np.zeros(len(self.u_max))  # the controller's Ũ [V], written in place each step
+        self._action = np.zeros(len(self.u_max), dtype=np.float32)
         self._gear = np.array([d.gear for d in nominal.drives])
         self.variant = variant
         self.oracle = bool(oracle)
@@ -190,11 +193,14 @@ class TorqueSplitPolicy:
             q_d, speed_d, accel_d = obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D]
         u = ctrl(
             obs[_Q], obs[_SPEED], obs[_CURRENT], q_d, speed_d, accel_d, tau_d[k], force,
-            force_direction=units[k], force_control=self._contact and force > 0.0,
+            force_direction=units[k], force_control=self._contact and force > 0.0, out=self._u,
         )
-        u *= self._inv_u_max
         self._force_d = force
-        self.action = np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u).astype(np.float32)  # clip (np.clip is slower)
+        if ctrl.compiled:
+            _scale_clip(u, self._inv_u_max, self._action)
+        else:
+            np.clip(u * self._inv_u_max, -1.0, 1.0, out=self._action)
+        self.action = self._action.copy()
         return self.action
 
     SIGNALS = ("force_hat_n", "force_d_n", "force_integral_ns", "action")

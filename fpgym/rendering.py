@@ -39,7 +39,8 @@ def check_action(action: Any, size: int) -> np.ndarray:
         raise ValueError(f"action must be {size} numbers, got {action!r}") from exc
     if a.shape != (size,):
         raise ValueError(f"action must have shape ({size},), got {a.shape}")
-    if not math.isfinite(a @ a) and not np.isfinite(a).all():  # the square overflows for 1e200: look closer then
+    # a sum is finite only if every term is (inf and nan propagate); only an overflowing sum needs a closer look
+    if not math.isfinite(sum(a.tolist())) and not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {a}")
     return a
 

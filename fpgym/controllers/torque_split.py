@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -48,6 +49,8 @@ from fpgym.robots.model import Pose, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 
 VARIANTS = ("paper", "lq", "ours")
+_WORLD = pin.Convention.WORLD
+BACKENDS = ("compiled", "numpy")
 
 
 def friction_deflected_force(force_n: float, friction: float, velocity: np.ndarray, eps: float = 1e-3) -> np.ndarray:
@@ -111,6 +114,9 @@ class TorqueSplitConfig:
         accel_order: order of the backward difference that estimates ω' from the tachometer (1 or 2).
         friction_sign: direction of the modelled Coulomb torque: ``"measured"`` (sign of ω) or ``"desired"``
             (sign of ω_d).
+        backend: ``"compiled"`` — the nominal variants' per-step numerics as one numba kernel
+            (:mod:`fpgym.controllers.torque_split_kernel`, a few µs per step) — or ``"numpy"``, the reference
+            implementation it is tested against (to 1e-12 over whole episodes). ``"paper"`` always runs on NumPy.
     """
 
     variant: str = "ours"
@@ -123,6 +129,7 @@ class TorqueSplitConfig:
     accel_order: int = 2
     correction: bool = True
     jerk_term: bool = True
+    backend: str = "compiled"
 
 
 class TorqueSplitController:
@@ -137,6 +144,8 @@ class TorqueSplitController:
     def __init__(self, robot: RobotParams, control_dt: float, config: TorqueSplitConfig = TorqueSplitConfig()) -> None:
         if config.variant not in VARIANTS:
             raise ValueError(f"unknown variant {config.variant!r}; choose one of {VARIANTS}")
+        if config.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {config.backend!r}; choose one of {BACKENDS}")
         self.config = config
         self.robot = robot
         self.dt = float(control_dt)
@@ -178,15 +187,17 @@ class TorqueSplitController:
         self._neg_d1, self._neg_d2 = -self.d1, -self.d2
         self._law = self._nominal_law_matrix()
         self.fused = True  # False: the step-by-step law and correction (the reference the fused map is tested on)
+        self.compiled = config.backend == "compiled" and config.variant != "paper"
+        self._buffers = self._kernel_buffers() if self.compiled else None
         self.reset()
 
     _SIGNALS = ("e1", "e2", "omegadot", "omegadot_d", "n_hat", "nd", "omega_d", "x3d_prev", "t_load", "t_load_prev",
                 "excess*omegadot", "dhs*omegadot", "excess*omegadot_prev")
 
-    def _nominal_law_matrix(self) -> np.ndarray:
+    def _nominal_law_coefficients(self) -> np.ndarray:
         """Law (16) and the correction unit (20) of the nominal variants as one linear map, for every step but
-        the first: ``Ũ = A · concat(signals)`` with the signals of :attr:`_SIGNALS` (6 each) — 2 numpy calls
-        instead of ~30 on 6-vectors. Expanding ``ε3 = x3 − x3d`` (x3 = Jn ω' + n̂*, x3d = Jn ωd' + n*d),
+        the first: ``Ũ = Σ_i c_i ∘ s_i`` with the signals ``s_i`` of :attr:`_SIGNALS` (6 each), returned as the
+        13 × n coefficient rows ``c_i``. Expanding ``ε3 = x3 − x3d`` (x3 = Jn ω' + n̂*, x3d = Jn ωd' + n*d),
         ``Θ2 = a23 (n*d − n̂*)``, ``Θ3 = a32 ωd + a33 x3d − (x3d − x3d⁻)/dt`` and the correction
         ``(R/km)/ku [T + (Jt − Jn) ω'] + (L/km)/(ku dt) [ΔT + ΔH* ω' + (Jt − Jn) Δω']`` gives the coefficients
         below; ``tests/test_controllers.py`` holds the map against the step-by-step form (:meth:`_nominal_law`
@@ -200,16 +211,81 @@ class TorqueSplitController:
                 d3en / dt, cr + cl, -cl, cr + jerk, cl, -jerk]
         assert len(coef) == len(self._SIGNALS)
         n = len(self.J)
+        return np.array([np.broadcast_to(c, (n,)) for c in coef], dtype=float)
+
+    def _nominal_law_matrix(self) -> np.ndarray:
+        """:meth:`_nominal_law_coefficients` as a block-diagonal matrix, ``Ũ = A · concat(signals)`` — 2 numpy
+        calls instead of ~30 on 6-vectors (the NumPy path)."""
+        coef = self._nominal_law_coefficients()
+        n = len(self.J)
         law = np.zeros((n, n * len(coef)))
         for i, c in enumerate(coef):
-            law[:, i * n : (i + 1) * n] = np.diag(np.broadcast_to(c, (n,)))
+            law[:, i * n : (i + 1) * n] = np.diag(c)
         return law
+
+    def _kernel_buffers(self) -> Any:
+        """The compiled kernel's constants and memory (:class:`~fpgym.controllers.torque_split_kernel.KernelBuffers`)."""
+        from fpgym.controllers import torque_split_kernel as kn
+
+        cfg = self.config
+        n = len(self.J)
+        params = np.zeros((18, n))
+        rows = {kn.P_RI: self.ri, kn.P_INV_RI: self._inv_ri, kn.P_INV_RI2: self._inv_ri2, kn.P_KM: self.km,
+                kn.P_J: self.J, kn.P_KV: self.kv, kn.P_MDF: self.mdf, kn.P_ARM: self._armature, kn.P_JN: self.jn,
+                kn.P_D1: self.d1, kn.P_D2: self.d2, kn.P_D3: self.d3, kn.P_D2EN: self.d2en, kn.P_D3EN: self.d3en,
+                kn.P_A23: self._a23_nominal, kn.P_A32: self._a32, kn.P_A33: self._a33, kn.P_CR: self._corr_r}
+        for row, values in rows.items():
+            params[row] = values
+        config = np.zeros(8)
+        config[kn.C_DT], config[kn.C_INV_CS] = self.dt, self._inv_coulomb_speed
+        config[kn.C_ACCEL_ORDER] = 1.0 if cfg.accel_order == 1 else 2.0
+        config[kn.C_SIGN_MEASURED] = 1.0 if cfg.friction_sign == "measured" else 0.0
+        config[kn.C_KI], config[kn.C_KP] = cfg.force_ki, cfg.force_kp
+        config[kn.C_CORRECTION] = 1.0 if cfg.correction else 0.0
+        self._kernel = kn.nominal_step
+        self._jac_none = np.zeros((6, n))
+        return kn.KernelBuffers.allocate(n, self._nominal_law_coefficients(), params, config)
 
     def reset(self) -> None:
         """Clears the memory (backward differences, force integral)."""
         self._prev: dict[str, np.ndarray] | None = None
-        self.force_integral = 0.0
-        self.last: dict[str, np.ndarray | float] = {}
+        self._force_integral = 0.0
+        self._last: dict[str, np.ndarray | float] = {}
+        b = self._buffers
+        if b is not None:
+            b.state.fill(0.0)
+            b.work.fill(0.0)
+            b.scalars[:] = (0.0, 0.0, math.nan)
+
+    @property
+    def force_integral(self) -> float:
+        """``"ours"``: the force loop's integral ∫(F_d − F̂) dt [N·s]."""
+        b = self._buffers
+        return float(b.scalars[1]) if b is not None else self._force_integral
+
+    @force_integral.setter
+    def force_integral(self, value: float) -> None:
+        if self._buffers is not None:
+            self._buffers.scalars[1] = value
+        else:
+            self._force_integral = float(value)
+
+    @property
+    def last(self) -> dict[str, np.ndarray | float]:
+        """What the last call computed: the sensorless torque estimate n̂* (motor side) [N·m], the normal force
+        estimate F̂ [N] (nan where the force loop is off), the motor accelerations ω' [rad/s²] (empty before the
+        first call)."""
+        b = self._buffers
+        if b is None or b.scalars[0] == 0.0:
+            return self._last
+        from fpgym.controllers import torque_split_kernel as kn
+
+        return {"n_hat": b.work[kn.W_NHAT].copy(), "force_hat_n": float(b.scalars[kn.S_FORCE_HAT]),
+                "omegadot": b.work[kn.W_OMEGADOT].copy()}
+
+    @last.setter
+    def last(self, value: dict[str, np.ndarray | float]) -> None:
+        self._last = value
 
     def desired_joint_torques(self, q_d: np.ndarray, force_n: float, friction: float, velocity: np.ndarray) -> np.ndarray:
         """Recursion (23) with the friction-deflected force (24) at the reference configuration [N·m, joint side].
@@ -297,6 +373,7 @@ class TorqueSplitController:
         force_d_n: float,
         force_direction: np.ndarray | None = None,
         force_control: bool = True,
+        out: np.ndarray | None = None,
     ) -> np.ndarray:
         """Amplifier inputs Ũ [V].
 
@@ -310,7 +387,47 @@ class TorqueSplitController:
             force_direction: ``"ours"``: the force the tool exerts per newton of normal force, world axes
                 (eq. 24 with F = 1; default straight down).
             force_control: ``False`` in position-only tasks (no surface): ``"ours"`` then acts as ``"lq"``.
+            out: where to write Ũ (a float64 array of n); default a new array.
         """
+        if self.compiled:
+            return self._compiled_call(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, force_d_n,
+                                       force_direction, force_control, out)
+        u_tilde = self._numpy_call(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, force_d_n,
+                                   force_direction, force_control)
+        if out is None:
+            return u_tilde
+        out[:] = u_tilde
+        return out
+
+    def _compiled_call(
+        self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, q_d: np.ndarray, omega_d: np.ndarray,
+        omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
+        force_control: bool, out: np.ndarray | None,
+    ) -> np.ndarray:
+        """:meth:`__call__` on the compiled kernel: two Pinocchio calls (``crba``, which also fills the joint
+        Jacobians, and ``rnea``), the frame Jacobian read from them, one kernel call."""
+        b, m, d = self._buffers, self.model, self.data
+        np.multiply(omega, self._inv_ri, out=b.qd)
+        np.multiply(omegadot_d, self._inv_ri, out=b.qdd)
+        mass = pin.crba(m, d, q, _WORLD)  # the world convention also fills the joint Jacobians (data.J)
+        tau = pin.rnea(m, d, q, b.qd, b.qdd)
+        force_on = force_control and self.config.variant == "ours"
+        jac = pin.getFrameJacobian(m, d, self.fid, LWA) if force_on else self._jac_none
+        if out is None:
+            out = np.empty(len(self.J))
+        ok = self._kernel(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, float(force_d_n),
+                          self._down if force_direction is None else force_direction, force_on, mass, tau, jac,
+                          b.coef, b.params, b.config, b.state, b.scalars, b.lu, b.work, b.qdd, out)
+        if not ok:
+            raise np.linalg.LinAlgError("Singular matrix: the tool's Jacobian (a singular configuration)")
+        return out
+
+    def _numpy_call(
+        self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, q_d: np.ndarray, omega_d: np.ndarray,
+        omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
+        force_control: bool,
+    ) -> np.ndarray:
+        """:meth:`__call__` on NumPy (the reference implementation)."""
         cfg, ri, km, dt, prev, inv_ri = self.config, self.ri, self.km, self.dt, self._prev, self._inv_ri
         sign = omega if cfg.friction_sign == "measured" else omega_d
         t = self._model_terms(q, omega, current, omegadot_d * inv_ri, sign)

@@ -113,10 +113,10 @@ class RobotInterface(ABC):
     def measure(self) -> Measurement:
         """The ground truth of the last control period."""
         plant = self.plant
-        force, steps = plant.period_force()
+        force, normal_n, steps = plant.period_force()
         top, axis = plant.workpiece_frame()
-        return Measurement(plant.time_s, plant.tcp_position(), force, -float(force @ axis), steps,
-                           plant.period_samples, top, axis)
+        return Measurement(plant.data.time, plant.tcp_position(), force, normal_n, steps, plant.period_samples,
+                           top, axis)
 
     def divergence(self, meas: Measurement) -> str | None:
         """Why the simulation can no longer be trusted (:meth:`fpgym.plant.base.ScenePlant.divergence`)."""

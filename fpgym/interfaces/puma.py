@@ -3,7 +3,6 @@ task's plan as a joint reference (what the torque-split controller of [FZ] consu
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import mujoco
@@ -12,6 +11,7 @@ from gymnasium import spaces
 
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.interfaces.reference import Reference, build_reference
+from fpgym.plant.kernels import drive_observation, drive_signals
 from fpgym.plant.puma import PumaPlant
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
@@ -32,7 +32,6 @@ OBS_LAYOUT: dict[str, slice] = {
 """PUMA observation layout: name → slice. Everything is what the torque-split controller of [FZ] consumes."""
 OBS_SIZE = 45
 WRIST_LAYOUT = {"wrist_wrench": slice(45, 51)}  # with wrist_sensor=True: the wrist F/T reading, sensor frame [N, N·m]
-_DEG = 180.0 / math.pi
 
 
 class PumaDrives(RobotInterface):
@@ -80,8 +79,12 @@ class PumaDrives(RobotInterface):
             "body_inertia": m.body_inertia.copy(), "dof_frictionloss": m.dof_frictionloss.copy(),
         }
         self._action = np.zeros(N_JOINTS)
-        self._tau = np.zeros(m.nv)
+        self._tau = np.zeros(m.nv)  # mj_applyFT accumulates here; drive_signals zeroes it again
         self._zero3 = np.zeros(3)
+        self._obs_size = size
+        self._no_wrench = np.zeros(0)
+        d = plant.data
+        self._qpos, self._qvel, self._act = d.qpos, d.qvel, d.act  # views, made once
 
     def bind(self, task: Task) -> None:
         """The task's plan as a joint reference (:func:`~fpgym.interfaces.reference.build_reference`)."""
@@ -139,33 +142,31 @@ class PumaDrives(RobotInterface):
             self._wrench = self.sensor.sample(self.plant.wrist_wrench(), rng)
 
     def apply(self, action: np.ndarray) -> None:
-        act = np.minimum(np.maximum(action, -1.0, out=self._action), 1.0, out=self._action)  # clip (np.clip is slower)
-        self.plant.step_normalized(act)
+        self.plant.step_normalized(action, self._action)  # clipped into self._action
         if self.sensor is not None:
             self._wrench = self.sensor.sample(self.plant.wrist_wrench(), self._rng)
 
     def observe(self, k: int) -> np.ndarray:
-        d = self.plant.data  # the arm's joints are the model's only dofs and the drives its only activations
-        if self.sensor is not None:
-            return np.concatenate((d.qpos, d.qvel * self.plant.gear, d.act, self._ref_obs[k], self._wrench))
-        return np.concatenate((d.qpos, d.qvel * self.plant.gear, d.act, self._ref_obs[k]))
+        obs = np.empty(self._obs_size)  # written in place by one compiled pass (the arm's joints are the model's
+        # only dofs and the drives its only activations)
+        wrench = self._wrench if self.sensor is not None else self._no_wrench
+        drive_observation(self._qpos, self._qvel, self.plant.gear, self._act, self._ref_obs[k], wrench, obs)
+        return obs
 
     def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
         plant = self.plant
-        if meas.contact_steps:  # the period's mean force, at the last contact point (the TCP if none just now)
-            tau = self._tau
-            tau.fill(0.0)
-            point = plant.contact_point() if plant.touching() else plant.tcp_position()
-            mujoco.mj_applyFT(plant.model, plant.data, meas.force, self._zero3, point, plant.tool_body, tau)
-            tau_ext = tau[:N_JOINTS].copy()
-        else:
-            tau_ext = np.zeros(N_JOINTS)
-        a = self._action
+        touching = meas.contact_steps > 0
+        if touching:  # the period's mean force, at the last contact point (the TCP if none just now)
+            point = plant.contact_point_view() if plant.touching() else plant.tcp_position()
+            mujoco.mj_applyFT(plant.model, plant.data, meas.force, self._zero3, point, plant.tool_body, self._tau)
+        joint_err, tau_ext, torque_err = np.empty((3, N_JOINTS))  # fresh rows for this step's info
+        sq = drive_signals(plant.q, self._q_ref[k], self._tau, touching, self._tau_meas[k], self._action, joint_err,
+                           tau_ext, torque_err)
         return {
-            "joint_err_deg": (plant.q - self._q_ref[k]) * _DEG,
+            "joint_err_deg": joint_err,
             "tau_ext_nm": tau_ext,
-            "torque_err_nm": tau_ext - self._tau_meas[k],
-            "reward_ctrl": -self.w_ctrl * float(a @ a) / N_JOINTS if k > 0 else 0.0,
+            "torque_err_nm": torque_err,
+            "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0,
         }
 
     # ---------------------------------------------------------------- pickling

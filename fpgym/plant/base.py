@@ -10,6 +10,7 @@ import math
 import mujoco
 import numpy as np
 
+from fpgym.plant.kernels import period_mean
 from fpgym.robots.mjcf import FT_SITE, TCP_SITE, TOOL_BODY, TOOL_TIP_GEOM
 from fpgym.robots.model import RobotParams
 
@@ -56,7 +57,16 @@ class ScenePlant:
         n = self.period_samples
         self._period_times = self.data.history[adr : adr + n]
         self._period_force = self.data.history[adr + n : adr + 4 * n].reshape(n, 3)
-        self._inv_samples = 1.0 / n
+        self._period_out = np.zeros(4)  # the period's mean force (3) and its normal component, written in place
+        # views into mjData, made once (MuJoCo never moves its buffers): a view costs as much as the arithmetic
+        d, sd = self.data, self.data.sensordata
+        self._tcp_view = sd[self._tcp_adr : self._tcp_adr + 3]
+        self._contact_view = sd[self._contact_adr : self._contact_adr + 3]
+        self._wp_pos = d.site_xpos[self.workpiece_site]
+        self._wp_axis = d.site_xmat[self.workpiece_site].reshape(3, 3)[:, 2]
+        self._qpos_view = d.qpos[: self.dof]
+        self._contact_pos_view = sd[self._contact_adr + 3 : self._contact_adr + 6]
+        self._warn_counts = d.warning.number  # a view: MuJoCo's warning counters
         self._warn0 = np.zeros(len(_WARNINGS), dtype=np.int64)
         self._warn_bytes = b""
         self._t_expected = 0.0
@@ -64,7 +74,7 @@ class ScenePlant:
 
     def mark_healthy(self) -> None:
         """Takes the current warning counts and time as the baseline of :meth:`divergence`."""
-        counts = self.data.warning.number
+        counts = self._warn_counts
         self._warn0[:] = [counts[int(w)] for w in _WARNINGS]
         self._warn_bytes = counts.tobytes()
         self._t_expected = float(self.data.time)
@@ -77,11 +87,11 @@ class ScenePlant:
     @property
     def q(self) -> np.ndarray:
         """Encoder: joint angles α [rad] (a view)."""
-        return self.data.qpos[: self.dof]
+        return self._qpos_view
 
     def tcp_position(self) -> np.ndarray:
         """TCP position in the world [m] (``framepos`` sensor, the start of the last physics step; a view)."""
-        return self.data.sensordata[self._tcp_adr : self._tcp_adr + 3]
+        return self._tcp_view
 
     # --------------------------------------------------------------- contact
     def contact_force(self) -> tuple[np.ndarray, float, np.ndarray]:
@@ -105,14 +115,15 @@ class ScenePlant:
         mujoco.mj_applyFT(self.model, self.data, f, _ZERO3, sd[a + 3 : a + 6], self.tool_body, tau)
         return f, -float(f[2]), tau[: self.dof]
 
-    def period_force(self) -> tuple[np.ndarray, int]:
+    def period_force(self) -> tuple[np.ndarray, float, int]:
         """The net force exerted by the tool on the workpiece (world) at every physics step of the last control
-        period, averaged, and the number of those steps in contact (``(zeros, 0)`` after a reset). MuJoCo records
-        the ``tool_contact_period`` sensor's samples itself (``mjData.history``), so this costs one mean."""
-        samples = self._period_force
-        mean = samples.sum(axis=0)
-        mean *= self._inv_samples
-        return mean, int(np.count_nonzero(samples.any(axis=1)))
+        period, averaged (a view, overwritten next period: copy to keep), its component along the workpiece's
+        inward normal [N], and the number of those steps in contact (``(zeros, 0, 0)`` after a reset). MuJoCo
+        records the ``tool_contact_period`` sensor's samples itself (``mjData.history``), so this is one compiled
+        pass over them (:func:`fpgym.plant.kernels.period_mean`)."""
+        out = self._period_out
+        steps = period_mean(self._period_force, self._wp_axis, out)
+        return out[:3], float(out[3]), steps
 
     def period_force_samples(self) -> tuple[np.ndarray, np.ndarray]:
         """The samples behind :meth:`period_force`, in time order: the instants (the start of each physics step
@@ -123,18 +134,20 @@ class ScenePlant:
     def workpiece_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """The workpiece's reference point (centre of its top face / of the hole's mouth) and its outward normal
         (the hole's axis), world [m] (ground truth; views)."""
-        d = self.data
-        return d.site_xpos[self.workpiece_site], d.site_xmat[self.workpiece_site].reshape(3, 3)[:, 2]
+        return self._wp_pos, self._wp_axis
 
     def touching(self) -> bool:
         """The tool touches the workpiece at the last computed instant (the contact sensor's force is not zero)."""
-        sd, a = self.data.sensordata, self._contact_adr
-        return sd[a + 2] != 0.0 or sd[a] != 0.0 or sd[a + 1] != 0.0
+        fx, fy, fz = self._contact_view.tolist()
+        return fz != 0.0 or fx != 0.0 or fy != 0.0
 
     def contact_point(self) -> np.ndarray:
         """Where the net contact force acts (world) [m]; meaningful only while in contact."""
-        a = self._contact_adr
-        return self.data.sensordata[a + 3 : a + 6].copy()
+        return self._contact_pos_view.copy()
+
+    def contact_point_view(self) -> np.ndarray:
+        """:meth:`contact_point` as a view (valid until the next physics step)."""
+        return self._contact_pos_view
 
     def wrist_wrench(self) -> np.ndarray:
         """Wrist force/torque sensor (MuJoCo force + torque on the flange site, site frame) [N, N·m]."""
@@ -149,7 +162,7 @@ class ScenePlant:
         full, ...), the time not where it should be (a reset), or a runaway contact force.
         """
         d = self.data
-        counts = d.warning.number
+        counts = self._warn_counts
         if counts.tobytes() != self._warn_bytes:
             names = [w.name for k, w in enumerate(_WARNINGS) if counts[int(w)] > self._warn0[k]]
             return f"MuJoCo warning {', '.join(names) or 'count changed'}"

@@ -17,7 +17,7 @@ class Irb140Plant(ScenePlant):
 
     Every control period (``control_dt``, 0.03 s: the thesis' RS-232 link at 33 Hz) one joint target is accepted.
     The controller moves its internal setpoint linearly from the previous target to the new one over the period,
-    limited to the joints' maximum speeds, and the stiff ``<position>`` servos track that setpoint at the
+    limited to the joints' maximum speeds, and the stiff position servos track that setpoint at the
     physics rate. With ``latency_steps = 1`` a target takes effect one period late (the serial link's sample).
 
     Args:
@@ -83,7 +83,8 @@ class Irb140Plant(ScenePlant):
         self.workpiece_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
         fixture = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in FIXTURE_JOINTS]
         self._fixture_qpos = [int(model.jnt_qposadr[j]) for j in fixture] if min(fixture) >= 0 else None
-        self._ramp = (np.arange(1, self.substeps + 1) / self.substeps)[:, None]
+        self._max_step = self.max_speed * self._step_s  # the largest setpoint change per period [rad]
+        self._inv_step_s = 1.0 / self._step_s
         self.setpoint = np.zeros(self.dof)
         self.pending = np.zeros(self.dof)
 
@@ -95,7 +96,8 @@ class Irb140Plant(ScenePlant):
         if self._spring_qpos is not None:
             m.qpos_spring[self._spring_qpos] = surface_offset_m
             d.qpos[self._spring_qpos] = surface_offset_m
-        d.ctrl[:] = q
+        d.act[: self.dof] = q  # the servos' setpoints (robots.mjcf.robot_actuators); ctrl is their rate
+        d.ctrl[:] = 0.0
         self.setpoint = np.array(q, dtype=float)
         self.pending = self.setpoint.copy()
         mujoco.mj_forward(m, d)
@@ -106,16 +108,15 @@ class Irb140Plant(ScenePlant):
         target = np.clip(np.asarray(q_target, dtype=float), self.lower, self.upper)
         if self.latency_steps:
             target, self.pending = self.pending, target
-        step = np.clip(target - self.setpoint, -self.max_speed * self._step_s, self.max_speed * self._step_s)
-        start = self.setpoint
-        self.setpoint = start + step
-        ramp = start + self._ramp * step  # the interpolated setpoints of the period's physics steps
-        m, d = self.model, self.data
-        ctrl, copyto, step_ = d.ctrl, np.copyto, mujoco.mj_step
+        step = np.clip(target - self.setpoint, -self._max_step, self._max_step)
+        d = self.data
+        d.act[: self.dof] = self.setpoint  # exactly the last target (no drift from the integration below)
+        self.setpoint = self.setpoint + step
+        # the setpoint's rate over the period: MuJoCo's integrator activation moves it linearly to the target,
+        # (k+1)/n of the step in physics step k (actearly), as the industrial controller's interpolation
+        np.multiply(step, self._inv_step_s, out=d.ctrl)
         self._t_expected += self._step_s
-        for setpoint in ramp:  # np.copyto into the ctrl view: a third of ``d.ctrl[:] = ramp[k]``'s cost
-            copyto(ctrl, setpoint)
-            step_(m, d)
+        mujoco.mj_step(self.model, d, self.substeps)
 
     def raw_wrench(self) -> np.ndarray:
         """The wrench the flange exerts on the tool, in the sensor (flange) frame [N, N·m] — MuJoCo's force and

@@ -7,6 +7,7 @@ import numpy as np
 
 from fpgym.plant.base import ScenePlant
 from fpgym.plant.hole import hole_scene_placeholders
+from fpgym.plant.kernels import drive_command
 from fpgym.plant.scene import ContactParams, build_scene_xml, compile_scene, gravity_holding_current
 from fpgym.robots.model import RobotParams
 
@@ -65,6 +66,7 @@ class PumaPlant(ScenePlant):
         self.gear = np.array([d.gear for d in robot.drives])
         self.torque_gain = np.array([d.gear * d.torque_const for d in robot.drives])  # joint torque per A
         self.voltage_max = np.array([d.voltage_max for d in robot.drives])
+        self._clipped = np.zeros(self.dof)
 
     def reset(self, q: np.ndarray, hold_gravity: bool = True) -> None:
         """Puts the arm at rest at ``q``; with ``hold_gravity`` the armature currents start at the values that
@@ -87,9 +89,10 @@ class PumaPlant(ScenePlant):
         self.data.ctrl[:] = voltage
         self._advance()
 
-    def step_normalized(self, command: np.ndarray) -> None:
-        """:meth:`step` with ``voltage = command · voltage_max`` (command in [-1, 1])."""
-        np.multiply(command, self.voltage_max, out=self.data.ctrl)
+    def step_normalized(self, command: np.ndarray, clipped: np.ndarray | None = None) -> None:
+        """:meth:`step` with ``voltage = clip(command, −1, 1) · voltage_max``; the clipped command is written to
+        ``clipped`` if given."""
+        drive_command(command, self.voltage_max, self._clipped if clipped is None else clipped, self.data.ctrl)
         self._advance()
 
     def _advance(self) -> None:

@@ -98,16 +98,22 @@ def robot_actuators(robot: RobotParams) -> str:
     * :class:`DCMotorDrive` → a native ``<dcmotor>``: ``ctrl`` is the armature voltage ku·Ũ [V] and ``act`` the
       armature current [A]; rotor inertia and viscous friction are motor-side (MuJoCo reflects them by gear²);
       joint Coulomb friction ri·Mdf is the joint's ``frictionloss``.
-    * :class:`PositionServo` → a ``<position>`` servo (kp, kv; ``ctrl`` is the joint target [rad]) with the
-      torque limit; the reflected motor inertia is the joint's ``armature``.
+    * :class:`PositionServo` → a position servo whose setpoint is MuJoCo's activation: ``act`` is the joint
+      setpoint [rad], ``ctrl`` its rate [rad/s] (``dyntype="integrator"``, applied early: the force of a physics
+      step uses the setpoint at its end), force ``kp (act − q) − kv q'`` with the torque limit; the reflected
+      motor inertia is the joint's ``armature``. The industrial controller's linear interpolation of a target over
+      a link period is then one ``mj_step(m, d, n)`` with a constant ``ctrl`` (:class:`fpgym.plant.irb140.
+      Irb140Plant`), instead of a Python loop writing n setpoints.
     """
     rows = []
     for joint, d in zip(robot.joints, robot.drives):
         if isinstance(d, PositionServo):
             lo, hi = joint.limits_rad
             rows.append(
-                f'<position name="servo_{joint.name}" joint="{joint.name}" kp="{d.kp:.17g}" kv="{d.kv:.17g}" '
-                f'ctrlrange="{lo:.17g} {hi:.17g}" forcerange="{-d.effort_max:.17g} {d.effort_max:.17g}"/>'
+                f'<general name="servo_{joint.name}" joint="{joint.name}" dyntype="integrator" actearly="true" '
+                f'actlimited="true" actrange="{lo:.17g} {hi:.17g}" gaintype="fixed" gainprm="{d.kp:.17g}" '
+                f'biastype="affine" biasprm="0 {-d.kp:.17g} {-d.kv:.17g}" '
+                f'forcelimited="true" forcerange="{-d.effort_max:.17g} {d.effort_max:.17g}"/>'
             )
             continue
         assert isinstance(d, DCMotorDrive)

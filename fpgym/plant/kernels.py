@@ -1,0 +1,86 @@
+"""Compiled per-step helpers of the plants and robot interfaces (numba): the work done once per control period on
+what MuJoCo already computed — the period's mean contact force from the sensor history, the PUMA's observation
+and its ``info`` signals — written into preallocated or fresh arrays without NumPy temporaries. Each replaces
+a handful of NumPy calls on 3- and 6-vectors whose cost is Python's, not arithmetic's (``tests/test_plant.py``
+holds each to its NumPy form)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def period_mean(samples: np.ndarray, axis: np.ndarray, out: np.ndarray) -> int:
+    """The mean of a period's force samples (``n × 3``) into ``out[:3]``, its component along ``−axis`` (the
+    workpiece's inward normal) into ``out[3]``; returns the number of samples with any non-zero component (the
+    physics steps in contact)."""
+    n = samples.shape[0]
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    touching = 0
+    for i in range(n):
+        x, y, z = samples[i, 0], samples[i, 1], samples[i, 2]
+        fx += x
+        fy += y
+        fz += z
+        if x != 0.0 or y != 0.0 or z != 0.0:
+            touching += 1
+    inv = 1.0 / n
+    fx *= inv
+    fy *= inv
+    fz *= inv
+    out[0] = fx
+    out[1] = fy
+    out[2] = fz
+    out[3] = -(fx * axis[0] + fy * axis[1] + fz * axis[2])
+    return touching
+
+
+@njit(cache=True, nogil=True)
+def drive_observation(qpos: np.ndarray, qvel: np.ndarray, gear: np.ndarray, act: np.ndarray, reference: np.ndarray,
+                      wrench: np.ndarray, out: np.ndarray) -> None:
+    """The PUMA's observation (``fpgym.interfaces.puma.OBS_LAYOUT``): α, ω = ri·α', I, the reference row and, if
+    ``wrench`` is not empty, the wrist reading, written into ``out``."""
+    n = gear.shape[0]
+    for j in range(n):
+        out[j] = qpos[j]
+        out[n + j] = qvel[j] * gear[j]
+        out[2 * n + j] = act[j]
+    base = 3 * n
+    for i in range(reference.shape[0]):
+        out[base + i] = reference[i]
+    base += reference.shape[0]
+    for i in range(wrench.shape[0]):
+        out[base + i] = wrench[i]
+
+
+@njit(cache=True, nogil=True)
+def drive_signals(q: np.ndarray, q_ref: np.ndarray, tau: np.ndarray, touching: bool, tau_ref: np.ndarray,
+                  action: np.ndarray, joint_err_deg: np.ndarray, tau_ext: np.ndarray, torque_err: np.ndarray) -> float:
+    """The PUMA interface's signals: ``joint_err_deg = (α − α_d)·180/π``, ``tau_ext`` = the first n entries of
+    ``tau`` (the joint torques ``mj_applyFT`` accumulated there; zeros when not ``touching``), ``torque_err =
+    tau_ext − tau_ref``; ``tau`` is zeroed for the next accumulation. Returns ``a·a`` of the action."""
+    n = q.shape[0]
+    deg = 180.0 / np.pi
+    sq = 0.0
+    for j in range(n):
+        joint_err_deg[j] = (q[j] - q_ref[j]) * deg
+        t = tau[j] if touching else 0.0
+        tau_ext[j] = t
+        torque_err[j] = t - tau_ref[j]
+        sq += action[j] * action[j]
+    for j in range(tau.shape[0]):
+        tau[j] = 0.0
+    return sq
+
+
+@njit(cache=True, nogil=True)
+def drive_command(command: np.ndarray, voltage_max: np.ndarray, clipped: np.ndarray, ctrl: np.ndarray) -> None:
+    """``clipped = clip(command, −1, 1)``, ``ctrl = clipped · voltage_max`` (the PUMA's armature voltages)."""
+    for j in range(command.shape[0]):
+        c = command[j]
+        c = -1.0 if c < -1.0 else (1.0 if c > 1.0 else c)
+        clipped[j] = c
+        ctrl[j] = c * voltage_max[j]
