@@ -19,11 +19,17 @@ loop's, the real-time factor (simulated s per CPU s, one core), the peak residen
 (and of its imports alone), and — in this process — ``evaluate.py``'s episode throughput (expert episodes per
 wall-clock second) with 1 and 2 local workers (best of 2 interleaved runs each).
 
+A second table splits each id's control step with the expert in the loop into physics (the replay), the rest of
+``env.step`` (the env), the expert, and what :class:`~fpgym.wrappers.Residual` adds [µs].
+
 Then, for the ``--training`` ids, residual SAC's training throughput with ``train.py``'s defaults (policy steps
-per second of ``model.learn``) beside its env's own (the same wrappers, a zero residual).
+per second of ``model.learn``) beside its env's own (the same wrappers, a zero residual). With ``--peer-python
+PATH`` (an interpreter with robosuite 1.5, which needs MuJoCo 3), a side-by-side row: ``PumaPolish-v0`` with its
+expert against robosuite's Wipe (:mod:`fpgym.peer_robosuite`), each in fresh processes, rounds interleaved.
 
 Targets (the project's own speed targets): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers
-≥ 1.6× one worker where the machine has two physical cores.
+≥ 1.6× one worker where the machine has two physical cores; PumaPolish with its expert ≥ 1.5× robosuite Wipe's
+real-time factor.
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ import sys
 import time
 from typing import Any
 
-TARGET_RATIO, TARGET_RTF, TARGET_SPEEDUP = 0.8, 10.0, 1.6
+TARGET_RATIO, TARGET_RTF, TARGET_SPEEDUP, TARGET_PEER = 0.8, 10.0, 1.6, 1.5
 
 
 def _rss_mb() -> float:
@@ -93,9 +99,9 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     n_phys = n_env * substeps
 
     def replay() -> float:
-        """Physics alone along the expert's trajectory: from each period's state, its physics steps (controls
-        held over the period: exact for the PUMA, the IRB140's interpolated setpoints held at the period's
-        start) — the real-time factor no controller in the loop can beat."""
+        """Physics alone along the expert's trajectory: from each period's state (controls and the IRB140 servos'
+        setpoints and rates included), its physics steps — the real-time factor no controller in the loop can
+        beat."""
         t0 = time.process_time()
         for state in states:
             mujoco.mj_setState(model, data, state, spec)
@@ -138,6 +144,8 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     raw_rate, zero_rate, expert_rate, residual_rate = (max(runs[k]) for k in ("raw", "zero", "expert", "residual"))
     env.close()
     residual.close()
+    expert_us = -max(runs["expert_us"])
+    physics_us = 1e6 * substeps / max(runs["replay"])  # per control step, along the expert's trajectory
     return {
         "env": env_id,
         "env_kwargs": kwargs,
@@ -158,7 +166,13 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
         "rtf_zero": zero_rate * substeps * dt,
         "rtf_expert": expert_rate * substeps * dt,
         "rtf_residual": residual_rate * substeps * dt,
-        "expert_us_per_step": -max(runs["expert_us"]),
+        "expert_us_per_step": expert_us,
+        "split_us": {  # per control step: the expert loop = physics + env + expert; Residual adds the wrapper
+            "physics": physics_us,
+            "env": 1e6 / expert_rate - expert_us - physics_us,
+            "expert": expert_us,
+            "wrapper": 1e6 / residual_rate - 1e6 / expert_rate,
+        },
         "rss_imports_mb": rss_imports,
         "rss_peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -211,6 +225,54 @@ def training_throughput(env_id: str, steps: int = 3000, warmup: int = 600) -> di
         venv.close()
     return {"env": env_id, "train_policy_steps_per_s": rate, "env_policy_steps_per_s": env_rate,
             "policy_period": cfg.policy_period}
+
+
+def expert_rtf(env_id: str, episodes: int = 1, seed: int = 0) -> float:
+    """The real-time factor (simulated s per process CPU s) of ``episodes`` whole seeded episodes with the
+    expert in the loop, after one untimed episode (env built and reset outside the timing)."""
+    import gymnasium as gym
+
+    import fpgym
+
+    env = gym.make(env_id)
+    expert = fpgym.make_expert(env)
+    simulated = cpu = 0.0
+    for k in range(-1, episodes):
+        obs, _ = env.reset(seed=seed + max(k, 0))
+        steps = 0
+        t0 = time.process_time()
+        while True:
+            obs, _, terminated, truncated, _ = env.step(expert(obs))
+            steps += 1
+            if terminated or truncated:
+                break
+        if k >= 0:
+            cpu += time.process_time() - t0
+            simulated += steps * env.unwrapped.control_dt
+    env.close()
+    return simulated / cpu
+
+
+def side_by_side(peer_python: str, env_id: str = "fpgym/PumaPolish-v0", rounds: int = 3) -> dict[str, Any]:
+    """fpgym's ``env_id`` with its expert against robosuite's Wipe (:mod:`fpgym.peer_robosuite`, run by the
+    interpreter ``peer_python``), each in its own fresh process, the rounds interleaved, best of each."""
+    peer_script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "peer_robosuite.py")
+    code = "import sys; from fpgym.bench import expert_rtf; print(expert_rtf(sys.argv[1]))"
+    ours, peer = [], []
+    info: dict[str, Any] = {}
+    for _ in range(rounds):
+        proc = subprocess.run([sys.executable, "-c", code, env_id], capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise RuntimeError(f"side-by-side run of {env_id} failed:\n{proc.stderr}")
+        ours.append(float(proc.stdout.strip().splitlines()[-1]))
+        proc = subprocess.run([peer_python, peer_script, "--repeats", "1"], capture_output=True, text=True,
+                              check=False)
+        if proc.returncode != 0:
+            raise RuntimeError(f"the peer ({peer_python} {peer_script}) failed:\n{proc.stderr[-2000:]}")
+        info = json.loads(proc.stdout.strip().splitlines()[-1])
+        peer.append(float(info["rtf"]))
+    return {"env": env_id, "rtf": max(ours), "peer": info, "peer_rtf": max(peer), "ratio": max(ours) / max(peer),
+            "rounds": rounds}
 
 
 def machine() -> dict[str, Any]:
@@ -290,6 +352,15 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
             f"| {r['residual_env_steps_per_s']:,.0f} | {r['ratio_residual_vs_expert']:.2f} "
             f"| {r['rss_peak_mb']:.0f} ({r['rss_imports_mb']:.0f}) | {workers} |"
         )
+    lines += ["", "Per control step, with the expert in the loop [µs] (physics: replayed alone along the expert's "
+              "trajectory; env: the rest of `env.step`; Residual: what its wrapper adds):", "",
+              "| id | physics | env | expert | Residual wrapper | total (expert loop) | expert RTF |", "|" + "---|" * 7]
+    for r in results:
+        sp = r["split_us"]
+        setting = "".join(f", {k}={v}" for k, v in r["env_kwargs"].items())
+        total = sp["physics"] + sp["env"] + sp["expert"]
+        lines.append(f"| {r['env'].removeprefix('fpgym/')}{setting} | {sp['physics']:.1f} | {sp['env']:.1f} "
+                     f"| {sp['expert']:.1f} | {sp['wrapper']:.1f} | {total:.1f} | {r['rtf_expert']:.1f}× |")
     cores = info.get("physical_cores")
     lines += [
         "",
@@ -359,6 +430,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--training", nargs="*", default=["fpgym/PumaPolish-v0"], metavar="ID",
                         help="ids whose residual-SAC training throughput to measure (none: skip; needs the train extra)")
     parser.add_argument("--training-steps", type=int, default=3000, help="policy steps of each training measurement")
+    parser.add_argument("--peer-python", metavar="PATH",
+                        help="an interpreter with robosuite 1.5 (MuJoCo 3): adds the side-by-side row of "
+                        "PumaPolish-v0 with its expert against robosuite's Wipe (fpgym/peer_robosuite.py)")
+    parser.add_argument("--peer-rounds", type=int, default=3, help="interleaved side-by-side rounds (best of each)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)
@@ -380,10 +455,22 @@ def main(argv: list[str] | None = None) -> int:
                   "| env steps per policy step |\n|---|---|---|---|\n")
         table += "\n".join(f"| {t['env'].removeprefix('fpgym/')} | {t['train_policy_steps_per_s']:.0f} "
                             f"| {t['env_policy_steps_per_s']:.0f} | {t['policy_period']} |" for t in training)
+    peer = side_by_side(args.peer_python, rounds=args.peer_rounds) if args.peer_python else None
+    if peer is not None:
+        p = peer["peer"]
+        table += ("\n\n| side by side (fresh processes, interleaved, best of "
+                  f"{peer['rounds']}) | real-time factor (simulated s per CPU s) |\n|---|---|\n"
+                  f"| {peer['env'].removeprefix('fpgym/')}, expert in the loop (MuJoCo {info['mujoco']}) "
+                  f"| {peer['rtf']:.1f}× |\n"
+                  f"| {p['env']}, robosuite {p['robosuite']}, MuJoCo {p['mujoco']}, {p['timestep_s'] * 1e3:g} ms "
+                  f"physics, {p['control_hz']:g} Hz | {peer['peer_rtf']:.1f}× |\n\n"
+                  f"- {peer['env'].removeprefix('fpgym/')} vs robosuite Wipe ≥ {TARGET_PEER}×: {peer['ratio']:.2f}× "
+                  f"({'met' if peer['ratio'] >= TARGET_PEER else 'missed'})")
     print(table)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"machine": info, "results": results, "training": training}, f, indent=2)
+            json.dump({"machine": info, "results": results, "training": training, "side_by_side": peer}, f,
+                      indent=2)
     if args.markdown:
         with open(args.markdown, "w", encoding="utf-8") as f:
             f.write(table + "\n")

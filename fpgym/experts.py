@@ -22,7 +22,6 @@ from fpgym.controllers.position_force import (
     ContactFSM, ContactState, ForceLaw, MomentLaw, quat_from_matrix, quat_to_matrix,
 )
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController, friction_deflected_force
-from fpgym.controllers.torque_split_kernel import scale_clip as _scale_clip
 from fpgym.env import ContactEnv
 from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT
 from fpgym.interfaces.puma import OBS_LAYOUT
@@ -187,19 +186,19 @@ class TorqueSplitPolicy:
             self._take(self.env.description)
         units, tau_d = self._units, self._tau_d
         force = self._forces[k]
-        if self.oracle:
-            q_d, speed_d, accel_d = (table[k] for table in self._plan)
+        force_on = self._contact and force > 0.0
+        if ctrl.compiled and not self.oracle:  # one kernel call on the observation's first 36 floats
+            ctrl.step_packed(obs[:_PACKED], tau_d[k], force, units[k], force_on, self._u, self._inv_u_max,
+                             self._action)
         else:
-            q_d, speed_d, accel_d = obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D]
-        u = ctrl(
-            obs[_Q], obs[_SPEED], obs[_CURRENT], q_d, speed_d, accel_d, tau_d[k], force,
-            force_direction=units[k], force_control=self._contact and force > 0.0, out=self._u,
-        )
-        self._force_d = force
-        if ctrl.compiled:
-            _scale_clip(u, self._inv_u_max, self._action)
-        else:
+            if self.oracle:
+                q_d, speed_d, accel_d = (table[k] for table in self._plan)
+            else:
+                q_d, speed_d, accel_d = obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D]
+            u = ctrl(obs[_Q], obs[_SPEED], obs[_CURRENT], q_d, speed_d, accel_d, tau_d[k], force,
+                     force_direction=units[k], force_control=force_on, out=self._u)
             np.clip(u * self._inv_u_max, -1.0, 1.0, out=self._action)
+        self._force_d = force
         self.action = self._action.copy()
         return self.action
 
@@ -210,16 +209,23 @@ class TorqueSplitPolicy:
         """What the controller computed at its last call, for a policy that corrects it: its current-based normal
         force estimate F̂ [N] (0 where its force loop is off), the desired force [N], its force integral
         ∫(F_d − F̂) dt [N·s] and the action it returned (9 floats; zeros before the first call)."""
-        ctrl = self.controller
+        out = np.zeros(9)
         if not hasattr(self, "action"):
-            return np.zeros(9)
-        force_hat = ctrl.last.get("force_hat_n", math.nan)
-        return np.r_[force_hat if math.isfinite(force_hat) else 0.0, self._force_d, ctrl.force_integral, self.action]
+            return out
+        ctrl = self.controller
+        force_hat = ctrl.force_hat_n
+        out[0] = force_hat if math.isfinite(force_hat) else 0.0
+        out[1], out[2] = self._force_d, ctrl.force_integral
+        out[3:] = self.action
+        return out
 
 
 EXPERT_VARIANTS = ("ours", "lq", "paper")
 _Q, _SPEED, _CURRENT = OBS_LAYOUT["q"], OBS_LAYOUT["motor_speed"], OBS_LAYOUT["current"]
 _Q_D, _SPEED_D, _ACCEL_D = OBS_LAYOUT["q_d"], OBS_LAYOUT["motor_speed_d"], OBS_LAYOUT["motor_accel_d"]
+_PACKED = OBS_LAYOUT["motor_accel_d"].stop  # α, ω, I, α_d, ω_d, ω_d': the controller's packed inputs
+assert [OBS_LAYOUT[k] for k in ("q", "motor_speed", "current", "q_d", "motor_speed_d", "motor_accel_d")] == [
+    slice(6 * i, 6 * i + 6) for i in range(6)]
 
 
 def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
@@ -443,10 +449,12 @@ class PositionForcePolicy:
         """What the controller computed at its last call, for a policy that corrects it: its contact machine's
         state (one-hot APPROACH, FORCE_STAB, TASK, STOP), its force-law and moment-law integrals (sensor frame
         [N·s], [N·m·s]) and the action it returned (16 floats)."""
-        onehot = np.zeros(4)
-        onehot[int(self.fsm.state)] = 1.0
-        action = getattr(self, "action", np.zeros(6, dtype=np.float32))
-        return np.r_[onehot, self.force_law.integral, self.moment_law.integral, action]
+        out = np.zeros(16)
+        out[int(self.fsm.state)] = 1.0  # one-hot of the state
+        out[4:7], out[7:10] = self.force_law.integral, self.moment_law.integral
+        if hasattr(self, "action"):
+            out[10:] = self.action
+        return out
 
 
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))

@@ -49,7 +49,6 @@ from fpgym.robots.model import Pose, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 
 VARIANTS = ("paper", "lq", "ours")
-_WORLD = pin.Convention.WORLD
 BACKENDS = ("compiled", "numpy")
 
 
@@ -236,15 +235,16 @@ class TorqueSplitController:
                 kn.P_A23: self._a23_nominal, kn.P_A32: self._a32, kn.P_A33: self._a33, kn.P_CR: self._corr_r}
         for row, values in rows.items():
             params[row] = values
-        config = np.zeros(8)
+        config = np.zeros(7)
         config[kn.C_DT], config[kn.C_INV_CS] = self.dt, self._inv_coulomb_speed
         config[kn.C_ACCEL_ORDER] = 1.0 if cfg.accel_order == 1 else 2.0
         config[kn.C_SIGN_MEASURED] = 1.0 if cfg.friction_sign == "measured" else 0.0
         config[kn.C_KI], config[kn.C_KP] = cfg.force_ki, cfg.force_kp
         config[kn.C_CORRECTION] = 1.0 if cfg.correction else 0.0
         self._kernel = kn.nominal_step
-        self._jac_none = np.zeros((6, n))
-        return kn.KernelBuffers.allocate(n, self._nominal_law_coefficients(), params, config)
+        self._kn = kn
+        geo = kn.geometry_table(self.model, self.fid)
+        return kn.KernelBuffers.allocate(n, geo, params, self._nominal_law_coefficients(), config)
 
     def reset(self) -> None:
         """Clears the memory (backward differences, force integral)."""
@@ -253,22 +253,31 @@ class TorqueSplitController:
         self._last: dict[str, np.ndarray | float] = {}
         b = self._buffers
         if b is not None:
-            b.state.fill(0.0)
-            b.work.fill(0.0)
-            b.scalars[:] = (0.0, 0.0, math.nan)
+            kn = self._kn
+            b.mem[kn.OMEGA_P :] = 0.0
+            b.vals[kn.S_SAMPLES], b.vals[kn.S_FORCE_INTEGRAL], b.vals[kn.S_FORCE_HAT] = 0.0, 0.0, math.nan
 
     @property
     def force_integral(self) -> float:
         """``"ours"``: the force loop's integral ∫(F_d − F̂) dt [N·s]."""
         b = self._buffers
-        return float(b.scalars[1]) if b is not None else self._force_integral
+        return float(b.vals[self._kn.S_FORCE_INTEGRAL]) if b is not None else self._force_integral
 
     @force_integral.setter
     def force_integral(self, value: float) -> None:
         if self._buffers is not None:
-            self._buffers.scalars[1] = value
+            self._buffers.vals[self._kn.S_FORCE_INTEGRAL] = value
         else:
             self._force_integral = float(value)
+
+    @property
+    def force_hat_n(self) -> float:
+        """``"ours"``: the last step's current-based normal force estimate F̂ [N] (nan where the force loop was off
+        or before the first step)."""
+        b = self._buffers
+        if b is not None:
+            return float(b.vals[self._kn.S_FORCE_HAT])
+        return float(self._last.get("force_hat_n", math.nan))
 
     @property
     def last(self) -> dict[str, np.ndarray | float]:
@@ -276,12 +285,13 @@ class TorqueSplitController:
         estimate F̂ [N] (nan where the force loop is off), the motor accelerations ω' [rad/s²] (empty before the
         first call)."""
         b = self._buffers
-        if b is None or b.scalars[0] == 0.0:
+        if b is None:
             return self._last
-        from fpgym.controllers import torque_split_kernel as kn
-
-        return {"n_hat": b.work[kn.W_NHAT].copy(), "force_hat_n": float(b.scalars[kn.S_FORCE_HAT]),
-                "omegadot": b.work[kn.W_OMEGADOT].copy()}
+        kn = self._kn
+        if b.vals[kn.S_SAMPLES] == 0.0:
+            return {}
+        return {"n_hat": b.mem[kn.W_NHAT].copy(), "force_hat_n": float(b.vals[kn.S_FORCE_HAT]),
+                "omegadot": b.mem[kn.W_OMEGADOT].copy()}
 
     @last.setter
     def last(self, value: dict[str, np.ndarray | float]) -> None:
@@ -404,20 +414,28 @@ class TorqueSplitController:
         omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
         force_control: bool, out: np.ndarray | None,
     ) -> np.ndarray:
-        """:meth:`__call__` on the compiled kernel: two Pinocchio calls (``crba``, which also fills the joint
-        Jacobians, and ``rnea``), the frame Jacobian read from them, one kernel call."""
-        b, m, d = self._buffers, self.model, self.data
-        np.multiply(omega, self._inv_ri, out=b.qd)
-        np.multiply(omegadot_d, self._inv_ri, out=b.qdd)
-        mass = pin.crba(m, d, q, _WORLD)  # the world convention also fills the joint Jacobians (data.J)
-        tau = pin.rnea(m, d, q, b.qd, b.qdd)
+        """:meth:`__call__` on the compiled kernel (its inputs packed, then :meth:`step_packed`)."""
+        x, n = self._buffers.x, len(self.J)
+        for k, part in enumerate((q, omega, current, q_d, omega_d, omegadot_d)):
+            x[k * n : (k + 1) * n] = part
+        return self.step_packed(x, np.asarray(tau_ext_d, dtype=float), force_d_n, force_direction, force_control,
+                                np.empty(n) if out is None else out)
+
+    def step_packed(
+        self, x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
+        force_control: bool, out: np.ndarray, scale: np.ndarray | None = None, action: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The compiled step on packed inputs ``x`` = α, ω, I, α_d, ω_d, ω_d' (n each, float64, contiguous: the
+        PUMA observation's first 36 floats) — one kernel call, the controller model's rigid-body terms included
+        (:mod:`fpgym.controllers.torque_split_kernel`). Writes Ũ [V] to ``out`` and, given ``scale`` (per joint)
+        and ``action``, ``clip(Ũ·scale, −1, 1)`` to ``action``; returns ``out``."""
+        b = self._buffers
+        if b is None:
+            raise RuntimeError("step_packed needs the compiled backend (a nominal variant)")
         force_on = force_control and self.config.variant == "ours"
-        jac = pin.getFrameJacobian(m, d, self.fid, LWA) if force_on else self._jac_none
-        if out is None:
-            out = np.empty(len(self.J))
-        ok = self._kernel(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, float(force_d_n),
-                          self._down if force_direction is None else force_direction, force_on, mass, tau, jac,
-                          b.coef, b.params, b.config, b.state, b.scalars, b.lu, b.work, b.qdd, out)
+        ok = self._kernel(x, tau_ext_d, float(force_d_n), self._down if force_direction is None else force_direction,
+                          force_on, b.geo, b.mem, b.vals, b.lu, b.scratch, out,
+                          b.no_scale if scale is None else scale, b.no_action if action is None else action)
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix: the tool's Jacobian (a singular configuration)")
         return out

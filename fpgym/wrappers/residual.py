@@ -144,9 +144,8 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._obs: np.ndarray | None = None
 
     # ------------------------------------------------------------------ observation
-    def _errors(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _errors(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(task-frame error, the current key signals for the history) — module docstring."""
-        signals = self.expert.signals() if hasattr(self.expert, "signals") else np.zeros(0)
         if self._kind == "drives":
             lay = self._layout
             model, data, fid = self._pin
@@ -167,7 +166,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.observation_mode == "env":
             return obs
         signals = self.expert.signals() if hasattr(self.expert, "signals") else np.zeros(0)
-        error, keys = self._errors(obs)
+        error, keys = self._errors(obs, signals)
         if reset:
             self._hist.clear()
             for _ in range(self.history):
