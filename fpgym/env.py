@@ -137,11 +137,10 @@ class ContactEnv(RenderMixin, gym.Env):
             raise RuntimeError("step() called on a finished episode; call reset() first")
         self.interface.apply(check_action(action, self._n_act))
         self._k += 1
-        meas = self.interface.measure()
+        meas, signals, obs = self.interface.period(self._k)
         info = self.task.update(self._k, meas)
-        info.update(self.interface.signals(self._k, meas))
+        info.update(signals)
         info["diverged"] = False
-        obs = self.interface.observe(self._k)
         reason = self.interface.divergence(meas)
         if reason is None and not math.isfinite(float(obs @ obs)):
             reason = "non-finite observation"

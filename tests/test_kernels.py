@@ -211,3 +211,39 @@ def test_kernel_rigid_body_terms_equal_pinocchio(name: str) -> None:
         assert np.allclose(tau, ref_tau, rtol=0.0, atol=1e-12 * np.abs(ref_tau).max())
         assert np.allclose(jac, ref_jac, rtol=0.0, atol=1e-12)
     assert not np.allclose(tau, pin.rnea(model, data, q, qd, 1.01 * qdd), rtol=0.0, atol=1e-6)  # it can fail
+
+
+@pytest.mark.parametrize("wrist", [False, True])
+@pytest.mark.parametrize("env_id", PUMA_IDS)
+def test_the_fused_period_equals_measure_signals_observe(env_id: str, wrist: bool) -> None:
+    """The PUMA interface's one-pass period (what ``env.step`` uses) gives what ``measure``, ``signals`` and
+    ``observe`` give separately (the joint torques of the contact force from MuJoCo's joint axes and anchors
+    against ``mj_applyFT``), in contact and out of it."""
+    env = gym.make(env_id, wrist_sensor=wrist)
+    expert = fpgym.make_expert(env)
+    obs, _ = env.reset(seed=0)
+    interface = env.unwrapped.interface
+    checked = touching = 0
+    k = 0
+    while True:
+        obs, _, terminated, truncated, _ = env.step(expert(obs))
+        k += 1
+        if terminated or truncated:
+            break
+        if k % 100:
+            continue
+        meas, signals, observed = interface.period(k)
+        meas_b = interface.measure()
+        signals_b, observed_b = interface.signals(k, meas_b), interface.observe(k)
+        assert np.array_equal(observed, observed_b)
+        assert meas.contact_steps == meas_b.contact_steps and meas.time_s == meas_b.time_s
+        assert np.allclose(meas.force, meas_b.force, rtol=1e-14, atol=1e-12)
+        assert meas.force_n == pytest.approx(meas_b.force_n, rel=1e-14, abs=1e-12)
+        assert np.array_equal(meas.tcp_m, meas_b.tcp_m)
+        for key in ("joint_err_deg", "tau_ext_nm", "torque_err_nm"):
+            assert np.allclose(signals[key], signals_b[key], rtol=1e-12, atol=1e-10), key
+        assert signals["reward_ctrl"] == pytest.approx(signals_b["reward_ctrl"], rel=1e-13)
+        checked += 1
+        touching += meas.contact_steps > 0
+    assert checked >= 25 and touching >= 10
+    assert not np.allclose(signals["tau_ext_nm"], 0.0) or meas.contact_steps == 0

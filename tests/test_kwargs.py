@@ -60,7 +60,8 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "surface_z_m": (0.29, lambda b, v: _site(b)[2] == pytest.approx(v + b.randomization["surface_offset_m"])),
     "path_center": ((0.6, 0.05), lambda b, v: np.allclose(_site(b)[:2], v) and b.task.spec.path_center == v),
     "timestep": (2e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 5),
-    "control_dt": (2e-3, lambda b, v: b.control_dt == pytest.approx(v) and b.plant.substeps == 20),
+    "control_dt": (2e-3, lambda b, v: b.control_dt == pytest.approx(v)
+                   and b.plant.substeps == round(v / b.model.opt.timestep) >= 8),
     "scene": (lambda eid, tmp: _own_scene(tmp, "puma_insert.xml" if "Insert" in eid else "puma_polish.xml"),
               lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
     "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, 1], 0.9)

@@ -118,6 +118,12 @@ class RobotInterface(ABC):
         return Measurement(plant.data.time, plant.tcp_position(), force, normal_n, steps, plant.period_samples,
                            top, axis)
 
+    def period(self, k: int) -> tuple[Measurement, dict[str, Any], np.ndarray]:
+        """After control step ``k``: the period's ground truth, the robot's signals and the observation (what
+        :meth:`measure`, :meth:`signals` and :meth:`observe` give; an interface may compute them in one pass)."""
+        meas = self.measure()
+        return meas, self.signals(k, meas), self.observe(k)
+
     def divergence(self, meas: Measurement) -> str | None:
         """Why the simulation can no longer be trusted (:meth:`fpgym.plant.base.ScenePlant.divergence`)."""
         return self.plant.divergence(meas.force_n)

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.interfaces.reference import Reference, build_reference
-from fpgym.plant.kernels import drive_observation, drive_signals
+from fpgym.plant.kernels import drive_observation, drive_period, drive_signals
 from fpgym.plant.puma import PumaPlant
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
@@ -85,6 +85,7 @@ class PumaDrives(RobotInterface):
         self._no_wrench = np.zeros(0)
         d = plant.data
         self._qpos, self._qvel, self._act = d.qpos, d.qvel, d.act  # views, made once
+        self._views = plant.views
 
     def bind(self, task: Task) -> None:
         """The task's plan as a joint reference (:func:`~fpgym.interfaces.reference.build_reference`)."""
@@ -152,6 +153,23 @@ class PumaDrives(RobotInterface):
         wrench = self._wrench if self.sensor is not None else self._no_wrench
         drive_observation(self._qpos, self._qvel, self.plant.gear, self._act, self._ref_obs[k], wrench, obs)
         return obs
+
+    def period(self, k: int) -> tuple[Measurement, dict[str, Any], np.ndarray]:
+        """:meth:`measure`, :meth:`signals` and :meth:`observe` in one compiled pass
+        (:func:`fpgym.plant.kernels.drive_period`)."""
+        plant, v = self.plant, self._views
+        obs = np.empty(self._obs_size)
+        sig = np.empty((3, N_JOINTS))  # fresh rows for this step's info
+        steps, sq = drive_period(v.period_force, v.workpiece_axis, v.contact_force, v.contact_pos, v.tcp, v.xaxis,
+                                 v.xanchor, v.qpos, v.qvel, v.act, plant.gear, self._ref_obs[k],
+                                 self._wrench if self.sensor is not None else self._no_wrench, self._q_ref[k],
+                                 self._tau_meas[k], self._action, v.period_out, obs, sig)
+        out = v.period_out
+        top, axis = plant.workpiece_frame()
+        meas = Measurement(plant.data.time, v.tcp, out[:3], float(out[3]), steps, plant.period_samples, top, axis)
+        signals = {"joint_err_deg": sig[0], "tau_ext_nm": sig[1], "torque_err_nm": sig[2],
+                   "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0}
+        return meas, signals, obs
 
     def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
         plant = self.plant

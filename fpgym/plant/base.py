@@ -6,6 +6,7 @@ reference frame, and the divergence checks."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -18,6 +19,33 @@ _ZERO3 = np.zeros(3)
 
 
 _WARNINGS = tuple(w for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING")
+
+
+@dataclass(frozen=True)
+class PlantViews:
+    """Views into a plant's ``mjData`` (made once: MuJoCo never moves its buffers) for compiled per-period passes.
+
+    Attributes:
+        period_force: the contact force at every physics step of the last period (MuJoCo's sensor history, n × 3).
+        workpiece_axis: the workpiece's outward normal (world).
+        contact_force, contact_pos: the contact sensor at the last physics step: net force, point (world).
+        tcp: the TCP position (world).
+        xaxis, xanchor: the joints' axes and anchors (world).
+        qpos, qvel, act: MuJoCo's state.
+        period_out: where the period's mean force (3) and its normal component are written.
+    """
+
+    period_force: np.ndarray
+    workpiece_axis: np.ndarray
+    contact_force: np.ndarray
+    contact_pos: np.ndarray
+    tcp: np.ndarray
+    xaxis: np.ndarray
+    xanchor: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    act: np.ndarray
+    period_out: np.ndarray
 
 
 class ScenePlant:
@@ -67,6 +95,8 @@ class ScenePlant:
         self._qpos_view = d.qpos[: self.dof]
         self._contact_pos_view = sd[self._contact_adr + 3 : self._contact_adr + 6]
         self._warn_counts = d.warning.number  # a view: MuJoCo's warning counters
+        self.views = PlantViews(self._period_force, self._wp_axis, self._contact_view, self._contact_pos_view,
+                                self._tcp_view, d.xaxis, d.xanchor, d.qpos, d.qvel, d.act, self._period_out)
         self._warn0 = np.zeros(len(_WARNINGS), dtype=np.int64)
         self._warn_bytes = b""
         self._t_expected = 0.0

@@ -84,3 +84,36 @@ def drive_command(command: np.ndarray, voltage_max: np.ndarray, clipped: np.ndar
         c = -1.0 if c < -1.0 else (1.0 if c > 1.0 else c)
         clipped[j] = c
         ctrl[j] = c * voltage_max[j]
+
+
+@njit(cache=True, nogil=True)
+def drive_period(samples: np.ndarray, axis: np.ndarray, contact_now: np.ndarray, contact_pos: np.ndarray,
+                 tcp: np.ndarray, xaxis: np.ndarray, xanchor: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
+                 act: np.ndarray, gear: np.ndarray, reference: np.ndarray, wrench: np.ndarray, q_ref: np.ndarray,
+                 tau_ref: np.ndarray, action: np.ndarray, period_out: np.ndarray, obs: np.ndarray,
+                 signals: np.ndarray) -> tuple[int, float]:
+    """The PUMA's whole per-period pass in one call: :func:`period_mean` into ``period_out``, the observation
+    (:func:`drive_observation`) into ``obs``, and the signals into the rows of ``signals`` — ``joint_err_deg``,
+    ``tau_ext_nm`` (the joint torques of the period's mean force at the contact point, or at the TCP if the tool
+    is not touching just now: ``(axis_j × (p − anchor_j))·f`` from MuJoCo's joint axes and anchors, what
+    ``mj_applyFT`` computes; zeros for a period without contact) and ``torque_err_nm``. Returns (physics steps in
+    contact, a·a of the action)."""
+    steps = period_mean(samples, axis, period_out)
+    drive_observation(qpos, qvel, gear, act, reference, wrench, obs)
+    n = gear.shape[0]
+    deg = 180.0 / np.pi
+    touching = contact_now[0] != 0.0 or contact_now[1] != 0.0 or contact_now[2] != 0.0
+    point = contact_pos if touching else tcp
+    fx, fy, fz = period_out[0], period_out[1], period_out[2]
+    sq = 0.0
+    for j in range(n):
+        signals[0, j] = (qpos[j] - q_ref[j]) * deg
+        t = 0.0
+        if steps > 0:
+            rx, ry, rz = point[0] - xanchor[j, 0], point[1] - xanchor[j, 1], point[2] - xanchor[j, 2]
+            ax, ay, az = xaxis[j, 0], xaxis[j, 1], xaxis[j, 2]
+            t = (ay * rz - az * ry) * fx + (az * rx - ax * rz) * fy + (ax * ry - ay * rx) * fz
+        signals[1, j] = t
+        signals[2, j] = t - tau_ref[j]
+        sq += action[j] * action[j]
+    return steps, sq
