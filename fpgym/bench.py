@@ -78,7 +78,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     residual = Residual(gym.make(env_id, **kwargs), scale=0.01)
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
 
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION | mujoco.mjtState.mjSTATE_WARMSTART  # the solver starts as it did
     size = mujoco.mj_stateSize(model, spec)
 
     def expert_episode() -> np.ndarray:

@@ -27,7 +27,36 @@ def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     assert r["rss_peak_mb"] >= r["rss_imports_mb"] > 0
     assert r["workers"]["speedup_2_vs_1"] == r["workers"]["episodes_per_s_2"] / r["workers"]["episodes_per_s_1"]
     assert data["machine"]["usable_cpus"] >= 1
+    split = r["split_us"]
+    assert set(split) == {"physics", "env", "expert", "wrapper"} and split["physics"] > 0 and split["expert"] > 0
+    loop_us = 1e6 / r["expert_env_steps_per_s"]
+    assert split["physics"] + split["env"] + split["expert"] == pytest.approx(loop_us, rel=1e-9)
     table = md.read_text()
     assert "| Irb140Polish-v0 | 0.5 ms / 30 ms |" in table and "Machine:" in table
+    assert "Per control step, with the expert in the loop" in table
     (t,) = data["training"]
     assert t["train_policy_steps_per_s"] > 0 and t["env_policy_steps_per_s"] > 0 and "residual SAC training" in table
+
+
+def test_side_by_side_row_with_a_peer_interpreter(tmp_path: Path) -> None:
+    """``--peer-python`` runs fpgym/peer_robosuite.py with another interpreter and reports the two real-time
+    factors side by side (here a stand-in peer that prints what robosuite's script prints)."""
+    peer = tmp_path / "peer-python"
+    line = json.dumps({"env": "stand-in Wipe", "rtf": 2.5, "steps": 200, "control_hz": 20.0, "timestep_s": 0.002,
+                       "robosuite": "1.5.2", "mujoco": "3.3.0"})
+    peer.write_text(f"#!/bin/sh\necho '{line}'\n")
+    peer.chmod(0o755)
+    out = tmp_path / "bench.json"
+    assert bench.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "0", "--physics-steps", "600",
+                       "--training", "--peer-python", str(peer), "--peer-rounds", "1", "--json", str(out)]) == 0
+    side = json.loads(out.read_text())["side_by_side"]
+    assert side["env"] == "fpgym/PumaPolish-v0" and side["peer_rtf"] == 2.5 and side["rtf"] > 0
+    assert side["ratio"] == pytest.approx(side["rtf"] / 2.5)
+
+
+def test_a_failing_peer_is_reported(tmp_path: Path) -> None:
+    peer = tmp_path / "peer-python"
+    peer.write_text("#!/bin/sh\necho 'No module named robosuite' >&2\nexit 1\n")
+    peer.chmod(0o755)
+    with pytest.raises(RuntimeError, match="robosuite"):
+        bench.side_by_side(str(peer), rounds=1)

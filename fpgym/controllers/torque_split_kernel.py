@@ -78,7 +78,7 @@ class KernelBuffers:
         vals: the options and scalar state (``C_*``, ``S_*``).
         lu: n × (n+1) scratch for the solve.
         scratch: n × 45 scratch for the rigid-body recursion.
-        no_scale: an empty array (no normalised action wanted).
+        no_scale, no_action: empty arrays (no normalised action wanted).
     """
 
     x: np.ndarray
