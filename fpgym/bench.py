@@ -393,13 +393,13 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
 def run(env_ids: list[str], physics_steps: int, repeats: int, episodes: int,
         extra: dict[str, Any] | None = None, extra_for: str = "", progress: bool = True) -> list[dict[str, Any]]:
     """Measures every id (each in a child process), then its worker throughput; one result per id with its
-    defaults, and one more with the ``extra`` kwargs for the ids whose robot interface is ``extra_for``
-    (``"drives"``: the PUMA ids, ``"link"``: the IRB140 ids; empty: every id)."""
+    defaults, and one more with the ``extra`` kwargs for the ids ``extra_for`` names (``"drives"``: the PUMA ids,
+    ``"link"``: the IRB140 ids, or one id; empty: every id)."""
     from fpgym.evaluation import interface_kind
 
     results = []
     for env_id in env_ids:
-        wanted = extra and (not extra_for or interface_kind(env_id) == extra_for)
+        wanted = extra and (not extra_for or extra_for in (env_id, interface_kind(env_id)))
         for kwargs in [{}] + ([extra] if wanted else []):
             if progress:
                 print(f"measuring {env_id} {kwargs or ''}", file=sys.stderr, flush=True)
@@ -424,9 +424,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="episodes per worker-throughput run, at least (more for short episodes; 0: skip)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults")
-    parser.add_argument("--set-for", default="", choices=("", "drives", "link"),
-                        help="only the ids with this robot interface get the --set row: drives (the PUMA) or link "
-                        "(the IRB140)")
+    parser.add_argument("--set-for", default="",
+                        help="only these ids get the --set row: drives (the PUMA's), link (the IRB140's) or one id")
     parser.add_argument("--training", nargs="*", default=["fpgym/PumaPolish-v0"], metavar="ID",
                         help="ids whose residual-SAC training throughput to measure (none: skip; needs the train extra)")
     parser.add_argument("--training-steps", type=int, default=3000, help="policy steps of each training measurement")
@@ -446,6 +445,8 @@ def main(argv: list[str] | None = None) -> int:
         extra = parse_kwargs(args.set)
     except ValueError as e:
         parser.error(str(e))
+    if args.set_for not in ("", "drives", "link", *env_ids):
+        parser.error(f"--set-for must be drives, link or one of the measured ids, not {args.set_for!r}")
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)

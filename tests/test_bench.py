@@ -60,3 +60,10 @@ def test_a_failing_peer_is_reported(tmp_path: Path) -> None:
     peer.chmod(0o755)
     with pytest.raises(RuntimeError, match="robosuite"):
         bench.side_by_side(str(peer), rounds=1)
+
+
+def test_set_for_names_an_interface_or_a_measured_id() -> None:
+    with pytest.raises(SystemExit):
+        bench.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "fpgym/PumaPolish-v0"])
+    with pytest.raises(SystemExit):
+        bench.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "arm"])
