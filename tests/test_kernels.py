@@ -247,3 +247,23 @@ def test_the_fused_period_equals_measure_signals_observe(env_id: str, wrist: boo
         touching += meas.contact_steps > 0
     assert checked >= 25 and touching >= 10
     assert not np.allclose(signals["tau_ext_nm"], 0.0) or meas.contact_steps == 0
+
+
+def test_the_compiled_expert_pickles_with_its_memory() -> None:
+    """A compiled controller copied mid-episode (pickle, deepcopy) carries its memory: the copy's next amplifier
+    inputs equal the original's."""
+    import copy
+    import pickle
+
+    env = gym.make("fpgym/PumaPolish-v0")
+    expert = fpgym.make_expert(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(300):
+        obs, *_ = env.step(expert(obs))
+    ctrl = expert.controller
+    twins = [pickle.loads(pickle.dumps(ctrl)), copy.deepcopy(ctrl)]
+    args = (obs[0:6], obs[6:12], obs[12:18], obs[18:24], obs[24:30], obs[30:36], obs[36:42], 100.0)
+    expected = ctrl(*args)
+    for twin in twins:
+        assert twin.compiled and np.array_equal(twin(*args), expected)
+        assert twin.force_integral == ctrl.force_integral

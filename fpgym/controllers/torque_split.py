@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from fpgym.controllers import torque_split_kernel as _kn
 from fpgym.controllers.lq import PRINTED_GAINS, DriveGains, synthesize
 from fpgym.robots.kinematics import LWA
 from fpgym.robots.model import Pose, RobotParams
@@ -223,9 +224,9 @@ class TorqueSplitController:
         return law
 
     def _kernel_buffers(self) -> Any:
-        """The compiled kernel's constants and memory (:class:`~fpgym.controllers.torque_split_kernel.KernelBuffers`)."""
-        from fpgym.controllers import torque_split_kernel as kn
-
+        """The compiled kernel's constants and memory
+        (:class:`~fpgym.controllers.torque_split_kernel.KernelBuffers`)."""
+        kn = _kn
         cfg = self.config
         n = len(self.J)
         params = np.zeros((18, n))
@@ -241,8 +242,6 @@ class TorqueSplitController:
         config[kn.C_SIGN_MEASURED] = 1.0 if cfg.friction_sign == "measured" else 0.0
         config[kn.C_KI], config[kn.C_KP] = cfg.force_ki, cfg.force_kp
         config[kn.C_CORRECTION] = 1.0 if cfg.correction else 0.0
-        self._kernel = kn.nominal_step
-        self._kn = kn
         geo = kn.geometry_table(self.model, self.fid)
         return kn.KernelBuffers.allocate(n, geo, params, self._nominal_law_coefficients(), config)
 
@@ -253,7 +252,7 @@ class TorqueSplitController:
         self._last: dict[str, np.ndarray | float] = {}
         b = self._buffers
         if b is not None:
-            kn = self._kn
+            kn = _kn
             b.mem[kn.OMEGA_P :] = 0.0
             b.vals[kn.S_SAMPLES], b.vals[kn.S_FORCE_INTEGRAL], b.vals[kn.S_FORCE_HAT] = 0.0, 0.0, math.nan
 
@@ -261,12 +260,12 @@ class TorqueSplitController:
     def force_integral(self) -> float:
         """``"ours"``: the force loop's integral ∫(F_d − F̂) dt [N·s]."""
         b = self._buffers
-        return float(b.vals[self._kn.S_FORCE_INTEGRAL]) if b is not None else self._force_integral
+        return float(b.vals[_kn.S_FORCE_INTEGRAL]) if b is not None else self._force_integral
 
     @force_integral.setter
     def force_integral(self, value: float) -> None:
         if self._buffers is not None:
-            self._buffers.vals[self._kn.S_FORCE_INTEGRAL] = value
+            self._buffers.vals[_kn.S_FORCE_INTEGRAL] = value
         else:
             self._force_integral = float(value)
 
@@ -276,7 +275,7 @@ class TorqueSplitController:
         or before the first step)."""
         b = self._buffers
         if b is not None:
-            return float(b.vals[self._kn.S_FORCE_HAT])
+            return float(b.vals[_kn.S_FORCE_HAT])
         return float(self._last.get("force_hat_n", math.nan))
 
     @property
@@ -287,7 +286,7 @@ class TorqueSplitController:
         b = self._buffers
         if b is None:
             return self._last
-        kn = self._kn
+        kn = _kn
         if b.vals[kn.S_SAMPLES] == 0.0:
             return {}
         return {"n_hat": b.mem[kn.W_NHAT].copy(), "force_hat_n": float(b.vals[kn.S_FORCE_HAT]),
@@ -433,9 +432,10 @@ class TorqueSplitController:
         if b is None:
             raise RuntimeError("step_packed needs the compiled backend (a nominal variant)")
         force_on = force_control and self.config.variant == "ours"
-        ok = self._kernel(x, tau_ext_d, float(force_d_n), self._down if force_direction is None else force_direction,
-                          force_on, b.geo, b.mem, b.vals, b.lu, b.scratch, out,
-                          b.no_scale if scale is None else scale, b.no_action if action is None else action)
+        direction = self._down if force_direction is None else force_direction
+        ok = _kn.nominal_step(x, tau_ext_d, float(force_d_n), direction, force_on, b.geo, b.mem, b.vals, b.lu,
+                              b.scratch, out, b.no_scale if scale is None else scale,
+                              b.no_action if action is None else action)
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix: the tool's Jacobian (a singular configuration)")
         return out
