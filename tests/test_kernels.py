@@ -139,15 +139,18 @@ def test_drive_kernels_equal_numpy() -> None:
     assert np.array_equal(out45, out[:45])
 
     q, q_ref, tau_ref, action = (rng.standard_normal(6) for _ in range(4))
-    tau = rng.standard_normal(6)
-    expected_tau = tau.copy()
-    err, tau_ext, torque_err = np.empty((3, 6))
-    sq = drive_signals(q, q_ref, tau, True, tau_ref, action, err, tau_ext, torque_err)
-    assert np.allclose(err, np.degrees(q - q_ref), rtol=1e-15, atol=0.0)
-    assert np.array_equal(tau_ext, expected_tau) and np.array_equal(torque_err, expected_tau - tau_ref)
-    assert sq == pytest.approx(float(action @ action), rel=1e-14)
-    assert not tau.any()  # zeroed for the next accumulation
-    drive_signals(q, q_ref, rng.standard_normal(6), False, tau_ref, action, err, tau_ext, torque_err)
+    force, contact_pos, tcp = (rng.standard_normal(3) for _ in range(3))
+    xaxis, xanchor = rng.standard_normal((6, 3)), rng.standard_normal((6, 3))
+    sig = np.empty((3, 6))
+    err, tau_ext, torque_err = sig
+    for contact_now, point in ((np.array([0.0, 0.0, 5.0]), contact_pos), (np.zeros(3), tcp)):
+        sq = drive_signals(q, q_ref, force, 7, contact_now, contact_pos, tcp, xaxis, xanchor, tau_ref, action, sig)
+        expected_tau = np.cross(xaxis, point - xanchor) @ force  # the joint torques of the force at that point
+        assert np.allclose(err, np.degrees(q - q_ref), rtol=1e-15, atol=0.0)
+        assert np.allclose(tau_ext, expected_tau, rtol=1e-14, atol=1e-15)
+        assert np.array_equal(torque_err, tau_ext - tau_ref)
+        assert sq == pytest.approx(float(action @ action), rel=1e-14)
+    drive_signals(q, q_ref, force, 0, contact_now, contact_pos, tcp, xaxis, xanchor, tau_ref, action, sig)
     assert not tau_ext.any() and np.array_equal(torque_err, -tau_ref)
 
     command = np.array([-3.0, -1.0, -0.25, 0.0, 0.5, 7.0])
@@ -242,6 +245,12 @@ def test_the_fused_period_equals_measure_signals_observe(env_id: str, wrist: boo
         assert np.array_equal(meas.tcp_m, meas_b.tcp_m)
         for key in ("joint_err_deg", "tau_ext_nm", "torque_err_nm"):
             assert np.allclose(signals[key], signals_b[key], rtol=1e-12, atol=1e-10), key
+        plant = interface.plant
+        tau = np.zeros(plant.model.nv)
+        if meas.contact_steps:  # MuJoCo's own joint torques of that force, at the contact point (the TCP if none)
+            point = plant.contact_point() if plant.touching() else plant.tcp_position()
+            mujoco.mj_applyFT(plant.model, plant.data, meas.force, np.zeros(3), point, plant.tool_body, tau)
+        assert np.allclose(signals["tau_ext_nm"], tau[:6], rtol=1e-12, atol=1e-10)
         assert signals["reward_ctrl"] == pytest.approx(signals_b["reward_ctrl"], rel=1e-13)
         checked += 1
         touching += meas.contact_steps > 0

@@ -79,13 +79,9 @@ class PumaDrives(RobotInterface):
             "body_inertia": m.body_inertia.copy(), "dof_frictionloss": m.dof_frictionloss.copy(),
         }
         self._action = np.zeros(N_JOINTS)
-        self._tau = np.zeros(m.nv)  # mj_applyFT accumulates here; drive_signals zeroes it again
-        self._zero3 = np.zeros(3)
         self._obs_size = size
         self._no_wrench = np.zeros(0)
-        d = plant.data
-        self._qpos, self._qvel, self._act = d.qpos, d.qvel, d.act  # views, made once
-        self._views = plant.views
+        self._views = plant.views  # views into mjData, made once
 
     def bind(self, task: Task) -> None:
         """The task's plan as a joint reference (:func:`~fpgym.interfaces.reference.build_reference`)."""
@@ -150,8 +146,8 @@ class PumaDrives(RobotInterface):
     def observe(self, k: int) -> np.ndarray:
         obs = np.empty(self._obs_size)  # written in place by one compiled pass (the arm's joints are the model's
         # only dofs and the drives its only activations)
-        wrench = self._wrench if self.sensor is not None else self._no_wrench
-        drive_observation(self._qpos, self._qvel, self.plant.gear, self._act, self._ref_obs[k], wrench, obs)
+        v = self._views
+        drive_observation(v.qpos, v.qvel, self.plant.gear, v.act, self._ref_obs[k], self._wrench_or_none(), obs)
         return obs
 
     def period(self, k: int) -> tuple[Measurement, dict[str, Any], np.ndarray]:
@@ -162,30 +158,27 @@ class PumaDrives(RobotInterface):
         sig = np.empty((3, N_JOINTS))  # fresh rows for this step's info
         steps, sq = drive_period(v.period_force, v.workpiece_axis, v.contact_force, v.contact_pos, v.tcp, v.xaxis,
                                  v.xanchor, v.qpos, v.qvel, v.act, plant.gear, self._ref_obs[k],
-                                 self._wrench if self.sensor is not None else self._no_wrench, self._q_ref[k],
-                                 self._tau_meas[k], self._action, v.period_out, obs, sig)
+                                 self._wrench_or_none(), self._q_ref[k], self._tau_meas[k], self._action,
+                                 v.period_out, obs, sig)
         out = v.period_out
         top, axis = plant.workpiece_frame()
         meas = Measurement(plant.data.time, v.tcp, out[:3], float(out[3]), steps, plant.period_samples, top, axis)
-        signals = {"joint_err_deg": sig[0], "tau_ext_nm": sig[1], "torque_err_nm": sig[2],
-                   "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0}
-        return meas, signals, obs
+        return meas, self._signals(k, sig, sq), obs
 
     def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
-        plant = self.plant
-        touching = meas.contact_steps > 0
-        if touching:  # the period's mean force, at the last contact point (the TCP if none just now)
-            point = plant.contact_point_view() if plant.touching() else plant.tcp_position()
-            mujoco.mj_applyFT(plant.model, plant.data, meas.force, self._zero3, point, plant.tool_body, self._tau)
-        joint_err, tau_ext, torque_err = np.empty((3, N_JOINTS))  # fresh rows for this step's info
-        sq = drive_signals(plant.q, self._q_ref[k], self._tau, touching, self._tau_meas[k], self._action, joint_err,
-                           tau_ext, torque_err)
-        return {
-            "joint_err_deg": joint_err,
-            "tau_ext_nm": tau_ext,
-            "torque_err_nm": torque_err,
-            "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0,
-        }
+        v = self._views
+        sig = np.empty((3, N_JOINTS))  # fresh rows for this step's info
+        sq = drive_signals(v.qpos, self._q_ref[k], meas.force, meas.contact_steps, v.contact_force, v.contact_pos,
+                           v.tcp, v.xaxis, v.xanchor, self._tau_meas[k], self._action, sig)
+        return self._signals(k, sig, sq)
+
+    def _signals(self, k: int, sig: np.ndarray, sq: float) -> dict[str, Any]:
+        """The info entries of :func:`~fpgym.plant.kernels.drive_signals`' rows and a·a."""
+        return {"joint_err_deg": sig[0], "tau_ext_nm": sig[1], "torque_err_nm": sig[2],
+                "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0}
+
+    def _wrench_or_none(self) -> np.ndarray:
+        return self._wrench if self.sensor is not None else self._no_wrench
 
     # ---------------------------------------------------------------- pickling
     def state(self) -> dict[str, Any]:

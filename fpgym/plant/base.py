@@ -175,10 +175,6 @@ class ScenePlant:
         """Where the net contact force acts (world) [m]; meaningful only while in contact."""
         return self._contact_pos_view.copy()
 
-    def contact_point_view(self) -> np.ndarray:
-        """:meth:`contact_point` as a view (valid until the next physics step)."""
-        return self._contact_pos_view
-
     def wrist_wrench(self) -> np.ndarray:
         """Wrist force/torque sensor (MuJoCo force + torque on the flange site, site frame) [N, N·m]."""
         return self.data.sensordata[self._ft_adr : self._ft_adr + 6].copy()
