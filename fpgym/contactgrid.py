@@ -85,3 +85,51 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
         lines.append(f"| {r['path']} | {r['force_n']:g} | {r['friction']:g} | {r['duration_s']:g} | {r['flicker']} "
                      f"| {r['max_drop_steps']} | {r['lifts']} | {r['lifted_s']:.4f} | {r['force_err_rms_n']:.2f} |")
     return "\n".join(lines)
+
+
+SPEED_BINS_MPS = (0.0, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, np.inf)
+"""Sliding-speed bins of :func:`friction_along_path` [m/s]."""
+
+
+def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tolerance: float = 0.05,
+                        **env_kwargs: Any) -> list[dict[str, Any]]:
+    """The friction the contact carried along an expert episode, binned by the tool's sliding speed.
+
+    Per scored control period in contact: the tool's speed along the surface (TCP displacement over the period)
+    and the period's mean contact force; the ratio ``|f_t| / (ζ·|f_n|)`` is 1 for Coulomb friction.
+
+    Returns:
+        One row per non-empty bin of :data:`SPEED_BINS_MPS`: ``low_mps``, ``high_mps``, ``periods``, the ratio's
+        ``median`` and 5th percentile ``p5``, and ``within`` (the share of periods within ``tolerance`` of 1).
+    """
+    import fpgym
+
+    env = gym.make(env_id, **env_kwargs)
+    base = env.unwrapped
+    act = fpgym.make_expert(env)
+    obs, _ = env.reset(seed=seed)
+    friction = float(base.model.pair_friction[0, 0])
+    speeds, ratios = [], []
+    before = base.plant.tcp_position().copy()
+    axis = base.plant.workpiece_frame()[1]
+    dt = float(base.interface.control_dt)
+    while True:
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        tcp = base.plant.tcp_position().copy()
+        force, normal, steps = base.plant.period_force()
+        if info["phase"] in base.task.scored_phases and steps == base.plant.period_samples and normal > 1e-3:
+            move = tcp - before
+            speeds.append(float(np.linalg.norm(move - axis * (move @ axis))) / dt)
+            ratios.append(float(np.linalg.norm(force - axis * (force @ axis))) / (friction * normal))
+        before = tcp
+        if terminated or truncated:
+            break
+    env.close()
+    speeds_a, ratios_a = np.array(speeds), np.array(ratios)
+    rows = []
+    for low, high in zip(SPEED_BINS_MPS[:-1], SPEED_BINS_MPS[1:]):
+        r = ratios_a[(speeds_a >= low) & (speeds_a < high)]
+        if r.size:
+            rows.append({"low_mps": low, "high_mps": high, "periods": int(r.size), "median": float(np.median(r)),
+                         "p5": float(np.percentile(r, 5)), "within": float(np.mean(np.abs(r - 1) <= tolerance))})
+    return rows

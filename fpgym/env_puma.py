@@ -9,7 +9,7 @@ import numpy as np
 from fpgym.env import ContactEnv
 from fpgym.interfaces.puma import OBS_LAYOUT, PumaDrives
 from fpgym.interfaces.reference import Reference
-from fpgym.plant.puma import PumaPlant
+from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensorParams
 from fpgym.randomization import PUMA_SURFACE_OFFSET
@@ -113,6 +113,15 @@ class PumaEnv(ContactEnv):
         solref, solimp, solreffriction: MuJoCo parameters of the tool–workpiece contact pair (normal time
             constant/damping ratio, impedance, tangential time constant/damping ratio); the defaults keep a
             30–150 N sliding contact steady and free of single-step drop-outs (``docs/plant.md``).
+        impratio: MuJoCo's frictional-to-normal impedance ratio (``<option impratio>``), > 0; with the default
+            ``solreffriction`` (10× ``solref``'s time constant) and 10, the contact carries ζ·F_n from ≈ 1 mm/s of
+            sliding up (``docs/plant.md``, "Surface friction").
+        drive_friction: the drives' Coulomb friction ri·Mdf in the plant: ``"frictionloss"`` (MuJoCo's joint
+            friction loss, a soft constraint that sticks and creeps at low speed — what a real drive does
+            and the torque-split controller does not model), ``"smooth"`` (exactly the controller's own model
+            ri·Mdf·tanh(ω/0.1 rad/s) of the motor speed ω, applied at every physics step; the paper's assumption
+            that the friction is known; needs ``timestep`` ≤ 0.16 ms) or ``"none"`` (``docs/plant.md``, "Drive
+            friction").
         w_pos, w_force, w_progress, w_ctrl: reward weights.
         max_contact_force_n: divergence threshold on the normal force [N], > 0.
         init_qpos_noise_rad: std of Gaussian noise on the initial joint angles [rad] (seeded).
@@ -160,7 +169,9 @@ class PumaEnv(ContactEnv):
         scene: str | None = None,
         solref: tuple[float, float] | list[float] = (0.002, 1.0),
         solimp: tuple[float, float, float] | list[float] = (0.05, 0.95, 5e-5),
-        solreffriction: tuple[float, float] | list[float] = (0.05, 1.0),
+        solreffriction: tuple[float, float] | list[float] = (0.02, 1.0),
+        impratio: float = 10.0,
+        drive_friction: str = "frictionloss",
         w_pos: float = 1.0,
         w_force: float = 1.0,
         w_progress: float = 1.0,
@@ -226,14 +237,17 @@ class PumaEnv(ContactEnv):
             points = np.array([route(s)[0] for s in np.linspace(0.0, 1.0, 33)])
             hole = None
         check_reach(robot_params, points, "path_center" if task != "insert" else "path_center (the hole)")
+        impratio = positive("impratio", impratio)
         contact_params = ContactParams(
             friction=spec.friction, solref=solver_params("solref", solref, 2),
             solimp=solver_params("solimp", solimp, 3), solreffriction=solver_params("solreffriction", solreffriction, 2),
+            impratio=impratio,
         ) if spec.contact else None
         plant = PumaPlant(
             robot_params, scene=str(scene), timestep=timestep, substeps=substeps, surface_z_m=spec.surface_z_m,
             workpiece_center_xy=spec.path_center, contact=contact_params,
             max_contact_force_n=positive("max_contact_force_n", max_contact_force_n), hole=hole,
+            drive_friction=choice("drive_friction", drive_friction, DRIVE_FRICTION),
         )
         sensor = None
         if flag("wrist_sensor", wrist_sensor):

@@ -1,7 +1,7 @@
 <!-- IRB140 scene with a compliant workpiece. Placeholders (a dollar sign before a name) are filled by fpgym.plant.scene. -->
 <mujoco model="fpgym_irb140_polish">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="$timestep" integrator="implicitfast" cone="elliptic" impratio="1"/>
+  <option timestep="$timestep" integrator="implicitfast" cone="elliptic" impratio="$impratio"/>
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="4096"/>

@@ -1,7 +1,7 @@
 <!-- PUMA polishing scene. Placeholders (a dollar sign before a name) are filled by fpgym.plant.scene from the env spec and kwargs. -->
 <mujoco model="fpgym_puma_polish">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="$timestep" integrator="implicitfast" cone="elliptic" impratio="1"/>
+  <option timestep="$timestep" integrator="implicitfast" cone="elliptic" impratio="$impratio"/>
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="4096"/>

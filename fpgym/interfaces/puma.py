@@ -77,6 +77,7 @@ class PumaDrives(RobotInterface):
             "workpiece_pos": m.body_pos[self._wp].copy(), "pair_friction": m.pair_friction.copy(),
             "pair_solref": m.pair_solref.copy(), "body_mass": m.body_mass.copy(),
             "body_inertia": m.body_inertia.copy(), "dof_frictionloss": m.dof_frictionloss.copy(),
+            "coulomb_nm": plant.coulomb_nm.copy(),
         }
         self._action = np.zeros(N_JOINTS)
         self._obs_size = size
@@ -121,6 +122,7 @@ class PumaDrives(RobotInterface):
         m.body_mass[self._robot_bodies] *= values["mass_scale"]
         m.body_inertia[self._robot_bodies] *= values["mass_scale"]
         m.dof_frictionloss[:] = nom["dof_frictionloss"] * values["coulomb_scale"]
+        self.plant.coulomb_nm[:] = nom["coulomb_nm"] * values["coulomb_scale"]  # the smooth drive friction, if any
 
     def reset(self, rng: np.random.Generator, placement: dict[str, Any]) -> None:
         """At rest on the reference's first point (the tool touching the surface, or above the hole), the

@@ -1,4 +1,5 @@
-"""The PUMA plant: DC-motor drives (``<dcmotor>``) and zero-order-hold stepping on a :class:`ScenePlant`."""
+"""The PUMA plant: DC-motor drives (``<dcmotor>``) and zero-order-hold stepping on a :class:`ScenePlant`, with
+the drives' Coulomb friction as MuJoCo's joint friction loss (default) or as the controller's smooth model."""
 
 from __future__ import annotations
 
@@ -10,6 +11,12 @@ from fpgym.plant.hole import hole_scene_placeholders
 from fpgym.plant.kernels import drive_command
 from fpgym.plant.scene import ContactParams, build_scene_xml, compile_scene, gravity_holding_current
 from fpgym.robots.model import RobotParams
+
+DRIVE_FRICTION = ("frictionloss", "smooth", "none")
+"""How the plant carries the drives' Coulomb friction ri·Mdf (``docs/plant.md``, "Drive friction")."""
+SMOOTH_COULOMB_SPEED = 0.1
+"""ω₀ of the smooth model ri·Mdf·tanh(ω/ω₀) [rad/s, motor side]: the torque-split controller's own
+(``TorqueSplitConfig.coulomb_speed``)."""
 
 
 class PumaPlant(ScenePlant):
@@ -27,6 +34,10 @@ class PumaPlant(ScenePlant):
         contact: tool–workpiece contact; ``None`` disables the collision.
         max_contact_force_n: a normal force above this counts as divergence [N].
         hole: ``(half width, depth)`` [m] of a rigid square hole instead of the flat workpiece (insertion).
+        drive_friction: the drives' Coulomb friction: ``"frictionloss"`` (MuJoCo's joint friction loss, a soft
+            constraint: it sticks, and creeps at low speed), ``"smooth"`` (ri·Mdf·tanh(ω/ω₀) of the motor speed,
+            :data:`SMOOTH_COULOMB_SPEED`, applied as a joint force before every physics step — explicit, so the
+            step must resolve its slope ri²·Mdf/ω₀: ``timestep`` < J·ω₀/Mdf, 0.167 ms with [FZ]'s drives) or ``"none"``.
     """
 
     def __init__(
@@ -41,7 +52,11 @@ class PumaPlant(ScenePlant):
         contact: ContactParams | None,
         max_contact_force_n: float,
         hole: tuple[float, float] | None = None,
+        drive_friction: str = "frictionloss",
     ) -> None:
+        if drive_friction not in DRIVE_FRICTION:
+            raise ValueError(f"unknown drive_friction {drive_friction!r}; choose one of {DRIVE_FRICTION}")
+        self.drive_friction = drive_friction
         self.substeps = int(substeps)
         extra: dict[str, str] = {}
         if hole is not None:  # (half width, depth) of a rigid square hole whose top centre is the surface point
@@ -67,6 +82,22 @@ class PumaPlant(ScenePlant):
         self.torque_gain = np.array([d.gear * d.torque_const for d in robot.drives])  # joint torque per A
         self.voltage_max = np.array([d.voltage_max for d in robot.drives])
         self._clipped = np.zeros(self.dof)
+        coulomb = np.array([d.joint_coulomb for d in robot.drives])  # ri·Mdf [N·m, joint side]
+        if drive_friction != "frictionloss":
+            model.dof_frictionloss[: self.dof] = 0.0
+        if drive_friction == "smooth":
+            slope = coulomb * self.gear / SMOOTH_COULOMB_SPEED  # d(friction)/d(joint speed) at rest [N·m·s/rad]
+            rotor = np.array([d.rotor_inertia for d in robot.drives]) * self.gear**2  # reflected, ≤ the joint's inertia
+            limit = float(np.min(rotor / slope))
+            if timestep >= limit:
+                raise ValueError(f"drive_friction='smooth' needs timestep < {limit:.3g} s (its slope at rest, "
+                                 f"{slope.max():.0f} N·m·s/rad, is applied explicitly); got {timestep:g}")
+        self.coulomb_nm = coulomb if drive_friction == "smooth" else np.zeros(self.dof)
+        """Amplitude of the smooth drive friction per joint [N·m, joint side] (zero unless ``"smooth"``; the
+        robot interface's randomisation scales it as it scales the friction loss)."""
+        self._qfrc = self.data.qfrc_applied[: self.dof]
+        self._qvel = self.data.qvel[: self.dof]
+        self._omega_scale = self.gear / SMOOTH_COULOMB_SPEED
 
     def reset(self, q: np.ndarray, hold_gravity: bool = True) -> None:
         """Puts the arm at rest at ``q``; with ``hold_gravity`` the armature currents start at the values that
@@ -99,7 +130,13 @@ class PumaPlant(ScenePlant):
         """One control period of physics (MuJoCo records the contact force of every physics step in its sensor
         history, :meth:`period_force`)."""
         self._t_expected += self._step_s
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        if self.drive_friction != "smooth":
+            mujoco.mj_step(self.model, self.data, self.substeps)
+            return
+        m, d, qfrc, qvel, scale, coulomb = self.model, self.data, self._qfrc, self._qvel, self._omega_scale, self.coulomb_nm
+        for _ in range(self.substeps):  # the friction of the motor speed at the start of each physics step
+            np.multiply(np.tanh(qvel * scale), -coulomb, out=qfrc)
+            mujoco.mj_step(m, d)
 
     @property
     def measurement_lag_s(self) -> float:

@@ -19,25 +19,35 @@ WORKPIECE_GEOM = "workpiece_top"
 class ContactParams:
     """Tool–workpiece contact (an explicit MuJoCo ``<pair>``; measured choices in ``docs/plant.md``).
 
-    With MuJoCo's default contact a 100 N sliding contact hops (the force drops to 0 hundreds of times per stroke);
-    ``solreffriction`` 25× slower than ``solref`` keeps the sliding steady. The impedance starts almost at zero
-    (``dmin`` 0.05) and reaches ``dmax`` within 50 µm of penetration: MuJoCo's soft contact then carries no force
-    at zero penetration and its force grows continuously with it. With a large ``dmin`` (0.7, the earlier
-    default) the contact delivered 70 % of a rigid contact's force the instant it activated, so a tool riding at
-    zero penetration (joints held by their Coulomb friction) switched the whole load on and off between single
-    0.1 ms physics steps (``tests/test_plant.py``: the flicker grid). Penetration at 30–150 N: 20–35 µm.
+    The impedance starts almost at zero (``dmin`` 0.05) and reaches ``dmax`` within 50 µm of penetration: MuJoCo's
+    soft contact then carries no force at zero penetration and its force grows continuously with it. With a large
+    ``dmin`` (0.7, the earlier default) the contact delivered 70 % of a rigid contact's force the instant it
+    activated, so a tool riding at zero penetration (joints held by their Coulomb friction) switched the whole load
+    on and off between single 0.1 ms physics steps (``tests/test_plant.py``: the flicker grid). Penetration at
+    30–150 N: 20–35 µm.
+
+    Friction is Coulomb from a sliding speed of ≈ 1 mm/s up (``docs/plant.md``, "Surface friction"): MuJoCo's soft
+    friction creeps — below a speed proportional to the tangential time constant and inversely proportional to
+    ``impratio`` it carries less than ζ·F_n. ``solreffriction`` 10× slower than ``solref`` and ``impratio`` 10 put
+    that speed at ≈ 1 mm/s at 100 N, five times below the slowest planned polishing speed (the earlier
+    ``solreffriction`` 0.05 s with ``impratio`` 1: ≈ 17 mm/s, so a polishing tool carried ≈ 1.6 N of friction
+    at 2.5 mm/s instead of 12 N). A faster tangential time constant (``solreffriction`` = ``solref``) hops at
+    30–100 N on fast circles.
 
     Attributes:
         friction: dry friction ζ, set on the pair (both geoms) [-].
         solref: normal (timeconst [s], dampratio) of the soft contact.
         solimp: impedance (dmin, dmax, width [m]).
         solreffriction: tangential (timeconst [s], dampratio).
+        impratio: MuJoCo's ratio of frictional to normal constraint impedance (elliptic cone; a scene-wide
+            option — the tool's contacts are the scene's only ones) [-].
     """
 
     friction: float = 0.12
     solref: tuple[float, float] = (0.002, 1.0)
     solimp: tuple[float, float, float] = (0.05, 0.95, 5e-5)
-    solreffriction: tuple[float, float] = (0.05, 1.0)
+    solreffriction: tuple[float, float] = (0.02, 1.0)
+    impratio: float = 10.0
 
     def pair_xml(self) -> str:
         """The ``<pair>`` element."""
@@ -93,6 +103,7 @@ def build_scene_xml(
         workpiece_half=f"{workpiece_half_xy[0]:.17g} {workpiece_half_xy[1]:.17g} {half_z:.17g}",
         workpiece_top_z=f"{half_z:.17g}",
         substeps=str(int(substeps)),
+        impratio=f"{(contact or ContactParams()).impratio:.17g}",
         robot=robot_bodies(robot),
         contact_pair=contact.pair_xml() if contact is not None else "",
         actuators=robot_actuators(robot),
