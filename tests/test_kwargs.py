@@ -68,6 +68,9 @@ PUMA: dict[str, tuple[Any, Probe]] = {
                and np.allclose(b.model.pair_solref[:, 0], 0.003 * _scaled(b, "contact_timeconst_scale"))),
     "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),
     "solreffriction": ((0.04, 0.8), lambda b, v: np.allclose(b.model.pair_solreffriction, v)),
+    "impratio": (3.0, lambda b, v: b.model.opt.impratio == v),
+    "drive_friction": ("none", lambda b, v: b.plant.drive_friction == v and not b.model.dof_frictionloss.any()
+                       and not b.plant.coulomb_nm.any()),  # "smooth": tests/test_friction.py
     "w_pos": (2.0, _spec("w_pos")),
     "w_force": (2.0, _spec("w_force")),
     "w_progress": (2.0, _spec("w_progress")),
@@ -251,7 +254,8 @@ BAD = [
     ("friction", -0.1), ("w_pos", math.nan),
 ]
 BAD_PUMA = [("duration_s", 0.0), ("duration_s", -1.0), ("ramp_s", -0.1), ("solref", (math.nan, 1.0)),
-            ("solimp", (0.05, math.nan, 1e-4)), ("solreffriction", (0.05,)), ("path_center", (5.0, 0.0)),
+            ("solimp", (0.05, math.nan, 1e-4)), ("solreffriction", (0.05,)), ("impratio", 0.0),
+            ("impratio", math.inf), ("drive_friction", "coulomb"), ("path_center", (5.0, 0.0)),
             ("path_center", "middle"), ("path", "spiral"), ("robot", "kuka"), ("init_qpos_noise_rad", -1.0)]
 BAD_IRB140 = [("stiffness_n_per_m", 0.0), ("stiffness_n_per_m", -300.0), ("damping_n_s_per_m", 0.0),
               ("ft_cutoff_hz", 0.0), ("ft_cutoff_hz", -10.0), ("ft_noise_n", -0.1), ("max_time_s", 0.0),

@@ -114,3 +114,25 @@ def coulomb_onset(contact: ContactParams, low_mps: float = 1e-5, high_mps: float
         else:
             lo = mid
     return float(np.exp(hi))
+
+
+def contact_of(model: mujoco.MjModel, pair: int = 0) -> ContactParams:
+    """The :class:`ContactParams` a compiled scene carries on its contact ``pair`` (as randomised, if it was)."""
+    return ContactParams(friction=float(model.pair_friction[pair, 0]),
+                         solref=tuple(float(x) for x in model.pair_solref[pair, :2]),  # type: ignore[arg-type]
+                         solimp=tuple(float(x) for x in model.pair_solimp[pair, :3]),  # type: ignore[arg-type]
+                         solreffriction=tuple(float(x) for x in model.pair_solreffriction[pair, :2]),  # type: ignore[arg-type]
+                         impratio=float(model.opt.impratio))
+
+
+def effective_mass_kg(model: mujoco.MjModel, data: mujoco.MjData, site: int, direction: np.ndarray) -> float:
+    """The arm's effective mass at ``site`` along the world ``direction``, 1/(uᵀ J M⁻¹ Jᵀ u), with the rotors'
+    reflected inertia (MuJoCo's mass matrix) [kg] — the mass the probe stands for."""
+    mujoco.mj_forward(model, data)
+    jac = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jac, None, site)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    ju = u @ jac
+    return float(1.0 / (ju @ np.linalg.solve(full, ju)))

@@ -130,6 +130,22 @@ class PolishSpec:
         """Event: where the tool's tip starts, ``start_gap_m`` above the path's start [m]."""
         return self.start_point + np.array([0.0, 0.0, self.start_gap_m])
 
+    def planned_speeds_mps(self, samples: int = 4001) -> np.ndarray:
+        """The tool's planned speed along the path at ``samples`` instants evenly spread over the scored motion
+        (timed: the out and back strokes; event: the thesis' cubic timing law over ``task_duration_s``) [m/s]."""
+        if self.timed:
+            t = np.linspace(self.ramp_s, self.total_s, samples)
+            return np.array([float(np.linalg.norm(self.sample(float(tk))[1])) for tk in t])
+        tau = np.linspace(0.0, 1.0, samples)
+        return 6.0 * self.path_length_m / self.task_duration_s * tau * (1.0 - tau)  # ṡ of eqs. (18)–(20)
+
+    @property
+    def slowest_planned_speed_mps(self) -> float:
+        """The speed the plan exceeds over 90 % of its scored motion (its 10th percentile: the strokes start and
+        end at rest, so the minimum is 0) [m/s] — the speed from which the contact must carry Coulomb friction
+        (``docs/plant.md``, "Surface friction")."""
+        return float(np.percentile(self.planned_speeds_mps(), 10.0))
+
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
         """Timed: ``(p, v, a, F_d, phase)`` of the plan at time t — out and back along the path after the ramp
         (quintic timing), the desired force ramped in from 0 at rest."""
