@@ -1,9 +1,17 @@
 """Reproduce the PUMA simulation of Filaretov & Zuev (2013), §6, on fpgym/PumaPolish-v0.
 
 (a) position tracking only (no contact; the paper's mode 1) and (b) simultaneous force/position control at
-100 N with dry friction ζ = 0.12 (mode 2), for every variant of the torque-split expert. Prints a table beside
-the paper's figures and writes PNG plots like the paper's Figs 11–15 (desired joint angles, desired external
-torques, joint errors, external-torque errors, e1/e2/e3 over time) for the default expert.
+100 N with dry friction ζ = 0.12 (mode 2), for every variant of the torque-split expert, on two plants:
+
+* **default** — the env as registered: the drives' Coulomb friction is MuJoCo's joint friction loss (it sticks and
+  creeps at low speed; the controller models it as Mdf·tanh(ω/0.1)), the surface friction is Coulomb;
+* **as published** — the paper's assumption that the drive friction is known: the plant's drive friction is the
+  controller's own smooth model (``drive_friction="smooth"``); and the same with a frictionless surface (ζ = 0).
+
+Prints a table beside the paper's figures — with the force error also *while sliding* (where the plan moves
+faster than its slowest planned speed: away from the stroke ends, where dry friction sticks and reverses) — and
+writes PNG plots like the paper's Figs 11–15 (desired joint angles, desired external torques, joint errors,
+external-torque errors, e1/e2/e3 over time) for the default expert on the default plant.
 
     python baselines/reproduce_filaretov2013.py [--out results/filaretov2013] [--set control_dt=0.0005]
 """
@@ -15,6 +23,7 @@ import json
 import os
 import sys
 
+import gymnasium as gym
 import numpy as np
 
 import fpgym  # noqa: F401
@@ -25,6 +34,12 @@ from fpgym.registration import command_line_kwargs
 ENV = "fpgym/PumaPolish-v0"
 PAPER = {"e1_max_m": 3.2e-4, "e2_max_m": 2.1e-4, "e3_max_n": 7e-2, "joint_err_max_deg": 0.018, "torque_err_max_nm": 0.0135}
 VARIANTS = {"ours": "expert", "lq": "expert-lq", "paper": "expert-paper"}
+PLANTS = {
+    "default": {},
+    "as published": {"drive_friction": "smooth"},
+    "as published, ζ = 0": {"drive_friction": "smooth", "friction": 0.0},
+}
+"""The plants: env kwargs over the defaults (``docs/plant.md``, "Drive friction")."""
 GEAR = 100.0  # ri of the paper's drives: motor-side torque = joint torque / ri
 
 
@@ -32,41 +47,60 @@ def _fmt(x: float) -> str:
     return "–" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.3g}"
 
 
+def sliding_mask(trace: dict, env_kwargs: dict) -> np.ndarray:
+    """The scored steps at which the plan moves faster than its slowest planned speed (its 10th percentile)."""
+    spec = gym.make(ENV, **env_kwargs).unwrapped.task.spec
+    speed = np.array([np.linalg.norm(spec.sample(float(t))[1]) for t in trace["time_s"]])
+    scored = np.isin(trace["phase"], ("out", "back"))
+    return scored & (speed > spec.slowest_planned_speed_mps)
+
+
 def run(env_kwargs: dict) -> tuple[list[dict], dict]:
-    """Runs every variant in both modes; returns the table rows and the default expert's traces."""
+    """Runs every variant in both modes on every plant; returns the table rows and the default expert's traces
+    on the default plant."""
     rows, traces = [], {}
-    for name, policy in VARIANTS.items():
-        free, tr_free = rollout(ENV, policy, 0, {**env_kwargs, "contact": False}, trace=name == "ours")
-        force, tr_force = rollout(ENV, policy, 0, env_kwargs, trace=name == "ours")
-        if name == "ours":
-            traces = {"free": tr_free, "force": tr_force}
-        rows.append({
-            "variant": name,
-            "e1_max_m": force["pos_err_max_m"],
-            "e2_max_m": free["pos_err_free_max_m"],
-            "e3_max_n": force["force_err_max_n"],
-            "e3_rms_n": force["force_err_rms_n"],
-            "force_mean_err_n": force["force_mean_err_n"],
-            "joint_err_max_deg": force["joint_err_max_deg"],  # the scorecard's, as evaluate.py reports it
-            "torque_err_max_nm": force["torque_err_max_nm"],
-            "contact_loss_s": force["contact_loss_s"],
-            "diverged": bool(force["diverged"] or free["diverged"]),
-        })
+    for plant, plant_kwargs in PLANTS.items():
+        kwargs = {**env_kwargs, **plant_kwargs}
+        for name, policy in VARIANTS.items():
+            free, tr_free = rollout(ENV, policy, 0, {**kwargs, "contact": False}, trace=True)
+            force, tr_force = rollout(ENV, policy, 0, kwargs, trace=True)
+            if name == "ours" and plant == "default":
+                traces = {"free": tr_free, "force": tr_force}
+            sliding = sliding_mask(tr_force, kwargs)
+            e3 = np.abs(tr_force["force_err_n"][sliding])
+            tau = np.abs(tr_force["torque_err_nm"][sliding])
+            rows.append({
+                "plant": plant,
+                "variant": name,
+                "e1_max_m": force["pos_err_max_m"],
+                "e2_max_m": free["pos_err_free_max_m"],
+                "e3_max_n": force["force_err_max_n"],
+                "e3_rms_n": force["force_err_rms_n"],
+                "e3_max_sliding_n": float(e3.max()) if e3.size else float("nan"),
+                "force_mean_err_n": force["force_mean_err_n"],
+                "joint_err_max_deg": force["joint_err_max_deg"],  # the scorecard's, as evaluate.py reports it
+                "torque_err_max_nm": force["torque_err_max_nm"],
+                "torque_err_max_sliding_nm": float(tau.max()) if tau.size else float("nan"),
+                "contact_loss_s": force["contact_loss_s"],
+                "diverged": bool(force["diverged"] or free["diverged"]),
+            })
     return rows, traces
 
 
 def table(rows: list[dict]) -> str:
     """Markdown table beside the paper's figures."""
-    head = ("| variant | e1 max [m] | e2 max [m] | e3 max [N] | e3 RMS [N] | mean F error [N] | joint err max [deg] "
-            "| ext. torque err max [N·m] joint (motor) | contact lost [s] | diverged |")
-    lines = [head, "|---|---|---|---|---|---|---|---|---|---|"]
-    lines.append(f"| **paper [FZ] §6** | ≤ {PAPER['e1_max_m']:g} | ≤ {PAPER['e2_max_m']:g} | ≤ {PAPER['e3_max_n']:g} | – | – "
-                 f"| ≤ {PAPER['joint_err_max_deg']:g} | ≤ {PAPER['torque_err_max_nm']:g} (side not stated) | – | – |")
+    head = ("| plant | variant | e1 max [m] | e2 max [m] | e3 max [N] | e3 RMS [N] | e3 max sliding [N] | mean F error [N] "
+            "| joint err max [deg] | ext. torque err max [N·m] joint (motor) | … sliding, joint [N·m] "
+            "| contact lost [s] | diverged |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines.append(f"| **paper [FZ] §6** | | ≤ {PAPER['e1_max_m']:g} | ≤ {PAPER['e2_max_m']:g} | ≤ {PAPER['e3_max_n']:g} | – | – "
+                 f"| – | ≤ {PAPER['joint_err_max_deg']:g} | ≤ {PAPER['torque_err_max_nm']:g} (side not stated) | – | – | – |")
     for r in rows:
         lines.append(
-            f"| {r['variant']} | {_fmt(r['e1_max_m'])} | {_fmt(r['e2_max_m'])} | {_fmt(r['e3_max_n'])} | {_fmt(r['e3_rms_n'])} "
-            f"| {_fmt(r['force_mean_err_n'])} | {_fmt(r['joint_err_max_deg'])} | {_fmt(r['torque_err_max_nm'])} "
-            f"({_fmt(r['torque_err_max_nm'] / GEAR)}) | {_fmt(r['contact_loss_s'])} | {r['diverged']} |"
+            f"| {r['plant']} | {r['variant']} | {_fmt(r['e1_max_m'])} | {_fmt(r['e2_max_m'])} | {_fmt(r['e3_max_n'])} "
+            f"| {_fmt(r['e3_rms_n'])} | {_fmt(r['e3_max_sliding_n'])} | {_fmt(r['force_mean_err_n'])} "
+            f"| {_fmt(r['joint_err_max_deg'])} | {_fmt(r['torque_err_max_nm'])} ({_fmt(r['torque_err_max_nm'] / GEAR)}) "
+            f"| {_fmt(r['torque_err_max_sliding_nm'])} | {_fmt(r['contact_loss_s'])} | {r['diverged']} |"
         )
     return "\n".join(lines)
 
@@ -108,11 +142,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         parser.error(str(e))
     rows, traces = run(env_kwargs)
-    print(f"{ENV} {env_kwargs or '(defaults)'}: (a) position only, (b) 100 N with ζ = 0.12\n")
+    print(f"{ENV} {env_kwargs or '(defaults)'}: (a) position only, (b) 100 N with ζ = 0.12; plants: "
+          + "; ".join(f"{k} {v or '(the env as registered)'}" for k, v in PLANTS.items()) + "\n")
     print(table(rows))
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "results.json"), "w", encoding="utf-8") as f:
-        json.dump({"env_kwargs": env_kwargs, "paper": PAPER, "rows": rows}, f, indent=2)
+        json.dump({"env_kwargs": env_kwargs, "plants": PLANTS, "paper": PAPER, "rows": rows}, f, indent=2)
     if not args.no_plots:
         try:
             paths = plots(traces, args.out)

@@ -8,6 +8,7 @@ import numpy as np
 
 from fpgym.env import ContactEnv
 from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT, TOOL_DOWN_IRB140, Irb140Link
+from fpgym.plant.hole import HOLE_WALL_FRICTION
 from fpgym.plant.irb140 import Irb140Plant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensorParams
@@ -215,7 +216,8 @@ class Irb140Env(ContactEnv):
             robot, scene=scene, timestep=timestep, control_dt=control_dt, surface_z_m=spec.surface_z_m,
             workpiece_center_xy=center, hole=hole, stiffness_n_per_m=positive("stiffness_n_per_m", stiffness_n_per_m),
             damping_n_s_per_m=positive("damping_n_s_per_m", damping_n_s_per_m),
-            contact=ContactParams(friction=spec.friction), latency_steps=integer("latency_steps", latency_steps, 0, 1),
+            contact=ContactParams(friction=spec.friction, **(HOLE_WALL_FRICTION if hole is not None else {})),
+            latency_steps=integer("latency_steps", latency_steps, 0, 1),
             max_contact_force_n=positive("max_contact_force_n", max_contact_force_n),
         )
         sensor = WrenchSensorParams(non_negative("ft_noise_n", ft_noise_n), non_negative("ft_noise_nm", ft_noise_nm),

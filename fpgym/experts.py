@@ -309,8 +309,10 @@ class PositionForcePolicy:
     With ``oracle=True`` it is a *privileged* controller, the reference for what is reachable: at each episode
     start it takes the ground truth (``env.unwrapped.randomization``) — polishing: the gains along the tool axis
     divided by the workpiece's true stiffness factor where it is above 1 (a constant loop gain k_e·K: the fixed
-    gains ring on stiff workpieces); insertion: the hole's true pose (the approach along its true axis, the peg
-    tilted with it).
+    gains ring on stiff workpieces), and the true friction: while the tool slides along the path, the force law's
+    set point includes the friction force ζ·F_d it drags along (else its feed-direction integral winds up on the
+    friction and holds the tool short of the path's end once the friction is Coulomb); insertion: the hole's true
+    pose (the approach along its true axis, the peg tilted with it).
 
     Args:
         env: an IRB140 env (possibly wrapped).
@@ -381,6 +383,7 @@ class PositionForcePolicy:
             # hold there
             self.force_law.kp_mm_per_n = (kp[0], kp[1], kp[2] * k)
             self.force_law.ki_mm_per_ns = (ki[0], ki[1], ki[2] * k)
+            self._friction_n = self._spec.friction * draws.get("friction_scale", 1.0) * self.force_d
 
     @property
     def state(self) -> ContactState:
@@ -389,6 +392,7 @@ class PositionForcePolicy:
 
     def reset(self) -> None:
         """A new episode."""
+        self._friction_n = 0.0  # the friction the force law expects along the feed (the oracle's: ζ·F_d, true ζ)
         if self.oracle:
             self._take_truth()
         self.force_law.reset()
@@ -428,7 +432,10 @@ class PositionForcePolicy:
         pin.framesForwardKinematics(self.model, self.data, q_cmd)
         r_e = self.data.oMf[self.tcp].rotation  # sensor frame = TCP frame (same rotation), from the targets
         active = self.fsm.pi_active
-        p_c = self.force_law(np.array([0.0, 0.0, self.force_d]), f_e, r_e, active=active)
+        f_d = np.array([0.0, 0.0, self.force_d])
+        if self._friction_n and self.t_task is not None and not self.done:  # sliding along the feed direction
+            f_d += r_e.T @ (self._friction_n * self._motion[2])  # the tool drags the surface along with it
+        p_c = self.force_law(f_d, f_e, r_e, active=active)
         rot = self.rot_d
         if self.insert:
             rot = quat_to_matrix(self.moment_law(np.zeros(3), mu_e, r_e, self.q_d, active=active))

@@ -42,19 +42,31 @@ def test_expert_removes_the_burrs(env_id: str) -> None:
     assert max(forces) > 0.5  # the burrs did resist
 
 
-def test_irb140_feed_slows_on_the_burrs() -> None:
-    """The thesis' speed adaptation: the y integral of the resisting force lowers the feed on a burr."""
-    env = gym.make("fpgym/Irb140Deburr-v0", burr_preston=0.0)  # burrs that stay: the effect is clear
+def _irb140_feed(burr_resistance: float) -> list[tuple[bool, float, float, float]]:
+    """Per step of an Irb140Deburr episode (seed 0, burrs that stay): (in TASK, progress [m], process force [N],
+    feed speed [m/s])."""
+    env = gym.make("fpgym/Irb140Deburr-v0", burr_preston=0.0, burr_resistance=burr_resistance)
     expert = fpgym.make_expert(env)
     obs, info = env.reset(seed=0)
-    speeds_on, speeds_off = [], []
-    prev = info["progress_m"]
+    rows, prev = [], info["progress_m"]
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
         speed = (info["progress_m"] - prev) / env.unwrapped.control_dt
         prev = info["progress_m"]
-        if expert.state.name == "TASK" and 0.02 < info["progress_m"] < 0.08:
-            (speeds_on if info["process_force_n"] > 0 else speeds_off).append(speed)
+        rows.append((expert.state.name == "TASK", info["progress_m"], info["process_force_n"], speed))
         if terminated or truncated:
-            break
-    assert np.mean(speeds_on) < 0.8 * np.mean(speeds_off)
+            return rows
+
+
+def test_irb140_feed_slows_on_the_burrs() -> None:
+    """The thesis' speed adaptation: the y integral of the resisting force lowers the feed on a burr — against the
+    same episode with burrs that resist with no force (paired step by step: the plan's own speed profile and the
+    surface friction, which resists everywhere, cancel), and more so for a larger resistance."""
+    free = _irb140_feed(0.0)
+    ratios = []
+    for resistance in (0.3, 0.6):
+        rows = _irb140_feed(resistance)
+        steps = [i for i, (task, s, force, _) in enumerate(rows[: len(free)]) if task and force > 0 and 0.02 < s < 0.08]
+        assert len(steps) > 50
+        ratios.append(np.mean([rows[i][3] for i in steps]) / np.mean([free[i][3] for i in steps]))
+    assert ratios[0] < 0.985 and ratios[1] < ratios[0] - 0.01, ratios  # measured 0.971, 0.942
