@@ -55,12 +55,12 @@ def sliding_mask(trace: dict, env_kwargs: dict) -> np.ndarray:
     return scored & (speed > spec.slowest_planned_speed_mps)
 
 
-def run(env_kwargs: dict) -> tuple[list[dict], dict]:
-    """Runs every variant in both modes on every plant; returns the table rows and the default expert's traces
-    on the default plant."""
+def run(env_kwargs: dict, plants: tuple[str, ...] = tuple(PLANTS)) -> tuple[list[dict], dict]:
+    """Runs every variant in both modes on each of ``plants``; returns the table rows and the default expert's
+    traces on the default plant."""
     rows, traces = [], {}
-    for plant, plant_kwargs in PLANTS.items():
-        kwargs = {**env_kwargs, **plant_kwargs}
+    for plant in plants:
+        kwargs = {**env_kwargs, **PLANTS[plant]}
         for name, policy in VARIANTS.items():
             free, tr_free = rollout(ENV, policy, 0, {**kwargs, "contact": False}, trace=True)
             force, tr_force = rollout(ENV, policy, 0, kwargs, trace=True)

@@ -102,3 +102,16 @@ def test_without_drive_friction_the_plant_has_none() -> None:
     assert not env.unwrapped.model.dof_frictionloss.any() and not env.unwrapped.plant.coulomb_nm.any()
     default = gym.make("fpgym/PumaPolish-v0").unwrapped
     assert np.allclose(default.model.dof_frictionloss, 6.0)
+
+
+def test_surface_ids_have_coulomb_friction_and_insertion_the_documented_walls() -> None:
+    from fpgym.plant.hole import HOLE_WALL_FRICTION
+
+    for env_id in SURFACE_IDS:
+        model = gym.make(env_id).unwrapped.model
+        assert tuple(model.pair_solreffriction[0]) == ContactParams().solreffriction
+        assert model.opt.impratio == ContactParams().impratio
+    for env_id in ("fpgym/PumaInsert-v0", "fpgym/Irb140Insert-v0"):
+        model = gym.make(env_id).unwrapped.model
+        assert (model.pair_solreffriction == HOLE_WALL_FRICTION["solreffriction"]).all()
+        assert model.opt.impratio == HOLE_WALL_FRICTION["impratio"]
