@@ -24,6 +24,18 @@ def short_kwargs(env_id: str) -> dict:
 REPO = Path(__file__).resolve().parents[1]
 
 
+def expert_after(env_id: str, steps: int, **kwargs):
+    """``(env, expert, obs)``: the id's default expert ``steps`` steps into the seed-0 episode."""
+    import gymnasium as gym
+
+    env = gym.make(env_id, **kwargs)
+    expert = fpgym.make_expert(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(steps):
+        obs, *_ = env.step(expert(obs))
+    return env, expert, obs
+
+
 def load_script(relative_path: str) -> ModuleType:
     """A script of the repository (``baselines/evaluate.py``, ``train.py``, ...) imported as a module, so that a
     test can call its ``main(argv)`` in this process."""

@@ -9,11 +9,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import fpgym
 from fpgym.contactgrid import friction_along_path
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, effective_mass_kg, slide
 from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
 from fpgym.plant.scene import ContactParams
+from conftest import expert_after
 
 SURFACE_IDS = ["fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/Irb140Polish-v0", "fpgym/Irb140Deburr-v0"]
 EARLIER = dict(solreffriction=(0.05, 1.0), impratio=1.0)
@@ -67,12 +67,8 @@ def test_friction_along_the_experts_path() -> None:
 
 # ---------------------------------------------------------------- drive friction
 def test_smooth_drive_friction_is_the_controllers_model() -> None:
-    env = gym.make("fpgym/PumaPolish-v0", drive_friction="smooth")
+    env, expert, obs = expert_after("fpgym/PumaPolish-v0", 800, drive_friction="smooth")
     base = env.unwrapped
-    expert = fpgym.make_expert(env)
-    obs, _ = env.reset(seed=0)
-    for _ in range(800):
-        obs, *_ = env.step(expert(obs))
     plant = base.plant
     assert not base.model.dof_frictionloss.any()
     coulomb = np.array([d.joint_coulomb for d in base.robot.drives])

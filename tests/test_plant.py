@@ -10,9 +10,9 @@ import mujoco
 import numpy as np
 import pytest
 
-import fpgym
 from fpgym.contactgrid import drop_runs, episode_contact, grid
 from fpgym.experts import ImpedancePolicy
+from conftest import expert_after
 
 MUJOCO_DEFAULT_CONTACT = dict(solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001), solreffriction=(0.02, 1.0))
 EARLIER_IMPEDANCE = dict(solimp=(0.7, 0.95, 0.001))
@@ -87,12 +87,8 @@ def test_the_grid_sees_flicker_with_the_earlier_impedance() -> None:
 def test_scored_force_is_the_mean_over_the_period() -> None:
     """``info["force_n"]`` is the mean of the contact force over the period's physics steps, as a per-step loop
     of MuJoCo's instantaneous sensor gives it (the history's layout is MuJoCo's)."""
-    env = gym.make("fpgym/PumaPolish-v0", path="circle")
+    env, expert, obs = expert_after("fpgym/PumaPolish-v0", 900, path="circle")
     base = env.unwrapped
-    expert = fpgym.make_expert(env)
-    obs, _ = env.reset(seed=0)
-    for _ in range(900):
-        obs, *_ = env.step(expert(obs))
     plant, action = base.plant, expert(obs)
     state = np.empty(mujoco.mj_stateSize(base.model, mujoco.mjtState.mjSTATE_INTEGRATION))
     mujoco.mj_getState(base.model, base.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
