@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from fpgym.contactgrid import friction_along_path
+from fpgym.controllers.torque_split import TorqueSplitConfig
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, effective_mass_kg, slide
 from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
 from fpgym.plant.scene import ContactParams
@@ -80,6 +81,7 @@ def test_smooth_drive_friction_is_the_controllers_model() -> None:
     expected = -coulomb * np.tanh(qvel * plant.gear / SMOOTH_COULOMB_SPEED)
     assert np.allclose(base.data.qfrc_applied[:6], expected, rtol=1e-12, atol=1e-12)
     assert np.abs(expected).max() > 1.0  # the joints move: the check sees a force
+    assert SMOOTH_COULOMB_SPEED == TorqueSplitConfig().coulomb_speed  # the plant's ω₀ is the controller's
 
 
 def test_smooth_drive_friction_is_randomised_and_refused_where_the_step_cannot_resolve_it() -> None:

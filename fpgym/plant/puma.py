@@ -37,7 +37,8 @@ class PumaPlant(ScenePlant):
         drive_friction: the drives' Coulomb friction: ``"frictionloss"`` (MuJoCo's joint friction loss, a soft
             constraint: it sticks, and creeps at low speed), ``"smooth"`` (ri·Mdf·tanh(ω/ω₀) of the motor speed,
             :data:`SMOOTH_COULOMB_SPEED`, applied as a joint force before every physics step — explicit, so the
-            step must resolve its slope ri²·Mdf/ω₀: ``timestep`` < J·ω₀/Mdf, 0.167 ms with [FZ]'s drives) or ``"none"``.
+            step must resolve its slope ri²·Mdf/ω₀: ``timestep`` < J·ω₀/Mdf, 0.167 ms with [FZ]'s drives) or
+            ``"none"``.
     """
 
     def __init__(
@@ -87,7 +88,7 @@ class PumaPlant(ScenePlant):
             model.dof_frictionloss[: self.dof] = 0.0
         if drive_friction == "smooth":
             slope = coulomb * self.gear / SMOOTH_COULOMB_SPEED  # d(friction)/d(joint speed) at rest [N·m·s/rad]
-            rotor = np.array([d.rotor_inertia for d in robot.drives]) * self.gear**2  # reflected, ≤ the joint's inertia
+            rotor = np.array([d.rotor_inertia for d in robot.drives]) * self.gear**2  # reflected: ≤ the joint's
             limit = float(np.min(rotor / slope))
             if timestep >= limit:
                 raise ValueError(f"drive_friction='smooth' needs timestep < {limit:.3g} s (its slope at rest, "
@@ -133,7 +134,8 @@ class PumaPlant(ScenePlant):
         if self.drive_friction != "smooth":
             mujoco.mj_step(self.model, self.data, self.substeps)
             return
-        m, d, qfrc, qvel, scale, coulomb = self.model, self.data, self._qfrc, self._qvel, self._omega_scale, self.coulomb_nm
+        m, d, qfrc, qvel = self.model, self.data, self._qfrc, self._qvel
+        scale, coulomb = self._omega_scale, self.coulomb_nm
         for _ in range(self.substeps):  # the friction of the motor speed at the start of each physics step
             np.multiply(np.tanh(qvel * scale), -coulomb, out=qfrc)
             mujoco.mj_step(m, d)
