@@ -14,7 +14,7 @@ from fpgym.controllers.torque_split import TorqueSplitConfig
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, effective_mass_kg, slide
 from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
 from fpgym.plant.scene import ContactParams
-from conftest import expert_after
+from conftest import expert_after, load_script
 
 SURFACE_IDS = ["fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/Irb140Polish-v0", "fpgym/Irb140Deburr-v0"]
 EARLIER = dict(solreffriction=(0.05, 1.0), impratio=1.0)
@@ -113,3 +113,12 @@ def test_surface_ids_have_coulomb_friction_and_insertion_the_documented_walls() 
         model = gym.make(env_id).unwrapped.model
         assert (model.pair_solreffriction == HOLE_WALL_FRICTION["solreffriction"]).all()
         assert model.opt.impratio == HOLE_WALL_FRICTION["impratio"]
+
+
+def test_friction_probe_script(tmp_path, capsys) -> None:
+    pytest.importorskip("matplotlib")
+    module = load_script("baselines/friction_probe.py")
+    assert module.main(["--png", str(tmp_path / "probe.png")]) == 0
+    out = capsys.readouterr().out
+    assert "| default | PUMA (6 kg, 100 N, ζ 0.12) |" in out and "Coulomb from [mm/s]" in out
+    assert "| 30–100 | " in out and (tmp_path / "probe.png").stat().st_size > 10_000

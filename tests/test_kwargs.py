@@ -305,7 +305,7 @@ def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None
 
 
 @pytest.mark.parametrize("script", ["baselines/evaluate.py", "baselines/collect_demos.py", "baselines/contact_grid.py",
-                                    "baselines/reproduce_filaretov2013.py"])
+                                    "baselines/reproduce_filaretov2013.py", "baselines/friction_probe.py"])
 def test_scripts_refuse_an_unknown_kwarg_before_running(script: str, tmp_path) -> None:
     import subprocess
     import sys
