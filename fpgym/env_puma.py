@@ -120,7 +120,7 @@ class PumaEnv(ContactEnv):
             friction loss, a soft constraint that sticks and creeps at low speed — what a real drive does
             and the torque-split controller does not model), ``"smooth"`` (exactly the controller's own model
             ri·Mdf·tanh(ω/0.1 rad/s) of the motor speed ω, applied at every physics step; the paper's assumption
-            that the friction is known; needs ``timestep`` ≤ 0.16 ms) or ``"none"`` (``docs/plant.md``, "Drive
+            that the friction is known; needs ``timestep`` < 0.167 ms) or ``"none"`` (``docs/plant.md``, "Drive
             friction").
         w_pos, w_force, w_progress, w_ctrl: reward weights.
         max_contact_force_n: divergence threshold on the normal force [N], > 0.

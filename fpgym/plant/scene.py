@@ -29,7 +29,7 @@ class ContactParams:
     Friction is Coulomb from a sliding speed of ≈ 1 mm/s up (``docs/plant.md``, "Surface friction"): MuJoCo's soft
     friction creeps — below a speed proportional to the tangential time constant and inversely proportional to
     ``impratio`` it carries less than ζ·F_n. ``solreffriction`` 10× slower than ``solref`` and ``impratio`` 10 put
-    that speed at ≈ 1 mm/s at 100 N, five times below the slowest planned polishing speed (the earlier
+    that speed at ≈ 0.7 mm/s at 100 N, six times below the slowest planned polishing speed (the earlier
     ``solreffriction`` 0.05 s with ``impratio`` 1: ≈ 17 mm/s, so a polishing tool carried ≈ 1.6 N of friction
     at 2.5 mm/s instead of 12 N). A faster tangential time constant (``solreffriction`` = ``solref``) hops at
     30–100 N on fast circles.
