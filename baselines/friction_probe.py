@@ -4,7 +4,8 @@
 (PUMA: 6 kg pressed with 100 N; IRB140: 1.5 kg with 1.5 N), dragged at constant speeds: the friction it carries
 as a fraction of ζ·F_n, for the default contact and the earlier one (solreffriction 0.05 s, impratio 1), with
 the speed from which each is Coulomb (within 5 %). (2) Along the default expert's episode on PumaPolish-v0: the
-period-mean friction over ζ·F_n, binned by the tool's sliding speed. Optionally a PNG of the curves.
+period-mean friction over ζ·F_n, binned by the tool's sliding speed; (3) on the same episode, per joint, the drives'
+friction in the plant against the controller's model of it. Optionally a PNG of the curves.
 
     python baselines/friction_probe.py [--png docs/friction_probe.png] [--set impratio=1 solreffriction="(0.05, 1)"]
 """
@@ -16,7 +17,7 @@ import sys
 
 import numpy as np
 
-from fpgym.contactgrid import friction_along_path
+from fpgym.contactgrid import drive_friction_mismatch, friction_along_path
 from fpgym.plant.friction_probe import coulomb_onset, friction_curve
 from fpgym.plant.scene import ContactParams
 from fpgym.registration import command_line_kwargs
@@ -59,6 +60,18 @@ def path_table(env_kwargs: dict) -> str:
     return "\n".join(lines)
 
 
+def drive_table(env_kwargs: dict) -> str:
+    """Per joint: the plant's drive friction against the controller's model along the same episode."""
+    m = drive_friction_mismatch("fpgym/PumaPolish-v0", **env_kwargs)
+    lines = ["Drive friction along the same episode, per joint: MuJoCo's friction loss − the controller's "
+             "Mdf·tanh(ω_d/0.1) model (joint side)", "", "| | " + " | ".join(f"joint {j + 1}" for j in range(6)) + " |",
+             "|---|" + "---|" * 6]
+    for key, label in (("rms_nm", "difference RMS [N·m]"), ("max_nm", "difference max [N·m]"),
+                       ("max_speed", "largest motor speed [rad/s]"), ("slow_share", "share of steps below 0.3 rad/s")):
+        lines.append(f"| {label} | " + " | ".join(f"{x:.3g}" for x in m[key]) + " |")
+    return "\n".join(lines)
+
+
 def plot(curves: dict[str, list[float]], path: str) -> None:
     """The probe's curves on a log speed axis (matplotlib, the viz extra)."""
     import matplotlib
@@ -95,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
     table, curves = probe_table()
     print(table + "\n")
-    print(path_table(env_kwargs))
+    print(path_table(env_kwargs) + "\n")
+    print(drive_table(env_kwargs))
     if args.png:
         try:
             plot(curves, args.png)

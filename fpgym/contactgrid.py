@@ -133,3 +133,41 @@ def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tole
             rows.append({"low_mps": low, "high_mps": high, "periods": int(r.size), "median": float(np.median(r)),
                          "p5": float(np.percentile(r, 5)), "within": float(np.mean(np.abs(r - 1) <= tolerance))})
     return rows
+
+
+def drive_friction_mismatch(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0,
+                            **env_kwargs: Any) -> dict[str, np.ndarray]:
+    """Per joint, over the scored steps of an expert episode on a PUMA id: the plant's drive friction at the period's
+    last physics step (MuJoCo's friction-loss constraint force, or the smooth friction the plant applied) minus the
+    torque-split controller's model of it, −ri·Mdf·tanh(ω_d / 0.1 rad/s) (joint side [N·m]).
+
+    Returns:
+        ``rms_nm`` and ``max_nm`` of that difference, ``max_speed`` (the largest motor speed [rad/s]) and
+        ``slow_share`` (the share of steps with |ω| < 0.3 rad/s, where tanh and the friction loss part), 6 each.
+    """
+    import mujoco
+
+    import fpgym
+    from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
+
+    env = gym.make(env_id, **env_kwargs)
+    base = env.unwrapped
+    act = fpgym.make_expert(env)
+    obs, _ = env.reset(seed=seed)
+    data, layout = base.data, base.obs_layout
+    coulomb = np.array([d.joint_coulomb for d in base.robot.drives])
+    diffs, speeds = [], []
+    while True:
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        if info["phase"] in base.task.scored_phases:
+            plant = data.qfrc_applied[: len(coulomb)].copy()  # the smooth drive friction, if the plant has it
+            rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
+            plant[data.efc_id[: data.nefc][rows]] += data.efc_force[: data.nefc][rows]
+            diffs.append(plant + coulomb * np.tanh(obs[layout["motor_speed_d"]] / SMOOTH_COULOMB_SPEED))
+            speeds.append(np.abs(obs[layout["motor_speed"]]))
+        if terminated or truncated:
+            break
+    env.close()
+    diff, speed = np.array(diffs), np.array(speeds)
+    return {"rms_nm": np.sqrt((diff**2).mean(axis=0)), "max_nm": np.abs(diff).max(axis=0),
+            "max_speed": speed.max(axis=0), "slow_share": (speed < 0.3).mean(axis=0)}

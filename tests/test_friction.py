@@ -122,3 +122,16 @@ def test_friction_probe_script(tmp_path, capsys) -> None:
     out = capsys.readouterr().out
     assert "| default | PUMA (6 kg, 100 N, ζ 0.12) |" in out and "Coulomb from [mm/s]" in out
     assert "| 30–100 | " in out and (tmp_path / "probe.png").stat().st_size > 10_000
+    assert "| difference RMS [N·m] |" in out
+
+
+def test_drive_friction_mismatch_is_seen_and_vanishes_on_the_smooth_plant() -> None:
+    """The plant's friction loss differs from the controller's model by N·m on the slow joints; with
+    ``drive_friction="smooth"`` the plant applies the model itself (of the measured, not the desired, speed)."""
+    from fpgym.contactgrid import drive_friction_mismatch
+
+    m = drive_friction_mismatch("fpgym/PumaPolish-v0")
+    assert (m["rms_nm"][[1, 2, 4]] > 0.5).all() and m["slow_share"][1] > 0.2, m
+    smooth = drive_friction_mismatch("fpgym/PumaPolish-v0", drive_friction="smooth")
+    slow = [1, 2, 4]  # joints 2, 3, 5: measured 0.80 → 0.006, 1.07 → 0.022, 1.37 → 0.012 N·m RMS
+    assert (smooth["rms_nm"][slow] < 0.05 * m["rms_nm"][slow]).all(), smooth
