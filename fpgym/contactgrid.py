@@ -9,7 +9,7 @@ plant's sensor history (:meth:`fpgym.plant.base.ScenePlant.period_force_samples`
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -32,6 +32,25 @@ def drop_runs(in_contact: np.ndarray) -> list[int]:
     return runs
 
 
+def expert_steps(env_id: str, seed: int, policy: Any = None, **env_kwargs: Any) -> Iterator[tuple[Any, Any, dict]]:
+    """Steps one episode (the env's expert unless ``policy`` is given: ``env → obs → action``) under the scorecard
+    and yields ``(env.unwrapped, obs, info)`` after each step; the env is closed at the end."""
+    import fpgym
+    from fpgym.wrappers import Scorecard
+
+    env = Scorecard(gym.make(env_id, **env_kwargs))
+    act = fpgym.make_expert(env) if policy is None else policy(env)
+    obs, _ = env.reset(seed=seed)
+    try:
+        while True:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            yield env.unwrapped, obs, info
+            if terminated or truncated:
+                return
+    finally:
+        env.close()
+
+
 def episode_contact(env_id: str = "fpgym/PumaPolish-v0", policy: Any = None, seed: int = 0,
                     **env_kwargs: Any) -> dict[str, Any]:
     """One episode (the env's expert unless ``policy`` is given: ``env → obs → action``) with the contact
@@ -42,23 +61,12 @@ def episode_contact(env_id: str = "fpgym/PumaPolish-v0", policy: Any = None, see
         (time in them), ``steps`` (physics steps examined), ``max_drop_steps``, the scorecard's
         ``force_err_rms_n`` and ``contact_loss_s``, and ``diverged``.
     """
-    import fpgym
-    from fpgym.wrappers import Scorecard
-
-    env = Scorecard(gym.make(env_id, **env_kwargs))
-    base = env.unwrapped
-    act = fpgym.make_expert(env) if policy is None else policy(env)
-    obs, _ = env.reset(seed=seed)
     samples: list[np.ndarray] = []
-    dt = float(base.model.opt.timestep)
-    while True:
-        obs, _, terminated, truncated, info = env.step(act(obs))
+    for base, _, info in expert_steps(env_id, seed, policy, **env_kwargs):
         if info["phase"] in base.task.scored_phases and info["force_d_n"] > 0.0:
             _, force = base.plant.period_force_samples()
             samples.append(force.any(axis=1))
-        if terminated or truncated:
-            break
-    env.close()
+    dt = float(base.model.opt.timestep)
     contact = np.concatenate(samples) if samples else np.zeros(0, dtype=bool)
     runs = drop_runs(contact)
     flicker = [r for r in runs if r <= FLICKER_STEPS]
@@ -102,29 +110,17 @@ def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tole
         One row per non-empty bin of :data:`SPEED_BINS_MPS`: ``low_mps``, ``high_mps``, ``periods``, the ratio's
         ``median`` and 5th percentile ``p5``, and ``within`` (the share of periods within ``tolerance`` of 1).
     """
-    import fpgym
-
-    env = gym.make(env_id, **env_kwargs)
-    base = env.unwrapped
-    act = fpgym.make_expert(env)
-    obs, _ = env.reset(seed=seed)
-    friction = float(base.model.pair_friction[0, 0])
     speeds, ratios = [], []
-    before = base.plant.tcp_position().copy()
-    axis = base.plant.workpiece_frame()[1]
-    dt = float(base.interface.control_dt)
-    while True:
-        obs, _, terminated, truncated, info = env.step(act(obs))
+    before = None
+    for base, _, info in expert_steps(env_id, seed, **env_kwargs):
         tcp = base.plant.tcp_position().copy()
         force, normal, steps = base.plant.period_force()
-        if info["phase"] in base.task.scored_phases and steps == base.plant.period_samples and normal > 1e-3:
-            move = tcp - before
-            speeds.append(float(np.linalg.norm(move - axis * (move @ axis))) / dt)
-            ratios.append(float(np.linalg.norm(force - axis * (force @ axis))) / (friction * normal))
+        if (before is not None and info["phase"] in base.task.scored_phases and steps == base.plant.period_samples
+                and normal > 1e-3):
+            axis, move = base.plant.workpiece_frame()[1], tcp - before
+            speeds.append(float(np.linalg.norm(move - axis * (move @ axis))) / base.interface.control_dt)
+            ratios.append(float(np.linalg.norm(force - axis * (force @ axis))) / (base.model.pair_friction[0, 0] * normal))
         before = tcp
-        if terminated or truncated:
-            break
-    env.close()
     speeds_a, ratios_a = np.array(speeds), np.array(ratios)
     rows = []
     for low, high in zip(SPEED_BINS_MPS[:-1], SPEED_BINS_MPS[1:]):
@@ -147,27 +143,18 @@ def drive_friction_mismatch(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0,
     """
     import mujoco
 
-    import fpgym
     from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
 
-    env = gym.make(env_id, **env_kwargs)
-    base = env.unwrapped
-    act = fpgym.make_expert(env)
-    obs, _ = env.reset(seed=seed)
-    data, layout = base.data, base.obs_layout
-    coulomb = np.array([d.joint_coulomb for d in base.robot.drives])
     diffs, speeds = [], []
-    while True:
-        obs, _, terminated, truncated, info = env.step(act(obs))
+    for base, obs, info in expert_steps(env_id, seed, **env_kwargs):
         if info["phase"] in base.task.scored_phases:
+            data, layout = base.data, base.obs_layout
+            coulomb = np.array([d.joint_coulomb for d in base.robot.drives])
             plant = data.qfrc_applied[: len(coulomb)].copy()  # the smooth drive friction, if the plant has it
             rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
             plant[data.efc_id[: data.nefc][rows]] += data.efc_force[: data.nefc][rows]
             diffs.append(plant + coulomb * np.tanh(obs[layout["motor_speed_d"]] / SMOOTH_COULOMB_SPEED))
             speeds.append(np.abs(obs[layout["motor_speed"]]))
-        if terminated or truncated:
-            break
-    env.close()
     diff, speed = np.array(diffs), np.array(speeds)
     return {"rms_nm": np.sqrt((diff**2).mean(axis=0)), "max_nm": np.abs(diff).max(axis=0),
             "max_speed": speed.max(axis=0), "slow_share": (speed < 0.3).mean(axis=0)}
