@@ -119,7 +119,8 @@ def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tole
                 and normal > 1e-3):
             axis, move = base.plant.workpiece_frame()[1], tcp - before
             speeds.append(float(np.linalg.norm(move - axis * (move @ axis))) / base.interface.control_dt)
-            ratios.append(float(np.linalg.norm(force - axis * (force @ axis))) / (base.model.pair_friction[0, 0] * normal))
+            tangential = float(np.linalg.norm(force - axis * (force @ axis)))
+            ratios.append(tangential / (base.model.pair_friction[0, 0] * normal))
         before = tcp
     speeds_a, ratios_a = np.array(speeds), np.array(ratios)
     rows = []
