@@ -13,6 +13,7 @@ friction in the plant against the controller's model of it. Optionally a PNG of 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
 import numpy as np
@@ -38,8 +39,7 @@ def probe_table() -> tuple[str, dict[str, list[float]]]:
     curves = {}
     for name, base in CONTACTS.items():
         for label, p in PROBES.items():
-            contact = ContactParams(friction=p["friction"], solref=base.solref, solimp=base.solimp,
-                                    solreffriction=base.solreffriction, impratio=base.impratio)
+            contact = dataclasses.replace(base, friction=p["friction"])
             kw = dict(mass_kg=p["mass_kg"], normal_force_n=p["normal_force_n"])
             fractions = [r.coulomb_fraction for r in friction_curve(contact, SPEEDS_MPS, **kw)]
             curves[f"{name}, {label}"] = fractions

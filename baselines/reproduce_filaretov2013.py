@@ -22,6 +22,7 @@ import argparse
 import json
 import os
 import sys
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -47,9 +48,9 @@ def _fmt(x: float) -> str:
     return "–" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.3g}"
 
 
-def sliding_mask(trace: dict, env_kwargs: dict) -> np.ndarray:
-    """The scored steps at which the plan moves faster than its slowest planned speed (its 10th percentile)."""
-    spec = gym.make(ENV, **env_kwargs).unwrapped.task.spec
+def sliding_mask(trace: dict, spec: Any) -> np.ndarray:
+    """The scored steps at which the plan (the task ``spec``) moves faster than its slowest planned speed (its
+    10th percentile)."""
     speed = np.array([np.linalg.norm(spec.sample(float(t))[1]) for t in trace["time_s"]])
     scored = np.isin(trace["phase"], ("out", "back"))
     return scored & (speed > spec.slowest_planned_speed_mps)
@@ -61,12 +62,13 @@ def run(env_kwargs: dict, plants: tuple[str, ...] = tuple(PLANTS)) -> tuple[list
     rows, traces = [], {}
     for plant in plants:
         kwargs = {**env_kwargs, **PLANTS[plant]}
+        spec = gym.make(ENV, **kwargs).unwrapped.task.spec  # the plan every variant runs on this plant
         for name, policy in VARIANTS.items():
             free, tr_free = rollout(ENV, policy, 0, {**kwargs, "contact": False}, trace=True)
             force, tr_force = rollout(ENV, policy, 0, kwargs, trace=True)
             if name == "ours" and plant == "default":
                 traces = {"free": tr_free, "force": tr_force}
-            sliding = sliding_mask(tr_force, kwargs)
+            sliding = sliding_mask(tr_force, spec)
             e3 = np.abs(tr_force["force_err_n"][sliding])
             tau = np.abs(tr_force["torque_err_nm"][sliding])
             rows.append({

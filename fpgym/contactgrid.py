@@ -147,10 +147,12 @@ def drive_friction_mismatch(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0,
     from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
 
     diffs, speeds = [], []
+    coulomb = None
     for base, obs, info in expert_steps(env_id, seed, **env_kwargs):
-        if info["phase"] in base.task.scored_phases:
+        if coulomb is None:  # the env's own, once
             data, layout = base.data, base.obs_layout
             coulomb = np.array([d.joint_coulomb for d in base.robot.drives])
+        if info["phase"] in base.task.scored_phases:
             plant = data.qfrc_applied[: len(coulomb)].copy()  # the smooth drive friction, if the plant has it
             rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
             plant[data.efc_id[: data.nefc][rows]] += data.efc_force[: data.nefc][rows]
