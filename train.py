@@ -9,7 +9,13 @@ observation — the expert's signals, task-frame errors, a history — and its r
 behind VecNormalize. The PUMA's wrist sensor (--set wrist_sensor=True) is what lets it see the force error the
 sensorless expert cannot (docs/residual.md). The run folder gets model.zip with run.json and obs_norm.npz (how it was trained: evaluate.py
 scores it exactly so), vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
-learning_curve.csv, scorecards.json and scorecards.md (expert vs learned on the protocol's test seeds).
+learning_curve.csv, scorecards.json and scorecards.md (expert vs learned at the test level, on the validation seeds
+fpgym.benchmark.VALIDATION_SEEDS: disjoint from the protocol's reporting seeds, which baselines/evaluate.py and
+baselines/learning_table.py use).
+
+A residual starts at the expert: its untrained deterministic action is exactly zero and its initial exploration
+0.1 of --scale (fpgym.training.start_at_zero), so a run shorter than --learning-starts scores as the expert;
+--no-residual keeps stable-baselines3's initialisation.
 
 A sweep runs independent trainings, one per combination of the values given to --env, --algo, --seed,
 --scale, --policy-period and --randomize, as Ray tasks (extra ``ray``; --address for a cluster), each in its
@@ -52,7 +58,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="training level (the protocol trains on train and reports test)")
     p.add_argument("--out", default=d.out, help="run folder (of the sweep's run folders with --sweep)")
     p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
-    p.add_argument("--eval-episodes", type=int, default=d.eval_episodes, help="held-out test-level episodes at the end")
+    p.add_argument("--eval-episodes", type=int, default=d.eval_episodes,
+                   help="held-out test-level episodes at the end, on the validation seeds (at most 20; never the "
+                        "protocol's reporting seeds)")
     p.add_argument("--eval-freq", type=int, default=d.eval_freq, help="policy steps between scorecard logs")
     p.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq, help="policy steps between checkpoints")
     p.add_argument("--torch-threads", type=int, default=d.torch_threads,
@@ -74,6 +82,10 @@ def main(argv: list[str] | None = None) -> int:
                  "batch_size", "train_freq", "gradient_steps"):
         if getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(a, name)}")
+    from fpgym.benchmark import VALIDATION_SEEDS
+
+    if a.eval_episodes > len(VALIDATION_SEEDS):
+        p.error(f"--eval-episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), got {a.eval_episodes}")
     if a.learning_starts < 0 or a.history < 0:
         p.error("--learning-starts and --history must be >= 0")
     if any(period < 1 for period in a.policy_period) or any(scale < 0 for scale in a.scale):

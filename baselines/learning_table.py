@@ -1,9 +1,12 @@
 """Score trained runs by the benchmark protocol and draw their learning curves.
 
 Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv. Runs are grouped by method
-(their folder name without the ``_seed<N>`` suffix, or --label); every model is evaluated on the protocol's 20
-test-level seeds, with the expert alone beside them; a table gives per method the e3 RMS and e3 max (mean / IQM
-[95 % bootstrap CI] over runs × seeds) and the success rate, and a PNG the learning curves.
+(their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
+seeds, with the expert alone beside them. A table gives per method the number of training runs (``runs``; "—" for
+the expert: classical and deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max (mean / IQM
+of all the method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
+fpgym.benchmark.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
+learning curves.
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
 """
@@ -58,18 +61,22 @@ def main(argv: list[str] | None = None) -> int:
     label = {path: _method(folder) for folder, path, _ in runs}
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])
-    print("| env | method | runs × episodes | e3 RMS [N] | e3 max [N] | success |\n|---|---|---|---|---|---|")
+    print("| env | method | runs | episodes per run | e3 RMS [N] | e3 max [N] | success |\n|---|---|---|---|---|---|---|")
     for env_id in env_ids:
         methods = ["expert"] + sorted({r["method"] for r in rows if r["env"] == env_id and r["method"] != "expert"})
         for method in methods:
             group = [r for r in rows if r["env"] == env_id and r["method"] == method]
-            rms = benchmark.statistics([r["force_err_rms_n"] for r in group])
-            peak = benchmark.statistics([r["force_err_max_n"] for r in group])
+            by_run: dict[str, list[dict]] = {}
+            for r in group:  # one training run per model path
+                by_run.setdefault(r["policy"], []).append(r)
+            rms = benchmark.run_statistics([[r["force_err_rms_n"] for r in g] for g in by_run.values()])
+            peak = benchmark.run_statistics([[r["force_err_max_n"] for r in g] for g in by_run.values()])
             success = sum(bool(r["success"]) for r in group) / len(group)
-            n_runs = len({r["policy"] for r in group})
-            cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"  # noqa: E731
-            print(f"| {env_id.removeprefix('fpgym/')} | {method} | {n_runs} × {len(group) // n_runs} | {cell(rms)} "
-                  f"| {cell(peak)} | {success:.2f} |")
+            runs_cell = "—" if method == "expert" else str(len(by_run))
+            cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"
+            print(f"| {env_id.removeprefix('fpgym/')} | {method} | {runs_cell} | {len(group) // len(by_run)} "
+                  f"| {cell(rms)} | {cell(peak)} | {success:.2f} |")
+    print("\n(mean / IQM [95 % CI] of the episodes; the CI resamples training runs, then seeds within each run)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=2, default=float)

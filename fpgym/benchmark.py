@@ -4,10 +4,14 @@
   :mod:`fpgym.randomization`); ``none`` (the nominal env) is reported beside them.
 * **Evaluation seeds**: :data:`EVAL_SEEDS`, the same 20 seeds for every id and level (``env.reset(seed=s)``).
   Training code must not reset its envs with them (``fpgym.training`` uses its own seeds).
+* **Validation seeds**: :data:`VALIDATION_SEEDS`, for model selection and early looks (``train.py``'s
+  end-of-run scorecards), disjoint from the evaluation seeds and never reported.
 * **Statistics** over the seeds of each (id, policy, level): the mean, the interquartile mean (IQM: the mean of
   the middle 50 %, robust to a few outlier episodes) and a 95 % percentile-bootstrap confidence interval of the
   mean (:data:`BOOTSTRAP_RESAMPLES` resamples, seeded) — the recommendations of Agarwal et al., "Deep RL at the
-  edge of the statistical precipice" (NeurIPS 2021), without the ``rliable`` dependency.
+  edge of the statistical precipice" (NeurIPS 2021), without the ``rliable`` dependency. Over several training
+  runs, :func:`run_statistics` resamples runs, then episodes within them (:func:`hierarchical_bootstrap_ci`), so
+  that the spread between runs is not taken for episode noise.
 
 ``python baselines/evaluate.py --protocol [--policy ...] [--env ...]`` runs it and prints :func:`protocol_table`.
 """
@@ -22,6 +26,10 @@ import numpy as np
 
 EVAL_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_020))
 """The evaluation seeds of every id (20)."""
+VALIDATION_SEEDS: tuple[int, ...] = tuple(range(30_000, 30_020))
+"""Seeds for model selection and early looks during development (20; ``train.py``'s end-of-run scorecards):
+disjoint from :data:`EVAL_SEEDS` and from the training envs' seeds (``fpgym.training.train_env_seed``: ≥ 10⁶),
+so that looking at them does not tune on the reporting seeds. Never reported."""
 LEVELS: tuple[str, ...] = ("none", "train", "test")
 """The levels the protocol table reports (train on ``train``, report ``test``)."""
 TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
@@ -58,6 +66,76 @@ def bootstrap_ci(values: Sequence[float], confidence: float = 0.95, resamples: i
     means = x[rng.integers(0, len(x), (resamples, len(x)))].mean(axis=1)
     alpha = (1.0 - confidence) / 2
     return float(np.quantile(means, alpha)), float(np.quantile(means, 1.0 - alpha))
+
+
+def _iqm_rows(x: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """:func:`iqm` of each row of ``x``, of its ``n[i]`` values (the row's other entries are ``inf``)."""
+    x = np.sort(x, axis=1)
+    j = np.arange(x.shape[1])[None, :]
+    lo, hi = 0.25 * n[:, None], 0.75 * n[:, None]
+    weights = np.clip(np.minimum(j + 1, hi) - np.maximum(j, lo), 0.0, 1.0)
+    return (weights * np.where(weights > 0, x, 0.0)).sum(axis=1) / weights.sum(axis=1)
+
+
+def hierarchical_bootstrap_ci(groups: Sequence[Sequence[float]], confidence: float = 0.95,
+                              resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0,
+                              statistic: str = "mean") -> tuple[float, float]:
+    """Percentile-bootstrap confidence interval over training runs: each resample draws as many runs as there
+    are, with replacement, then each drawn run's episodes, with replacement; the statistic is the ``mean`` (or
+    ``iqm``) of the pooled resample. Unlike :func:`bootstrap_ci` of the pooled episodes, it carries the spread
+    between runs (seeded: the same data give the same interval).
+
+    Args:
+        groups: one sequence of episode values per run (empty runs are left out).
+        confidence: the interval's coverage.
+        resamples: bootstrap resamples.
+        seed: the resampling seed.
+        statistic: ``"mean"`` or ``"iqm"`` of each pooled resample.
+
+    Returns:
+        ``(low, high)``; ``(nan, nan)`` without values; with one run, :func:`bootstrap_ci` of its values (mean).
+    """
+    if statistic not in ("mean", "iqm"):
+        raise ValueError(f"statistic must be 'mean' or 'iqm', got {statistic!r}")
+    runs = [np.asarray(g, dtype=float) for g in groups if len(g)]
+    if not runs:
+        return math.nan, math.nan
+    if len(runs) == 1 and statistic == "mean":
+        return bootstrap_ci(runs[0], confidence, resamples, seed)
+    k, sizes = len(runs), np.array([len(r) for r in runs])
+    width = int(sizes.max())
+    padded = np.zeros((k, width))
+    for i, r in enumerate(runs):
+        padded[i, : len(r)] = r
+    rng = np.random.default_rng(seed)
+    stats = np.empty(resamples)
+    block = max(1, 1_000_000 // (k * width))  # resamples per block: ≤ 10⁶ drawn values in memory
+    for start in range(0, resamples, block):
+        b = min(block, resamples - start)
+        chosen = rng.integers(0, k, (b, k))  # runs
+        n = sizes[chosen]  # (b, k)
+        episodes = np.minimum((rng.random((b, k, width)) * n[..., None]).astype(int), n[..., None] - 1)
+        values = padded[chosen[..., None], episodes]  # (b, k, width): each drawn run's episodes, resampled
+        used = np.arange(width) < n[..., None]
+        if statistic == "mean":
+            stats[start:start + b] = (values * used).sum(axis=(1, 2)) / used.sum(axis=(1, 2))
+        else:
+            flat = np.where(used, values, np.inf).reshape(b, -1)
+            stats[start:start + b] = _iqm_rows(flat, used.reshape(b, -1).sum(axis=1))
+    alpha = (1.0 - confidence) / 2
+    return float(np.quantile(stats, alpha)), float(np.quantile(stats, 1.0 - alpha))
+
+
+def run_statistics(groups: Sequence[Sequence[float]]) -> dict[str, float]:
+    """:func:`statistics` over training runs: ``mean`` and ``iqm`` of all finite episode values pooled,
+    ``ci_low``, ``ci_high`` of the :func:`hierarchical_bootstrap_ci` (runs, then episodes), ``n`` (episodes) and
+    ``runs`` (runs with a finite value); ``nan`` where there are none. With one run it is :func:`statistics`."""
+    runs = [[float(v) for v in g if v is not None and math.isfinite(float(v))] for g in groups]
+    runs = [r for r in runs if r]
+    pooled = [v for r in runs for v in r]
+    low, high = hierarchical_bootstrap_ci(runs)
+    return {"mean": float(np.mean(pooled)) if pooled else math.nan, "iqm": iqm(pooled), "ci_low": low,
+            "ci_high": high, "n": len(pooled), "runs": len(runs)}
 
 
 def statistics(values: Sequence[float]) -> dict[str, float]:

@@ -3,8 +3,14 @@
 A run trains SAC, TD3 or PPO on :func:`fpgym.runs.make_run_env` — the fpgym env at the ``train`` level, inside
 :class:`fpgym.wrappers.Residual` (its policy observation and reward; from scratch: a zero expert with full
 authority) — behind SB3's ``VecNormalize`` (observations), with one torch thread by default, TensorBoard logs of
-the training episodes' scorecards, checkpoints, and ends with expert-vs-learned scorecards on the protocol's
-``test`` seeds, evaluated exactly as ``evaluate.py`` evaluates the saved model (:mod:`fpgym.runs`).
+the training episodes' scorecards, checkpoints, and ends with expert-vs-learned scorecards at the ``test`` level
+on the validation seeds (:data:`fpgym.benchmark.VALIDATION_SEEDS`: disjoint from the protocol's reporting seeds, so
+that looking at them does not tune on those), evaluated exactly as ``evaluate.py`` evaluates the saved model
+(:mod:`fpgym.runs`).
+
+A residual starts at the expert: :func:`build_model` zeroes the actor's output mean layer, so that the untrained
+policy's deterministic action is exactly 0 (the wrapper then passes the expert's action bit for bit), and starts
+its exploration at :data:`RESIDUAL_INIT_STD` of the residual's authority.
 
 Imported only by ``train.py`` and the training tests (never by ``import fpgym``): it imports torch through
 stable-baselines3.
@@ -30,6 +36,11 @@ from fpgym.evaluation import aggregate, markdown_table
 from fpgym.runs import MODEL_FILE, RUN_FILE, RunSpec, make_run_env, save_run
 
 ALGOS = ("sac", "td3", "ppo")
+RESIDUAL_INIT_STD = 0.1
+"""A residual policy's initial exploration standard deviation, in units of its authority (``scale``): SAC's
+initial Gaussian (before its tanh) and PPO's start at it, as does the off-policy warm-up's noise
+(:func:`_zero_warmup`). SB3's defaults are near full authority (SAC: ≈ 1 before the tanh, a sampled spread of
+0.65 after it, measured on PumaPolish; PPO: 1)."""
 
 
 @dataclass
@@ -44,13 +55,16 @@ class TrainConfig:
             fastest: a policy step's 10 PUMA env steps cost ≈ 1.6 ms, and the pipes of subprocess envs eat their
             parallelism).
         seed: the training seed (algorithm and env seeds; never the protocol's evaluation seeds).
-        residual: learn a residual over the expert (``False``: the whole action, from scratch).
+        residual: learn a residual over the expert (``False``: the whole action, from scratch). A residual starts
+            at the expert (:func:`build_model`: a zero output mean, an initial std of :data:`RESIDUAL_INIT_STD`);
+            from scratch keeps SB3's initialisation.
         scale: residual authority (from scratch: 1).
         policy_period: env steps per policy step.
         observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
         randomize: the training level (the protocol's: ``"train"``).
         out: the run folder; overwrite: replace an existing run there.
-        eval_episodes: held-out ``test`` episodes (the protocol's first evaluation seeds) at the end.
+        eval_episodes: held-out ``test``-level episodes at the end, on the first of the validation seeds
+            (:data:`fpgym.benchmark.VALIDATION_SEEDS`, at most 20; never the protocol's reporting seeds).
         eval_freq: policy steps between scorecard logs; checkpoint_freq: between checkpoints.
         torch_threads: torch's threads in the learner (1: on a 2-core machine more threads are many times slower).
         net_arch: hidden layers of the actor and critic networks.
@@ -95,6 +109,11 @@ class TrainConfig:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
         if self.learning_starts < 0:
             raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+        from fpgym.benchmark import VALIDATION_SEEDS
+
+        if self.eval_episodes > len(VALIDATION_SEEDS):
+            raise ValueError(f"eval_episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), "
+                             f"got {self.eval_episodes}")
         self.net_arch = tuple(int(n) for n in self.net_arch)
 
     def run_spec(self, obs_shape: tuple[int, ...] = ()) -> RunSpec:
@@ -115,18 +134,25 @@ def make_env(cfg: TrainConfig) -> gym.Env:
     return make_run_env(cfg.run_spec())
 
 
+def train_env_seed(seed: int, rank: int = 0) -> int:
+    """The reset seed of training env ``rank`` of a run with training seed ``seed``: far from the protocol's
+    evaluation seeds and the validation seeds (≥ 1 000 000 for ``seed >= 0``); later episodes follow the env's
+    own random stream."""
+    return 1_000_000 * (int(seed) + 1) + int(rank)
+
+
 def _env_fn(cfg: TrainConfig, rank: int) -> Callable[[], gym.Env]:
     def thunk() -> gym.Env:
         import fpgym as _  # noqa: F401  (registration in the worker)
 
         env = make_env(cfg)
-        env.reset(seed=1_000_000 * (cfg.seed + 1) + rank)  # far from the protocol's evaluation seeds
+        env.reset(seed=train_env_seed(cfg.seed, rank))
         return env
 
     return thunk
 
 
-def _zero_warmup(cls: type, noise: float = 0.1) -> type:
+def _zero_warmup(cls: type, noise: float = RESIDUAL_INIT_STD) -> type:
     """An off-policy algorithm whose warm-up acts with a zero residual plus Gaussian noise of ``noise`` (of the
     residual's authority), instead of SB3's uniform random actions over the whole range."""
 
@@ -143,7 +169,14 @@ def _zero_warmup(cls: type, noise: float = 0.1) -> type:
 
 
 def build_model(cfg: TrainConfig, venv: Any) -> Any:
-    """The SB3 model with this task's settings (module docstring of ``train.py``; TensorBoard if installed)."""
+    """The SB3 model with this task's settings (module docstring of ``train.py``; TensorBoard if installed).
+
+    A residual (``cfg.residual``) starts at the expert (:func:`start_at_zero`): its deterministic action is
+    exactly 0 before training, its initial exploration :data:`RESIDUAL_INIT_STD` of its authority — a model
+    trained for fewer steps than ``learning_starts`` scores exactly as the expert (tests/test_residual_start.py;
+    the training episodes of the warm-up carry its noise). From scratch
+    (``residual=False``) keeps SB3's initialisation: there, a zero action is no expert, only a silent robot.
+    """
     import stable_baselines3 as sb3
 
     try:
@@ -155,16 +188,60 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
     common: dict[str, Any] = {"seed": cfg.seed, "device": "cpu", "verbose": 0, "tensorboard_log": log,
                               "policy_kwargs": {"net_arch": list(cfg.net_arch)}}
     if cfg.algo == "ppo":
-        return sb3.PPO("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs), batch_size=min(cfg.batch_size, 256),
-                       n_epochs=5, learning_rate=3e-4, gamma=0.98, **common)
-    off = dict(learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, buffer_size=cfg.buffer_size,
-               train_freq=cfg.train_freq, gradient_steps=cfg.gradient_steps, gamma=0.98, learning_rate=3e-4)
-    if cfg.algo == "sac":
-        return _zero_warmup(sb3.SAC)("MlpPolicy", venv, **off, **common)
-    from stable_baselines3.common.noise import NormalActionNoise
+        if cfg.residual:
+            common["policy_kwargs"]["log_std_init"] = float(np.log(RESIDUAL_INIT_STD))
+        model = sb3.PPO("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs), batch_size=min(cfg.batch_size, 256),
+                        n_epochs=5, learning_rate=3e-4, gamma=0.98, **common)
+    else:
+        off = {"learning_starts": cfg.learning_starts, "batch_size": cfg.batch_size, "buffer_size": cfg.buffer_size,
+               "train_freq": cfg.train_freq, "gradient_steps": cfg.gradient_steps, "gamma": 0.98, "learning_rate": 3e-4}
+        if cfg.algo == "sac":
+            model = _zero_warmup(sb3.SAC, RESIDUAL_INIT_STD)("MlpPolicy", venv, **off, **common)
+        else:
+            from stable_baselines3.common.noise import NormalActionNoise
 
-    noise = NormalActionNoise(np.zeros(venv.action_space.shape), 0.1 * np.ones(venv.action_space.shape))
-    return _zero_warmup(sb3.TD3)("MlpPolicy", venv, action_noise=noise, **off, **common)
+            shape = venv.action_space.shape
+            noise = NormalActionNoise(np.zeros(shape), RESIDUAL_INIT_STD * np.ones(shape))
+            model = _zero_warmup(sb3.TD3, RESIDUAL_INIT_STD)("MlpPolicy", venv, action_noise=noise, **off, **common)
+    # SB3 seeds its vector env with seed + rank at the first reset of learn(), which would replace the envs' own
+    # reset seeds (_env_fn): set the training seeds again, so that they stay far from the evaluation seeds.
+    venv.seed(train_env_seed(cfg.seed))
+    if cfg.residual:
+        start_at_zero(model)
+    return model
+
+
+def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
+    """Makes an SB3 SAC, TD3 or PPO model's deterministic action exactly 0 and its initial exploration std
+    ``std`` (in normalised action units: of a residual's authority), in place: the actor's output mean layer gets zero weights and bias (TD3: the
+    last ``Linear`` of ``actor.mu``, copied into ``actor_target``; PPO: ``action_net``); SAC's ``log_std`` layer
+    zero weights and a bias of log(``std``), so the initial std is ``std`` for every observation (before the
+    tanh; PPO's ``log_std`` is set to log(``std``) too). The hidden layers keep SB3's initialisation, so the
+    gradient of the output layer is not zero and learning starts at once.
+
+    Raises:
+        TypeError: a model of another algorithm.
+    """
+    import torch
+    from stable_baselines3 import PPO, SAC, TD3
+
+    with torch.no_grad():
+        if isinstance(model, SAC):
+            model.actor.mu.weight.zero_()
+            model.actor.mu.bias.zero_()
+            model.actor.log_std.weight.zero_()
+            model.actor.log_std.bias.fill_(float(np.log(std)))
+        elif isinstance(model, TD3):
+            last = [m for m in model.actor.mu if isinstance(m, torch.nn.Linear)][-1]
+            last.weight.zero_()
+            last.bias.zero_()
+            model.actor_target.load_state_dict(model.actor.state_dict())
+        elif isinstance(model, PPO):
+            model.policy.action_net.weight.zero_()
+            model.policy.action_net.bias.zero_()
+            model.policy.log_std.fill_(float(np.log(std)))
+        else:
+            raise TypeError(f"start_at_zero takes a SAC, TD3 or PPO model, not {type(model).__name__}")
 
 
 def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test") -> list[dict[str, Any]]:
@@ -183,8 +260,8 @@ def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], leve
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Trains, saves ``model.zip`` with its run files (``run.json``, ``obs_norm.npz``, ``vecnormalize.pkl``),
     checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``) under ``cfg.out``, and writes the
-    expert-vs-learned scorecards on the ``test`` level (``scorecards.json``, ``scorecards.md``). Returns the
-    summary.
+    expert-vs-learned scorecards on the ``test`` level and the first ``cfg.eval_episodes`` validation seeds
+    (:data:`fpgym.benchmark.VALIDATION_SEEDS`; ``scorecards.json``, ``scorecards.md``). Returns the summary.
 
     Raises:
         FileExistsError: ``cfg.out`` holds a run already and ``cfg.overwrite`` is not set.
@@ -193,7 +270,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
-    from fpgym.benchmark import EVAL_SEEDS, REPORT_LEVEL
+    from fpgym.benchmark import REPORT_LEVEL, VALIDATION_SEEDS
 
     if os.path.exists(os.path.join(cfg.out, RUN_FILE)) and not cfg.overwrite:
         raise FileExistsError(f"{cfg.out} holds a run already (pass --overwrite to replace it)")
@@ -220,7 +297,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     save_run(cfg.out, cfg.run_spec(venv.observation_space.shape), venv.obs_rms, venv.clip_obs, venv.epsilon)
     venv.close()
     curve.write(os.path.join(cfg.out, "learning_curve.csv"))
-    rows = scorecard_rows(cfg, path, EVAL_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
+    rows = scorecard_rows(cfg, path, VALIDATION_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
     table = aggregate(rows)
     summary = {"config": asdict(cfg), "model": path, "episodes": rows, "aggregate": table,
                "table": markdown_table(table), "train_seconds": seconds,
@@ -440,5 +517,5 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
     return summaries
 
 
-__all__ = ["ALGOS", "SWEPT", "TrainConfig", "build_model", "fpgym", "make_env", "ray_sweep", "run_sweep",
-           "scorecard_rows", "sweep_configs", "sweep_table", "train"]
+__all__ = ["ALGOS", "RESIDUAL_INIT_STD", "SWEPT", "TrainConfig", "build_model", "fpgym", "make_env", "ray_sweep",
+           "run_sweep", "scorecard_rows", "start_at_zero", "sweep_configs", "sweep_table", "train", "train_env_seed"]

@@ -40,7 +40,7 @@ def test_a_run_carries_how_it_was_trained(tiny_run: Path) -> None:
     assert run["extra"]["torch_threads"] == 1
     summary = json.loads((tiny_run / "scorecards.json").read_text())
     assert {r["policy"] for r in summary["episodes"]} == {"expert", "learned"}
-    assert all(r["randomize"] == "test" and r["seed"] == 20_000 for r in summary["episodes"])
+    assert all(r["randomize"] == "test" and r["seed"] == 30_000 for r in summary["episodes"])  # VALIDATION_SEEDS
 
 
 def test_evaluate_scores_the_model_as_trained(tiny_run: Path, tmp_path: Path) -> None:
@@ -75,6 +75,7 @@ def test_a_raw_model_with_other_observations_is_refused(tmp_path: Path) -> None:
 @pytest.mark.parametrize("args, message", [
     (["--timesteps", "0"], "--timesteps must be >= 1"), (["--timesteps", "-5"], "--timesteps must be >= 1"),
     (["--n-envs", "0"], "--n-envs must be >= 1"), (["--eval-episodes", "0"], "--eval-episodes must be >= 1"),
+    (["--eval-episodes", "21"], "--eval-episodes must be <= 20 (the validation seeds)"),
     (["--env", "fpgym/NoSuch-v0"], "unknown env"), (["--set", "force_n=-3"], "force_n must be >= 0"),
     (["--set", "randomize=test"], "--randomize"), (["--set", "wrist_sensor"], "KEY=VALUE"),
     (["--set", "nosuch=1"], "takes no kwarg 'nosuch'"),
@@ -122,7 +123,9 @@ def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Pa
                 "--json", str(rows))
     table = [line for line in proc.stdout.splitlines() if line.startswith("| PumaPolish-v0 |")]
     assert [line.split("|")[2].strip() for line in table] == ["expert", "tiny"]
-    assert all(line.split("|")[3].strip() == "1 × 1" for line in table)
+    assert "| runs | episodes per run |" in proc.stdout
+    assert [line.split("|")[3].strip() for line in table] == ["—", "1"]  # training runs (the expert: none)
+    assert all(line.split("|")[4].strip() == "1" for line in table)
     episodes = json.loads(rows.read_text())
     assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [("expert", 20_000, "test"),
                                                                             ("tiny", 20_000, "test")]

@@ -1,0 +1,102 @@
+"""A residual starts at the expert: the untrained policy's deterministic action is exactly zero, its exploration
+small, and a run shorter than ``learning_starts`` scores as the expert on every residual-capable id (issue 20);
+the training envs' seeds and the end-of-run scorecards' stay off the protocol's reporting seeds."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fpgym
+from fpgym.benchmark import EVAL_SEEDS, VALIDATION_SEEDS
+
+pytest.importorskip("stable_baselines3")
+
+RESIDUAL_IDS = ("fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/PumaInsert-v0", "fpgym/Irb140Polish-v0",
+                "fpgym/Irb140Deburr-v0", "fpgym/Irb140Insert-v0")
+SEED = 12_345  # neither an evaluation nor a validation seed
+
+
+def _model(env_id: str, algo: str, residual: bool = True):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from fpgym.training import TrainConfig, _env_fn, build_model
+
+    cfg = TrainConfig(env=env_id, algo=algo, residual=residual, out="unused")
+    venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0)]))
+    return build_model(cfg, venv), venv
+
+
+def test_every_residual_capable_id_is_listed() -> None:
+    assert set(RESIDUAL_IDS) == set(fpgym.registered_ids())
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_the_untrained_residual_is_exactly_zero(algo: str) -> None:
+    import torch
+
+    from fpgym.training import RESIDUAL_INIT_STD
+
+    model, venv = _model("fpgym/PumaPolish-v0", algo)
+    obs = np.random.default_rng(0).standard_normal((64, *venv.observation_space.shape)).astype(np.float32)
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (64, 6) and not action.any()
+    with torch.no_grad():
+        if algo == "sac":  # the initial exploration: 0.1 of the authority, not SB3's ≈ 0.65
+            sampled = model.actor(torch.as_tensor(obs).repeat(200, 1), deterministic=False).numpy()
+            assert sampled.std() == pytest.approx(RESIDUAL_INIT_STD, rel=0.05)
+        elif algo == "td3":
+            assert not model.actor_target(torch.as_tensor(obs)).numpy().any()
+        else:
+            assert np.allclose(model.policy.log_std.exp().numpy(), RESIDUAL_INIT_STD)
+    scratch, venv = _model("fpgym/PumaPolish-v0", algo, residual=False)  # from scratch: SB3's initialisation
+    obs = np.random.default_rng(0).standard_normal((64, *venv.observation_space.shape)).astype(np.float32)
+    assert scratch.predict(obs, deterministic=True)[0].any()
+
+
+def test_training_envs_are_reset_with_their_own_seeds() -> None:
+    """SB3 reseeds a vector env with ``seed + rank`` at the first reset of ``learn()``; build_model sets the
+    training seeds again, far from the evaluation and validation seeds."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from fpgym.training import TrainConfig, _env_fn, build_model, train_env_seed
+
+    cfg = TrainConfig(env="fpgym/Irb140Polish-v0", seed=3, out="unused", learning_starts=100)
+    venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0), _env_fn(cfg, 1)]))
+    build_model(cfg, venv).learn(2)
+    assert [env.unwrapped.np_random_seed for env in venv.venv.envs] == [train_env_seed(3, 0), train_env_seed(3, 1)]
+    training = {train_env_seed(seed, rank) for seed in range(1_000) for rank in range(64)}
+    assert not training & (set(EVAL_SEEDS) | set(VALIDATION_SEEDS))
+
+
+@pytest.mark.parametrize("env_id", RESIDUAL_IDS)
+def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tmp_path: Path) -> None:
+    """Trained for fewer policy steps than ``learning_starts`` (train.py's defaults otherwise), the model's e3 RMS
+    on the nominal env is the expert's (within 5 %; in fact bit-identical); the same model with its mean layer's
+    bias set to 0.5 by hand is not — the comparison can fail."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from fpgym.evaluation import rollout
+    from fpgym.training import TrainConfig, train
+
+    out = tmp_path / "run"
+    summary = train(TrainConfig(env=env_id, timesteps=40, learning_starts=2_000, eval_episodes=1, eval_freq=1_000,
+                                checkpoint_freq=1_000, progress_bar=False, out=str(out)))
+    assert [r["seed"] for r in summary["episodes"]] == [VALIDATION_SEEDS[0]] * 2
+    assert json.loads((out / "scorecards.json").read_text())["episodes"][0]["seed"] == VALIDATION_SEEDS[0]
+    nominal = {"randomize": "none"}
+    expert, _ = rollout(env_id, "expert", SEED, nominal)
+    learned, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)
+    e3, e3_expert = learned["force_err_rms_n"], expert["force_err_rms_n"]
+    assert abs(e3 - e3_expert) <= 0.05 * e3_expert, (e3, e3_expert)
+    assert e3 == e3_expert and learned["steps"] == expert["steps"]
+    model = SAC.load(out / "model.zip", device="cpu")
+    with torch.no_grad():
+        model.actor.mu.bias.fill_(0.5)  # a mean layer that is not zero: the residual acts
+    model.save(out / "model.zip")
+    biased, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)
+    assert abs(biased["force_err_rms_n"] - e3_expert) > 0.05 * e3_expert, (biased["force_err_rms_n"], e3_expert)
