@@ -33,7 +33,7 @@ so that looking at them does not tune on the reporting seeds. Never reported."""
 LEVELS: tuple[str, ...] = ("none", "train", "test")
 """The levels the protocol table reports (train on ``train``, report ``test``)."""
 TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
-DEFAULT_POLICIES: tuple[str, ...] = ("expert", "zero", "random")
+DEFAULT_POLICIES: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged", "zero", "random")
 BOOTSTRAP_RESAMPLES = 2000
 METRICS: tuple[tuple[str, str], ...] = (
     ("success", "success"),
@@ -169,6 +169,40 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+STRONGEST = "strongest classical"
+"""The policy name of :func:`strongest_classical`'s records."""
+
+
+def strongest_classical(summary: Sequence[dict[str, Any]],
+                        classical: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """Per (id, level): the best of the classical controllers the summary holds (:data:`fpgym.experts.CLASSICAL`:
+    the expert, its sensor variants, the model-privileged one) *per metric* — the highest mean success, the
+    lowest mean error — as one record named :data:`STRONGEST`, with ``best`` naming the controller each metric
+    came from. Headroom is measured against it: a learned policy beats the classical state of the art on a metric
+    only where it beats this row."""
+    from fpgym.experts import CLASSICAL
+
+    names = tuple(CLASSICAL if classical is None else classical)
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in summary:
+        if r["policy"] in names:
+            groups.setdefault((r["env"], r["randomize"]), []).append(r)
+    out = []
+    for (env_id, level), rows in groups.items():
+        record: dict[str, Any] = {"env": env_id, "policy": STRONGEST, "randomize": level,
+                                  "episodes": min(r["episodes"] for r in rows), "best": {}}
+        for key, _ in METRICS:
+            usable = [r for r in rows if r[key]["n"]]
+            if not usable:
+                record[key] = rows[0][key]
+                continue
+            pick = max if key == "success" else min
+            best = pick(usable, key=lambda r: r[key]["mean"])
+            record[key], record["best"][key] = best[key], best["policy"]
+        out.append(record)
+    return out
+
+
 def _cell(stats: dict[str, float], fmt: str) -> str:
     if not stats["n"]:
         return "–"
@@ -176,13 +210,39 @@ def _cell(stats: dict[str, float], fmt: str) -> str:
             f"[{fmt.format(stats['ci_low'])}, {fmt.format(stats['ci_high'])}]")
 
 
-def protocol_table(summary: Sequence[dict[str, Any]]) -> str:
-    """Markdown: one row per (id, policy, level); each cell ``mean / IQM [95 % CI]`` over the seeds."""
+def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) -> str:
+    """Markdown: one row per (id, level, policy), in that order; each cell ``mean / IQM [95 % CI]`` over the seeds; with
+    ``strongest``, after each (id, level)'s rows the :func:`strongest_classical` row (where it has two or more
+    classical controllers to choose from), each cell naming the controller it is from."""
     head = "| env | policy | level | episodes | " + " | ".join(label for _, label in METRICS) + " |"
     lines = [head, "|" + "---|" * (4 + len(METRICS))]
     fmt = {"success": "{:.2f}", "pos_err_max_m": "{:.2e}"}
-    for r in summary:
+    rows = [r for r in summary if r["policy"] != STRONGEST]
+    envs = list(dict.fromkeys(r["env"] for r in rows))
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    level_order = {lv: i for i, lv in enumerate(LEVELS)}
+    rows.sort(key=lambda r: (envs.index(r["env"]), level_order.get(r["randomize"], len(LEVELS)),
+                             policies.index(r["policy"])))
+    if strongest:
+        from fpgym.experts import CLASSICAL
+
+        best = {(r["env"], r["randomize"]): r for r in strongest_classical(rows)}
+        count: dict[tuple[str, str], int] = {}
+        for r in rows:
+            if r["policy"] in CLASSICAL:
+                count[(r["env"], r["randomize"])] = count.get((r["env"], r["randomize"]), 0) + 1
+        ordered: list[dict[str, Any]] = []
+        for i, r in enumerate(rows):
+            ordered.append(r)
+            key = (r["env"], r["randomize"])
+            last = i + 1 == len(rows) or (rows[i + 1]["env"], rows[i + 1]["randomize"]) != key
+            if last and count.get(key, 0) >= 2:
+                ordered.append(best[key])
+        rows = ordered
+    for r in rows:
         cells = [_cell(r[key], fmt.get(key, "{:.3g}")) for key, _ in METRICS]
+        if r["policy"] == STRONGEST:
+            cells = [f"{c} ({r['best'][key]})" if key in r["best"] else c for c, (key, _) in zip(cells, METRICS)]
         lines.append(f"| {r['env'].removeprefix('fpgym/')} | {r['policy']} | {r['randomize']} | {r['episodes']} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -12,7 +12,7 @@ from fpgym.plant.hole import HOLE_WALL_FRICTION
 from fpgym.plant.irb140 import Irb140Plant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensorParams
-from fpgym.randomization import Uniform
+from fpgym.randomization import Uniform, tilt_range
 from fpgym.rendering import RENDER_MODES, check_arguments, constructor_kwargs
 from fpgym.robots.irb140 import irb140
 from fpgym.robots.kinematics import check_reach
@@ -130,6 +130,7 @@ class Irb140Env(ContactEnv):
         damping_n_s_per_m: float = 2.0,
         surface_z_m: float = 0.25,
         surface_range_m: float | None = None,
+        surface_tilt_deg: tuple[float, float] | None = None,
         start_xy: tuple[float, float] | list[float] = (0.5, -0.05),
         start_gap_m: float = 0.05,
         path_length_m: float | None = None,
@@ -171,6 +172,7 @@ class Irb140Env(ContactEnv):
                             BurrParams(resistance=2.0, preston=0.08))  # one pass at 1.5 N wears 0.72 mm off 6 mm
         surface = ("polish", "deburr")
         surface_range_m = task_kwarg("surface_range_m", surface_range_m, task, surface, 0.01)
+        surface_tilt_deg = task_kwarg("surface_tilt_deg", surface_tilt_deg, task, ("polish",), (0.0, 0.0))
         path_length_m = task_kwarg("path_length_m", path_length_m, task, surface, 0.1)
         task_duration_s = task_kwarg("task_duration_s", task_duration_s, task, surface, 8.0)
         hole_half_width_m = task_kwarg("hole_half_width_m", hole_half_width_m, task, ("insert",), 0.01025)
@@ -205,9 +207,11 @@ class Irb140Env(ContactEnv):
         else:
             length = positive("path_length_m", path_length_m)
             r = non_negative("surface_range_m", surface_range_m)
+            tilt = tilt_range(*interval("surface_tilt_deg", surface_tilt_deg))
+            extra = {"surface_tilt": tilt} if task == "polish" else {}
             the_task = surface_task(task, burrs, path="line", path_center=(x0, y0 + length / 2), path_length_m=length,
                                     task_duration_s=positive("task_duration_s", task_duration_s),
-                                    surface_offset=Uniform(-r, r), **common)
+                                    surface_offset=Uniform(-r, r), **common, **extra)
             spec = the_task.spec
             hole, center, scene = None, spec.path_center, "irb140_polish.xml"
             points = np.array([spec.tool_start, spec.start_point + np.array([0.0, length, 0.0])])

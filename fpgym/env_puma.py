@@ -12,14 +12,16 @@ from fpgym.interfaces.reference import Reference
 from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensorParams
-from fpgym.randomization import PUMA_SURFACE_OFFSET
+from fpgym.randomization import PUMA_SURFACE_OFFSET, tilt_range
 from fpgym.rendering import RENDER_MODES, check_arguments, constructor_kwargs
 from fpgym.robots.kinematics import check_reach
 from fpgym.robots.model import RobotParams
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.deburr import BurrParams, burr_kwargs, surface_task
 from fpgym.tasks.insert import InsertSpec, InsertTask
-from fpgym.validation import choice, flag, non_negative, number, positive, solver_params, task_kwarg, vector
+from fpgym.validation import (
+    choice, flag, interval, non_negative, number, positive, solver_params, task_kwarg, vector,
+)
 
 __all__ = ["OBS_LAYOUT", "PumaEnv"]
 
@@ -186,6 +188,7 @@ class PumaEnv(ContactEnv):
         burr_preston: float | None = None,
         insert_depth_m: float | None = None,
         hole_clearance_m: float | None = None,
+        surface_tilt_deg: tuple[float, float] | None = None,
         wrist_sensor: bool = False,
         ft_noise_n: float | None = None,
         ft_noise_nm: float | None = None,
@@ -203,6 +206,7 @@ class PumaEnv(ContactEnv):
         burrs = burr_kwargs(task, burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston, BurrParams())
         insert_depth_m = task_kwarg("insert_depth_m", insert_depth_m, task, ("insert",), 0.03)
         hole_clearance_m = task_kwarg("hole_clearance_m", hole_clearance_m, task, ("insert",), 5e-4)
+        surface_tilt_deg = task_kwarg("surface_tilt_deg", surface_tilt_deg, task, ("polish",), (0.0, 0.0))
         scene = scene if scene is not None else ("puma_insert.xml" if task == "insert" else "puma_polish.xml")
         if task != "polish" and path != "line":
             raise ValueError(f"path must be 'line' for task={task!r} (deburring runs along an edge; insertion "
@@ -230,8 +234,10 @@ class PumaEnv(ContactEnv):
             points = np.array([spec.tool_start, spec.tool_start - np.array([0.0, 0.0, spec.start_gap_m + depth])])
             hole = (spec.hole_half_width_m, depth)
         else:
+            tilt = tilt_range(*interval("surface_tilt_deg", surface_tilt_deg))
+            extra = {"surface_tilt": tilt} if task == "polish" else {}
             the_task = surface_task(task, burrs, timed=True, path=path, contact=contact, duration_s=duration_s,
-                                    ramp_s=ramp_s, **common)
+                                    ramp_s=ramp_s, **common, **extra)
             spec = the_task.spec
             route = spec.make_path()
             points = np.array([route(s)[0] for s in np.linspace(0.0, 1.0, 33)])

@@ -14,12 +14,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fpgym.experts import make_baseline, make_expert
+from fpgym.experts import ENV_KWARGS, NAMED, make_baseline, make_expert
 from fpgym.experts import supports as _supports
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
-POLICIES = ("expert", "expert-lq", "expert-paper", "oracle", "pd", "zero", "random")
+POLICIES = ("expert", "expert-lq", "expert-paper", "expert-wrist", "expert-scheduled", "privileged", "pd", "zero",
+            "random")
 
 
 def interface_kind(env_id: str) -> str:
@@ -31,9 +32,19 @@ def interface_kind(env_id: str) -> str:
 
 
 def supports(policy: str, env_id: str) -> bool:
-    """Whether a named policy applies to an env (the ``pd`` baseline and the torque-split variants need the
-    PUMA's voltage interface; a saved model is assumed to match the env it is evaluated on)."""
-    return policy.endswith(".zip") or _supports(policy, interface_kind(env_id))
+    """Whether a named policy applies to an env (:func:`fpgym.experts.supports`: the ``pd`` baseline and the
+    torque-split variants need the PUMA's voltage interface, ``expert-scheduled`` the IRB140's surface tasks; a
+    saved model is assumed to match the env it is evaluated on)."""
+    if policy.endswith((".zip", ".npz")):
+        return True
+    return _supports(policy, interface_kind(env_id), gym.spec(env_id).kwargs.get("task", "polish"))
+
+
+def policy_env_kwargs(policy: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The env kwargs a named policy is evaluated with: ``env_kwargs`` plus the sensor it needs
+    (:data:`fpgym.experts.ENV_KWARGS`: ``expert-wrist`` → ``wrist_sensor=True``; a sensor adds observations and
+    changes nothing of the plant or its draws)."""
+    return {**ENV_KWARGS.get(policy, {}), **(env_kwargs or {})}
 
 
 def load_sb3_policy(source: str | bytes) -> Policy:
@@ -47,9 +58,11 @@ def load_sb3_policy(source: str | bytes) -> Policy:
 
 
 def make_policy(name: str, env: gym.Env, seed: int, model: dict[str, bytes] | None = None) -> Policy:
-    """A policy by name: ``"expert"`` (the env's expert, default variant), ``"expert-lq"`` / ``"expert-paper"``
-    (its other variants), ``"oracle"`` (the privileged expert: true surface and plant,
-    :class:`fpgym.experts.TorqueSplitPolicy`), ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), the
+    """A policy by name: a classical controller of :data:`fpgym.experts.NAMED` — ``"expert"`` (the env's expert),
+    ``"expert-lq"`` / ``"expert-paper"`` (the PUMA expert's other variants), ``"expert-wrist"`` (the PUMA expert's
+    force loop on the wrist sensor), ``"expert-scheduled"`` (the IRB140 expert with gains scheduled on the
+    estimated stiffness), ``"privileged"`` (the model-privileged expert: the episode's ground truth) —,
+    ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), the
     path of a stable-baselines3 model ``.zip`` (``model``: its files as :func:`fpgym.runs.pack` reads them), or the
     path of a behaviour-cloning policy ``.npz`` (:class:`fpgym.bc.BCPolicy`, read from that path)."""
     if name.endswith(".zip"):
@@ -60,12 +73,8 @@ def make_policy(name: str, env: gym.Env, seed: int, model: dict[str, bytes] | No
         from fpgym.bc import BCPolicy
 
         return BCPolicy.load(name)
-    if name == "expert":
-        return make_expert(env)
-    if name == "oracle":
-        return make_expert(env, oracle=True)
-    if name.startswith("expert-"):
-        return make_expert(env, name.removeprefix("expert-"))
+    if name in NAMED:
+        return make_expert(env, **NAMED[name])
     if name == "zero":
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
         return lambda obs: zero
@@ -115,7 +124,8 @@ def rollout(
             raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
         env: gym.Env = make_run_env(run.spec, {"randomize": "none", **(env_kwargs or {})})  # not its training level
     else:
-        env = Scorecard(gym.make(env_id, **(env_kwargs or {})))
+        kwargs = policy_env_kwargs(policy, env_kwargs) if isinstance(policy, str) else (env_kwargs or {})
+        env = Scorecard(gym.make(env_id, **kwargs))
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import RerunRecorder
 

@@ -7,7 +7,7 @@ within 10 % of the target (and success) on every cell.
   workpiece/fixture stiffness and friction at both ends of their training intervals, the sensor's noise and bias
   at the high end (:func:`irb140_corners`). The ``test`` level reaches beyond it on purpose (stiffer workpieces,
   noisier sensors): that is where a learned correction has room, and a privileged controller shows that success
-  stays reachable there (``fpgym.experts``, ``oracle=True``).
+  stays reachable there (``fpgym.experts``, ``privileged=True``).
 
 Behind ``baselines/expert_range.py`` (the full grids, tables for the README) and ``tests/test_expert_range.py``
 (coarse grids).
@@ -57,7 +57,7 @@ def irb140_corners() -> list[dict[str, float]]:
 
 
 def irb140_episode(env_id: str, draws: dict[str, float], seed: int, policy: str = "expert") -> dict[str, Any]:
-    """One episode of the IRB140 expert (or ``"oracle"``) with the plant's factors fixed to ``draws`` (the task's
+    """One episode of the IRB140 expert (or ``"privileged"``) with the plant's factors fixed to ``draws`` (the task's
     own draws — surface height, hole pose — come from the seed)."""
     import fpgym
     from fpgym.wrappers import Scorecard
@@ -65,7 +65,7 @@ def irb140_episode(env_id: str, draws: dict[str, float], seed: int, policy: str 
     env = Scorecard(gym.make(env_id))
     base = env.unwrapped
     base.interface.randomize = lambda level, rng: (base.interface.apply_randomization(draws), dict(draws))[1]
-    act = fpgym.make_expert(env, oracle=policy == "oracle")
+    act = fpgym.make_expert(env, privileged=policy == "privileged")
     obs, _ = env.reset(seed=seed)
     while True:
         obs, _, terminated, truncated, info = env.step(act(obs))

@@ -10,6 +10,8 @@ is for). Where the workpiece really is (its height, a hole's pose) is the task's
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +61,18 @@ class Uniform:
     def draw(self, level: str, rng: np.random.Generator) -> float:
         """A value (the level does not matter)."""
         return float(rng.uniform(self.low, self.high)) if self.high > self.low else float(self.low)
+
+
+def tilt_range(train_max_deg: float, test_max_deg: float) -> Range | Uniform:
+    """The draw of an unknown workpiece tilt [rad] from its largest magnitudes per level [deg]: ``train`` uniform in
+    ±``train_max_deg``, ``test`` in ``train_max_deg``–``test_max_deg`` with either sign (disjoint from train),
+    ``none`` level; both 0: no tilt (nothing drawn)."""
+    a, b = math.radians(train_max_deg), math.radians(test_max_deg)
+    if not 0.0 <= a < b and not a == b == 0.0:
+        raise ValueError(f"a tilt range needs 0 <= train max < test max [deg], got ({train_max_deg}, {test_max_deg})")
+    if b == 0.0:
+        return Uniform(0.0, 0.0)
+    return Range((-a, a), ((-b, -a), (a, b)), 0.0)
 
 
 def check_level(level: str) -> str:

@@ -31,4 +31,4 @@ def test_holds_can_fail() -> None:
     gain PI (the ``test`` level's stiff end stays below that; the privileged controller holds there too)."""
     draws = dict(stiffness_scale=15.0, friction_scale=1.0, sensor_noise_scale=1.0, sensor_bias_scale=1.0)
     assert not irb140_episode("fpgym/Irb140Polish-v0", draws, seed=0)["holds"]
-    assert irb140_episode("fpgym/Irb140Polish-v0", draws, seed=0, policy="oracle")["holds"]
+    assert irb140_episode("fpgym/Irb140Polish-v0", draws, seed=0, policy="privileged")["holds"]

@@ -21,7 +21,7 @@ PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
 def _episode_difference(env_id: str, seed: int = 0, randomize: str = "none", **options) -> tuple[float, float, int]:
     """Runs one episode driven by the NumPy expert and evaluates the compiled expert on the same observations;
     returns the largest |ΔŨ| [V], the largest |Ũ| and the steps."""
-    env = gym.make(env_id, randomize=randomize)
+    env = gym.make(env_id, randomize=randomize, wrist_sensor=options.get("force_feedback") == "wrist")
     reference = fpgym.make_expert(env, backend="numpy", **options)
     compiled = fpgym.make_expert(env, **options)
     assert compiled.controller.compiled and not reference.controller.compiled
@@ -51,10 +51,19 @@ def test_compiled_expert_equals_the_reference_over_an_episode(env_id: str) -> No
 
 @pytest.mark.parametrize("options", [dict(variant="lq"), dict(correction=False), dict(jerk_term=False),
                                      dict(accel_order=1, friction_sign="measured"), dict(force_kp=0.5),
-                                     dict(oracle=True)])
+                                     dict(privileged=True), dict(force_feedback="wrist"),
+                                     dict(contact_gate_n=80.0, force_integral_max_ns=0.05)])
 def test_compiled_expert_equals_the_reference_for_every_option(options: dict) -> None:
     worst, _, _ = _episode_difference("fpgym/PumaPolish-v0", seed=2, randomize="train", **options)
     assert worst <= 1e-12, f"{options}: max |ΔŨ| = {worst:.3g} V"
+
+
+@pytest.mark.parametrize("env_id", PUMA_IDS)
+def test_compiled_wrist_expert_equals_the_reference_over_an_episode(env_id: str) -> None:
+    """The same with the force loop on the wrist reading (its gating and anti-windup), on every PUMA id."""
+    worst, scale, steps = _episode_difference(env_id, seed=3, randomize="test", force_feedback="wrist")
+    assert steps > 1000 and scale > 1e-3
+    assert worst <= 1e-12, f"{env_id}: max |ΔŨ| = {worst:.3g} V"
 
 
 def test_the_comparison_sees_a_different_law() -> None:

@@ -36,18 +36,18 @@ GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
     """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
-    (the privileged expert, ``oracle``) succeeds on every seed — success is reachable at the hardest level — and
+    (the model-privileged expert, ``privileged``) succeeds on every seed — success is reachable at the hardest level — and
     the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the IRB140:
     a moment error) at least twice the privileged one. The surface really is off the plan (PUMA: 1–2 mm lower)."""
     from fpgym.benchmark import EVAL_SEEDS
 
-    jobs = [(env_id, policy, seed, "test") for policy in ("expert", "oracle") for seed in EVAL_SEEDS[:4]]
+    jobs = [(env_id, policy, seed, "test") for policy in ("expert", "privileged") for seed in EVAL_SEEDS[:4]]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
-    expert, oracle = rows[:4], rows[4:]
-    assert all(r["success"] for r in oracle), oracle
+    expert, privileged = rows[:4], rows[4:]
+    assert all(r["success"] for r in privileged), privileged
     key = GAP.get(env_id, "force_err_rms_n")
     mean = lambda group: float(np.nanmean([r[key] for r in group]))  # noqa: E731
-    assert sum(r["success"] for r in expert) < 4 or mean(oracle) < 0.5 * mean(expert), (expert, oracle)
+    assert sum(r["success"] for r in expert) < 4 or mean(privileged) < 0.5 * mean(expert), (expert, privileged)
 
 
 def _meas(tcp: tuple[float, float, float]) -> Measurement:

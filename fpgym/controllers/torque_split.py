@@ -25,7 +25,9 @@ Per joint (motor side, vectorised over the joints; the theory is in ``docs/torqu
     an integral of the current-based normal-force error is added to the desired joint torques through
     ``Jᵀ e_z``; the normal force F̂ is the least-squares fit of ``ri n̂* = F̂·J_vᵀ f_unit`` (f_unit: eq. 24 per
     newton). Without it the position loop pins the tool at the planned height and the force
-    is left to a neutral current integrator (``docs/torque_split.md``, "Rigid contact").
+    is left to a neutral current integrator (``docs/torque_split.md``, "Rigid contact"). Given a measured normal
+    force (``force_measured_n``, e.g. a wrist sensor's; not in [FZ]), the loop runs on it instead of F̂, with
+    optional contact gating and anti-windup of the integral (``contact_gate_n``, ``force_integral_max_ns``).
 * **Desired joint torques**: recursion (23) from the end-effector wrench, the force tilted by the friction
   angle (24) with the direction of motion from atan2 of the tool velocity (``docs/torque_split.md``, "Desired joint
   torques").
@@ -107,6 +109,9 @@ class TorqueSplitConfig:
             is 0.7 on joint 1 and the sampled loop is unstable; or numbers.
         force_ki: ``"ours"``: integral gain of the normal-force loop [1/s] (Δf = ki ∫(F_d − F̂) dt).
         force_kp: ``"ours"``: proportional gain of the normal-force loop [-].
+        contact_gate_n: ``"ours"``: the force integral moves only while the normal force the loop runs on is at
+            or above this [N] (contact gating: no wind-up while the tool is still in the air; ``-inf``: always).
+        force_integral_max_ns: ``"ours"``: anti-windup — the force integral is held within ± this [N·s].
         coulomb_speed: motor speed over which the model's Coulomb friction reaches ±Mdf, tanh(ω/this) [rad/s].
         correction: apply the self-adjusting correction unit (20) (``False``: the law alone).
         jerk_term: keep ``L (Jt − Jn) ω''`` in (20) (the paper drops it: "the component with ω'' can be
@@ -124,6 +129,8 @@ class TorqueSplitConfig:
     nominal_inertia: str | float | tuple[float, ...] = "work_pose"
     force_ki: float = 20.0
     force_kp: float = 0.0
+    contact_gate_n: float = -math.inf
+    force_integral_max_ns: float = math.inf
     coulomb_speed: float = 0.1
     friction_sign: str = "desired"
     accel_order: int = 2
@@ -236,12 +243,12 @@ class TorqueSplitController:
                 kn.P_A23: self._a23_nominal, kn.P_A32: self._a32, kn.P_A33: self._a33, kn.P_CR: self._corr_r}
         for row, values in rows.items():
             params[row] = values
-        config = np.zeros(7)
-        config[kn.C_DT], config[kn.C_INV_CS] = self.dt, self._inv_coulomb_speed
-        config[kn.C_ACCEL_ORDER] = 1.0 if cfg.accel_order == 1 else 2.0
-        config[kn.C_SIGN_MEASURED] = 1.0 if cfg.friction_sign == "measured" else 0.0
-        config[kn.C_KI], config[kn.C_KP] = cfg.force_ki, cfg.force_kp
-        config[kn.C_CORRECTION] = 1.0 if cfg.correction else 0.0
+        value = {kn.C_DT: self.dt, kn.C_INV_CS: self._inv_coulomb_speed,
+                 kn.C_ACCEL_ORDER: 1.0 if cfg.accel_order == 1 else 2.0,
+                 kn.C_SIGN_MEASURED: 1.0 if cfg.friction_sign == "measured" else 0.0, kn.C_KI: cfg.force_ki,
+                 kn.C_KP: cfg.force_kp, kn.C_CORRECTION: 1.0 if cfg.correction else 0.0,
+                 kn.C_GATE: cfg.contact_gate_n, kn.C_INTEGRAL_MAX: cfg.force_integral_max_ns}
+        config = np.array([value[c] for c in kn.CONFIG])
         geo = kn.geometry_table(self.model, self.fid)
         return kn.KernelBuffers.allocate(n, geo, params, self._nominal_law_coefficients(), config)
 
@@ -383,6 +390,7 @@ class TorqueSplitController:
         force_direction: np.ndarray | None = None,
         force_control: bool = True,
         out: np.ndarray | None = None,
+        force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """Amplifier inputs Ũ [V].
 
@@ -397,12 +405,14 @@ class TorqueSplitController:
                 (eq. 24 with F = 1; default straight down).
             force_control: ``False`` in position-only tasks (no surface): ``"ours"`` then acts as ``"lq"``.
             out: where to write Ũ (a float64 array of n); default a new array.
+            force_measured_n: ``"ours"``: a measured normal force [N] (a wrist sensor's) for the force loop to run
+                on instead of the current-based estimate F̂; nan (default): the estimate.
         """
         if self.compiled:
             return self._compiled_call(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, force_d_n,
-                                       force_direction, force_control, out)
+                                       force_direction, force_control, out, force_measured_n)
         u_tilde = self._numpy_call(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, force_d_n,
-                                   force_direction, force_control)
+                                   force_direction, force_control, force_measured_n)
         if out is None:
             return u_tilde
         out[:] = u_tilde
@@ -411,30 +421,32 @@ class TorqueSplitController:
     def _compiled_call(
         self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, q_d: np.ndarray, omega_d: np.ndarray,
         omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
-        force_control: bool, out: np.ndarray | None,
+        force_control: bool, out: np.ndarray | None, force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """:meth:`__call__` on the compiled kernel (its inputs packed, then :meth:`step_packed`)."""
         x, n = self._buffers.x, len(self.J)
         for k, part in enumerate((q, omega, current, q_d, omega_d, omegadot_d)):
             x[k * n : (k + 1) * n] = part
         return self.step_packed(x, np.asarray(tau_ext_d, dtype=float), force_d_n, force_direction, force_control,
-                                np.empty(n) if out is None else out)
+                                np.empty(n) if out is None else out, force_measured_n=force_measured_n)
 
     def step_packed(
         self, x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
         force_control: bool, out: np.ndarray, scale: np.ndarray | None = None, action: np.ndarray | None = None,
+        force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """The compiled step on packed inputs ``x`` = α, ω, I, α_d, ω_d, ω_d' (n each, float64, contiguous: the
         PUMA observation's first 36 floats) — one kernel call, the controller model's rigid-body terms included
         (:mod:`fpgym.controllers.torque_split_kernel`). Writes Ũ [V] to ``out`` and, given ``scale`` (per joint)
-        and ``action``, ``clip(Ũ·scale, −1, 1)`` to ``action``; returns ``out``."""
+        and ``action``, ``clip(Ũ·scale, −1, 1)`` to ``action``; returns ``out``. ``force_measured_n``: as in
+        :meth:`__call__`."""
         b = self._buffers
         if b is None:
             raise RuntimeError("step_packed needs the compiled backend (a nominal variant)")
         force_on = force_control and self.config.variant == "ours"
         direction = self._down if force_direction is None else force_direction
-        ok = _kn.nominal_step(x, tau_ext_d, float(force_d_n), direction, force_on, b.geo, b.mem, b.vals, b.lu,
-                              b.scratch, out, b.no_scale if scale is None else scale,
+        ok = _kn.nominal_step(x, tau_ext_d, float(force_d_n), direction, force_on, float(force_measured_n), b.geo,
+                              b.mem, b.vals, b.lu, b.scratch, out, b.no_scale if scale is None else scale,
                               b.no_action if action is None else action)
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix: the tool's Jacobian (a singular configuration)")
@@ -443,7 +455,7 @@ class TorqueSplitController:
     def _numpy_call(
         self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, q_d: np.ndarray, omega_d: np.ndarray,
         omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
-        force_control: bool,
+        force_control: bool, force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """:meth:`__call__` on NumPy (the reference implementation)."""
         cfg, ri, km, dt, prev, inv_ri = self.config, self.ri, self.km, self.dt, self._prev, self._inv_ri
@@ -459,9 +471,11 @@ class TorqueSplitController:
             # wrench known up to its size: F·(unit force of eq. 24) at the TCP, so n = F·g, g = J_vᵀ f_unit.
             # (The full J⁻ᵀ n̂ has six unknowns for six noisy torques: measured e3 RMS 3.2 N against 2.3 N.)
             g = (self._down if force_direction is None else force_direction) @ jac[:3]
-            force_hat = float(g @ (ri * n_hat)) / float(g @ g)
+            force_hat = float(g @ (ri * n_hat)) / float(g @ g) if math.isnan(force_measured_n) else force_measured_n
             err = force_d_n - force_hat
-            self.force_integral += dt * err
+            if force_hat >= cfg.contact_gate_n:  # contact gating, then anti-windup
+                limit = cfg.force_integral_max_ns
+                self.force_integral = min(max(self.force_integral + dt * err, -limit), limit)
             df = cfg.force_ki * self.force_integral + cfg.force_kp * err
             jz_r = jac[2] * inv_ri  # J_z per motor radian
             nd = nd - jz_r * df  # more push along −z when the estimate is too small

@@ -40,7 +40,9 @@ JAC = 49  # 6 rows: the tool's Jacobian (local world-aligned: linear rows 0–2,
 MEM_ROWS = 55
 # entries of KernelBuffers.vals
 (C_DT, C_INV_CS, C_ACCEL_ORDER, C_SIGN_MEASURED, C_KI, C_KP, C_CORRECTION, S_SAMPLES, S_FORCE_INTEGRAL,
- S_FORCE_HAT) = range(10)
+ S_FORCE_HAT, C_GATE, C_INTEGRAL_MAX) = range(12)
+CONFIG = (C_DT, C_INV_CS, C_ACCEL_ORDER, C_SIGN_MEASURED, C_KI, C_KP, C_CORRECTION, C_GATE, C_INTEGRAL_MAX)
+"""The entries of ``vals`` that hold the controller's constants, in the order :meth:`KernelBuffers.allocate` takes."""
 GEO_COLS = 25  # per joint: placement rotation (9), translation (3), mass (1), COM (3), inertia about the COM (9)
 
 
@@ -93,12 +95,12 @@ class KernelBuffers:
     @staticmethod
     def allocate(n: int, geo: np.ndarray, params: np.ndarray, coef: np.ndarray, config: np.ndarray) -> "KernelBuffers":
         """Buffers for ``n`` joints around the given constants (``params``: 18 rows, ``coef``: 13 rows, ``config``:
-        the 7 ``C_*`` values)."""
+        the :data:`CONFIG` values in that order)."""
         mem = np.zeros((MEM_ROWS, n))
         mem[:18] = params
         mem[COEF : COEF + 13] = coef
-        vals = np.zeros(10)
-        vals[:7] = config
+        vals = np.zeros(12)
+        vals[list(CONFIG)] = config
         vals[S_FORCE_HAT] = math.nan
         return KernelBuffers(np.zeros(6 * n), np.ascontiguousarray(geo, dtype=float), mem, vals,
                              np.zeros((n, n + 1)), np.zeros((n, 45)), np.zeros(0), np.zeros(0, dtype=np.float32))
@@ -276,7 +278,7 @@ def _solve_in_place(lu: np.ndarray, n: int) -> bool:
 
 @njit(cache=True, nogil=True)
 def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_dir: np.ndarray, force_on: bool,
-                 geo: np.ndarray, mem: np.ndarray, vals: np.ndarray, lu: np.ndarray, scratch: np.ndarray,
+                 force_measured_n: float, geo: np.ndarray, mem: np.ndarray, vals: np.ndarray, lu: np.ndarray, scratch: np.ndarray,
                  out: np.ndarray, scale: np.ndarray, action: np.ndarray) -> bool:
     """One step of law (16) + correction unit (20) (and ``"ours"``' force loop when ``force_on``): writes Ũ [V]
     to ``out`` and, if ``scale`` is not empty, ``clip(Ũ·scale, −1, 1)`` to ``action``.
@@ -286,6 +288,9 @@ def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_d
         tau_ext_d: desired joint external torques n_d, joint side [N·m].
         force_d_n: desired normal force [N]; force_dir: the force the tool exerts per newton, world axes.
         force_on: run the force loop (``"ours"`` in a force-controlled phase).
+        force_measured_n: the normal force the loop runs on when finite (a force sensor's) [N]; nan: the
+            current-based estimate F̂. The integral moves only while this force is at or above ``vals[C_GATE]``
+            (contact gating) and stays within ``±vals[C_INTEGRAL_MAX]`` [N·s] (anti-windup).
         geo, mem, vals, lu, scratch: :class:`KernelBuffers`.
 
     Returns:
@@ -338,9 +343,12 @@ def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_d
             g = force_dir[0] * mem[JAC, j] + force_dir[1] * mem[JAC + 1, j] + force_dir[2] * mem[JAC + 2, j]
             num += g * (mem[P_RI, j] * mem[W_NHAT, j])
             den += g * g
-        force_hat = num / den
+        force_hat = num / den if math.isnan(force_measured_n) else force_measured_n
         err = force_d_n - force_hat
-        integral += dt * err
+        if force_hat >= vals[C_GATE]:
+            integral += dt * err
+            limit = vals[C_INTEGRAL_MAX]
+            integral = -limit if integral < -limit else (limit if integral > limit else integral)
         df = vals[C_KI] * integral + vals[C_KP] * err
         s1 = 0.0
         s2 = 0.0

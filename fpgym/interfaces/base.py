@@ -31,8 +31,8 @@ class RobotSpec:
         robot: the nominal robot parameters (kinematics, inertia, drives, tool) — the controller's model.
         control_dt: control period [s].
         obs_layout: observation name → slice.
-        extra: interface-specific planning data (the PUMA's joint reference; the IRB140's start pose and joint
-            ranges).
+        extra: interface-specific planning data (the PUMA's joint reference; the IRB140's start pose, joint
+            ranges and the workpiece's nominal stiffness).
     """
 
     interface: str

@@ -88,7 +88,8 @@ class Irb140Link(RobotInterface):
     def spec(self) -> RobotSpec:
         return RobotSpec("link", self.robot, self.control_dt, IRB140_OBS_LAYOUT,
                          {"start_pose": self.start_pose, "q_start": self.q_start, "q_mid": self.q_mid,
-                          "q_half": self.q_half, "tool_rotation": TOOL_DOWN_IRB140})
+                          "q_half": self.q_half, "tool_rotation": TOOL_DOWN_IRB140,
+                          "stiffness_n_per_m": self.plant.stiffness_n_per_m})
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """Joint angles [rad] → actions in [-1, 1]."""
@@ -112,6 +113,8 @@ class Irb140Link(RobotInterface):
         """The probe at rest at the start pose (the servos settled there for one period), the workpiece at its
         drawn height or the hole block at its drawn pose; the sensor tared on the unloaded tool."""
         plant = self.plant
+        if plant.has_spring:  # the sprung plate turned about x through the path's start (its spring turns with it)
+            plant.place_workpiece_top(0.0, placement.get("surface_tilt_rad", 0.0), placement.get("tilt_pivot_m"))
         plant.reset(self.q_start, placement.get("surface_offset_m", 0.0) if plant.has_spring else 0.0)
         if "tilt_y_rad" in placement and plant.has_fixture:
             plant.place_workpiece(np.asarray(placement["offset_m"]), placement["tilt_y_rad"])

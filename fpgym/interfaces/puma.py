@@ -70,11 +70,10 @@ class PumaDrives(RobotInterface):
         self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         m = plant.model
-        self._wp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
         names = [f"link{i}" for i in range(1, N_JOINTS + 1)] + ["tool"]
         self._robot_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names]
         self._nominal = {
-            "workpiece_pos": m.body_pos[self._wp].copy(), "pair_friction": m.pair_friction.copy(),
+            "pair_friction": m.pair_friction.copy(),
             "pair_solref": m.pair_solref.copy(), "body_mass": m.body_mass.copy(),
             "body_inertia": m.body_inertia.copy(), "dof_frictionloss": m.dof_frictionloss.copy(),
             "coulomb_nm": plant.coulomb_nm.copy(),
@@ -126,9 +125,11 @@ class PumaDrives(RobotInterface):
 
     def reset(self, rng: np.random.Generator, placement: dict[str, Any]) -> None:
         """At rest on the reference's first point (the tool touching the surface, or above the hole), the
-        workpiece ``surface_offset_m`` lower or higher than planned."""
+        workpiece ``surface_offset_m`` lower or higher than planned and tilted by ``surface_tilt_rad`` about x
+        through ``tilt_pivot_m`` (the path's start: the tool starts on the surface whatever the tilt)."""
         m = self.plant.model
-        m.body_pos[self._wp] = self._nominal["workpiece_pos"] + np.array([0.0, 0.0, placement["surface_offset_m"]])
+        self.plant.place_workpiece_top(placement["surface_offset_m"], placement.get("surface_tilt_rad", 0.0),
+                                       placement.get("tilt_pivot_m"))
         mujoco.mj_setConst(m, self.plant.data)
         q0 = np.array(self.reference.q[0])
         if self.init_qpos_noise_rad > 0:

@@ -72,6 +72,8 @@ class ScenePlant:
         self.tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
         self.tool_force = self.data.xfrc_applied[self.tool_body, :3]  # a view: force applied at the tool [N]
         self.workpiece_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "workpiece_top")
+        self.workpiece_body = int(m.site_bodyid[self.workpiece_site])
+        self._wp_pose0 = (m.body_pos[self.workpiece_body].copy(), m.body_quat[self.workpiece_body].copy())
         self.tip_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TOOL_TIP_GEOM)
         sensor_adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._ft_adr = sensor_adr["ft_force"]  # ft_force (3) then ft_torque (3)
@@ -160,6 +162,25 @@ class ScenePlant:
         of the last control period) [s] and the net contact force at each, world [N] (copies)."""
         order = np.argsort(self._period_times)
         return self._period_times[order].copy(), self._period_force[order].copy()
+
+    def place_workpiece_top(self, offset_m: float, tilt_rad: float = 0.0, pivot: np.ndarray | None = None) -> None:
+        """The workpiece body's pose for an episode, from its compiled one: raised by ``offset_m`` [m], then
+        turned by ``tilt_rad`` about the world x axis through ``pivot`` (raised with it; default: the body's
+        origin) — a surface through the pivot rising ``tan θ`` per metre along +y. Call before the reset's
+        ``mj_forward``."""
+        m, body = self.model, self.workpiece_body
+        pos0, quat0 = self._wp_pose0
+        pos = pos0 + np.array([0.0, 0.0, offset_m])
+        if tilt_rad == 0.0:
+            m.body_pos[body], m.body_quat[body] = pos, quat0
+            return
+        c, s = math.cos(tilt_rad), math.sin(tilt_rad)
+        rot = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+        p = pos if pivot is None else np.asarray(pivot, dtype=float) + np.array([0.0, 0.0, offset_m])
+        m.body_pos[body] = p + rot @ (pos - p)
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, np.array([math.cos(tilt_rad / 2), math.sin(tilt_rad / 2), 0.0, 0.0]), quat0)
+        m.body_quat[body] = quat
 
     def workpiece_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """The workpiece's reference point (centre of its top face / of the hole's mouth) and its outward normal

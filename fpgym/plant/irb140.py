@@ -53,6 +53,7 @@ class Irb140Plant(ScenePlant):
         if not all(isinstance(d, PositionServo) for d in robot.drives):
             raise ValueError("the IRB140 plant needs PositionServo drives")
         self.substeps = int(round(control_dt / timestep))
+        self.stiffness_n_per_m = float(stiffness_n_per_m)  # the nominal spring (randomised by the interface)
         extra: dict[str, str] = {"stiffness": f"{stiffness_n_per_m:.17g}", "damping": f"{damping_n_s_per_m:.17g}"}
         if hole is not None:  # (half width, depth) of a square hole whose top centre is the "surface" point
             extra.update(hole_scene_placeholders(workpiece_center_xy, surface_z_m, hole, contact,

@@ -58,6 +58,11 @@ class PolishSpec:
         end_tolerance_m: event: the path counts as covered this close to its end [m] (the thesis' force law
             slows the feed against friction, so the planned end may be reached a little short).
         surface_offset: the draw of the surface's real height offset per level [m].
+        surface_tilt: the draw of the workpiece's real tilt about the x axis through the path's start, per level
+            [rad] (line paths; the surface rises ``tan θ`` per metre along +y: a workpiece seated on its fixture
+            out of level — unknown to the controllers, which plan on a level surface).
+        tilt_rad: the slope the plan assumes (a controller given the true tilt plans with it; the task's own spec
+            keeps 0, the level surface it was drawn for) [rad].
         w_pos, w_force, w_progress: reward weights.
         force_scale_n: the force error that costs ``w_force`` per step [N].
         pos_tolerance_m: success: the largest position error (e1 in force mode, e2 without) [m].
@@ -83,6 +88,8 @@ class PolishSpec:
     settle_s: float = 0.3
     end_tolerance_m: float = 3e-3
     surface_offset: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
+    surface_tilt: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
+    tilt_rad: float = 0.0
     w_pos: float = 1.0
     w_force: float = 1.0
     w_progress: float = 1.0
@@ -96,6 +103,14 @@ class PolishSpec:
             raise ValueError(f"unknown path {self.path!r}; choose 'line' or 'circle'")
         if not self.timed and self.path != "line":
             raise ValueError("an event-driven polishing task runs along a line")
+        if self.path != "line" and (self.tilt_rad != 0.0 or self.tilts):
+            raise ValueError("a tilted workpiece (surface_tilt_deg) needs path='line'")
+
+    @property
+    def tilts(self) -> bool:
+        """Whether the task draws a tilt of the workpiece (:attr:`surface_tilt` is not the constant 0)."""
+        t = self.surface_tilt
+        return isinstance(t, Range) or t.high > t.low or t.low != 0.0
 
     @property
     def total_s(self) -> float:
@@ -117,7 +132,7 @@ class PolishSpec:
         z = self.surface_z_m
         if self.path == "line":
             h = self.path_length_m / 2
-            return LinePath((cx, cy - h, z), (cx, cy + h, z))
+            return LinePath((cx, cy - h, z), (cx, cy + h, z + 2 * h * math.tan(self.tilt_rad)))
         return CirclePath((cx, cy, z), self.circle_radius_m)
 
     @property
@@ -204,13 +219,18 @@ class PolishTask(Task):
         self.tool_force = np.zeros(3)
 
     def reset(self, rng: np.random.Generator, level: str) -> dict[str, float]:
-        """Draws the surface's real height offset (``spec.surface_offset``)."""
+        """Draws the surface's real height offset (``spec.surface_offset``) and, if the spec has one, its tilt
+        (``spec.surface_tilt``)."""
         self._reset_episode()
         self.draws = {"surface_offset_m": self.spec.surface_offset.draw(level, rng)}
+        if self.spec.tilts:
+            self.draws["surface_tilt_rad"] = self.spec.surface_tilt.draw(level, rng)
         return dict(self.draws)
 
     def placement(self) -> dict[str, Any]:
-        return {"surface_offset_m": self.draws.get("surface_offset_m", 0.0)}
+        """The workpiece's height offset and its tilt about x through the path's start point (``tilt_pivot_m``)."""
+        return {"surface_offset_m": self.draws.get("surface_offset_m", 0.0),
+                "surface_tilt_rad": self.draws.get("surface_tilt_rad", 0.0), "tilt_pivot_m": self._start}
 
     def _along(self, x: float, y: float, z: float) -> tuple[float, float, float]:
         """(coordinate along the path from its start, distance from the path in the surface plane, offset along

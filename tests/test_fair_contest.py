@@ -1,0 +1,208 @@
+"""A fair contest: the classical controllers that use the learner's sensors (the PUMA expert's force loop on the
+wrist reading, the IRB140 expert's gains scheduled on the measured stiffness), the model-privileged controllers
+named for what they are, the strongest classical controller per metric in the protocol's table, and a ``test``
+level (an unknown workpiece tilt) that the strongest classical controller does not saturate."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import fpgym
+from conftest import load_script
+from fpgym import benchmark
+from fpgym.evaluation import interface_kind, make_policy, rollout, run_jobs, supports
+from fpgym.experts import CLASSICAL, WRIST_FORCE_LOOP, StiffnessEstimator
+
+PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
+TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
+"""The ids whose ``test`` level tilts the workpiece (``surface_tilt_deg`` in their TOML)."""
+
+
+def _tune():
+    return load_script("baselines/tune_wrist.py")
+
+
+# ---------------------------------------------------------------- the PUMA expert on the wrist sensor
+@pytest.mark.parametrize("env_id", PUMA_IDS)
+def test_the_wrist_expert_is_at_least_as_good_as_a_plain_integral_loop(env_id: str) -> None:
+    """On the ``train`` level (the tuning seeds), the tuned wrist loop has an e3 RMS and an e3 max no larger
+    than the straightforward integral loop on the same reading (the expert's gain, no gating, no limit), and
+    succeeds as often; and it differs from it (the comparison can fail)."""
+    tune = _tune()
+    seeds = tune.TUNE_SEEDS[:3]
+    tuned = [tune.episode(env_id, s, WRIST_FORCE_LOOP) for s in seeds]
+    plain = [tune.episode(env_id, s, tune.PLAIN) for s in seeds]
+    mean = lambda rows, key: float(np.mean([r[key] for r in rows]))  # noqa: E731
+    assert mean(tuned, "rms") <= mean(plain, "rms"), (tuned, plain)
+    assert mean(tuned, "max") <= mean(plain, "max"), (tuned, plain)
+    assert mean(tuned, "success") >= mean(plain, "success")
+    assert abs(mean(tuned, "rms") - mean(plain, "rms")) > 1e-3
+
+
+def test_the_wrist_expert_reads_the_sensor() -> None:
+    """Its normal force is the wrist reading (world vertical), not the current-based estimate: in steady
+    sliding contact they differ, and the reading is within a few newtons of the plant's true normal force."""
+    env = gym.make("fpgym/PumaPolish-v0", wrist_sensor=True)
+    policy = fpgym.make_expert(env, force_feedback="wrist")
+    estimate = fpgym.make_expert(env)
+    obs, _ = env.reset(seed=1)
+    for k in range(1500):
+        estimate(obs)
+        obs, _, _, _, info = env.step(policy(obs))
+        if k > 800:
+            assert abs(policy.measured_force_n(obs) - info["force_n"]) < 5.0
+    assert policy.signals()[0] == pytest.approx(policy.measured_force_n(obs), abs=10.0)
+    assert abs(policy.controller.force_integral - estimate.controller.force_integral) > 1e-3
+
+
+def test_bad_force_feedback_arguments_are_refused_naming_them() -> None:
+    env = gym.make("fpgym/PumaPolish-v0")
+    with pytest.raises(ValueError, match="force_feedback 'sensor'"):
+        fpgym.make_expert(env, force_feedback="sensor")
+    with pytest.raises(ValueError, match="wrist_sensor=True"):
+        fpgym.make_expert(env, force_feedback="wrist")
+    with pytest.raises(ValueError, match="variant 'ours'"):
+        fpgym.make_expert(gym.make("fpgym/PumaPolish-v0", wrist_sensor=True), "lq", force_feedback="wrist")
+    irb = gym.make("fpgym/Irb140Polish-v0")
+    with pytest.raises(ValueError, match="no option force_feedback"):
+        fpgym.make_expert(irb, force_feedback="wrist")
+    with pytest.raises(ValueError, match="gain_schedule"):
+        fpgym.make_expert(gym.make("fpgym/Irb140Insert-v0"), gain_schedule=True)
+    with pytest.raises(ValueError, match="gain_schedule"):
+        fpgym.make_expert(irb, gain_schedule=True, privileged=True)
+    with pytest.raises(TypeError):
+        fpgym.make_expert(env, gain_schedule=True)  # the PUMA expert has no such option
+
+
+def test_named_classical_policies_apply_where_they_can() -> None:
+    assert supports("expert-wrist", "fpgym/PumaInsert-v0") and not supports("expert-wrist", "fpgym/Irb140Polish-v0")
+    assert supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
+    assert not supports("expert-scheduled", "fpgym/Irb140Insert-v0")
+    assert not supports("expert-scheduled", "fpgym/PumaPolish-v0")
+    assert all(supports("privileged", i) for i in fpgym.registered_ids())
+    row, _ = rollout("fpgym/PumaInsert-v0", "expert-wrist", 0)  # the evaluation builds its env with the sensor
+    assert row["policy"] == "expert-wrist" and np.isfinite(row["force_err_rms_n"])
+    with pytest.raises(ValueError, match="wrist_sensor=True"):
+        make_policy("expert-wrist", gym.make("fpgym/PumaPolish-v0"), 0)
+
+
+# ---------------------------------------------------------------- the IRB140 expert, gain-scheduled
+def test_stiffness_estimator_recovers_the_slope_through_period_two_ringing() -> None:
+    """On a synthetic contact, f = k·(x − x₀) with sensor noise and a period-2 ringing of the commanded position
+    (the fixed gains on a stiff workpiece), the estimate is within 10 % of k; with no data it is the nominal."""
+    est = StiffnessEstimator(300.0)
+    assert est.k_n_per_m == 300.0
+    rng = np.random.default_rng(0)
+    k = 2400.0
+    for i in range(60):
+        x = 1e-3 * (1.0 - math.exp(-i / 15.0)) + 1.5e-4 * (-1) ** i
+        est.update(x, k * x + 0.3 + rng.normal(0.0, 0.05))
+    assert est.k_n_per_m == pytest.approx(k, rel=0.1)
+
+
+def test_the_scheduled_expert_follows_a_stiff_workpiece_and_keeps_the_nominal_one() -> None:
+    """On a workpiece 8× the nominal stiffness its estimate is several times the nominal and its force error is
+    well below the fixed-gain expert's; on the nominal workpiece it scores as the expert within 10 %."""
+    def run(policy: str, stiffness: float) -> tuple[float, object]:
+        env = gym.make("fpgym/Irb140Polish-v0", stiffness_n_per_m=stiffness)
+        env = fpgym.wrappers.Scorecard(env)
+        act = make_policy(policy, env, 0)
+        obs, _ = env.reset(seed=3)
+        while True:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            if terminated or truncated:
+                return info["scorecard"]["force_err_rms_n"], act
+
+    stiff = 8 * 300.0
+    fixed, _ = run("expert", stiff)
+    scheduled, act = run("expert-scheduled", stiff)
+    assert act.stiffness.k_n_per_m > 3 * 300.0
+    assert scheduled < 0.7 * fixed, (scheduled, fixed)
+    nominal, _ = run("expert", 300.0)
+    nominal_scheduled, _ = run("expert-scheduled", 300.0)
+    assert nominal_scheduled == pytest.approx(nominal, rel=0.1)
+
+
+# ---------------------------------------------------------------- the workpiece tilt
+@pytest.mark.parametrize("env_id", TILTED)
+def test_the_tilt_kwarg_reaches_the_plant(env_id: str) -> None:
+    """The drawn tilt turns the workpiece in MuJoCo: its top's normal leans by θ about x, and the top rises
+    tan θ per metre along +y through the path's start; none at level ``none``; within ±train max at ``train``."""
+    env = gym.make(env_id, randomize="test")
+    env.reset(seed=5)
+    base = env.unwrapped
+    theta = base.randomization["surface_tilt_rad"]
+    lo, hi = (math.radians(a) for a in gym.spec(env_id).kwargs["surface_tilt_deg"])
+    assert lo <= abs(theta) <= hi
+    plant = base.interface.plant
+    _, normal = plant.workpiece_frame()
+    assert math.atan2(-normal[1], normal[2]) == pytest.approx(theta, abs=1e-9)
+    start = np.asarray(base.task.spec.start_point)
+    point, _ = plant.workpiece_frame()
+    height = lambda y: point[2] + math.tan(theta) * (y - point[1])  # noqa: E731  the plane through the site
+    offset = base.randomization.get("surface_offset_m", 0.0)  # the IRB140's along the tilted spring: ≈ the same
+    assert height(start[1]) == pytest.approx(start[2] + offset, abs=2e-4)  # the pivot: the path's start
+    env.reset(seed=5, options=None)
+    none = gym.make(env_id)
+    none.reset(seed=5)
+    assert "surface_tilt_rad" not in none.unwrapped.randomization or none.unwrapped.randomization[
+        "surface_tilt_rad"] == 0.0
+    train = gym.make(env_id, randomize="train")
+    for seed in range(5):
+        train.reset(seed=seed)
+        assert abs(train.unwrapped.randomization["surface_tilt_rad"]) <= lo + 1e-12
+
+
+def test_tilt_arguments_are_refused_naming_them() -> None:
+    with pytest.raises(ValueError, match="surface_tilt_deg"):
+        gym.make("fpgym/PumaDeburr-v0", surface_tilt_deg=(1.0, 2.0))
+    with pytest.raises(ValueError, match="surface_tilt_deg"):
+        gym.make("fpgym/PumaPolish-v0", surface_tilt_deg=(2.0, 1.0))
+    with pytest.raises(ValueError, match="path='line'"):
+        gym.make("fpgym/PumaPolish-v0", path="circle")
+
+
+@pytest.mark.parametrize("env_id", TILTED)
+def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_controller(env_id: str) -> None:
+    """On the protocol's first ``test`` seeds: the model-privileged controller (it plans on the true tilt)
+    succeeds on every one; the best non-privileged classical controller fails on some, or its mean e3 RMS is at
+    least twice the privileged one's; zero and random actions succeed on none."""
+    seeds = benchmark.EVAL_SEEDS[:4]
+    names = [p for p in CLASSICAL if supports(p, env_id)] + ["zero", "random"]
+    jobs = [(env_id, p, s, "test") for p in names for s in seeds]
+    rows = [r for r, _ in run_jobs(jobs, workers=2, progress=False)]
+    by = {p: [r for r in rows if r["policy"] == p] for p in names}
+    assert all(r["success"] for r in by["privileged"]), by["privileged"]
+    assert not any(r["success"] for p in ("zero", "random") for r in by[p])
+    privileged = float(np.mean([r["force_err_rms_n"] for r in by["privileged"]]))
+    for p in names:
+        if p in ("privileged", "zero", "random"):
+            continue
+        rms = float(np.mean([r["force_err_rms_n"] for r in by[p]]))
+        assert sum(r["success"] for r in by[p]) < len(seeds) or rms >= 2 * privileged, (p, rms, privileged)
+
+
+# ---------------------------------------------------------------- the strongest classical controller
+def test_the_protocol_table_names_the_strongest_classical_controller_per_metric() -> None:
+    stats = lambda m: {"mean": m, "iqm": m, "ci_low": m, "ci_high": m, "n": 4}  # noqa: E731
+    def record(policy: str, success: float, rms: float) -> dict:
+        return {"env": "fpgym/X-v0", "policy": policy, "randomize": "test", "episodes": 4,
+                "success": stats(success), "force_err_rms_n": stats(rms), "force_err_max_n": stats(rms * 3),
+                "pos_err_max_m": stats(1e-4)}
+
+    summary = [record("expert", 0.5, 3.0), record("expert-wrist", 1.0, 1.0), record("privileged", 0.75, 2.0),
+               record("zero", 0.0, 50.0)]
+    (best,) = benchmark.strongest_classical(summary)
+    assert best["best"]["success"] == "expert-wrist" and best["best"]["force_err_rms_n"] == "expert-wrist"
+    assert best["force_err_rms_n"]["mean"] == 1.0
+    summary[2]["force_err_max_n"] = stats(0.5)
+    (best,) = benchmark.strongest_classical(summary)
+    assert best["best"]["force_err_max_n"] == "privileged"  # per metric, not one controller for all
+    table = benchmark.protocol_table(summary)
+    assert "| strongest classical |" in table and "(privileged)" in table and "(expert-wrist)" in table
+    assert "zero" not in table.splitlines()[-1]
