@@ -2,9 +2,11 @@
 
 Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv. Runs are grouped by method
 (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
-seeds, with the expert alone beside them. A table gives per method the number of training runs (``runs``; "—" for
-the expert: classical and deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max (mean / IQM
-of all the method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
+seeds, with the classical controllers beside them on the same seeds (fpgym.experts.CLASSICAL where they apply:
+the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric the
+best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
+controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max (mean / IQM of all the
+method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
 fpgym.benchmark.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
 learning curves.
 
@@ -21,11 +23,16 @@ import re
 import sys
 
 from fpgym import benchmark
-from fpgym.evaluation import run_jobs
+from fpgym.evaluation import run_jobs, supports
+from fpgym.experts import CLASSICAL
 
 
 def _method(folder: str) -> str:
     return re.sub(r"_seed\d+$", "", os.path.basename(os.path.normpath(folder)))
+
+
+def _mean(value: object) -> float:
+    return float(value["mean"]) if isinstance(value, dict) else float(value)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,7 +59,10 @@ def main(argv: list[str] | None = None) -> int:
         runs.append((folder, path, spec))
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
-    jobs = [(env_id, "expert", seed, args.level) for env_id in env_ids for seed in seeds]
+    classical = {env_id: list(dict.fromkeys([p for p in CLASSICAL if supports(p, env_id)]
+                                            + [spec.get("expert", "expert") for _, _, spec in runs
+                                               if spec["env"] == env_id])) for env_id in env_ids}
+    jobs = [(env_id, policy, seed, args.level) for env_id in env_ids for policy in classical[env_id] for seed in seeds]
     jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in seeds]
     rows = []
     for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
@@ -62,21 +72,37 @@ def main(argv: list[str] | None = None) -> int:
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])
     print("| env | method | runs | episodes per run | e3 RMS [N] | e3 max [N] | success |\n|---|---|---|---|---|---|---|")
+    cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"  # noqa: E731
     for env_id in env_ids:
-        methods = ["expert"] + sorted({r["method"] for r in rows if r["env"] == env_id and r["method"] != "expert"})
-        for method in methods:
+        learned = sorted({r["method"] for r in rows if r["env"] == env_id} - set(classical[env_id]))
+        stats: dict[str, dict] = {}
+        for method in classical[env_id] + learned:
             group = [r for r in rows if r["env"] == env_id and r["method"] == method]
             by_run: dict[str, list[dict]] = {}
             for r in group:  # one training run per model path
                 by_run.setdefault(r["policy"], []).append(r)
-            rms = benchmark.run_statistics([[r["force_err_rms_n"] for r in g] for g in by_run.values()])
-            peak = benchmark.run_statistics([[r["force_err_max_n"] for r in g] for g in by_run.values()])
-            success = sum(bool(r["success"]) for r in group) / len(group)
-            runs_cell = "—" if method == "expert" else str(len(by_run))
-            cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"
-            print(f"| {env_id.removeprefix('fpgym/')} | {method} | {runs_cell} | {len(group) // len(by_run)} "
-                  f"| {cell(rms)} | {cell(peak)} | {success:.2f} |")
-    print("\n(mean / IQM [95 % CI] of the episodes; the CI resamples training runs, then seeds within each run)")
+            stats[method] = {
+                "force_err_rms_n": benchmark.run_statistics([[r["force_err_rms_n"] for r in g] for g in by_run.values()]),
+                "force_err_max_n": benchmark.run_statistics([[r["force_err_max_n"] for r in g] for g in by_run.values()]),
+                "success": sum(bool(r["success"]) for r in group) / len(group),
+                "runs": "—" if method in classical[env_id] else str(len(by_run)), "per_run": len(group) // len(by_run)}
+        best = {key: (min if key != "success" else max)(classical[env_id], key=lambda m: _mean(stats[m][key]))
+                for key in ("force_err_rms_n", "force_err_max_n", "success")}
+        name = env_id.removeprefix("fpgym/")
+        for method in classical[env_id]:
+            st = stats[method]
+            print(f"| {name} | {method} | — | {st['per_run']} | {cell(st['force_err_rms_n'])} "
+                  f"| {cell(st['force_err_max_n'])} | {st['success']:.2f} |")
+        b = {key: stats[m][key] for key, m in best.items()}
+        print(f"| {name} | **strongest classical** | — | {len(seeds)} | {cell(b['force_err_rms_n'])} "
+              f"({best['force_err_rms_n']}) | {cell(b['force_err_max_n'])} ({best['force_err_max_n']}) "
+              f"| {b['success']:.2f} ({best['success']}) |")
+        for method in learned:
+            st = stats[method]
+            print(f"| {name} | {method} | {st['runs']} | {st['per_run']} | {cell(st['force_err_rms_n'])} "
+                  f"| {cell(st['force_err_max_n'])} | {st['success']:.2f} |")
+    print("\n(mean / IQM [95 % CI] of the episodes; the CI resamples training runs, then seeds within each run; "
+          "strongest classical: per metric the best classical controller, named)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=2, default=float)

@@ -32,13 +32,14 @@ PLAIN: dict[str, float] = {"force_ki": 20.0, "force_kp": 0.0, "contact_gate_n": 
                            "force_integral_max_ns": math.inf}
 """The straightforward integral loop on the wrist reading: the sensorless expert's gain, no gating, no limit."""
 GRID: dict[str, tuple[float, ...]] = {
-    "force_ki": (40.0, 80.0, 160.0),
-    "force_kp": (0.3, 0.6),
+    "force_ki": (80.0, 160.0, 320.0),
+    "force_kp": (0.3, 0.6, 1.2),
     "contact_gate_n": (-math.inf, 2.0),
-    "force_integral_max_ns": (0.1, 0.25, 0.5, math.inf),
+    "force_integral_max_ns": (0.05, 0.1, 0.25),
 }
-"""The searched values (the product of the four). A first, wider grid (ki 20–80 /s, kp 0–0.3, limits 1–∞ N·s)
-had its best at its largest gains and showed that a limit of 1 N·s or more is never reached."""
+"""The searched values (the product of the four). Two earlier, wider grids (ki 20–160 /s, kp 0–0.6, limits
+0.1 N·s–∞) had their best at their largest gains, showed that a limit of 1 N·s or more is never reached, and that
+the gate delays the insertion's first contact (the peg hovers over the lower bottom) more than it spares."""
 
 
 def episode(env_id: str, seed: int, options: dict[str, float], level: str = "train") -> dict[str, float]:

@@ -40,11 +40,11 @@ def supports(policy: str, env_id: str) -> bool:
     return _supports(policy, interface_kind(env_id), gym.spec(env_id).kwargs.get("task", "polish"))
 
 
-def policy_env_kwargs(policy: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The env kwargs a named policy is evaluated with: ``env_kwargs`` plus the sensor it needs
-    (:data:`fpgym.experts.ENV_KWARGS`: ``expert-wrist`` → ``wrist_sensor=True``; a sensor adds observations and
-    changes nothing of the plant or its draws)."""
-    return {**ENV_KWARGS.get(policy, {}), **(env_kwargs or {})}
+def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The env kwargs a named policy is evaluated with on an id: ``env_kwargs`` plus the sensor it needs there
+    (:data:`fpgym.experts.ENV_KWARGS`: on the PUMA ids ``expert-wrist`` and ``privileged`` → ``wrist_sensor=True``;
+    a sensor adds observations and changes nothing of the plant or its draws)."""
+    return {**ENV_KWARGS.get((policy, interface_kind(env_id)), {}), **(env_kwargs or {})}
 
 
 def load_sb3_policy(source: str | bytes) -> Policy:
@@ -124,7 +124,7 @@ def rollout(
             raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
         env: gym.Env = make_run_env(run.spec, {"randomize": "none", **(env_kwargs or {})})  # not its training level
     else:
-        kwargs = policy_env_kwargs(policy, env_kwargs) if isinstance(policy, str) else (env_kwargs or {})
+        kwargs = policy_env_kwargs(policy, env_id, env_kwargs) if isinstance(policy, str) else (env_kwargs or {})
         env = Scorecard(gym.make(env_id, **kwargs))
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import RerunRecorder

@@ -34,6 +34,8 @@ class RunSpec:
         env_kwargs: its kwargs (the training randomisation level included as ``randomize``).
         algo: ``"sac"``, ``"td3"`` or ``"ppo"``.
         residual: the policy's action is a residual over the expert (else: the whole action, a zero expert).
+        expert: the classical controller the residual is over, by name (:data:`fpgym.experts.NAMED`: ``"expert"``,
+            ``"expert-wrist"``, ...; runs written before this field: ``"expert"``).
         scale: residual authority (from scratch: 1).
         policy_period: env steps per policy step.
         observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
@@ -52,33 +54,41 @@ class RunSpec:
     reward: str = "residual"
     obs_shape: tuple[int, ...] = ()
     extra: dict[str, Any] = field(default_factory=dict)
+    expert: str = "expert"
+
+    def __post_init__(self) -> None:
+        from fpgym.experts import NAMED
+
+        if self.expert not in NAMED:
+            raise ValueError(f"unknown expert {self.expert!r}; choose one of {sorted(NAMED)}")
 
     def to_json(self) -> dict[str, Any]:
         """The JSON record."""
         return {"format": FORMAT, "env": self.env, "env_kwargs": self.env_kwargs, "algo": self.algo,
                 "residual": self.residual, "scale": self.scale, "policy_period": self.policy_period,
                 "observation": self.observation, "history": self.history, "reward": self.reward,
-                "obs_shape": list(self.obs_shape), "extra": self.extra}
+                "obs_shape": list(self.obs_shape), "extra": self.extra, "expert": self.expert}
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> "RunSpec":
         """From a :meth:`to_json` record."""
         keys = ("env", "env_kwargs", "algo", "residual", "scale", "policy_period", "observation", "history",
                 "reward", "extra")
-        return cls(**{k: data[k] for k in keys}, obs_shape=tuple(data["obs_shape"]))
+        return cls(**{k: data[k] for k in keys}, obs_shape=tuple(data["obs_shape"]),
+                   expert=data.get("expert", "expert"))
 
 
 def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorecard: bool = True) -> gym.Env:
     """The env a run's policy acts in: the fpgym env (``spec.env_kwargs`` updated by ``env_kwargs``), with the
-    scorecard, inside the :class:`fpgym.wrappers.Residual` wrapper (over the expert, or over a zero expert with
-    full authority for a model trained from scratch)."""
-    from fpgym.experts import ZeroPolicy
+    scorecard, inside the :class:`fpgym.wrappers.Residual` wrapper (over the run's expert, or over a zero expert
+    with full authority for a model trained from scratch)."""
+    from fpgym.experts import NAMED, ZeroPolicy, make_expert
     from fpgym.wrappers import Residual, Scorecard
 
     env: gym.Env = gym.make(spec.env, **{**spec.env_kwargs, **(env_kwargs or {})})
     if scorecard:
         env = Scorecard(env)
-    expert = None if spec.residual else ZeroPolicy(env)
+    expert = make_expert(env, **NAMED[spec.expert]) if spec.residual else ZeroPolicy(env)
     return Residual(env, expert=expert, scale=spec.scale, policy_period=spec.policy_period,
                     observation=spec.observation, history=spec.history, reward=spec.reward)
 

@@ -58,6 +58,8 @@ class TrainConfig:
         residual: learn a residual over the expert (``False``: the whole action, from scratch). A residual starts
             at the expert (:func:`build_model`: a zero output mean, an initial std of :data:`RESIDUAL_INIT_STD`);
             from scratch keeps SB3's initialisation.
+        expert: the classical controller the residual is over, by name (:data:`fpgym.experts.NAMED`; e.g.
+            ``"expert-wrist"`` with ``env_kwargs={"wrist_sensor": True}``).
         scale: residual authority (from scratch: 1).
         policy_period: env steps per policy step.
         observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
@@ -80,6 +82,7 @@ class TrainConfig:
     n_envs: int = 1
     seed: int = 0
     residual: bool = True
+    expert: str = "expert"
     scale: float = 0.03
     policy_period: int = 10
     observation: str = "policy"
@@ -120,12 +123,12 @@ class TrainConfig:
         """How this run's model acts (:mod:`fpgym.runs`)."""
         extra = {k: v for k, v in asdict(self).items() if k not in ("env", "env_kwargs", "algo", "residual", "scale",
                                                                      "policy_period", "observation", "history",
-                                                                     "reward", "out")}
+                                                                     "reward", "out", "expert")}
         extra["fpgym"] = fpgym.__version__
         return RunSpec(env=self.env, env_kwargs={**self.env_kwargs, "randomize": self.randomize}, algo=self.algo,
                        residual=self.residual, scale=self.scale if self.residual else 1.0,
                        policy_period=self.policy_period, observation=self.observation, history=self.history,
-                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra)
+                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra, expert=self.expert)
 
 
 def make_env(cfg: TrainConfig) -> gym.Env:
@@ -245,12 +248,13 @@ def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
 
 
 def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test") -> list[dict[str, Any]]:
-    """The expert's and the learned policy's scorecards on the same held-out seeds — the learned one evaluated
-    exactly as ``evaluate.py --policy model.zip`` evaluates it (:func:`fpgym.evaluation.rollout`)."""
+    """The run's expert's (``cfg.expert``, labelled ``expert``) and the learned policy's scorecards on the same
+    held-out seeds — the learned one evaluated exactly as ``evaluate.py --policy model.zip`` evaluates it
+    (:func:`fpgym.evaluation.rollout`)."""
     from fpgym.evaluation import rollout
 
     rows = []
-    for label, policy in (("expert", "expert"), ("learned", model_path)):
+    for label, policy in (("expert", cfg.expert), ("learned", model_path)):
         for seed in seeds:
             row, _ = rollout(cfg.env, policy, seed, {**cfg.env_kwargs, "randomize": level})
             rows.append({**row, "policy": label, "randomize": level})
@@ -283,6 +287,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                         clip_obs=10.0, gamma=0.98)
     model = build_model(cfg, venv)
     curve = LearningCurve(cfg.eval_freq)
+    if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert exactly
+        curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
     callbacks = CallbackList([
         CheckpointCallback(max(cfg.checkpoint_freq // cfg.n_envs, 1), os.path.join(cfg.out, "checkpoints"), "model"),
         curve,
@@ -309,10 +315,25 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     return summary
 
 
+def start_point(cfg: TrainConfig, seeds: Sequence[int]) -> dict[str, float]:
+    """The learning curve's point at step 0 for a residual run: the untrained residual's deterministic action is
+    exactly 0 (:func:`start_at_zero`), so its episodes are the run's expert's (``cfg.expert``) bit for bit
+    (``tests/test_residual_start.py``) — scored here on ``seeds`` at the training level."""
+    from fpgym.evaluation import rollout
+
+    cards = [rollout(cfg.env, cfg.expert, seed, {**cfg.env_kwargs, "randomize": cfg.randomize})[0] for seed in seeds]
+    row = {"timesteps": 0.0, "episodes": float(len(cards))}
+    for key in LearningCurve.KEYS:
+        values = [float(c[key]) for c in cards if np.isfinite(float(c[key]))]
+        row[key] = float(np.mean(values)) if values else float("nan")
+    return row
+
+
 class LearningCurve(BaseCallback):
     """Logs the scorecard of every finished training episode (``scorecard/<key>`` in the SB3 logger and
     TensorBoard, averaged per ``eval_freq`` interval) and keeps the learning curve: per interval, the policy steps,
-    the episodes and their mean e3 RMS, e3 max, e1 max and success.
+    the episodes and their mean e3 RMS, e3 max, e1 max and success (a residual run's first row, at step 0, is
+    :func:`start_point`).
 
     Args:
         eval_freq: policy steps per interval.

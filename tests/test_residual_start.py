@@ -88,6 +88,9 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
                                 checkpoint_freq=1_000, progress_bar=False, out=str(out)))
     assert [r["seed"] for r in summary["episodes"]] == [VALIDATION_SEEDS[0]] * 2
     assert json.loads((out / "scorecards.json").read_text())["episodes"][0]["seed"] == VALIDATION_SEEDS[0]
+    first = (out / "learning_curve.csv").read_text().splitlines()[1].split(",")  # step 0: the expert's episodes
+    expert_train, _ = rollout(env_id, "expert", VALIDATION_SEEDS[0], {"randomize": "train"})
+    assert float(first[0]) == 0.0 and float(first[2]) == pytest.approx(expert_train["force_err_rms_n"], rel=1e-5)
     nominal = {"randomize": "none"}
     expert, _ = rollout(env_id, "expert", SEED, nominal)
     learned, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)

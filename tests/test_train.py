@@ -122,14 +122,17 @@ def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Pa
     proc = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "1", "--workers", "1", "--png", str(png),
                 "--json", str(rows))
     table = [line for line in proc.stdout.splitlines() if line.startswith("| PumaPolish-v0 |")]
-    assert [line.split("|")[2].strip() for line in table] == ["expert", "tiny"]
+    classical = ["expert", "expert-wrist", "privileged"]  # the classical controllers beside the runs
+    assert [line.split("|")[2].strip() for line in table] == [*classical, "**strongest classical**", "tiny"]
     assert "| runs | episodes per run |" in proc.stdout
-    assert [line.split("|")[3].strip() for line in table] == ["—", "1"]  # training runs (the expert: none)
+    assert [line.split("|")[3].strip() for line in table] == ["—"] * 4 + ["1"]  # training runs (classical: none)
     assert all(line.split("|")[4].strip() == "1" for line in table)
+    strongest = table[3]
+    assert "(privileged)" in strongest or "(expert-wrist)" in strongest  # per metric, named
     episodes = json.loads(rows.read_text())
-    assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [("expert", 20_000, "test"),
-                                                                            ("tiny", 20_000, "test")]
-    assert episodes[1]["force_err_rms_n"] == pytest.approx(episodes[0]["force_err_rms_n"], rel=0.05)  # scale 5e-4
+    assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [
+        *((p, 20_000, "test") for p in classical), ("tiny", 20_000, "test")]
+    assert episodes[-1]["force_err_rms_n"] == pytest.approx(episodes[0]["force_err_rms_n"], rel=0.05)  # scale 5e-4
     assert png.stat().st_size > 10_000
     bad = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "0", check=False)
     assert bad.returncode == 2 and "--episodes" in bad.stderr.splitlines()[-1]
