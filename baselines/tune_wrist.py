@@ -10,7 +10,7 @@ evaluation and validation seeds). The reference is the straightforward loop on t
 relative to ``plain``'s (½·(RMS/RMS_plain + max/max_plain)); only candidates at least as good as ``plain`` on
 every id — e3 RMS, e3 max and success — count. The winner is :data:`fpgym.experts.WRIST_FORCE_LOOP`.
 
-    python baselines/tune_wrist.py            # the grid (≈ 15 min on 2 cores), the table and the winner
+    python baselines/tune_wrist.py            # the grid (≈ 25 min on 2 cores), the table and the winner
     python baselines/tune_wrist.py --quick    # 3 candidates, 2 seeds: a smoke test
 """
 
@@ -32,14 +32,15 @@ PLAIN: dict[str, float] = {"force_ki": 20.0, "force_kp": 0.0, "contact_gate_n": 
                            "force_integral_max_ns": math.inf}
 """The straightforward integral loop on the wrist reading: the sensorless expert's gain, no gating, no limit."""
 GRID: dict[str, tuple[float, ...]] = {
-    "force_ki": (80.0, 160.0, 320.0),
+    "force_ki": (80.0, 160.0, 320.0, 640.0),
     "force_kp": (0.3, 0.6, 1.2),
     "contact_gate_n": (-math.inf, 2.0),
     "force_integral_max_ns": (0.05, 0.1, 0.25),
 }
-"""The searched values (the product of the four). Two earlier, wider grids (ki 20–160 /s, kp 0–0.6, limits
-0.1 N·s–∞) had their best at their largest gains, showed that a limit of 1 N·s or more is never reached, and that
-the gate delays the insertion's first contact (the peg hovers over the lower bottom) more than it spares."""
+"""The searched values (the product of the four: 72 candidates). Two earlier, wider grids (ki 20–160 /s, kp
+0–0.6, limits 0.1 N·s–∞) had their best at their largest gains, showed that a limit of 1 N·s or more is never
+reached, and that the gate delays the insertion's first contact (the peg hovers over the lower bottom) more than
+it spares; at 640 /s the loop rings (docs/torque_split.md, "With a wrist sensor")."""
 
 
 def episode(env_id: str, seed: int, options: dict[str, float], level: str = "train") -> dict[str, float]:

@@ -33,7 +33,8 @@ so that looking at them does not tune on the reporting seeds. Never reported."""
 LEVELS: tuple[str, ...] = ("none", "train", "test")
 """The levels the protocol table reports (train on ``train``, report ``test``)."""
 TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
-DEFAULT_POLICIES: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged", "zero", "random")
+DEFAULT_POLICIES: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged", "privileged-wrist",
+                                     "zero", "random")
 BOOTSTRAP_RESAMPLES = 2000
 METRICS: tuple[tuple[str, str], ...] = (
     ("success", "success"),

@@ -19,8 +19,8 @@ from fpgym.experts import supports as _supports
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
-POLICIES = ("expert", "expert-lq", "expert-paper", "expert-wrist", "expert-scheduled", "privileged", "pd", "zero",
-            "random")
+POLICIES = ("expert", "expert-lq", "expert-paper", "expert-wrist", "expert-scheduled", "privileged",
+            "privileged-wrist", "pd", "zero", "random")
 
 
 def interface_kind(env_id: str) -> str:
@@ -42,7 +42,8 @@ def supports(policy: str, env_id: str) -> bool:
 
 def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
     """The env kwargs a named policy is evaluated with on an id: ``env_kwargs`` plus the sensor it needs there
-    (:data:`fpgym.experts.ENV_KWARGS`: on the PUMA ids ``expert-wrist`` and ``privileged`` → ``wrist_sensor=True``;
+    (:data:`fpgym.experts.ENV_KWARGS`: on the PUMA ids ``expert-wrist`` and ``privileged-wrist`` →
+    ``wrist_sensor=True``;
     a sensor adds observations and changes nothing of the plant or its draws)."""
     return {**ENV_KWARGS.get((policy, interface_kind(env_id)), {}), **(env_kwargs or {})}
 
@@ -61,7 +62,8 @@ def make_policy(name: str, env: gym.Env, seed: int, model: dict[str, bytes] | No
     """A policy by name: a classical controller of :data:`fpgym.experts.NAMED` — ``"expert"`` (the env's expert),
     ``"expert-lq"`` / ``"expert-paper"`` (the PUMA expert's other variants), ``"expert-wrist"`` (the PUMA expert's
     force loop on the wrist sensor), ``"expert-scheduled"`` (the IRB140 expert with gains scheduled on the
-    estimated stiffness), ``"privileged"`` (the model-privileged expert: the episode's ground truth) —,
+    estimated stiffness), ``"privileged"`` (the model-privileged expert: the episode's ground truth),
+    ``"privileged-wrist"`` (the same with the PUMA's force loop on the wrist sensor) —,
     ``"pd"`` (the impedance baseline), ``"zero"``, ``"random"`` (uniform actions), the
     path of a stable-baselines3 model ``.zip`` (``model``: its files as :func:`fpgym.runs.pack` reads them), or the
     path of a behaviour-cloning policy ``.npz`` (:class:`fpgym.bc.BCPolicy`, read from that path)."""

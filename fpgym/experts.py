@@ -219,7 +219,7 @@ class TorqueSplitPolicy:
         # the privileged plan starts on the true surface, below the tool's start (the planned one): its position
         # loop must not pull the tool down there at k = 0, before the force ramp starts (a kick that the joints'
         # Coulomb friction then holds as ~100 N of extra force)
-        force_on = self._contact and (force > 0.0 or self.privileged)
+        force_on = self._contact and (force > 0.0 or (self.privileged and k == 0))
         measured = self.measured_force_n(obs) if self._wrist is not None else math.nan
         if ctrl.compiled and not self.privileged:  # one kernel call on the observation's first 36 floats
             ctrl.step_packed(obs[:_PACKED], tau_d[k], force, units[k], force_on, self._u, self._inv_u_max,
@@ -266,12 +266,12 @@ class TorqueSplitPolicy:
 EXPERT_VARIANTS = ("ours", "lq", "paper")
 FORCE_FEEDBACK = ("estimate", "wrist")
 """What the PUMA expert's normal-force loop runs on: its current-based estimate ([FZ]) or the wrist sensor."""
-WRIST_FORCE_LOOP: dict[str, float] = {"force_ki": 160.0, "force_kp": 0.6, "contact_gate_n": -math.inf,
+WRIST_FORCE_LOOP: dict[str, float] = {"force_ki": 320.0, "force_kp": 1.2, "contact_gate_n": -math.inf,
                                       "force_integral_max_ns": 0.1}
 """The force loop of ``force_feedback="wrist"``: tuned on the ``train`` level by ``baselines/tune_wrist.py``
-(docs/torque_split.md, "With a wrist sensor"): integral gain [1/s], proportional gain, no contact gate (it
-delayed the insertion's contact), anti-windup at 0.1 N·s (≤ 16 N of correction: what keeps the insertion's
-impact down)."""
+(docs/torque_split.md, "With a wrist sensor"): integral gain [1/s] (16× the sensorless loop's: the reading is
+unbiased and fast; at 640 /s the loop rings), proportional gain, no contact gate (it delayed the insertion's
+contact), anti-windup at 0.1 N·s (≤ 32 N of correction: what keeps the insertion's impact down)."""
 _Q, _SPEED, _CURRENT = OBS_LAYOUT["q"], OBS_LAYOUT["motor_speed"], OBS_LAYOUT["current"]
 _Q_D, _SPEED_D, _ACCEL_D = OBS_LAYOUT["q_d"], OBS_LAYOUT["motor_speed_d"], OBS_LAYOUT["motor_accel_d"]
 _PACKED = OBS_LAYOUT["motor_accel_d"].stop  # α, ω, I, α_d, ω_d, ω_d': the controller's packed inputs
@@ -282,8 +282,7 @@ assert [OBS_LAYOUT[k] for k in ("q", "motor_speed", "current", "q_d", "motor_spe
 def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     """The expert policy of an fpgym env: for the PUMA envs the torque-split controller (:class:`TorqueSplitPolicy`:
     ``variant`` = ``"ours"`` — the default, the only one that regulates force in rigid contact —, ``"lq"`` or
-    ``"paper"``; ``force_feedback="wrist"``; ``privileged=True``, which on an env with the wrist sensor also runs
-    its force loop on it unless ``force_feedback`` says otherwise); for the IRB140 envs the thesis' position-based
+    ``"paper"``; ``force_feedback="wrist"``; ``privileged=True``); for the IRB140 envs the thesis' position-based
     force controller (:class:`PositionForcePolicy`: ``gain_schedule=True``; ``privileged=True``).
 
     Raises:
@@ -297,9 +296,6 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
         return PositionForcePolicy(env, **options)
     if variant not in EXPERT_VARIANTS:
         raise ValueError(f"unknown expert variant {variant!r}; choose one of {EXPERT_VARIANTS}")
-    if options.get("privileged") and "force_feedback" not in options and variant == "ours" \
-            and "wrist_wrench" in env.unwrapped.obs_layout:  # every sensor there is
-        options = {**options, "force_feedback": "wrist"}
     return TorqueSplitPolicy(env, variant, **options)
 
 
@@ -336,20 +332,21 @@ NAMED: dict[str, dict[str, Any]] = {
     "expert": {}, "expert-ours": {"variant": "ours"}, "expert-lq": {"variant": "lq"},
     "expert-paper": {"variant": "paper"}, "expert-wrist": {"force_feedback": "wrist"},
     "expert-scheduled": {"gain_schedule": True}, "privileged": {"privileged": True},
+    "privileged-wrist": {"privileged": True, "force_feedback": "wrist"},
 }
 """The named classical controllers: :func:`make_expert`'s options for each."""
-CLASSICAL: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged")
+CLASSICAL: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged", "privileged-wrist")
 """The classical controllers the protocol's strongest-classical column takes the best of (where they apply)."""
 NEEDS: dict[str, str | None] = {"expert": None, "expert-ours": "drives", "expert-lq": "drives",
                                 "expert-paper": "drives", "expert-wrist": "drives", "expert-scheduled": "link",
-                                "privileged": None, "pd": "drives", "zero": None, "random": None}
+                                "privileged": None, "privileged-wrist": "drives", "pd": "drives", "zero": None,
+                                "random": None}
 """The robot interface a named policy needs (``None``: any)."""
 TASKS: dict[str, tuple[str, ...]] = {"expert-scheduled": ("polish", "deburr")}
 """The tasks a named policy is limited to (absent: all)."""
 ENV_KWARGS: dict[tuple[str, str], dict[str, Any]] = {("expert-wrist", "drives"): {"wrist_sensor": True},
-                                                     ("privileged", "drives"): {"wrist_sensor": True}}
-"""The env kwargs a named policy needs on a robot interface (its sensor): the evaluation builds its env with them.
-The model-privileged PUMA controller takes the wrist sensor too: the ground truth *and* every sensor there is."""
+                                                     ("privileged-wrist", "drives"): {"wrist_sensor": True}}
+"""The env kwargs a named policy needs on a robot interface (its sensor): the evaluation builds its env with them."""
 
 
 def supports(policy: str, interface_kind: str, task: str | None = None) -> bool:

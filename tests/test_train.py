@@ -122,13 +122,13 @@ def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Pa
     proc = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "1", "--workers", "1", "--png", str(png),
                 "--json", str(rows))
     table = [line for line in proc.stdout.splitlines() if line.startswith("| PumaPolish-v0 |")]
-    classical = ["expert", "expert-wrist", "privileged"]  # the classical controllers beside the runs
+    classical = ["expert", "expert-wrist", "privileged", "privileged-wrist"]  # the classical controllers
     assert [line.split("|")[2].strip() for line in table] == [*classical, "**strongest classical**", "tiny"]
     assert "| runs | episodes per run |" in proc.stdout
-    assert [line.split("|")[3].strip() for line in table] == ["—"] * 4 + ["1"]  # training runs (classical: none)
+    assert [line.split("|")[3].strip() for line in table] == ["—"] * 5 + ["1"]  # training runs (classical: none)
     assert all(line.split("|")[4].strip() == "1" for line in table)
-    strongest = table[3]
-    assert "(privileged)" in strongest or "(expert-wrist)" in strongest  # per metric, named
+    strongest = table[4]
+    assert any(f"({p})" in strongest for p in classical)  # per metric, named
     episodes = json.loads(rows.read_text())
     assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [
         *((p, 20_000, "test") for p in classical), ("tiny", 20_000, "test")]
