@@ -299,6 +299,9 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     return TorqueSplitPolicy(env, variant, **options)
 
 
+GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
+"""The workpiece stiffness the IRB140 force gains (27) are used with [N/m]: fpgym's compliant workpiece, well inside
+their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
 _IRB140_OPTIONS = {"force_law", "moment_law", "fsm", "privileged", "gain_schedule"}
 
 
@@ -399,8 +402,10 @@ class PositionForcePolicy:
     the tool axis are scheduled on the workpiece's stiffness as the controller *measures* it — not the ground
     truth: :class:`StiffnessEstimator` fits the measured axial force against the commanded axial position by
     recursive least squares while the tool is held in contact (force stabilisation and the wait before the task
-    motion; frozen once the tool slides, where the surface's height along the path would bias the fit), and the
-    gains are divided by ``k̂ / k_nominal`` where that is above 1 — the privileged controller's rule on an estimate.
+    motion; frozen once the tool slides, where the surface's height along the path would bias the fit; its prior
+    the env's nominal stiffness), and the gains are divided by ``k̂ / k_design`` where that is above 1
+    (:data:`GAIN_DESIGN_STIFFNESS_N_PER_M`, the workpiece the gains are for) — the privileged controller's rule on
+    an estimate.
 
     Args:
         env: an IRB140 env (possibly wrapped).
@@ -432,6 +437,7 @@ class PositionForcePolicy:
             raise ValueError("gain_schedule applies to the surface tasks, not with privileged (got "
                              f"task {desc.task!r}, privileged={self.privileged})")
         self.stiffness = StiffnessEstimator(float(robot.extra["stiffness_n_per_m"])) if self.gain_schedule else None
+        self._k_design = GAIN_DESIGN_STIFFNESS_N_PER_M
         self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
         self.fsm = fsm if fsm is not None else ContactFSM(h_d=spec.force_n)
         self.model = build_pinocchio(robot.robot)
@@ -550,7 +556,7 @@ class PositionForcePolicy:
         if self.stiffness is not None and active and self.t_task is None:  # held in contact: fit, schedule
             axis = r_e[:, 2]  # the tool axis (world), along which the commanded position presses
             self.stiffness.update(float(axis @ self._commanded), float(f_e[2]))
-            self._schedule(self.stiffness.k_n_per_m / self.stiffness.k_nominal)
+            self._schedule(self.stiffness.k_n_per_m / self._k_design)
         p_c = self.force_law(f_d, f_e, r_e, active=active)
         rot = self.rot_d
         if self.insert:

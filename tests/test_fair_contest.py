@@ -169,7 +169,7 @@ def test_tilt_arguments_are_refused_naming_them() -> None:
 
 @pytest.mark.parametrize("env_id", TILTED)
 def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_controller(env_id: str) -> None:
-    """On the protocol's first ``test`` seeds: the model-privileged controller (it plans on the true tilt)
+    """On the protocol's first ``test`` seeds: the better model-privileged controller (it plans on the true tilt)
     succeeds on every one; the best non-privileged classical controller fails on some, or its mean e3 RMS is at
     least twice the privileged one's; zero and random actions succeed on none."""
     seeds = benchmark.EVAL_SEEDS[:4]
@@ -177,11 +177,13 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]
     rows = [r for r, _ in run_jobs(jobs, workers=2, progress=False)]
     by = {p: [r for r in rows if r["policy"] == p] for p in names}
-    assert all(r["success"] for r in by["privileged"]), by["privileged"]
+    rms = lambda p: float(np.mean([r["force_err_rms_n"] for r in by[p]]))  # noqa: E731
+    best = min((p for p in names if p.startswith("privileged")), key=rms)  # the model-privileged reference
+    assert all(r["success"] for r in by[best]), by[best]
     assert not any(r["success"] for p in ("zero", "random") for r in by[p])
-    privileged = float(np.mean([r["force_err_rms_n"] for r in by["privileged"]]))
+    privileged = rms(best)
     for p in names:
-        if p in ("privileged", "zero", "random"):
+        if p.startswith("privileged") or p in ("zero", "random"):
             continue
         rms = float(np.mean([r["force_err_rms_n"] for r in by[p]]))
         assert sum(r["success"] for r in by[p]) < len(seeds) or rms >= 2 * privileged, (p, rms, privileged)
