@@ -82,13 +82,13 @@ def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorec
     """The env a run's policy acts in: the fpgym env (``spec.env_kwargs`` updated by ``env_kwargs``), with the
     scorecard, inside the :class:`fpgym.wrappers.Residual` wrapper (over the run's expert, or over a zero expert
     with full authority for a model trained from scratch)."""
-    from fpgym.experts import NAMED, ZeroPolicy, make_expert
+    from fpgym.experts import ZeroPolicy
     from fpgym.wrappers import Residual, Scorecard
 
     env: gym.Env = gym.make(spec.env, **{**spec.env_kwargs, **(env_kwargs or {})})
     if scorecard:
         env = Scorecard(env)
-    expert = make_expert(env, **NAMED[spec.expert]) if spec.residual else ZeroPolicy(env)
+    expert = spec.expert if spec.residual else ZeroPolicy(env)
     return Residual(env, expert=expert, scale=spec.scale, policy_period=spec.policy_period,
                     observation=spec.observation, history=spec.history, reward=spec.reward)
 

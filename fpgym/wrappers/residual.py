@@ -80,7 +80,8 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Args:
         env: an fpgym env.
-        expert: ``obs → action`` with ``signals()`` (default ``fpgym.make_expert(env)``).
+        expert: ``obs → action`` with ``signals()``, or a classical controller's name
+            (:data:`fpgym.experts.NAMED`, e.g. ``"expert-wrist"``); default ``fpgym.make_expert(env)``.
         scale: residual authority, in normalised action units.
         policy_period: inner env steps per policy step.
         observation: ``"policy"`` (module docstring) or ``"env"`` (the env's observation).
@@ -92,7 +93,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(
         self,
         env: gym.Env,
-        expert: Callable[[np.ndarray], np.ndarray] | None = None,
+        expert: Callable[[np.ndarray], np.ndarray] | str | None = None,
         scale: float = 0.1,
         policy_period: int = 1,
         observation: str = "policy",
@@ -104,10 +105,13 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                                  observation=observation, history=history, reward=reward,
                                                  weights=weights)
         super().__init__(env)
-        if expert is None:
-            from fpgym.experts import make_expert
+        if expert is None or isinstance(expert, str):
+            from fpgym.experts import NAMED, make_expert
 
-            expert = make_expert(env)
+            name = expert or "expert"
+            if name not in NAMED:
+                raise ValueError(f"unknown expert {name!r}; choose one of {sorted(NAMED)}")
+            expert = make_expert(env, **NAMED[name])
         if not (scale >= 0 and math.isfinite(scale)) or int(policy_period) < 1 or int(history) < 0:
             raise ValueError("scale must be finite and >= 0, policy_period >= 1, history >= 0")
         if observation not in OBSERVATIONS or reward not in REWARDS:
