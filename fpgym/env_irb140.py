@@ -89,6 +89,9 @@ class Irb140Env(ContactEnv):
         surface_z_m: planned height of the workpiece top (insert: the hole's mouth) [m].
         surface_range_m: the top's real height is drawn uniformly in ±this around the plan on reset [m]
             (polish/deburr; default 10 mm).
+        surface_tilt_deg: (train max, test max) of the workpiece's unknown tilt about x through the path's start
+            [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either sign, ``none``
+            level (polish/deburr; default (0, 0): none; docs/benchmark.md, "A tilted workpiece").
         start_xy: (x, y) of the probe over the workpiece at the start (insert: the planned hole axis) [m];
             refused if out of reach.
         start_gap_m: start height of the probe tip above the planned surface [m].
@@ -172,7 +175,7 @@ class Irb140Env(ContactEnv):
                             BurrParams(resistance=2.0, preston=0.08))  # one pass at 1.5 N wears 0.72 mm off 6 mm
         surface = ("polish", "deburr")
         surface_range_m = task_kwarg("surface_range_m", surface_range_m, task, surface, 0.01)
-        surface_tilt_deg = task_kwarg("surface_tilt_deg", surface_tilt_deg, task, ("polish",), (0.0, 0.0))
+        surface_tilt_deg = task_kwarg("surface_tilt_deg", surface_tilt_deg, task, ("polish", "deburr"), (0.0, 0.0))
         path_length_m = task_kwarg("path_length_m", path_length_m, task, surface, 0.1)
         task_duration_s = task_kwarg("task_duration_s", task_duration_s, task, surface, 8.0)
         hole_half_width_m = task_kwarg("hole_half_width_m", hole_half_width_m, task, ("insert",), 0.01025)
@@ -208,10 +211,9 @@ class Irb140Env(ContactEnv):
             length = positive("path_length_m", path_length_m)
             r = non_negative("surface_range_m", surface_range_m)
             tilt = tilt_range(*interval("surface_tilt_deg", surface_tilt_deg))
-            extra = {"surface_tilt": tilt} if task == "polish" else {}
             the_task = surface_task(task, burrs, path="line", path_center=(x0, y0 + length / 2), path_length_m=length,
                                     task_duration_s=positive("task_duration_s", task_duration_s),
-                                    surface_offset=Uniform(-r, r), **common, **extra)
+                                    surface_offset=Uniform(-r, r), surface_tilt=tilt, **common)
             spec = the_task.spec
             hole, center, scene = None, spec.path_center, "irb140_polish.xml"
             points = np.array([spec.tool_start, spec.start_point + np.array([0.0, length, 0.0])])

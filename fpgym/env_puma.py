@@ -107,6 +107,9 @@ class PumaEnv(ContactEnv):
         ramp_s: force ramp-in time at the start point [s] (insert: at the bottom).
         contact: ``False`` for position tracking only (no workpiece collision, zero desired force).
         surface_z_m: planned workpiece top height (insert: the hole's mouth) [m].
+        surface_tilt_deg: (train max, test max) of the workpiece's unknown tilt about x through the path's start
+            [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either sign, ``none``
+            level (polish/deburr; default (0, 0): none; docs/benchmark.md, "A tilted workpiece").
         path_center: (x, y) of the path centre (insert: of the hole's axis) [m]; refused if out of reach.
         timestep: physics step [s].
         control_dt: control period [s] (a multiple of ``timestep``).
@@ -206,7 +209,7 @@ class PumaEnv(ContactEnv):
         burrs = burr_kwargs(task, burr_count, burr_height_m, burr_width_m, burr_resistance, burr_preston, BurrParams())
         insert_depth_m = task_kwarg("insert_depth_m", insert_depth_m, task, ("insert",), 0.03)
         hole_clearance_m = task_kwarg("hole_clearance_m", hole_clearance_m, task, ("insert",), 5e-4)
-        surface_tilt_deg = task_kwarg("surface_tilt_deg", surface_tilt_deg, task, ("polish",), (0.0, 0.0))
+        surface_tilt_deg = task_kwarg("surface_tilt_deg", surface_tilt_deg, task, ("polish", "deburr"), (0.0, 0.0))
         scene = scene if scene is not None else ("puma_insert.xml" if task == "insert" else "puma_polish.xml")
         if task != "polish" and path != "line":
             raise ValueError(f"path must be 'line' for task={task!r} (deburring runs along an edge; insertion "
@@ -235,9 +238,8 @@ class PumaEnv(ContactEnv):
             hole = (spec.hole_half_width_m, depth)
         else:
             tilt = tilt_range(*interval("surface_tilt_deg", surface_tilt_deg))
-            extra = {"surface_tilt": tilt} if task == "polish" else {}
             the_task = surface_task(task, burrs, timed=True, path=path, contact=contact, duration_s=duration_s,
-                                    ramp_s=ramp_s, **common, **extra)
+                                    ramp_s=ramp_s, surface_tilt=tilt, **common)
             spec = the_task.spec
             route = spec.make_path()
             points = np.array([route(s)[0] for s in np.linspace(0.0, 1.0, 33)])

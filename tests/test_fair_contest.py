@@ -160,11 +160,24 @@ def test_the_tilt_kwarg_reaches_the_plant(env_id: str) -> None:
 
 def test_tilt_arguments_are_refused_naming_them() -> None:
     with pytest.raises(ValueError, match="surface_tilt_deg"):
-        gym.make("fpgym/PumaDeburr-v0", surface_tilt_deg=(1.0, 2.0))
+        gym.make("fpgym/PumaInsert-v0", surface_tilt_deg=(1.0, 2.0))
     with pytest.raises(ValueError, match="surface_tilt_deg"):
         gym.make("fpgym/PumaPolish-v0", surface_tilt_deg=(2.0, 1.0))
-    with pytest.raises(ValueError, match="path='line'"):
-        gym.make("fpgym/PumaPolish-v0", path="circle")
+
+
+def test_a_tilted_circle_runs_on_the_tilted_plane() -> None:
+    """The circle path on a tilted workpiece: the privileged plan's points lie on the true plane (z rises tan θ
+    per metre of y from the start), and the episode succeeds."""
+    env = gym.make("fpgym/PumaPolish-v0", path="circle", randomize="test")
+    policy = fpgym.make_expert(env, privileged=True)
+    obs, _ = env.reset(seed=2)
+    policy(obs)
+    theta = env.unwrapped.randomization["surface_tilt_rad"]
+    start, plan = np.asarray(env.unwrapped.task.spec.start_point), policy._ref.p
+    rise = plan[:, 2] - plan[0, 2]
+    assert np.allclose(rise, math.tan(theta) * (plan[:, 1] - start[1]), atol=1e-9) and np.ptp(rise) > 1e-3
+    row, _ = rollout("fpgym/PumaPolish-v0", "privileged", 2, {"path": "circle", "randomize": "test"})
+    assert row["success"], row
 
 
 @pytest.mark.parametrize("env_id", TILTED)

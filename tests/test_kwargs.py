@@ -27,7 +27,27 @@ def _scaled(base: Any, key: str) -> float:
 
 
 def _site(base: Any) -> np.ndarray:
-    return base.plant.workpiece_frame()[0]
+    """The workpiece's reference point with its drawn tilt undone (it turns about x through the path's start,
+    raised by the PUMA's height offset; the IRB140's offset moves along its tilted spring)."""
+    point = base.plant.workpiece_frame()[0].copy()
+    theta = base.randomization.get("surface_tilt_rad", 0.0)
+    if theta == 0.0:
+        return point
+    pivot = np.asarray(base.task.spec.start_point, dtype=float)
+    if "Puma" in type(base).__name__:
+        pivot[2] += base.randomization.get("surface_offset_m", 0.0)
+    c, s = math.cos(theta), math.sin(theta)
+    back = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])  # the tilt's inverse
+    return pivot + back @ (point - pivot)
+
+
+def _tilt(base: Any, value: tuple[float, float]) -> bool:
+    """The drawn tilt is within its level's range and turns the workpiece's normal by it about x."""
+    theta = base.randomization.get("surface_tilt_rad", 0.0)
+    lo, hi = (math.radians(v) for v in value)
+    normal = base.plant.workpiece_frame()[1]
+    in_range = {"none": theta == 0.0, "train": abs(theta) <= lo, "test": lo <= abs(theta) <= hi}[base.randomize]
+    return in_range and math.atan2(-normal[1], normal[2]) == pytest.approx(theta, abs=1e-9)
 
 
 def _spec(name: str) -> Probe:
@@ -58,6 +78,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "ramp_s": (0.2, lambda b, v: (b.task.spec.ramp_s if b.task.name != "insert" else b.task.spec.press_ramp_s) == v),
     "contact": (False, lambda b, v: b.model.npair == 0 and not b.task.contact and not b.reference.force_n.any()),
     "surface_z_m": (0.29, lambda b, v: _site(b)[2] == pytest.approx(v + b.randomization["surface_offset_m"])),
+    "surface_tilt_deg": ((0.5, 2.0), _tilt),
     "path_center": ((0.6, 0.05), lambda b, v: np.allclose(_site(b)[:2], v) and b.task.spec.path_center == v),
     "timestep": (2e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 5),
     "control_dt": (2e-3, lambda b, v: b.control_dt == pytest.approx(v)
@@ -116,6 +137,7 @@ IRB140: dict[str, tuple[Any, Probe]] = {
         v + b.randomization.get("surface_offset_m", 0.0), abs=2e-4)),
     "surface_range_m": (0.004, lambda b, v: abs(b.randomization["surface_offset_m"]) <= v
                         and b.task.spec.surface_offset.high == v),
+    "surface_tilt_deg": ((0.5, 2.0), _tilt),
     "start_xy": ((0.48, -0.04), lambda b, v: np.allclose(b.plant.tcp_position()[:2], v, atol=2e-3)),
     "start_gap_m": (0.04, lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(b.task.spec.surface_z_m + v)),
     "path_length_m": (0.08, _spec("path_length_m")),
@@ -171,6 +193,7 @@ ONLY = {  # kwargs that only some tasks use: refused by the others
     "hole_clearance_m": ("insert",), "hole_half_width_m": ("insert",), "hole_depth_m": ("insert",),
     "hole_offset_range_m": ("insert",), "hole_tilt_range_deg": ("insert",), "surface_range_m": ("polish", "deburr"),
     "path_length_m": ("polish", "deburr"), "task_duration_s": ("polish", "deburr"),
+    "surface_tilt_deg": ("polish", "deburr"),
 }
 
 

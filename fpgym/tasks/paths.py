@@ -30,19 +30,21 @@ class LinePath:
 
 @dataclass(frozen=True)
 class CirclePath:
-    """Circle in the horizontal plane through ``center`` (world [m]), radius ``radius_m``, starting at angle
-    ``start_rad`` (from +x, counter-clockwise seen from above) and sweeping ``sweep_rad``."""
+    """Circle through ``center`` (world [m]), radius ``radius_m``, starting at angle ``start_rad`` (from +x,
+    counter-clockwise seen from above) and sweeping ``sweep_rad``; in the horizontal plane, or with ``slope`` on a
+    plane through its start point that rises ``slope`` metres per metre along +y (a tilted workpiece)."""
 
     center: tuple[float, float, float]
     radius_m: float
     start_rad: float = -np.pi / 2
     sweep_rad: float = 2 * np.pi
+    slope: float = 0.0
 
     def __call__(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         th = self.start_rad + s * self.sweep_rad
-        c, sn, r, w = np.cos(th), np.sin(th), self.radius_m, self.sweep_rad
-        p = np.asarray(self.center, float) + r * np.array([c, sn, 0.0])
-        return p, r * w * np.array([-sn, c, 0.0]), -r * w * w * np.array([c, sn, 0.0])
+        c, sn, r, w, k = np.cos(th), np.sin(th), self.radius_m, self.sweep_rad, self.slope
+        p = np.asarray(self.center, float) + r * np.array([c, sn, k * (sn - np.sin(self.start_rad))])
+        return p, r * w * np.array([-sn, c, k * c]), -r * w * w * np.array([c, sn, k * sn])
 
     @property
     def length_m(self) -> float:

@@ -59,8 +59,8 @@ class PolishSpec:
             slows the feed against friction, so the planned end may be reached a little short).
         surface_offset: the draw of the surface's real height offset per level [m].
         surface_tilt: the draw of the workpiece's real tilt about the x axis through the path's start, per level
-            [rad] (line paths; the surface rises ``tan θ`` per metre along +y: a workpiece seated on its fixture
-            out of level — unknown to the controllers, which plan on a level surface).
+            [rad] (the surface rises ``tan θ`` per metre along +y: a workpiece seated on its fixture out of level —
+            unknown to the controllers, which plan on a level surface).
         tilt_rad: the slope the plan assumes (a controller given the true tilt plans with it; the task's own spec
             keeps 0, the level surface it was drawn for) [rad].
         w_pos, w_force, w_progress: reward weights.
@@ -103,8 +103,6 @@ class PolishSpec:
             raise ValueError(f"unknown path {self.path!r}; choose 'line' or 'circle'")
         if not self.timed and self.path != "line":
             raise ValueError("an event-driven polishing task runs along a line")
-        if self.path != "line" and (self.tilt_rad != 0.0 or self.tilts):
-            raise ValueError("a tilted workpiece (surface_tilt_deg) needs path='line'")
 
     @property
     def tilts(self) -> bool:
@@ -133,7 +131,7 @@ class PolishSpec:
         if self.path == "line":
             h = self.path_length_m / 2
             return LinePath((cx, cy - h, z), (cx, cy + h, z + 2 * h * math.tan(self.tilt_rad)))
-        return CirclePath((cx, cy, z), self.circle_radius_m)
+        return CirclePath((cx, cy, z), self.circle_radius_m, slope=math.tan(self.tilt_rad))
 
     @property
     def start_point(self) -> np.ndarray:
