@@ -23,7 +23,7 @@ import sys
 
 import fpgym
 from fpgym import benchmark
-from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports
+from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports, why_not
 from fpgym.plots import episode_figure
 from fpgym.registration import command_line_kwargs
 
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in env_ids:
         for policy in args.policy:
             if not supports(policy, env_id):
-                print(f"skipping {policy} on {env_id}: it needs the PUMA's voltage interface", file=sys.stderr)
+                print(f"skipping {policy} on {env_id}: {why_not(policy)}", file=sys.stderr)
     rows = []
     results = run_jobs(jobs, env_kwargs, bool(args.plots), recording, args.workers, backend=args.backend,
                        address=args.address)

@@ -40,6 +40,16 @@ def supports(policy: str, env_id: str) -> bool:
     return _supports(policy, interface_kind(env_id), gym.spec(env_id).kwargs.get("task", "polish"))
 
 
+def why_not(policy: str) -> str:
+    """What a named policy needs that an env it does not apply to lacks (for a one-line skip notice)."""
+    from fpgym.experts import NEEDS, TASKS
+
+    need = {"drives": "the PUMA's voltage interface", "link": "the IRB140's joint-target link"}.get(NEEDS.get(policy))
+    tasks = TASKS.get(policy)
+    parts = [f"it needs {need}" if need else "", f"it applies to the {'/'.join(tasks)} tasks" if tasks else ""]
+    return " and ".join(p for p in parts if p) or "it does not apply"
+
+
 def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
     """The env kwargs a named policy is evaluated with on an id: ``env_kwargs`` plus the sensor it needs there
     (:data:`fpgym.experts.ENV_KWARGS`: on the PUMA ids ``expert-wrist`` and ``privileged-wrist`` →
