@@ -20,12 +20,12 @@ RESIDUAL_IDS = ("fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/PumaInsert-
 SEED = 12_345  # neither an evaluation nor a validation seed
 
 
-def _model(env_id: str, algo: str, residual: bool = True):
+def _model(env_id: str, algo: str, out: Path, residual: bool = True):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from fpgym.training import TrainConfig, _env_fn, build_model
 
-    cfg = TrainConfig(env=env_id, algo=algo, residual=residual, out="unused")
+    cfg = TrainConfig(env=env_id, algo=algo, residual=residual, out=str(out))  # its TensorBoard logs go there
     venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0)]))
     return build_model(cfg, venv), venv
 
@@ -35,12 +35,12 @@ def test_every_residual_capable_id_is_listed() -> None:
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
-def test_the_untrained_residual_is_exactly_zero(algo: str) -> None:
+def test_the_untrained_residual_is_exactly_zero(algo: str, tmp_path: Path) -> None:
     import torch
 
     from fpgym.training import RESIDUAL_INIT_STD
 
-    model, venv = _model("fpgym/PumaPolish-v0", algo)
+    model, venv = _model("fpgym/PumaPolish-v0", algo, tmp_path)
     obs = np.random.default_rng(0).standard_normal((64, *venv.observation_space.shape)).astype(np.float32)
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (64, 6) and not action.any()
@@ -52,19 +52,19 @@ def test_the_untrained_residual_is_exactly_zero(algo: str) -> None:
             assert not model.actor_target(torch.as_tensor(obs)).numpy().any()
         else:
             assert np.allclose(model.policy.log_std.exp().numpy(), RESIDUAL_INIT_STD)
-    scratch, venv = _model("fpgym/PumaPolish-v0", algo, residual=False)  # from scratch: SB3's initialisation
+    scratch, venv = _model("fpgym/PumaPolish-v0", algo, tmp_path, residual=False)  # from scratch: SB3's initialisation
     obs = np.random.default_rng(0).standard_normal((64, *venv.observation_space.shape)).astype(np.float32)
     assert scratch.predict(obs, deterministic=True)[0].any()
 
 
-def test_training_envs_are_reset_with_their_own_seeds() -> None:
+def test_training_envs_are_reset_with_their_own_seeds(tmp_path: Path) -> None:
     """SB3 reseeds a vector env with ``seed + rank`` at the first reset of ``learn()``; build_model sets the
     training seeds again, far from the evaluation and validation seeds."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from fpgym.training import TrainConfig, _env_fn, build_model, train_env_seed
 
-    cfg = TrainConfig(env="fpgym/Irb140Polish-v0", seed=3, out="unused", learning_starts=100)
+    cfg = TrainConfig(env="fpgym/Irb140Polish-v0", seed=3, out=str(tmp_path), learning_starts=100)
     venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0), _env_fn(cfg, 1)]))
     build_model(cfg, venv).learn(2)
     assert [env.unwrapped.np_random_seed for env in venv.venv.envs] == [train_env_seed(3, 0), train_env_seed(3, 1)]
