@@ -44,8 +44,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="env kwargs, e.g. --set path=circle force_n=50 (values parsed as Python literals)")
     parser.add_argument("--json", help="write every episode's scorecard and the aggregate here")
     parser.add_argument("--csv", help="write the aggregate table here")
-    parser.add_argument("--randomize", nargs="+", choices=LEVELS, default=["none"],
-                        help="randomisation levels of the envs (fpgym.randomization); each is a group of episodes")
+    parser.add_argument("--randomize", nargs="+", choices=LEVELS, default=None,
+                        help="randomisation levels of the envs (fpgym.randomization); each is a group of episodes "
+                             "(default: none; with --protocol: none train test)")
     parser.add_argument("--workers", type=int, default=1,
                         help="local: parallel processes (not with --rerun); ray: CPUs of a local Ray instance")
     parser.add_argument("--backend", choices=BACKENDS, default="local",
@@ -90,8 +91,10 @@ def main(argv: list[str] | None = None) -> int:
         recording.save(args.rerun)
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
+    if not args.protocol and args.randomize is None:
+        args.randomize = ["none"]
     if args.protocol:
-        jobs = benchmark.protocol_jobs(env_ids, args.policy)
+        jobs = benchmark.protocol_jobs(env_ids, args.policy, args.randomize or benchmark.LEVELS)
     else:
         jobs = [(env_id, policy, args.seed + k, level) for env_id in env_ids for policy in args.policy
                 for level in args.randomize for k in range(args.episodes) if supports(policy, env_id)]
