@@ -193,7 +193,8 @@ def strongest_classical(summary: Sequence[dict[str, Any]],
         record: dict[str, Any] = {"env": env_id, "policy": STRONGEST, "randomize": level,
                                   "episodes": min(r["episodes"] for r in rows), "best": {}}
         for key, _ in METRICS:
-            usable = [r for r in rows if r[key]["n"]]
+            usable = sorted((r for r in rows if r[key]["n"]), key=lambda r: names.index(r["policy"]))  # ties: the
+            # first in CLASSICAL's order (the expert before its variants, the sensorless before the privileged)
             if not usable:
                 record[key] = rows[0][key]
                 continue
