@@ -123,8 +123,8 @@ class TorqueSplitPolicy:
 
     With ``force_feedback="wrist"`` (an env built with ``wrist_sensor=True``; the ``expert-wrist`` policy) the
     normal-force loop runs on the wrist F/T reading — its world-vertical component, rotated by the controller's
-    forward kinematics of the measured angles — instead of the current-based estimate, with contact gating and
-    anti-windup; its gains (:data:`WRIST_FORCE_LOOP`) were tuned on the ``train`` level by
+    forward kinematics of the measured angles — instead of the current-based estimate, with anti-windup (a contact
+    gate is an option; tuned off); its gains (:data:`WRIST_FORCE_LOOP`) were tuned on the ``train`` level by
     ``baselines/tune_wrist.py`` (docs/torque_split.md, "With a wrist sensor"). The rest of the law (the
     sensorless torque estimate in the drive's state) is unchanged.
 
