@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
                    help="learn a residual over the expert (--no-residual: the whole action, from scratch)")
     p.add_argument("--expert", default=d.expert,
-                   help="the classical controller the residual is over (e.g. expert-wrist, with --set wrist_sensor=True)")
+                   help="the classical controller the residual is over (e.g. expert-wrist, with --set "
+                        "wrist_sensor=True)")
     p.add_argument("--scale", type=float, nargs="+", default=[d.scale],
                    help="residual authority (normalised action units; from scratch: 1). The default suits the PUMA's "
                         "voltages; IRB140 ids: 0.0003 with --policy-period 1 (docs/residual.md)")
@@ -114,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     base = TrainConfig(
         env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],
         residual=a.residual, expert=a.expert, scale=a.scale[0], policy_period=a.policy_period[0],
-        observation=a.observation, history=a.history, reward=a.reward, randomize=a.randomize[0], out=a.out, overwrite=a.overwrite,
+        observation=a.observation, history=a.history, reward=a.reward, randomize=a.randomize[0], out=a.out,
+        overwrite=a.overwrite,
         eval_episodes=a.eval_episodes, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
         torch_threads=a.torch_threads, net_arch=tuple(a.net_arch), batch_size=a.batch_size,
         learning_starts=a.learning_starts, train_freq=a.train_freq, gradient_steps=a.gradient_steps,

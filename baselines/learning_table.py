@@ -71,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     label = {path: _method(folder) for folder, path, _ in runs}
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])
-    print("| env | method | runs | episodes per run | e3 RMS [N] | e3 max [N] | success |\n|---|---|---|---|---|---|---|")
+    print("| env | method | runs | episodes per run | e3 RMS [N] | e3 max [N] | success |")
+    print("|---|---|---|---|---|---|---|")
     cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"  # noqa: E731
     for env_id in env_ids:
         learned = sorted({r["method"] for r in rows if r["env"] == env_id} - set(classical[env_id]))
@@ -81,11 +82,13 @@ def main(argv: list[str] | None = None) -> int:
             by_run: dict[str, list[dict]] = {}
             for r in group:  # one training run per model path
                 by_run.setdefault(r["policy"], []).append(r)
+            per_run = lambda key: [[r[key] for r in g] for g in by_run.values()]  # noqa: E731
             stats[method] = {
-                "force_err_rms_n": benchmark.run_statistics([[r["force_err_rms_n"] for r in g] for g in by_run.values()]),
-                "force_err_max_n": benchmark.run_statistics([[r["force_err_max_n"] for r in g] for g in by_run.values()]),
+                "force_err_rms_n": benchmark.run_statistics(per_run("force_err_rms_n")),
+                "force_err_max_n": benchmark.run_statistics(per_run("force_err_max_n")),
                 "success": sum(bool(r["success"]) for r in group) / len(group),
-                "runs": "—" if method in classical[env_id] else str(len(by_run)), "per_run": len(group) // len(by_run)}
+                "runs": "—" if method in classical[env_id] else str(len(by_run)),
+                "per_run": len(group) // len(by_run)}
         best = {key: (min if key != "success" else max)(classical[env_id], key=lambda m: _mean(stats[m][key]))
                 for key in ("force_err_rms_n", "force_err_max_n", "success")}
         name = env_id.removeprefix("fpgym/")

@@ -90,8 +90,8 @@ class Irb140Env(ContactEnv):
         surface_range_m: the top's real height is drawn uniformly in ±this around the plan on reset [m]
             (polish/deburr; default 10 mm).
         surface_tilt_deg: (train max, test max) of the workpiece's unknown tilt about x through the path's start
-            [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either sign, ``none``
-            level (polish/deburr; default (0, 0): none; docs/benchmark.md, "A tilted workpiece").
+            [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either sign,
+            ``none`` level (polish/deburr; default (0, 0): none; docs/benchmark.md, "A tilted workpiece").
         start_xy: (x, y) of the probe over the workpiece at the start (insert: the planned hole axis) [m];
             refused if out of reach.
         start_gap_m: start height of the probe tip above the planned surface [m].

@@ -108,8 +108,8 @@ class PumaEnv(ContactEnv):
         contact: ``False`` for position tracking only (no workpiece collision, zero desired force).
         surface_z_m: planned workpiece top height (insert: the hole's mouth) [m].
         surface_tilt_deg: (train max, test max) of the workpiece's unknown tilt about x through the path's start
-            [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either sign, ``none``
-            level (polish/deburr; default (0, 0): none; docs/benchmark.md, "A tilted workpiece").
+            [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either sign,
+            ``none`` level (polish/deburr; default (0, 0): none; docs/benchmark.md, "A tilted workpiece").
         path_center: (x, y) of the path centre (insert: of the hole's axis) [m]; refused if out of reach.
         timestep: physics step [s].
         control_dt: control period [s] (a multiple of ``timestep``).

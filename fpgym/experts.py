@@ -600,7 +600,8 @@ class StiffnessEstimator:
 
     What it estimates is the *effective* stiffness of the loop — the workpiece in series with the servo's
     compliance — which is what sets the force loop's gain: below the workpiece's on stiff ones (measured on the
-    ``test`` level: 0.7–1.7 kN/m for 1.3–3.4 kN/m workpieces), so the scheduled gains stay above the privileged controller's.
+    ``test`` level: 0.7–1.7 kN/m for 1.3–3.4 kN/m workpieces), so the scheduled gains stay above the privileged
+    controller's.
 
     The prior is the nominal stiffness, worth ``prior_mm`` of displacement: once the fit has seen a few times that,
     the data rule (a 3.6 kN/m workpiece at 1.5 N is 0.4 mm deep).

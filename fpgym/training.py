@@ -216,7 +216,8 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
 
 def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
     """Makes an SB3 SAC, TD3 or PPO model's deterministic action exactly 0 and its initial exploration std
-    ``std`` (in normalised action units: of a residual's authority), in place: the actor's output mean layer gets zero weights and bias (TD3: the
+    ``std`` (in normalised action units: of a residual's authority), in place: the actor's output mean layer
+    gets zero weights and bias (TD3: the
     last ``Linear`` of ``actor.mu``, copied into ``actor_target``; PPO: ``action_net``); SAC's ``log_std`` layer
     zero weights and a bias of log(``std``), so the initial std is ``std`` for every observation (before the
     tanh; PPO's ``log_std`` is set to log(``std``) too). The hidden layers keep SB3's initialisation, so the

@@ -36,7 +36,7 @@ GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
     """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
-    (the model-privileged expert, ``privileged``) succeeds on every seed — success is reachable at the hardest level — and
+    (``privileged``) succeeds on every seed — success is reachable at the hardest level — and
     the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the IRB140:
     a moment error) at least twice the privileged one. The surface really is off the plan (PUMA: 1–2 mm lower)."""
     from fpgym.benchmark import EVAL_SEEDS

@@ -278,8 +278,8 @@ def _solve_in_place(lu: np.ndarray, n: int) -> bool:
 
 @njit(cache=True, nogil=True)
 def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_dir: np.ndarray, force_on: bool,
-                 force_measured_n: float, geo: np.ndarray, mem: np.ndarray, vals: np.ndarray, lu: np.ndarray, scratch: np.ndarray,
-                 out: np.ndarray, scale: np.ndarray, action: np.ndarray) -> bool:
+                 force_measured_n: float, geo: np.ndarray, mem: np.ndarray, vals: np.ndarray, lu: np.ndarray,
+                 scratch: np.ndarray, out: np.ndarray, scale: np.ndarray, action: np.ndarray) -> bool:
     """One step of law (16) + correction unit (20) (and ``"ours"``' force loop when ``force_on``): writes Ũ [V]
     to ``out`` and, if ``scale`` is not empty, ``clip(Ũ·scale, −1, 1)`` to ``action``.
 
