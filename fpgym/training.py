@@ -323,11 +323,7 @@ def start_point(cfg: TrainConfig, seeds: Sequence[int]) -> dict[str, float]:
     from fpgym.evaluation import rollout
 
     cards = [rollout(cfg.env, cfg.expert, seed, {**cfg.env_kwargs, "randomize": cfg.randomize})[0] for seed in seeds]
-    row = {"timesteps": 0.0, "episodes": float(len(cards))}
-    for key in LearningCurve.KEYS:
-        values = [float(c[key]) for c in cards if np.isfinite(float(c[key]))]
-        row[key] = float(np.mean(values)) if values else float("nan")
-    return row
+    return LearningCurve.point(0, cards)
 
 
 class LearningCurve(BaseCallback):
@@ -367,12 +363,18 @@ class LearningCurve(BaseCallback):
     def _close_interval(self) -> None:
         if not self._episodes:
             return
-        row = {"timesteps": float(self.num_timesteps), "episodes": float(len(self._episodes))}
-        for key in self.KEYS:
-            values = [float(c[key]) for c in self._episodes if np.isfinite(float(c[key]))]
-            row[key] = float(np.mean(values)) if values else float("nan")
-        self.rows.append(row)
+        self.rows.append(self.point(self.num_timesteps, self._episodes))
         self._episodes = []
+
+    @classmethod
+    def point(cls, timesteps: int, cards: Sequence[dict[str, Any]]) -> dict[str, float]:
+        """One row of the curve: the policy steps, the episodes and the mean of each :attr:`KEYS` over the
+        scorecards ``cards`` (its finite values; nan where there are none)."""
+        row = {"timesteps": float(timesteps), "episodes": float(len(cards))}
+        for key in cls.KEYS:
+            values = [float(c[key]) for c in cards if np.isfinite(float(c[key]))]
+            row[key] = float(np.mean(values)) if values else float("nan")
+        return row
 
     def _on_training_end(self) -> None:
         self._close_interval()
