@@ -41,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="more env kwargs (Python literals), e.g. --set wrist_sensor=True")
     p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo], help="SB3 algorithm (several with --sweep)")
-    p.add_argument("--timesteps", type=int, default=d.timesteps, help="policy steps")
+    p.add_argument("--timesteps", type=int, help="policy steps (default: the robot's, fpgym.training.TRAIN_DEFAULTS: "
+                                                 "PUMA 100000, IRB140 60000)")
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="parallel envs (SubprocVecEnv when > 1)")
     p.add_argument("--seed", type=int, nargs="+", default=[d.seed], help="training seed (several with --sweep)")
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
@@ -49,10 +50,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--expert", default=d.expert,
                    help="the classical controller the residual is over (e.g. expert-wrist, with --set "
                         "wrist_sensor=True)")
-    p.add_argument("--scale", type=float, nargs="+", default=[d.scale],
-                   help="residual authority (normalised action units; from scratch: 1). The default suits the PUMA's "
-                        "voltages; IRB140 ids: 0.0003 with --policy-period 1 (docs/residual.md)")
-    p.add_argument("--policy-period", type=int, nargs="+", default=[d.policy_period], help="env steps per policy step")
+    p.add_argument("--space", help="the expert's residual space (default: its own; PUMA: action, the voltages; "
+                                   "IRB140: task, its force set point, position, orientation and gains; docs/residual.md)")
+    p.add_argument("--scale", type=float, nargs="+", default=[None],
+                   help="residual authority in the space's units (default: the space's, PUMA 0.03, IRB140 task 1; "
+                        "from scratch: 1)")
+    p.add_argument("--policy-period", type=int, nargs="+", default=[None],
+                   help="env steps per policy step (default: PUMA 10, a 100 Hz policy; IRB140 1, its 33 Hz link)")
     p.add_argument("--observation", choices=("policy", "env"), default=d.observation,
                    help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)")
     p.add_argument("--history", type=int, default=d.history, help="policy steps of error history in the observation")
@@ -70,9 +74,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="torch threads of the learner (more are far slower on a 2-core machine)")
     p.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch), help="hidden layer sizes")
     p.add_argument("--batch-size", type=int, default=d.batch_size)
-    p.add_argument("--learning-starts", type=int, default=d.learning_starts,
-                   help="SAC/TD3: policy steps with a zero residual (plus noise) before learning")
-    p.add_argument("--train-freq", type=int, default=d.train_freq, help="SAC/TD3: vector-env steps between updates")
+    p.add_argument("--learning-starts", type=int,
+                   help="SAC/TD3: policy steps with a zero residual (plus noise) before learning (default: PUMA 2000, "
+                        "IRB140 1000)")
+    p.add_argument("--train-freq", type=int,
+                   help="SAC/TD3: vector-env steps between updates (default: PUMA 8, IRB140 1)")
     p.add_argument("--gradient-steps", type=int, default=d.gradient_steps, help="SAC/TD3: gradient steps per update")
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--sweep", action="store_true", help="run every combination of the listed values")
@@ -83,15 +89,16 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     for name in ("timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq", "torch_threads",
                  "batch_size", "train_freq", "gradient_steps"):
-        if getattr(a, name) < 1:
+        if getattr(a, name) is not None and getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(a, name)}")
     from fpgym.benchmark import VALIDATION_SEEDS
 
     if a.eval_episodes > len(VALIDATION_SEEDS):
         p.error(f"--eval-episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), got {a.eval_episodes}")
-    if a.learning_starts < 0 or a.history < 0:
+    if (a.learning_starts is not None and a.learning_starts < 0) or a.history < 0:
         p.error("--learning-starts and --history must be >= 0")
-    if any(period < 1 for period in a.policy_period) or any(scale < 0 for scale in a.scale):
+    if any(period is not None and period < 1 for period in a.policy_period) or any(
+            scale is not None and not scale >= 0 for scale in a.scale):
         p.error("--policy-period must be >= 1 and --scale >= 0")
     import fpgym
     from fpgym.registration import command_line_kwargs
@@ -112,18 +119,15 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"{env_id}: {exc}")
     grid = {"env": a.env, "algo": a.algo, "seed": a.seed, "scale": a.scale, "policy_period": a.policy_period,
             "randomize": a.randomize}
-    base = TrainConfig(
-        env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],
-        residual=a.residual, expert=a.expert, scale=a.scale[0], policy_period=a.policy_period[0],
-        observation=a.observation, history=a.history, reward=a.reward, randomize=a.randomize[0], out=a.out,
-        overwrite=a.overwrite,
-        eval_episodes=a.eval_episodes, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
-        torch_threads=a.torch_threads, net_arch=tuple(a.net_arch), batch_size=a.batch_size,
-        learning_starts=a.learning_starts, train_freq=a.train_freq, gradient_steps=a.gradient_steps,
-        progress_bar=not a.no_progress_bar,
-    )
+    try:
+        base = _config(a, env_kwargs)
+    except ValueError as exc:
+        p.error(str(exc))
     if a.sweep:
-        configs = sweep_configs(base, grid)
+        try:
+            configs = sweep_configs(base, grid)
+        except ValueError as exc:
+            p.error(str(exc))
         taken = [c.out for c in configs if os.path.exists(os.path.join(c.out, "run.json"))]
         if taken and not a.overwrite:
             p.error(f"{taken[0]} holds a run already (pass --overwrite to replace it)")
@@ -142,6 +146,22 @@ def main(argv: list[str] | None = None) -> int:
     print(summary["table"])
     print(f"\nmodel: {summary['model']} ({summary['policy_steps_per_s']:.0f} policy steps/s)")
     return 0
+
+
+def _config(a: argparse.Namespace, env_kwargs: dict) -> "TrainConfig":  # noqa: F821
+    """The run's (the sweep's first) settings from the parsed arguments."""
+    from fpgym.training import TrainConfig
+
+    return TrainConfig(
+        env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],
+        residual=a.residual, expert=a.expert, space=a.space, scale=a.scale[0], policy_period=a.policy_period[0],
+        observation=a.observation, history=a.history, reward=a.reward, randomize=a.randomize[0], out=a.out,
+        overwrite=a.overwrite,
+        eval_episodes=a.eval_episodes, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
+        torch_threads=a.torch_threads, net_arch=tuple(a.net_arch), batch_size=a.batch_size,
+        learning_starts=a.learning_starts, train_freq=a.train_freq, gradient_steps=a.gradient_steps,
+        progress_bar=not a.no_progress_bar,
+    )
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):

@@ -10,7 +10,7 @@ state`.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
@@ -31,6 +31,80 @@ from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.planner import cubic
 
 
+@dataclass(frozen=True)
+class ResidualSpace:
+    """A correction a classical controller lets a residual policy make (:class:`fpgym.wrappers.Residual`;
+    docs/residual.md, "Residual spaces").
+
+    The policy's ``a ∈ [-1, 1]ⁿ`` becomes the correction ``c = scale · a · units`` (per dimension, in the unit its
+    name carries), which the controller applies (:meth:`Correctable.act`).
+
+    Attributes:
+        name: what ``Residual(space=...)`` calls it.
+        dims: one name per dimension, with its unit (``"force_setpoint_n"``, ``"axial_offset_m"``).
+        units: the correction of ``a = 1`` at ``scale = 1``, per dimension [the dimension's unit].
+        default_scale: the authority ``Residual`` and ``train.py`` use unless told (measured: uniform random
+            residuals at it keep the expert's success on the ``train`` level; tests/test_residual_space.py).
+        max_scale: the largest authority accepted.
+        additive: the correction is added to the env's action and clipped (``clip(expert(obs) + c, −1, 1)``): a
+            correction of the controller's output, not of its terms.
+    """
+
+    name: str
+    dims: tuple[str, ...]
+    units: tuple[float, ...]
+    default_scale: float
+    max_scale: float
+    additive: bool = False
+
+    @property
+    def size(self) -> int:
+        """The number of dimensions."""
+        return len(self.dims)
+
+
+ACTION = "action"
+"""The name of every expert's additive space: a correction of its normalised action."""
+
+
+def action_space(n: int, default_scale: float, max_scale: float = 2.0, what: str = "a") -> ResidualSpace:
+    """The additive residual space over an ``n``-dimensional normalised action (``max_scale`` 2: at it
+    ``clip(expert + 2a)`` reaches every action)."""
+    return ResidualSpace(ACTION, tuple(f"{what}{i}" for i in range(n)), (1.0,) * n, default_scale, max_scale, True)
+
+
+def additive_act(policy: Any, obs: np.ndarray, correction: np.ndarray) -> np.ndarray:
+    """``clip(policy(obs) + correction, −1, 1)`` — an additive space's action."""
+    return np.minimum(np.maximum(policy(obs) + correction, -1.0), 1.0)  # np.clip, without its overhead
+
+
+class Correctable:
+    """What an expert that a residual policy may correct offers: its residual spaces (the first is its default)
+    and its action with a correction applied."""
+
+    residual_spaces: tuple[ResidualSpace, ...] = ()
+
+    def residual_space(self, name: str | None = None) -> ResidualSpace:
+        """The residual space called ``name`` (``None``: the default).
+
+        Raises:
+            ValueError: a space this expert does not offer (naming those it does).
+        """
+        spaces_ = self.residual_spaces
+        if name is None:
+            return spaces_[0]
+        for space in spaces_:
+            if space.name == name:
+                return space
+        raise ValueError(f"{type(self).__name__} offers no residual space {name!r}; it offers "
+                         f"{[s.name for s in spaces_]}")
+
+    def act(self, obs: np.ndarray, correction: np.ndarray, space: ResidualSpace) -> np.ndarray:
+        """The action with ``correction`` (``space``'s units) applied; an all-zero correction gives
+        ``self(obs)`` bit for bit."""
+        return additive_act(self, obs, correction)
+
+
 def _env_with(env: gym.Env, kind: str) -> ContactEnv:
     """The unwrapped fpgym env, checked to have the robot interface ``kind`` (``"drives"`` or ``"link"``)."""
     base = env.unwrapped
@@ -40,7 +114,7 @@ def _env_with(env: gym.Env, kind: str) -> ContactEnv:
     return base
 
 
-class ImpedancePolicy:
+class ImpedancePolicy(Correctable):
     """The ``"pd"`` baseline for the PUMA envs: task-space impedance on the reference, zero stiffness along the
     surface normal, the inverse dynamics of the reference (links, reflected rotor inertia, drive friction) from
     the controller's own Pinocchio model, and the desired external torques ``n_d`` as the force feedforward (no
@@ -51,6 +125,8 @@ class ImpedancePolicy:
         env: a PUMA env (possibly wrapped).
         gains: impedance and current-loop gains.
     """
+
+    residual_spaces = (action_space(6, 0.03, what="u"),)  # the amplifier inputs, as the expert's
 
     def __init__(self, env: gym.Env, gains: ImpedanceGains = ImpedanceGains()) -> None:
         robot = _env_with(env, "drives").description.robot.robot
@@ -108,7 +184,7 @@ def true_robot(nominal: RobotParams, draws: dict[str, float]) -> RobotParams:
                    tool_mass=scaled(nominal.tool_mass))
 
 
-class TorqueSplitPolicy:
+class TorqueSplitPolicy(Correctable):
     """The torque-split expert of Filaretov & Zuev (2013) on a PUMA env (:mod:`fpgym.controllers.torque_split`).
 
     It observes joint angles, motor speeds and currents (no force sensor, no ground-truth contact force) and the
@@ -146,6 +222,10 @@ class TorqueSplitPolicy:
         ValueError: an unknown ``force_feedback``, ``"wrist"`` on an env without the wrist sensor or with a
             variant that has no force loop.
     """
+
+    residual_spaces = (action_space(6, 0.03, what="u"),)
+    """The residual space it offers: ``"action"`` — the six normalised amplifier inputs (a = 1 at scale 1 is the
+    full ±100 V range; default authority 0.03, 3 V: train.py's PUMA default)."""
 
     def __init__(self, env: gym.Env, variant: str = "ours", robot: Any = None, privileged: bool = False,
                  force_feedback: str = "estimate", **options: Any) -> None:
@@ -304,6 +384,32 @@ GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
 their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
 _IRB140_OPTIONS = {"force_law", "moment_law", "fsm", "privileged", "gain_schedule"}
 
+SURFACE_SPACE = ResidualSpace(
+    "task", ("force_setpoint_n", "axial_offset_m", "axial_gain_log2"), (0.25, 1e-4, 0.5),
+    default_scale=1.0, max_scale=4.0)
+"""The IRB140 expert's residual space on the surface tasks (polish, deburr), in its own terms, per link period:
+a correction of the force set point along the tool axis (±0.25 N at scale 1, a sixth of the 1.5 N set point), a
+position offset along the tool axis added to the force law's displacement (±0.1 mm: 0.36 N on the stiffest
+``test`` workpiece) and the force law's axial gains multiplied by 2^(±0.5) (the schedule the privileged controller
+applies from the true stiffness; ×½ helps most on the ``test`` level's stiff workpieces, measured). Default
+authority 1: uniform random residuals at it keep the expert's success on the ``train`` level (at 2 a gain that
+jumps by up to 2× per period fails an episode in 8; docs/residual.md, "Residual spaces")."""
+INSERT_SPACE = ResidualSpace(
+    "task", ("force_setpoint_n", "lateral_x_m", "lateral_y_m", "tilt_x_rad", "tilt_y_rad"),
+    (0.25, 2.5e-4, 2.5e-4, 0.005, 0.005), default_scale=1.0, max_scale=4.0)
+"""The IRB140 expert's residual space on the insertion, in its own terms, per link period: a correction of the
+force set point along the peg (±0.25 N at scale 1), a lateral offset of the commanded position across the peg's
+axis (±0.25 mm, the clearance) and a rotation of the commanded orientation about the tool's x and y axes (±5 mrad,
+beside the hole's 3–5° tilt that the moment law accommodates), both in the tool frame. Default authority 1
+(uniform random residuals at it keep the expert's ``train``-level success; at 4 they fail every episode,
+measured). The force set-point
+correction acts once the PI laws do (the peg is pressed home while the contact machine is still in FORCE_STAB);
+on the surface tasks once the machine is in TASK (it stabilises on the nominal set point: a corrected one would
+hold it there)."""
+IRB140_ACTION_SPACE = action_space(6, 3e-4, what="q")
+"""The IRB140 expert's additive space: the six joint targets normalised to the joint half-ranges (≈ 3 rad):
+authority 3e-4 is ≈ 1 mrad per joint (at 3e-3 random residuals make its episodes fail: docs/residual.md)."""
+
 
 def _kind(env: gym.Env) -> str:
     base = env.unwrapped
@@ -312,7 +418,7 @@ def _kind(env: gym.Env) -> str:
     return base.interface.kind
 
 
-class ZeroPolicy:
+class ZeroPolicy(Correctable):
     """The zero action (no expert): under :class:`fpgym.wrappers.Residual` with ``scale=1`` a policy learns the
     whole action ("from scratch")."""
 
@@ -320,6 +426,7 @@ class ZeroPolicy:
 
     def __init__(self, env: gym.Env) -> None:
         self._zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        self.residual_spaces = (action_space(int(np.prod(env.action_space.shape)), 1.0),)  # the whole action
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self._zero
@@ -369,7 +476,7 @@ def make_baseline(env: gym.Env, name: str = "pd") -> ImpedancePolicy:
         raise ValueError(f"unknown baseline {name!r}; choose one of {sorted(BASELINES)}") from None
 
 
-class PositionForcePolicy:
+class PositionForcePolicy(Correctable):
     """The thesis' position-based force/moment controller on the IRB140 ([TH]; docs/position_force.md) as a policy.
 
     Per link period: the contact machine (APPROACH → FORCE_STAB → TASK → STOP) watches the measured force along
@@ -448,6 +555,8 @@ class PositionForcePolicy:
         self.q_mid, self.q_half = robot.extra["q_mid"], robot.extra["q_half"]
         self.force_d = spec.force_n
         self._start = robot.extra["start_pose"].translation.copy()
+        self.residual_spaces = (INSERT_SPACE if self.insert else SURFACE_SPACE, IRB140_ACTION_SPACE)
+        self._dims = {name: i for i, name in enumerate(self.residual_spaces[0].dims)}
         self._plan(np.zeros(3), 0.0)
         self.reset()
 
@@ -520,6 +629,7 @@ class PositionForcePolicy:
         self.p_hold: np.ndarray | None = None
         self.t_task: float | None = None
         self.done = False
+        self._correction = (np.zeros(3), np.zeros(3))
 
     def _planned(self, t: float) -> np.ndarray:
         state = self.fsm.state
@@ -535,14 +645,38 @@ class PositionForcePolicy:
         self.done = t >= self.t_task + duration
         return self.p_hold + s * direction
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Normalised joint targets for an observation."""
+    def act(self, obs: np.ndarray, correction: np.ndarray, space: ResidualSpace) -> np.ndarray:
+        """The joint targets with a residual correction: added to them (``"action"``) or applied in the
+        controller's own terms (``"task"``: :data:`SURFACE_SPACE`, :data:`INSERT_SPACE`); zero: the expert's."""
+        if space.additive:
+            return additive_act(self, obs, correction)
+        return self(obs, correction if correction.any() else None)
+
+    def __call__(self, obs: np.ndarray, correction: np.ndarray | None = None) -> np.ndarray:
+        """Normalised joint targets for an observation, with a correction in its ``"task"`` residual space's units
+        (``None``: none)."""
         if self.env.step_index == 0:
             self.reset()
         q_cmd, f_e, mu_e = obs[_Q_CMD], obs[_FORCE], obs[_MOMENT]
         t = float(obs[_TIME][0])
         before = self.fsm.state
         state = self.fsm.update(t, float(f_e[2]), trajectory_done=self.done)
+        gain = offset = tilt = None
+        force_d = self.force_d
+        if correction is not None:  # the residual, in the controller's terms (SURFACE_SPACE, INSERT_SPACE)
+            c, dims = np.asarray(correction, dtype=float), self._dims
+            # surface tasks: the machine stabilises on the nominal set point, corrected in TASK only; the insertion
+            # happens while it stabilises (the force law presses the peg home), corrected once the PI acts
+            if state is ContactState.TASK or (self.insert and self.fsm.pi_active):
+                force_d = force_d + c[dims["force_setpoint_n"]]
+            offset = np.zeros(3)
+            for axis, name in enumerate(("lateral_x_m", "lateral_y_m", "axial_offset_m")):
+                if name in dims:
+                    offset[axis] = c[dims[name]]
+            if "axial_gain_log2" in dims:
+                gain = np.array([1.0, 1.0, 2.0 ** c[dims["axial_gain_log2"]]])
+            if "tilt_x_rad" in dims:
+                tilt = np.array([c[dims["tilt_x_rad"]], c[dims["tilt_y_rad"]], 0.0])
         if before is ContactState.APPROACH and state is ContactState.FORCE_STAB:
             self.p_hold = self.p_prev.copy()  # the planned pose just before the crossing
         p_d = self._planned(t)
@@ -550,17 +684,22 @@ class PositionForcePolicy:
         pin.framesForwardKinematics(self.model, self.data, q_cmd)
         r_e = self.data.oMf[self.tcp].rotation  # sensor frame = TCP frame (same rotation), from the targets
         active = self.fsm.pi_active
-        f_d = np.array([0.0, 0.0, self.force_d])
+        f_d = np.array([0.0, 0.0, force_d])
         if self._friction_n and self.t_task is not None and not self.done:  # sliding along the feed direction
             f_d += r_e.T @ (self._friction_n * self._motion[2])  # the tool drags the surface along with it
         if self.stiffness is not None and active and self.t_task is None:  # held in contact: fit, schedule
             axis = r_e[:, 2]  # the tool axis (world), along which the commanded position presses
             self.stiffness.update(float(axis @ self._commanded), float(f_e[2]))
             self._schedule(self.stiffness.k_n_per_m / self._k_design)
-        p_c = self.force_law(f_d, f_e, r_e, active=active)
+        p_c = self.force_law(f_d, f_e, r_e, active=active, gain=gain)
         rot = self.rot_d
         if self.insert:
             rot = quat_to_matrix(self.moment_law(np.zeros(3), mu_e, r_e, self.q_d, active=active))
+        if offset is not None:
+            p_c = p_c + r_e @ offset
+        if tilt is not None:
+            rot = rot @ pin.exp3(tilt)  # about the tool's own axes
+        self._correction = (r_e.T @ p_c, pin.log3(rot @ self.rot_d.T))  # sensor-frame displacement, rotation
         q_target = q_cmd
         if state is not ContactState.STOP:
             try:
@@ -571,19 +710,22 @@ class PositionForcePolicy:
         self.action = ((q_target - self.q_mid) / self.q_half).astype(np.float32)
         return self.action
 
-    SIGNALS = ("fsm_state", "force_integral_ns", "moment_integral_nms", "action")
-    """The internal signals :meth:`signals` returns, in order (``fsm_state`` one-hot of 4, the integrals 3 each,
+    SIGNALS = ("fsm_state", "force_integral_ns", "moment_integral_nms", "correction_m", "rotation_rad", "action")
+    """The internal signals :meth:`signals` returns, in order (``fsm_state`` one-hot of 4, then 3, 3, 3, 3 and
     ``action`` 6)."""
 
     def signals(self) -> np.ndarray:
         """What the controller computed at its last call, for a policy that corrects it: its contact machine's
         state (one-hot APPROACH, FORCE_STAB, TASK, STOP), its force-law and moment-law integrals (sensor frame
-        [N·s], [N·m·s]) and the action it returned (16 floats)."""
-        out = np.zeros(16)
+        [N·s], [N·m·s]), its last correction of the planned pose — the displacement p_c in the sensor frame [m]
+        and the rotation of the commanded orientation from the planned one (world, rotation vector) [rad] — and
+        the action it returned (22 floats)."""
+        out = np.zeros(22)
         out[int(self.fsm.state)] = 1.0  # one-hot of the state
         out[4:7], out[7:10] = self.force_law.integral, self.moment_law.integral
         if hasattr(self, "action"):
-            out[10:] = self.action
+            out[10:13], out[13:16] = self._correction
+            out[16:] = self.action
         return out
 
 

@@ -41,6 +41,8 @@ class RunSpec:
         observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
         obs_shape: the policy's observation shape.
         extra: training settings (seed, timesteps, network, ...), for the record.
+        space: the expert's residual space the policy acts in (:class:`fpgym.experts.ResidualSpace`; runs written
+            before this field: ``"action"``, the only one there was).
     """
 
     env: str
@@ -55,6 +57,7 @@ class RunSpec:
     obs_shape: tuple[int, ...] = ()
     extra: dict[str, Any] = field(default_factory=dict)
     expert: str = "expert"
+    space: str = "action"
 
     def __post_init__(self) -> None:
         from fpgym.experts import NAMED
@@ -67,7 +70,8 @@ class RunSpec:
         return {"format": FORMAT, "env": self.env, "env_kwargs": self.env_kwargs, "algo": self.algo,
                 "residual": self.residual, "scale": self.scale, "policy_period": self.policy_period,
                 "observation": self.observation, "history": self.history, "reward": self.reward,
-                "obs_shape": list(self.obs_shape), "extra": self.extra, "expert": self.expert}
+                "obs_shape": list(self.obs_shape), "extra": self.extra, "expert": self.expert,
+                "space": self.space}
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> "RunSpec":
@@ -75,7 +79,7 @@ class RunSpec:
         keys = ("env", "env_kwargs", "algo", "residual", "scale", "policy_period", "observation", "history",
                 "reward", "extra")
         return cls(**{k: data[k] for k in keys}, obs_shape=tuple(data["obs_shape"]),
-                   expert=data.get("expert", "expert"))
+                   expert=data.get("expert", "expert"), space=data.get("space", "action"))
 
 
 def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorecard: bool = True) -> gym.Env:
@@ -90,7 +94,7 @@ def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorec
         env = Scorecard(env)
     expert = spec.expert if spec.residual else ZeroPolicy(env)
     return Residual(env, expert=expert, scale=spec.scale, policy_period=spec.policy_period,
-                    observation=spec.observation, history=spec.history, reward=spec.reward)
+                    observation=spec.observation, history=spec.history, reward=spec.reward, space=spec.space)
 
 
 def save_run(folder: str, spec: RunSpec, obs_rms: Any = None, clip_obs: float = 10.0, epsilon: float = 1e-8) -> None:

@@ -18,6 +18,7 @@ stable-baselines3.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import os
@@ -33,6 +34,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import fpgym
 from fpgym.evaluation import aggregate, markdown_table
+from fpgym.experts import ACTION
 from fpgym.runs import MODEL_FILE, RUN_FILE, RunSpec, make_run_env, save_run
 
 ALGOS = ("sac", "td3", "ppo")
@@ -73,18 +75,25 @@ class TrainConfig:
         batch_size, learning_starts, train_freq, gradient_steps, buffer_size: SAC/TD3 settings (learning starts
             after ``learning_starts`` policy steps with a zero residual, plus a little noise, not random actions).
         progress_bar: a progress bar on a terminal (lines when piped).
+        defaulted: the settings given as ``None`` and taken from the env's defaults (:data:`TRAIN_DEFAULTS`, the
+            residual space; filled in here: a sweep takes them again from each run's env).
+
+    ``None`` for ``timesteps``, ``policy_period``, ``learning_starts``, ``train_freq``, ``space`` and ``scale``
+    takes the robot interface's default (:data:`TRAIN_DEFAULTS`) and the expert's default residual space and its
+    ``default_scale``.
     """
 
     env: str = "fpgym/PumaPolish-v0"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo: str = "sac"
-    timesteps: int = 100_000
+    timesteps: int | None = None
     n_envs: int = 1
     seed: int = 0
     residual: bool = True
     expert: str = "expert"
-    scale: float = 0.03
-    policy_period: int = 10
+    space: str | None = None
+    scale: float | None = None
+    policy_period: int | None = None
     observation: str = "policy"
     history: int = 3
     reward: str = "residual"
@@ -97,13 +106,33 @@ class TrainConfig:
     torch_threads: int = 1
     net_arch: tuple[int, ...] = (128, 128)
     batch_size: int = 256
-    learning_starts: int = 2_000
-    train_freq: int = 8
+    learning_starts: int | None = None
+    train_freq: int | None = None
     gradient_steps: int = 1
     buffer_size: int = 200_000
     progress_bar: bool = True
+    defaulted: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.env in _registered():  # the robot interface's defaults (TRAIN_DEFAULTS) and the space's scale
+            kind = interface_kind(self.env)
+            defaulted = [name for name in (*TRAIN_DEFAULTS[kind], "space", "scale") if getattr(self, name) is None]
+            for name, value in TRAIN_DEFAULTS[kind].items():
+                if getattr(self, name) is None:
+                    setattr(self, name, value)
+            if self.residual:
+                space = residual_space(self.env, json.dumps(self.env_kwargs, sort_keys=True, default=str),
+                                       self.expert, self.space)
+                self.space = space.name
+                if self.scale is None:
+                    self.scale = space.default_scale
+                if not 0 <= self.scale <= space.max_scale:
+                    raise ValueError(f"scale must be in [0, {space.max_scale:g}] for the {space.name!r} residual "
+                                     f"space of {self.env}, got {self.scale}")
+            self.defaulted = tuple(sorted(set(self.defaulted) | set(defaulted)))
+        for name in ("scale", "space", *TRAIN_DEFAULTS["drives"]):
+            if getattr(self, name) is None and not (name in ("scale", "space") and not self.residual):
+                raise ValueError(f"{name} has no default for env {self.env!r} (not registered): give it")
         for name in ("timesteps", "n_envs", "eval_episodes", "policy_period", "torch_threads", "batch_size",
                      "train_freq", "gradient_steps", "buffer_size", "eval_freq", "checkpoint_freq"):
             if int(getattr(self, name)) < 1:
@@ -123,12 +152,58 @@ class TrainConfig:
         """How this run's model acts (:mod:`fpgym.runs`)."""
         extra = {k: v for k, v in asdict(self).items() if k not in ("env", "env_kwargs", "algo", "residual", "scale",
                                                                      "policy_period", "observation", "history",
-                                                                     "reward", "out", "expert")}
+                                                                     "reward", "out", "expert", "space")}
         extra["fpgym"] = fpgym.__version__
         return RunSpec(env=self.env, env_kwargs={**self.env_kwargs, "randomize": self.randomize}, algo=self.algo,
                        residual=self.residual, scale=self.scale if self.residual else 1.0,
                        policy_period=self.policy_period, observation=self.observation, history=self.history,
-                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra, expert=self.expert)
+                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra, expert=self.expert,
+                       space=self.space if self.residual else ACTION)
+
+
+TRAIN_DEFAULTS: dict[str, dict[str, int]] = {
+    "drives": {"timesteps": 100_000, "policy_period": 10, "learning_starts": 2_000, "train_freq": 8},
+    "link": {"timesteps": 60_000, "policy_period": 1, "learning_starts": 1_000, "train_freq": 1},
+}
+"""The training defaults per robot interface kind (``train.py`` without flags; docs/residual.md, "Training"):
+the PUMA's 1 kHz drives get a 100 Hz policy (10 env steps per policy step), 100 000 policy steps (≈ 280 s of
+simulated time, 25 episodes of PumaPolish), one gradient step per 8 transitions; the IRB140's 33 Hz link a policy
+at every link period (its expert's rate: the corrections act through its PI laws), 60 000 policy steps (≈ 130
+Irb140Polish episodes) and one gradient step per transition (its transitions are 30× rarer per simulated second).
+The residual authority is the expert's residual space's ``default_scale``."""
+
+
+def _registered() -> tuple[str, ...]:
+    return fpgym.registered_ids()
+
+
+@functools.lru_cache(maxsize=None)
+def interface_kind(env_id: str) -> str:
+    """The robot interface kind (``"drives"``, ``"link"``) of a registered env id."""
+    env = gym.make(env_id)
+    try:
+        return env.unwrapped.interface.kind
+    finally:
+        env.close()
+
+
+@functools.lru_cache(maxsize=None)
+def residual_space(env_id: str, env_kwargs_json: str, expert: str, space: str | None) -> Any:
+    """The residual space ``space`` (``None``: the default) that the named expert offers on ``env_id`` (with the
+    env kwargs, as sorted JSON).
+
+    Raises:
+        ValueError: an unknown expert, or a space it does not offer.
+    """
+    from fpgym.experts import NAMED, make_expert
+
+    if expert not in NAMED:
+        raise ValueError(f"unknown expert {expert!r}; choose one of {sorted(NAMED)}")
+    env = gym.make(env_id, **json.loads(env_kwargs_json))
+    try:
+        return make_expert(env, **NAMED[expert]).residual_space(space)
+    finally:
+        env.close()
 
 
 def make_env(cfg: TrainConfig) -> gym.Env:
@@ -439,7 +514,8 @@ def sweep_configs(base: TrainConfig, grid: dict[str, Sequence[Any]]) -> list[Tra
     configs = []
     for values in itertools.product(*(grid[k] for k in keys)):
         setting = dict(zip(keys, values))
-        cfg = replace(base, **setting)
+        # the settings base took from its env's defaults are taken again from this run's env
+        cfg = replace(base, **{**{k: None for k in base.defaulted}, **setting, "defaulted": ()})
         name = [cfg.env.split("/")[-1], cfg.algo, f"seed{cfg.seed}"]
         name += [f"{k.replace('_', '')}{setting[k]}" for k in keys
                  if k not in ("env", "algo", "seed") and len(grid[k]) > 1]

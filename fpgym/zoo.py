@@ -104,7 +104,7 @@ def _residual_defaults() -> dict[str, Any]:
     from fpgym.wrappers import Residual
 
     params = inspect.signature(Residual.__init__).parameters
-    return {k: params[k].default for k in ("scale", "policy_period", "observation", "history", "reward")}
+    return {k: params[k].default for k in ("scale", "policy_period", "observation", "history", "reward", "space")}
 
 
 def run_spec(run: str) -> tuple[RunSpec, str, str]:
@@ -145,12 +145,20 @@ def run_spec(run: str) -> tuple[RunSpec, str, str]:
         elif wrapper not in PASSIVE:
             raise ValueError(f"{run}: fpgym.runs cannot rebuild the wrapper {wrapper}")
     if not residual:  # the plain env: a zero expert, full authority, the env's own observation, every step
-        settings.update(scale=1.0, policy_period=1, observation="env", reward="env")
+        settings.update(scale=1.0, policy_period=1, observation="env", reward="env", space="action")
+    elif settings["scale"] is None or settings["space"] is None:  # the expert's defaults, as Residual takes them
+        import gymnasium as gym
+
+        from fpgym.wrappers import Residual
+
+        with Residual(gym.make(env_id, **env_kwargs), space=settings["space"], scale=settings["scale"]) as env:
+            settings.update(scale=env.scale, space=env.residual_space.name)
     extra = {"source": "rl_zoo3", "zoo_run": run, "seed": args.get("seed"), "hyperparams": config,
              "fpgym": fpgym.__version__}
     spec = RunSpec(env=env_id, env_kwargs=env_kwargs, algo=algo, residual=residual, scale=float(settings["scale"]),
                    policy_period=int(settings["policy_period"]), observation=str(settings["observation"]),
-                   history=int(settings["history"]), reward=str(settings["reward"]), extra=extra)
+                   history=int(settings["history"]), reward=str(settings["reward"]), extra=extra,
+                   space=str(settings["space"]))
     return spec, model, params
 
 

@@ -1,7 +1,7 @@
 # RL Baselines3 Zoo hyperparameters: residual PPO over each fpgym id's expert, with the settings of
 # fpgym.training.build_model for PPO (n_steps 1024, minibatch 256, 5 epochs, learning rate 3e-4, gamma 0.98) and
 # TrainConfig's residual. See fpgym_sac.yml for the wrappers, the commands, the fpgym.zoo hook and the IRB140
-# caveat (--algo ppo -conf hyperparams/fpgym_ppo.yml).
+# settings (--algo ppo -conf hyperparams/fpgym_ppo.yml).
 
 fpgym/PumaPolish-v0: &puma
   n_timesteps: 100000
@@ -37,9 +37,11 @@ fpgym/Irb140Polish-v0: &irb140
   env_wrapper:
     - fpgym.wrappers.Scorecard
     - fpgym.wrappers.Residual:
-        scale: 0.0003
+        space: task
+        scale: 1.0
         policy_period: 1
     - stable_baselines3.common.monitor.Monitor
+  n_timesteps: 60000
 
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140

@@ -14,10 +14,10 @@
 # these wrappers, writes the env's reward per episode to 0.monitor.csv). VecNormalize normalises observations
 # only (the residual features are in SI units). PUMA ids: with the wrist F/T sensor, as train.py's runs.
 # n_timesteps counts policy steps (10 env steps each).
-# IRB140 ids: the residual acts every env step (the 33 Hz link) with scale 0.0003 of the joint half-ranges
-# (≈ 1 mrad, ≈ 0.5 mm at the tool): scale 0.03, right for the PUMA's voltages, is far more than the IRB140 expert
-# tolerates. Residual noise of 0.1 x scale (the warm-up's) leaves its Irb140Polish episodes successful at 0.0003
-# and fails them at 0.003 (measured, seeds 0-3, train level). No learning result is claimed for these entries.
+# IRB140 ids: train.py's defaults for the 33 Hz link (fpgym.training.TRAIN_DEFAULTS): the residual acts at every
+# link period in the expert's own terms (space "task": corrections of its force set point, position, orientation
+# and gains, docs/residual.md), authority 1 (uniform random residuals at it keep the expert's train-level success),
+# 60 000 policy steps, one gradient step per transition, learning after 1 000 steps.
 
 fpgym/PumaPolish-v0: &puma
   n_timesteps: 100000
@@ -55,9 +55,13 @@ fpgym/Irb140Polish-v0: &irb140
   env_wrapper:
     - fpgym.wrappers.Scorecard
     - fpgym.wrappers.Residual:
-        scale: 0.0003
+        space: task
+        scale: 1.0
         policy_period: 1
     - stable_baselines3.common.monitor.Monitor
+  n_timesteps: 60000
+  learning_starts: 1000
+  train_freq: 1
 
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140

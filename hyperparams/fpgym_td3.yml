@@ -1,6 +1,6 @@
 # RL Baselines3 Zoo hyperparameters: residual TD3 over each fpgym id's expert, with the settings of
 # fpgym.training.TrainConfig (train.py --algo td3: Gaussian action noise 0.1). See fpgym_sac.yml for the wrappers
-# and the commands, the fpgym.zoo hook and the IRB140 caveat (--algo td3 -conf hyperparams/fpgym_td3.yml).
+# and the commands, the fpgym.zoo hook and the IRB140 settings (--algo td3 -conf hyperparams/fpgym_td3.yml).
 
 fpgym/PumaPolish-v0: &puma
   n_timesteps: 100000
@@ -40,9 +40,13 @@ fpgym/Irb140Polish-v0: &irb140
   env_wrapper:
     - fpgym.wrappers.Scorecard
     - fpgym.wrappers.Residual:
-        scale: 0.0003
+        space: task
+        scale: 1.0
         policy_period: 1
     - stable_baselines3.common.monitor.Monitor
+  n_timesteps: 60000
+  learning_starts: 1000
+  train_freq: 1
 
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140

@@ -15,8 +15,9 @@ from fpgym.wrappers.residual import REWARD_TERMS, huber
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize("observation", ["env", "policy"])
-def test_zero_residual_is_the_expert(env_id: str, observation: str) -> None:
+@pytest.mark.parametrize("observation, space", [("env", None), ("policy", None), ("policy", "action")])
+def test_zero_residual_is_the_expert(env_id: str, observation: str, space: str | None) -> None:
+    """In every residual space the expert offers (its default and the additive ``"action"``)."""
     plain = gym.make(env_id, **short_kwargs(env_id))
     expert = fpgym.make_expert(plain)
     obs, _ = plain.reset(seed=0)
@@ -27,12 +28,13 @@ def test_zero_residual_is_the_expert(env_id: str, observation: str) -> None:
         expert_rewards.append(reward)
         if terminated or truncated:
             break
-    wrapped = Residual(gym.make(env_id, **short_kwargs(env_id)), scale=0.2, observation=observation, reward="env")
+    wrapped = Residual(gym.make(env_id, **short_kwargs(env_id)), scale=0.2, observation=observation, reward="env",
+                       space=space)
     obs, _ = wrapped.reset(seed=0)
     part = wrapped.policy_layout["env"] if observation == "policy" else slice(None)
     residual_obs, residual_rewards = [obs[part]], []
     while True:
-        obs, reward, terminated, truncated, _ = wrapped.step(np.zeros(6, dtype=np.float32))
+        obs, reward, terminated, truncated, _ = wrapped.step(np.zeros(wrapped.action_space.shape, dtype=np.float32))
         residual_obs.append(obs[part])
         residual_rewards.append(reward)
         if terminated or truncated:
@@ -58,7 +60,8 @@ def test_policy_period_and_residual_effect() -> None:
 @pytest.mark.parametrize("env_id, kwargs, size", [
     ("fpgym/PumaPolish-v0", {}, 45 + 9 + 3 + 3),
     ("fpgym/PumaPolish-v0", {"wrist_sensor": True}, 51 + 9 + 3 + 2 * 3),
-    ("fpgym/Irb140Polish-v0", {}, 13 + 16 + 3 + 2 * 3),
+    ("fpgym/Irb140Polish-v0", {}, 13 + 22 + 6 + 6 * 3),
+    ("fpgym/Irb140Insert-v0", {}, 13 + 22 + 6 + 6 * 3),
 ])
 def test_the_policy_observation(env_id: str, kwargs: dict, size: int) -> None:
     """Documented parts: the env's observation, the expert's signals, the task-frame errors, the history."""
@@ -71,12 +74,17 @@ def test_the_policy_observation(env_id: str, kwargs: dict, size: int) -> None:
         layout[k].start for k in layout)
     assert not obs[layout["history"]].any()  # nothing yet
     for _ in range(30):
-        obs, *_ = env.step(np.zeros(6, dtype=np.float32))
+        obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
     assert np.isfinite(obs).all() and obs[layout["history"]].any()
     expert = env.expert
     assert np.array_equal(obs[layout["expert"]], expert.signals())
     if "Puma" in env_id:  # the expert's force estimate is its first signal, near the 100 N it holds
         assert abs(obs[layout["expert"]][0] - 100.0) < 15.0 and abs(obs[layout["expert"]][1] - 100.0) < 1e-6
+    else:  # the wrist reading minus the set point: the task-frame error, and the history's newest entry
+        base = env.unwrapped
+        reading = np.concatenate((obs[:13][base.obs_layout["force"]], obs[:13][base.obs_layout["moment"]]))
+        want = reading - np.array([0.0, 0.0, base.task.force_n, 0.0, 0.0, 0.0])
+        assert np.array_equal(obs[layout["task_error"]], want)
 
 
 def test_the_residual_reward() -> None:

@@ -100,12 +100,15 @@ class ForceLaw:
     ki_mm_per_ns: tuple[float, float, float] = (0.0, 1.0, 5.0)
     dt: float = 0.03
     integral: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    u: np.ndarray = field(default_factory=lambda: np.zeros(3))  # the last displacement u_f, sensor frame [m]
 
     def reset(self) -> None:
-        """Clears the integral."""
+        """Clears the integral and the last displacement."""
         self.integral = np.zeros(3)
+        self.u = np.zeros(3)
 
-    def __call__(self, f_d: np.ndarray, f_e: np.ndarray, r_e: np.ndarray, active: bool = True) -> np.ndarray:
+    def __call__(self, f_d: np.ndarray, f_e: np.ndarray, r_e: np.ndarray, active: bool = True,
+                 gain: np.ndarray | None = None) -> np.ndarray:
         """The base-frame displacement ``p_c = R_e u_f`` [m] (inputs forced to zero when not ``active``).
 
         Args:
@@ -113,10 +116,15 @@ class ForceLaw:
             f_e: measured force exerted by the tool on the surface, sensor frame [N].
             r_e: sensor-frame → base rotation (from the commanded joints: the IRC5 link is one-way).
             active: ``False`` holds the integral and zeroes the proportional input (FSM waits).
+            gain: factors of both gains this period, per sensor axis (``None``: 1; a residual policy's gain
+                correction).
         """
         df = (np.asarray(f_d, float) - np.asarray(f_e, float)) if active else np.zeros(3)
         self.integral = self.integral + self.dt * df
         u = MM * (np.asarray(self.kp_mm_per_n) * df + np.asarray(self.ki_mm_per_ns) * self.integral)
+        if gain is not None:
+            u = u * gain
+        self.u = u
         return np.asarray(r_e, float) @ u
 
 

@@ -1,17 +1,25 @@
-"""Residual actions on top of an expert: ``action = clip(expert(obs) + scale·a)``, with the observation and the
+"""Residual actions on top of an expert, in a residual space the expert offers, with the observation and the
 reward a residual policy needs.
+
+**Action**: the policy's ``a ∈ [-1, 1]ⁿ`` is the correction ``scale · a · units`` in one of the expert's residual
+spaces (:class:`fpgym.experts.ResidualSpace`; ``space=None``: its default): the PUMA expert offers ``"action"``
+(added to its six normalised voltages, then clipped); the IRB140 expert ``"task"`` (corrections of its force set
+point, its position and orientation commands and its gains: :data:`fpgym.experts.SURFACE_SPACE`,
+:data:`fpgym.experts.INSERT_SPACE`) and ``"action"`` (added to its joint targets). The wrapper asks the expert;
+it does not know the robot.
 
 **Observation** (``observation="policy"``, the default; ``"env"`` passes the env's own): the env's observation,
 then the expert's internal signals (``expert.signals()``: the PUMA's current-based force estimate, desired force,
-force integral and action; the IRB140's state-machine state, force and moment integrals and action), the errors in
-the task frame, and a short history of the key error signals at the previous policy steps — what a policy needs
-to see the expert's bias (e.g. the force offset a link-mass mismatch causes):
+force integral and action; the IRB140's state-machine state, force and moment integrals, its last correction of
+the planned pose and its action), the errors in the task frame, and a short history of the key error signals at
+the previous policy steps — what a policy needs to see the expert's bias (e.g. the force offset a link-mass
+mismatch causes). What the errors are is the robot interface's (:data:`FEATURES`, keyed by the interface's kind):
 
-* PUMA drives: the TCP's offset from the planned point in the surface frame, from the controller's own forward
-  kinematics of α and α_d (along x, y, the normal) [m]; history: F̂ − F_d [N] and, with a wrist sensor
-  (``wrist_sensor=True``), its normal reading − F_d [N].
-* IRB140 link: the force error F_d − f (sensor frame) [N]; history: its component along the tool axis [N] and
-  the moment about y [N·m].
+* PUMA drives: the TCP's offset from the planned point, from the controller's own forward kinematics of α and α_d
+  (world x, y, z) [m]; history: F̂ − F_d [N] and, with a wrist sensor (``wrist_sensor=True``), its normal
+  reading − F_d [N].
+* IRB140 link: the wrist reading minus the set point in the sensor frame, f − F_d [N] and μ − 0 [N·m]; history:
+  the same six at the previous policy steps.
 
 :attr:`Residual.policy_layout` names the slices. The features are in SI units, not normalised: wrap the vector
 env in SB3's ``VecNormalize`` (``fpgym.training`` does, and saves its statistics with the model).
@@ -22,14 +30,15 @@ policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to t
 
 * ``residual_reward_force = −w_force · mean(huber(x))`` (quadratic below 1, linear above),
 * ``residual_reward_peak = −w_peak · max(0, max|x| − 1)`` (peaks beyond one scale),
-* ``residual_reward_pos = −w_pos · mean(pos_err_m) / 1 mm`` (the task-frame position error, e1),
+* ``residual_reward_pos = −w_pos · mean(pos_err_m) / 1 mm`` (the task-frame position error, e1; the insertion's
+  lateral offset),
 * ``residual_reward_progress = sum(reward_progress)`` of the env (burr removed, depth gained),
 * ``residual_reward_size = −w_size · mean(a²)`` and ``residual_reward_change = −w_change · mean((a − a_prev)²)``.
 """
 
 from __future__ import annotations
 
-import math
+import numbers
 from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -70,9 +79,51 @@ def huber(x: float) -> float:
     return 0.5 * x * x if ax <= 1.0 else ax - 0.5
 
 
+class DriveFeatures:
+    """The PUMA drives' task-frame error and history keys (module docstring), from the controller's own model."""
+
+    def __init__(self, base: Any) -> None:
+        self._layout = base.obs_layout
+        self._wrist = "wrist_wrench" in self._layout
+        self.n_error, self.n_keys = 3, 2 if self._wrist else 1
+        self._pin = _tcp_kinematics(base.description.robot.robot)
+
+    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lay = self._layout
+        model, data, fid = self._pin
+        pin.framesForwardKinematics(model, data, obs[lay["q"]])
+        p = data.oMf[fid].translation.copy()
+        pin.framesForwardKinematics(model, data, obs[lay["q_d"]])
+        error = p - data.oMf[fid].translation
+        keys = [signals[0] - signals[1] if len(signals) >= 2 else 0.0]
+        if self._wrist:
+            keys.append(float(obs[lay["wrist_wrench"]][2]) - (signals[1] if len(signals) >= 2 else 0.0))
+        return error, np.array(keys)
+
+
+class LinkFeatures:
+    """The IRB140 link's task-frame error and history keys (module docstring): the wrist reading minus the set
+    point."""
+
+    n_error = n_keys = 6
+
+    def __init__(self, base: Any) -> None:
+        self._force, self._moment = base.obs_layout["force"], base.obs_layout["moment"]
+        self._force_d = np.array([0.0, 0.0, float(base.task.force_n)])
+
+    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        error = np.concatenate((obs[self._force] - self._force_d, obs[self._moment]))
+        return error, error
+
+
+FEATURES: dict[str, Callable[[Any], Any]] = {"drives": DriveFeatures, "link": LinkFeatures}
+"""A robot interface's kind → its policy features (the task-frame error and the history keys)."""
+
+
 class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """A residual policy's env: the policy outputs ``a ∈ [-1, 1]ⁿ``, the env receives
-    ``clip(expert(obs) + scale·a, −1, 1)``. With ``a = 0`` the env's rollout is bit-identical to the expert's.
+    """A residual policy's env: the policy outputs ``a ∈ [-1, 1]ⁿ``, the expert acts with the correction
+    ``scale · a · units`` in one of its residual spaces (module docstring; ``"action"`` spaces:
+    ``clip(expert(obs) + scale·a, −1, 1)``). With ``a = 0`` the env's rollout is bit-identical to the expert's.
 
     The policy may act slower than the expert: each wrapper step holds ``a`` for ``policy_period`` inner env
     steps, with the expert recomputed at every inner step (e.g. 10 → a 100 Hz policy over the PUMA's 1 kHz
@@ -80,30 +131,39 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Args:
         env: an fpgym env.
-        expert: ``obs → action`` with ``signals()``, or a classical controller's name
-            (:data:`fpgym.experts.NAMED`, e.g. ``"expert-wrist"``); default ``fpgym.make_expert(env)``.
-        scale: residual authority, in normalised action units.
+        expert: ``obs → action`` (with ``signals()``, and ``residual_space(name)`` / ``act(obs, correction,
+            space)`` if it offers residual spaces: :class:`fpgym.experts.Correctable`; a plain callable offers
+            only ``"action"``), or a classical controller's name (:data:`fpgym.experts.NAMED`, e.g.
+            ``"expert-wrist"``); default ``fpgym.make_expert(env)``.
+        scale: residual authority, in the space's units (``None``: the space's ``default_scale``; at most its
+            ``max_scale``).
         policy_period: inner env steps per policy step.
         observation: ``"policy"`` (module docstring) or ``"env"`` (the env's observation).
         history: previous policy steps in the observation's history.
         reward: ``"residual"`` (module docstring) or ``"env"`` (the sum of the inner env rewards).
         weights: the residual reward's weights.
+        space: the expert's residual space, by name (``None``: its default).
+
+    Raises:
+        ValueError: an unknown expert name, a space the expert does not offer, a scale outside [0, max_scale],
+            a bad policy period, history, observation or reward.
     """
 
     def __init__(
         self,
         env: gym.Env,
         expert: Callable[[np.ndarray], np.ndarray] | str | None = None,
-        scale: float = 0.1,
+        scale: float | None = None,
         policy_period: int = 1,
         observation: str = "policy",
         history: int = 3,
         reward: str = "residual",
         weights: ResidualReward = ResidualReward(),
+        space: str | None = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(self, expert=expert, scale=scale, policy_period=policy_period,
                                                  observation=observation, history=history, reward=reward,
-                                                 weights=weights)
+                                                 weights=weights, space=space)
         super().__init__(env)
         if expert is None or isinstance(expert, str):
             from fpgym.experts import NAMED, make_expert
@@ -112,8 +172,15 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
             if name not in NAMED:
                 raise ValueError(f"unknown expert {name!r}; choose one of {sorted(NAMED)}")
             expert = make_expert(env, **NAMED[name])
-        if not (scale >= 0 and math.isfinite(scale)) or int(policy_period) < 1 or int(history) < 0:
-            raise ValueError("scale must be finite and >= 0, policy_period >= 1, history >= 0")
+        shape = env.action_space.shape
+        self.residual_space = _space_of(expert, space, int(np.prod(shape)))
+        rspace = self.residual_space
+        scale = rspace.default_scale if scale is None else scale
+        if isinstance(scale, bool) or not (isinstance(scale, numbers.Real) and 0 <= scale <= rspace.max_scale):
+            raise ValueError(f"scale must be in [0, {rspace.max_scale:g}] for the {rspace.name!r} residual space, "
+                             f"got {scale!r}")
+        if int(policy_period) < 1 or int(history) < 0:
+            raise ValueError(f"policy_period must be >= 1 and history >= 0, got {policy_period}, {history}")
         if observation not in OBSERVATIONS or reward not in REWARDS:
             raise ValueError(f"observation must be one of {OBSERVATIONS} and reward one of {REWARDS}")
         self.expert = expert
@@ -122,17 +189,22 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.observation_mode, self.reward_mode, self.weights = observation, reward, weights
         self.history = int(history)
         base = env.unwrapped
-        self._kind = base.interface.kind
-        layout = base.obs_layout
-        self._layout = layout
-        self._wrist = "wrist_wrench" in layout
         self._force_scale = float(base.task.spec.force_scale_n)
-        shape = env.action_space.shape
-        self.action_space = spaces.Box(-1.0, 1.0, shape, np.float32)
-        self._a_prev = np.zeros(shape, dtype=np.float32)
+        n = rspace.size
+        self.action_space = spaces.Box(-1.0, 1.0, (n,), np.float32)
+        self._a_prev = np.zeros(n, dtype=np.float32)
+        if rspace.additive:  # the correction of the action: scale·a, as float32 (the expert's action's dtype)
+            if n != int(np.prod(shape)):
+                raise ValueError(f"the additive residual space {rspace.name!r} has {n} dimensions, the env's "
+                                 f"action {shape}")
+            self._units = None
+        else:
+            self._units = np.asarray(rspace.units, dtype=float)
+        self._act = expert.act if hasattr(expert, "act") else None
         n_obs = int(np.prod(env.observation_space.shape))
         n_signals = len(expert.signals()) if hasattr(expert, "signals") else 0
-        n_error, n_hist = (3, 2 if self._wrist else 1) if self._kind == "drives" else (3, 2)
+        self._features = FEATURES[base.interface.kind](base)
+        n_error, n_hist = self._features.n_error, self._features.n_keys
         self.policy_layout: dict[str, slice] = {}
         start = 0
         for name, size in (("env", n_obs), ("expert", n_signals), ("task_error", n_error),
@@ -142,35 +214,15 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._n_hist = n_hist
         if observation == "policy":
             self.observation_space = spaces.Box(-np.inf, np.inf, (start,), np.float64)
-        if self._kind == "drives":  # the controller's own model: the TCP from the measured and desired angles
-            self._pin = _tcp_kinematics(base.description.robot.robot)
         self._hist: deque[np.ndarray] = deque(maxlen=max(self.history, 1))
         self._obs: np.ndarray | None = None
 
     # ------------------------------------------------------------------ observation
-    def _errors(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(task-frame error, the current key signals for the history) — module docstring."""
-        if self._kind == "drives":
-            lay = self._layout
-            model, data, fid = self._pin
-            pin.framesForwardKinematics(model, data, obs[lay["q"]])
-            p = data.oMf[fid].translation.copy()
-            pin.framesForwardKinematics(model, data, obs[lay["q_d"]])
-            error = p - data.oMf[fid].translation
-            keys = [signals[0] - signals[1] if len(signals) >= 2 else 0.0]
-            if self._wrist:
-                keys.append(float(obs[lay["wrist_wrench"]][2]) - (signals[1] if len(signals) >= 2 else 0.0))
-            return error, np.array(keys)
-        base = self.env.unwrapped
-        force_d = np.array([0.0, 0.0, base.task.force_n])
-        error = force_d - obs[self._layout["force"]]
-        return error, np.array([error[2], float(obs[self._layout["moment"]][1])])
-
     def _policy_obs(self, obs: np.ndarray, reset: bool) -> np.ndarray:
         if self.observation_mode == "env":
             return obs
         signals = self.expert.signals() if hasattr(self.expert, "signals") else np.zeros(0)
-        error, keys = self._errors(obs, signals)
+        error, keys = self._features(obs, signals)
         if reset:
             self._hist.clear()
             for _ in range(self.history):
@@ -193,12 +245,15 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if check.shape != self.action_space.shape or not np.isfinite(check).all():
             raise ValueError(f"residual action must be finite with shape {self.action_space.shape}, got {action}")
         a = np.minimum(np.maximum(np.asarray(action, dtype=np.float32), -1.0), 1.0)  # np.clip, without its overhead
-        residual = self.scale * a
+        correction = self.scale * a if self._units is None else self.scale * self._units * a
         total = 0.0
         force_terms, peak, pos, progress = 0.0, 0.0, 0.0, 0.0
-        low, high = -1.0, 1.0
+        act, space = self._act, self.residual_space
         for k in range(self.policy_period):
-            command = np.minimum(np.maximum(self.expert(self._obs) + residual, low), high)
+            if act is not None:
+                command = act(self._obs, correction, space)
+            else:
+                command = np.minimum(np.maximum(self.expert(self._obs) + correction, -1.0), 1.0)
             obs, reward, terminated, truncated, info = self.env.step(command)
             self._obs = obs
             total += float(reward)
@@ -230,6 +285,18 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 total += value
         self._a_prev = a
         return self._policy_obs(obs, reset=False), total, terminated, truncated, info
+
+
+def _space_of(expert: Any, name: str | None, n_action: int) -> Any:
+    """The expert's residual space ``name`` (a plain callable: an additive space over the action, default 0.1)."""
+    from fpgym.experts import ACTION, action_space
+
+    if hasattr(expert, "residual_space"):
+        return expert.residual_space(name)
+    if name not in (None, ACTION):
+        raise ValueError(f"{type(expert).__name__} offers no residual space {name!r}; a plain callable offers "
+                         f"only {ACTION!r}")
+    return action_space(n_action, 0.1)
 
 
 def _tcp_kinematics(robot: Any) -> tuple[Any, Any, int]:

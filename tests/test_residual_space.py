@@ -1,0 +1,179 @@
+"""Residual spaces (issue 21): the expert says what a residual policy may correct, in its own terms; the wrapper
+asks it. On the IRB140 the default space corrects the thesis controller's force set point, position, orientation
+and gains: uniform random residuals at its default authority keep the expert's success, at its largest they do
+not; every dimension reaches the controller in its documented unit; the PUMA keeps its additive space; bad
+spaces and scales are refused in one line; train.py takes per-robot defaults."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fpgym
+from conftest import ENV_IDS
+from fpgym.experts import INSERT_SPACE, SURFACE_SPACE, ResidualSpace
+from fpgym.wrappers import Residual, Scorecard
+
+IRB_IDS = [env_id for env_id in ENV_IDS if "Irb140" in env_id]
+PUMA_IDS = [env_id for env_id in ENV_IDS if "Puma" in env_id]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _episode(env_id: str, seed: int, scale: float | None, actions: str = "random",
+             **kwargs: object) -> dict:
+    """One ``train``-level episode under residuals (``"random"``: uniform in [-1, 1] per policy step; ``"zero"``),
+    its scorecard."""
+    env = Residual(Scorecard(gym.make(env_id, randomize="train", **kwargs)), scale=scale)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    while True:
+        if actions == "random":
+            a = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
+        else:
+            a = np.zeros(env.action_space.shape, dtype=np.float32)
+        _, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            return info["scorecard"]
+
+
+@pytest.mark.parametrize("env_id", IRB_IDS)
+def test_the_irb140_expert_offers_its_own_terms_first(env_id: str) -> None:
+    env = Residual(gym.make(env_id))
+    space = env.residual_space
+    assert space.name == "task" and not space.additive and space.default_scale == env.scale == 1.0
+    assert space is (INSERT_SPACE if "Insert" in env_id else SURFACE_SPACE)
+    assert env.action_space.shape == (space.size,) and len(space.units) == space.size
+    joints = Residual(gym.make(env_id), space="action")
+    assert joints.residual_space.additive and joints.action_space.shape == (6,) and joints.scale == 3e-4
+
+
+@pytest.mark.parametrize("env_id", IRB_IDS)
+def test_random_residuals_at_the_default_scale_keep_the_experts_success(env_id: str) -> None:
+    for seed in (0, 1, 2):
+        assert _episode(env_id, seed, None, "zero")["success"]  # the expert succeeds there
+        assert _episode(env_id, seed, None)["success"], seed  # and so do random corrections at the default scale
+
+
+@pytest.mark.parametrize("env_id", IRB_IDS)
+def test_random_residuals_at_the_largest_scale_break_it(env_id: str) -> None:
+    """The bound above can fail: at the space's largest authority random corrections fail every episode."""
+    largest = Residual(gym.make(env_id)).residual_space.max_scale
+    assert not any(_episode(env_id, seed, largest)["success"] for seed in (0, 1, 2))
+
+
+@pytest.mark.parametrize("env_id", IRB_IDS)
+def test_every_dimension_reaches_the_controller(env_id: str) -> None:
+    """A constant correction along one dimension changes the joint targets the expert sends."""
+    def targets(a: np.ndarray) -> np.ndarray:
+        env = Residual(gym.make(env_id, randomize="none"), observation="env")
+        obs, _ = env.reset(seed=0)
+        out = []
+        for _ in range(250):  # through the contact and into the task motion (or the hole)
+            obs, _, terminated, truncated, _ = env.step(a)
+            out.append(obs[:6])
+            if terminated or truncated:
+                break
+        return np.array(out)
+
+    space = Residual(gym.make(env_id)).residual_space
+    zero = targets(np.zeros(space.size, dtype=np.float32))
+    for i, name in enumerate(space.dims):
+        pushed = targets(np.eye(space.size, dtype=np.float32)[i])
+        n = min(len(pushed), len(zero))
+        assert np.abs(pushed[:n] - zero[:n]).max() > 1e-7, name
+
+
+def test_the_force_set_point_correction_is_in_newtons() -> None:
+    """Held at a = +1 (scale 1: +0.25 N), the force correction raises the force the probe holds during the task
+    motion by 0.25 N (the PI integral removes the steady error), on the nominal Irb140Polish."""
+    def mean_force(a0: float) -> float:
+        env = Residual(gym.make("fpgym/Irb140Polish-v0", randomize="none"))
+        env.reset(seed=0)
+        forces = []
+        while True:
+            _, _, terminated, truncated, info = env.step(np.array([a0, 0.0, 0.0], dtype=np.float32))
+            if info["phase"] == "task":
+                forces.append(info["force_n"])
+            if terminated or truncated:
+                return float(np.mean(forces[len(forces) // 2:]))  # the second half: settled
+
+    assert mean_force(1.0) - mean_force(0.0) == pytest.approx(SURFACE_SPACE.units[0], abs=0.05)
+
+
+@pytest.mark.parametrize("env_id", PUMA_IDS)
+def test_the_puma_keeps_its_additive_space(env_id: str) -> None:
+    """The PUMA expert offers only its voltages: ``clip(expert + scale·a)``, exactly as before."""
+    env = Residual(gym.make(env_id, duration_s=0.2, ramp_s=0.05), scale=0.05)
+    assert env.residual_space.name == "action" and env.residual_space.additive
+    assert Residual(gym.make(env_id, duration_s=0.2)).scale == 0.03  # train.py's default authority
+    expert = fpgym.make_expert(plain := gym.make(env_id, duration_s=0.2, ramp_s=0.05))
+    obs_p, _ = plain.reset(seed=1)
+    env.reset(seed=1)
+    a = np.linspace(-1.0, 1.0, 6).astype(np.float32)
+    for _ in range(20):
+        obs_p, *_ = plain.step(np.minimum(np.maximum(expert(obs_p) + 0.05 * a, -1.0), 1.0))
+        obs_r, *_ = env.step(a)
+    assert np.array_equal(obs_r[env.policy_layout["env"]], obs_p)
+
+
+def test_a_plain_callable_offers_only_the_action() -> None:
+    env = gym.make("fpgym/Irb140Polish-v0")
+    expert = fpgym.make_expert(env)
+    wrapped = Residual(env, expert=lambda obs: expert(obs))
+    assert wrapped.residual_space.additive and wrapped.scale == 0.1
+    with pytest.raises(ValueError, match="offers only 'action'"):
+        Residual(env, expert=lambda obs: expert(obs), space="task")
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"space": "task"}, r"offers no residual space 'task'; it offers \['action'\]"),
+    ({"scale": -0.1}, r"scale must be in \[0, 2\]"),
+    ({"scale": 2.5}, r"scale must be in \[0, 2\]"),
+    ({"scale": float("nan")}, r"scale must be in"),
+])
+def test_bad_spaces_and_scales_are_refused_naming_them(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        Residual(gym.make("fpgym/PumaPolish-v0"), **kwargs)
+    with pytest.raises(ValueError, match=r"scale must be in \[0, 4\] for the 'task' residual space"):
+        Residual(gym.make("fpgym/Irb140Insert-v0"), scale=4.5)
+
+
+def test_a_space_is_data() -> None:
+    space = ResidualSpace("x", ("a_n", "b_m"), (1.0, 2.0), 1.0, 2.0)
+    assert space.size == 2 and not space.additive
+
+
+def test_training_defaults_per_robot_interface() -> None:
+    pytest.importorskip("stable_baselines3")
+    from fpgym.training import TRAIN_DEFAULTS, TrainConfig, sweep_configs
+
+    irb = TrainConfig(env="fpgym/Irb140Insert-v0")
+    assert (irb.policy_period, irb.learning_starts, irb.timesteps, irb.train_freq, irb.space, irb.scale) == (
+        1, 1_000, 60_000, 1, "task", 1.0)
+    puma = TrainConfig(env="fpgym/PumaPolish-v0")
+    assert (puma.policy_period, puma.learning_starts, puma.timesteps, puma.train_freq, puma.space, puma.scale) == (
+        10, 2_000, 100_000, 8, "action", 0.03)
+    assert TrainConfig(env="fpgym/Irb140Polish-v0", space="action").scale == 3e-4
+    assert TrainConfig(env="fpgym/Irb140Polish-v0", policy_period=3).policy_period == 3  # given: kept
+    runs = sweep_configs(puma, {"env": ["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"]})
+    assert [(c.policy_period, c.scale, c.space) for c in runs] == [(10, 0.03, "action"), (1, 1.0, "task")]
+    assert set(TRAIN_DEFAULTS) == {"drives", "link"}
+    assert irb.run_spec().space == "task" and TrainConfig(env="fpgym/Irb140Polish-v0", residual=False).run_spec(
+    ).space == "action"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--env", "fpgym/PumaPolish-v0", "--space", "task"], "offers no residual space 'task'"),
+    (["--env", "fpgym/Irb140Polish-v0", "--scale", "5"], "scale must be in [0, 4]"),
+])
+def test_train_py_refuses_bad_spaces_and_scales_in_one_line(args: list[str], message: str, tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3")
+    done = subprocess.run([sys.executable, str(ROOT / "train.py"), *args, "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "run").exists()
