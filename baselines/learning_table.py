@@ -5,7 +5,8 @@ Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv
 seeds, with the classical controllers beside them on the same seeds (fpgym.experts.CLASSICAL where they apply:
 the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric the
 best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
-controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max (mean / IQM of all the
+controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and
+the moment error max where the task has them (the insertions; mean / IQM of all the
 method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
 fpgym.benchmark.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
 learning curves.
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
 import re
 import sys
@@ -33,6 +35,18 @@ def _method(folder: str) -> str:
 
 def _mean(value: object) -> float:
     return float(value["mean"]) if isinstance(value, dict) else float(value)
+
+
+METRICS = (("force_err_rms_n", "e3 RMS [N]", "{:.2f}"), ("force_err_max_n", "e3 max [N]", "{:.2f}"),
+           ("lateral_offset_m", "lateral offset [m]", "{:.2e}"), ("moment_err_max_nm", "moment err max [N·m]", "{:.3f}"))
+"""The table's columns (a column is "–" for an env whose episodes do not all have it, e.g. the lateral offset of
+a surface task), then the success rate."""
+
+
+def _cell(s: dict, fmt: str) -> str:
+    """mean / IQM [95 % CI]."""
+    return " / ".join(fmt.format(s[k]) for k in ("mean", "iqm")) + f" [{fmt.format(s['ci_low'])}, " \
+        f"{fmt.format(s['ci_high'])}]"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,11 +85,11 @@ def main(argv: list[str] | None = None) -> int:
     label = {path: _method(folder) for folder, path, _ in runs}
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])
-    print("| env | method | runs | episodes per run | e3 RMS [N] | e3 max [N] | success |")
-    print("|---|---|---|---|---|---|---|")
-    cell = lambda s: f"{s['mean']:.2f} / {s['iqm']:.2f} [{s['ci_low']:.2f}, {s['ci_high']:.2f}]"  # noqa: E731
+    print("| env | method | runs | episodes per run | " + " | ".join(label for _, label, _ in METRICS) + " | success |")
+    print("|---|---|---|---|" + "---|" * len(METRICS) + "---|")
     for env_id in env_ids:
         learned = sorted({r["method"] for r in rows if r["env"] == env_id} - set(classical[env_id]))
+        keys = [key for key, _, _ in METRICS if all(math.isfinite(float(r[key])) for r in rows if r["env"] == env_id)]
         stats: dict[str, dict] = {}
         for method in classical[env_id] + learned:
             group = [r for r in rows if r["env"] == env_id and r["method"] == method]
@@ -83,27 +97,30 @@ def main(argv: list[str] | None = None) -> int:
             for r in group:  # one training run per model path
                 by_run.setdefault(r["policy"], []).append(r)
             per_run = lambda key: [[r[key] for r in g] for g in by_run.values()]  # noqa: E731
-            stats[method] = {
-                "force_err_rms_n": benchmark.run_statistics(per_run("force_err_rms_n")),
-                "force_err_max_n": benchmark.run_statistics(per_run("force_err_max_n")),
-                "success": sum(bool(r["success"]) for r in group) / len(group),
-                "runs": "—" if method in classical[env_id] else str(len(by_run)),
-                "per_run": len(group) // len(by_run)}
+            stats[method] = {key: benchmark.run_statistics(per_run(key)) for key in keys}
+            stats[method].update(success=sum(bool(r["success"]) for r in group) / len(group),
+                                 runs="—" if method in classical[env_id] else str(len(by_run)),
+                                 per_run=len(group) // len(by_run))
         best = {key: (min if key != "success" else max)(classical[env_id], key=lambda m: _mean(stats[m][key]))
-                for key in ("force_err_rms_n", "force_err_max_n", "success")}
+                for key in (*keys, "success")}
+
+        def cells(st: dict, named: bool = False) -> str:
+            out = []
+            for key, _, fmt in METRICS:
+                text = _cell(st[key], fmt) if key in keys else "–"
+                out.append(f"{text} ({best[key]})" if named and key in keys else text)
+            success = f"{st['success']:.2f}" + (f" ({best['success']})" if named else "")
+            return " | ".join(out + [success])
+
         name = env_id.removeprefix("fpgym/")
         for method in classical[env_id]:
             st = stats[method]
-            print(f"| {name} | {method} | — | {st['per_run']} | {cell(st['force_err_rms_n'])} "
-                  f"| {cell(st['force_err_max_n'])} | {st['success']:.2f} |")
+            print(f"| {name} | {method} | — | {st['per_run']} | {cells(st)} |")
         b = {key: stats[m][key] for key, m in best.items()}
-        print(f"| {name} | **strongest classical** | — | {len(seeds)} | {cell(b['force_err_rms_n'])} "
-              f"({best['force_err_rms_n']}) | {cell(b['force_err_max_n'])} ({best['force_err_max_n']}) "
-              f"| {b['success']:.2f} ({best['success']}) |")
+        print(f"| {name} | **strongest classical** | — | {len(seeds)} | {cells(b, named=True)} |")
         for method in learned:
             st = stats[method]
-            print(f"| {name} | {method} | {st['runs']} | {st['per_run']} | {cell(st['force_err_rms_n'])} "
-                  f"| {cell(st['force_err_max_n'])} | {st['success']:.2f} |")
+            print(f"| {name} | {method} | {st['runs']} | {st['per_run']} | {cells(st)} |")
     print("\n(mean / IQM [95 % CI] of the episodes; the CI resamples training runs, then seeds within each run; "
           "strongest classical: per metric the best classical controller, named)")
     if args.json:

@@ -76,7 +76,7 @@ def test_training_envs_are_reset_with_their_own_seeds(tmp_path: Path) -> None:
 def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tmp_path: Path) -> None:
     """Trained for fewer policy steps than ``learning_starts`` (train.py's defaults otherwise), the model's e3 RMS
     on the nominal env is the expert's (within 5 %; in fact bit-identical); the same model with its mean layer's
-    bias set to 0.5 by hand is not — the comparison can fail."""
+    bias set to −2 by hand is not — the comparison can fail."""
     import torch
     from stable_baselines3 import SAC
 
@@ -99,7 +99,7 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     assert e3 == e3_expert and learned["steps"] == expert["steps"]
     model = SAC.load(out / "model.zip", device="cpu")
     with torch.no_grad():
-        model.actor.mu.bias.fill_(0.5)  # a mean layer that is not zero: the residual acts
+        model.actor.mu.bias.fill_(-2.0)  # a mean layer that is not zero: the residual acts (a ≈ −0.96)
     model.save(out / "model.zip")
     biased, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)
     assert abs(biased["force_err_rms_n"] - e3_expert) > 0.05 * e3_expert, (biased["force_err_rms_n"], e3_expert)
