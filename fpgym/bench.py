@@ -75,8 +75,9 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     substeps = base.plant.substeps
     dt = float(model.opt.timestep)
     expert = fpgym.make_expert(env)
-    residual = Residual(gym.make(env_id, **kwargs), scale=0.01)
+    residual = Residual(gym.make(env_id, **kwargs))  # in the expert's default residual space, at its authority
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    residual_zero = np.zeros(residual.action_space.shape, dtype=np.float32)
 
     spec = mujoco.mjtState.mjSTATE_INTEGRATION | mujoco.mjtState.mjSTATE_WARMSTART  # the solver starts as it did
     size = mujoco.mj_stateSize(model, spec)
@@ -140,7 +141,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
         rate, cost = loop(env, expert)
         runs["expert"].append(rate)
         runs["expert_us"].append(-cost)
-        runs["residual"].append(loop(residual, lambda obs: zero)[0])
+        runs["residual"].append(loop(residual, lambda obs: residual_zero)[0])
     raw_rate, zero_rate, expert_rate, residual_rate = (max(runs[k]) for k in ("raw", "zero", "expert", "residual"))
     env.close()
     residual.close()

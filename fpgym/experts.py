@@ -392,8 +392,9 @@ a correction of the force set point along the tool axis (±0.25 N at scale 1, a 
 position offset along the tool axis added to the force law's displacement (±0.1 mm: 0.36 N on the stiffest
 ``test`` workpiece) and the force law's axial gains multiplied by 2^(±0.5) (the schedule the privileged controller
 applies from the true stiffness; ×½ helps most on the ``test`` level's stiff workpieces, measured). Default
-authority 1: uniform random residuals at it keep the expert's success on the ``train`` level (at 2 a gain that
-jumps by up to 2× per period fails an episode in 8; docs/residual.md, "Residual spaces")."""
+authority 1: uniform random residuals at it keep the expert's success on the ``train`` level (at 4 every
+episode fails; the gain is the sensitive dimension: random gains of 2^±1 alone fail a quarter of Irb140Polish's
+episodes; docs/residual.md, "Residual spaces")."""
 INSERT_SPACE = ResidualSpace(
     "task", ("force_setpoint_n", "lateral_x_m", "lateral_y_m", "tilt_x_rad", "tilt_y_rad"),
     (0.25, 2.5e-4, 2.5e-4, 0.005, 0.005), default_scale=1.0, max_scale=4.0)
