@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--space", help="the expert's residual space (default: its own; PUMA: action, the voltages; "
                                    "IRB140: task, its force set point, position, orientation and gains; docs/residual.md)")
     p.add_argument("--scale", type=float, nargs="+", default=[None],
-                   help="residual authority in the space's units (default: the space's, PUMA 0.03, IRB140 task 1; "
+                   help="residual authority in the space's units (default: PUMA 0.03, IRB140 task 0.5; "
                         "from scratch: 1)")
     p.add_argument("--policy-period", type=int, nargs="+", default=[None],
                    help="env steps per policy step (default: PUMA 10, a 100 Hz policy; IRB140 1, its 33 Hz link)")
@@ -61,6 +61,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)")
     p.add_argument("--history", type=int, default=d.history, help="policy steps of error history in the observation")
     p.add_argument("--reward", choices=("residual", "env"), default=d.reward, help="the residual reward, or the env's")
+    p.add_argument("--reward-force-scale", type=float,
+                   help="the residual reward's force scale [N] (default: PUMA the task's 10 N, IRB140 0.05 N)")
     p.add_argument("--randomize", nargs="+", choices=("none", "train", "test"), default=[d.randomize],
                    help="training level (the protocol trains on train and reports test)")
     p.add_argument("--out", default=d.out, help="run folder (of the sweep's run folders with --sweep)")
@@ -155,7 +157,8 @@ def _config(a: argparse.Namespace, env_kwargs: dict) -> "TrainConfig":  # noqa: 
     return TrainConfig(
         env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],
         residual=a.residual, expert=a.expert, space=a.space, scale=a.scale[0], policy_period=a.policy_period[0],
-        observation=a.observation, history=a.history, reward=a.reward, randomize=a.randomize[0], out=a.out,
+        observation=a.observation, history=a.history, reward=a.reward, reward_force_scale_n=a.reward_force_scale,
+        randomize=a.randomize[0], out=a.out,
         overwrite=a.overwrite,
         eval_episodes=a.eval_episodes, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
         torch_threads=a.torch_threads, net_arch=tuple(a.net_arch), batch_size=a.batch_size,

@@ -43,6 +43,8 @@ class RunSpec:
         extra: training settings (seed, timesteps, network, ...), for the record.
         space: the expert's residual space the policy acts in (:class:`fpgym.experts.ResidualSpace`; runs written
             before this field: ``"action"``, the only one there was).
+        reward_force_scale_n: the residual reward's force scale (``ResidualReward.force_scale_n``; ``None``: the
+            task's).
     """
 
     env: str
@@ -58,6 +60,7 @@ class RunSpec:
     extra: dict[str, Any] = field(default_factory=dict)
     expert: str = "expert"
     space: str = "action"
+    reward_force_scale_n: float | None = None
 
     def __post_init__(self) -> None:
         from fpgym.experts import NAMED
@@ -71,7 +74,7 @@ class RunSpec:
                 "residual": self.residual, "scale": self.scale, "policy_period": self.policy_period,
                 "observation": self.observation, "history": self.history, "reward": self.reward,
                 "obs_shape": list(self.obs_shape), "extra": self.extra, "expert": self.expert,
-                "space": self.space}
+                "space": self.space, "reward_force_scale_n": self.reward_force_scale_n}
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> "RunSpec":
@@ -79,7 +82,8 @@ class RunSpec:
         keys = ("env", "env_kwargs", "algo", "residual", "scale", "policy_period", "observation", "history",
                 "reward", "extra")
         return cls(**{k: data[k] for k in keys}, obs_shape=tuple(data["obs_shape"]),
-                   expert=data.get("expert", "expert"), space=data.get("space", "action"))
+                   expert=data.get("expert", "expert"), space=data.get("space", "action"),
+                   reward_force_scale_n=data.get("reward_force_scale_n"))
 
 
 def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorecard: bool = True) -> gym.Env:
@@ -87,14 +91,15 @@ def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorec
     scorecard, inside the :class:`fpgym.wrappers.Residual` wrapper (over the run's expert, or over a zero expert
     with full authority for a model trained from scratch)."""
     from fpgym.experts import ZeroPolicy
-    from fpgym.wrappers import Residual, Scorecard
+    from fpgym.wrappers import Residual, ResidualReward, Scorecard
 
     env: gym.Env = gym.make(spec.env, **{**spec.env_kwargs, **(env_kwargs or {})})
     if scorecard:
         env = Scorecard(env)
     expert = spec.expert if spec.residual else ZeroPolicy(env)
     return Residual(env, expert=expert, scale=spec.scale, policy_period=spec.policy_period,
-                    observation=spec.observation, history=spec.history, reward=spec.reward, space=spec.space)
+                    observation=spec.observation, history=spec.history, reward=spec.reward, space=spec.space,
+                    weights=ResidualReward(force_scale_n=spec.reward_force_scale_n))
 
 
 def save_run(folder: str, spec: RunSpec, obs_rms: Any = None, clip_obs: float = 10.0, epsilon: float = 1e-8) -> None:

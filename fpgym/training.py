@@ -65,6 +65,8 @@ class TrainConfig:
         scale: residual authority (from scratch: 1).
         policy_period: env steps per policy step.
         observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
+        reward_force_scale_n: the residual reward's force scale [N] (``ResidualReward.force_scale_n``; ``None``:
+            the robot's default, :data:`TRAIN_DEFAULTS`: the task's on the PUMA, 0.05 N on the IRB140).
         randomize: the training level (the protocol's: ``"train"``).
         out: the run folder; overwrite: replace an existing run there.
         eval_episodes: held-out ``test``-level episodes at the end, on the first of the validation seeds
@@ -80,7 +82,7 @@ class TrainConfig:
 
     ``None`` for ``timesteps``, ``policy_period``, ``learning_starts``, ``train_freq``, ``space`` and ``scale``
     takes the robot interface's default (:data:`TRAIN_DEFAULTS`) and the expert's default residual space and its
-    ``default_scale``.
+    authority (:data:`TRAIN_SCALES`, else the space's ``default_scale``).
     """
 
     env: str = "fpgym/PumaPolish-v0"
@@ -97,6 +99,7 @@ class TrainConfig:
     observation: str = "policy"
     history: int = 3
     reward: str = "residual"
+    reward_force_scale_n: float | None = None
     randomize: str = "train"
     out: str = "runs/residual"
     overwrite: bool = False
@@ -125,12 +128,12 @@ class TrainConfig:
                                        self.expert, self.space)
                 self.space = space.name
                 if self.scale is None:
-                    self.scale = space.default_scale
+                    self.scale = TRAIN_SCALES.get((kind, space.name), space.default_scale)
                 if not 0 <= self.scale <= space.max_scale:
                     raise ValueError(f"scale must be in [0, {space.max_scale:g}] for the {space.name!r} residual "
                                      f"space of {self.env}, got {self.scale}")
             self.defaulted = tuple(sorted(set(self.defaulted) | set(defaulted)))
-        for name in ("scale", "space", *TRAIN_DEFAULTS["drives"]):
+        for name in ("scale", "space", "timesteps", "policy_period", "learning_starts", "train_freq"):
             if getattr(self, name) is None and not (name in ("scale", "space") and not self.residual):
                 raise ValueError(f"{name} has no default for env {self.env!r} (not registered): give it")
         for name in ("timesteps", "n_envs", "eval_episodes", "policy_period", "torch_threads", "batch_size",
@@ -152,25 +155,38 @@ class TrainConfig:
         """How this run's model acts (:mod:`fpgym.runs`)."""
         extra = {k: v for k, v in asdict(self).items() if k not in ("env", "env_kwargs", "algo", "residual", "scale",
                                                                      "policy_period", "observation", "history",
-                                                                     "reward", "out", "expert", "space")}
+                                                                     "reward", "out", "expert", "space",
+                                                                     "reward_force_scale_n")}
         extra["fpgym"] = fpgym.__version__
         return RunSpec(env=self.env, env_kwargs={**self.env_kwargs, "randomize": self.randomize}, algo=self.algo,
                        residual=self.residual, scale=self.scale if self.residual else 1.0,
                        policy_period=self.policy_period, observation=self.observation, history=self.history,
                        reward=self.reward, obs_shape=tuple(obs_shape), extra=extra, expert=self.expert,
-                       space=self.space if self.residual else ACTION)
+                       space=self.space if self.residual else ACTION, reward_force_scale_n=self.reward_force_scale_n)
 
 
-TRAIN_DEFAULTS: dict[str, dict[str, int]] = {
-    "drives": {"timesteps": 100_000, "policy_period": 10, "learning_starts": 2_000, "train_freq": 8},
-    "link": {"timesteps": 60_000, "policy_period": 1, "learning_starts": 1_000, "train_freq": 1},
+TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
+    "drives": {"timesteps": 100_000, "policy_period": 10, "learning_starts": 2_000, "train_freq": 8,
+               "reward_force_scale_n": None},
+    "link": {"timesteps": 60_000, "policy_period": 1, "learning_starts": 1_000, "train_freq": 1,
+             "reward_force_scale_n": 0.05},
 }
 """The training defaults per robot interface kind (``train.py`` without flags; docs/residual.md, "Training"):
 the PUMA's 1 kHz drives get a 100 Hz policy (10 env steps per policy step), 100 000 policy steps (≈ 280 s of
 simulated time, 25 episodes of PumaPolish), one gradient step per 8 transitions; the IRB140's 33 Hz link a policy
 at every link period (its expert's rate: the corrections act through its PI laws), 60 000 policy steps (≈ 130
-Irb140Polish episodes) and one gradient step per transition (its transitions are 30× rarer per simulated second).
-The residual authority is the expert's residual space's ``default_scale``."""
+Irb140Polish episodes) and one gradient step per transition (its transitions are 30× rarer per simulated second),
+and a residual reward whose force scale is 0.05 N (about twice the expert's error on the ``train`` level; the
+task's 0.5 N leaves the reward flat where the policy learns, measured: ``ResidualReward.force_scale_n``). The
+residual authority is the expert's residual space's ``default_scale`` unless :data:`TRAIN_SCALES` says otherwise."""
+
+
+TRAIN_SCALES: dict[tuple[str, str], float] = {("link", "task"): 0.5}
+"""train.py's residual authority where it is not the space's ``default_scale`` (robot interface kind, space):
+the IRB140's ``task`` space at half its default — the authority at which random corrections keep the expert's
+success is not the one a learned policy is safe with: trained on the ``train`` level's workpieces, its
+corrections carry over to the ``test`` level's 4–12× stiffer ones, and at 1 they cost 2.3× more there than at
+0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the expert 0.16 N)."""
 
 
 def _registered() -> tuple[str, ...]:

@@ -135,12 +135,18 @@ def run_spec(run: str) -> tuple[RunSpec, str, str]:
     env_kwargs = dict(config.get("env_kwargs") or args.get("env_kwargs") or {})
     settings = _residual_defaults()
     residual = False
+    force_scale = None
     for wrapper, kwargs in _wrappers(config):
         if wrapper in RESIDUAL:
             unknown = set(kwargs) - set(settings) - {"weights"}
             if unknown or "expert" in kwargs:
                 raise ValueError(f"{run}: cannot rebuild Residual kwargs {sorted(unknown | ({'expert'} & set(kwargs)))}")
             settings.update({k: v for k, v in kwargs.items() if k != "weights"})
+            weights = kwargs.get("weights") or {}
+            unknown = set(weights) - {"force_scale_n"} if isinstance(weights, dict) else {"weights"}
+            if unknown:  # the reward does not act at evaluation, but what the run was trained with is recorded
+                raise ValueError(f"{run}: cannot record Residual weights {sorted(unknown)}")
+            force_scale = weights.get("force_scale_n")
             residual = True
         elif wrapper not in PASSIVE:
             raise ValueError(f"{run}: fpgym.runs cannot rebuild the wrapper {wrapper}")
@@ -158,7 +164,7 @@ def run_spec(run: str) -> tuple[RunSpec, str, str]:
     spec = RunSpec(env=env_id, env_kwargs=env_kwargs, algo=algo, residual=residual, scale=float(settings["scale"]),
                    policy_period=int(settings["policy_period"]), observation=str(settings["observation"]),
                    history=int(settings["history"]), reward=str(settings["reward"]), extra=extra,
-                   space=str(settings["space"]))
+                   space=str(settings["space"]), reward_force_scale_n=force_scale)
     return spec, model, params
 
 

@@ -16,8 +16,8 @@
 # n_timesteps counts policy steps (10 env steps each).
 # IRB140 ids: train.py's defaults for the 33 Hz link (fpgym.training.TRAIN_DEFAULTS): the residual acts at every
 # link period in the expert's own terms (space "task": corrections of its force set point, position, orientation
-# and gains, docs/residual.md), authority 1 (uniform random residuals at it keep the expert's train-level success),
-# 60 000 policy steps, one gradient step per transition, learning after 1 000 steps.
+# and gains, docs/residual.md), authority 0.5 (fpgym.training.TRAIN_SCALES), a residual reward whose force scale is
+# 0.05 N, 60 000 policy steps, one gradient step per transition, learning after 1 000 steps.
 
 fpgym/PumaPolish-v0: &puma
   n_timesteps: 100000
@@ -56,8 +56,10 @@ fpgym/Irb140Polish-v0: &irb140
     - fpgym.wrappers.Scorecard
     - fpgym.wrappers.Residual:
         space: task
-        scale: 1.0
+        scale: 0.5
         policy_period: 1
+        weights:
+          force_scale_n: 0.05
     - stable_baselines3.common.monitor.Monitor
   n_timesteps: 60000
   learning_starts: 1000

@@ -41,8 +41,10 @@ fpgym/Irb140Polish-v0: &irb140
     - fpgym.wrappers.Scorecard
     - fpgym.wrappers.Residual:
         space: task
-        scale: 1.0
+        scale: 0.5
         policy_period: 1
+        weights:
+          force_scale_n: 0.05
     - stable_baselines3.common.monitor.Monitor
   n_timesteps: 60000
   learning_starts: 1000

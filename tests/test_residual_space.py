@@ -154,14 +154,14 @@ def test_training_defaults_per_robot_interface() -> None:
 
     irb = TrainConfig(env="fpgym/Irb140Insert-v0")
     assert (irb.policy_period, irb.learning_starts, irb.timesteps, irb.train_freq, irb.space, irb.scale) == (
-        1, 1_000, 60_000, 1, "task", 1.0)
+        1, 1_000, 60_000, 1, "task", 0.5)  # half the space's default: fpgym.training.TRAIN_SCALES
     puma = TrainConfig(env="fpgym/PumaPolish-v0")
     assert (puma.policy_period, puma.learning_starts, puma.timesteps, puma.train_freq, puma.space, puma.scale) == (
         10, 2_000, 100_000, 8, "action", 0.03)
     assert TrainConfig(env="fpgym/Irb140Polish-v0", space="action").scale == 3e-4
     assert TrainConfig(env="fpgym/Irb140Polish-v0", policy_period=3).policy_period == 3  # given: kept
     runs = sweep_configs(puma, {"env": ["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"]})
-    assert [(c.policy_period, c.scale, c.space) for c in runs] == [(10, 0.03, "action"), (1, 1.0, "task")]
+    assert [(c.policy_period, c.scale, c.space) for c in runs] == [(10, 0.03, "action"), (1, 0.5, "task")]
     assert set(TRAIN_DEFAULTS) == {"drives", "link"}
     assert irb.run_spec().space == "task" and TrainConfig(env="fpgym/Irb140Polish-v0", residual=False).run_spec(
     ).space == "action"
@@ -177,3 +177,34 @@ def test_train_py_refuses_bad_spaces_and_scales_in_one_line(args: list[str], mes
                           capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_the_reward_force_scale_reaches_the_reward() -> None:
+    """``ResidualReward.force_scale_n`` divides the force error of the reward's force term (x = err / scale): at a
+    tenth of the task's scale the quadratic term is 100× larger on the same rollout; a bad one is refused."""
+    from fpgym.wrappers import ResidualReward
+
+    def force_term(weights: ResidualReward) -> float:
+        env = Residual(gym.make("fpgym/Irb140Polish-v0", randomize="none"), weights=weights)
+        env.reset(seed=0)
+        total = 0.0
+        for _ in range(200):  # the approach, the contact and the first of the task motion
+            _, _, terminated, truncated, info = env.step(np.zeros(3, dtype=np.float32))
+            total += info["residual_reward_force"]
+            if terminated or truncated:
+                break
+        return total
+
+    task = force_term(ResidualReward())  # the task's 0.5 N
+    fine = force_term(ResidualReward(force_scale_n=0.05))
+    assert fine < task < 0 and fine / task > 10  # (100× where |err| < 0.05 N, less where huber is linear)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="force_scale_n"):
+            Residual(gym.make("fpgym/Irb140Polish-v0"), weights=ResidualReward(force_scale_n=bad))
+    pytest.importorskip("stable_baselines3")
+    from fpgym.runs import make_run_env
+    from fpgym.training import TrainConfig
+
+    cfg = TrainConfig(env="fpgym/Irb140Polish-v0")
+    assert cfg.reward_force_scale_n == 0.05 and TrainConfig().reward_force_scale_n is None
+    assert make_run_env(cfg.run_spec())._force_scale == 0.05  # the training env's reward uses it

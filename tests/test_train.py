@@ -96,7 +96,7 @@ def test_an_existing_run_is_not_overwritten(tiny_run: Path) -> None:
 def test_help_shows_the_defaults() -> None:
     text = _run("train.py", "--help").stdout
     for fragment in ("(default: ['fpgym/PumaPolish-v0'])", "PUMA 100000, IRB140 60000", "PUMA 10, a 100 Hz policy",
-                     "IRB140 task 1", "(default: 1)", "(default: ['sac'])"):
+                     "IRB140 task 0.5", "(default: 1)", "(default: ['sac'])"):
         assert fragment in " ".join(text.split()), fragment
 
 

@@ -69,7 +69,8 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     assert model.observation_space.shape == residual.observation_space.shape != gym.make(IRB).observation_space.shape
     spec, _, _ = run_spec(str(run))
     assert (spec.env, spec.residual, spec.scale, spec.policy_period, spec.algo, spec.space) == (
-        IRB, True, 1.0, 1, "sac", "task")  # train.py's IRB140 defaults: the expert's own terms
+        IRB, True, 0.5, 1, "sac", "task")  # train.py's IRB140 defaults: the expert's own terms
+    assert spec.reward_force_scale_n == 0.05
     assert spec.env_kwargs == {"randomize": "train"}
     path = export(str(run), str(tmp_path / "export"))
     policy = load_run(path)

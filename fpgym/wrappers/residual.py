@@ -26,7 +26,8 @@ env in SB3's ``VecNormalize`` (``fpgym.training`` does, and saves its statistics
 
 **Reward** (``reward="residual"``, the default; ``"env"``: the sum of the env's rewards over the policy step), per
 policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to the reward exactly): with
-``x = force_err_n / force_scale_n`` (the task's scale: 10 N PUMA, 0.5 N IRB140) at each inner step,
+``x = force_err_n / force_scale_n`` (``ResidualReward.force_scale_n``; ``None``: the task's scale, 10 N PUMA,
+0.5 N IRB140) at each inner step,
 
 * ``residual_reward_force = −w_force · mean(huber(x))`` (quadratic below 1, linear above),
 * ``residual_reward_peak = −w_peak · max(0, max|x| − 1)`` (peaks beyond one scale),
@@ -38,6 +39,7 @@ policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to t
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections import deque
 from dataclasses import dataclass
@@ -64,6 +66,10 @@ class ResidualReward:
         w_pos: position term (per mm).
         w_size: residual size, mean(a²).
         w_change: residual change between policy steps, mean((a − a_prev)²).
+        force_scale_n: the force error of one unit of x [N] (``None``: the task's ``force_scale_n``; train.py's
+            IRB140 default is 0.05 N, about twice the expert's ``train``-level e3 RMS: at the task's 0.5 N the
+            force terms of a residual that doubles the expert's error are ≈ 10⁻³ per step, below SAC's entropy
+            bonus, and the policy drifts).
     """
 
     w_force: float = 1.0
@@ -71,6 +77,7 @@ class ResidualReward:
     w_pos: float = 0.1
     w_size: float = 0.05
     w_change: float = 0.1
+    force_scale_n: float | None = None
 
 
 def huber(x: float) -> float:
@@ -141,7 +148,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         observation: ``"policy"`` (module docstring) or ``"env"`` (the env's observation).
         history: previous policy steps in the observation's history.
         reward: ``"residual"`` (module docstring) or ``"env"`` (the sum of the inner env rewards).
-        weights: the residual reward's weights.
+        weights: the residual reward's weights (a :class:`ResidualReward` or a dict of its fields).
         space: the expert's residual space, by name (``None``: its default).
 
     Raises:
@@ -158,13 +165,15 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         observation: str = "policy",
         history: int = 3,
         reward: str = "residual",
-        weights: ResidualReward = ResidualReward(),
+        weights: ResidualReward | dict[str, float] = ResidualReward(),
         space: str | None = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(self, expert=expert, scale=scale, policy_period=policy_period,
                                                  observation=observation, history=history, reward=reward,
                                                  weights=weights, space=space)
         super().__init__(env)
+        if isinstance(weights, dict):  # e.g. from a YAML file (the RL Zoo's env_wrapper kwargs)
+            weights = ResidualReward(**weights)
         if expert is None or isinstance(expert, str):
             from fpgym.experts import NAMED, make_expert
 
@@ -189,7 +198,10 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.observation_mode, self.reward_mode, self.weights = observation, reward, weights
         self.history = int(history)
         base = env.unwrapped
-        self._force_scale = float(base.task.spec.force_scale_n)
+        self._force_scale = float(base.task.spec.force_scale_n if weights.force_scale_n is None
+                                  else weights.force_scale_n)
+        if not (self._force_scale > 0 and math.isfinite(self._force_scale)):
+            raise ValueError(f"weights.force_scale_n must be finite and > 0, got {weights.force_scale_n}")
         n = rspace.size
         self.action_space = spaces.Box(-1.0, 1.0, (n,), np.float32)
         self._a_prev = np.zeros(n, dtype=np.float32)
