@@ -186,7 +186,8 @@ TRAIN_SCALES: dict[tuple[str, str], float] = {("link", "task"): 0.5}
 the IRB140's ``task`` space at half its default — the authority at which random corrections keep the expert's
 success is not the one a learned policy is safe with: trained on the ``train`` level's workpieces, its
 corrections carry over to the ``test`` level's 4–12× stiffer ones, and at 1 they cost 2.3× more there than at
-0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the expert 0.16 N)."""
+0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the expert 0.16 N;
+docs/residual.md, "Training")."""
 
 
 def _registered() -> tuple[str, ...]:
