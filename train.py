@@ -29,6 +29,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from fpgym.training import TrainConfig
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _config(a: argparse.Namespace, env_kwargs: dict) -> "TrainConfig":  # noqa: F821
+def _config(a: argparse.Namespace, env_kwargs: dict) -> TrainConfig:
     """The run's (the sweep's first) settings from the parsed arguments."""
     from fpgym.training import TrainConfig
 
