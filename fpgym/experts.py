@@ -515,6 +515,9 @@ class PositionForcePolicy(Correctable):
     (:data:`GAIN_DESIGN_STIFFNESS_N_PER_M`, the workpiece the gains are for) — the privileged controller's rule on
     an estimate.
 
+    A residual policy corrects it in its own terms (:attr:`residual_spaces`: :data:`SURFACE_SPACE` or
+    :data:`INSERT_SPACE`, then the joint targets :data:`IRB140_ACTION_SPACE`; :meth:`act`).
+
     Args:
         env: an IRB140 env (possibly wrapped).
         force_law: PI force law (default as above).

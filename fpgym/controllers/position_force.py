@@ -94,6 +94,8 @@ class ForceLaw:
         kp_mm_per_n: K_Pf diagonal [mm/N] ((27): 0, 1, 1).
         ki_mm_per_ns: K_If diagonal [mm/(N·s)] ((27): 0, 1, 5).
         dt: link period T [s].
+        integral: T Σ Δf, sensor frame [N·s].
+        u: the last displacement u_f, sensor frame [m].
     """
 
     kp_mm_per_n: tuple[float, float, float] = (0.0, 1.0, 1.0)
