@@ -78,6 +78,11 @@ def additive_act(policy: Any, obs: np.ndarray, correction: np.ndarray) -> np.nda
     return np.minimum(np.maximum(policy(obs) + correction, -1.0), 1.0)  # np.clip, without its overhead
 
 
+PUMA_ACTION_SPACE = action_space(6, 0.03, what="u")
+"""The PUMA experts' residual space: ``"action"`` — the six normalised amplifier inputs (a = 1 at scale 1 is the
+full ±100 V range; default authority 0.03, 3 V: train.py's PUMA default)."""
+
+
 class Correctable:
     """What an expert that a residual policy may correct offers: its residual spaces (the first is its default)
     and its action with a correction applied."""
@@ -126,7 +131,7 @@ class ImpedancePolicy(Correctable):
         gains: impedance and current-loop gains.
     """
 
-    residual_spaces = (action_space(6, 0.03, what="u"),)  # the amplifier inputs, as the expert's
+    residual_spaces = (PUMA_ACTION_SPACE,)  # the amplifier inputs, as the expert's
 
     def __init__(self, env: gym.Env, gains: ImpedanceGains = ImpedanceGains()) -> None:
         robot = _env_with(env, "drives").description.robot.robot
@@ -223,9 +228,7 @@ class TorqueSplitPolicy(Correctable):
             variant that has no force loop.
     """
 
-    residual_spaces = (action_space(6, 0.03, what="u"),)
-    """The residual space it offers: ``"action"`` — the six normalised amplifier inputs (a = 1 at scale 1 is the
-    full ±100 V range; default authority 0.03, 3 V: train.py's PUMA default)."""
+    residual_spaces = (PUMA_ACTION_SPACE,)
 
     def __init__(self, env: gym.Env, variant: str = "ours", robot: Any = None, privileged: bool = False,
                  force_feedback: str = "estimate", **options: Any) -> None:

@@ -212,7 +212,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._units = None
         else:
             self._units = np.asarray(rspace.units, dtype=float)
-        self._act = expert.act if hasattr(expert, "act") else None
+        self._act = expert.act if hasattr(expert, "act") else self._plain_act
         n_obs = int(np.prod(env.observation_space.shape))
         n_signals = len(expert.signals()) if hasattr(expert, "signals") else 0
         self._features = FEATURES[base.interface.kind](base)
@@ -262,10 +262,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         force_terms, peak, pos, progress = 0.0, 0.0, 0.0, 0.0
         act, space = self._act, self.residual_space
         for k in range(self.policy_period):
-            if act is not None:
-                command = act(self._obs, correction, space)
-            else:
-                command = np.minimum(np.maximum(self.expert(self._obs) + correction, -1.0), 1.0)
+            command = act(self._obs, correction, space)
             obs, reward, terminated, truncated, info = self.env.step(command)
             self._obs = obs
             total += float(reward)
@@ -297,6 +294,12 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 total += value
         self._a_prev = a
         return self._policy_obs(obs, reset=False), total, terminated, truncated, info
+
+    def _plain_act(self, obs: np.ndarray, correction: np.ndarray, space: Any) -> np.ndarray:
+        """A plain callable expert's action with an additive correction."""
+        from fpgym.experts import additive_act
+
+        return additive_act(self.expert, obs, correction)
 
 
 def _space_of(expert: Any, name: str | None, n_action: int) -> Any:
