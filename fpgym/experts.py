@@ -440,44 +440,12 @@ class ZeroPolicy(Correctable):
         return np.zeros(0)
 
 
-BASELINES: dict[str, Any] = {"pd": ImpedancePolicy}
-
-NAMED: dict[str, dict[str, Any]] = {
-    "expert": {}, "expert-ours": {"variant": "ours"}, "expert-lq": {"variant": "lq"},
-    "expert-paper": {"variant": "paper"}, "expert-wrist": {"force_feedback": "wrist"},
-    "expert-scheduled": {"gain_schedule": True}, "privileged": {"privileged": True},
-    "privileged-wrist": {"privileged": True, "force_feedback": "wrist"},
-}
-"""The named classical controllers: :func:`make_expert`'s options for each."""
-CLASSICAL: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged", "privileged-wrist")
-"""The classical controllers the protocol's strongest-classical column takes the best of (where they apply)."""
-NEEDS: dict[str, str | None] = {"expert": None, "expert-ours": "drives", "expert-lq": "drives",
-                                "expert-paper": "drives", "expert-wrist": "drives", "expert-scheduled": "link",
-                                "privileged": None, "privileged-wrist": "drives", "pd": "drives", "zero": None,
-                                "random": None}
-"""The robot interface a named policy needs (``None``: any)."""
-TASKS: dict[str, tuple[str, ...]] = {"expert-scheduled": ("polish", "deburr")}
-"""The tasks a named policy is limited to (absent: all)."""
-ENV_KWARGS: dict[tuple[str, str], dict[str, Any]] = {("expert-wrist", "drives"): {"wrist_sensor": True},
-                                                     ("privileged-wrist", "drives"): {"wrist_sensor": True}}
-"""The env kwargs a named policy needs on a robot interface (its sensor): the evaluation builds its env with them."""
-
-
-def supports(policy: str, interface_kind: str, task: str | None = None) -> bool:
-    """Whether a named policy (:data:`NEEDS`, :data:`TASKS`) applies to envs with this robot interface
-    (``"drives"`` or ``"link"``) and task (``None``: any; a saved model is assumed to fit the env it is evaluated
-    on)."""
-    need = NEEDS.get(policy)
-    tasks = TASKS.get(policy)
-    return (need is None or need == interface_kind) and (task is None or tasks is None or task in tasks)
-
-
 def make_baseline(env: gym.Env, name: str = "pd") -> ImpedancePolicy:
-    """A named baseline policy (``"pd"``: :class:`ImpedancePolicy`) for ``env``."""
-    try:
-        return BASELINES[name](env)
-    except KeyError:
-        raise ValueError(f"unknown baseline {name!r}; choose one of {sorted(BASELINES)}") from None
+    """A named baseline policy (``"pd"``: :class:`ImpedancePolicy`, the only one) for ``env``. Which policy a name
+    means, and where it applies, is the policy registry's (:mod:`fpgym.policies.registry`)."""
+    if name != "pd":
+        raise ValueError(f"unknown baseline {name!r}; choose one of ['pd']")
+    return ImpedancePolicy(env)
 
 
 class PositionForcePolicy(Correctable):

@@ -175,7 +175,8 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if isinstance(weights, dict):  # e.g. from a YAML file (the RL Zoo's env_wrapper kwargs)
             weights = ResidualReward(**weights)
         if expert is None or isinstance(expert, str):
-            from fpgym.experts import NAMED, make_expert
+            from fpgym.experts import make_expert
+            from fpgym.policies.registry import EXPERTS as NAMED
 
             name = expert or "expert"
             if name not in NAMED:

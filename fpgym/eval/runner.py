@@ -1,0 +1,310 @@
+"""Run policies on fpgym envs and tabulate their scorecards (the logic behind ``baselines/evaluate.py``).
+
+Episodes run here, in a local process pool, or as Ray tasks (:func:`run_jobs`, ``backend="ray"``: the episode
+task is defined here, Ray's start-up and the map over tasks are :mod:`fpgym.eval.scaleout`'s).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from fpgym.policies.registry import (  # noqa: F401  (make_policy, supports, why_not: the runner's API too)
+    CLI_NAMES, interface_kind, lookup, make_policy, policy_env_kwargs, supports, why_not,
+)
+from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
+
+Policy = Callable[[np.ndarray], np.ndarray]
+POLICIES: tuple[str, ...] = CLI_NAMES
+"""The policy names ``baselines/evaluate.py --policy`` offers (:data:`fpgym.policies.registry.CLI_NAMES`)."""
+
+
+def load_sb3_policy(source: str | bytes) -> Policy:
+    """A policy from a stable-baselines3 model — a ``.zip`` path or its bytes — with its run files if it has them
+    (:class:`fpgym.policies.saved_run.RunPolicy`; deterministic actions). Bytes are loaded from memory: no
+    temporary file."""
+    from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
+
+    if isinstance(source, bytes):
+        return RunPolicy({MODEL_FILE: source}, "these bytes")
+    return RunPolicy(pack(source), source)
+
+
+def _numeric(value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (int, float, np.floating, np.integer)):
+        return True
+    return isinstance(value, np.ndarray) and value.dtype.kind in "fiub"
+
+
+def rollout(
+    env_id: str,
+    policy: str | Policy,
+    seed: int,
+    env_kwargs: dict[str, Any] | None = None,
+    trace: bool = False,
+    recording: Any = None,
+    model: dict[str, bytes] | None = None,
+    label: str | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One episode with a named policy, or a policy given as a callable ``obs → action`` (named ``label`` in the
+    row), logged to the Rerun ``recording`` if one is given. A policy with a ``check(env)`` method (a saved model,
+    a BC policy) is asked first whether it fits the env.
+
+    Returns:
+        ``(row, traces)``: the scorecard plus ``env``, ``policy``, ``seed``, ``return``; and, with ``trace``, every
+        numeric per-step ``info`` signal of the env (its task's and its robot interface's) as an array, the phase
+        names (``phase``), and each named part of the observation (``obs/<name>``, from
+        ``env.unwrapped.obs_layout``) — empty otherwise.
+    """
+    policy_name = policy if isinstance(policy, str) else (label or "policy")
+    run: Any = None
+    if isinstance(policy, str) and lookup(policy).pack is not None:  # a saved run: in the wrappers it was trained in
+        from fpgym.eval.run_env import make_run_env
+
+        run = make_policy(policy, None, seed, model)
+    if run is not None and run.spec is not None:
+        if run.spec.env != env_id:
+            raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
+        env: gym.Env = make_run_env(run.spec, {"randomize": "none", **(env_kwargs or {})})  # not its training level
+    else:
+        kwargs = policy_env_kwargs(policy, env_id, env_kwargs) if isinstance(policy, str) else (env_kwargs or {})
+        env = Scorecard(gym.make(env_id, **kwargs))
+    if recording is not None:
+        from fpgym.wrappers.rerun_recorder import RerunRecorder
+
+        env = RerunRecorder(env, recording=recording, prefix=f"{env_id}/{policy_name}/seed{seed}")
+    if run is not None:
+        act: Policy = run
+    elif isinstance(policy, str):
+        act = make_policy(policy, env, seed)
+    else:
+        act = policy
+    check = getattr(act, "check", None)
+    if check is not None:
+        check(env)
+    obs, _ = env.reset(seed=seed)
+    total = 0.0
+    steps: list[dict[str, Any]] = []
+    observations = [obs]
+    while True:
+        obs, reward, terminated, truncated, info = env.step(act(obs))
+        total += float(reward)
+        if trace:
+            steps.append(info)
+            observations.append(obs)
+        if terminated or truncated:
+            break
+    layout = env.unwrapped.obs_layout
+    env.close()
+    traces: dict[str, np.ndarray] = {}
+    if trace:
+        keys = [k for k, v in steps[0].items() if _numeric(v) and all(k in s for s in steps)]
+        traces = {k: np.array([s[k] for s in steps]) for k in keys}
+        traces["phase"] = np.array([s["phase"] for s in steps])  # the task's phase names (plots mark them)
+        obs_arr = np.array(observations[1:])
+        traces.update({f"obs/{name}": obs_arr[:, part] for name, part in layout.items()})
+    row = {"env": env_id, "policy": policy_name, "seed": seed, "return": total, **info["scorecard"]}
+    return row, traces
+
+
+def run_episode(
+    env_id: str, policy: str, seed: int, env_kwargs: dict[str, Any] | None = None, recording: Any = None
+) -> dict[str, Any]:
+    """One episode; returns its scorecard plus ``env``, ``policy``, ``seed`` and ``return``."""
+    return rollout(env_id, policy, seed, env_kwargs, recording=recording)[0]
+
+
+Job = tuple[str, str, int] | tuple[str, str, int, str]
+"""An episode: ``(env_id, policy, seed)`` or ``(env_id, policy, seed, randomize)`` (a randomisation level of
+:mod:`fpgym.randomization`; default: the ``randomize`` of the shared env kwargs, else ``"none"``)."""
+
+LEVELS = ("none", "train", "test")
+
+
+def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, int, dict[str, Any]]:
+    """``(env_id, policy, seed, kwargs)`` of a job: the shared env kwargs with the job's randomisation level."""
+    env_id, policy, seed = job[:3]
+    kwargs = dict(env_kwargs or {})
+    if len(job) > 3:
+        level = job[3]  # type: ignore[misc]
+        if level not in LEVELS:
+            raise ValueError(f"unknown randomisation level {level!r}; choose one of {LEVELS}")
+        kwargs["randomize"] = level  # explicit, also "none": a trained run's own level must not leak in
+    return env_id, policy, int(seed), kwargs
+
+
+def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
+            recording: Any = None, model: dict[str, bytes] | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
+    ``model``: the bytes of the job's saved model, if it names one (read once by the caller)."""
+    env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
+    row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model)
+    return {**row, "randomize": kwargs.get("randomize", "none")}, traces
+
+
+def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None) -> Any:
+    """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes)."""
+    import fpgym  # noqa: F401  (registers the ids in the worker process)
+
+    return run_job(job, env_kwargs, trace, model=model)
+
+
+def _job(args: tuple[Job, dict[str, Any], bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    job, env_kwargs, trace = args
+    return run_job(job, env_kwargs, trace)
+
+
+BACKENDS = ("local", "ray")
+
+
+class _Progress:
+    """Episodes done: a tqdm bar on a terminal; when stderr is not one (piped, a log file), one line per episode
+    (at most 50 lines: every ⌈n/50⌉ episodes) with the elapsed time."""
+
+    def __init__(self, total: int) -> None:
+        import time
+
+        self.total, self.done, self._clock = total, 0, time.perf_counter
+        self._t0 = self._clock()
+        self._every = max(1, -(-total // 50))
+        self._bar = None
+        if sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, desc="episodes", unit="ep", file=sys.stderr)
+            except ImportError:  # pragma: no cover - tqdm comes with the train extra
+                self._bar = None
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self._bar is not None:
+            self._bar.update(n)
+        elif self.done % self._every == 0 or self.done == self.total:
+            print(f"episodes: {self.done}/{self.total} ({self._clock() - self._t0:.0f} s)", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    env_kwargs: dict[str, Any] | None = None,
+    trace: bool = False,
+    recording: Any = None,
+    workers: int = 1,
+    progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
+) -> list[tuple[dict[str, Any], dict[str, np.ndarray]]]:
+    """Runs episodes (see :data:`Job`) and returns ``(row, traces)`` per job, in the order of ``jobs`` whatever
+    the backend.
+
+    Args:
+        jobs: the episodes.
+        env_kwargs: kwargs of every env (a job's level overrides their ``randomize``).
+        trace: also return the per-step signals (:func:`rollout`).
+        recording: a Rerun recording stream (local backend, one worker).
+        workers: ``local``: processes (1: this one). ``ray``: CPUs of the local Ray instance it starts, if it
+            starts one (default: all).
+        progress: a progress bar (tqdm, if installed) on stderr.
+        backend: ``"local"`` (this process or a process pool) or ``"ray"`` (Ray tasks, :mod:`fpgym.eval.scaleout`;
+            extra ``ray``).
+        address: ``ray``: the cluster to connect to (default: ``$RAY_ADDRESS``, else a local instance).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
+    if recording is not None and (backend != "local" or workers > 1):
+        raise ValueError("a Rerun recording is written in this process: use the local backend with one worker")
+    kwargs = dict(env_kwargs or {})
+    for job in jobs:
+        job_kwargs(job, kwargs)  # bad levels fail here, before anything runs
+    bar = _Progress(len(jobs)) if progress else None
+    tick = bar.update if bar is not None else (lambda n=1: None)
+    results: list[tuple[dict[str, Any], dict[str, np.ndarray]]] = []
+    try:
+        if backend == "ray":
+            from fpgym.eval import scaleout
+
+            ray = scaleout.init(address, workers if workers > 1 else None)
+            models: dict[str, Any] = {}
+            for job in jobs:  # a saved model (with its run files) is read here once, shipped through the object store
+                pack = lookup(job[1]).pack
+                if pack is not None and job[1] not in models:
+                    models[job[1]] = ray.put(pack(job[1]))
+            calls = [(job, kwargs, trace, models.get(job[1])) for job in jobs]
+            results = scaleout.ray_map(_ray_episode, calls, on_done=lambda _: tick())
+        elif workers <= 1:
+            for job in jobs:
+                results.append(run_job(job, kwargs, trace, recording))
+                tick()
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for result in pool.map(_job, [(job, kwargs, trace) for job in jobs]):
+                    results.append(result)
+                    tick()
+    finally:
+        if bar is not None:
+            bar.close()
+    return results
+
+
+def aggregate(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (env, policy, randomisation level): the mean and the worst (max; min for ``success`` and
+    ``return``) of every scorecard key, in the order the groups first appear."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["env"], row["policy"], row.get("randomize", "none")), []).append(row)
+    out = []
+    for (env_id, policy, level), group in groups.items():
+        agg: dict[str, Any] = {"env": env_id, "policy": policy, "randomize": level, "episodes": len(group)}
+        for key in ("return", *SCORECARD_KEYS):
+            values = np.array([float(r[key]) for r in group])
+            if np.isnan(values).all():
+                agg[f"{key}_mean"] = agg[f"{key}_worst"] = math.nan
+                continue
+            agg[f"{key}_mean"] = float(np.nanmean(values))
+            worst = np.nanmin(values) if key in ("success", "return") else np.nanmax(values)
+            agg[f"{key}_worst"] = float(worst)
+        out.append(agg)
+    return out
+
+
+TABLE_KEYS = (
+    ("pos_err_max_m", "e1 max [m]"),
+    ("pos_err_rms_m", "e1 RMS [m]"),
+    ("pos_err_free_max_m", "e2 max [m]"),
+    ("force_err_max_n", "e3 max [N]"),
+    ("force_err_rms_n", "e3 RMS [N]"),
+    ("joint_err_max_deg", "joint max [deg]"),
+    ("torque_err_max_nm", "torque max [N·m]"),
+    ("contact_loss_s", "contact lost [s]"),
+    ("success", "success"),
+)
+
+
+def markdown_table(aggregated: Sequence[dict[str, Any]]) -> str:
+    """Markdown table: one row per (env, policy[, randomisation level]), each cell ``mean (worst)``; the level
+    column appears when some group is randomised."""
+    levels = any(row.get("randomize", "none") != "none" for row in aggregated)
+    head = "| env | policy | " + ("randomize | " if levels else "") + "episodes | "
+    head += " | ".join(label for _, label in TABLE_KEYS) + " |"
+    lines = [head, "|" + "---|" * (3 + levels + len(TABLE_KEYS))]
+    for row in aggregated:
+        cells = []
+        for key, _ in TABLE_KEYS:
+            mean, worst = row[f"{key}_mean"], row[f"{key}_worst"]
+            cells.append("–" if math.isnan(mean) else f"{mean:.3g} ({worst:.3g})")
+        level = f"{row.get('randomize', 'none')} | " if levels else ""
+        lines.append(f"| {row['env']} | {row['policy']} | {level}{row['episodes']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,176 @@
+"""Behaviour cloning from expert demonstrations (extras ``offline`` and ``train``; behind ``baselines/train_bc.py``).
+
+:func:`train` fits an MLP ``obs → action`` by mean-squared error on the transitions of Minari datasets
+(:mod:`fpgym.learn.demonstrations`): observations standardised with the data's mean and standard deviation
+(clipped to ±10 standard deviations, as SB3's ``VecNormalize``), actions standardised the same way (the PUMA's
+voltages are a few hundredths of the range: an unscaled MSE would hardly see them), Adam with a cosine-decayed
+learning rate, one torch thread by default. The result is a :class:`fpgym.policies.bc_policy.BCPolicy`: the
+network's weights as NumPy arrays and the normalisation, saved as one ``.npz`` — acting needs neither torch nor
+Minari, nor this module.
+
+:func:`fpgym.eval.runner.rollout` and :func:`fpgym.eval.runner.run_jobs` take a saved policy's ``.npz`` path as a
+policy name (and :func:`rollout` a policy object), so BC rows and the expert's are the same rows and go through
+:func:`fpgym.eval.protocol.summarize` together.
+
+A BC policy sees only the observation: the experts' internal states (the torque-split controller's correction
+units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing corrects the
+drift away from the demonstrated states — the classic compounding error of behaviour cloning. The table in the
+README says how far that gets on each id.
+
+Torch is imported only inside :func:`train`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_default
+
+
+@dataclass
+class BCConfig:
+    """Behaviour-cloning settings.
+
+    Attributes:
+        hidden: hidden layer widths.
+        activation: ``"relu"`` or ``"tanh"``.
+        steps: gradient steps (> 0).
+        batch_size: transitions per step.
+        learning_rate: Adam's initial learning rate (cosine decay to 0 over ``steps``).
+        weight_decay: Adam's L2 weight decay.
+        seed: torch's and the minibatch sampler's seed.
+        torch_threads: torch's threads (1: on 2 cores shared with the envs, more threads are slower).
+    """
+
+    hidden: tuple[int, ...] = (256, 256)
+    activation: str = "relu"
+    steps: int = 4000
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+    weight_decay: float = 0.0
+    seed: int = 0
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        self.hidden = tuple(int(n) for n in self.hidden)
+        if not self.hidden or min(self.hidden) < 1:
+            raise ValueError(f"hidden must be one or more positive widths, got {self.hidden}")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {self.activation!r}")
+        for name in ("steps", "batch_size", "torch_threads"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not (self.learning_rate > 0 and math.isfinite(self.learning_rate)) or self.weight_decay < 0:
+            raise ValueError("learning_rate must be finite and > 0, weight_decay >= 0")
+
+
+def _standardise(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard deviation per column (a constant column gets 1: it carries no information to scale)."""
+    mean = x.mean(axis=0)
+    std = x.std(axis=0)
+    std = np.where(std > 1e-8 * np.maximum(np.abs(mean), 1.0), std, 1.0)
+    return mean, std
+
+
+def train(datasets: Any, config: BCConfig | None = None, progress: Callable[[int, float], None] | None = None) -> BCPolicy:
+    """Fits a :class:`BCPolicy` on the transitions of Minari datasets (module docstring).
+
+    Args:
+        datasets: a ``minari.MinariDataset`` or several, of the same env
+            (:func:`fpgym.learn.demonstrations.collect`'s, or any Minari dataset with a Box observation and action
+            space).
+        config: the settings (default :class:`BCConfig`).
+        progress: called as ``progress(step, loss)`` every 10 % of the steps (``loss``: the minibatch MSE in
+            standardised action units).
+
+    Returns:
+        The policy; ``policy.info`` records the datasets, their env (from their ``fpgym`` metadata, if they have it),
+        the settings, the final MSE over all transitions and the training time [s].
+    """
+    import torch
+
+    from fpgym.learn.demonstrations import transitions
+
+    cfg = config or BCConfig()
+    datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
+    if not datasets:
+        raise ValueError("no datasets to learn from")
+    spaces = {(tuple(d.observation_space.shape), tuple(d.action_space.shape)) for d in datasets}
+    if len(spaces) != 1:
+        raise ValueError(f"the datasets' observation and action shapes differ: {sorted(spaces)}")
+    records = [d.storage.metadata.get("fpgym") for d in datasets]
+    env_ids = {r["env_id"] for r in records if isinstance(r, dict)}
+    if len(env_ids) > 1:
+        raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
+    obs, act = transitions(datasets)
+    obs_mean, obs_std = _standardise(obs)
+    act_mean, act_std = _standardise(act.astype(np.float64))
+    x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
+    y = (act - act_mean) / act_std
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(cfg.torch_threads)
+    try:
+        torch.manual_seed(cfg.seed)
+        rng = np.random.default_rng(cfg.seed)
+        widths = (x.shape[1], *cfg.hidden, y.shape[1])
+        modules: list[torch.nn.Module] = []
+        for k in range(len(widths) - 1):
+            modules.append(torch.nn.Linear(widths[k], widths[k + 1]))
+            if k < len(widths) - 2:
+                modules.append(torch.nn.ReLU() if cfg.activation == "relu" else torch.nn.Tanh())
+        net = torch.nn.Sequential(*modules)
+        optim = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=cfg.steps)
+        xt, yt = torch.from_numpy(x.astype(np.float32)), torch.from_numpy(y.astype(np.float32))
+        batch = min(cfg.batch_size, len(x))
+        every = max(cfg.steps // 10, 1)
+        started = time.perf_counter()
+        for step in range(1, cfg.steps + 1):
+            idx = torch.from_numpy(rng.integers(0, len(x), batch))
+            loss = torch.mean((net(xt[idx]) - yt[idx]) ** 2)
+            optim.zero_grad()
+            loss.backward()
+            optim.step()
+            schedule.step()
+            if progress is not None and (step % every == 0 or step == cfg.steps):
+                progress(step, loss.item())
+        seconds = time.perf_counter() - started
+        with torch.no_grad():
+            final = float(torch.mean((net(xt) - yt) ** 2))
+        linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+        layers = [(m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64))
+                  for m in linears]
+    finally:
+        torch.set_num_threads(threads)
+    first = records[0] if isinstance(records[0], dict) else {}
+    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
+    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
+            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), "transitions": int(len(x)),
+            "config": asdict(cfg), "loss": final, "train_seconds": seconds}
+    info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
+    space = datasets[0].action_space
+    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, space.low, space.high, cfg.activation, info)
+
+
+def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int, env_kwargs: dict[str, Any] | None = None,
+            label: str = "bc") -> dict[str, Any]:
+    """One seeded episode of ``policy`` as :func:`fpgym.eval.runner.rollout` runs it (the env in
+    :class:`fpgym.wrappers.Scorecard`, a :class:`BCPolicy` checked against the env first); returns its row (the
+    scorecard plus ``env``, ``policy`` = ``label``, ``seed``, ``return``) with ``randomize``. A saved policy's path
+    goes to :func:`fpgym.eval.runner.run_jobs` like any named policy."""
+    from fpgym.eval.runner import rollout as evaluation_rollout
+
+    kwargs = dict(env_kwargs or {})
+    row, _ = evaluation_rollout(env_id, policy, int(seed), kwargs, label=label)
+    return {**row, "randomize": kwargs.get("randomize", "none")}
+
+
+__all__ = ["BCConfig", "BCPolicy", "rollout", "train"]

@@ -1,0 +1,640 @@
+"""Residual-policy training with stable-baselines3 (the logic behind ``train.py``; extra ``train``).
+
+A run trains SAC, TD3 or PPO on :func:`fpgym.eval.run_env.make_run_env` — the fpgym env at the ``train`` level, inside
+:class:`fpgym.wrappers.Residual` (its policy observation and reward; from scratch: a zero expert with full
+authority) — behind SB3's ``VecNormalize`` (observations), with one torch thread by default, TensorBoard logs of
+the training episodes' scorecards, checkpoints, and ends with expert-vs-learned scorecards at the ``test`` level
+on the validation seeds (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`: disjoint from the protocol's reporting seeds, so
+that looking at them does not tune on those), evaluated exactly as ``evaluate.py`` evaluates the saved model
+(:mod:`fpgym.policies.saved_run`).
+
+A residual starts at the expert: :func:`build_model` zeroes the actor's output mean layer, so that the untrained
+policy's deterministic action is exactly 0 (the wrapper then passes the expert's action bit for bit), and starts
+its exploration at :data:`RESIDUAL_INIT_STD` of the residual's authority.
+
+Imported only by ``train.py`` and the training tests (never by ``import fpgym``): it imports torch through
+stable-baselines3.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+import fpgym
+from fpgym.eval.runner import aggregate, markdown_table
+from fpgym.experts import ACTION
+from fpgym.eval.run_env import make_run_env
+from fpgym.policies.registry import expert_options
+from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunSpec, save_run
+
+ALGOS = ("sac", "td3", "ppo")
+RESIDUAL_INIT_STD = 0.1
+"""A residual policy's initial exploration standard deviation, in units of its authority (``scale``): SAC's
+initial Gaussian (before its tanh) and PPO's start at it, as does the off-policy warm-up's noise
+(:func:`_zero_warmup`). SB3's defaults are near full authority (SAC: ≈ 1 before the tanh, a sampled spread of
+0.65 after it, measured on PumaPolish; PPO: 1)."""
+
+
+@dataclass
+class TrainConfig:
+    """What ``train.py`` takes (see its ``--help``).
+
+    Attributes:
+        env: the env id; env_kwargs: more of its kwargs (e.g. ``wrist_sensor=True``).
+        algo: ``"sac"``, ``"td3"`` or ``"ppo"``.
+        timesteps: policy steps to train for (> 0).
+        n_envs: parallel envs (``SubprocVecEnv`` when > 1; on 2 cores one env in the learner's process is the
+            fastest: a policy step's 10 PUMA env steps cost ≈ 1.6 ms, and the pipes of subprocess envs eat their
+            parallelism).
+        seed: the training seed (algorithm and env seeds; never the protocol's evaluation seeds).
+        residual: learn a residual over the expert (``False``: the whole action, from scratch). A residual starts
+            at the expert (:func:`build_model`: a zero output mean, an initial std of :data:`RESIDUAL_INIT_STD`);
+            from scratch keeps SB3's initialisation.
+        expert: the classical controller the residual is over, by name (:data:`fpgym.policies.registry.EXPERTS`; e.g.
+            ``"expert-wrist"`` with ``env_kwargs={"wrist_sensor": True}``).
+        scale: residual authority (from scratch: 1).
+        policy_period: env steps per policy step.
+        observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
+        reward_force_scale_n: the residual reward's force scale [N] (``ResidualReward.force_scale_n``; ``None``:
+            the robot's default, :data:`TRAIN_DEFAULTS`: the task's on the PUMA, 0.05 N on the IRB140).
+        randomize: the training level (the protocol's: ``"train"``).
+        out: the run folder; overwrite: replace an existing run there.
+        eval_episodes: held-out ``test``-level episodes at the end, on the first of the validation seeds
+            (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`, at most 20; never the protocol's reporting seeds).
+        eval_freq: policy steps between scorecard logs; checkpoint_freq: between checkpoints.
+        torch_threads: torch's threads in the learner (1: on a 2-core machine more threads are many times slower).
+        net_arch: hidden layers of the actor and critic networks.
+        batch_size, learning_starts, train_freq, gradient_steps, buffer_size: SAC/TD3 settings (learning starts
+            after ``learning_starts`` policy steps with a zero residual, plus a little noise, not random actions).
+        progress_bar: a progress bar on a terminal (lines when piped).
+        defaulted: the settings given as ``None`` and taken from the env's defaults (:data:`TRAIN_DEFAULTS`, the
+            residual space; filled in here: a sweep takes them again from each run's env).
+
+    ``None`` for ``timesteps``, ``policy_period``, ``learning_starts``, ``train_freq``, ``space`` and ``scale``
+    takes the robot interface's default (:data:`TRAIN_DEFAULTS`) and the expert's default residual space and its
+    authority (:data:`TRAIN_SCALES`, else the space's ``default_scale``).
+    """
+
+    env: str = "fpgym/PumaPolish-v0"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    algo: str = "sac"
+    timesteps: int | None = None
+    n_envs: int = 1
+    seed: int = 0
+    residual: bool = True
+    expert: str = "expert"
+    space: str | None = None
+    scale: float | None = None
+    policy_period: int | None = None
+    observation: str = "policy"
+    history: int = 3
+    reward: str = "residual"
+    reward_force_scale_n: float | None = None
+    randomize: str = "train"
+    out: str = "runs/residual"
+    overwrite: bool = False
+    eval_episodes: int = 5
+    eval_freq: int = 5_000
+    checkpoint_freq: int = 10_000
+    torch_threads: int = 1
+    net_arch: tuple[int, ...] = (128, 128)
+    batch_size: int = 256
+    learning_starts: int | None = None
+    train_freq: int | None = None
+    gradient_steps: int = 1
+    buffer_size: int = 200_000
+    progress_bar: bool = True
+    defaulted: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.env in _registered():  # the robot interface's defaults (TRAIN_DEFAULTS) and the space's scale
+            kind = interface_kind(self.env)
+            defaulted = [name for name in (*TRAIN_DEFAULTS[kind], "space", "scale") if getattr(self, name) is None]
+            for name, value in TRAIN_DEFAULTS[kind].items():
+                if getattr(self, name) is None:
+                    setattr(self, name, value)
+            if self.residual:
+                space = residual_space(self.env, json.dumps(self.env_kwargs, sort_keys=True, default=str),
+                                       self.expert, self.space)
+                self.space = space.name
+                if self.scale is None:
+                    self.scale = TRAIN_SCALES.get((kind, space.name), space.default_scale)
+                if not 0 <= self.scale <= space.max_scale:
+                    raise ValueError(f"scale must be in [0, {space.max_scale:g}] for the {space.name!r} residual "
+                                     f"space of {self.env}, got {self.scale}")
+            self.defaulted = tuple(sorted(set(self.defaulted) | set(defaulted)))
+        for name in ("scale", "space", "timesteps", "policy_period", "learning_starts", "train_freq"):
+            if getattr(self, name) is None and not (name in ("scale", "space") and not self.residual):
+                raise ValueError(f"{name} has no default for env {self.env!r} (not registered): give it")
+        for name in ("timesteps", "n_envs", "eval_episodes", "policy_period", "torch_threads", "batch_size",
+                     "train_freq", "gradient_steps", "buffer_size", "eval_freq", "checkpoint_freq"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.learning_starts < 0:
+            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+        from fpgym.eval.protocol import VALIDATION_SEEDS
+
+        if self.eval_episodes > len(VALIDATION_SEEDS):
+            raise ValueError(f"eval_episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), "
+                             f"got {self.eval_episodes}")
+        self.net_arch = tuple(int(n) for n in self.net_arch)
+
+    def run_spec(self, obs_shape: tuple[int, ...] = ()) -> RunSpec:
+        """How this run's model acts (:mod:`fpgym.policies.saved_run`)."""
+        extra = {k: v for k, v in asdict(self).items() if k not in ("env", "env_kwargs", "algo", "residual", "scale",
+                                                                     "policy_period", "observation", "history",
+                                                                     "reward", "out", "expert", "space",
+                                                                     "reward_force_scale_n")}
+        extra["fpgym"] = fpgym.__version__
+        expert_options(self.expert)  # a run names an expert the registry knows
+        return RunSpec(env=self.env, env_kwargs={**self.env_kwargs, "randomize": self.randomize}, algo=self.algo,
+                       residual=self.residual, scale=self.scale if self.residual else 1.0,
+                       policy_period=self.policy_period, observation=self.observation, history=self.history,
+                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra, expert=self.expert,
+                       space=self.space if self.residual else ACTION, reward_force_scale_n=self.reward_force_scale_n)
+
+
+TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
+    "drives": {"timesteps": 100_000, "policy_period": 10, "learning_starts": 2_000, "train_freq": 8,
+               "reward_force_scale_n": None},
+    "link": {"timesteps": 60_000, "policy_period": 1, "learning_starts": 1_000, "train_freq": 1,
+             "reward_force_scale_n": 0.05},
+}
+"""The training defaults per robot interface kind (``train.py`` without flags; docs/residual.md, "Training"):
+the PUMA's 1 kHz drives get a 100 Hz policy (10 env steps per policy step), 100 000 policy steps (≈ 280 s of
+simulated time, 25 episodes of PumaPolish), one gradient step per 8 transitions; the IRB140's 33 Hz link a policy
+at every link period (its expert's rate: the corrections act through its PI laws), 60 000 policy steps (≈ 130
+Irb140Polish episodes) and one gradient step per transition (its transitions are 30× rarer per simulated second),
+and a residual reward whose force scale is 0.05 N (about twice the expert's error on the ``train`` level; the
+task's 0.5 N leaves the reward flat where the policy learns, measured: ``ResidualReward.force_scale_n``). The
+residual authority is the expert's residual space's ``default_scale`` unless :data:`TRAIN_SCALES` says otherwise."""
+
+
+TRAIN_SCALES: dict[tuple[str, str], float] = {("link", "task"): 0.5}
+"""train.py's residual authority where it is not the space's ``default_scale`` (robot interface kind, space):
+the IRB140's ``task`` space at half its default — the authority at which random corrections keep the expert's
+success is not the one a learned policy is safe with: trained on the ``train`` level's workpieces, its
+corrections carry over to the ``test`` level's 4–12× stiffer ones, and at 1 they cost 2.3× more there than at
+0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the expert 0.16 N;
+docs/residual.md, "Training")."""
+
+
+def _registered() -> tuple[str, ...]:
+    return fpgym.registered_ids()
+
+
+@functools.lru_cache(maxsize=None)
+def interface_kind(env_id: str) -> str:
+    """The robot interface kind (``"drives"``, ``"link"``) of a registered env id."""
+    env = gym.make(env_id)
+    try:
+        return env.unwrapped.interface.kind
+    finally:
+        env.close()
+
+
+@functools.lru_cache(maxsize=None)
+def residual_space(env_id: str, env_kwargs_json: str, expert: str, space: str | None) -> Any:
+    """The residual space ``space`` (``None``: the default) that the named expert offers on ``env_id`` (with the
+    env kwargs, as sorted JSON).
+
+    Raises:
+        ValueError: an unknown expert, or a space it does not offer.
+    """
+    from fpgym.experts import make_expert
+
+    options = expert_options(expert)
+    env = gym.make(env_id, **json.loads(env_kwargs_json))
+    try:
+        return make_expert(env, **options).residual_space(space)
+    finally:
+        env.close()
+
+
+def make_env(cfg: TrainConfig) -> gym.Env:
+    """The training env of a run (:func:`fpgym.eval.run_env.make_run_env`): the fpgym env at the training level,
+    with the scorecard, in the residual wrapper — the same construction evaluation uses."""
+    return make_run_env(cfg.run_spec())
+
+
+def train_env_seed(seed: int, rank: int = 0) -> int:
+    """The reset seed of training env ``rank`` of a run with training seed ``seed``: far from the protocol's
+    evaluation seeds and the validation seeds (≥ 1 000 000 for ``seed >= 0``); later episodes follow the env's
+    own random stream."""
+    return 1_000_000 * (int(seed) + 1) + int(rank)
+
+
+def _env_fn(cfg: TrainConfig, rank: int) -> Callable[[], gym.Env]:
+    def thunk() -> gym.Env:
+        import fpgym as _  # noqa: F401  (registration in the worker)
+
+        env = make_env(cfg)
+        env.reset(seed=train_env_seed(cfg.seed, rank))
+        return env
+
+    return thunk
+
+
+def _zero_warmup(cls: type, noise: float = RESIDUAL_INIT_STD) -> type:
+    """An off-policy algorithm whose warm-up acts with a zero residual plus Gaussian noise of ``noise`` (of the
+    residual's authority), instead of SB3's uniform random actions over the whole range."""
+
+    class ZeroWarmup(cls):  # type: ignore[misc, valid-type]
+        def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1) -> Any:
+            if self.num_timesteps < learning_starts:
+                shape = (n_envs, *self.action_space.shape)
+                scaled = np.clip(noise * np.random.standard_normal(shape), -1.0, 1.0).astype(np.float32)
+                return self.policy.unscale_action(scaled), scaled  # (the env's action, the buffer's)
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+
+    ZeroWarmup.__name__ = ZeroWarmup.__qualname__ = cls.__name__
+    return ZeroWarmup
+
+
+def build_model(cfg: TrainConfig, venv: Any) -> Any:
+    """The SB3 model with this task's settings (module docstring of ``train.py``; TensorBoard if installed).
+
+    A residual (``cfg.residual``) starts at the expert (:func:`start_at_zero`): its deterministic action is
+    exactly 0 before training, its initial exploration :data:`RESIDUAL_INIT_STD` of its authority — a model
+    trained for fewer steps than ``learning_starts`` scores exactly as the expert (tests/test_residual_start.py;
+    the training episodes of the warm-up carry its noise). From scratch
+    (``residual=False``) keeps SB3's initialisation: there, a zero action is no expert, only a silent robot.
+    """
+    import stable_baselines3 as sb3
+
+    try:
+        import tensorboard  # noqa: F401
+
+        log = os.path.join(cfg.out, "tb")
+    except ImportError:  # pragma: no cover - the train extra installs it
+        log = None
+    common: dict[str, Any] = {"seed": cfg.seed, "device": "cpu", "verbose": 0, "tensorboard_log": log,
+                              "policy_kwargs": {"net_arch": list(cfg.net_arch)}}
+    if cfg.algo == "ppo":
+        if cfg.residual:
+            common["policy_kwargs"]["log_std_init"] = float(np.log(RESIDUAL_INIT_STD))
+        model = sb3.PPO("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs), batch_size=min(cfg.batch_size, 256),
+                        n_epochs=5, learning_rate=3e-4, gamma=0.98, **common)
+    else:
+        off = {"learning_starts": cfg.learning_starts, "batch_size": cfg.batch_size, "buffer_size": cfg.buffer_size,
+               "train_freq": cfg.train_freq, "gradient_steps": cfg.gradient_steps, "gamma": 0.98, "learning_rate": 3e-4}
+        if cfg.algo == "sac":
+            model = _zero_warmup(sb3.SAC, RESIDUAL_INIT_STD)("MlpPolicy", venv, **off, **common)
+        else:
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            shape = venv.action_space.shape
+            noise = NormalActionNoise(np.zeros(shape), RESIDUAL_INIT_STD * np.ones(shape))
+            model = _zero_warmup(sb3.TD3, RESIDUAL_INIT_STD)("MlpPolicy", venv, action_noise=noise, **off, **common)
+    # SB3 seeds its vector env with seed + rank at the first reset of learn(), which would replace the envs' own
+    # reset seeds (_env_fn): set the training seeds again, so that they stay far from the evaluation seeds.
+    venv.seed(train_env_seed(cfg.seed))
+    if cfg.residual:
+        start_at_zero(model)
+    return model
+
+
+def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
+    """Makes an SB3 SAC, TD3 or PPO model's deterministic action exactly 0 and its initial exploration std
+    ``std`` (in normalised action units: of a residual's authority), in place: the actor's output mean layer
+    gets zero weights and bias (TD3: the
+    last ``Linear`` of ``actor.mu``, copied into ``actor_target``; PPO: ``action_net``); SAC's ``log_std`` layer
+    zero weights and a bias of log(``std``), so the initial std is ``std`` for every observation (before the
+    tanh; PPO's ``log_std`` is set to log(``std``) too). The hidden layers keep SB3's initialisation, so the
+    gradient of the output layer is not zero and learning starts at once.
+
+    Raises:
+        TypeError: a model of another algorithm.
+    """
+    import torch
+    from stable_baselines3 import PPO, SAC, TD3
+
+    with torch.no_grad():
+        if isinstance(model, SAC):
+            model.actor.mu.weight.zero_()
+            model.actor.mu.bias.zero_()
+            model.actor.log_std.weight.zero_()
+            model.actor.log_std.bias.fill_(float(np.log(std)))
+        elif isinstance(model, TD3):
+            last = [m for m in model.actor.mu if isinstance(m, torch.nn.Linear)][-1]
+            last.weight.zero_()
+            last.bias.zero_()
+            model.actor_target.load_state_dict(model.actor.state_dict())
+        elif isinstance(model, PPO):
+            model.policy.action_net.weight.zero_()
+            model.policy.action_net.bias.zero_()
+            model.policy.log_std.fill_(float(np.log(std)))
+        else:
+            raise TypeError(f"start_at_zero takes a SAC, TD3 or PPO model, not {type(model).__name__}")
+
+
+def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test") -> list[dict[str, Any]]:
+    """The run's expert's (``cfg.expert``, labelled ``expert``) and the learned policy's scorecards on the same
+    held-out seeds — the learned one evaluated exactly as ``evaluate.py --policy model.zip`` evaluates it
+    (:func:`fpgym.eval.runner.rollout`)."""
+    from fpgym.eval.runner import rollout
+
+    rows = []
+    for label, policy in (("expert", cfg.expert), ("learned", model_path)):
+        for seed in seeds:
+            row, _ = rollout(cfg.env, policy, seed, {**cfg.env_kwargs, "randomize": level})
+            rows.append({**row, "policy": label, "randomize": level})
+    return rows
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    """Trains, saves ``model.zip`` with its run files (``run.json``, ``obs_norm.npz``, ``vecnormalize.pkl``),
+    checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``) under ``cfg.out``, and writes the
+    expert-vs-learned scorecards on the ``test`` level and the first ``cfg.eval_episodes`` validation seeds
+    (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`; ``scorecards.json``, ``scorecards.md``). Returns the summary.
+
+    Raises:
+        FileExistsError: ``cfg.out`` holds a run already and ``cfg.overwrite`` is not set.
+    """
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    from fpgym.eval.protocol import REPORT_LEVEL, VALIDATION_SEEDS
+
+    if os.path.exists(os.path.join(cfg.out, RUN_FILE)) and not cfg.overwrite:
+        raise FileExistsError(f"{cfg.out} holds a run already (pass --overwrite to replace it)")
+    torch.set_num_threads(cfg.torch_threads)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by subprocess envs:
+        os.environ.setdefault(var, "1")  # BLAS threads on 6×6 matrices only contend for the 2 cores (measured)
+    os.makedirs(cfg.out, exist_ok=True)
+    fns = [_env_fn(cfg, k) for k in range(cfg.n_envs)]
+    venv = VecNormalize(SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns), norm_obs=True, norm_reward=False,
+                        clip_obs=10.0, gamma=0.98)
+    model = build_model(cfg, venv)
+    curve = LearningCurve(cfg.eval_freq)
+    if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert exactly
+        curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
+    callbacks = CallbackList([
+        CheckpointCallback(max(cfg.checkpoint_freq // cfg.n_envs, 1), os.path.join(cfg.out, "checkpoints"), "model"),
+        curve,
+        Progress(cfg.timesteps, enabled=cfg.progress_bar),
+    ])
+    started = time.perf_counter()
+    model.learn(cfg.timesteps, callback=callbacks, tb_log_name="run")
+    seconds = time.perf_counter() - started
+    path = os.path.join(cfg.out, MODEL_FILE)
+    model.save(path)
+    venv.save(os.path.join(cfg.out, "vecnormalize.pkl"))
+    save_run(cfg.out, cfg.run_spec(venv.observation_space.shape), venv.obs_rms, venv.clip_obs, venv.epsilon)
+    venv.close()
+    curve.write(os.path.join(cfg.out, "learning_curve.csv"))
+    rows = scorecard_rows(cfg, path, VALIDATION_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
+    table = aggregate(rows)
+    summary = {"config": asdict(cfg), "model": path, "episodes": rows, "aggregate": table,
+               "table": markdown_table(table), "train_seconds": seconds,
+               "policy_steps_per_s": cfg.timesteps / seconds}
+    with open(os.path.join(cfg.out, "scorecards.json"), "w", encoding="utf-8") as f:
+        json.dump(summary, f, indent=2, default=float)
+    with open(os.path.join(cfg.out, "scorecards.md"), "w", encoding="utf-8") as f:
+        f.write(summary["table"] + "\n")
+    return summary
+
+
+def start_point(cfg: TrainConfig, seeds: Sequence[int]) -> dict[str, float]:
+    """The learning curve's point at step 0 for a residual run: the untrained residual's deterministic action is
+    exactly 0 (:func:`start_at_zero`), so its episodes are the run's expert's (``cfg.expert``) bit for bit
+    (``tests/test_residual_start.py``) — scored here on ``seeds`` at the training level."""
+    from fpgym.eval.runner import rollout
+
+    cards = [rollout(cfg.env, cfg.expert, seed, {**cfg.env_kwargs, "randomize": cfg.randomize})[0] for seed in seeds]
+    return LearningCurve.point(0, cards)
+
+
+class LearningCurve(BaseCallback):
+    """Logs the scorecard of every finished training episode (``scorecard/<key>`` in the SB3 logger and
+    TensorBoard, averaged per ``eval_freq`` interval) and keeps the learning curve: per interval, the policy steps,
+    the episodes and their mean e3 RMS, e3 max, e1 max and success (a residual run's first row, at step 0, is
+    :func:`start_point`).
+
+    Args:
+        eval_freq: policy steps per interval.
+    """
+
+    KEYS = ("force_err_rms_n", "force_err_max_n", "pos_err_max_m", "success")
+
+    def __init__(self, eval_freq: int) -> None:
+        super().__init__()
+        self.eval_freq = int(eval_freq)
+        self.rows: list[dict[str, float]] = []
+        self._episodes: list[dict[str, Any]] = []
+        self._next = self.eval_freq
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            card = info.get("scorecard")
+            if card is not None:
+                self._episodes.append(card)
+                for key in self.KEYS:
+                    value = float(card[key])
+                    if np.isfinite(value):
+                        self.logger.record_mean(f"scorecard/{key}", value)
+        if self.num_timesteps >= self._next:
+            self._next += self.eval_freq
+            self._close_interval()
+            self.logger.dump(self.num_timesteps)
+        return True
+
+    def _close_interval(self) -> None:
+        if not self._episodes:
+            return
+        self.rows.append(self.point(self.num_timesteps, self._episodes))
+        self._episodes = []
+
+    @classmethod
+    def point(cls, timesteps: int, cards: Sequence[dict[str, Any]]) -> dict[str, float]:
+        """One row of the curve: the policy steps, the episodes and the mean of each :attr:`KEYS` over the
+        scorecards ``cards`` (its finite values; nan where there are none)."""
+        row = {"timesteps": float(timesteps), "episodes": float(len(cards))}
+        for key in cls.KEYS:
+            values = [float(c[key]) for c in cards if np.isfinite(float(c[key]))]
+            row[key] = float(np.mean(values)) if values else float("nan")
+        return row
+
+    def _on_training_end(self) -> None:
+        self._close_interval()
+
+    def write(self, path: str) -> None:
+        """The curve as CSV."""
+        keys = ("timesteps", "episodes", *self.KEYS)
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(",".join(keys) + "\n")
+            for row in self.rows:
+                f.write(",".join(f"{row[k]:.6g}" for k in keys) + "\n")
+
+
+class Progress(BaseCallback):
+    """A tqdm bar on a terminal; one line per 5 % of the run (with the rate) when stderr is not one (piped).
+
+    Args:
+        total: the run's policy steps.
+        enabled: ``False``: silent.
+    """
+
+    def __init__(self, total: int, enabled: bool = True) -> None:
+        super().__init__()
+        self.total, self.enabled = int(total), bool(enabled)
+        self._bar: Any = None
+        self._next = 0
+        self._t0 = 0.0
+
+    def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
+        if self.enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.total, desc="policy steps", unit="step", file=sys.stderr)
+
+    def _on_step(self) -> bool:
+        if self._bar is not None:
+            self._bar.update(self.num_timesteps - self._bar.n)
+        elif self.enabled and self.num_timesteps >= self._next:
+            rate = self.num_timesteps / max(time.perf_counter() - self._t0, 1e-9)
+            print(f"{self.num_timesteps}/{self.total} policy steps ({rate:.0f}/s)", file=sys.stderr, flush=True)
+            self._next += max(self.total // 20, 1)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+SWEPT = ("env", "algo", "seed", "scale", "policy_period", "randomize")
+"""The settings a sweep may vary (``train.py --sweep``)."""
+
+
+def sweep_configs(base: TrainConfig, grid: dict[str, Sequence[Any]]) -> list[TrainConfig]:
+    """The runs of a sweep: ``base`` with every combination of the ``grid``'s values (keys from :data:`SWEPT`),
+    each writing to its own folder under ``base.out``, named after its env, algorithm, seed and every other
+    setting that varies (e.g. ``runs/sweep/PumaPolish-v0_sac_seed1_scale0.02``)."""
+    unknown = set(grid) - set(SWEPT)
+    if unknown:
+        raise ValueError(f"a sweep varies only {SWEPT}, not {sorted(unknown)}")
+    keys = list(grid)
+    configs = []
+    for values in itertools.product(*(grid[k] for k in keys)):
+        setting = dict(zip(keys, values))
+        # the settings base took from its env's defaults are taken again from this run's env
+        cfg = replace(base, **{**{k: None for k in base.defaulted}, **setting, "defaulted": ()})
+        name = [cfg.env.split("/")[-1], cfg.algo, f"seed{cfg.seed}"]
+        name += [f"{k.replace('_', '')}{setting[k]}" for k in keys
+                 if k not in ("env", "algo", "seed") and len(grid[k]) > 1]
+        configs.append(replace(cfg, out=os.path.join(base.out, "_".join(name))))
+    return configs
+
+
+def sweep_table(summaries: Sequence[dict[str, Any]]) -> str:
+    """Markdown table of a sweep: per run, expert vs learned force-error RMS and position-error max (means over
+    the held-out test episodes) and the success rate."""
+    lines = ["| run | expert e3 RMS [N] | learned e3 RMS [N] | expert e1 max [m] | learned e1 max [m] | learned success |",
+             "|---|---|---|---|---|---|"]
+    for summary in summaries:
+        by = {row["policy"]: row for row in summary["aggregate"]}
+        e, lrn = by["expert"], by["learned"]
+        lines.append(f"| {os.path.basename(summary['config']['out'])} | {e['force_err_rms_n_mean']:.3g} | "
+                     f"{lrn['force_err_rms_n_mean']:.3g} | {e['pos_err_max_m_mean']:.3g} | "
+                     f"{lrn['pos_err_max_m_mean']:.3g} | {lrn['success_mean']:.2f} |")
+    return "\n".join(lines)
+
+
+def _train_task(config: dict[str, Any]) -> dict[str, Any]:
+    """A Ray task: one training run in a scratch folder of its worker; returns its summary and every file of
+    the run (path relative to the run's folder → bytes)."""
+    import tempfile
+
+    import fpgym as _  # noqa: F401  (registers the ids in this worker process)
+
+    with tempfile.TemporaryDirectory(prefix="fpgym-run-") as scratch:
+        summary = train(TrainConfig(**{**config, "out": scratch, "progress_bar": False}))
+        files = {}
+        for root, _dirs, names in os.walk(scratch):
+            for name in names:
+                full = os.path.join(root, name)
+                with open(full, "rb") as f:
+                    files[os.path.relpath(full, scratch)] = f.read()
+    return {"summary": summary, "files": files}
+
+
+def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cpus: int | None = None,
+              on_done: Callable[[TrainConfig], Any] | None = None) -> list[dict[str, Any]]:
+    """Independent training runs as Ray tasks (:func:`fpgym.eval.scaleout.ray_map`), each asking for ``n_envs``
+    CPUs; every run's files land in its own ``cfg.out`` on this machine as soon as it finishes. Returns the runs'
+    summaries (``scorecards.json``'s content, ``model`` pointing at the local copy), in the order of ``configs``.
+
+    Args:
+        configs: one per run; their ``out`` folders must differ.
+        address, num_cpus: where to run (:func:`fpgym.eval.scaleout.init`).
+        on_done: called with each run's config when its files are written.
+    """
+    from fpgym.eval import scaleout
+
+    outs = [os.path.abspath(c.out) for c in configs]
+    if len(set(outs)) != len(outs):
+        raise ValueError("every run of a sweep needs its own output folder")
+    scaleout.init(address, num_cpus)
+    summaries: list[dict[str, Any]] = [{} for _ in configs]
+
+    def write(k: int, result: dict[str, Any]) -> None:
+        out = configs[k].out
+        for rel, content in result["files"].items():
+            path = os.path.join(out, rel)
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+            with open(path, "wb") as f:
+                f.write(content)
+        summary = result["summary"]
+        summary["model"] = os.path.join(out, "model.zip")
+        summary["config"]["out"] = out
+        with open(os.path.join(out, "scorecards.json"), "w", encoding="utf-8") as f:
+            json.dump(summary, f, indent=2, default=float)  # with this machine's paths
+        summaries[k] = summary
+        if on_done is not None:
+            on_done(configs[k])
+
+    scaleout.ray_map(_train_task, [(asdict(c),) for c in configs], num_cpus=[max(int(c.n_envs), 1) for c in configs],
+                     on_result=write)
+    return summaries
+
+
+def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str | None = None,
+              num_cpus: int | None = None) -> list[dict[str, Any]]:
+    """Runs a sweep's configs — ``"ray"``: as Ray tasks (:func:`ray_sweep`), ``"local"``: one after another
+    here — and writes ``sweep.json`` / ``sweep.md`` (:func:`sweep_table`) in the folder above the runs'. Returns
+    the runs' summaries in the order of ``configs``."""
+    if backend == "ray":
+        summaries = ray_sweep(configs, address=address, num_cpus=num_cpus,
+                              on_done=lambda c: print(f"done: {c.out}", flush=True))
+    elif backend == "local":
+        summaries = [train(c) for c in configs]
+    else:
+        raise ValueError("backend must be 'ray' or 'local'")
+    root = os.path.dirname(os.path.abspath(configs[0].out)) if configs else "."
+    table = sweep_table(summaries)
+    with open(os.path.join(root, "sweep.json"), "w", encoding="utf-8") as f:
+        json.dump({"runs": [{"config": s["config"], "model": s["model"], "aggregate": s["aggregate"]}
+                            for s in summaries], "table": table}, f, indent=2, default=float)
+    with open(os.path.join(root, "sweep.md"), "w", encoding="utf-8") as f:
+        f.write(table + "\n")
+    return summaries
+
+
+__all__ = ["ALGOS", "RESIDUAL_INIT_STD", "SWEPT", "TrainConfig", "build_model", "fpgym", "make_env", "ray_sweep",
+           "run_sweep", "scorecard_rows", "start_at_zero", "sweep_configs", "sweep_table", "train", "train_env_seed"]

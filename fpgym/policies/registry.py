@@ -1,0 +1,270 @@
+"""Which policy a name or a file means: the one table of fpgym's policies, :data:`REGISTRY`.
+
+Each row is a :class:`PolicySpec`: a name (``"expert"``, ``"pd"``, ...) or a kind of policy file (a saved run's
+``model.zip``, its run folder, a behaviour-cloned ``.npz``), with how to build the policy, the robot interface it
+needs, the tasks it is limited to, the env kwargs it needs (its sensor) and whether it is a classical controller
+of the protocol's strongest-classical column. Everything that takes a policy by name reads this table: the runner
+(:mod:`fpgym.eval.runner`), the protocol (:mod:`fpgym.eval.protocol`), the residual wrapper (its expert), the
+trainers and ``baselines/evaluate.py``. :data:`CLASSICAL`, :data:`EXPERTS`, :data:`NAMES` and :data:`CLI_NAMES`
+are views of it, never tables of their own.
+
+Why it sits below the wrappers and the evaluation: :class:`fpgym.wrappers.Residual` takes its expert by name and
+a saved run's record names its expert, and both sit below the evaluation, so the table sits below them too —
+with the experts it builds underneath and the policy files it reads (:mod:`fpgym.policies.saved_run`,
+:mod:`fpgym.policies.bc_policy`) beside it.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from fpgym.experts import make_baseline, make_expert
+from fpgym.policies.bc_policy import BCPolicy
+from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
+
+Policy = Callable[[np.ndarray], np.ndarray]
+Build = Callable[[str, Any, int, dict[str, bytes] | None], Policy]
+"""``build(source, env, seed, files)``: the policy of a row (see :attr:`PolicySpec.build`)."""
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """One row of :data:`REGISTRY`: a policy name, or a kind of policy file.
+
+    Attributes:
+        name: the name; for a file kind, what its paths look like (``"*.zip"``).
+        build: ``build(source, env, seed, files)`` → the policy ``obs → action``. ``source``: the name or the file's
+            path; ``env``: the env it acts in (``None`` for a saved run, built before its env); ``seed``: the
+            episode's seed (``random`` seeds its action space with it); ``files``: a saved run's files as bytes
+            (:func:`fpgym.policies.saved_run.pack`; ``None``: read them from ``source``).
+        interface: the robot interface it needs: ``"drives"`` (the PUMA's voltages), ``"link"`` (the IRB140's
+            joint-target link) or ``None`` (any).
+        tasks: the tasks it is limited to (``None``: every task).
+        env_kwargs: the env kwargs it needs per robot interface (its sensor): the runner builds its env with them.
+        classical: a classical controller the protocol's strongest-classical column takes the best of.
+        expert: :func:`fpgym.experts.make_expert`'s options, for a classical controller a residual can sit over
+            (``None``: not one).
+        cli: ``baselines/evaluate.py --policy`` takes it (a file kind: an existing file of it).
+        matches: a file kind's test of a source (``None``: a name, matched exactly).
+        pack: a saved run's files as bytes, read once to ship them to another process; a row with it is built
+            before its env and acts in the env its ``run.json`` describes (:func:`fpgym.eval.run_env.make_run_env`).
+    """
+
+    name: str
+    build: Build
+    interface: str | None = None
+    tasks: tuple[str, ...] | None = None
+    env_kwargs: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    classical: bool = False
+    expert: Mapping[str, Any] | None = None
+    cli: bool = True
+    matches: Callable[[str], bool] | None = None
+    pack: Callable[[str], dict[str, bytes]] | None = None
+
+
+def _build_expert(source: str, env: Any, seed: int, files: dict[str, bytes] | None, **options: Any) -> Policy:
+    return make_expert(env, **options)
+
+
+def _build_pd(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
+    return make_baseline(env, "pd")
+
+
+def _build_zero(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    return lambda obs: zero
+
+
+def _build_random(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
+    space = env.action_space
+    space.seed(seed)
+    return lambda obs: space.sample()
+
+
+def _model_of(source: str) -> str:
+    """A saved run's model file: ``source`` itself, or the ``model.zip`` in the run folder ``source``."""
+    return os.path.join(source, MODEL_FILE) if os.path.isdir(source) else source
+
+
+def _pack_run(source: str) -> dict[str, bytes]:
+    return pack(_model_of(source))
+
+
+def _build_saved_run(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
+    run = RunPolicy(files if files is not None else _pack_run(source), source)
+    if run.spec is not None:
+        expert_options(run.spec.expert)  # a run over an expert this version does not know: refused here
+    return run
+
+
+def _build_bc(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
+    return BCPolicy.load(source)
+
+
+def _is_run_folder(source: str) -> bool:
+    return os.path.isdir(source) and os.path.isfile(os.path.join(source, MODEL_FILE))
+
+
+def _classical(name: str, options: dict[str, Any], interface: str | None = None, **spec: Any) -> PolicySpec:
+    """A row for one of :func:`fpgym.experts.make_expert`'s controllers."""
+    return PolicySpec(name, functools.partial(_build_expert, **options), interface, expert=MappingProxyType(options),
+                      **spec)
+
+
+WRIST = MappingProxyType({"drives": MappingProxyType({"wrist_sensor": True})})
+"""The env kwargs of a policy whose force loop reads the PUMA's wrist sensor (a sensor adds observations and
+changes nothing of the plant or its draws)."""
+
+REGISTRY: tuple[PolicySpec, ...] = (
+    _classical("expert", {}, classical=True),
+    _classical("expert-ours", {"variant": "ours"}, "drives", cli=False),
+    _classical("expert-lq", {"variant": "lq"}, "drives"),
+    _classical("expert-paper", {"variant": "paper"}, "drives"),
+    _classical("expert-wrist", {"force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True),
+    _classical("expert-scheduled", {"gain_schedule": True}, "link", tasks=("polish", "deburr"), classical=True),
+    _classical("privileged", {"privileged": True}, classical=True),
+    _classical("privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST,
+               classical=True),
+    PolicySpec("pd", _build_pd, "drives"),
+    PolicySpec("zero", _build_zero),
+    PolicySpec("random", _build_random),
+    PolicySpec("*.zip", _build_saved_run, matches=lambda s: s.endswith(".zip"), pack=_pack_run),
+    PolicySpec("*.npz", _build_bc, cli=False, matches=lambda s: s.endswith(".npz")),
+    PolicySpec("run folder", _build_saved_run, cli=False, matches=_is_run_folder, pack=_pack_run),
+)
+"""Every policy by name, then every kind of policy file, in this order (a name is matched first, exactly):
+
+* ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` /
+  ``expert-paper`` — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the
+  PUMA expert's force loop on the wrist sensor; ``expert-scheduled`` — the IRB140 expert with gains scheduled on
+  the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the episode's ground
+  truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
+* ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);
+* files: a stable-baselines3 ``model.zip`` with its run files beside it, or its run folder
+  (:class:`fpgym.policies.saved_run.RunPolicy`); a behaviour-cloned ``.npz``
+  (:class:`fpgym.policies.bc_policy.BCPolicy`).
+"""
+
+_BY_NAME: dict[str, PolicySpec] = {spec.name: spec for spec in REGISTRY if spec.matches is None}
+_FILE_KINDS: tuple[PolicySpec, ...] = tuple(spec for spec in REGISTRY if spec.matches is not None)
+
+NAMES: tuple[str, ...] = tuple(_BY_NAME)
+"""Every policy name."""
+CLI_NAMES: tuple[str, ...] = tuple(name for name, spec in _BY_NAME.items() if spec.cli)
+"""The names ``baselines/evaluate.py --policy`` offers."""
+CLASSICAL: tuple[str, ...] = tuple(name for name, spec in _BY_NAME.items() if spec.classical)
+"""The classical controllers the protocol's strongest-classical column takes the best of (where they apply), in
+the order its ties go by."""
+EXPERTS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {name: spec.expert for name, spec in _BY_NAME.items() if spec.expert is not None})
+"""The classical controllers by name, each with :func:`fpgym.experts.make_expert`'s options: what a residual can
+sit over (:class:`fpgym.wrappers.Residual`'s ``expert``, a run's ``expert``)."""
+NEEDS_TEXT: Mapping[str, str] = MappingProxyType(
+    {"drives": "the PUMA's voltage interface", "link": "the IRB140's joint-target link"})
+"""What each robot interface is, for a notice that a policy needs it."""
+
+
+def find(source: str) -> PolicySpec | None:
+    """The row of a policy name or a policy file (``None``: neither)."""
+    spec = _BY_NAME.get(source)
+    if spec is not None:
+        return spec
+    return next((kind for kind in _FILE_KINDS if kind.matches is not None and kind.matches(source)), None)
+
+
+def lookup(source: str) -> PolicySpec:
+    """The row of a policy name or a policy file.
+
+    Raises:
+        ValueError: neither a name nor a file of a known kind.
+    """
+    spec = find(source)
+    if spec is None:
+        kinds = ", ".join(kind.name for kind in _FILE_KINDS)
+        raise ValueError(f"unknown policy {source!r}; choose one of {list(NAMES)} or a file ({kinds})")
+    return spec
+
+
+def expert_options(name: str) -> Mapping[str, Any]:
+    """:func:`fpgym.experts.make_expert`'s options of a classical controller a residual can sit over.
+
+    Raises:
+        ValueError: not one of :data:`EXPERTS`.
+    """
+    if name not in EXPERTS:
+        raise ValueError(f"unknown expert {name!r}; choose one of {sorted(EXPERTS)}")
+    return EXPERTS[name]
+
+
+def make_policy(name: str, env: Any, seed: int, model: dict[str, bytes] | None = None) -> Policy:
+    """The policy a name or a file means (:data:`REGISTRY`), for ``env`` and the episode's ``seed``.
+
+    Args:
+        name: a policy name, or the path of a policy file.
+        env: the env it acts in (a saved run: ``None`` will do, it is built before its env).
+        seed: the episode's seed.
+        model: a saved run's files as bytes, if the caller has read them (:func:`fpgym.policies.saved_run.pack`).
+
+    Raises:
+        ValueError: neither a name nor a file of a known kind.
+    """
+    return lookup(name).build(name, env, seed, model)
+
+
+def interface_kind(env_id: str) -> str:
+    """The robot interface of a registered fpgym id (``"drives"`` or ``"link"``), as its env class declares it
+    (:attr:`fpgym.env.ContactEnv.interface_kind`), without building the env."""
+    from gymnasium.envs.registration import load_env_creator
+
+    return str(load_env_creator(gym.spec(env_id).entry_point).interface_kind)
+
+
+def applies(policy: str, interface: str, task: str | None = None) -> bool:
+    """Whether a policy applies to envs with this robot interface (``"drives"`` or ``"link"``) and task (``None``:
+    any). A file, or a name not in the table, is assumed to fit the env it is given."""
+    spec = find(policy)
+    if spec is None or spec.matches is not None:
+        return True
+    return (spec.interface is None or spec.interface == interface) and (
+        task is None or spec.tasks is None or task in spec.tasks)
+
+
+def supports(policy: str, env_id: str) -> bool:
+    """Whether a policy applies to a registered env (:func:`applies` with the id's robot interface and task: the
+    ``pd`` baseline and the torque-split variants need the PUMA's voltage interface, ``expert-scheduled`` the
+    IRB140's surface tasks; a saved model is assumed to match the env it is evaluated on)."""
+    spec = find(policy)
+    if spec is not None and spec.matches is not None:
+        return True
+    return applies(policy, interface_kind(env_id), gym.spec(env_id).kwargs.get("task", "polish"))
+
+
+def why_not(policy: str) -> str:
+    """What a policy needs that an env it does not apply to lacks (for a one-line skip notice)."""
+    spec = find(policy)
+    need = NEEDS_TEXT.get(spec.interface) if spec is not None and spec.interface else None
+    tasks = spec.tasks if spec is not None else None
+    parts = [f"it needs {need}" if need else "", f"it applies to the {'/'.join(tasks)} tasks" if tasks else ""]
+    return " and ".join(p for p in parts if p) or "it does not apply"
+
+
+def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The env kwargs a policy is evaluated with on an id: ``env_kwargs`` plus the sensor it needs there
+    (:attr:`PolicySpec.env_kwargs`: on the PUMA ids ``expert-wrist`` and ``privileged-wrist`` →
+    ``wrist_sensor=True``)."""
+    kind = interface_kind(env_id)
+    spec = find(policy)
+    needed = spec.env_kwargs.get(kind, {}) if spec is not None else {}
+    return {**needed, **(env_kwargs or {})}
+
+
+__all__ = ["CLASSICAL", "CLI_NAMES", "EXPERTS", "NAMES", "REGISTRY", "PolicySpec", "applies", "expert_options",
+           "find", "interface_kind", "lookup", "make_policy", "policy_env_kwargs", "supports", "why_not"]

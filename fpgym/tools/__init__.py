@@ -1,0 +1,6 @@
+"""Tools on top of everything: measurements and figures, never imported by the library below.
+
+* :mod:`fpgym.tools.speed` — the speed benchmark suite (``python -m fpgym.tools.speed``).
+* :mod:`fpgym.tools.peer_robosuite` — its robosuite Wipe row, run by path by another interpreter.
+* :mod:`fpgym.tools.plots` — matplotlib figures of episodes (extra ``viz``).
+"""
