@@ -73,8 +73,9 @@ class BCPolicy:
         have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))
         if have != (self.obs_shape, self.action_shape):
             name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
-            raise ValueError(f"the BC policy takes observations {self.obs_shape} and returns actions {self.action_shape}, "
-                             f"but {name} has {have[0]} and {have[1]}: it was trained on another env")
+            raise ValueError(f"the BC policy takes observations {self.obs_shape} and returns actions "
+                             f"{self.action_shape}, but {name} has {have[0]} and {have[1]}: it was trained on "
+                             "another env")
 
     def save(self, path: str) -> str:
         """Writes the policy to ``path`` (``.npz``; the folder is created) and returns the path."""
