@@ -10,11 +10,11 @@ behind VecNormalize. The PUMA's wrist sensor (--set wrist_sensor=True) is what l
 sensorless expert cannot (docs/residual.md). The run folder gets model.zip with run.json and obs_norm.npz (how it was trained: evaluate.py
 scores it exactly so), vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
 learning_curve.csv, scorecards.json and scorecards.md (expert vs learned at the test level, on the validation seeds
-fpgym.benchmark.VALIDATION_SEEDS: disjoint from the protocol's reporting seeds, which baselines/evaluate.py and
+fpgym.eval.protocol.VALIDATION_SEEDS: disjoint from the protocol's reporting seeds, which baselines/evaluate.py and
 baselines/learning_table.py use).
 
 A residual starts at the expert: its untrained deterministic action is exactly zero and its initial exploration
-0.1 of --scale (fpgym.training.start_at_zero), so a run shorter than --learning-starts scores as the expert;
+0.1 of --scale (fpgym.learn.rl_training.start_at_zero), so a run shorter than --learning-starts scores as the expert;
 --no-residual keeps stable-baselines3's initialisation.
 
 A sweep runs independent trainings, one per combination of the values given to --env, --algo, --seed,
@@ -32,12 +32,12 @@ import sys
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from fpgym.training import TrainConfig
+    from fpgym.learn.rl_training import TrainConfig
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
-    from fpgym.training import ALGOS, TrainConfig, run_sweep, sweep_configs, train
+    from fpgym.learn.rl_training import ALGOS, TrainConfig, run_sweep, sweep_configs, train
 
     d = TrainConfig()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
@@ -45,8 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="more env kwargs (Python literals), e.g. --set wrist_sensor=True")
     p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo], help="SB3 algorithm (several with --sweep)")
-    p.add_argument("--timesteps", type=int, help="policy steps (default: the robot's, fpgym.training.TRAIN_DEFAULTS: "
-                                                 "PUMA 100000, IRB140 60000)")
+    p.add_argument("--timesteps", type=int, help="policy steps (default: the robot's, "
+                                                 "fpgym.learn.rl_training.TRAIN_DEFAULTS: PUMA 100000, IRB140 60000)")
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="parallel envs (SubprocVecEnv when > 1)")
     p.add_argument("--seed", type=int, nargs="+", default=[d.seed], help="training seed (several with --sweep)")
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
                  "batch_size", "train_freq", "gradient_steps"):
         if getattr(a, name) is not None and getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(a, name)}")
-    from fpgym.benchmark import VALIDATION_SEEDS
+    from fpgym.eval.protocol import VALIDATION_SEEDS
 
     if a.eval_episodes > len(VALIDATION_SEEDS):
         p.error(f"--eval-episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), got {a.eval_episodes}")
@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"{taken[0]} holds a run already (pass --overwrite to replace it)")
         print(f"sweep: {len(configs)} runs on the {a.backend} backend", flush=True)
         summaries = run_sweep(configs, a.backend, a.address, a.num_cpus)
-        from fpgym.training import sweep_table
+        from fpgym.learn.rl_training import sweep_table
 
         print(sweep_table(summaries))
         return 0
@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _config(a: argparse.Namespace, env_kwargs: dict) -> TrainConfig:
     """The run's (the sweep's first) settings from the parsed arguments."""
-    from fpgym.training import TrainConfig
+    from fpgym.learn.rl_training import TrainConfig
 
     return TrainConfig(
         env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],

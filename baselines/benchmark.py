@@ -1,4 +1,5 @@
-"""The benchmark suite over every registered id (see ``fpgym/bench.py``; same as ``python -m fpgym.bench``).
+"""The speed benchmark suite over every registered id (see ``fpgym/tools/speed.py``; same as
+``python -m fpgym.tools.speed``).
 
     python baselines/benchmark.py                                     # every id, defaults
     python baselines/benchmark.py --set timestep=0.0002 --set-for Puma --markdown bench.md
@@ -6,7 +7,7 @@
 
 import sys
 
-from fpgym.bench import main
+from fpgym.tools.speed import main
 
 if __name__ == "__main__":
     sys.exit(main())

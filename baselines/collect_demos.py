@@ -1,4 +1,4 @@
-"""Record the experts' episodes as Minari datasets (extra ``offline``; logic in ``fpgym/datasets.py``).
+"""Record the experts' episodes as Minari datasets (extra ``offline``; logic in ``fpgym/learn/demonstrations.py``).
 
     python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --path datasets
     python baselines/collect_demos.py --env all --episodes 20 --level train --seed 0
@@ -18,8 +18,8 @@ import sys
 import time
 
 import fpgym
-from fpgym.benchmark import TRAIN_LEVEL
-from fpgym.datasets import LEVELS
+from fpgym.eval.protocol import TRAIN_LEVEL
+from fpgym.learn.demonstrations import LEVELS
 from fpgym.registration import command_line_kwargs
 
 
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = command_line_kwargs(args.set, env_ids, "--level")
     except ValueError as exc:
         parser.error(str(exc))
-    from fpgym.datasets import collect, summary
+    from fpgym.learn.demonstrations import collect, summary
 
     print("| dataset | episodes | steps | expert success | expert e3 RMS [N] | seconds | path |")
     print("|---|---|---|---|---|---|---|")

@@ -2,7 +2,7 @@
 
 Runs the torque-split expert on fpgym/PumaPolish-v0 over paths × forces × friction × durations and reports, per
 cell, the contact drops of one or two 0.1 ms physics steps (flicker), the longest drop, real lifts (longer drops)
-and the force-error RMS; read from MuJoCo's per-physics-step contact history (fpgym.contactgrid).
+and the force-error RMS; read from MuJoCo's per-physics-step contact history (fpgym.eval.contact_grid).
 
     python baselines/contact_grid.py [--forces 30 60 100 150] [--set solimp="(0.7, 0.95, 0.001)"] [--markdown F]
 """
@@ -13,7 +13,7 @@ import argparse
 import sys
 import time
 
-from fpgym.contactgrid import grid, markdown
+from fpgym.eval.contact_grid import grid, markdown
 from fpgym.registration import command_line_kwargs
 
 

@@ -6,7 +6,7 @@
     python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
     python baselines/evaluate.py --protocol [--policy expert zero random] [--env all] --workers 2
 
---protocol runs the benchmark protocol (fpgym.benchmark): every id (default) × policy × level (none, train, test)
+--protocol runs the benchmark protocol (fpgym.eval.protocol): every id (default) × policy × level (none, train, test)
 × the 20 evaluation seeds, and prints mean / interquartile mean [95 % bootstrap CI] per cell.
 
 Episodes (env × policy × randomisation level × seed, in that order) run in this process, in --workers local
@@ -22,9 +22,9 @@ import os
 import sys
 
 import fpgym
-from fpgym import benchmark
-from fpgym.evaluation import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports, why_not
-from fpgym.plots import episode_figure
+from fpgym.eval import protocol
+from fpgym.eval.runner import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports, why_not
+from fpgym.tools.plots import episode_figure
 from fpgym.registration import command_line_kwargs
 
 
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.policy is None:
-        args.policy = list(benchmark.DEFAULT_POLICIES) if args.protocol else ["expert"]
+        args.policy = list(protocol.DEFAULT_POLICIES) if args.protocol else ["expert"]
     if args.env is None:
         args.env = ["all"] if args.protocol else ["fpgym/PumaPolish-v0"]
     for policy in args.policy:
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in env_ids:
         for policy in args.policy:
             if policy.endswith(".zip"):  # a model that cannot act in this env: one line, before anything runs
-                from fpgym.runs import check_compatible
+                from fpgym.eval.run_env import check_compatible
 
                 try:
                     check_compatible(policy, env_id, env_kwargs)
@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.protocol and args.randomize is None:
         args.randomize = ["none"]
     if args.protocol:
-        jobs = benchmark.protocol_jobs(env_ids, args.policy, args.randomize or benchmark.LEVELS)
+        jobs = protocol.protocol_jobs(env_ids, args.policy, args.randomize or protocol.LEVELS)
     else:
         jobs = [(env_id, policy, args.seed + k, level) for env_id in env_ids for policy in args.policy
                 for level in args.randomize for k in range(args.episodes) if supports(policy, env_id)]
@@ -121,15 +121,15 @@ def main(argv: list[str] | None = None) -> int:
         optimize_rrd(args.rerun)  # compacted: one chunk per logged step and entity merged into few
     table = aggregate(rows)
     if args.protocol:
-        summary = benchmark.summarize(rows)
-        print(benchmark.protocol_table(summary))
-        print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {benchmark.EVAL_SEEDS[0]}–"
-              f"{benchmark.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.benchmark)")
+        summary = protocol.summarize(rows)
+        print(protocol.protocol_table(summary))
+        print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
+              f"{protocol.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.eval.protocol)")
     else:
         print(markdown_table(table))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            extra = {"protocol": benchmark.summarize(rows)} if args.protocol else {}
+            extra = {"protocol": protocol.summarize(rows)} if args.protocol else {}
             json.dump({"episodes": rows, "aggregate": table, **extra}, f, indent=2)
     if args.csv:
         with open(args.csv, "w", newline="", encoding="utf-8") as f:

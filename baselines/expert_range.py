@@ -1,4 +1,4 @@
-"""Does each expert hold over the range it is meant for? (fpgym.expert_range)
+"""Does each expert hold over the range it is meant for? (fpgym.eval.expert_range)
 
 The torque-split expert on fpgym/PumaPolish-v0 over lines and circles × 30–150 N × ζ 0.05–0.3 × 4–12 s, and the
 IRB140 expert on its three ids at the corners of the train randomisation level; a cell holds when no contact is
@@ -14,9 +14,9 @@ import sys
 import time
 
 import fpgym
-from fpgym.contactgrid import markdown
-from fpgym.evaluation import interface_kind
-from fpgym.expert_range import irb140_grid, markdown_irb140, puma_grid
+from fpgym.eval.contact_grid import markdown
+from fpgym.eval.runner import interface_kind
+from fpgym.eval.expert_range import irb140_grid, markdown_irb140, puma_grid
 
 
 def main(argv: list[str] | None = None) -> int:

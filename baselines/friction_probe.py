@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from fpgym.contactgrid import drive_friction_mismatch, friction_along_path
+from fpgym.eval.contact_grid import drive_friction_mismatch, friction_along_path
 from fpgym.plant.friction_probe import coulomb_onset, friction_curve
 from fpgym.plant.scene import ContactParams
 from fpgym.registration import command_line_kwargs

@@ -2,13 +2,13 @@
 
 Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv. Runs are grouped by method
 (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
-seeds, with the classical controllers beside them on the same seeds (fpgym.experts.CLASSICAL where they apply:
+seeds, with the classical controllers beside them on the same seeds (fpgym.policies.registry.CLASSICAL where they apply:
 the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric the
 best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
 controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and
 the moment error max where the task has them (the insertions; mean / IQM of all the
 method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
-fpgym.benchmark.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
+fpgym.eval.protocol.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
 learning curves.
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
@@ -24,9 +24,9 @@ import os
 import re
 import sys
 
-from fpgym import benchmark
-from fpgym.evaluation import run_jobs, supports
-from fpgym.experts import CLASSICAL
+from fpgym.eval import protocol
+from fpgym.eval.runner import run_jobs, supports
+from fpgym.policies.registry import CLASSICAL
 
 
 def _method(folder: str) -> str:
@@ -53,16 +53,16 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", help="run folders")
-    parser.add_argument("--level", default=benchmark.REPORT_LEVEL)
+    parser.add_argument("--level", default=protocol.REPORT_LEVEL)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--episodes", type=int, default=len(benchmark.EVAL_SEEDS),
+    parser.add_argument("--episodes", type=int, default=len(protocol.EVAL_SEEDS),
                         help="evaluation seeds per model (the protocol's first N)")
     parser.add_argument("--png", help="write the learning curves here")
     parser.add_argument("--json", help="write every episode's row here")
     args = parser.parse_args(argv)
-    if not 1 <= args.episodes <= len(benchmark.EVAL_SEEDS):
-        parser.error(f"--episodes must be in 1..{len(benchmark.EVAL_SEEDS)} (the protocol's evaluation seeds)")
-    seeds = benchmark.EVAL_SEEDS[: args.episodes]
+    if not 1 <= args.episodes <= len(protocol.EVAL_SEEDS):
+        parser.error(f"--episodes must be in 1..{len(protocol.EVAL_SEEDS)} (the protocol's evaluation seeds)")
+    seeds = protocol.EVAL_SEEDS[: args.episodes]
     runs = []
     for folder in args.runs:
         path = os.path.join(folder, "model.zip")
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
             for r in group:  # one training run per model path
                 by_run.setdefault(r["policy"], []).append(r)
             per_run = lambda key: [[r[key] for r in g] for g in by_run.values()]  # noqa: E731
-            stats[method] = {key: benchmark.run_statistics(per_run(key)) for key in keys}
+            stats[method] = {key: protocol.run_statistics(per_run(key)) for key in keys}
             stats[method].update(success=sum(bool(r["success"]) for r in group) / len(group),
                                  runs="—" if method in classical[env_id] else str(len(by_run)),
                                  per_run=len(group) // len(by_run))
@@ -127,14 +127,14 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=2, default=float)
     if args.png:
-        from fpgym.plots import learning_curves_figure
+        from fpgym.tools.plots import learning_curves_figure
 
         curves: dict[str, list[list[dict[str, float]]]] = {}
         for folder, _, _ in runs:
             with open(os.path.join(folder, "learning_curve.csv"), encoding="utf-8") as f:
                 curves.setdefault(_method(folder), []).append([{k: float(v) for k, v in r.items()}
                                                                for r in csv.DictReader(f)])
-        expert = benchmark.statistics([r["force_err_rms_n"] for r in rows if r["method"] == "expert"])["mean"]
+        expert = protocol.statistics([r["force_err_rms_n"] for r in rows if r["method"] == "expert"])["mean"]
         print(learning_curves_figure(curves, args.png, title=f"{', '.join(env_ids)}: training episodes (train level); "
                                                              f"dashed: the expert on {args.level}", expert=expert))
     return 0

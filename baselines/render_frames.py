@@ -14,8 +14,8 @@ import gymnasium as gym  # noqa: E402
 from PIL import Image  # noqa: E402
 
 import fpgym  # noqa: E402
-from fpgym.evaluation import rollout  # noqa: E402
-from fpgym.plots import episode_figure  # noqa: E402
+from fpgym.eval.runner import rollout  # noqa: E402
+from fpgym.tools.plots import episode_figure  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -28,8 +28,8 @@ import gymnasium as gym
 import numpy as np
 
 import fpgym  # noqa: F401
-from fpgym.evaluation import rollout
-from fpgym.plots import errors_figure, joint_series_figure, phase_changes
+from fpgym.eval.runner import rollout
+from fpgym.tools.plots import errors_figure, joint_series_figure, phase_changes
 from fpgym.registration import command_line_kwargs
 
 ENV = "fpgym/PumaPolish-v0"

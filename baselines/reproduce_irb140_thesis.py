@@ -26,7 +26,7 @@ import numpy as np
 
 import fpgym
 from fpgym.controllers.position_force import ContactState
-from fpgym.plots import errors_figure
+from fpgym.tools.plots import errors_figure
 from fpgym.wrappers import Scorecard
 
 

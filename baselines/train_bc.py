@@ -1,5 +1,5 @@
 """Behaviour cloning of an expert from its Minari demonstrations, scored by the benchmark protocol (extras
-``offline`` and ``train``; logic in ``fpgym/bc.py``).
+``offline`` and ``train``; logic in ``fpgym/learn/bc_training.py``).
 
     python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --path datasets
     python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz
@@ -7,9 +7,9 @@
 
 Trains an MLP obs → action by MSE on the dataset (``--dataset``; default ``fpgym/<EnvName>/expert-train-v0``, what
 ``collect_demos.py`` writes at the protocol's training level), saves it (``--out``, a ``.npz`` that
-``fpgym.bc.BCPolicy.load`` reads), then runs the expert and the BC policy on the protocol's evaluation seeds
-(fpgym.benchmark.EVAL_SEEDS, the first ``--episodes``) at its reporting level (``test``) with the dataset's env kwargs,
-and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds). ``--load`` skips training and
+``fpgym.policies.bc_policy.BCPolicy.load`` reads), then runs the expert and the BC policy on the protocol's
+evaluation seeds (fpgym.eval.protocol.EVAL_SEEDS, the first ``--episodes``) at its reporting level (``test``) with
+the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds). ``--load`` skips training and
 scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row and the summary.
 """
 
@@ -22,12 +22,12 @@ import sys
 import time
 
 import fpgym
-from fpgym.benchmark import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
-    from fpgym.bc import BCConfig
+    from fpgym.learn.bc_training import BCConfig
 
     d = BCConfig()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -52,16 +52,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
     if args.env not in fpgym.registered_ids():
         parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
-    from fpgym import bc, benchmark
-    from fpgym.evaluation import run_jobs
+    from fpgym.eval import protocol
+    from fpgym.eval.runner import run_jobs
+    from fpgym.policies.bc_policy import BCPolicy
 
     if args.load is not None:
         if not os.path.isfile(args.load):
             parser.error(f"no policy at {args.load}")
-        policy = bc.BCPolicy.load(args.load)
+        policy = BCPolicy.load(args.load)
         path = args.load
     else:
-        from fpgym.datasets import default_dataset_id, load
+        from fpgym.learn import bc_training
+        from fpgym.learn.demonstrations import default_dataset_id, load
 
         try:
             config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
@@ -75,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"{exc} (write it with baselines/collect_demos.py, or give --path)")
         started = time.perf_counter()
         try:
-            policy = bc.train(datasets, config, progress=lambda step, loss: print(
+            policy = bc_training.train(datasets, config, progress=lambda step, loss: print(
                 f"step {step}/{config.steps}: minibatch MSE {loss:.4g} (standardised actions)", file=sys.stderr,
                 flush=True))
         except ValueError as exc:
@@ -95,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
     rows = [{**row, "policy": "bc" if row["policy"] == path else row["policy"]}
             for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    summary = benchmark.summarize(rows)
-    print(benchmark.protocol_table(summary))
+    summary = protocol.summarize(rows)
+    print(protocol.protocol_table(summary))
     print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
           f"{REPORT_LEVEL!r}{', env kwargs ' + str(kwargs) if kwargs else ''}; {time.perf_counter() - started:.0f} s)")
     if args.json:

@@ -1,6 +1,6 @@
 # RL Baselines3 Zoo hyperparameters: residual PPO over each fpgym id's expert, with the settings of
-# fpgym.training.build_model for PPO (n_steps 1024, minibatch 256, 5 epochs, learning rate 3e-4, gamma 0.98) and
-# TrainConfig's residual. See fpgym_sac.yml for the wrappers, the commands, the fpgym.zoo hook and the IRB140
+# fpgym.learn.rl_training.build_model for PPO (n_steps 1024, minibatch 256, 5 epochs, learning rate 3e-4,
+# gamma 0.98) and TrainConfig's residual. See fpgym_sac.yml for the wrappers, the commands, the fpgym.learn.zoo hook and the IRB140
 # settings (--algo ppo -conf hyperparams/fpgym_ppo.yml).
 
 fpgym/PumaPolish-v0: &puma
@@ -24,7 +24,7 @@ fpgym/PumaPolish-v0: &puma
   gamma: 0.98
   policy_kwargs: "dict(net_arch=[128, 128])"
   callback:
-    - fpgym.training.LearningCurve:
+    - fpgym.learn.rl_training.LearningCurve:
         eval_freq: 5000
 
 fpgym/PumaDeburr-v0: *puma

@@ -1,23 +1,23 @@
 # RL Baselines3 Zoo hyperparameters: residual SAC over each fpgym id's expert, with the settings of
-# fpgym.training.TrainConfig (what train.py uses). From the repository root:
+# fpgym.learn.rl_training.TrainConfig (what train.py uses). From the repository root:
 #
-#   python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym.zoo \
+#   python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym.learn.zoo \
 #       -conf hyperparams/fpgym_sac.yml --seed 0 --num-threads 1 --eval-freq -1 -f logs
-#   python -m fpgym.zoo logs/sac/fpgym-PumaPolish-v0_1 --out runs/zoo_sac   # run.json etc. for evaluate.py
+#   python -m fpgym.learn.zoo logs/sac/fpgym-PumaPolish-v0_1 --out runs/zoo_sac   # run.json etc. for evaluate.py
 #
-# --gym-packages fpgym.zoo (rather than fpgym) also gives SAC/TD3 train.py's warm-up: a zero residual plus noise
-# 0.1 for the first learning_starts policy steps instead of SB3's uniform actions (fpgym/zoo.py says why).
+# --gym-packages fpgym.learn.zoo (rather than fpgym) also gives SAC/TD3 train.py's warm-up: a zero residual plus noise
+# 0.1 for the first learning_starts policy steps instead of SB3's uniform actions (fpgym/learn/zoo.py says why).
 # The wrappers, innermost first: the scorecard (info["scorecard"] at the end of an episode, logged by
-# fpgym.training.LearningCurve as scorecard/*), the residual (policy observation and reward, the policy acting
+# fpgym.learn.rl_training.LearningCurve as scorecard/*), the residual (policy observation and reward, the policy acting
 # every policy_period env steps; the default expert fpgym.make_expert(env)), and a Monitor over the residual env, so
 # that the zoo's ep_rew_mean / ep_len_mean are the residual reward and policy steps (the zoo's own Monitor, inside
 # these wrappers, writes the env's reward per episode to 0.monitor.csv). VecNormalize normalises observations
 # only (the residual features are in SI units). PUMA ids: with the wrist F/T sensor, as train.py's runs.
 # n_timesteps counts policy steps (10 env steps each).
-# IRB140 ids: train.py's defaults for the 33 Hz link (fpgym.training.TRAIN_DEFAULTS): the residual acts at every
-# link period in the expert's own terms (space "task": corrections of its force set point, position, orientation
-# and gains, docs/residual.md), authority 0.5 (fpgym.training.TRAIN_SCALES), a residual reward whose force scale is
-# 0.05 N, 60 000 policy steps, one gradient step per transition, learning after 1 000 steps.
+# IRB140 ids: train.py's defaults for the 33 Hz link (fpgym.learn.rl_training.TRAIN_DEFAULTS): the residual acts at
+# every link period in the expert's own terms (space "task": corrections of its force set point, position,
+# orientation and gains, docs/residual.md), authority 0.5 (fpgym.learn.rl_training.TRAIN_SCALES), a residual reward
+# whose force scale is 0.05 N, 60 000 policy steps, one gradient step per transition, learning after 1 000 steps.
 
 fpgym/PumaPolish-v0: &puma
   n_timesteps: 100000
@@ -42,7 +42,7 @@ fpgym/PumaPolish-v0: &puma
   gamma: 0.98
   policy_kwargs: "dict(net_arch=[128, 128])"
   callback:
-    - fpgym.training.LearningCurve:
+    - fpgym.learn.rl_training.LearningCurve:
         eval_freq: 5000
 
 fpgym/PumaDeburr-v0: *puma

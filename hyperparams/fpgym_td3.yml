@@ -1,6 +1,6 @@
 # RL Baselines3 Zoo hyperparameters: residual TD3 over each fpgym id's expert, with the settings of
-# fpgym.training.TrainConfig (train.py --algo td3: Gaussian action noise 0.1). See fpgym_sac.yml for the wrappers
-# and the commands, the fpgym.zoo hook and the IRB140 settings (--algo td3 -conf hyperparams/fpgym_td3.yml).
+# fpgym.learn.rl_training.TrainConfig (train.py --algo td3: Gaussian action noise 0.1). See fpgym_sac.yml for the
+# wrappers and the commands, the fpgym.learn.zoo hook and the IRB140 settings (--algo td3 -conf hyperparams/fpgym_td3.yml).
 
 fpgym/PumaPolish-v0: &puma
   n_timesteps: 100000
@@ -27,7 +27,7 @@ fpgym/PumaPolish-v0: &puma
   noise_std: 0.1
   policy_kwargs: "dict(net_arch=[128, 128])"
   callback:
-    - fpgym.training.LearningCurve:
+    - fpgym.learn.rl_training.LearningCurve:
         eval_freq: 5000
 
 fpgym/PumaDeburr-v0: *puma

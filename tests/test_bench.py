@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from fpgym import bench
+from fpgym.tools import speed
 
 
 def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
-    assert bench.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "2",
+    assert speed.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "2",
                        "--physics-steps", "1000", "--training", "fpgym/Irb140Polish-v0", "--training-steps", "150",
                        "--json", str(out), "--markdown", str(md)]) == 0
     data = json.loads(out.read_text())
@@ -39,7 +39,7 @@ def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
 
 
 def test_side_by_side_row_with_a_peer_interpreter(tmp_path: Path) -> None:
-    """``--peer-python`` runs fpgym/peer_robosuite.py with another interpreter and reports the two real-time
+    """``--peer-python`` runs fpgym/tools/peer_robosuite.py with another interpreter and reports the two real-time
     factors side by side (here a stand-in peer that prints what robosuite's script prints)."""
     peer = tmp_path / "peer-python"
     line = json.dumps({"env": "stand-in Wipe", "rtf": 2.5, "steps": 200, "control_hz": 20.0, "timestep_s": 0.002,
@@ -47,7 +47,7 @@ def test_side_by_side_row_with_a_peer_interpreter(tmp_path: Path) -> None:
     peer.write_text(f"#!/bin/sh\necho '{line}'\n")
     peer.chmod(0o755)
     out = tmp_path / "bench.json"
-    assert bench.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "0", "--physics-steps", "600",
+    assert speed.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "0", "--physics-steps", "600",
                        "--training", "--peer-python", str(peer), "--peer-rounds", "1", "--json", str(out)]) == 0
     side = json.loads(out.read_text())["side_by_side"]
     assert side["env"] == "fpgym/PumaPolish-v0" and side["peer_rtf"] == 2.5 and side["rtf"] > 0
@@ -59,11 +59,11 @@ def test_a_failing_peer_is_reported(tmp_path: Path) -> None:
     peer.write_text("#!/bin/sh\necho 'No module named robosuite' >&2\nexit 1\n")
     peer.chmod(0o755)
     with pytest.raises(RuntimeError, match="robosuite"):
-        bench.side_by_side(str(peer), rounds=1)
+        speed.side_by_side(str(peer), rounds=1)
 
 
 def test_set_for_names_an_interface_or_a_measured_id() -> None:
     with pytest.raises(SystemExit):
-        bench.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "fpgym/PumaPolish-v0"])
+        speed.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "fpgym/PumaPolish-v0"])
     with pytest.raises(SystemExit):
-        bench.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "arm"])
+        speed.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "arm"])

@@ -11,12 +11,12 @@ import pytest
 from scipy import stats
 
 from conftest import load_script
-from fpgym import benchmark
+from fpgym.eval import protocol
 
 
 def test_protocol_is_fixed() -> None:
-    assert len(benchmark.EVAL_SEEDS) == 20 and len(set(benchmark.EVAL_SEEDS)) == 20
-    assert benchmark.TRAIN_LEVEL == "train" and benchmark.REPORT_LEVEL == "test"
+    assert len(protocol.EVAL_SEEDS) == 20 and len(set(protocol.EVAL_SEEDS)) == 20
+    assert protocol.TRAIN_LEVEL == "train" and protocol.REPORT_LEVEL == "test"
     from fpgym.randomization import IRB140_RANGES, PUMA_RANGES
 
     for table in (PUMA_RANGES, IRB140_RANGES):  # the splits are disjoint (Range refuses overlapping intervals)
@@ -25,31 +25,31 @@ def test_protocol_is_fixed() -> None:
 
 
 def test_iqm_is_the_interquartile_mean() -> None:
-    assert benchmark.iqm([1, 2, 3, 4]) == pytest.approx(2.5)
-    assert benchmark.iqm(range(1, 9)) == pytest.approx(4.5)
-    assert benchmark.iqm([1, 2, 3, 4, 5]) == pytest.approx(3.0)  # fractional weights at the quartiles
+    assert protocol.iqm([1, 2, 3, 4]) == pytest.approx(2.5)
+    assert protocol.iqm(range(1, 9)) == pytest.approx(4.5)
+    assert protocol.iqm([1, 2, 3, 4, 5]) == pytest.approx(3.0)  # fractional weights at the quartiles
     x = np.random.default_rng(0).normal(size=40)
-    assert benchmark.iqm(x) == pytest.approx(stats.trim_mean(x, 0.25))  # n divisible by 4: scipy's trimmed mean
-    assert benchmark.iqm([0, 0, 0, 100]) == 0.0  # robust to an outlier episode
-    assert math.isnan(benchmark.iqm([]))
+    assert protocol.iqm(x) == pytest.approx(stats.trim_mean(x, 0.25))  # n divisible by 4: scipy's trimmed mean
+    assert protocol.iqm([0, 0, 0, 100]) == 0.0  # robust to an outlier episode
+    assert math.isnan(protocol.iqm([]))
 
 
 def test_bootstrap_ci_brackets_the_mean_and_is_seeded() -> None:
     x = np.random.default_rng(1).normal(5.0, 1.0, 20)
-    low, high = benchmark.bootstrap_ci(x)
+    low, high = protocol.bootstrap_ci(x)
     assert low < x.mean() < high and high - low < 1.5
-    assert benchmark.bootstrap_ci(x) == (low, high)
-    assert benchmark.bootstrap_ci([2.0] * 20) == (2.0, 2.0)
-    s = benchmark.statistics([1.0, float("nan"), 3.0])
+    assert protocol.bootstrap_ci(x) == (low, high)
+    assert protocol.bootstrap_ci([2.0] * 20) == (2.0, 2.0)
+    s = protocol.statistics([1.0, float("nan"), 3.0])
     assert s["n"] == 2 and s["mean"] == 2.0
 
 
 def test_protocol_jobs_cover_every_policy_level_and_seed() -> None:
-    jobs = benchmark.protocol_jobs(["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"], ("expert", "pd", "zero"))
+    jobs = protocol.protocol_jobs(["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"], ("expert", "pd", "zero"))
     puma = [j for j in jobs if j[0] == "fpgym/PumaPolish-v0"]
     irb = [j for j in jobs if j[0] == "fpgym/Irb140Polish-v0"]
     assert len(puma) == 3 * 3 * 20 and len(irb) == 2 * 3 * 20  # pd needs the PUMA's drives
-    assert {j[2] for j in jobs} == set(benchmark.EVAL_SEEDS) and {j[3] for j in jobs} == set(benchmark.LEVELS)
+    assert {j[2] for j in jobs} == set(protocol.EVAL_SEEDS) and {j[3] for j in jobs} == set(protocol.LEVELS)
 
 
 def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -60,4 +60,4 @@ def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) ->
     table = capsys.readouterr().out
     assert "| Irb140Polish-v0 | zero | test | 20 | 0.00 / 0.00 [0.00, 0.00] |" in table and "IQM" in table
     summary = json.loads(out.read_text())["protocol"]
-    assert [(r["randomize"], r["episodes"]) for r in summary] == [(level, 20) for level in benchmark.LEVELS]
+    assert [(r["randomize"], r["episodes"]) for r in summary] == [(level, 20) for level in protocol.LEVELS]

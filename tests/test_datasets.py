@@ -1,4 +1,5 @@
-"""Expert demonstrations as Minari datasets (fpgym.datasets) and behaviour cloning on them (fpgym.bc)."""
+"""Expert demonstrations as Minari datasets (fpgym.learn.demonstrations) and behaviour cloning on them
+(fpgym.learn.bc_training)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import load_script
-from fpgym.benchmark import EVAL_SEEDS
+from fpgym.eval.protocol import EVAL_SEEDS
 from fpgym.wrappers import SCORECARD_KEYS
 
 minari = pytest.importorskip("minari")
@@ -28,7 +29,7 @@ IRB_SEED0, PUMA_SEED0 = 3, 11
 def root(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """A Minari root with two short IRB140 episodes and one short PUMA episode (and $MINARI_DATASETS_PATH pointing
     at it for the module's tests, as a user would set it)."""
-    from fpgym.datasets import collect
+    from fpgym.learn.demonstrations import collect
 
     path = str(tmp_path_factory.mktemp("minari"))
     collect(IRB, 2, "train", IRB_SEED0, env_kwargs=IRB_KWARGS, data_path=path)
@@ -46,7 +47,7 @@ CASES = [(IRB, "fpgym/Irb140Polish/expert-train-v0", 2, IRB_SEED0), (PUMA, "fpgy
 def test_default_id_follows_minaris_grammar() -> None:
     from minari.dataset.minari_dataset import parse_dataset_id
 
-    from fpgym.datasets import default_dataset_id
+    from fpgym.learn.demonstrations import default_dataset_id
 
     assert default_dataset_id(PUMA, "train") == "fpgym/PumaPolish/expert-train-v0"
     assert parse_dataset_id(default_dataset_id(IRB, "test")) == ("fpgym/Irb140Polish", "expert-test", 0)
@@ -55,7 +56,7 @@ def test_default_id_follows_minaris_grammar() -> None:
 @pytest.mark.parametrize("env_id, dataset_id, episodes, seed0", CASES)
 def test_datasets_load_back_with_ids_counts_and_scorecards(root: str, env_id: str, dataset_id: str, episodes: int,
                                                            seed0: int) -> None:
-    from fpgym.datasets import episode_metadata, fpgym_metadata
+    from fpgym.learn.demonstrations import episode_metadata, fpgym_metadata
 
     assert dataset_id in minari.list_local_datasets()
     dataset = minari.load_dataset(dataset_id)
@@ -83,7 +84,7 @@ def test_datasets_load_back_with_ids_counts_and_scorecards(root: str, env_id: st
 @pytest.mark.parametrize("env_id, dataset_id, episodes, seed0", CASES)
 def test_replaying_the_actions_reproduces_the_observations(root: str, env_id: str, dataset_id: str, episodes: int,
                                                            seed0: int) -> None:
-    from fpgym.datasets import episode_metadata
+    from fpgym.learn.demonstrations import episode_metadata
 
     dataset = minari.load_dataset(dataset_id)
     env = dataset.recover_environment()  # the collection env, from the dataset's own env spec
@@ -103,7 +104,7 @@ def test_replaying_the_actions_reproduces_the_observations(root: str, env_id: st
 
 
 def test_collect_refuses_eval_seeds_existing_ids_and_bad_levels(root: str) -> None:
-    from fpgym.datasets import collect
+    from fpgym.learn.demonstrations import collect
 
     with pytest.raises(ValueError, match="evaluation seeds"):
         collect(IRB, 2, "train", EVAL_SEEDS[0] - 1, env_kwargs=IRB_KWARGS, data_path=root)
@@ -118,12 +119,13 @@ def test_collect_refuses_eval_seeds_existing_ids_and_bad_levels(root: str) -> No
 @pytest.mark.parametrize("env_id, dataset_id", [(IRB, CASES[0][1]), (PUMA, CASES[1][1])])
 def test_bc_trains_and_acts_in_bounds(root: str, tmp_path, env_id: str, dataset_id: str) -> None:
     pytest.importorskip("torch")
-    from fpgym import bc
+    from fpgym.learn import bc_training
+    from fpgym.policies.bc_policy import BCPolicy
 
     dataset = minari.load_dataset(dataset_id)
     losses: list[float] = []
-    policy = bc.train(dataset, bc.BCConfig(hidden=(32, 32), steps=20, batch_size=16),
-                      progress=lambda step, loss: losses.append(loss))
+    policy = bc_training.train(dataset, bc_training.BCConfig(hidden=(32, 32), steps=20, batch_size=16),
+                               progress=lambda step, loss: losses.append(loss))
     assert losses and all(np.isfinite(losses))
     assert policy.info["env_id"] == env_id and policy.info["datasets"] == [dataset_id]
     env = gym.make(env_id, **(IRB_KWARGS if env_id == IRB else PUMA_KWARGS))
@@ -135,22 +137,23 @@ def test_bc_trains_and_acts_in_bounds(root: str, tmp_path, env_id: str, dataset_
         action = policy(o)
         assert action.shape == env.action_space.shape and action.dtype == np.float32
         assert np.all(action >= -1.0) and np.all(action <= 1.0)
-    loaded = bc.BCPolicy.load(policy.save(str(tmp_path / "bc.npz")))
+    loaded = BCPolicy.load(policy.save(str(tmp_path / "bc.npz")))
     assert np.array_equal(loaded(episode_obs), policy(episode_obs)) and loaded.info == policy.info
     other = gym.make(PUMA if env_id == IRB else IRB)
     with pytest.raises(ValueError, match="another env"):
         policy.check(other)
-    row = bc.rollout(loaded, env_id, 0, {**(IRB_KWARGS if env_id == IRB else PUMA_KWARGS), "randomize": "test"})
+    kwargs = IRB_KWARGS if env_id == IRB else PUMA_KWARGS
+    row = bc_training.rollout(loaded, env_id, 0, {**kwargs, "randomize": "test"})
     assert row["policy"] == "bc" and row["randomize"] == "test" and set(SCORECARD_KEYS) <= set(row)
 
 
 def test_bc_fits_a_dataset_better_with_more_steps(root: str) -> None:
     pytest.importorskip("torch")
-    from fpgym import bc
+    from fpgym.learn import bc_training
 
     dataset = minari.load_dataset(CASES[0][1])
-    short = bc.train(dataset, bc.BCConfig(hidden=(32,), steps=2, batch_size=32))
-    longer = bc.train(dataset, bc.BCConfig(hidden=(32,), steps=300, batch_size=32))
+    short = bc_training.train(dataset, bc_training.BCConfig(hidden=(32,), steps=2, batch_size=32))
+    longer = bc_training.train(dataset, bc_training.BCConfig(hidden=(32,), steps=300, batch_size=32))
     assert longer.info["loss"] < 0.5 * short.info["loss"]  # the MSE over every transition, standardised actions
 
 
@@ -174,6 +177,6 @@ def test_scripts_collect_train_and_score(tmp_path) -> None:
 
 
 def test_import_fpgym_imports_neither_minari_nor_torch() -> None:
-    code = ("import sys, fpgym, fpgym.datasets, fpgym.bc; "
+    code = ("import sys, fpgym, fpgym.learn.demonstrations, fpgym.learn.bc_training; "
             "assert 'minari' not in sys.modules and 'torch' not in sys.modules, sorted(sys.modules)")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -179,13 +179,19 @@ def test_make_without_importing_fpgym_first(env_id: str) -> None:
 
 
 def test_import_fpgym_imports_neither_torch_nor_rerun() -> None:
-    code = ("import sys, fpgym, fpgym.evaluation; "
+    code = ("import sys, fpgym, fpgym.eval.runner; "
             "assert not {'torch', 'rerun', 'ray'} & set(sys.modules), 'heavy import'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
 
 
+def test_import_fpgym_and_its_layer_packages_imports_no_physics() -> None:
+    code = ("import sys, fpgym, fpgym.policies, fpgym.eval, fpgym.learn, fpgym.tools; "
+            "assert not {'torch', 'rerun', 'ray', 'mujoco', 'pinocchio'} & set(sys.modules), 'heavy import'")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
+
+
 def test_scorecard_of_the_baseline_episode() -> None:
-    from fpgym.evaluation import run_episode
+    from fpgym.eval.runner import run_episode
 
     card = run_episode("fpgym/PumaPolish-v0", "pd", seed=0, env_kwargs=dict(duration_s=1.0, ramp_s=0.2))
     assert card["success"] and not card["diverged"]

@@ -13,9 +13,10 @@ import pytest
 
 import fpgym
 from conftest import load_script
-from fpgym import benchmark
-from fpgym.evaluation import interface_kind, make_policy, rollout, run_jobs, supports
-from fpgym.experts import CLASSICAL, WRIST_FORCE_LOOP, StiffnessEstimator
+from fpgym.eval import protocol
+from fpgym.eval.runner import interface_kind, make_policy, rollout, run_jobs, supports
+from fpgym.policies.registry import CLASSICAL
+from fpgym.experts import WRIST_FORCE_LOOP, StiffnessEstimator
 
 PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
 TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
@@ -184,7 +185,7 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     """On the protocol's first ``test`` seeds: the better model-privileged controller (it plans on the true tilt)
     succeeds on every one; the best non-privileged classical controller fails on some, or its mean e3 RMS is at
     least twice the privileged one's; zero and random actions succeed on none."""
-    seeds = benchmark.EVAL_SEEDS[:4]
+    seeds = protocol.EVAL_SEEDS[:4]
     names = [p for p in CLASSICAL if supports(p, env_id)] + ["zero", "random"]
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]
     rows = [r for r, _ in run_jobs(jobs, workers=2, progress=False)]
@@ -211,12 +212,12 @@ def test_the_protocol_table_names_the_strongest_classical_controller_per_metric(
 
     summary = [record("expert", 0.5, 3.0), record("expert-wrist", 1.0, 1.0), record("privileged", 0.75, 2.0),
                record("zero", 0.0, 50.0)]
-    (best,) = benchmark.strongest_classical(summary)
+    (best,) = protocol.strongest_classical(summary)
     assert best["best"]["success"] == "expert-wrist" and best["best"]["force_err_rms_n"] == "expert-wrist"
     assert best["force_err_rms_n"]["mean"] == 1.0
     summary[2]["force_err_max_n"] = stats(0.5)
-    (best,) = benchmark.strongest_classical(summary)
+    (best,) = protocol.strongest_classical(summary)
     assert best["best"]["force_err_max_n"] == "privileged"  # per metric, not one controller for all
-    table = benchmark.protocol_table(summary)
+    table = protocol.protocol_table(summary)
     assert "| strongest classical |" in table and "(privileged)" in table and "(expert-wrist)" in table
     assert "zero" not in table.splitlines()[-1]

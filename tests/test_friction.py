@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from fpgym.contactgrid import friction_along_path
+from fpgym.eval.contact_grid import friction_along_path
 from fpgym.controllers.torque_split import TorqueSplitConfig
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, effective_mass_kg, slide
 from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
@@ -128,7 +128,7 @@ def test_friction_probe_script(tmp_path, capsys) -> None:
 def test_drive_friction_mismatch_is_seen_and_vanishes_on_the_smooth_plant() -> None:
     """The plant's friction loss differs from the controller's model by N·m on the slow joints; with
     ``drive_friction="smooth"`` the plant applies the model itself (of the measured, not the desired, speed)."""
-    from fpgym.contactgrid import drive_friction_mismatch
+    from fpgym.eval.contact_grid import drive_friction_mismatch
 
     m = drive_friction_mismatch("fpgym/PumaPolish-v0")
     assert (m["rms_nm"][[1, 2, 4]] > 0.5).all() and m["slow_share"][1] > 0.2, m

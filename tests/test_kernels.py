@@ -11,7 +11,7 @@ import pytest
 
 import fpgym
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController
-from fpgym.evaluation import interface_kind
+from fpgym.eval.runner import interface_kind
 from fpgym.plant.kernels import drive_command, drive_observation, drive_signals, period_mean
 from fpgym.robots.puma import make_robot
 

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from fpgym.contactgrid import drop_runs, episode_contact, grid
+from fpgym.eval.contact_grid import drop_runs, episode_contact, grid
 from fpgym.experts import ImpedancePolicy
 from conftest import expert_after
 

@@ -66,7 +66,7 @@ def test_mismatch_reaches_the_plant_not_the_controller() -> None:
 
 
 def test_evaluation_workers_give_the_same_rows_in_order() -> None:
-    from fpgym.evaluation import run_jobs
+    from fpgym.eval.runner import run_jobs
 
     jobs = [("fpgym/PumaPolish-v0", "expert", 0), ("fpgym/Irb140Polish-v0", "expert", 1), ("fpgym/PumaPolish-v0", "pd", 2)]
     kwargs = {"randomize": "train"}
@@ -79,7 +79,7 @@ def test_evaluation_workers_give_the_same_rows_in_order() -> None:
 
 def test_evaluate_a_saved_sb3_model(tmp_path) -> None:
     pytest.importorskip("stable_baselines3")
-    from fpgym.evaluation import rollout
+    from fpgym.eval.runner import rollout
 
     path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=1.0)
     row, _ = rollout("fpgym/Irb140Polish-v0", path, 0, {"max_time_s": 1.0})

@@ -37,7 +37,7 @@ def test_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> N
 
 def test_scorecard_equals_the_reproduction_figures() -> None:
     """The PUMA polish expert's scorecard (evaluate.py's numbers) is what the reproduction script reports."""
-    from fpgym.evaluation import rollout
+    from fpgym.eval.runner import rollout
 
     module = load_script(SCRIPT)
     card, _ = rollout("fpgym/PumaPolish-v0", "expert", 0)

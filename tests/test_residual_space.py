@@ -150,11 +150,11 @@ def test_a_space_is_data() -> None:
 
 def test_training_defaults_per_robot_interface() -> None:
     pytest.importorskip("stable_baselines3")
-    from fpgym.training import TRAIN_DEFAULTS, TrainConfig, sweep_configs
+    from fpgym.learn.rl_training import TRAIN_DEFAULTS, TrainConfig, sweep_configs
 
     irb = TrainConfig(env="fpgym/Irb140Insert-v0")
     assert (irb.policy_period, irb.learning_starts, irb.timesteps, irb.train_freq, irb.space, irb.scale) == (
-        1, 1_000, 60_000, 1, "task", 0.5)  # half the space's default: fpgym.training.TRAIN_SCALES
+        1, 1_000, 60_000, 1, "task", 0.5)  # half the space's default: fpgym.learn.rl_training.TRAIN_SCALES
     puma = TrainConfig(env="fpgym/PumaPolish-v0")
     assert (puma.policy_period, puma.learning_starts, puma.timesteps, puma.train_freq, puma.space, puma.scale) == (
         10, 2_000, 100_000, 8, "action", 0.03)
@@ -202,8 +202,8 @@ def test_the_reward_force_scale_reaches_the_reward() -> None:
         with pytest.raises(ValueError, match="force_scale_n"):
             Residual(gym.make("fpgym/Irb140Polish-v0"), weights=ResidualReward(force_scale_n=bad))
     pytest.importorskip("stable_baselines3")
-    from fpgym.runs import make_run_env
-    from fpgym.training import TrainConfig
+    from fpgym.eval.run_env import make_run_env
+    from fpgym.learn.rl_training import TrainConfig
 
     cfg = TrainConfig(env="fpgym/Irb140Polish-v0")
     assert cfg.reward_force_scale_n == 0.05 and TrainConfig().reward_force_scale_n is None

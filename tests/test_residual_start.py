@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from fpgym.benchmark import EVAL_SEEDS, VALIDATION_SEEDS
+from fpgym.eval.protocol import EVAL_SEEDS, VALIDATION_SEEDS
 
 pytest.importorskip("stable_baselines3")
 
@@ -23,7 +23,7 @@ SEED = 12_345  # neither an evaluation nor a validation seed
 def _model(env_id: str, algo: str, out: Path, residual: bool = True):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from fpgym.training import TrainConfig, _env_fn, build_model
+    from fpgym.learn.rl_training import TrainConfig, _env_fn, build_model
 
     cfg = TrainConfig(env=env_id, algo=algo, residual=residual, out=str(out))  # its TensorBoard logs go there
     venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0)]))
@@ -38,7 +38,7 @@ def test_every_residual_capable_id_is_listed() -> None:
 def test_the_untrained_residual_is_exactly_zero(algo: str, tmp_path: Path) -> None:
     import torch
 
-    from fpgym.training import RESIDUAL_INIT_STD
+    from fpgym.learn.rl_training import RESIDUAL_INIT_STD
 
     model, venv = _model("fpgym/PumaPolish-v0", algo, tmp_path)
     obs = np.random.default_rng(0).standard_normal((64, *venv.observation_space.shape)).astype(np.float32)
@@ -62,7 +62,7 @@ def test_training_envs_are_reset_with_their_own_seeds(tmp_path: Path) -> None:
     training seeds again, far from the evaluation and validation seeds."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from fpgym.training import TrainConfig, _env_fn, build_model, train_env_seed
+    from fpgym.learn.rl_training import TrainConfig, _env_fn, build_model, train_env_seed
 
     cfg = TrainConfig(env="fpgym/Irb140Polish-v0", seed=3, out=str(tmp_path), learning_starts=100)
     venv = VecNormalize(DummyVecEnv([_env_fn(cfg, 0), _env_fn(cfg, 1)]))
@@ -80,8 +80,8 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     import torch
     from stable_baselines3 import SAC
 
-    from fpgym.evaluation import rollout
-    from fpgym.training import TrainConfig, train
+    from fpgym.eval.runner import rollout
+    from fpgym.learn.rl_training import TrainConfig, train
 
     out = tmp_path / "run"
     summary = train(TrainConfig(env=env_id, timesteps=40, learning_starts=2_000, eval_episodes=1, eval_freq=1_000,

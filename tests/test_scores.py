@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from conftest import ENV_IDS, REPO, short_kwargs
-from fpgym.evaluation import rollout, run_jobs
+from fpgym.eval.runner import rollout, run_jobs
 from fpgym.tasks.base import Measurement
 from fpgym.tasks.insert import InsertSpec, InsertTask
-from fpgym.wrappers import SCORECARD_KEYS, Scorecard
+from fpgym.wrappers import SCORECARD_KEYS
 
 SEEDS = range(10)
 
@@ -39,7 +39,7 @@ def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) ->
     (``privileged``) succeeds on every seed — success is reachable at the hardest level — and
     the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the IRB140:
     a moment error) at least twice the privileged one. The surface really is off the plan (PUMA: 1–2 mm lower)."""
-    from fpgym.benchmark import EVAL_SEEDS
+    from fpgym.eval.protocol import EVAL_SEEDS
 
     jobs = [(env_id, policy, seed, "test") for policy in ("expert", "privileged") for seed in EVAL_SEEDS[:4]]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]

@@ -105,7 +105,7 @@ def test_warm_up_acts_with_a_zero_residual() -> None:
     import gymnasium as gym
     from stable_baselines3 import SAC
 
-    from fpgym.training import _zero_warmup
+    from fpgym.learn.rl_training import _zero_warmup
 
     env = gym.make("Pendulum-v1")
     model = _zero_warmup(SAC)("MlpPolicy", env, learning_starts=100, device="cpu")

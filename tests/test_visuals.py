@@ -89,8 +89,8 @@ def test_rerun_recording_is_written_and_reads_back(env_id: str, tmp_path: Path) 
 
 def test_episode_plot_is_written(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
-    from fpgym.evaluation import rollout
-    from fpgym.plots import episode_figure
+    from fpgym.eval.runner import rollout
+    from fpgym.tools.plots import episode_figure
 
     _, traces = rollout("fpgym/PumaPolish-v0", "expert", 0, SHORT, trace=True)
     path = episode_figure(traces, str(tmp_path / "episode.png"), "test")

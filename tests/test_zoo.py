@@ -1,5 +1,5 @@
 """RL Baselines3 Zoo smoke runs: the residual run from the shipped hyperparameters, the plain run with the zoo's
-defaults, and their export to fpgym run folders that the evaluation scores (fpgym.zoo)."""
+defaults, and their export to fpgym run folders that the evaluation scores (fpgym.learn.zoo)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 
 import fpgym
 from conftest import REPO
-from fpgym.benchmark import EVAL_SEEDS
+from fpgym.eval.protocol import EVAL_SEEDS
 
 rl_zoo3 = pytest.importorskip("rl_zoo3")
 
@@ -41,9 +41,9 @@ def test_the_hook_swaps_the_zoos_sac_and_td3_for_the_zero_warmup_variants() -> N
     import rl_zoo3.utils
     from stable_baselines3 import SAC, TD3
 
-    import fpgym.zoo
+    import fpgym.learn.zoo
 
-    assert fpgym.zoo.install() and fpgym.zoo.install()  # idempotent
+    assert fpgym.learn.zoo.install() and fpgym.learn.zoo.install()  # idempotent
     for name, base in (("sac", SAC), ("td3", TD3)):
         cls = rl_zoo3.utils.ALGOS[name]
         assert cls._fpgym_zero_warmup and issubclass(cls, base) and cls.__mro__[1] is base
@@ -53,14 +53,14 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     import yaml
     from stable_baselines3 import SAC
 
-    from fpgym.evaluation import rollout
-    from fpgym.runs import load_run
+    from fpgym.eval.runner import rollout
+    from fpgym.policies.saved_run import load_run
     from fpgym.wrappers import Residual
-    from fpgym.zoo import export, run_spec
+    from fpgym.learn.zoo import export, run_spec
 
     shipped = yaml.safe_load(CONF.read_text())
     assert set(shipped) == set(fpgym.registered_ids())  # an entry for every id
-    run = zoo_train(tmp_path, "--gym-packages", "fpgym.zoo", "-conf", str(CONF), "-n", "300",
+    run = zoo_train(tmp_path, "--gym-packages", "fpgym.learn.zoo", "-conf", str(CONF), "-n", "300",
                     "-params", "learning_starts:100")  # 300 policy steps, 200 of them learning
     assert (run / NAME / "vecnormalize.pkl").is_file()  # observations normalised
     model = SAC.load(run / f"{NAME}.zip", device="cpu")
@@ -86,8 +86,8 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
 @pytest.mark.parametrize("env_id, short", [(IRB, {"max_time_s": 0.5}), (PUMA, {"duration_s": 0.2, "ramp_s": 0.05})])
 def test_plain_run_with_the_zoos_defaults(tmp_path: Path, env_id: str, short: dict[str, float]) -> None:
     """``python -m rl_zoo3.train --algo sac --env ID --gym-packages fpgym``, as the zoo's README runs any env."""
-    from fpgym.evaluation import rollout
-    from fpgym.zoo import export, run_spec
+    from fpgym.eval.runner import rollout
+    from fpgym.learn.zoo import export, run_spec
 
     run = zoo_train(tmp_path, "--gym-packages", "fpgym", "-n", "64", env_id=env_id)  # the zoo's own sac.yml
     spec, _, _ = run_spec(str(run))
@@ -99,7 +99,7 @@ def test_plain_run_with_the_zoos_defaults(tmp_path: Path, env_id: str, short: di
 
 
 def test_export_refuses_what_is_not_a_zoo_run(tmp_path: Path) -> None:
-    from fpgym.zoo import run_spec
+    from fpgym.learn.zoo import run_spec
 
     with pytest.raises(ValueError, match="not an rl_zoo3 run folder"):
         run_spec(str(tmp_path))
