@@ -24,16 +24,16 @@ def make_baseline(env: Any, name: str = "pd") -> Any:
     return _make_baseline(env, name)
 
 
-SUBPACKAGES = ("robots", "controllers", "plant", "tasks", "interfaces", "experts", "policies", "wrappers", "eval",
-               "learn", "tools")
+SUBMODULES = ("robots", "controllers", "plant", "tasks", "interfaces", "experts", "policies", "wrappers", "eval",
+              "learn", "tools")
 """What ``fpgym.<name>`` imports on first use, from the bottom layer up (``fpgym.evaluation`` too: the alias of
 ``fpgym.eval.runner``, :mod:`fpgym._aliases`)."""
 
 
 def __getattr__(name: str) -> Any:
-    """``fpgym.wrappers`` (and the other subpackages of :data:`SUBPACKAGES`) on first use, so that ``import fpgym``
+    """``fpgym.wrappers`` (and the other modules of :data:`SUBMODULES`) on first use, so that ``import fpgym``
     stays light (no MuJoCo, Pinocchio, torch or rerun until an env, expert or wrapper is used)."""
-    if name in SUBPACKAGES or name == "evaluation":
+    if name in SUBMODULES or name == "evaluation":
         import importlib
 
         return importlib.import_module(f"fpgym.{name}")
