@@ -1,18 +1,21 @@
-"""The one env skeleton of fpgym: a robot interface and a task, stepped the same way for every id.
+"""The one env of fpgym: a robot interface and a task, composed by name and stepped the same way for every id.
 
 :class:`ContactEnv` owns the step loop — check the action → the robot interface runs one control period of the
 plant → the task scores the period's ground truth → divergence → the reward terms summed → render — and
-pickling and rendering. What differs between ids lives in the two parts it is made of:
+pickling and rendering. What differs between ids lives in the two parts it is made of, each built from its own
+kwargs:
 
-* the **robot interface** (:mod:`fpgym.interfaces`): the PUMA's DC-motor drives (voltages, the 45-float
-  observation with its joint reference) or the IRB140's position-only link (joint targets, the wrist sensor,
-  the 13-float observation);
-* the **task** (:mod:`fpgym.tasks`): polish, deburr or insert, owning its parameters, per-episode draws,
-  phases, errors, reward terms, termination and success.
+* the **robot interface** (:data:`fpgym.interfaces.ROBOTS`): the PUMA's DC-motor drives (voltages, the 45-float
+  observation with its joint reference; timed tasks) or the IRB140's position-only link (joint targets, the
+  wrist sensor, the 13-float observation; event tasks);
+* the **task** (:data:`fpgym.tasks.TASKS`): polish, deburr or insert, owning its parameters, per-episode draws,
+  phases, errors, reward terms, scorecard fields, termination and success.
 
-The robot-specific constructors (:class:`fpgym.env_puma.PumaEnv`, :class:`fpgym.env_irb140.Irb140Env`) only turn
-their kwargs into these two parts. Consumers read ``env.unwrapped.task``, ``env.unwrapped.interface`` and the
-frozen :attr:`ContactEnv.description`; nothing branches on an id.
+``ContactEnv(robot=..., task=..., **kwargs)`` (or :func:`make_env`) splits the kwargs between the two (and the
+env's own: :data:`ENV_KWARGS`) and refuses, in one line naming them, what none of them takes. A kwarg not given
+takes its value from the spec file of that robot and task in ``envs/`` (the registered ids are these
+compositions; their defaults live only there). Consumers read ``env.unwrapped.task``, ``env.unwrapped.interface``
+and the frozen :attr:`ContactEnv.description`; nothing branches on an id.
 """
 
 from __future__ import annotations
@@ -25,15 +28,18 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from fpgym.interfaces.base import RobotInterface, RobotSpec
+from fpgym.interfaces import robot_class
+from fpgym.interfaces.base import RobotSpec
 from fpgym.plant.overlay import draw_force, draw_path
 from fpgym.randomization import check_level
-from fpgym.rendering import RENDER_MODES, RenderMixin, check_action
-from fpgym.tasks.base import Task
-from fpgym.validation import integer
+from fpgym.registration import ENV_KWARGS, composition_defaults
+from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
+from fpgym.tasks import task_class
+from fpgym.validation import check_action, integer
 
 REWARD_TERMS = ("reward_pos", "reward_force", "reward_progress", "reward_ctrl")
-"""The reward terms of every env, in the order they are summed (each is in ``info``)."""
+"""The reward terms of the shipped tasks and robots, in the order they are summed (each is in ``info``; an env's
+own are :attr:`ContactEnv.reward_terms`: its task's, then its robot's)."""
 
 
 @dataclass(frozen=True)
@@ -44,42 +50,124 @@ class EnvDescription:
         task: the task's name (``"polish"``, ``"deburr"``, ``"insert"``).
         task_spec: the task's frozen parameters (planned geometry, targets, timing).
         robot: the robot side (:class:`~fpgym.interfaces.base.RobotSpec`).
+        mode: what a controller does on the task: ``"surface"`` or ``"insertion"``
+            (:attr:`fpgym.tasks.base.Task.mode`).
     """
 
     task: str
     task_spec: Any
     robot: RobotSpec
+    mode: str = "surface"
 
 
 class ContactEnv(RenderMixin, gym.Env):
-    """Base of the fpgym envs (see the module docstring and the subclasses' docstrings).
+    """A robot pressing a tool on a workpiece: any robot of :data:`fpgym.interfaces.ROBOTS` with any task of
+    :data:`fpgym.tasks.TASKS` (module docstring). The registered ids are compositions (``envs/*.toml``):
+    ``fpgym/PumaPolish-v0`` is ``ContactEnv(robot="puma", task="polish")`` with that file's kwargs.
+
+    ## Action Space
+    The robot's (``env.unwrapped.interface``): PUMA (``robot="puma"``): ``Box(-1, 1, (6,), float32)``, the
+    normalised amplifier-input voltages, armature voltage ``ku·u_max·a = 100·a`` V, held for ``control_dt``
+    (:class:`~fpgym.interfaces.puma.PumaDrives`); IRB140: ``Box(-1, 1, (6,), float32)``, joint targets normalised
+    to the joint ranges, accepted once per link period (:class:`~fpgym.interfaces.irb140.Irb140Link`). Actions
+    outside [-1, 1] (however large, if finite) are clipped; NaN/inf or a wrong shape raises ``ValueError``.
+
+    ## Observation Space
+    The robot's, SI units, named slices in ``env.unwrapped.obs_layout``: PUMA ``Box(-inf, inf, (45,))`` (joint
+    angles, motor speeds, armature currents, the task's joint reference and desired joint external torques, the
+    phase one-hot; with ``wrist_sensor=True`` 6 more floats: the wrist F/T reading); IRB140
+    ``Box(-inf, inf, (13,))`` (the joint targets accepted, the wrist force and moment in the sensor frame, the
+    time). No true contact force is observed: it is in ``info``, for scoring only (``docs/puma_polish.md``,
+    ``docs/irb140.md``).
+
+    ## Rewards
+    ``reward = sum(info[t] for t in env.unwrapped.reward_terms)``: the task's ``reward_pos`` (−``w_pos`` × the
+    task-frame position error / 1 mm), ``reward_force`` (−``w_force`` × |F − F_d| / ``force_scale_n``),
+    ``reward_progress`` (``w_progress`` × the task's progress: burr height removed / 1 mm, depth gained /
+    ``insert_depth_m``, the path covered / its length on the event schedule, 0 on a timed surface path) and the
+    robot's ``reward_ctrl`` (−``w_ctrl`` × mean(a²) on the PUMA, × the mean squared target rate on the IRB140).
+    The terms are in ``info`` and add up to the reward exactly.
+
+    ## Episode End
+    ``terminated`` when the task is done: timed (PUMA), when its plan is complete; event (IRB140), when its goal is
+    reached and held (the path's end, the peg seated). ``truncated`` at the task's ``max_time_s`` (event), or when
+    the simulation diverges (non-finite state, a MuJoCo warning, a normal force above ``max_contact_force_n``):
+    then ``info["diverged"]`` is ``True``, ``info["diverged_reason"]`` says why, and the observation returned is
+    the last finite one.
+
+    ## Info (every step)
+    The task's (``time_s``, ``phase``, ``pos_err_m``, ``normal_offset_m``, ``progress_m``, ``force_n`` — the
+    mean normal force over the period, ground truth — ``force_d_n``, ``force_err_n``, ``contact`` and the task's
+    extras; ``docs/scorecard.md``), the robot's (PUMA: ``joint_err_deg``, ``tau_ext_nm``, ``torque_err_nm``;
+    IRB140: ``joint_err_deg``, ``moment_err_nm``, ``wrist_wrench``), the reward terms and ``diverged``.
+
+    ## Arguments
+    ``robot`` (``"puma"``, ``"irb140"``) and ``task`` (``"polish"``, ``"deburr"``, ``"insert"``) choose the parts;
+    every other argument is the robot's (:meth:`PumaDrives.from_kwargs <fpgym.interfaces.puma.PumaDrives.from_kwargs>`,
+    :meth:`Irb140Link.from_kwargs <fpgym.interfaces.irb140.Irb140Link.from_kwargs>`), the task's (its
+    ``from_kwargs``: :class:`~fpgym.tasks.polish.PolishTask`, :class:`~fpgym.tasks.deburr.DeburrTask`,
+    :class:`~fpgym.tasks.insert.InsertTask`) or the env's own:
+
+    Args:
+        robot: the robot.
+        task: the task.
+        randomize: ``"none"``, ``"train"`` or ``"test"``: per episode the plant's parameters as factors of the
+            robot's kwargs (``fpgym.randomization.PUMA_RANGES``, ``IRB140_RANGES``; disjoint train and test
+            ranges) and the task's unknowns (the workpiece's height and tilt, the hole's pose) at that level. The
+            draws are in the reset ``info["randomization"]``.
+        render_mode: ``None``, ``"rgb_array"`` (offscreen; headless with ``MUJOCO_GL=egl``) or ``"human"``
+            (MuJoCo's passive viewer). Frames show the path (green) and the contact force (red arrow, 0.15 m at
+            the target force); ``metadata["render_fps"]`` is the control rate (one frame per step).
+        width, height: ``rgb_array`` image size [px].
+        camera: ``"overview"``, ``"closeup"`` (tracks the tool), or any camera of the scene.
+        **kwargs: the robot's and the task's; missing ones from ``envs/*.toml``.
+
+    Raises:
+        ValueError: one line naming it: an unknown robot or task, a kwarg none of the parts takes, a bad value.
 
     Attributes:
         interface: the robot interface.
         task: the task.
         plant: the interface's MuJoCo plant (``model``, ``data`` are its).
         obs_layout: observation name → slice.
+        reward_terms: the reward terms summed (the task's, then the robot's).
         randomize: the randomisation level.
         randomization: this episode's draws (plant factors and the task's placement), as in the reset ``info``.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 1000}
-    interface_kind: str = ""
-    """The robot interface the class builds (``"drives"``, ``"link"``): what a policy must speak
-    (:func:`fpgym.experts.supports`), known without building an env."""
 
-    def _setup(self, interface: RobotInterface, task: Task, randomize: str, render_mode: str | None, width: int,
-               height: int, camera: str) -> None:
-        """Binds the parts (called by the subclasses' constructors)."""
+    def __init__(self, robot: str = "puma", task: str = "polish", randomize: str = "none",
+                 render_mode: str | None = None, width: int = 640, height: int = 480, camera: str = "overview",
+                 **kwargs: Any) -> None:
+        robot_cls, task_cls = robot_class(robot), task_class(task)
+        kwargs = {**composition_defaults(robot, task), **kwargs}
+        self._kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(
+            robot=robot, task=task, randomize=randomize, render_mode=render_mode, width=width, height=height,
+            camera=camera, **kwargs).items()}
+        own_robot = robot_cls.kwarg_names()
+        own_task = task_cls.kwarg_names(robot_cls.schedule)
+        unknown = sorted(set(kwargs) - set(own_robot) - set(own_task))
+        if unknown:
+            raise ValueError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg "
+                             f"{', '.join(map(repr, unknown))}; the robot takes {', '.join(own_robot)}; the task "
+                             f"takes {', '.join(own_task)}; the env takes {', '.join(ENV_KWARGS)}")
+        rig = robot_cls.rig(kwargs, task_cls.tool)
+        the_task = task_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_task}, rig)
+        interface = robot_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_robot}, the_task)
+        self.robot_name = robot
+        self.interface_kind = interface.kind
         self.randomize = check_level(randomize)
-        self.interface, self.task, self.plant = interface, task, interface.plant
-        task.bind(interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
-        interface.bind(task)
+        self.interface, self.task, self.plant = interface, the_task, interface.plant
+        the_task.bind(interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
+        interface.bind(the_task)
+        self.reward_terms = tuple(the_task.reward_terms) + tuple(interface.reward_terms)
+        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / interface.control_dt))}
         self.action_space = interface.action_space
         self.observation_space = interface.observation_space
         self.obs_layout = dict(interface.obs_layout)
-        self._init_rendering(render_mode, integer("width", width, 1), integer("height", height, 1), str(camera),
-                             interface.control_dt)
+        self._init_rendering(check_render_mode(render_mode), integer("width", width, 1), integer("height", height, 1),
+                             str(camera), interface.control_dt)
         self._n_act = int(np.prod(self.action_space.shape))
         self._path_points = self._sample_path()
         self.randomization: dict[str, float] = {}
@@ -108,7 +196,7 @@ class ContactEnv(RenderMixin, gym.Env):
     @property
     def description(self) -> EnvDescription:
         """The frozen task and robot description (what the experts plan with; no ground truth)."""
-        return EnvDescription(self.task.name, self.task.spec, self.interface.spec)
+        return EnvDescription(self.task.name, self.task.spec, self.interface.spec, self.task.mode)
 
     # ---------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
@@ -146,12 +234,12 @@ class ContactEnv(RenderMixin, gym.Env):
             reason = "non-finite observation"
         if reason is not None:
             self._done = True
-            for term in REWARD_TERMS:
+            for term in self.reward_terms:
                 info[term] = 0.0
             info.update(diverged=True, diverged_reason=reason)
             return self._obs.copy(), 0.0, False, True, info  # the last finite observation
         self.interface.apply_tool_force(self.task.tool_force)
-        reward = info["reward_pos"] + info["reward_force"] + info["reward_progress"] + info["reward_ctrl"]
+        reward = sum(info[term] for term in self.reward_terms)
         terminated = self.task.terminated
         truncated = not terminated and self.task.truncated(meas.time_s)
         self._done = terminated or truncated
@@ -205,3 +293,9 @@ class ContactEnv(RenderMixin, gym.Env):
         self._np_random = state["rng"]
         self.interface.set_rng(self._np_random)
         self.plant.mark_healthy()
+
+
+def make_env(robot: str, task: str, **kwargs: Any) -> ContactEnv:
+    """``ContactEnv(robot=robot, task=task, **kwargs)``: any robot with any task (the kwargs not given from the
+    spec file of that composition in ``envs/``)."""
+    return ContactEnv(robot=robot, task=task, **kwargs)

@@ -24,11 +24,11 @@ POLICIES = ("expert", "expert-lq", "expert-paper", "expert-wrist", "expert-sched
 
 
 def interface_kind(env_id: str) -> str:
-    """The robot interface of a registered fpgym id (``"drives"`` or ``"link"``), as its env class declares it
-    (:attr:`fpgym.env.ContactEnv.interface_kind`), without building the env."""
-    from gymnasium.envs.registration import load_env_creator
+    """The robot interface of a registered fpgym id (``"drives"`` or ``"link"``), as its robot declares it
+    (:func:`fpgym.registration.interface_kind`), without building the env."""
+    from fpgym.registration import interface_kind as _kind
 
-    return str(load_env_creator(gym.spec(env_id).entry_point).interface_kind)
+    return _kind(env_id)
 
 
 def supports(policy: str, env_id: str) -> bool:
@@ -37,7 +37,9 @@ def supports(policy: str, env_id: str) -> bool:
     saved model is assumed to match the env it is evaluated on)."""
     if policy.endswith((".zip", ".npz")):
         return True
-    return _supports(policy, interface_kind(env_id), gym.spec(env_id).kwargs.get("task", "polish"))
+    from fpgym.registration import task_name
+
+    return _supports(policy, interface_kind(env_id), task_name(env_id))
 
 
 def why_not(policy: str) -> str:

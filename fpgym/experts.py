@@ -21,7 +21,7 @@ from fpgym.controllers.impedance import ImpedanceGains, drive_friction_torque, d
 from fpgym.controllers.position_force import (
     ContactFSM, ContactState, ForceLaw, MomentLaw, quat_from_matrix, quat_to_matrix,
 )
-from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController, friction_deflected_force
+from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController
 from fpgym.env import ContactEnv
 from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT
 from fpgym.interfaces.puma import OBS_LAYOUT
@@ -277,14 +277,11 @@ class TorqueSplitPolicy(Correctable):
             if robot.name != self.controller.robot.name:
                 self.controller = TorqueSplitController(robot, desc.robot.control_dt, self.config)
                 self._ref = None
-            spec = desc.task_spec
-            tilt = {"tilt_rad": draws["surface_tilt_rad"]} if "surface_tilt_rad" in draws else {}
-            true_spec = replace(spec, surface_z_m=spec.surface_z_m + draws.get("surface_offset_m", 0.0), **tilt)
-            ref = build_reference(true_spec, desc.robot.robot, desc.robot.control_dt)
+            ref = build_reference(desc.task_spec.with_truth(draws), desc.robot.robot, desc.robot.control_dt)
             self._plan = (ref.q, ref.qd * self._gear, ref.qdd * self._gear)
         if ref is not self._ref:
-            friction, ctrl = desc.task_spec.friction, self.controller
-            self._units = np.array([friction_deflected_force(1.0, friction, v) for v in ref.v])
+            spec, ctrl = desc.task_spec, self.controller
+            self._units = np.array([spec.force_direction(p, v) for p, v in zip(ref.p, ref.v)])
             self._tau_d = np.array([ctrl.joint_torques_for_force(q, f * u)
                                     for q, f, u in zip(ref.q, ref.force_n, self._units)])
             self._forces = ref.force_n.tolist()
@@ -539,7 +536,7 @@ class PositionForcePolicy(Correctable):
         self.env = _env_with(env, "link")
         desc = self.env.description
         spec, robot = desc.task_spec, desc.robot
-        self.insert = desc.task == "insert"
+        self.insert = desc.mode == "insertion"
         dt = robot.control_dt
         default_kp = (1.0, 1.0, 1.0) if self.insert else (0.0, 1.0, 1.0)
         default_ki = (1.0, 1.0, 5.0) if self.insert else (0.0, 1.0, 5.0)
@@ -586,8 +583,10 @@ class PositionForcePolicy(Correctable):
         self.approach_time = self.approach_depth / spec.approach_speed_mps  # cubic law: this average, 1.5× peak
         if self.insert:  # 5 mm past the target depth: the force law then seats the peg on the bottom
             self._motion = (spec.insert_depth_m + 0.005, 4.0, down)
-        else:
-            self._motion = (spec.path_length_m, spec.task_duration_s, np.array([0.0, 1.0, 0.0]))
+        else:  # along the path as the task plans it (``spec.feed``; the privileged controller: the true one)
+            self._motion = (spec.path_length_m, spec.task_duration_s, None)
+        self._path_spec = spec
+        self._s = 0.0
 
     def _take_truth(self) -> None:
         """The privileged controller's episode ground truth (class docstring)."""
@@ -604,9 +603,7 @@ class PositionForcePolicy(Correctable):
             self.force_law.kp_mm_per_n = (kp[0], kp[1], kp[2] * k)
             self.force_law.ki_mm_per_ns = (ki[0], ki[1], ki[2] * k)
             self._friction_n = self._spec.friction * draws.get("friction_scale", 1.0) * self.force_d
-            slope = math.tan(draws.get("surface_tilt_rad", 0.0))  # the task motion along the true surface
-            length, duration, _ = self._motion
-            self._motion = (length, duration, np.array([0.0, 1.0, slope]))
+            self._path_spec = self._spec.with_truth(draws)  # the task motion along the true surface
 
     def _schedule(self, ratio: float) -> None:
         """The axial gains divided by ``ratio`` where it is above 1 (the nominal gains below)."""
@@ -650,7 +647,8 @@ class PositionForcePolicy(Correctable):
         length, duration, direction = self._motion
         s, _, _ = cubic(t, self.t_task, self.t_task + duration, length)
         self.done = t >= self.t_task + duration
-        return self.p_hold + s * direction
+        self._s = s
+        return self.p_hold + (s * direction if direction is not None else self._path_spec.feed(s))
 
     def act(self, obs: np.ndarray, correction: np.ndarray, space: ResidualSpace) -> np.ndarray:
         """The joint targets with a residual correction: added to them (``"action"``) or applied in the
@@ -693,7 +691,8 @@ class PositionForcePolicy(Correctable):
         active = self.fsm.pi_active
         f_d = np.array([0.0, 0.0, force_d])
         if self._friction_n and self.t_task is not None and not self.done:  # sliding along the feed direction
-            f_d += r_e.T @ (self._friction_n * self._motion[2])  # the tool drags the surface along with it
+            f_d += r_e.T @ (self._friction_n * self._path_spec.feed_tangent(self._s))  # the tool drags the surface
+            # along with it
         if self.stiffness is not None and active and self.t_task is None:  # held in contact: fit, schedule
             axis = r_e[:, 2]  # the tool axis (world), along which the commanded position presses
             self.stiffness.update(float(axis @ self._commanded), float(f_e[2]))

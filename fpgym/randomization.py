@@ -11,8 +11,8 @@ is for). Where the workpiece really is (its height, a hole's pose) is the task's
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -73,6 +73,33 @@ def tilt_range(train_max_deg: float, test_max_deg: float) -> Range | Uniform:
     if b == 0.0:
         return Uniform(0.0, 0.0)
     return Range((-a, a), ((-b, -a), (a, b)), 0.0)
+
+
+def offset_draw(name: str, value: Any) -> Range | Uniform:
+    """A task's draw of an unknown offset [m] from its kwarg: a pair ``(low, high)`` is drawn uniformly at every
+    level (``"none"`` included); a table ``{"train": (low, high), "test": (low, high)}`` is drawn at those levels
+    and is 0 at ``"none"`` (the two intervals disjoint).
+
+    Raises:
+        ValueError: naming ``name``, for another shape or bad numbers.
+    """
+    from fpgym.validation import vector
+
+    if isinstance(value, dict):
+        if set(value) != {"train", "test"}:
+            raise ValueError(f"{name} as a table needs exactly the keys 'train' and 'test', got {sorted(value)}")
+        train, test = (vector(f"{name}[{k!r}]", value[k], 2) for k in ("train", "test"))
+        for key, (a, b) in (("train", train), ("test", test)):
+            if b < a:
+                raise ValueError(f"{name}[{key!r}] must be (low, high) with low <= high, got {value[key]!r}")
+        try:
+            return Range(train, (test,), 0.0)
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}") from None
+    low, high = vector(name, value, 2)
+    if high < low:
+        raise ValueError(f"{name} must be (low, high) with low <= high, got {value!r}")
+    return Uniform(low, high)
 
 
 def check_level(level: str) -> str:

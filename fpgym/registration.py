@@ -22,20 +22,52 @@ def registered_ids() -> list[str]:
     return [spec["id"] for spec in load_specs()]
 
 
+ENV_KWARGS = ("randomize", "render_mode", "width", "height", "camera")
+"""The env's own kwargs (beside ``robot``, ``task`` and theirs; :class:`fpgym.env.ContactEnv`)."""
+
+
+def composition_defaults(robot: str, task: str) -> dict[str, object]:
+    """The kwargs of the spec file (``envs/*.toml``) that composes ``robot`` with ``task`` (without ``robot`` and
+    ``task``), or ``{}`` when none does — the one place a default is written."""
+    for spec in load_specs():
+        kwargs = spec["kwargs"]
+        if kwargs.get("robot") == robot and kwargs.get("task") == task:
+            return {k: v for k, v in kwargs.items() if k not in ("robot", "task")}
+    return {}
+
+
+def _composition(env_id: str) -> tuple[str, str]:
+    if env_id not in registered_ids():
+        raise ValueError(f"unknown env {env_id!r}; choose one of {', '.join(registered_ids())}")
+    kwargs = gym.spec(env_id).kwargs
+    return str(kwargs["robot"]), str(kwargs["task"])
+
+
 def known_kwargs(env_id: str) -> list[str]:
-    """The kwargs ``gym.make(env_id, ...)`` takes: the env class's constructor arguments (from its entry point).
+    """The kwargs ``gym.make(env_id, ...)`` takes: ``robot``, ``task``, the env's own, its robot's and its
+    task's (for the robot's schedule).
 
     Raises:
         ValueError: ``env_id`` is not an fpgym id.
     """
-    import inspect
+    from fpgym.interfaces import robot_class
+    from fpgym.tasks import task_class
 
-    if env_id not in registered_ids():
-        raise ValueError(f"unknown env {env_id!r}; choose one of {', '.join(registered_ids())}")
-    entry = gym.spec(env_id).entry_point
-    cls = gym.envs.registration.load_env_creator(entry) if isinstance(entry, str) else entry
-    params = inspect.signature(cls.__init__).parameters
-    return [name for name, p in params.items() if name != "self" and p.kind is not inspect.Parameter.VAR_KEYWORD]
+    robot, task = _composition(env_id)
+    robot_cls = robot_class(robot)
+    return ["robot", "task", *ENV_KWARGS, *robot_cls.kwarg_names(), *task_class(task).kwarg_names(robot_cls.schedule)]
+
+
+def interface_kind(env_id: str) -> str:
+    """The robot interface kind of an id (``"drives"``, ``"link"``): what a policy must speak."""
+    from fpgym.interfaces import robot_class
+
+    return str(robot_class(_composition(env_id)[0]).kind)
+
+
+def task_name(env_id: str) -> str:
+    """The task of an id (``"polish"``, ...)."""
+    return _composition(env_id)[1]
 
 
 def check_kwargs(env_id: str, kwargs: dict[str, object]) -> None:

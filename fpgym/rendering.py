@@ -1,9 +1,8 @@
-"""What the fpgym envs share: rendering (MuJoCo's offscreen renderer for ``rgb_array``, its passive viewer for
-``human``, with the env's decorations) and the checks of constructor arguments and actions."""
+"""Rendering of the fpgym envs: MuJoCo's offscreen renderer for ``rgb_array``, its passive viewer for ``human``,
+with the env's decorations (the argument and action checks are :mod:`fpgym.validation`'s)."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import mujoco
@@ -12,43 +11,15 @@ import numpy as np
 RENDER_MODES = ["rgb_array", "human"]
 
 
-def check_arguments(render_mode: str | None, timestep: float, control_dt: float) -> int:
-    """Validates the render mode and the rates; returns the physics steps per control step.
+def check_render_mode(render_mode: str | None) -> str | None:
+    """Validates the render mode.
 
     Raises:
-        ValueError: for an unknown render mode, or a control period that is not a positive multiple of the
-            physics step.
+        ValueError: for an unknown render mode.
     """
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
-    substeps = control_dt / timestep if timestep > 0 else 0.0
-    if timestep <= 0 or control_dt <= 0 or abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
-        raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of timestep ({timestep})")
-    return int(round(substeps))
-
-
-def check_action(action: Any, size: int) -> np.ndarray:
-    """The action as float64 after the checks of every fpgym env.
-
-    Raises:
-        ValueError: for a wrong shape or a non-finite value.
-    """
-    try:
-        a = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"action must be {size} numbers, got {action!r}") from exc
-    if a.shape != (size,):
-        raise ValueError(f"action must have shape ({size},), got {a.shape}")
-    # a sum is finite only if every term is (inf and nan propagate); only an overflowing sum needs a closer look
-    if not math.isfinite(sum(a.tolist())) and not np.isfinite(a).all():
-        raise ValueError(f"action must be finite, got {a}")
-    return a
-
-
-def constructor_kwargs(arguments: dict[str, Any]) -> dict[str, Any]:
-    """An env's constructor arguments (``locals()`` at the top of its ``__init__``) as pickling re-creates the
-    env from them: without ``self``, lists (as a TOML spec gives them) made tuples."""
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in arguments.items() if k not in ("self", "__class__")}
+    return render_mode
 
 
 class RenderMixin:

@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from numbers import Integral, Real
 from typing import Any
 
+import numpy as np
+
 
 def number(name: str, value: Any) -> float:
     """A finite real number (``bool`` and strings are refused)."""
@@ -94,19 +96,40 @@ def flag(name: str, value: Any) -> bool:
     raise ValueError(f"{name} must be True or False, got {value!r}")
 
 
+def substeps(timestep: float, control_dt: float) -> int:
+    """The physics steps per control period, checked: ``control_dt`` a positive multiple of ``timestep``.
+
+    Raises:
+        ValueError: naming both, when it is not.
+    """
+    timestep, control_dt = positive("timestep", timestep), positive("control_dt", control_dt)
+    ratio = control_dt / timestep
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of timestep ({timestep})")
+    return int(round(ratio))
+
+
+def check_action(action: Any, size: int) -> np.ndarray:
+    """The action as float64 after the checks of every fpgym env.
+
+    Raises:
+        ValueError: for a wrong shape or a non-finite value.
+    """
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"action must be {size} numbers, got {action!r}") from exc
+    if a.shape != (size,):
+        raise ValueError(f"action must have shape ({size},), got {a.shape}")
+    # a sum is finite only if every term is (inf and nan propagate); only an overflowing sum needs a closer look
+    if not math.isfinite(sum(a.tolist())) and not np.isfinite(a).all():
+        raise ValueError(f"action must be finite, got {a}")
+    return a
+
+
 def solver_params(name: str, value: Any, size: int) -> tuple[float, ...]:
     """A MuJoCo ``solref``/``solimp``-like tuple: ``size`` finite numbers."""
     return vector(name, value, size)
-
-
-def task_kwarg(name: str, value: Any, task: str, applies_to: Sequence[str], default: Any) -> Any:
-    """A kwarg that only some tasks use: its ``default`` when not given (``None``); a ``ValueError`` naming it
-    when it is given to a task that does not use it (it would reach nothing)."""
-    if value is None:
-        return default
-    if task not in applies_to:
-        raise ValueError(f"{name} applies to task {' or '.join(repr(t) for t in applies_to)}, not {task!r}")
-    return value
 
 
 def parse_kwargs(items: Sequence[str]) -> dict[str, Any]:

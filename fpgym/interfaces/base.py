@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from fpgym.plant.base import ScenePlant
 from fpgym.robots.model import RobotParams
-from fpgym.tasks.base import Measurement, Task
+from fpgym.tasks.base import Measurement, Rig, Task
 
 
 @dataclass(frozen=True)
@@ -55,13 +55,33 @@ class RobotInterface(ABC):
     """
 
     kind: str = ""
+    schedule: str = ""
+    """The tasks' schedule the interface runs: ``"timed"`` or ``"event"`` (:class:`~fpgym.tasks.base.Rig`)."""
     obs_layout: dict[str, slice] = {}
+    reward_terms: tuple[str, ...] = ("reward_ctrl",)
+    """The reward terms the interface puts in ``info`` (:meth:`signals`)."""
 
     plant: ScenePlant
     robot: RobotParams
     control_dt: float
     action_space: spaces.Box
     observation_space: spaces.Box
+
+    @classmethod
+    @abstractmethod
+    def kwarg_names(cls) -> tuple[str, ...]:
+        """The robot's kwargs."""
+
+    @classmethod
+    @abstractmethod
+    def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
+        """What a task must know of the robot before it is built: the schedule and the radius of ``tool``
+        (``"tip"`` or ``"peg"``), from the robot's kwargs."""
+
+    @classmethod
+    @abstractmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "RobotInterface":
+        """The interface and its plant for ``task`` from exactly the robot's kwargs."""
 
     def bind(self, task: Task) -> None:
         """Called once with the env's task (e.g. to build a joint reference from its plan)."""

@@ -13,12 +13,20 @@ from gymnasium import spaces
 
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.plant.irb140 import Irb140Plant
+from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import IRB140_RANGES, draw_all
-from fpgym.robots.kinematics import solve_ik
+from fpgym.robots.irb140 import irb140
+from fpgym.robots.kinematics import check_reach, solve_ik
 from fpgym.robots.model import RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
-from fpgym.tasks.base import Measurement, Task
+from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
+from fpgym.validation import integer, non_negative, positive, solver_params, substeps
+
+IRB140_KWARGS = ("timestep", "control_dt", "scene", "latency_steps", "stiffness_n_per_m", "damping_n_s_per_m",
+                 "solref", "solimp", "solreffriction", "impratio", "ft_noise_n", "ft_noise_nm", "ft_bias_n",
+                 "ft_bias_nm", "ft_cutoff_hz", "w_ctrl", "max_contact_force_n")
+"""The IRB140's kwargs (:meth:`Irb140Link.from_kwargs`; their defaults live in ``envs/Irb140*.toml``)."""
 
 N_JOINTS = 6
 IRB140_OBS_LAYOUT: dict[str, slice] = {
@@ -52,7 +60,64 @@ class Irb140Link(RobotInterface):
     """
 
     kind = "link"
+    schedule = "event"
     obs_layout = IRB140_OBS_LAYOUT
+
+    @classmethod
+    def kwarg_names(cls) -> tuple[str, ...]:
+        return IRB140_KWARGS
+
+    @classmethod
+    def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
+        """Event tasks; the probe's or the peg's radius."""
+        return Rig("event", irb140(peg=tool == "peg").tool_radius_m)
+
+    @classmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "Irb140Link":
+        """The link, its plant (the task's workpiece on springs) and the wrist sensor from exactly
+        :data:`IRB140_KWARGS` (a bad value is a ``ValueError`` naming its kwarg; a task point out of reach names
+        the task's kwargs that place it).
+
+        Arguments (every one a ``gym.make`` kwarg; the defaults are in the spec files ``envs/Irb140*.toml``):
+            timestep: physics step [s]; control_dt: link period [s] (a multiple of it).
+            scene: scene template: ``""`` for the task's (``envs/scenes/irb140_<task scene>.xml``), a name in
+                ``envs/scenes`` or the path of your own template file.
+            latency_steps: 0 or 1 link periods of delay.
+            stiffness_n_per_m, damping_n_s_per_m: the compliant workpiece's spring (a hole's fixture: along x, y,
+                z) [N/m], [N·s/m].
+            solref, solimp, solreffriction, impratio: the probe–workpiece contact pair (as the PUMA's;
+                ``docs/plant.md``).
+            ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm: the sensor's white-noise std and bias range (≥ 0).
+            ft_cutoff_hz: the sensor's first-order low-pass cut-off [Hz] (> 0; a large value is unfiltered).
+            w_ctrl: reward weight on the joint-target rate.
+            max_contact_force_n: divergence threshold [N], > 0.
+        """
+        kw = take_kwargs("robot 'irb140'", kwargs, IRB140_KWARGS)
+        if task.timed:
+            raise ValueError("the IRB140's link runs event tasks (the controller times the motion)")
+        substeps(kw["timestep"], kw["control_dt"])  # a positive multiple
+        robot = irb140(peg=task.tool == "peg")
+        wp = task.workpiece()
+        check_reach(robot, np.array(wp.reach_points), ", ".join(wp.reach_kwargs))
+        contact = ContactParams(
+            friction=wp.friction, solref=solver_params("solref", kw["solref"], 2),
+            solimp=solver_params("solimp", kw["solimp"], 3),
+            solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
+            impratio=positive("impratio", kw["impratio"]),
+        )
+        plant = Irb140Plant(
+            robot, scene=str(kw["scene"]) or f"irb140_{wp.scene}.xml", timestep=float(kw["timestep"]),
+            control_dt=float(kw["control_dt"]), surface_z_m=wp.surface_z_m, workpiece_center_xy=wp.center_xy,
+            hole=wp.hole, stiffness_n_per_m=positive("stiffness_n_per_m", kw["stiffness_n_per_m"]),
+            damping_n_s_per_m=positive("damping_n_s_per_m", kw["damping_n_s_per_m"]), contact=contact,
+            latency_steps=integer("latency_steps", kw["latency_steps"], 0, 1),
+            max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]),
+            placeholders=dict(wp.placeholders),
+        )
+        sensor = WrenchSensorParams(*(non_negative(n, kw[n]) for n in ("ft_noise_n", "ft_noise_nm", "ft_bias_n",
+                                                                        "ft_bias_nm")),
+                                    positive("ft_cutoff_hz", kw["ft_cutoff_hz"]))
+        return cls(robot, plant, sensor, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
 
     def __init__(self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, w_ctrl: float) -> None:
         self.robot, self.plant = robot, plant

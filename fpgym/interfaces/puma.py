@@ -12,13 +12,27 @@ from gymnasium import spaces
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.plant.kernels import drive_observation, drive_period, drive_signals
-from fpgym.plant.puma import PumaPlant
+from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
+from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
+from fpgym.robots.kinematics import check_reach
 from fpgym.robots.model import RobotParams
-from fpgym.tasks.base import Measurement, Task
+from fpgym.robots.puma import make_robot
+from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
+from fpgym.validation import choice, flag, non_negative, positive, solver_params, substeps
+
+PUMA_KWARGS = ("arm", "timestep", "control_dt", "scene", "solref", "solimp", "solreffriction", "impratio",
+               "drive_friction", "w_ctrl", "max_contact_force_n", "init_qpos_noise_rad", "wrist_sensor",
+               "ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm", "ft_cutoff_hz")
+"""The PUMA's kwargs (:meth:`PumaDrives.from_kwargs`; their defaults live in ``envs/Puma*.toml``)."""
 
 N_JOINTS = 6
+def obs_layout(n_phases: int = 3) -> dict[str, slice]:
+    """The PUMA observation layout for a task with ``n_phases`` phases (:data:`OBS_LAYOUT`: three)."""
+    return {**{k: v for k, v in OBS_LAYOUT.items() if k != "phase"}, "phase": slice(42, 42 + n_phases)}
+
+
 OBS_LAYOUT: dict[str, slice] = {
     "q": slice(0, 6),  # joint angles α [rad] (encoders)
     "motor_speed": slice(6, 12),  # motor speeds ω = ri·α' [rad/s] (tachometers)
@@ -30,8 +44,6 @@ OBS_LAYOUT: dict[str, slice] = {
     "phase": slice(42, 45),  # task phase one-hot (the task's three phases)
 }
 """PUMA observation layout: name → slice. Everything is what the torque-split controller of [FZ] consumes."""
-OBS_SIZE = 45
-WRIST_LAYOUT = {"wrist_wrench": slice(45, 51)}  # with wrist_sensor=True: the wrist F/T reading, sensor frame [N, N·m]
 
 
 class PumaDrives(RobotInterface):
@@ -43,7 +55,7 @@ class PumaDrives(RobotInterface):
     Randomised: :data:`fpgym.randomization.PUMA_RANGES` (friction, contact stiffness, link masses and joint
     Coulomb friction, as factors of the kwargs).
 
-    With a wrist sensor (``sensor``), the observation has 6 more floats (:data:`WRIST_LAYOUT`): the wrist F/T
+    With a wrist sensor (``sensor``), the observation has 6 more floats (``obs_layout["wrist_wrench"]``): the wrist F/T
     reading in the sensor frame — MuJoCo's force and torque at the flange, tared on the unloaded tool at reset, with
     noise, bias and a low-pass filter — for a learned policy; the torque-split expert ignores it (it stays
     sensorless, as in [FZ]).
@@ -58,15 +70,93 @@ class PumaDrives(RobotInterface):
     """
 
     kind = "drives"
+    schedule = "timed"
+
+    @classmethod
+    def kwarg_names(cls) -> tuple[str, ...]:
+        return PUMA_KWARGS
+
+    @classmethod
+    def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
+        """Timed tasks; the tool's radius from the ``arm`` kwarg."""
+        return Rig("timed", make_robot(kwargs.get("arm", "paper"), peg=tool == "peg").tool_radius_m)
+
+    @classmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "PumaDrives":
+        """The drives, their plant and its scene for ``task`` from exactly :data:`PUMA_KWARGS` (a bad value is a
+        ``ValueError`` naming its kwarg; a task point out of reach names the task's kwargs that place it).
+
+        Arguments (every one a ``gym.make`` kwarg; the defaults are in the spec files ``envs/Puma*.toml``):
+            arm: ``"paper"`` (the arm of [FZ]'s simulation) or ``"puma560"`` (Corke/AKB PUMA 560).
+            timestep: physics step [s].
+            control_dt: control period [s] (a multiple of ``timestep``).
+            scene: scene template: ``""`` for the task's (``envs/scenes/puma_<task scene>.xml``), a name in
+                ``envs/scenes`` or the path of your own template file.
+            solref, solimp, solreffriction: MuJoCo parameters of the tool–workpiece contact pair (normal time
+                constant/damping ratio, impedance, tangential time constant/damping ratio); the defaults keep a
+                30–150 N sliding contact steady and free of single-step drop-outs (``docs/plant.md``).
+            impratio: MuJoCo's frictional-to-normal impedance ratio (``<option impratio>``), > 0; with the default
+                ``solreffriction`` (10× ``solref``'s time constant) and 10, the contact carries ζ·F_n from ≈ 1 mm/s
+                of sliding up (``docs/plant.md``, "Surface friction").
+            drive_friction: the drives' Coulomb friction ri·Mdf in the plant: ``"frictionloss"`` (MuJoCo's joint
+                friction loss, a soft constraint that sticks and creeps at low speed — what a real drive does and
+                the torque-split controller does not model), ``"smooth"`` (exactly the controller's own model
+                ri·Mdf·tanh(ω/0.1 rad/s) of the motor speed ω, applied at every physics step; the paper's
+                assumption that the friction is known; needs ``timestep`` < 0.167 ms) or ``"none"``
+                (``docs/plant.md``, "Drive friction").
+            w_ctrl: reward weight on mean(a²).
+            max_contact_force_n: divergence threshold on the normal force [N], > 0.
+            init_qpos_noise_rad: std of Gaussian noise on the initial joint angles [rad] (seeded).
+            wrist_sensor: add the wrist F/T reading to the observation (6 floats, ``obs_layout["wrist_wrench"]``):
+                for learned policies; the torque-split expert stays sensorless.
+            ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm, ft_cutoff_hz: the wrist sensor's white-noise std, bias
+                range and low-pass cut-off (used with ``wrist_sensor=True``).
+        """
+        kw = take_kwargs("robot 'puma'", kwargs, PUMA_KWARGS)
+        if not task.timed:
+            raise ValueError("the PUMA's drives need a timed task (a planned reference)")
+        robot = make_robot(choice("arm", kw["arm"], ("paper", "puma560")), peg=task.tool == "peg")
+        steps = substeps(kw["timestep"], kw["control_dt"])
+        timestep, control_dt = float(kw["timestep"]), float(kw["control_dt"])
+        wp = task.workpiece()
+        check_reach(robot, np.array(wp.reach_points), ", ".join(wp.reach_kwargs))
+        contact = ContactParams(
+            friction=wp.friction, solref=solver_params("solref", kw["solref"], 2),
+            solimp=solver_params("solimp", kw["solimp"], 3),
+            solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
+            impratio=positive("impratio", kw["impratio"]),
+        ) if wp.contact else None
+        scene = str(kw["scene"]) or f"puma_{wp.scene}.xml"
+        plant = PumaPlant(
+            robot, scene=scene, timestep=timestep, substeps=steps, surface_z_m=wp.surface_z_m,
+            workpiece_center_xy=wp.center_xy, contact=contact,
+            max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]), hole=wp.hole,
+            drive_friction=choice("drive_friction", kw["drive_friction"], DRIVE_FRICTION),
+            placeholders=dict(wp.placeholders),
+        )
+        sensor = None
+        if flag("wrist_sensor", kw["wrist_sensor"]):
+            sensor = WrenchSensorParams(*(non_negative(n, kw[n]) for n in ("ft_noise_n", "ft_noise_nm", "ft_bias_n",
+                                                                            "ft_bias_nm")),
+                                        positive("ft_cutoff_hz", kw["ft_cutoff_hz"]))
+        else:
+            for name in ("ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm"):
+                non_negative(name, kw[name])
+            positive("ft_cutoff_hz", kw["ft_cutoff_hz"])
+        return cls(robot, plant, control_dt, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]),
+                   init_qpos_noise_rad=non_negative("init_qpos_noise_rad", kw["init_qpos_noise_rad"]),
+                   sensor=sensor, n_phases=len(task.phases))
 
     def __init__(self, robot: RobotParams, plant: PumaPlant, control_dt: float, w_ctrl: float,
-                 init_qpos_noise_rad: float, sensor: WrenchSensorParams | None = None) -> None:
+                 init_qpos_noise_rad: float, sensor: WrenchSensorParams | None = None, n_phases: int = 3) -> None:
         self.robot, self.plant, self.control_dt = robot, plant, float(control_dt)
         self.w_ctrl = float(w_ctrl)
         self.init_qpos_noise_rad = float(init_qpos_noise_rad)
         self.sensor = WrenchSensor(sensor, self.control_dt) if sensor is not None else None
-        self.obs_layout = {**OBS_LAYOUT, **(WRIST_LAYOUT if sensor is not None else {})}
-        size = OBS_SIZE + (6 if sensor is not None else 0)
+        base = 42 + n_phases
+        wrist = {"wrist_wrench": slice(base, base + 6)}
+        self.obs_layout = {**obs_layout(n_phases), **(wrist if sensor is not None else {})}
+        size = base + (6 if sensor is not None else 0)
         self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         m = plant.model

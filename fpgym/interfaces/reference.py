@@ -1,9 +1,9 @@
 """The joint-space reference of a timed task: the task's planned TCP motion, solved by inverse kinematics with
 the tool pointing down, and the desired joint torques of its desired force (what the PUMA observes).
 
-The force the tool must exert on the surface is tilted from the normal by the friction angle, [FZ] eq. (24)
-(direction by atan2 of the tool velocity): ``f = F·(−n) + ζ F v/|v|`` (n = outward surface normal, v = tool
-velocity); its joint torques are ``Jᵀ [f; 0]`` ([FZ]'s recursion (23)).
+The force the tool must exert on the workpiece is the task's (``spec.desired_wrench``: on a flat surface tilted
+from the normal by the friction angle, [FZ] eq. (24), :func:`fpgym.tasks.base.flat_wrench`); its joint torques
+are ``Jᵀ [f; 0]`` ([FZ]'s recursion (23)).
 """
 
 from __future__ import annotations
@@ -54,19 +54,13 @@ class Reference:
         return len(self.t) - 1
 
 
-def desired_wrench(force_n: float, friction: float, v: np.ndarray, eps: float) -> np.ndarray:
-    """Eq. (24): force the tool must exert on a horizontal surface, ``F·(−z) + ζ F v/√(|v|²+ε²)`` [N]."""
-    tangential = friction * force_n * v / np.sqrt(v @ v + eps * eps)
-    return np.array([tangential[0], tangential[1], -force_n])
-
-
 _CACHE: dict[tuple[Any, str, float], Reference] = {}
 _CACHE_SIZE = 16
 
 
 def build_reference(spec: Any, robot: RobotParams, dt: float) -> Reference:
-    """Samples a timed task spec (anything with ``total_s``, ``sample(t)``, ``friction``, ``friction_speed_eps``)
-    at the control rate and solves IK along it.
+    """Samples a timed task spec (anything with ``total_s``, ``sample(t)`` and ``desired_wrench(F, p, v)``) at the
+    control rate and solves IK along it.
 
     The result (read-only arrays) is cached per (spec, robot parameter-set name, dt): parameter sets are
     identified by name, so a robot whose kinematics differ must carry another name.
@@ -96,7 +90,7 @@ def _compute_reference(spec: Any, robot: RobotParams, dt: float) -> Reference:
         pos, vel, acc, f, ph = spec.sample(tk)
         q_prev = solve_ik(model, data, fid, pin.SE3(TOOL_DOWN, pos), q_prev)
         qd_k, qdd_k, jac = joint_rates(model, data, fid, q_prev, np.r_[vel, zero3], np.r_[acc, zero3])
-        w = desired_wrench(f, spec.friction, vel, spec.friction_speed_eps)
+        w = spec.desired_wrench(f, pos, vel)
         p[k], v[k], q[k], qd[k], qdd[k] = pos, vel, q_prev, qd_k, qdd_k
         force[k], wrench[k], tau[k], phase[k] = f, w, jac[:3].T @ w, ph
     ref = Reference(t, p, v, q, qd, qdd, force, wrench, tau, phase)

@@ -32,6 +32,8 @@ class Irb140Plant(ScenePlant):
         contact: probe–workpiece contact parameters.
         latency_steps: 0 or 1 control periods of transport delay.
         max_contact_force_n: divergence threshold [N].
+        hole: ``(half width, depth)`` [m] of a square hole in a sprung block instead of the sprung plate.
+        placeholders: further scene-template placeholders (a task's own scene).
     """
 
     def __init__(
@@ -49,6 +51,7 @@ class Irb140Plant(ScenePlant):
         latency_steps: int,
         max_contact_force_n: float,
         hole: tuple[float, float] | None = None,
+        placeholders: dict[str, str] | None = None,
     ) -> None:
         if not all(isinstance(d, PositionServo) for d in robot.drives):
             raise ValueError("the IRB140 plant needs PositionServo drives")
@@ -70,6 +73,7 @@ class Irb140Plant(ScenePlant):
             workpiece_thickness_m=0.02 if hole is None else (hole[1] + 0.01),
             substeps=self.substeps,
             **extra,
+            **(placeholders or {}),
         )
         model = compile_scene(self.xml)
         super().__init__(robot, model, max_contact_force_n, self.substeps * timestep)

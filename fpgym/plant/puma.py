@@ -39,6 +39,7 @@ class PumaPlant(ScenePlant):
             :data:`SMOOTH_COULOMB_SPEED`, applied as a joint force before every physics step — explicit, so the
             step must resolve its slope ri²·Mdf/ω₀: ``timestep`` < J·ω₀/Mdf, 0.167 ms with [FZ]'s drives) or
             ``"none"``.
+        placeholders: further scene-template placeholders (a task's own scene).
     """
 
     def __init__(
@@ -54,6 +55,7 @@ class PumaPlant(ScenePlant):
         max_contact_force_n: float,
         hole: tuple[float, float] | None = None,
         drive_friction: str = "frictionloss",
+        placeholders: dict[str, str] | None = None,
     ) -> None:
         if drive_friction not in DRIVE_FRICTION:
             raise ValueError(f"unknown drive_friction {drive_friction!r}; choose one of {DRIVE_FRICTION}")
@@ -74,6 +76,7 @@ class PumaPlant(ScenePlant):
             workpiece_thickness_m=None if hole is None else hole[1] + 0.01,
             substeps=self.substeps,
             **extra,
+            **(placeholders or {}),
         )
         model = compile_scene(self.xml)
         super().__init__(robot, model, max_contact_force_n, self.substeps * timestep)

@@ -14,8 +14,14 @@ Two schedules:
   unknown pose), the controller times the motion; phases follow the ground truth (approach → contact → task);
   the episode ends when the goal is reached and held, or at ``max_time_s``.
 
+Which schedule a task runs on is a fact of the robot interface (:attr:`Rig.schedule`). A task builds itself from
+its own kwargs (:meth:`Task.from_kwargs`: it takes exactly :meth:`Task.kwarg_names` for the schedule, refuses
+others by name, and has no defaults of its own — they live in ``envs/*.toml``), says what the robot's plant must
+build for it (:meth:`Task.workpiece`), and declares its phases, reward terms and scorecard fields.
+
 Reward terms have the same names on every task and robot: ``reward_pos``, ``reward_force``, ``reward_progress``
-(from the task) and ``reward_ctrl`` (from the robot interface); they are in ``info`` and add up to the reward.
+(from the task, :attr:`Task.reward_terms`) and ``reward_ctrl`` (from the robot interface); they are in ``info``
+and add up to the reward.
 """
 
 from __future__ import annotations
@@ -28,6 +34,71 @@ import numpy as np
 
 MM = 1e-3  # [m]
 Z = np.array([0.0, 0.0, 1.0])
+SCHEDULES = ("timed", "event")
+
+
+@dataclass(frozen=True)
+class Rig:
+    """What a task is told of the robot it is built for (by the robot interface, before the task exists).
+
+    Attributes:
+        schedule: ``"timed"`` (the robot follows a planned reference: the PUMA's drives) or ``"event"`` (the
+            controller times the motion: the IRB140's link).
+        tool_radius_m: the radius of the tool the task asked for (:attr:`Task.tool`) [m].
+    """
+
+    schedule: str
+    tool_radius_m: float
+
+
+@dataclass(frozen=True)
+class Workpiece:
+    """What a robot's plant builds for a task: the scene and the workpiece's planned geometry.
+
+    Attributes:
+        scene: the scene's stem: the robot's template is ``envs/scenes/<robot>_<scene>.xml`` (unless the
+            robot's ``scene`` kwarg names another).
+        surface_z_m: planned height of the workpiece's top face (a hole's mouth) [m].
+        center_xy: planned (x, y) of the workpiece's reference point [m].
+        friction: tool–workpiece dry friction ζ [-].
+        contact: whether the tool collides with the workpiece (``False``: position tracking only).
+        hole: ``(half width, depth)`` of a square hole at the reference point [m], or ``None``.
+        reach_points: points the tool must reach (the path's ends, the start above it) [m].
+        reach_kwargs: the kwargs that place them (named when a point is out of reach).
+        placeholders: further scene-template placeholders the task's own scene needs.
+    """
+
+    scene: str
+    surface_z_m: float
+    center_xy: tuple[float, float]
+    friction: float
+    contact: bool
+    hole: tuple[float, float] | None
+    reach_points: tuple[tuple[float, float, float], ...]
+    reach_kwargs: tuple[str, ...]
+    placeholders: tuple[tuple[str, str], ...] = ()
+
+
+def flat_wrench(force_n: float, friction: float, vel: np.ndarray, eps: float) -> np.ndarray:
+    """[FZ] eq. (24): the force the tool must exert on a horizontal surface moving at ``vel``,
+    ``F·(−z) + ζ F v/√(|v|²+ε²)`` (its tangential part in the horizontal plane) [N]."""
+    tangential = friction * force_n * vel / np.sqrt(vel @ vel + eps * eps)
+    return np.array([tangential[0], tangential[1], -force_n])
+
+
+def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> dict[str, Any]:
+    """``kwargs`` checked to be exactly ``names`` (a part's own kwargs, none missing, none foreign).
+
+    Raises:
+        ValueError: one line naming the kwargs that are missing or not the owner's.
+    """
+    foreign = sorted(set(kwargs) - set(names))
+    if foreign:
+        raise ValueError(f"{owner} takes no kwarg {', '.join(map(repr, foreign))}; it takes {', '.join(names)}")
+    missing = [n for n in names if n not in kwargs]
+    if missing:
+        raise ValueError(f"{owner} needs {', '.join(map(repr, missing))} (the defaults are in envs/*.toml)")
+    return dict(kwargs)
 
 
 @dataclass(slots=True)
@@ -62,17 +133,42 @@ class Measurement:
 
 
 class Task(ABC):
-    """Base of the three tasks (polish, deburr, insert). Subclasses set :attr:`name`, :attr:`phases`,
-    :attr:`scored_phases` and implement the abstract methods.
+    """Base of the tasks (:data:`fpgym.tasks.TASKS`). Subclasses set the class attributes below, build themselves
+    in :meth:`from_kwargs` and implement the abstract methods.
 
     Attributes:
+        name: the task's registry name (``"polish"``, ...).
+        tool: the tool it needs: ``"tip"`` (a rounded tip) or ``"peg"``.
+        mode: what a controller does on it: ``"surface"`` (press along the normal while moving along a path) or
+            ``"insertion"`` (press along an axis, regulate the moment).
+        reward_terms: the reward terms the task puts in ``info`` (the robot adds its own).
+        scorecard_fields: the scorecard keys the task adds in :meth:`score` (beyond the generic ones).
         spec: the frozen parameters (planning data the experts may read).
         terminated: the goal is reached (event) or the plan is over (timed) — set by :meth:`update`.
     """
 
     name: str = ""
+    tool: str = "tip"
+    mode: str = "surface"
+    reward_terms: tuple[str, ...] = ("reward_pos", "reward_force", "reward_progress")
+    scorecard_fields: tuple[str, ...] = ()
     phases: tuple[str, ...] = ()
     scored_phases: frozenset[str] = frozenset()
+
+    @classmethod
+    @abstractmethod
+    def kwarg_names(cls, schedule: str) -> tuple[str, ...]:
+        """The kwargs the task takes on a schedule (``"timed"`` or ``"event"``)."""
+
+    @classmethod
+    @abstractmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "Task":
+        """The task from exactly its own kwargs (:meth:`kwarg_names`; :func:`take_kwargs`), checked: a bad value is
+        a ``ValueError`` naming its kwarg."""
+
+    @abstractmethod
+    def workpiece(self) -> Workpiece:
+        """What the robot's plant builds for the task."""
 
     def __init__(self, spec: Any) -> None:
         self.spec = spec

@@ -25,32 +25,36 @@ from typing import Any
 
 import numpy as np
 
-from fpgym.tasks.base import MM, Measurement
-from fpgym.tasks.polish import PolishSpec, PolishTask
-from fpgym.validation import interval, non_negative, positive, task_kwarg
+from fpgym.tasks.base import MM, Measurement, Rig, take_kwargs
+from fpgym.tasks.polish import EVENT_KWARGS, SURFACE_KWARGS, TIMED_KWARGS, PolishSpec, PolishTask, surface_params
+from fpgym.validation import interval, non_negative, positive
+
+BURR_KWARGS = ("burr_count", "burr_height_m", "burr_width_m", "burr_resistance", "burr_preston")
+"""The deburring task's own kwargs: the burrs drawn per episode and the process model (:class:`BurrParams`)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class BurrParams:
-    """Burr geometry ranges (drawn per episode) and the process model.
+    """Burr geometry ranges (drawn per episode) and the process model (the fields without a value are the task's
+    ``burr_*`` kwargs; their defaults live in ``envs/*.toml``).
 
     Attributes:
         count: (min, max) number of burrs.
         height_m: (min, max) initial height [m].
         width_m: (min, max) width along the path [m].
-        margin_m: no burr within this distance of either end of the path [m].
         resistance: μ_b, process force per newton of normal force at the reference height [-].
-        h_ref_m: the reference height of μ_b [m].
         preston: k_p, removal rate per newton and metre per second of sliding [1/N].
+        margin_m: no burr within this distance of either end of the path [m] (constant).
+        h_ref_m: the reference height of μ_b [m] (constant).
     """
 
-    count: tuple[int, int] = (3, 5)
-    height_m: tuple[float, float] = (2e-4, 8e-4)
-    width_m: tuple[float, float] = (0.006, 0.012)
+    count: tuple[int, int]
+    height_m: tuple[float, float]
+    width_m: tuple[float, float]
+    resistance: float
+    preston: float
     margin_m: float = 0.02
-    resistance: float = 0.3
     h_ref_m: float = 1e-3
-    preston: float = 1e-3  # two passes at 100 N wear 1.2 mm off the narrowest (6 mm) burr: every burr can go
 
     @classmethod
     def from_kwargs(
@@ -124,16 +128,16 @@ class Burrs:
         return self._max
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DeburrSpec(PolishSpec):
     """:class:`~fpgym.tasks.polish.PolishSpec` along a line (the edge), plus the burrs.
 
     Attributes:
         burrs: the burr ranges and the process model.
-        residual_tolerance_m: success: the highest burr left [m].
+        residual_tolerance_m: success: the highest burr left [m] (constant).
     """
 
-    burrs: BurrParams = field(default_factory=BurrParams)
+    burrs: BurrParams
     residual_tolerance_m: float = 1e-4
 
     def __post_init__(self) -> None:
@@ -155,6 +159,19 @@ class DeburrTask(PolishTask):
     """
 
     name = "deburr"
+    scorecard_fields = ("burr_residual_max_m",)
+
+    @classmethod
+    def kwarg_names(cls, schedule: str) -> tuple[str, ...]:
+        """The surface kwargs of the schedule (along a line: no ``path``) and the burrs' (:data:`BURR_KWARGS`)."""
+        timed = TIMED_KWARGS if schedule == "timed" else EVENT_KWARGS
+        return SURFACE_KWARGS + timed + BURR_KWARGS
+
+    @classmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "DeburrTask":
+        kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
+        burrs = BurrParams.from_kwargs(*(kw.pop(name) for name in BURR_KWARGS))
+        return cls(DeburrSpec(burrs=burrs, **surface_params(kw, rig)))
 
     def __init__(self, spec: DeburrSpec) -> None:
         super().__init__(spec)
@@ -190,21 +207,3 @@ class DeburrTask(PolishTask):
         super().score(infos, card)
         card["burr_residual_max_m"] = float(infos[-1]["burr_residual_max_m"])
         card["success"] = bool(card["success"] and card["burr_residual_max_m"] <= self.spec.residual_tolerance_m)
-
-
-def burr_kwargs(task: str, count: Any, height_m: Any, width_m: Any, resistance: Any, preston: Any,
-                default: BurrParams) -> BurrParams:
-    """An env's ``burr_*`` kwargs: ``default``'s values where not given (``None``), a ``ValueError`` naming the
-    kwarg where one is given to a task other than deburring, checked values otherwise."""
-    given = (("burr_count", count, default.count), ("burr_height_m", height_m, default.height_m),
-             ("burr_width_m", width_m, default.width_m), ("burr_resistance", resistance, default.resistance),
-             ("burr_preston", preston, default.preston))
-    values = [task_kwarg(name, value, task, ("deburr",), fallback) for name, value, fallback in given]
-    return BurrParams.from_kwargs(*values)
-
-
-def surface_task(task: str, burrs: BurrParams, **params: Any) -> PolishTask:
-    """The polishing task, or (``task="deburr"``) the deburring task with ``burrs``, from spec parameters."""
-    if task == "deburr":
-        return DeburrTask(DeburrSpec(burrs=burrs, **params))
-    return PolishTask(PolishSpec(**params))

@@ -16,14 +16,25 @@ the planned one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from fpgym.randomization import Range, Uniform
-from fpgym.tasks.base import MM, Measurement, Task
+from fpgym.controllers.torque_split import friction_deflected_force
+from fpgym.randomization import Range, Uniform, offset_draw
+from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs
 from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
+from fpgym.validation import interval, non_negative, positive, vector
+
+INSERT_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "start_gap_m", "insert_depth_m", "hole_depth_m",
+                 "hole_clearance_m", "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
+"""The insertion task's kwargs on both schedules (``path_center``: the hole's planned axis)."""
+TIMED_INSERT_KWARGS = ("duration_s", "ramp_s")
+"""On the timed schedule: the timeline (the descent half of ``duration_s``, the press a quarter, at least three
+``ramp_s``)."""
+EVENT_INSERT_KWARGS = ("approach_speed_mps", "max_time_s", "hole_offset_range_m", "hole_tilt_range_deg")
+"""On the event schedule: planning data, the time limit, and the hole's unknown pose drawn at every level."""
 
 TIMED_PHASES = ("approach", "task", "press")
 """Timed phases: ``approach`` (the peg's end above the hole's mouth), ``task`` (in the hole, descending),
@@ -33,9 +44,11 @@ EVENT_PHASES = ("approach", "contact", "task")
 ``task`` (inserting: scored)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class InsertSpec:
-    """Parameters of an insertion task (frozen: also the description the experts plan with).
+    """Parameters of an insertion task (frozen: also the description the experts plan with). The fields without a
+    value come from the task's kwargs (:meth:`InsertTask.from_kwargs`; their defaults live in ``envs/*.toml``); a
+    field of the other schedule is ``None``; the hole's pose draws are the event schedule's (0 on the timed one).
 
     Attributes:
         timed: the task plans the motion in time (:meth:`sample`); else the controller times it.
@@ -49,44 +62,45 @@ class InsertSpec:
         hole_depth_m: the hole's depth [m] (≥ insert_depth_m; equal: the peg is seated at the bottom).
         hole_half_width_m: half the square hole's side [m].
         peg_radius_m: the peg's radius [m] (the robot's tool).
-        descend_s, press_ramp_s, press_s: timed: the timeline [s].
+        descend_s, press_ramp_s, press_s: timed: the timeline [s] (from the kwargs ``duration_s``: the descent
+            takes half of it, the press a quarter, at least three ramps; ``ramp_s``: the press-force ramp).
         approach_speed_mps: event: average approach speed (planning data) [m/s].
         max_time_s: event: episode time limit [s].
-        settle_s: event: the peg must rest seated this long to end the episode [s].
+        settle_s: event: the peg must rest seated this long to end the episode [s] (constant).
         surface_offset: draw of the mouth's height offset per level [m].
         hole_offset_range_m: the hole's (x, y) drawn uniformly in ± this at every level [m].
         hole_tilt_range_rad: (min, max) of the magnitude of the hole's tilt about y, drawn uniformly at every level
             with a random sign [rad].
         w_pos, w_force, w_progress: reward weights.
         force_scale_n: the force error that costs ``w_force`` per step [N].
-        depth_tolerance_m: success: |depth − insert_depth_m| ≤ this [m].
+        depth_tolerance_m: success: |depth − insert_depth_m| ≤ this [m] (constant).
         contact: always True (the hole is there).
-        friction_speed_eps: regularisation of the friction direction [m/s].
+        friction_speed_eps: regularisation of the friction direction [m/s] (constant).
     """
 
-    timed: bool = True
-    force_n: float = 30.0
-    friction: float = 0.12
-    surface_z_m: float = 0.3
-    path_center: tuple[float, float] = (0.65, 0.0)
-    start_gap_m: float = 0.015
-    insert_depth_m: float = 0.03
-    hole_depth_m: float = 0.03
-    hole_half_width_m: float = 0.0105
-    peg_radius_m: float = 0.01
-    descend_s: float = 3.0
-    press_ramp_s: float = 0.5
-    press_s: float = 1.5
-    approach_speed_mps: float = 0.015
-    max_time_s: float = 20.0
-    settle_s: float = 0.3
-    surface_offset: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
+    timed: bool
+    force_n: float
+    friction: float
+    surface_z_m: float
+    path_center: tuple[float, float]
+    start_gap_m: float
+    insert_depth_m: float
+    hole_depth_m: float
+    hole_half_width_m: float
+    peg_radius_m: float
+    surface_offset: Range | Uniform
+    w_pos: float
+    w_force: float
+    w_progress: float
+    force_scale_n: float
     hole_offset_range_m: float = 0.0
     hole_tilt_range_rad: tuple[float, float] = (0.0, 0.0)
-    w_pos: float = 1.0
-    w_force: float = 1.0
-    w_progress: float = 1.0
-    force_scale_n: float = 10.0
+    descend_s: float | None = None
+    press_ramp_s: float | None = None
+    press_s: float | None = None
+    approach_speed_mps: float | None = None
+    max_time_s: float | None = None
+    settle_s: float = 0.3
     depth_tolerance_m: float = 1e-3
     contact: bool = True
     friction_speed_eps: float = 1e-3
@@ -135,6 +149,19 @@ class InsertSpec:
         end = self.start_point - np.array([0.0, 0.0, self.insert_depth_m])
         return LinePath(tuple(self.tool_start.tolist()), tuple(end.tolist()))
 
+    def with_truth(self, draws: dict[str, float]) -> "InsertSpec":
+        """The spec planned at the episode's true mouth height (what a privileged timed controller plans with)."""
+        return replace(self, surface_z_m=self.surface_z_m + draws.get("surface_offset_m", 0.0))
+
+    def desired_wrench(self, force_n: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Timed: the force the peg must exert, down the planned axis [N] (:func:`~fpgym.tasks.base.flat_wrench`)."""
+        return flat_wrench(force_n, self.friction, vel, self.friction_speed_eps)
+
+    def force_direction(self, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Timed: the force per newton the torque-split expert plans with
+        (:func:`fpgym.controllers.torque_split.friction_deflected_force`)."""
+        return friction_deflected_force(1.0, self.friction, vel, self.friction_speed_eps)
+
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
         """Timed: ``(p, v, a, F_d, phase)`` of the plan at time t."""
         cx, cy = self.path_center
@@ -160,6 +187,45 @@ class InsertTask(Task):
     """
 
     name = "insert"
+    tool = "peg"
+    mode = "insertion"
+    scorecard_fields = ("insert_depth_m", "lateral_offset_m")
+
+    @classmethod
+    def kwarg_names(cls, schedule: str) -> tuple[str, ...]:
+        return INSERT_KWARGS + (TIMED_INSERT_KWARGS if schedule == "timed" else EVENT_INSERT_KWARGS)
+
+    @classmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "InsertTask":
+        kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
+        timed = rig.schedule == "timed"
+        params: dict[str, Any] = dict(
+            timed=timed, force_n=positive("force_n", kw["force_n"]), friction=non_negative("friction", kw["friction"]),
+            surface_z_m=positive("surface_z_m", kw["surface_z_m"]),
+            path_center=vector("path_center", kw["path_center"], 2),
+            start_gap_m=positive("start_gap_m", kw["start_gap_m"]),
+            insert_depth_m=positive("insert_depth_m", kw["insert_depth_m"]),
+            hole_depth_m=positive("hole_depth_m", kw["hole_depth_m"]),
+            hole_half_width_m=rig.tool_radius_m + positive("hole_clearance_m", kw["hole_clearance_m"]),
+            peg_radius_m=rig.tool_radius_m, surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
+            w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
+            w_progress=non_negative("w_progress", kw["w_progress"]),
+            force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
+        )
+        if timed:
+            duration_s, ramp_s = positive("duration_s", kw["duration_s"]), non_negative("ramp_s", kw["ramp_s"])
+            params.update(descend_s=duration_s / 2, press_ramp_s=ramp_s, press_s=max(3 * ramp_s, duration_s / 4))
+        else:
+            params.update(
+                approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
+                max_time_s=positive("max_time_s", kw["max_time_s"]),
+                hole_offset_range_m=non_negative("hole_offset_range_m", kw["hole_offset_range_m"]),
+                hole_tilt_range_rad=tuple(float(np.radians(a))
+                                          for a in interval("hole_tilt_range_deg", kw["hole_tilt_range_deg"])))
+        try:
+            return cls(InsertSpec(**params))
+        except ValueError as exc:
+            raise ValueError(str(exc).replace("hole_half_width_m", "hole_clearance_m")) from None
 
     def __init__(self, spec: InsertSpec) -> None:
         super().__init__(spec)
@@ -201,6 +267,16 @@ class InsertTask(Task):
             draws.update(hole_offset_x_m=float(dx), hole_offset_y_m=float(dy), hole_tilt_deg=math.degrees(tilt))
         self.draws = draws
         return dict(draws)
+
+    def workpiece(self) -> Workpiece:
+        """A square hole at the planned axis (scene ``insert``); the robot must reach the start above it and the
+        bottom of the hole."""
+        spec = self.spec
+        bottom = spec.start_point - np.array([0.0, 0.0, spec.hole_depth_m])
+        points = (spec.tool_start, bottom)
+        return Workpiece("insert", spec.surface_z_m, spec.path_center, spec.friction, True,
+                         (spec.hole_half_width_m, spec.hole_depth_m), tuple(tuple(float(x) for x in p) for p in points),
+                         ("path_center", "surface_z_m", "start_gap_m", "hole_depth_m"))
 
     def placement(self) -> dict[str, Any]:
         d = self.draws

@@ -16,15 +16,25 @@ from the planned surface (penetration plus the surface's unknown height error). 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from fpgym.randomization import Range, Uniform
-from fpgym.tasks.base import MM, Measurement, Task
+from fpgym.controllers.torque_split import friction_deflected_force
+from fpgym.randomization import Range, Uniform, offset_draw, tilt_range
+from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
+from fpgym.validation import choice, flag, interval, non_negative, positive, vector
+
+SURFACE_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "surface_offset_m",
+                  "surface_tilt_deg", "w_pos", "w_force", "w_progress", "force_scale_n")
+"""The kwargs of a surface task on both schedules."""
+TIMED_KWARGS = ("contact", "duration_s", "ramp_s")
+"""The surface tasks' kwargs on the timed schedule (the plan's timeline; ``contact=False`` for position only)."""
+EVENT_KWARGS = ("start_gap_m", "approach_speed_mps", "task_duration_s", "max_time_s")
+"""The surface tasks' kwargs on the event schedule (the start above the surface, planning data, the time limit)."""
 
 TIMED_PHASES = ("ramp", "out", "back")
 """Timed phases: ``ramp`` (at rest on the start point while the desired force ramps in from 0), ``out`` (forward
@@ -34,9 +44,11 @@ EVENT_PHASES = ("approach", "contact", "task")
 moving along the path), ``task`` (moving along it: scored)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PolishSpec:
-    """Parameters of a polishing task (frozen: also the description the experts plan with).
+    """Parameters of a polishing task (frozen: also the description the experts plan with). The fields without a
+    value are the task's kwargs (:meth:`PolishTask.from_kwargs`; their defaults live in ``envs/*.toml``); a field
+    of the other schedule is ``None``.
 
     Attributes:
         timed: the task plans the motion in time (:meth:`sample`); else the controller times it (event).
@@ -47,53 +59,53 @@ class PolishSpec:
         surface_z_m: planned height of the workpiece's top face [m].
         path_center: (x, y) of the path's centre on the surface [m].
         path_length_m: length of the line [m].
-        circle_radius_m: radius of the circle [m].
+        circle_radius_m: timed: radius of the circle [m].
         duration_s: timed: out + back [s].
         ramp_s: timed: force ramp-in at rest [s].
         start_gap_m: event: start height of the tool tip above the planned surface [m].
         approach_speed_mps: event: average approach speed (planning data for the controller) [m/s].
         task_duration_s: event: planned duration of the motion along the path (planning data) [s].
         max_time_s: event: episode time limit [s].
-        settle_s: event: the goal must hold this long to end the episode [s].
-        end_tolerance_m: event: the path counts as covered this close to its end [m] (the thesis' force law
-            slows the feed against friction, so the planned end may be reached a little short).
         surface_offset: the draw of the surface's real height offset per level [m].
         surface_tilt: the draw of the workpiece's real tilt about the x axis through the path's start, per level
             [rad] (the surface rises ``tan θ`` per metre along +y: a workpiece seated on its fixture out of level —
             unknown to the controllers, which plan on a level surface).
-        tilt_rad: the slope the plan assumes (a controller given the true tilt plans with it; the task's own spec
-            keeps 0, the level surface it was drawn for) [rad].
         w_pos, w_force, w_progress: reward weights.
         force_scale_n: the force error that costs ``w_force`` per step [N].
-        pos_tolerance_m: success: the largest position error (e1 in force mode, e2 without) [m].
-        force_rms_fraction: success: the force-error RMS, as a fraction of ``force_n``.
-        friction_speed_eps: regularises v/|v| in eq. (24) near standstill [m/s].
+        tilt_rad: the slope the plan assumes (a controller given the true tilt plans with it, :meth:`with_truth`;
+            the task's own spec keeps 0, the level surface it was drawn for) [rad].
+        settle_s: event: the goal must hold this long to end the episode [s] (constant).
+        end_tolerance_m: event: the path counts as covered this close to its end [m] (the thesis' force law
+            slows the feed against friction, so the planned end may be reached a little short; constant).
+        pos_tolerance_m: success: the largest position error (e1 in force mode, e2 without) [m] (constant).
+        force_rms_fraction: success: the force-error RMS, as a fraction of ``force_n`` (constant).
+        friction_speed_eps: regularises v/|v| in eq. (24) near standstill [m/s] (constant).
     """
 
-    timed: bool = True
-    path: str = "line"
-    force_n: float = 100.0
-    friction: float = 0.12
-    contact: bool = True
-    surface_z_m: float = 0.3
-    path_center: tuple[float, float] = (0.65, 0.0)
-    path_length_m: float = 0.2
-    circle_radius_m: float = 0.08
-    duration_s: float = 6.0
-    ramp_s: float = 0.5
-    start_gap_m: float = 0.05
-    approach_speed_mps: float = 0.015
-    task_duration_s: float = 8.0
-    max_time_s: float = 30.0
+    timed: bool
+    path: str
+    force_n: float
+    friction: float
+    contact: bool
+    surface_z_m: float
+    path_center: tuple[float, float]
+    path_length_m: float
+    surface_offset: Range | Uniform
+    surface_tilt: Range | Uniform
+    w_pos: float
+    w_force: float
+    w_progress: float
+    force_scale_n: float
+    circle_radius_m: float | None = None
+    duration_s: float | None = None
+    ramp_s: float | None = None
+    start_gap_m: float | None = None
+    approach_speed_mps: float | None = None
+    task_duration_s: float | None = None
+    max_time_s: float | None = None
+    tilt_rad: float = 0.0
     settle_s: float = 0.3
     end_tolerance_m: float = 3e-3
-    surface_offset: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
-    surface_tilt: Range | Uniform = field(default_factory=lambda: Uniform(0.0, 0.0))
-    tilt_rad: float = 0.0
-    w_pos: float = 1.0
-    w_force: float = 1.0
-    w_progress: float = 1.0
-    force_scale_n: float = 10.0
     pos_tolerance_m: float = 1e-3
     force_rms_fraction: float = 0.1
     friction_speed_eps: float = 1e-3
@@ -159,6 +171,31 @@ class PolishSpec:
         (``docs/plant.md``, "Surface friction")."""
         return float(np.percentile(self.planned_speeds_mps(), 10.0))
 
+    def with_truth(self, draws: dict[str, float]) -> "PolishSpec":
+        """The spec planned on the episode's true surface (its drawn height offset and tilt; what a privileged
+        controller plans with)."""
+        tilt = {"tilt_rad": draws["surface_tilt_rad"]} if "surface_tilt_rad" in draws else {}
+        return replace(self, surface_z_m=self.surface_z_m + draws.get("surface_offset_m", 0.0), **tilt)
+
+    def feed(self, s_m: float) -> np.ndarray:
+        """Event: the tool's planned displacement from where it found the surface after ``s_m`` along the line
+        (rising with the planned slope) [m]."""
+        return s_m * np.array([0.0, 1.0, math.tan(self.tilt_rad)])
+
+    def feed_tangent(self, s_m: float) -> np.ndarray:
+        """Event: d :meth:`feed` / ds at ``s_m`` (the feed direction; not normalised on a slope) [-]."""
+        return np.array([0.0, 1.0, math.tan(self.tilt_rad)])
+
+    def force_direction(self, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Timed: the force the tool must exert per newton of normal force, [FZ] eq. (24) (what the torque-split
+        expert plans its joint torques with; :func:`fpgym.controllers.torque_split.friction_deflected_force`)."""
+        return friction_deflected_force(1.0, self.friction, vel, self.friction_speed_eps)
+
+    def desired_wrench(self, force_n: float, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Timed: the force the tool must exert on the planned surface at ``pos`` moving at ``vel`` [N]
+        (:func:`~fpgym.tasks.base.flat_wrench`)."""
+        return flat_wrench(force_n, self.friction, vel, self.friction_speed_eps)
+
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int]:
         """Timed: ``(p, v, a, F_d, phase)`` of the plan at time t — out and back along the path after the ramp
         (quintic timing), the desired force ramped in from 0 at rest."""
@@ -178,6 +215,17 @@ class PolishTask(Task):
     """
 
     name = "polish"
+
+    @classmethod
+    def kwarg_names(cls, schedule: str) -> tuple[str, ...]:
+        """The surface kwargs, the schedule's (:data:`TIMED_KWARGS`, :data:`EVENT_KWARGS`) and, timed, ``path``
+        and ``circle_radius_m`` (an event-driven polishing task runs along a line)."""
+        return SURFACE_KWARGS + (TIMED_KWARGS + ("path", "circle_radius_m") if schedule == "timed" else EVENT_KWARGS)
+
+    @classmethod
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "PolishTask":
+        return cls(PolishSpec(**surface_params(take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule)),
+                                               rig)))
 
     def __init__(self, spec: PolishSpec) -> None:
         super().__init__(spec)
@@ -224,6 +272,20 @@ class PolishTask(Task):
         if self.spec.tilts:
             self.draws["surface_tilt_rad"] = self.spec.surface_tilt.draw(level, rng)
         return dict(self.draws)
+
+    def workpiece(self) -> Workpiece:
+        """A flat workpiece under the path (scene ``polish``); the robot must reach the path (timed: 33 points
+        along it; event: the start above it and the line's end)."""
+        spec = self.spec
+        if spec.timed:
+            route = spec.make_path()
+            points = [route(s)[0] for s in np.linspace(0.0, 1.0, 33)]
+            names: tuple[str, ...] = ("path_center", "surface_z_m", "path_length_m")
+        else:
+            points = [spec.tool_start, spec.start_point + np.array([0.0, spec.path_length_m, 0.0])]
+            names = ("path_center", "surface_z_m", "path_length_m", "start_gap_m")
+        return Workpiece("polish", spec.surface_z_m, spec.path_center, spec.friction, spec.contact, None,
+                         tuple(tuple(float(x) for x in p) for p in points), names)
 
     def placement(self) -> dict[str, Any]:
         """The workpiece's height offset and its tilt about x through the path's start point (``tilt_pivot_m``)."""
@@ -311,3 +373,36 @@ class PolishTask(Task):
             before = [i["force_n"] for i in infos if i["phase"] not in self.scored_phases]
             card["impact_peak_n"] = float(max(before)) if before else math.nan
         card["success"] = bool(complete and ok)
+
+
+def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
+    """A surface task's spec fields from its kwargs (already :func:`~fpgym.tasks.base.take_kwargs`-checked), each
+    value checked (a bad value is a ``ValueError`` that names its kwarg); without ``path`` a line."""
+    timed = rig.schedule == "timed"
+    params: dict[str, Any] = dict(
+        timed=timed,
+        force_n=(non_negative if timed else positive)("force_n", kw["force_n"]),
+        friction=non_negative("friction", kw["friction"]),
+        surface_z_m=positive("surface_z_m", kw["surface_z_m"]),
+        path_center=vector("path_center", kw["path_center"], 2),
+        path_length_m=positive("path_length_m", kw["path_length_m"]),
+        surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
+        surface_tilt=tilt_range(*interval("surface_tilt_deg", kw["surface_tilt_deg"])),
+        w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
+        w_progress=non_negative("w_progress", kw["w_progress"]),
+        force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
+    )
+    if timed:
+        params.update(contact=flag("contact", kw["contact"]), duration_s=positive("duration_s", kw["duration_s"]),
+                      ramp_s=non_negative("ramp_s", kw["ramp_s"]))
+        if "path" in kw:
+            params.update(path=choice("path", kw["path"], ("line", "circle")),
+                          circle_radius_m=positive("circle_radius_m", kw["circle_radius_m"]))
+        else:
+            params["path"] = "line"
+    else:
+        params.update(path="line", contact=True, start_gap_m=positive("start_gap_m", kw["start_gap_m"]),
+                      approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
+                      task_duration_s=positive("task_duration_s", kw["task_duration_s"]),
+                      max_time_s=positive("max_time_s", kw["max_time_s"]))
+    return params

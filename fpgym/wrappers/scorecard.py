@@ -23,7 +23,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-SCORECARD_KEYS = (
+from fpgym.tasks import TASKS
+
+GENERIC_KEYS = (
     "pos_err_max_m",
     "pos_err_rms_m",
     "pos_err_free_max_m",
@@ -40,11 +42,11 @@ SCORECARD_KEYS = (
     "complete",
     "diverged",
     "success",
-    "burr_residual_max_m",
-    "insert_depth_m",
-    "lateral_offset_m",
 )
-"""Every scorecard key (same names and units for every id; ``docs/scorecard.md``)."""
+"""The scorecard keys every task has (``nan`` where a robot or mode does not measure one)."""
+SCORECARD_KEYS = GENERIC_KEYS + tuple(dict.fromkeys(f for cls in TASKS.values() for f in cls.scorecard_fields))
+"""Every scorecard key: the generic ones, then the fields each task declares (:attr:`fpgym.tasks.base.Task.scorecard_fields`,
+in registry order); the same names and units for every id (``docs/scorecard.md``)."""
 
 
 def _abs_max(values: list[Any]) -> float:
