@@ -19,15 +19,18 @@ import sys
 import numpy as np
 
 from fpgym.contactgrid import drive_friction_mismatch, friction_along_path
-from fpgym.plant.friction_probe import coulomb_onset, friction_curve
+from fpgym.plant.friction_probe import contact_of, coulomb_onset, friction_curve
 from fpgym.plant.scene import ContactParams
 from fpgym.registration import command_line_kwargs
 
 SPEEDS_MPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1)
-CONTACTS = {
-    "default": ContactParams(),
-    "earlier (solreffriction 0.05 s, impratio 1)": ContactParams(solreffriction=(0.05, 1.0), impratio=1.0),
-}
+def _contacts() -> dict[str, ContactParams]:
+    """The surface ids' contact (PumaPolish-v0's spec file) and the earlier, creeping one."""
+    import gymnasium as gym
+
+    default = contact_of(gym.make("fpgym/PumaPolish-v0").unwrapped.model)
+    return {"default": default,
+            "earlier (solreffriction 0.05 s, impratio 1)": dataclasses.replace(default, solreffriction=(0.05, 1.0), impratio=1.0)}
 PROBES = {"PUMA (6 kg, 100 N, ζ 0.12)": dict(mass_kg=6.0, normal_force_n=100.0, friction=0.12),
           "IRB140 (1.5 kg, 1.5 N, ζ 0.1)": dict(mass_kg=1.5, normal_force_n=1.5, friction=0.1)}
 
@@ -37,7 +40,7 @@ def probe_table() -> tuple[str, dict[str, list[float]]]:
     head = "| contact | probe | " + " | ".join(f"{v * 1000:g}" for v in SPEEDS_MPS) + " | Coulomb from [mm/s] |"
     lines = ["Friction carried / (ζ·F_n) at a sliding speed [mm/s]:", "", head, "|---|---|" + "---|" * (len(SPEEDS_MPS) + 1)]
     curves = {}
-    for name, base in CONTACTS.items():
+    for name, base in _contacts().items():
         for label, p in PROBES.items():
             contact = dataclasses.replace(base, friction=p["friction"])
             kw = dict(mass_kg=p["mass_kg"], normal_force_n=p["normal_force_n"])

@@ -29,12 +29,13 @@ import mujoco
 import numpy as np
 
 from fpgym.interfaces import robot_class
-from fpgym.interfaces.base import RobotSpec
+from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.plant.overlay import draw_force, draw_path
 from fpgym.randomization import check_level
 from fpgym.registration import ENV_KWARGS, composition_defaults
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
+from fpgym.tasks.base import Task, take_kwargs
 from fpgym.validation import check_action, integer
 
 REWARD_TERMS = ("reward_pos", "reward_force", "reward_progress", "reward_ctrl")
@@ -140,21 +141,12 @@ class ContactEnv(RenderMixin, gym.Env):
     def __init__(self, robot: str = "puma", task: str = "polish", randomize: str = "none",
                  render_mode: str | None = None, width: int = 640, height: int = 480, camera: str = "overview",
                  **kwargs: Any) -> None:
-        robot_cls, task_cls = robot_class(robot), task_class(task)
         kwargs = {**composition_defaults(robot, task), **kwargs}
         self._kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(
             robot=robot, task=task, randomize=randomize, render_mode=render_mode, width=width, height=height,
             camera=camera, **kwargs).items()}
-        own_robot = robot_cls.kwarg_names()
-        own_task = task_cls.kwarg_names(robot_cls.schedule)
-        unknown = sorted(set(kwargs) - set(own_robot) - set(own_task))
-        if unknown:
-            raise ValueError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg "
-                             f"{', '.join(map(repr, unknown))}; the robot takes {', '.join(own_robot)}; the task "
-                             f"takes {', '.join(own_task)}; the env takes {', '.join(ENV_KWARGS)}")
-        rig = robot_cls.rig(kwargs, task_cls.tool)
-        the_task = task_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_task}, rig)
-        interface = robot_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_robot}, the_task)
+        robot_cls, robot_kwargs, the_task = compose(robot, task, kwargs)
+        interface = robot_cls.from_kwargs(robot_kwargs, the_task)
         self.robot_name = robot
         self.interface_kind = interface.kind
         self.randomize = check_level(randomize)
@@ -182,6 +174,11 @@ class ContactEnv(RenderMixin, gym.Env):
     def step_index(self) -> int:
         """Control steps taken in this episode (0 right after ``reset``)."""
         return self._k
+
+    @property
+    def robot(self) -> Any:
+        """The robot's nominal parameters (:class:`~fpgym.robots.model.RobotParams`: the controllers' model)."""
+        return self.interface.robot
 
     @property
     def control_dt(self) -> float:
@@ -293,6 +290,34 @@ class ContactEnv(RenderMixin, gym.Env):
         self._np_random = state["rng"]
         self.interface.set_rng(self._np_random)
         self.plant.mark_healthy()
+
+
+def compose(robot: str, task: str, kwargs: dict[str, Any]) -> tuple[type[RobotInterface], dict[str, Any], Task]:
+    """Splits ``kwargs`` between a robot and a task and builds the task (the robot's plant is not built).
+
+    Returns:
+        The robot's interface class, its kwargs, and the task.
+
+    Raises:
+        ValueError: one line naming them: an unknown robot or task, or kwargs neither takes.
+    """
+    robot_cls, task_cls = robot_class(robot), task_class(task)
+    own_robot = robot_cls.kwarg_names()
+    own_task = task_cls.kwarg_names(robot_cls.schedule)
+    unknown = sorted(set(kwargs) - set(own_robot) - set(own_task))
+    if unknown:
+        raise ValueError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg {', '.join(map(repr, unknown))}; "
+                         f"the robot takes {', '.join(own_robot)}; the task takes {', '.join(own_task)}; the env "
+                         f"takes {', '.join(ENV_KWARGS)}")
+    robot_kwargs = take_kwargs(f"robot {robot!r}", {k: v for k, v in kwargs.items() if k in own_robot}, own_robot)
+    rig = robot_cls.rig(robot_kwargs, task_cls.tool)
+    return robot_cls, robot_kwargs, task_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_task}, rig)
+
+
+def make_task(robot: str, task: str, **kwargs: Any) -> Task:
+    """The task of a composition, built for the robot without its plant (the kwargs not given from ``envs/``):
+    e.g. ``make_task("puma", "polish", path="circle").spec``."""
+    return compose(robot, task, {**composition_defaults(robot, task), **kwargs})[2]
 
 
 def make_env(robot: str, task: str, **kwargs: Any) -> ContactEnv:

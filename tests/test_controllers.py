@@ -89,7 +89,7 @@ def test_expert_desired_torques_equal_the_env_reference() -> None:
     env = gym.make("fpgym/PumaPolish-v0")
     base = env.unwrapped
     ctrl = TorqueSplitController(base.robot, base.control_dt)
-    ref = base.reference
+    ref = base.interface.reference
     for k in (0, 700, 2000, 4100, ref.steps):
         tau = ctrl.desired_joint_torques(ref.q[k], ref.force_n[k], base.task.spec.friction, ref.v[k])
         assert np.allclose(tau, ref.tau_ext[k], atol=1e-9)

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import fpgym
-from fpgym.tasks.deburr import BurrParams, Burrs
+from fpgym.env import make_task
+from fpgym.tasks.deburr import Burrs
 from fpgym.wrappers import Scorecard
 
 
 def test_burr_model() -> None:
-    params = BurrParams()
+    params = make_task("puma", "deburr").spec.burrs
     burrs = Burrs.draw(params, 0.2, np.random.default_rng(0))
     assert params.count[0] <= len(burrs.heights_m) <= params.count[1]
     assert (np.diff(burrs.centers_m) > 0.5 * (burrs.widths_m[1:] + burrs.widths_m[:-1])).all()  # no overlap

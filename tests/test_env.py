@@ -91,7 +91,7 @@ def test_full_episode_no_mujoco_warnings(env_id: str) -> None:
             break
     assert terminated and not truncated and not info["diverged"]
     if hasattr(env.unwrapped, "reference"):
-        assert steps == env.unwrapped.reference.steps
+        assert steps == env.unwrapped.interface.reference.steps
     assert all(w.number == 0 for w in env.unwrapped.data.warning)
 
 

@@ -29,7 +29,7 @@ def _episode(variant: str = "ours", **kwargs) -> tuple[dict, list[float]]:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(), dict(path="circle", force_n=50.0), dict(robot="puma560")], ids=["line-100N", "circle-50N", "puma560"]
+    "kwargs", [dict(), dict(path="circle", force_n=50.0), dict(arm="puma560")], ids=["line-100N", "circle-50N", "puma560"]
 )
 def test_default_expert_meets_the_force_position_bounds(kwargs: dict) -> None:
     card, forces = _episode(**kwargs)
@@ -42,7 +42,7 @@ def test_default_expert_meets_the_force_position_bounds(kwargs: dict) -> None:
     assert card["contact_loss_s"] == 0.0 and min(forces) > 0.0
 
 
-@pytest.mark.parametrize("kwargs", [dict(), dict(robot="puma560")], ids=["paper", "puma560"])
+@pytest.mark.parametrize("kwargs", [dict(), dict(arm="puma560")], ids=["paper", "puma560"])
 def test_default_expert_position_only(kwargs: dict) -> None:
     card, _ = _episode(contact=False, **kwargs)
     assert card["pos_err_free_max_m"] <= E2_PAPER_M and card["success"]
@@ -71,7 +71,7 @@ def test_paper_variant_presses_low() -> None:
 def test_insert_expert_plunges_and_presses_home(robot: str) -> None:
     """fpgym/PumaInsert-v0: position-controlled plunge (no wall contact), then the force loop presses the peg
     home with the desired 30 N; the wrist moment is regulated through the desired joint torques (no moment)."""
-    env = Scorecard(gym.make("fpgym/PumaInsert-v0", robot=robot))
+    env = Scorecard(gym.make("fpgym/PumaInsert-v0", arm=robot))
     expert = fpgym.make_expert(env)
     obs, _ = env.reset(seed=0)
     forces, phases = [], []

@@ -5,6 +5,8 @@ expert's path; the earlier contact (``solreffriction`` 0.05 s, ``impratio`` 1) i
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -53,7 +55,7 @@ def test_probe_sees_the_earlier_contact_creep() -> None:
 
 def test_probe_refuses_a_non_sliding_case() -> None:
     with pytest.raises(ValueError):
-        slide(ContactParams(friction=0.0), 0.01)
+        slide(replace(contact_of(gym.make("fpgym/PumaPolish-v0").unwrapped.model), friction=0.0), 0.01)
 
 
 def test_friction_along_the_experts_path() -> None:
@@ -103,16 +105,15 @@ def test_without_drive_friction_the_plant_has_none() -> None:
 
 
 def test_surface_ids_have_coulomb_friction_and_insertion_the_documented_walls() -> None:
-    from fpgym.plant.hole import HOLE_WALL_FRICTION
-
-    for env_id in SURFACE_IDS:
+    for env_id in SURFACE_IDS:  # Coulomb from ≈ 1 mm/s: 10× slower tangential time constant, impratio 10
         model = gym.make(env_id).unwrapped.model
-        assert tuple(model.pair_solreffriction[0]) == ContactParams().solreffriction
-        assert model.opt.impratio == ContactParams().impratio
-    for env_id in ("fpgym/PumaInsert-v0", "fpgym/Irb140Insert-v0"):
+        assert tuple(model.pair_solreffriction[0]) == (0.02, 1.0) and model.opt.impratio == 10.0
+    walls = []
+    for env_id in ("fpgym/PumaInsert-v0", "fpgym/Irb140Insert-v0"):  # the same, earlier, creeping walls on both
         model = gym.make(env_id).unwrapped.model
-        assert (model.pair_solreffriction == HOLE_WALL_FRICTION["solreffriction"]).all()
-        assert model.opt.impratio == HOLE_WALL_FRICTION["impratio"]
+        assert (model.pair_solreffriction == (0.05, 1.0)).all() and model.opt.impratio == 1.0
+        walls.append((model.pair_solreffriction.tolist(), model.opt.impratio))
+    assert walls[0][1] == walls[1][1]
 
 
 def test_friction_probe_script(tmp_path, capsys) -> None:

@@ -4,7 +4,6 @@ kwarg of another task is refused, naming it; bad values are refused with a ``Val
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -13,7 +12,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.envs.registration import load_env_creator
 
 import fpgym
 from conftest import ENV_IDS, short_kwargs
@@ -34,7 +32,7 @@ def _site(base: Any) -> np.ndarray:
     if theta == 0.0:
         return point
     pivot = np.asarray(base.task.spec.start_point, dtype=float)
-    if "Puma" in type(base).__name__:
+    if base.robot_name == "puma":
         pivot[2] += base.randomization.get("surface_offset_m", 0.0)
     c, s = math.cos(theta), math.sin(theta)
     back = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])  # the tilt's inverse
@@ -48,6 +46,18 @@ def _tilt(base: Any, value: tuple[float, float]) -> bool:
     normal = base.plant.workpiece_frame()[1]
     in_range = {"none": theta == 0.0, "train": abs(theta) <= lo, "test": lo <= abs(theta) <= hi}[base.randomize]
     return in_range and math.atan2(-normal[1], normal[2]) == pytest.approx(theta, abs=1e-9)
+
+
+def _offset(base: Any, value: Any) -> bool:
+    """The drawn height offset lies in its level's interval (a pair: at every level; a table: 0 at ``none``)."""
+    drawn = base.randomization["surface_offset_m"]
+    if isinstance(value, dict):
+        if base.randomize == "none":
+            return drawn == 0.0
+        lo, hi = value[base.randomize]
+    else:
+        lo, hi = value
+    return lo <= drawn <= hi
 
 
 def _spec(name: str) -> Probe:
@@ -67,16 +77,24 @@ def _frame(base: Any) -> np.ndarray:
 
 # kwarg → (a non-default value, or a function of the id and a temp dir giving one; the probe)
 PUMA: dict[str, tuple[Any, Probe]] = {
-    "path": ("circle", lambda b, v: b.task.spec.path == v and np.ptp(b.reference.p[:, 0]) > 0.05),  # leaves x = const
-    "robot": ("puma560", lambda b, v: b.interface.robot.name.startswith("puma560")
-              and b.model.body_mass[b.model.body("link2").id] == pytest.approx(17.4 * _scaled(b, "mass_scale"))),
-    "force_n": (50.0, lambda b, v: b.task.spec.force_n == v and b.reference.force_n[-1] == pytest.approx(v)),
+    "path": ("circle", lambda b, v: b.task.spec.path == v and np.ptp(b.interface.reference.p[:, 0]) > 0.05),  # leaves x = const
+    "arm": ("puma560", lambda b, v: b.interface.robot.name.startswith("puma560")
+            and b.model.body_mass[b.model.body("link2").id] == pytest.approx(17.4 * _scaled(b, "mass_scale"))),
+    "path_length_m": (0.15, lambda b, v: b.task.spec.path_length_m == v
+                      and np.ptp(b.interface.reference.p[:, 1]) == pytest.approx(v, abs=1e-9)),
+    "circle_radius_m": (0.06, _spec("circle_radius_m")),
+    "surface_offset_m": ({"train": [-5e-4, 0.0], "test": [-3e-3, -2e-3]}, lambda b, v: _offset(b, v)),
+    "force_scale_n": (5.0, _spec("force_scale_n")),
+    "start_gap_m": (0.02, lambda b, v: b.task.spec.start_gap_m == v
+                    and b.interface.reference.p[0, 2] == pytest.approx(b.task.spec.surface_z_m + v)),
+    "hole_depth_m": (0.035, lambda b, v: b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
+    "force_n": (50.0, lambda b, v: b.task.spec.force_n == v and b.interface.reference.force_n[-1] == pytest.approx(v)),
     "friction": (0.3, lambda b, v: b.task.spec.friction == v
                  and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))),
-    "duration_s": (0.6, lambda b, v: b.reference.steps == round((b.task.spec.total_s) / b.control_dt)
+    "duration_s": (0.6, lambda b, v: b.interface.reference.steps == round((b.task.spec.total_s) / b.control_dt)
                    and (b.task.spec.duration_s == v if b.task.name != "insert" else b.task.spec.descend_s == v / 2)),
     "ramp_s": (0.2, lambda b, v: (b.task.spec.ramp_s if b.task.name != "insert" else b.task.spec.press_ramp_s) == v),
-    "contact": (False, lambda b, v: b.model.npair == 0 and not b.task.contact and not b.reference.force_n.any()),
+    "contact": (False, lambda b, v: b.model.npair == 0 and not b.task.contact and not b.interface.reference.force_n.any()),
     "surface_z_m": (0.29, lambda b, v: _site(b)[2] == pytest.approx(v + b.randomization["surface_offset_m"])),
     "surface_tilt_deg": ((0.5, 2.0), _tilt),
     "path_center": ((0.6, 0.05), lambda b, v: np.allclose(_site(b)[:2], v) and b.task.spec.path_center == v),
@@ -98,7 +116,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "w_ctrl": (0.5, lambda b, v: b.interface.w_ctrl == v),
     "max_contact_force_n": (1000.0, lambda b, v: b.plant.max_contact_force_n == v),
     "init_qpos_noise_rad": (1e-3, lambda b, v: b.interface.init_qpos_noise_rad == v
-                            and not np.allclose(b.plant.q, b.reference.q[0], atol=1e-6)),
+                            and not np.allclose(b.plant.q, b.interface.reference.q[0], atol=1e-6)),
     "randomize": ("train", lambda b, v: b.randomize == v),
     "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
     "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
@@ -106,7 +124,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "burr_resistance": (0.5, lambda b, v: b.task.spec.burrs.resistance == v),
     "burr_preston": (2e-3, lambda b, v: b.task.spec.burrs.preston == v),
     "insert_depth_m": (0.025, lambda b, v: b.task.spec.insert_depth_m == v
-                       and b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
+                       and b.interface.reference.p[-1, 2] == pytest.approx(b.task.spec.surface_z_m - v)),
     "hole_clearance_m": (3e-4, lambda b, v: b.task.spec.clearance_m == pytest.approx(v)
                          and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
                          - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(0.01 + v)),
@@ -135,10 +153,18 @@ IRB140: dict[str, tuple[Any, Probe]] = {
                                                         else b.model.dof_damping[6:], v)),
     "surface_z_m": (0.24, lambda b, v: b.task.spec.surface_z_m == v and _site(b)[2] == pytest.approx(
         v + b.randomization.get("surface_offset_m", 0.0), abs=2e-4)),
-    "surface_range_m": (0.004, lambda b, v: abs(b.randomization["surface_offset_m"]) <= v
-                        and b.task.spec.surface_offset.high == v),
+    "surface_offset_m": ((0.001, 0.004), lambda b, v: _offset(b, v)),
+    "force_scale_n": (0.25, _spec("force_scale_n")),
+    "scene": (lambda eid, tmp: _own_scene(tmp, "irb140_insert.xml" if "Insert" in eid else "irb140_polish.xml"),
+              lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
+    "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, :2], v)),
+    "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),
+    "solreffriction": ((0.04, 0.8), lambda b, v: np.allclose(b.model.pair_solreffriction, v)),
+    "impratio": (3.0, lambda b, v: b.model.opt.impratio == v),
     "surface_tilt_deg": ((0.5, 2.0), _tilt),
-    "start_xy": ((0.48, -0.04), lambda b, v: np.allclose(b.plant.tcp_position()[:2], v, atol=2e-3)),
+    "path_center": ((0.48, 0.01), lambda b, v: b.task.spec.path_center == v and np.allclose(
+        b.plant.tcp_position()[:2], (v[0], v[1] - b.task.spec.path_length_m / 2)
+        if b.task.mode == "surface" else v, atol=2e-3)),
     "start_gap_m": (0.04, lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(b.task.spec.surface_z_m + v)),
     "path_length_m": (0.08, _spec("path_length_m")),
     "approach_speed_mps": (0.02, _spec("approach_speed_mps")),
@@ -160,9 +186,9 @@ IRB140: dict[str, tuple[Any, Probe]] = {
     "w_progress": (2.0, _spec("w_progress")),
     "w_ctrl": (0.5, lambda b, v: b.interface.w_ctrl == v),
     "max_contact_force_n": (150.0, lambda b, v: b.plant.max_contact_force_n == v),
-    "hole_half_width_m": (0.0104, lambda b, v: b.task.spec.hole_half_width_m == v
-                          and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
-                          - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(v)),
+    "hole_clearance_m": (4e-4, lambda b, v: b.task.spec.hole_half_width_m == pytest.approx(0.01 + v)
+                         and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
+                         - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(0.01 + v)),
     "hole_depth_m": (0.035, lambda b, v: b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
     "insert_depth_m": (0.025, _spec("insert_depth_m")),
     "hole_offset_range_m": (0.002, lambda b, v: b.task.spec.hole_offset_range_m == v
@@ -181,45 +207,49 @@ IRB140: dict[str, tuple[Any, Probe]] = {
     "camera": ("closeup", lambda b, v: b._camera == v and _frame(b).std() > 5),
 }
 PUMA_SENSOR = {"ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm", "ft_cutoff_hz"}
-"""The PUMA's wrist-sensor kwargs: they need ``wrist_sensor=True`` (refused without it, naming them)."""
+"""The PUMA's wrist-sensor kwargs: they reach the sensor of ``wrist_sensor=True``."""
 RENDERED = {"width", "height", "camera"}  # probed on a rendering env (render_mode="rgb_array", small frames)
-REFUSED = {("insert", "contact"): "contact", ("insert", "path"): "path", ("deburr", "path"): "path"}
-"""(task, kwarg) → what the error names: the task has no such mode (insertion needs contact; deburring and
-insertion run along a line)."""
+TABLES = {"puma": PUMA, "irb140": IRB140}
 
-ONLY = {  # kwargs that only some tasks use: refused by the others
-    "burr_count": ("deburr",), "burr_height_m": ("deburr",), "burr_width_m": ("deburr",),
-    "burr_resistance": ("deburr",), "burr_preston": ("deburr",), "insert_depth_m": ("insert",),
-    "hole_clearance_m": ("insert",), "hole_half_width_m": ("insert",), "hole_depth_m": ("insert",),
-    "hole_offset_range_m": ("insert",), "hole_tilt_range_deg": ("insert",), "surface_range_m": ("polish", "deburr"),
-    "path_length_m": ("polish", "deburr"), "task_duration_s": ("polish", "deburr"),
-    "surface_tilt_deg": ("polish", "deburr"),
-}
+
+def _robot(env_id: str) -> str:
+    return gym.spec(env_id).kwargs["robot"]
 
 
 def _table(env_id: str) -> dict[str, tuple[Any, Probe]]:
-    return PUMA if "Puma" in env_id else IRB140  # the test's own table per robot family
+    return {**TABLES[_robot(env_id)], **TASK_PROBES}  # the robot's table, then the probes tasks bring
 
 
 def _documented(env_id: str) -> list[str]:
-    cls = load_env_creator(gym.spec(env_id).entry_point)
-    return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    from fpgym.registration import known_kwargs
+
+    return [k for k in known_kwargs(env_id) if k not in ("robot", "task")]
 
 
-def _task(env_id: str) -> str:
-    return gym.spec(env_id).kwargs.get("task", "polish")
+def _docstrings(env_id: str) -> str:
+    from fpgym.env import ContactEnv
+    from fpgym.interfaces import robot_class
+    from fpgym.tasks import task_class
+
+    spec = gym.spec(env_id).kwargs
+    task = task_class(spec["task"])
+    own = [c.__dict__["from_kwargs"].__func__.__doc__ for c in task.__mro__ if "from_kwargs" in c.__dict__]
+    return "\n".join(str(d) for d in (ContactEnv.__doc__, robot_class(spec["robot"]).from_kwargs.__doc__,
+                                       task.__doc__, *own))  # a task's own and those it inherits
 
 
-CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id) if name != "task"]
+TASK_PROBES: dict[str, tuple[Any, Probe]] = {}
+"""Probes of the kwargs of tasks added beside the shipped three (each task's test module may add its own)."""
+CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
 
 
 def test_every_documented_kwarg_has_a_probe() -> None:
     for env_id in ENV_IDS:
-        missing = set(_documented(env_id)) - set(_table(env_id)) - {"task"}
+        missing = set(_documented(env_id)) - set(_table(env_id))
         assert not missing, f"{env_id}: kwargs without a probe: {sorted(missing)}"
-        doc = load_env_creator(gym.spec(env_id).entry_point).__doc__
+        doc = _docstrings(env_id)
         for name in _documented(env_id):
-            assert name in doc, f"{env_id}: {name} is not documented in the class docstring"
+            assert name in doc, f"{env_id}: {name} is documented neither by its robot nor by its task"
 
 
 @pytest.mark.parametrize("env_id, name", CASES, ids=[f"{e.split('/')[1]}-{n}" for e, n in CASES])
@@ -227,21 +257,10 @@ def test_kwarg_reaches_what_it_names(env_id: str, name: str, tmp_path: Path) -> 
     value, probe = _table(env_id)[name]
     if callable(value):
         value = value(env_id, tmp_path)
-    task = _task(env_id)
     short = {k: v for k, v in short_kwargs(env_id).items() if k != name}
-    if name in ONLY and task not in ONLY[name]:
-        with pytest.raises(ValueError, match=name):
-            gym.make(env_id, **{**short, name: value})
-        return
-    if (task, name) in REFUSED:
-        with pytest.raises(ValueError, match=REFUSED[task, name]):
-            gym.make(env_id, **{**short, name: value})
-        return
     if name in RENDERED:
         short = {**short, "render_mode": "rgb_array", "width": 64, "height": 48}
-    if name in PUMA_SENSOR and "Puma" in env_id:
-        with pytest.raises(ValueError, match=name):
-            gym.make(env_id, **{**short, name: value})
+    if name in PUMA_SENSOR and _robot(env_id) == "puma":
         short = {**short, "wrist_sensor": True}
     levels = LEVELS if name != "randomize" else (value,)
     for level in levels:
@@ -253,13 +272,31 @@ def test_kwarg_reaches_what_it_names(env_id: str, name: str, tmp_path: Path) -> 
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_kwarg_of_another_robot_or_task_is_refused_naming_it(env_id: str) -> None:
+    """Every kwarg some other id takes and this one does not (``burr_count`` on polishing, ``wrist_sensor`` on the
+    IRB140, ``path`` on insertion, ...) is refused in one line naming it: it would reach nothing."""
+    own = set(_documented(env_id)) | {"robot", "task"}
+    foreign = sorted({k for other in ENV_IDS for k in _documented(other)} - own)
+    assert foreign
+    for name in foreign:
+        with pytest.raises(ValueError, match=f"takes no kwarg '{name}'") as err:
+            gym.make(env_id, **{name: gym.spec(next(e for e in ENV_IDS if name in _documented(e))).kwargs[name]})
+        assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_task_kwarg_switches_the_task(env_id: str) -> None:
-    """``task=`` builds that task, or — where the id's spec sets kwargs only its own task uses — refuses,
-    naming such a kwarg."""
-    spec_kwargs = set(gym.spec(env_id).kwargs)
+    """``task=`` composes the id's robot with that task (its kwargs from the id, the rest from that composition's
+    spec file), or refuses — naming them — kwargs of the id that the other task does not take."""
+    from fpgym.interfaces import robot_class
+    from fpgym.tasks import TASKS
+
+    spec = gym.spec(env_id).kwargs
+    robot_cls = robot_class(spec["robot"])
     built = 0
-    for task in ("polish", "deburr", "insert"):
-        foreign = sorted(k for k in spec_kwargs if k in ONLY and task not in ONLY[k])
+    for task, cls in TASKS.items():
+        foreign = sorted(set(spec) - {"robot", "task"} - set(robot_cls.kwarg_names())
+                         - set(cls.kwarg_names(robot_cls.schedule)))
         if foreign:
             with pytest.raises(ValueError, match="|".join(foreign)):
                 gym.make(env_id, task=task)
@@ -279,13 +316,16 @@ BAD = [
 BAD_PUMA = [("duration_s", 0.0), ("duration_s", -1.0), ("ramp_s", -0.1), ("solref", (math.nan, 1.0)),
             ("solimp", (0.05, math.nan, 1e-4)), ("solreffriction", (0.05,)), ("impratio", 0.0),
             ("impratio", math.inf), ("drive_friction", "coulomb"), ("path_center", (5.0, 0.0)),
-            ("path_center", "middle"), ("path", "spiral"), ("robot", "kuka"), ("init_qpos_noise_rad", -1.0)]
+            ("path_center", "middle"), ("path", "spiral"), ("arm", "kuka"), ("robot", "kuka"),
+            ("init_qpos_noise_rad", -1.0), ("surface_offset_m", {"train": (0.0, 1.0)}), ("force_scale_n", 0.0)]
 BAD_IRB140 = [("stiffness_n_per_m", 0.0), ("stiffness_n_per_m", -300.0), ("damping_n_s_per_m", 0.0),
               ("ft_cutoff_hz", 0.0), ("ft_cutoff_hz", -10.0), ("ft_noise_n", -0.1), ("max_time_s", 0.0),
-              ("start_xy", (3.0, 0.0)), ("latency_steps", 2), ("latency_steps", 0.5), ("start_gap_m", 0.0)]
-BAD_INSERT = [("hole_tilt_range_deg", (5.0, 3.0)), ("hole_tilt_range_deg", 4.0), ("hole_half_width_m", 0.009),
+              ("path_center", (3.0, 0.0)), ("latency_steps", 2), ("latency_steps", 0.5), ("start_gap_m", 0.0),
+              ("surface_z_m", 0.0), ("task", "weld")]
+BAD_INSERT = [("hole_tilt_range_deg", (5.0, 3.0)), ("hole_tilt_range_deg", 4.0), ("hole_clearance_m", 0.0),
               ("insert_depth_m", 0.05)]  # (max < min), not a pair, no clearance, deeper than the hole
-BAD_CASES = [(e, n, v) for e in ENV_IDS for n, v in BAD + (BAD_PUMA if "Puma" in e else BAD_IRB140)]
+BAD_ROBOT = {"puma": BAD_PUMA, "irb140": BAD_IRB140}
+BAD_CASES = [(e, n, v) for e in ENV_IDS for n, v in BAD + BAD_ROBOT[_robot(e)] if n in _documented(e) + ["robot", "task"]]
 BAD_CASES += [("fpgym/Irb140Insert-v0", n, v) for n, v in BAD_INSERT]
 
 
@@ -320,7 +360,7 @@ def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None
 
     known = known_kwargs(env_id)
     assert "randomize" in known and "self" not in known
-    check_kwargs(env_id, {name: None for name in known})  # every constructor argument is a kwarg
+    check_kwargs(env_id, {name: None for name in known})  # every robot, task and env argument is a kwarg
     with pytest.raises(ValueError, match=r"takes no kwarg 'force_newtons', 'nosuch'; it takes "):
         check_kwargs(env_id, {"nosuch": 1, "force_newtons": 2, "randomize": "train"})
     with pytest.raises(ValueError, match="unknown env"):

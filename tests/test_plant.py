@@ -38,7 +38,7 @@ def _drag(**kwargs) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.mark.parametrize(
     "kwargs",
-    [dict(), dict(path="circle", force_n=50.0), dict(robot="puma560")],
+    [dict(), dict(path="circle", force_n=50.0), dict(arm="puma560")],
     ids=["line-100N", "circle-50N", "puma560"],
 )
 def test_contact_steady_under_drag(kwargs: dict) -> None:

@@ -13,8 +13,8 @@ import pytest
 from conftest import ENV_IDS, REPO, short_kwargs
 from fpgym.evaluation import rollout, run_jobs
 from fpgym.tasks.base import Measurement
-from fpgym.tasks.insert import InsertSpec, InsertTask
-from fpgym.wrappers import SCORECARD_KEYS, Scorecard
+from fpgym.env import make_task
+from fpgym.wrappers import SCORECARD_KEYS
 
 SEEDS = range(10)
 
@@ -57,9 +57,9 @@ def _meas(tcp: tuple[float, float, float]) -> Measurement:
 def test_insertion_success_means_inserted() -> None:
     """In the hole at the target depth within the clearance: success; metres below the mouth, or beside the
     axis at the right depth, or short of the depth: not — the same rule on both robots."""
-    spec = InsertSpec(timed=False, surface_z_m=0.2, path_center=(0.5, 0.0), insert_depth_m=0.03, hole_depth_m=0.03,
-                      hole_half_width_m=0.01025, peg_radius_m=0.01)
-    task = InsertTask(spec)
+    task = make_task("irb140", "insert", surface_z_m=0.2, path_center=(0.5, 0.0), insert_depth_m=0.03,
+                     hole_depth_m=0.03, hole_clearance_m=0.00025)
+    assert task.spec.hole_half_width_m == 0.01025 and task.spec.peg_radius_m == 0.01
     task.bind(0.03, 5e-4, 0.015)
     task.reset(np.random.default_rng(0), "none")
     cases = {(0.5, 0.0, 0.2 - 0.0298): True, (0.5, 0.0, 0.2 - 0.45): False, (0.5, 0.004, 0.2 - 0.03): False,

@@ -9,8 +9,9 @@ import pytest
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, quintic
-from fpgym.interfaces.reference import TOOL_DOWN, build_reference, desired_wrench
-from fpgym.tasks.polish import PolishSpec
+from fpgym.env import make_task
+from fpgym.interfaces.reference import TOOL_DOWN, build_reference
+from fpgym.tasks.base import flat_wrench
 
 DT = 5e-4
 
@@ -45,7 +46,7 @@ def test_path_derivatives(path) -> None:
 @pytest.mark.parametrize("path", ["line", "circle"])
 def test_reference_is_consistent(robot: str, path: str) -> None:
     params = make_robot(robot)
-    task = PolishSpec(path=path)
+    task = make_task("puma", "polish", path=path).spec
     ref = build_reference(task, params, DT)
     assert ref.steps == int(round(task.total_s / DT))
     model = build_pinocchio(params)
@@ -67,20 +68,20 @@ def test_reference_is_consistent(robot: str, path: str) -> None:
 
 
 def test_desired_wrench_is_tilted_by_the_friction_angle() -> None:
-    w = desired_wrench(100.0, 0.12, np.array([0.0, 0.1, 0.0]), 1e-3)
+    w = flat_wrench(100.0, 0.12, np.array([0.0, 0.1, 0.0]), 1e-3)
     assert np.linalg.norm(w) == pytest.approx(100.0 * np.sqrt(1 + 0.12**2), rel=1e-4)  # 100.72 N [FZ eq. 24]
     assert w[1] > 0 and w[2] == -100.0  # along the motion (tool drags the surface), into the surface
-    back = desired_wrench(100.0, 0.12, np.array([0.0, -0.1, 0.0]), 1e-3)
+    back = flat_wrench(100.0, 0.12, np.array([0.0, -0.1, 0.0]), 1e-3)
     assert back[1] == pytest.approx(-w[1])  # atan2, not atan: the tangential part flips on the way back
 
 
 def test_position_only_mode_has_zero_desired_force() -> None:
-    ref = build_reference(PolishSpec(contact=False, duration_s=1.0), make_robot("paper"), DT)
+    ref = build_reference(make_task("puma", "polish", contact=False, duration_s=1.0).spec, make_robot("paper"), DT)
     assert not ref.force_n.any() and not ref.tau_ext.any()
 
 
 def test_a_spec_refuses_an_unknown_path() -> None:
     with pytest.raises(ValueError, match="path"):
-        PolishSpec(path="spiral")
-    with pytest.raises(ValueError, match="line"):
-        PolishSpec(path="circle", timed=False)
+        make_task("puma", "polish", path="spiral")
+    with pytest.raises(ValueError, match="path"):  # an event-driven polishing task runs along a line
+        make_task("irb140", "polish", path="circle")

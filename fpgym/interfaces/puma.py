@@ -79,7 +79,7 @@ class PumaDrives(RobotInterface):
     @classmethod
     def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
         """Timed tasks; the tool's radius from the ``arm`` kwarg."""
-        return Rig("timed", make_robot(kwargs.get("arm", "paper"), peg=tool == "peg").tool_radius_m)
+        return Rig("timed", make_robot(choice("arm", kwargs["arm"], ("paper", "puma560")), peg=tool == "peg").tool_radius_m)
 
     @classmethod
     def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "PumaDrives":
@@ -125,11 +125,11 @@ class PumaDrives(RobotInterface):
             solimp=solver_params("solimp", kw["solimp"], 3),
             solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
             impratio=positive("impratio", kw["impratio"]),
-        ) if wp.contact else None
+        )
         scene = str(kw["scene"]) or f"puma_{wp.scene}.xml"
         plant = PumaPlant(
             robot, scene=scene, timestep=timestep, substeps=steps, surface_z_m=wp.surface_z_m,
-            workpiece_center_xy=wp.center_xy, contact=contact,
+            workpiece_center_xy=wp.center_xy, contact=contact if wp.contact else None, impratio=contact.impratio,
             max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]), hole=wp.hole,
             drive_friction=choice("drive_friction", kw["drive_friction"], DRIVE_FRICTION),
             placeholders=dict(wp.placeholders),

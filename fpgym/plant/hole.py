@@ -8,15 +8,6 @@ from fpgym.plant.scene import ContactParams
 
 HOLE_BODY = "workpiece"
 
-HOLE_WALL_FRICTION = {"solreffriction": (0.05, 1.0), "impratio": 1.0}
-"""The tangential contact of the insertion scenes (peg on the hole's walls, funnel and bottom): the earlier,
-creeping friction (Coulomb only above ≈ 17 mm/s of sliding), not the surface tasks' Coulomb one. With Coulomb
-walls (``solreffriction`` 0.02 s, ``impratio`` 10) the IRB140's PI force/moment law jams the peg: 1 of 10
-seeds inserted (10 of 10 with these), the peg wedged 12–26 mm deep (``docs/plant.md``, "Surface friction").
-Both robots' insertion ids use it, so that their walls are the same; the PUMA's ``solreffriction``/``impratio``
-kwargs can set Coulomb walls."""
-
-
 def hole_geoms(half_width_m: float, depth_m: float, outer_half_m: float = 0.05, funnel_m: float = 0.003,
                plate_m: float = 0.001) -> list[tuple[str, tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]]:
     """The boxes ``(name, pos, half_size, euler)`` in the hole frame (origin at the top centre of the hole, z up

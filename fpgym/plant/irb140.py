@@ -70,6 +70,7 @@ class Irb140Plant(ScenePlant):
             workpiece_center_xy=workpiece_center_xy,
             workpiece_half_xy=(0.15, 0.2) if hole is None else (0.05, 0.05),
             contact=contact,
+            impratio=contact.impratio,
             workpiece_thickness_m=0.02 if hole is None else (hole[1] + 0.01),
             substeps=self.substeps,
             **extra,

@@ -39,6 +39,7 @@ class PumaPlant(ScenePlant):
             :data:`SMOOTH_COULOMB_SPEED`, applied as a joint force before every physics step — explicit, so the
             step must resolve its slope ri²·Mdf/ω₀: ``timestep`` < J·ω₀/Mdf, 0.167 ms with [FZ]'s drives) or
             ``"none"``.
+        impratio: MuJoCo's ``<option impratio>`` (the contact's; used as given in position-only mode).
         placeholders: further scene-template placeholders (a task's own scene).
     """
 
@@ -54,7 +55,8 @@ class PumaPlant(ScenePlant):
         contact: ContactParams | None,
         max_contact_force_n: float,
         hole: tuple[float, float] | None = None,
-        drive_friction: str = "frictionloss",
+        drive_friction: str,
+        impratio: float,
         placeholders: dict[str, str] | None = None,
     ) -> None:
         if drive_friction not in DRIVE_FRICTION:
@@ -63,8 +65,9 @@ class PumaPlant(ScenePlant):
         self.substeps = int(substeps)
         extra: dict[str, str] = {}
         if hole is not None:  # (half width, depth) of a rigid square hole whose top centre is the surface point
-            extra = hole_scene_placeholders(workpiece_center_xy, surface_z_m, hole, contact or ContactParams(),
-                                            fixture=False)
+            if contact is None:
+                raise ValueError("a hole needs the tool's contact")
+            extra = hole_scene_placeholders(workpiece_center_xy, surface_z_m, hole, contact, fixture=False)
         self.xml = build_scene_xml(
             robot,
             scene=scene,
@@ -73,6 +76,7 @@ class PumaPlant(ScenePlant):
             workpiece_center_xy=workpiece_center_xy,
             workpiece_half_xy=(0.2, 0.25) if hole is None else (0.05, 0.05),
             contact=contact,
+            impratio=impratio,
             workpiece_thickness_m=None if hole is None else hole[1] + 0.01,
             substeps=self.substeps,
             **extra,

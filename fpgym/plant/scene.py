@@ -34,6 +34,9 @@ class ContactParams:
     at 2.5 mm/s instead of 12 N). A faster tangential time constant (``solreffriction`` = ``solref``) hops at
     30–100 N on fast circles.
 
+    The values are the robot's kwargs (``solref``, ``solimp``, ``solreffriction``, ``impratio``; their defaults
+    live in ``envs/*.toml``) and the task's ``friction``.
+
     Attributes:
         friction: dry friction ζ, set on the pair (both geoms) [-].
         solref: normal (timeconst [s], dampratio) of the soft contact.
@@ -43,11 +46,11 @@ class ContactParams:
             option — the tool's contacts are the scene's only ones) [-].
     """
 
-    friction: float = 0.12
-    solref: tuple[float, float] = (0.002, 1.0)
-    solimp: tuple[float, float, float] = (0.05, 0.95, 5e-5)
-    solreffriction: tuple[float, float] = (0.02, 1.0)
-    impratio: float = 10.0
+    friction: float
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float]
+    solreffriction: tuple[float, float]
+    impratio: float
 
     def pair_xml(self) -> str:
         """The ``<pair>`` element."""
@@ -68,7 +71,8 @@ def build_scene_xml(
     surface_z_m: float,
     workpiece_center_xy: tuple[float, float],
     workpiece_half_xy: tuple[float, float] = (0.2, 0.25),
-    contact: ContactParams | None = ContactParams(),
+    contact: ContactParams | None,
+    impratio: float,
     workpiece_thickness_m: float | None = None,
     substeps: int = 1,
     **extra: str,
@@ -83,6 +87,7 @@ def build_scene_xml(
         workpiece_center_xy: workpiece centre in the horizontal plane [m].
         workpiece_half_xy: half sizes of the workpiece's top face [m].
         contact: tool–workpiece contact, or ``None`` for no collision (position-only mode).
+        impratio: MuJoCo's ``<option impratio>`` (the contact's, when there is one).
         workpiece_thickness_m: a plate of this thickness with its top at ``surface_z_m`` (default: a block from
             the floor); the placeholders ``stand_pos``/``stand_half`` then describe the block under it.
         substeps: physics steps per control period (the samples of the contact-force history).
@@ -103,7 +108,7 @@ def build_scene_xml(
         workpiece_half=f"{workpiece_half_xy[0]:.17g} {workpiece_half_xy[1]:.17g} {half_z:.17g}",
         workpiece_top_z=f"{half_z:.17g}",
         substeps=str(int(substeps)),
-        impratio=f"{(contact or ContactParams()).impratio:.17g}",
+        impratio=f"{(contact.impratio if contact is not None else impratio):.17g}",
         robot=robot_bodies(robot),
         contact_pair=contact.pair_xml() if contact is not None else "",
         actuators=robot_actuators(robot),

@@ -9,7 +9,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class WrenchSensorParams:
-    """Noise, bias and filtering of the wrist force/torque sensor (documented defaults; env kwargs).
+    """Noise, bias and filtering of the wrist force/torque sensor (the robots' ``ft_*`` kwargs; their defaults live in
+    ``envs/*.toml``).
 
     Attributes:
         noise_n: white noise std of each force channel [N].
@@ -19,11 +20,11 @@ class WrenchSensorParams:
         cutoff_hz: first-order low-pass cut-off of the reading [Hz] (≤ 0: unfiltered).
     """
 
-    noise_n: float = 0.05
-    noise_nm: float = 0.002
-    bias_n: float = 0.05
-    bias_nm: float = 0.002
-    cutoff_hz: float = 10.0
+    noise_n: float
+    noise_nm: float
+    bias_n: float
+    bias_nm: float
+    cutoff_hz: float
 
 
 class WrenchSensor:

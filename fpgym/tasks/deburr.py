@@ -169,6 +169,14 @@ class DeburrTask(PolishTask):
 
     @classmethod
     def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "DeburrTask":
+        """The task from exactly its kwargs: polishing's along a line (no ``path``, no ``circle_radius_m``:
+        :meth:`PolishTask.from_kwargs <fpgym.tasks.polish.PolishTask.from_kwargs>`) and the burrs'.
+
+        Arguments (the defaults are in ``envs/*Deburr-v0.toml``):
+            burr_count, burr_height_m, burr_width_m: (min, max) of the burrs drawn per episode (count, height [m],
+                width along the path [m]).
+            burr_resistance, burr_preston: μ_b and k_p of the process model (module docstring).
+        """
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
         burrs = BurrParams.from_kwargs(*(kw.pop(name) for name in BURR_KWARGS))
         return cls(DeburrSpec(burrs=burrs, **surface_params(kw, rig)))

@@ -197,6 +197,26 @@ class InsertTask(Task):
 
     @classmethod
     def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "InsertTask":
+        """The task from exactly its kwargs (:meth:`kwarg_names`); a bad value is a ``ValueError`` naming it.
+
+        Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/*Insert-v0.toml``):
+            force_n: the press force at the bottom (timed) / the contact threshold and insertion force (event) [N].
+            friction: peg–hole dry friction ζ.
+            surface_z_m: planned height of the hole's mouth [m]; path_center: planned (x, y) of its axis [m].
+            start_gap_m: the peg's end starts this far above the mouth [m].
+            insert_depth_m, hole_depth_m: the target depth of the peg's end and the hole's depth [m] (target ≤ hole).
+            hole_clearance_m: radial clearance of the peg per side [m], > 0 (the hole's half width is the robot's
+                peg radius plus it).
+            surface_offset_m: the mouth's unknown height offset [m] (as polishing's: a pair or a train/test table).
+            w_pos, w_force, w_progress: reward weights; force_scale_n: the force error costing ``w_force`` [N].
+            duration_s, ramp_s: timed: the descent takes half of ``duration_s``, the press a quarter (at least
+                three ramps); ``ramp_s`` ramps the press force in [s].
+            approach_speed_mps: event: average approach speed (planning data) [m/s]; max_time_s: event: the
+                episode's time limit [s].
+            hole_offset_range_m, hole_tilt_range_deg: event: the hole's pose drawn per episode at every level: its
+                (x, y) offset uniformly in ± ``hole_offset_range_m``, the magnitude of its tilt about y uniformly in
+                (min, max) ``hole_tilt_range_deg`` with a random sign.
+        """
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
         timed = rig.schedule == "timed"
         params: dict[str, Any] = dict(

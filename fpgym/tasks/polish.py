@@ -224,6 +224,28 @@ class PolishTask(Task):
 
     @classmethod
     def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "PolishTask":
+        """The task from exactly its kwargs (:meth:`kwarg_names`); a bad value is a ``ValueError`` naming it.
+
+        Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/*Polish-v0.toml``):
+            force_n: desired normal force [N] (≥ 0 timed, > 0 event: also the contact threshold).
+            friction: tool–workpiece dry friction ζ, ≥ 0.
+            surface_z_m: planned workpiece top height [m], > 0.
+            path_center: (x, y) of the path's centre on the surface [m]; a path out of reach is refused.
+            path_length_m: the line's length along +y [m].
+            surface_offset_m: the workpiece's unknown height offset [m]: a pair (low, high) drawn at every level,
+                or a table ``{"train": (low, high), "test": (low, high)}`` (0 at ``none``; disjoint intervals).
+            surface_tilt_deg: (train max, test max) of the workpiece's unknown tilt about x through the path's
+                start [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either
+                sign, ``none`` level; (0, 0): none (docs/benchmark.md, "A tilted workpiece").
+            w_pos, w_force, w_progress: reward weights; force_scale_n: the force error costing ``w_force`` [N].
+            path: timed: ``"line"`` or ``"circle"``; circle_radius_m: timed: the circle's radius [m].
+            contact: timed: ``False`` for position tracking only ([FZ] mode 1: no collision, zero force).
+            duration_s: timed: out + back time [s]; ramp_s: timed: the force ramp-in at the start point [s].
+            start_gap_m: event: the tool's start height above the planned surface [m].
+            approach_speed_mps: event: average approach speed (planning data) [m/s].
+            task_duration_s: event: planned duration of the motion along the path (planning data) [s].
+            max_time_s: event: the episode's time limit [s].
+        """
         return cls(PolishSpec(**surface_params(take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule)),
                                                rig)))
 
