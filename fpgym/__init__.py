@@ -11,10 +11,18 @@ from typing import Any
 from fpgym.registration import register_all, registered_ids
 
 __version__ = "0.1.0"
-__all__ = ["ENV_IDS", "make_baseline", "make_expert", "registered_ids", "__version__"]
+__all__ = ["ENV_IDS", "make_baseline", "make_env", "make_expert", "registered_ids", "__version__"]
 
 ENV_IDS: list[str] = register_all()
 """Ids of every registered fpgym env."""
+
+
+def make_env(robot: str, task: str, **kwargs: Any) -> Any:
+    """Any robot with any task: ``fpgym.env.ContactEnv(robot=robot, task=task, **kwargs)`` (kwargs not given from
+    that composition's spec file in ``envs/``; see :func:`fpgym.env.make_env`)."""
+    from fpgym.env import make_env as _make_env
+
+    return _make_env(robot, task, **kwargs)
 
 
 def make_baseline(env: Any, name: str = "pd") -> Any:

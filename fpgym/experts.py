@@ -28,7 +28,7 @@ from fpgym.interfaces.puma import OBS_LAYOUT
 from fpgym.robots.kinematics import LWA, IKError, solve_ik
 from fpgym.robots.model import Inertial, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
-from fpgym.tasks.planner import cubic
+from fpgym.controllers.planner import cubic
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,8 @@ import pytest
 import fpgym
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController
 from fpgym.evaluation import interface_kind
-from fpgym.plant.kernels import drive_command, drive_observation, drive_signals, period_mean
+from fpgym.interfaces.puma_kernels import drive_observation, drive_signals
+from fpgym.plant.kernels import drive_command, period_mean
 from fpgym.robots.puma import make_robot
 
 PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]

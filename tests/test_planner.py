@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fpgym.tasks.planner import Circle, Line, axis_angle, cubic, cubic_coefficients, orientation, rotation
+from fpgym.controllers.planner import Circle, Line, axis_angle, cubic, cubic_coefficients, orientation, rotation
 
 
 @pytest.mark.parametrize("ti, tf, sf", [(0.0, 2.0, 0.1), (11.4, 15.4, 0.05), (3.0, 3.5, -0.2)])

@@ -17,7 +17,7 @@ from fpgym.controllers.position_force import (
     quat_mul,
     quat_to_matrix,
 )
-from fpgym.tasks.planner import rotation
+from fpgym.controllers.planner import rotation
 
 
 def test_quaternion_helpers_and_eq26_identity() -> None:

@@ -42,6 +42,24 @@ class RobotSpec:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+class ResidualFeatures(ABC):
+    """A robot interface's policy features for a residual policy: ``(error, keys) = features(obs, signals)`` — the
+    task-frame error (``n_error`` floats) and the history keys (``n_keys`` floats, kept for the last policy steps),
+    from the observation and the expert's ``signals()``.
+
+    Attributes:
+        n_error: the error's size.
+        n_keys: the history keys' size.
+    """
+
+    n_error: int
+    n_keys: int
+
+    @abstractmethod
+    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The error and the history keys."""
+
+
 class RobotInterface(ABC):
     """Base of the robot interfaces (module docstring).
 
@@ -82,6 +100,11 @@ class RobotInterface(ABC):
     @abstractmethod
     def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "RobotInterface":
         """The interface and its plant for ``task`` from exactly the robot's kwargs."""
+
+    def residual_features(self) -> "ResidualFeatures":
+        """What a residual policy sees of the task-frame error on this robot (:class:`ResidualFeatures`; the
+        residual wrapper asks, :mod:`fpgym.wrappers.residual`)."""
+        raise NotImplementedError(f"{type(self).__name__} offers no residual features")
 
     def bind(self, task: Task) -> None:
         """Called once with the env's task (e.g. to build a joint reference from its plan)."""

@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 
-from fpgym.interfaces.base import RobotInterface, RobotSpec
+from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec
 from fpgym.plant.irb140 import Irb140Plant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
@@ -140,6 +140,10 @@ class Irb140Link(RobotInterface):
         self._a_prev = np.zeros(N_JOINTS)
         self._a = np.zeros(N_JOINTS)
 
+    def residual_features(self) -> "LinkFeatures":
+        """The wrist reading minus the set point (:class:`LinkFeatures`)."""
+        return LinkFeatures(self.obs_layout, float(self.task.force_n))
+
     def bind(self, task: Task) -> None:
         """The start pose: the tool pointing down ``start_gap_m`` above the task's start point (IK)."""
         super().bind(task)
@@ -231,3 +235,23 @@ class Irb140Link(RobotInterface):
     def set_rng(self, rng: np.random.Generator) -> None:
         """The generator the sensor noise is drawn from (the env's ``np_random``, after unpickling)."""
         self._rng = rng
+
+
+class LinkFeatures(ResidualFeatures):
+    """The IRB140 link's residual features (:mod:`fpgym.wrappers.residual`): the wrist reading minus the set point
+    in the sensor frame, f − (0, 0, F_d) [N] and μ − 0 [N·m]; history keys: the same six.
+
+    Args:
+        layout: the observation layout.
+        force_n: the task's target force along the tool axis [N].
+    """
+
+    n_error = n_keys = 6
+
+    def __init__(self, layout: dict[str, slice], force_n: float) -> None:
+        self._force, self._moment = layout["force"], layout["moment"]
+        self._force_d = np.array([0.0, 0.0, force_n])
+
+    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        error = np.concatenate((obs[self._force] - self._force_d, obs[self._moment]))
+        return error, error

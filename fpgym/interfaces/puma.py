@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from fpgym.interfaces.base import RobotInterface, RobotSpec
+from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec
 from fpgym.interfaces.reference import Reference, build_reference
-from fpgym.plant.kernels import drive_observation, drive_period, drive_signals
+from fpgym.interfaces.puma_kernels import drive_observation, drive_period, drive_signals
 from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
@@ -173,6 +173,10 @@ class PumaDrives(RobotInterface):
         self._no_wrench = np.zeros(0)
         self._views = plant.views  # views into mjData, made once
 
+    def residual_features(self) -> "DriveFeatures":
+        """The TCP's offset from the planned point and the force-estimate error (:class:`DriveFeatures`)."""
+        return DriveFeatures(self.obs_layout, self.robot)
+
     def bind(self, task: Task) -> None:
         """The task's plan as a joint reference (:func:`~fpgym.interfaces.reference.build_reference`)."""
         super().bind(task)
@@ -245,7 +249,7 @@ class PumaDrives(RobotInterface):
 
     def period(self, k: int) -> tuple[Measurement, dict[str, Any], np.ndarray]:
         """:meth:`measure`, :meth:`signals` and :meth:`observe` in one compiled pass
-        (:func:`fpgym.plant.kernels.drive_period`)."""
+        (:func:`fpgym.interfaces.puma_kernels.drive_period`)."""
         plant, v = self.plant, self._views
         obs = np.empty(self._obs_size)
         sig = np.empty((3, N_JOINTS))  # fresh rows for this step's info
@@ -266,7 +270,7 @@ class PumaDrives(RobotInterface):
         return self._signals(k, sig, sq)
 
     def _signals(self, k: int, sig: np.ndarray, sq: float) -> dict[str, Any]:
-        """The info entries of :func:`~fpgym.plant.kernels.drive_signals`' rows and a·a."""
+        """The info entries of :func:`~fpgym.interfaces.puma_kernels.drive_signals`' rows and a·a."""
         return {"joint_err_deg": sig[0], "tau_ext_nm": sig[1], "torque_err_nm": sig[2],
                 "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0}
 
@@ -290,3 +294,38 @@ class PumaDrives(RobotInterface):
 
     def set_rng(self, rng: np.random.Generator) -> None:
         self._rng = rng
+
+
+class DriveFeatures(ResidualFeatures):
+    """The PUMA drives' residual features (:mod:`fpgym.wrappers.residual`): the TCP's offset from the planned point,
+    from the controller's own forward kinematics of α and α_d (world x, y, z) [m]; history keys: F̂ − F_d [N]
+    (the expert's signals 0 and 1) and, with a wrist sensor, its normal reading − F_d [N].
+
+    Args:
+        layout: the observation layout.
+        robot: the nominal robot (the controller's model).
+    """
+
+    def __init__(self, layout: dict[str, slice], robot: RobotParams) -> None:
+        import pinocchio as pin
+
+        from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+
+        self._layout = layout
+        self._wrist = "wrist_wrench" in layout
+        self.n_error, self.n_keys = 3, 2 if self._wrist else 1
+        model = build_pinocchio(robot)
+        self._pin = (model, model.createData(), model.getFrameId(TOOL_FRAME))
+        self._fk = pin.framesForwardKinematics
+
+    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lay = self._layout
+        model, data, fid = self._pin
+        self._fk(model, data, obs[lay["q"]])
+        p = data.oMf[fid].translation.copy()
+        self._fk(model, data, obs[lay["q_d"]])
+        error = p - data.oMf[fid].translation
+        keys = [signals[0] - signals[1] if len(signals) >= 2 else 0.0]
+        if self._wrist:
+            keys.append(float(obs[lay["wrist_wrench"]][2]) - (signals[1] if len(signals) >= 2 else 0.0))
+        return error, np.array(keys)

@@ -13,7 +13,7 @@ then the expert's internal signals (``expert.signals()``: the PUMA's current-bas
 force integral and action; the IRB140's state-machine state, force and moment integrals, its last correction of
 the planned pose and its action), the errors in the task frame, and a short history of the key error signals at
 the previous policy steps — what a policy needs to see the expert's bias (e.g. the force offset a link-mass
-mismatch causes). What the errors are is the robot interface's (:data:`FEATURES`, keyed by the interface's kind):
+mismatch causes). What the errors are is the robot interface's (``env.unwrapped.interface.residual_features()``):
 
 * PUMA drives: the TCP's offset from the planned point, from the controller's own forward kinematics of α and α_d
   (world x, y, z) [m]; history: F̂ − F_d [N] and, with a wrist sensor (``wrist_sensor=True``), its normal
@@ -47,7 +47,6 @@ from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
-import pinocchio as pin
 from gymnasium import spaces
 
 OBSERVATIONS = ("policy", "env")
@@ -84,47 +83,6 @@ def huber(x: float) -> float:
     """Huber loss with δ = 1: x²/2 below 1, |x| − 1/2 above."""
     ax = abs(x)
     return 0.5 * x * x if ax <= 1.0 else ax - 0.5
-
-
-class DriveFeatures:
-    """The PUMA drives' task-frame error and history keys (module docstring), from the controller's own model."""
-
-    def __init__(self, base: Any) -> None:
-        self._layout = base.obs_layout
-        self._wrist = "wrist_wrench" in self._layout
-        self.n_error, self.n_keys = 3, 2 if self._wrist else 1
-        self._pin = _tcp_kinematics(base.description.robot.robot)
-
-    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lay = self._layout
-        model, data, fid = self._pin
-        pin.framesForwardKinematics(model, data, obs[lay["q"]])
-        p = data.oMf[fid].translation.copy()
-        pin.framesForwardKinematics(model, data, obs[lay["q_d"]])
-        error = p - data.oMf[fid].translation
-        keys = [signals[0] - signals[1] if len(signals) >= 2 else 0.0]
-        if self._wrist:
-            keys.append(float(obs[lay["wrist_wrench"]][2]) - (signals[1] if len(signals) >= 2 else 0.0))
-        return error, np.array(keys)
-
-
-class LinkFeatures:
-    """The IRB140 link's task-frame error and history keys (module docstring): the wrist reading minus the set
-    point."""
-
-    n_error = n_keys = 6
-
-    def __init__(self, base: Any) -> None:
-        self._force, self._moment = base.obs_layout["force"], base.obs_layout["moment"]
-        self._force_d = np.array([0.0, 0.0, float(base.task.force_n)])
-
-    def __call__(self, obs: np.ndarray, signals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        error = np.concatenate((obs[self._force] - self._force_d, obs[self._moment]))
-        return error, error
-
-
-FEATURES: dict[str, Callable[[Any], Any]] = {"drives": DriveFeatures, "link": LinkFeatures}
-"""A robot interface's kind → its policy features (the task-frame error and the history keys)."""
 
 
 class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -215,7 +173,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._act = expert.act if hasattr(expert, "act") else self._plain_act
         n_obs = int(np.prod(env.observation_space.shape))
         n_signals = len(expert.signals()) if hasattr(expert, "signals") else 0
-        self._features = FEATURES[base.interface.kind](base)
+        self._features = base.interface.residual_features()
         n_error, n_hist = self._features.n_error, self._features.n_keys
         self.policy_layout: dict[str, slice] = {}
         start = 0
@@ -312,10 +270,3 @@ def _space_of(expert: Any, name: str | None, n_action: int) -> Any:
         raise ValueError(f"{type(expert).__name__} offers no residual space {name!r}; a plain callable offers "
                          f"only {ACTION!r}")
     return action_space(n_action, 0.1)
-
-
-def _tcp_kinematics(robot: Any) -> tuple[Any, Any, int]:
-    from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
-
-    model = build_pinocchio(robot)
-    return model, model.createData(), model.getFrameId(TOOL_FRAME)
