@@ -206,6 +206,7 @@ class ContactEnv(RenderMixin, gym.Env):
         rng = self.np_random
         self._plant_draws = self.interface.randomize(self.randomize, rng)
         task_draws = self.task.reset(rng, self.randomize)
+        self._shape_workpiece()
         self.interface.reset(rng, self.task.placement())
         self.randomization = {**self._plant_draws, **task_draws}
         self._k, self._done = 0, False
@@ -218,6 +219,12 @@ class ContactEnv(RenderMixin, gym.Env):
         self.interface.apply_tool_force(self.task.tool_force)
         self._obs = self.interface.observe(0)
         return self._obs, info
+
+    def _shape_workpiece(self) -> None:
+        """The task's shape of the workpiece for this episode, if it draws one (:meth:`~fpgym.tasks.base.Task.shape`)."""
+        shape = self.task.shape()
+        if shape is not None:
+            self.plant.shape_workpiece(shape.size, shape.pos, shape.site_pos)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control period (see the subclasses' docstrings for the action, observation and reward)."""
@@ -282,6 +289,7 @@ class ContactEnv(RenderMixin, gym.Env):
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(**state["kwargs"])
         self.task.load_state(state["task"])
+        self._shape_workpiece()
         if state["plant_draws"]:
             self.interface.apply_randomization(state["plant_draws"])
             self.interface.reset(np.random.default_rng(0), self.task.placement())  # the placement; physics below

@@ -8,11 +8,12 @@ changes.
 from __future__ import annotations
 
 from fpgym.tasks.base import Task
+from fpgym.tasks.curved import CurvedTask
 from fpgym.tasks.deburr import DeburrTask
 from fpgym.tasks.insert import InsertTask
 from fpgym.tasks.polish import PolishTask
 
-TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PolishTask, DeburrTask, InsertTask)}
+TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PolishTask, DeburrTask, InsertTask, CurvedTask)}
 """Task name → class."""
 
 

@@ -79,6 +79,22 @@ class Workpiece:
     placeholders: tuple[tuple[str, str], ...] = ()
 
 
+@dataclass(frozen=True)
+class WorkpieceShape:
+    """An episode's shape of the workpiece, for a task that draws it (:meth:`Task.shape`): the ``workpiece_top``
+    geom's MuJoCo size and position and the ``workpiece_top`` site's position, in the workpiece body's frame.
+
+    Attributes:
+        size: the geom's size (MuJoCo's three numbers for its type) [m].
+        pos: the geom's position in the body [m].
+        site_pos: the site's position in the body (the reference point a :class:`Measurement` reports) [m].
+    """
+
+    size: tuple[float, float, float]
+    pos: tuple[float, float, float]
+    site_pos: tuple[float, float, float]
+
+
 def flat_wrench(force_n: float, friction: float, vel: np.ndarray, eps: float) -> np.ndarray:
     """[FZ] eq. (24): the force the tool must exert on a horizontal surface moving at ``vel``,
     ``F·(−z) + ζ F v/√(|v|²+ε²)`` (its tangential part in the horizontal plane) [N]."""
@@ -203,6 +219,11 @@ class Task(ABC):
     def reset(self, rng: np.random.Generator, level: str) -> dict[str, float]:
         """A new episode: draws where the workpiece really is (unknown to the controller) and clears the episode
         state. Returns the draws (they go to the reset ``info["randomization"]``)."""
+
+    def shape(self) -> WorkpieceShape | None:
+        """This episode's shape of the workpiece (a task that draws it, e.g. a radius), applied by the env before
+        the robot places the workpiece (:meth:`placement`); ``None`` (the default): as the scene compiled it."""
+        return None
 
     @abstractmethod
     def placement(self) -> dict[str, Any]:
