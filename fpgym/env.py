@@ -221,7 +221,8 @@ class ContactEnv(RenderMixin, gym.Env):
         return self._obs, info
 
     def _shape_workpiece(self) -> None:
-        """The task's shape of the workpiece for this episode, if it draws one (:meth:`~fpgym.tasks.base.Task.shape`)."""
+        """The task's shape of the workpiece for this episode, if it draws one
+        (:meth:`~fpgym.tasks.base.Task.shape`)."""
         shape = self.task.shape()
         if shape is not None:
             self.plant.shape_workpiece(shape.size, shape.pos, shape.site_pos)

@@ -185,9 +185,9 @@ class ScenePlant:
     def shape_workpiece(self, size: tuple[float, ...], pos: tuple[float, ...], site_pos: tuple[float, ...]) -> None:
         """The ``workpiece_top`` geom's size and position in its body and the ``workpiece_top`` site's position, for
         an episode (:meth:`fpgym.tasks.base.Task.shape`), with the bounding sphere and box that MuJoCo's collision
-        test reads, as its compiler computes them (primitive geoms); the geom's pose is then computed from its own
-        position (the compiler's shortcut of placing it at its body's frame or centre of mass is turned off). Call
-        before the reset's ``mj_forward``."""
+        test reads, as its compiler computes them (primitive geoms); the geom's and the site's poses are then computed
+        from their own positions (the compiler's shortcut of placing them at their body's frame or centre of mass is
+        turned off). Call before the reset's ``mj_forward``."""
         m = self.model
         geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "workpiece_top")
         a, b, c = (float(x) for x in size)
@@ -198,7 +198,7 @@ class ScenePlant:
                        int(g.mjGEOM_BOX): ((a, b, c), math.sqrt(a * a + b * b + c * c))}[int(m.geom_type[geom])]
         m.geom_size[geom], m.geom_pos[geom], m.site_pos[self.workpiece_site] = (a, b, c), pos, site_pos
         m.geom_aabb[geom], m.geom_rbound[geom] = (0.0, 0.0, 0.0, *half), bound
-        m.geom_sameframe[geom] = 0  # mjSAMEFRAME_NONE
+        m.geom_sameframe[geom] = m.site_sameframe[self.workpiece_site] = 0  # mjSAMEFRAME_NONE
 
     def workpiece_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """The workpiece's reference point (centre of its top face / of the hole's mouth) and its outward normal

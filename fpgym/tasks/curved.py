@@ -320,11 +320,12 @@ class CurvedTask(Task):
         timed = rig.schedule == "timed"
         radius = positive("radius_m", kw["radius_m"])
         length = positive("path_length_m", kw["path_length_m"])
-        if length / (2.0 * radius) > MAX_HALF_ANGLE_RAD:
-            raise ValueError(f"path_length_m ({length}) turns the normal by {math.degrees(length / (2 * radius)):.1f}° "
-                             f"on radius_m {radius} [m]; at most {math.degrees(MAX_HALF_ANGLE_RAD):.0f}° either way")
+        turn = length / (2.0 * radius)  # the normal's turn from the crown to either end [rad]
+        if turn > MAX_HALF_ANGLE_RAD:
+            raise ValueError(f"path_length_m ({length}) turns the normal by {math.degrees(turn):.1f}° on radius_m "
+                             f"{radius} [m]; at most {math.degrees(MAX_HALF_ANGLE_RAD):.0f}° either way")
         true_radius = radius_draw("true_radius_m", kw["true_radius_m"], radius)
-        reach = (radius + rig.tool_radius_m) * math.sin(length / (2.0 * radius))  # the ends' distance from the crown
+        reach = (radius + rig.tool_radius_m) * math.sin(turn)  # the tip's distance from the crown's plane at the ends
         if _lows(true_radius) <= reach:
             raise ValueError(f"true_radius_m must stay above {reach:.4g} m (the path's ends must lie over the "
                              f"cylinder), got {kw['true_radius_m']!r}")
