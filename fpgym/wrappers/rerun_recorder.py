@@ -22,10 +22,10 @@ class RerunRecorder(gym.Wrapper):
     Entities (under ``prefix``): ``world/bodies/<name>`` (a ``Transform3D`` per MuJoCo body),
     ``world/arm`` (line strip through the body origins), ``world/reference_path`` (static), ``world/tool_path``
     (the TCP so far), ``world/contact_force`` (``Arrows3D`` of the force exerted by the tool on the workpiece),
-    ``world/workpiece``; time series ``signals/<key>`` for every scalar ``info`` key (errors, forces, reward
-    terms, ...) and its per-joint arrays (``signals/joint_err_deg/j1`` ...), ``motor/current/j<i>`` (armature
-    currents) and ``phase`` (task phase / FSM state, as text on change and as its index). Timelines: ``sim_time``
-    (seconds) and ``step``.
+    ``world/workpiece`` (its boxes; its cylinders under ``world/workpiece/cylinders``); time series
+    ``signals/<key>`` for every scalar ``info`` key (errors, forces, reward terms, ...) and its per-joint arrays
+    (``signals/joint_err_deg/j1`` ...), ``motor/current/j<i>`` (armature currents) and ``phase`` (task phase / FSM
+    state, as text on change and as its index). Timelines: ``sim_time`` (seconds) and ``step``.
 
     Args:
         env: an fpgym env.
@@ -78,17 +78,27 @@ class RerunRecorder(gym.Wrapper):
                     static=True)
         model, data = base.model, base.data
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
-        boxes = [g for g in range(model.ngeom)
-                 if model.geom_bodyid[g] == body and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+        kinds = {kind: [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_type[g] == kind]
+                 for kind in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER)}
+        boxes, cylinders = kinds[mujoco.mjtGeom.mjGEOM_BOX], kinds[mujoco.mjtGeom.mjGEOM_CYLINDER]
         if boxes:  # the workpiece (a plate, or the block with the hole) at the start of the episode
-            quats = []
-            for g in boxes:
-                q = np.zeros(4)
-                mujoco.mju_mat2Quat(q, data.geom_xmat[g])
-                quats.append(rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]]))
             rec.log(self._path("world/workpiece"),
-                    rr.Boxes3D(centers=data.geom_xpos[boxes], half_sizes=model.geom_size[boxes], quaternions=quats,
-                               colors=[[140, 150, 170]]), static=True)
+                    rr.Boxes3D(centers=data.geom_xpos[boxes], half_sizes=model.geom_size[boxes],
+                               quaternions=self._quats(boxes), colors=[[140, 150, 170]]), static=True)
+        if cylinders:  # a curved workpiece (its axis along the geom's z, as Rerun's)
+            rec.log(self._path("world/workpiece/cylinders"),
+                    rr.Cylinders3D(lengths=2 * model.geom_size[cylinders, 1], radii=model.geom_size[cylinders, 0],
+                                   centers=data.geom_xpos[cylinders], quaternions=self._quats(cylinders),
+                                   colors=[[140, 150, 170]]), static=True)
+
+    def _quats(self, geoms: list[int]) -> list[Any]:
+        """The geoms' orientations (Rerun quaternions, xyzw)."""
+        quats = []
+        for g in geoms:
+            q = np.zeros(4)
+            mujoco.mju_mat2Quat(q, self.env.unwrapped.data.geom_xmat[g])
+            quats.append(self._rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]]))
+        return quats
 
     def _log_state(self, info: dict[str, Any], obs: np.ndarray) -> None:
         rr, rec, base = self._rr, self.recording, self.env.unwrapped
