@@ -49,6 +49,13 @@ def _tilt(b: Any) -> list[float]:
     return [math.degrees(draw.train[1]), math.degrees(draw.test[1][1])] if hasattr(draw, "train") else [0.0, 0.0]
 
 
+def _radius_draw(b: Any) -> dict[str, Any]:
+    """The curved task's true-radius draw in its file's form (a test interval as a pair, several as a list)."""
+    draw = b.task.spec.true_radius
+    test = [list(t) for t in draw.test]
+    return {"train": list(draw.train), "test": test[0] if len(test) == 1 else test}
+
+
 def _insert_duration(b: Any) -> float:
     return 2 * b.task.spec.descend_s
 
@@ -110,8 +117,9 @@ BUILT: dict[str, Callable[[Any], Any]] = {
     "hole_clearance_m": lambda b: b.task.spec.clearance_m,
     "hole_offset_range_m": lambda b: b.task.spec.hole_offset_range_m,
     "hole_tilt_range_deg": lambda b: [math.degrees(a) for a in b.task.spec.hole_tilt_range_rad],
+    "radius_m": lambda b: b.task.spec.radius_m,
+    "true_radius_m": _radius_draw,
 }
-"""Probes of the tasks added beside the shipped three extend this table from their own test modules."""
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -141,7 +149,8 @@ def test_an_id_built_from_its_file_alone_carries_every_value_of_the_file(env_id:
         if isinstance(value, float) or (isinstance(value, list) and value and isinstance(value[0], float)):
             assert built == pytest.approx(value, rel=1e-12, abs=1e-15), (name, built, value)
         elif isinstance(value, dict):
-            assert set(built) == set(value) and all(built[k] == pytest.approx(v) for k, v in value.items()), name
+            assert set(built) == set(value) and all(built[k] == v or built[k] == pytest.approx(v)
+                                                   for k, v in value.items()), (name, built, value)
         else:
             assert built == value, (name, built, value)
     assert base.task.name == file["task"] and base.robot_name == file["robot"]

@@ -1,8 +1,8 @@
 """The curved polishing task (fpgym/tasks/curved.py) on both robots: registered, Gymnasium-conformant, deterministic,
 picklable on a drawn radius; its geometry (the true cylinder seated on the tool at the path's start, the errors in
 the true surface's frame); the generic hook that reshapes the workpiece (the bounds MuJoCo's compiler would
-compute); every kwarg of the task reaches what it names (:data:`CURVED_PROBES`) and a bad value is a
-``ValueError`` naming it; the experts succeed on every level where they should and trivial policies never do.
+compute); every kwarg of the task has a probe (:data:`CURVED_PROBES`, which tests/test_kwargs.py runs on both ids
+at every level) and a bad value is a ``ValueError`` naming it; the experts succeed on every level where they should and trivial policies never do.
 """
 
 from __future__ import annotations
@@ -130,9 +130,6 @@ def _task_kwargs(env_id: str) -> tuple[str, ...]:
     from fpgym.interfaces import robot_class
 
     return CurvedTask.kwarg_names(robot_class(gym.spec(env_id).kwargs["robot"]).schedule)
-
-
-PROBE_CASES = [(e, n) for e in CURVED_IDS for n in _task_kwargs(e)]
 
 
 # ------------------------------------------------------------------------------------------------ registration, API
@@ -335,17 +332,6 @@ def test_the_other_tasks_do_not_reshape_their_workpiece() -> None:
 
 
 # ------------------------------------------------------------------------------------------------ kwargs
-@pytest.mark.parametrize("env_id, name", PROBE_CASES, ids=[f"{e.split('/')[1]}-{n}" for e, n in PROBE_CASES])
-def test_kwarg_reaches_what_it_names(env_id: str, name: str) -> None:
-    value, probe = CURVED_PROBES[name]
-    short = {k: v for k, v in short_kwargs(env_id).items() if k != name}
-    for level in LEVELS:
-        env = gym.make(env_id, **short, **{name: value}, randomize=level)
-        env.reset(seed=3)
-        assert probe(env.unwrapped, value), f"{env_id}: {name}={value!r} at level {level}"
-        env.close()
-
-
 BAD_CASES = [(e, n, v) for e in CURVED_IDS for n, v in CURVED_BAD]
 
 

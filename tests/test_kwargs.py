@@ -15,6 +15,7 @@ import pytest
 
 import fpgym
 from conftest import ENV_IDS, short_kwargs
+from test_curved import CURVED_PROBES
 
 LEVELS = ("none", "train", "test")
 Probe = Callable[[Any, Any], bool]  # (env.unwrapped, value) -> carries it?
@@ -217,7 +218,8 @@ def _robot(env_id: str) -> str:
 
 
 def _table(env_id: str) -> dict[str, tuple[Any, Probe]]:
-    return {**TABLES[_robot(env_id)], **TASK_PROBES}  # the robot's table, then the probes tasks bring
+    """The robot's table, then the probes of the id's task where it brings its own (they override)."""
+    return {**TABLES[_robot(env_id)], **TASK_PROBES.get(gym.spec(env_id).kwargs["task"], {})}
 
 
 def _documented(env_id: str) -> list[str]:
@@ -238,8 +240,9 @@ def _docstrings(env_id: str) -> str:
                                        task.__doc__, *own))  # a task's own and those it inherits
 
 
-TASK_PROBES: dict[str, tuple[Any, Probe]] = {}
-"""Probes of the kwargs of tasks added beside the shipped three (each task's test module may add its own)."""
+TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = {"curved": CURVED_PROBES}
+"""Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe (a task added beside
+polishing, deburring and insertion brings them in its own test module)."""
 CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
 
 

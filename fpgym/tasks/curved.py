@@ -310,8 +310,9 @@ class CurvedTask(Task):
         """The task from exactly its kwargs (a bad value is a ``ValueError`` naming its kwarg).
 
         Arguments (the defaults are in ``envs/*Curved-v0.toml``): ``force_n``, ``friction``, ``path_center``,
-        ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the schedule's as the
-        polishing task's; ``surface_z_m`` the planned crown's height [m]; ``path_length_m`` the path's arc length
+        ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the schedule's —
+        timed ``duration_s``, ``ramp_s``, ``contact``; event ``start_gap_m``, ``approach_speed_mps``,
+        ``task_duration_s``, ``max_time_s`` — as the polishing task's; ``surface_z_m`` the planned crown's height [m]; ``path_length_m`` the path's arc length
         [m]; ``radius_m`` the planned radius [m] (the path may turn the normal by at most
         :data:`MAX_HALF_ANGLE_RAD` either way); ``true_radius_m`` the true radius's draw (:func:`radius_draw`; every
         radius it can draw must reach under the path's ends).
