@@ -58,7 +58,7 @@ MOVED_NAMES: dict[str, str] = {
     "fpgym.experts.NAMED": "fpgym.policies.registry.EXPERTS",
     "fpgym.experts.CLASSICAL": "fpgym.policies.registry.CLASSICAL",
     "fpgym.experts.NEEDS": "fpgym.policies.registry.REGISTRY (PolicySpec.interface)",
-    "fpgym.experts.TASKS": "fpgym.policies.registry.REGISTRY (PolicySpec.tasks)",
+    "fpgym.experts.TASKS": "fpgym.policies.registry.REGISTRY (PolicySpec.modes)",
     "fpgym.experts.ENV_KWARGS": "fpgym.policies.registry.REGISTRY (PolicySpec.env_kwargs)",
     "fpgym.experts.BASELINES": "fpgym.policies.registry.REGISTRY (the pd row; fpgym.experts.make_baseline)",
     "fpgym.experts.supports": "fpgym.policies.registry.applies",

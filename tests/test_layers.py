@@ -25,7 +25,7 @@ ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("fpgym", "fpgym._aliases", "fpgym.robots", "fpgym.controllers", "fpgym.plant", "fpgym.tasks",
-              "fpgym.interfaces", "fpgym.env", "fpgym.env_puma", "fpgym.env_irb140", "fpgym.registration",
+              "fpgym.interfaces", "fpgym.env", "fpgym.registration",
               "fpgym.resources", "fpgym.randomization", "fpgym.validation", "fpgym.rendering", "fpgym.experts")),
     ("policies", ("fpgym.policies",)),
     ("wrappers", ("fpgym.wrappers",)),

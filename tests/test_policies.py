@@ -43,7 +43,7 @@ def test_where_a_policy_applies_and_what_it_needs() -> None:
     assert not registry.supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert registry.supports("model.zip", "fpgym/Irb140Insert-v0")
     assert registry.why_not("expert-scheduled") == "it needs the IRB140's joint-target link and it applies to the " \
-        "polish/deburr tasks"
+        "surface tasks"
     assert registry.policy_env_kwargs("expert-wrist", "fpgym/PumaPolish-v0", {"seed_note": 1}) == {
         "wrist_sensor": True, "seed_note": 1}
     assert registry.policy_env_kwargs("expert-wrist", "fpgym/Irb140Polish-v0") == {}

@@ -77,7 +77,7 @@ def irb140_episode(env_id: str, draws: dict[str, float], seed: int, policy: str 
     ok = bool(card["success"]) and card["contact_loss_s"] == 0.0
     return {"env": env_id, "seed": seed, **draws, "success": bool(card["success"]),
             "force_err_rms_n": card["force_err_rms_n"], "contact_loss_s": card["contact_loss_s"],
-            "holds": ok and (base.task.name == "insert" or card["force_err_rms_n"] <= FORCE_RMS_FRACTION * force)}
+            "holds": ok and (base.task.mode == "insertion" or card["force_err_rms_n"] <= FORCE_RMS_FRACTION * force)}
 
 
 def irb140_grid(env_ids: Sequence[str], seeds: Sequence[int] = (0, 1, 2)) -> Iterable[dict[str, Any]]:

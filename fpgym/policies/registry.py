@@ -2,7 +2,7 @@
 
 Each row is a :class:`PolicySpec`: a name (``"expert"``, ``"pd"``, ...) or a kind of policy file (a saved run's
 ``model.zip``, its run folder, a behaviour-cloned ``.npz``), with how to build the policy, the robot interface it
-needs, the tasks it is limited to, the env kwargs it needs (its sensor) and whether it is a classical controller
+needs, the kind of task it is limited to, the env kwargs it needs (its sensor) and whether it is a classical controller
 of the protocol's strongest-classical column. Everything that takes a policy by name reads this table: the runner
 (:mod:`fpgym.eval.runner`), the protocol (:mod:`fpgym.eval.protocol`), the residual wrapper (its expert), the
 trainers and ``baselines/evaluate.py``. :data:`CLASSICAL`, :data:`EXPERTS`, :data:`NAMES` and :data:`CLI_NAMES`
@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
 from fpgym.policies.bc_policy import BCPolicy
 from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
+from fpgym.registration import interface_kind, task_name
 
 Policy = Callable[[np.ndarray], np.ndarray]
 Build = Callable[[str, Any, int, dict[str, bytes] | None], Policy]
@@ -47,7 +47,8 @@ class PolicySpec:
             (:func:`fpgym.policies.saved_run.pack`; ``None``: read them from ``source``).
         interface: the robot interface it needs: ``"drives"`` (the PUMA's voltages), ``"link"`` (the IRB140's
             joint-target link) or ``None`` (any).
-        tasks: the tasks it is limited to (``None``: every task).
+        modes: the task modes it is limited to (:attr:`fpgym.tasks.base.Task.mode`: ``"surface"``,
+            ``"insertion"``; ``None``: every task).
         env_kwargs: the env kwargs it needs per robot interface (its sensor): the runner builds its env with them.
         classical: a classical controller the protocol's strongest-classical column takes the best of.
         expert: :func:`fpgym.experts.make_expert`'s options, for a classical controller a residual can sit over
@@ -61,7 +62,7 @@ class PolicySpec:
     name: str
     build: Build
     interface: str | None = None
-    tasks: tuple[str, ...] | None = None
+    modes: tuple[str, ...] | None = None
     env_kwargs: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     classical: bool = False
     expert: Mapping[str, Any] | None = None
@@ -129,7 +130,7 @@ REGISTRY: tuple[PolicySpec, ...] = (
     _classical("expert-lq", {"variant": "lq"}, "drives"),
     _classical("expert-paper", {"variant": "paper"}, "drives"),
     _classical("expert-wrist", {"force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True),
-    _classical("expert-scheduled", {"gain_schedule": True}, "link", tasks=("polish", "deburr"), classical=True),
+    _classical("expert-scheduled", {"gain_schedule": True}, "link", modes=("surface",), classical=True),
     _classical("privileged", {"privileged": True}, classical=True),
     _classical("privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST,
                classical=True),
@@ -219,40 +220,35 @@ def make_policy(name: str, env: Any, seed: int, model: dict[str, bytes] | None =
     return lookup(name).build(name, env, seed, model)
 
 
-def interface_kind(env_id: str) -> str:
-    """The robot interface of a registered fpgym id (``"drives"`` or ``"link"``), as its env class declares it
-    (:attr:`fpgym.env.ContactEnv.interface_kind`), without building the env."""
-    from gymnasium.envs.registration import load_env_creator
-
-    return str(load_env_creator(gym.spec(env_id).entry_point).interface_kind)
-
-
-def applies(policy: str, interface: str, task: str | None = None) -> bool:
-    """Whether a policy applies to envs with this robot interface (``"drives"`` or ``"link"``) and task (``None``:
-    any). A file, or a name not in the table, is assumed to fit the env it is given."""
+def applies(policy: str, interface: str, mode: str | None = None) -> bool:
+    """Whether a policy applies to envs with this robot interface (``"drives"`` or ``"link"``) and task mode
+    (``"surface"``, ``"insertion"``; ``None``: any). A file, or a name not in the table, is assumed to fit the env
+    it is given."""
     spec = find(policy)
     if spec is None or spec.matches is not None:
         return True
     return (spec.interface is None or spec.interface == interface) and (
-        task is None or spec.tasks is None or task in spec.tasks)
+        mode is None or spec.modes is None or mode in spec.modes)
 
 
 def supports(policy: str, env_id: str) -> bool:
     """Whether a policy applies to a registered env (:func:`applies` with the id's robot interface and task: the
     ``pd`` baseline and the torque-split variants need the PUMA's voltage interface, ``expert-scheduled`` the
     IRB140's surface tasks; a saved model is assumed to match the env it is evaluated on)."""
+    from fpgym.tasks import task_class
+
     spec = find(policy)
     if spec is not None and spec.matches is not None:
         return True
-    return applies(policy, interface_kind(env_id), gym.spec(env_id).kwargs.get("task", "polish"))
+    return applies(policy, interface_kind(env_id), task_class(task_name(env_id)).mode)
 
 
 def why_not(policy: str) -> str:
     """What a policy needs that an env it does not apply to lacks (for a one-line skip notice)."""
     spec = find(policy)
     need = NEEDS_TEXT.get(spec.interface) if spec is not None and spec.interface else None
-    tasks = spec.tasks if spec is not None else None
-    parts = [f"it needs {need}" if need else "", f"it applies to the {'/'.join(tasks)} tasks" if tasks else ""]
+    modes = spec.modes if spec is not None else None
+    parts = [f"it needs {need}" if need else "", f"it applies to the {'/'.join(modes)} tasks" if modes else ""]
     return " and ".join(p for p in parts if p) or "it does not apply"
 
 
