@@ -36,7 +36,7 @@ from fpgym.registration import ENV_KWARGS, composition_defaults
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
 from fpgym.tasks.base import Task, take_kwargs
-from fpgym.validation import check_action, integer
+from fpgym.validation import UnknownKwargError, check_action, integer
 
 REWARD_TERMS = ("reward_pos", "reward_force", "reward_progress", "reward_ctrl")
 """The reward terms of the shipped tasks and robots, in the order they are summed (each is in ``info``; an env's
@@ -308,16 +308,17 @@ def compose(robot: str, task: str, kwargs: dict[str, Any]) -> tuple[type[RobotIn
         The robot's interface class, its kwargs, and the task.
 
     Raises:
-        ValueError: one line naming them: an unknown robot or task, or kwargs neither takes.
+        ValueError: one line naming them: an unknown robot or task, or kwargs neither takes
+            (:class:`~fpgym.validation.UnknownKwargError`, also a ``TypeError``).
     """
     robot_cls, task_cls = robot_class(robot), task_class(task)
     own_robot = robot_cls.kwarg_names()
     own_task = task_cls.kwarg_names(robot_cls.schedule)
     unknown = sorted(set(kwargs) - set(own_robot) - set(own_task))
     if unknown:
-        raise ValueError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg {', '.join(map(repr, unknown))}; "
-                         f"the robot takes {', '.join(own_robot)}; the task takes {', '.join(own_task)}; the env "
-                         f"takes {', '.join(ENV_KWARGS)}")
+        raise UnknownKwargError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg "
+                                f"{', '.join(map(repr, unknown))}; the robot takes {', '.join(own_robot)}; the task "
+                                f"takes {', '.join(own_task)}; the env takes {', '.join(ENV_KWARGS)}")
     robot_kwargs = take_kwargs(f"robot {robot!r}", {k: v for k, v in kwargs.items() if k in own_robot}, own_robot)
     rig = robot_cls.rig(robot_kwargs, task_cls.tool)
     return robot_cls, robot_kwargs, task_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_task}, rig)

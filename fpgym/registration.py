@@ -74,12 +74,15 @@ def check_kwargs(env_id: str, kwargs: dict[str, object]) -> None:
     """Refuses, in one line naming them, kwargs that ``env_id``'s env does not take (before anything is built).
 
     Raises:
-        ValueError: an unknown id or kwarg.
+        ValueError: an unknown id; an unknown kwarg (:class:`~fpgym.validation.UnknownKwargError`, also a
+            ``TypeError``).
     """
+    from fpgym.validation import UnknownKwargError
+
     known = known_kwargs(env_id)
     unknown = sorted(set(kwargs) - set(known))
     if unknown:
-        raise ValueError(f"{env_id} takes no kwarg {', '.join(map(repr, unknown))}; it takes {', '.join(known)}")
+        raise UnknownKwargError(f"{env_id} takes no kwarg {', '.join(map(repr, unknown))}; it takes {', '.join(known)}")
 
 
 def command_line_kwargs(items: list[str], env_ids: list[str], level_flag: str | None = None) -> dict[str, object]:

@@ -15,6 +15,11 @@ from typing import Any
 import numpy as np
 
 
+class UnknownKwargError(TypeError, ValueError):
+    """A kwarg nothing takes: a ``TypeError``, as Python raises for an unexpected keyword argument, and a
+    ``ValueError``, as fpgym raises for every bad kwarg value (either ``except`` catches it)."""
+
+
 def number(name: str, value: Any) -> float:
     """A finite real number (``bool`` and strings are refused)."""
     if isinstance(value, bool) or not isinstance(value, Real):

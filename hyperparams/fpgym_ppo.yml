@@ -29,6 +29,7 @@ fpgym/PumaPolish-v0: &puma
 
 fpgym/PumaDeburr-v0: *puma
 fpgym/PumaInsert-v0: *puma
+fpgym/PumaCurved-v0: *puma
 
 fpgym/Irb140Polish-v0: &irb140
   <<: *puma
@@ -47,3 +48,4 @@ fpgym/Irb140Polish-v0: &irb140
 
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140
+fpgym/Irb140Curved-v0: *irb140

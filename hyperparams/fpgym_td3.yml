@@ -32,6 +32,7 @@ fpgym/PumaPolish-v0: &puma
 
 fpgym/PumaDeburr-v0: *puma
 fpgym/PumaInsert-v0: *puma
+fpgym/PumaCurved-v0: *puma
 
 fpgym/Irb140Polish-v0: &irb140
   <<: *puma
@@ -52,3 +53,4 @@ fpgym/Irb140Polish-v0: &irb140
 
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140
+fpgym/Irb140Curved-v0: *irb140

@@ -24,9 +24,14 @@ from fpgym._aliases import ALIASES
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "fpgym")
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("core", ("fpgym", "fpgym._aliases", "fpgym.robots", "fpgym.controllers", "fpgym.plant", "fpgym.tasks",
-              "fpgym.interfaces", "fpgym.env", "fpgym.registration",
-              "fpgym.resources", "fpgym.randomization", "fpgym.validation", "fpgym.rendering", "fpgym.experts")),
+    ("foundations", ("fpgym._aliases", "fpgym.resources", "fpgym.randomization", "fpgym.validation")),
+    ("robots", ("fpgym.robots",)),
+    ("controllers", ("fpgym.controllers",)),
+    ("tasks", ("fpgym.tasks",)),
+    ("plant", ("fpgym.plant",)),
+    ("interfaces", ("fpgym.interfaces",)),
+    ("env", ("fpgym.env", "fpgym.registration", "fpgym.rendering")),
+    ("experts", ("fpgym.experts", "fpgym")),
     ("policies", ("fpgym.policies",)),
     ("wrappers", ("fpgym.wrappers",)),
     ("eval", ("fpgym.eval",)),
@@ -34,7 +39,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tools", ("fpgym.tools",)),
 )
 """The layers, lowest first, each with its modules and packages (a package: every module in it; ``fpgym``: the
-root ``__init__`` alone). A module may import its own layer and the layers below it, never one above."""
+root ``__init__`` alone — it registers the ids and hands out the env and the experts). A module may import its own
+layer and the layers below it, never one above: robots, controllers and tasks at the bottom (a controller is a
+pure function of state and reference; a task never touches MuJoCo), then the plant, the robot interfaces, the env,
+the experts, the policy registry, the wrappers, evaluation, learning and the tools."""
 
 
 @dataclass(frozen=True)
@@ -215,7 +223,7 @@ def test_the_checker_flags_an_upward_import_at_the_top_and_inside_a_function() -
             "fpgym.learn.rl_training": ("", False)}
     found = upward_imports(import_graph(fake))
     assert len(found) == 2, found
-    assert "fpgym/experts.py:2 (inside a function): fpgym.experts (core) imports fpgym.eval.runner (eval)" in found[0]
+    assert "fpgym/experts.py:2 (inside a function): fpgym.experts (experts) imports fpgym.eval.runner (eval)" in found[0]
     assert "fpgym/wrappers/residual.py:1: fpgym.wrappers.residual (wrappers) imports fpgym.learn.rl_training" \
         in found[1]
 

@@ -15,8 +15,8 @@ from fpgym.eval.protocol import EVAL_SEEDS, VALIDATION_SEEDS
 
 pytest.importorskip("stable_baselines3")
 
-RESIDUAL_IDS = ("fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/PumaInsert-v0", "fpgym/Irb140Polish-v0",
-                "fpgym/Irb140Deburr-v0", "fpgym/Irb140Insert-v0")
+RESIDUAL_IDS = ("fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/PumaInsert-v0", "fpgym/PumaCurved-v0",
+                "fpgym/Irb140Polish-v0", "fpgym/Irb140Deburr-v0", "fpgym/Irb140Insert-v0", "fpgym/Irb140Curved-v0")
 SEED = 12_345  # neither an evaluation nor a validation seed
 
 

@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from fpgym.validation import UnknownKwargError
+
 MM = 1e-3  # [m]
 Z = np.array([0.0, 0.0, 1.0])
 SCHEDULES = ("timed", "event")
@@ -106,11 +108,13 @@ def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> d
     """``kwargs`` checked to be exactly ``names`` (a part's own kwargs, none missing, none foreign).
 
     Raises:
-        ValueError: one line naming the kwargs that are missing or not the owner's.
+        UnknownKwargError: one line naming the kwargs that are not the owner's (a ``TypeError`` and a
+            ``ValueError``).
+        ValueError: one line naming the kwargs that are missing.
     """
     foreign = sorted(set(kwargs) - set(names))
     if foreign:
-        raise ValueError(f"{owner} takes no kwarg {', '.join(map(repr, foreign))}; it takes {', '.join(names)}")
+        raise UnknownKwargError(f"{owner} takes no kwarg {', '.join(map(repr, foreign))}; it takes {', '.join(names)}")
     missing = [n for n in names if n not in kwargs]
     if missing:
         raise ValueError(f"{owner} needs {', '.join(map(repr, missing))} (the defaults are in envs/*.toml)")
