@@ -121,6 +121,25 @@ def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> d
     return dict(kwargs)
 
 
+def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float,
+                  force_lag_s: float) -> tuple[int, list[tuple[float, float, float]], list[float], list[int]]:
+    """A timed task's plan (``spec.total_s``, ``spec.sample(t)``) at each control step k = 0..N, where the interface
+    measures it: the TCP ``tcp_lag_s`` before the instant [m], the desired force ``force_lag_s`` before it (the
+    period's mean) [N], the phase index at the instant; step 0 is the plan's start (nothing is measured before).
+
+    Returns:
+        ``(N, tcp, force, phase)``.
+    """
+    n = int(round(spec.total_s / control_dt))
+    t = np.arange(n + 1) * control_dt
+    tcp = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
+    force = [spec.sample(max(tk - force_lag_s, 0.0))[3] for tk in t]
+    phase = [spec.sample(tk)[4] for tk in t]
+    tcp[0] = tuple(spec.sample(0.0)[0].tolist())
+    force[0] = spec.sample(0.0)[3]
+    return n, tcp, force, phase
+
+
 @dataclass(slots=True)
 class Measurement:
     """Ground truth of one control period, measured by the robot interface (for scoring and rewards only).

@@ -34,9 +34,11 @@ from typing import Any
 import numpy as np
 
 from fpgym.randomization import Range, Uniform, offset_draw
-from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs
+from fpgym.tasks.base import Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs, timed_samples
 from fpgym.tasks.paths import out_and_back, smooth_ramp
-from fpgym.tasks.polish import EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES
+from fpgym.tasks.polish import (
+    EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES, surface_info, surface_score,
+)
 from fpgym.validation import flag, non_negative, positive, vector
 
 CURVED_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "radius_m", "true_radius_m",
@@ -364,15 +366,8 @@ class CurvedTask(Task):
         super().bind(control_dt, tcp_lag_s, force_lag_s)
         if not self.spec.timed:
             return
-        spec = self.spec
-        n = int(round(spec.total_s / control_dt))
-        t = np.arange(n + 1) * control_dt
-        self.steps = n
-        self._p = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
-        self._f = [spec.sample(max(tk - force_lag_s, 0.0))[3] for tk in t]
-        self._phase_at = [self.phases[spec.sample(tk)[4]] for tk in t]
-        self._p[0] = tuple(spec.sample(0.0)[0].tolist())
-        self._f[0] = spec.sample(0.0)[3]
+        self.steps, self._p, self._f, phase = timed_samples(self.spec, control_dt, tcp_lag_s, force_lag_s)
+        self._phase_at = [self.phases[i] for i in phase]
 
     # ------------------------------------------------------------------ episode
     def _reset_episode(self) -> None:
@@ -473,36 +468,8 @@ class CurvedTask(Task):
             r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
         fx, fy, fz = meas.force.tolist()
         force = -(fy * ny + fz * nz)  # along the true inward normal
-        force_err = force - force_d
-        if k == 0:
-            r_pos = r_force = 0.0
-        else:
-            r_pos = -spec.w_pos * pos_err / MM
-            r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
-        return {
-            "time_s": meas.time_s,
-            "phase": self.phase,
-            "pos_err_m": pos_err,
-            "normal_offset_m": normal,
-            "progress_m": along,
-            "force_n": force,
-            "force_d_n": force_d,
-            "force_err_n": force_err,
-            "contact": contact,
-            "reward_pos": r_pos,
-            "reward_force": r_force,
-            "reward_progress": r_progress,
-        }
+        return surface_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, force, force_d, contact,
+                            scored_force, r_progress)
 
     def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
-        spec = self.spec
-        if spec.contact:
-            ok = (card["contact_loss_s"] == 0.0
-                  and card["force_err_rms_n"] <= spec.force_rms_fraction * max(spec.force_n, 1e-9)
-                  and card["pos_err_max_m"] <= spec.pos_tolerance_m)
-        else:
-            ok = card["pos_err_free_max_m"] <= spec.pos_tolerance_m
-        if not spec.timed:  # the largest force before the scored motion: the impact of finding the surface
-            before = [i["force_n"] for i in infos if i["phase"] not in self.scored_phases]
-            card["impact_peak_n"] = float(max(before)) if before else math.nan
-        card["success"] = bool(card["complete"] and ok)
+        surface_score(self.spec, self.scored_phases, infos, card)

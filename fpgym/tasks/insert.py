@@ -23,7 +23,7 @@ import numpy as np
 
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw
-from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs
+from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples
 from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
 from fpgym.validation import interval, non_negative, positive, vector
 
@@ -257,14 +257,9 @@ class InsertTask(Task):
         super().bind(control_dt, tcp_lag_s, force_lag_s)
         if not self.spec.timed:
             return
-        spec = self.spec
-        n = int(round(spec.total_s / control_dt))
-        t = np.arange(n + 1) * control_dt
-        self.steps = n
-        self._z = [spec.sample(max(tk - tcp_lag_s, 0.0))[0][2] for tk in t]
-        self._f = [spec.sample(max(tk - force_lag_s, 0.0))[3] for tk in t]
-        self._phase_at = [self.phases[spec.sample(tk)[4]] for tk in t]
-        self._z[0], self._f[0] = spec.sample(0.0)[0][2], spec.sample(0.0)[3]
+        self.steps, tcp, self._f, phase = timed_samples(self.spec, control_dt, tcp_lag_s, force_lag_s)
+        self._z = [p[2] for p in tcp]
+        self._phase_at = [self.phases[i] for i in phase]
 
     def _reset_episode(self) -> None:
         self.terminated = False

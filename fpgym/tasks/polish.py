@@ -24,7 +24,7 @@ import numpy as np
 
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw, tilt_range
-from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs
+from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
 from fpgym.validation import choice, flag, interval, non_negative, positive, vector
 
@@ -268,15 +268,8 @@ class PolishTask(Task):
         super().bind(control_dt, tcp_lag_s, force_lag_s)
         if not self.spec.timed:
             return
-        spec = self.spec
-        n = int(round(spec.total_s / control_dt))
-        t = np.arange(n + 1) * control_dt
-        self.steps = n
-        self._p = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
-        self._f = [spec.sample(max(tk - force_lag_s, 0.0))[3] for tk in t]
-        self._phase_at = [self.phases[spec.sample(tk)[4]] for tk in t]
-        self._p[0] = tuple(spec.sample(0.0)[0].tolist())
-        self._f[0] = spec.sample(0.0)[3]
+        self.steps, self._p, self._f, phase = timed_samples(self.spec, control_dt, tcp_lag_s, force_lag_s)
+        self._phase_at = [self.phases[i] for i in phase]
 
     # ------------------------------------------------------------------ episode
     def _reset_episode(self) -> None:
@@ -360,41 +353,56 @@ class PolishTask(Task):
             self._settled = self._settled + 1 if at_end else 0
             self.terminated = self._settled * self.control_dt >= spec.settle_s - 1e-9
             r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
-        force = meas.force_n
-        force_err = force - force_d
-        if k == 0:
-            r_pos = r_force = 0.0
-        else:
-            r_pos = -spec.w_pos * pos_err / MM
-            r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
-        return {
-            "time_s": meas.time_s,
-            "phase": self.phase,
-            "pos_err_m": pos_err,
-            "normal_offset_m": normal,
-            "progress_m": along,
-            "force_n": force,
-            "force_d_n": force_d,
-            "force_err_n": force_err,
-            "contact": contact,
-            "reward_pos": r_pos,
-            "reward_force": r_force,
-            "reward_progress": r_progress,
-        }
+        return surface_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, meas.force_n, force_d, contact,
+                            scored_force, r_progress)
 
     def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
-        spec = self.spec
-        complete = bool(card["complete"])
-        if spec.contact:
-            ok = (card["contact_loss_s"] == 0.0
-                  and card["force_err_rms_n"] <= spec.force_rms_fraction * max(spec.force_n, 1e-9)
-                  and card["pos_err_max_m"] <= spec.pos_tolerance_m)
-        else:
-            ok = card["pos_err_free_max_m"] <= spec.pos_tolerance_m
-        if not spec.timed:  # the largest force before the scored motion: the impact of finding the surface
-            before = [i["force_n"] for i in infos if i["phase"] not in self.scored_phases]
-            card["impact_peak_n"] = float(max(before)) if before else math.nan
-        card["success"] = bool(complete and ok)
+        surface_score(self.spec, self.scored_phases, infos, card)
+
+
+def surface_info(spec: Any, k: int, time_s: float, phase: str, pos_err: float, normal: float, along: float,
+                 force: float, force_d: float, contact: bool, scored_force: bool, r_progress: float) -> dict[str, Any]:
+    """A surface task's ``info`` of control step ``k`` from its errors (``spec``: ``w_pos``, ``w_force``,
+    ``force_scale_n``): the reward terms ``−w_pos·e1/1 mm`` and ``−w_force·|e3|/force_scale_n`` (0 at step 0, the
+    force term 0 while not ``scored_force``) beside the given ``r_progress``."""
+    force_err = force - force_d
+    if k == 0:
+        r_pos = r_force = 0.0
+    else:
+        r_pos = -spec.w_pos * pos_err / MM
+        r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
+    return {
+        "time_s": time_s,
+        "phase": phase,
+        "pos_err_m": pos_err,
+        "normal_offset_m": normal,
+        "progress_m": along,
+        "force_n": force,
+        "force_d_n": force_d,
+        "force_err_n": force_err,
+        "contact": contact,
+        "reward_pos": r_pos,
+        "reward_force": r_force,
+        "reward_progress": r_progress,
+    }
+
+
+def surface_score(spec: Any, scored_phases: frozenset[str], infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
+    """A surface task's success (``card["success"]``; ``spec``: ``contact``, ``timed``, ``force_n``,
+    ``force_rms_fraction``, ``pos_tolerance_m``): the episode complete and, in force mode, no contact lost, e1 max
+    ≤ ``pos_tolerance_m`` and e3 RMS ≤ ``force_rms_fraction`` of the target; in position-only mode e2 max ≤
+    ``pos_tolerance_m``. Event tasks also get ``impact_peak_n``: the largest force before the scored motion."""
+    complete = bool(card["complete"])
+    if spec.contact:
+        ok = (card["contact_loss_s"] == 0.0
+              and card["force_err_rms_n"] <= spec.force_rms_fraction * max(spec.force_n, 1e-9)
+              and card["pos_err_max_m"] <= spec.pos_tolerance_m)
+    else:
+        ok = card["pos_err_free_max_m"] <= spec.pos_tolerance_m
+    if not spec.timed:  # the largest force before the scored motion: the impact of finding the surface
+        before = [i["force_n"] for i in infos if i["phase"] not in scored_phases]
+        card["impact_peak_n"] = float(max(before)) if before else math.nan
+    card["success"] = bool(complete and ok)
 
 
 def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
