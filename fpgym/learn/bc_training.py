@@ -79,7 +79,8 @@ def _standardise(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, std
 
 
-def train(datasets: Any, config: BCConfig | None = None, progress: Callable[[int, float], None] | None = None) -> BCPolicy:
+def train(datasets: Any, config: BCConfig | None = None,
+          progress: Callable[[int, float], None] | None = None) -> BCPolicy:
     """Fits a :class:`BCPolicy` on the transitions of Minari datasets (module docstring).
 
     Args:
@@ -93,23 +94,36 @@ def train(datasets: Any, config: BCConfig | None = None, progress: Callable[[int
     Returns:
         The policy; ``policy.info`` records the datasets, their env (from their ``fpgym`` metadata, if they have it),
         the settings, the final MSE over all transitions and the training time [s].
-    """
-    import torch
 
-    from fpgym.learn.demonstrations import transitions
+    Raises:
+        ValueError: datasets of other spaces or of several envs, an ``fpgym`` record naming an env that is not a
+            registered fpgym id or kwargs it does not take, or episodes that are corrupt
+            (:func:`fpgym.learn.demonstrations.transitions`); all before the first gradient step.
+    """
+    import gymnasium as gym
+
+    from fpgym.learn.demonstrations import fpgym_metadata, transitions
 
     cfg = config or BCConfig()
     datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
     if not datasets:
         raise ValueError("no datasets to learn from")
+    for d in datasets:
+        if not (isinstance(d.observation_space, gym.spaces.Box) and isinstance(d.action_space, gym.spaces.Box)):
+            raise ValueError(f"{d.id}: behaviour cloning needs Box observation and action spaces, the dataset has "
+                             f"{d.observation_space} and {d.action_space}")
     spaces = {(tuple(d.observation_space.shape), tuple(d.action_space.shape)) for d in datasets}
     if len(spaces) != 1:
         raise ValueError(f"the datasets' observation and action shapes differ: {sorted(spaces)}")
-    records = [d.storage.metadata.get("fpgym") for d in datasets]
+    # a record, where there is one, is checked (a registered fpgym id, kwargs it takes) before anything is learnt
+    records = [fpgym_metadata(d) if "fpgym" in d.storage.metadata else None for d in datasets]
     env_ids = {r["env_id"] for r in records if isinstance(r, dict)}
     if len(env_ids) > 1:
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
-    obs, act = transitions(datasets)
+    obs, act = transitions(datasets)  # every episode read and checked (shapes, finite) before torch starts
+
+    import torch
+
     obs_mean, obs_std = _standardise(obs)
     act_mean, act_std = _standardise(act.astype(np.float64))
     x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
@@ -160,8 +174,8 @@ def train(datasets: Any, config: BCConfig | None = None, progress: Callable[[int
     return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, space.low, space.high, cfg.activation, info)
 
 
-def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int, env_kwargs: dict[str, Any] | None = None,
-            label: str = "bc") -> dict[str, Any]:
+def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
+            env_kwargs: dict[str, Any] | None = None, label: str = "bc") -> dict[str, Any]:
     """One seeded episode of ``policy`` as :func:`fpgym.eval.runner.rollout` runs it (the env in
     :class:`fpgym.wrappers.Scorecard`, a :class:`BCPolicy` checked against the env first); returns its row (the
     scorecard plus ``env``, ``policy`` = ``label``, ``seed``, ``return``) with ``randomize``. A saved policy's path

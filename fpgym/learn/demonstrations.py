@@ -7,8 +7,20 @@ episode's scorecard (:class:`fpgym.wrappers.Scorecard`) **in the episode's own m
 metadata takes any JSON-serialisable dict in the ``arrow`` format used here): ``episode_metadata(dataset)[i]
 ["scorecard"]``. The dataset's metadata adds an ``fpgym`` record (env id, kwargs, level, seeds, policy, versions)
 and the protocol's evaluation env (the same kwargs at :data:`fpgym.eval.protocol.REPORT_LEVEL`) as Minari's
-``eval_env_spec``, so ``dataset.recover_environment()`` rebuilds the collection env and
-``recover_environment(eval_env=True)`` the reporting one.
+``eval_env_spec``; :func:`recover_env` rebuilds the collection env and ``recover_env(dataset, eval_env=True)`` the
+reporting one, through fpgym's own constructor.
+
+A dataset is data a user may be handed, so nothing in it runs code and nothing half-written is trusted
+(docs/demonstrations.md). Minari's ``recover_environment()`` calls whatever entry point the dataset's ``env_spec``
+names (and ``minari.load_dataset`` does so already when the spaces are missing from the metadata), and gymnasium
+imports the module part of an id ``module:Name-v0``. So :func:`load` reads the dataset's ``metadata.json`` itself
+before Minari opens it and refuses, in one line naming the file, a dataset that is not there, metadata that are not
+fpgym's (its env id not a registered fpgym id, kwargs the id does not take, an ``env_spec`` with another entry
+point or wrappers, spaces that are not Boxes, another storage format); :func:`recover_env` builds the env as
+``gym.make(<checked fpgym id>, **<checked kwargs>)``, never from a stored entry point, and turns any failure of the
+constructor (a bad value) into one line; :func:`transitions` refuses episodes of the wrong shape or not finite.
+:func:`collect` writes the dataset under a hidden folder of the root and renames it into place once complete, with
+its fpgym record: a crash leaves no half-written dataset under the id.
 
 Dataset ids follow Minari's grammar ``(namespace/)name-vN``; the default is ``fpgym/<EnvName>/expert-<level>-v0``
 (namespace ``fpgym/<EnvName>``, e.g. ``fpgym/PumaPolish/expert-train-v0``). Datasets live under Minari's root,
@@ -29,8 +41,11 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import importlib.metadata
+import json
 import math
 import os
+import shutil
+import tempfile
 import warnings
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -39,10 +54,12 @@ import gymnasium as gym
 import numpy as np
 
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.policies.bc_policy import checked_file_env, make_file_env, one_line
 
 LEVELS = ("none", "train", "test")
 DATA_FORMAT = "arrow"
 POLICY = "expert"
+METADATA_FILE = "metadata.json"
 
 
 def default_dataset_id(env_id: str, level: str, policy: str = POLICY, version: int = 0) -> str:
@@ -97,6 +114,64 @@ def _requirements() -> list[str]:
     return out
 
 
+def check_collection(
+    env_id: str,
+    episodes: int,
+    level: str,
+    seed0: int,
+    dataset_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    data_path: str | os.PathLike[str] | None = None,
+    build: bool = True,
+) -> tuple[str, dict[str, Any], list[int]]:
+    """Every check of :func:`collect` (same arguments), run before any episode: ``collect_demos.py`` runs it for
+    every env before it collects the first.
+
+    Args:
+        build: also build the env once (and close it), so that a bad kwarg value is refused here.
+
+    Returns:
+        ``(dataset_id, env_kwargs with randomize=level, seeds)``.
+
+    Raises:
+        ValueError: a bad level, episode count, id, kwarg or kwarg value, a seed among the protocol's evaluation
+            seeds, a malformed dataset id, or a dataset of that id already there; one line.
+    """
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.storage import get_dataset_path
+
+    import fpgym
+    from fpgym.registration import check_kwargs
+
+    if env_id not in fpgym.registered_ids():
+        raise ValueError(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    if level not in LEVELS:
+        raise ValueError(f"unknown randomisation level {level!r}; choose one of {LEVELS}")
+    if int(episodes) < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    kwargs = dict(env_kwargs or {})
+    if kwargs.get("randomize", level) != level:
+        raise ValueError(f"env_kwargs randomize={kwargs['randomize']!r} contradicts level={level!r}")
+    kwargs["randomize"] = level
+    check_kwargs(env_id, kwargs)
+    seeds = [int(seed0) + i for i in range(int(episodes))]
+    clash = sorted(set(seeds) & set(EVAL_SEEDS))
+    if clash:
+        raise ValueError(f"seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds (fpgym.eval.protocol."
+                         "EVAL_SEEDS): demonstrations are training data, choose another seed0")
+    dataset_id = dataset_id or default_dataset_id(env_id, level)
+    parse_dataset_id(dataset_id)  # a malformed id fails here, before any episode runs
+    with datasets_path(data_path):
+        if os.path.exists(get_dataset_path(dataset_id)):
+            raise ValueError(f"a Minari dataset {dataset_id} exists already under {get_dataset_path()}")
+    if build:
+        try:
+            gym.make(env_id, **kwargs).close()
+        except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
+            raise ValueError(f"{env_id} refuses the kwargs {kwargs}: {one_line(exc)}") from None
+    return dataset_id, kwargs, seeds
+
+
 def collect(
     env_id: str,
     episodes: int,
@@ -111,7 +186,8 @@ def collect(
     Episode ``i`` is reset with seed ``seed0 + i`` at randomisation level ``level``; the action recorded is the one
     the env received (the expert's, as the action space's dtype). Each episode's metadata holds its ``seed``,
     ``total_steps``, ``scorecard`` (the flat dict of :class:`fpgym.wrappers.Scorecard`), ``return`` and
-    ``terminated`` (module docstring).
+    ``terminated`` (module docstring). The dataset is written, with its metadata, under a hidden folder of the root
+    (``.fpgym-partial-*``, which Minari does not list) and renamed to its id once complete.
 
     Args:
         env_id: a registered fpgym id.
@@ -126,92 +202,195 @@ def collect(
         The written ``minari.MinariDataset``.
 
     Raises:
-        ValueError: a bad level, episode count or kwarg, a seed among the protocol's evaluation seeds, a malformed
-            id, or a dataset of that id already there.
+        ValueError: as :func:`check_collection`.
     """
     import minari
     from minari.data_collector.episode_buffer import EpisodeBuffer
     from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.namespace import create_namespace, list_local_namespaces
     from minari.storage import get_dataset_path
 
     from fpgym.experts import make_expert
     from fpgym.wrappers import Scorecard
 
-    if level not in LEVELS:
-        raise ValueError(f"unknown randomisation level {level!r}; choose one of {LEVELS}")
-    if int(episodes) < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    kwargs = dict(env_kwargs or {})
-    if kwargs.get("randomize", level) != level:
-        raise ValueError(f"env_kwargs randomize={kwargs['randomize']!r} contradicts level={level!r}")
-    kwargs["randomize"] = level
-    seeds = [int(seed0) + i for i in range(int(episodes))]
-    clash = sorted(set(seeds) & set(EVAL_SEEDS))
-    if clash:
-        raise ValueError(f"seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds (fpgym.eval.protocol."
-                         "EVAL_SEEDS): demonstrations are training data, choose another seed0")
-    dataset_id = dataset_id or default_dataset_id(env_id, level)
-    parse_dataset_id(dataset_id)  # a malformed id fails here, before any episode runs
-
-    with datasets_path(data_path):
-        if os.path.exists(get_dataset_path(dataset_id)):
-            raise ValueError(f"a Minari dataset {dataset_id} exists already under {get_dataset_path()}")
+    dataset_id, kwargs, seeds = check_collection(env_id, episodes, level, seed0, dataset_id, env_kwargs, data_path,
+                                                 build=False)
+    try:
         raw = gym.make(env_id, **kwargs)
-        env = Scorecard(raw)
-        expert = make_expert(raw)
-        dtype = env.action_space.dtype
-        buffers, metadata = [], []
-        for seed in seeds:
-            obs, _ = env.reset(seed=seed)
-            observations, actions, rewards, terminations, truncations = [obs], [], [], [], []
-            while True:
-                action = np.asarray(expert(obs), dtype=dtype)
-                obs, reward, terminated, truncated, info = env.step(action)
-                observations.append(obs)
-                actions.append(action)
-                rewards.append(float(reward))
-                terminations.append(bool(terminated))
-                truncations.append(bool(truncated))
-                if terminated or truncated:
-                    break
-            buffers.append(EpisodeBuffer(seed=seed, observations=np.array(observations), actions=np.array(actions),
-                                         rewards=rewards, terminations=terminations, truncations=truncations))
-            card = {k: _json_value(v) for k, v in info["scorecard"].items()}
-            metadata.append({"scorecard": card, "return": float(np.sum(rewards)), "terminated": bool(terminated)})
-        spec = raw.spec
-        env.close()
-        assert spec is not None
-        eval_spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "randomize": REPORT_LEVEL})
-        import fpgym
+    except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
+        raise ValueError(f"{env_id} refuses the kwargs {kwargs}: {one_line(exc)}") from None
+    env = Scorecard(raw)
+    expert = make_expert(raw)
+    dtype = env.action_space.dtype
+    buffers, metadata = [], []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        observations, actions, rewards, terminations, truncations = [obs], [], [], [], []
+        while True:
+            action = np.asarray(expert(obs), dtype=dtype)
+            obs, reward, terminated, truncated, info = env.step(action)
+            observations.append(obs)
+            actions.append(action)
+            rewards.append(float(reward))
+            terminations.append(bool(terminated))
+            truncations.append(bool(truncated))
+            if terminated or truncated:
+                break
+        buffers.append(EpisodeBuffer(seed=seed, observations=np.array(observations), actions=np.array(actions),
+                                     rewards=rewards, terminations=terminations, truncations=truncations))
+        card = {k: _json_value(v) for k, v in info["scorecard"].items()}
+        metadata.append({"scorecard": card, "return": float(np.sum(rewards)), "terminated": bool(terminated)})
+    spec = raw.spec
+    env.close()
+    assert spec is not None
+    eval_spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "randomize": REPORT_LEVEL})
+    import fpgym
 
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="`author_email` is set to None")  # fpgym has no address
-            dataset = minari.create_dataset_from_buffers(
-                dataset_id,
-                buffers,
-                env=spec,
-                eval_env=eval_spec,
-                algorithm_name=f"fpgym {POLICY}: fpgym.make_expert(env) ({env_id}), default variant",
-                author="fpgym",
-                code_permalink=f"fpgym {fpgym.__version__}: fpgym.learn.demonstrations.collect",
-                description=(f"{len(seeds)} episodes of the expert on {env_id} at randomisation level {level!r}, "
-                             f"reset seeds {seeds[0]}..{seeds[-1]}; episode metadata: scorecard, return, terminated"),
-                data_format=DATA_FORMAT,
-                requirements=_requirements(),
-            )
-        dataset.storage.update_episode_metadata(metadata, range(len(seeds)))
-        dataset.storage.update_metadata({"fpgym": {
-            "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": POLICY,
-            "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}})
-    return dataset
+    with datasets_path(data_path) as root:
+        staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
+        try:
+            with datasets_path(staging), warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="`author_email` is set to None")  # fpgym has no address
+                written = minari.create_dataset_from_buffers(
+                    dataset_id,
+                    buffers,
+                    env=spec,
+                    eval_env=eval_spec,
+                    algorithm_name=f"fpgym {POLICY}: fpgym.make_expert(env) ({env_id}), default variant",
+                    author="fpgym",
+                    code_permalink=f"fpgym {fpgym.__version__}: fpgym.learn.demonstrations.collect",
+                    description=(f"{len(seeds)} episodes of the expert on {env_id} at randomisation level {level!r}, "
+                                 f"reset seeds {seeds[0]}..{seeds[-1]}; episode metadata: scorecard, return, "
+                                 "terminated"),
+                    data_format=DATA_FORMAT,
+                    requirements=_requirements(),
+                )
+                written.storage.update_episode_metadata(metadata, range(len(seeds)))
+                written.storage.update_metadata({"fpgym": {
+                    "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": POLICY,
+                    "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}})
+                del written
+            namespace = parse_dataset_id(dataset_id)[0]
+            if namespace is not None and namespace not in list_local_namespaces():
+                create_namespace(namespace)
+            target = get_dataset_path(dataset_id)
+            if os.path.exists(target):
+                raise ValueError(f"a Minari dataset {dataset_id} appeared under {root} while this one was written")
+            os.makedirs(os.path.dirname(target), exist_ok=True)
+            os.replace(os.path.join(staging, dataset_id), target)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        return minari.MinariDataset(os.path.join(target, "data"))
+
+
+def _source(dataset: Any) -> str:
+    """The metadata file of a loaded dataset, for the messages."""
+    return os.path.join(str(dataset.storage.data_path), METADATA_FILE)
+
+
+def _checked_record(record: Any, source: str) -> dict[str, Any]:
+    """A dataset's ``fpgym`` record with its env id registered, its kwargs known and its level one of :data:`LEVELS`
+    (nothing is built)."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{source}: no 'fpgym' record: not a dataset fpgym.learn.demonstrations.collect wrote")
+    env_id, kwargs = checked_file_env(record.get("env_id"), record.get("env_kwargs"), source)
+    level = record.get("level")
+    if level not in LEVELS or kwargs.get("randomize", level) != level:
+        raise ValueError(f"{source}: the 'fpgym' record's level {one_line(repr(level))[:50]} is not one of {LEVELS} "
+                         f"or contradicts its kwargs' randomize")
+    return {**record, "env_id": env_id, "env_kwargs": kwargs}
+
+
+def _check_env_spec(text: Any, key: str, env_id: str, source: str) -> None:
+    """Refuses a stored ``env_spec``/``eval_env_spec`` that Minari's ``recover_environment()`` would build as
+    something else than ``env_id`` by fpgym's own entry point: another id or entry point, wrappers (each an entry
+    point gymnasium imports), a vector entry point, or kwargs the id does not take."""
+    if text is None:
+        return
+    try:
+        spec = json.loads(text) if isinstance(text, str) else None
+    except ValueError:
+        spec = None
+    if not isinstance(spec, dict):
+        raise ValueError(f"{source}: {key} is not a JSON object")
+    own = gym.spec(env_id)
+    if spec.get("id") != env_id or spec.get("entry_point") != own.entry_point:
+        raise ValueError(f"{source}: {key} names {one_line(repr(spec.get('id')))[:100]} at entry point "
+                         f"{one_line(repr(spec.get('entry_point')))[:100]}, not {env_id} at {own.entry_point!r}; "
+                         "recovering it would build (and import) whatever that names")
+    if spec.get("additional_wrappers") or spec.get("vector_entry_point") not in (None, own.vector_entry_point):
+        raise ValueError(f"{source}: {key} adds wrappers or a vector entry point, which fpgym never writes")
+    checked_file_env(env_id, spec.get("kwargs"), f"{source} ({key})")
+
+
+def check_metadata(metadata: Any, source: str) -> dict[str, Any]:
+    """Checks a dataset's raw ``metadata.json`` (parsed) before Minari opens it (module docstring) and returns its
+    checked ``fpgym`` record.
+
+    Raises:
+        ValueError: in one line naming ``source`` and what is wrong.
+    """
+    from minari.serialization import deserialize_space
+
+    if not isinstance(metadata, dict):
+        raise ValueError(f"{source}: not a JSON object")
+    record = _checked_record(metadata.get("fpgym"), source)
+    if metadata.get("data_format") != DATA_FORMAT:
+        raise ValueError(f"{source}: data_format {one_line(repr(metadata.get('data_format')))[:50]}, fpgym writes "
+                         f"{DATA_FORMAT!r}")
+    for key in ("observation_space", "action_space"):
+        text = metadata.get(key)
+        if not isinstance(text, str):  # without it, minari.load_dataset would build the env_spec to find the space
+            raise ValueError(f"{source}: no {key}")
+        try:
+            space = deserialize_space(text)
+        except Exception as exc:  # noqa: BLE001 - whatever Minari's parser raises on a tampered space
+            raise ValueError(f"{source}: {key} unreadable ({type(exc).__name__}: {one_line(exc)})") from None
+        if not isinstance(space, gym.spaces.Box) or space.dtype.kind != "f":
+            raise ValueError(f"{source}: {key} is {one_line(space)[:100]}, not a float Box")
+    for key in ("env_spec", "eval_env_spec"):
+        _check_env_spec(metadata.get(key), key, record["env_id"], source)
+    episodes = metadata.get("total_episodes")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"{source}: total_episodes {one_line(repr(episodes))[:50]} is not a whole number >= 1")
+    return record
 
 
 def load(dataset_id: str, data_path: str | os.PathLike[str] | None = None) -> Any:
-    """``minari.load_dataset(dataset_id)`` under the root ``data_path`` (default: Minari's)."""
-    import minari
+    """The dataset ``dataset_id`` under the root ``data_path`` (default: Minari's), its metadata checked first
+    (:func:`check_metadata`), then opened as ``minari.MinariDataset``.
 
+    Raises:
+        FileNotFoundError: no dataset of that id there.
+        ValueError: a malformed id, or metadata or storage that are not fpgym's or are corrupt; one line naming the
+            file.
+    """
+    import minari
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.storage import get_dataset_path
+
+    parse_dataset_id(dataset_id)
     with datasets_path(data_path):
-        return minari.load_dataset(dataset_id)
+        folder = os.path.join(str(get_dataset_path(dataset_id)), "data")
+        source = os.path.join(folder, METADATA_FILE)
+        if not os.path.isfile(source):
+            raise FileNotFoundError(f"{source}: no Minari dataset {dataset_id} there")
+        try:
+            with open(source, encoding="utf-8") as f:
+                metadata = json.load(f)
+        except (OSError, ValueError) as exc:  # a half-written or tampered file
+            raise ValueError(f"{source}: not readable JSON ({type(exc).__name__}: {one_line(exc)})") from None
+        check_metadata(metadata, source)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                dataset = minari.MinariDataset(folder)
+        except Exception as exc:  # noqa: BLE001 - whatever Minari raises on a corrupt dataset, in one line
+            raise ValueError(f"{source}: Minari cannot open the dataset ({type(exc).__name__}: {one_line(exc)})") \
+                from None
+    if dataset.id != dataset_id:
+        raise ValueError(f"{source}: holds dataset {one_line(repr(dataset.id))[:100]}, not {dataset_id}")
+    return dataset
 
 
 def episode_metadata(dataset: Any) -> list[dict[str, Any]]:
@@ -221,11 +400,40 @@ def episode_metadata(dataset: Any) -> list[dict[str, Any]]:
 
 
 def fpgym_metadata(dataset: Any) -> dict[str, Any]:
-    """The dataset's ``fpgym`` record (env id, kwargs, level, seeds, policy, versions)."""
-    record = dataset.storage.metadata.get("fpgym")
-    if not isinstance(record, dict):
-        raise ValueError(f"{dataset.id} was not written by fpgym.learn.demonstrations.collect (no 'fpgym' metadata)")
-    return record
+    """The dataset's ``fpgym`` record (env id, kwargs, level, seeds, policy, versions), its env id a registered
+    fpgym id and its kwargs ones the id takes (nothing is built).
+
+    Raises:
+        ValueError: no record, or a record that fails those checks; one line naming the file.
+    """
+    return _checked_record(dataset.storage.metadata.get("fpgym"), _source(dataset))
+
+
+def recover_env(dataset: Any, eval_env: bool = False) -> gym.Env:
+    """The env the dataset was collected in, built by fpgym's own constructor: ``gym.make(env_id, **env_kwargs)`` of
+    its checked ``fpgym`` record, never from an entry point the file stores (what ``dataset.recover_environment()``
+    does). The spaces must be the dataset's.
+
+    Args:
+        dataset: a dataset :func:`collect` wrote (best opened with :func:`load`).
+        eval_env: the protocol's reporting env instead (the same kwargs at :data:`fpgym.eval.protocol.REPORT_LEVEL`),
+            what ``recover_environment(eval_env=True)`` gives.
+
+    Raises:
+        ValueError: an unregistered env id, an unknown kwarg, a value the constructor refuses, or spaces other than
+            the dataset's; one line naming the file.
+    """
+    source = _source(dataset)
+    record = fpgym_metadata(dataset)
+    kwargs = {**record["env_kwargs"], **({"randomize": REPORT_LEVEL} if eval_env else {})}
+    env = make_file_env(record["env_id"], kwargs, source)
+    want = (tuple(dataset.observation_space.shape), tuple(dataset.action_space.shape))
+    have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))
+    if have != want:
+        env.close()
+        raise ValueError(f"{source}: {record['env_id']} with the file's kwargs has observations {have[0]} and actions "
+                         f"{have[1]}, the dataset {want[0]} and {want[1]}")
+    return env
 
 
 def summary(dataset: Any) -> dict[str, Any]:
@@ -243,16 +451,38 @@ def summary(dataset: Any) -> dict[str, Any]:
 
 def transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
     """``(observations, actions)`` of every step of the datasets: the observation each action was taken on (the
-    episode's last observation, which has no action, is left out)."""
+    episode's last observation, which has no action, is left out).
+
+    Raises:
+        ValueError: no episodes, or an episode unreadable, not float, not finite, or of a shape other than its
+            dataset's spaces (``T + 1`` observations, ``T >= 1`` actions); one line naming the file.
+    """
     obs, act = [], []
     for dataset in datasets:
-        for episode in dataset.iterate_episodes():
-            obs.append(np.asarray(episode.observations)[:-1])
-            act.append(np.asarray(episode.actions))
+        source = _source(dataset)
+        obs_shape, act_shape = tuple(dataset.observation_space.shape), tuple(dataset.action_space.shape)
+        try:
+            for episode in dataset.iterate_episodes():
+                o, a = np.asarray(episode.observations), np.asarray(episode.actions)
+                steps = len(a)
+                if steps < 1 or o.shape != (steps + 1, *obs_shape) or a.shape != (steps, *act_shape):
+                    raise ValueError(f"episode {episode.id} has observations {o.shape} and actions {a.shape}, not "
+                                     f"(T + 1, {obs_shape}) and (T >= 1, {act_shape})")
+                if o.dtype.kind != "f" or a.dtype.kind != "f":
+                    raise ValueError(f"episode {episode.id} holds {o.dtype} observations and {a.dtype} actions, "
+                                     "not floats")
+                if not (np.all(np.isfinite(o)) and np.all(np.isfinite(a))):
+                    raise ValueError(f"episode {episode.id} holds values that are not finite (NaN or inf)")
+                obs.append(o[:-1])
+                act.append(a)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {one_line(exc)}") from None
+        except Exception as exc:  # noqa: BLE001 - whatever the storage raises on a corrupt episode, in one line
+            raise ValueError(f"{source}: episode data unreadable ({type(exc).__name__}: {one_line(exc)})") from None
     if not obs:
         raise ValueError("the datasets hold no episodes")
     return np.concatenate(obs), np.concatenate(act)
 
 
-__all__ = ["LEVELS", "collect", "datasets_path", "default_dataset_id", "episode_metadata", "fpgym_metadata", "load",
-           "summary", "transitions"]
+__all__ = ["LEVELS", "check_collection", "check_metadata", "collect", "datasets_path", "default_dataset_id",
+           "episode_metadata", "fpgym_metadata", "load", "recover_env", "summary", "transitions"]

@@ -5,13 +5,24 @@ The file holds the network's weights as NumPy arrays and the observation and act
 (:meth:`BCPolicy.save`, :meth:`BCPolicy.load`): acting needs neither torch nor Minari, and costs a few
 microseconds per step, so a policy runs inside the PUMA's 1 kHz loop. Evaluation loads it from here (the policy
 registry's ``.npz`` kind, :mod:`fpgym.policies.registry`) without importing the trainer.
+
+A policy file is data a user may be handed, so nothing in it runs code and nothing half-written is trusted
+(docs/demonstrations.md): :meth:`BCPolicy.load` reads it with ``allow_pickle=False`` and refuses, in one line naming
+the file, a file that is not a complete archive, an array missing, extra, not float, of a shape inconsistent with
+the others, or not finite, and an env id that is not a registered fpgym id (gymnasium would import the module part
+of an id ``module:Name-v0``) or kwargs that id does not take; :meth:`BCPolicy.check` then holds it against the env.
+:meth:`BCPolicy.save` writes a temporary file beside the target and renames it, so a crash never leaves half a file
+under the target's name. :func:`checked_file_env` and :func:`make_file_env` are the same checks for any file that
+names an env (the Minari datasets of :mod:`fpgym.learn.demonstrations` use them too).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
-from collections.abc import Callable, Sequence
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -20,6 +31,71 @@ import numpy as np
 ACTIVATIONS = ("relu", "tanh")
 OBS_CLIP = 10.0
 FORMAT = 1
+FILE_KWARGS_FIXED = ("robot", "task")
+"""Kwargs a file may repeat but not change: they say what the id is."""
+
+
+def one_line(text: object) -> str:
+    """``text`` on one line (runs of whitespace, newlines included, become one space)."""
+    return " ".join(str(text).split())
+
+
+def checked_file_env(env_id: Any, env_kwargs: Any, source: str) -> tuple[str, dict[str, Any]]:
+    """The env id and kwargs a file names, checked before anything is imported or built.
+
+    Args:
+        env_id: the id the file names; it must be one of :func:`fpgym.registered_ids` (no ``module:Name-v0`` form,
+            whose module gymnasium would import).
+        env_kwargs: the kwargs the file names (``None``: none); every name must be one the id takes
+            (:func:`fpgym.registration.check_kwargs`), and ``robot``/``task``, if there, the id's own.
+        source: the file, for the messages.
+
+    Returns:
+        ``(env_id, kwargs)``, a copy of the kwargs.
+
+    Raises:
+        ValueError: in one line naming ``source`` and what is wrong.
+    """
+    import gymnasium as gym
+
+    import fpgym
+    from fpgym.registration import check_kwargs
+
+    ids = fpgym.registered_ids()
+    if not isinstance(env_id, str) or env_id not in ids:
+        raise ValueError(f"{source}: names env {one_line(repr(env_id))[:200]}, which is not a registered fpgym id "
+                         f"(one of {', '.join(ids)}); refused before anything is imported or built")
+    if env_kwargs is None:
+        env_kwargs = {}
+    if not isinstance(env_kwargs, Mapping) or not all(isinstance(k, str) for k in env_kwargs):
+        raise ValueError(f"{source}: the env kwargs must be a mapping of names to values, got "
+                         f"{one_line(repr(env_kwargs))[:200]}")
+    kwargs = dict(env_kwargs)
+    try:
+        check_kwargs(env_id, kwargs)
+    except ValueError as exc:
+        raise ValueError(f"{source}: {one_line(exc)}") from None
+    own = gym.spec(env_id).kwargs
+    for key in FILE_KWARGS_FIXED:
+        if key in kwargs and kwargs[key] != own.get(key):
+            raise ValueError(f"{source}: {key}={one_line(repr(kwargs[key]))[:100]} contradicts {env_id}, whose "
+                             f"{key} is {own.get(key)!r}")
+    return env_id, kwargs
+
+
+def make_file_env(env_id: Any, env_kwargs: Any, source: str) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)`` of an env a file names, after :func:`checked_file_env`; any failure of the
+    constructor (a bad kwarg value, which the constructor names) becomes one line naming ``source``.
+
+    Raises:
+        ValueError: in one line naming ``source`` and what is wrong.
+    """
+    env_id, kwargs = checked_file_env(env_id, env_kwargs, source)
+    try:
+        return gym.make(env_id, **kwargs)
+    except Exception as exc:  # any failure of a constructor fed from a file is the file's  # noqa: BLE001
+        raise ValueError(f"{source}: {env_id} refuses the file's kwargs: {type(exc).__name__}: "
+                         f"{one_line(exc)}") from None
 
 
 class BCPolicy:
@@ -69,16 +145,26 @@ class BCPolicy:
         return np.minimum(np.maximum(action, self.low), self.high)
 
     def check(self, env: gym.Env) -> None:
-        """Refuses (one line, naming both) an env whose observation or action shape is not the policy's."""
+        """Refuses (one line, naming both) an env whose observation or action shape is not the policy's, or whose
+        action bounds are narrower than the policy's (it would send actions the env refuses)."""
         have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))
+        name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
         if have != (self.obs_shape, self.action_shape):
-            name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
             raise ValueError(f"the BC policy takes observations {self.obs_shape} and returns actions "
                              f"{self.action_shape}, but {name} has {have[0]} and {have[1]}: it was trained on "
                              "another env")
+        space = env.action_space
+        if not (np.all(self.low >= np.asarray(space.low, np.float32))
+                and np.all(self.high <= np.asarray(space.high, np.float32))):
+            raise ValueError(f"the BC policy's action bounds [{self.low.min():g}, {self.high.max():g}] exceed "
+                             f"{name}'s action space: it was trained on another env")
 
     def save(self, path: str) -> str:
-        """Writes the policy to ``path`` (``.npz``; the folder is created) and returns the path."""
+        """Writes the policy to ``path`` (``.npz``; the folder is created) and returns the path.
+
+        The file is written beside ``path`` under a temporary name and renamed onto ``path`` (``os.replace``) once
+        complete: a crash leaves the old file or none, never half of one.
+        """
         folder = os.path.dirname(os.path.abspath(path))
         os.makedirs(folder, exist_ok=True)
         arrays: dict[str, np.ndarray] = {"obs_mean": self.obs_mean, "obs_std": 1.0 / self.obs_inv_std,
@@ -87,20 +173,123 @@ class BCPolicy:
         for k, (w, b) in enumerate(self.layers):
             arrays[f"w{k}"], arrays[f"b{k}"] = w, b
         meta = {"format": FORMAT, "layers": len(self.layers), "activation": self.activation, "info": self.info}
-        with open(path, "wb") as f:
-            np.savez(f, meta=np.array(json.dumps(meta, default=_json_default)), **arrays)
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, meta=np.array(json.dumps(meta, default=_json_default)), **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
         return path
 
     @classmethod
     def load(cls, path: str) -> "BCPolicy":
-        """A policy :meth:`save` wrote."""
-        with np.load(path) as data:
-            meta = json.loads(str(data["meta"]))
-            if meta.get("format") != FORMAT:
-                raise ValueError(f"{path} is not a BC policy of format {FORMAT}")
-            layers = [(data[f"w{k}"], data[f"b{k}"]) for k in range(int(meta["layers"]))]
-            return cls(layers, data["obs_mean"], data["obs_std"], data["act_mean"], data["act_std"], data["low"],
-                       data["high"], meta["activation"], meta["info"])
+        """A policy :meth:`save` wrote, checked (module docstring): read with ``allow_pickle=False``, every array
+        present, float, finite and of a shape consistent with the others, the metadata a JSON object with a
+        registered fpgym env id (or none) and kwargs it takes.
+
+        Raises:
+            ValueError: in one line naming ``path`` and what is wrong (also for a missing or truncated file).
+        """
+        source = os.fspath(path)
+        if not os.path.isfile(source):
+            raise ValueError(f"{source}: no BC policy file there")
+        try:
+            with np.load(source, allow_pickle=False) as data:
+                names = set(data.files)
+                if "meta" not in names:
+                    raise ValueError("no 'meta' array: not a BC policy file")
+                meta = _decode_meta(data["meta"])
+                layers_n = meta["layers"]
+                expected = {"meta", *_VECTORS, *(f"{c}{k}" for k in range(layers_n) for c in "wb")}
+                if names != expected:
+                    missing, extra = sorted(expected - names), sorted(names - expected)
+                    parts = ([f"arrays missing: {', '.join(missing)}"] if missing else []) + \
+                        ([f"unexpected arrays: {', '.join(extra)}"] if extra else [])
+                    raise ValueError("; ".join(parts))
+                arrays = {name: _float_array(data, name) for name in sorted(expected - {"meta"})}
+        except ValueError as exc:
+            raise ValueError(f"{source}: {one_line(exc)}") from None
+        except Exception as exc:  # a truncated or corrupt archive, whatever zipfile or NumPy raise  # noqa: BLE001
+            raise ValueError(f"{source}: not a complete BC policy file ({type(exc).__name__}: {one_line(exc)})") \
+                from None
+        try:
+            _check_shapes(arrays, layers_n)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {one_line(exc)}") from None
+        info = meta["info"]
+        if info.get("env_id") is not None or info.get("env_kwargs"):
+            checked_file_env(info.get("env_id"), info.get("env_kwargs"), source)
+        layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
+        return cls(layers, arrays["obs_mean"], arrays["obs_std"], arrays["act_mean"], arrays["act_std"],
+                   arrays["low"], arrays["high"], meta["activation"], info)
+
+
+_VECTORS = ("obs_mean", "obs_std", "act_mean", "act_std", "low", "high")
+"""The 1-D arrays of a policy file beside the layers' ``w<k>``, ``b<k>``."""
+
+
+def _decode_meta(array: np.ndarray) -> dict[str, Any]:
+    """The metadata of a policy file: a 0-d string array holding a JSON object of the format :data:`FORMAT`."""
+    if array.shape != () or array.dtype.kind not in "US":
+        raise ValueError(f"'meta' must be one string, got an array {array.dtype} of shape {array.shape}")
+    text = array.item()
+    text = text.decode("utf-8") if isinstance(text, bytes) else text
+    meta = json.loads(text)
+    if not isinstance(meta, dict):
+        raise ValueError("'meta' is not a JSON object")
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"not a BC policy of format {FORMAT} (format {one_line(repr(meta.get('format')))[:50]})")
+    layers = meta.get("layers")
+    if isinstance(layers, bool) or not isinstance(layers, int) or not 1 <= layers <= 64:
+        raise ValueError(f"'layers' must be a whole number in 1..64, got {one_line(repr(layers))[:50]}")
+    if meta.get("activation") not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {ACTIVATIONS}, got {one_line(repr(meta.get('activation')))[:50]}")
+    info = meta.get("info", {})
+    if not isinstance(info, dict):
+        raise ValueError("'info' is not a JSON object")
+    meta["info"] = info
+    return meta
+
+
+def _float_array(data: Any, name: str) -> np.ndarray:
+    """The array ``name`` of an open ``.npz``, float (16, 32 or 64 bits) and finite."""
+    array = data[name]
+    if array.dtype.kind != "f":
+        raise ValueError(f"array {name} must be float, got {array.dtype}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"array {name} holds values that are not finite (NaN or inf)")
+    return np.asarray(array, dtype=np.float64)
+
+
+def _check_shapes(arrays: dict[str, np.ndarray], layers: int) -> None:
+    """Refuses arrays whose shapes do not make one MLP ``obs (n,) → action (m,)`` with positive scales."""
+    for name in _VECTORS:
+        if arrays[name].ndim != 1 or arrays[name].size == 0:
+            raise ValueError(f"array {name} must be a non-empty vector, got shape {arrays[name].shape}")
+    n, m = arrays["obs_mean"].shape[0], arrays["act_mean"].shape[0]
+    for name, size in (("obs_std", n), ("act_std", m), ("low", m), ("high", m)):
+        if arrays[name].shape != (size,):
+            raise ValueError(f"array {name} has shape {arrays[name].shape}, {'obs' if size == n else 'act'}_mean "
+                             f"({size},)")
+    if not np.all(arrays["obs_std"] > 0) or not np.all(arrays["act_std"] > 0):
+        raise ValueError("obs_std and act_std must be > 0")
+    if not np.all(arrays["low"] <= arrays["high"]):
+        raise ValueError("low must be <= high")
+    inputs = n
+    for k in range(layers):
+        w, b = arrays[f"w{k}"], arrays[f"b{k}"]
+        outputs = m if k == layers - 1 else (w.shape[1] if w.ndim == 2 else -1)
+        if w.shape != (inputs, outputs) or outputs < 1:
+            raise ValueError(f"array w{k} has shape {w.shape}, expected ({inputs}, {outputs if outputs > 0 else 'n'})"
+                             f"{' (the action size)' if k == layers - 1 else ''}")
+        if b.shape != (outputs,):
+            raise ValueError(f"array b{k} has shape {b.shape}, expected ({outputs},)")
+        inputs = outputs
 
 
 def _json_default(value: Any) -> Any:
@@ -111,4 +300,4 @@ def _json_default(value: Any) -> Any:
     return str(value)
 
 
-__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy"]
+__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "one_line"]
