@@ -2,42 +2,70 @@
 
     python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --path datasets
     python baselines/collect_demos.py --env all --episodes 20 --level train --seed 0
-    python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --set wrist_sensor=True --id fpgym/PumaPolish/expert-wrist-train-v0
+    python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --set wrist_sensor=True \\
+        --id fpgym/PumaPolish/expert-wrist-train-v0
 
 One dataset per id, ``fpgym/<EnvName>/expert-<level>-v0`` by default, under ``--path`` (default: Minari's root,
 ``$MINARI_DATASETS_PATH`` or ``~/.minari/datasets``). Episode i is reset with seed ``--seed + i`` at ``--level``
 (default ``train``: the protocol trains there and reports on ``test``); the protocol's evaluation seeds are refused.
 Each episode's scorecard is in its Minari episode metadata. Prints, per dataset, its id, episodes, steps, the
 expert's success rate and e3 RMS over them, and where it is on disk.
+
+Every check (ids, kwargs and their values, seeds, dataset ids free) runs for every env before the first episode;
+a dataset is written under a hidden folder of the root and renamed to its id once complete. A bad argument ends
+the script with exit code 2 and one line on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+import zipfile
+from typing import NoReturn
 
 import fpgym
 from fpgym.eval.protocol import TRAIN_LEVEL
 from fpgym.learn.demonstrations import LEVELS
+from fpgym.policies.bc_policy import one_line
 from fpgym.registration import command_line_kwargs
+
+FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
+               NotImplementedError, json.JSONDecodeError)
+"""What a bad argument or a bad dataset root raises, through fpgym, Minari or json: each ends the script with
+exit code 2 and one line on stderr."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``--help`` gives the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Prints ``collect_demos.py: error: <message>`` on one line and exits 2."""
+        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
+        sys.exit(2)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", nargs="+", default=["fpgym/PumaPolish-v0"], help="env ids, or 'all'")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per env")
     parser.add_argument("--level", choices=LEVELS, default=TRAIN_LEVEL, help="randomisation level of the episodes")
     parser.add_argument("--seed", type=int, default=0, help="reset seed of the first episode (then seed+1, ...)")
-    parser.add_argument("--path", default=None, help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
-    parser.add_argument("--id", default=None, help="dataset id (one env only; default fpgym/<EnvName>/expert-<level>-v0)")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="env kwargs, e.g. --set wrist_sensor=True")
+    parser.add_argument("--path", default=None,
+                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    parser.add_argument("--id", default=None,
+                        help="dataset id (one env only; default fpgym/<EnvName>/expert-<level>-v0)")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="env kwargs, e.g. --set wrist_sensor=True")
     args = parser.parse_args(argv)
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
             parser.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())} or all")
+    if len(set(env_ids)) != len(env_ids):
+        parser.error(f"an env is named twice in --env {' '.join(env_ids)}")
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.id is not None and len(env_ids) != 1:
@@ -46,16 +74,22 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = command_line_kwargs(args.set, env_ids, "--level")
     except ValueError as exc:
         parser.error(str(exc))
-    from fpgym.learn.demonstrations import collect, summary
+    from fpgym.learn.demonstrations import check_collection, collect, summary
 
+    for env_id in env_ids:  # every check (ids, kwargs and their values, seeds, free dataset ids) before any episode
+        try:
+            check_collection(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path)
+        except FILE_ERRORS as exc:
+            print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
+            return 2
     print("| dataset | episodes | steps | expert success | expert e3 RMS [N] | seconds | path |")
     print("|---|---|---|---|---|---|---|")
     for env_id in env_ids:
         started = time.perf_counter()
         try:
             dataset = collect(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path)
-        except ValueError as exc:
-            print(f"{env_id}: {exc}", file=sys.stderr)
+        except FILE_ERRORS as exc:
+            print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2
         s = summary(dataset)
         print(f"| {s['id']} | {s['episodes']} | {s['steps']} | {s['success']:.2f} | {s['force_err_rms_n']:.3g} | "

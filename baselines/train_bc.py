@@ -9,8 +9,14 @@ Trains an MLP obs → action by MSE on the dataset (``--dataset``; default ``fpg
 ``collect_demos.py`` writes at the protocol's training level), saves it (``--out``, a ``.npz`` that
 ``fpgym.policies.bc_policy.BCPolicy.load`` reads), then runs the expert and the BC policy on the protocol's
 evaluation seeds (fpgym.eval.protocol.EVAL_SEEDS, the first ``--episodes``) at its reporting level (``test``) with
-the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds). ``--load`` skips training and
-scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row and the summary.
+the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds).
+``--load`` skips training and scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row
+and the summary.
+
+Every check runs before anything is trained or scored: each dataset there and its metadata fpgym's (its env id a
+registered fpgym id, its kwargs ones the id takes, the env built from them by fpgym's constructor), a ``--load``
+file a complete, consistent BC policy for the env it names, the output paths writable. A bad file or argument
+ends the script with exit code 2 and one line on stderr naming the file and what is wrong.
 """
 
 from __future__ import annotations
@@ -20,9 +26,76 @@ import json
 import os
 import sys
 import time
+import zipfile
+from typing import Any, NoReturn
 
 import fpgym
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.policies.bc_policy import one_line
+
+FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
+               NotImplementedError)
+"""What a bad file or argument raises, through fpgym, Minari, NumPy, zipfile or json (json's errors are
+ValueErrors): each ends the script with exit code 2 and one line on stderr."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``--help`` gives the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Prints ``train_bc.py: error: <message>`` on one line and exits 2."""
+        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _refuse(exc: BaseException | str) -> int:
+    """Prints the refusal on one line of stderr and returns the exit code 2."""
+    print(f"train_bc.py: error: {one_line(exc)}", file=sys.stderr)
+    return 2
+
+
+def _check_writable(path: str, what: str) -> None:
+    """Refuses an output path that is a folder or whose folder cannot be created (before anything is trained)."""
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: {what} is a folder")
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+
+
+def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, Any]]:
+    """A saved policy, checked (:meth:`BCPolicy.load`), with the env it names built at the reporting level and held
+    against it: ``(policy, env_id, env_kwargs)``."""
+    from fpgym.policies.bc_policy import BCPolicy, make_file_env
+
+    policy = BCPolicy.load(path)
+    env_id = policy.info.get("env_id") or default_env
+    kwargs = dict(policy.info.get("env_kwargs") or {})
+    env = make_file_env(env_id, {**kwargs, "randomize": REPORT_LEVEL}, path)
+    try:
+        policy.check(env)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    finally:
+        env.close()
+    return policy, env_id, kwargs
+
+
+def _checked_datasets(ids: list[str], root: str | None) -> tuple[list[Any], str]:
+    """The datasets, each loaded and checked (:func:`fpgym.learn.demonstrations.load`) and its reporting env built
+    from its checked record (:func:`~fpgym.learn.demonstrations.recover_env`): ``(datasets, env_id)``."""
+    from fpgym.learn.demonstrations import fpgym_metadata, load, recover_env
+
+    datasets = []
+    for dataset_id in ids:
+        try:
+            dataset = load(dataset_id, root)
+        except FileNotFoundError as exc:
+            raise FileNotFoundError(f"{exc} (write it with baselines/collect_demos.py, or give --path)") from None
+        recover_env(dataset, eval_env=True).close()
+        datasets.append(dataset)
+    env_ids = sorted({fpgym_metadata(d)["env_id"] for d in datasets})
+    if len(env_ids) != 1:
+        raise ValueError(f"the datasets come from different envs: {', '.join(env_ids)}")
+    return datasets, env_ids[0]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,11 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.bc_training import BCConfig
 
     d = BCConfig()
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to learn from")
     parser.add_argument("--dataset", nargs="+", default=None,
                         help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
-    parser.add_argument("--path", default=None, help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    parser.add_argument("--path", default=None,
+                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
     parser.add_argument("--steps", type=int, default=d.steps, help="gradient steps")
@@ -50,48 +124,49 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not 1 <= args.episodes <= len(EVAL_SEEDS):
         parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
+    if args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
     if args.env not in fpgym.registered_ids():
         parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
     from fpgym.eval import protocol
     from fpgym.eval.runner import run_jobs
-    from fpgym.policies.bc_policy import BCPolicy
 
-    if args.load is not None:
-        if not os.path.isfile(args.load):
-            parser.error(f"no policy at {args.load}")
-        policy = BCPolicy.load(args.load)
-        path = args.load
-    else:
-        from fpgym.learn import bc_training
-        from fpgym.learn.demonstrations import default_dataset_id, load
+    # every check of files and arguments, before anything is trained or scored
+    try:
+        if args.json:
+            _check_writable(args.json, "--json")
+        if args.load is not None:
+            policy, env_id, kwargs = _checked_policy(args.load, args.env)
+            path = args.load
+        else:
+            from fpgym.learn.demonstrations import default_dataset_id
 
-        try:
             config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
                               batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed)
-        except ValueError as exc:
-            parser.error(str(exc))
-        ids = args.dataset or [default_dataset_id(args.env, "train")]
-        try:
-            datasets = [load(i, args.path) for i in ids]
-        except FileNotFoundError as exc:
-            parser.error(f"{exc} (write it with baselines/collect_demos.py, or give --path)")
+            ids = args.dataset or [default_dataset_id(args.env, "train")]
+            datasets, env_id = _checked_datasets(ids, args.path)
+            path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")
+            _check_writable(path, "--out")
+    except FILE_ERRORS as exc:
+        return _refuse(exc)
+    if args.load is None:
+        from fpgym.learn import bc_training
+
         started = time.perf_counter()
         try:
             policy = bc_training.train(datasets, config, progress=lambda step, loss: print(
                 f"step {step}/{config.steps}: minibatch MSE {loss:.4g} (standardised actions)", file=sys.stderr,
                 flush=True))
-        except ValueError as exc:
-            parser.error(str(exc))
+            policy.save(path)
+        except FILE_ERRORS as exc:
+            return _refuse(exc)
         info = policy.info
-        path = args.out or os.path.join("runs", "bc", f"{(info['env_id'] or args.env).split('/')[-1]}.npz")
-        policy.save(path)
+        kwargs = dict(info.get("env_kwargs") or {})
         print(f"trained on {', '.join(ids)}: {info['transitions']} transitions, {config.steps} steps in "
               f"{time.perf_counter() - started:.1f} s, final MSE {info['loss']:.4g} (standardised actions); "
               f"saved {path}")
-    env_id = policy.info.get("env_id") or args.env
     if args.no_eval:
         return 0
-    kwargs = dict(policy.info.get("env_kwargs") or {})
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
     jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
