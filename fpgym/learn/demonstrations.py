@@ -462,23 +462,24 @@ def transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
         source = _source(dataset)
         obs_shape, act_shape = tuple(dataset.observation_space.shape), tuple(dataset.action_space.shape)
         try:
-            for episode in dataset.iterate_episodes():
-                o, a = np.asarray(episode.observations), np.asarray(episode.actions)
+            episodes = [(e.id, np.asarray(e.observations), np.asarray(e.actions)) for e in dataset.iterate_episodes()]
+        except Exception as exc:  # noqa: BLE001 - whatever the storage raises on a corrupt episode, in one line
+            raise ValueError(f"{source}: episode data unreadable ({type(exc).__name__}: {one_line(exc)})") from None
+        try:
+            for episode_id, o, a in episodes:
                 steps = len(a)
                 if steps < 1 or o.shape != (steps + 1, *obs_shape) or a.shape != (steps, *act_shape):
-                    raise ValueError(f"episode {episode.id} has observations {o.shape} and actions {a.shape}, not "
+                    raise ValueError(f"episode {episode_id} has observations {o.shape} and actions {a.shape}, not "
                                      f"(T + 1, {obs_shape}) and (T >= 1, {act_shape})")
                 if o.dtype.kind != "f" or a.dtype.kind != "f":
-                    raise ValueError(f"episode {episode.id} holds {o.dtype} observations and {a.dtype} actions, "
+                    raise ValueError(f"episode {episode_id} holds {o.dtype} observations and {a.dtype} actions, "
                                      "not floats")
                 if not (np.all(np.isfinite(o)) and np.all(np.isfinite(a))):
-                    raise ValueError(f"episode {episode.id} holds values that are not finite (NaN or inf)")
+                    raise ValueError(f"episode {episode_id} holds values that are not finite (NaN or inf)")
                 obs.append(o[:-1])
                 act.append(a)
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
-        except Exception as exc:  # noqa: BLE001 - whatever the storage raises on a corrupt episode, in one line
-            raise ValueError(f"{source}: episode data unreadable ({type(exc).__name__}: {one_line(exc)})") from None
     if not obs:
         raise ValueError("the datasets hold no episodes")
     return np.concatenate(obs), np.concatenate(act)

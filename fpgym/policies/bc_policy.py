@@ -22,6 +22,7 @@ import contextlib
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -198,6 +199,9 @@ class BCPolicy:
         source = os.fspath(path)
         if not os.path.isfile(source):
             raise ValueError(f"{source}: no BC policy file there")
+        if not zipfile.is_zipfile(source):  # else np.load would try it as .npy or as a pickle
+            raise ValueError(f"{source}: not a complete BC policy file (not a whole .npz archive: truncated, or "
+                             "another kind of file)")
         try:
             with np.load(source, allow_pickle=False) as data:
                 names = set(data.files)
