@@ -84,15 +84,17 @@ def test_datasets_load_back_with_ids_counts_and_scorecards(root: str, env_id: st
 @pytest.mark.parametrize("env_id, dataset_id, episodes, seed0", CASES)
 def test_replaying_the_actions_reproduces_the_observations(root: str, env_id: str, dataset_id: str, episodes: int,
                                                            seed0: int) -> None:
-    from fpgym.learn.demonstrations import episode_metadata
+    from fpgym.learn.demonstrations import episode_metadata, load, recover_env
 
     dataset = minari.load_dataset(dataset_id)
     env = dataset.recover_environment()  # the collection env, from the dataset's own env spec
     assert env.spec.id == env_id and env.spec.kwargs["randomize"] == "train"
     assert dataset.recover_environment(eval_env=True).spec.kwargs["randomize"] == "test"  # the protocol's report
+    ours = recover_env(load(dataset_id))  # the same env, from the checked fpgym record (docs/demonstrations.md)
+    assert ours.spec.id == env_id and ours.spec.kwargs == env.spec.kwargs
     for m, episode in zip(episode_metadata(dataset), dataset.iterate_episodes()):
         fresh = gym.make(env_id, randomize="train", **(IRB_KWARGS if env_id == IRB else PUMA_KWARGS))
-        for replay in (env, fresh):
+        for replay in (env, fresh, ours):
             obs, _ = replay.reset(seed=m["seed"])
             assert np.array_equal(obs, episode.observations[0])
             for k, action in enumerate(episode.actions):

@@ -472,7 +472,8 @@ def test_bc_save_is_atomic(good_npz: str, monkeypatch: pytest.MonkeyPatch) -> No
 
 
 def test_the_scripts_refuse_in_one_stderr_line(root: str, tmp_path: Path, marker: Path) -> None:
-    """As a user runs them: another Python, ``somemodule`` importable there, exit code 2 and one line."""
+    """As a user runs them: another Python (its warnings on stderr too), ``somemodule`` importable there, exit code 2
+    and one line."""
     edit_metadata(root, record_edit(env_id=HOSTILE_ID))
     out = tmp_path / "bc.npz"
     run = subprocess.run([sys.executable, str(REPO / "baselines" / "train_bc.py"), "--env", IRB, "--path", root,
@@ -481,3 +482,10 @@ def test_the_scripts_refuse_in_one_stderr_line(root: str, tmp_path: Path, marker
     assert run.returncode == 2, run.stderr
     assert_one_line_refusal(run.stderr, metadata_file(root), "not a registered fpgym id")
     assert run.stdout == "" and not out.exists() and not marker.exists()
+    fresh = str(tmp_path / "fresh")
+    run = subprocess.run([sys.executable, str(REPO / "baselines" / "collect_demos.py"), "--env", IRB, "--episodes",
+                          "1", "--seed", "5", "--path", fresh, "--set", "max_time_s=-1.0"], capture_output=True,
+                         text=True, cwd=tmp_path, timeout=300)
+    assert run.returncode == 2, run.stderr
+    assert_one_line_refusal(run.stderr, IRB, "max_time_s must be > 0")
+    assert run.stdout == "" and not os.path.exists(os.path.join(fresh, DATASET_ID))
