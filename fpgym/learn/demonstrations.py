@@ -247,6 +247,7 @@ def collect(
     import fpgym
 
     with datasets_path(data_path) as root:
+        os.makedirs(root, exist_ok=True)
         staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
         try:
             with datasets_path(staging), warnings.catch_warnings():
@@ -269,7 +270,6 @@ def collect(
                 written.storage.update_metadata({"fpgym": {
                     "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": POLICY,
                     "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}})
-                del written
             namespace = parse_dataset_id(dataset_id)[0]
             if namespace is not None and namespace not in list_local_namespaces():
                 create_namespace(namespace)

@@ -57,8 +57,6 @@ def checked_file_env(env_id: Any, env_kwargs: Any, source: str) -> tuple[str, di
     Raises:
         ValueError: in one line naming ``source`` and what is wrong.
     """
-    import gymnasium as gym
-
     import fpgym
     from fpgym.registration import check_kwargs
 
