@@ -7,11 +7,13 @@
 The policy acts every --policy-period env steps as a residual over the env's expert (fpgym.wrappers.Residual: its
 observation — the expert's signals, task-frame errors, a history — and its reward), trained on the `train` level
 behind VecNormalize. The PUMA's wrist sensor (--set wrist_sensor=True) is what lets it see the force error the
-sensorless expert cannot (docs/residual.md). The run folder gets model.zip with run.json and obs_norm.npz (how it was trained: evaluate.py
-scores it exactly so), vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
+sensorless expert cannot (docs/residual.md). The run folder gets policy.pt (the weights), obs_norm.npz and run.json
+(how it was trained, with the SHA-256 of each file: evaluate.py scores it exactly so, loading nothing by
+unpickling), SB3's model.zip and vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
 learning_curve.csv, scorecards.json and scorecards.md (expert vs learned at the test level, on the validation seeds
 fpgym.eval.protocol.VALIDATION_SEEDS: disjoint from the protocol's reporting seeds, which baselines/evaluate.py and
-baselines/learning_table.py use).
+baselines/learning_table.py use). The run is written in <out>.partial and renamed into place when complete, under
+the lock <out>.lock: a second train.py into the same --out is refused; --overwrite replaces the whole folder.
 
 A residual starts at the expert: its untrained deterministic action is exactly zero and its initial exploration
 0.1 of --scale (fpgym.learn.rl_training.start_at_zero), so a run shorter than --learning-starts scores as the expert;
@@ -29,7 +31,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 if TYPE_CHECKING:
     from fpgym.learn.rl_training import TrainConfig
@@ -37,7 +39,10 @@ if TYPE_CHECKING:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
-    from fpgym.learn.rl_training import ALGOS, TrainConfig, run_sweep, sweep_configs, train
+    from fpgym.learn.rl_training import (
+        ALGOS, WORKER_ERRORS, TrainConfig, WorkerDiedError, run_sweep, sweep_configs, train,
+    )
+    from fpgym.policies.saved_run import RunFileError, RunLock
 
     d = TrainConfig()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
@@ -137,8 +142,17 @@ def main(argv: list[str] | None = None) -> int:
         taken = [c.out for c in configs if os.path.exists(os.path.join(c.out, "run.json"))]
         if taken and not a.overwrite:
             p.error(f"{taken[0]} holds a run already (pass --overwrite to replace it)")
+        for c in configs:
+            _check_free(c.out, RunLock)
         print(f"sweep: {len(configs)} runs on the {a.backend} backend", flush=True)
-        summaries = run_sweep(configs, a.backend, a.address, a.num_cpus)
+        try:
+            summaries = run_sweep(configs, a.backend, a.address, a.num_cpus)
+        except (RunFileError, FileExistsError, WorkerDiedError) as exc:
+            _fail(str(exc))
+        except WORKER_ERRORS as exc:
+            _fail(f"a vector-env worker died ({type(exc).__name__}: {exc})")
+        except OSError as exc:
+            _fail(f"{a.out}: {type(exc).__name__}: {exc}")
         from fpgym.learn.rl_training import sweep_table
 
         print(sweep_table(summaries))
@@ -148,7 +162,15 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"several values for {', '.join(several)}: add --sweep to run every combination")
     if os.path.exists(os.path.join(a.out, "run.json")) and not a.overwrite:
         p.error(f"{a.out} holds a run already (pass --overwrite to replace it)")
-    summary = train(base)
+    _check_free(a.out, RunLock)
+    try:
+        summary = train(base)  # takes the lock of --out first: refused there if another run took it meanwhile
+    except (RunFileError, FileExistsError, WorkerDiedError) as exc:
+        _fail(str(exc))
+    except WORKER_ERRORS as exc:  # a worker gone before or after learning (SubprocVecEnv's start, its close)
+        _fail(f"a vector-env worker died ({type(exc).__name__}: {exc})")
+    except OSError as exc:  # --out cannot be written, say
+        _fail(f"{a.out}: {type(exc).__name__}: {exc}")
     print(summary["table"])
     print(f"\nmodel: {summary['model']} ({summary['policy_steps_per_s']:.0f} policy steps/s)")
     return 0
@@ -169,6 +191,26 @@ def _config(a: argparse.Namespace, env_kwargs: dict) -> TrainConfig:
         learning_starts=a.learning_starts, train_freq=a.train_freq, gradient_steps=a.gradient_steps,
         progress_bar=not a.no_progress_bar,
     )
+
+
+def _fail(message: str) -> NoReturn:
+    """One line on stderr, exit status 2 (argparse's for an error)."""
+    print(f"train.py: error: {' '.join(str(message).split())}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _check_free(out: str, lock_class: type) -> None:
+    """Refuses, in one line, an ``--out`` that a live train.py holds (its lock), before anything starts."""
+    lock = lock_class(out)
+    pid = lock.owner()
+    if pid is not None and pid != os.getpid():
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return  # a stale lock: train takes it over
+        except PermissionError:
+            pass
+        _fail(f"{out} is in use by another run (pid {pid}; lock {lock.path})")
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):

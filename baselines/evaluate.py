@@ -11,6 +11,11 @@
 
 Episodes (env × policy × randomisation level × seed, in that order) run in this process, in --workers local
 processes, or as Ray tasks (--backend ray, extra ``ray``); the rows and their order are the same either way.
+
+A saved policy is a run folder of train.py (or its model.zip; fpgym.learn.zoo's exports too), loaded without
+unpickling anything, its files checked against the hashes in its run.json. A plain stable-baselines3 zip loads
+only by unpickling, which can run code: it is refused unless --trust is given (docs/security.md). A bad file or a
+bad argument ends in one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -19,11 +24,16 @@ import argparse
 import csv
 import json
 import os
+import pickle
 import sys
+import zipfile
+from typing import Any, NoReturn
 
 import fpgym
 from fpgym.eval import protocol
 from fpgym.eval.runner import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports, why_not
+from fpgym.policies.registry import find
+from fpgym.policies.saved_run import RunFileError, load_run
 from fpgym.tools.plots import episode_figure
 from fpgym.registration import command_line_kwargs
 
@@ -36,8 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--protocol", action="store_true",
                         help="the benchmark protocol: every level, the fixed evaluation seeds, mean/IQM/95 %% CI")
     parser.add_argument("--policy", nargs="+", default=None,
-                        help=f"any of {', '.join(POLICIES)}, or the path of a stable-baselines3 model .zip "
+                        help=f"any of {', '.join(POLICIES)}, or a run folder of train.py or its model.zip "
                         "(default: expert; with --protocol: expert zero random)")
+    parser.add_argument("--trust", action="store_true",
+                        help="also load a plain stable-baselines3 zip (or a run of fpgym's first format) by "
+                             "unpickling it: a pickle runs code, so only for files you made (docs/security.md)")
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
@@ -61,9 +74,22 @@ def main(argv: list[str] | None = None) -> int:
         args.policy = list(protocol.DEFAULT_POLICIES) if args.protocol else ["expert"]
     if args.env is None:
         args.env = ["all"] if args.protocol else ["fpgym/PumaPolish-v0"]
+    saved = []
     for policy in args.policy:
-        if policy not in POLICIES and not (policy.endswith(".zip") and os.path.isfile(policy)):
-            parser.error(f"unknown policy {policy!r}: use one of {POLICIES} or an existing SB3 model .zip")
+        if policy in POLICIES:
+            continue
+        spec = find(policy)
+        if spec is None or spec.pack is None:
+            parser.error(f"unknown policy {policy!r}: use one of {POLICIES}, a run folder or a model .zip")
+        if not os.path.exists(policy):
+            _fail(f"{policy}: no such file or folder")
+        saved.append(policy)
+    runs = {}
+    for policy in saved:  # a bad, changed or untrusted file: one line, before anything runs
+        try:
+            runs[policy] = load_run(policy, trust=args.trust)
+        except FILE_ERRORS as exc:
+            _fail(_why(policy, exc))
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
@@ -73,14 +99,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     for env_id in env_ids:
-        for policy in args.policy:
-            if policy.endswith(".zip"):  # a model that cannot act in this env: one line, before anything runs
-                from fpgym.eval.run_env import check_compatible
-
-                try:
-                    check_compatible(policy, env_id, env_kwargs)
-                except ValueError as exc:
-                    parser.error(str(exc))
+        for policy in saved:  # a model that cannot act in this env: one line, before anything runs
+            try:
+                _check_compatible(runs[policy], policy, env_id, env_kwargs)
+            except FILE_ERRORS as exc:
+                _fail(_why(policy, exc))
     recording = None
     if args.rerun and (args.workers > 1 or args.backend != "local"):
         parser.error("--rerun records in this process: use the local backend with --workers 1")
@@ -103,8 +126,11 @@ def main(argv: list[str] | None = None) -> int:
             if not supports(policy, env_id):
                 print(f"skipping {policy} on {env_id}: {why_not(policy)}", file=sys.stderr)
     rows = []
-    results = run_jobs(jobs, env_kwargs, bool(args.plots), recording, args.workers, backend=args.backend,
-                       address=args.address)
+    try:
+        results = run_jobs(jobs, env_kwargs, bool(args.plots), recording, args.workers, backend=args.backend,
+                           address=args.address, trust=args.trust)
+    except FILE_ERRORS as exc:  # a file changed since it was checked, say
+        _fail(_why("a policy file", exc))
     for row, traces in results:
         rows.append(row)
         if args.plots:
@@ -137,6 +163,44 @@ def main(argv: list[str] | None = None) -> int:
             writer.writeheader()
             writer.writerows(table)
     return 0
+
+
+FILE_ERRORS = (RunFileError, ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile,
+               pickle.UnpicklingError)
+"""What a bad policy file or argument raises (json's errors are ValueErrors): ended in one line, exit 2."""
+
+
+def _fail(message: str) -> NoReturn:
+    """One line on stderr, exit status 2 (argparse's for an error)."""
+    print(f"evaluate.py: error: {' '.join(str(message).split())}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _why(source: str, exc: BaseException) -> str:
+    """An error as one line naming ``source`` (a ValueError of fpgym's names it already)."""
+    text = " ".join(str(exc).split())
+    if isinstance(exc, ValueError) and not isinstance(exc, (zipfile.BadZipFile, pickle.UnpicklingError)):
+        return text
+    return f"{source}: {type(exc).__name__}: {text}"
+
+
+def _check_compatible(run: Any, policy: str, env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """Refuses (a ``ValueError`` naming both) a loaded saved policy that cannot act in ``env_id``: a run trained on
+    another env, or a model whose observation space does not fit the env's (as the run's wrappers shape it)."""
+    import gymnasium as gym
+
+    from fpgym.eval.run_env import make_run_env
+
+    if run.spec is not None:
+        if run.spec.env != env_id:
+            raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
+        env = make_run_env(run.spec, {"randomize": "none", **env_kwargs}, scorecard=False)
+    else:
+        env = gym.make(env_id, **env_kwargs)
+    try:
+        run.check(env)
+    finally:
+        env.close()
 
 
 if __name__ == "__main__":

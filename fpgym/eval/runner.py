@@ -24,15 +24,15 @@ POLICIES: tuple[str, ...] = CLI_NAMES
 """The policy names ``baselines/evaluate.py --policy`` offers (:data:`fpgym.policies.registry.CLI_NAMES`)."""
 
 
-def load_sb3_policy(source: str | bytes) -> Policy:
+def load_sb3_policy(source: str | bytes, trust: bool = False) -> Policy:
     """A policy from a stable-baselines3 model — a ``.zip`` path or its bytes — with its run files if it has them
     (:class:`fpgym.policies.saved_run.RunPolicy`; deterministic actions). Bytes are loaded from memory: no
-    temporary file."""
+    temporary file. A plain SB3 zip (bytes, or a path without ``run.json``) loads only with ``trust``."""
     from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
 
     if isinstance(source, bytes):
-        return RunPolicy({MODEL_FILE: source}, "these bytes")
-    return RunPolicy(pack(source), source)
+        return RunPolicy({MODEL_FILE: source}, "these bytes", trust)
+    return RunPolicy(pack(source), source, trust)
 
 
 def _numeric(value: Any) -> bool:
@@ -52,10 +52,12 @@ def rollout(
     recording: Any = None,
     model: dict[str, bytes] | None = None,
     label: str | None = None,
+    trust: bool = False,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One episode with a named policy, or a policy given as a callable ``obs → action`` (named ``label`` in the
     row), logged to the Rerun ``recording`` if one is given. A policy with a ``check(env)`` method (a saved model,
-    a BC policy) is asked first whether it fits the env.
+    a BC policy) is asked first whether it fits the env. ``trust``: a saved model that loads only by unpickling
+    is loaded (:func:`fpgym.policies.registry.make_policy`).
 
     Returns:
         ``(row, traces)``: the scorecard plus ``env``, ``policy``, ``seed``, ``return``; and, with ``trace``, every
@@ -68,7 +70,7 @@ def rollout(
     if isinstance(policy, str) and lookup(policy).pack is not None:  # a saved run: in the wrappers it was trained in
         from fpgym.eval.run_env import make_run_env
 
-        run = make_policy(policy, None, seed, model)
+        run = make_policy(policy, None, seed, model, trust=trust)
     if run is not None and run.spec is not None:
         if run.spec.env != env_id:
             raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
@@ -141,24 +143,28 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
 
 
 def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
-            recording: Any = None, model: dict[str, bytes] | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+            recording: Any = None, model: dict[str, bytes] | None = None,
+            trust: bool = False) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
-    ``model``: the bytes of the job's saved model, if it names one (read once by the caller)."""
+    ``model``: the bytes of the job's saved model, if it names one (read once by the caller); ``trust``:
+    :func:`rollout`'s."""
     env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
-    row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model)
+    row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model, trust=trust)
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
 
 
-def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None) -> Any:
-    """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes)."""
+def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None,
+                 trust: bool = False) -> Any:
+    """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes, loaded
+    as here: :func:`rollout`)."""
     import fpgym  # noqa: F401  (registers the ids in the worker process)
 
-    return run_job(job, env_kwargs, trace, model=model)
+    return run_job(job, env_kwargs, trace, model=model, trust=trust)
 
 
-def _job(args: tuple[Job, dict[str, Any], bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    job, env_kwargs, trace = args
-    return run_job(job, env_kwargs, trace)
+def _job(args: tuple[Job, dict[str, Any], bool, bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    job, env_kwargs, trace, trust = args
+    return run_job(job, env_kwargs, trace, trust=trust)
 
 
 BACKENDS = ("local", "ray")
@@ -204,6 +210,7 @@ def run_jobs(
     progress: bool = True,
     backend: str = "local",
     address: str | None = None,
+    trust: bool = False,
 ) -> list[tuple[dict[str, Any], dict[str, np.ndarray]]]:
     """Runs episodes (see :data:`Job`) and returns ``(row, traces)`` per job, in the order of ``jobs`` whatever
     the backend.
@@ -219,6 +226,7 @@ def run_jobs(
         backend: ``"local"`` (this process or a process pool) or ``"ray"`` (Ray tasks, :mod:`fpgym.eval.scaleout`;
             extra ``ray``).
         address: ``ray``: the cluster to connect to (default: ``$RAY_ADDRESS``, else a local instance).
+        trust: load saved models that load only by unpickling (:func:`rollout`; ``evaluate.py --trust``).
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
@@ -240,17 +248,17 @@ def run_jobs(
                 pack = lookup(job[1]).pack
                 if pack is not None and job[1] not in models:
                     models[job[1]] = ray.put(pack(job[1]))
-            calls = [(job, kwargs, trace, models.get(job[1])) for job in jobs]
+            calls = [(job, kwargs, trace, models.get(job[1]), trust) for job in jobs]
             results = scaleout.ray_map(_ray_episode, calls, on_done=lambda _: tick())
         elif workers <= 1:
             for job in jobs:
-                results.append(run_job(job, kwargs, trace, recording))
+                results.append(run_job(job, kwargs, trace, recording, trust=trust))
                 tick()
         else:
             from concurrent.futures import ProcessPoolExecutor
 
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                for result in pool.map(_job, [(job, kwargs, trace) for job in jobs]):
+                for result in pool.map(_job, [(job, kwargs, trace, trust) for job in jobs]):
                     results.append(result)
                     tick()
     finally:

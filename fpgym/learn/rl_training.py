@@ -22,6 +22,7 @@ import functools
 import itertools
 import json
 import os
+import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -37,7 +38,9 @@ from fpgym.eval.runner import aggregate, markdown_table
 from fpgym.experts import ACTION
 from fpgym.eval.run_env import make_run_env
 from fpgym.policies.registry import expert_options
-from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunSpec, save_run
+from fpgym.policies.saved_run import (
+    MODEL_FILE, VECNORM_FILE, RunLock, RunSpec, begin_run, network_record, publish_run, save_run,
+)
 
 ALGOS = ("sac", "td3", "ppo")
 RESIDUAL_INIT_STD = 0.1
@@ -357,55 +360,100 @@ def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], leve
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
-    """Trains, saves ``model.zip`` with its run files (``run.json``, ``obs_norm.npz``, ``vecnormalize.pkl``),
-    checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``) under ``cfg.out``, and writes the
-    expert-vs-learned scorecards on the ``test`` level and the first ``cfg.eval_episodes`` validation seeds
+    """Trains, saves the run folder ``cfg.out`` — ``policy.pt``, ``obs_norm.npz``, SB3's ``model.zip`` and
+    ``vecnormalize.pkl``, and last ``run.json`` with their hashes (:func:`fpgym.policies.saved_run.save_run`) —
+    with checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``), and the expert-vs-learned
+    scorecards on the ``test`` level and the first ``cfg.eval_episodes`` validation seeds
     (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`; ``scorecards.json``, ``scorecards.md``). Returns the summary.
+
+    The run is written in ``<out>.partial`` and renamed into place when complete (``--overwrite``: replacing the
+    old folder whole, its checkpoints and logs included), holding ``<out>.lock`` throughout
+    (:class:`fpgym.policies.saved_run.RunLock`): taken before anything else, so a second run into ``cfg.out`` is
+    refused at once.
 
     Raises:
         FileExistsError: ``cfg.out`` holds a run already and ``cfg.overwrite`` is not set.
+        RunFileError: ``cfg.out`` is in use by another run, or exists and is no run folder.
+        WorkerDiedError: a vector-env worker process died during training.
     """
+    with RunLock(cfg.out):
+        staging = begin_run(cfg.out, cfg.overwrite)
+        try:
+            summary = _train_into(cfg, staging)
+            publish_run(staging, cfg.out)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return summary
+
+
+class WorkerDiedError(RuntimeError):
+    """A ``SubprocVecEnv`` worker process died (its pipe broke): one line."""
+
+
+WORKER_ERRORS = (BrokenPipeError, EOFError, ConnectionResetError)
+"""What SB3's ``SubprocVecEnv`` raises when a worker process is gone."""
+
+
+def learn(model: Any, timesteps: int, callback: Any = None) -> None:
+    """``model.learn`` with a dead vector-env worker reported as :class:`WorkerDiedError`."""
+    try:
+        model.learn(timesteps, callback=callback, tb_log_name="run")
+    except WORKER_ERRORS as exc:
+        raise WorkerDiedError(f"a vector-env worker died ({type(exc).__name__}: {exc or 'its pipe closed'})") from None
+
+
+def _train_into(cfg: TrainConfig, folder: str) -> dict[str, Any]:
+    """:func:`train` writing into ``folder`` (the staging folder); the summary names ``cfg.out``'s files."""
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     from fpgym.eval.protocol import REPORT_LEVEL, VALIDATION_SEEDS
 
-    if os.path.exists(os.path.join(cfg.out, RUN_FILE)) and not cfg.overwrite:
-        raise FileExistsError(f"{cfg.out} holds a run already (pass --overwrite to replace it)")
     torch.set_num_threads(cfg.torch_threads)
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by subprocess envs:
         os.environ.setdefault(var, "1")  # BLAS threads on 6×6 matrices only contend for the 2 cores (measured)
-    os.makedirs(cfg.out, exist_ok=True)
+    work = replace(cfg, out=folder)
     fns = [_env_fn(cfg, k) for k in range(cfg.n_envs)]
     venv = VecNormalize(SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns), norm_obs=True, norm_reward=False,
                         clip_obs=10.0, gamma=0.98)
-    model = build_model(cfg, venv)
-    curve = LearningCurve(cfg.eval_freq)
-    if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert exactly
-        curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
-    callbacks = CallbackList([
-        CheckpointCallback(max(cfg.checkpoint_freq // cfg.n_envs, 1), os.path.join(cfg.out, "checkpoints"), "model"),
-        curve,
-        Progress(cfg.timesteps, enabled=cfg.progress_bar),
-    ])
-    started = time.perf_counter()
-    model.learn(cfg.timesteps, callback=callbacks, tb_log_name="run")
-    seconds = time.perf_counter() - started
-    path = os.path.join(cfg.out, MODEL_FILE)
-    model.save(path)
-    venv.save(os.path.join(cfg.out, "vecnormalize.pkl"))
-    save_run(cfg.out, cfg.run_spec(venv.observation_space.shape), venv.obs_rms, venv.clip_obs, venv.epsilon)
-    venv.close()
-    curve.write(os.path.join(cfg.out, "learning_curve.csv"))
-    rows = scorecard_rows(cfg, path, VALIDATION_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
+    try:
+        model = build_model(work, venv)
+        curve = LearningCurve(cfg.eval_freq)
+        if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert exactly
+            curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
+        callbacks = CallbackList([
+            CheckpointCallback(max(cfg.checkpoint_freq // cfg.n_envs, 1), os.path.join(folder, "checkpoints"),
+                               "model"),
+            curve,
+            Progress(cfg.timesteps, enabled=cfg.progress_bar),
+        ])
+        started = time.perf_counter()
+        learn(model, cfg.timesteps, callbacks)
+        seconds = time.perf_counter() - started
+        model.save(os.path.join(folder, MODEL_FILE))
+        venv.save(os.path.join(folder, VECNORM_FILE))
+        shape = venv.observation_space.shape
+        network = network_record(cfg.algo, model.policy_kwargs, model.policy.observation_space,
+                                 model.policy.action_space, use_sde=bool(getattr(model, "use_sde", False)))
+        save_run(folder, cfg.run_spec(shape), network, model.policy.state_dict(), venv.obs_rms, venv.clip_obs,
+                 venv.epsilon)
+    finally:
+        try:
+            venv.close()
+        except WORKER_ERRORS:  # a dead worker: already reported
+            pass
+    curve.write(os.path.join(folder, "learning_curve.csv"))
+    rows = scorecard_rows(cfg, os.path.join(folder, MODEL_FILE), VALIDATION_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
     table = aggregate(rows)
+    path = os.path.join(cfg.out, MODEL_FILE)
     summary = {"config": asdict(cfg), "model": path, "episodes": rows, "aggregate": table,
                "table": markdown_table(table), "train_seconds": seconds,
                "policy_steps_per_s": cfg.timesteps / seconds}
-    with open(os.path.join(cfg.out, "scorecards.json"), "w", encoding="utf-8") as f:
+    with open(os.path.join(folder, "scorecards.json"), "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2, default=float)
-    with open(os.path.join(cfg.out, "scorecards.md"), "w", encoding="utf-8") as f:
+    with open(os.path.join(folder, "scorecards.md"), "w", encoding="utf-8") as f:
         f.write(summary["table"] + "\n")
     return summary
 
@@ -558,7 +606,7 @@ def sweep_table(summaries: Sequence[dict[str, Any]]) -> str:
 
 def _train_task(config: dict[str, Any]) -> dict[str, Any]:
     """A Ray task: one training run in a scratch folder of its worker; returns its summary and every file of
-    the run (path relative to the run's folder → bytes)."""
+    the run (path relative to the run's folder → bytes), which :func:`ray_sweep` writes as a run folder."""
     import tempfile
 
     import fpgym as _  # noqa: F401  (registers the ids in this worker process)
@@ -590,27 +638,39 @@ def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cp
     outs = [os.path.abspath(c.out) for c in configs]
     if len(set(outs)) != len(outs):
         raise ValueError("every run of a sweep needs its own output folder")
-    scaleout.init(address, num_cpus)
-    summaries: list[dict[str, Any]] = [{} for _ in configs]
+    locks = []
+    try:
+        for cfg in configs:  # every run folder locked, and checked, before any run starts
+            locks.append(RunLock(cfg.out).acquire())
+            shutil.rmtree(begin_run(cfg.out, cfg.overwrite))
+        scaleout.init(address, num_cpus)
+        summaries: list[dict[str, Any]] = [{} for _ in configs]
 
-    def write(k: int, result: dict[str, Any]) -> None:
-        out = configs[k].out
-        for rel, content in result["files"].items():
-            path = os.path.join(out, rel)
-            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-            with open(path, "wb") as f:
-                f.write(content)
-        summary = result["summary"]
-        summary["model"] = os.path.join(out, "model.zip")
-        summary["config"]["out"] = out
-        with open(os.path.join(out, "scorecards.json"), "w", encoding="utf-8") as f:
-            json.dump(summary, f, indent=2, default=float)  # with this machine's paths
-        summaries[k] = summary
-        if on_done is not None:
-            on_done(configs[k])
+        def write(k: int, result: dict[str, Any]) -> None:
+            out = configs[k].out
+            staging = begin_run(out, configs[k].overwrite)
+            for rel, content in result["files"].items():
+                path = os.path.normpath(os.path.join(staging, rel))
+                if os.path.commonpath([path, staging]) != staging:
+                    raise ValueError(f"a run's file {rel!r} lies outside its folder")
+                os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+                with open(path, "wb") as f:
+                    f.write(content)
+            summary = result["summary"]
+            summary["model"] = os.path.join(out, MODEL_FILE)
+            summary["config"]["out"] = out
+            with open(os.path.join(staging, "scorecards.json"), "w", encoding="utf-8") as f:
+                json.dump(summary, f, indent=2, default=float)  # with this machine's paths
+            publish_run(staging, out)
+            summaries[k] = summary
+            if on_done is not None:
+                on_done(configs[k])
 
-    scaleout.ray_map(_train_task, [(asdict(c),) for c in configs], num_cpus=[max(int(c.n_envs), 1) for c in configs],
-                     on_result=write)
+        scaleout.ray_map(_train_task, [(asdict(c),) for c in configs],
+                         num_cpus=[max(int(c.n_envs), 1) for c in configs], on_result=write)
+    finally:
+        for lock in locks:
+            lock.release()
     return summaries
 
 
@@ -636,5 +696,6 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
     return summaries
 
 
-__all__ = ["ALGOS", "RESIDUAL_INIT_STD", "SWEPT", "TrainConfig", "build_model", "fpgym", "make_env", "ray_sweep",
-           "run_sweep", "scorecard_rows", "start_at_zero", "sweep_configs", "sweep_table", "train", "train_env_seed"]
+__all__ = ["ALGOS", "RESIDUAL_INIT_STD", "SWEPT", "WORKER_ERRORS", "TrainConfig", "WorkerDiedError", "build_model",
+           "fpgym", "learn", "make_env", "ray_sweep", "run_sweep", "scorecard_rows", "start_at_zero", "sweep_configs",
+           "sweep_table", "train", "train_env_seed"]

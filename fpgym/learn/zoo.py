@@ -23,9 +23,14 @@ first 2000 transitions in the replay buffer are those. The swap is made only whe
 
 **Export.** A zoo run folder (``<log>/<algo>/<EnvName>_<n>/``: the model ``<EnvName>.zip``, its ``config.yml``,
 ``args.yml`` and ``vecnormalize.pkl``) does not say how :mod:`fpgym.eval.run_env` should rebuild its env; :func:`export`
-writes it as an fpgym run — ``model.zip``, ``run.json`` (env, kwargs, the residual's settings read from the zoo's
-``env_wrapper``) and ``obs_norm.npz`` (the VecNormalize statistics) — so ``evaluate.py`` scores it inside its
-residual wrapper with its normalisation. A run without the residual wrapper (the zoo's plain run) is exported as a
+writes it as an fpgym run — ``policy.pt`` (the zip's ``policy.pth`` tensors), ``run.json`` (env, kwargs, the
+residual's settings read from the zoo's ``env_wrapper``, the network, the files' hashes), ``obs_norm.npz`` (the
+VecNormalize statistics) and the zip as ``model.zip`` — so ``evaluate.py`` scores it inside its residual wrapper
+with its normalisation. Nothing is unpickled: not the zip's ``data`` (its base64 pickles), and ``vecnormalize.pkl``
+only through a reader that rebuilds NumPy arrays and records every other object's state
+(:func:`read_vecnormalize`), refusing any name it does not know (docs/security.md).
+
+A run without the residual wrapper (the zoo's plain run) is exported as a
 residual over a zero expert with full authority, one env step per policy step and the env's own observation —
 the same env, action for action.
 """
@@ -33,6 +38,7 @@ the same env, action for action.
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
 import inspect
 import json
@@ -40,10 +46,16 @@ import os
 import pickle
 import shutil
 import sys
+from types import SimpleNamespace
 from typing import Any
 
+import numpy as np
+
 import fpgym
-from fpgym.policies.saved_run import MODEL_FILE, RunSpec, save_run
+from fpgym.policies.saved_run import (
+    ACTIVATIONS, MODEL_FILE, VECNORM_FILE, RunFileError, RunLock, RunSpec, begin_run, build_policy, network_record,
+    norm_bytes, publish_run, read_norm, read_weights, save_run, zip_member,
+)
 
 RESIDUAL = ("fpgym.wrappers.Residual", "fpgym.wrappers.residual.Residual")
 PASSIVE = ("fpgym.wrappers.Scorecard", "fpgym.wrappers.scorecard.Scorecard", "stable_baselines3.common.monitor.Monitor")
@@ -169,42 +181,185 @@ def run_spec(run: str) -> tuple[RunSpec, str, str]:
     return spec, model, params
 
 
+class _Record:
+    """A stand-in for a class named in a ``vecnormalize.pkl``: it records the arguments and the state the pickle
+    gives it and runs nothing of the class it stands for (never its ``__init__`` or ``__setstate__``)."""
+
+    qualified = ""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.args, self.state = args, None
+
+    def __setstate__(self, state: Any) -> None:
+        self.state = state
+
+
+VECNORM_RECORDED = ("stable_baselines3.common.vec_env.vec_normalize.VecNormalize",
+                    "stable_baselines3.common.running_mean_std.RunningMeanStd")
+"""The classes of a ``vecnormalize.pkl`` read as :class:`_Record` stand-ins (so are ``gymnasium.spaces`` classes and
+``numpy.random``'s, which its observation and action spaces carry)."""
+VECNORM_RECORDED_MODULES = ("gymnasium.spaces.", "numpy.random.")
+VECNORM_NUMPY = {("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
+                 ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "scalar"),
+                 ("numpy._core.multiarray", "scalar")}
+"""The only real callables a ``vecnormalize.pkl`` may name: NumPy's array and dtype reconstruction."""
+
+
+class _VecNormalizeReader(pickle.Unpickler):
+    """A restricted unpickler of SB3's ``vecnormalize.pkl``: NumPy arrays are rebuilt, the classes of
+    :data:`VECNORM_RECORDED` (and of the spaces) become :class:`_Record` stand-ins, and any other name refuses the
+    file (:class:`fpgym.policies.saved_run.RunFileError`): a pickle can name any callable, and calls it."""
+
+    def __init__(self, file: Any, source: str) -> None:
+        super().__init__(file)
+        self.source = source
+
+    def find_class(self, module: str, name: str) -> Any:
+        qualified = f"{module}.{name}"
+        if (module, name) in VECNORM_NUMPY:
+            return super().find_class(module, name)
+        if qualified in VECNORM_RECORDED or module.startswith(VECNORM_RECORDED_MODULES):
+            return type(name, (_Record,), {"qualified": qualified})
+        raise RunFileError(f"{self.source}: refuses to unpickle {qualified}: it reads only VecNormalize's statistics "
+                           "(a pickle can run code)")
+
+    def persistent_load(self, pid: Any) -> Any:
+        raise RunFileError(f"{self.source}: refuses a persistent id in the pickle")
+
+
+def read_vecnormalize(path: str) -> dict[str, Any] | None:
+    """The observation statistics of an SB3 ``vecnormalize.pkl``, read without running code
+    (:class:`_VecNormalizeReader`): ``{"mean", "var", "clip", "epsilon"}``, or ``None`` if it does not normalise
+    observations.
+
+    Raises:
+        RunFileError: a file that is not such a pickle, or names anything else.
+    """
+    try:
+        with open(path, "rb") as f:
+            norm = _VecNormalizeReader(f, path).load()
+    except RunFileError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a broken pickle of any kind: one line
+        raise RunFileError(f"{path} is not a VecNormalize pickle ({type(exc).__name__}: {exc})") from None
+    state = norm.state if isinstance(norm, _Record) and norm.qualified == VECNORM_RECORDED[0] else None
+    if not isinstance(state, dict):
+        raise RunFileError(f"{path} is not a pickled VecNormalize")
+    if not state.get("norm_obs", False):
+        return None
+    rms = state.get("obs_rms")
+    stats = rms.state if isinstance(rms, _Record) and rms.qualified == VECNORM_RECORDED[1] else None
+    if not (isinstance(stats, dict) and all(isinstance(stats.get(k), np.ndarray) for k in ("mean", "var"))):
+        raise RunFileError(f"{path}: its obs_rms holds no mean and var arrays")
+    try:
+        return {"mean": stats["mean"], "var": stats["var"], "clip": float(state["clip_obs"]),
+                "epsilon": float(state["epsilon"])}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RunFileError(f"{path}: no clip_obs and epsilon numbers ({type(exc).__name__}: {exc})") from None
+
+
+def _dotted(node: ast.AST) -> str:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        return f"{_dotted(node.value)}.{node.attr}"
+    raise ValueError(f"not a name: {ast.dump(node)}")
+
+
+def _literal(node: ast.AST) -> Any:
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        return {kw.arg: _literal(kw.value) for kw in node.keywords if kw.arg is not None}
+    if isinstance(node, (ast.Name, ast.Attribute)):
+        name = _dotted(node).rsplit(".", 1)[-1]
+        if name not in ACTIVATIONS:
+            raise ValueError(f"{_dotted(node)} is not one of the activations {ACTIVATIONS}")
+        return name
+    if isinstance(node, ast.List):
+        return [_literal(item) for item in node.elts]
+    if isinstance(node, ast.Dict):
+        return {ast.literal_eval(k): _literal(v) for k, v in zip(node.keys, node.values)}  # type: ignore[arg-type]
+    return ast.literal_eval(node)
+
+
+def policy_kwargs(value: Any) -> dict[str, Any]:
+    """The zoo's ``policy_kwargs`` hyperparameter (a Python expression such as ``"dict(net_arch=[128, 128])"``,
+    which the zoo itself ``eval``s) read as data: ``dict(...)`` calls, literals and ``torch.nn`` activations by
+    name — nothing is evaluated.
+
+    Raises:
+        ValueError: anything else.
+    """
+    if value is None:
+        return {}
+    if isinstance(value, dict):
+        return dict(value)
+    try:
+        out = _literal(ast.parse(str(value), mode="eval").body)
+    except (SyntaxError, ValueError) as exc:
+        raise ValueError(f"cannot read the zoo's policy_kwargs {value!r} as data ({exc})") from None
+    if not isinstance(out, dict):
+        raise ValueError(f"the zoo's policy_kwargs {value!r} is not a dict")
+    return out
+
+
 def export(run: str, out: str, best: bool = False) -> str:
-    """Writes a zoo run as an fpgym run folder (``model.zip``, ``run.json``, ``obs_norm.npz``) and returns the
-    model's path, which ``baselines/evaluate.py --policy`` and :func:`fpgym.eval.runner.rollout` take.
+    """Writes a zoo run as an fpgym run folder (``policy.pt``, ``obs_norm.npz``, ``model.zip`` for SB3 users, and
+    ``run.json`` with their hashes) and returns its model path, which ``baselines/evaluate.py --policy`` and
+    :func:`fpgym.eval.runner.rollout` take. Nothing of the zoo's run is unpickled: the weights are the zip's
+    ``policy.pth`` read with ``torch.load(weights_only=True)``, the network is rebuilt from the zoo's hyperparameters
+    and the env's spaces, the normalisation is read by :func:`read_vecnormalize`.
+
+    The folder is written in ``<out>.partial`` under ``<out>.lock`` and renamed into place; a run already in
+    ``out`` is replaced whole (a folder that holds anything but a run is refused).
 
     Args:
         run: the zoo's run folder.
-        out: the fpgym run folder to write (created; its run files are replaced).
+        out: the fpgym run folder to write.
         best: export the zoo's ``best_model.zip`` (written when it evaluated during training) instead of the last.
+
+    Raises:
+        ValueError: not a zoo run fpgym can rebuild (:class:`fpgym.policies.saved_run.RunFileError`: a file of it).
     """
-    from fpgym.policies.saved_run import load_run
+    from fpgym.eval.run_env import make_run_env
 
     spec, model, params = run_spec(run)
     if best:
         model = os.path.join(os.path.dirname(model), "best_model.zip")
         if not os.path.isfile(model):
             raise ValueError(f"{run} has no best_model.zip (the zoo writes it only when it evaluates)")
-    os.makedirs(out, exist_ok=True)
-    target = os.path.join(out, MODEL_FILE)
-    shutil.copyfile(model, target)
-    for stale in ("run.json", "obs_norm.npz"):
-        if os.path.exists(os.path.join(out, stale)):
-            os.remove(os.path.join(out, stale))
+    hyper = spec.extra["hyperparams"]
+    kwargs = policy_kwargs(hyper.get("policy_kwargs"))
+    use_sde = bool(hyper.get("use_sde", False))
+    if use_sde and spec.algo not in ("ppo", "a2c"):
+        kwargs["use_sde"] = True  # as SB3's off-policy algorithms hand it to their policy
+    env = make_run_env(spec, scorecard=False)
+    try:
+        network = network_record(spec.algo, kwargs, env.observation_space, env.action_space, use_sde=use_sde)
+        shape = tuple(env.observation_space.shape)
+    finally:
+        env.close()
+    weights = read_weights(zip_member(model, "policy.pth"), model, "policy.pth")
+    build_policy(network, weights, model)  # the weights fit the network rebuilt: refused here otherwise
     norm = None
-    stats = os.path.join(params, "vecnormalize.pkl")
+    stats = os.path.join(params, VECNORM_FILE)
     if os.path.isfile(stats):
-        with open(stats, "rb") as f:
-            norm = pickle.load(f)  # SB3's VecNormalize (statistics only), as the zoo saved it
-        if not norm.norm_obs:
-            norm = None
-    shape = tuple(load_run(target).model.observation_space.shape)
+        norm = read_vecnormalize(stats)
+        if norm is not None:
+            read_norm(norm_bytes(SimpleNamespace(**norm), norm["clip"], norm["epsilon"]), shape, stats)
     spec = dataclasses.replace(spec, obs_shape=shape)
-    if norm is not None:
-        save_run(out, spec, norm.obs_rms, norm.clip_obs, norm.epsilon)
-    else:
-        save_run(out, spec)
-    return target
+    with RunLock(out):
+        staging = begin_run(out, overwrite=True)
+        try:
+            shutil.copyfile(model, os.path.join(staging, MODEL_FILE))
+            if norm is not None:
+                save_run(staging, spec, network, weights, SimpleNamespace(**norm), norm["clip"], norm["epsilon"])
+            else:
+                save_run(staging, spec, network, weights)
+            publish_run(staging, out)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return os.path.join(out, MODEL_FILE)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -217,8 +372,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         path = export(args.run, args.out, args.best)
-    except ValueError as exc:
-        parser.error(str(exc))
+    except (ValueError, KeyError, TypeError, OSError) as exc:  # a bad file of the zoo's run: one line
+        parser.error(str(exc) if isinstance(exc, ValueError) else f"{args.run}: {type(exc).__name__}: {exc}")
     with open(os.path.join(args.out, "run.json"), encoding="utf-8") as f:
         record = json.load(f)
     print(f"{path}: {record['algo']} on {record['env']} {record['env_kwargs']}, "

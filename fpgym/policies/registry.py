@@ -27,7 +27,7 @@ import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
 from fpgym.policies.bc_policy import BCPolicy
-from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
+from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -56,7 +56,8 @@ class PolicySpec:
         cli: ``baselines/evaluate.py --policy`` takes it (a file kind: an existing file of it).
         matches: a file kind's test of a source (``None``: a name, matched exactly).
         pack: a saved run's files as bytes, read once to ship them to another process; a row with it is built
-            before its env and acts in the env its ``run.json`` describes (:func:`fpgym.eval.run_env.make_run_env`).
+            before its env and acts in the env its ``run.json`` describes (:func:`fpgym.eval.run_env.make_run_env`),
+            and its ``build`` takes ``trust`` too (:func:`make_policy`).
     """
 
     name: str
@@ -99,8 +100,8 @@ def _pack_run(source: str) -> dict[str, bytes]:
     return pack(_model_of(source))
 
 
-def _build_saved_run(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
-    run = RunPolicy(files if files is not None else _pack_run(source), source)
+def _build_saved_run(source: str, env: Any, seed: int, files: dict[str, bytes] | None, trust: bool = False) -> Policy:
+    run = RunPolicy(files if files is not None else _pack_run(source), source, trust)
     if run.spec is not None:
         expert_options(run.spec.expert)  # a run over an expert this version does not know: refused here
     return run
@@ -111,7 +112,7 @@ def _build_bc(source: str, env: Any, seed: int, files: dict[str, bytes] | None) 
 
 
 def _is_run_folder(source: str) -> bool:
-    return os.path.isdir(source) and os.path.isfile(os.path.join(source, MODEL_FILE))
+    return os.path.isdir(source) and any(os.path.isfile(os.path.join(source, name)) for name in (MODEL_FILE, RUN_FILE))
 
 
 def _classical(name: str, options: dict[str, Any], interface: str | None = None, **spec: Any) -> PolicySpec:
@@ -205,7 +206,7 @@ def expert_options(name: str) -> Mapping[str, Any]:
     return EXPERTS[name]
 
 
-def make_policy(name: str, env: Any, seed: int, model: dict[str, bytes] | None = None) -> Policy:
+def make_policy(name: str, env: Any, seed: int, model: dict[str, bytes] | None = None, trust: bool = False) -> Policy:
     """The policy a name or a file means (:data:`REGISTRY`), for ``env`` and the episode's ``seed``.
 
     Args:
@@ -213,11 +214,17 @@ def make_policy(name: str, env: Any, seed: int, model: dict[str, bytes] | None =
         env: the env it acts in (a saved run: ``None`` will do, it is built before its env).
         seed: the episode's seed.
         model: a saved run's files as bytes, if the caller has read them (:func:`fpgym.policies.saved_run.pack`).
+        trust: a saved model that loads only by unpickling (a plain SB3 zip, a first-format run) is loaded
+            (:class:`fpgym.policies.saved_run.RunPolicy`); otherwise it is refused.
 
     Raises:
-        ValueError: neither a name nor a file of a known kind.
+        ValueError: neither a name nor a file of a known kind; a bad or untrusted run file
+            (:class:`fpgym.policies.saved_run.RunFileError`).
     """
-    return lookup(name).build(name, env, seed, model)
+    spec = lookup(name)
+    if spec.pack is not None:
+        return spec.build(name, env, seed, model, trust=trust)  # type: ignore[call-arg]
+    return spec.build(name, env, seed, model)
 
 
 def applies(policy: str, interface: str, mode: str | None = None) -> bool:

@@ -1,22 +1,41 @@
-"""A saved run: ``model.zip`` with how it was trained beside it, ``run.json`` and ``obs_norm.npz``.
+"""A saved run's folder, read and written: its files, their hashes, its atomic write and its lock.
 
-``run.json`` holds the env id and kwargs, the wrapper settings (residual or from scratch, scale, policy period,
-observation, history, reward), the algorithm and the training settings; ``obs_norm.npz`` the observation
-normalisation (SB3 ``VecNormalize``'s running mean and variance, clip and epsilon). :func:`load_run` reads the
-policy (:class:`RunPolicy`: the model with its normalisation); :func:`fpgym.eval.run_env.make_run_env` rebuilds the
-env it was trained in, so ``baselines/evaluate.py --policy run/model.zip`` scores a residual model as a residual
-over its expert — and refuses, in one line, a model whose observation space does not fit the env it is given.
+A run folder (``train.py``'s ``--out``, or :func:`fpgym.learn.zoo.export`'s) holds
 
-This module is the run folder's format, read and written: it imports no env, wrapper or trainer (the trainers
-write their runs with :func:`save_run`), and neither torch nor stable-baselines3 until a model is loaded. The
-expert a run names is checked where the name is looked up (:mod:`fpgym.policies.registry`).
+* ``policy.pt`` — the policy network's weights, a torch state dict read with ``torch.load(weights_only=True)``
+  (tensors only: no code runs when it is read);
+* ``obs_norm.npz`` — the observation normalisation (SB3 ``VecNormalize``'s running mean and variance, clip and
+  epsilon), read with ``np.load(allow_pickle=False)`` and validated (:func:`read_norm`);
+* ``model.zip`` and ``vecnormalize.pkl`` — the same, as stable-baselines3 writes them, for SB3 users: fpgym never
+  loads them on this path (an SB3 zip and a VecNormalize pickle are pickles, and a pickle runs code);
+* ``run.json``, written last — the env id and kwargs, the wrapper settings (:class:`RunSpec`), the network that
+  ``policy.pt`` fits (algorithm, policy kwargs, observation and action spaces: the SB3 policy is built fresh from
+  it) and the SHA-256 of every file above (``files``).
+
+:func:`load_run` / :func:`pack` / :class:`RunPolicy` refuse — one line, a :class:`RunFileError` naming the file
+and what is wrong — a folder whose vouched files are missing, do not match their hashes or fail validation. A
+plain SB3 zip (no ``run.json`` beside it) and a run folder of the first format (no hashes; its model loaded by
+unpickling) load only with ``trust=True`` (``evaluate.py --trust``): :data:`TRUST_HINT`.
+
+A writer builds the run in a sibling staging folder (:func:`begin_run`: ``<out>.partial``) and renames it into
+place when it is complete (:func:`publish_run`), holding ``<out>.lock`` (:class:`RunLock`) meanwhile; so a folder
+named ``<out>`` is a whole run or nothing, and two writers into one ``<out>`` cannot mix their files.
+
+This module imports no env, wrapper or trainer, and neither torch nor stable-baselines3 until a model is read.
+:func:`fpgym.eval.run_env.make_run_env` rebuilds the env a run was trained in; the expert a run names is checked
+where the name is looked up (:mod:`fpgym.policies.registry`).
 """
 
 from __future__ import annotations
 
+import errno
+import hashlib
 import io
 import json
 import os
+import shutil
+import zipfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,7 +45,23 @@ import numpy as np
 RUN_FILE = "run.json"
 NORM_FILE = "obs_norm.npz"
 MODEL_FILE = "model.zip"
-FORMAT = 1
+WEIGHTS_FILE = "policy.pt"
+VECNORM_FILE = "vecnormalize.pkl"
+VOUCHED = (WEIGHTS_FILE, NORM_FILE, MODEL_FILE, VECNORM_FILE)
+"""The files ``run.json`` may vouch for (by SHA-256); any other name in its ``files`` is refused."""
+FORMAT = 2
+"""``run.json``'s format: 2 carries ``files`` (hashes) and ``network``; 1 (before) neither."""
+TRUST_HINT = "an SB3 zip unpickles code; pass --trust only for files you made"
+ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Identity")
+"""The ``torch.nn`` activations a recorded network may name (``policy_kwargs["activation_fn"]``)."""
+ALGOS = ("sac", "td3", "ppo", "a2c", "ddpg")
+"""The stable-baselines3 algorithms whose ``MlpPolicy`` a run's network is rebuilt as."""
+IGNORED_KWARGS = ("optimizer_class", "optimizer_kwargs")
+"""Policy kwargs that do not act (the optimiser): not recorded, not rebuilt."""
+
+
+class RunFileError(ValueError):
+    """A run file that is missing, changed, malformed or untrusted; or a run folder in use (one line)."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +102,7 @@ class RunSpec:
     reward_force_scale_n: float | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON record."""
+        """The JSON record (without ``files`` and ``network``: :func:`save_run` adds them)."""
         return {"format": FORMAT, "env": self.env, "env_kwargs": self.env_kwargs, "algo": self.algo,
                 "residual": self.residual, "scale": self.scale, "policy_period": self.policy_period,
                 "observation": self.observation, "history": self.history, "reward": self.reward,
@@ -76,30 +111,324 @@ class RunSpec:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> "RunSpec":
-        """From a :meth:`to_json` record."""
+        """From a :meth:`to_json` record.
+
+        Raises:
+            KeyError, TypeError, ValueError: a record that is not one (:func:`_spec_of` turns them into one line).
+        """
         keys = ("env", "env_kwargs", "algo", "residual", "scale", "policy_period", "observation", "history",
                 "reward", "extra")
-        return cls(**{k: data[k] for k in keys}, obs_shape=tuple(data["obs_shape"]),
+        return cls(**{k: data[k] for k in keys}, obs_shape=tuple(int(n) for n in data["obs_shape"]),
                    expert=data.get("expert", "expert"), space=data.get("space", "action"),
                    reward_force_scale_n=data.get("reward_force_scale_n"))
 
 
-def save_run(folder: str, spec: RunSpec, obs_rms: Any = None, clip_obs: float = 10.0, epsilon: float = 1e-8) -> None:
-    """Writes ``run.json`` (and ``obs_norm.npz`` from a VecNormalize's ``obs_rms``) into ``folder``."""
-    with open(os.path.join(folder, RUN_FILE), "w", encoding="utf-8") as f:
-        json.dump(spec.to_json(), f, indent=2)
+def sha256(data: bytes) -> str:
+    """The SHA-256 of ``data``, as hex."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0][:200]}" if text else type(exc).__name__
+
+
+# --- the network a run's weights fit -------------------------------------------------------------------------------
+
+def _box_record(space: gym.Space, what: str) -> dict[str, Any]:
+    if not isinstance(space, gym.spaces.Box):
+        raise ValueError(f"a run records Box {what} spaces only, not {type(space).__name__}")
+    return {"shape": list(space.shape), "dtype": str(space.dtype), "low": space.low.astype(float).ravel().tolist(),
+            "high": space.high.astype(float).ravel().tolist()}
+
+
+def _encode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in kwargs.items():
+        if key in IGNORED_KWARGS:
+            continue
+        if key == "activation_fn":
+            name = value if isinstance(value, str) else getattr(value, "__name__", repr(value))
+            if name not in ACTIVATIONS:
+                raise ValueError(f"a run records the activations {ACTIVATIONS}, not {name}")
+            out[key] = name
+            continue
+        try:
+            json.dumps(value, allow_nan=False)
+        except (TypeError, ValueError):
+            raise ValueError(f"a run records plain policy kwargs only, not {key}={value!r}") from None
+        out[key] = value
+    return out
+
+
+def network_record(algo: str, policy_kwargs: Mapping[str, Any], observation_space: gym.Space,
+                   action_space: gym.Space, use_sde: bool = False) -> dict[str, Any]:
+    """``run.json``'s ``network``: what an SB3 ``MlpPolicy`` is rebuilt from (:func:`build_policy`).
+
+    Args:
+        algo: one of :data:`ALGOS`.
+        policy_kwargs: the model's ``policy_kwargs`` (``activation_fn`` as a ``torch.nn`` class or its name; the
+            optimiser's kwargs are left out).
+        observation_space, action_space: the policy's Box spaces.
+        use_sde: PPO/A2C: the algorithm's ``use_sde`` (SAC/TD3 carry it in ``policy_kwargs``).
+
+    Raises:
+        ValueError: an algorithm, a space or a kwarg a run cannot record as plain data.
+    """
+    if algo not in ALGOS:
+        raise ValueError(f"a run records the algorithms {ALGOS}, not {algo!r}")
+    return {"algo": algo, "policy": "MlpPolicy", "policy_kwargs": _encode_kwargs(policy_kwargs),
+            "use_sde": bool(use_sde), "observation_space": _box_record(observation_space, "observation"),
+            "action_space": _box_record(action_space, "action")}
+
+
+def _box_of(record: Mapping[str, Any]) -> gym.spaces.Box:
+    shape = tuple(int(n) for n in record["shape"])
+    dtype = np.dtype(str(record["dtype"]))
+    if dtype.kind != "f":
+        raise ValueError(f"space dtype {dtype} is not a float type")
+    low = np.asarray(record["low"], dtype=float).reshape(shape).astype(dtype)
+    high = np.asarray(record["high"], dtype=float).reshape(shape).astype(dtype)
+    return gym.spaces.Box(low, high, shape, dtype)
+
+
+def _decode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    import torch
+
+    out = dict(kwargs)
+    if "activation_fn" in out:
+        if out["activation_fn"] not in ACTIVATIONS:
+            raise ValueError(f"activation_fn {out['activation_fn']!r} is not one of {ACTIVATIONS}")
+        out["activation_fn"] = getattr(torch.nn, out["activation_fn"])
+    return out
+
+
+def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: str = "the run") -> Any:
+    """The SB3 ``MlpPolicy`` that ``network`` (:func:`network_record`) describes, built fresh, with the weights
+    ``state`` loaded (strictly: every tensor, each of its shape), on the CPU, in evaluation mode — what SB3's own
+    ``load`` builds, without unpickling anything.
+
+    Raises:
+        RunFileError: a network record that is not one, or weights that do not fit it.
+    """
+    import stable_baselines3 as sb3
+
+    try:
+        algo = str(network["algo"])
+        if algo not in ALGOS or network.get("policy", "MlpPolicy") != "MlpPolicy":
+            raise ValueError(f"an MlpPolicy of {ALGOS}, not {network.get('policy')!r} of {algo!r}")
+        policy_class = getattr(sb3, algo.upper()).policy_aliases["MlpPolicy"]
+        kwargs = _decode_kwargs(network.get("policy_kwargs") or {})
+        if algo in ("ppo", "a2c"):
+            kwargs["use_sde"] = bool(network.get("use_sde", False))
+        if algo == "ddpg":
+            kwargs.setdefault("n_critics", 1)
+        spaces = _box_of(network["observation_space"]), _box_of(network["action_space"])
+        policy = policy_class(*spaces, lambda _: 0.0, **kwargs)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise RunFileError(f"{source}: {RUN_FILE}'s network cannot be built ({_one_line(exc)})") from None
+    try:
+        policy.load_state_dict(dict(state), strict=True)
+    except (RuntimeError, TypeError, ValueError) as exc:
+        raise RunFileError(f"{source}: {WEIGHTS_FILE} does not fit the network {RUN_FILE} describes "
+                           f"({_one_line(exc)})") from None
+    policy.set_training_mode(False)
+    return policy.to("cpu")
+
+
+def read_weights(data: bytes, source: str, name: str = WEIGHTS_FILE) -> dict[str, Any]:
+    """A state dict of tensors from ``data`` (``torch.load(weights_only=True)``: anything else, a pickled object
+    with code among it included, is refused without running it).
+
+    Raises:
+        RunFileError: not a state dict of tensors.
+    """
+    import torch
+
+    try:
+        state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - whatever the bytes are, one line naming the file
+        raise RunFileError(f"{source}: {name} is not a plain tensor state dict ({_one_line(exc)})") from None
+    if not isinstance(state, Mapping) or not state or not all(
+            isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()):
+        raise RunFileError(f"{source}: {name} is not a state dict of named tensors")
+    return dict(state)
+
+
+def weights_bytes(state: Mapping[str, Any]) -> bytes:
+    """A state dict as :data:`WEIGHTS_FILE`'s bytes."""
+    import torch
+
+    buffer = io.BytesIO()
+    torch.save({k: v.detach().cpu() for k, v in state.items()}, buffer)
+    return buffer.getvalue()
+
+
+# --- the observation normalisation ---------------------------------------------------------------------------------
+
+def read_norm(data: bytes, shape: Sequence[int], source: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """``obs_norm.npz`` validated: ``(mean, 1/sqrt(var + epsilon), clip)``.
+
+    The file must hold ``mean`` and ``var`` of the policy observation's ``shape`` (finite; the variance > 0),
+    ``clip`` (finite, > 0) and ``epsilon`` (finite, > 0), as numbers, no pickled objects.
+
+    Raises:
+        RunFileError: what is wrong, naming the file.
+    """
+    where = f"{source}: {NORM_FILE}"
+    try:
+        npz = np.load(io.BytesIO(data), allow_pickle=False)
+        arrays = {key: npz[key] for key in ("mean", "var", "clip", "epsilon") if key in npz.files}
+    except Exception as exc:  # noqa: BLE001 - bad bytes of any kind: one line
+        raise RunFileError(f"{where} is not a NumPy .npz of arrays ({_one_line(exc)})") from None
+    missing = [key for key in ("mean", "var", "clip", "epsilon") if key not in arrays]
+    if missing:
+        raise RunFileError(f"{where} lacks {', '.join(missing)}")
+    for key, value in arrays.items():
+        if value.dtype.kind not in "fiu":
+            raise RunFileError(f"{where}: {key} is of dtype {value.dtype}, not numbers")
+    shape = tuple(int(n) for n in shape)
+    for key in ("mean", "var"):
+        if arrays[key].shape != shape:
+            raise RunFileError(f"{where}: {key} has shape {arrays[key].shape}, the policy's observation {shape}")
+    for key in ("clip", "epsilon"):
+        if arrays[key].shape != ():
+            raise RunFileError(f"{where}: {key} has shape {arrays[key].shape}, not a scalar")
+    mean, var = arrays["mean"].astype(np.float64), arrays["var"].astype(np.float64)
+    clip, epsilon = float(arrays["clip"]), float(arrays["epsilon"])
+    if not np.isfinite(mean).all():
+        raise RunFileError(f"{where}: mean is not finite")
+    if not (np.isfinite(var).all() and (var > 0).all()):
+        raise RunFileError(f"{where}: var is not finite and > 0 (min {np.min(var)!r})")
+    for key, value in (("clip", clip), ("epsilon", epsilon)):
+        if not (np.isfinite(value) and value > 0):
+            raise RunFileError(f"{where}: {key} is {value!r}, not finite and > 0")
+    return arrays["mean"], 1.0 / np.sqrt(arrays["var"] + arrays["epsilon"]), clip
+
+
+def norm_bytes(obs_rms: Any, clip_obs: float, epsilon: float) -> bytes:
+    """A VecNormalize's ``obs_rms`` (mean, var), clip and epsilon as :data:`NORM_FILE`'s bytes."""
+    buffer = io.BytesIO()
+    np.savez(buffer, mean=obs_rms.mean, var=obs_rms.var, clip=clip_obs, epsilon=epsilon)
+    return buffer.getvalue()
+
+
+# --- run.json ------------------------------------------------------------------------------------------------------
+
+def _record_of(data: bytes, source: str) -> dict[str, Any]:
+    try:
+        record = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise RunFileError(f"{source}: {RUN_FILE} is not JSON ({_one_line(exc)})") from None
+    if not isinstance(record, dict):
+        raise RunFileError(f"{source}: {RUN_FILE} is not a JSON object")
+    return record
+
+
+def _spec_of(record: dict[str, Any], source: str) -> RunSpec:
+    try:
+        spec = RunSpec.from_json(record)
+    except KeyError as exc:
+        raise RunFileError(f"{source}: {RUN_FILE} lacks the field {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise RunFileError(f"{source}: {RUN_FILE} is not a run record ({_one_line(exc)})") from None
+    if not (isinstance(spec.env, str) and isinstance(spec.env_kwargs, dict) and isinstance(spec.extra, dict)):
+        raise RunFileError(f"{source}: {RUN_FILE}'s env must be a string, env_kwargs and extra objects")
+    return spec
+
+
+def _hashes_of(record: dict[str, Any], source: str) -> dict[str, str]:
+    files = record.get("files")
+    if not isinstance(files, dict) or WEIGHTS_FILE not in files:
+        raise RunFileError(f"{source}: {RUN_FILE} vouches for no {WEIGHTS_FILE} (its 'files' hashes)")
+    for name, digest in files.items():
+        if name not in VOUCHED:
+            raise RunFileError(f"{source}: {RUN_FILE} vouches for {name!r}, not a run file ({', '.join(VOUCHED)})")
+        if not (isinstance(digest, str) and len(digest) == 64):
+            raise RunFileError(f"{source}: {RUN_FILE}'s hash of {name} is not a SHA-256")
+    return files
+
+
+def _check_hash(name: str, data: bytes, hashes: Mapping[str, str], source: str) -> None:
+    if sha256(data) != hashes[name]:
+        raise RunFileError(f"{source}: {name} does not match its SHA-256 in {RUN_FILE}: the file was changed or cut "
+                           "short")
+
+
+def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Mapping[str, Any], obs_rms: Any = None,
+             clip_obs: float = 10.0, epsilon: float = 1e-8, vouch: Sequence[str] = (MODEL_FILE, VECNORM_FILE)) -> None:
+    """Writes a run's files into ``folder`` — ``policy.pt`` (``weights``, a state dict), ``obs_norm.npz`` (from a
+    VecNormalize's ``obs_rms``, if given) and, last, ``run.json`` with ``network`` (:func:`network_record`) and
+    the SHA-256 of those two and of the files of ``vouch`` that ``folder`` holds (SB3's ``model.zip`` and
+    ``vecnormalize.pkl``, written before). Write into a staging folder (:func:`begin_run`), then publish it."""
+    files = {WEIGHTS_FILE: weights_bytes(weights)}
     if obs_rms is not None:
-        np.savez(os.path.join(folder, NORM_FILE), mean=obs_rms.mean, var=obs_rms.var, clip=clip_obs, epsilon=epsilon)
+        files[NORM_FILE] = norm_bytes(obs_rms, clip_obs, epsilon)
+    hashes = {}
+    for name, data in files.items():
+        with open(os.path.join(folder, name), "wb") as f:
+            f.write(data)
+        hashes[name] = sha256(data)
+    for name in vouch:
+        path = os.path.join(folder, name)
+        if os.path.isfile(path):
+            with open(path, "rb") as f:
+                hashes[name] = sha256(f.read())
+    record = {**spec.to_json(), "network": dict(network), "files": hashes}
+    tmp = os.path.join(folder, RUN_FILE + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(record, f, indent=2)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, os.path.join(folder, RUN_FILE))
+
+
+# --- reading -------------------------------------------------------------------------------------------------------
+
+def _read(path: str, source: str, why: str = "") -> bytes:
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except FileNotFoundError:
+        raise RunFileError(f"{source}: {os.path.basename(path)} is missing{why}") from None
+    except OSError as exc:
+        raise RunFileError(f"{source}: {os.path.basename(path)} cannot be read ({_one_line(exc)})") from None
 
 
 def pack(model_path: str) -> dict[str, bytes]:
-    """A model file and, if it has them, its run files — as bytes, to ship to another process."""
+    """A saved run's files as bytes, to load here or ship to another process (:class:`RunPolicy`).
+
+    ``model_path``: a run's ``model.zip`` (or any path in its folder). A folder with a ``run.json`` of the
+    current format is checked whole — every file it vouches for present and matching its hash — and packed as
+    ``run.json``, ``policy.pt`` and ``obs_norm.npz`` (what acting needs). Without a ``run.json``: the model file
+    alone (a plain SB3 zip, which only a trusted load reads); a first-format ``run.json``: it with ``model.zip`` and
+    ``obs_norm.npz``.
+
+    Raises:
+        RunFileError: a missing, changed or malformed file, named.
+    """
     folder = os.path.dirname(os.path.abspath(model_path))
-    out = {MODEL_FILE: open(model_path, "rb").read()}
-    for name in (RUN_FILE, NORM_FILE):
-        path = os.path.join(folder, name)
-        if os.path.isfile(path):
-            out[name] = open(path, "rb").read()
+    run_path = os.path.join(folder, RUN_FILE)
+    if not os.path.isfile(run_path):
+        if os.path.isdir(model_path) or not os.path.exists(model_path):
+            raise RunFileError(f"{model_path}: no such model file (and no {RUN_FILE} beside it)")
+        return {MODEL_FILE: _read(model_path, folder)}
+    data = _read(run_path, folder)
+    record = _record_of(data, folder)
+    if record.get("format", 1) != FORMAT:
+        out = {RUN_FILE: data}
+        for name in (MODEL_FILE, NORM_FILE):
+            if os.path.isfile(os.path.join(folder, name)):
+                out[name] = _read(os.path.join(folder, name), folder)
+        return out
+    hashes = _hashes_of(record, folder)
+    out = {RUN_FILE: data}
+    for name in hashes:
+        why = f" ({RUN_FILE} vouches for it): the run was not saved whole"
+        content = _read(os.path.join(folder, name), folder, why)
+        _check_hash(name, content, hashes, folder)
+        if name in (WEIGHTS_FILE, NORM_FILE):
+            out[name] = content
     return out
 
 
@@ -107,19 +436,61 @@ class RunPolicy:
     """A trained policy as it was trained: ``obs → action`` on the run's env
     (:func:`fpgym.eval.run_env.make_run_env`).
 
+    A run folder of the current format is loaded without unpickling: the SB3 policy is built fresh from
+    ``run.json``'s network and given ``policy.pt``'s tensors (:func:`build_policy`); ``obs_norm.npz`` is validated
+    (:func:`read_norm`). A plain SB3 zip or a first-format run is loaded by SB3's own unpickling, only if trusted.
+
     Args:
-        files: :func:`pack`'s dict (the model's bytes, and ``run.json`` / ``obs_norm.npz`` if any).
+        files: :func:`pack`'s dict.
         source: where the files came from (for messages).
+        trust: load a plain SB3 zip, or a first-format run, by unpickling (``evaluate.py --trust``).
+
+    Attributes:
+        spec: the run's :class:`RunSpec` (``None``: a plain SB3 zip).
+        model: the SB3 policy (or, trusted, the SB3 model): ``predict`` and ``observation_space``.
+
+    Raises:
+        RunFileError: a missing, changed, malformed or untrusted file, in one line.
     """
 
-    def __init__(self, files: dict[str, bytes], source: str = "the model") -> None:
+    def __init__(self, files: Mapping[str, bytes], source: str = "the model", trust: bool = False) -> None:
         self.source = source
-        self.spec = RunSpec.from_json(json.loads(files[RUN_FILE])) if RUN_FILE in files else None
-        self._norm = None
+        self.spec: RunSpec | None = None
+        self._norm: tuple[np.ndarray, np.ndarray, float] | None = None
+        if RUN_FILE not in files:
+            if not trust:
+                raise RunFileError(f"{source} is a plain stable-baselines3 zip (no {RUN_FILE} beside it): {TRUST_HINT}")
+            self.model = _load_sb3(files[MODEL_FILE], source)
+            return
+        record = _record_of(files[RUN_FILE], source)
+        self.spec = _spec_of(record, source)
+        if record.get("format", 1) != FORMAT:
+            if not trust:
+                raise RunFileError(f"{source}: {RUN_FILE} is of format {record.get('format', 1)}, without hashes, and "
+                                   f"its model loads by unpickling ({TRUST_HINT})")
+            if MODEL_FILE not in files:
+                raise RunFileError(f"{source}: {MODEL_FILE} is missing")
+            self.model = _load_sb3(files[MODEL_FILE], source)
+            shape = tuple(self.model.observation_space.shape)
+        else:
+            hashes = _hashes_of(record, source)
+            for name in (WEIGHTS_FILE, NORM_FILE):
+                if name in hashes and name not in files:
+                    raise RunFileError(f"{source}: {name} is missing ({RUN_FILE} vouches for it)")
+                if name in files:
+                    if name not in hashes:
+                        raise RunFileError(f"{source}: {RUN_FILE} does not vouch for {name}")
+                    _check_hash(name, files[name], hashes, source)
+            network = record.get("network")
+            if not isinstance(network, dict):
+                raise RunFileError(f"{source}: {RUN_FILE} describes no network")
+            self.model = build_policy(network, read_weights(files[WEIGHTS_FILE], source), source)
+            shape = tuple(self.model.observation_space.shape)
+            if self.spec.obs_shape != shape:
+                raise RunFileError(f"{source}: {RUN_FILE}'s obs_shape {self.spec.obs_shape} is not its network's "
+                                   f"{shape}")
         if NORM_FILE in files:
-            data = np.load(io.BytesIO(files[NORM_FILE]))
-            self._norm = (data["mean"], 1.0 / np.sqrt(data["var"] + float(data["epsilon"])), float(data["clip"]))
-        self.model = _load_sb3(files[MODEL_FILE], source)
+            self._norm = read_norm(files[NORM_FILE], shape, source)
 
     def check(self, env: gym.Env) -> None:
         """Refuses (one line, naming both) an env whose observation space does not fit the model's."""
@@ -138,6 +509,7 @@ class RunPolicy:
 
 
 def _load_sb3(data: bytes, source: str) -> Any:
+    """An SB3 model from a zip's bytes, by SB3's own load — which unpickles: for trusted files only."""
     import stable_baselines3 as sb3
 
     errors = []
@@ -146,9 +518,165 @@ def _load_sb3(data: bytes, source: str) -> Any:
             return getattr(sb3, name).load(io.BytesIO(data), device="cpu")
         except Exception as exc:  # noqa: BLE001 - try the next algorithm class
             errors.append(f"{name}: {type(exc).__name__}")
-    raise ValueError(f"{source} is not a stable-baselines3 model this version can load ({'; '.join(errors)})")
+    raise RunFileError(f"{source} is not a stable-baselines3 model this version can load ({'; '.join(errors)})")
 
 
-def load_run(model_path: str) -> RunPolicy:
-    """The policy saved at ``model_path`` (with its run files, if any)."""
-    return RunPolicy(pack(model_path), model_path)
+def load_run(model_path: str, trust: bool = False) -> RunPolicy:
+    """The policy saved at ``model_path`` (a run's ``model.zip`` or folder; see :func:`pack`, :class:`RunPolicy`)."""
+    if os.path.isdir(model_path):
+        model_path = os.path.join(model_path, MODEL_FILE)
+    return RunPolicy(pack(model_path), model_path, trust)
+
+
+def zip_member(path: str, member: str, limit: int = 1 << 30) -> bytes:
+    """One member of a zip file, read without unpickling anything (an SB3 zip's ``policy.pth``).
+
+    Raises:
+        RunFileError: no zip, no such member, or one larger than ``limit`` bytes.
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            info = archive.getinfo(member)
+            if info.file_size > limit:
+                raise RunFileError(f"{path}: {member} is {info.file_size} bytes, more than {limit}")
+            return archive.read(info)
+    except KeyError:
+        raise RunFileError(f"{path} holds no {member}") from None
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise RunFileError(f"{path} is not a readable zip ({_one_line(exc)})") from None
+
+
+# --- writing: the lock and the staging folder ----------------------------------------------------------------------
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class RunLock:
+    """``<out>.lock``: one writer per run folder. Created atomically (a hard link of a file holding the pid), so a
+    second writer finds it and is refused; a lock whose pid is dead is stale and taken over.
+
+    Args:
+        out: the run folder.
+    """
+
+    def __init__(self, out: str) -> None:
+        self.out = out
+        self.path = os.path.abspath(out).rstrip(os.sep) + ".lock"
+        self._held = False
+
+    def owner(self) -> int | None:
+        """The pid in the lock file (``None``: no lock, or not a pid)."""
+        try:
+            with open(self.path, encoding="utf-8") as f:
+                return int(f.read().strip())
+        except (OSError, ValueError):
+            return None
+
+    def acquire(self) -> "RunLock":
+        """Takes the lock.
+
+        Raises:
+            RunFileError: another live process holds it.
+        """
+        os.makedirs(os.path.dirname(self.path) or ".", exist_ok=True)
+        tmp = f"{self.path}.{os.getpid()}"
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(f"{os.getpid()}\n")
+        try:
+            for _ in range(3):
+                try:
+                    os.link(tmp, self.path)
+                    self._held = True
+                    return self
+                except FileExistsError:
+                    pid = self.owner()
+                    if pid is not None and _alive(pid):
+                        raise RunFileError(f"{self.out} is in use by another run (pid {pid}; lock {self.path})") \
+                            from None
+                    try:  # a stale lock (its process is gone): taken over
+                        os.remove(self.path)
+                    except FileNotFoundError:
+                        pass
+            raise RunFileError(f"{self.out}: could not take the lock {self.path}")
+        except OSError as exc:
+            if exc.errno in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP):  # no hard links here: O_EXCL
+                return self._acquire_excl()
+            raise RunFileError(f"{self.out}: cannot create the lock {self.path} ({_one_line(exc)})") from None
+        finally:
+            os.remove(tmp)
+
+    def _acquire_excl(self) -> "RunLock":
+        try:
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            pid = self.owner()
+            raise RunFileError(f"{self.out} is in use by another run (pid {pid}; lock {self.path})") from None
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(f"{os.getpid()}\n")
+        self._held = True
+        return self
+
+    def release(self) -> None:
+        """Gives the lock up (if this process holds it)."""
+        if self._held and self.owner() == os.getpid():
+            os.remove(self.path)
+        self._held = False
+
+    def __enter__(self) -> "RunLock":
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def begin_run(out: str, overwrite: bool = False) -> str:
+    """The staging folder ``<out>.partial`` of a run to be written into ``out`` (created empty; a leftover of an
+    interrupted writer is removed). Call it holding ``out``'s :class:`RunLock`.
+
+    Raises:
+        FileExistsError: ``out`` holds a run and ``overwrite`` is not set.
+        RunFileError: ``out`` exists and is neither a run folder nor empty (never replaced).
+    """
+    out = os.path.abspath(out).rstrip(os.sep)
+    if os.path.exists(out):
+        if not os.path.isdir(out):
+            raise RunFileError(f"{out} is a file, not a run folder")
+        if os.path.isfile(os.path.join(out, RUN_FILE)):
+            if not overwrite:
+                raise FileExistsError(f"{out} holds a run already (pass --overwrite to replace it)")
+        elif os.listdir(out):
+            raise RunFileError(f"{out} exists and is not a run folder (no {RUN_FILE}): only a run is replaced; "
+                               "choose another --out")
+    staging = out + ".partial"
+    if os.path.lexists(staging):
+        shutil.rmtree(staging) if os.path.isdir(staging) and not os.path.islink(staging) else os.remove(staging)
+    os.makedirs(staging)
+    return staging
+
+
+def publish_run(staging: str, out: str) -> None:
+    """Moves a complete staging folder into place as ``out``, replacing what was there whole (old checkpoints and
+    logs included): ``out`` is never a part of a run."""
+    out = os.path.abspath(out).rstrip(os.sep)
+    if os.path.exists(out):
+        old = out + ".old"
+        if os.path.exists(old):
+            shutil.rmtree(old)
+        os.rename(out, old)
+        os.rename(staging, out)
+        shutil.rmtree(old)
+    else:
+        os.rename(staging, out)
+
+
+__all__ = ["ACTIVATIONS", "ALGOS", "FORMAT", "MODEL_FILE", "NORM_FILE", "RUN_FILE", "TRUST_HINT", "VECNORM_FILE",
+           "VOUCHED", "WEIGHTS_FILE", "RunFileError", "RunLock", "RunPolicy", "RunSpec", "begin_run", "build_policy",
+           "load_run", "network_record", "norm_bytes", "pack", "publish_run", "read_norm", "read_weights", "save_run",
+           "sha256", "weights_bytes", "zip_member"]
