@@ -327,7 +327,7 @@ def test_a_dead_vector_env_worker_is_one_line() -> None:
 
     venv = SubprocVecEnv([lambda: gym.make("Pendulum-v1")] * 2)
     model = SAC("MlpPolicy", venv, learning_starts=1000, device="cpu")
-    with pytest.raises(WorkerDiedError, match=r"^a vector-env worker died \((BrokenPipeError|EOFError|Connection"):
+    with pytest.raises(WorkerDiedError, match=r"^a vector-env worker died \((BrokenPipeError|EOFError|ConnectionResetError)"):
         learn(model, 100, Kill())
     for process in venv.processes:
         process.kill()
@@ -353,10 +353,10 @@ def _zoo_folder(tmp_path: Path, good_run: Path, vecnormalize: bytes) -> Path:
     params = run / "fpgym-PumaPolish-v0"
     params.mkdir(parents=True)
     shutil.copyfile(good_run / "model.zip", run / "fpgym-PumaPolish-v0.zip")
-    (params / "args.yml").write_text("- - algo\n  - sac\n- - env\n  - fpgym/PumaPolish-v0\n- - seed\n  - 0\n")
+    (params / "args.yml").write_text("algo: sac\nenv: fpgym/PumaPolish-v0\nseed: 0\n")
     (params / "config.yml").write_text(
-        "- - env_kwargs\n  - randomize: train\n- - env_wrapper\n  - - fpgym.wrappers.Residual:\n"
-        "        scale: 0.0005\n        policy_period: 10\n- - policy_kwargs\n  - dict(net_arch=[128, 128])\n")
+        "env_kwargs:\n  randomize: train\nenv_wrapper:\n- fpgym.wrappers.Residual:\n    scale: 0.0005\n"
+        "    policy_period: 10\npolicy_kwargs: dict(net_arch=[128, 128])\n")
     (params / "vecnormalize.pkl").write_bytes(vecnormalize)
     return run
 
