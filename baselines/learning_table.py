@@ -1,7 +1,8 @@
 """Score trained runs by the benchmark protocol and draw their learning curves.
 
-Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv. Runs are grouped by method
-(their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
+Each run folder (from train.py) holds its run files (policy.pt, obs_norm.npz, model.zip, run.json with their
+hashes: a folder whose files are missing or changed is refused in one line) and learning_curve.csv. Runs are
+grouped by method (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
 seeds, with the classical controllers beside them on the same seeds (fpgym.policies.registry.CLASSICAL where they apply:
 the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric the
 best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
@@ -27,6 +28,7 @@ import sys
 from fpgym.eval import protocol
 from fpgym.eval.runner import run_jobs, supports
 from fpgym.policies.registry import CLASSICAL
+from fpgym.policies.saved_run import MODEL_FILE, RunFileError, load_run
 
 
 def _method(folder: str) -> str:
@@ -64,13 +66,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--episodes must be in 1..{len(protocol.EVAL_SEEDS)} (the protocol's evaluation seeds)")
     seeds = protocol.EVAL_SEEDS[: args.episodes]
     runs = []
-    for folder in args.runs:
-        path = os.path.join(folder, "model.zip")
-        if not os.path.isfile(path):
-            parser.error(f"{folder} holds no model.zip")
-        with open(os.path.join(folder, "run.json"), encoding="utf-8") as f:
-            spec = json.load(f)
-        runs.append((folder, path, spec))
+    for folder in args.runs:  # each run folder checked whole (its files' hashes, obs_norm.npz): one line if bad
+        path = os.path.join(folder, MODEL_FILE)
+        if not os.path.isdir(folder):
+            parser.error(f"{folder}: no such run folder")
+        try:
+            run = load_run(folder)
+        except (RunFileError, ValueError, KeyError, TypeError, OSError) as exc:
+            parser.error(" ".join(str(exc).split()))
+        runs.append((folder, path, run.spec.to_json()))
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
     classical = {env_id: list(dict.fromkeys([p for p in CLASSICAL if supports(p, env_id)]

@@ -112,7 +112,8 @@ def test_the_safe_load_acts_bit_for_bit_as_sb3s_own(good_run: Path, tmp_path: Pa
     assert np.array_equal(policy.model.predict(obs, deterministic=True)[0], sb3.predict(obs, deterministic=True)[0])
     mean, inv_std, clip = policy._norm
     for row in obs[:8]:
-        assert np.array_equal(policy(row), sb3.predict(np.clip((row - mean) * inv_std, -clip, clip), deterministic=True)[0])
+        normalised = np.clip((row - mean) * inv_std, -clip, clip)
+        assert np.array_equal(policy(row), sb3.predict(normalised, deterministic=True)[0])
     old = tmp_path / "format1"
     old.mkdir()
     for name in ("model.zip", "obs_norm.npz"):
@@ -327,7 +328,8 @@ def test_a_dead_vector_env_worker_is_one_line() -> None:
 
     venv = SubprocVecEnv([lambda: gym.make("Pendulum-v1")] * 2)
     model = SAC("MlpPolicy", venv, learning_starts=1000, device="cpu")
-    with pytest.raises(WorkerDiedError, match=r"^a vector-env worker died \((BrokenPipeError|EOFError|ConnectionResetError)"):
+    died = r"^a vector-env worker died \((BrokenPipeError|EOFError|ConnectionResetError)"
+    with pytest.raises(WorkerDiedError, match=died):
         learn(model, 100, Kill())
     for process in venv.processes:
         process.kill()

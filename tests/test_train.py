@@ -32,8 +32,8 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_a_run_carries_how_it_was_trained(tiny_run: Path) -> None:
     files = {p.name for p in tiny_run.iterdir()}
-    assert {"model.zip", "run.json", "obs_norm.npz", "vecnormalize.pkl", "scorecards.json", "scorecards.md",
-            "learning_curve.csv", "checkpoints"} <= files
+    assert {"model.zip", "policy.pt", "run.json", "obs_norm.npz", "vecnormalize.pkl", "scorecards.json",
+            "scorecards.md", "learning_curve.csv", "checkpoints"} <= files
     run = json.loads((tiny_run / "run.json").read_text())
     assert run["env"] == "fpgym/PumaPolish-v0" and run["residual"] and run["scale"] == 0.0005
     assert run["policy_period"] == 10 and run["env_kwargs"] == {"randomize": "train"} and run["obs_shape"] == [60]
@@ -62,11 +62,12 @@ def test_a_model_that_does_not_fit_is_refused(tiny_run: Path) -> None:
 
 
 def test_a_raw_model_with_other_observations_is_refused(tmp_path: Path) -> None:
-    """A model without run files, trained on 13-float IRB140 observations, given the PUMA (45 floats)."""
+    """A model without run files (a plain SB3 zip: loaded only with --trust), trained on 13-float IRB140
+    observations, given the PUMA (45 floats)."""
     from conftest import save_tiny_ppo
 
     path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=0.3, steps=32)
-    proc = _run("baselines/evaluate.py", "--env", "fpgym/PumaPolish-v0", "--policy", path, check=False)
+    proc = _run("baselines/evaluate.py", "--env", "fpgym/PumaPolish-v0", "--policy", path, "--trust", check=False)
     assert proc.returncode == 2
     line = proc.stderr.splitlines()[-1]
     assert "expects observations of shape (13,)" in line and "fpgym/PumaPolish-v0" in line and "(45,)" in line
