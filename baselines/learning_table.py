@@ -1,16 +1,15 @@
 """Score trained runs by the benchmark protocol and draw their learning curves.
 
-Each run folder (from train.py) holds its run files (policy.pt, obs_norm.npz, model.zip, run.json with their
-hashes: a folder whose files are missing or changed is refused in one line) and learning_curve.csv. Runs are
-grouped by method (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's
-20 test-level seeds, with the classical controllers beside them on the same seeds
-(fpgym.policies.registry.CLASSICAL where they apply: the expert, its sensor variants, the model-privileged one)
-and the **strongest classical** row — per metric the best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
-controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and
-the moment error max where the task has them (the insertions; mean / IQM of all the
-method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
-fpgym.eval.protocol.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
-learning curves.
+Each run folder (from train.py) holds its run files (policy.pt, obs_norm.npz, model.zip, run.json with their hashes:
+a folder whose files are missing or changed is refused in one line) and learning_curve.csv. Runs are grouped by
+method (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
+seeds, with the classical controllers beside them on the same seeds (fpgym.policies.registry.CLASSICAL where they
+apply: the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric
+the best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
+controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and the
+moment error max where the task has them (the insertions; mean / IQM of all the method's episodes, and a 95 %
+hierarchical bootstrap CI that resamples runs, then each run's seeds: fpgym.eval.protocol.run_statistics, so that
+the spread between training runs counts) and the success rate; a PNG the learning curves.
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
 """
