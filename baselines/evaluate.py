@@ -194,7 +194,10 @@ def _check_compatible(run: Any, policy: str, env_id: str, env_kwargs: dict[str, 
     if run.spec is not None:
         if run.spec.env != env_id:
             raise ValueError(f"{policy} was trained on {run.spec.env}, not {env_id}")
-        env = make_run_env(run.spec, {"randomize": "none", **env_kwargs}, scorecard=False)
+        try:
+            env = make_run_env(run.spec, {"randomize": "none", **env_kwargs}, scorecard=False)
+        except (ValueError, TypeError, KeyError) as exc:  # a record whose settings build no env
+            raise ValueError(f"{policy}: its run.json's settings build no env ({_why('the env', exc)})") from None
     else:
         env = gym.make(env_id, **env_kwargs)
     try:

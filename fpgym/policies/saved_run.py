@@ -466,7 +466,7 @@ class RunPolicy:
         self.spec = _spec_of(record, source)
         if record.get("format", 1) != FORMAT:
             if not trust:
-                raise RunFileError(f"{source}: {RUN_FILE} is of format {record.get('format', 1)}, without hashes, and "
+                raise RunFileError(f"{source}: {RUN_FILE} is of format {record.get('format', 1)!r}, without hashes, and "
                                    f"its model loads by unpickling ({TRUST_HINT})")
             if MODEL_FILE not in files:
                 raise RunFileError(f"{source}: {MODEL_FILE} is missing")
