@@ -394,3 +394,38 @@ def test_the_zoo_export_reads_nothing_by_unpickling(good_run: Path, tmp_path: Pa
         "net_arch": {"pi": [64], "qf": [64]}, "activation_fn": "Tanh"}
     with pytest.raises(ValueError, match="cannot read the zoo's policy_kwargs"):
         policy_kwargs("__import__('os').system('true')")
+
+
+def test_workers_are_shipped_the_checked_bytes_and_load_them_safely(good_run: Path, tmp_path: Path) -> None:
+    """A run folder's checked files go to process-pool and Ray workers as bytes, loaded there as here (same
+    rows); a plain SB3 zip is refused in the workers too unless trusted."""
+    ray = pytest.importorskip("ray")
+    from conftest import save_tiny_ppo
+
+    from fpgym.eval import scaleout
+    from fpgym.eval.runner import run_jobs
+    from fpgym.policies.saved_run import RunFileError
+
+    jobs = [(PUMA, str(good_run), 1, "test"), (PUMA, str(good_run / "model.zip"), 2, "none")]
+    local = [row for row, _ in run_jobs(jobs, SHORT, progress=False)]
+    pool = [row for row, _ in run_jobs(jobs, SHORT, workers=2, progress=False)]
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    started = not ray.is_initialized()
+    scaleout.init(num_cpus=2)
+    try:
+        remote = [row for row, _ in run_jobs(jobs, SHORT, progress=False, backend="ray")]
+        path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=0.3, steps=32)
+        plain = [("fpgym/Irb140Polish-v0", path, 0)]
+        with pytest.raises(Exception, match="pass --trust only for files you made"):
+            run_jobs(plain, {"max_time_s": 0.3}, progress=False, backend="ray")
+        trusted = run_jobs(plain, {"max_time_s": 0.3}, progress=False, backend="ray", trust=True)
+        assert trusted[0][0]["steps"] > 0
+    finally:
+        if started:
+            ray.shutdown()
+    assert [r["policy"] for r in remote] == [j[1] for j in jobs]
+    for a, b, c in zip(local, pool, remote):  # torch in other processes: equal to rounding
+        assert a["steps"] == b["steps"] == c["steps"]
+        assert a["return"] == pytest.approx(b["return"], rel=1e-6) and a["return"] == pytest.approx(c["return"], rel=1e-6)
+    with pytest.raises(RunFileError, match="pass --trust"):
+        run_jobs(plain, {"max_time_s": 0.3}, workers=2, progress=False)
