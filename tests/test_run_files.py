@@ -426,6 +426,7 @@ def test_workers_are_shipped_the_checked_bytes_and_load_them_safely(good_run: Pa
     assert [r["policy"] for r in remote] == [j[1] for j in jobs]
     for a, b, c in zip(local, pool, remote):  # torch in other processes: equal to rounding
         assert a["steps"] == b["steps"] == c["steps"]
-        assert a["return"] == pytest.approx(b["return"], rel=1e-6) and a["return"] == pytest.approx(c["return"], rel=1e-6)
+        assert a["return"] == pytest.approx(b["return"], rel=1e-6)
+        assert a["return"] == pytest.approx(c["return"], rel=1e-6)
     with pytest.raises(RunFileError, match="pass --trust"):
         run_jobs(plain, {"max_time_s": 0.3}, workers=2, progress=False)
