@@ -200,16 +200,11 @@ def _fail(message: str) -> NoReturn:
 
 
 def _check_free(out: str, lock_class: type) -> None:
-    """Refuses, in one line, an ``--out`` that a live train.py holds (its lock), before anything starts."""
+    """Refuses, in one line, an ``--out`` whose lock a live run holds, before anything starts (a stale lock is
+    taken over by the run)."""
     lock = lock_class(out)
-    pid = lock.owner()
-    if pid is not None and pid != os.getpid():
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return  # a stale lock: train takes it over
-        except PermissionError:
-            pass
+    pid = lock.holder()
+    if pid is not None:
         _fail(f"{out} is in use by another run (pid {pid}; lock {lock.path})")
 
 

@@ -430,3 +430,17 @@ def test_workers_are_shipped_the_checked_bytes_and_load_them_safely(good_run: Pa
         assert a["return"] == pytest.approx(c["return"], rel=1e-6)
     with pytest.raises(RunFileError, match="pass --trust"):
         run_jobs(plain, {"max_time_s": 0.3}, workers=2, progress=False)
+
+
+def test_train_takes_the_lock_before_anything(tmp_path: Path) -> None:
+    """fpgym.learn.rl_training.train itself refuses an --out in use (another writer's flock), before it trains."""
+    from fpgym.learn.rl_training import TrainConfig, train
+    from fpgym.policies.saved_run import RunFileError, RunLock
+
+    out = tmp_path / "busy"
+    cfg = TrainConfig(env="fpgym/Irb140Polish-v0", env_kwargs={"max_time_s": 0.3}, timesteps=10, eval_episodes=1,
+                      progress_bar=False, out=str(out))
+    with RunLock(str(out)):
+        with pytest.raises(RunFileError, match="is in use by another run"):
+            train(cfg)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

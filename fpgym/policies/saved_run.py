@@ -28,7 +28,6 @@ where the name is looked up (:mod:`fpgym.policies.registry`).
 
 from __future__ import annotations
 
-import errno
 import hashlib
 import io
 import json
@@ -466,8 +465,8 @@ class RunPolicy:
         self.spec = _spec_of(record, source)
         if record.get("format", 1) != FORMAT:
             if not trust:
-                raise RunFileError(f"{source}: {RUN_FILE} is of format {record.get('format', 1)!r}, without hashes, and "
-                                   f"its model loads by unpickling ({TRUST_HINT})")
+                raise RunFileError(f"{source}: {RUN_FILE} is of format {record.get('format', 1)!r}, without hashes, "
+                                   f"and its model loads by unpickling ({TRUST_HINT})")
             if MODEL_FILE not in files:
                 raise RunFileError(f"{source}: {MODEL_FILE} is missing")
             self.model = _load_sb3(files[MODEL_FILE], source)
@@ -548,19 +547,10 @@ def zip_member(path: str, member: str, limit: int = 1 << 30) -> bytes:
 
 # --- writing: the lock and the staging folder ----------------------------------------------------------------------
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 class RunLock:
-    """``<out>.lock``: one writer per run folder. Created atomically (a hard link of a file holding the pid), so a
-    second writer finds it and is refused; a lock whose pid is dead is stale and taken over.
+    """``<out>.lock``: one writer per run folder. The file holds the writer's pid under an exclusive ``flock``,
+    which the kernel releases when the writer's process ends however it ends: a second writer is refused while the
+    first lives, and a lock file left by a dead process (stale) is simply taken over.
 
     Args:
         out: the run folder.
@@ -569,65 +559,76 @@ class RunLock:
     def __init__(self, out: str) -> None:
         self.out = out
         self.path = os.path.abspath(out).rstrip(os.sep) + ".lock"
-        self._held = False
+        self._fd: int | None = None
 
     def owner(self) -> int | None:
-        """The pid in the lock file (``None``: no lock, or not a pid)."""
+        """The pid written in the lock file (``None``: no lock file, or no pid in it) — held or stale."""
         try:
             with open(self.path, encoding="utf-8") as f:
                 return int(f.read().strip())
         except (OSError, ValueError):
             return None
 
+    def holder(self) -> int | None:
+        """The pid of a live process holding the lock (``None``: nobody holds it; a stale file is no holder)."""
+        import fcntl
+
+        if self._fd is not None:
+            return os.getpid()
+        try:
+            fd = os.open(self.path, os.O_RDONLY)
+        except OSError:
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return self.owner() or -1
+        finally:
+            os.close(fd)
+        return None
+
     def acquire(self) -> "RunLock":
         """Takes the lock.
 
         Raises:
-            RunFileError: another live process holds it.
+            RunFileError: another live process holds it, or the lock file cannot be made.
         """
-        os.makedirs(os.path.dirname(self.path) or ".", exist_ok=True)
-        tmp = f"{self.path}.{os.getpid()}"
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(f"{os.getpid()}\n")
-        try:
-            for _ in range(3):
-                try:
-                    os.link(tmp, self.path)
-                    self._held = True
-                    return self
-                except FileExistsError:
-                    pid = self.owner()
-                    if pid is not None and _alive(pid):
-                        raise RunFileError(f"{self.out} is in use by another run (pid {pid}; lock {self.path})") \
-                            from None
-                    try:  # a stale lock (its process is gone): taken over
-                        os.remove(self.path)
-                    except FileNotFoundError:
-                        pass
-            raise RunFileError(f"{self.out}: could not take the lock {self.path}")
-        except OSError as exc:
-            if exc.errno in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP):  # no hard links here: O_EXCL
-                return self._acquire_excl()
-            raise RunFileError(f"{self.out}: cannot create the lock {self.path} ({_one_line(exc)})") from None
-        finally:
-            os.remove(tmp)
+        import fcntl
 
-    def _acquire_excl(self) -> "RunLock":
         try:
-            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            pid = self.owner()
-            raise RunFileError(f"{self.out} is in use by another run (pid {pid}; lock {self.path})") from None
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(f"{os.getpid()}\n")
-        self._held = True
+            os.makedirs(os.path.dirname(self.path) or ".", exist_ok=True)
+            while True:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    os.close(fd)
+                    raise RunFileError(f"{self.out} is in use by another run (pid {self.owner()}; lock {self.path})") \
+                        from None
+                try:  # the file may have been released and removed between open and flock: lock the one in place
+                    same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+                except FileNotFoundError:
+                    same = False
+                if same:
+                    break
+                os.close(fd)
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+        except OSError as exc:
+            raise RunFileError(f"{self.out}: cannot take the lock {self.path} ({_one_line(exc)})") from None
+        self._fd = fd
         return self
 
     def release(self) -> None:
-        """Gives the lock up (if this process holds it)."""
-        if self._held and self.owner() == os.getpid():
+        """Gives the lock up (if this object holds it) and removes the lock file."""
+        if self._fd is None:
+            return
+        try:
             os.remove(self.path)
-        self._held = False
+        except FileNotFoundError:
+            pass
+        os.close(self._fd)
+        self._fd = None
 
     def __enter__(self) -> "RunLock":
         return self.acquire()
