@@ -380,6 +380,8 @@ def test_the_zoo_export_reads_nothing_by_unpickling(good_run: Path, tmp_path: Pa
     bad = _zoo_folder(tmp_path / "bad", good_run, pickle.dumps(Payload(marker)))
     with pytest.raises(RunFileError, match=r"vecnormalize.pkl: refuses to unpickle builtins.exec"):
         export(str(bad), str(tmp_path / "export2"))
+    proc = _run("-m", "fpgym.learn.zoo", str(bad), "--out", str(tmp_path / "export2"), check=False)
+    assert proc.returncode == 2 and "refuses to unpickle builtins.exec" in proc.stderr.splitlines()[-1], proc.stderr
     nested = {"obs_rms": Payload(marker), "norm_obs": True}  # a payload inside an allowed object
     buffer = io.BytesIO()
     pickle.dump(nested, buffer)
