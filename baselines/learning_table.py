@@ -27,7 +27,7 @@ import sys
 from fpgym.eval import protocol
 from fpgym.eval.runner import run_jobs, supports
 from fpgym.policies.registry import CLASSICAL
-from fpgym.policies.saved_run import MODEL_FILE, RunFileError, load_run
+from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunFileError, load_run
 
 
 def _method(folder: str) -> str:
@@ -60,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="evaluation seeds per model (the protocol's first N)")
     parser.add_argument("--png", help="write the learning curves here")
     parser.add_argument("--json", help="write every episode's row here")
+    parser.add_argument("--trust", action="store_true",
+                        help="also load runs of fpgym's first format (no hashes) by unpickling their model.zip: only "
+                             "for runs you made (docs/security.md)")
     args = parser.parse_args(argv)
     if not 1 <= args.episodes <= len(protocol.EVAL_SEEDS):
         parser.error(f"--episodes must be in 1..{len(protocol.EVAL_SEEDS)} (the protocol's evaluation seeds)")
@@ -70,9 +73,12 @@ def main(argv: list[str] | None = None) -> int:
         if not os.path.isdir(folder):
             parser.error(f"{folder}: no such run folder")
         try:
-            run = load_run(folder)
+            run = load_run(folder, trust=args.trust)
         except (RunFileError, ValueError, KeyError, TypeError, OSError) as exc:
-            parser.error(" ".join(str(exc).split()))
+            parser.error(" ".join(str(exc).split()) if isinstance(exc, ValueError)
+                         else f"{folder}: {type(exc).__name__}: {' '.join(str(exc).split())}")
+        if run.spec is None:
+            parser.error(f"{folder} holds no {RUN_FILE}: not a run folder of train.py")
         runs.append((folder, path, run.spec.to_json()))
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
@@ -84,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
         env_jobs = [j for j in jobs if j[0] == env_id]
-        rows += [row for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False)]
+        rows += [row for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False,
+                                            trust=args.trust)]
     label = {path: _method(folder) for folder, path, _ in runs}
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])

@@ -446,3 +446,12 @@ def test_train_takes_the_lock_before_anything(tmp_path: Path) -> None:
         with pytest.raises(RunFileError, match="is in use by another run"):
             train(cfg)
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_the_learning_table_refuses_a_damaged_run_in_one_line(run: Path, capsys: pytest.CaptureFixture) -> None:
+    module = load_script("baselines/learning_table.py")
+    (run / "policy.pt").write_bytes(b"")
+    with pytest.raises(SystemExit) as info:
+        module.main([str(run), "--episodes", "1"])
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert info.value.code == 2 and "policy.pt does not match its SHA-256 in run.json" in line, line
