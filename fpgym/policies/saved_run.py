@@ -137,8 +137,11 @@ def _one_line(exc: BaseException) -> str:
 def _box_record(space: gym.Space, what: str) -> dict[str, Any]:
     if not isinstance(space, gym.spaces.Box):
         raise ValueError(f"a run records Box {what} spaces only, not {type(space).__name__}")
-    return {"shape": list(space.shape), "dtype": str(space.dtype), "low": space.low.astype(float).ravel().tolist(),
-            "high": space.high.astype(float).ravel().tolist()}
+    def values(bound: np.ndarray) -> list[float | str]:  # strict JSON: an infinite bound as "inf" / "-inf"
+        return [v if np.isfinite(v) else str(v) for v in bound.astype(float).ravel().tolist()]
+
+    return {"shape": list(space.shape), "dtype": str(space.dtype), "low": values(space.low),
+            "high": values(space.high)}
 
 
 def _encode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
@@ -186,8 +189,8 @@ def _box_of(record: Mapping[str, Any]) -> gym.spaces.Box:
     dtype = np.dtype(str(record["dtype"]))
     if dtype.kind != "f":
         raise ValueError(f"space dtype {dtype} is not a float type")
-    low = np.asarray(record["low"], dtype=float).reshape(shape).astype(dtype)
-    high = np.asarray(record["high"], dtype=float).reshape(shape).astype(dtype)
+    low = np.array([float(v) for v in record["low"]]).reshape(shape).astype(dtype)
+    high = np.array([float(v) for v in record["high"]]).reshape(shape).astype(dtype)
     return gym.spaces.Box(low, high, shape, dtype)
 
 
