@@ -1,15 +1,15 @@
 """Score trained runs by the benchmark protocol and draw their learning curves.
 
-Each run folder (from train.py) holds model.zip, run.json and learning_curve.csv. Runs are grouped by method
-(their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
-seeds, with the classical controllers beside them on the same seeds (fpgym.policies.registry.CLASSICAL where they apply:
-the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric the
-best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
-controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and
-the moment error max where the task has them (the insertions; mean / IQM of all the
-method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
-fpgym.eval.protocol.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
-learning curves.
+Each run folder (from train.py) holds its run files (policy.pt, obs_norm.npz, model.zip, run.json with their hashes:
+a folder whose files are missing or changed is refused in one line) and learning_curve.csv. Runs are grouped by
+method (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
+seeds, with the classical controllers beside them on the same seeds (fpgym.policies.registry.CLASSICAL where they
+apply: the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric
+the best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
+controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and the
+moment error max where the task has them (the insertions; mean / IQM of all the method's episodes, and a 95 %
+hierarchical bootstrap CI that resamples runs, then each run's seeds: fpgym.eval.protocol.run_statistics, so that
+the spread between training runs counts) and the success rate; a PNG the learning curves.
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
 """
@@ -27,6 +27,7 @@ import sys
 from fpgym.eval import protocol
 from fpgym.eval.runner import run_jobs, supports
 from fpgym.policies.registry import CLASSICAL
+from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunFileError, load_run
 
 
 def _method(folder: str) -> str:
@@ -59,18 +60,26 @@ def main(argv: list[str] | None = None) -> int:
                         help="evaluation seeds per model (the protocol's first N)")
     parser.add_argument("--png", help="write the learning curves here")
     parser.add_argument("--json", help="write every episode's row here")
+    parser.add_argument("--trust", action="store_true",
+                        help="also load runs of fpgym's first format (no hashes) by unpickling their model.zip: only "
+                             "for runs you made (docs/security.md)")
     args = parser.parse_args(argv)
     if not 1 <= args.episodes <= len(protocol.EVAL_SEEDS):
         parser.error(f"--episodes must be in 1..{len(protocol.EVAL_SEEDS)} (the protocol's evaluation seeds)")
     seeds = protocol.EVAL_SEEDS[: args.episodes]
     runs = []
-    for folder in args.runs:
-        path = os.path.join(folder, "model.zip")
-        if not os.path.isfile(path):
-            parser.error(f"{folder} holds no model.zip")
-        with open(os.path.join(folder, "run.json"), encoding="utf-8") as f:
-            spec = json.load(f)
-        runs.append((folder, path, spec))
+    for folder in args.runs:  # each run folder checked whole (its files' hashes, obs_norm.npz): one line if bad
+        path = os.path.join(folder, MODEL_FILE)
+        if not os.path.isdir(folder):
+            parser.error(f"{folder}: no such run folder")
+        try:
+            run = load_run(folder, trust=args.trust)
+        except (RunFileError, ValueError, KeyError, TypeError, OSError) as exc:
+            parser.error(" ".join(str(exc).split()) if isinstance(exc, ValueError)
+                         else f"{folder}: {type(exc).__name__}: {' '.join(str(exc).split())}")
+        if run.spec is None:
+            parser.error(f"{folder} holds no {RUN_FILE}: not a run folder of train.py")
+        runs.append((folder, path, run.spec.to_json()))
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
     classical = {env_id: list(dict.fromkeys([p for p in CLASSICAL if supports(p, env_id)]
@@ -81,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
         env_jobs = [j for j in jobs if j[0] == env_id]
-        rows += [row for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False)]
+        rows += [row for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False,
+                                            trust=args.trust)]
     label = {path: _method(folder) for folder, path, _ in runs}
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])
