@@ -82,5 +82,5 @@ def test_evaluate_a_saved_sb3_model(tmp_path) -> None:
     from fpgym.eval.runner import rollout
 
     path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=1.0)
-    row, _ = rollout("fpgym/Irb140Polish-v0", path, 0, {"max_time_s": 1.0})
+    row, _ = rollout("fpgym/Irb140Polish-v0", path, 0, {"max_time_s": 1.0}, trust=True)  # a plain SB3 zip
     assert row["policy"] == path and row["steps"] > 0

@@ -78,10 +78,10 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     on the nominal env is the expert's (within 5 %; in fact bit-identical); the same model with its mean layer's
     bias set to −2 by hand is not — the comparison can fail."""
     import torch
-    from stable_baselines3 import SAC
 
     from fpgym.eval.runner import rollout
     from fpgym.learn.rl_training import TrainConfig, train
+    from fpgym.policies.saved_run import RUN_FILE, WEIGHTS_FILE, sha256
 
     out = tmp_path / "run"
     summary = train(TrainConfig(env=env_id, timesteps=40, learning_starts=2_000, eval_episodes=1, eval_freq=1_000,
@@ -97,9 +97,11 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     e3, e3_expert = learned["force_err_rms_n"], expert["force_err_rms_n"]
     assert abs(e3 - e3_expert) <= 0.05 * e3_expert, (e3, e3_expert)
     assert e3 == e3_expert and learned["steps"] == expert["steps"]
-    model = SAC.load(out / "model.zip", device="cpu")
-    with torch.no_grad():
-        model.actor.mu.bias.fill_(-2.0)  # a mean layer that is not zero: the residual acts (a ≈ −0.96)
-    model.save(out / "model.zip")
+    weights = torch.load(out / WEIGHTS_FILE, weights_only=True)
+    weights["actor.mu.bias"].fill_(-2.0)  # a mean layer that is not zero: the residual acts (a ≈ −0.96)
+    torch.save(weights, out / WEIGHTS_FILE)
+    record = json.loads((out / RUN_FILE).read_text())
+    record["files"][WEIGHTS_FILE] = sha256((out / WEIGHTS_FILE).read_bytes())  # vouched for by hand
+    (out / RUN_FILE).write_text(json.dumps(record))
     biased, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)
     assert abs(biased["force_err_rms_n"] - e3_expert) > 0.05 * e3_expert, (biased["force_err_rms_n"], e3_expert)

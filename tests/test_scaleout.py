@@ -79,9 +79,9 @@ def test_a_saved_model_is_shipped_to_the_workers(local_ray, tmp_path: Path) -> N
     path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=0.6, steps=32)
     jobs = [("fpgym/Irb140Polish-v0", path, 0), ("fpgym/Irb140Polish-v0", path, 1)]
     kwargs = {"max_time_s": 0.6}
-    local = [row for row, _ in run_jobs(jobs, kwargs, progress=False)]
+    local = [row for row, _ in run_jobs(jobs, kwargs, progress=False, trust=True)]  # a plain SB3 zip
     temp_files = set(glob.glob(f"{tempfile.gettempdir()}/fpgym-*.zip*"))
-    remote = [row for row, _ in run_jobs(jobs, kwargs, progress=False, backend="ray")]
+    remote = [row for row, _ in run_jobs(jobs, kwargs, progress=False, backend="ray", trust=True)]
     assert set(glob.glob(f"{tempfile.gettempdir()}/fpgym-*.zip*")) == temp_files  # loaded from the bytes: no files
     assert [r["policy"] for r in remote] == [path, path]
     for a, b in zip(local, remote):  # torch may use other thread counts in the workers: equal to rounding

@@ -3,8 +3,9 @@
 * :mod:`fpgym.policies.registry` — the one table of policy names and policy-file kinds (:data:`REGISTRY`): how to
   build each, the robot interface and tasks it applies to, the sensor it needs, whether it is a classical
   controller of the protocol's strongest-classical column.
-* :mod:`fpgym.policies.saved_run` — a saved run's folder (``model.zip``, ``run.json``, ``obs_norm.npz``): its record
-  and the policy that acts as it was trained.
+* :mod:`fpgym.policies.saved_run` — a saved run's folder (``run.json`` vouching for ``policy.pt``, ``obs_norm.npz``
+  and SB3's ``model.zip``): its record, the policy that acts as it was trained (loaded without unpickling), the
+  atomic write and the lock.
 * :mod:`fpgym.policies.bc_policy` — a behaviour-cloned policy, a NumPy MLP in one ``.npz``.
 
 It sits below :mod:`fpgym.wrappers` because the residual wrapper takes its expert by name. Nothing here imports
