@@ -6,6 +6,7 @@ In a wheel the top-level ``envs/`` folder is shipped as the data package ``fpgym
 
 from __future__ import annotations
 
+import os
 import sys
 from functools import lru_cache
 from pathlib import Path
@@ -27,16 +28,31 @@ def envs_dir() -> Path:
     raise FileNotFoundError(f"fpgym env specs not found next to {here} (is the installation complete?)")
 
 
-def scene_template(name: str) -> str:
-    """Text of a scene template: ``envs/scenes/<name>``, or the file at the path ``name`` (your own template,
-    with the same placeholders)."""
-    path = envs_dir() / "scenes" / name
-    if not path.is_file():
+def scene_template(name: str | os.PathLike[str]) -> str:
+    """Text of a scene template: a name (a string) is a file of ``envs/scenes`` — never a path: a name with a folder
+    in it, ``..`` or an absolute path is refused, so a scene named in a spec file, a run's record or on the command
+    line reads nothing else; a path object (``pathlib.Path``, passed from Python) is your own template file (an
+    ``.xml`` with the same placeholders).
+
+    Raises:
+        ValueError: naming ``scene``: an unknown name, a path given as a string, or a path object that is not an
+            existing ``.xml`` file.
+    """
+    scenes = envs_dir() / "scenes"
+    available = sorted(p.name for p in scenes.glob("*.xml"))
+    if isinstance(name, os.PathLike):
         own = Path(name).expanduser()
-        if own.suffix == ".xml" and own.is_file():
-            return own.read_text(encoding="utf-8")
-        available = sorted(p.name for p in (envs_dir() / "scenes").glob("*.xml"))
-        raise ValueError(f"unknown scene {name!r}; available: {available}, or the path of an .xml template")
+        if own.suffix != ".xml" or not own.is_file():
+            raise ValueError(f"scene {str(own)!r} is not an .xml file")
+        return own.read_text(encoding="utf-8")
+    if not isinstance(name, str):
+        raise ValueError(f"scene must be a name in envs/scenes or a pathlib.Path, got {name!r}")
+    if Path(name).name != name or name in ("", ".", ".."):
+        raise ValueError(f"scene {name!r} is a path: a string names a file of envs/scenes ({available}); pass your "
+                         "own template as a pathlib.Path")
+    path = scenes / name
+    if not path.is_file():
+        raise ValueError(f"unknown scene {name!r}; available: {available}, or your own template as a pathlib.Path")
     return _shipped_template(path)
 
 

@@ -8,6 +8,7 @@ wrong length.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from numbers import Integral, Real
 from typing import Any
@@ -99,6 +100,18 @@ def flag(name: str, value: Any) -> bool:
     if isinstance(value, Integral) and value in (0, 1):
         return bool(value)
     raise ValueError(f"{name} must be True or False, got {value!r}")
+
+
+def scene_name(value: Any) -> Any:
+    """The ``scene`` kwarg: a string (``""`` for the task's scene, or a file name in ``envs/scenes``) or a path object
+    (your own template; :func:`fpgym.resources.scene_template` reads either).
+
+    Raises:
+        ValueError: naming ``scene``, for anything else.
+    """
+    if isinstance(value, (str, os.PathLike)):
+        return value
+    raise ValueError(f"scene must be a name in envs/scenes or a pathlib.Path, got {value!r}")
 
 
 def substeps(timestep: float, control_dt: float) -> int:

@@ -65,11 +65,16 @@ def _spec(name: str) -> Probe:
     return lambda b, v: getattr(b.task.spec, name) == pytest.approx(v)
 
 
-def _own_scene(tmp: Path, template: str) -> str:
+def _own_scene_of(env_id: str, tmp: Path) -> Path:
+    """A copy of the id's own scene template under another model name, as a path object (your own template)."""
+    robot, task = gym.spec(env_id).kwargs["robot"], gym.spec(env_id).kwargs["task"]
     path = tmp / "my_scene.xml"
-    text = (Path(fpgym.resources.envs_dir()) / "scenes" / template).read_text()
+    text = (Path(fpgym.resources.envs_dir()) / "scenes" / f"{robot}_{_SCENES.get(task, task)}.xml").read_text()
     path.write_text(text.replace('<mujoco model="', '<mujoco model="mine_'))
-    return str(path)
+    return path
+
+
+_SCENES = {"deburr": "polish"}  # the tasks whose workpiece is another's
 
 
 def _frame(base: Any) -> np.ndarray:
@@ -102,7 +107,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
     "timestep": (2e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 5),
     "control_dt": (2e-3, lambda b, v: b.control_dt == pytest.approx(v)
                    and b.plant.substeps == round(v / b.model.opt.timestep) >= 8),
-    "scene": (lambda eid, tmp: _own_scene(tmp, "puma_insert.xml" if "Insert" in eid else "puma_polish.xml"),
+    "scene": (_own_scene_of,
               lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
     "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, 1], 0.9)
                and np.allclose(b.model.pair_solref[:, 0], 0.003 * _scaled(b, "contact_timeconst_scale"))),
@@ -156,7 +161,7 @@ IRB140: dict[str, tuple[Any, Probe]] = {
         v + b.randomization.get("surface_offset_m", 0.0), abs=2e-4)),
     "surface_offset_m": ((0.001, 0.004), lambda b, v: _offset(b, v)),
     "force_scale_n": (0.25, _spec("force_scale_n")),
-    "scene": (lambda eid, tmp: _own_scene(tmp, "irb140_insert.xml" if "Insert" in eid else "irb140_polish.xml"),
+    "scene": (_own_scene_of,
               lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
     "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, :2], v)),
     "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),

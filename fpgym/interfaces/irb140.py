@@ -21,7 +21,7 @@ from fpgym.robots.kinematics import check_reach, solve_ik
 from fpgym.robots.model import RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
-from fpgym.validation import integer, non_negative, positive, solver_params, substeps
+from fpgym.validation import integer, non_negative, positive, scene_name, solver_params, substeps
 
 IRB140_KWARGS = ("timestep", "control_dt", "scene", "latency_steps", "stiffness_n_per_m", "damping_n_s_per_m",
                  "solref", "solimp", "solreffriction", "impratio", "ft_noise_n", "ft_noise_nm", "ft_bias_n",
@@ -81,7 +81,7 @@ class Irb140Link(RobotInterface):
         Arguments (every one a ``gym.make`` kwarg; the defaults are in the spec files ``envs/Irb140*.toml``):
             timestep: physics step [s]; control_dt: link period [s] (a multiple of it).
             scene: scene template: ``""`` for the task's (``envs/scenes/irb140_<task scene>.xml``), a name in
-                ``envs/scenes`` or the path of your own template file.
+                ``envs/scenes`` (a string: never a path) or your own template file as a ``pathlib.Path``.
             latency_steps: 0 or 1 link periods of delay.
             stiffness_n_per_m, damping_n_s_per_m: the compliant workpiece's spring (a hole's fixture: along x, y,
                 z) [N/m], [N·s/m].
@@ -106,7 +106,7 @@ class Irb140Link(RobotInterface):
             impratio=positive("impratio", kw["impratio"]),
         )
         plant = Irb140Plant(
-            robot, scene=str(kw["scene"]) or f"irb140_{wp.scene}.xml", timestep=float(kw["timestep"]),
+            robot, scene=scene_name(kw["scene"]) or f"irb140_{wp.scene}.xml", timestep=float(kw["timestep"]),
             control_dt=float(kw["control_dt"]), surface_z_m=wp.surface_z_m, workpiece_center_xy=wp.center_xy,
             hole=wp.hole, stiffness_n_per_m=positive("stiffness_n_per_m", kw["stiffness_n_per_m"]),
             damping_n_s_per_m=positive("damping_n_s_per_m", kw["damping_n_s_per_m"]), contact=contact,

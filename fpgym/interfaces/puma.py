@@ -20,7 +20,7 @@ from fpgym.robots.kinematics import check_reach
 from fpgym.robots.model import RobotParams
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
-from fpgym.validation import choice, flag, non_negative, positive, solver_params, substeps
+from fpgym.validation import choice, flag, non_negative, positive, scene_name, solver_params, substeps
 
 PUMA_KWARGS = ("arm", "timestep", "control_dt", "scene", "solref", "solimp", "solreffriction", "impratio",
                "drive_friction", "w_ctrl", "max_contact_force_n", "init_qpos_noise_rad", "wrist_sensor",
@@ -91,7 +91,7 @@ class PumaDrives(RobotInterface):
             timestep: physics step [s].
             control_dt: control period [s] (a multiple of ``timestep``).
             scene: scene template: ``""`` for the task's (``envs/scenes/puma_<task scene>.xml``), a name in
-                ``envs/scenes`` or the path of your own template file.
+                ``envs/scenes`` (a string: never a path) or your own template file as a ``pathlib.Path``.
             solref, solimp, solreffriction: MuJoCo parameters of the tool–workpiece contact pair (normal time
                 constant/damping ratio, impedance, tangential time constant/damping ratio); the defaults keep a
                 30–150 N sliding contact steady and free of single-step drop-outs (``docs/plant.md``).
@@ -126,7 +126,7 @@ class PumaDrives(RobotInterface):
             solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
             impratio=positive("impratio", kw["impratio"]),
         )
-        scene = str(kw["scene"]) or f"puma_{wp.scene}.xml"
+        scene = scene_name(kw["scene"]) or f"puma_{wp.scene}.xml"
         plant = PumaPlant(
             robot, scene=scene, timestep=timestep, substeps=steps, surface_z_m=wp.surface_z_m,
             workpiece_center_xy=wp.center_xy, contact=contact if wp.contact else None, impratio=contact.impratio,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 
@@ -22,7 +24,7 @@ class Irb140Plant(ScenePlant):
 
     Args:
         robot: the robot (``PositionServo`` drives).
-        scene: scene template in ``envs/scenes``.
+        scene: scene template: a name in ``envs/scenes``, or a path object (:func:`fpgym.resources.scene_template`).
         timestep: physics step [s].
         control_dt: link period [s] (a multiple of ``timestep``).
         surface_z_m: nominal height of the workpiece's top [m].
@@ -40,7 +42,7 @@ class Irb140Plant(ScenePlant):
         self,
         robot: RobotParams,
         *,
-        scene: str,
+        scene: str | os.PathLike[str],
         timestep: float,
         control_dt: float,
         surface_z_m: float,

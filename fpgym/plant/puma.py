@@ -3,6 +3,8 @@ the drives' Coulomb friction as MuJoCo's joint friction loss (default) or as the
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 
@@ -26,7 +28,7 @@ class PumaPlant(ScenePlant):
 
     Args:
         robot: parameter set (kinematics, inertia, drives, tool).
-        scene: scene template name in ``envs/scenes``.
+        scene: scene template: a name in ``envs/scenes``, or a path object (:func:`fpgym.resources.scene_template`).
         timestep: physics step [s].
         substeps: physics steps per control step.
         surface_z_m: workpiece top height [m].
@@ -47,7 +49,7 @@ class PumaPlant(ScenePlant):
         self,
         robot: RobotParams,
         *,
-        scene: str,
+        scene: str | os.PathLike[str],
         timestep: float,
         substeps: int,
         surface_z_m: float,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from dataclasses import dataclass
 from string import Template
 
@@ -66,7 +68,7 @@ class ContactParams:
 def build_scene_xml(
     robot: RobotParams,
     *,
-    scene: str,
+    scene: str | os.PathLike[str],
     timestep: float,
     surface_z_m: float,
     workpiece_center_xy: tuple[float, float],
@@ -81,7 +83,7 @@ def build_scene_xml(
 
     Args:
         robot: the robot parameter set.
-        scene: template file name in ``envs/scenes``.
+        scene: a template name in ``envs/scenes``, or a path object (:func:`fpgym.resources.scene_template`).
         timestep: physics step [s].
         surface_z_m: height of the workpiece's top face [m].
         workpiece_center_xy: workpiece centre in the horizontal plane [m].
