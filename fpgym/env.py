@@ -31,6 +31,7 @@ import numpy as np
 from fpgym.interfaces import robot_class
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.plant.overlay import draw_force, draw_path
+from fpgym.plant.scene import SceneCompileError
 from fpgym.randomization import check_level
 from fpgym.registration import ENV_KWARGS, composition_defaults
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
@@ -59,6 +60,28 @@ class EnvDescription:
     task_spec: Any
     robot: RobotSpec
     mode: str = "surface"
+
+
+OBS_LIMIT = 1e9
+"""The largest magnitude an observation entry may reach (SI units): beyond it the step is a divergence. A max-abs
+test, not ``obs @ obs``, which overflows to ``inf`` for finite entries above ≈ 1e154."""
+
+
+def _plain(value: Any) -> Any:
+    """A kwarg's value with tuples as lists (a spec file's and a caller's spelling compare equal)."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def observation_fault(obs: np.ndarray) -> str | None:
+    """What is wrong with an observation (a non-finite entry, or one beyond :data:`OBS_LIMIT`), or ``None``."""
+    peak = float(np.max(np.abs(obs))) if obs.size else 0.0
+    if peak <= OBS_LIMIT:
+        return None
+    return "non-finite observation" if not math.isfinite(peak) else f"observation beyond ±{OBS_LIMIT:g} ({peak:.3g})"
 
 
 class ContactEnv(RenderMixin, gym.Env):
@@ -92,9 +115,11 @@ class ContactEnv(RenderMixin, gym.Env):
     ## Episode End
     ``terminated`` when the task is done: timed (PUMA), when its plan is complete; event (IRB140), when its goal is
     reached and held (the path's end, the peg seated). ``truncated`` at the task's ``max_time_s`` (event), or when
-    the simulation diverges (non-finite state, a MuJoCo warning, a normal force above ``max_contact_force_n``):
-    then ``info["diverged"]`` is ``True``, ``info["diverged_reason"]`` says why, and the observation returned is
-    the last finite one.
+    the simulation diverges (a MuJoCo warning — it checks the state every step —, a normal force above
+    ``max_contact_force_n``, an observation entry non-finite or beyond ±:data:`OBS_LIMIT`, a non-finite reward term):
+    then ``info["diverged"]`` is ``True``, ``info["diverged_reason"]`` says why, the reward and its terms are 0 and
+    the observation returned is the last finite one. A ``reset`` whose observation would be such is a
+    ``ValueError`` (the kwargs build a state no episode can start from).
 
     ## Info (every step)
     The task's (``time_s``, ``phase``, ``pos_err_m``, ``normal_offset_m``, ``progress_m``, ``force_n`` — the
@@ -141,12 +166,18 @@ class ContactEnv(RenderMixin, gym.Env):
     def __init__(self, robot: str = "puma", task: str = "polish", randomize: str = "none",
                  render_mode: str | None = None, width: int = 640, height: int = 480, camera: str = "overview",
                  **kwargs: Any) -> None:
-        kwargs = {**composition_defaults(robot, task), **kwargs}
+        defaults = composition_defaults(robot, task)
+        self._overrides = sorted(k for k, v in kwargs.items() if k not in defaults or _plain(v) != _plain(defaults[k]))
+        kwargs = {**defaults, **kwargs}
         self._kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(
             robot=robot, task=task, randomize=randomize, render_mode=render_mode, width=width, height=height,
             camera=camera, **kwargs).items()}
         robot_cls, robot_kwargs, the_task = compose(robot, task, kwargs)
-        interface = robot_cls.from_kwargs(robot_kwargs, the_task)
+        try:
+            interface = robot_cls.from_kwargs(robot_kwargs, the_task)
+        except SceneCompileError as exc:  # a workpiece or contact the kwargs make impossible
+            raise SceneCompileError(f"{exc} (changed from the spec file: {', '.join(self._overrides) or 'none'})") \
+                from None
         self.robot_name = robot
         self.interface_kind = interface.kind
         self.randomize = check_level(randomize)
@@ -215,6 +246,10 @@ class ContactEnv(RenderMixin, gym.Env):
         info["randomization"] = dict(self.randomization)
         self.interface.apply_tool_force(self.task.tool_force)
         self._obs = self.interface.observe(0)
+        fault = observation_fault(self._obs)
+        if fault is not None:  # nothing to truncate yet: the kwargs built a state no episode can start from
+            raise ValueError(f"reset gave a {fault}: the kwargs build a state no episode can start from (changed "
+                             f"from the spec file: {', '.join(self._overrides) or 'none'})")
         return self._obs, info
 
     def _shape_workpiece(self) -> None:
@@ -235,8 +270,14 @@ class ContactEnv(RenderMixin, gym.Env):
         info.update(signals)
         info["diverged"] = False
         reason = self.interface.divergence(meas)
-        if reason is None and not math.isfinite(float(obs @ obs)):
-            reason = "non-finite observation"
+        if reason is None:
+            reason = observation_fault(obs)
+        reward = 0.0
+        if reason is None:
+            reward = sum(info[term] for term in self.reward_terms)
+            if not math.isfinite(reward):
+                bad = [term for term in self.reward_terms if not math.isfinite(info[term])]
+                reason = f"non-finite reward ({', '.join(bad) or 'their sum'})"
         if reason is not None:
             self._done = True
             for term in self.reward_terms:
@@ -244,7 +285,6 @@ class ContactEnv(RenderMixin, gym.Env):
             info.update(diverged=True, diverged_reason=reason)
             return self._obs.copy(), 0.0, False, True, info  # the last finite observation
         self.interface.apply_tool_force(self.task.tool_force)
-        reward = sum(info[term] for term in self.reward_terms)
         terminated = self.task.terminated
         truncated = not terminated and self.task.truncated(meas.time_s)
         self._done = terminated or truncated

@@ -21,6 +21,43 @@ class UnknownKwargError(TypeError, ValueError):
     ``ValueError``, as fpgym raises for every bad kwarg value (either ``except`` catches it)."""
 
 
+MIN_TIMESTEP_S = 1e-6
+"""The shortest physics step accepted [s]: MuJoCo integrates below it too, but a 1 ms control period would then cost
+more than 1 000 physics steps."""
+MAX_CONTROL_DT_S = 0.1
+"""The longest control period accepted [s] (10 Hz; the IRB140's serial link runs at 33 Hz)."""
+
+
+MAX_LENGTH_M = 10.0
+"""The largest length or coordinate a task kwarg may take [m]: nothing in a robot cell is longer (both arms reach
+under 1 m)."""
+
+
+MIN_LENGTH_M = 1e-6
+"""The smallest length a task kwarg may take [m] (one micrometre: plans and rewards divide by lengths)."""
+
+
+def length(name: str, value: Any, zero: bool = False) -> float:
+    """A length in [:data:`MIN_LENGTH_M`, :data:`MAX_LENGTH_M`] (with ``zero``: [0, :data:`MAX_LENGTH_M`]) [m].
+
+    Raises:
+        ValueError: naming ``name`` and the allowed range.
+    """
+    return at_most(name, value, MAX_LENGTH_M, zero=True, low=0.0 if zero else MIN_LENGTH_M)
+
+
+def point(name: str, value: Any, size: int = 2) -> tuple[float, ...]:
+    """A position of ``size`` coordinates, each within ±:data:`MAX_LENGTH_M` [m].
+
+    Raises:
+        ValueError: naming ``name``.
+    """
+    xs = vector(name, value, size)
+    if any(abs(x) > MAX_LENGTH_M for x in xs):
+        raise ValueError(f"{name} must lie within ±{MAX_LENGTH_M:g} m, got {value!r}")
+    return xs
+
+
 def number(name: str, value: Any) -> float:
     """A finite real number (``bool`` and strings are refused)."""
     if isinstance(value, bool) or not isinstance(value, Real):
@@ -45,6 +82,18 @@ def non_negative(name: str, value: Any) -> float:
     if out < 0.0:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
     return out
+
+
+def at_most(name: str, value: Any, high: float, zero: bool = False, low: float = 0.0) -> float:
+    """A number in (``low``, ``high``] (with ``zero``: [``low``, ``high``]).
+
+    Raises:
+        ValueError: naming ``name`` and the allowed range.
+    """
+    x = number(name, value)
+    if x > high or x < low or (x == low and not zero):
+        raise ValueError(f"{name} must be in {'[' if zero else '('}{low:g}, {high:g}], got {value!r}")
+    return x
 
 
 def fraction(name: str, value: Any, low: float = 0.0, high: float = 1.0) -> float:
@@ -75,14 +124,16 @@ def vector(name: str, value: Any, size: int) -> tuple[float, ...]:
     return tuple(number(f"{name}[{k}]", x) for k, x in enumerate(items))
 
 
-def interval(name: str, value: Any, low: float = 0.0, whole: bool = False) -> tuple[Any, Any]:
-    """A ``(min, max)`` pair with ``low ≤ min ≤ max`` (whole numbers with ``whole``)."""
+def interval(name: str, value: Any, low: float = 0.0, whole: bool = False,
+             high: float = math.inf) -> tuple[Any, Any]:
+    """A ``(min, max)`` pair with ``low ≤ min ≤ max ≤ high`` (whole numbers with ``whole``)."""
     pair = vector(name, value, 2)
     if whole:
         ints = tuple(integer(f"{name}[{k}]", v) for k, v in enumerate(value))
         pair = ints  # type: ignore[assignment]
-    if pair[0] < low or pair[1] < pair[0]:
-        raise ValueError(f"{name} must be (min, max) with {low:g} <= min <= max, got {value!r}")
+    if pair[0] < low or pair[1] < pair[0] or pair[1] > high:
+        bound = f" <= {high:g}" if math.isfinite(high) else ""
+        raise ValueError(f"{name} must be (min, max) with {low:g} <= min <= max{bound}, got {value!r}")
     return pair
 
 
@@ -115,12 +166,15 @@ def scene_name(value: Any) -> Any:
 
 
 def substeps(timestep: float, control_dt: float) -> int:
-    """The physics steps per control period, checked: ``control_dt`` a positive multiple of ``timestep``.
+    """The physics steps per control period, checked: ``timestep`` ≥ :data:`MIN_TIMESTEP_S`, ``control_dt`` ≤
+    :data:`MAX_CONTROL_DT_S` and a positive multiple of ``timestep``.
 
     Raises:
-        ValueError: naming both, when it is not.
+        ValueError: naming the kwarg (both, when the one is not a multiple of the other).
     """
-    timestep, control_dt = positive("timestep", timestep), positive("control_dt", control_dt)
+    timestep, control_dt = positive("timestep", timestep), at_most("control_dt", control_dt, MAX_CONTROL_DT_S)
+    if timestep < MIN_TIMESTEP_S:
+        raise ValueError(f"timestep must be >= {MIN_TIMESTEP_S:g} s, got {timestep!r}")
     ratio = control_dt / timestep
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of timestep ({timestep})")

@@ -257,7 +257,7 @@ def run_jobs(
         else:
             from concurrent.futures import ProcessPoolExecutor
 
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
                 for result in pool.map(_job, [(job, kwargs, trace, trust) for job in jobs]):
                     results.append(result)
                     tick()
@@ -265,6 +265,18 @@ def run_jobs(
         if bar is not None:
             bar.close()
     return results
+
+
+def _pool_context() -> Any:
+    """The local workers' start method: forked (fast) — unless Ray runs in this process: a process forked beside
+    Ray's threads inherits their locks mid-use and can crash (seen: a segmentation fault in a forked worker after a
+    Ray cluster was started in the same test session), so then from a fresh fork server."""
+    import multiprocessing
+
+    ray = sys.modules.get("ray")
+    if ray is not None and getattr(ray, "is_initialized", lambda: False)():
+        return multiprocessing.get_context("forkserver")
+    return None
 
 
 def aggregate(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

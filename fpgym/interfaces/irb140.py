@@ -17,7 +17,7 @@ from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import IRB140_RANGES, draw_all
 from fpgym.robots.irb140 import irb140
-from fpgym.robots.kinematics import check_reach, solve_ik
+from fpgym.robots.kinematics import IKError, check_reach, solve_ik
 from fpgym.robots.model import RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
@@ -150,8 +150,12 @@ class Irb140Link(RobotInterface):
         model = build_pinocchio(self.robot)
         data = model.createData()
         self.start_pose = pin.SE3(TOOL_DOWN_IRB140, np.asarray(task.spec.tool_start, dtype=float))
-        self.q_start = solve_ik(model, data, model.getFrameId(TOOL_FRAME), self.start_pose,
-                                np.array(self.robot.ik_seed), max_iters=200)
+        try:
+            self.q_start = solve_ik(model, data, model.getFrameId(TOOL_FRAME), self.start_pose,
+                                    np.array(self.robot.ik_seed), max_iters=200)
+        except IKError as exc:  # inside the reach envelope, but not with the tool pointing down
+            raise ValueError(f"the arm cannot reach the start with its tool down ({exc}); it is placed by "
+                             f"{', '.join(task.workpiece().reach_kwargs)}") from None
 
     @property
     def spec(self) -> RobotSpec:

@@ -16,7 +16,7 @@ from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
-from fpgym.robots.kinematics import check_reach
+from fpgym.robots.kinematics import IKError, check_reach
 from fpgym.robots.model import RobotParams
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
@@ -182,7 +182,11 @@ class PumaDrives(RobotInterface):
         super().bind(task)
         if not task.timed:
             raise ValueError("the PUMA's drives need a timed task (a planned reference)")
-        self.reference: Reference = build_reference(task.spec, self.robot, self.control_dt)
+        try:
+            self.reference: Reference = build_reference(task.spec, self.robot, self.control_dt)
+        except IKError as exc:  # inside the reach envelope, but not with the tool pointing down all along the path
+            raise ValueError(f"the arm cannot follow the planned path with its tool down ({exc}); it is placed by "
+                             f"{', '.join(task.workpiece().reach_kwargs)}") from None
         ref, gear = self.reference, self.plant.gear
         onehot = np.eye(len(task.phases))[ref.phase]
         table = np.hstack([ref.q, ref.qd * gear, ref.qdd * gear, ref.tau_ext, onehot])

@@ -17,6 +17,7 @@ import pinocchio as pin
 from fpgym.robots.kinematics import joint_rates, solve_ik
 from fpgym.robots.model import RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.tasks.base import plan_steps
 
 TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
 """Desired tool orientation of the PUMA tasks: tool axis (TCP z) pointing down, into the surface."""
@@ -78,7 +79,7 @@ def _compute_reference(spec: Any, robot: RobotParams, dt: float) -> Reference:
     model = build_pinocchio(robot)
     data = model.createData()
     fid = model.getFrameId(TOOL_FRAME)
-    n = int(round(spec.total_s / dt))
+    n = plan_steps(spec.total_s, dt)
     t = np.arange(n + 1) * dt
     p, v = np.zeros((n + 1, 3)), np.zeros((n + 1, 3))
     q, qd, qdd = (np.zeros((n + 1, robot.dof)) for _ in range(3))

@@ -128,12 +128,21 @@ def robot_only_xml(robot: RobotParams, timestep: float = 1e-3) -> str:
 </mujoco>"""
 
 
+class SceneCompileError(ValueError):
+    """The scene's MJCF did not compile (MuJoCo's message, on one line)."""
+
+
 def compile_scene(xml: str) -> mujoco.MjModel:
-    """Compiles MJCF text; raises ``ValueError`` with MuJoCo's message on failure."""
+    """Compiles MJCF text.
+
+    Raises:
+        SceneCompileError: MuJoCo's message, on one line.
+    """
     try:
         return mujoco.MjModel.from_xml_string(xml)
     except ValueError as exc:  # mujoco raises ValueError with the compiler message
-        raise ValueError(f"fpgym scene failed to compile: {exc}") from exc
+        message = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        raise SceneCompileError(f"the scene failed to compile: {message}") from exc
 
 
 def gravity_holding_current(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotParams) -> np.ndarray:

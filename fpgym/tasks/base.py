@@ -121,6 +121,29 @@ def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> d
     return dict(kwargs)
 
 
+MAX_PLAN_S = 60.0
+"""The longest timed motion (``duration_s``) and force ramp (``ramp_s``) a task accepts [s]. The PUMA's joint
+reference is solved by IK at every control step of the plan when the env is built (≈ 0.2 s of construction per
+planned second at 1 kHz, measured): a bound keeps ``gym.make`` to well under a minute."""
+MIN_PLAN_S = 0.01
+"""The shortest timed motion (``duration_s``) a task accepts [s] (its timing law divides by it)."""
+MAX_EPISODE_S = 3600.0
+"""The longest event episode (``max_time_s``) and planned motion (``task_duration_s``) a task accepts [s]."""
+
+
+def plan_steps(total_s: float, control_dt: float) -> int:
+    """The control steps of a timed plan of ``total_s`` [s] (at least one).
+
+    Raises:
+        ValueError: naming ``control_dt``, when it is longer than the plan.
+    """
+    n = int(round(total_s / control_dt))
+    if n < 1:
+        raise ValueError(f"control_dt ({control_dt:g} s) must not be longer than the plan (ramp_s + duration_s = "
+                         f"{total_s:g} s)")
+    return n
+
+
 def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float,
                   force_lag_s: float) -> tuple[int, list[tuple[float, float, float]], list[float], list[int]]:
     """A timed task's plan (``spec.total_s``, ``spec.sample(t)``) at each control step k = 0..N, where the interface
@@ -129,8 +152,11 @@ def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float,
 
     Returns:
         ``(N, tcp, force, phase)``.
+
+    Raises:
+        ValueError: naming ``control_dt``, when it is longer than the plan.
     """
-    n = int(round(spec.total_s / control_dt))
+    n = plan_steps(spec.total_s, control_dt)
     t = np.arange(n + 1) * control_dt
     tcp = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
     force = [spec.sample(max(tk - force_lag_s, 0.0))[3] for tk in t]

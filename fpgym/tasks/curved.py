@@ -34,12 +34,14 @@ from typing import Any
 import numpy as np
 
 from fpgym.randomization import Range, Uniform, offset_draw
-from fpgym.tasks.base import Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs, timed_samples
+from fpgym.tasks.base import (
+    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs, timed_samples,
+)
 from fpgym.tasks.paths import out_and_back, smooth_ramp
 from fpgym.tasks.polish import (
     EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES, surface_info, surface_score,
 )
-from fpgym.validation import flag, non_negative, positive, vector
+from fpgym.validation import at_most, flag, length, non_negative, point, positive, vector
 
 CURVED_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "radius_m", "true_radius_m",
                  "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
@@ -321,11 +323,11 @@ class CurvedTask(Task):
         """
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
         timed = rig.schedule == "timed"
-        radius = positive("radius_m", kw["radius_m"])
-        length = positive("path_length_m", kw["path_length_m"])
-        turn = length / (2.0 * radius)  # the normal's turn from the crown to either end [rad]
+        radius = length("radius_m", kw["radius_m"])
+        path_m = length("path_length_m", kw["path_length_m"])
+        turn = path_m / (2.0 * radius)  # the normal's turn from the crown to either end [rad]
         if turn > MAX_HALF_ANGLE_RAD:
-            raise ValueError(f"path_length_m ({length}) turns the normal by {math.degrees(turn):.1f}° on radius_m "
+            raise ValueError(f"path_length_m ({path_m}) turns the normal by {math.degrees(turn):.1f}° on radius_m "
                              f"{radius} [m]; at most {math.degrees(MAX_HALF_ANGLE_RAD):.0f}° either way")
         true_radius = radius_draw("true_radius_m", kw["true_radius_m"], radius)
         reach = (radius + rig.tool_radius_m) * math.sin(turn)  # the tip's distance from the crown's plane at the ends
@@ -334,8 +336,8 @@ class CurvedTask(Task):
                              f"cylinder), got {kw['true_radius_m']!r}")
         params: dict[str, Any] = dict(
             timed=timed, force_n=(non_negative if timed else positive)("force_n", kw["force_n"]),
-            friction=non_negative("friction", kw["friction"]), surface_z_m=positive("surface_z_m", kw["surface_z_m"]),
-            path_center=vector("path_center", kw["path_center"], 2), path_length_m=length, radius_m=radius,
+            friction=non_negative("friction", kw["friction"]), surface_z_m=length("surface_z_m", kw["surface_z_m"]),
+            path_center=point("path_center", kw["path_center"]), path_length_m=path_m, radius_m=radius,
             tool_radius_m=float(rig.tool_radius_m), true_radius=true_radius,
             surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
             w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
@@ -343,13 +345,13 @@ class CurvedTask(Task):
             force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
         )
         if timed:
-            params.update(contact=flag("contact", kw["contact"]), duration_s=positive("duration_s", kw["duration_s"]),
-                          ramp_s=non_negative("ramp_s", kw["ramp_s"]))
+            params.update(contact=flag("contact", kw["contact"]), duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
+                          ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True))
         else:
-            params.update(contact=True, start_gap_m=positive("start_gap_m", kw["start_gap_m"]),
+            params.update(contact=True, start_gap_m=length("start_gap_m", kw["start_gap_m"]),
                           approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
-                          task_duration_s=positive("task_duration_s", kw["task_duration_s"]),
-                          max_time_s=positive("max_time_s", kw["max_time_s"]))
+                          task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
+                          max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S))
         return cls(CurvedSpec(**params))
 
     def __init__(self, spec: CurvedSpec) -> None:

@@ -29,6 +29,8 @@ from fpgym.tasks.base import MM, Measurement, Rig, take_kwargs
 from fpgym.tasks.polish import EVENT_KWARGS, SURFACE_KWARGS, TIMED_KWARGS, PolishSpec, PolishTask, surface_params
 from fpgym.validation import interval, non_negative, positive
 
+MAX_BURRS = 100
+"""The most burrs a path may carry (``burr_count``'s upper bound; the defaults draw 3–5)."""
 BURR_KWARGS = ("burr_count", "burr_height_m", "burr_width_m", "burr_resistance", "burr_preston")
 """The deburring task's own kwargs: the burrs drawn per episode and the process model (:class:`BurrParams`)."""
 
@@ -63,7 +65,7 @@ class BurrParams:
     ) -> "BurrParams":
         """From an env's ``burr_*`` kwargs (lists, as a TOML spec gives them, are fine); a bad value is a
         ``ValueError`` that names its kwarg."""
-        return cls(count=interval("burr_count", count, low=1, whole=True),
+        return cls(count=interval("burr_count", count, low=1, whole=True, high=MAX_BURRS),
                    height_m=interval("burr_height_m", height_m, low=1e-9),
                    width_m=interval("burr_width_m", width_m, low=1e-9),
                    resistance=non_negative("burr_resistance", resistance),

@@ -23,13 +23,17 @@ import numpy as np
 
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw
-from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples
+from fpgym.tasks.base import (
+    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples,
+)
 from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
-from fpgym.validation import interval, non_negative, positive, vector
+from fpgym.validation import at_most, interval, length, non_negative, point, positive
 
 INSERT_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "start_gap_m", "insert_depth_m", "hole_depth_m",
                  "hole_clearance_m", "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
 """The insertion task's kwargs on both schedules (``path_center``: the hole's planned axis)."""
+MAX_HOLE_HALF_WIDTH_M = 0.04
+"""The widest hole's half width [m]: the block (``fpgym.plant.hole``: 0.1 m square) keeps walls ≥ 10 mm thick."""
 TIMED_INSERT_KWARGS = ("duration_s", "ramp_s")
 """On the timed schedule: the timeline (the descent half of ``duration_s``, the press a quarter, at least three
 ``ramp_s``)."""
@@ -221,25 +225,27 @@ class InsertTask(Task):
         timed = rig.schedule == "timed"
         params: dict[str, Any] = dict(
             timed=timed, force_n=positive("force_n", kw["force_n"]), friction=non_negative("friction", kw["friction"]),
-            surface_z_m=positive("surface_z_m", kw["surface_z_m"]),
-            path_center=vector("path_center", kw["path_center"], 2),
-            start_gap_m=positive("start_gap_m", kw["start_gap_m"]),
-            insert_depth_m=positive("insert_depth_m", kw["insert_depth_m"]),
-            hole_depth_m=positive("hole_depth_m", kw["hole_depth_m"]),
-            hole_half_width_m=rig.tool_radius_m + positive("hole_clearance_m", kw["hole_clearance_m"]),
+            surface_z_m=length("surface_z_m", kw["surface_z_m"]),
+            path_center=point("path_center", kw["path_center"]),
+            start_gap_m=length("start_gap_m", kw["start_gap_m"]),
+            insert_depth_m=length("insert_depth_m", kw["insert_depth_m"]),
+            hole_depth_m=length("hole_depth_m", kw["hole_depth_m"]),
+            hole_half_width_m=rig.tool_radius_m + at_most("hole_clearance_m", kw["hole_clearance_m"],
+                                                          MAX_HOLE_HALF_WIDTH_M - rig.tool_radius_m),
             peg_radius_m=rig.tool_radius_m, surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
             w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
             w_progress=non_negative("w_progress", kw["w_progress"]),
             force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
         )
         if timed:
-            duration_s, ramp_s = positive("duration_s", kw["duration_s"]), non_negative("ramp_s", kw["ramp_s"])
+            duration_s = at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S)
+            ramp_s = at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True)
             params.update(descend_s=duration_s / 2, press_ramp_s=ramp_s, press_s=max(3 * ramp_s, duration_s / 4))
         else:
             params.update(
                 approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
-                max_time_s=positive("max_time_s", kw["max_time_s"]),
-                hole_offset_range_m=non_negative("hole_offset_range_m", kw["hole_offset_range_m"]),
+                max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S),
+                hole_offset_range_m=length("hole_offset_range_m", kw["hole_offset_range_m"], zero=True),
                 hole_tilt_range_rad=tuple(float(np.radians(a))
                                           for a in interval("hole_tilt_range_deg", kw["hole_tilt_range_deg"])))
         try:

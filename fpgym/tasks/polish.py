@@ -24,9 +24,11 @@ import numpy as np
 
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw, tilt_range
-from fpgym.tasks.base import MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples
+from fpgym.tasks.base import (
+    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples,
+)
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
-from fpgym.validation import choice, flag, interval, non_negative, positive, vector
+from fpgym.validation import at_most, choice, flag, interval, length, non_negative, point, positive
 
 SURFACE_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "surface_offset_m",
                   "surface_tilt_deg", "w_pos", "w_force", "w_progress", "force_scale_n")
@@ -413,9 +415,9 @@ def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
         timed=timed,
         force_n=(non_negative if timed else positive)("force_n", kw["force_n"]),
         friction=non_negative("friction", kw["friction"]),
-        surface_z_m=positive("surface_z_m", kw["surface_z_m"]),
-        path_center=vector("path_center", kw["path_center"], 2),
-        path_length_m=positive("path_length_m", kw["path_length_m"]),
+        surface_z_m=length("surface_z_m", kw["surface_z_m"]),
+        path_center=point("path_center", kw["path_center"]),
+        path_length_m=length("path_length_m", kw["path_length_m"]),
         surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
         surface_tilt=tilt_range(*interval("surface_tilt_deg", kw["surface_tilt_deg"])),
         w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
@@ -423,16 +425,16 @@ def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
         force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
     )
     if timed:
-        params.update(contact=flag("contact", kw["contact"]), duration_s=positive("duration_s", kw["duration_s"]),
-                      ramp_s=non_negative("ramp_s", kw["ramp_s"]))
+        params.update(contact=flag("contact", kw["contact"]), duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
+                      ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True))
         if "path" in kw:
             params.update(path=choice("path", kw["path"], ("line", "circle")),
-                          circle_radius_m=positive("circle_radius_m", kw["circle_radius_m"]))
+                          circle_radius_m=length("circle_radius_m", kw["circle_radius_m"]))
         else:
             params["path"] = "line"
     else:
-        params.update(path="line", contact=True, start_gap_m=positive("start_gap_m", kw["start_gap_m"]),
+        params.update(path="line", contact=True, start_gap_m=length("start_gap_m", kw["start_gap_m"]),
                       approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
-                      task_duration_s=positive("task_duration_s", kw["task_duration_s"]),
-                      max_time_s=positive("max_time_s", kw["max_time_s"]))
+                      task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
+                      max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S))
     return params
