@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import subprocess
+import sys
 from pathlib import Path
 from types import ModuleType
+
+import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -72,3 +76,20 @@ def save_tiny_ppo(path: str, max_time_s: float, steps: int = 64, env_id: str = "
     model.learn(steps)
     model.save(path)
     return path
+
+
+def run_python(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """``python ARGS...`` from the repository root, as a user runs a script (output captured)."""
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, check=check,
+                          cwd=str(REPO))
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny residual SAC run of ``train.py`` on the default env (PumaPolish), small authority: it stays near the
+    expert. Shared by the tests of training and of run folders; they copy it before changing anything."""
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path_factory.mktemp("run") / "tiny"
+    run_python("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes",
+               "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
+    return out

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, load_script
+from conftest import load_script, run_python
 
 pytest.importorskip("stable_baselines3")
 
@@ -28,18 +28,13 @@ SHORT = {"duration_s": 0.4, "ramp_s": 0.1}
 FILES = ("run.json", "policy.pt", "obs_norm.npz", "model.zip", "vecnormalize.pkl")
 
 
-def _run(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, check=check,
-                          cwd=str(REPO))
+_run = run_python
 
 
-@pytest.fixture(scope="module")
-def good_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A tiny residual SAC run of train.py on PumaPolish (as tests/test_train.py makes it)."""
-    out = tmp_path_factory.mktemp("good") / "tiny"
-    _run("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes", "1",
-         "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
-    return out
+@pytest.fixture()
+def good_run(tiny_run: Path) -> Path:
+    """The session's tiny residual SAC run of train.py on PumaPolish (conftest), never changed in place."""
+    return tiny_run
 
 
 @pytest.fixture()

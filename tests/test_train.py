@@ -4,30 +4,17 @@ trained (a residual over the expert, with its normalisation); bad arguments are 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import run_python
 
 pytest.importorskip("stable_baselines3")
 
 
-def _run(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, check=check,
-                          cwd=str(REPO))
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A tiny residual SAC run on the default env (PumaPolish), small authority: it stays near the expert."""
-    out = tmp_path_factory.mktemp("run") / "tiny"
-    _run("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes", "1",
-         "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
-    return out
+_run = run_python
 
 
 def test_a_run_carries_how_it_was_trained(tiny_run: Path) -> None:
