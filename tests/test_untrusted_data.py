@@ -202,7 +202,7 @@ def test_a_bad_kwarg_value_is_refused_naming_it_before_training(root: str, tmp_p
     dataset = load(DATASET_ID, root)  # every name is one the id takes: the value is the constructor's to refuse
     with pytest.raises(ValueError) as refusal:
         recover_env(dataset)
-    assert_one_line_refusal(str(refusal.value), metadata_file(root), "max_time_s must be > 0")
+    assert_one_line_refusal(str(refusal.value), metadata_file(root), "max_time_s must be in (0, 3600]")
     train = load_script("baselines/train_bc.py")
     out = tmp_path / "bc.npz"
     assert train.main(["--env", IRB, "--path", root, "--out", str(out), "--steps", "5", "--no-eval"]) == 2
@@ -294,7 +294,7 @@ def test_collect_demos_checks_every_env_before_collecting(root: str, tmp_path: P
     fresh = str(tmp_path / "fresh")
     assert collect.main(["--env", IRB, "--episodes", "1", "--seed", "5", "--path", fresh,
                          "--set", "max_time_s=-1.0"]) == 2
-    assert_one_line_refusal(capsys.readouterr().err, IRB, "max_time_s must be > 0")
+    assert_one_line_refusal(capsys.readouterr().err, IRB, "max_time_s must be in (0, 3600]")
     assert not os.path.exists(os.path.join(fresh, DATASET_ID))
     with pytest.raises(SystemExit) as exit_:
         collect.main(["--env", IRB, "--episodes", "0", "--path", fresh])
@@ -435,7 +435,7 @@ def test_a_bc_file_for_another_env_or_a_bad_value_is_refused_before_scoring(good
     bad_value = rewrite(good_npz, tmp_path / "value.npz", set_meta(info={"env_kwargs": {"max_time_s": -1.0}}))
     assert train.main(["--load", bad_value, "--episodes", "1"]) == 2
     captured = capsys.readouterr()
-    assert_one_line_refusal(captured.err, bad_value, "max_time_s must be > 0")
+    assert_one_line_refusal(captured.err, bad_value, "max_time_s must be in (0, 3600]")
     assert captured.out == ""  # nothing scored
     other = rewrite(good_npz, tmp_path / "other.npz", set_meta(info={"env_id": "fpgym/PumaPolish-v0",
                                                                      "env_kwargs": {}}))
@@ -487,5 +487,5 @@ def test_the_scripts_refuse_in_one_stderr_line(root: str, tmp_path: Path, marker
                           "1", "--seed", "5", "--path", fresh, "--set", "max_time_s=-1.0"], capture_output=True,
                          text=True, cwd=tmp_path, timeout=300)
     assert run.returncode == 2, run.stderr
-    assert_one_line_refusal(run.stderr, IRB, "max_time_s must be > 0")
+    assert_one_line_refusal(run.stderr, IRB, "max_time_s must be in (0, 3600]")
     assert run.stdout == "" and not os.path.exists(os.path.join(fresh, DATASET_ID))
