@@ -16,6 +16,14 @@ A saved policy is a run folder of train.py (or its model.zip; fpgym.learn.zoo's 
 unpickling anything, its files checked against the hashes in its run.json. A plain stable-baselines3 zip loads
 only by unpickling, which can run code: it is refused unless --trust is given (docs/security.md). A bad file or a
 bad argument ends in one line and exit status 2.
+
+Failures are per episode (docs/scaleout.md): every finished row is appended to a JSON-lines rows file as it arrives
+(--rows; default beside --json, else beside --csv, as NAME.rows.jsonl, else evaluate_rows.jsonl in the current
+folder, removed after a run without failures when neither --json nor --csv was given). An episode that raises,
+whose worker dies after --retries reruns, or that overruns --timeout does not stop the others: the JSON/CSV are
+written from every finished row, one line names how many failed, the first failure and where the rows are, and the
+exit status is 1. --resume skips the episodes whose rows the rows file holds already (same env, policy, seed, level
+and env kwargs) and runs the rest. A task asking for more CPUs than the Ray cluster has: one line, exit 2.
 """
 
 from __future__ import annotations
@@ -27,11 +35,14 @@ import os
 import pickle
 import sys
 import zipfile
+from collections.abc import Sequence
 from typing import Any, NoReturn
 
 import fpgym
 from fpgym.eval import protocol
-from fpgym.eval.runner import BACKENDS, LEVELS, POLICIES, aggregate, markdown_table, run_jobs, supports, why_not
+from fpgym.eval.runner import (
+    BACKENDS, LEVELS, POLICIES, JobFailures, aggregate, job_kwargs, markdown_table, run_jobs, supports, why_not,
+)
 from fpgym.policies.registry import find
 from fpgym.policies.saved_run import RunFileError, load_run
 from fpgym.tools.plots import episode_figure
@@ -67,7 +78,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--address", help="--backend ray: the cluster (default: $RAY_ADDRESS, else a local instance)")
     parser.add_argument("--rerun", metavar="FILE.rrd", help="record the episodes to this Rerun file (extra viz)")
     parser.add_argument("--plots", metavar="DIR", help="write a PNG per episode (errors and forces over time)")
+    parser.add_argument("--rows", metavar="FILE.jsonl",
+                        help="append every finished episode's row here as it arrives (default: beside --json, else "
+                             "--csv, as NAME.rows.jsonl; else evaluate_rows.jsonl here)")
+    parser.add_argument("--resume", action="store_true",
+                        help="skip the episodes whose rows the rows file holds (same env, policy, seed, level, env "
+                             "kwargs); run the rest")
+    parser.add_argument("--retries", type=int, default=3,
+                        help="reruns of an episode whose worker process died (default 3)")
+    parser.add_argument("--retry-exceptions", action="store_true",
+                        help="also rerun an episode that raised (up to --retries times; off: episodes are "
+                             "deterministic)")
+    parser.add_argument("--timeout", type=float, default=None, metavar="S",
+                        help="seconds an episode may run before it is cancelled (default with --workers > 1 or "
+                             "--backend ray: 60 + 50 x its simulated time)")
+    parser.add_argument("--cpus-per-job", type=int, default=1, help="--backend ray: CPUs each episode asks for")
     args = parser.parse_args(argv)
+    if args.retries < 0:
+        parser.error(f"--retries must be >= 0, got {args.retries}")
+    if args.timeout is not None and not args.timeout > 0:
+        parser.error(f"--timeout must be > 0, got {args.timeout}")
+    if args.cpus_per_job < 1:
+        parser.error(f"--cpus-per-job must be >= 1, got {args.cpus_per_job}")
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.policy is None:
@@ -125,20 +157,50 @@ def main(argv: list[str] | None = None) -> int:
         for policy in args.policy:
             if not supports(policy, env_id):
                 print(f"skipping {policy} on {env_id}: {why_not(policy)}", file=sys.stderr)
-    rows = []
+    rows_path = args.rows or _default_rows(args.json, args.csv)
+    keys = [_job_key(job, env_kwargs) for job in jobs]
+    kept = _resume(rows_path, keys) if args.resume else {}
+    todo = [k for k in range(len(jobs)) if keys[k] not in kept]
+    if args.resume:
+        print(f"resuming: {len(jobs) - len(todo)} of {len(jobs)} episodes already in {rows_path}", file=sys.stderr)
+    timeout: Any = args.timeout
+    if timeout is None and (args.backend == "ray" or args.workers > 1):
+        timeout = [default_timeout(jobs[k][0], env_kwargs) for k in todo]
+    new: dict[int, tuple[dict[str, Any], Any]] = {}
+    failures: list[Any] = []
+    rows_file = open(rows_path, "a", encoding="utf-8")  # noqa: SIM115 - open across the run, closed below
+
+    def write_row(i: int, result: tuple[dict[str, Any], Any]) -> None:
+        rows_file.write(json.dumps({"key": json.loads(keys[todo[i]]), "row": result[0]}) + "\n")
+        rows_file.flush()
+
     try:
-        results = run_jobs(jobs, env_kwargs, bool(args.plots), recording, args.workers, backend=args.backend,
-                           address=args.address, trust=args.trust)
-    except FILE_ERRORS as exc:  # a file changed since it was checked, say
+        results = run_jobs([jobs[k] for k in todo], env_kwargs, bool(args.plots), recording, args.workers,
+                           backend=args.backend, address=args.address, trust=args.trust, on_result=write_row,
+                           retries=args.retries, retry_exceptions=args.retry_exceptions, timeout=timeout,
+                           cpus=args.cpus_per_job)
+    except JobFailures as exc:
+        results, failures = exc.results, exc.failures
+    except FILE_ERRORS as exc:  # a file changed since it was checked, or an impossible resource request
         _fail(_why("a policy file", exc))
-    for row, traces in results:
-        rows.append(row)
-        if args.plots:
-            level = "" if row["randomize"] == "none" else f"_{row['randomize']}"
-            policy = os.path.basename(row["policy"]).removesuffix(".zip")
-            name = f"{row['env'].replace('/', '_')}_{policy}{level}_seed{row['seed']}.png"
-            episode_figure(traces, os.path.join(args.plots, name),
-                           f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}")
+    finally:
+        rows_file.close()
+    for i, result in enumerate(results):
+        if result is not None:
+            new[todo[i]] = result
+    rows = []
+    for k in range(len(jobs)):
+        if keys[k] in kept:
+            rows.append(kept[keys[k]])
+        elif k in new:
+            row, traces = new[k]
+            rows.append(row)
+            if args.plots:
+                level = "" if row["randomize"] == "none" else f"_{row['randomize']}"
+                policy = os.path.basename(row["policy"]).removesuffix(".zip")
+                name = f"{row['env'].replace('/', '_')}_{policy}{level}_seed{row['seed']}.png"
+                episode_figure(traces, os.path.join(args.plots, name),
+                               f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}")
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import optimize_rrd
 
@@ -146,7 +208,9 @@ def main(argv: list[str] | None = None) -> int:
         recording.disconnect()
         optimize_rrd(args.rerun)  # compacted: one chunk per logged step and entity merged into few
     table = aggregate(rows)
-    if args.protocol:
+    if not rows:
+        pass
+    elif args.protocol:
         summary = protocol.summarize(rows)
         print(protocol.protocol_table(summary))
         print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
@@ -155,14 +219,89 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown_table(table))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            extra = {"protocol": protocol.summarize(rows)} if args.protocol else {}
+            extra = {"protocol": protocol.summarize(rows)} if args.protocol and rows else {}
             json.dump({"episodes": rows, "aggregate": table, **extra}, f, indent=2)
-    if args.csv:
+    if args.csv and table:
         with open(args.csv, "w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=list(table[0]))
             writer.writeheader()
             writer.writerows(table)
+    if failures:
+        written = " and ".join(p for p in (args.json, args.csv if table else None) if p)
+        print(f"evaluate.py: {len(failures)} of {len(jobs)} episodes failed; the first: {failures[0]}; the "
+              f"{len(rows)} finished rows are in {rows_path}" + (f" (and {written})" if written else "")
+              + "; --resume runs only the rest", file=sys.stderr)
+        return 1
+    if not (args.rows or args.json or args.csv):
+        os.remove(rows_path)  # a journal only: the run is whole, its table printed
     return 0
+
+
+DEFAULT_ROWS = "evaluate_rows.jsonl"
+"""The rows file without --rows, --json or --csv (in the current folder; removed after a run without failures)."""
+
+
+def _default_rows(json_path: str | None, csv_path: str | None) -> str:
+    """Beside --json, else --csv: ``NAME.rows.jsonl``; else :data:`DEFAULT_ROWS`."""
+    for path in (json_path, csv_path):
+        if path:
+            return os.path.splitext(path)[0] + ".rows.jsonl"
+    return DEFAULT_ROWS
+
+
+def _job_key(job: Sequence[Any], env_kwargs: dict[str, Any]) -> str:
+    """What makes an episode's row, as JSON text: env, policy, seed, level and the env kwargs."""
+    env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)  # type: ignore[arg-type]
+    level = kwargs.pop("randomize", "none")
+    key = {"env": env_id, "policy": policy, "seed": seed, "randomize": level, "env_kwargs": kwargs}
+    return json.dumps(json.loads(json.dumps(key, default=repr)), sort_keys=True)
+
+
+def _resume(path: str, keys: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """The rows of ``path`` that belong to these jobs (by :func:`_job_key`) and are whole (a row naming its job,
+    with every scorecard key); a line that is not (a half-written last one) is dropped, and so is a second row of
+    a job. The file is rewritten with only the rows kept."""
+    from fpgym.wrappers.scorecard import SCORECARD_KEYS
+
+    wanted = set(keys)
+    kept: dict[str, dict[str, Any]] = {}
+    if os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                try:
+                    entry = json.loads(line)
+                    key, row = json.dumps(entry["key"], sort_keys=True), entry["row"]
+                    whole = isinstance(row, dict) and all(k in row for k in ("return", *SCORECARD_KEYS))
+                    mine = whole and [row.get(k) for k in ("env", "policy", "seed", "randomize")] == [
+                        entry["key"][k] for k in ("env", "policy", "seed", "randomize")]
+                except (ValueError, KeyError, TypeError):
+                    continue
+                if mine and key in wanted and key not in kept:
+                    kept[key] = row
+    tmp = f"{path}.tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.writelines(json.dumps({"key": json.loads(key), "row": row}) + "\n" for key, row in kept.items())
+    os.replace(tmp, path)
+    return kept
+
+
+def default_timeout(env_id: str, env_kwargs: dict[str, Any]) -> float:
+    """An episode's default timeout [s]: 60 s + 50 x its simulated time (a timed task's planned motion, an event
+    task's ``max_time_s``), read from the env once per id; 60 s + 50 x 60 s if the env does not say."""
+    if env_id not in _SIM_SECONDS:
+        import gymnasium as gym
+
+        try:
+            env = gym.make(env_id, **{k: v for k, v in env_kwargs.items() if k != "randomize"})
+            spec = env.unwrapped.task.spec
+            _SIM_SECONDS[env_id] = float(spec.total_s if spec.timed else spec.max_time_s)
+            env.close()
+        except Exception:  # noqa: BLE001 - the generous fallback
+            _SIM_SECONDS[env_id] = 60.0
+    return 60.0 + 50.0 * _SIM_SECONDS[env_id]
+
+
+_SIM_SECONDS: dict[str, float] = {}
 
 
 FILE_ERRORS = (RunFileError, ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile,

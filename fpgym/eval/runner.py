@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -142,29 +143,113 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
     return env_id, policy, int(seed), kwargs
 
 
+FAULT_ENV = "FPGYM_FAULT_INJECT"
+"""A test hook (``tests/test_faults.py``), read once by :func:`run_jobs` on the driver and shipped with every job:
+``FPGYM_FAULT_INJECT="seed=3:raise"`` makes the job of seed 3 raise a ``RuntimeError``; ``seed=3:hang`` makes it
+sleep for an hour; ``seed=3:kill:MARKER`` makes its worker process kill itself (SIGKILL) unless the file
+``MARKER`` exists, which it creates first — so the retry succeeds. Several, separated by ``;``. Unset: nothing."""
+
+
+def _inject(fault: str | None, seed: int) -> None:
+    """The faults of :data:`FAULT_ENV` for this seed (a test hook; nothing without one)."""
+    if not fault:
+        return
+    import os
+    import signal
+    import time
+
+    for part in fault.split(";"):
+        where, _, what = part.strip().partition(":")
+        if where != f"seed={seed}":
+            continue
+        action, _, arg = what.partition(":")
+        if action == "raise":
+            raise RuntimeError(f"injected fault ({FAULT_ENV}) in the episode of seed {seed}")
+        if action == "hang":
+            time.sleep(3600)
+        if action == "kill" and not os.path.exists(arg):
+            with open(arg, "w", encoding="utf-8") as f:
+                f.write(str(os.getpid()))
+            os.kill(os.getpid(), signal.SIGKILL)
+
+
 def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
             recording: Any = None, model: dict[str, bytes] | None = None,
-            trust: bool = False) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+            trust: bool = False, fault: str | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
     ``model``: the bytes of the job's saved model, if it names one (read once by the caller); ``trust``:
-    :func:`rollout`'s."""
+    :func:`rollout`'s; ``fault``: the test hook :data:`FAULT_ENV`'s value."""
     env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
+    _inject(fault, seed)
     row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model, trust=trust)
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
 
 
 def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None,
-                 trust: bool = False) -> Any:
+                 trust: bool = False, fault: str | None = None) -> Any:
     """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes, loaded
     as here: :func:`rollout`)."""
     import fpgym  # noqa: F401  (registers the ids in the worker process)
 
-    return run_job(job, env_kwargs, trace, model=model, trust=trust)
+    return run_job(job, env_kwargs, trace, model=model, trust=trust, fault=fault)
 
 
-def _job(args: tuple[Job, dict[str, Any], bool, bool]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    job, env_kwargs, trace, trust = args
-    return run_job(job, env_kwargs, trace, trust=trust)
+def _job(args: tuple[Job, dict[str, Any], bool, bool, str | None]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    job, env_kwargs, trace, trust, fault = args
+    return run_job(job, env_kwargs, trace, trust=trust, fault=fault)
+
+
+def job_name(job: Job, env_kwargs: dict[str, Any] | None = None) -> str:
+    """A job in words: ``fpgym/PumaPolish-v0 · expert · seed 3 · randomize none``."""
+    env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
+    return f"{env_id} · {policy} · seed {seed} · randomize {kwargs.get('randomize', 'none')}"
+
+
+@dataclass(frozen=True)
+class JobFailure:
+    """A job that returned no row: its index in ``jobs``, the job, what happened (``kind``: ``"error"`` — its
+    episode raised; ``"crashed"`` — its worker process died, after the retries; ``"timeout"`` — abandoned at its
+    timeout) and the error in one line (``Type: message``)."""
+
+    index: int
+    job: Job
+    kind: str
+    error: str
+    name: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.name or self.job}: {self.error}"
+
+
+class JobFailures(RuntimeError):
+    """Raised by :func:`run_jobs` once every job has ended, when some returned no row.
+
+    Attributes:
+        results: ``(row, traces)`` per job, in the order of ``jobs``; ``None`` where the job failed.
+        failures: the failed jobs (:class:`JobFailure`), in the order of ``jobs``.
+    """
+
+    def __init__(self, results: list[Any], failures: list[JobFailure]) -> None:
+        self.results, self.failures = results, failures
+        super().__init__(f"{len(failures)} of {len(results)} jobs failed; the first: {failures[0]}")
+
+
+def _error_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _check_saved(jobs: Sequence[Job], trust: bool) -> None:
+    """A saved policy that cannot load (missing, changed, untrusted): its :class:`RunFileError` before anything
+    runs, not one failure per job. Without ``trust`` it is built here (nothing is unpickled)."""
+    if trust:
+        return
+    from fpgym.policies.saved_run import RunPolicy
+
+    for policy in dict.fromkeys(job[1] for job in jobs):
+        pack = lookup(policy).pack
+        if pack is not None:
+            RunPolicy(pack(policy), policy, trust=False)
 
 
 BACKENDS = ("local", "ray")
@@ -211,9 +296,21 @@ def run_jobs(
     backend: str = "local",
     address: str | None = None,
     trust: bool = False,
+    *,
+    on_result: Callable[[int, tuple[dict[str, Any], dict[str, np.ndarray]]], Any] | None = None,
+    retries: int = 3,
+    retry_exceptions: bool = False,
+    timeout: float | Sequence[float | None] | None = None,
+    cpus: int = 1,
 ) -> list[tuple[dict[str, Any], dict[str, np.ndarray]]]:
     """Runs episodes (see :data:`Job`) and returns ``(row, traces)`` per job, in the order of ``jobs`` whatever
     the backend.
+
+    Failures are per job: a job that raises, whose worker dies (after ``retries`` reruns) or that overruns its
+    ``timeout`` does not stop the others. Once every job has ended, :class:`JobFailures` is raised if any failed:
+    it carries every finished result (``None`` where a job failed) and a :class:`JobFailure` per failed job,
+    naming it and its error in one line. A saved policy that cannot load at all (untrusted, changed) raises its
+    :class:`~fpgym.policies.saved_run.RunFileError` before anything runs.
 
     Args:
         jobs: the episodes.
@@ -227,44 +324,155 @@ def run_jobs(
             extra ``ray``).
         address: ``ray``: the cluster to connect to (default: ``$RAY_ADDRESS``, else a local instance).
         trust: load saved models that load only by unpickling (:func:`rollout`; ``evaluate.py --trust``).
+        on_result: called in this process with a job's index and ``(row, traces)`` as soon as it finishes (in
+            the order they finish), e.g. to write its row at once.
+        retries: reruns of a job whose worker process died (Ray: ``max_retries``; the local pool: a job in
+            flight when a worker died is rerun in a fresh pool, counted against each job then in flight).
+        retry_exceptions: also rerun a job that raised, up to ``retries`` times (off: an episode is
+            deterministic, its exception would repeat).
+        timeout: seconds each job may run (one number, or one per job; ``None``: no limit). Ray cancels a job
+            past it (``ray.cancel(force=True)``); the local pool kills its workers and reruns the other jobs in
+            flight in a fresh pool. ``workers=1``: the jobs then run in one worker process, not this one.
+        cpus: CPUs each Ray task asks for; more than the cluster has: a
+            :class:`~fpgym.eval.scaleout.ResourceError` (one line) before anything is submitted.
+
+    Raises:
+        JobFailures: some jobs failed (after every job ended).
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-    if recording is not None and (backend != "local" or workers > 1):
-        raise ValueError("a Rerun recording is written in this process: use the local backend with one worker")
+    if recording is not None and (backend != "local" or workers > 1 or timeout is not None):
+        raise ValueError("a Rerun recording is written in this process: use the local backend with one worker "
+                         "and no timeout")
+    if retries < 0:
+        raise ValueError(f"retries must be >= 0, got {retries}")
     kwargs = dict(env_kwargs or {})
     for job in jobs:
         job_kwargs(job, kwargs)  # bad levels fail here, before anything runs
+    limits = [timeout] * len(jobs) if timeout is None or isinstance(timeout, (int, float)) else list(timeout)
+    if len(limits) != len(jobs):
+        raise ValueError(f"{len(jobs)} jobs but {len(limits)} timeouts")
+    if any(t is not None and not t > 0 for t in limits):
+        raise ValueError(f"a timeout must be > 0 s, got {timeout}")
+    _check_saved(jobs, trust)
+    import os
+
+    fault = os.environ.get(FAULT_ENV) or None
     bar = _Progress(len(jobs)) if progress else None
     tick = bar.update if bar is not None else (lambda n=1: None)
-    results: list[tuple[dict[str, Any], dict[str, np.ndarray]]] = []
+    results: list[Any] = [None] * len(jobs)
+    failures: list[JobFailure] = []
+
+    def done(k: int, result: Any) -> None:
+        results[k] = result
+        if on_result is not None:
+            on_result(k, result)
+        tick()
+
+    def failed(k: int, kind: str, error: str) -> None:
+        failures.append(JobFailure(k, jobs[k], kind, error, job_name(jobs[k], kwargs)))
+        tick()
+
     try:
         if backend == "ray":
             from fpgym.eval import scaleout
 
             ray = scaleout.init(address, workers if workers > 1 else None)
+            scaleout.check_resources(cpus)  # before anything is shipped
             models: dict[str, Any] = {}
             for job in jobs:  # a saved model (with its run files) is read here once, shipped through the object store
                 pack = lookup(job[1]).pack
                 if pack is not None and job[1] not in models:
                     models[job[1]] = ray.put(pack(job[1]))
-            calls = [(job, kwargs, trace, models.get(job[1]), trust) for job in jobs]
-            results = scaleout.ray_map(_ray_episode, calls, on_done=lambda _: tick())
-        elif workers <= 1:
-            for job in jobs:
-                results.append(run_job(job, kwargs, trace, recording, trust=trust))
-                tick()
+            calls = [(job, kwargs, trace, models.get(job[1]), trust, fault) for job in jobs]
+            lost: list[scaleout.TaskFailure] = []
+            scaleout.ray_map(_ray_episode, calls, num_cpus=cpus, on_result=done, retries=retries,
+                             retry_exceptions=retry_exceptions, timeout=limits, failures=lost)
+            for f in lost:
+                failed(f.index, f.kind, f.error)
+        elif workers <= 1 and all(t is None for t in limits):
+            for k, job in enumerate(jobs):
+                for attempt in range(retries + 1 if retry_exceptions else 1):
+                    try:
+                        result = run_job(job, kwargs, trace, recording, trust=trust, fault=fault)
+                    except Exception as exc:  # noqa: BLE001 - every job's outcome is collected
+                        error = _error_line(exc)
+                        continue
+                    done(k, result)
+                    break
+                else:
+                    failed(k, "error", error)
         else:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
-                for result in pool.map(_job, [(job, kwargs, trace, trust) for job in jobs]):
-                    results.append(result)
-                    tick()
+            _pool_jobs(jobs, kwargs, trace, trust, fault, max(1, workers), limits, retries, retry_exceptions,
+                       done, failed)
     finally:
         if bar is not None:
             bar.close()
+    if failures:
+        failures.sort(key=lambda f: f.index)
+        raise JobFailures(results, failures)
     return results
+
+
+def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: bool, fault: str | None,
+               workers: int, limits: list[float | None], retries: int, retry_exceptions: bool,
+               done: Callable[[int, Any], Any], failed: Callable[[int, str, str], Any]) -> None:
+    """The jobs in a local process pool, at most ``workers`` in flight (so that a job's timeout counts its own
+    run); a job past its timeout, or a worker that died, ends the pool (its processes killed) and the other jobs
+    in flight rerun in a fresh one."""
+    import time
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    waiting = list(range(len(jobs)))
+    crashes = [0] * len(jobs)
+    raised = [0] * len(jobs)
+    while waiting:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+        running: dict[Any, tuple[int, float]] = {}
+        broken = False
+        try:
+            while (waiting or running) and not broken:
+                while waiting and len(running) < workers:
+                    k = waiting.pop(0)
+                    deadline = math.inf if limits[k] is None else time.monotonic() + float(limits[k])  # type: ignore
+                    running[pool.submit(_job, (jobs[k], kwargs, trace, trust, fault))] = (k, deadline)
+                soonest = min(d for _, d in running.values())
+                finished, _ = wait(list(running), timeout=None if soonest == math.inf else
+                                   max(0.0, soonest - time.monotonic()), return_when=FIRST_COMPLETED)
+                for future in finished:
+                    k, _ = running.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        crashes[k] += 1
+                        if crashes[k] > retries:
+                            failed(k, "crashed", f"a worker process died (after {retries} retries)")
+                        else:
+                            waiting.insert(0, k)
+                        broken = True
+                    except Exception as exc:  # noqa: BLE001 - every job's outcome is collected
+                        raised[k] += 1
+                        if retry_exceptions and raised[k] <= retries:
+                            waiting.insert(0, k)
+                        else:
+                            failed(k, "error", _error_line(exc))
+                    else:
+                        done(k, result)
+                now = time.monotonic()
+                for future, (k, deadline) in list(running.items()):
+                    if now >= deadline:
+                        running.pop(future)
+                        failed(k, "timeout", f"timed out after {limits[k]:g} s (abandoned, its worker killed)")
+                        broken = True
+            for k, _ in running.values():  # in flight beside a stuck or dead worker: rerun in a fresh pool
+                waiting.insert(0, k)
+            waiting.sort()
+        finally:
+            if broken:
+                for process in list(getattr(pool, "_processes", {}).values()):
+                    process.kill()
+            pool.shutdown(wait=not broken, cancel_futures=True)
 
 
 def _pool_context() -> Any:

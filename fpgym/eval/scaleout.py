@@ -12,8 +12,10 @@ fan out independent jobs. Imported only when a Ray backend is asked for (``impor
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 
@@ -47,35 +49,145 @@ def init(address: str | None = None, num_cpus: int | None = None) -> Any:
     return ray
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def describe_error(exc: BaseException) -> str:
+    """A task's error in one line: ``Type: message`` of the exception raised inside a task (not Ray's wrapper and
+    its remote traceback), or of Ray's own error (a worker that died, a cancelled task, ...)."""
+    ray = _ray()
+    if isinstance(exc, ray.exceptions.RayTaskError) and getattr(exc, "cause", None) is not None:
+        exc = exc.cause
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    if isinstance(exc, ray.exceptions.RayError) and not text:
+        text = type(exc).__doc__ or ""
+    return _one_line(f"{type(exc).__name__}: {text}" if text else type(exc).__name__)
+
+
+@dataclass(frozen=True)
+class TaskFailure:
+    """A task that did not return: its index in ``calls``, what happened (``kind``: ``"error"`` — an exception
+    in the task, ``"crashed"`` — its worker or node died (after Ray's retries), ``"timeout"`` — cancelled at its
+    timeout) and the error in one line."""
+
+    index: int
+    kind: str
+    error: str
+
+
+class ResourceError(ValueError):
+    """A task asks for more CPUs than the cluster has (one line), found before anything is submitted."""
+
+
+def check_resources(num_cpus: int | Sequence[int]) -> None:
+    """Refuses (:class:`ResourceError`, one line) a request no node of the cluster :func:`init` connected to can
+    meet: a task asking for more CPUs than the cluster's total (``ray.cluster_resources()``) would wait forever.
+    An autoscaling cluster that could grow is not foreseen: its current resources count."""
+    ray = init()
+    cpus = [int(num_cpus)] if isinstance(num_cpus, int) else [int(c) for c in num_cpus]
+    if not cpus:
+        return
+    have = float(ray.cluster_resources().get("CPU", 0.0))
+    want = max(cpus)
+    if want < 0:
+        raise ResourceError(f"a task cannot ask for {want} CPUs")
+    if want > have:
+        raise ResourceError(f"a task asks for {want} CPUs but the Ray cluster has {have:g} in all: it would never "
+                            "start (ask for fewer CPUs per task, or use a bigger cluster)")
+
+
 def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: int | Sequence[int] = 1,
-            on_done: Callable[[int], Any] | None = None, on_result: Callable[[int, Any], Any] | None = None) -> list[Any]:
+            on_done: Callable[[int], Any] | None = None, on_result: Callable[[int, Any], Any] | None = None,
+            *, retries: int = 3, retry_exceptions: bool = False, timeout: float | Sequence[float] | None = None,
+            failures: list[TaskFailure] | None = None) -> list[Any]:
     """``[fn(*call) for call in calls]`` as Ray tasks (on the instance :func:`init` connected to), results in the
     order of ``calls`` whatever order they finish in.
+
+    Every task runs to its own end: one that fails does not stop the others. At most as many tasks are in
+    flight as the cluster has CPUs for (so a task starts when it is submitted and its timeout counts its own
+    run, not its wait in a queue).
 
     Args:
         fn: a picklable function (module-level).
         calls: its arguments, one tuple per task (ObjectRefs among them are resolved by Ray).
-        num_cpus: CPUs each task asks for (one number, or one per call).
-        on_done: called with a call's index when it finishes (e.g. a progress bar).
+        num_cpus: CPUs each task asks for (one number, or one per call); more than the cluster has in all:
+            :class:`ResourceError` before anything is submitted.
+        on_done: called with a call's index when it finishes, or fails (e.g. a progress bar).
         on_result: called with a call's index and result when it finishes (e.g. to write its files at once).
+        retries: how often Ray reruns a task whose worker process (or node) died (Ray's ``max_retries``).
+        retry_exceptions: also rerun a task that raised (up to ``retries`` times); off by default, since an
+            exception of a deterministic task repeats.
+        timeout: seconds a task may run (one number, or one per call; ``None``: no limit); a task past it is
+            cancelled (``ray.cancel(force=True)``: its worker is killed) and fails as ``"timeout"``.
+        failures: the tasks that did not return are appended here (:class:`TaskFailure`), their results left
+            ``None``. Without it, the first failure's exception is raised once every task has ended (a task's
+            own exception as Ray raises it: an instance of its type too).
     """
+    import time
+
     ray = init()
-    cpus = [int(num_cpus)] * len(calls) if isinstance(num_cpus, int) else [int(c) for c in num_cpus]
-    remote = {c: ray.remote(num_cpus=c)(fn) for c in set(cpus)}
-    refs = [remote[c].remote(*call) for c, call in zip(cpus, calls)]
-    index = {ref: k for k, ref in enumerate(refs)}
-    results: list[Any] = [None] * len(refs)
-    pending = list(refs)
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
+    n = len(calls)
+    cpus = [int(num_cpus)] * n if isinstance(num_cpus, int) else [int(c) for c in num_cpus]
+    limits = [timeout] * n if timeout is None or isinstance(timeout, (int, float)) else list(timeout)
+    if len(cpus) != n or len(limits) != n:
+        raise ValueError(f"{n} calls but {len(cpus)} CPU counts and {len(limits)} timeouts")
+    check_resources(cpus)
+    options = {"max_retries": int(retries), "retry_exceptions": bool(retry_exceptions)}
+    remote = {c: ray.remote(num_cpus=c, **options)(fn) for c in set(cpus)}
+    total = float(ray.cluster_resources().get("CPU", 1.0))
+    results: list[Any] = [None] * n
+    errors: list[tuple[int, BaseException | None, TaskFailure]] = []
+    waiting = list(range(n))
+    running: dict[Any, tuple[int, float]] = {}  # ref -> (index, deadline)
+    in_use = 0.0
+
+    def fail(k: int, kind: str, error: str, exc: BaseException | None) -> None:
+        errors.append((k, exc, TaskFailure(k, kind, error)))
+        if on_done is not None:
+            on_done(k)
+
+    while waiting or running:
+        while waiting and (not running or in_use + max(cpus[waiting[0]], 0) <= total):
+            k = waiting.pop(0)
+            limit = limits[k]
+            running[remote[cpus[k]].remote(*calls[k])] = (k, math.inf if limit is None else time.monotonic() + limit)
+            in_use += max(cpus[k], 0)
+        soonest = min(deadline for _, deadline in running.values())
+        wait_s = None if soonest == math.inf else max(0.0, min(soonest - time.monotonic(), 1.0))
+        done, _ = ray.wait(list(running), num_returns=1, timeout=wait_s)
         for ref in done:
-            k = index[ref]
-            results[k] = ray.get(ref)
+            k, _ = running.pop(ref)
+            in_use -= max(cpus[k], 0)
+            try:
+                results[k] = ray.get(ref)
+            except ray.exceptions.TaskCancelledError as exc:  # pragma: no cover - cancelled by someone else
+                fail(k, "timeout", describe_error(exc), exc)
+                continue
+            except ray.exceptions.RayTaskError as exc:
+                fail(k, "error", describe_error(exc), exc)
+                continue
+            except ray.exceptions.RayError as exc:  # the worker or its node died (after Ray's retries)
+                fail(k, "crashed", f"{describe_error(exc)} (after {int(retries)} retries)", exc)
+                continue
             if on_result is not None:
                 on_result(k, results[k])
             if on_done is not None:
                 on_done(k)
+        now = time.monotonic()
+        for ref, (k, deadline) in list(running.items()):
+            if now >= deadline:
+                ray.cancel(ref, force=True)
+                running.pop(ref)
+                in_use -= max(cpus[k], 0)
+                fail(k, "timeout", f"timed out after {limits[k]:g} s (cancelled)", None)
+    errors.sort(key=lambda e: e[0])
+    if failures is not None:
+        failures.extend(f for _, _, f in errors)
+    elif errors:
+        _, exc, failure = errors[0]
+        raise exc if exc is not None else TimeoutError(f"task {failure.index}: {failure.error}")
     return results
 
 
-__all__ = ["init", "ray_map"]
+__all__ = ["ResourceError", "TaskFailure", "check_resources", "describe_error", "init", "ray_map"]
