@@ -147,7 +147,9 @@ FAULT_ENV = "FPGYM_FAULT_INJECT"
 """A test hook (``tests/test_faults.py``), read once by :func:`run_jobs` on the driver and shipped with every job:
 ``FPGYM_FAULT_INJECT="seed=3:raise"`` makes the job of seed 3 raise a ``RuntimeError``; ``seed=3:hang`` makes it
 sleep for an hour; ``seed=3:kill:MARKER`` makes its worker process kill itself (SIGKILL) unless the file
-``MARKER`` exists, which it creates first — so the retry succeeds. Several, separated by ``;``. Unset: nothing."""
+``MARKER`` exists, which it creates first — so the retry succeeds (``seed=3:kill``: every time);
+``seed=3:raise-once:MARKER`` raises likewise
+only until ``MARKER`` exists. Several, separated by ``;``. Unset: nothing."""
 
 
 def _inject(fault: str | None, seed: int) -> None:
@@ -167,9 +169,13 @@ def _inject(fault: str | None, seed: int) -> None:
             raise RuntimeError(f"injected fault ({FAULT_ENV}) in the episode of seed {seed}")
         if action == "hang":
             time.sleep(3600)
-        if action == "kill" and not os.path.exists(arg):
+        if action == "kill" and not arg:
+            os.kill(os.getpid(), signal.SIGKILL)
+        if action in ("kill", "raise-once") and not os.path.exists(arg):
             with open(arg, "w", encoding="utf-8") as f:
                 f.write(str(os.getpid()))
+            if action == "raise-once":
+                raise RuntimeError(f"injected fault ({FAULT_ENV}) in the episode of seed {seed}, once")
             os.kill(os.getpid(), signal.SIGKILL)
 
 
@@ -326,8 +332,8 @@ def run_jobs(
         trust: load saved models that load only by unpickling (:func:`rollout`; ``evaluate.py --trust``).
         on_result: called in this process with a job's index and ``(row, traces)`` as soon as it finishes (in
             the order they finish), e.g. to write its row at once.
-        retries: reruns of a job whose worker process died (Ray: ``max_retries``; the local pool: a job in
-            flight when a worker died is rerun in a fresh pool, counted against each job then in flight).
+        retries: reruns of a job whose worker process died (Ray: ``max_retries``; the local pool: the jobs in
+            flight when a worker died rerun alone in a fresh pool, a death counted against a job running alone).
         retry_exceptions: also rerun a job that raised, up to ``retries`` times (off: an episode is
             deterministic, its exception would repeat).
         timeout: seconds each job may run (one number, or one per job; ``None``: no limit). Ray cancels a job
@@ -419,7 +425,8 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                done: Callable[[int, Any], Any], failed: Callable[[int, str, str], Any]) -> None:
     """The jobs in a local process pool, at most ``workers`` in flight (so that a job's timeout counts its own
     run); a job past its timeout, or a worker that died, ends the pool (its processes killed) and the other jobs
-    in flight rerun in a fresh one."""
+    in flight rerun in a fresh one. A pool does not say whose worker died: the jobs then in flight are suspects,
+    each rerun alone, and a death while one runs alone counts against it (failed once more than ``retries``)."""
     import time
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
@@ -427,24 +434,36 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
     waiting = list(range(len(jobs)))
     crashes = [0] * len(jobs)
     raised = [0] * len(jobs)
+    suspects: set[int] = set()
     while waiting:
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
         running: dict[Any, tuple[int, float]] = {}
-        broken = False
+        broken = broken_by_crash = False
         try:
             while (waiting or running) and not broken:
                 while waiting and len(running) < workers:
+                    alone = waiting[0] in suspects  # a job in flight when a worker died runs alone: blamed exactly
+                    if running and (alone or any(j in suspects for j, _ in running.values())):
+                        break
                     k = waiting.pop(0)
                     deadline = math.inf if limits[k] is None else time.monotonic() + float(limits[k])  # type: ignore
                     running[pool.submit(_job, (jobs[k], kwargs, trace, trust, fault))] = (k, deadline)
                 soonest = min(d for _, d in running.values())
                 finished, _ = wait(list(running), timeout=None if soonest == math.inf else
                                    max(0.0, soonest - time.monotonic()), return_when=FIRST_COMPLETED)
+                flight = len(running)
                 for future in finished:
                     k, _ = running.pop(future)
                     try:
                         result = future.result()
                     except BrokenProcessPool:
+                        if k not in suspects and flight > 1:
+                            suspects.add(k)  # with others in flight: not known whose worker died
+                            waiting.insert(0, k)
+                            broken = broken_by_crash = True
+                            continue
+                        suspects.add(k)
+                        broken_by_crash = True
                         crashes[k] += 1
                         if crashes[k] > retries:
                             failed(k, "crashed", f"a worker process died (after {retries} retries)")
@@ -467,6 +486,8 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                         broken = True
             for k, _ in running.values():  # in flight beside a stuck or dead worker: rerun in a fresh pool
                 waiting.insert(0, k)
+                if broken_by_crash:
+                    suspects.add(k)
             waiting.sort()
         finally:
             if broken:
