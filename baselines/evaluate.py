@@ -168,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         timeout = [default_timeout(jobs[k][0], env_kwargs) for k in todo]
     new: dict[int, tuple[dict[str, Any], Any]] = {}
     failures: list[Any] = []
+    fresh = not os.path.exists(rows_path)
     rows_file = open(rows_path, "a", encoding="utf-8")  # noqa: SIM115 - open across the run, closed below
 
     def write_row(i: int, result: tuple[dict[str, Any], Any]) -> None:
@@ -182,6 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     except JobFailures as exc:
         results, failures = exc.results, exc.failures
     except FILE_ERRORS as exc:  # a file changed since it was checked, or an impossible resource request
+        rows_file.close()
+        if fresh and os.path.getsize(rows_path) == 0:
+            os.remove(rows_path)  # nothing ran: no empty journal left behind
         _fail(_why("a policy file", exc))
     finally:
         rows_file.close()

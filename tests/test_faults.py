@@ -195,7 +195,7 @@ def test_ray_impossible_resources_exit_2(local_ray, evaluate, tmp_path: Path, ca
     assert info.value.code == 2
     (line,) = _errors(capsys)
     assert line.startswith("evaluate.py: error: a task asks for 64 CPUs but the Ray cluster has 2 in all")
-    assert not (tmp_path / "out.json").exists()
+    assert not (tmp_path / "out.json").exists() and not (tmp_path / "out.rows.jsonl").exists()
 
 
 def test_ray_resume_matches_a_fault_free_run(local_ray, evaluate, clean, tmp_path: Path, monkeypatch) -> None:
