@@ -177,9 +177,9 @@ def test_ray_worker_dying_without_retries_is_named(local_ray, tmp_path: Path, mo
     assert [r is None for r in info.value.results] == [False, True, False]
 
 
-def test_ray_cancels_a_stuck_task_at_its_timeout(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,
-                                                  capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=0:hang")
+def test_ray_cancels_a_frozen_task_at_its_timeout(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,
+                                                   capsys) -> None:
+    monkeypatch.setenv(FAULT_ENV, "seed=0:stop")  # its worker SIGSTOPs itself
     out = tmp_path / "out.json"
     start = time.monotonic()
     assert evaluate.main([*ARGS, "--backend", "ray", "--timeout", "4", "--json", str(out)]) == 1

@@ -146,10 +146,10 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
 FAULT_ENV = "FPGYM_FAULT_INJECT"
 """A test hook (``tests/test_faults.py``), read once by :func:`run_jobs` on the driver and shipped with every job:
 ``FPGYM_FAULT_INJECT="seed=3:raise"`` makes the job of seed 3 raise a ``RuntimeError``; ``seed=3:hang`` makes it
-sleep for an hour; ``seed=3:kill:MARKER`` makes its worker process kill itself (SIGKILL) unless the file
-``MARKER`` exists, which it creates first — so the retry succeeds (``seed=3:kill``: every time);
-``seed=3:raise-once:MARKER`` raises likewise
-only until ``MARKER`` exists. Several, separated by ``;``. Unset: nothing."""
+sleep for an hour; ``seed=3:stop`` freezes its process (SIGSTOP); ``seed=3:kill`` makes its worker process kill
+itself (SIGKILL), ``seed=3:kill:MARKER`` only until the file ``MARKER`` exists (the fault creates it first, so the
+retry succeeds); ``seed=3:raise-once:MARKER`` raises likewise only once. Several, separated by ``;``. Unset:
+nothing."""
 
 
 def _inject(fault: str | None, seed: int) -> None:
@@ -169,6 +169,8 @@ def _inject(fault: str | None, seed: int) -> None:
             raise RuntimeError(f"injected fault ({FAULT_ENV}) in the episode of seed {seed}")
         if action == "hang":
             time.sleep(3600)
+        if action == "stop":  # frozen: SIGSTOP to itself
+            os.kill(os.getpid(), signal.SIGSTOP)
         if action == "kill" and not arg:
             os.kill(os.getpid(), signal.SIGKILL)
         if action in ("kill", "raise-once") and not os.path.exists(arg):
