@@ -64,6 +64,7 @@ def test_run_jobs_collects_failures_per_job(monkeypatch) -> None:
     assert str(failure) == (f"{ENV} · expert · seed 1 · randomize none: RuntimeError: injected fault "
                             f"({FAULT_ENV}) in the episode of seed 1")
     assert "1 of 3 jobs failed" in str(exc) and "\n" not in str(exc)
+    assert isinstance(exc.__cause__, RuntimeError) and failure.exception is exc.__cause__  # its traceback kept
     monkeypatch.delenv(FAULT_ENV)
     assert len(run_jobs(JOBS, SHORT, progress=False)) == 3  # fault-free: the plain list, as before
 

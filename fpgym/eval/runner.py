@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -217,13 +217,15 @@ def job_name(job: Job, env_kwargs: dict[str, Any] | None = None) -> str:
 class JobFailure:
     """A job that returned no row: its index in ``jobs``, the job, what happened (``kind``: ``"error"`` — its
     episode raised; ``"crashed"`` — its worker process died, after the retries; ``"timeout"`` — abandoned at its
-    timeout) and the error in one line (``Type: message``)."""
+    timeout), the error in one line (``Type: message``), the job in words (:func:`job_name`) and the exception
+    itself (``None`` for a timeout or a dead local worker)."""
 
     index: int
     job: Job
     kind: str
     error: str
     name: str = ""
+    exception: BaseException | None = field(default=None, compare=False, repr=False)
 
     def __str__(self) -> str:
         return f"{self.name or self.job}: {self.error}"
@@ -377,8 +379,8 @@ def run_jobs(
             on_result(k, result)
         tick()
 
-    def failed(k: int, kind: str, error: str) -> None:
-        failures.append(JobFailure(k, jobs[k], kind, error, job_name(jobs[k], kwargs)))
+    def failed(k: int, kind: str, error: str, exc: BaseException | None = None) -> None:
+        failures.append(JobFailure(k, jobs[k], kind, error, job_name(jobs[k], kwargs), exc))
         tick()
 
     try:
@@ -397,19 +399,19 @@ def run_jobs(
             scaleout.ray_map(_ray_episode, calls, num_cpus=cpus, on_result=done, retries=retries,
                              retry_exceptions=retry_exceptions, timeout=limits, failures=lost)
             for f in lost:
-                failed(f.index, f.kind, f.error)
+                failed(f.index, f.kind, f.error, f.exception)
         elif workers <= 1 and all(t is None for t in limits):
             for k, job in enumerate(jobs):
                 for attempt in range(retries + 1 if retry_exceptions else 1):
                     try:
                         result = run_job(job, kwargs, trace, recording, trust=trust, fault=fault)
                     except Exception as exc:  # noqa: BLE001 - every job's outcome is collected
-                        error = _error_line(exc)
+                        error = exc
                         continue
                     done(k, result)
                     break
                 else:
-                    failed(k, "error", error)
+                    failed(k, "error", _error_line(error), error)
         else:
             _pool_jobs(jobs, kwargs, trace, trust, fault, max(1, workers), limits, retries, retry_exceptions,
                        done, failed)
@@ -418,13 +420,13 @@ def run_jobs(
             bar.close()
     if failures:
         failures.sort(key=lambda f: f.index)
-        raise JobFailures(results, failures)
+        raise JobFailures(results, failures) from failures[0].exception
     return results
 
 
 def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: bool, fault: str | None,
                workers: int, limits: list[float | None], retries: int, retry_exceptions: bool,
-               done: Callable[[int, Any], Any], failed: Callable[[int, str, str], Any]) -> None:
+               done: Callable[[int, Any], Any], failed: Callable[..., Any]) -> None:
     """The jobs in a local process pool, at most ``workers`` in flight (so that a job's timeout counts its own
     run); a job past its timeout, or a worker that died, ends the pool (its processes killed) and the other jobs
     in flight rerun in a fresh one. A pool does not say whose worker died: the jobs then in flight are suspects,
@@ -477,7 +479,7 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                         if retry_exceptions and raised[k] <= retries:
                             waiting.insert(0, k)
                         else:
-                            failed(k, "error", _error_line(exc))
+                            failed(k, "error", _error_line(exc), exc)
                     else:
                         done(k, result)
                 now = time.monotonic()

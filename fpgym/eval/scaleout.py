@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -69,11 +69,12 @@ def describe_error(exc: BaseException) -> str:
 class TaskFailure:
     """A task that did not return: its index in ``calls``, what happened (``kind``: ``"error"`` — an exception
     in the task, ``"crashed"`` — its worker or node died (after Ray's retries), ``"timeout"`` — cancelled at its
-    timeout) and the error in one line."""
+    timeout), the error in one line and the exception Ray raised for it (``None`` for a timeout)."""
 
     index: int
     kind: str
     error: str
+    exception: BaseException | None = field(default=None, compare=False, repr=False)
 
 
 class ResourceError(ValueError):
@@ -143,7 +144,7 @@ def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: 
     in_use = 0.0
 
     def fail(k: int, kind: str, error: str, exc: BaseException | None) -> None:
-        errors.append((k, exc, TaskFailure(k, kind, error)))
+        errors.append((k, exc, TaskFailure(k, kind, error, exc)))
         if on_done is not None:
             on_done(k)
 
