@@ -263,12 +263,14 @@ def _job_key(job: Sequence[Any], env_kwargs: dict[str, Any]) -> str:
 
 def _resume(path: str, keys: Sequence[str]) -> dict[str, dict[str, Any]]:
     """The rows of ``path`` that belong to these jobs (by :func:`_job_key`) and are whole (a row naming its job,
-    with every scorecard key); a line that is not (a half-written last one) is dropped, and so is a second row of
-    a job. The file is rewritten with only the rows kept."""
+    with every scorecard key; the first of repeats). The file is rewritten without the lines that are not whole
+    entries (a half-written last line), so that rows appended next start on a line of their own; the rows of
+    other jobs (other seeds, env kwargs) stay in it."""
     from fpgym.wrappers.scorecard import SCORECARD_KEYS
 
     wanted = set(keys)
     kept: dict[str, dict[str, Any]] = {}
+    lines: list[str] = []
     if os.path.exists(path):
         with open(path, encoding="utf-8") as f:
             for line in f:
@@ -276,15 +278,18 @@ def _resume(path: str, keys: Sequence[str]) -> dict[str, dict[str, Any]]:
                     entry = json.loads(line)
                     key, row = json.dumps(entry["key"], sort_keys=True), entry["row"]
                     whole = isinstance(row, dict) and all(k in row for k in ("return", *SCORECARD_KEYS))
-                    mine = whole and [row.get(k) for k in ("env", "policy", "seed", "randomize")] == [
+                    whole = whole and [row.get(k) for k in ("env", "policy", "seed", "randomize")] == [
                         entry["key"][k] for k in ("env", "policy", "seed", "randomize")]
                 except (ValueError, KeyError, TypeError):
                     continue
-                if mine and key in wanted and key not in kept:
+                if not whole:
+                    continue
+                lines.append(line if line.endswith("\n") else line + "\n")
+                if key in wanted and key not in kept:
                     kept[key] = row
     tmp = f"{path}.tmp"
     with open(tmp, "w", encoding="utf-8") as f:
-        f.writelines(json.dumps({"key": json.loads(key), "row": row}) + "\n" for key, row in kept.items())
+        f.writelines(lines)
     os.replace(tmp, path)
     return kept
 

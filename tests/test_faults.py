@@ -96,7 +96,8 @@ def test_resume_runs_only_the_rest(evaluate, clean, tmp_path: Path, monkeypatch,
     assert evaluate.main([*ARGS, "--json", str(out), "--rows", str(rows_file), "--resume"]) == 0
     assert "resuming: 1 of 3 episodes already in" in capsys.readouterr().err
     assert _dump(json.loads(out.read_text())) == _dump(clean)
-    assert sorted(r["seed"] for r in _rows(rows_file)) == [0, 1, 2]
+    kept = _rows(rows_file)  # the row of other kwargs stays, the half line is gone
+    assert sorted(r["seed"] for r in kept) == [0, 0, 1, 2] and len(rows_file.read_text().splitlines()) == 4
 
 
 def test_exceptions_retried_only_when_asked(evaluate, clean, tmp_path: Path, monkeypatch, capsys) -> None:
