@@ -207,3 +207,14 @@ def test_ray_resume_matches_a_fault_free_run(local_ray, evaluate, clean, tmp_pat
     monkeypatch.delenv(FAULT_ENV)
     assert evaluate.main([*ARGS, "--backend", "ray", "--json", str(out), "--rows", str(rows_file), "--resume"]) == 0
     assert _dump(json.loads(out.read_text())) == _dump(clean)
+
+
+def test_a_timeout_in_this_process_runs_the_jobs_in_a_worker(monkeypatch) -> None:
+    monkeypatch.setenv(FAULT_ENV, "seed=0:stop")  # frozen (SIGSTOP): only a worker process can be abandoned
+    start = time.monotonic()
+    with pytest.raises(JobFailures) as info:
+        run_jobs(JOBS[:2], SHORT, progress=False, timeout=3)
+    assert time.monotonic() - start < 20
+    (failure,) = info.value.failures
+    assert (failure.job, failure.kind) == (JOBS[0], "timeout") and "timed out after 3 s" in str(failure)
+    assert info.value.results[1][0]["seed"] == 1
