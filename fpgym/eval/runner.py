@@ -1,7 +1,9 @@
 """Run policies on fpgym envs and tabulate their scorecards (the logic behind ``baselines/evaluate.py``).
 
 Episodes run here, in a local process pool, or as Ray tasks (:func:`run_jobs`, ``backend="ray"``: the episode
-task is defined here, Ray's start-up and the map over tasks are :mod:`fpgym.eval.scaleout`'s).
+task is defined here, Ray's start-up and the map over tasks are :mod:`fpgym.eval.scaleout`'s). Failures are per
+job (:class:`JobFailures`, :class:`JobFailure`): a job that raises, whose worker dies or that overruns its timeout
+is named, and the other jobs run on (docs/scaleout.md).
 """
 
 from __future__ import annotations
