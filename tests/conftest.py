@@ -93,3 +93,17 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     run_python("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes",
                "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
     return out
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """A local 2-CPU Ray instance for a test module (shut down after it, unless one was running before)."""
+    ray = pytest.importorskip("ray")
+    from fpgym.eval import scaleout
+
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    started = not ray.is_initialized()
+    scaleout.init(num_cpus=2)
+    yield ray
+    if started:
+        ray.shutdown()

@@ -135,17 +135,6 @@ def test_a_worker_that_keeps_dying_is_named(monkeypatch, tmp_path: Path) -> None
 # --- Ray -----------------------------------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def local_ray():
-    ray = pytest.importorskip("ray")
-    from fpgym.eval import scaleout
-
-    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-    started = not ray.is_initialized()
-    scaleout.init(num_cpus=2)
-    yield ray
-    if started:
-        ray.shutdown()
 
 
 def test_ray_exception_keeps_rows_and_names_the_job(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,

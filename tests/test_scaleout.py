@@ -14,20 +14,11 @@ ray = pytest.importorskip("ray")
 
 from conftest import load_script  # noqa: E402
 
-from fpgym.eval import scaleout  # noqa: E402
 from fpgym.eval.runner import run_jobs  # noqa: E402
 
 PUMA_SHORT = {"duration_s": 0.4, "ramp_s": 0.1}
 
 
-@pytest.fixture(scope="module")
-def local_ray():
-    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-    started = not ray.is_initialized()
-    scaleout.init(num_cpus=2)
-    yield ray
-    if started:
-        ray.shutdown()
 
 
 def _same(a: dict, b: dict) -> bool:
