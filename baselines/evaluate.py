@@ -44,7 +44,7 @@ from fpgym.eval.runner import (
     BACKENDS, LEVELS, POLICIES, JobFailures, aggregate, job_kwargs, markdown_table, run_jobs, supports, why_not,
 )
 from fpgym.policies.registry import find
-from fpgym.policies.saved_run import RunFileError, load_run
+from fpgym.policies.saved_run import TORCH_THREADS_ENV, RunFileError, load_run
 from fpgym.tools.plots import episode_figure
 from fpgym.registration import command_line_kwargs
 
@@ -59,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policy", nargs="+", default=None,
                         help=f"any of {', '.join(POLICIES)}, or a run folder of train.py or its model.zip "
                         "(default: expert; with --protocol: expert zero random)")
+    parser.add_argument("--torch-threads", type=int, default=1,
+                        help="torch's threads while a saved policy acts, here and in local workers (default 1: "
+                             "torch's default, one per core, made an episode 5-6x slower on 2 cores)")
     parser.add_argument("--trust", action="store_true",
                         help="also load a plain stable-baselines3 zip (or a run of fpgym's first format) by "
                              "unpickling it: a pickle runs code, so only for files you made (docs/security.md)")
@@ -94,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
                              "--backend ray: 60 + 50 x its simulated time)")
     parser.add_argument("--cpus-per-job", type=int, default=1, help="--backend ray: CPUs each episode asks for")
     args = parser.parse_args(argv)
+    if args.torch_threads < 1:
+        parser.error(f"--torch-threads must be >= 1, got {args.torch_threads}")
+    os.environ[TORCH_THREADS_ENV] = str(args.torch_threads)  # read where a saved policy is loaded (workers too)
     if args.retries < 0:
         parser.error(f"--retries must be >= 0, got {args.retries}")
     if args.timeout is not None and not args.timeout > 0:

@@ -27,7 +27,7 @@ import sys
 from fpgym.eval import protocol
 from fpgym.eval.runner import run_jobs, supports
 from fpgym.policies.registry import CLASSICAL
-from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunFileError, load_run
+from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, TORCH_THREADS_ENV, RunFileError, load_run
 
 
 def _method(folder: str) -> str:
@@ -60,10 +60,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="evaluation seeds per model (the protocol's first N)")
     parser.add_argument("--png", help="write the learning curves here")
     parser.add_argument("--json", help="write every episode's row here")
+    parser.add_argument("--torch-threads", type=int, default=1,
+                        help="torch's threads while a saved policy acts, here and in local workers (default 1: "
+                             "torch's default, one per core, made an episode 5-6x slower on 2 cores)")
     parser.add_argument("--trust", action="store_true",
                         help="also load runs of fpgym's first format (no hashes) by unpickling their model.zip: only "
                              "for runs you made (docs/security.md)")
     args = parser.parse_args(argv)
+    if args.torch_threads < 1:
+        parser.error(f"--torch-threads must be >= 1, got {args.torch_threads}")
+    os.environ[TORCH_THREADS_ENV] = str(args.torch_threads)  # read where a saved policy is loaded (workers too)
     if not 1 <= args.episodes <= len(protocol.EVAL_SEEDS):
         parser.error(f"--episodes must be in 1..{len(protocol.EVAL_SEEDS)} (the protocol's evaluation seeds)")
     seeds = protocol.EVAL_SEEDS[: args.episodes]

@@ -450,3 +450,28 @@ def test_the_learning_table_refuses_a_damaged_run_in_one_line(run: Path, capsys:
         module.main([str(run), "--episodes", "1"])
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert info.value.code == 2 and "policy.pt does not match its SHA-256 in run.json" in line, line
+
+
+def test_a_saved_policy_acts_on_one_torch_thread_unless_told(good_run: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Loading a run sets torch's threads to FPGYM_TORCH_THREADS (default 1: torch's default made evaluation 5-6x
+    slower on 2 cores); a bad value is refused naming the variable; evaluate.py's --torch-threads sets it."""
+    import torch
+
+    from fpgym.policies.saved_run import TORCH_THREADS_ENV, load_run
+
+    before = torch.get_num_threads()
+    try:
+        monkeypatch.delenv(TORCH_THREADS_ENV, raising=False)
+        torch.set_num_threads(2)
+        load_run(str(good_run))
+        assert torch.get_num_threads() == 1
+        monkeypatch.setenv(TORCH_THREADS_ENV, "2")
+        load_run(str(good_run))
+        assert torch.get_num_threads() == 2
+        monkeypatch.setenv(TORCH_THREADS_ENV, "0")
+        with pytest.raises(ValueError, match=TORCH_THREADS_ENV):
+            load_run(str(good_run))
+    finally:
+        torch.set_num_threads(before)
+    proc = run_python("baselines/evaluate.py", "--policy", str(good_run), "--torch-threads", "0", check=False)
+    assert proc.returncode == 2 and "--torch-threads must be >= 1" in proc.stderr.splitlines()[-1]

@@ -456,6 +456,7 @@ class RunPolicy:
     """
 
     def __init__(self, files: Mapping[str, bytes], source: str = "the model", trust: bool = False) -> None:
+        set_policy_threads()
         self.source = source
         self.spec: RunSpec | None = None
         self._norm: tuple[np.ndarray, np.ndarray, float] | None = None
@@ -508,6 +509,34 @@ class RunPolicy:
             mean, inv_std, clip = self._norm
             obs = np.clip((obs - mean) * inv_std, -clip, clip)
         return self.model.predict(obs, deterministic=True)[0]
+
+
+TORCH_THREADS_ENV = "FPGYM_TORCH_THREADS"
+"""The environment variable that sets torch's threads in a process that acts with a saved policy (default 1:
+with torch's default threads, one per core, an evaluation episode of a trained PUMA policy took 17–20 s on 2 cores
+against 3 s with one; ``evaluate.py --torch-threads`` and ``learning_table.py --torch-threads`` set it, and the
+local worker processes inherit it; on a Ray cluster set it in the workers' environment)."""
+
+
+def policy_threads() -> int:
+    """Torch's threads for a saved policy: :data:`TORCH_THREADS_ENV`, else 1.
+
+    Raises:
+        ValueError: naming the variable, for a value that is not a whole number ≥ 1.
+    """
+    raw = os.environ.get(TORCH_THREADS_ENV, "1").strip()
+    if not raw.isdigit() or int(raw) < 1:
+        raise ValueError(f"{TORCH_THREADS_ENV} must be a whole number >= 1, got {raw!r}")
+    return int(raw)
+
+
+def set_policy_threads() -> None:
+    """Sets torch's threads in this process to :func:`policy_threads` (before a saved policy acts)."""
+    import torch
+
+    threads = policy_threads()
+    if torch.get_num_threads() != threads:
+        torch.set_num_threads(threads)
 
 
 def _load_sb3(data: bytes, source: str) -> Any:
@@ -681,6 +710,6 @@ def publish_run(staging: str, out: str) -> None:
 
 
 __all__ = ["ACTIVATIONS", "ALGOS", "FORMAT", "MODEL_FILE", "NORM_FILE", "RUN_FILE", "TRUST_HINT", "VECNORM_FILE",
-           "VOUCHED", "WEIGHTS_FILE", "RunFileError", "RunLock", "RunPolicy", "RunSpec", "begin_run", "build_policy",
-           "load_run", "network_record", "norm_bytes", "pack", "publish_run", "read_norm", "read_weights", "save_run",
-           "sha256", "weights_bytes", "zip_member"]
+           "TORCH_THREADS_ENV", "VOUCHED", "WEIGHTS_FILE", "RunFileError", "RunLock", "RunPolicy", "RunSpec", "begin_run", "build_policy",
+           "load_run", "network_record", "norm_bytes", "pack", "policy_threads", "publish_run", "read_norm", "read_weights", "save_run",
+           "set_policy_threads", "sha256", "weights_bytes", "zip_member"]
