@@ -35,13 +35,13 @@ import numpy as np
 
 from fpgym.randomization import Range, Uniform, offset_draw
 from fpgym.tasks.base import (
-    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs, timed_samples,
+    Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs, timed_samples,
 )
 from fpgym.tasks.paths import out_and_back, smooth_ramp
 from fpgym.tasks.polish import (
-    EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES, surface_info, surface_score,
+    EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES, schedule_params, surface_info, surface_score,
 )
-from fpgym.validation import at_most, flag, length, non_negative, point, positive, vector
+from fpgym.validation import length, non_negative, point, positive, vector
 
 CURVED_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "radius_m", "true_radius_m",
                  "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
@@ -316,9 +316,9 @@ class CurvedTask(Task):
         Arguments (the defaults are in ``envs/*Curved-v0.toml``): ``force_n``, ``friction``, ``path_center``,
         ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the schedule's —
         timed ``duration_s``, ``ramp_s``, ``contact``; event ``start_gap_m``, ``approach_speed_mps``,
-        ``task_duration_s``, ``max_time_s`` — as the polishing task's; ``surface_z_m`` the planned crown's height [m]; ``path_length_m`` the path's arc length
-        [m]; ``radius_m`` the planned radius [m] (the path may turn the normal by at most
-        :data:`MAX_HALF_ANGLE_RAD` either way); ``true_radius_m`` the true radius's draw (:func:`radius_draw`; every
+        ``task_duration_s``, ``max_time_s`` — as the polishing task's; ``surface_z_m`` the planned crown's
+        height [m]; ``path_length_m`` the path's arc length [m]; ``radius_m`` the planned radius [m] (the path may
+        turn the normal by at most :data:`MAX_HALF_ANGLE_RAD` either way); ``true_radius_m`` the true radius's draw (:func:`radius_draw`; every
         radius it can draw must reach under the path's ends).
         """
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
@@ -344,14 +344,7 @@ class CurvedTask(Task):
             w_progress=non_negative("w_progress", kw["w_progress"]),
             force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
         )
-        if timed:
-            params.update(contact=flag("contact", kw["contact"]), duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
-                          ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True))
-        else:
-            params.update(contact=True, start_gap_m=length("start_gap_m", kw["start_gap_m"]),
-                          approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
-                          task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
-                          max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S))
+        params.update(schedule_params(kw, timed))
         return cls(CurvedSpec(**params))
 
     def __init__(self, spec: CurvedSpec) -> None:

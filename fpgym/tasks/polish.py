@@ -25,7 +25,8 @@ import numpy as np
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw, tilt_range
 from fpgym.tasks.base import (
-    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples,
+    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs,
+    timed_samples,
 )
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
 from fpgym.validation import at_most, choice, flag, interval, length, non_negative, point, positive
@@ -424,17 +425,23 @@ def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
         w_progress=non_negative("w_progress", kw["w_progress"]),
         force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
     )
-    if timed:
-        params.update(contact=flag("contact", kw["contact"]), duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
-                      ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True))
-        if "path" in kw:
-            params.update(path=choice("path", kw["path"], ("line", "circle")),
-                          circle_radius_m=length("circle_radius_m", kw["circle_radius_m"]))
-        else:
-            params["path"] = "line"
+    params.update(schedule_params(kw, timed))
+    if timed and "path" in kw:
+        params.update(path=choice("path", kw["path"], ("line", "circle")),
+                      circle_radius_m=length("circle_radius_m", kw["circle_radius_m"]))
     else:
-        params.update(path="line", contact=True, start_gap_m=length("start_gap_m", kw["start_gap_m"]),
-                      approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
-                      task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
-                      max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S))
+        params["path"] = "line"
     return params
+
+
+def schedule_params(kw: dict[str, Any], timed: bool) -> dict[str, Any]:
+    """A surface task's schedule fields from its kwargs (:data:`TIMED_KWARGS` or :data:`EVENT_KWARGS`), each
+    checked (a bad value is a ``ValueError`` naming its kwarg); an event task is always in force mode."""
+    if timed:
+        return dict(contact=flag("contact", kw["contact"]),
+                    duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
+                    ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True))
+    return dict(contact=True, start_gap_m=length("start_gap_m", kw["start_gap_m"]),
+                approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
+                task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
+                max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S))
