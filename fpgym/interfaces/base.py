@@ -18,8 +18,21 @@ import numpy as np
 from gymnasium import spaces
 
 from fpgym.plant.base import ScenePlant
+from fpgym.plant.scene import ContactParams
 from fpgym.robots.model import RobotParams
 from fpgym.tasks.base import Measurement, Rig, Task
+from fpgym.validation import positive, solver_params
+
+
+def contact_params(kw: dict[str, Any], friction: float) -> ContactParams:
+    """The tool–workpiece contact pair from a robot's kwargs (``solref``, ``solimp``, ``solreffriction``,
+    ``impratio``; each checked, a bad value a ``ValueError`` naming it) and the task's ``friction``."""
+    return ContactParams(
+        friction=friction, solref=solver_params("solref", kw["solref"], 2),
+        solimp=solver_params("solimp", kw["solimp"], 3),
+        solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
+        impratio=positive("impratio", kw["impratio"]),
+    )
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,8 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 
-from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec
+from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params
 from fpgym.plant.irb140 import Irb140Plant
-from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import IRB140_RANGES, draw_all
 from fpgym.robots.irb140 import irb140
@@ -21,7 +20,7 @@ from fpgym.robots.kinematics import IKError, check_reach, solve_ik
 from fpgym.robots.model import RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
-from fpgym.validation import integer, non_negative, positive, scene_name, solver_params, substeps
+from fpgym.validation import integer, non_negative, positive, scene_name, substeps
 
 IRB140_KWARGS = ("timestep", "control_dt", "scene", "latency_steps", "stiffness_n_per_m", "damping_n_s_per_m",
                  "solref", "solimp", "solreffriction", "impratio", "ft_noise_n", "ft_noise_nm", "ft_bias_n",
@@ -99,12 +98,7 @@ class Irb140Link(RobotInterface):
         robot = irb140(peg=task.tool == "peg")
         wp = task.workpiece()
         check_reach(robot, np.array(wp.reach_points), ", ".join(wp.reach_kwargs))
-        contact = ContactParams(
-            friction=wp.friction, solref=solver_params("solref", kw["solref"], 2),
-            solimp=solver_params("solimp", kw["solimp"], 3),
-            solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
-            impratio=positive("impratio", kw["impratio"]),
-        )
+        contact = contact_params(kw, wp.friction)
         plant = Irb140Plant(
             robot, scene=scene_name(kw["scene"]) or f"irb140_{wp.scene}.xml", timestep=float(kw["timestep"]),
             control_dt=float(kw["control_dt"]), surface_z_m=wp.surface_z_m, workpiece_center_xy=wp.center_xy,

@@ -9,18 +9,17 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec
+from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params
 from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.interfaces.puma_kernels import drive_observation, drive_period, drive_signals
 from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
-from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
 from fpgym.robots.kinematics import IKError, check_reach
 from fpgym.robots.model import RobotParams
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
-from fpgym.validation import choice, flag, non_negative, positive, scene_name, solver_params, substeps
+from fpgym.validation import choice, flag, non_negative, positive, scene_name, substeps
 
 PUMA_KWARGS = ("arm", "timestep", "control_dt", "scene", "solref", "solimp", "solreffriction", "impratio",
                "drive_friction", "w_ctrl", "max_contact_force_n", "init_qpos_noise_rad", "wrist_sensor",
@@ -120,12 +119,7 @@ class PumaDrives(RobotInterface):
         timestep, control_dt = float(kw["timestep"]), float(kw["control_dt"])
         wp = task.workpiece()
         check_reach(robot, np.array(wp.reach_points), ", ".join(wp.reach_kwargs))
-        contact = ContactParams(
-            friction=wp.friction, solref=solver_params("solref", kw["solref"], 2),
-            solimp=solver_params("solimp", kw["solimp"], 3),
-            solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
-            impratio=positive("impratio", kw["impratio"]),
-        )
+        contact = contact_params(kw, wp.friction)
         scene = scene_name(kw["scene"]) or f"puma_{wp.scene}.xml"
         plant = PumaPlant(
             robot, scene=scene, timestep=timestep, substeps=steps, surface_z_m=wp.surface_z_m,
