@@ -36,7 +36,7 @@ def cubic(t: float, ti: float, tf: float, sf: float) -> tuple[float, float, floa
 
 @dataclass(frozen=True)
 class Line:
-    """Eq. (13): ``p(s) = p_i + s (p_f − p_i)/‖p_f − p_i‖``, s ∈ [0, ‖p_f − p_i‖] [m]."""
+    """Eq. (13): ``p(s) = p_i + s (p_f − p_i)/‖p_f − p_i‖``, with s ∈ [0, ‖p_f − p_i‖] in m."""
 
     p_i: tuple[float, float, float]
     p_f: tuple[float, float, float]
