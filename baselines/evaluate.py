@@ -174,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
         timeout = [default_timeout(jobs[k][0], env_kwargs) for k in todo]
     new: dict[int, tuple[dict[str, Any], Any]] = {}
     failures: list[Any] = []
+    for path in (rows_path, args.json, args.csv):
+        if path and os.path.dirname(path):
+            os.makedirs(os.path.dirname(path), exist_ok=True)  # --json results/x.json in a fresh clone
     fresh = not os.path.exists(rows_path)
     rows_file = open(rows_path, "a", encoding="utf-8")  # noqa: SIM115 - open across the run, closed below
 
