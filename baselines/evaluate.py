@@ -226,10 +226,12 @@ def main(argv: list[str] | None = None) -> int:
     elif args.protocol:
         summary = protocol.summarize(rows)
         print(protocol.protocol_table(summary))
-        print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
+        print(f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
               f"{protocol.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.eval.protocol)")
     else:
         print(markdown_table(table))
+        print("\n(each cell: mean (worst) over the episodes; worst is the largest, or the smallest for success and "
+              "return: docs/glossary.md)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             extra = {"protocol": protocol.summarize(rows)} if args.protocol and rows else {}

@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         for method in learned:
             st = stats[method]
             print(f"| {name} | {method} | {st['runs']} | {st['per_run']} | {cells(st)} |")
-    print("\n(mean / IQM [95 % CI] of the episodes; the CI resamples training runs, then seeds within each run; "
+    print("\n(mean / IQM [95 % CI of the mean] of the episodes; the CI resamples training runs, then seeds within each run; "
           "strongest classical: per metric the best classical controller, named)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:

@@ -148,6 +148,7 @@ def test_the_quick_start_needs_only_the_core_install(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr[-3000:]
     row = next(line for line in result.stdout.splitlines() if line.startswith("| fpgym/PumaPolish-v0 | expert | 1 |"))
     assert row.rstrip().endswith("| 1 (1) |"), row  # the expert succeeds: mean (worst) success 1
+    assert "(each cell: mean (worst) over the episodes;" in result.stdout  # the table says what its cells are
 
 
 def test_the_core_blocker_blocks(tmp_path: Path) -> None:
