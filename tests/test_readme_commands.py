@@ -62,20 +62,21 @@ EXTRA_MODULES = ("torch", "stable_baselines3", "matplotlib", "rerun", "ray", "mi
 
 
 def readme_commands(text: str) -> list[str]:
-    """The commands of the ``bash`` blocks of a Markdown text, one per line (continuations joined, comments and
-    blank lines dropped), in order."""
+    """The commands of the ``bash`` blocks of a Markdown text, one per line or per ``&&`` link of a line
+    (continuations joined, comments and blank lines dropped), in order."""
     commands = []
     for block in re.findall(r"^```bash\n(.*?)^```", text, flags=re.S | re.M):
         for line in block.replace("\\\n", " ").splitlines():
             line = " ".join(line.split())
             if line and not line.startswith("#"):
-                commands.append(line)
+                commands.extend(part.strip() for part in line.split(" && "))
     return commands
 
 
 def test_readme_commands_are_parsed() -> None:
-    text = "x\n```bash\npip install .\n# a comment\n\npython a.py --x 1 \\\n    --y 2\n```\n```python\nimport a\n```\n"
-    assert readme_commands(text) == ["pip install .", "python a.py --x 1 --y 2"]
+    text = ("x\n```bash\npip install . && python b.py\n# a comment\n\npython a.py --x 1 \\\n    --y 2\n```\n"
+            "```python\nimport a\n```\n")
+    assert readme_commands(text) == ["pip install .", "python b.py", "python a.py --x 1 --y 2"]
 
 
 def test_every_readme_command_is_run_somewhere() -> None:
