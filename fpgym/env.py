@@ -141,9 +141,11 @@ class ContactEnv(RenderMixin, gym.Env):
             robot's kwargs (``fpgym.randomization.PUMA_RANGES``, ``IRB140_RANGES``; disjoint train and test
             ranges) and the task's unknowns (the workpiece's height and tilt, the hole's pose) at that level. The
             draws are in the reset ``info["randomization"]``.
-        render_mode: ``None``, ``"rgb_array"`` (offscreen; headless with ``MUJOCO_GL=egl``) or ``"human"``
-            (MuJoCo's passive viewer). Frames show the path (green) and the contact force (red arrow, 0.15 m at
-            the target force); ``metadata["render_fps"]`` is the control rate (one frame per step).
+        render_mode: ``None``, ``"rgb_array"`` (offscreen; without a display on EGL or OSMesa, picked at the
+            first frame, :mod:`fpgym.rendering`) or ``"human"`` (MuJoCo's passive viewer; a ``ValueError`` here
+            without a display). Frames show the path (green) and the contact force (red arrow, 0.15 m at the target
+            force); ``metadata["render_fps"]`` is the control rate (one frame per step), ``metadata["render_modes"]``
+            the modes this process can serve.
         width, height: ``rgb_array`` image size [px].
         camera: ``"overview"``, ``"closeup"`` (tracks the tool), or any camera of the scene.
         **kwargs: the robot's and the task's; missing ones from ``envs/*.toml``.
