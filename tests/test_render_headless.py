@@ -66,7 +66,8 @@ def _outcomes(stdout: str) -> list[str]:
 
 def test_rgb_array_without_display_gives_a_frame_or_an_exception():
     """No display, no ``MUJOCO_GL``: two frames of the right shape, or twice the same error naming how to get
-    OpenGL; the probe runs at the first frame, not at import or construction."""
+    OpenGL; the probe runs at the first frame, not at import or construction. ``gym.make`` imported MuJoCo
+    before the pick (its GL module then chose GLFW), so a frame also shows that the pick reaches MuJoCo."""
     child = run_child(RENDER_TWICE)
     assert_no_abort(child)
     outcomes = _outcomes(child.stdout)
