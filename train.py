@@ -24,6 +24,13 @@ A sweep runs independent trainings, one per combination of the values given to -
 own folder under --out, and writes sweep.json / sweep.md there:
 
     python train.py --sweep --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 1 --scale 0.02 0.03 --out runs/sweep
+
+Failures are per run (docs/scaleout.md): a run that raises, whose worker dies past --retries or that overruns
+--timeout does not stop the others; every finished run's folder is published, sweep.json / sweep.md are written
+from them, and the command ends with one line naming the failed runs, exit status 1. A retried run continues from
+its last checkpoint (kept in <out>.partial/checkpoints; a failed run's <out>.partial is kept only if it holds
+one), and --resume skips the runs whose folders are complete and valid and continues the rest. A run asking for
+more CPUs (--n-envs) than the Ray cluster has: one line, exit 2.
 """
 
 from __future__ import annotations
@@ -39,8 +46,10 @@ if TYPE_CHECKING:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
+    from fpgym.eval.scaleout import ResourceError
     from fpgym.learn.rl_training import (
-        ALGOS, WORKER_ERRORS, TrainConfig, WorkerDiedError, run_sweep, sweep_configs, train,
+        ALGOS, WORKER_ERRORS, SweepFailures, TrainConfig, WorkerDiedError, default_timeout, finished_run, run_sweep,
+        sweep_configs, sweep_table, train,
     )
     from fpgym.policies.saved_run import RunFileError, RunLock
 
@@ -97,6 +106,17 @@ def main(argv: list[str] | None = None) -> int:
                    help="--sweep: Ray tasks or one run after another in this process")
     p.add_argument("--address", help="--sweep on Ray: the cluster (None: $RAY_ADDRESS, else a local instance)")
     p.add_argument("--num-cpus", type=int, help="--sweep on a local Ray instance: its CPUs (None: all)")
+    p.add_argument("--resume", action="store_true",
+                   help="skip the runs whose folders are complete and valid (same settings); continue the others "
+                        "from their checkpoints in <out>.partial")
+    p.add_argument("--retries", type=int, default=3,
+                   help="--sweep: reruns of a run whose worker process died (Ray's max_retries; --backend local: a "
+                        "dead vector-env worker); a rerun continues from its last checkpoint")
+    p.add_argument("--retry-exceptions", action="store_true",
+                   help="--sweep: also rerun a run that raised (up to --retries times)")
+    p.add_argument("--timeout", type=float, metavar="S",
+                   help="--sweep on Ray: seconds a run may take before it is cancelled (default: 120 + 0.1 x "
+                        "timesteps + 180 x eval-episodes)")
     a = p.parse_args(argv)
     for name in ("timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq", "torch_threads",
                  "batch_size", "train_freq", "gradient_steps"):
@@ -106,6 +126,12 @@ def main(argv: list[str] | None = None) -> int:
 
     if a.eval_episodes > len(VALIDATION_SEEDS):
         p.error(f"--eval-episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), got {a.eval_episodes}")
+    if a.retries < 0:
+        p.error(f"--retries must be >= 0, got {a.retries}")
+    if a.timeout is not None and not a.timeout > 0:
+        p.error(f"--timeout must be > 0, got {a.timeout}")
+    if a.timeout is not None and not (a.sweep and a.backend == "ray"):
+        p.error("--timeout needs --sweep on the ray backend (a run in this process cannot be abandoned)")
     if (a.learning_starts is not None and a.learning_starts < 0) or a.history < 0:
         p.error("--learning-starts and --history must be >= 0")
     if any(period is not None and period < 1 for period in a.policy_period) or any(
@@ -140,31 +166,51 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             p.error(str(exc))
         taken = [c.out for c in configs if os.path.exists(os.path.join(c.out, "run.json"))]
-        if taken and not a.overwrite:
-            p.error(f"{taken[0]} holds a run already (pass --overwrite to replace it)")
+        if taken and not (a.overwrite or a.resume):
+            p.error(f"{taken[0]} holds a run already (pass --overwrite to replace it, --resume to keep it)")
         for c in configs:
             _check_free(c.out, RunLock)
         print(f"sweep: {len(configs)} runs on the {a.backend} backend", flush=True)
+        timeout = a.timeout
+        if timeout is None and a.backend == "ray":
+            timeout = [default_timeout(c) for c in configs]
         try:
-            summaries = run_sweep(configs, a.backend, a.address, a.num_cpus)
-        except (RunFileError, FileExistsError, WorkerDiedError) as exc:
+            summaries = run_sweep(configs, a.backend, a.address, a.num_cpus, resume=a.resume, retries=a.retries,
+                                  retry_exceptions=a.retry_exceptions, timeout=timeout)
+        except SweepFailures as exc:
+            done = [s for s in exc.summaries if s is not None]
+            if done:
+                print(sweep_table(done))
+            print(f"train.py: {len(exc.failures)} of {len(configs)} runs failed: "
+                  + "; ".join(str(f) for f in exc.failures)
+                  + f"; the {len(done)} finished runs are in {exc.root} (sweep.json, sweep.md); --resume runs only "
+                  "the rest", file=sys.stderr)
+            return 1
+        except (RunFileError, FileExistsError, WorkerDiedError, ResourceError) as exc:
             _fail(str(exc))
         except WORKER_ERRORS as exc:
             _fail(f"a vector-env worker died ({type(exc).__name__}: {exc})")
         except OSError as exc:
             _fail(f"{a.out}: {type(exc).__name__}: {exc}")
-        from fpgym.learn.rl_training import sweep_table
-
         print(sweep_table(summaries))
         return 0
     several = [f"--{k.replace('_', '-')}" for k, v in grid.items() if len(v) > 1]
     if several:
         p.error(f"several values for {', '.join(several)}: add --sweep to run every combination")
-    if os.path.exists(os.path.join(a.out, "run.json")) and not a.overwrite:
+    if a.resume:
+        try:
+            done = finished_run(base)
+        except RunFileError as exc:
+            _fail(str(exc))
+        if done is not None:
+            print(f"{a.out} is complete already (--resume): nothing to train")
+            print(done["table"])
+            return 0
+    elif os.path.exists(os.path.join(a.out, "run.json")) and not a.overwrite:
         p.error(f"{a.out} holds a run already (pass --overwrite to replace it)")
     _check_free(a.out, RunLock)
-    try:
-        summary = train(base)  # takes the lock of --out first: refused there if another run took it meanwhile
+    try:  # train takes the lock of --out first: refused there if another run took it meanwhile
+        summary = train(base, resume=True) if a.resume else train(base)
     except (RunFileError, FileExistsError, WorkerDiedError) as exc:
         _fail(str(exc))
     except WORKER_ERRORS as exc:  # a worker gone before or after learning (SubprocVecEnv's start, its close)

@@ -34,12 +34,14 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 import fpgym
-from fpgym.eval.runner import aggregate, markdown_table
+from fpgym.eval.runner import FAULT_ENV, aggregate, markdown_table
+from fpgym.eval.runner import _error_line as error_line, _inject as inject_fault  # the evaluation's own, reused
 from fpgym.experts import ACTION
 from fpgym.eval.run_env import make_run_env
 from fpgym.policies.registry import expert_options
 from fpgym.policies.saved_run import (
-    MODEL_FILE, VECNORM_FILE, RunLock, RunSpec, begin_run, network_record, publish_run, save_run,
+    MODEL_FILE, VECNORM_FILE, RunFileError, RunLock, RunSpec, begin_run, load_run, network_record, publish_run,
+    save_run, sha256,
 )
 
 ALGOS = ("sac", "td3", "ppo")
@@ -277,38 +279,51 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
     the training episodes of the warm-up carry its noise). From scratch
     (``residual=False``) keeps SB3's initialisation: there, a zero action is no expert, only a silent robot.
     """
-    import stable_baselines3 as sb3
-
-    try:
-        import tensorboard  # noqa: F401
-
-        log = os.path.join(cfg.out, "tb")
-    except ImportError:  # pragma: no cover - the train extra installs it
-        log = None
+    log = _tb_folder(cfg.out)
     common: dict[str, Any] = {"seed": cfg.seed, "device": "cpu", "verbose": 0, "tensorboard_log": log,
                               "policy_kwargs": {"net_arch": list(cfg.net_arch)}}
     if cfg.algo == "ppo":
         if cfg.residual:
             common["policy_kwargs"]["log_std_init"] = float(np.log(RESIDUAL_INIT_STD))
-        model = sb3.PPO("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs), batch_size=min(cfg.batch_size, 256),
-                        n_epochs=5, learning_rate=3e-4, gamma=0.98, **common)
+        model = algo_class("ppo")("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs),
+                                  batch_size=min(cfg.batch_size, 256), n_epochs=5, learning_rate=3e-4, gamma=0.98,
+                                  **common)
     else:
         off = {"learning_starts": cfg.learning_starts, "batch_size": cfg.batch_size, "buffer_size": cfg.buffer_size,
                "train_freq": cfg.train_freq, "gradient_steps": cfg.gradient_steps, "gamma": 0.98, "learning_rate": 3e-4}
         if cfg.algo == "sac":
-            model = _zero_warmup(sb3.SAC, RESIDUAL_INIT_STD)("MlpPolicy", venv, **off, **common)
+            model = algo_class("sac")("MlpPolicy", venv, **off, **common)
         else:
             from stable_baselines3.common.noise import NormalActionNoise
 
             shape = venv.action_space.shape
             noise = NormalActionNoise(np.zeros(shape), RESIDUAL_INIT_STD * np.ones(shape))
-            model = _zero_warmup(sb3.TD3, RESIDUAL_INIT_STD)("MlpPolicy", venv, action_noise=noise, **off, **common)
+            model = algo_class("td3")("MlpPolicy", venv, action_noise=noise, **off, **common)
     # SB3 seeds its vector env with seed + rank at the first reset of learn(), which would replace the envs' own
     # reset seeds (_env_fn): set the training seeds again, so that they stay far from the evaluation seeds.
     venv.seed(train_env_seed(cfg.seed))
     if cfg.residual:
         start_at_zero(model)
     return model
+
+
+def _tb_folder(folder: str) -> str | None:
+    """Where a run in ``folder`` logs for TensorBoard (``None``: tensorboard is not installed)."""
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:  # pragma: no cover - the train extra installs it
+        return None
+    return os.path.join(folder, "tb")
+
+
+def algo_class(algo: str) -> type:
+    """The SB3 class a run of ``algo`` trains (and a resumed run loads its checkpoint with): SAC and TD3 with a
+    warm-up at a zero residual (:func:`_zero_warmup`), PPO as it is."""
+    import stable_baselines3 as sb3
+
+    if algo == "ppo":
+        return sb3.PPO
+    return _zero_warmup(sb3.SAC if algo == "sac" else sb3.TD3, RESIDUAL_INIT_STD)
 
 
 def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
@@ -359,7 +374,7 @@ def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], leve
     return rows
 
 
-def train(cfg: TrainConfig) -> dict[str, Any]:
+def train(cfg: TrainConfig, resume: bool = False, fault: str | None = None) -> dict[str, Any]:
     """Trains, saves the run folder ``cfg.out`` — ``policy.pt``, ``obs_norm.npz``, SB3's ``model.zip`` and
     ``vecnormalize.pkl``, and last ``run.json`` with their hashes (:func:`fpgym.policies.saved_run.save_run`) —
     with checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``), and the expert-vs-learned
@@ -369,7 +384,14 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     The run is written in ``<out>.partial`` and renamed into place when complete (``--overwrite``: replacing the
     old folder whole, its checkpoints and logs included), holding ``<out>.lock`` throughout
     (:class:`fpgym.policies.saved_run.RunLock`): taken before anything else, so a second run into ``cfg.out`` is
-    refused at once.
+    refused at once. A run that fails keeps its ``<out>.partial`` only if it holds a checkpoint
+    (:func:`settle_staging`); ``resume`` continues from that checkpoint (:func:`latest_checkpoint`), else
+    starts cleanly.
+
+    Args:
+        cfg: the run.
+        resume: continue from the newest checkpoint of these settings in ``<out>.partial``, if there is one.
+        fault: the test hook :data:`fpgym.eval.runner.FAULT_ENV`'s value (fired after each checkpoint).
 
     Raises:
         FileExistsError: ``cfg.out`` holds a run already and ``cfg.overwrite`` is not set.
@@ -377,12 +399,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         WorkerDiedError: a vector-env worker process died during training.
     """
     with RunLock(cfg.out):
-        staging = begin_run(cfg.out, cfg.overwrite)
+        staging = begin_run(cfg.out, cfg.overwrite, keep=resume)
         try:
-            summary = _train_into(cfg, staging)
+            summary = _train_into(cfg, staging, resume, fault)
             publish_run(staging, cfg.out)
         except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
+            settle_staging(staging)
             raise
     return summary
 
@@ -395,18 +417,179 @@ WORKER_ERRORS = (BrokenPipeError, EOFError, ConnectionResetError)
 """What SB3's ``SubprocVecEnv`` raises when a worker process is gone."""
 
 
-def learn(model: Any, timesteps: int, callback: Any = None) -> None:
-    """``model.learn`` with a dead vector-env worker reported as :class:`WorkerDiedError`."""
+def learn(model: Any, timesteps: int, callback: Any = None, reset_num_timesteps: bool = True) -> None:
+    """``model.learn`` with a dead vector-env worker reported as :class:`WorkerDiedError` (``timesteps``: the
+    steps still to train; ``reset_num_timesteps=False`` continues a loaded checkpoint's count)."""
     try:
-        model.learn(timesteps, callback=callback, tb_log_name="run")
+        model.learn(timesteps, callback=callback, tb_log_name="run", reset_num_timesteps=reset_num_timesteps)
     except WORKER_ERRORS as exc:
         raise WorkerDiedError(f"a vector-env worker died ({type(exc).__name__}: {exc or 'its pipe closed'})") from None
 
 
-def _train_into(cfg: TrainConfig, folder: str) -> dict[str, Any]:
-    """:func:`train` writing into ``folder`` (the staging folder); the summary names ``cfg.out``'s files."""
+# --- checkpoints a retried or resumed run continues from -----------------------------------------------------------
+
+CHECKPOINTS = "checkpoints"
+"""The run folder's checkpoints: ``model_<step>_steps.zip`` (SB3's zip, for users) per checkpoint, and while the
+run trains the newest resumable state ``state_<step>/`` (:class:`Checkpoints`; removed when the run is done)."""
+STATE_PREFIX = "state_"
+STATE_FILE = "state.json"
+REPLAY_FILE = "replay_buffer.pkl"
+SWEEP_TOKEN = ".sweep-token"
+"""A file the sweep's driver writes in a run's staging folder (a random id): a Ray task that finds it there reaches
+the driver's folder (same machine or a shared filesystem) and trains in it (:func:`_train_task`)."""
+
+
+def comparable_config(config: TrainConfig | dict[str, Any]) -> dict[str, Any]:
+    """A run's settings as JSON data, without where it is written and how it shows progress (``out``,
+    ``overwrite``, ``progress_bar``): what a checkpoint or a finished run must match to be continued or kept."""
+    data = asdict(config) if isinstance(config, TrainConfig) else dict(config)
+    for key in ("out", "overwrite", "progress_bar"):
+        data.pop(key, None)
+    return json.loads(json.dumps(data, sort_keys=True, default=str))
+
+
+def _file_sha256(path: str) -> str:
+    with open(path, "rb") as f:
+        return sha256(f.read())
+
+
+class Checkpoints(BaseCallback):
+    """Every ``cfg.checkpoint_freq`` policy steps, a checkpoint a retried or resumed run continues from:
+    ``checkpoints/state_<step>/`` holds SB3's ``model.zip`` (weights, optimisers, step count), the
+    ``vecnormalize.pkl`` statistics, the replay buffer (SAC, TD3: ``replay_buffer.pkl``) and, written last,
+    ``state.json`` (the step, the run's settings, the learning curve so far and the SHA-256 of each file). It is
+    built in ``.state_<step>.tmp/`` and renamed into place, so a ``state_<step>/`` is whole; the older states are
+    removed after it; ``model_<step>_steps.zip`` is a copy for users (renamed into place too). After each, the
+    test hook :data:`fpgym.eval.runner.FAULT_ENV` fires (``seed=<the run's seed>:...``).
+
+    Args:
+        folder: the run's (staging) folder.
+        cfg: the run.
+        curve: its learning curve (saved with the state).
+        start: the step the run starts at (a resumed run: its checkpoint's).
+        fault: the test hook's value.
+    """
+
+    def __init__(self, folder: str, cfg: TrainConfig, curve: "LearningCurve", start: int = 0,
+                 fault: str | None = None) -> None:
+        super().__init__()
+        self.root, self.cfg, self.curve, self.fault = os.path.join(folder, CHECKPOINTS), cfg, curve, fault
+        self.freq = int(cfg.checkpoint_freq)
+        self._next = (int(start) // self.freq + 1) * self.freq
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next = (self.num_timesteps // self.freq + 1) * self.freq
+            self.save()
+            inject_fault(self.fault, self.cfg.seed)
+        return True
+
+    def save(self) -> str:
+        """Writes the checkpoint of the current step; returns its folder."""
+        step = int(self.num_timesteps)
+        os.makedirs(self.root, exist_ok=True)
+        final = os.path.join(self.root, f"{STATE_PREFIX}{step}")
+        tmp = os.path.join(self.root, f".{STATE_PREFIX}{step}.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        os.makedirs(tmp)
+        self.model.save(os.path.join(tmp, MODEL_FILE))
+        self.model.get_vec_normalize_env().save(os.path.join(tmp, VECNORM_FILE))
+        if getattr(self.model, "replay_buffer", None) is not None:
+            self.model.save_replay_buffer(os.path.join(tmp, REPLAY_FILE))
+        files = {name: _file_sha256(os.path.join(tmp, name)) for name in sorted(os.listdir(tmp))}
+        state = {"step": step, "config": comparable_config(self.cfg), "curve": self.curve.state(), "files": files}
+        with open(os.path.join(tmp, STATE_FILE), "w", encoding="utf-8") as f:
+            json.dump(state, f)
+            f.flush()
+            os.fsync(f.fileno())
+        if os.path.exists(final):  # the same step again (a resumed run's first checkpoint cannot be: kept simple)
+            shutil.rmtree(final)
+        os.rename(tmp, final)
+        user = os.path.join(self.root, f"model_{step}_steps.zip")
+        shutil.copyfile(os.path.join(final, MODEL_FILE), user + ".tmp")
+        os.replace(user + ".tmp", user)
+        for name in os.listdir(self.root):
+            if name.startswith(STATE_PREFIX) and name != os.path.basename(final):
+                shutil.rmtree(os.path.join(self.root, name), ignore_errors=True)
+        return final
+
+
+def _states(folder: str) -> list[tuple[int, str]]:
+    """The ``state_<step>`` folders of ``folder``'s checkpoints, newest first."""
+    root = os.path.join(folder, CHECKPOINTS)
+    try:
+        names = os.listdir(root)
+    except OSError:
+        return []
+    found = [(int(n[len(STATE_PREFIX):]), os.path.join(root, n)) for n in names
+             if n.startswith(STATE_PREFIX) and n[len(STATE_PREFIX):].isdigit()]
+    return sorted(found, reverse=True)
+
+
+def latest_checkpoint(folder: str, cfg: TrainConfig) -> tuple[str, dict[str, Any]] | None:
+    """The newest whole checkpoint of ``cfg``'s settings in ``folder`` (:class:`Checkpoints`): ``(its folder,
+    its state.json)``, or ``None``. Whole: ``state.json`` readable, naming its own step (≤ ``cfg.timesteps``) and
+    these settings, and every file it lists present with its SHA-256. A checkpoint is loaded by unpickling
+    (SB3's own format): it is this run's own file, in its own staging folder, written under its lock."""
+    want = comparable_config(cfg)
+    for step, path in _states(folder):
+        try:
+            with open(os.path.join(path, STATE_FILE), encoding="utf-8") as f:
+                state = json.load(f)
+            files = state["files"]
+            whole = (state["step"] == step and 0 < step <= int(cfg.timesteps) and state["config"] == want
+                     and {MODEL_FILE, VECNORM_FILE} <= set(files)
+                     and all(os.path.basename(n) == n and _file_sha256(os.path.join(path, n)) == d
+                             for n, d in files.items()))
+        except (OSError, ValueError, TypeError, KeyError, AttributeError):
+            whole = False
+        if whole:
+            return path, state
+    return None
+
+
+def checkpoint_step(folder: str) -> int | None:
+    """The step of the newest checkpoint state in ``folder`` that has its ``state.json`` (``None``: none)."""
+    for step, path in _states(folder):
+        if os.path.isfile(os.path.join(path, STATE_FILE)):
+            return step
+    return None
+
+
+def settle_staging(staging: str) -> int | None:
+    """What is left of a run that did not finish: its staging folder is kept when it holds a checkpoint (its step
+    is returned: ``--resume`` continues from it), else removed (``None``); the sweep's token and a half-written
+    checkpoint are removed either way."""
+    if not os.path.isdir(staging):
+        return None
+    step = checkpoint_step(staging)
+    if step is None:
+        shutil.rmtree(staging, ignore_errors=True)
+        return None
+    for name in os.listdir(os.path.join(staging, CHECKPOINTS)):
+        if name.startswith("."):
+            shutil.rmtree(os.path.join(staging, CHECKPOINTS, name), ignore_errors=True)
+    try:
+        os.remove(os.path.join(staging, SWEEP_TOKEN))
+    except FileNotFoundError:
+        pass
+    return step
+
+
+def _restart(folder: str) -> None:
+    """Empties a staging folder for a clean start (the sweep's token stays)."""
+    for name in os.listdir(folder):
+        if name != SWEEP_TOKEN:
+            path = os.path.join(folder, name)
+            shutil.rmtree(path) if os.path.isdir(path) and not os.path.islink(path) else os.remove(path)
+
+
+def _train_into(cfg: TrainConfig, folder: str, resume: bool = False, fault: str | None = None) -> dict[str, Any]:
+    """:func:`train` writing into ``folder`` (the staging folder; ``resume``: continuing from its newest
+    checkpoint of these settings, else emptied first); the summary names ``cfg.out``'s files and carries the
+    step training started at (``start_step``: 0, or the checkpoint's)."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     from fpgym.eval.protocol import REPORT_LEVEL, VALIDATION_SEEDS
@@ -414,23 +597,36 @@ def _train_into(cfg: TrainConfig, folder: str) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by subprocess envs:
         os.environ.setdefault(var, "1")  # BLAS threads on 6×6 matrices only contend for the 2 cores (measured)
+    checkpoint = latest_checkpoint(folder, cfg) if resume else None
+    if resume and checkpoint is None:
+        _restart(folder)
     work = replace(cfg, out=folder)
     fns = [_env_fn(cfg, k) for k in range(cfg.n_envs)]
-    venv = VecNormalize(SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns), norm_obs=True, norm_reward=False,
-                        clip_obs=10.0, gamma=0.98)
+    inner = SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
+    if checkpoint is not None:
+        venv = VecNormalize.load(os.path.join(checkpoint[0], VECNORM_FILE), inner)
+    else:
+        venv = VecNormalize(inner, norm_obs=True, norm_reward=False, clip_obs=10.0, gamma=0.98)
     try:
-        model = build_model(work, venv)
         curve = LearningCurve(cfg.eval_freq)
-        if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert exactly
-            curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
-        callbacks = CallbackList([
-            CheckpointCallback(max(cfg.checkpoint_freq // cfg.n_envs, 1), os.path.join(folder, "checkpoints"),
-                               "model"),
-            curve,
-            Progress(cfg.timesteps, enabled=cfg.progress_bar),
-        ])
+        if checkpoint is not None:
+            path, state = checkpoint
+            model = algo_class(cfg.algo).load(os.path.join(path, MODEL_FILE), env=venv, device="cpu")
+            model.tensorboard_log = _tb_folder(folder)
+            if os.path.isfile(os.path.join(path, REPLAY_FILE)):
+                model.load_replay_buffer(os.path.join(path, REPLAY_FILE))
+            curve.restore(state["curve"])
+            start = int(model.num_timesteps)
+            print(f"{cfg.out}: resuming from its checkpoint at step {start}", file=sys.stderr, flush=True)
+        else:
+            model = build_model(work, venv)
+            start = 0
+            if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert
+                curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
+        callbacks = CallbackList([Checkpoints(folder, cfg, curve, start, fault), curve,
+                                  Progress(cfg.timesteps, enabled=cfg.progress_bar)])
         started = time.perf_counter()
-        learn(model, cfg.timesteps, callbacks)
+        learn(model, cfg.timesteps - start, callbacks, reset_num_timesteps=checkpoint is None)
         seconds = time.perf_counter() - started
         model.save(os.path.join(folder, MODEL_FILE))
         venv.save(os.path.join(folder, VECNORM_FILE))
@@ -449,12 +645,14 @@ def _train_into(cfg: TrainConfig, folder: str) -> dict[str, Any]:
     table = aggregate(rows)
     path = os.path.join(cfg.out, MODEL_FILE)
     summary = {"config": asdict(cfg), "model": path, "episodes": rows, "aggregate": table,
-               "table": markdown_table(table), "train_seconds": seconds,
-               "policy_steps_per_s": cfg.timesteps / seconds}
+               "table": markdown_table(table), "train_seconds": seconds, "start_step": start,
+               "policy_steps_per_s": (cfg.timesteps - start) / seconds if seconds > 0 else float("nan")}
     with open(os.path.join(folder, "scorecards.json"), "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2, default=float)
     with open(os.path.join(folder, "scorecards.md"), "w", encoding="utf-8") as f:
         f.write(summary["table"] + "\n")
+    for _, state_folder in _states(folder):  # the run is whole: its resumable states are no longer needed
+        shutil.rmtree(state_folder, ignore_errors=True)
     return summary
 
 
@@ -520,6 +718,17 @@ class LearningCurve(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._close_interval()
+
+    def state(self) -> dict[str, Any]:
+        """The curve so far, as JSON data (a checkpoint's: :meth:`restore` continues it)."""
+        episodes = [{key: float(card[key]) for key in self.KEYS} for card in self._episodes]
+        return {"rows": self.rows, "next": self._next, "episodes": episodes}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continues the curve of a checkpoint (:meth:`state`)."""
+        self.rows = [dict(row) for row in state["rows"]]
+        self._next = int(state["next"])
+        self._episodes = list(state["episodes"])
 
     def write(self, path: str) -> None:
         """The curve as CSV."""
@@ -604,98 +813,321 @@ def sweep_table(summaries: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _train_task(config: dict[str, Any]) -> dict[str, Any]:
-    """A Ray task: one training run in a scratch folder of its worker; returns its summary and every file of
-    the run (path relative to the run's folder → bytes), which :func:`ray_sweep` writes as a run folder."""
+def run_name(cfg: TrainConfig) -> str:
+    """A run in words, every setting a sweep may vary: ``fpgym/PumaPolish-v0 · sac · seed 1 · scale 0.02 ·
+    policy_period 10 · randomize train``."""
+    return (f"{cfg.env} · {cfg.algo} · seed {cfg.seed} · scale {cfg.scale:g} · policy_period {cfg.policy_period} · "
+            f"randomize {cfg.randomize}")
+
+
+def default_timeout(cfg: TrainConfig) -> float:
+    """A run's default timeout [s] (``train.py --sweep --backend ray``): 120 s + 0.1 s per policy step + 60 s
+    per evaluation episode (``3 × eval_episodes``: the start point's, the expert's and the learned policy's) —
+    ten times the time of the slowest rate measured (an IRB140 SAC run at ≈ 30 policy steps/s on a loaded 2-core
+    machine; PumaPolish trains at ≈ 360/s): a frozen or deadlocked worker is cancelled, a slow one is not."""
+    return 120.0 + 0.1 * int(cfg.timesteps) + 60.0 * 3 * int(cfg.eval_episodes)
+
+
+def finished_run(cfg: TrainConfig) -> dict[str, Any] | None:
+    """The summary of ``cfg``'s run if its folder holds it complete and valid — ``run.json``'s checks pass (the
+    loader's own: :func:`fpgym.policies.saved_run.load_run`), its ``scorecards.json`` is readable and was written
+    with these settings — else ``None`` when there is no run there (or a bad one, with ``cfg.overwrite``: it is
+    trained again and replaces it).
+
+    Raises:
+        RunFileError: a run folder that fails its checks or holds a run of other settings (without
+            ``cfg.overwrite``): never skipped, never replaced unasked.
+    """
+    out = cfg.out
+    if not os.path.isfile(os.path.join(out, "run.json")):
+        return None
+    try:
+        load_run(out)
+        with open(os.path.join(out, "scorecards.json"), encoding="utf-8") as f:
+            summary = json.load(f)
+        if not (isinstance(summary, dict) and isinstance(summary.get("aggregate"), list)
+                and isinstance(summary.get("config"), dict)):
+            raise RunFileError(f"{out}: scorecards.json is not a run's summary")
+    except (RunFileError, OSError, ValueError) as exc:
+        if cfg.overwrite:
+            return None
+        raise RunFileError(f"{out} holds a run that fails its checks ({error_line(exc)}): pass --overwrite to "
+                           "train it again") from None
+    have, want = comparable_config(summary["config"]), comparable_config(cfg)
+    if have != want:
+        if cfg.overwrite:
+            return None
+        diff = ", ".join(f"{k} {have.get(k)!r}, not {want.get(k)!r}" for k in sorted(set(have) | set(want))
+                         if have.get(k) != want.get(k))
+        raise RunFileError(f"{out} holds a run of other settings ({diff}): pass --overwrite to replace it")
+    summary["model"] = os.path.join(out, MODEL_FILE)
+    summary["config"]["out"] = out
+    return summary
+
+
+@dataclass(frozen=True)
+class RunFailure:
+    """A run of a sweep that did not finish: its index in the sweep's configs, its config, what happened
+    (``kind``: ``"error"`` — it raised; ``"crashed"`` — its worker process (or a vector-env worker) died, after the
+    retries; ``"timeout"`` — cancelled at its timeout), the error in one line, and the step of the checkpoint kept
+    in its ``<out>.partial`` for ``--resume`` (``None``: nothing kept, the staging folder removed)."""
+
+    index: int
+    config: TrainConfig
+    kind: str
+    error: str
+    kept_step: int | None = None
+
+    def __str__(self) -> str:
+        kept = "" if self.kept_step is None else (f" (its checkpoint at step {self.kept_step} is kept in "
+                                                  f"{os.path.abspath(self.config.out)}.partial)")
+        return f"{run_name(self.config)}: {self.error}{kept}"
+
+
+class SweepFailures(RuntimeError):
+    """Raised by :func:`run_sweep` once every run has ended and ``sweep.json`` / ``sweep.md`` are written, when some
+    runs did not finish.
+
+    Attributes:
+        summaries: per config, the run's summary (``None`` where it failed).
+        failures: the failed runs (:class:`RunFailure`), in the order of the configs.
+        root: the folder of the sweep's files.
+    """
+
+    def __init__(self, summaries: list[dict[str, Any] | None], failures: list[RunFailure], root: str) -> None:
+        self.summaries, self.failures, self.root = summaries, failures, root
+        super().__init__(f"{len(failures)} of {len(summaries)} runs failed: " + "; ".join(map(str, failures)))
+
+
+def _holds_token(staging: str, token: str) -> bool:
+    try:
+        with open(os.path.join(staging, SWEEP_TOKEN), encoding="utf-8") as f:
+            return f.read().strip() == token
+    except OSError:
+        return False
+
+
+def _train_task(config: dict[str, Any], staging: str, token: str, fault: str | None = None,
+                retry_exceptions: bool = False) -> dict[str, Any]:
+    """A Ray task: one training run. When its worker reaches the driver's staging folder (it holds the driver's
+    ``token``: the same machine, or a shared filesystem) the run trains there, in place, and a retry continues
+    from its newest checkpoint; returns the summary. Else it trains in a scratch folder named after the token on
+    its node (a retry on the same node continues from its checkpoint, on another starts again), and returns the
+    summary and every file of the run (path relative to the run's folder → bytes), which :func:`ray_sweep` writes
+    into the staging folder."""
     import tempfile
 
     import fpgym as _  # noqa: F401  (registers the ids in this worker process)
 
-    with tempfile.TemporaryDirectory(prefix="fpgym-run-") as scratch:
-        summary = train(TrainConfig(**{**config, "out": scratch, "progress_bar": False}))
+    cfg = TrainConfig(**{**config, "progress_bar": False})
+    if _holds_token(staging, token):
+        return {"summary": _train_into(cfg, staging, resume=True, fault=fault), "files": None}
+    scratch = os.path.join(tempfile.gettempdir(), f"fpgym-run-{token}")
+    os.makedirs(scratch, exist_ok=True)
+    try:
+        summary = _train_into(cfg, scratch, resume=True, fault=fault)
         files = {}
         for root, _dirs, names in os.walk(scratch):
             for name in names:
                 full = os.path.join(root, name)
                 with open(full, "rb") as f:
                     files[os.path.relpath(full, scratch)] = f.read()
+    except Exception:
+        if not retry_exceptions:  # no retry comes: nothing to continue from
+            shutil.rmtree(scratch, ignore_errors=True)
+        raise
+    shutil.rmtree(scratch, ignore_errors=True)
     return {"summary": summary, "files": files}
 
 
 def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cpus: int | None = None,
-              on_done: Callable[[TrainConfig], Any] | None = None) -> list[dict[str, Any]]:
+              on_done: Callable[[TrainConfig], Any] | None = None, *, resume: bool = False, retries: int = 3,
+              retry_exceptions: bool = False, timeout: float | Sequence[float] | None = None,
+              fault: str | None = None, failures: list[RunFailure] | None = None) -> list[dict[str, Any] | None]:
     """Independent training runs as Ray tasks (:func:`fpgym.eval.scaleout.ray_map`), each asking for ``n_envs``
-    CPUs; every run's files land in its own ``cfg.out`` on this machine as soon as it finishes. Returns the runs'
-    summaries (``scorecards.json``'s content, ``model`` pointing at the local copy), in the order of ``configs``.
+    CPUs; every run's folder is published as soon as it finishes. Returns the runs' summaries
+    (``scorecards.json``'s content, ``model`` pointing at the local copy), in the order of ``configs``.
+
+    The CPUs are checked against the cluster before any folder is made (:class:`ResourceError`). The driver holds
+    every run's lock and makes its staging folder ``<out>.partial`` (with a token, :data:`SWEEP_TOKEN`); the tasks
+    take no lock, so a retried task is never refused. Failures are per run: a run that raises, whose worker dies
+    past ``retries`` or that overruns its ``timeout`` does not stop the others; its staging folder is kept when it
+    holds a checkpoint, else removed (:func:`settle_staging`).
 
     Args:
         configs: one per run; their ``out`` folders must differ.
         address, num_cpus: where to run (:func:`fpgym.eval.scaleout.init`).
-        on_done: called with each run's config when its files are written.
+        on_done: called with each run's config when its folder is published.
+        resume: keep a leftover staging folder (its run continues from its checkpoint).
+        retries, retry_exceptions, timeout: :func:`fpgym.eval.scaleout.ray_map`'s (per run).
+        fault: the test hook :data:`fpgym.eval.runner.FAULT_ENV`'s value, shipped to every task.
+        failures: the failed runs are appended here (:class:`RunFailure`), their summaries left ``None``. Without
+            it, :class:`SweepFailures` is raised once every run has ended.
     """
+    import uuid
+
     from fpgym.eval import scaleout
 
     outs = [os.path.abspath(c.out) for c in configs]
     if len(set(outs)) != len(outs):
         raise ValueError("every run of a sweep needs its own output folder")
-    locks = []
+    cpus = [max(int(c.n_envs), 1) for c in configs]
+    scaleout.init(address, num_cpus)
+    scaleout.check_resources(cpus)
+    locks, stagings, tokens = [], [], []
+    summaries: list[dict[str, Any] | None] = [None] * len(configs)
+    published: set[int] = set()
+    found: list[RunFailure] = []
     try:
         for cfg in configs:  # every run folder locked, and checked, before any run starts
             locks.append(RunLock(cfg.out).acquire())
-            shutil.rmtree(begin_run(cfg.out, cfg.overwrite))
-        scaleout.init(address, num_cpus)
-        summaries: list[dict[str, Any]] = [{} for _ in configs]
+            stagings.append(begin_run(cfg.out, cfg.overwrite, keep=resume))
+            tokens.append(uuid.uuid4().hex)
+            with open(os.path.join(stagings[-1], SWEEP_TOKEN), "w", encoding="utf-8") as f:
+                f.write(tokens[-1])
 
         def write(k: int, result: dict[str, Any]) -> None:
-            out = configs[k].out
-            staging = begin_run(out, configs[k].overwrite)
-            for rel, content in result["files"].items():
-                path = os.path.normpath(os.path.join(staging, rel))
-                if os.path.commonpath([path, staging]) != staging:
-                    raise ValueError(f"a run's file {rel!r} lies outside its folder")
-                os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-                with open(path, "wb") as f:
-                    f.write(content)
+            out, staging = configs[k].out, stagings[k]
+            if result["files"] is not None:  # trained in a scratch folder of another node: its files
+                _restart(staging)
+                for rel, content in result["files"].items():
+                    path = os.path.normpath(os.path.join(staging, rel))
+                    if os.path.commonpath([path, staging]) != staging:
+                        raise ValueError(f"a run's file {rel!r} lies outside its folder")
+                    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+                    with open(path, "wb") as f:
+                        f.write(content)
+            os.remove(os.path.join(staging, SWEEP_TOKEN))
             summary = result["summary"]
             summary["model"] = os.path.join(out, MODEL_FILE)
             summary["config"]["out"] = out
             with open(os.path.join(staging, "scorecards.json"), "w", encoding="utf-8") as f:
                 json.dump(summary, f, indent=2, default=float)  # with this machine's paths
             publish_run(staging, out)
+            published.add(k)
             summaries[k] = summary
             if on_done is not None:
                 on_done(configs[k])
 
-        scaleout.ray_map(_train_task, [(asdict(c),) for c in configs],
-                         num_cpus=[max(int(c.n_envs), 1) for c in configs], on_result=write)
+        task_failures: list[Any] = []
+        calls = [(asdict(c), stagings[k], tokens[k], fault, retry_exceptions) for k, c in enumerate(configs)]
+        scaleout.ray_map(_train_task, calls, num_cpus=cpus, on_result=write, retries=retries,
+                         retry_exceptions=retry_exceptions, timeout=timeout, failures=task_failures)
+        for failure in task_failures:
+            k = failure.index
+            published.add(k)  # settled here
+            found.append(RunFailure(k, configs[k], failure.kind, failure.error, settle_staging(stagings[k])))
     finally:
+        for k, staging in enumerate(stagings):  # interrupted (an error in the driver): checkpoints kept
+            if k not in published:
+                settle_staging(staging)
         for lock in locks:
             lock.release()
+    if failures is not None:
+        failures.extend(found)
+    elif found:
+        raise SweepFailures(summaries, found, _sweep_root(configs))
     return summaries
+
+
+def _sweep_root(configs: Sequence[TrainConfig]) -> str:
+    return os.path.dirname(os.path.abspath(configs[0].out)) if configs else os.path.abspath(".")
+
+
+def _local_run(k: int, cfg: TrainConfig, resume: bool, retries: int, retry_exceptions: bool,
+               fault: str | None) -> tuple[dict[str, Any] | None, RunFailure | None]:
+    """One run of a local sweep, in this process: a dead vector-env worker (:class:`WorkerDiedError`) is retried
+    up to ``retries`` times, an exception only with ``retry_exceptions``; a retry continues from the run's
+    newest checkpoint."""
+    crashes = raised = 0
+    again = resume
+    staging = os.path.abspath(cfg.out).rstrip(os.sep) + ".partial"
+    while True:
+        try:
+            return train(cfg, resume=again, fault=fault), None
+        except WorkerDiedError as exc:
+            crashes += 1
+            if crashes > retries:
+                error = f"{error_line(exc)} (after {retries} retries)"
+                return None, RunFailure(k, cfg, "crashed", error, checkpoint_step(staging))
+        except Exception as exc:  # noqa: BLE001 - every run's outcome is collected
+            raised += 1
+            if not (retry_exceptions and raised <= retries):
+                return None, RunFailure(k, cfg, "error", error_line(exc), checkpoint_step(staging))
+        again = True
+
+
+def write_sweep(root: str, summaries: Sequence[dict[str, Any] | None], failures: Sequence[RunFailure] = ()) -> None:
+    """``sweep.json`` / ``sweep.md`` in ``root``: every finished run (:func:`sweep_table`) and the failed ones."""
+    done = [s for s in summaries if s is not None]
+    table = sweep_table(done)
+    failed = [{"run": run_name(f.config), "out": f.config.out, "kind": f.kind, "error": f.error,
+               "checkpoint_step": f.kept_step} for f in failures]
+    with open(os.path.join(root, "sweep.json"), "w", encoding="utf-8") as f:
+        json.dump({"runs": [{"config": s["config"], "model": s["model"], "aggregate": s["aggregate"]} for s in done],
+                   "failed": failed, "table": table}, f, indent=2, default=float)
+    with open(os.path.join(root, "sweep.md"), "w", encoding="utf-8") as f:
+        f.write(table + "\n")
+        for failure in failures:
+            f.write(f"\nfailed: {failure}\n")
 
 
 def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str | None = None,
-              num_cpus: int | None = None) -> list[dict[str, Any]]:
+              num_cpus: int | None = None, *, resume: bool = False, retries: int = 3, retry_exceptions: bool = False,
+              timeout: float | Sequence[float] | None = None) -> list[dict[str, Any]]:
     """Runs a sweep's configs — ``"ray"``: as Ray tasks (:func:`ray_sweep`), ``"local"``: one after another
-    here — and writes ``sweep.json`` / ``sweep.md`` (:func:`sweep_table`) in the folder above the runs'. Returns
-    the runs' summaries in the order of ``configs``."""
-    if backend == "ray":
-        summaries = ray_sweep(configs, address=address, num_cpus=num_cpus,
-                              on_done=lambda c: print(f"done: {c.out}", flush=True))
-    elif backend == "local":
-        summaries = [train(c) for c in configs]
-    else:
+    here (:func:`_local_run`) — and writes ``sweep.json`` / ``sweep.md`` (:func:`write_sweep`) in the folder above
+    the runs', from every finished run. Returns the runs' summaries in the order of ``configs``.
+
+    Args:
+        configs: the runs (:func:`sweep_configs`).
+        backend, address, num_cpus: where they run.
+        resume: skip the runs whose folders hold them complete and valid (:func:`finished_run`; checked before
+            anything runs) and continue the others from their checkpoints, if they have any.
+        retries: reruns of a run whose worker died (Ray's ``max_retries``; locally: a dead vector-env worker).
+        retry_exceptions: also rerun a run that raised (up to ``retries`` times).
+        timeout: ``"ray"``: seconds a run may take (one number, or one per config; ``None``: no limit).
+
+    Raises:
+        SweepFailures: some runs did not finish (after every run ended, and the sweep's files are written).
+        RunFileError: with ``resume``, a run folder that fails its checks or holds other settings.
+        ResourceError: a run asks for more CPUs than the Ray cluster has (before anything is made).
+    """
+    if backend not in ("ray", "local"):
         raise ValueError("backend must be 'ray' or 'local'")
-    root = os.path.dirname(os.path.abspath(configs[0].out)) if configs else "."
-    table = sweep_table(summaries)
-    with open(os.path.join(root, "sweep.json"), "w", encoding="utf-8") as f:
-        json.dump({"runs": [{"config": s["config"], "model": s["model"], "aggregate": s["aggregate"]}
-                            for s in summaries], "table": table}, f, indent=2, default=float)
-    with open(os.path.join(root, "sweep.md"), "w", encoding="utf-8") as f:
-        f.write(table + "\n")
-    return summaries
+    if backend == "local" and timeout is not None:
+        raise ValueError("a timeout needs the ray backend: a run in this process cannot be abandoned")
+    fault = os.environ.get(FAULT_ENV) or None
+    root = _sweep_root(configs)
+    summaries: list[dict[str, Any] | None] = [finished_run(c) if resume else None for c in configs]
+    todo = [k for k, s in enumerate(summaries) if s is None]
+    if resume:
+        print(f"resuming: {len(configs) - len(todo)} of {len(configs)} runs already complete in {root}",
+              file=sys.stderr, flush=True)
+    failures: list[RunFailure] = []
+    if backend == "ray" and todo:
+        limits = timeout if timeout is None or isinstance(timeout, (int, float)) else [timeout[k] for k in todo]
+        found: list[RunFailure] = []
+        done = ray_sweep([configs[k] for k in todo], address=address, num_cpus=num_cpus, resume=resume,
+                         on_done=lambda c: print(f"done: {c.out}", flush=True), retries=retries,
+                         retry_exceptions=retry_exceptions, timeout=limits, fault=fault, failures=found)
+        for i, k in enumerate(todo):
+            summaries[k] = done[i]
+        failures = [replace(f, index=todo[f.index]) for f in found]
+    elif backend == "local":
+        for k in todo:
+            summaries[k], failure = _local_run(k, configs[k], resume, retries, retry_exceptions, fault)
+            if failure is not None:
+                failures.append(failure)
+    os.makedirs(root, exist_ok=True)
+    write_sweep(root, summaries, failures)
+    if failures:
+        raise SweepFailures(summaries, failures, root)
+    return summaries  # type: ignore[return-value]  (every run finished)
 
 
-__all__ = ["ALGOS", "RESIDUAL_INIT_STD", "SWEPT", "WORKER_ERRORS", "TrainConfig", "WorkerDiedError", "build_model",
-           "fpgym", "learn", "make_env", "ray_sweep", "run_sweep", "scorecard_rows", "start_at_zero", "sweep_configs",
-           "sweep_table", "train", "train_env_seed"]
+__all__ = ["ALGOS", "CHECKPOINTS", "RESIDUAL_INIT_STD", "SWEPT", "WORKER_ERRORS", "Checkpoints", "RunFailure",
+           "SweepFailures", "TrainConfig", "WorkerDiedError", "algo_class", "build_model", "checkpoint_step",
+           "comparable_config", "default_timeout", "finished_run", "fpgym", "latest_checkpoint", "learn", "make_env",
+           "ray_sweep", "run_name", "run_sweep", "scorecard_rows", "settle_staging", "start_at_zero",
+           "sweep_configs", "sweep_table", "train", "train_env_seed", "write_sweep"]

@@ -669,9 +669,10 @@ class RunLock:
         self.release()
 
 
-def begin_run(out: str, overwrite: bool = False) -> str:
+def begin_run(out: str, overwrite: bool = False, keep: bool = False) -> str:
     """The staging folder ``<out>.partial`` of a run to be written into ``out`` (created empty; a leftover of an
-    interrupted writer is removed). Call it holding ``out``'s :class:`RunLock`.
+    interrupted writer is removed, unless ``keep``: then a leftover folder is kept as it is, for a resumed run to
+    continue from its checkpoints). Call it holding ``out``'s :class:`RunLock`.
 
     Raises:
         FileExistsError: ``out`` holds a run and ``overwrite`` is not set.
@@ -688,6 +689,8 @@ def begin_run(out: str, overwrite: bool = False) -> str:
             raise RunFileError(f"{out} exists and is not a run folder (no {RUN_FILE}): only a run is replaced; "
                                "choose another --out")
     staging = out + ".partial"
+    if keep and os.path.isdir(staging) and not os.path.islink(staging):
+        return staging
     if os.path.lexists(staging):
         shutil.rmtree(staging) if os.path.isdir(staging) and not os.path.islink(staging) else os.remove(staging)
     os.makedirs(staging)
