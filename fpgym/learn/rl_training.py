@@ -477,6 +477,9 @@ class Checkpoints(BaseCallback):
         self.freq = int(cfg.checkpoint_freq)
         self._next = (int(start) // self.freq + 1) * self.freq
 
+    def _init_callback(self) -> None:
+        os.makedirs(self.root, exist_ok=True)  # a run folder has its checkpoints/, if empty (as SB3's callback)
+
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
             self._next = (self.num_timesteps // self.freq + 1) * self.freq
