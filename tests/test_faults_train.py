@@ -136,6 +136,29 @@ def test_a_resumed_run_ignores_a_checkpoint_that_is_not_whole_or_of_other_settin
     assert latest_checkpoint(staging, cfg) is None
 
 
+@pytest.mark.timeout(90)
+def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_files(tmp_path: Path,
+                                                                                   monkeypatch) -> None:
+    """A Ray task whose worker does not find the driver's token in the staging folder (another node, no shared
+    filesystem) trains in a scratch folder named after the token, returns the run's files and removes it."""
+    import tempfile
+    from dataclasses import asdict
+
+    from fpgym.learn.rl_training import TrainConfig, _train_task
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "node-tmp"))
+    (tmp_path / "node-tmp").mkdir()
+    staging = tmp_path / "run.partial"
+    staging.mkdir()  # the driver's, seen without its token
+    cfg = TrainConfig(env=ENV, env_kwargs={"max_time_s": 0.5}, timesteps=100, checkpoint_freq=50, eval_episodes=1,
+                      eval_freq=100_000, net_arch=(16,), out=str(tmp_path / "run"))
+    result = _train_task(asdict(cfg), str(staging), "token123")
+    assert {"run.json", "policy.pt", "model.zip", "checkpoints/model_100_steps.zip"} <= set(result["files"])
+    assert not any(name.startswith("checkpoints/state_") for name in result["files"])
+    assert result["summary"]["start_step"] == 0
+    assert _on_disk(tmp_path / "node-tmp") == [] and _on_disk(staging) == []
+
+
 @pytest.mark.parametrize("args, message", [
     (["--backend", "local", "--timeout", "10"], "--timeout needs --sweep on the ray backend"),
     (["--timeout", "0"], "--timeout must be > 0"), (["--retries", "-1"], "--retries must be >= 0"),

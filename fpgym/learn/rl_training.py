@@ -825,9 +825,9 @@ def run_name(cfg: TrainConfig) -> str:
 
 def default_timeout(cfg: TrainConfig) -> float:
     """A run's default timeout [s] (``train.py --sweep --backend ray``): 120 s + 0.1 s per policy step + 60 s
-    per evaluation episode (``3 × eval_episodes``: the start point's, the expert's and the learned policy's) —
-    ten times the time of the slowest rate measured (an IRB140 SAC run at ≈ 30 policy steps/s on a loaded 2-core
-    machine; PumaPolish trains at ≈ 360/s): a frozen or deadlocked worker is cancelled, a slow one is not."""
+    per evaluation episode (``3 × eval_episodes``: the start point's, the expert's and the learned policy's).
+    0.1 s per step is three times the slowest rate measured (a tiny IRB140 SAC run at 32 policy steps/s on a loaded
+    2-core machine; PumaPolish trains at ≈ 360/s): a frozen or deadlocked worker is cancelled, a slow one is not."""
     return 120.0 + 0.1 * int(cfg.timesteps) + 60.0 * 3 * int(cfg.eval_episodes)
 
 
