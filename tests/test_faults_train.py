@@ -156,7 +156,8 @@ def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_fil
     assert {"run.json", "policy.pt", "model.zip", "checkpoints/model_100_steps.zip"} <= set(result["files"])
     assert not any(name.startswith("checkpoints/state_") for name in result["files"])
     assert result["summary"]["start_step"] == 0
-    assert _on_disk(tmp_path / "node-tmp") == [] and _on_disk(staging) == []
+    assert [name for name in _on_disk(tmp_path / "node-tmp") if name.startswith("fpgym-run-")] == []  # (torch's own
+    assert _on_disk(staging) == []                                                            # caches may be there)
 
 
 @pytest.mark.parametrize("args, message", [
