@@ -12,6 +12,12 @@ A residual starts at the expert: :func:`build_model` zeroes the actor's output m
 policy's deterministic action is exactly 0 (the wrapper then passes the expert's action bit for bit), and starts
 its exploration at :data:`RESIDUAL_INIT_STD` of the residual's authority.
 
+A run writes resumable checkpoints (:class:`Checkpoints`) in its staging folder, and a retried or resumed run
+continues from the newest whole one (:func:`latest_checkpoint`). A sweep (:func:`run_sweep`) collects each run's
+outcome: a failed run (:class:`RunFailure`) stops none of the others, the sweep's files are written from every
+finished run, and ``resume`` skips the runs already complete (:func:`finished_run`; docs/scaleout.md, "Failures,
+retries, timeouts, resuming (training sweeps)").
+
 Imported only by ``train.py`` and the training tests (never by ``import fpgym``): it imports torch through
 stable-baselines3.
 """
