@@ -45,6 +45,7 @@ from fpgym.eval.runner import (
 )
 from fpgym.policies.registry import find
 from fpgym.policies.saved_run import TORCH_THREADS_ENV, RunFileError, load_run
+from fpgym.policies.versions import ALLOW_ENV
 from fpgym.tools.plots import episode_figure
 from fpgym.registration import command_line_kwargs
 
@@ -65,6 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trust", action="store_true",
                         help="also load a plain stable-baselines3 zip (or a run of fpgym's first format) by "
                              "unpickling it: a pickle runs code, so only for files you made (docs/security.md)")
+    parser.add_argument("--allow-version-mismatch", action="store_true",
+                        help="evaluate a saved run trained on another version of its env id, on kwargs that resolve "
+                             "otherwise here, or recording no version, in the id's current version, with a warning "
+                             "(default: refused; docs/versioning.md)")
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
@@ -100,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.torch_threads < 1:
         parser.error(f"--torch-threads must be >= 1, got {args.torch_threads}")
     os.environ[TORCH_THREADS_ENV] = str(args.torch_threads)  # read where a saved policy is loaded (workers too)
+    if args.allow_version_mismatch:
+        os.environ[ALLOW_ENV] = "1"  # read where a saved run is loaded, as the threads are
     if args.retries < 0:
         parser.error(f"--retries must be >= 0, got {args.retries}")
     if args.timeout is not None and not args.timeout > 0:

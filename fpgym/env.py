@@ -33,7 +33,7 @@ from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.plant.overlay import draw_force, draw_path
 from fpgym.plant.scene import SceneCompileError
 from fpgym.randomization import check_level
-from fpgym.registration import ENV_KWARGS, composition_defaults
+from fpgym.registration import ENV_KWARGS, composition_defaults, plain
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
 from fpgym.tasks.base import Task, take_kwargs
@@ -220,6 +220,13 @@ class ContactEnv(RenderMixin, gym.Env):
     def path_points(self) -> np.ndarray:
         """The task's planned path, 200 points [m] (on the planned surface; insertion: down the planned axis)."""
         return self._path_points
+
+    @property
+    def resolved_kwargs(self) -> dict[str, Any]:
+        """Every kwarg this env was built with — its own, the spec file's defaults and the caller's — as plain data
+        (:func:`fpgym.registration.resolved_kwargs` gives the same without building one; ``run.json`` and dataset
+        metadata record it as ``env_kwargs_resolved``: docs/versioning.md)."""
+        return plain(self._kwargs)
 
     @property
     def description(self) -> EnvDescription:

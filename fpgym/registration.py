@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import re
+from typing import Any
+
 import gymnasium as gym
 
 from fpgym.resources import load_specs
+
+RENDER_KWARGS = ("render_mode", "width", "height", "camera")
+"""The env kwargs that change only how it is drawn (never its observation, dynamics, reward or success)."""
+_VERSIONED = re.compile(r"^(?P<name>.+)-v(?P<version>\d+)$")
 
 
 def register_all() -> list[str]:
@@ -22,7 +29,7 @@ def registered_ids() -> list[str]:
     return [spec["id"] for spec in load_specs()]
 
 
-ENV_KWARGS = ("randomize", "render_mode", "width", "height", "camera")
+ENV_KWARGS = ("randomize", *RENDER_KWARGS)
 """The env's own kwargs (beside ``robot``, ``task`` and theirs; :class:`fpgym.env.ContactEnv`)."""
 
 
@@ -34,6 +41,78 @@ def composition_defaults(robot: str, task: str) -> dict[str, object]:
         if kwargs.get("robot") == robot and kwargs.get("task") == task:
             return {k: v for k, v in kwargs.items() if k not in ("robot", "task")}
     return {}
+
+
+def split_version(env_id: str) -> tuple[str, int]:
+    """An id's name and version: ``"fpgym/PumaInsert-v0"`` → ``("fpgym/PumaInsert", 0)``.
+
+    Raises:
+        ValueError: the id does not end in ``-vN``.
+    """
+    match = _VERSIONED.match(str(env_id))
+    if match is None:
+        raise ValueError(f"env id {env_id!r} does not end in a version -vN")
+    return match["name"], int(match["version"])
+
+
+def env_version(env_id: str) -> int:
+    """An id's version, the ``N`` of its ``-vN`` (bumped on any change to its dynamics, reward, observation or
+    success rule: docs/versioning.md)."""
+    return split_version(env_id)[1]
+
+
+def current_id(env_id: str) -> str | None:
+    """The registered fpgym id of the same name as ``env_id`` in any version (``env_id`` itself when it is
+    registered), or ``None``: no version of it is registered."""
+    ids = registered_ids()
+    if env_id in ids:
+        return env_id
+    name = split_version(env_id)[0]
+    return next((other for other in ids if split_version(other)[0] == name), None)
+
+
+def composition_id(robot: str, task: str) -> str | None:
+    """The registered id whose spec file composes ``robot`` with ``task`` (``None``: none does)."""
+    for spec in load_specs():
+        kwargs = spec["kwargs"]
+        if kwargs.get("robot") == robot and kwargs.get("task") == task:
+            return str(spec["id"])
+    return None
+
+
+def plain(value: Any) -> Any:
+    """A kwarg's value as plain JSON data: tuples as lists, paths as strings, NumPy scalars as Python numbers (so
+    that a spec file's, a caller's and a record's spelling compare equal)."""
+    import os
+
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if hasattr(value, "item") and callable(value.item) and getattr(value, "shape", None) == ():
+        return value.item()
+    return value
+
+
+def resolved_kwargs(env_id: str, kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Every kwarg ``gym.make(env_id, **kwargs)`` builds its env with, as plain data (:func:`plain`): the env's own
+    defaults (:class:`fpgym.env.ContactEnv`'s signature), then the spec file's, then ``kwargs`` — what
+    ``env.unwrapped.resolved_kwargs`` reports once it is built (nothing is built here).
+
+    Raises:
+        ValueError: an unknown id, or a kwarg it does not take (:func:`check_kwargs`).
+    """
+    import inspect
+
+    from fpgym.env import ContactEnv
+
+    kwargs = dict(kwargs or {})
+    check_kwargs(env_id, kwargs)
+    own = {name: p.default for name, p in inspect.signature(ContactEnv.__init__).parameters.items()
+           if name in ENV_KWARGS}
+    return plain({**own, **gym.spec(env_id).kwargs, **kwargs})
 
 
 def _composition(env_id: str) -> tuple[str, str]:

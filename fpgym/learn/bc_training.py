@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_default
+from fpgym.policies.versions import version_record
 
 
 @dataclass
@@ -92,8 +93,9 @@ def train(datasets: Any, config: BCConfig | None = None,
             standardised action units).
 
     Returns:
-        The policy; ``policy.info`` records the datasets, their env (from their ``fpgym`` metadata, if they have it),
-        the settings, the final MSE over all transitions and the training time [s].
+        The policy; ``policy.info`` records the datasets, their env (from their ``fpgym`` metadata, if they have it)
+        with its versions and resolved kwargs (:func:`fpgym.policies.versions.version_record`), the settings, the
+        final MSE over all transitions and the training time [s].
 
     Raises:
         ValueError: datasets of other spaces or of several envs, an ``fpgym`` record naming an env that is not a
@@ -169,6 +171,8 @@ def train(datasets: Any, config: BCConfig | None = None,
     info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
             "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), "transitions": int(len(x)),
             "config": asdict(cfg), "loss": final, "train_seconds": seconds}
+    if isinstance(info["env_id"], str):  # the env the policy acts in: its versions and resolved kwargs
+        info.update(version_record(info["env_id"], kwargs))
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
     space = datasets[0].action_space
     return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, space.low, space.high, cfg.activation, info)

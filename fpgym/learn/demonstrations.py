@@ -7,8 +7,9 @@ episode's scorecard (:class:`fpgym.wrappers.Scorecard`) **in the episode's own m
 metadata takes any JSON-serialisable dict in the ``arrow`` format used here): ``episode_metadata(dataset)[i]
 ["scorecard"]``. The dataset's metadata adds an ``fpgym`` record (env id, kwargs, level, seeds, policy, versions)
 and the protocol's evaluation env (the same kwargs at :data:`fpgym.eval.protocol.REPORT_LEVEL`) as Minari's
-``eval_env_spec``; :func:`recover_env` rebuilds the collection env and ``recover_env(dataset, eval_env=True)`` the
-reporting one, through fpgym's own constructor.
+``eval_env_spec``; the record's versions are :func:`fpgym.policies.versions.version_record`'s (the id's version,
+fpgym's, and every kwarg the env was built with, ``env_kwargs_resolved``). :func:`recover_env` rebuilds the
+collection env and ``recover_env(dataset, eval_env=True)`` the reporting one, through fpgym's own constructor.
 
 A dataset is data a user may be handed, so nothing in it runs code and nothing half-written is trusted
 (docs/demonstrations.md). Minari's ``recover_environment()`` calls whatever entry point the dataset's ``env_spec``
@@ -55,6 +56,7 @@ import numpy as np
 
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import checked_file_env, make_file_env, one_line
+from fpgym.policies.versions import version_record
 
 LEVELS = ("none", "train", "test")
 DATA_FORMAT = "arrow"
@@ -219,6 +221,7 @@ def collect(
         raw = gym.make(env_id, **kwargs)
     except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
         raise ValueError(f"{env_id} refuses the kwargs {kwargs}: {one_line(exc)}") from None
+    versions = version_record(env_id, kwargs)  # env_id, env_version, fpgym_version, env_kwargs_resolved
     env = Scorecard(raw)
     expert = make_expert(raw)
     dtype = env.action_space.dtype
@@ -269,7 +272,7 @@ def collect(
                 written.storage.update_episode_metadata(metadata, range(len(seeds)))
                 written.storage.update_metadata({"fpgym": {
                     "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": POLICY,
-                    "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}})
+                    **versions, "minari_version": minari.__version__}})
             namespace = parse_dataset_id(dataset_id)[0]
             if namespace is not None and namespace not in list_local_namespaces():
                 create_namespace(namespace)

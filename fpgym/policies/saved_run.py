@@ -8,14 +8,19 @@ A run folder (``train.py``'s ``--out``, or :func:`fpgym.learn.zoo.export`'s) hol
   epsilon), read with ``np.load(allow_pickle=False)`` and validated (:func:`read_norm`);
 * ``model.zip`` and ``vecnormalize.pkl`` — the same, as stable-baselines3 writes them, for SB3 users: fpgym never
   loads them on this path (an SB3 zip and a VecNormalize pickle are pickles, and a pickle runs code);
-* ``run.json``, written last — the env id and kwargs, the wrapper settings (:class:`RunSpec`), the network that
-  ``policy.pt`` fits (algorithm, policy kwargs, observation and action spaces: the SB3 policy is built fresh from
-  it) and the SHA-256 of every file above (``files``).
+* ``run.json``, written last — the env id and kwargs, the wrapper settings (:class:`RunSpec`), the versions and
+  every kwarg the env was built with (``env_id``, ``env_version``, ``fpgym_version``, ``env_kwargs_resolved``:
+  :func:`fpgym.policies.versions.version_record`), the network that ``policy.pt`` fits (algorithm, policy kwargs,
+  observation and action spaces: the SB3 policy is built fresh from it) and the SHA-256 of every file above
+  (``files``).
 
 :func:`load_run` / :func:`pack` / :class:`RunPolicy` refuse — one line, a :class:`RunFileError` naming the file
 and what is wrong — a folder whose vouched files are missing, do not match their hashes or fail validation. A
 plain SB3 zip (no ``run.json`` beside it) and a run folder of the first format (no hashes; its model loaded by
-unpickling) load only with ``trust=True`` (``evaluate.py --trust``): :data:`TRUST_HINT`.
+unpickling) load only with ``trust=True`` (``evaluate.py --trust``): :data:`TRUST_HINT`. A run trained on another
+version of its id, on kwargs that resolve otherwise here, or recording no version (written before fpgym recorded
+them) is refused in one line, or acts in the id's current version with a loud warning under
+``allow_version_mismatch=True`` (``evaluate.py --allow-version-mismatch``): :func:`fpgym.policies.versions.check_record`.
 
 A writer builds the run in a sibling staging folder (:func:`begin_run`: ``<out>.partial``) and renames it into
 place when it is complete (:func:`publish_run`), holding ``<out>.lock`` (:class:`RunLock`) meanwhile; so a folder
@@ -28,6 +33,7 @@ where the name is looked up (:mod:`fpgym.policies.registry`).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -40,6 +46,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from fpgym.policies.versions import VERSION_KEYS, VersionMismatchError, check_record, version_record
 
 RUN_FILE = "run.json"
 NORM_FILE = "obs_norm.npz"
@@ -362,7 +370,14 @@ def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Ma
     """Writes a run's files into ``folder`` — ``policy.pt`` (``weights``, a state dict), ``obs_norm.npz`` (from a
     VecNormalize's ``obs_rms``, if given) and, last, ``run.json`` with ``network`` (:func:`network_record`) and
     the SHA-256 of those two and of the files of ``vouch`` that ``folder`` holds (SB3's ``model.zip`` and
-    ``vecnormalize.pkl``, written before). Write into a staging folder (:func:`begin_run`), then publish it."""
+    ``vecnormalize.pkl``, written before), and the versions and resolved kwargs of ``spec.env`` with
+    ``spec.env_kwargs`` here (:func:`fpgym.policies.versions.version_record`). Write into a staging folder
+    (:func:`begin_run`), then publish it.
+
+    Raises:
+        ValueError: ``spec.env`` is not a registered fpgym id, or takes no kwarg of ``spec.env_kwargs``.
+    """
+    versions = version_record(spec.env, spec.env_kwargs)  # before any file is written
     files = {WEIGHTS_FILE: weights_bytes(weights)}
     if obs_rms is not None:
         files[NORM_FILE] = norm_bytes(obs_rms, clip_obs, epsilon)
@@ -376,7 +391,7 @@ def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Ma
         if os.path.isfile(path):
             with open(path, "rb") as f:
                 hashes[name] = sha256(f.read())
-    record = {**spec.to_json(), "network": dict(network), "files": hashes}
+    record = {**spec.to_json(), **versions, "network": dict(network), "files": hashes}
     tmp = os.path.join(folder, RUN_FILE + ".tmp")
     with open(tmp, "w", encoding="utf-8") as f:
         json.dump(record, f, indent=2)
@@ -446,19 +461,28 @@ class RunPolicy:
         files: :func:`pack`'s dict.
         source: where the files came from (for messages).
         trust: load a plain SB3 zip, or a first-format run, by unpickling (``evaluate.py --trust``).
+        allow_version_mismatch: act, with a :class:`~fpgym.policies.versions.VersionMismatchWarning`, although the
+            run was trained on another version of its id, on kwargs that resolve otherwise here, or records no
+            version (``None``: :data:`fpgym.policies.versions.ALLOW_ENV` decides; ``evaluate.py
+            --allow-version-mismatch`` sets it).
 
     Attributes:
-        spec: the run's :class:`RunSpec` (``None``: a plain SB3 zip).
+        spec: the run's :class:`RunSpec` (``None``: a plain SB3 zip); allowed a version mismatch, its ``env`` is
+            the id's current version.
+        versions: the run's version record (:data:`fpgym.policies.versions.VERSION_KEYS`; ``{}``: none).
         model: the SB3 policy (or, trusted, the SB3 model): ``predict`` and ``observation_space``.
 
     Raises:
-        RunFileError: a missing, changed, malformed or untrusted file, in one line.
+        RunFileError: a missing, changed, malformed or untrusted file, or a version mismatch not allowed, in one
+            line.
     """
 
-    def __init__(self, files: Mapping[str, bytes], source: str = "the model", trust: bool = False) -> None:
+    def __init__(self, files: Mapping[str, bytes], source: str = "the model", trust: bool = False,
+                 allow_version_mismatch: bool | None = None) -> None:
         set_policy_threads()
         self.source = source
         self.spec: RunSpec | None = None
+        self.versions: dict[str, Any] = {}
         self._norm: tuple[np.ndarray, np.ndarray, float] | None = None
         if RUN_FILE not in files:
             if not trust:
@@ -494,6 +518,14 @@ class RunPolicy:
                                    f"{shape}")
         if NORM_FILE in files:
             self._norm = read_norm(files[NORM_FILE], shape, source)
+        self.versions = {key: record[key] for key in VERSION_KEYS if key in record}
+        try:
+            env = check_record(record, self.spec.env, self.spec.env_kwargs, f"{source}: {RUN_FILE}",
+                               allow_version_mismatch)
+        except VersionMismatchError as exc:
+            raise RunFileError(str(exc)) from None
+        if env != self.spec.env:
+            self.spec = dataclasses.replace(self.spec, env=env)
 
     def check(self, env: gym.Env) -> None:
         """Refuses (one line, naming both) an env whose observation space does not fit the model's."""
@@ -552,11 +584,12 @@ def _load_sb3(data: bytes, source: str) -> Any:
     raise RunFileError(f"{source} is not a stable-baselines3 model this version can load ({'; '.join(errors)})")
 
 
-def load_run(model_path: str, trust: bool = False) -> RunPolicy:
-    """The policy saved at ``model_path`` (a run's ``model.zip`` or folder; see :func:`pack`, :class:`RunPolicy`)."""
+def load_run(model_path: str, trust: bool = False, allow_version_mismatch: bool | None = None) -> RunPolicy:
+    """The policy saved at ``model_path`` (a run's ``model.zip`` or folder; see :func:`pack`, :class:`RunPolicy`,
+    whose ``trust`` and ``allow_version_mismatch`` these are)."""
     if os.path.isdir(model_path):
         model_path = os.path.join(model_path, MODEL_FILE)
-    return RunPolicy(pack(model_path), model_path, trust)
+    return RunPolicy(pack(model_path), model_path, trust, allow_version_mismatch)
 
 
 def zip_member(path: str, member: str, limit: int = 1 << 30) -> bytes:
