@@ -20,7 +20,8 @@ plain SB3 zip (no ``run.json`` beside it) and a run folder of the first format (
 unpickling) load only with ``trust=True`` (``evaluate.py --trust``): :data:`TRUST_HINT`. A run trained on another
 version of its id, on kwargs that resolve otherwise here, or recording no version (written before fpgym recorded
 them) is refused in one line, or acts in the id's current version with a loud warning under
-``allow_version_mismatch=True`` (``evaluate.py --allow-version-mismatch``): :func:`fpgym.policies.versions.check_record`.
+``allow_version_mismatch=True`` (``evaluate.py --allow-version-mismatch``):
+:func:`fpgym.policies.versions.check_record`.
 
 A writer builds the run in a sibling staging folder (:func:`begin_run`: ``<out>.partial``) and renames it into
 place when it is complete (:func:`publish_run`), holding ``<out>.lock`` (:class:`RunLock`) meanwhile; so a folder
