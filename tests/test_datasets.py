@@ -13,8 +13,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import fpgym
 from conftest import load_script
 from fpgym.eval.protocol import EVAL_SEEDS
+from fpgym.registration import resolved_kwargs
 from fpgym.wrappers import SCORECARD_KEYS
 
 minari = pytest.importorskip("minari")
@@ -79,6 +81,13 @@ def test_datasets_load_back_with_ids_counts_and_scorecards(root: str, env_id: st
     record = fpgym_metadata(dataset)
     assert record["env_id"] == env_id and record["level"] == "train"
     assert record["env_kwargs"]["randomize"] == "train"
+    assert record["env_version"] == 0 and record["fpgym_version"] == fpgym.__version__
+    env = gym.make(env_id, **record["env_kwargs"])  # the collection env: every kwarg it was built with is recorded
+    assert record["env_kwargs_resolved"] == env.unwrapped.resolved_kwargs
+    env.close()
+    with open(os.path.join(str(dataset.storage.data_path), "metadata.json"), encoding="utf-8") as f:
+        stored = json.load(f)["fpgym"]  # in the file a user is handed, not only as loaded
+    assert stored["env_kwargs_resolved"]["friction"] == gym.spec(env_id).kwargs["friction"]
 
 
 @pytest.mark.parametrize("env_id, dataset_id, episodes, seed0", CASES)
@@ -130,6 +139,8 @@ def test_bc_trains_and_acts_in_bounds(root: str, tmp_path, env_id: str, dataset_
                                progress=lambda step, loss: losses.append(loss))
     assert losses and all(np.isfinite(losses))
     assert policy.info["env_id"] == env_id and policy.info["datasets"] == [dataset_id]
+    assert policy.info["env_version"] == 0 and policy.info["fpgym_version"] == fpgym.__version__
+    assert policy.info["env_kwargs_resolved"] == resolved_kwargs(env_id, policy.info["env_kwargs"])
     env = gym.make(env_id, **(IRB_KWARGS if env_id == IRB else PUMA_KWARGS))
     policy.check(env)
     obs, _ = env.reset(seed=0)
