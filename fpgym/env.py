@@ -33,7 +33,7 @@ from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.plant.overlay import draw_force, draw_path
 from fpgym.plant.scene import SceneCompileError
 from fpgym.randomization import check_level
-from fpgym.registration import ENV_KWARGS, composition_defaults, plain
+from fpgym.registration import ENV_KWARGS, check_kwargs, composition_defaults, plain
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
 from fpgym.tasks.base import Task, take_kwargs
@@ -224,7 +224,7 @@ class ContactEnv(RenderMixin, gym.Env):
     @property
     def resolved_kwargs(self) -> dict[str, Any]:
         """Every kwarg this env was built with — its own, the spec file's defaults and the caller's — as plain data
-        (:func:`fpgym.registration.resolved_kwargs` gives the same without building one; ``run.json`` and dataset
+        (:func:`resolved_kwargs` gives the same without building one; ``run.json`` and dataset
         metadata record it as ``env_kwargs_resolved``: docs/versioning.md)."""
         return plain(self._kwargs)
 
@@ -375,6 +375,24 @@ def make_task(robot: str, task: str, **kwargs: Any) -> Task:
     """The task of a composition, built for the robot without its plant (the kwargs not given from ``envs/``):
     e.g. ``make_task("puma", "polish", path="circle").spec``."""
     return compose(robot, task, {**composition_defaults(robot, task), **kwargs})[2]
+
+
+def resolved_kwargs(env_id: str, kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Every kwarg ``gym.make(env_id, **kwargs)`` builds its env with, as plain data
+    (:func:`fpgym.registration.plain`): the env's own defaults (:class:`ContactEnv`'s signature), then the spec
+    file's, then ``kwargs`` — what ``env.unwrapped.resolved_kwargs`` reports once it is built (nothing is built
+    here; ``run.json`` and dataset metadata record it: docs/versioning.md).
+
+    Raises:
+        ValueError: an unknown id, or a kwarg it does not take (:func:`fpgym.registration.check_kwargs`).
+    """
+    import inspect
+
+    kwargs = dict(kwargs or {})
+    check_kwargs(env_id, kwargs)
+    own = {name: p.default for name, p in inspect.signature(ContactEnv.__init__).parameters.items()
+           if name in ENV_KWARGS}
+    return plain({**own, **gym.spec(env_id).kwargs, **kwargs})
 
 
 def make_env(robot: str, task: str, **kwargs: Any) -> ContactEnv:

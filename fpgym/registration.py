@@ -96,25 +96,6 @@ def plain(value: Any) -> Any:
     return value
 
 
-def resolved_kwargs(env_id: str, kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Every kwarg ``gym.make(env_id, **kwargs)`` builds its env with, as plain data (:func:`plain`): the env's own
-    defaults (:class:`fpgym.env.ContactEnv`'s signature), then the spec file's, then ``kwargs`` — what
-    ``env.unwrapped.resolved_kwargs`` reports once it is built (nothing is built here).
-
-    Raises:
-        ValueError: an unknown id, or a kwarg it does not take (:func:`check_kwargs`).
-    """
-    import inspect
-
-    from fpgym.env import ContactEnv
-
-    kwargs = dict(kwargs or {})
-    check_kwargs(env_id, kwargs)
-    own = {name: p.default for name, p in inspect.signature(ContactEnv.__init__).parameters.items()
-           if name in ENV_KWARGS}
-    return plain({**own, **gym.spec(env_id).kwargs, **kwargs})
-
-
 def _composition(env_id: str) -> tuple[str, str]:
     if env_id not in registered_ids():
         raise ValueError(f"unknown env {env_id!r}; choose one of {', '.join(registered_ids())}")

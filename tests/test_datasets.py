@@ -16,7 +16,7 @@ import pytest
 import fpgym
 from conftest import load_script
 from fpgym.eval.protocol import EVAL_SEEDS
-from fpgym.registration import resolved_kwargs
+from fpgym.env import resolved_kwargs
 from fpgym.wrappers import SCORECARD_KEYS
 
 minari = pytest.importorskip("minari")

@@ -13,7 +13,8 @@ import pytest
 
 import fpgym
 from conftest import load_script
-from fpgym.registration import current_id, env_version, resolved_kwargs, split_version
+from fpgym.env import resolved_kwargs
+from fpgym.registration import current_id, env_version, split_version
 
 PUMA = "fpgym/PumaPolish-v0"
 SHORT = ["--set", "duration_s=0.4", "ramp_s=0.1"]

@@ -3,7 +3,7 @@
 A run's ``run.json`` (:func:`fpgym.policies.saved_run.save_run`) and a dataset's ``fpgym`` metadata
 (:func:`fpgym.learn.demonstrations.collect`) carry :func:`version_record`: the id (``env_id``), its version (the
 ``N`` of ``-vN``: ``env_version``), fpgym's version (``fpgym_version``) and every kwarg the env was built with
-(``env_kwargs_resolved``: :func:`fpgym.registration.resolved_kwargs`, the spec file's defaults merged with the
+(``env_kwargs_resolved``: :func:`fpgym.env.resolved_kwargs`, the spec file's defaults merged with the
 given kwargs). An id's version is bumped on any change to its dynamics, reward, observation or success rule
 (docs/versioning.md; ``tests/test_version_pins.py`` holds the expert's scorecard of every id to it).
 
@@ -31,7 +31,7 @@ import warnings
 from collections.abc import Mapping
 from typing import Any
 
-from fpgym.registration import RENDER_KWARGS, current_id, env_version, known_kwargs, plain, resolved_kwargs
+from fpgym.registration import RENDER_KWARGS, current_id, env_version, known_kwargs, plain
 
 VERSION_KEYS = ("env_id", "env_version", "fpgym_version", "env_kwargs_resolved")
 """The keys :func:`version_record` adds to a record."""
@@ -64,6 +64,8 @@ def version_record(env_id: str, kwargs: Mapping[str, Any] | None = None) -> dict
     Raises:
         ValueError: an unknown id, or a kwarg it does not take.
     """
+    from fpgym.env import resolved_kwargs  # MuJoCo is imported only when a record is made or checked
+
     return {"env_id": env_id, "env_version": env_version(env_id), "fpgym_version": fpgym_version(),
             "env_kwargs_resolved": resolved_kwargs(env_id, dict(kwargs or {}))}
 
@@ -119,6 +121,8 @@ def mismatch(record: Mapping[str, Any], env_id: str, kwargs: Mapping[str, Any], 
                                    f"{env_id} (a version record fpgym did not write)")
     if current != env_id:
         return f"{source}: trained on {env_id} ({made}) but evaluating {current} ({here}); {ALLOW_HINT}"
+    from fpgym.env import resolved_kwargs
+
     taken = set(known_kwargs(env_id))  # a kwarg given then that the id no longer takes: named below
     now = resolved_kwargs(env_id, {k: v for k, v in kwargs.items() if k in taken})
     differ = _differences(resolved, now)
