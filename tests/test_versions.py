@@ -41,7 +41,10 @@ def test_an_ids_version_is_its_suffix() -> None:
 
 
 def _pyproject_version() -> str:
-    import tomllib
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
 
     with open(Path(__file__).resolve().parents[1] / "pyproject.toml", "rb") as f:
         return tomllib.load(f)["project"]["version"]
