@@ -3,4 +3,5 @@
 * :mod:`fpgym.tools.speed` — the speed benchmark suite (``python -m fpgym.tools.speed``).
 * :mod:`fpgym.tools.peer_robosuite` — its robosuite Wipe row, run by path by another interpreter.
 * :mod:`fpgym.tools.plots` — matplotlib figures of episodes (extra ``viz``).
+* :mod:`fpgym.tools.pins` — the expert's pinned scorecards per id and version (``python -m fpgym.tools.pins``).
 """
