@@ -78,6 +78,7 @@ nav:
       - Scale-out with Ray: scaleout.md
       - Speed: speed.md
       - Security: security.md
+      - Versioned behaviour: versioning.md
   - Learning:
       - Residual learning: residual.md
       - Learning tables: learning.md
