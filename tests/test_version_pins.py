@@ -68,6 +68,22 @@ def test_the_tolerance_passes_rounding_and_nothing_more() -> None:
     assert pins.differences(base, {k: v for k, v in base.items() if k != "n"}) == ["n 440 -> (no longer measured)"]
 
 
+def test_another_platform_is_compared_loosely_but_a_change_still_fails(pinned: dict) -> None:
+    """Pins read on another CPU or library build: rounding there passes, a behaviour change still fails."""
+    assert pins.same_platform(pinned) and pins.tolerance(pinned) == (pins.REL_TOL, pins.ABS_TOL)
+    elsewhere = {**pinned, "platform": {**pinned["platform"], "numpy": "0.0.0-elsewhere"}}
+    assert not pins.same_platform(elsewhere)
+    rel, tol = pins.tolerance(elsewhere)
+    assert (rel, tol) == (pins.PORTABLE_REL_TOL, pins.PORTABLE_ABS_TOL)
+    case = pinned["pins"][IRB]["cases"][0]
+    rounded = {k: v * (1 + 1e-7) if isinstance(v, float) else v for k, v in case["figures"].items()}
+    assert pins.check_id(IRB, elsewhere, [{**case, "figures": rounded}]) == []
+    assert pins.check_id(IRB, pinned, [{**case, "figures": rounded}]) != []  # exact on the pins' own platform
+    moved = {k: v * (1 + 1e-3) if isinstance(v, float) and abs(v) > 1e-6 else v for k, v in case["figures"].items()}
+    (problem,) = pins.check_id(IRB, elsewhere, [{**case, "figures": moved}])
+    assert "here: another platform, compared to relative 0.0001" in problem
+
+
 def test_a_changed_default_in_a_spec_file_fails_the_pin(pinned: dict, monkeypatch: pytest.MonkeyPatch) -> None:
     """What the pins are for: a behaviour change under the same id (here the surface friction, as a spec file's
     default would change it) is caught."""

@@ -16,8 +16,11 @@ The tolerance: an episode on one machine is deterministic (bit for bit, :mod:`fp
 compared nearly exactly — relative 1e-9, absolute 1e-12 (figures of µm and µN·m are far above it). That leaves room
 for the last-bit rounding of a reordered sum in the scorecard, but for no change of behaviour: a changed gain,
 weight, friction or physics step moves the figures by 1e-6 or more (a one-bit change of the state grows through
-thousands of contact steps). Another CPU, or other MuJoCo, NumPy or numba builds, may round otherwise; the file
-records the platform it was written on, and a failure names it.
+thousands of contact steps). Another CPU, or other MuJoCo, NumPy, numba or Pinocchio builds, may round otherwise:
+the file records the platform it was written on, and on any other (:func:`same_platform`) the figures are compared
+to :data:`PORTABLE_REL_TOL` / :data:`PORTABLE_ABS_TOL` instead — loose enough for another machine's rounding, tight
+enough for a changed gain or friction (the IRB140 friction ×1.05 of the tests moves three of its figures by 1.2e-4
+to 1.2e-2 relative) — and a failure names both platforms.
 """
 
 from __future__ import annotations
@@ -33,6 +36,11 @@ from typing import Any
 
 REL_TOL = 1e-9
 ABS_TOL = 1e-12
+PORTABLE_REL_TOL = 1e-4
+PORTABLE_ABS_TOL = 1e-9
+"""The tolerance on a platform other than the pins' (another CPU architecture or library build)."""
+PLATFORM_KEYS = ("machine", "mujoco", "numpy", "numba", "pin")
+"""What must match for the exact tolerance (:func:`same_platform`)."""
 CASES: tuple[tuple[int, str], ...] = ((0, "test"),)
 """The episodes pinned per id: ``(seed, randomisation level)``. One whole episode at the protocol's reporting
 level (:data:`fpgym.eval.protocol.REPORT_LEVEL`): its draws exercise the id's randomisation ranges too."""
@@ -71,23 +79,35 @@ def measure_id(env_id: str) -> list[dict[str, Any]]:
     return [{"seed": seed, "level": level, "figures": measure(env_id, seed, level)} for seed, level in CASES]
 
 
-def _same(pinned: Any, measured: Any) -> bool:
+def _same(pinned: Any, measured: Any, rel_tol: float, abs_tol: float) -> bool:
     if pinned is None or measured is None:
         return pinned is None and measured is None
     if isinstance(pinned, (bool, str)) or isinstance(measured, (bool, str)):
         return type(pinned) is type(measured) and pinned == measured
-    return math.isclose(float(pinned), float(measured), rel_tol=REL_TOL, abs_tol=ABS_TOL)
+    return math.isclose(float(pinned), float(measured), rel_tol=rel_tol, abs_tol=abs_tol)
 
 
-def differences(pinned: dict[str, Any], measured: dict[str, Any]) -> list[str]:
-    """The figures that differ, each as ``name pinned -> measured``."""
+def same_platform(pins: dict[str, Any]) -> bool:
+    """Whether this process runs on the platform the pins were written on (:data:`PLATFORM_KEYS`)."""
+    here, there = platform_record(), pins.get("platform", {})
+    return all(here.get(key) == there.get(key) for key in PLATFORM_KEYS)
+
+
+def tolerance(pins: dict[str, Any]) -> tuple[float, float]:
+    """``(rel, abs)``: :data:`REL_TOL` / :data:`ABS_TOL` on the pins' own platform, else the portable ones."""
+    return (REL_TOL, ABS_TOL) if same_platform(pins) else (PORTABLE_REL_TOL, PORTABLE_ABS_TOL)
+
+
+def differences(pinned: dict[str, Any], measured: dict[str, Any], rel_tol: float = REL_TOL,
+                abs_tol: float = ABS_TOL) -> list[str]:
+    """The figures that differ beyond the tolerance, each as ``name pinned -> measured``."""
     out = []
     for key in sorted(set(pinned) | set(measured)):
         if key not in measured:
             out.append(f"{key} {pinned[key]!r} -> (no longer measured)")
         elif key not in pinned:
             out.append(f"{key} (not pinned) -> {measured[key]!r}")
-        elif not _same(pinned[key], measured[key]):
+        elif not _same(pinned[key], measured[key], rel_tol, abs_tol):
             out.append(f"{key} {pinned[key]!r} -> {measured[key]!r}")
     return out
 
@@ -147,6 +167,7 @@ def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] |
     if entry is None:
         return [f"{env_id} has no pinned expert scorecard: pin it with `python -m fpgym.tools.pins --write`"]
     cases = {(c["seed"], c["level"]): c["figures"] for c in entry.get("cases", [])}
+    rel_tol, abs_tol = tolerance(pins)
     problems = []
     for case in measured if measured is not None else measure_id(env_id):
         key = (case["seed"], case["level"])
@@ -154,14 +175,18 @@ def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] |
             problems.append(f"{env_id}: no pin for seed {key[0]} at level {key[1]!r} (the cases changed): "
                             f"`python -m fpgym.tools.pins --repin {env_id}`")
             continue
-        diff = differences(cases[key], case["figures"])
+        diff = differences(cases[key], case["figures"], rel_tol, abs_tol)
         if diff:
             more = f" and {len(diff) - SHOWN} more" if len(diff) > SHOWN else ""
             where = pins.get("platform", {})
             problems.append(f"{env_id}, seed {key[0]} at level {key[1]!r}: the expert's scorecard changed "
                             f"({'; '.join(diff[:SHOWN])}{more}): {bump_hint(env_id)}. Pinned on "
                             f"{where.get('machine', '?')} with mujoco {where.get('mujoco', '?')}, numpy "
-                            f"{where.get('numpy', '?')}, numba {where.get('numba', '?')}")
+                            f"{where.get('numpy', '?')}, numba {where.get('numba', '?')}"
+                            + ("" if same_platform(pins) else
+                               f" (here: another platform, compared to relative {rel_tol:g}: "
+                               + ", ".join(f"{k} {v}" for k, v in platform_record().items() if k in PLATFORM_KEYS)
+                               + ")"))
     return problems
 
 
