@@ -37,7 +37,7 @@ from fpgym.registration import ENV_KWARGS, composition_defaults
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
 from fpgym.tasks.base import Task, take_kwargs
-from fpgym.validation import UnknownKwargError, check_action, integer
+from fpgym.validation import UnknownKwargError, check_action, integer, unknown_names
 
 REWARD_TERMS = ("reward_pos", "reward_force", "reward_progress", "reward_ctrl")
 """The reward terms of the shipped tasks and robots, in the order they are summed (each is in ``info``; an env's
@@ -356,8 +356,9 @@ def compose(robot: str, task: str, kwargs: dict[str, Any]) -> tuple[type[RobotIn
     own_task = task_cls.kwarg_names(robot_cls.schedule)
     unknown = sorted(set(kwargs) - set(own_robot) - set(own_task))
     if unknown:
+        names = unknown_names(unknown, (*own_robot, *own_task, *ENV_KWARGS))
         raise UnknownKwargError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg "
-                                f"{', '.join(map(repr, unknown))}; the robot takes {', '.join(own_robot)}; the task "
+                                f"{names}; the robot takes {', '.join(own_robot)}; the task "
                                 f"takes {', '.join(own_task)}; the env takes {', '.join(ENV_KWARGS)}")
     robot_kwargs = take_kwargs(f"robot {robot!r}", {k: v for k, v in kwargs.items() if k in own_robot}, own_robot)
     rig = robot_cls.rig(robot_kwargs, task_cls.tool)

@@ -9,6 +9,7 @@ state`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, replace
 from typing import Any
@@ -29,6 +30,7 @@ from fpgym.robots.kinematics import LWA, IKError, solve_ik
 from fpgym.robots.model import Inertial, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.controllers.planner import cubic
+from fpgym.validation import unknown_names
 
 
 @dataclass(frozen=True)
@@ -363,20 +365,34 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     """The expert policy of an fpgym env: for the PUMA envs the torque-split controller (:class:`TorqueSplitPolicy`:
     ``variant`` = ``"ours"`` — the default, the only one that regulates force in rigid contact —, ``"lq"`` or
     ``"paper"``; ``force_feedback="wrist"``; ``privileged=True``); for the IRB140 envs the thesis' position-based
-    force controller (:class:`PositionForcePolicy`: ``gain_schedule=True``; ``privileged=True``).
+    force controller (:class:`PositionForcePolicy`: one variant, ``"ours"``; ``gain_schedule=True``;
+    ``privileged=True``).
 
     Raises:
-        ValueError: an option the robot's expert does not have (named), or a bad value of one.
+        ValueError: a variant or an option the robot's expert does not have (named, with the closest known one and
+            all of them), or a bad value of one.
     """
-    if _kind(env) == "link":
-        unknown = sorted(set(options) - _IRB140_OPTIONS) + (["variant"] if variant != "ours" else [])
-        if unknown:
-            raise ValueError(f"the IRB140 expert has no option {', '.join(unknown)}; its options: "
-                             f"{sorted(_IRB140_OPTIONS)}")
+    link = _kind(env) == "link"
+    robot, variants = ("IRB140", IRB140_VARIANTS) if link else ("PUMA", EXPERT_VARIANTS)
+    if variant not in variants:
+        raise ValueError(f"the {robot} expert has no variant {unknown_names([variant], variants)}; its variants: "
+                         f"{', '.join(variants)}")
+    known = _IRB140_OPTIONS if link else _PUMA_OPTIONS
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ValueError(f"the {robot} expert has no option {unknown_names(unknown, known)}; its options: "
+                         f"{', '.join(sorted(known))}")
+    if link:
         return PositionForcePolicy(env, **options)
-    if variant not in EXPERT_VARIANTS:
-        raise ValueError(f"unknown expert variant {variant!r}; choose one of {EXPERT_VARIANTS}")
     return TorqueSplitPolicy(env, variant, **options)
+
+
+IRB140_VARIANTS = ("ours",)
+"""The IRB140 expert's variants: the thesis' controller as fpgym runs it, only (``lq`` and ``paper`` are the PUMA
+torque split's)."""
+_PUMA_OPTIONS = frozenset({"robot", "privileged", "force_feedback"}
+                          | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"})
+""":class:`TorqueSplitPolicy`'s own options and its controller's settings (:class:`TorqueSplitConfig`)."""
 
 
 GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0

@@ -105,7 +105,9 @@ def offset_draw(name: str, value: Any) -> Range | Uniform:
 def check_level(level: str) -> str:
     """Validates a randomisation level."""
     if level not in LEVELS:
-        raise ValueError(f"randomize must be one of {LEVELS}, got {level!r}")
+        from fpgym.validation import did_you_mean
+
+        raise ValueError(f"randomize must be one of {', '.join(LEVELS)}, got {level!r}{did_you_mean(level, LEVELS)}")
     return level
 
 

@@ -36,9 +36,25 @@ def composition_defaults(robot: str, task: str) -> dict[str, object]:
     return {}
 
 
+def check_env_id(env_id: str, allow_all: bool = False) -> None:
+    """Refuses an id that is not an fpgym id in one line, with the closest id (``did you mean``) and every id.
+
+    Args:
+        env_id: the id.
+        allow_all: the script also takes ``all`` (every id).
+
+    Raises:
+        ValueError: not a registered fpgym id (nor ``all`` where it is allowed).
+    """
+    from fpgym.validation import unknown_choice
+
+    ids = registered_ids()
+    if env_id not in ids and not (allow_all and env_id == "all"):
+        raise ValueError(unknown_choice("env", env_id, ids, " or all" if allow_all else ""))
+
+
 def _composition(env_id: str) -> tuple[str, str]:
-    if env_id not in registered_ids():
-        raise ValueError(f"unknown env {env_id!r}; choose one of {', '.join(registered_ids())}")
+    check_env_id(env_id)
     kwargs = gym.spec(env_id).kwargs
     return str(kwargs["robot"]), str(kwargs["task"])
 
@@ -77,12 +93,12 @@ def check_kwargs(env_id: str, kwargs: dict[str, object]) -> None:
         ValueError: an unknown id; an unknown kwarg (:class:`~fpgym.validation.UnknownKwargError`, also a
             ``TypeError``).
     """
-    from fpgym.validation import UnknownKwargError
+    from fpgym.validation import UnknownKwargError, unknown_names
 
     known = known_kwargs(env_id)
     unknown = sorted(set(kwargs) - set(known))
     if unknown:
-        raise UnknownKwargError(f"{env_id} takes no kwarg {', '.join(map(repr, unknown))}; it takes {', '.join(known)}")
+        raise UnknownKwargError(f"{env_id} takes no kwarg {unknown_names(unknown, known)}; it takes {', '.join(known)}")
 
 
 def command_line_kwargs(items: list[str], env_ids: list[str], level_flag: str | None = None) -> dict[str, object]:

@@ -7,9 +7,10 @@ wrong length.
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from numbers import Integral, Real
 from typing import Any
 
@@ -18,7 +19,38 @@ import numpy as np
 
 class UnknownKwargError(TypeError, ValueError):
     """A kwarg nothing takes: a ``TypeError``, as Python raises for an unexpected keyword argument, and a
-    ``ValueError``, as fpgym raises for every bad kwarg value (either ``except`` catches it)."""
+    ``ValueError``, as fpgym raises for every bad kwarg value (either ``except`` catches it).
+
+    ``gymnasium.make`` re-raises a ``TypeError`` of the env's constructor as a new one of its type, its message
+    followed by ``was raised from the environment creator for ID with kwargs ({...})`` — every kwarg of the id, a
+    screenful. This error keeps its own message alone: the id is in the message already, and the kwarg that is
+    wrong, the closest known one and every known one with it."""
+
+    CREATOR_NOTE = " was raised from the environment creator for "
+    """Where gymnasium's addition to the message begins."""
+
+    def __init__(self, message: object = "", *args: object) -> None:
+        text = str(message)
+        super().__init__(text.split(self.CREATOR_NOTE)[0], *args)
+
+
+def did_you_mean(name: str, choices: Iterable[str]) -> str:
+    """`` (did you mean 'force_n'?)`` for the choice closest to a misspelt ``name``
+    (:func:`difflib.get_close_matches`), or ``""`` when none is close."""
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def unknown_names(names: Iterable[str], choices: Iterable[str]) -> str:
+    """The unknown ``names``, each quoted with its :func:`did_you_mean`: ``'forse_n' (did you mean 'force_n'?)``."""
+    options = list(choices)
+    return ", ".join(f"{n!r}{did_you_mean(n, options)}" for n in names)
+
+
+def unknown_choice(what: str, name: str, choices: Sequence[str], more: str = "") -> str:
+    """The one line refusing an unknown name: ``unknown WHAT 'NAME' (did you mean 'X'?); choose one of A, B, C``
+    (``more`` appended to the choices, e.g. ``" or all"``)."""
+    return f"unknown {what} {unknown_names([name], choices)}; choose one of {', '.join(map(str, choices))}{more}"
 
 
 MIN_TIMESTEP_S = 1e-6

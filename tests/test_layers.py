@@ -24,7 +24,8 @@ from fpgym._aliases import ALIASES
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "fpgym")
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("fpgym._aliases", "fpgym.resources", "fpgym.randomization", "fpgym.validation")),
+    ("foundations", ("fpgym._aliases", "fpgym.extras", "fpgym.resources", "fpgym.randomization",
+                     "fpgym.validation")),
     ("robots", ("fpgym.robots",)),
     ("controllers", ("fpgym.controllers",)),
     ("tasks", ("fpgym.tasks",)),

@@ -11,6 +11,7 @@ from __future__ import annotations
 from fpgym.interfaces.base import RobotInterface
 from fpgym.interfaces.irb140 import Irb140Link
 from fpgym.interfaces.puma import PumaDrives
+from fpgym.validation import unknown_choice
 
 ROBOTS: dict[str, type[RobotInterface]] = {"puma": PumaDrives, "irb140": Irb140Link}
 """Robot name → interface class (``ContactEnv(robot=...)``)."""
@@ -25,4 +26,4 @@ def robot_class(name: str) -> type[RobotInterface]:
     try:
         return ROBOTS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}") from None
+        raise ValueError(unknown_choice("robot", name, tuple(ROBOTS))) from None

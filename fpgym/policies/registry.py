@@ -29,6 +29,7 @@ from fpgym.experts import make_baseline, make_expert
 from fpgym.policies.bc_policy import BCPolicy
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
+from fpgym.validation import unknown_choice
 
 Policy = Callable[[np.ndarray], np.ndarray]
 Build = Callable[[str, Any, int, dict[str, bytes] | None], Policy]
@@ -191,7 +192,7 @@ def lookup(source: str) -> PolicySpec:
     spec = find(source)
     if spec is None:
         kinds = ", ".join(kind.name for kind in _FILE_KINDS)
-        raise ValueError(f"unknown policy {source!r}; choose one of {list(NAMES)} or a file ({kinds})")
+        raise ValueError(unknown_choice("policy", source, NAMES, f" or a file ({kinds})"))
     return spec
 
 
@@ -202,7 +203,7 @@ def expert_options(name: str) -> Mapping[str, Any]:
         ValueError: not one of :data:`EXPERTS`.
     """
     if name not in EXPERTS:
-        raise ValueError(f"unknown expert {name!r}; choose one of {sorted(EXPERTS)}")
+        raise ValueError(unknown_choice("expert", name, sorted(EXPERTS)))
     return EXPERTS[name]
 
 

@@ -12,6 +12,7 @@ from fpgym.tasks.curved import CurvedTask
 from fpgym.tasks.deburr import DeburrTask
 from fpgym.tasks.insert import InsertTask
 from fpgym.tasks.polish import PolishTask
+from fpgym.validation import unknown_choice
 
 TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PolishTask, DeburrTask, InsertTask, CurvedTask)}
 """Task name → class."""
@@ -26,4 +27,4 @@ def task_class(name: str) -> type[Task]:
     try:
         return TASKS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown task {name!r}; choose one of {', '.join(TASKS)}") from None
+        raise ValueError(unknown_choice("task", name, tuple(TASKS))) from None

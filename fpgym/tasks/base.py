@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from fpgym.validation import UnknownKwargError
+from fpgym.validation import UnknownKwargError, unknown_names
 
 MM = 1e-3  # [m]
 Z = np.array([0.0, 0.0, 1.0])
@@ -114,7 +114,7 @@ def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> d
     """
     foreign = sorted(set(kwargs) - set(names))
     if foreign:
-        raise UnknownKwargError(f"{owner} takes no kwarg {', '.join(map(repr, foreign))}; it takes {', '.join(names)}")
+        raise UnknownKwargError(f"{owner} takes no kwarg {unknown_names(foreign, names)}; it takes {', '.join(names)}")
     missing = [n for n in names if n not in kwargs]
     if missing:
         raise ValueError(f"{owner} needs {', '.join(map(repr, missing))} (the defaults are in envs/*.toml)")
