@@ -1,8 +1,8 @@
 """Evaluate policies on fpgym envs and print their scorecards (mean (worst) over episodes).
 
     python baselines/evaluate.py --env fpgym/PumaPolish-v0 --policy expert
-    python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 --json results.json --csv results.csv
-    python baselines/evaluate.py --policy expert --rerun episode.rrd --plots plots/
+    python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 --json results/e.json --csv results/e.csv
+    python baselines/evaluate.py --policy expert --rerun results/episode.rrd --plots results/plots
     python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
     python baselines/evaluate.py --protocol [--policy expert zero random] [--env all] --workers 2
 
@@ -18,12 +18,16 @@ only by unpickling, which can run code: it is refused unless --trust is given (d
 bad argument ends in one line and exit status 2.
 
 Failures are per episode (docs/scaleout.md): every finished row is appended to a JSON-lines rows file as it arrives
-(--rows; default beside --json, else beside --csv, as NAME.rows.jsonl, else evaluate_rows.jsonl in the current
-folder, removed after a run without failures when neither --json nor --csv was given). An episode that raises,
+(--rows; default beside --json, else beside --csv, as NAME.rows.jsonl, else results/evaluate_rows.jsonl, removed
+after a run without failures when neither --json nor --csv was given). An episode that raises,
 whose worker dies after --retries reruns, or that overruns --timeout does not stop the others: the JSON/CSV are
 written from every finished row, one line names how many failed, the first failure and where the rows are, and the
 exit status is 1. --resume skips the episodes whose rows the rows file holds already (same env, policy, seed, level
 and env kwargs) and runs the rest. A task asking for more CPUs than the Ray cluster has: one line, exit 2.
+
+Every file written is named on a line ``wrote PATH`` (their folders are made). An option whose extra is not
+installed (--plots, --rerun: viz; --backend ray: ray; a saved policy: train) ends in one line naming the extra
+before any episode runs.
 """
 
 from __future__ import annotations
@@ -40,13 +44,15 @@ from typing import Any, NoReturn
 
 import fpgym
 from fpgym.eval import protocol
+from fpgym.extras import MissingExtraError, require
 from fpgym.eval.runner import (
     BACKENDS, LEVELS, POLICIES, JobFailures, aggregate, job_kwargs, markdown_table, run_jobs, supports, why_not,
 )
 from fpgym.policies.registry import find
 from fpgym.policies.saved_run import TORCH_THREADS_ENV, RunFileError, load_run
 from fpgym.tools.plots import episode_figure
-from fpgym.registration import command_line_kwargs
+from fpgym.registration import check_env_id, command_line_kwargs
+from fpgym.validation import choice_arg, unknown_choice
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="env kwargs, e.g. --set path=circle force_n=50 (values parsed as Python literals)")
     parser.add_argument("--json", help="write every episode's scorecard and the aggregate here")
     parser.add_argument("--csv", help="write the aggregate table here")
-    parser.add_argument("--randomize", nargs="+", choices=LEVELS, default=None,
+    parser.add_argument("--randomize", nargs="+", type=choice_arg("level", LEVELS), default=None,
+                        metavar="{" + ",".join(LEVELS) + "}",
                         help="randomisation levels of the envs (fpgym.randomization); each is a group of episodes "
                              "(default: none; with --protocol: none train test)")
     parser.add_argument("--workers", type=int, default=1,
@@ -83,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plots", metavar="DIR", help="write a PNG per episode (errors and forces over time)")
     parser.add_argument("--rows", metavar="FILE.jsonl",
                         help="append every finished episode's row here as it arrives (default: beside --json, else "
-                             "--csv, as NAME.rows.jsonl; else evaluate_rows.jsonl here)")
+                             f"--csv, as NAME.rows.jsonl; else {DEFAULT_ROWS})")
     parser.add_argument("--resume", action="store_true",
                         help="skip the episodes whose rows the rows file holds (same env, policy, seed, level, env "
                              "kwargs); run the rest")
@@ -118,10 +125,19 @@ def main(argv: list[str] | None = None) -> int:
             continue
         spec = find(policy)
         if spec is None or spec.pack is None:
-            parser.error(f"unknown policy {policy!r}: use one of {POLICIES}, a run folder or a model .zip")
+            parser.error(unknown_choice("policy", policy, POLICIES, ", a run folder or a model .zip"))
         if not os.path.exists(policy):
             _fail(f"{policy}: no such file or folder")
         saved.append(policy)
+    needs = [("viz", ("matplotlib",), "--plots", args.plots), ("viz", ("rerun",), "--rerun", args.rerun),
+             ("ray", ("ray",), "--backend ray", args.backend == "ray"),
+             ("train", ("torch", "stable_baselines3"), f"the saved policy {saved[0]}" if saved else "", saved)]
+    for extra, modules, what, wanted in needs:  # a missing extra: one line, before anything runs
+        if wanted:
+            try:
+                require(extra, *modules, what=what)
+            except MissingExtraError as exc:
+                _fail(str(exc))
     runs = {}
     for policy in saved:  # a bad, changed or untrusted file: one line, before anything runs
         try:
@@ -130,8 +146,10 @@ def main(argv: list[str] | None = None) -> int:
             _fail(_why(policy, exc))
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     for env_id in env_ids:
-        if env_id not in fpgym.registered_ids():
-            parser.error(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())} or all")
+        try:
+            check_env_id(env_id, offer_all=True)
+        except ValueError as exc:
+            parser.error(str(exc))
     try:
         env_kwargs = command_line_kwargs(args.set, env_ids, "--randomize")
     except ValueError as exc:
@@ -148,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.rerun:
         import rerun as rr
 
+        _make_parent(args.rerun)
         recording = rr.RecordingStream("fpgym")
         recording.save(args.rerun)
     if args.plots:
@@ -175,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     new: dict[int, tuple[dict[str, Any], Any]] = {}
     failures: list[Any] = []
     fresh = not os.path.exists(rows_path)
+    _make_parent(rows_path)
     rows_file = open(rows_path, "a", encoding="utf-8")  # noqa: SIM115 - open across the run, closed below
 
     def write_row(i: int, result: tuple[dict[str, Any], Any]) -> None:
@@ -209,14 +229,15 @@ def main(argv: list[str] | None = None) -> int:
                 level = "" if row["randomize"] == "none" else f"_{row['randomize']}"
                 policy = os.path.basename(row["policy"]).removesuffix(".zip")
                 name = f"{row['env'].replace('/', '_')}_{policy}{level}_seed{row['seed']}.png"
-                episode_figure(traces, os.path.join(args.plots, name),
-                               f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}")
+                wrote(episode_figure(traces, os.path.join(args.plots, name),
+                                     f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}"))
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import optimize_rrd
 
         recording.flush()
         recording.disconnect()
         optimize_rrd(args.rerun)  # compacted: one chunk per logged step and entity merged into few
+        wrote(args.rerun)
     table = aggregate(rows)
     if not rows:
         pass
@@ -228,14 +249,18 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(markdown_table(table))
     if args.json:
+        _make_parent(args.json)
         with open(args.json, "w", encoding="utf-8") as f:
             extra = {"protocol": protocol.summarize(rows)} if args.protocol and rows else {}
             json.dump({"episodes": rows, "aggregate": table, **extra}, f, indent=2)
+        wrote(args.json)
     if args.csv and table:
+        _make_parent(args.csv)
         with open(args.csv, "w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=list(table[0]))
             writer.writeheader()
             writer.writerows(table)
+        wrote(args.csv)
     if failures:
         written = " and ".join(p for p in (args.json, args.csv if table else None) if p)
         print(f"evaluate.py: {len(failures)} of {len(jobs)} episodes failed; the first: {failures[0]}; the "
@@ -244,11 +269,27 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if not (args.rows or args.json or args.csv):
         os.remove(rows_path)  # a journal only: the run is whole, its table printed
+    else:
+        wrote(rows_path)
     return 0
 
 
-DEFAULT_ROWS = "evaluate_rows.jsonl"
-"""The rows file without --rows, --json or --csv (in the current folder; removed after a run without failures)."""
+DEFAULT_ROWS = os.path.join("results", "evaluate_rows.jsonl")
+"""The rows file without --rows, --json or --csv (under the current folder's ``results/``, which git ignores;
+removed after a run without failures)."""
+
+
+def wrote(path: str) -> str:
+    """Names a file the script wrote, on a line of its own (``wrote PATH``); returns ``path``."""
+    print(f"wrote {path}")
+    return path
+
+
+def _make_parent(path: str) -> None:
+    """Makes the folder a file is to be written in (``results/`` by default)."""
+    folder = os.path.dirname(path)
+    if folder:
+        os.makedirs(folder, exist_ok=True)
 
 
 def _default_rows(json_path: str | None, csv_path: str | None) -> str:

@@ -36,21 +36,21 @@ def composition_defaults(robot: str, task: str) -> dict[str, object]:
     return {}
 
 
-def check_env_id(env_id: str, allow_all: bool = False) -> None:
+def check_env_id(env_id: str, offer_all: bool = False) -> None:
     """Refuses an id that is not an fpgym id in one line, with the closest id (``did you mean``) and every id.
 
     Args:
         env_id: the id.
-        allow_all: the script also takes ``all`` (every id).
+        offer_all: the message also offers ``all`` (a script that takes it for every id, and expands it itself).
 
     Raises:
-        ValueError: not a registered fpgym id (nor ``all`` where it is allowed).
+        ValueError: not a registered fpgym id.
     """
     from fpgym.validation import unknown_choice
 
     ids = registered_ids()
-    if env_id not in ids and not (allow_all and env_id == "all"):
-        raise ValueError(unknown_choice("env", env_id, ids, " or all" if allow_all else ""))
+    if env_id not in ids:
+        raise ValueError(unknown_choice("env", env_id, ids, " or all" if offer_all else ""))
 
 
 def _composition(env_id: str) -> tuple[str, str]:

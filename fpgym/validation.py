@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from numbers import Integral, Real
 from typing import Any
 
@@ -45,6 +45,20 @@ def unknown_names(names: Iterable[str], choices: Iterable[str]) -> str:
     """The unknown ``names``, each quoted with its :func:`did_you_mean`: ``'forse_n' (did you mean 'force_n'?)``."""
     options = list(choices)
     return ", ".join(f"{n!r}{did_you_mean(n, options)}" for n in names)
+
+
+def choice_arg(what: str, choices: Sequence[str]) -> Callable[[str], str]:
+    """An ``argparse`` ``type`` that takes one of ``choices`` and refuses anything else with :func:`unknown_choice`'s
+    line (argparse's own ``choices`` names no close match)."""
+    import argparse
+
+    def parse(text: str) -> str:
+        if text not in choices:
+            raise argparse.ArgumentTypeError(unknown_choice(what, text, choices))
+        return text
+
+    parse.__name__ = what  # argparse names the type in its messages
+    return parse
 
 
 def unknown_choice(what: str, name: str, choices: Sequence[str], more: str = "") -> str:
@@ -172,7 +186,7 @@ def interval(name: str, value: Any, low: float = 0.0, whole: bool = False,
 def choice(name: str, value: Any, options: Sequence[str]) -> str:
     """One of the named options."""
     if value not in options:
-        raise ValueError(f"unknown {name} {value!r}; choose one of {tuple(options)}")
+        raise ValueError(f"unknown {name} {value!r}{did_you_mean(str(value), options)}; choose one of {tuple(options)}")
     return str(value)
 
 

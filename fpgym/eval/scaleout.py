@@ -20,10 +20,12 @@ from typing import Any
 
 
 def _ray() -> Any:
-    try:
-        import ray
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ImportError("the Ray backend needs the 'ray' extra: pip install 'fpgym[ray]'") from exc
+    """The ``ray`` module (:class:`fpgym.extras.MissingExtraError` naming the extra if it is not installed)."""
+    from fpgym.extras import require
+
+    require("ray", "ray", what="the Ray backend")
+    import ray
+
     return ray
 
 

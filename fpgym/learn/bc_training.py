@@ -122,6 +122,9 @@ def train(datasets: Any, config: BCConfig | None = None,
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
     obs, act = transitions(datasets)  # every episode read and checked (shapes, finite) before torch starts
 
+    from fpgym.extras import require
+
+    require("train", "torch", what="behaviour cloning")
     import torch
 
     obs_mean, obs_std = _standardise(obs)

@@ -31,7 +31,14 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
+
+from fpgym.extras import require
+
+try:
+    from stable_baselines3.common.callbacks import BaseCallback
+except ImportError:  # the train extra missing: named in one line (fpgym.extras)
+    require("train", "torch", "stable_baselines3", what="training (fpgym.learn.rl_training)")
+    raise
 
 import fpgym
 from fpgym.eval.runner import aggregate, markdown_table

@@ -84,6 +84,9 @@ def install() -> bool:
 def _read_yaml(path: str) -> dict[str, Any]:
     """A YAML file the zoo wrote, read with a safe loader that also takes its
     ``!!python/object/apply:collections.OrderedDict`` (as a dict; nothing else is constructed)."""
+    from fpgym.extras import require
+
+    require("zoo", "yaml", what=f"reading the zoo's {os.path.basename(path)}")
     import yaml
 
     class Loader(yaml.SafeLoader):

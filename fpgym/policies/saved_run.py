@@ -41,6 +41,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from fpgym.extras import require
+
 RUN_FILE = "run.json"
 NORM_FILE = "obs_norm.npz"
 MODEL_FILE = "model.zip"
@@ -205,6 +207,12 @@ def _decode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def require_train(what: str) -> None:
+    """Torch and stable-baselines3 (the ``train`` extra) for ``what`` (a saved policy, its files), else
+    :class:`fpgym.extras.MissingExtraError` naming the extra in one line."""
+    require("train", "torch", "stable_baselines3", what=what)
+
+
 def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: str = "the run") -> Any:
     """The SB3 ``MlpPolicy`` that ``network`` (:func:`network_record`) describes, built fresh, with the weights
     ``state`` loaded (strictly: every tensor, each of its shape), on the CPU, in evaluation mode — what SB3's own
@@ -213,6 +221,7 @@ def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: s
     Raises:
         RunFileError: a network record that is not one, or weights that do not fit it.
     """
+    require_train(f"the policy of {source}")
     import stable_baselines3 as sb3
 
     try:
@@ -245,6 +254,7 @@ def read_weights(data: bytes, source: str, name: str = WEIGHTS_FILE) -> dict[str
     Raises:
         RunFileError: not a state dict of tensors.
     """
+    require_train(f"{source}'s {name}")
     import torch
 
     try:
@@ -456,6 +466,7 @@ class RunPolicy:
     """
 
     def __init__(self, files: Mapping[str, bytes], source: str = "the model", trust: bool = False) -> None:
+        require_train(f"the saved policy {source}")
         set_policy_threads()
         self.source = source
         self.spec: RunSpec | None = None
@@ -496,19 +507,63 @@ class RunPolicy:
             self._norm = read_norm(files[NORM_FILE], shape, source)
 
     def check(self, env: gym.Env) -> None:
-        """Refuses (one line, naming both) an env whose observation space does not fit the model's."""
+        """Refuses (one line, naming both shapes and the env kwargs that differ from the run's) an env whose
+        observation space does not fit the model's."""
         want = tuple(self.model.observation_space.shape)
         have = tuple(env.observation_space.shape)
         if want != have:
             name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
+            differ = differing_kwargs(self.spec, env) if self.spec is not None else []
+            why = (f"the env kwargs differ: {'; '.join(differ)}" if differ
+                   else "it was trained on another env or wrapper")
             raise ValueError(f"{self.source} expects observations of shape {want}, but {name} (as wrapped here) gives "
-                             f"{have}: it was trained on another env or wrapper")
+                             f"{have}: {why}")
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if self._norm is not None:
             mean, inv_std, clip = self._norm
             obs = np.clip((obs - mean) * inv_std, -clip, clip)
         return self.model.predict(obs, deterministic=True)[0]
+
+
+UNSHAPING_KWARGS = ("randomize", "render_mode", "width", "height", "camera")
+"""Env kwargs that change neither the observation nor the action space (left out of :func:`differing_kwargs`)."""
+
+
+def differing_kwargs(spec: RunSpec, env: gym.Env) -> list[str]:
+    """The env kwargs in which ``env`` differs from the one the run was trained on, one ``name: trained X, here Y``
+    each, in name order. The run's are its id's registered kwargs updated by those ``run.json`` records; the env's
+    those it was made with (``env.unwrapped.spec.kwargs``). A kwarg one side lacks shows as ``(unset)``; an env
+    without a spec, or of another id than the run's, gives ``[]`` (its kwargs are not comparable)."""
+    here_spec = getattr(env.unwrapped, "spec", None)
+    if here_spec is None or here_spec.id != spec.env:
+        return []
+    try:
+        trained = {**gym.spec(spec.env).kwargs, **spec.env_kwargs}
+    except gym.error.Error:  # an id not registered here: only what run.json records
+        trained = dict(spec.env_kwargs)
+    here = dict(here_spec.kwargs)
+    unset = object()
+    out = []
+    for key in sorted(set(trained) | set(here)):
+        a, b = trained.get(key, unset), here.get(key, unset)
+        if key in UNSHAPING_KWARGS or _same(a, b):
+            continue
+        shown = ["(unset)" if v is unset else repr(v) for v in (a, b)]
+        out.append(f"{key}: trained {shown[0]}, here {shown[1]}")
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal kwarg values, a list and a tuple of equal items alike (JSON turns tuples into lists)."""
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    try:
+        return bool(a == b)
+    except Exception:  # noqa: BLE001 - values that do not compare (arrays): unequal unless identical
+        return a is b
 
 
 TORCH_THREADS_ENV = "FPGYM_TORCH_THREADS"

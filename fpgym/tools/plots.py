@@ -8,6 +8,9 @@ import numpy as np
 
 
 def _pyplot() -> Any:
+    from fpgym.extras import require
+
+    require("viz", "matplotlib", what="a PNG figure")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -203,6 +203,10 @@ def training_throughput(env_id: str, steps: int = 3000, warmup: int = 600) -> di
     import tempfile
 
     import numpy as np
+
+    from fpgym.extras import require
+
+    require("train", "torch", "stable_baselines3", what="the training throughput measurement")
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 

@@ -49,6 +49,9 @@ class RerunRecorder(gym.Wrapper):
         spawn: bool = False,
     ) -> None:
         super().__init__(env)
+        from fpgym.extras import require
+
+        require("viz", "rerun", what="a Rerun recording")
         import rerun as rr
 
         self._rr = rr
