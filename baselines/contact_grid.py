@@ -15,6 +15,7 @@ import time
 
 from fpgym.eval.contact_grid import grid, markdown
 from fpgym.registration import command_line_kwargs
+from fpgym.tools.outputs import prepare, wrote
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,8 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{cells} cells in {time.perf_counter() - t0:.0f} s: {flicker} with single-step drops, {lifted} with lifts "
           f"(> 2 physics steps){' ' + str(kwargs) if kwargs else ''}")
     if args.markdown:
-        with open(args.markdown, "w", encoding="utf-8") as f:
+        with open(prepare(args.markdown), "w", encoding="utf-8") as f:
             f.write(table + "\n")
+        wrote(args.markdown)
     return 0
 
 

@@ -50,6 +50,7 @@ from fpgym.eval.runner import (
 )
 from fpgym.policies.registry import find
 from fpgym.policies.saved_run import TORCH_THREADS_ENV, RunFileError, load_run
+from fpgym.tools.outputs import RESULTS, prepare, wrote
 from fpgym.tools.plots import episode_figure
 from fpgym.registration import check_env_id, command_line_kwargs
 from fpgym.validation import choice_arg, unknown_choice
@@ -166,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.rerun:
         import rerun as rr
 
-        _make_parent(args.rerun)
+        prepare(args.rerun)
         recording = rr.RecordingStream("fpgym")
         recording.save(args.rerun)
     if args.plots:
@@ -194,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     new: dict[int, tuple[dict[str, Any], Any]] = {}
     failures: list[Any] = []
     fresh = not os.path.exists(rows_path)
-    _make_parent(rows_path)
+    prepare(rows_path)
     rows_file = open(rows_path, "a", encoding="utf-8")  # noqa: SIM115 - open across the run, closed below
 
     def write_row(i: int, result: tuple[dict[str, Any], Any]) -> None:
@@ -249,13 +250,13 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(markdown_table(table))
     if args.json:
-        _make_parent(args.json)
+        prepare(args.json)
         with open(args.json, "w", encoding="utf-8") as f:
             extra = {"protocol": protocol.summarize(rows)} if args.protocol and rows else {}
             json.dump({"episodes": rows, "aggregate": table, **extra}, f, indent=2)
         wrote(args.json)
     if args.csv and table:
-        _make_parent(args.csv)
+        prepare(args.csv)
         with open(args.csv, "w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=list(table[0]))
             writer.writeheader()
@@ -274,22 +275,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-DEFAULT_ROWS = os.path.join("results", "evaluate_rows.jsonl")
+DEFAULT_ROWS = os.path.join(RESULTS, "evaluate_rows.jsonl")
 """The rows file without --rows, --json or --csv (under the current folder's ``results/``, which git ignores;
 removed after a run without failures)."""
-
-
-def wrote(path: str) -> str:
-    """Names a file the script wrote, on a line of its own (``wrote PATH``); returns ``path``."""
-    print(f"wrote {path}")
-    return path
-
-
-def _make_parent(path: str) -> None:
-    """Makes the folder a file is to be written in (``results/`` by default)."""
-    folder = os.path.dirname(path)
-    if folder:
-        os.makedirs(folder, exist_ok=True)
 
 
 def _default_rows(json_path: str | None, csv_path: str | None) -> str:

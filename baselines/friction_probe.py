@@ -21,7 +21,9 @@ import numpy as np
 from fpgym.eval.contact_grid import drive_friction_mismatch, friction_along_path
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, friction_curve
 from fpgym.plant.scene import ContactParams
+from fpgym.extras import require_or_exit
 from fpgym.registration import command_line_kwargs
+from fpgym.tools.outputs import prepare, wrote
 
 SPEEDS_MPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1)
 def _contacts() -> dict[str, ContactParams]:
@@ -109,17 +111,15 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = command_line_kwargs(args.set, ["fpgym/PumaPolish-v0"])
     except ValueError as e:
         parser.error(str(e))
+    if args.png:  # before the probe runs
+        require_or_exit("friction_probe.py", "viz", "matplotlib", what="--png")
     table, curves = probe_table()
     print(table + "\n")
     print(path_table(env_kwargs) + "\n")
     print(drive_table(env_kwargs))
     if args.png:
-        try:
-            plot(curves, args.png)
-        except ImportError:
-            print("\nmatplotlib is not installed (pip install 'fpgym[viz]'): no plot written", file=sys.stderr)
-            return 0
-        print(f"\nplot: {args.png}")
+        plot(curves, prepare(args.png))
+        wrote(args.png)
     return 0
 
 

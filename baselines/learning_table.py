@@ -12,6 +12,11 @@ hierarchical bootstrap CI that resamples runs, then each run's seeds: fpgym.eval
 the spread between training runs counts) and the success rate; a PNG the learning curves.
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
+
+A run without learning_curve.csv (an rl_zoo3 export, fpgym.learn.zoo) is scored like any other and left out of the
+PNG, which names it; --png with no run that has a curve ends in one line before anything is scored. Every file
+written is named on a line ``wrote PATH``. Scoring needs the train extra, --png the viz extra: a missing one ends
+in one line naming it, before anything is scored.
 """
 
 from __future__ import annotations
@@ -25,9 +30,16 @@ import re
 import sys
 
 from fpgym.eval import protocol
-from fpgym.eval.runner import run_jobs, supports
+from fpgym.eval.runner import LEVELS, run_jobs, supports
+from fpgym.extras import exit_with, require_or_exit
 from fpgym.policies.registry import CLASSICAL
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, TORCH_THREADS_ENV, RunFileError, load_run
+from fpgym.tools.outputs import prepare, wrote
+from fpgym.validation import choice_arg
+
+CURVE_FILE = "learning_curve.csv"
+"""A train.py run's learning curve (training episodes); an rl_zoo3 export has none."""
+PROG = "learning_table.py"
 
 
 def _method(folder: str) -> str:
@@ -54,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", help="run folders")
-    parser.add_argument("--level", default=protocol.REPORT_LEVEL)
+    parser.add_argument("--level", default=protocol.REPORT_LEVEL, type=choice_arg("level", LEVELS),
+                        metavar="{" + ",".join(LEVELS) + "}", help=f"default {protocol.REPORT_LEVEL}")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--episodes", type=int, default=len(protocol.EVAL_SEEDS),
                         help="evaluation seeds per model (the protocol's first N)")
@@ -73,6 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     if not 1 <= args.episodes <= len(protocol.EVAL_SEEDS):
         parser.error(f"--episodes must be in 1..{len(protocol.EVAL_SEEDS)} (the protocol's evaluation seeds)")
     seeds = protocol.EVAL_SEEDS[: args.episodes]
+    require_or_exit(PROG, "train", "torch", "stable_baselines3", what="scoring trained runs")
+    if args.png:
+        require_or_exit(PROG, "viz", "matplotlib", what="--png")
     runs = []
     for folder in args.runs:  # each run folder checked whole (its files' hashes, obs_norm.npz): one line if bad
         path = os.path.join(folder, MODEL_FILE)
@@ -86,6 +102,10 @@ def main(argv: list[str] | None = None) -> int:
         if run.spec is None:
             parser.error(f"{folder} holds no {RUN_FILE}: not a run folder of train.py")
         runs.append((folder, path, run.spec.to_json()))
+    curved = [folder for folder, _, _ in runs if os.path.isfile(os.path.join(folder, CURVE_FILE))]
+    if args.png and not curved:
+        exit_with(PROG, f"--png: none of the runs has a {CURVE_FILE} (an rl_zoo3 export has none); leave --png out "
+                        "to score them")
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
     classical = {env_id: list(dict.fromkeys([p for p in CLASSICAL if supports(p, env_id)]
@@ -140,19 +160,26 @@ def main(argv: list[str] | None = None) -> int:
     print("\n(mean / IQM [95 % CI] of the episodes; the CI resamples training runs, then seeds within each run; "
           "strongest classical: per metric the best classical controller, named)")
     if args.json:
+        prepare(args.json)
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=2, default=float)
+        wrote(args.json)
     if args.png:
         from fpgym.tools.plots import learning_curves_figure
 
         curves: dict[str, list[list[dict[str, float]]]] = {}
-        for folder, _, _ in runs:
-            with open(os.path.join(folder, "learning_curve.csv"), encoding="utf-8") as f:
+        for folder in curved:
+            with open(os.path.join(folder, CURVE_FILE), encoding="utf-8") as f:
                 curves.setdefault(_method(folder), []).append([{k: float(v) for k, v in r.items()}
                                                                for r in csv.DictReader(f)])
+        without = [folder for folder, _, _ in runs if folder not in curved]
+        if without:
+            print(f"not in {args.png} (no {CURVE_FILE}): {', '.join(without)}", file=sys.stderr)
         expert = protocol.statistics([r["force_err_rms_n"] for r in rows if r["method"] == "expert"])["mean"]
-        print(learning_curves_figure(curves, args.png, title=f"{', '.join(env_ids)}: training episodes (train level); "
-                                                             f"dashed: the expert on {args.level}", expert=expert))
+        prepare(args.png)
+        path = learning_curves_figure(curves, args.png, title=f"{', '.join(env_ids)}: training episodes (train "
+                                      f"level); dashed: the expert on {args.level}", expert=expert)
+        wrote(path)
     return 0
 
 

@@ -30,7 +30,9 @@ import numpy as np
 import fpgym  # noqa: F401
 from fpgym.eval.runner import rollout
 from fpgym.tools.plots import errors_figure, joint_series_figure, phase_changes
+from fpgym.extras import require_or_exit
 from fpgym.registration import command_line_kwargs
+from fpgym.tools.outputs import RESULTS, wrote
 
 ENV = "fpgym/PumaPolish-v0"
 PAPER = {"e1_max_m": 3.2e-4, "e2_max_m": 2.1e-4, "e3_max_n": 7e-2, "joint_err_max_deg": 0.018, "torque_err_max_nm": 0.0135}
@@ -135,7 +137,7 @@ def plots(traces: dict, out: str) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default="results/filaretov2013", help="folder for the PNG plots and results.json")
+    parser.add_argument("--out", default=os.path.join(RESULTS, "filaretov2013"), help="folder for the PNG plots and results.json")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="env kwargs (Python literals)")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
@@ -143,20 +145,21 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = command_line_kwargs(args.set, [ENV])
     except ValueError as e:
         parser.error(str(e))
+    if not args.no_plots:  # before the episodes run
+        require_or_exit("reproduce_filaretov2013.py", "viz", "matplotlib", what="the plots (--no-plots skips them)")
     rows, traces = run(env_kwargs)
     print(f"{ENV} {env_kwargs or '(defaults)'}: (a) position only, (b) 100 N with ζ = 0.12; plants: "
           + "; ".join(f"{k} {v or '(the env as registered)'}" for k, v in PLANTS.items()) + "\n")
     print(table(rows))
     os.makedirs(args.out, exist_ok=True)
-    with open(os.path.join(args.out, "results.json"), "w", encoding="utf-8") as f:
+    path = os.path.join(args.out, "results.json")
+    with open(path, "w", encoding="utf-8") as f:
         json.dump({"env_kwargs": env_kwargs, "plants": PLANTS, "paper": PAPER, "rows": rows}, f, indent=2)
+    print()
+    wrote(path)
     if not args.no_plots:
-        try:
-            paths = plots(traces, args.out)
-        except ImportError:
-            print("\nmatplotlib is not installed (pip install 'fpgym[viz]'): no plots written", file=sys.stderr)
-            return 0
-        print("\nplots: " + ", ".join(paths))
+        for path in plots(traces, args.out):
+            wrote(path)
     return 0
 
 

@@ -26,6 +26,8 @@ import numpy as np
 
 import fpgym
 from fpgym.controllers.position_force import ContactState
+from fpgym.extras import require_or_exit
+from fpgym.tools.outputs import RESULTS, wrote
 from fpgym.tools.plots import errors_figure
 from fpgym.wrappers import Scorecard
 
@@ -106,9 +108,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--ablation-seeds", type=int, default=20, help="insertion with/without the moment law")
-    parser.add_argument("--out", default="results/irb140_thesis")
+    parser.add_argument("--out", default=os.path.join(RESULTS, "irb140_thesis"))
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
+    if not args.no_plots:  # before the episodes run
+        require_or_exit("reproduce_irb140_thesis.py", "viz", "matplotlib", what="the plots (--no-plots skips them)")
     results, first = [], None
     print("| seed | surface [mm] | contact [s] | impact peak [N] | stabilise [s] | Task F err mean / RMS / max [N] "
           "| travelled [mm] | timeline |")
@@ -150,32 +154,32 @@ def main(argv: list[str] | None = None) -> int:
             ablation["on" if law else "off"] = {"inserted": inserted, "crossed": crossed, "seeds": len(runs)}
             print(f"| {'on' if law else 'off'} | {inserted}/{len(runs)} | {crossed}/{len(runs)} |")
     os.makedirs(args.out, exist_ok=True)
-    with open(os.path.join(args.out, "results.json"), "w", encoding="utf-8") as f:
+    path = os.path.join(args.out, "results.json")
+    with open(path, "w", encoding="utf-8") as f:
         json.dump({"force_experiment": results, "moment_experiment": inserts, "moment_ablation": ablation}, f, indent=2)
+    print()
+    wrote(path)
     if not args.no_plots and first is not None:
-        try:
-            path = errors_figure(
-                [(first["t"], np.stack([first["force"], first["measured"]], axis=1), "force along the tool [N]",
-                  ["true", "wrist sensor"]),
-                 (first["t"], first["z"], "probe height [m]"),
-                 (first["t"], 1e3 * first["speed"], "speed along y [mm/s]")],
-                os.path.join(args.out, "fig4_force_experiment.png"),
-                "fpgym/Irb140Polish-v0, position-based PI force control, seed 0 (dotted: the state machine)",
-                phases=first["timeline"],
-            )
-            print(f"\nplot: {path}")
-            path = errors_figure(
-                [(first_insert["t"], first_insert["moment"], "μ_y (true) [N·m]"),
-                 (first_insert["t"], first_insert["force"], "axial force (true) [N]"),
-                 (first_insert["t"], np.degrees(first_insert["q5"]), "joint 5 target [deg]")],
-                os.path.join(args.out, "fig6_moment_experiment.png"),
-                "fpgym/Irb140Insert-v0, PI moment law with quaternion accommodation, seed 0 (dotted: the state "
-                "machine)",
-                phases=first_insert["timeline"],
-            )
-            print(f"plot: {path}")
-        except ImportError:
-            print("matplotlib is not installed (pip install 'fpgym[viz]'): no plot written", file=sys.stderr)
+        path = errors_figure(
+            [(first["t"], np.stack([first["force"], first["measured"]], axis=1), "force along the tool [N]",
+              ["true", "wrist sensor"]),
+             (first["t"], first["z"], "probe height [m]"),
+             (first["t"], 1e3 * first["speed"], "speed along y [mm/s]")],
+            os.path.join(args.out, "fig4_force_experiment.png"),
+            "fpgym/Irb140Polish-v0, position-based PI force control, seed 0 (dotted: the state machine)",
+            phases=first["timeline"],
+        )
+        wrote(path)
+        path = errors_figure(
+            [(first_insert["t"], first_insert["moment"], "μ_y (true) [N·m]"),
+             (first_insert["t"], first_insert["force"], "axial force (true) [N]"),
+             (first_insert["t"], np.degrees(first_insert["q5"]), "joint 5 target [deg]")],
+            os.path.join(args.out, "fig6_moment_experiment.png"),
+            "fpgym/Irb140Insert-v0, PI moment law with quaternion accommodation, seed 0 (dotted: the state "
+            "machine)",
+            phases=first_insert["timeline"],
+        )
+        wrote(path)
     return 0
 
 

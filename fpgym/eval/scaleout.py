@@ -18,6 +18,20 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from fpgym.policies.saved_run import TORCH_THREADS_ENV
+
+
+FORWARDED_ENV: tuple[str, ...] = (TORCH_THREADS_ENV,)
+"""Environment variables of this process that every task sees too (set in its ``runtime_env``): a worker of a local
+instance inherits the environment the instance was started with, not what changed after, and a cluster's workers
+inherit nothing of it — torch's threads for a saved policy
+(:data:`fpgym.policies.saved_run.TORCH_THREADS_ENV`, set by ``evaluate.py --torch-threads``)."""
+
+
+def forwarded_env() -> dict[str, str]:
+    """The variables of :data:`FORWARDED_ENV` this process has set, by name."""
+    return {name: os.environ[name] for name in FORWARDED_ENV if name in os.environ}
+
 
 def _ray() -> Any:
     """The ``ray`` module (:class:`fpgym.extras.MissingExtraError` naming the extra if it is not installed)."""
@@ -136,7 +150,10 @@ def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: 
     if len(cpus) != n or len(limits) != n:
         raise ValueError(f"{n} calls but {len(cpus)} CPU counts and {len(limits)} timeouts")
     check_resources(cpus)
-    options = {"max_retries": int(retries), "retry_exceptions": bool(retry_exceptions)}
+    options: dict[str, Any] = {"max_retries": int(retries), "retry_exceptions": bool(retry_exceptions)}
+    env_vars = forwarded_env()
+    if env_vars:  # merged into the job's own runtime_env (a task's env_vars win over the job's)
+        options["runtime_env"] = {"env_vars": env_vars}
     remote = {c: ray.remote(num_cpus=c, **options)(fn) for c in set(cpus)}
     total = float(ray.cluster_resources().get("CPU", 1.0))
     results: list[Any] = [None] * n
@@ -193,4 +210,4 @@ def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: 
     return results
 
 
-__all__ = ["ResourceError", "TaskFailure", "check_resources", "describe_error", "init", "ray_map"]
+__all__ = ["FORWARDED_ENV", "forwarded_env", "ResourceError", "TaskFailure", "check_resources", "describe_error", "init", "ray_map"]

@@ -570,7 +570,7 @@ TORCH_THREADS_ENV = "FPGYM_TORCH_THREADS"
 """The environment variable that sets torch's threads in a process that acts with a saved policy (default 1:
 with torch's default threads, one per core, an evaluation episode of a trained PUMA policy took 17–20 s on 2 cores
 against 3 s with one; ``evaluate.py --torch-threads`` and ``learning_table.py --torch-threads`` set it, and the
-local worker processes inherit it; on a Ray cluster set it in the workers' environment)."""
+local worker processes inherit it, Ray tasks get it in their runtime_env: fpgym.eval.scaleout.FORWARDED_ENV)."""
 
 
 def policy_threads() -> int:

@@ -3,4 +3,5 @@
 * :mod:`fpgym.tools.speed` — the speed benchmark suite (``python -m fpgym.tools.speed``).
 * :mod:`fpgym.tools.peer_robosuite` — its robosuite Wipe row, run by path by another interpreter.
 * :mod:`fpgym.tools.plots` — matplotlib figures of episodes (extra ``viz``).
+* :mod:`fpgym.tools.outputs` — where the scripts write (``results/`` by default) and the ``wrote PATH`` lines.
 """

@@ -473,13 +473,17 @@ def main(argv: list[str] | None = None) -> int:
                   f"- {peer['env'].removeprefix('fpgym/')} vs robosuite Wipe ≥ {TARGET_PEER}×: {peer['ratio']:.2f}× "
                   f"({'met' if peer['ratio'] >= TARGET_PEER else 'missed'})")
     print(table)
+    from fpgym.tools.outputs import prepare, wrote
+
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
+        with open(prepare(args.json), "w", encoding="utf-8") as f:
             json.dump({"machine": info, "results": results, "training": training, "side_by_side": peer}, f,
                       indent=2)
+        wrote(args.json)
     if args.markdown:
-        with open(args.markdown, "w", encoding="utf-8") as f:
+        with open(prepare(args.markdown), "w", encoding="utf-8") as f:
             f.write(table + "\n")
+        wrote(args.markdown)
     return 0
 
 
