@@ -373,6 +373,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="the fpgym run folder to write")
     parser.add_argument("--best", action="store_true", help="the zoo's best_model.zip instead of the last model")
     args = parser.parse_args(argv)
+    from fpgym.extras import require_or_exit
+
+    require_or_exit("fpgym.learn.zoo", "train", "torch", "stable_baselines3", what="exporting a zoo run")
+    require_or_exit("fpgym.learn.zoo", "zoo", "yaml", what="exporting a zoo run")
     try:
         path = export(args.run, args.out, args.best)
     except (ValueError, KeyError, TypeError, OSError) as exc:  # a bad file of the zoo's run: one line
