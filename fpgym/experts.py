@@ -30,7 +30,7 @@ from fpgym.robots.kinematics import LWA, IKError, solve_ik
 from fpgym.robots.model import Inertial, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.controllers.planner import cubic
-from fpgym.validation import unknown_names
+from fpgym.validation import UnknownKwargError, unknown_names
 
 
 @dataclass(frozen=True)
@@ -369,8 +369,9 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     ``privileged=True``).
 
     Raises:
-        ValueError: a variant or an option the robot's expert does not have (named, with the closest known one and
-            all of them), or a bad value of one.
+        ValueError: a variant the robot's expert does not have, or a bad value of an option (named, with the
+            closest known one and all of them).
+        UnknownKwargError: an option it does not have (a ``TypeError`` too, as Python's for a keyword argument).
     """
     link = _kind(env) == "link"
     robot, variants = ("IRB140", IRB140_VARIANTS) if link else ("PUMA", EXPERT_VARIANTS)
@@ -380,8 +381,8 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     known = _IRB140_OPTIONS if link else _PUMA_OPTIONS
     unknown = sorted(set(options) - known)
     if unknown:
-        raise ValueError(f"the {robot} expert has no option {unknown_names(unknown, known)}; its options: "
-                         f"{', '.join(sorted(known))}")
+        raise UnknownKwargError(f"the {robot} expert has no option {unknown_names(unknown, known)}; its options: "
+                                f"{', '.join(sorted(known))}")
     if link:
         return PositionForcePolicy(env, **options)
     return TorqueSplitPolicy(env, variant, **options)

@@ -69,7 +69,7 @@ def test_bad_force_feedback_arguments_are_refused_naming_them() -> None:
     with pytest.raises(ValueError, match="variant 'ours'"):
         fpgym.make_expert(gym.make("fpgym/PumaPolish-v0", wrist_sensor=True), "lq", force_feedback="wrist")
     irb = gym.make("fpgym/Irb140Polish-v0")
-    with pytest.raises(ValueError, match="no option force_feedback"):
+    with pytest.raises(ValueError, match="no option 'force_feedback'"):
         fpgym.make_expert(irb, force_feedback="wrist")
     with pytest.raises(ValueError, match="gain_schedule"):
         fpgym.make_expert(gym.make("fpgym/Irb140Insert-v0"), gain_schedule=True)

@@ -369,7 +369,8 @@ def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None
     known = known_kwargs(env_id)
     assert "randomize" in known and "self" not in known
     check_kwargs(env_id, {name: None for name in known})  # every robot, task and env argument is a kwarg
-    with pytest.raises(ValueError, match=r"takes no kwarg 'force_newtons', 'nosuch'; it takes "):
+    with pytest.raises(ValueError, match=r"takes no kwarg 'force_newtons' \(did you mean 'force_n'\?\), 'nosuch'; "
+                                         "it takes "):
         check_kwargs(env_id, {"nosuch": 1, "force_newtons": 2, "randomize": "train"})
     with pytest.raises(ValueError, match="unknown env"):
         check_kwargs(env_id.replace("-v0", "-v9"), {})

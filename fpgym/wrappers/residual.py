@@ -138,7 +138,9 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
             name = expert or "expert"
             if name not in NAMED:
-                raise ValueError(f"unknown expert {name!r}; choose one of {sorted(NAMED)}")
+                from fpgym.validation import unknown_choice
+
+                raise ValueError(unknown_choice("expert", name, sorted(NAMED)))
             expert = make_expert(env, **NAMED[name])
         shape = env.action_space.shape
         self.residual_space = _space_of(expert, space, int(np.prod(shape)))
