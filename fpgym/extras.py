@@ -25,17 +25,6 @@ EXTRAS: dict[str, tuple[str, ...]] = {
 }
 """Each extra of ``pyproject.toml`` and the modules it installs (their import names)."""
 
-PURPOSE: dict[str, str] = {
-    "train": "saved and trained policies (torch, stable-baselines3)",
-    "viz": "Rerun recordings, PNG plots, videos",
-    "ray": "Ray as the evaluation and training backend",
-    "offline": "Minari demonstration datasets",
-    "zoo": "RL Baselines3 Zoo runs and their export",
-    "dev": "the tests",
-}
-"""What each extra is for, in a few words (docs/extras.md has the table)."""
-
-
 class MissingExtraError(ImportError):
     """An optional extra is not installed: the message names it and the ``pip install`` that brings it."""
 
@@ -101,5 +90,5 @@ def exit_with(prog: str, message: str) -> NoReturn:
     raise SystemExit(2)
 
 
-__all__ = ["EXTRAS", "PURPOSE", "MissingExtraError", "exit_with", "install_hint", "missing", "require",
+__all__ = ["EXTRAS", "MissingExtraError", "exit_with", "install_hint", "missing", "require",
            "require_or_exit"]

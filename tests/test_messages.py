@@ -123,6 +123,23 @@ def test_scripts_name_a_missing_extra_before_their_work(learning_table, tmp_path
         reproduce.main(["--out", str(tmp_path / "out")])
     assert info.value.code == 2 and not (tmp_path / "out").exists()
     assert "the plots (--no-plots skips them) needs the viz extra" in _last_error(capsys)[-1]
+    frames = load_script("baselines/render_frames.py")
+    with pytest.raises(SystemExit) as info:
+        frames.main(["--out", str(tmp_path / "frames")])
+    assert info.value.code == 2 and not (tmp_path / "frames").exists()
+    assert _last_error(capsys) == ['render_frames.py: error: render_frames.py needs the viz extra (matplotlib is not '
+                                   'installed): pip install "fpgym[viz]"']
+
+
+def test_the_speed_suite_names_the_train_extra_before_measuring(monkeypatch, capsys) -> None:
+    from fpgym.tools import speed
+
+    monkeypatch.setitem(sys.modules, "torch", None)
+    monkeypatch.setattr(speed, "run", _no_episode)
+    with pytest.raises(SystemExit) as info:
+        speed.main(["--env", IRB])
+    assert info.value.code == 2
+    assert "--training (give --training with no id to leave it out) needs the train extra" in _last_error(capsys)[-1]
 
 
 # --- did you mean ----------------------------------------------------------------------------------------------------

@@ -452,6 +452,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
     if args.set_for not in ("", "drives", "link", *env_ids):
         parser.error(f"--set-for must be drives, link or one of the measured ids, not {args.set_for!r}")
+    if args.training:  # measured in child processes: the extra is named here, before anything is measured
+        from fpgym.extras import require_or_exit
+
+        require_or_exit(parser.prog, "train", "torch", "stable_baselines3",
+                        what="--training (give --training with no id to leave it out)")
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)
