@@ -58,6 +58,7 @@ validation:
 nav:
   - Home: index.md
   - Glossary: glossary.md
+  - "Extras and messages": extras.md
   - The environments:
       - PumaPolish-v0: puma_polish.md
       - Irb140Polish-v0: irb140.md

@@ -4,4 +4,5 @@
 * :mod:`fpgym.tools.peer_robosuite` — its robosuite Wipe row, run by path by another interpreter.
 * :mod:`fpgym.tools.plots` — matplotlib figures of episodes (extra ``viz``).
 * :mod:`fpgym.tools.pins` — the expert's pinned scorecards per id and version (``python -m fpgym.tools.pins``).
+* :mod:`fpgym.tools.outputs` — where the scripts write (``results/`` by default) and the ``wrote PATH`` lines.
 """

@@ -203,6 +203,10 @@ def training_throughput(env_id: str, steps: int = 3000, warmup: int = 600) -> di
     import tempfile
 
     import numpy as np
+
+    from fpgym.extras import require
+
+    require("train", "torch", "stable_baselines3", what="the training throughput measurement")
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -448,6 +452,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
     if args.set_for not in ("", "drives", "link", *env_ids):
         parser.error(f"--set-for must be drives, link or one of the measured ids, not {args.set_for!r}")
+    if args.training:  # measured in child processes: the extra is named here, before anything is measured
+        from fpgym.extras import require_or_exit
+
+        require_or_exit(parser.prog, "train", "torch", "stable_baselines3",
+                        what="--training (give --training with no id to leave it out)")
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)
@@ -469,13 +478,17 @@ def main(argv: list[str] | None = None) -> int:
                   f"- {peer['env'].removeprefix('fpgym/')} vs robosuite Wipe ≥ {TARGET_PEER}×: {peer['ratio']:.2f}× "
                   f"({'met' if peer['ratio'] >= TARGET_PEER else 'missed'})")
     print(table)
+    from fpgym.tools.outputs import prepare, wrote
+
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
+        with open(prepare(args.json), "w", encoding="utf-8") as f:
             json.dump({"machine": info, "results": results, "training": training, "side_by_side": peer}, f,
                       indent=2)
+        wrote(args.json)
     if args.markdown:
-        with open(args.markdown, "w", encoding="utf-8") as f:
+        with open(prepare(args.markdown), "w", encoding="utf-8") as f:
             f.write(table + "\n")
+        wrote(args.markdown)
     return 0
 
 
