@@ -46,6 +46,9 @@ if TYPE_CHECKING:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
+    from fpgym.extras import require_or_exit
+
+    require_or_exit("train.py", "train", "torch", "stable_baselines3", what="train.py")
     from fpgym.eval.scaleout import ResourceError
     from fpgym.learn.rl_training import (
         ALGOS, WORKER_ERRORS, SweepFailures, TrainConfig, WorkerDiedError, default_timeout, finished_run, run_sweep,

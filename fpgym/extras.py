@@ -22,8 +22,10 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "offline": ("minari", "pyarrow"),
     "zoo": ("rl_zoo3", "yaml"),
     "dev": ("pytest", "hypothesis"),
+    "docs": ("mkdocs", "material", "mkdocstrings"),
 }
 """Each extra of ``pyproject.toml`` and the modules it installs (their import names)."""
+
 
 class MissingExtraError(ImportError):
     """An optional extra is not installed: the message names it and the ``pip install`` that brings it."""

@@ -94,6 +94,20 @@ def test_evaluate_plots_without_matplotlib_as_a_user_runs_it(tmp_path) -> None:
     assert not any(tmp_path.iterdir())  # no plots folder, no rows file: nothing ran
 
 
+def test_train_without_the_train_extra_is_one_line(tmp_path) -> None:
+    """``train.py`` in a fresh interpreter where stable-baselines3 cannot be imported: one line, exit 2, no run
+    folder."""
+    code = ("import runpy, sys; sys.modules['stable_baselines3'] = None; "
+            f"sys.argv = ['train.py', '--out', {str(tmp_path / 'run')!r}]; "
+            "runpy.run_path('train.py', run_name='__main__')")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=str(REPO))
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr.splitlines() == [
+        'train.py: error: train.py needs the train extra (stable_baselines3 is not installed): '
+        'pip install "fpgym[train]"'], proc.stderr
+    assert not any(tmp_path.iterdir())
+
+
 def test_the_lazy_import_sites_name_their_extra(monkeypatch) -> None:
     from fpgym.eval import scaleout
     from fpgym.policies.saved_run import MODEL_FILE, RunPolicy
