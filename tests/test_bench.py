@@ -67,3 +67,12 @@ def test_set_for_names_an_interface_or_a_measured_id() -> None:
         speed.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "fpgym/PumaPolish-v0"])
     with pytest.raises(SystemExit):
         speed.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "arm"])
+
+
+def test_a_saved_models_episode_is_timed_against_the_experts(tiny_run, capsys) -> None:
+    """``--model RUN``: the saved policy's evaluation episode beside the expert's on the run's env (the ratio the
+    issue's 1.5x target is read from; a smoke test, the speed itself is never asserted)."""
+    pytest.importorskip("stable_baselines3")
+    m = speed.model_vs_expert(str(tiny_run), repeats=1)
+    assert m["env"] == "fpgym/PumaPolish-v0" and m["model_episode_s"] > 0 and m["expert_episode_s"] > 0
+    assert m["ratio"] == m["model_episode_s"] / m["expert_episode_s"]

@@ -27,9 +27,13 @@ per second of ``model.learn``) beside its env's own (the same wrappers, a zero r
 PATH`` (an interpreter with robosuite 1.5, which needs MuJoCo 3), a side-by-side row: ``PumaPolish-v0`` with its
 expert against robosuite's Wipe (:mod:`fpgym.tools.peer_robosuite`), each in fresh processes, rounds interleaved.
 
+With ``--model RUN`` (a saved run's folder or ``model.zip``; needs the train extra), a saved policy's evaluation
+episode against the expert's on the run's env and kwargs, in this process as ``evaluate.py`` runs them (one torch
+thread, the run's wrappers), warmed up, interleaved, best of ``--repeats`` wall-clock times each.
+
 Targets (the project's own speed targets): zero-action ratio ≥ 0.8; expert-in-the-loop ≥ 10× real time; 2 workers
 ≥ 1.6× one worker where the machine has two physical cores; PumaPolish with its expert ≥ 1.5× robosuite Wipe's
-real-time factor.
+real-time factor; a saved model's episode within 1.5× the expert's.
 """
 
 from __future__ import annotations
@@ -47,6 +51,8 @@ import time
 from typing import Any
 
 TARGET_RATIO, TARGET_RTF, TARGET_SPEEDUP, TARGET_PEER = 0.8, 10.0, 1.6, 1.5
+TARGET_MODEL = 1.5
+"""A saved model's evaluation episode at most this many times the expert's (:func:`model_vs_expert`)."""
 
 
 def _rss_mb() -> float:
@@ -258,6 +264,27 @@ def expert_rtf(env_id: str, episodes: int = 1, seed: int = 0) -> float:
     return simulated / cpu
 
 
+def model_vs_expert(run: str, repeats: int = 3, seed: int = 1) -> dict[str, Any]:
+    """One evaluation episode of the saved run ``run`` against one of the expert on the run's env and kwargs
+    (:func:`fpgym.eval.runner.rollout`, as ``evaluate.py`` runs them), after a warm-up of each (imports, numba,
+    torch); interleaved, best of ``repeats`` wall-clock times each."""
+    from fpgym.eval.runner import rollout
+    from fpgym.policies.saved_run import load_run
+
+    spec = load_run(run).spec
+    kwargs = {k: v for k, v in spec.env_kwargs.items() if k != "randomize"}
+    rollout(spec.env, "expert", seed, kwargs)
+    rollout(spec.env, run, seed, kwargs)
+    best = {"expert": math.inf, "model": math.inf}
+    for _ in range(repeats):
+        for name, policy in (("expert", "expert"), ("model", run)):
+            t0 = time.perf_counter()
+            rollout(spec.env, policy, seed, kwargs)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return {"env": spec.env, "run": run, "expert_episode_s": best["expert"], "model_episode_s": best["model"],
+            "ratio": best["model"] / best["expert"]}
+
+
 def side_by_side(peer_python: str, env_id: str = "fpgym/PumaPolish-v0", rounds: int = 3) -> dict[str, Any]:
     """fpgym's ``env_id`` with its expert against robosuite's Wipe (:mod:`fpgym.tools.peer_robosuite`, run by the
     interpreter ``peer_python``), each in its own fresh process, the rounds interleaved, best of each."""
@@ -438,6 +465,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="an interpreter with robosuite 1.5 (MuJoCo 3): adds the side-by-side row of "
                         "PumaPolish-v0 with its expert against robosuite's Wipe (fpgym/tools/peer_robosuite.py)")
     parser.add_argument("--peer-rounds", type=int, default=3, help="interleaved side-by-side rounds (best of each)")
+    parser.add_argument("--model", nargs="*", default=[], metavar="RUN",
+                        help="saved runs whose evaluation episode to time against the expert's (needs train)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)
@@ -452,11 +481,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(e))
     if args.set_for not in ("", "drives", "link", *env_ids):
         parser.error(f"--set-for must be drives, link or one of the measured ids, not {args.set_for!r}")
-    if args.training:  # measured in child processes: the extra is named here, before anything is measured
+    if args.training or args.model:  # measured in child processes: the extra is named here, before anything is measured
         from fpgym.extras import require_or_exit
 
         require_or_exit(parser.prog, "train", "torch", "stable_baselines3",
-                        what="--training (give --training with no id to leave it out)")
+                        what="--training/--model (give --training with no id to leave it out)")
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)
@@ -466,6 +495,13 @@ def main(argv: list[str] | None = None) -> int:
                   "| env steps per policy step |\n|---|---|---|---|\n")
         table += "\n".join(f"| {t['env'].removeprefix('fpgym/')} | {t['train_policy_steps_per_s']:.0f} "
                             f"| {t['env_policy_steps_per_s']:.0f} | {t['policy_period']} |" for t in training)
+    models = [model_vs_expert(run, max(1, args.repeats)) for run in args.model]
+    if models:
+        table += ("\n\n| saved model | env | its episode [s] | the expert's [s] | ratio (target ≤ "
+                  f"{TARGET_MODEL}×) |\n|---|---|---|---|---|\n")
+        table += "\n".join(f"| {m['run']} | {m['env'].removeprefix('fpgym/')} | {m['model_episode_s']:.2f} "
+                            f"| {m['expert_episode_s']:.2f} | {m['ratio']:.2f} "
+                            f"({'met' if m['ratio'] <= TARGET_MODEL else 'missed'}) |" for m in models)
     peer = side_by_side(args.peer_python, rounds=args.peer_rounds) if args.peer_python else None
     if peer is not None:
         p = peer["peer"]
@@ -482,7 +518,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.json:
         with open(prepare(args.json), "w", encoding="utf-8") as f:
-            json.dump({"machine": info, "results": results, "training": training, "side_by_side": peer}, f,
+            json.dump({"machine": info, "results": results, "training": training, "models": models,
+                       "side_by_side": peer}, f,
                       indent=2)
         wrote(args.json)
     if args.markdown:
