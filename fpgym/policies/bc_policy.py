@@ -146,13 +146,17 @@ class BCPolicy:
     def check(self, env: gym.Env) -> None:
         """Refuses (one line, naming both) an env whose observation or action shape is not the policy's, or whose
         action bounds are narrower than the policy's (it would send actions the env refuses)."""
-        have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))
         name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
+        self.check_shapes(tuple(env.observation_space.shape), env.action_space, name)
+
+    def check_shapes(self, obs_shape: tuple[int, ...], action_space: gym.spaces.Box, name: str) -> None:
+        """:meth:`check` against an observation shape and an action space (``name``: whose, for the message)."""
+        have = (tuple(obs_shape), tuple(action_space.shape))
         if have != (self.obs_shape, self.action_shape):
             raise ValueError(f"the BC policy takes observations {self.obs_shape} and returns actions "
                              f"{self.action_shape}, but {name} has {have[0]} and {have[1]}: it was trained on "
                              "another env")
-        space = env.action_space
+        space = action_space
         if not (np.all(self.low >= np.asarray(space.low, np.float32))
                 and np.all(self.high <= np.asarray(space.high, np.float32))):
             raise ValueError(f"the BC policy's action bounds [{self.low.min():g}, {self.high.max():g}] exceed "
@@ -226,9 +230,37 @@ class BCPolicy:
         info = meta["info"]
         if info.get("env_id") is not None or info.get("env_kwargs"):
             checked_file_env(info.get("env_id"), info.get("env_kwargs"), source)
+        try:
+            observed_by(info)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {one_line(exc)}") from None
         layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
         return cls(layers, arrays["obs_mean"], arrays["obs_std"], arrays["act_mean"], arrays["act_std"],
                    arrays["low"], arrays["high"], meta["activation"], info)
+
+
+def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
+    """What a policy's ``info`` says it acts on: ``None`` for the env's observation (``observation`` absent or
+    ``"env"``), else ``(expert, history)`` for the policy observation of that expert (a name of
+    :data:`fpgym.policies.registry.EXPERTS`, checked where the expert is built) with that history
+    (:class:`fpgym.policies.observation.ExpertObserved`).
+
+    Raises:
+        ValueError: another ``observation``, or a ``history`` or ``expert`` that are not one.
+    """
+    from fpgym.policies.observation import MAX_HISTORY
+
+    mode = info.get("observation", "env")
+    if mode == "env":
+        return None
+    if mode != "policy":
+        raise ValueError(f"'observation' must be 'env' or 'policy', got {one_line(repr(mode))[:50]}")
+    history, expert = info.get("history"), info.get("expert", "expert")
+    if isinstance(history, bool) or not isinstance(history, int) or not 0 <= history <= MAX_HISTORY:
+        raise ValueError(f"'history' must be a whole number in 0..{MAX_HISTORY}, got {one_line(repr(history))[:50]}")
+    if not isinstance(expert, str):
+        raise ValueError(f"'expert' must be an expert's name, got {one_line(repr(expert))[:50]}")
+    return expert, history
 
 
 _VECTORS = ("obs_mean", "obs_std", "act_mean", "act_std", "low", "high")
@@ -302,4 +334,5 @@ def _json_default(value: Any) -> Any:
     return str(value)
 
 
-__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "one_line"]
+__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "observed_by",
+           "one_line"]

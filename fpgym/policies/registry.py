@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
-from fpgym.policies.bc_policy import BCPolicy
+from fpgym.policies.bc_policy import BCPolicy, observed_by
+from fpgym.policies.observation import ExpertObserved
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
 
@@ -108,7 +109,16 @@ def _build_saved_run(source: str, env: Any, seed: int, files: dict[str, bytes] |
 
 
 def _build_bc(source: str, env: Any, seed: int, files: dict[str, bytes] | None) -> Policy:
-    return BCPolicy.load(source)
+    policy = BCPolicy.load(source)
+    observed = observed_by(policy.info)
+    if observed is None:
+        return policy
+    expert, history = observed  # a policy on the policy observation: its expert rides along
+    try:
+        options = expert_options(expert)
+    except ValueError as exc:
+        raise ValueError(f"{source}: {exc}") from None
+    return ExpertObserved(env, policy, make_expert(env, **options), history)
 
 
 def _is_run_folder(source: str) -> bool:
@@ -152,7 +162,8 @@ REGISTRY: tuple[PolicySpec, ...] = (
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);
 * files: a stable-baselines3 ``model.zip`` with its run files beside it, or its run folder
   (:class:`fpgym.policies.saved_run.RunPolicy`); a behaviour-cloned ``.npz``
-  (:class:`fpgym.policies.bc_policy.BCPolicy`).
+  (:class:`fpgym.policies.bc_policy.BCPolicy`; one trained on the policy observation acts with its expert riding
+  along, :class:`fpgym.policies.observation.ExpertObserved`).
 """
 
 _BY_NAME: dict[str, PolicySpec] = {spec.name: spec for spec in REGISTRY if spec.matches is None}

@@ -21,7 +21,8 @@ mismatch causes). What the errors are is the robot interface's (``env.unwrapped.
 * IRB140 link: the wrist reading minus the set point in the sensor frame, f − F_d [N] and μ − 0 [N·m]; history:
   the same six at the previous policy steps.
 
-:attr:`Residual.policy_layout` names the slices. The features are in SI units, not normalised: wrap the vector
+:attr:`Residual.policy_layout` names the slices; the build is :class:`fpgym.policies.observation.PolicyObservation`'s
+(the expert's signals are zeros on an episode's first step, before its first call). The features are in SI units, not normalised: wrap the vector
 env in SB3's ``VecNormalize`` (``fpgym.training`` does, and saves its statistics with the model).
 
 **Reward** (``reward="residual"``, the default; ``"env"``: the sum of the env's rewards over the policy step), per
@@ -41,13 +42,14 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+from fpgym.policies.observation import PolicyObservation
 
 OBSERVATIONS = ("policy", "env")
 REWARDS = ("residual", "env")
@@ -172,37 +174,15 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         else:
             self._units = np.asarray(rspace.units, dtype=float)
         self._act = expert.act if hasattr(expert, "act") else self._plain_act
-        n_obs = int(np.prod(env.observation_space.shape))
-        n_signals = len(expert.signals()) if hasattr(expert, "signals") else 0
-        self._features = base.interface.residual_features()
-        n_error, n_hist = self._features.n_error, self._features.n_keys
-        self.policy_layout: dict[str, slice] = {}
-        start = 0
-        for name, size in (("env", n_obs), ("expert", n_signals), ("task_error", n_error),
-                           ("history", n_hist * self.history)):
-            self.policy_layout[name] = slice(start, start + size)
-            start += size
-        self._n_hist = n_hist
+        self._observation = PolicyObservation(env, expert, self.history)
+        self.policy_layout: dict[str, slice] = self._observation.layout
         if observation == "policy":
-            self.observation_space = spaces.Box(-np.inf, np.inf, (start,), np.float64)
-        self._hist: deque[np.ndarray] = deque(maxlen=max(self.history, 1))
+            self.observation_space = spaces.Box(-np.inf, np.inf, (self._observation.size,), np.float64)
         self._obs: np.ndarray | None = None
 
     # ------------------------------------------------------------------ observation
     def _policy_obs(self, obs: np.ndarray, reset: bool) -> np.ndarray:
-        if self.observation_mode == "env":
-            return obs
-        signals = self.expert.signals() if hasattr(self.expert, "signals") else np.zeros(0)
-        error, keys = self._features(obs, signals)
-        if reset:
-            self._hist.clear()
-            for _ in range(self.history):
-                self._hist.append(np.zeros(self._n_hist))
-        history = np.concatenate(list(self._hist)) if self.history else np.zeros(0)
-        out = np.concatenate((obs, signals, error, history))
-        if self.history:
-            self._hist.append(keys)
-        return out
+        return obs if self.observation_mode == "env" else self._observation(obs, reset)
 
     # ------------------------------------------------------------------ gym API
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
