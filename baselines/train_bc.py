@@ -71,7 +71,9 @@ def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, An
     kwargs = dict(policy.info.get("env_kwargs") or {})
     env = make_file_env(env_id, {**kwargs, "randomize": REPORT_LEVEL}, path)
     try:
-        policy.check(env)
+        from fpgym.policies.registry import make_policy
+
+        make_policy(path, env, 0).check(env)  # on the policy observation: with its expert riding along
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     finally:
@@ -100,6 +102,7 @@ def _checked_datasets(ids: list[str], root: str | None) -> tuple[list[Any], str]
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
+    from fpgym.learn import bc_training
     from fpgym.learn.bc_training import BCConfig
 
     d = BCConfig()
@@ -117,6 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hidden", type=int, nargs="+", default=list(d.hidden), help="hidden layer widths")
     parser.add_argument("--activation", choices=("relu", "tanh"), default=d.activation)
     parser.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=d.observation,
+                        help="what the policy sees: the env's observation, or the recorded policy observation (the "
+                        "expert's signals, task-frame errors, history; it then acts with the expert riding along)")
+    parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
+                        help="what it learns: the action the env received, or the expert's own action on the step")
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
     parser.add_argument("--workers", type=int, default=1, help="local processes for the evaluation episodes")
     parser.add_argument("--no-eval", action="store_true", help="train and save only")
@@ -142,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
             from fpgym.learn.demonstrations import default_dataset_id
 
             config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
-                              batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed)
+                              batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
+                              observation=args.observation, label=args.label)
             ids = args.dataset or [default_dataset_id(args.env, "train")]
             datasets, env_id = _checked_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")
@@ -150,8 +159,6 @@ def main(argv: list[str] | None = None) -> int:
     except FILE_ERRORS as exc:
         return _refuse(exc)
     if args.load is None:
-        from fpgym.learn import bc_training
-
         started = time.perf_counter()
         try:
             policy = bc_training.train(datasets, config, progress=lambda step, loss: print(

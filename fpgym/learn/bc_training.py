@@ -33,6 +33,9 @@ import numpy as np
 
 from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_default
 
+OBSERVATIONS = ("env", "policy")
+LABELS = ("action", "expert")
+
 
 @dataclass
 class BCConfig:
@@ -47,6 +50,11 @@ class BCConfig:
         weight_decay: Adam's L2 weight decay.
         seed: torch's and the minibatch sampler's seed.
         torch_threads: torch's threads (1: on 2 cores shared with the envs, more threads are slower).
+        observation: what the policy sees: ``"env"`` (the env's observation) or ``"policy"`` (the recorded policy
+            observation; the policy then acts with the expert riding along,
+            :class:`fpgym.policies.observation.ExpertObserved`).
+        label: what it learns: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on
+            the step: the clean label of a noisy or a learner's episode).
     """
 
     hidden: tuple[int, ...] = (256, 256)
@@ -57,8 +65,13 @@ class BCConfig:
     weight_decay: float = 0.0
     seed: int = 0
     torch_threads: int = 1
+    observation: str = "env"
+    label: str = "action"
 
     def __post_init__(self) -> None:
+        if self.observation not in OBSERVATIONS or self.label not in LABELS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS} and label one of {LABELS}, got "
+                             f"{self.observation!r}, {self.label!r}")
         self.hidden = tuple(int(n) for n in self.hidden)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be one or more positive widths, got {self.hidden}")
@@ -120,10 +133,44 @@ def train(datasets: Any, config: BCConfig | None = None,
     env_ids = {r["env_id"] for r in records if isinstance(r, dict)}
     if len(env_ids) > 1:
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
-    obs, act = transitions(datasets)  # every episode read and checked (shapes, finite) before torch starts
+    observed: dict[str, Any] = {}
+    if cfg.observation == "policy":
+        from fpgym.learn.demonstrations import POLICY, policy_observation_record
 
+        record = policy_observation_record(datasets[0])
+        if record is not None:
+            observed = {"observation": "policy", "history": int(record["history"]), "expert": POLICY}
+    # every episode read and checked (shapes, finite, the keys there) before torch starts
+    obs, act = transitions(datasets, cfg.observation, cfg.label)
+    first = records[0] if isinstance(records[0], dict) else {}
+    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
+    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
+            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), **observed}
+    space = datasets[0].action_space
+    return fit(obs, act, space.low, space.high, cfg, info, progress)
+
+
+def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, config: BCConfig | None = None,
+        info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None) -> BCPolicy:
+    """Fits a :class:`BCPolicy` on arrays of observations and actions (what :func:`train` does once it has read the
+    datasets; DAgger, :mod:`fpgym.learn.dagger`, calls it on its aggregate).
+
+    Args:
+        obs: observations (N, n), finite.
+        act: actions (N, m), finite.
+        low, high: the action space's bounds.
+        config: the settings (default :class:`BCConfig`).
+        info: what to record in ``policy.info`` (the transitions, settings, final MSE and training time are added).
+        progress: as :func:`train`'s.
+
+    Raises:
+        ValueError: no transitions, or observations and actions that do not pair up.
+    """
     import torch
 
+    cfg = config or BCConfig()
+    if len(obs) < 1 or len(obs) != len(act) or obs.ndim != 2 or act.ndim != 2:
+        raise ValueError(f"need N >= 1 paired observations (N, n) and actions (N, m), got {obs.shape} and {act.shape}")
     obs_mean, obs_std = _standardise(obs)
     act_mean, act_std = _standardise(act.astype(np.float64))
     x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
@@ -164,14 +211,10 @@ def train(datasets: Any, config: BCConfig | None = None,
                   for m in linears]
     finally:
         torch.set_num_threads(threads)
-    first = records[0] if isinstance(records[0], dict) else {}
-    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
-    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
-            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), "transitions": int(len(x)),
-            "config": asdict(cfg), "loss": final, "train_seconds": seconds}
+    info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final,
+            "train_seconds": seconds}
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
-    space = datasets[0].action_space
-    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, space.low, space.high, cfg.activation, info)
+    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info)
 
 
 def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
@@ -187,4 +230,4 @@ def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
     return {**row, "randomize": kwargs.get("randomize", "none")}
 
 
-__all__ = ["BCConfig", "BCPolicy", "rollout", "train"]
+__all__ = ["LABELS", "OBSERVATIONS", "BCConfig", "BCPolicy", "fit", "rollout", "train"]

@@ -59,7 +59,15 @@ from fpgym.policies.bc_policy import checked_file_env, make_file_env, one_line
 LEVELS = ("none", "train", "test")
 DATA_FORMAT = "arrow"
 POLICY = "expert"
+QUALITIES = ("expert", "noisy", "replay")
+"""The kinds of dataset per id (D4RL's and Minari's mixed-quality sets): the expert's episodes, the expert's with
+Gaussian noise added to its actions, and episodes of other policies (a learner in training) labelled by the
+expert."""
 METADATA_FILE = "metadata.json"
+HISTORY = 3
+"""The policy observation's default history (steps), the residual wrapper's."""
+POLICY_OBS_KEY, EXPERT_ACTION_KEY = "policy_observation", "expert_action"
+"""The per-step ``infos`` keys of a dataset beside its observations and actions."""
 
 
 def default_dataset_id(env_id: str, level: str, policy: str = POLICY, version: int = 0) -> str:
@@ -123,12 +131,18 @@ def check_collection(
     env_kwargs: dict[str, Any] | None = None,
     data_path: str | os.PathLike[str] | None = None,
     build: bool = True,
+    quality: str = POLICY,
+    noise: float = 0.0,
+    history: int = HISTORY,
 ) -> tuple[str, dict[str, Any], list[int]]:
     """Every check of :func:`collect` (same arguments), run before any episode: ``collect_demos.py`` runs it for
     every env before it collects the first.
 
     Args:
         build: also build the env once (and close it), so that a bad kwarg value is refused here.
+        quality: one of :data:`QUALITIES` (the default id's prefix); ``"noisy"`` needs ``noise > 0``, the others 0.
+        noise: the noise's standard deviation, in units of the expert's additive residual authority.
+        history: the policy observation's history (steps).
 
     Returns:
         ``(dataset_id, env_kwargs with randomize=level, seeds)``.
@@ -159,7 +173,17 @@ def check_collection(
     if clash:
         raise ValueError(f"seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds (fpgym.eval.protocol."
                          "EVAL_SEEDS): demonstrations are training data, choose another seed0")
-    dataset_id = dataset_id or default_dataset_id(env_id, level)
+    if quality not in QUALITIES:
+        raise ValueError(f"unknown dataset quality {quality!r}; choose one of {QUALITIES}")
+    if isinstance(noise, bool) or not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
+    if (quality == "noisy") != (noise > 0):
+        raise ValueError(f"a {quality!r} dataset takes noise {'> 0' if quality == 'noisy' else '0'}, got {noise}")
+    from fpgym.policies.observation import MAX_HISTORY
+
+    if isinstance(history, bool) or not isinstance(history, int) or not 0 <= history <= MAX_HISTORY:
+        raise ValueError(f"history must be a whole number in 0..{MAX_HISTORY}, got {history!r}")
+    dataset_id = dataset_id or default_dataset_id(env_id, level, quality)
     parse_dataset_id(dataset_id)  # a malformed id fails here, before any episode runs
     with datasets_path(data_path):
         if os.path.exists(get_dataset_path(dataset_id)):
@@ -180,29 +204,48 @@ def collect(
     dataset_id: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     data_path: str | os.PathLike[str] | None = None,
+    *,
+    policy_observation: bool = True,
+    history: int = HISTORY,
+    noise: float = 0.0,
+    actors: Sequence[str] | None = None,
 ) -> Any:
-    """Runs the env's expert for ``episodes`` seeded episodes and writes them as a Minari dataset.
+    """Runs the env's expert (or other actors, with the expert as the teacher) for ``episodes`` seeded episodes and
+    writes them as a Minari dataset.
 
     Episode ``i`` is reset with seed ``seed0 + i`` at randomisation level ``level``; the action recorded is the one
-    the env received (the expert's, as the action space's dtype). Each episode's metadata holds its ``seed``,
-    ``total_steps``, ``scorecard`` (the flat dict of :class:`fpgym.wrappers.Scorecard`), ``return`` and
-    ``terminated`` (module docstring). The dataset is written, with its metadata, under a hidden folder of the root
-    (``.fpgym-partial-*``, which Minari does not list) and renamed to its id once complete.
+    the env received (as the action space's dtype): the expert's; with ``noise``, the expert's plus Gaussian noise
+    of standard deviation ``noise`` × the expert's additive residual authority (``residual_space("action")
+    .default_scale``: 0.03 of the PUMA's normalised voltages, 3e-4 of the IRB140's normalised joint targets), drawn
+    from a generator seeded with the episode's seed, clipped to the action space; with ``actors``, the action of
+    ``actors[i % len(actors)]`` (a policy name or a BC ``.npz``, :func:`fpgym.policies.registry.make_policy`). Each
+    step's ``infos`` hold the expert's own action on the step's observation (``expert_action``; the final
+    observation, on which nothing acts, gets zeros) and, with ``policy_observation``, the policy observation
+    (:class:`fpgym.policies.observation.PolicyObservation` of the expert, ``history`` steps): what the residual
+    wrapper ``fpgym.wrappers.Residual(env, observation="policy", history=history)`` gives online. Each episode's
+    metadata holds its ``seed``, ``total_steps``, ``scorecard`` (the flat dict of :class:`fpgym.wrappers.Scorecard`),
+    ``return`` and ``terminated`` (module docstring). The dataset is written, with its metadata, under a hidden
+    folder of the root (``.fpgym-partial-*``, which Minari does not list) and renamed to its id once complete.
 
     Args:
         env_id: a registered fpgym id.
         episodes: how many episodes (>= 1).
         level: ``"none"``, ``"train"`` or ``"test"`` (the protocol trains on ``"train"``).
         seed0: the first episode's reset seed.
-        dataset_id: Minari id (default :func:`default_dataset_id`).
+        dataset_id: Minari id (default :func:`default_dataset_id` of the quality: ``expert``, ``noisy`` with
+            ``noise``, ``replay`` with ``actors``).
         env_kwargs: more env kwargs (their ``randomize``, if any, must equal ``level``).
         data_path: Minari's dataset root for this call (default: ``$MINARI_DATASETS_PATH``, else ``~/.minari``).
+        policy_observation: record the policy observation (default on).
+        history: its history (steps).
+        noise: the action noise (above; 0: none).
+        actors: the policies that act instead of the expert (``None``: the expert).
 
     Returns:
         The written ``minari.MinariDataset``.
 
     Raises:
-        ValueError: as :func:`check_collection`.
+        ValueError: as :func:`check_collection`; an actor that is not a name or a BC ``.npz`` for the env.
     """
     import minari
     from minari.data_collector.episode_buffer import EpisodeBuffer
@@ -210,34 +253,64 @@ def collect(
     from minari.namespace import create_namespace, list_local_namespaces
     from minari.storage import get_dataset_path
 
-    from fpgym.experts import make_expert
+    from fpgym.experts import ACTION, make_expert
+    from fpgym.policies.observation import PolicyObservation
+    from fpgym.policies.registry import lookup, make_policy
     from fpgym.wrappers import Scorecard
 
+    actors = list(actors or [])
+    quality = "replay" if actors else ("noisy" if noise > 0 else POLICY)
     dataset_id, kwargs, seeds = check_collection(env_id, episodes, level, seed0, dataset_id, env_kwargs, data_path,
-                                                 build=False)
+                                                 build=False, quality=quality, noise=noise, history=history)
+    for actor in actors:
+        if lookup(actor).pack is not None:
+            raise ValueError(f"actor {actor}: a saved run acts in its own wrappers; give a policy name or a BC .npz")
     try:
         raw = gym.make(env_id, **kwargs)
     except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
         raise ValueError(f"{env_id} refuses the kwargs {kwargs}: {one_line(exc)}") from None
     env = Scorecard(raw)
     expert = make_expert(raw)
-    dtype = env.action_space.dtype
+    observer = PolicyObservation(raw, expert, history) if policy_observation else None
+    space = env.action_space
+    dtype, low, high = space.dtype, space.low, space.high
+    noise_std = float(noise) * expert.residual_space(ACTION).default_scale if noise > 0 else 0.0
     buffers, metadata = [], []
-    for seed in seeds:
+    for i, seed in enumerate(seeds):
+        actor = make_policy(actors[i % len(actors)], env, seed) if actors else None
+        check = getattr(actor, "check", None)
+        if check is not None:
+            check(env)
+        rng = np.random.default_rng(seed)
         obs, _ = env.reset(seed=seed)
         observations, actions, rewards, terminations, truncations = [obs], [], [], [], []
+        labels: list[np.ndarray] = []
+        policy_obs = [observer(obs, reset=True)] if observer is not None else []
         while True:
-            action = np.asarray(expert(obs), dtype=dtype)
+            label = np.asarray(expert(obs), dtype=dtype)
+            if actor is not None:
+                action = np.asarray(actor(obs), dtype=dtype)
+            elif noise_std:
+                action = np.clip(label + noise_std * rng.standard_normal(label.shape), low, high).astype(dtype)
+            else:
+                action = label
             obs, reward, terminated, truncated, info = env.step(action)
             observations.append(obs)
             actions.append(action)
+            labels.append(label)
+            if observer is not None:
+                policy_obs.append(observer(obs, reset=False))
             rewards.append(float(reward))
             terminations.append(bool(terminated))
             truncations.append(bool(truncated))
             if terminated or truncated:
                 break
+        labels.append(np.zeros_like(labels[-1]))
+        infos = {EXPERT_ACTION_KEY: np.array(labels)}
+        if observer is not None:
+            infos[POLICY_OBS_KEY] = np.array(policy_obs)
         buffers.append(EpisodeBuffer(seed=seed, observations=np.array(observations), actions=np.array(actions),
-                                     rewards=rewards, terminations=terminations, truncations=truncations))
+                                     rewards=rewards, terminations=terminations, truncations=truncations, infos=infos))
         card = {k: _json_value(v) for k, v in info["scorecard"].items()}
         metadata.append({"scorecard": card, "return": float(np.sum(rewards)), "terminated": bool(terminated)})
     spec = raw.spec
@@ -246,6 +319,20 @@ def collect(
     eval_spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "randomize": REPORT_LEVEL})
     import fpgym
 
+    who = {"expert": "the expert", "noisy": f"the expert with Gaussian action noise of std {noise_std:g}",
+           "replay": f"{', '.join(actors)} (labelled by the expert)"}[quality]
+    record: dict[str, Any] = {
+        "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": quality,
+        "noise": float(noise), "noise_std": noise_std, "actors": actors,
+        "infos": {EXPERT_ACTION_KEY: "the expert's action on the step's observation (zeros on the final one)"},
+        "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}
+    if observer is not None:
+        record["policy_observation"] = {
+            "key": POLICY_OBS_KEY, "size": observer.size, "layout": observer.names(), "history": history,
+            "expert": POLICY, "signals": list(getattr(expert, "SIGNALS", ())),
+            "rebuild": (f"fpgym.wrappers.Residual(gym.make({env_id!r}, **env_kwargs), observation='policy', "
+                        f"history={history}) with zero residuals, or fpgym.policies.observation.PolicyObservation"
+                        f"(env, fpgym.make_expert(env), {history}) called before the expert on each observation")}
     with datasets_path(data_path) as root:
         os.makedirs(root, exist_ok=True)
         staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
@@ -257,19 +344,17 @@ def collect(
                     buffers,
                     env=spec,
                     eval_env=eval_spec,
-                    algorithm_name=f"fpgym {POLICY}: fpgym.make_expert(env) ({env_id}), default variant",
+                    algorithm_name=f"fpgym {quality}: {who} ({env_id})",
                     author="fpgym",
                     code_permalink=f"fpgym {fpgym.__version__}: fpgym.learn.demonstrations.collect",
-                    description=(f"{len(seeds)} episodes of the expert on {env_id} at randomisation level {level!r}, "
+                    description=(f"{len(seeds)} episodes of {who} on {env_id} at randomisation level {level!r}, "
                                  f"reset seeds {seeds[0]}..{seeds[-1]}; episode metadata: scorecard, return, "
-                                 "terminated"),
+                                 f"terminated; step infos: {', '.join(infos)}"),
                     data_format=DATA_FORMAT,
                     requirements=_requirements(),
                 )
                 written.storage.update_episode_metadata(metadata, range(len(seeds)))
-                written.storage.update_metadata({"fpgym": {
-                    "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": POLICY,
-                    "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}})
+                written.storage.update_metadata({"fpgym": record})
             namespace = parse_dataset_id(dataset_id)[0]
             if namespace is not None and namespace not in list_local_namespaces():
                 create_namespace(namespace)
@@ -449,25 +534,86 @@ def summary(dataset: Any) -> dict[str, Any]:
             "force_err_rms_n": mean("force_err_rms_n")}
 
 
-def transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
+def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
+    """The dataset's record of its policy observation (``key``, ``size``, ``layout``, ``history``, ``expert``,
+    ``signals``, ``rebuild``), checked; ``None`` if it holds none.
+
+    Raises:
+        ValueError: a record that is not one (a size, history or layout that do not fit together); one line naming
+            the file.
+    """
+    from fpgym.policies.observation import MAX_HISTORY, PARTS
+
+    record = fpgym_metadata(dataset).get("policy_observation")
+    if record is None:
+        return None
+    source = _source(dataset)
+    ok = isinstance(record, dict) and record.get("key") == POLICY_OBS_KEY and record.get("expert") == POLICY
+    size, history, layout = (record.get(k) for k in ("size", "history", "layout")) if ok else (None, None, None)
+    ok = ok and isinstance(size, int) and isinstance(history, int) and 0 <= history <= MAX_HISTORY
+    ok = ok and isinstance(layout, dict) and list(layout) == list(PARTS)
+    if ok:
+        bounds = [layout[p] for p in PARTS]
+        ok = all(isinstance(b, list) and len(b) == 2 and all(isinstance(v, int) for v in b) for b in bounds) and \
+            bounds[0][0] == 0 and bounds[-1][1] == size and all(b[0] <= b[1] for b in bounds) and \
+            all(bounds[i][1] == bounds[i + 1][0] for i in range(len(bounds) - 1))
+    if not ok:
+        raise ValueError(f"{source}: the 'fpgym' record's policy_observation is not a record fpgym writes "
+                         f"(key {POLICY_OBS_KEY!r}, expert {POLICY!r}, a size, a history in 0..{MAX_HISTORY} and "
+                         f"the contiguous layout {PARTS})")
+    return record
+
+
+def transitions(datasets: Sequence[Any], observation: str = "env",
+                label: str = "action") -> tuple[np.ndarray, np.ndarray]:
     """``(observations, actions)`` of every step of the datasets: the observation each action was taken on (the
     episode's last observation, which has no action, is left out).
 
+    Args:
+        datasets: Minari datasets of the same spaces.
+        observation: ``"env"`` (the env's observations) or ``"policy"`` (the recorded policy observation,
+            ``infos["policy_observation"]``).
+        label: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on the observation,
+            ``infos["expert_action"]``: what a noisy or a learner's episode would have been taught).
+
     Raises:
-        ValueError: no episodes, or an episode unreadable, not float, not finite, or of a shape other than its
-            dataset's spaces (``T + 1`` observations, ``T >= 1`` actions); one line naming the file.
+        ValueError: no episodes; an episode unreadable, not float, not finite, or of a shape other than its
+            dataset's spaces (``T + 1`` observations, ``T >= 1`` actions); a key the dataset does not hold; one line
+            naming the file.
     """
+    if observation not in ("env", "policy") or label not in ("action", "expert"):
+        raise ValueError(f"observation must be 'env' or 'policy' and label 'action' or 'expert', got {observation!r}, "
+                         f"{label!r}")
     obs, act = [], []
+    sizes: set[int] = set()
     for dataset in datasets:
         source = _source(dataset)
         obs_shape, act_shape = tuple(dataset.observation_space.shape), tuple(dataset.action_space.shape)
+        if observation == "policy":
+            record = policy_observation_record(dataset)
+            if record is None:
+                raise ValueError(f"{source}: the dataset holds no policy observation (collected without it)")
+            obs_shape = (record["size"],)
+            sizes.add(record["size"])
         try:
-            episodes = [(e.id, np.asarray(e.observations), np.asarray(e.actions)) for e in dataset.iterate_episodes()]
+            episodes = [(e.id, np.asarray(e.observations), np.asarray(e.actions), e.infos)
+                        for e in dataset.iterate_episodes()]
         except Exception as exc:  # noqa: BLE001 - whatever the storage raises on a corrupt episode, in one line
             raise ValueError(f"{source}: episode data unreadable ({type(exc).__name__}: {one_line(exc)})") from None
         try:
-            for episode_id, o, a in episodes:
+            for episode_id, o, a, infos in episodes:
                 steps = len(a)
+                if observation == "policy" or label == "expert":
+                    if not isinstance(infos, dict):
+                        raise ValueError(f"episode {episode_id} has no step infos")
+                    wanted = ((POLICY_OBS_KEY, observation == "policy"), (EXPERT_ACTION_KEY, label == "expert"))
+                    for key, want in wanted:
+                        if want and key not in infos:
+                            raise ValueError(f"episode {episode_id} holds no infos[{key!r}]")
+                if observation == "policy":
+                    o = np.asarray(infos[POLICY_OBS_KEY])
+                if label == "expert":
+                    a = np.asarray(infos[EXPERT_ACTION_KEY])[:-1]
                 if steps < 1 or o.shape != (steps + 1, *obs_shape) or a.shape != (steps, *act_shape):
                     raise ValueError(f"episode {episode_id} has observations {o.shape} and actions {a.shape}, not "
                                      f"(T + 1, {obs_shape}) and (T >= 1, {act_shape})")
@@ -480,10 +626,13 @@ def transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
                 act.append(a)
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
+    if len(sizes) > 1:
+        raise ValueError(f"the datasets' policy observations differ in size: {sorted(sizes)}")
     if not obs:
         raise ValueError("the datasets hold no episodes")
     return np.concatenate(obs), np.concatenate(act)
 
 
-__all__ = ["LEVELS", "check_collection", "check_metadata", "collect", "datasets_path", "default_dataset_id",
-           "episode_metadata", "fpgym_metadata", "load", "recover_env", "summary", "transitions"]
+__all__ = ["EXPERT_ACTION_KEY", "HISTORY", "LEVELS", "POLICY_OBS_KEY", "QUALITIES", "check_collection",
+           "check_metadata", "collect", "datasets_path", "default_dataset_id", "episode_metadata", "fpgym_metadata",
+           "load", "policy_observation_record", "recover_env", "summary", "transitions"]

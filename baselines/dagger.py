@@ -1,0 +1,159 @@
+"""DAgger with the env's expert as the online teacher, scored by the benchmark protocol (extras ``offline`` and
+``train``; logic in ``fpgym/learn/dagger.py``).
+
+    python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --path datasets
+    python baselines/dagger.py --env fpgym/Irb140Polish-v0 --path datasets --out runs/dagger/Irb140Polish
+    python baselines/dagger.py --env fpgym/PumaPolish-v0 --path datasets --rounds 3 --rollouts 2 --workers 2
+
+Starts from behaviour cloning on the policy observation of the dataset (``--dataset``; default
+``fpgym/<EnvName>/expert-train-v0``, which ``collect_demos.py`` records with the policy observation), then runs
+``--rounds`` rounds: ``--rollouts`` episodes of the current policy at the dataset's level with the expert riding
+along, every visited state labelled with the expert's action (one expert query per step), the aggregate refitted.
+Each round's policy is saved as ``<out>/round<r>.npz`` (round 0: the behaviour clone; ``train_bc.py --load`` and
+``evaluate.py``'s runner take them). Then the expert, round 0 and the last round run on the protocol's evaluation
+seeds (the first ``--episodes``) at its reporting level (``test``), and the protocol's table is printed with each
+policy's data size and expert queries. ``--json`` writes every row, the summary and the rounds' log.
+
+Torch runs on one thread (``torch.set_num_threads(1)``: on 2 cores shared with the envs more threads are slower).
+A bad file or argument ends the script with exit code 2 and one line on stderr, before the first gradient step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import zipfile
+from typing import NoReturn
+
+import fpgym
+from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.policies.bc_policy import one_line
+
+FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
+               NotImplementedError)
+"""What a bad file or argument raises, through fpgym, Minari, NumPy, zipfile or json: exit code 2, one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``--help`` gives the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Prints ``dagger.py: error: <message>`` on one line and exits 2."""
+        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _refuse(exc: BaseException | str) -> int:
+    print(f"dagger.py: error: {one_line(exc)}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    from fpgym.learn.bc_training import BCConfig
+    from fpgym.learn.dagger import DAggerConfig
+
+    d, b = DAggerConfig(), BCConfig()
+    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to start from")
+    parser.add_argument("--dataset", nargs="+", default=None,
+                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
+    parser.add_argument("--path", default=None,
+                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    parser.add_argument("--out", default=None, help="folder of the rounds' policies (default: runs/dagger/<EnvName>)")
+    parser.add_argument("--rounds", type=int, default=d.rounds, help="rollout-and-refit rounds")
+    parser.add_argument("--rollouts", type=int, default=d.episodes, help="learner episodes per round")
+    parser.add_argument("--seed0", type=int, default=d.seed0, help="first rollout reset seed")
+    parser.add_argument("--beta", type=float, default=d.beta,
+                        help="round r executes the expert's action with probability beta**r per step (0: never)")
+    parser.add_argument("--steps", type=int, default=b.steps, help="gradient steps per fit")
+    parser.add_argument("--batch-size", type=int, default=b.batch_size)
+    parser.add_argument("--lr", type=float, default=b.learning_rate, help="initial learning rate (cosine decay)")
+    parser.add_argument("--hidden", type=int, nargs="+", default=list(b.hidden), help="hidden layer widths")
+    parser.add_argument("--seed", type=int, default=b.seed, help="training seed")
+    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
+    parser.add_argument("--workers", type=int, default=1, help="local processes for the evaluation episodes")
+    parser.add_argument("--no-eval", action="store_true", help="train and save only")
+    parser.add_argument("--json", help="write the evaluation rows, summary and rounds here")
+    args = parser.parse_args(argv)
+    if not 1 <= args.episodes <= len(EVAL_SEEDS):
+        parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
+    if args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    if args.env not in fpgym.registered_ids():
+        parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    try:
+        config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
+                              bc=BCConfig(hidden=tuple(args.hidden), steps=args.steps, batch_size=args.batch_size,
+                                          learning_rate=args.lr, seed=args.seed, observation="policy",
+                                          label="expert"))
+    except ValueError as exc:
+        parser.error(str(exc))
+    from fpgym.eval import protocol
+    from fpgym.eval.runner import run_jobs
+    from fpgym.learn.demonstrations import default_dataset_id, fpgym_metadata, load, recover_env
+
+    try:  # every check of files and arguments before the first gradient step
+        if args.json:
+            if os.path.isdir(args.json):
+                raise ValueError(f"{args.json}: --json is a folder")
+            os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        ids = args.dataset or [default_dataset_id(args.env, "train")]
+        datasets = []
+        for dataset_id in ids:
+            try:
+                dataset = load(dataset_id, args.path)
+            except FileNotFoundError as exc:
+                raise FileNotFoundError(f"{exc} (write it with baselines/collect_demos.py, or give --path)") from None
+            recover_env(dataset, eval_env=True).close()
+            datasets.append(dataset)
+        env_ids = sorted({fpgym_metadata(x)["env_id"] for x in datasets})
+        if len(env_ids) != 1:
+            raise ValueError(f"the datasets come from different envs: {', '.join(env_ids)}")
+        env_id = env_ids[0]
+        out = args.out or os.path.join("runs", "dagger", env_id.split("/")[-1])
+        if os.path.isfile(out):
+            raise ValueError(f"{out}: --out is a file, not a folder")
+    except FILE_ERRORS as exc:
+        return _refuse(exc)
+    from fpgym.learn import dagger
+
+    started = time.perf_counter()
+    try:
+        policy = dagger.run(datasets, config, out, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except FILE_ERRORS as exc:
+        return _refuse(exc)
+    log = policy.info["dagger"]
+    last = os.path.join(out, f"round{config.rounds}.npz")
+    print(f"DAgger on {', '.join(ids)}: {log['initial_transitions']} demonstrated transitions, "
+          f"{policy.info['transitions']} after {config.rounds} rounds of {config.episodes} episodes, "
+          f"{log['expert_queries']} online expert queries, {time.perf_counter() - started:.0f} s; saved "
+          f"{out}/round*.npz")
+    if args.no_eval:
+        return 0
+    kwargs = dict(policy.info.get("env_kwargs") or {})
+    seeds = EVAL_SEEDS[: args.episodes]
+    first = os.path.join(out, "round0.npz")
+    names = {first: "bc-policy-obs", last: "dagger"}
+    started = time.perf_counter()
+    jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", first, last) for s in seeds]
+    rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
+            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
+    summary = protocol.summarize(rows)
+    print(protocol.protocol_table(summary))
+    print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
+          f"{REPORT_LEVEL!r}{', env kwargs ' + str(kwargs) if kwargs else ''}; {time.perf_counter() - started:.0f} s)")
+    print(f"data: bc-policy-obs {log['initial_transitions']} transitions, 0 online expert queries; dagger "
+          f"{policy.info['transitions']} transitions, {log['expert_queries']} online expert queries")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"policy": last, "info": policy.info, "episodes": rows, "summary": summary}, f, indent=2,
+                      default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,200 @@
+"""DAgger with the env's expert as the online teacher (extras ``offline`` and ``train``; behind
+``baselines/dagger.py``).
+
+Behaviour cloning learns on the expert's states only; once the clone drifts off them, nothing in its data says how
+to come back (Ross, Gordon & Bagnell, "A reduction of imitation learning and structured prediction to no-regret
+online learning", AISTATS 2011). DAgger rolls the clone out, asks the expert what it would have done in every state
+the clone visited, adds those labels to the data and fits again. The simulator makes the teacher cheap: the expert
+is a classical controller that can be called on any observation.
+
+:func:`run` starts from behaviour cloning on Minari datasets (:func:`fpgym.learn.bc_training.train`, on the
+policy observation by default), then for each round rolls out the current policy for ``episodes`` episodes at the
+datasets' level and kwargs, with the expert riding along (:class:`fpgym.policies.observation.ExpertObserved`: it
+builds the policy observation and gives the expert's action on every observation — one *expert query* per step),
+executes the expert's action instead of the learner's with probability ``beta ** round`` per step (DAgger's
+mixture; 0: the learner alone), adds the visited (policy observation, expert action) pairs to the aggregate and
+refits from scratch. The rollouts' reset seeds start at ``seed0`` and are refused where they meet the protocol's
+evaluation seeds (:data:`fpgym.eval.protocol.EVAL_SEEDS`). The result's ``info["dagger"]`` records, per round, the
+learner's episodes' success and e3 RMS (a training-level curve, never the report), the aggregate's size and the
+expert queries.
+
+Torch is imported only by the fit (:func:`fpgym.learn.bc_training.fit`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from fpgym.eval.protocol import EVAL_SEEDS
+from fpgym.learn.bc_training import BCConfig, BCPolicy, fit
+from fpgym.policies.bc_policy import observed_by
+
+
+@dataclass
+class DAggerConfig:
+    """DAgger's settings.
+
+    Attributes:
+        rounds: rollout-and-refit rounds after the behaviour-cloning start (>= 1).
+        episodes: the learner's episodes per round (>= 1).
+        seed0: the first rollout's reset seed (round r's episode j: ``seed0 + r·episodes + j``).
+        beta: the probability, per step, that round r (1, 2, ...) executes the expert's action instead of the
+            learner's is ``beta ** r`` (0: the learner alone; in [0, 1)).
+        bc: the fit's settings (its ``observation`` must be ``"policy"`` for the expert's state to be seen; its
+            ``label`` is what the start learns from the datasets).
+    """
+
+    rounds: int = 4
+    episodes: int = 4
+    seed0: int = 100_000
+    beta: float = 0.0
+    bc: BCConfig = field(default_factory=lambda: BCConfig(observation="policy", label="expert"))
+
+    def __post_init__(self) -> None:
+        for name in ("rounds", "episodes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+        if not (isinstance(self.beta, (int, float)) and 0.0 <= self.beta < 1.0):
+            raise ValueError(f"beta must be in [0, 1), got {self.beta!r}")
+        seeds = set(range(int(self.seed0), int(self.seed0) + self.rounds * self.episodes))
+        clash = sorted(seeds & set(EVAL_SEEDS))
+        if clash:
+            raise ValueError(f"rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
+                             "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0")
+
+
+def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int, beta: float = 0.0
+            ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """One episode of a policy on the policy observation with the expert riding along (module docstring).
+
+    Args:
+        env_id: a registered fpgym id.
+        env_kwargs: its kwargs (with the level's ``randomize``).
+        policy: a BC policy trained on the policy observation (``policy.info`` names its expert and history).
+        seed: the reset seed (also of the β-mixture's draws).
+        beta: the per-step probability of executing the expert's action instead.
+
+    Returns:
+        ``(policy observations (T, n), expert actions (T, m), scorecard)``: every visited state with the
+        teacher's label (T expert queries).
+    """
+    from fpgym.experts import make_expert
+    from fpgym.policies.observation import ExpertObserved
+    from fpgym.policies.registry import expert_options
+    from fpgym.wrappers import Scorecard
+
+    observed_of = observed_by(policy.info)
+    if observed_of is None:
+        raise ValueError("DAgger's learner must act on the policy observation (its info names no expert)")
+    env = Scorecard(gym.make(env_id, **env_kwargs))
+    expert, history = observed_of
+    observed = ExpertObserved(env, policy, make_expert(env, **expert_options(expert)), history)
+    observed.check(env)
+    dtype = env.action_space.dtype
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    states, labels = [], []
+    while True:
+        action = observed(obs)
+        label = np.asarray(observed.expert_action, dtype=dtype)
+        states.append(observed.last_policy_obs)
+        labels.append(label)
+        if beta > 0 and rng.random() < beta:
+            action = label
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    env.close()
+    return np.array(states), np.array(labels), dict(info["scorecard"])
+
+
+def _finite_mean(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
+
+
+def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/dagger",
+        progress: Callable[[str], None] | None = None) -> BCPolicy:
+    """DAgger from Minari datasets (module docstring); every round's policy is saved under ``out_dir`` as
+    ``round<r>.npz`` (round 0: behaviour cloning), the last one is returned.
+
+    Args:
+        datasets: ``minari.MinariDataset`` s recorded with the policy observation
+            (:func:`fpgym.learn.demonstrations.collect`).
+        config: the settings (default :class:`DAggerConfig`).
+        out_dir: where the rounds' policies go.
+        progress: called with a line per round.
+
+    Returns:
+        The last round's policy; its ``info["dagger"]`` holds ``rounds`` (per round: ``seeds``, ``success``,
+        ``force_err_rms_n`` of its learner episodes, ``transitions`` after it, ``expert_queries``),
+        ``initial_transitions``, ``expert_queries`` (online, in all) and the settings.
+
+    Raises:
+        ValueError: as :func:`fpgym.learn.bc_training.train`; a fit on the env's observation; datasets without
+            the policy observation.
+    """
+    from fpgym.learn import bc_training
+    from fpgym.learn.demonstrations import fpgym_metadata, transitions
+
+    cfg = config or DAggerConfig()
+    if cfg.bc.observation != "policy":
+        raise ValueError("DAgger's learner must see the policy observation (bc.observation='policy'): the expert "
+                         "rides along to label its states")
+    datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
+    policy = bc_training.train(datasets, cfg.bc)
+    if observed_by(policy.info) is None:
+        raise ValueError(f"{datasets[0].id}: holds no policy observation (collected without it)")
+    record = fpgym_metadata(datasets[0])
+    env_id, kwargs = record["env_id"], dict(record["env_kwargs"])
+    states, labels = transitions(datasets, "policy", cfg.bc.label)
+    states_list, labels_list = [states], [labels]
+    initial, queries = len(states), 0
+    base_info = {k: v for k, v in policy.info.items() if k not in ("transitions", "config", "loss", "train_seconds")}
+    os.makedirs(out_dir, exist_ok=True)
+    rounds: list[dict[str, Any]] = []
+
+    def save(policy: BCPolicy, r: int) -> str:
+        path = os.path.join(out_dir, f"round{r}.npz")
+        policy.info["dagger"] = {"round": r, "rounds": list(rounds), "initial_transitions": initial,
+                                 "expert_queries": queries, "config": asdict(cfg)}
+        return policy.save(path)
+
+    save(policy, 0)
+    if progress is not None:
+        progress(f"round 0 (behaviour cloning): {initial} transitions, MSE {policy.info['loss']:.4g}")
+    space = datasets[0].action_space
+    for r in range(1, cfg.rounds + 1):
+        seeds = [cfg.seed0 + (r - 1) * cfg.episodes + j for j in range(cfg.episodes)]
+        cards = []
+        for seed in seeds:
+            x, y, card = rollout(env_id, kwargs, policy, seed, cfg.beta ** r if cfg.beta else 0.0)
+            states_list.append(x)
+            labels_list.append(y)
+            queries += len(x)
+            cards.append(card)
+        rounds.append({"round": r, "seeds": seeds, "beta": cfg.beta ** r if cfg.beta else 0.0,
+                       "success": _finite_mean([float(c["success"]) for c in cards]),
+                       "force_err_rms_n": _finite_mean([float(c["force_err_rms_n"]) for c in cards]),
+                       "steps": [int(c["steps"]) for c in cards], "expert_queries": queries,
+                       "transitions": int(sum(len(s) for s in states_list))})
+        policy = fit(np.concatenate(states_list), np.concatenate(labels_list), space.low, space.high, cfg.bc,
+                     base_info)
+        save(policy, r)
+        if progress is not None:
+            last = rounds[-1]
+            progress(f"round {r}: learner success {last['success']:.2f}, e3 RMS {last['force_err_rms_n']:.3g} "
+                     f"(training level, seeds {seeds[0]}..{seeds[-1]}); {last['transitions']} transitions, "
+                     f"{queries} expert queries, MSE {policy.info['loss']:.4g}")
+    return policy
+
+
+__all__ = ["DAggerConfig", "rollout", "run"]
