@@ -69,6 +69,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed0", type=int, default=d.seed0, help="first rollout reset seed")
     parser.add_argument("--beta", type=float, default=d.beta,
                         help="round r executes the expert's action with probability beta**r per step (0: never)")
+    parser.add_argument("--base", choices=("none", "expert"), default="expert",
+                        help="'expert' (default): the network gives the change from the expert's previous action (a "
+                        "signal of the policy observation); 'none': the whole action")
     parser.add_argument("--steps", type=int, default=b.steps, help="gradient steps per fit")
     parser.add_argument("--batch-size", type=int, default=b.batch_size)
     parser.add_argument("--lr", type=float, default=b.learning_rate, help="initial learning rate (cosine decay)")
@@ -89,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
                               bc=BCConfig(hidden=tuple(args.hidden), steps=args.steps, batch_size=args.batch_size,
                                           learning_rate=args.lr, seed=args.seed, observation="policy",
-                                          label="expert"))
+                                          label="expert", base=args.base))
     except ValueError as exc:
         parser.error(str(exc))
     from fpgym.eval import protocol

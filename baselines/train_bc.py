@@ -123,6 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=d.observation,
                         help="what the policy sees: the env's observation, or the recorded policy observation (the "
                         "expert's signals, task-frame errors, history; it then acts with the expert riding along)")
+    parser.add_argument("--base", choices=bc_training.BASES, default=d.base,
+                        help="'expert': the network gives the change from the expert's previous action (a signal of "
+                        "the policy observation), which the policy adds to it")
     parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
                         help="what it learns: the action the env received, or the expert's own action on the step")
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
@@ -151,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
 
             config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
                               batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
-                              observation=args.observation, label=args.label)
+                              observation=args.observation, label=args.label, base=args.base)
             ids = args.dataset or [default_dataset_id(args.env, "train")]
             datasets, env_id = _checked_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")

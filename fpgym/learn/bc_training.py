@@ -35,6 +35,7 @@ from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_defa
 
 OBSERVATIONS = ("env", "policy")
 LABELS = ("action", "expert")
+BASES = ("none", "expert")
 
 
 @dataclass
@@ -55,6 +56,9 @@ class BCConfig:
             :class:`fpgym.policies.observation.ExpertObserved`).
         label: what it learns: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on
             the step: the clean label of a noisy or a learner's episode).
+        base: ``"none"`` (the network gives the action) or ``"expert"`` (it gives the change from the expert's
+            action at the previous step, the last signal of the policy observation's ``expert`` part, to which the
+            policy adds it: the network's error is then a fraction of a step's change, not of the action's range).
     """
 
     hidden: tuple[int, ...] = (256, 256)
@@ -67,11 +71,15 @@ class BCConfig:
     torch_threads: int = 1
     observation: str = "env"
     label: str = "action"
+    base: str = "none"
 
     def __post_init__(self) -> None:
-        if self.observation not in OBSERVATIONS or self.label not in LABELS:
-            raise ValueError(f"observation must be one of {OBSERVATIONS} and label one of {LABELS}, got "
-                             f"{self.observation!r}, {self.label!r}")
+        if self.observation not in OBSERVATIONS or self.label not in LABELS or self.base not in BASES:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, label one of {LABELS} and base one of "
+                             f"{BASES}, got {self.observation!r}, {self.label!r}, {self.base!r}")
+        if self.base == "expert" and self.observation != "policy":
+            raise ValueError("base='expert' adds to the expert's previous action, which only the policy observation "
+                             "holds (observation='policy')")
         self.hidden = tuple(int(n) for n in self.hidden)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be one or more positive widths, got {self.hidden}")
@@ -118,6 +126,7 @@ def train(datasets: Any, config: BCConfig | None = None,
     from fpgym.learn.demonstrations import fpgym_metadata, transitions
 
     cfg = config or BCConfig()
+    base: tuple[int, int] | None = None
     datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
     if not datasets:
         raise ValueError("no datasets to learn from")
@@ -140,6 +149,12 @@ def train(datasets: Any, config: BCConfig | None = None,
         record = policy_observation_record(datasets[0])
         if record is not None:
             observed = {"observation": "policy", "history": int(record["history"]), "expert": POLICY}
+            if cfg.base == "expert":
+                signals, stop = record.get("signals") or [], record["layout"]["expert"][1]
+                n_act = int(np.prod(datasets[0].action_space.shape))
+                if not signals or signals[-1] != "action" or stop - record["layout"]["expert"][0] < n_act:
+                    raise ValueError(f"{datasets[0].id}: the expert's signals {signals} do not end with its action")
+                base = (stop - n_act, stop)
     # every episode read and checked (shapes, finite, the keys there) before torch starts
     obs, act = transitions(datasets, cfg.observation, cfg.label)
     first = records[0] if isinstance(records[0], dict) else {}
@@ -147,11 +162,12 @@ def train(datasets: Any, config: BCConfig | None = None,
     info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
             "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), **observed}
     space = datasets[0].action_space
-    return fit(obs, act, space.low, space.high, cfg, info, progress)
+    return fit(obs, act, space.low, space.high, cfg, info, progress, base)
 
 
 def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, config: BCConfig | None = None,
-        info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None) -> BCPolicy:
+        info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None,
+        base: tuple[int, int] | None = None) -> BCPolicy:
     """Fits a :class:`BCPolicy` on arrays of observations and actions (what :func:`train` does once it has read the
     datasets; DAgger, :mod:`fpgym.learn.dagger`, calls it on its aggregate).
 
@@ -162,6 +178,7 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
         config: the settings (default :class:`BCConfig`).
         info: what to record in ``policy.info`` (the transitions, settings, final MSE and training time are added).
         progress: as :func:`train`'s.
+        base: ``(start, stop)`` of the observations' slice the network's output is added to (``None``: none).
 
     Raises:
         ValueError: no transitions, or observations and actions that do not pair up.
@@ -171,10 +188,11 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
     cfg = config or BCConfig()
     if len(obs) < 1 or len(obs) != len(act) or obs.ndim != 2 or act.ndim != 2:
         raise ValueError(f"need N >= 1 paired observations (N, n) and actions (N, m), got {obs.shape} and {act.shape}")
+    target = act.astype(np.float64) - (obs[:, slice(*base)] if base is not None else 0.0)
     obs_mean, obs_std = _standardise(obs)
-    act_mean, act_std = _standardise(act.astype(np.float64))
+    act_mean, act_std = _standardise(target)
     x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
-    y = (act - act_mean) / act_std
+    y = (target - act_mean) / act_std
 
     threads = torch.get_num_threads()
     torch.set_num_threads(cfg.torch_threads)
@@ -214,7 +232,7 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
     info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final,
             "train_seconds": seconds}
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
-    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info)
+    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info, base)
 
 
 def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
@@ -230,4 +248,4 @@ def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
     return {**row, "randomize": kwargs.get("randomize", "none")}
 
 
-__all__ = ["LABELS", "OBSERVATIONS", "BCConfig", "BCPolicy", "fit", "rollout", "train"]
+__all__ = ["BASES", "LABELS", "OBSERVATIONS", "BCConfig", "BCPolicy", "fit", "rollout", "train"]

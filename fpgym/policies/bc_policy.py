@@ -107,13 +107,19 @@ class BCPolicy:
         low, high: the action space's bounds (actions are clipped to them).
         activation: the hidden layers' activation.
         info: what it was trained on and how (``env_id``, ``env_kwargs``, ``datasets``, ``config``, ``loss``, ...).
+        base: ``(start, stop)`` of the observation's slice the network's action is added to (``None``: the network
+            gives the whole action): on the policy observation, the expert's action at the previous step, so that
+            the network learns only the step's change (docs/demonstrations.md).
     """
 
     def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], obs_mean: np.ndarray, obs_std: np.ndarray,
                  act_mean: np.ndarray, act_std: np.ndarray, low: np.ndarray, high: np.ndarray,
-                 activation: str = "relu", info: dict[str, Any] | None = None) -> None:
+                 activation: str = "relu", info: dict[str, Any] | None = None,
+                 base: tuple[int, int] | None = None) -> None:
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
+        self.base = None if base is None else (int(base[0]), int(base[1]))
+        self._base = None if base is None else slice(*self.base)
         self.layers = [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in layers]
         self.obs_mean, self.obs_inv_std = np.asarray(obs_mean, np.float64), 1.0 / np.asarray(obs_std, np.float64)
         self.act_mean, self.act_std = np.asarray(act_mean, np.float64), np.asarray(act_std, np.float64)
@@ -140,7 +146,10 @@ class BCPolicy:
             z = z @ w + b
             if k < last:
                 z = self._act(z)
-        action = (self.act_mean + self.act_std * z).astype(np.float32)
+        action = self.act_mean + self.act_std * z
+        if self._base is not None:
+            action = action + np.asarray(obs, dtype=np.float64)[self._base]
+        action = action.astype(np.float32)
         return np.minimum(np.maximum(action, self.low), self.high)
 
     def check(self, env: gym.Env) -> None:
@@ -176,6 +185,8 @@ class BCPolicy:
         for k, (w, b) in enumerate(self.layers):
             arrays[f"w{k}"], arrays[f"b{k}"] = w, b
         meta = {"format": FORMAT, "layers": len(self.layers), "activation": self.activation, "info": self.info}
+        if self.base is not None:
+            meta["base"] = list(self.base)
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial", dir=folder)
         try:
             with os.fdopen(fd, "wb") as f:
@@ -225,6 +236,7 @@ class BCPolicy:
                 from None
         try:
             _check_shapes(arrays, layers_n)
+            base = _checked_base(meta.get("base"), arrays["obs_mean"].size, arrays["act_mean"].size)
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         info = meta["info"]
@@ -236,7 +248,7 @@ class BCPolicy:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
         return cls(layers, arrays["obs_mean"], arrays["obs_std"], arrays["act_mean"], arrays["act_std"],
-                   arrays["low"], arrays["high"], meta["activation"], info)
+                   arrays["low"], arrays["high"], meta["activation"], info, base)
 
 
 def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
@@ -288,6 +300,18 @@ def _decode_meta(array: np.ndarray) -> dict[str, Any]:
         raise ValueError("'info' is not a JSON object")
     meta["info"] = info
     return meta
+
+
+def _checked_base(base: Any, n_obs: int, n_act: int) -> tuple[int, int] | None:
+    """A file's ``base``: absent, or ``[start, stop]`` of an observation slice of the action's size."""
+    if base is None:
+        return None
+    ok = isinstance(base, list) and len(base) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
+                                                           for v in base)
+    if not ok or not 0 <= base[0] < base[1] <= n_obs or base[1] - base[0] != n_act:
+        raise ValueError(f"'base' must be [start, stop] of an observation slice of the action's size {n_act} within "
+                         f"the observation's {n_obs}, got {one_line(repr(base))[:50]}")
+    return base[0], base[1]
 
 
 def _float_array(data: Any, name: str) -> np.ndarray:

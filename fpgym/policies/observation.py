@@ -116,11 +116,14 @@ class ExpertObserved:
         return self.policy(policy_obs)
 
     def check(self, env: gym.Env) -> None:
-        """Refuses (one line) an env the inner policy does not fit: its observation must be the policy observation's
-        size, its actions the env's."""
+        """Refuses (one line) another env than the one it was built for (its expert's), and an env the inner policy
+        does not fit: its observation must be the policy observation's size, its actions the env's."""
+        name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
+        if env.unwrapped is not self._base:
+            raise ValueError(f"this policy's expert rides along in the env it was built for, not in {name}: it was "
+                             "built for another env")
         check = getattr(self.policy, "check_shapes", None)
         if check is not None:
-            name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
             check((self.observation.size,), env.action_space, f"{name}'s policy observation")
 
 
