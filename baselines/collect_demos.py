@@ -5,11 +5,21 @@
     python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --set wrist_sensor=True \\
         --id fpgym/PumaPolish/expert-wrist-train-v0
 
-One dataset per id, ``fpgym/<EnvName>/expert-<level>-v0`` by default, under ``--path`` (default: Minari's root,
+Mixed-quality datasets per id (D4RL's and Minari's kinds): ``expert-*`` (default), ``noisy-*`` (``--noise``: the
+expert's actions plus Gaussian noise) and ``replay-*`` (``--actors``: other policies act, e.g. the rounds of
+``dagger.py``; the expert labels every step). Every step also records the expert's own action and, unless
+``--no-policy-observation``, the policy observation (the expert's signals, task-frame errors, ``--history`` steps of
+history; docs/demonstrations.md).
+
+    python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --noise 1 --seed 1000
+    python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --seed 2000 \\
+        --actors runs/dagger/Irb140Polish/round0.npz runs/dagger/Irb140Polish/round1.npz
+
+One dataset per id, ``fpgym/<EnvName>/<kind>-<level>-v0`` by default, under ``--path`` (default: Minari's root,
 ``$MINARI_DATASETS_PATH`` or ``~/.minari/datasets``). Episode i is reset with seed ``--seed + i`` at ``--level``
 (default ``train``: the protocol trains there and reports on ``test``); the protocol's evaluation seeds are refused.
 Each episode's scorecard is in its Minari episode metadata. Prints, per dataset, its id, episodes, steps, the
-expert's success rate and e3 RMS over them, and where it is on disk.
+success rate and e3 RMS of its episodes, and where it is on disk.
 
 Every check (ids, kwargs and their values, seeds, dataset ids free) runs for every env before the first episode;
 a dataset is written under a hidden folder of the root and renamed to its id once complete. A bad argument ends
@@ -27,7 +37,7 @@ from typing import NoReturn
 
 import fpgym
 from fpgym.eval.protocol import TRAIN_LEVEL
-from fpgym.learn.demonstrations import LEVELS
+from fpgym.learn.demonstrations import HISTORY, LEVELS
 from fpgym.policies.bc_policy import one_line
 from fpgym.registration import command_line_kwargs
 
@@ -59,7 +69,21 @@ def main(argv: list[str] | None = None) -> int:
                         help="dataset id (one env only; default fpgym/<EnvName>/expert-<level>-v0)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="env kwargs, e.g. --set wrist_sensor=True")
+    parser.add_argument("--noise", type=float, default=0.0,
+                        help="a noisy-* dataset: Gaussian noise added to the expert's actions, its standard deviation "
+                        "in units of the expert's additive residual authority (0.03 PUMA, 3e-4 IRB140)")
+    parser.add_argument("--actors", nargs="+", default=None, metavar="POLICY",
+                        help="a replay-* dataset: these policies act (names or BC .npz files, episode i by actor "
+                        "i %% n), the expert labels every step")
+    parser.add_argument("--history", type=int, default=HISTORY, help="the policy observation's history (steps)")
+    parser.add_argument("--no-policy-observation", action="store_true",
+                        help="do not record the policy observation (the expert's action is recorded anyway)")
     args = parser.parse_args(argv)
+    if args.noise and args.actors:
+        parser.error("--noise and --actors make different datasets (noisy-*, replay-*): give one")
+    quality = "replay" if args.actors else ("noisy" if args.noise else "expert")
+    options = {"policy_observation": not args.no_policy_observation, "history": args.history, "noise": args.noise,
+               "actors": args.actors}
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
@@ -78,16 +102,18 @@ def main(argv: list[str] | None = None) -> int:
 
     for env_id in env_ids:  # every check (ids, kwargs and their values, seeds, free dataset ids) before any episode
         try:
-            check_collection(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path)
+            check_collection(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path,
+                             quality=quality, noise=args.noise, history=args.history)
         except FILE_ERRORS as exc:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2
-    print("| dataset | episodes | steps | expert success | expert e3 RMS [N] | seconds | path |")
+    print("| dataset | episodes | steps | success | e3 RMS [N] | seconds | path |")
     print("|---|---|---|---|---|---|---|")
     for env_id in env_ids:
         started = time.perf_counter()
         try:
-            dataset = collect(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path)
+            dataset = collect(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path,
+                              **options)
         except FILE_ERRORS as exc:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2

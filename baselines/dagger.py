@@ -72,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--base", choices=("none", "expert"), default="expert",
                         help="'expert' (default): the network gives the change from the expert's previous action (a "
                         "signal of the policy observation); 'none': the whole action")
+    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
+                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
     parser.add_argument("--steps", type=int, default=b.steps, help="gradient steps per fit")
     parser.add_argument("--batch-size", type=int, default=b.batch_size)
     parser.add_argument("--lr", type=float, default=b.learning_rate, help="initial learning rate (cosine decay)")
@@ -92,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
                               bc=BCConfig(hidden=tuple(args.hidden), steps=args.steps, batch_size=args.batch_size,
                                           learning_rate=args.lr, seed=args.seed, observation="policy",
-                                          label="expert", base=args.base))
+                                          label="expert", base=args.base, ignore=tuple(args.ignore)))
     except ValueError as exc:
         parser.error(str(exc))
     from fpgym.eval import protocol

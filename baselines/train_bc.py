@@ -114,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
+    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
+                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
     parser.add_argument("--steps", type=int, default=d.steps, help="gradient steps")
     parser.add_argument("--batch-size", type=int, default=d.batch_size)
     parser.add_argument("--lr", type=float, default=d.learning_rate, help="initial learning rate (cosine decay)")
@@ -154,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
 
             config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
                               batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
-                              observation=args.observation, label=args.label, base=args.base)
+                              observation=args.observation, label=args.label, base=args.base,
+                              ignore=tuple(args.ignore))
             ids = args.dataset or [default_dataset_id(args.env, "train")]
             datasets, env_id = _checked_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")

@@ -59,6 +59,10 @@ class BCConfig:
         base: ``"none"`` (the network gives the action) or ``"expert"`` (it gives the change from the expert's
             action at the previous step, the last signal of the policy observation's ``expert`` part, to which the
             policy adds it: the network's error is then a fraction of a step's change, not of the action's range).
+        ignore: parts of the env's observation (names of its ``obs_layout``, e.g. the IRB140's ``q_cmd``) the
+            network does not see (their inputs are zero in training and their first-layer weights zero after):
+            the IRB140's last accepted joint targets are the policy's own last action, which in the expert's data
+            equals the expert's previous action exactly, so a clone may lean on either and drift off the data.
     """
 
     hidden: tuple[int, ...] = (256, 256)
@@ -72,8 +76,10 @@ class BCConfig:
     observation: str = "env"
     label: str = "action"
     base: str = "none"
+    ignore: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        self.ignore = tuple(str(name) for name in self.ignore)
         if self.observation not in OBSERVATIONS or self.label not in LABELS or self.base not in BASES:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, label one of {LABELS} and base one of "
                              f"{BASES}, got {self.observation!r}, {self.label!r}, {self.base!r}")
@@ -162,12 +168,32 @@ def train(datasets: Any, config: BCConfig | None = None,
     info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
             "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), **observed}
     space = datasets[0].action_space
-    return fit(obs, act, space.low, space.high, cfg, info, progress, base)
+    return fit(obs, act, space.low, space.high, cfg, info, progress, base, ignored_columns(datasets[0], cfg.ignore))
+
+
+def ignored_columns(dataset: Any, names: tuple[str, ...]) -> list[int]:
+    """The observation's columns of the env's ``obs_layout`` parts ``names`` (the env built from the dataset's
+    checked record).
+
+    Raises:
+        ValueError: a name the env's layout does not have.
+    """
+    if not names:
+        return []
+    from fpgym.learn.demonstrations import recover_env
+
+    env = recover_env(dataset)
+    layout, size = env.unwrapped.obs_layout, int(np.prod(env.observation_space.shape))
+    env.close()
+    unknown = sorted(set(names) - set(layout))
+    if unknown:
+        raise ValueError(f"ignore names {unknown}, not parts of the observation ({', '.join(layout)})")
+    return sorted({i for name in names for i in range(*layout[name].indices(size))})
 
 
 def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, config: BCConfig | None = None,
         info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None,
-        base: tuple[int, int] | None = None) -> BCPolicy:
+        base: tuple[int, int] | None = None, ignore: list[int] | None = None) -> BCPolicy:
     """Fits a :class:`BCPolicy` on arrays of observations and actions (what :func:`train` does once it has read the
     datasets; DAgger, :mod:`fpgym.learn.dagger`, calls it on its aggregate).
 
@@ -179,6 +205,7 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
         info: what to record in ``policy.info`` (the transitions, settings, final MSE and training time are added).
         progress: as :func:`train`'s.
         base: ``(start, stop)`` of the observations' slice the network's output is added to (``None``: none).
+        ignore: observation columns the network does not see (zero inputs; zero first-layer weights after).
 
     Raises:
         ValueError: no transitions, or observations and actions that do not pair up.
@@ -193,6 +220,8 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
     act_mean, act_std = _standardise(target)
     x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
     y = (target - act_mean) / act_std
+    ignore = sorted(set(ignore or []))
+    x[:, ignore] = 0.0
 
     threads = torch.get_num_threads()
     torch.set_num_threads(cfg.torch_threads)
@@ -227,9 +256,10 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
         linears = [m for m in net if isinstance(m, torch.nn.Linear)]
         layers = [(m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64))
                   for m in linears]
+        layers[0][0][ignore, :] = 0.0  # the inputs it never saw
     finally:
         torch.set_num_threads(threads)
-    info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final,
+    info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final, "ignored": ignore,
             "train_seconds": seconds}
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
     return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info, base)

@@ -1,0 +1,132 @@
+"""Offline RL on the Minari datasets — d3rlpy's TD3+BC — scored by the benchmark protocol (extras ``offline`` and
+``offline-rl``; logic in ``fpgym/learn/offline_rl.py``).
+
+    python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --path datasets
+    python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --noise 1 --seed 1000 --path datasets
+    python baselines/train_offline.py --env fpgym/Irb140Polish-v0 --path datasets \\
+        --dataset fpgym/Irb140Polish/expert-train-v0 fpgym/Irb140Polish/noisy-train-v0 --out runs/offline/irb.d3
+
+Fits TD3+BC on the datasets' transitions (``--observation policy``, the default: the recorded policy observation,
+acting with the expert riding along; ``env``: the env's observation) with the env's rewards, saves it with d3rlpy
+(``--out``, a ``.d3`` file), then runs the expert and the policy on the protocol's evaluation seeds (the first
+``--episodes``) at its reporting level (``test``) and prints the protocol's table with the data size (transitions;
+no online expert queries). ``--json`` writes every row and the summary.
+
+Every check of the datasets runs before the first gradient step; a bad file or argument ends the script with exit
+code 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import zipfile
+from typing import NoReturn
+
+import fpgym
+from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.policies.bc_policy import one_line
+
+FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
+               NotImplementedError)
+"""What a bad file or argument raises: exit code 2, one line on stderr."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``--help`` gives the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Prints ``train_offline.py: error: <message>`` on one line and exits 2."""
+        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
+        sys.exit(2)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    from fpgym.learn.offline_rl import OfflineConfig
+
+    d = OfflineConfig()
+    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to learn from")
+    parser.add_argument("--dataset", nargs="+", default=None,
+                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
+    parser.add_argument("--path", default=None,
+                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    parser.add_argument("--out", default=None, help="where to save the model (default: runs/offline/<EnvName>.d3)")
+    parser.add_argument("--observation", choices=("env", "policy"), default=d.observation)
+    parser.add_argument("--steps", type=int, default=d.steps, help="gradient steps")
+    parser.add_argument("--batch-size", type=int, default=d.batch_size)
+    parser.add_argument("--alpha", type=float, default=d.alpha, help="TD3+BC's alpha")
+    parser.add_argument("--seed", type=int, default=d.seed)
+    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
+    parser.add_argument("--no-eval", action="store_true", help="train and save only")
+    parser.add_argument("--json", help="write the evaluation rows and summary here")
+    args = parser.parse_args(argv)
+    if not 1 <= args.episodes <= len(EVAL_SEEDS):
+        parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
+    if args.env not in fpgym.registered_ids():
+        parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    try:
+        config = OfflineConfig(steps=args.steps, batch_size=args.batch_size, alpha=args.alpha, seed=args.seed,
+                               observation=args.observation)
+    except ValueError as exc:
+        parser.error(str(exc))
+    from fpgym.learn.demonstrations import default_dataset_id, load, recover_env
+
+    try:  # the datasets and the output paths, before anything is trained
+        ids = args.dataset or [default_dataset_id(args.env, "train")]
+        datasets = []
+        for dataset_id in ids:
+            dataset = load(dataset_id, args.path)
+            recover_env(dataset, eval_env=True).close()
+            datasets.append(dataset)
+        out = args.out or os.path.join("runs", "offline", f"{args.env.split('/')[-1]}.d3")
+        for path in (out, args.json):
+            if path and os.path.isdir(path):
+                raise ValueError(f"{path}: is a folder")
+            if path:
+                os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        from fpgym.learn import offline_rl
+    except ImportError as exc:
+        print(f"train_offline.py: error: {one_line(exc)} (pip install '.[offline-rl]')", file=sys.stderr)
+        return 2
+    except FILE_ERRORS as exc:
+        print(f"train_offline.py: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    try:
+        algo, info = offline_rl.train(datasets, config, progress=lambda step, metrics: print(
+            f"step {step}/{config.steps}: " + ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()),
+            file=sys.stderr, flush=True))
+    except (ImportError, *FILE_ERRORS) as exc:
+        print(f"train_offline.py: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    algo.save(out)
+    print(f"TD3+BC on {', '.join(ids)} ({config.observation} observation): {info['transitions']} transitions, "
+          f"{config.steps} steps in {time.perf_counter() - started:.0f} s; saved {out}")
+    if args.no_eval:
+        return 0
+    from fpgym.eval import protocol
+    from fpgym.eval.runner import run_jobs
+
+    seeds = EVAL_SEEDS[: args.episodes]
+    started = time.perf_counter()
+    rows = [row for row, _ in run_jobs([(info["env_id"], "expert", s, REPORT_LEVEL) for s in seeds],
+                                       info["env_kwargs"], workers=1, progress=False)]
+    rows += offline_rl.evaluate(algo, info, seeds, REPORT_LEVEL)
+    summary = protocol.summarize(rows)
+    print(protocol.protocol_table(summary))
+    print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
+          f"{REPORT_LEVEL!r}; {time.perf_counter() - started:.0f} s; td3+bc: {info['transitions']} transitions, "
+          "0 online expert queries)")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"model": out, "info": info, "episodes": rows, "summary": summary}, f, indent=2, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
