@@ -69,9 +69,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed0", type=int, default=d.seed0, help="first rollout reset seed")
     parser.add_argument("--beta", type=float, default=d.beta,
                         help="round r executes the expert's action with probability beta**r per step (0: never)")
-    parser.add_argument("--base", choices=("none", "expert"), default="expert",
+    parser.add_argument("--base", choices=("none", "expert", "command"), default="expert",
                         help="'expert' (default): the network gives the change from the expert's previous action (a "
-                        "signal of the policy observation); 'none': the whole action")
+                        "signal of the policy observation); 'command': from the last command the robot accepted "
+                        "(the IRB140's joint targets); 'none': the whole action")
     parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
                         help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
     parser.add_argument("--steps", type=int, default=b.steps, help="gradient steps per fit")

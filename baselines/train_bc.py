@@ -127,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
                         "expert's signals, task-frame errors, history; it then acts with the expert riding along)")
     parser.add_argument("--base", choices=bc_training.BASES, default=d.base,
                         help="'expert': the network gives the change from the expert's previous action (a signal of "
-                        "the policy observation), which the policy adds to it")
+                        "the policy observation); 'command': from the last command the robot accepted (the "
+                        "IRB140's joint targets)")
     parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
                         help="what it learns: the action the env received, or the expert's own action on the step")
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")

@@ -119,6 +119,12 @@ class RobotInterface(ABC):
         residual wrapper asks, :mod:`fpgym.wrappers.residual`)."""
         raise NotImplementedError(f"{type(self).__name__} offers no residual features")
 
+    def command_in_observation(self) -> tuple[slice, np.ndarray, np.ndarray] | None:
+        """Where the observation holds the last command the robot accepted, as an action: ``(part, scale,
+        offset)`` with ``action ≈ scale · obs[part] + offset`` (``None``: it holds none). A learner may act as a
+        change from it (fpgym.learn.bc_training's ``base="command"``)."""
+        return None
+
     def bind(self, task: Task) -> None:
         """Called once with the env's task (e.g. to build a joint reference from its plan)."""
         self.task = task

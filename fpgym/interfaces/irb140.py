@@ -158,6 +158,10 @@ class Irb140Link(RobotInterface):
                           "q_half": self.q_half, "tool_rotation": TOOL_DOWN_IRB140,
                           "stiffness_n_per_m": self.plant.stiffness_n_per_m})
 
+    def command_in_observation(self) -> tuple[slice, np.ndarray, np.ndarray]:
+        """The last accepted joint targets ``q_cmd`` [rad], as the action that commands them."""
+        return IRB140_OBS_LAYOUT["q_cmd"], 1.0 / self.q_half, -self.q_mid / self.q_half
+
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """Joint angles [rad] → actions in [-1, 1]."""
         return ((np.asarray(q) - self.q_mid) / self.q_half).astype(np.float32)

@@ -12,10 +12,13 @@ Minari, nor this module.
 policy name (and :func:`rollout` a policy object), so BC rows and the expert's are the same rows and go through
 :func:`fpgym.eval.protocol.summarize` together.
 
-A BC policy sees only the observation: the experts' internal states (the torque-split controller's correction
-units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing corrects the
-drift away from the demonstrated states — the classic compounding error of behaviour cloning. The table in the
-README says how far that gets on each id.
+A BC policy on the env's observation sees only that: the experts' internal states (the torque-split controller's
+correction units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing
+corrects the drift away from the demonstrated states — the classic compounding error of behaviour cloning. With
+``observation="policy"`` it learns on the recorded policy observation instead (the expert's signals, task-frame
+errors, history: :mod:`fpgym.policies.observation`) and acts with the expert riding along; ``base`` lets the network
+give the change from the expert's previous action or from the last accepted command rather than the whole action,
+and ``ignore`` hides parts of the observation. docs/demonstrations.md tabulates what each gets.
 
 Torch is imported only inside :func:`train`.
 """
@@ -35,7 +38,7 @@ from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_defa
 
 OBSERVATIONS = ("env", "policy")
 LABELS = ("action", "expert")
-BASES = ("none", "expert")
+BASES = ("none", "expert", "command")
 
 
 @dataclass
@@ -56,9 +59,11 @@ class BCConfig:
             :class:`fpgym.policies.observation.ExpertObserved`).
         label: what it learns: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on
             the step: the clean label of a noisy or a learner's episode).
-        base: ``"none"`` (the network gives the action) or ``"expert"`` (it gives the change from the expert's
+        base: ``"none"`` (the network gives the action), ``"expert"`` (it gives the change from the expert's
             action at the previous step, the last signal of the policy observation's ``expert`` part, to which the
-            policy adds it: the network's error is then a fraction of a step's change, not of the action's range).
+            policy adds it: the network's error is then a fraction of a step's change, not of the action's range)
+            or ``"command"`` (the change from the last command the robot accepted, where its observation holds
+            one: the IRB140's joint targets, ``RobotInterface.command_in_observation``).
         ignore: parts of the env's observation (names of its ``obs_layout``, e.g. the IRB140's ``q_cmd``) the
             network does not see (their inputs are zero in training and their first-layer weights zero after):
             the IRB140's last accepted joint targets are the policy's own last action, which in the expert's data
@@ -168,7 +173,31 @@ def train(datasets: Any, config: BCConfig | None = None,
     info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
             "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), **observed}
     space = datasets[0].action_space
-    return fit(obs, act, space.low, space.high, cfg, info, progress, base, ignored_columns(datasets[0], cfg.ignore))
+    scale = offset = None
+    if cfg.base == "command":
+        base, scale, offset = command_base(datasets[0])
+    return fit(obs, act, space.low, space.high, cfg, info, progress, base, ignored_columns(datasets[0], cfg.ignore),
+               scale, offset)
+
+
+def command_base(dataset: Any) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
+    """The last accepted command in the dataset env's observation, as a base ``(part, scale, offset)``.
+
+    Raises:
+        ValueError: the env's observation holds no command (the PUMA's voltages are not observed).
+    """
+    from fpgym.learn.demonstrations import recover_env
+
+    env = recover_env(dataset)
+    found = env.unwrapped.interface.command_in_observation()
+    size = int(np.prod(env.observation_space.shape))
+    env.close()
+    if found is None:
+        raise ValueError(f"{dataset.id}: the env's observation holds no command to act as a change from "
+                         "(base='command')")
+    part, scale, offset = found
+    start, stop, _ = part.indices(size)
+    return (start, stop), np.asarray(scale, np.float64), np.asarray(offset, np.float64)
 
 
 def ignored_columns(dataset: Any, names: tuple[str, ...]) -> list[int]:
@@ -193,7 +222,8 @@ def ignored_columns(dataset: Any, names: tuple[str, ...]) -> list[int]:
 
 def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, config: BCConfig | None = None,
         info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None,
-        base: tuple[int, int] | None = None, ignore: list[int] | None = None) -> BCPolicy:
+        base: tuple[int, int] | None = None, ignore: list[int] | None = None,
+        base_scale: np.ndarray | None = None, base_offset: np.ndarray | None = None) -> BCPolicy:
     """Fits a :class:`BCPolicy` on arrays of observations and actions (what :func:`train` does once it has read the
     datasets; DAgger, :mod:`fpgym.learn.dagger`, calls it on its aggregate).
 
@@ -206,6 +236,7 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
         progress: as :func:`train`'s.
         base: ``(start, stop)`` of the observations' slice the network's output is added to (``None``: none).
         ignore: observation columns the network does not see (zero inputs; zero first-layer weights after).
+        base_scale, base_offset: the base's affine map (default 1 and 0).
 
     Raises:
         ValueError: no transitions, or observations and actions that do not pair up.
@@ -215,7 +246,9 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
     cfg = config or BCConfig()
     if len(obs) < 1 or len(obs) != len(act) or obs.ndim != 2 or act.ndim != 2:
         raise ValueError(f"need N >= 1 paired observations (N, n) and actions (N, m), got {obs.shape} and {act.shape}")
-    target = act.astype(np.float64) - (obs[:, slice(*base)] if base is not None else 0.0)
+    scale = np.ones(act.shape[1]) if base_scale is None else np.asarray(base_scale, np.float64)
+    offset = np.zeros(act.shape[1]) if base_offset is None else np.asarray(base_offset, np.float64)
+    target = act.astype(np.float64) - (scale * obs[:, slice(*base)] + offset if base is not None else 0.0)
     obs_mean, obs_std = _standardise(obs)
     act_mean, act_std = _standardise(target)
     x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
@@ -262,7 +295,7 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
     info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final, "ignored": ignore,
             "train_seconds": seconds}
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
-    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info, base)
+    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info, base, scale, offset)
 
 
 def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
@@ -278,4 +311,4 @@ def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
     return {**row, "randomize": kwargs.get("randomize", "none")}
 
 
-__all__ = ["BASES", "LABELS", "OBSERVATIONS", "BCConfig", "BCPolicy", "fit", "rollout", "train"]
+__all__ = ["BASES", "LABELS", "OBSERVATIONS", "BCConfig", "BCPolicy", "command_base", "fit", "rollout", "train"]

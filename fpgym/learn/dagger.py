@@ -187,7 +187,8 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
                        "steps": [int(c["steps"]) for c in cards], "expert_queries": queries,
                        "transitions": int(sum(len(s) for s in states_list))})
         policy = fit(np.concatenate(states_list), np.concatenate(labels_list), space.low, space.high, cfg.bc,
-                     base_info, base=policy.base, ignore=policy.info.get("ignored"))
+                     base_info, base=policy.base, ignore=policy.info.get("ignored"), base_scale=policy.base_scale,
+                     base_offset=policy.base_offset)
         save(policy, r)
         if progress is not None:
             last = rounds[-1]

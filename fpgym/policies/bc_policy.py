@@ -107,19 +107,25 @@ class BCPolicy:
         low, high: the action space's bounds (actions are clipped to them).
         activation: the hidden layers' activation.
         info: what it was trained on and how (``env_id``, ``env_kwargs``, ``datasets``, ``config``, ``loss``, ...).
-        base: ``(start, stop)`` of the observation's slice the network's action is added to (``None``: the network
-            gives the whole action): on the policy observation, the expert's action at the previous step, so that
-            the network learns only the step's change (docs/demonstrations.md).
+        base: ``(start, stop)`` of the observation's slice the network's action is added to, as
+            ``base_scale · obs[start:stop] + base_offset`` (``None``: the network gives the whole action): the
+            expert's action at the previous step (a signal of the policy observation) or the last command the
+            robot accepted, so that the network learns only the step's change (docs/demonstrations.md).
+        base_scale, base_offset: the base's affine map (default 1 and 0).
     """
 
     def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], obs_mean: np.ndarray, obs_std: np.ndarray,
                  act_mean: np.ndarray, act_std: np.ndarray, low: np.ndarray, high: np.ndarray,
                  activation: str = "relu", info: dict[str, Any] | None = None,
-                 base: tuple[int, int] | None = None) -> None:
+                 base: tuple[int, int] | None = None, base_scale: np.ndarray | None = None,
+                 base_offset: np.ndarray | None = None) -> None:
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
         self.base = None if base is None else (int(base[0]), int(base[1]))
         self._base = None if base is None else slice(*self.base)
+        m = np.asarray(act_mean).shape
+        self.base_scale = np.ones(m) if base_scale is None else np.asarray(base_scale, np.float64)
+        self.base_offset = np.zeros(m) if base_offset is None else np.asarray(base_offset, np.float64)
         self.layers = [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in layers]
         self.obs_mean, self.obs_inv_std = np.asarray(obs_mean, np.float64), 1.0 / np.asarray(obs_std, np.float64)
         self.act_mean, self.act_std = np.asarray(act_mean, np.float64), np.asarray(act_std, np.float64)
@@ -148,7 +154,7 @@ class BCPolicy:
                 z = self._act(z)
         action = self.act_mean + self.act_std * z
         if self._base is not None:
-            action = action + np.asarray(obs, dtype=np.float64)[self._base]
+            action = action + self.base_scale * np.asarray(obs, dtype=np.float64)[self._base] + self.base_offset
         action = action.astype(np.float32)
         return np.minimum(np.maximum(action, self.low), self.high)
 
@@ -187,6 +193,7 @@ class BCPolicy:
         meta = {"format": FORMAT, "layers": len(self.layers), "activation": self.activation, "info": self.info}
         if self.base is not None:
             meta["base"] = list(self.base)
+            arrays["base_scale"], arrays["base_offset"] = self.base_scale, self.base_offset
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial", dir=folder)
         try:
             with os.fdopen(fd, "wb") as f:
@@ -222,7 +229,8 @@ class BCPolicy:
                     raise ValueError("no 'meta' array: not a BC policy file")
                 meta = _decode_meta(data["meta"])
                 layers_n = meta["layers"]
-                expected = {"meta", *_VECTORS, *(f"{c}{k}" for k in range(layers_n) for c in "wb")}
+                expected = {"meta", *_VECTORS, *(f"{c}{k}" for k in range(layers_n) for c in "wb"),
+                            *(_BASE_VECTORS if meta.get("base") is not None else ())}
                 if names != expected:
                     missing, extra = sorted(expected - names), sorted(names - expected)
                     parts = ([f"arrays missing: {', '.join(missing)}"] if missing else []) + \
@@ -237,6 +245,10 @@ class BCPolicy:
         try:
             _check_shapes(arrays, layers_n)
             base = _checked_base(meta.get("base"), arrays["obs_mean"].size, arrays["act_mean"].size)
+            for name in _BASE_VECTORS if base is not None else ():
+                if arrays[name].shape != arrays["act_mean"].shape:
+                    raise ValueError(f"array {name} has shape {arrays[name].shape}, act_mean "
+                                     f"{arrays['act_mean'].shape}")
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         info = meta["info"]
@@ -248,7 +260,8 @@ class BCPolicy:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
         return cls(layers, arrays["obs_mean"], arrays["obs_std"], arrays["act_mean"], arrays["act_std"],
-                   arrays["low"], arrays["high"], meta["activation"], info, base)
+                   arrays["low"], arrays["high"], meta["activation"], info, base, arrays.get("base_scale"),
+                   arrays.get("base_offset"))
 
 
 def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
@@ -277,6 +290,8 @@ def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
 
 _VECTORS = ("obs_mean", "obs_std", "act_mean", "act_std", "low", "high")
 """The 1-D arrays of a policy file beside the layers' ``w<k>``, ``b<k>``."""
+_BASE_VECTORS = ("base_scale", "base_offset")
+"""The base's affine map, in a file with a ``base``."""
 
 
 def _decode_meta(array: np.ndarray) -> dict[str, Any]:
