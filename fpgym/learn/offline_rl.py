@@ -7,7 +7,8 @@ so the mixed-quality datasets (``expert-*``, ``noisy-*``, ``replay-*``: :mod:`fp
 something to tell apart that behaviour cloning cannot. :func:`mdp_dataset` turns the datasets' episodes — on the
 env's observation or the recorded policy observation, the actions the env received, the env's rewards, the
 terminations and truncations — into a ``d3rlpy.dataset.MDPDataset``; :func:`train` fits TD3+BC on it (observations
-standardised, actions min-max scaled to the data's range, one torch thread, CPU, no log files), :func:`policy` makes
+standardised, a constant column by 1; actions min-max scaled to the data's range; one torch thread, CPU, no log
+files), :func:`policy` makes
 the trained algorithm an ``obs → action`` callable, and :func:`evaluate` scores it on seeds like the protocol's
 runner (the env in :class:`fpgym.wrappers.Scorecard`; on the policy observation with the expert riding along,
 :class:`fpgym.policies.observation.ExpertObserved`), rows that :func:`fpgym.eval.protocol.summarize` takes. The
@@ -25,6 +26,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from fpgym.learn.bc_training import _standardise
 
 ALGORITHMS = ("td3+bc",)
 
@@ -94,9 +97,12 @@ def episode_arrays(datasets: Sequence[Any], observation: str = "policy") -> dict
 
 def mdp_dataset(datasets: Sequence[Any], observation: str = "policy") -> Any:
     """The datasets as a ``d3rlpy.dataset.MDPDataset`` (:func:`episode_arrays`)."""
+    return _mdp(episode_arrays(datasets, observation))
+
+
+def _mdp(arrays: dict[str, np.ndarray]) -> Any:
     import d3rlpy
 
-    arrays = episode_arrays(datasets, observation)
     return d3rlpy.dataset.MDPDataset(arrays["observations"].astype(np.float32), arrays["actions"].astype(np.float32),
                                      arrays["rewards"].astype(np.float32), arrays["terminals"], arrays["timeouts"])
 
@@ -123,10 +129,15 @@ def train(datasets: Any, config: OfflineConfig | None = None,
     records = [fpgym_metadata(d) for d in datasets]
     if len({r["env_id"] for r in records}) != 1:
         raise ValueError(f"the datasets come from different envs: {sorted({r['env_id'] for r in records})}")
-    data = mdp_dataset(datasets, cfg.observation)
+    arrays = episode_arrays(datasets, cfg.observation)
+    data = _mdp(arrays)
+    mean, std = _standardise(arrays["observations"])
+    low, high = arrays["actions"].min(axis=0), arrays["actions"].max(axis=0)
+    half = np.maximum(0.5 * (high - low), 1e-6)  # a constant action dimension: a range of ±1e-6 around it, not 0/0
+    mid = 0.5 * (high + low)
     info: dict[str, Any] = {"algorithm": "td3+bc", "env_id": records[0]["env_id"],
                             "env_kwargs": {k: v for k, v in records[0]["env_kwargs"].items() if k != "randomize"},
-                            "datasets": [d.id for d in datasets], "transitions": int(data.transition_count),
+                            "datasets": [d.id for d in datasets], "transitions": int(len(arrays["rewards"])),
                             "observation": cfg.observation, "config": dict(vars(cfg))}
     if cfg.observation == "policy":
         info.update(history=int(policy_observation_record(datasets[0])["history"]), expert=POLICY)
@@ -136,8 +147,8 @@ def train(datasets: Any, config: OfflineConfig | None = None,
         d3rlpy.seed(cfg.seed)
         algo = d3rlpy.algos.TD3PlusBCConfig(
             batch_size=cfg.batch_size, alpha=cfg.alpha, gamma=cfg.gamma,
-            observation_scaler=d3rlpy.preprocessing.StandardObservationScaler(),
-            action_scaler=d3rlpy.preprocessing.MinMaxActionScaler(),
+            observation_scaler=d3rlpy.preprocessing.StandardObservationScaler(mean=mean, std=std),
+            action_scaler=d3rlpy.preprocessing.MinMaxActionScaler(minimum=mid - half, maximum=mid + half),
         ).create(device="cpu:0")
         started = time.perf_counter()
         every = max(cfg.steps // 10, 1)
