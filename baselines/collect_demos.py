@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         except FILE_ERRORS as exc:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2
-    print("| dataset | episodes | steps | success | e3 RMS [N] | seconds | path |")
+    print("| dataset | episodes | steps | success | e3 RMS [N] mean (min / median / max) | seconds | path |")
     print("|---|---|---|---|---|---|---|")
     for env_id in env_ids:
         started = time.perf_counter()
@@ -118,7 +118,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2
         s = summary(dataset)
-        print(f"| {s['id']} | {s['episodes']} | {s['steps']} | {s['success']:.2f} | {s['force_err_rms_n']:.3g} | "
+        low, median, high = s["force_err_rms_n_range"]
+        print(f"| {s['id']} | {s['episodes']} | {s['steps']} | {s['success']:.2f} | {s['force_err_rms_n']:.3g} "
+              f"({low:.3g} / {median:.3g} / {high:.3g}) | "
               f"{time.perf_counter() - started:.1f} | {s['path']} |", flush=True)
     return 0
 

@@ -3,7 +3,10 @@
 * :mod:`fpgym.learn.rl_training` — residual (or from-scratch) RL with stable-baselines3, sweeps (``train.py``;
   extra ``train``).
 * :mod:`fpgym.learn.bc_training` — behaviour cloning on demonstrations (extras ``offline`` and ``train``).
-* :mod:`fpgym.learn.demonstrations` — expert demonstrations as Minari datasets (extra ``offline``).
+* :mod:`fpgym.learn.demonstrations` — expert demonstrations as Minari datasets (extra ``offline``): expert, noisy and
+  replay kinds, with the policy observation and the expert's action per step.
+* :mod:`fpgym.learn.dagger` — DAgger with the expert as the online teacher (extras ``offline`` and ``train``).
+* :mod:`fpgym.learn.offline_rl` — TD3+BC with d3rlpy on the datasets (extra ``offline-rl``).
 * :mod:`fpgym.learn.zoo` — the RL Baselines3 Zoo hook (``--gym-packages fpgym.learn.zoo``) and the export of zoo
   runs (extra ``zoo``).
 

@@ -522,16 +522,22 @@ def recover_env(dataset: Any, eval_env: bool = False) -> gym.Env:
 
 
 def summary(dataset: Any) -> dict[str, Any]:
-    """Id, episodes, steps, where it is on disk, and the mean scorecard success and e3 RMS of its episodes."""
+    """Id, episodes, steps, where it is on disk, the mean scorecard success and e3 RMS of its episodes, and the
+    spread of their e3 RMS (``force_err_rms_n_range``: min, median, max over the finite ones)."""
     cards = [m["scorecard"] for m in episode_metadata(dataset)]
 
+    def finite(key: str) -> list[float]:
+        return [float(c[key]) for c in cards if math.isfinite(float(c[key]))]
+
     def mean(key: str) -> float:
-        values = [float(c[key]) for c in cards if math.isfinite(float(c[key]))]
+        values = finite(key)
         return float(np.mean(values)) if values else math.nan
 
+    e3 = finite("force_err_rms_n")
+    spread = tuple(float(v) for v in np.quantile(e3, (0.0, 0.5, 1.0))) if e3 else (math.nan,) * 3
     return {"id": dataset.id, "episodes": int(dataset.total_episodes), "steps": int(dataset.total_steps),
             "path": os.path.dirname(str(dataset.storage.data_path)), "success": mean("success"),
-            "force_err_rms_n": mean("force_err_rms_n")}
+            "force_err_rms_n": mean("force_err_rms_n"), "force_err_rms_n_range": spread}
 
 
 def policy_observation_record(dataset: Any) -> dict[str, Any] | None:

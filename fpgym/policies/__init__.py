@@ -7,6 +7,9 @@
   and SB3's ``model.zip``): its record, the policy that acts as it was trained (loaded without unpickling), the
   atomic write and the lock.
 * :mod:`fpgym.policies.bc_policy` — a behaviour-cloned policy, a NumPy MLP in one ``.npz``.
+* :mod:`fpgym.policies.observation` — the policy observation (the env's, the expert's signals, task-frame errors,
+  history), the residual wrapper's and the datasets' one build, and a policy that acts on it with its expert riding
+  along.
 
 It sits below :mod:`fpgym.wrappers` because the residual wrapper takes its expert by name. Nothing here imports
 torch or stable-baselines3 until a saved model is loaded.
