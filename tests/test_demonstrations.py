@@ -144,7 +144,7 @@ def test_a_tampered_policy_observation_record_is_refused(root: str) -> None:
             policy_observation_record(stub)
 
 
-@pytest.mark.parametrize("base", ["none", "expert"])
+@pytest.mark.parametrize("base", ["none", "expert", "command"])
 def test_bc_on_the_policy_observation_acts_with_its_expert_riding_along(root: str, tmp_path, base: str) -> None:
     pytest.importorskip("torch")
     from fpgym.learn import bc_training
@@ -181,6 +181,33 @@ def test_bc_on_the_policy_observation_acts_with_its_expert_riding_along(root: st
         make_policy(path, puma, 0).check(puma)  # the PUMA's policy observation is not the size it takes
     with pytest.raises(ValueError, match="observation='policy'"):
         bc_training.BCConfig(base="expert")
+    if base == "command":  # the IRB140's last joint targets, as the action that commands them
+        q_cmd = env.unwrapped.obs_layout["q_cmd"]
+        assert loaded.base == (q_cmd.start, q_cmd.stop)
+        assert np.allclose(loaded.base_scale * obs[q_cmd] + loaded.base_offset, env.unwrapped.interface.normalize(
+            obs[q_cmd]), atol=1e-6)
+        with pytest.raises(ValueError, match="holds no command"):
+            bc_training.train(load(_ids(PUMA), root), config)  # the PUMA's voltages are not observed
+
+
+def test_ignored_parts_of_the_observation_do_not_move_the_action(root: str) -> None:
+    pytest.importorskip("torch")
+    from fpgym.learn import bc_training
+    from fpgym.learn.demonstrations import load
+
+    dataset = load(_ids(IRB), root)
+    config = bc_training.BCConfig(hidden=(16,), steps=20, batch_size=16, ignore=("q_cmd", "time"))
+    policy = bc_training.train(dataset, config)
+    assert policy.info["ignored"] == list(range(0, 6)) + [12]
+    obs = dataset[0].observations[5].copy()
+    moved = obs.copy()
+    moved[:6] += 0.3
+    moved[12] += 5.0
+    assert np.array_equal(policy(obs), policy(moved))
+    moved[6] += 1.0  # the force is seen
+    assert not np.array_equal(policy(obs), policy(moved))
+    with pytest.raises(ValueError, match="not parts of the observation"):
+        bc_training.train(dataset, bc_training.BCConfig(steps=2, ignore=("elbow",)))
 
 
 def test_a_policy_file_with_a_bad_base_or_observation_is_refused(tmp_path) -> None:
