@@ -11,7 +11,10 @@ Trains an MLP obs → action by MSE on the dataset (``--dataset``; default ``fpg
 evaluation seeds (fpgym.eval.protocol.EVAL_SEEDS, the first ``--episodes``) at its reporting level (``test``) with
 the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds).
 ``--load`` skips training and scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row
-and the summary.
+and the summary. ``--observation policy`` learns on the recorded policy observation (the policy then acts with the
+expert riding along), ``--base expert|command`` makes the network give the change from the expert's previous action
+or from the last accepted command, ``--label expert`` learns the expert's labels of a noisy or replay dataset
+(docs/demonstrations.md).
 
 Every check runs before anything is trained or scored: each dataset there and its metadata fpgym's (its env id a
 registered fpgym id, its kwargs ones the id takes, the env built from them by fpgym's constructor), a ``--load``

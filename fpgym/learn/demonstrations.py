@@ -5,7 +5,12 @@ writes them as a `Minari <https://minari.farama.org>`_ dataset: per episode the 
 per step), the actions the env received, the rewards, terminations and truncations, the reset seed, and the
 episode's scorecard (:class:`fpgym.wrappers.Scorecard`) **in the episode's own metadata** (Minari's per-episode
 metadata takes any JSON-serialisable dict in the ``arrow`` format used here): ``episode_metadata(dataset)[i]
-["scorecard"]``. The dataset's metadata adds an ``fpgym`` record (env id, kwargs, level, seeds, policy, versions)
+["scorecard"]``. Each step's Minari ``infos`` hold the expert's own action (``expert_action``) and, by default, the
+policy observation the residual wrapper builds (``policy_observation``: :mod:`fpgym.policies.observation`), so that
+a learner may see what the expert acts on; :func:`policy_observation_record` says how to rebuild it online.
+Besides the expert's episodes (``expert-*``), :func:`collect` writes the expert's with action noise (``noisy-*``) and
+other policies' labelled by the expert (``replay-*``). The dataset's metadata adds an ``fpgym`` record (env id,
+kwargs, level, seeds, policy, noise, actors, the policy observation's layout, versions)
 and the protocol's evaluation env (the same kwargs at :data:`fpgym.eval.protocol.REPORT_LEVEL`) as Minari's
 ``eval_env_spec``; :func:`recover_env` rebuilds the collection env and ``recover_env(dataset, eval_env=True)`` the
 reporting one, through fpgym's own constructor.

@@ -21,9 +21,10 @@ mismatch causes). What the errors are is the robot interface's (``env.unwrapped.
 * IRB140 link: the wrist reading minus the set point in the sensor frame, f − F_d [N] and μ − 0 [N·m]; history:
   the same six at the previous policy steps.
 
-:attr:`Residual.policy_layout` names the slices; the build is :class:`fpgym.policies.observation.PolicyObservation`'s
-(the expert's signals are zeros on an episode's first step, before its first call). The features are in SI units, not normalised: wrap the vector
-env in SB3's ``VecNormalize`` (``fpgym.training`` does, and saves its statistics with the model).
+:attr:`Residual.policy_layout` names the slices; the build is
+:class:`fpgym.policies.observation.PolicyObservation`'s (the expert's signals are zeros on an episode's first step,
+before its first call). The features are in SI units, not normalised: wrap the vector env in SB3's
+``VecNormalize`` (``fpgym.training`` does, and saves its statistics with the model).
 
 **Reward** (``reward="residual"``, the default; ``"env"``: the sum of the env's rewards over the policy step), per
 policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to the reward exactly): with
