@@ -11,7 +11,10 @@ Trains an MLP obs → action by MSE on the dataset (``--dataset``; default ``fpg
 evaluation seeds (fpgym.eval.protocol.EVAL_SEEDS, the first ``--episodes``) at its reporting level (``test``) with
 the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds).
 ``--load`` skips training and scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row
-and the summary.
+and the summary. ``--observation policy`` learns on the recorded policy observation (the policy then acts with the
+expert riding along), ``--base expert|command`` makes the network give the change from the expert's previous action
+or from the last accepted command, ``--label expert`` learns the expert's labels of a noisy or replay dataset
+(docs/demonstrations.md).
 
 Every check runs before anything is trained or scored: each dataset there and its metadata fpgym's (its env id a
 registered fpgym id, its kwargs ones the id takes, the env built from them by fpgym's constructor), a ``--load``
@@ -71,7 +74,9 @@ def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, An
     kwargs = dict(policy.info.get("env_kwargs") or {})
     env = make_file_env(env_id, {**kwargs, "randomize": REPORT_LEVEL}, path)
     try:
-        policy.check(env)
+        from fpgym.policies.registry import make_policy
+
+        make_policy(path, env, 0).check(env)  # on the policy observation: with its expert riding along
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     finally:
@@ -100,6 +105,7 @@ def _checked_datasets(ids: list[str], root: str | None) -> tuple[list[Any], str]
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
+    from fpgym.learn import bc_training
     from fpgym.learn.bc_training import BCConfig
 
     d = BCConfig()
@@ -111,12 +117,23 @@ def main(argv: list[str] | None = None) -> int:
                         help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
+    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
+                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
     parser.add_argument("--steps", type=int, default=d.steps, help="gradient steps")
     parser.add_argument("--batch-size", type=int, default=d.batch_size)
     parser.add_argument("--lr", type=float, default=d.learning_rate, help="initial learning rate (cosine decay)")
     parser.add_argument("--hidden", type=int, nargs="+", default=list(d.hidden), help="hidden layer widths")
     parser.add_argument("--activation", choices=("relu", "tanh"), default=d.activation)
     parser.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=d.observation,
+                        help="what the policy sees: the env's observation, or the recorded policy observation (the "
+                        "expert's signals, task-frame errors, history; it then acts with the expert riding along)")
+    parser.add_argument("--base", choices=bc_training.BASES, default=d.base,
+                        help="'expert': the network gives the change from the expert's previous action (a signal of "
+                        "the policy observation); 'command': from the last command the robot accepted (the "
+                        "IRB140's joint targets)")
+    parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
+                        help="what it learns: the action the env received, or the expert's own action on the step")
     parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
     parser.add_argument("--workers", type=int, default=1, help="local processes for the evaluation episodes")
     parser.add_argument("--no-eval", action="store_true", help="train and save only")
@@ -142,7 +159,9 @@ def main(argv: list[str] | None = None) -> int:
             from fpgym.learn.demonstrations import default_dataset_id
 
             config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
-                              batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed)
+                              batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
+                              observation=args.observation, label=args.label, base=args.base,
+                              ignore=tuple(args.ignore))
             ids = args.dataset or [default_dataset_id(args.env, "train")]
             datasets, env_id = _checked_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")
@@ -150,8 +169,6 @@ def main(argv: list[str] | None = None) -> int:
     except FILE_ERRORS as exc:
         return _refuse(exc)
     if args.load is None:
-        from fpgym.learn import bc_training
-
         started = time.perf_counter()
         try:
             policy = bc_training.train(datasets, config, progress=lambda step, loss: print(

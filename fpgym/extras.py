@@ -23,6 +23,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "zoo": ("rl_zoo3", "yaml"),
     "dev": ("pytest", "hypothesis"),
     "docs": ("mkdocs", "material", "mkdocstrings"),
+    "offline-rl": ("d3rlpy", "h5py", "structlog", "sklearn", "gym"),
 }
 """Each extra of ``pyproject.toml`` and the modules it installs (their import names)."""
 
@@ -44,9 +45,14 @@ def missing(*modules: str) -> list[str]:
     return out
 
 
+NO_DEPS = {"offline-rl": '"d3rlpy>=2.8,<3"'}
+"""Packages an extra needs that are installed without their dependencies (d3rlpy 2.8 pins gymnasium==1.0.0)."""
+
+
 def install_hint(extra: str) -> str:
-    """``pip install "fpgym[EXTRA]"``."""
-    return f'pip install "fpgym[{extra}]"'
+    """``pip install "fpgym[EXTRA]"`` (and the ``--no-deps`` install of :data:`NO_DEPS`' package)."""
+    hint = f'pip install "fpgym[{extra}]"'
+    return hint + (f" && pip install --no-deps {NO_DEPS[extra]}" if extra in NO_DEPS else "")
 
 
 def require(extra: str, *modules: str, what: str | None = None) -> None:

@@ -12,10 +12,13 @@ Minari, nor this module.
 policy name (and :func:`rollout` a policy object), so BC rows and the expert's are the same rows and go through
 :func:`fpgym.eval.protocol.summarize` together.
 
-A BC policy sees only the observation: the experts' internal states (the torque-split controller's correction
-units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing corrects the
-drift away from the demonstrated states — the classic compounding error of behaviour cloning. The table in the
-README says how far that gets on each id.
+A BC policy on the env's observation sees only that: the experts' internal states (the torque-split controller's
+correction units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing
+corrects the drift away from the demonstrated states — the classic compounding error of behaviour cloning. With
+``observation="policy"`` it learns on the recorded policy observation instead (the expert's signals, task-frame
+errors, history: :mod:`fpgym.policies.observation`) and acts with the expert riding along; ``base`` lets the network
+give the change from the expert's previous action or from the last accepted command rather than the whole action,
+and ``ignore`` hides parts of the observation. docs/demonstrations.md tabulates what each gets.
 
 Torch is imported only inside :func:`train`.
 """
@@ -34,6 +37,10 @@ import numpy as np
 from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_default
 from fpgym.policies.versions import version_record
 
+OBSERVATIONS = ("env", "policy")
+LABELS = ("action", "expert")
+BASES = ("none", "expert", "command")
+
 
 @dataclass
 class BCConfig:
@@ -48,6 +55,20 @@ class BCConfig:
         weight_decay: Adam's L2 weight decay.
         seed: torch's and the minibatch sampler's seed.
         torch_threads: torch's threads (1: on 2 cores shared with the envs, more threads are slower).
+        observation: what the policy sees: ``"env"`` (the env's observation) or ``"policy"`` (the recorded policy
+            observation; the policy then acts with the expert riding along,
+            :class:`fpgym.policies.observation.ExpertObserved`).
+        label: what it learns: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on
+            the step: the clean label of a noisy or a learner's episode).
+        base: ``"none"`` (the network gives the action), ``"expert"`` (it gives the change from the expert's
+            action at the previous step, the last signal of the policy observation's ``expert`` part, to which the
+            policy adds it: the network's error is then a fraction of a step's change, not of the action's range)
+            or ``"command"`` (the change from the last command the robot accepted, where its observation holds
+            one: the IRB140's joint targets, ``RobotInterface.command_in_observation``).
+        ignore: parts of the env's observation (names of its ``obs_layout``, e.g. the IRB140's ``q_cmd``) the
+            network does not see (their inputs are zero in training and their first-layer weights zero after):
+            the IRB140's last accepted joint targets are the policy's own last action, which in the expert's data
+            equals the expert's previous action exactly, so a clone may lean on either and drift off the data.
     """
 
     hidden: tuple[int, ...] = (256, 256)
@@ -58,8 +79,19 @@ class BCConfig:
     weight_decay: float = 0.0
     seed: int = 0
     torch_threads: int = 1
+    observation: str = "env"
+    label: str = "action"
+    base: str = "none"
+    ignore: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        self.ignore = tuple(str(name) for name in self.ignore)
+        if self.observation not in OBSERVATIONS or self.label not in LABELS or self.base not in BASES:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, label one of {LABELS} and base one of "
+                             f"{BASES}, got {self.observation!r}, {self.label!r}, {self.base!r}")
+        if self.base == "expert" and self.observation != "policy":
+            raise ValueError("base='expert' adds to the expert's previous action, which only the policy observation "
+                             "holds (observation='policy')")
         self.hidden = tuple(int(n) for n in self.hidden)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be one or more positive widths, got {self.hidden}")
@@ -107,6 +139,7 @@ def train(datasets: Any, config: BCConfig | None = None,
     from fpgym.learn.demonstrations import fpgym_metadata, transitions
 
     cfg = config or BCConfig()
+    base: tuple[int, int] | None = None
     datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
     if not datasets:
         raise ValueError("no datasets to learn from")
@@ -122,17 +155,111 @@ def train(datasets: Any, config: BCConfig | None = None,
     env_ids = {r["env_id"] for r in records if isinstance(r, dict)}
     if len(env_ids) > 1:
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
-    obs, act = transitions(datasets)  # every episode read and checked (shapes, finite) before torch starts
+    observed: dict[str, Any] = {}
+    if cfg.observation == "policy":
+        from fpgym.learn.demonstrations import POLICY, policy_observation_record
 
+        record = policy_observation_record(datasets[0])
+        if record is not None:
+            observed = {"observation": "policy", "history": int(record["history"]), "expert": POLICY}
+            if cfg.base == "expert":
+                signals, stop = record.get("signals") or [], record["layout"]["expert"][1]
+                n_act = int(np.prod(datasets[0].action_space.shape))
+                if not signals or signals[-1] != "action" or stop - record["layout"]["expert"][0] < n_act:
+                    raise ValueError(f"{datasets[0].id}: the expert's signals {signals} do not end with its action")
+                base = (stop - n_act, stop)
+    # every episode read and checked (shapes, finite, the keys there) before torch starts
+    obs, act = transitions(datasets, cfg.observation, cfg.label)
+    first = records[0] if isinstance(records[0], dict) else {}
+    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
+    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
+            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), **observed}
+    space = datasets[0].action_space
+    scale = offset = None
+    if cfg.base == "command":
+        base, scale, offset = command_base(datasets[0])
+    return fit(obs, act, space.low, space.high, cfg, info, progress, base, ignored_columns(datasets[0], cfg.ignore),
+               scale, offset)
+
+
+def command_base(dataset: Any) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
+    """The last accepted command in the dataset env's observation, as a base ``(part, scale, offset)``.
+
+    Raises:
+        ValueError: the env's observation holds no command (the PUMA's voltages are not observed).
+    """
+    from fpgym.learn.demonstrations import recover_env
+
+    env = recover_env(dataset)
+    found = env.unwrapped.interface.command_in_observation()
+    size = int(np.prod(env.observation_space.shape))
+    env.close()
+    if found is None:
+        raise ValueError(f"{dataset.id}: the env's observation holds no command to act as a change from "
+                         "(base='command')")
+    part, scale, offset = found
+    start, stop, _ = part.indices(size)
+    return (start, stop), np.asarray(scale, np.float64), np.asarray(offset, np.float64)
+
+
+def ignored_columns(dataset: Any, names: tuple[str, ...]) -> list[int]:
+    """The observation's columns of the env's ``obs_layout`` parts ``names`` (the env built from the dataset's
+    checked record).
+
+    Raises:
+        ValueError: a name the env's layout does not have.
+    """
+    if not names:
+        return []
+    from fpgym.learn.demonstrations import recover_env
+
+    env = recover_env(dataset)
+    layout, size = env.unwrapped.obs_layout, int(np.prod(env.observation_space.shape))
+    env.close()
+    unknown = sorted(set(names) - set(layout))
+    if unknown:
+        raise ValueError(f"ignore names {unknown}, not parts of the observation ({', '.join(layout)})")
+    return sorted({i for name in names for i in range(*layout[name].indices(size))})
+
+
+def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, config: BCConfig | None = None,
+        info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None,
+        base: tuple[int, int] | None = None, ignore: list[int] | None = None,
+        base_scale: np.ndarray | None = None, base_offset: np.ndarray | None = None) -> BCPolicy:
+    """Fits a :class:`BCPolicy` on arrays of observations and actions (what :func:`train` does once it has read the
+    datasets; DAgger, :mod:`fpgym.learn.dagger`, calls it on its aggregate).
+
+    Args:
+        obs: observations (N, n), finite.
+        act: actions (N, m), finite.
+        low, high: the action space's bounds.
+        config: the settings (default :class:`BCConfig`).
+        info: what to record in ``policy.info`` (the transitions, settings, final MSE and training time are added).
+        progress: as :func:`train`'s.
+        base: ``(start, stop)`` of the observations' slice the network's output is added to (``None``: none).
+        ignore: observation columns the network does not see (zero inputs; zero first-layer weights after).
+        base_scale, base_offset: the base's affine map (default 1 and 0).
+
+    Raises:
+        ValueError: no transitions, or observations and actions that do not pair up.
+    """
     from fpgym.extras import require
 
     require("train", "torch", what="behaviour cloning")
     import torch
 
+    cfg = config or BCConfig()
+    if len(obs) < 1 or len(obs) != len(act) or obs.ndim != 2 or act.ndim != 2:
+        raise ValueError(f"need N >= 1 paired observations (N, n) and actions (N, m), got {obs.shape} and {act.shape}")
+    scale = np.ones(act.shape[1]) if base_scale is None else np.asarray(base_scale, np.float64)
+    offset = np.zeros(act.shape[1]) if base_offset is None else np.asarray(base_offset, np.float64)
+    target = act.astype(np.float64) - (scale * obs[:, slice(*base)] + offset if base is not None else 0.0)
     obs_mean, obs_std = _standardise(obs)
-    act_mean, act_std = _standardise(act.astype(np.float64))
+    act_mean, act_std = _standardise(target)
     x = np.clip((obs - obs_mean) / obs_std, -OBS_CLIP, OBS_CLIP)
-    y = (act - act_mean) / act_std
+    y = (target - act_mean) / act_std
+    ignore = sorted(set(ignore or []))
+    x[:, ignore] = 0.0
 
     threads = torch.get_num_threads()
     torch.set_num_threads(cfg.torch_threads)
@@ -167,18 +294,15 @@ def train(datasets: Any, config: BCConfig | None = None,
         linears = [m for m in net if isinstance(m, torch.nn.Linear)]
         layers = [(m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64))
                   for m in linears]
+        layers[0][0][ignore, :] = 0.0  # the inputs it never saw
     finally:
         torch.set_num_threads(threads)
-    first = records[0] if isinstance(records[0], dict) else {}
-    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
-    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
-            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), "transitions": int(len(x)),
-            "config": asdict(cfg), "loss": final, "train_seconds": seconds}
-    if isinstance(info["env_id"], str):  # the env the policy acts in: its versions and resolved kwargs
-        info.update(version_record(info["env_id"], kwargs))
+    info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final, "ignored": ignore,
+            "train_seconds": seconds}
+    if isinstance(info.get("env_id"), str):  # the env the policy acts in: its versions and resolved kwargs
+        info.update(version_record(info["env_id"], info.get("env_kwargs", {})))
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
-    space = datasets[0].action_space
-    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, space.low, space.high, cfg.activation, info)
+    return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info, base, scale, offset)
 
 
 def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
@@ -194,4 +318,4 @@ def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
     return {**row, "randomize": kwargs.get("randomize", "none")}
 
 
-__all__ = ["BCConfig", "BCPolicy", "rollout", "train"]
+__all__ = ["BASES", "LABELS", "OBSERVATIONS", "BCConfig", "BCPolicy", "command_base", "fit", "rollout", "train"]

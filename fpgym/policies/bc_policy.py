@@ -107,13 +107,25 @@ class BCPolicy:
         low, high: the action space's bounds (actions are clipped to them).
         activation: the hidden layers' activation.
         info: what it was trained on and how (``env_id``, ``env_kwargs``, ``datasets``, ``config``, ``loss``, ...).
+        base: ``(start, stop)`` of the observation's slice the network's action is added to, as
+            ``base_scale · obs[start:stop] + base_offset`` (``None``: the network gives the whole action): the
+            expert's action at the previous step (a signal of the policy observation) or the last command the
+            robot accepted, so that the network learns only the step's change (docs/demonstrations.md).
+        base_scale, base_offset: the base's affine map (default 1 and 0).
     """
 
     def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], obs_mean: np.ndarray, obs_std: np.ndarray,
                  act_mean: np.ndarray, act_std: np.ndarray, low: np.ndarray, high: np.ndarray,
-                 activation: str = "relu", info: dict[str, Any] | None = None) -> None:
+                 activation: str = "relu", info: dict[str, Any] | None = None,
+                 base: tuple[int, int] | None = None, base_scale: np.ndarray | None = None,
+                 base_offset: np.ndarray | None = None) -> None:
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
+        self.base = None if base is None else (int(base[0]), int(base[1]))
+        self._base = None if base is None else slice(*self.base)
+        m = np.asarray(act_mean).shape
+        self.base_scale = np.ones(m) if base_scale is None else np.asarray(base_scale, np.float64)
+        self.base_offset = np.zeros(m) if base_offset is None else np.asarray(base_offset, np.float64)
         self.layers = [(np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in layers]
         self.obs_mean, self.obs_inv_std = np.asarray(obs_mean, np.float64), 1.0 / np.asarray(obs_std, np.float64)
         self.act_mean, self.act_std = np.asarray(act_mean, np.float64), np.asarray(act_std, np.float64)
@@ -140,19 +152,26 @@ class BCPolicy:
             z = z @ w + b
             if k < last:
                 z = self._act(z)
-        action = (self.act_mean + self.act_std * z).astype(np.float32)
+        action = self.act_mean + self.act_std * z
+        if self._base is not None:
+            action = action + self.base_scale * np.asarray(obs, dtype=np.float64)[self._base] + self.base_offset
+        action = action.astype(np.float32)
         return np.minimum(np.maximum(action, self.low), self.high)
 
     def check(self, env: gym.Env) -> None:
         """Refuses (one line, naming both) an env whose observation or action shape is not the policy's, or whose
         action bounds are narrower than the policy's (it would send actions the env refuses)."""
-        have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))
         name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
+        self.check_shapes(tuple(env.observation_space.shape), env.action_space, name)
+
+    def check_shapes(self, obs_shape: tuple[int, ...], action_space: gym.spaces.Box, name: str) -> None:
+        """:meth:`check` against an observation shape and an action space (``name``: whose, for the message)."""
+        have = (tuple(obs_shape), tuple(action_space.shape))
         if have != (self.obs_shape, self.action_shape):
             raise ValueError(f"the BC policy takes observations {self.obs_shape} and returns actions "
                              f"{self.action_shape}, but {name} has {have[0]} and {have[1]}: it was trained on "
                              "another env")
-        space = env.action_space
+        space = action_space
         if not (np.all(self.low >= np.asarray(space.low, np.float32))
                 and np.all(self.high <= np.asarray(space.high, np.float32))):
             raise ValueError(f"the BC policy's action bounds [{self.low.min():g}, {self.high.max():g}] exceed "
@@ -172,6 +191,9 @@ class BCPolicy:
         for k, (w, b) in enumerate(self.layers):
             arrays[f"w{k}"], arrays[f"b{k}"] = w, b
         meta = {"format": FORMAT, "layers": len(self.layers), "activation": self.activation, "info": self.info}
+        if self.base is not None:
+            meta["base"] = list(self.base)
+            arrays["base_scale"], arrays["base_offset"] = self.base_scale, self.base_offset
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial", dir=folder)
         try:
             with os.fdopen(fd, "wb") as f:
@@ -207,7 +229,8 @@ class BCPolicy:
                     raise ValueError("no 'meta' array: not a BC policy file")
                 meta = _decode_meta(data["meta"])
                 layers_n = meta["layers"]
-                expected = {"meta", *_VECTORS, *(f"{c}{k}" for k in range(layers_n) for c in "wb")}
+                expected = {"meta", *_VECTORS, *(f"{c}{k}" for k in range(layers_n) for c in "wb"),
+                            *(_BASE_VECTORS if meta.get("base") is not None else ())}
                 if names != expected:
                     missing, extra = sorted(expected - names), sorted(names - expected)
                     parts = ([f"arrays missing: {', '.join(missing)}"] if missing else []) + \
@@ -221,18 +244,54 @@ class BCPolicy:
                 from None
         try:
             _check_shapes(arrays, layers_n)
+            base = _checked_base(meta.get("base"), arrays["obs_mean"].size, arrays["act_mean"].size)
+            for name in _BASE_VECTORS if base is not None else ():
+                if arrays[name].shape != arrays["act_mean"].shape:
+                    raise ValueError(f"array {name} has shape {arrays[name].shape}, act_mean "
+                                     f"{arrays['act_mean'].shape}")
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         info = meta["info"]
         if info.get("env_id") is not None or info.get("env_kwargs"):
             checked_file_env(info.get("env_id"), info.get("env_kwargs"), source)
+        try:
+            observed_by(info)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {one_line(exc)}") from None
         layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
         return cls(layers, arrays["obs_mean"], arrays["obs_std"], arrays["act_mean"], arrays["act_std"],
-                   arrays["low"], arrays["high"], meta["activation"], info)
+                   arrays["low"], arrays["high"], meta["activation"], info, base, arrays.get("base_scale"),
+                   arrays.get("base_offset"))
+
+
+def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
+    """What a policy's ``info`` says it acts on: ``None`` for the env's observation (``observation`` absent or
+    ``"env"``), else ``(expert, history)`` for the policy observation of that expert (a name of
+    :data:`fpgym.policies.registry.EXPERTS`, checked where the expert is built) with that history
+    (:class:`fpgym.policies.observation.ExpertObserved`).
+
+    Raises:
+        ValueError: another ``observation``, or a ``history`` or ``expert`` that are not one.
+    """
+    from fpgym.policies.observation import MAX_HISTORY
+
+    mode = info.get("observation", "env")
+    if mode == "env":
+        return None
+    if mode != "policy":
+        raise ValueError(f"'observation' must be 'env' or 'policy', got {one_line(repr(mode))[:50]}")
+    history, expert = info.get("history"), info.get("expert", "expert")
+    if isinstance(history, bool) or not isinstance(history, int) or not 0 <= history <= MAX_HISTORY:
+        raise ValueError(f"'history' must be a whole number in 0..{MAX_HISTORY}, got {one_line(repr(history))[:50]}")
+    if not isinstance(expert, str):
+        raise ValueError(f"'expert' must be an expert's name, got {one_line(repr(expert))[:50]}")
+    return expert, history
 
 
 _VECTORS = ("obs_mean", "obs_std", "act_mean", "act_std", "low", "high")
 """The 1-D arrays of a policy file beside the layers' ``w<k>``, ``b<k>``."""
+_BASE_VECTORS = ("base_scale", "base_offset")
+"""The base's affine map, in a file with a ``base``."""
 
 
 def _decode_meta(array: np.ndarray) -> dict[str, Any]:
@@ -256,6 +315,18 @@ def _decode_meta(array: np.ndarray) -> dict[str, Any]:
         raise ValueError("'info' is not a JSON object")
     meta["info"] = info
     return meta
+
+
+def _checked_base(base: Any, n_obs: int, n_act: int) -> tuple[int, int] | None:
+    """A file's ``base``: absent, or ``[start, stop]`` of an observation slice of the action's size."""
+    if base is None:
+        return None
+    ok = isinstance(base, list) and len(base) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
+                                                           for v in base)
+    if not ok or not 0 <= base[0] < base[1] <= n_obs or base[1] - base[0] != n_act:
+        raise ValueError(f"'base' must be [start, stop] of an observation slice of the action's size {n_act} within "
+                         f"the observation's {n_obs}, got {one_line(repr(base))[:50]}")
+    return base[0], base[1]
 
 
 def _float_array(data: Any, name: str) -> np.ndarray:
@@ -302,4 +373,5 @@ def _json_default(value: Any) -> Any:
     return str(value)
 
 
-__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "one_line"]
+__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "observed_by",
+           "one_line"]
