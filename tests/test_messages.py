@@ -154,6 +154,9 @@ def test_the_speed_suite_names_the_train_extra_before_measuring(monkeypatch, cap
         speed.main(["--env", IRB])
     assert info.value.code == 2
     assert "--training (give --training with no id to leave it out) needs the train extra" in _last_error(capsys)[-1]
+    with pytest.raises(SystemExit) as info:
+        speed.main(["--env", IRB, "--training", "--model", "runs/x"])
+    assert info.value.code == 2 and "--model needs the train extra" in _last_error(capsys)[-1]
 
 
 # --- did you mean ----------------------------------------------------------------------------------------------------

@@ -485,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
         from fpgym.extras import require_or_exit
 
         require_or_exit(parser.prog, "train", "torch", "stable_baselines3",
-                        what="--training/--model (give --training with no id to leave it out)")
+                        what="--training (give --training with no id to leave it out)" if args.training else "--model")
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)
