@@ -17,9 +17,14 @@ from fpgym.tools import pins
 IRB = "fpgym/Irb140Polish-v0"
 
 
+PIN_FILE = Path(__file__).resolve().parent / "pins" / "expert_scorecards.json"
+"""This checkout's pins (fpgym itself may be installed into site-packages, away from the tests)."""
+
+
 @pytest.fixture(scope="module")
 def pinned() -> dict:
-    return pins.read_pins()
+    assert PIN_FILE.is_file(), f"{PIN_FILE} is missing"
+    return pins.read_pins(PIN_FILE)
 
 
 @pytest.mark.parametrize("env_id", fpgym.registered_ids())
@@ -106,7 +111,7 @@ def test_the_script_pins_checks_repins_and_drops(tmp_path: Path, capsys: pytest.
     assert pins.main(["--file", str(file), "--env", IRB]) == 1
     err = capsys.readouterr().err
     assert "return" in err and "fpgym/Irb140Polish-v9 is pinned but not registered" in err
-    every = pins.read_pins()  # every id pinned: --write measures nothing, but drops the stale id
+    every = pins.read_pins(PIN_FILE)  # every id pinned: --write measures nothing, but drops the stale id
     file.write_text(json.dumps({**every, "pins": {**every["pins"], IRB: data["pins"][IRB],
                                                   "fpgym/Irb140Polish-v9": data["pins"][IRB]}}))
     assert pins.main(["--file", str(file), "--write"]) == 0

@@ -44,8 +44,13 @@ PLATFORM_KEYS = ("machine", "mujoco", "numpy", "numba", "pin")
 CASES: tuple[tuple[int, str], ...] = ((0, "test"),)
 """The episodes pinned per id: ``(seed, randomisation level)``. One whole episode at the protocol's reporting
 level (:data:`fpgym.eval.protocol.REPORT_LEVEL`): its draws exercise the id's randomisation ranges too."""
-PIN_FILE = Path(__file__).resolve().parents[2] / "tests" / "pins" / "expert_scorecards.json"
-"""The pins, in the repository (not shipped in the wheel: give ``--file`` there)."""
+PIN_PATH = Path("tests") / "pins" / "expert_scorecards.json"
+"""Where the pins live, in the repository (not shipped in the wheel)."""
+_SOURCE_PINS = Path(__file__).resolve().parents[2] / PIN_PATH
+PIN_FILE = _SOURCE_PINS if _SOURCE_PINS.exists() else Path.cwd() / PIN_PATH
+"""The pin file: the source tree's (an editable install or a checkout), else the current folder's
+``tests/pins/expert_scorecards.json`` (fpgym installed from the repository into site-packages, run from its root);
+``--file`` names another."""
 CASE_KEYS = ("env", "policy", "seed", "randomize")
 """A rollout row's keys that name the episode rather than measure it (not pinned)."""
 SHOWN = 4
