@@ -3,13 +3,14 @@
     python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --path datasets
     python baselines/collect_demos.py --env all --episodes 20 --level train --seed 0
     python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 10 --set wrist_sensor=True \\
-        --id fpgym/PumaPolish/expert-wrist-train-v0
+        --teacher expert-wrist                  # fpgym/PumaPolish/expert-wrist-train-v0
 
 Mixed-quality datasets per id (D4RL's and Minari's kinds): ``expert-*`` (default), ``noisy-*`` (``--noise``: the
 expert's actions plus Gaussian noise) and ``replay-*`` (``--actors``: other policies act, e.g. the rounds of
 ``dagger.py``; the expert labels every step). Every step also records the expert's own action and, unless
 ``--no-policy-observation``, the policy observation (the expert's signals, task-frame errors, ``--history`` steps of
-history; docs/demonstrations.md).
+history; docs/demonstrations.md). ``--teacher`` names the classical controller that plays the expert's part (acts,
+labels, rides along): ``expert`` by default, or another the id takes (``expert-wrist`` on the PUMA, ``privileged``).
 
     python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --noise 1 --seed 1000
     python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --seed 2000 \\
@@ -75,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--actors", nargs="+", default=None, metavar="POLICY",
                         help="a replay-* dataset: these policies act (names or BC .npz files, episode i by actor "
                         "i %% n), the expert labels every step")
+    parser.add_argument("--teacher", default="expert", metavar="POLICY",
+                        help="the classical controller that acts and labels (default expert; e.g. expert-wrist, "
+                        "whose wrist sensor is added to the env kwargs)")
     parser.add_argument("--history", type=int, default=HISTORY, help="the policy observation's history (steps)")
     parser.add_argument("--no-policy-observation", action="store_true",
                         help="do not record the policy observation (the expert's action is recorded anyway)")
@@ -83,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--noise and --actors make different datasets (noisy-*, replay-*): give one")
     quality = "replay" if args.actors else ("noisy" if args.noise else "expert")
     options = {"policy_observation": not args.no_policy_observation, "history": args.history, "noise": args.noise,
-               "actors": args.actors}
+               "actors": args.actors, "teacher": args.teacher}
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
@@ -103,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in env_ids:  # every check (ids, kwargs and their values, seeds, free dataset ids) before any episode
         try:
             check_collection(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path,
-                             quality=quality, noise=args.noise, history=args.history)
+                             quality=quality, noise=args.noise, history=args.history, teacher=args.teacher)
         except FILE_ERRORS as exc:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2

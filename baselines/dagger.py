@@ -8,9 +8,11 @@
 Starts from behaviour cloning on the policy observation of the dataset (``--dataset``; default
 ``fpgym/<EnvName>/expert-train-v0``, which ``collect_demos.py`` records with the policy observation), then runs
 ``--rounds`` rounds: ``--rollouts`` episodes of the current policy at the dataset's level with the expert riding
-along, every visited state labelled with the expert's action (one expert query per step), the aggregate refitted.
+along, every visited state labelled with the teacher's action (one expert query per step), the aggregate refitted.
+The teacher is the dataset's (the expert whose signals the policy observation carries: ``expert``, or
+``expert-wrist`` for a dataset collected with ``collect_demos.py --teacher expert-wrist``), or ``--teacher``.
 Each round's policy is saved as ``<out>/round<r>.npz`` (round 0: the behaviour clone; ``train_bc.py --load`` and
-``evaluate.py``'s runner take them). Then the expert, round 0 and the last round run on the protocol's evaluation
+``evaluate.py``'s runner take them). Then the expert (and a teacher other than it), round 0 and the last round run on the protocol's evaluation
 seeds (the first ``--episodes``) at its reporting level (``test``), and the protocol's table is printed with each
 policy's data size and expert queries. ``--json`` writes every row, the summary and the rounds' log.
 
@@ -30,7 +32,7 @@ from typing import NoReturn
 
 import fpgym
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
-from fpgym.policies.bc_policy import one_line
+from fpgym.policies.bc_policy import observed_by, one_line
 
 FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
                NotImplementedError)
@@ -69,6 +71,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed0", type=int, default=d.seed0, help="first rollout reset seed")
     parser.add_argument("--beta", type=float, default=d.beta,
                         help="round r executes the expert's action with probability beta**r per step (0: never)")
+    parser.add_argument("--teacher", default=None, metavar="POLICY",
+                        help="the classical controller that labels the rollouts (default: the dataset's teacher, "
+                        "whose signals the policy observation carries; e.g. privileged: the student never sees the "
+                        "ground truth, the teacher's labels do); scored beside the expert")
     parser.add_argument("--base", choices=("none", "expert", "command"), default="expert",
                         help="'expert' (default): the network gives the change from the expert's previous action (a "
                         "signal of the policy observation); 'command': from the last command the robot accepted "
@@ -92,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.env not in fpgym.registered_ids():
         parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
     try:
-        config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
+        config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta, teacher=args.teacher,
                               bc=BCConfig(hidden=tuple(args.hidden), steps=args.steps, batch_size=args.batch_size,
                                           learning_rate=args.lr, seed=args.seed, observation="policy",
                                           label="expert", base=args.base, ignore=tuple(args.ignore)))
@@ -145,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     first = os.path.join(out, "round0.npz")
     names = {first: "bc-policy-obs", last: "dagger"}
     started = time.perf_counter()
-    jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", first, last) for s in seeds]
+    teachers = [t for t in (config.teacher, observed_by(policy.info)[0]) if t not in (None, "expert")][:1]
+    jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", *teachers, first, last) for s in seeds]
     rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
             for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
     summary = protocol.summarize(rows)

@@ -155,11 +155,14 @@ def train(datasets: Any, config: BCConfig | None = None,
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
     observed: dict[str, Any] = {}
     if cfg.observation == "policy":
-        from fpgym.learn.demonstrations import POLICY, policy_observation_record
+        from fpgym.learn.demonstrations import policy_observation_record
 
         record = policy_observation_record(datasets[0])
+        experts = {r["expert"] for r in map(policy_observation_record, datasets) if r is not None}
+        if len(experts) > 1:  # one expert rides along when the policy acts
+            raise ValueError(f"the datasets' policy observations carry different experts' signals: {sorted(experts)}")
         if record is not None:
-            observed = {"observation": "policy", "history": int(record["history"]), "expert": POLICY}
+            observed = {"observation": "policy", "history": int(record["history"]), "expert": record["expert"]}
             if cfg.base == "expert":
                 signals, stop = record.get("signals") or [], record["layout"]["expert"][1]
                 n_act = int(np.prod(datasets[0].action_space.shape))

@@ -13,7 +13,10 @@ datasets' level and kwargs, with the expert riding along (:class:`fpgym.policies
 builds the policy observation and gives the expert's action on every observation — one *expert query* per step),
 executes the expert's action instead of the learner's with probability ``beta ** round`` per step (DAgger's
 mixture; 0: the learner alone), adds the visited (policy observation, expert action) pairs to the aggregate and
-refits from scratch. The rollouts' reset seeds start at ``seed0`` and are refused where they meet the protocol's
+refits from scratch. The teacher (``teacher``) is by default the expert whose signals the policy observation carries
+(the datasets'); another classical controller can label instead — e.g. ``privileged``, which reads the episode's
+ground truth: the student still sees only the policy observation, the teacher's labels carry what it knows. The
+rollouts' reset seeds start at ``seed0`` and are refused where they meet the protocol's
 evaluation seeds (:data:`fpgym.eval.protocol.EVAL_SEEDS`). The result's ``info["dagger"]`` records, per round, the
 learner's episodes' success and e3 RMS (a training-level curve, never the report), the aggregate's size and the
 expert queries.
@@ -49,6 +52,10 @@ class DAggerConfig:
             learner's is ``beta ** r`` (0: the learner alone; in [0, 1)).
         bc: the fit's settings (its ``observation`` must be ``"policy"`` for the expert's state to be seen; its
             ``label`` is what the start learns from the datasets).
+        teacher: the classical controller that labels the rollouts (a name of
+            :data:`fpgym.policies.registry.EXPERTS`; ``None``: the policy observation's expert, the datasets'
+            teacher). It runs beside the expert riding along, on the same observations; the env kwargs it needs
+            (its sensor) must be the datasets'.
     """
 
     rounds: int = 4
@@ -56,6 +63,7 @@ class DAggerConfig:
     seed0: int = 100_000
     beta: float = 0.0
     bc: BCConfig = field(default_factory=lambda: BCConfig(observation="policy", label="expert"))
+    teacher: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("rounds", "episodes"):
@@ -64,6 +72,11 @@ class DAggerConfig:
                 raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
         if not (isinstance(self.beta, (int, float)) and 0.0 <= self.beta < 1.0):
             raise ValueError(f"beta must be in [0, 1), got {self.beta!r}")
+        if self.teacher is not None:
+            from fpgym.policies.registry import EXPERTS
+
+            if self.teacher not in EXPERTS:
+                raise ValueError(f"unknown teacher {self.teacher!r}; choose one of {sorted(EXPERTS)}")
         seeds = set(range(int(self.seed0), int(self.seed0) + self.rounds * self.episodes))
         clash = sorted(seeds & set(EVAL_SEEDS))
         if clash:
@@ -71,8 +84,8 @@ class DAggerConfig:
                              "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0")
 
 
-def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int, beta: float = 0.0
-            ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int, beta: float = 0.0,
+            teacher: str | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """One episode of a policy on the policy observation with the expert riding along (module docstring).
 
     Args:
@@ -80,7 +93,8 @@ def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int
         env_kwargs: its kwargs (with the level's ``randomize``).
         policy: a BC policy trained on the policy observation (``policy.info`` names its expert and history).
         seed: the reset seed (also of the β-mixture's draws).
-        beta: the per-step probability of executing the expert's action instead.
+        beta: the per-step probability of executing the teacher's action instead.
+        teacher: the classical controller that labels (``None``: the expert riding along).
 
     Returns:
         ``(policy observations (T, n), expert actions (T, m), scorecard)``: every visited state with the
@@ -98,13 +112,14 @@ def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int
     expert, history = observed_of
     observed = ExpertObserved(env, policy, make_expert(env, **expert_options(expert)), history)
     observed.check(env)
+    labeller = make_expert(env, **expert_options(teacher)) if teacher not in (None, expert) else None
     dtype = env.action_space.dtype
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     states, labels = [], []
     while True:
         action = observed(obs)
-        label = np.asarray(observed.expert_action, dtype=dtype)
+        label = np.asarray(observed.expert_action if labeller is None else labeller(obs), dtype=dtype)
         states.append(observed.last_policy_obs)
         labels.append(label)
         if beta > 0 and rng.random() < beta:
@@ -150,11 +165,20 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
         raise ValueError("DAgger's learner must see the policy observation (bc.observation='policy'): the expert "
                          "rides along to label its states")
     datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
+    record = fpgym_metadata(datasets[0])
+    env_id, kwargs = record["env_id"], dict(record["env_kwargs"])
+    if cfg.teacher is not None:
+        from fpgym.policies.registry import policy_env_kwargs, supports, why_not
+
+        if not supports(cfg.teacher, env_id):
+            raise ValueError(f"teacher {cfg.teacher!r} does not apply to {env_id}: {why_not(cfg.teacher)}")
+        missing = {k: v for k, v in policy_env_kwargs(cfg.teacher, env_id).items() if kwargs.get(k) != v}
+        if missing:
+            raise ValueError(f"teacher {cfg.teacher!r} needs the env kwargs {missing}, which {datasets[0].id} was not "
+                             "collected with (collect it with them)")
     policy = bc_training.train(datasets, cfg.bc)
     if observed_by(policy.info) is None:
         raise ValueError(f"{datasets[0].id}: holds no policy observation (collected without it)")
-    record = fpgym_metadata(datasets[0])
-    env_id, kwargs = record["env_id"], dict(record["env_kwargs"])
     states, labels = transitions(datasets, "policy", cfg.bc.label)
     states_list, labels_list = [states], [labels]
     initial, queries = len(states), 0
@@ -176,7 +200,7 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
         seeds = [cfg.seed0 + (r - 1) * cfg.episodes + j for j in range(cfg.episodes)]
         cards = []
         for seed in seeds:
-            x, y, card = rollout(env_id, kwargs, policy, seed, cfg.beta ** r if cfg.beta else 0.0)
+            x, y, card = rollout(env_id, kwargs, policy, seed, cfg.beta ** r if cfg.beta else 0.0, cfg.teacher)
             states_list.append(x)
             labels_list.append(y)
             queries += len(x)

@@ -70,17 +70,37 @@ POLICY_OBS_KEY, EXPERT_ACTION_KEY = "policy_observation", "expert_action"
 """The per-step ``infos`` keys of a dataset beside its observations and actions."""
 
 
-def default_dataset_id(env_id: str, level: str, policy: str = POLICY, version: int = 0) -> str:
-    """The default dataset id of an env's demonstrations, e.g. ``fpgym/PumaPolish/expert-train-v0``.
+def default_dataset_id(env_id: str, level: str, policy: str = POLICY, teacher: str = POLICY,
+                       version: int = 0) -> str:
+    """The default dataset id of an env's demonstrations, e.g. ``fpgym/PumaPolish/expert-train-v0``; another teacher
+    than the expert names it: ``expert-wrist-train-v0``, ``noisy-expert-wrist-train-v0``.
 
     Args:
         env_id: a registered fpgym id (``fpgym/PumaPolish-v0``).
         level: the randomisation level of the episodes.
-        policy: the demonstrating policy's name.
+        policy: the dataset's quality (:data:`QUALITIES`).
+        teacher: the classical controller that acts or labels.
         version: the dataset version.
     """
     name = env_id.split("/")[-1].rsplit("-v", 1)[0]
-    return f"fpgym/{name}/{policy}-{level}-v{int(version)}"
+    kind = teacher if policy == POLICY else (policy if teacher == POLICY else f"{policy}-{teacher}")
+    return f"fpgym/{name}/{kind}-{level}-v{int(version)}"
+
+
+def _teacher_kwargs(teacher: str, env_id: str, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` with the sensor the teacher needs on the id; refuses a teacher that is not a classical controller
+    for the id, or kwargs that deny it its sensor (one line)."""
+    from fpgym.policies.registry import EXPERTS, policy_env_kwargs, supports, why_not
+
+    if not isinstance(teacher, str) or teacher not in EXPERTS:
+        raise ValueError(f"unknown teacher {one_line(repr(teacher))[:60]}; choose one of {sorted(EXPERTS)}")
+    if not supports(teacher, env_id):
+        raise ValueError(f"teacher {teacher!r} does not apply to {env_id}: {why_not(teacher)}")
+    needed = policy_env_kwargs(teacher, env_id)
+    clash = {k: kwargs[k] for k, v in needed.items() if k in kwargs and kwargs[k] != v}
+    if clash:
+        raise ValueError(f"teacher {teacher!r} needs the env kwargs {needed}, got {clash}")
+    return {**kwargs, **needed}
 
 
 @contextlib.contextmanager
@@ -134,6 +154,7 @@ def check_collection(
     quality: str = POLICY,
     noise: float = 0.0,
     history: int = HISTORY,
+    teacher: str = POLICY,
 ) -> tuple[str, dict[str, Any], list[int]]:
     """Every check of :func:`collect` (same arguments), run before any episode: ``collect_demos.py`` runs it for
     every env before it collects the first.
@@ -143,13 +164,17 @@ def check_collection(
         quality: one of :data:`QUALITIES` (the default id's prefix); ``"noisy"`` needs ``noise > 0``, the others 0.
         noise: the noise's standard deviation, in units of the expert's additive residual authority.
         history: the policy observation's history (steps).
+        teacher: the classical controller that acts and labels (a name of
+            :data:`fpgym.policies.registry.EXPERTS` that applies to the id, e.g. ``"expert-wrist"``); the sensor it
+            needs (:func:`fpgym.policies.registry.policy_env_kwargs`) is added to the kwargs.
 
     Returns:
-        ``(dataset_id, env_kwargs with randomize=level, seeds)``.
+        ``(dataset_id, env_kwargs with randomize=level and the teacher's sensor, seeds)``.
 
     Raises:
         ValueError: a bad level, episode count, id, kwarg or kwarg value, a seed among the protocol's evaluation
-            seeds, a malformed dataset id, or a dataset of that id already there; one line.
+            seeds, a malformed dataset id, or a dataset of that id already there; a teacher that is not a classical
+            controller for the id, or kwargs that deny it its sensor; one line.
     """
     from minari.dataset.minari_dataset import parse_dataset_id
     from minari.storage import get_dataset_path
@@ -167,6 +192,7 @@ def check_collection(
     if kwargs.get("randomize", level) != level:
         raise ValueError(f"env_kwargs randomize={kwargs['randomize']!r} contradicts level={level!r}")
     kwargs["randomize"] = level
+    kwargs = _teacher_kwargs(teacher, env_id, kwargs)
     check_kwargs(env_id, kwargs)
     seeds = [int(seed0) + i for i in range(int(episodes))]
     clash = sorted(set(seeds) & set(EVAL_SEEDS))
@@ -183,7 +209,7 @@ def check_collection(
 
     if isinstance(history, bool) or not isinstance(history, int) or not 0 <= history <= MAX_HISTORY:
         raise ValueError(f"history must be a whole number in 0..{MAX_HISTORY}, got {history!r}")
-    dataset_id = dataset_id or default_dataset_id(env_id, level, quality)
+    dataset_id = dataset_id or default_dataset_id(env_id, level, quality, teacher)
     parse_dataset_id(dataset_id)  # a malformed id fails here, before any episode runs
     with datasets_path(data_path):
         if os.path.exists(get_dataset_path(dataset_id)):
@@ -209,6 +235,7 @@ def collect(
     history: int = HISTORY,
     noise: float = 0.0,
     actors: Sequence[str] | None = None,
+    teacher: str = POLICY,
 ) -> Any:
     """Runs the env's expert (or other actors, with the expert as the teacher) for ``episodes`` seeded episodes and
     writes them as a Minari dataset.
@@ -240,6 +267,10 @@ def collect(
         history: its history (steps).
         noise: the action noise (above; 0: none).
         actors: the policies that act instead of the expert (``None``: the expert).
+        teacher: the classical controller that plays the expert's part above — acts, labels and rides along in the
+            policy observation (a name of :data:`fpgym.policies.registry.EXPERTS` that applies to the id, e.g.
+            ``"expert-wrist"``, whose sensor is added to the kwargs; recorded as the ``fpgym`` record's ``teacher``
+            and its policy observation's ``expert``).
 
     Returns:
         The written ``minari.MinariDataset``.
@@ -255,13 +286,14 @@ def collect(
 
     from fpgym.experts import ACTION, make_expert
     from fpgym.policies.observation import PolicyObservation
-    from fpgym.policies.registry import lookup, make_policy
+    from fpgym.policies.registry import expert_options, lookup, make_policy
     from fpgym.wrappers import Scorecard
 
     actors = list(actors or [])
     quality = "replay" if actors else ("noisy" if noise > 0 else POLICY)
     dataset_id, kwargs, seeds = check_collection(env_id, episodes, level, seed0, dataset_id, env_kwargs, data_path,
-                                                 build=False, quality=quality, noise=noise, history=history)
+                                                 build=False, quality=quality, noise=noise, history=history,
+                                                 teacher=teacher)
     for actor in actors:
         if lookup(actor).pack is not None:
             raise ValueError(f"actor {actor}: a saved run acts in its own wrappers; give a policy name or a BC .npz")
@@ -270,7 +302,7 @@ def collect(
     except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
         raise ValueError(f"{env_id} refuses the kwargs {kwargs}: {one_line(exc)}") from None
     env = Scorecard(raw)
-    expert = make_expert(raw)
+    expert = make_expert(raw, **expert_options(teacher))
     observer = PolicyObservation(raw, expert, history) if policy_observation else None
     space = env.action_space
     dtype, low, high = space.dtype, space.low, space.high
@@ -319,20 +351,22 @@ def collect(
     eval_spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "randomize": REPORT_LEVEL})
     import fpgym
 
-    who = {"expert": "the expert", "noisy": f"the expert with Gaussian action noise of std {noise_std:g}",
-           "replay": f"{', '.join(actors)} (labelled by the expert)"}[quality]
+    name = "the expert" if teacher == POLICY else teacher
+    who = {"expert": name, "noisy": f"{name} with Gaussian action noise of std {noise_std:g}",
+           "replay": f"{', '.join(actors)} (labelled by {name})"}[quality]
     record: dict[str, Any] = {
         "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": quality,
-        "noise": float(noise), "noise_std": noise_std, "actors": actors,
-        "infos": {EXPERT_ACTION_KEY: "the expert's action on the step's observation (zeros on the final one)"},
+        "teacher": teacher, "noise": float(noise), "noise_std": noise_std, "actors": actors,
+        "infos": {EXPERT_ACTION_KEY: f"{name}'s action on the step's observation (zeros on the final one)"},
         "fpgym_version": fpgym.__version__, "minari_version": minari.__version__}
     if observer is not None:
         record["policy_observation"] = {
             "key": POLICY_OBS_KEY, "size": observer.size, "layout": observer.names(), "history": history,
-            "expert": POLICY, "signals": list(getattr(expert, "SIGNALS", ())),
+            "expert": teacher, "signals": list(getattr(expert, "SIGNALS", ())),
             "rebuild": (f"fpgym.wrappers.Residual(gym.make({env_id!r}, **env_kwargs), observation='policy', "
                         f"history={history}) with zero residuals, or fpgym.policies.observation.PolicyObservation"
-                        f"(env, fpgym.make_expert(env), {history}) called before the expert on each observation")}
+                        f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), {history}) "
+                        "called before the expert on each observation")}
     with datasets_path(data_path) as root:
         os.makedirs(root, exist_ok=True)
         staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
@@ -549,12 +583,13 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
             the file.
     """
     from fpgym.policies.observation import MAX_HISTORY, PARTS
+    from fpgym.policies.registry import EXPERTS
 
     record = fpgym_metadata(dataset).get("policy_observation")
     if record is None:
         return None
     source = _source(dataset)
-    ok = isinstance(record, dict) and record.get("key") == POLICY_OBS_KEY and record.get("expert") == POLICY
+    ok = isinstance(record, dict) and record.get("key") == POLICY_OBS_KEY and record.get("expert") in EXPERTS
     size, history, layout = (record.get(k) for k in ("size", "history", "layout")) if ok else (None, None, None)
     ok = ok and isinstance(size, int) and isinstance(history, int) and 0 <= history <= MAX_HISTORY
     ok = ok and isinstance(layout, dict) and list(layout) == list(PARTS)
@@ -565,7 +600,7 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
             all(bounds[i][1] == bounds[i + 1][0] for i in range(len(bounds) - 1))
     if not ok:
         raise ValueError(f"{source}: the 'fpgym' record's policy_observation is not a record fpgym writes "
-                         f"(key {POLICY_OBS_KEY!r}, expert {POLICY!r}, a size, a history in 0..{MAX_HISTORY} and "
+                         f"(key {POLICY_OBS_KEY!r}, an expert of {sorted(EXPERTS)}, a size, a history in 0..{MAX_HISTORY} and "
                          f"the contiguous layout {PARTS})")
     return record
 
