@@ -12,9 +12,9 @@ along, every visited state labelled with the teacher's action (one expert query 
 The teacher is the dataset's (the expert whose signals the policy observation carries: ``expert``, or
 ``expert-wrist`` for a dataset collected with ``collect_demos.py --teacher expert-wrist``), or ``--teacher``.
 Each round's policy is saved as ``<out>/round<r>.npz`` (round 0: the behaviour clone; ``train_bc.py --load`` and
-``evaluate.py``'s runner take them). Then the expert (and a teacher other than it), round 0 and the last round run on the protocol's evaluation
-seeds (the first ``--episodes``) at its reporting level (``test``), and the protocol's table is printed with each
-policy's data size and expert queries. ``--json`` writes every row, the summary and the rounds' log.
+``evaluate.py``'s runner take them). Then the expert (and a teacher other than it), round 0 and the last round run
+on the protocol's evaluation seeds (the first ``--episodes``) at its reporting level (``test``), and the protocol's
+table is printed with each policy's data size and expert queries. ``--json`` writes every row, the summary and the rounds' log.
 
 Torch runs on one thread (``torch.set_num_threads(1)``: on 2 cores shared with the envs more threads are slower).
 A bad file or argument ends the script with exit code 2 and one line on stderr, before the first gradient step.
@@ -98,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.env not in fpgym.registered_ids():
         parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
     try:
-        config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta, teacher=args.teacher,
+        config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
+                              teacher=args.teacher,
                               bc=BCConfig(hidden=tuple(args.hidden), steps=args.steps, batch_size=args.batch_size,
                                           learning_rate=args.lr, seed=args.seed, observation="policy",
                                           label="expert", base=args.base, ignore=tuple(args.ignore)))

@@ -365,7 +365,8 @@ def collect(
             "expert": teacher, "signals": list(getattr(expert, "SIGNALS", ())),
             "rebuild": (f"fpgym.wrappers.Residual(gym.make({env_id!r}, **env_kwargs), observation='policy', "
                         f"history={history}) with zero residuals, or fpgym.policies.observation.PolicyObservation"
-                        f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), {history}) "
+                        f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), "
+                        f"{history}) "
                         "called before the expert on each observation")}
     with datasets_path(data_path) as root:
         os.makedirs(root, exist_ok=True)
@@ -600,7 +601,8 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
             all(bounds[i][1] == bounds[i + 1][0] for i in range(len(bounds) - 1))
     if not ok:
         raise ValueError(f"{source}: the 'fpgym' record's policy_observation is not a record fpgym writes "
-                         f"(key {POLICY_OBS_KEY!r}, an expert of {sorted(EXPERTS)}, a size, a history in 0..{MAX_HISTORY} and "
+                         f"(key {POLICY_OBS_KEY!r}, an expert of {sorted(EXPERTS)}, a size, a history in "
+                         f"0..{MAX_HISTORY} and "
                          f"the contiguous layout {PARTS})")
     return record
 
