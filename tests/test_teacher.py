@@ -54,6 +54,20 @@ def test_a_bad_teacher_is_refused_in_one_line(tmp_path, capsys, argv: list[str],
     assert not list(tmp_path.rglob("metadata.json"))  # refused before any episode
 
 
+def test_bc_refuses_datasets_of_different_teachers(tmp_path) -> None:
+    pytest.importorskip("torch")
+    from fpgym.learn import bc_training
+    from fpgym.learn.demonstrations import collect
+
+    short = {"duration_s": 0.1, "ramp_s": 0.05, "wrist_sensor": True}  # the same spaces, two teachers
+    plain = collect(PUMA, 1, "train", 510, env_kwargs=short, data_path=str(tmp_path))
+    wrist = collect(PUMA, 1, "train", 511, env_kwargs=short, data_path=str(tmp_path), teacher="expert-wrist")
+    bc = bc_training.BCConfig(hidden=(8,), steps=2, batch_size=8, observation="policy")
+    assert bc_training.train([wrist], bc).info["expert"] == "expert-wrist"  # the clone acts with its teacher
+    with pytest.raises(ValueError, match="different experts' signals"):
+        bc_training.train([plain, wrist], bc)
+
+
 def test_dagger_takes_another_teacher_for_its_labels(tmp_path, capsys) -> None:
     pytest.importorskip("torch")
     from fpgym.experts import make_expert
