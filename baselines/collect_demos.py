@@ -33,33 +33,23 @@ import argparse
 import json
 import sys
 import time
-import zipfile
-from typing import NoReturn
 
 import fpgym
 from fpgym.eval.protocol import TRAIN_LEVEL
 from fpgym.learn.demonstrations import HISTORY, LEVELS
 from fpgym.policies.bc_policy import one_line
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser
+
+FILE_ERRORS = (*FILE_ERRORS, json.JSONDecodeError)
+"""And a bad dataset root's JSON (:data:`fpgym.tools.cli.FILE_ERRORS`)."""
 from fpgym.registration import command_line_kwargs
 
-FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
-               NotImplementedError, json.JSONDecodeError)
-"""What a bad argument or a bad dataset root raises, through fpgym, Minari or json: each ends the script with
-exit code 2 and one line on stderr."""
 
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (``--help`` gives the usage)."""
-
-    def error(self, message: str) -> NoReturn:
-        """Prints ``collect_demos.py: error: <message>`` on one line and exits 2."""
-        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
-        sys.exit(2)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
-    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", nargs="+", default=["fpgym/PumaPolish-v0"], help="env ids, or 'all'")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per env")
     parser.add_argument("--level", choices=LEVELS, default=TRAIN_LEVEL, help="randomisation level of the episodes")

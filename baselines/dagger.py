@@ -27,30 +27,14 @@ import json
 import os
 import sys
 import time
-import zipfile
-from typing import NoReturn
 
 import fpgym
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
-from fpgym.policies.bc_policy import observed_by, one_line
-
-FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
-               NotImplementedError)
-"""What a bad file or argument raises, through fpgym, Minari, NumPy, zipfile or json: exit code 2, one line."""
+from fpgym.policies.bc_policy import observed_by
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser, refuse
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (``--help`` gives the usage)."""
 
-    def error(self, message: str) -> NoReturn:
-        """Prints ``dagger.py: error: <message>`` on one line and exits 2."""
-        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
-        sys.exit(2)
-
-
-def _refuse(exc: BaseException | str) -> int:
-    print(f"dagger.py: error: {one_line(exc)}", file=sys.stderr)
-    return 2
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.dagger import DAggerConfig
 
     d, b = DAggerConfig(), BCConfig()
-    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to start from")
     parser.add_argument("--dataset", nargs="+", default=None,
                         help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
@@ -131,14 +115,14 @@ def main(argv: list[str] | None = None) -> int:
         if os.path.isfile(out):
             raise ValueError(f"{out}: --out is a file, not a folder")
     except FILE_ERRORS as exc:
-        return _refuse(exc)
+        return refuse("dagger.py", exc)
     from fpgym.learn import dagger
 
     started = time.perf_counter()
     try:
         policy = dagger.run(datasets, config, out, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except FILE_ERRORS as exc:
-        return _refuse(exc)
+        return refuse("dagger.py", exc)
     log = policy.info["dagger"]
     last = os.path.join(out, f"round{config.rounds}.npz")
     print(f"DAgger on {', '.join(ids)}: {log['initial_transitions']} demonstrated transitions, "

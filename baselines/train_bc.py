@@ -29,32 +29,14 @@ import json
 import os
 import sys
 import time
-import zipfile
-from typing import Any, NoReturn
+from typing import Any
 
 import fpgym
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
-from fpgym.policies.bc_policy import one_line
-
-FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
-               NotImplementedError)
-"""What a bad file or argument raises, through fpgym, Minari, NumPy, zipfile or json (json's errors are
-ValueErrors): each ends the script with exit code 2 and one line on stderr."""
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser, refuse
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (``--help`` gives the usage)."""
 
-    def error(self, message: str) -> NoReturn:
-        """Prints ``train_bc.py: error: <message>`` on one line and exits 2."""
-        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
-        sys.exit(2)
-
-
-def _refuse(exc: BaseException | str) -> int:
-    """Prints the refusal on one line of stderr and returns the exit code 2."""
-    print(f"train_bc.py: error: {one_line(exc)}", file=sys.stderr)
-    return 2
 
 
 def _check_writable(path: str, what: str) -> None:
@@ -109,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.bc_training import BCConfig
 
     d = BCConfig()
-    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to learn from")
     parser.add_argument("--dataset", nargs="+", default=None,
                         help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
@@ -167,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")
             _check_writable(path, "--out")
     except FILE_ERRORS as exc:
-        return _refuse(exc)
+        return refuse("train_bc.py", exc)
     if args.load is None:
         started = time.perf_counter()
         try:
@@ -176,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
                 flush=True))
             policy.save(path)
         except FILE_ERRORS as exc:
-            return _refuse(exc)
+            return refuse("train_bc.py", exc)
         info = policy.info
         kwargs = dict(info.get("env_kwargs") or {})
         print(f"trained on {', '.join(ids)}: {info['transitions']} transitions, {config.steps} steps in "

@@ -23,25 +23,13 @@ import json
 import os
 import sys
 import time
-import zipfile
-from typing import NoReturn
 
 import fpgym
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import one_line
-
-FILE_ERRORS = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError, zipfile.BadZipFile, AssertionError,
-               NotImplementedError)
-"""What a bad file or argument raises: exit code 2, one line on stderr."""
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser, refuse
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (``--help`` gives the usage)."""
-
-    def error(self, message: str) -> NoReturn:
-        """Prints ``train_offline.py: error: <message>`` on one line and exits 2."""
-        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
-        sys.exit(2)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.offline_rl import OfflineConfig
 
     d = OfflineConfig()
-    parser = _Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to learn from")
     parser.add_argument("--dataset", nargs="+", default=None,
                         help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
@@ -94,12 +82,8 @@ def main(argv: list[str] | None = None) -> int:
             if path:
                 os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         from fpgym.learn import offline_rl
-    except ImportError as exc:
-        print(f"train_offline.py: error: {one_line(exc)} (pip install '.[offline-rl]')", file=sys.stderr)
-        return 2
-    except FILE_ERRORS as exc:
-        print(f"train_offline.py: error: {one_line(exc)}", file=sys.stderr)
-        return 2
+    except (ImportError, *FILE_ERRORS) as exc:
+        return refuse("train_offline.py", exc)
     started = time.perf_counter()
     try:
         algo, info = offline_rl.train(datasets, config, progress=lambda step, metrics: print(

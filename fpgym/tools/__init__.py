@@ -5,4 +5,5 @@
 * :mod:`fpgym.tools.plots` — matplotlib figures of episodes (extra ``viz``).
 * :mod:`fpgym.tools.pins` — the expert's pinned scorecards per id and version (``python -m fpgym.tools.pins``).
 * :mod:`fpgym.tools.outputs` — where the scripts write (``results/`` by default) and the ``wrote PATH`` lines.
+* :mod:`fpgym.tools.cli` — what the data scripts share: one-line errors with exit status 2.
 """
