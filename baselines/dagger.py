@@ -28,10 +28,10 @@ import os
 import sys
 import time
 
-import fpgym
+import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import observed_by
-from fpgym.tools.cli import FILE_ERRORS, OneLineParser, refuse
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse
 
 
 
@@ -44,11 +44,7 @@ def main(argv: list[str] | None = None) -> int:
 
     d, b = DAggerConfig(), BCConfig()
     parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to start from")
-    parser.add_argument("--dataset", nargs="+", default=None,
-                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
-    parser.add_argument("--path", default=None,
-                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    add_dataset_args(parser, "start from")
     parser.add_argument("--out", default=None, help="folder of the rounds' policies (default: runs/dagger/<EnvName>)")
     parser.add_argument("--rounds", type=int, default=d.rounds, help="rollout-and-refit rounds")
     parser.add_argument("--rollouts", type=int, default=d.episodes, help="learner episodes per round")
@@ -70,17 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lr", type=float, default=b.learning_rate, help="initial learning rate (cosine decay)")
     parser.add_argument("--hidden", type=int, nargs="+", default=list(b.hidden), help="hidden layer widths")
     parser.add_argument("--seed", type=int, default=b.seed, help="training seed")
-    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
-    parser.add_argument("--workers", type=int, default=1, help="local processes for the evaluation episodes")
-    parser.add_argument("--no-eval", action="store_true", help="train and save only")
-    parser.add_argument("--json", help="write the evaluation rows, summary and rounds here")
+    add_eval_args(parser, "write the evaluation rows, summary and rounds here")
     args = parser.parse_args(argv)
-    if not 1 <= args.episodes <= len(EVAL_SEEDS):
-        parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
-    if args.workers < 1:
-        parser.error(f"--workers must be >= 1, got {args.workers}")
-    if args.env not in fpgym.registered_ids():
-        parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    check_eval_args(parser, args)
     try:
         config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
                               teacher=args.teacher,

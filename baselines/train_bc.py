@@ -31,9 +31,9 @@ import sys
 import time
 from typing import Any
 
-import fpgym
+import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
-from fpgym.tools.cli import FILE_ERRORS, OneLineParser, refuse
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse
 
 
 
@@ -92,11 +92,7 @@ def main(argv: list[str] | None = None) -> int:
 
     d = BCConfig()
     parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to learn from")
-    parser.add_argument("--dataset", nargs="+", default=None,
-                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
-    parser.add_argument("--path", default=None,
-                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    add_dataset_args(parser)
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
     parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
@@ -116,17 +112,9 @@ def main(argv: list[str] | None = None) -> int:
                         "IRB140's joint targets)")
     parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
                         help="what it learns: the action the env received, or the expert's own action on the step")
-    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
-    parser.add_argument("--workers", type=int, default=1, help="local processes for the evaluation episodes")
-    parser.add_argument("--no-eval", action="store_true", help="train and save only")
-    parser.add_argument("--json", help="write the evaluation rows and summary here")
+    add_eval_args(parser)
     args = parser.parse_args(argv)
-    if not 1 <= args.episodes <= len(EVAL_SEEDS):
-        parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
-    if args.workers < 1:
-        parser.error(f"--workers must be >= 1, got {args.workers}")
-    if args.env not in fpgym.registered_ids():
-        parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    check_eval_args(parser, args)
     from fpgym.eval import protocol
     from fpgym.eval.runner import run_jobs
 

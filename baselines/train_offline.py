@@ -24,10 +24,10 @@ import os
 import sys
 import time
 
-import fpgym
+import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import one_line
-from fpgym.tools.cli import FILE_ERRORS, OneLineParser, refuse
+from fpgym.tools.cli import FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse
 
 
 
@@ -42,25 +42,16 @@ def main(argv: list[str] | None = None) -> int:
 
     d = OfflineConfig()
     parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="fpgym/PumaPolish-v0", help="env whose default dataset to learn from")
-    parser.add_argument("--dataset", nargs="+", default=None,
-                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
-    parser.add_argument("--path", default=None,
-                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    add_dataset_args(parser)
     parser.add_argument("--out", default=None, help="where to save the model (default: runs/offline/<EnvName>.d3)")
     parser.add_argument("--observation", choices=("env", "policy"), default=d.observation)
     parser.add_argument("--steps", type=int, default=d.steps, help="gradient steps")
     parser.add_argument("--batch-size", type=int, default=d.batch_size)
     parser.add_argument("--alpha", type=float, default=d.alpha, help="TD3+BC's alpha")
     parser.add_argument("--seed", type=int, default=d.seed)
-    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
-    parser.add_argument("--no-eval", action="store_true", help="train and save only")
-    parser.add_argument("--json", help="write the evaluation rows and summary here")
+    add_eval_args(parser, workers=False)
     args = parser.parse_args(argv)
-    if not 1 <= args.episodes <= len(EVAL_SEEDS):
-        parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
-    if args.env not in fpgym.registered_ids():
-        parser.error(f"unknown env {args.env!r}; choose one of {', '.join(fpgym.registered_ids())}")
+    check_eval_args(parser, args)
     try:
         config = OfflineConfig(steps=args.steps, batch_size=args.batch_size, alpha=args.alpha, seed=args.seed,
                                observation=args.observation)

@@ -25,10 +25,48 @@ class OneLineParser(argparse.ArgumentParser):
         sys.exit(2)
 
 
+def add_dataset_args(parser: argparse.ArgumentParser, what: str = "learn from") -> None:
+    """``--env`` (whose default dataset to ``what``), ``--dataset`` and ``--path``: the datasets a learner reads."""
+    parser.add_argument("--env", default="fpgym/PumaPolish-v0", help=f"env whose default dataset to {what}")
+    parser.add_argument("--dataset", nargs="+", default=None,
+                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
+    parser.add_argument("--path", default=None,
+                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+
+
+def add_eval_args(parser: argparse.ArgumentParser, json_help: str = "write the evaluation rows and summary here",
+                  workers: bool = True) -> None:
+    """How a learner is scored by the protocol: ``--episodes`` (the first N evaluation seeds), ``--workers`` (local
+    processes; ``workers=False``: the script scores in its own process), ``--no-eval`` and ``--json``."""
+    from fpgym.eval.protocol import EVAL_SEEDS
+
+    parser.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help="evaluation seeds to run (first N)")
+    if workers:
+        parser.add_argument("--workers", type=int, default=1, help="local processes for the evaluation episodes")
+    parser.add_argument("--no-eval", action="store_true", help="train and save only")
+    parser.add_argument("--json", help=json_help)
+
+
+def check_eval_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Ends the script in one line (exit 2) on an unknown ``--env`` (with "did you mean") or ``--episodes`` /
+    ``--workers`` out of range, before anything is read or trained."""
+    from fpgym.eval.protocol import EVAL_SEEDS
+    from fpgym.registration import check_env_id
+
+    if not 1 <= args.episodes <= len(EVAL_SEEDS):
+        parser.error(f"--episodes must be in 1..{len(EVAL_SEEDS)} (the protocol's evaluation seeds)")
+    if getattr(args, "workers", 1) < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    try:
+        check_env_id(args.env)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
 def refuse(prog: str, exc: BaseException | str) -> int:
     """Prints ``PROG: error: <exc>`` on one line of stderr and returns the exit status 2."""
     print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
     return 2
 
 
-__all__ = ["FILE_ERRORS", "OneLineParser", "refuse"]
+__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "check_eval_args", "refuse"]
