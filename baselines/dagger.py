@@ -23,7 +23,6 @@ A bad file or argument ends the script with exit code 2 and one line on stderr, 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -31,7 +30,9 @@ import time
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import observed_by
-from fpgym.tools.cli import FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse
+from fpgym.tools.cli import (
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse, report,
+)
 
 
 
@@ -77,7 +78,6 @@ def main(argv: list[str] | None = None) -> int:
                                           label="expert", base=args.base, ignore=tuple(args.ignore)))
     except ValueError as exc:
         parser.error(str(exc))
-    from fpgym.eval import protocol
     from fpgym.eval.runner import run_jobs
     from fpgym.learn.demonstrations import default_dataset_id, fpgym_metadata, load, recover_env
 
@@ -128,16 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", *teachers, first, last) for s in seeds]
     rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
             for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    summary = protocol.summarize(rows)
-    print(protocol.protocol_table(summary))
-    print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
-          f"{REPORT_LEVEL!r}{', env kwargs ' + str(kwargs) if kwargs else ''}; {time.perf_counter() - started:.0f} s)")
+    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
+           {"policy": last, "info": policy.info})
     print(f"data: bc-policy-obs {log['initial_transitions']} transitions, 0 online expert queries; dagger "
           f"{policy.info['transitions']} transitions, {log['expert_queries']} online expert queries")
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"policy": last, "info": policy.info, "episodes": rows, "summary": summary}, f, indent=2,
-                      default=float)
     return 0
 
 

@@ -9,7 +9,7 @@ Trains an MLP obs → action by MSE on the dataset (``--dataset``; default ``fpg
 ``collect_demos.py`` writes at the protocol's training level), saves it (``--out``, a ``.npz`` that
 ``fpgym.policies.bc_policy.BCPolicy.load`` reads), then runs the expert and the BC policy on the protocol's
 evaluation seeds (fpgym.eval.protocol.EVAL_SEEDS, the first ``--episodes``) at its reporting level (``test``) with
-the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI] over the seeds).
+the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % bootstrap CI of the mean] over the seeds).
 ``--load`` skips training and scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row
 and the summary. ``--observation policy`` learns on the recorded policy observation (the policy then acts with the
 expert riding along), ``--base expert|command`` makes the network give the change from the expert's previous action
@@ -25,7 +25,6 @@ ends the script with exit code 2 and one line on stderr naming the file and what
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -33,7 +32,9 @@ from typing import Any
 
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
-from fpgym.tools.cli import FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse
+from fpgym.tools.cli import (
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse, report,
+)
 
 
 
@@ -115,7 +116,6 @@ def main(argv: list[str] | None = None) -> int:
     add_eval_args(parser)
     args = parser.parse_args(argv)
     check_eval_args(parser, args)
-    from fpgym.eval import protocol
     from fpgym.eval.runner import run_jobs
 
     # every check of files and arguments, before anything is trained or scored
@@ -159,14 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
     rows = [{**row, "policy": "bc" if row["policy"] == path else row["policy"]}
             for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    summary = protocol.summarize(rows)
-    print(protocol.protocol_table(summary))
-    print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
-          f"{REPORT_LEVEL!r}{', env kwargs ' + str(kwargs) if kwargs else ''}; {time.perf_counter() - started:.0f} s)")
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"policy": path, "info": policy.info, "episodes": rows, "summary": summary}, f, indent=2,
-                      default=float)
+    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
+           {"policy": path, "info": policy.info})
     return 0
 
 

@@ -19,7 +19,6 @@ code 2 and one line on stderr.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -27,7 +26,9 @@ import time
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import one_line
-from fpgym.tools.cli import FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse
+from fpgym.tools.cli import (
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse, report,
+)
 
 
 
@@ -88,7 +89,6 @@ def main(argv: list[str] | None = None) -> int:
           f"{config.steps} steps in {time.perf_counter() - started:.0f} s; saved {out}")
     if args.no_eval:
         return 0
-    from fpgym.eval import protocol
     from fpgym.eval.runner import run_jobs
 
     seeds = EVAL_SEEDS[: args.episodes]
@@ -96,14 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = [row for row, _ in run_jobs([(info["env_id"], "expert", s, REPORT_LEVEL) for s in seeds],
                                        info["env_kwargs"], workers=1, progress=False)]
     rows += offline_rl.evaluate(algo, info, seeds, REPORT_LEVEL)
-    summary = protocol.summarize(rows)
-    print(protocol.protocol_table(summary))
-    print(f"\n(mean / IQM [95 % bootstrap CI] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
-          f"{REPORT_LEVEL!r}; {time.perf_counter() - started:.0f} s; td3+bc: {info['transitions']} transitions, "
-          "0 online expert queries)")
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"model": out, "info": info, "episodes": rows, "summary": summary}, f, indent=2, default=float)
+    report(rows, seeds, time.perf_counter() - started, f"td3+bc: {info['transitions']} transitions, 0 online expert "
+           "queries", args.json, {"model": out, "info": info})
     return 0
 
 

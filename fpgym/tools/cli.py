@@ -4,9 +4,11 @@ file or argument ends them with one line on stderr and exit status 2, as argpars
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import zipfile
-from typing import NoReturn
+from collections.abc import Sequence
+from typing import Any, NoReturn
 
 from fpgym.policies.bc_policy import one_line
 
@@ -63,10 +65,33 @@ def check_eval_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -
         parser.error(str(exc))
 
 
+def report(rows: list[dict[str, Any]], seeds: Sequence[int], seconds: float, note: str = "",
+           json_path: str | None = None, record: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Prints the protocol's table of ``rows`` (:func:`fpgym.eval.protocol.summarize`) with its legend, and writes
+    ``record`` with the rows and the summary to ``json_path`` (its folder made; ``wrote PATH`` printed).
+
+    Returns:
+        The summary.
+    """
+    from fpgym.eval import protocol
+    from fpgym.tools.outputs import prepare, wrote
+
+    summary = protocol.summarize(rows)
+    print(protocol.protocol_table(summary))
+    print(f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
+          f"{protocol.REPORT_LEVEL!r}{'; ' + note if note else ''}; {seconds:.0f} s)")
+    if json_path:
+        with open(prepare(json_path), "w", encoding="utf-8") as f:
+            json.dump({**(record or {}), "episodes": rows, "summary": summary}, f, indent=2, default=float)
+        wrote(json_path)
+    return summary
+
+
 def refuse(prog: str, exc: BaseException | str) -> int:
     """Prints ``PROG: error: <exc>`` on one line of stderr and returns the exit status 2."""
     print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
     return 2
 
 
-__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "check_eval_args", "refuse"]
+__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "check_eval_args", "refuse",
+           "report"]
