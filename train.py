@@ -50,10 +50,8 @@ def main(argv: list[str] | None = None) -> int:
 
     require_or_exit("train.py", "train", "torch", "stable_baselines3", what="train.py")
     from fpgym.eval.scaleout import ResourceError
-    from fpgym.learn.rl_training import (
-        ALGOS, WORKER_ERRORS, SweepFailures, TrainConfig, WorkerDiedError, default_timeout, finished_run, run_sweep,
-        sweep_configs, sweep_table, train,
-    )
+    from fpgym.learn.rl_training import ALGOS, WORKER_ERRORS, TrainConfig, WorkerDiedError, train
+    from fpgym.learn.sweep import SweepFailures, default_timeout, finished_run, run_sweep, sweep_configs, sweep_table
     from fpgym.policies.saved_run import RunFileError, RunLock
 
     d = TrainConfig()

@@ -144,7 +144,8 @@ def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_fil
     import tempfile
     from dataclasses import asdict
 
-    from fpgym.learn.rl_training import TrainConfig, _train_task
+    from fpgym.learn.rl_training import TrainConfig
+    from fpgym.learn.sweep import _train_task
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "node-tmp"))
     (tmp_path / "node-tmp").mkdir()
@@ -171,7 +172,8 @@ def test_bad_fault_arguments_are_one_line_errors(args: list[str], message: str, 
 
 
 def test_the_default_timeout_grows_with_the_run() -> None:
-    from fpgym.learn.rl_training import TrainConfig, default_timeout
+    from fpgym.learn.rl_training import TrainConfig
+    from fpgym.learn.sweep import default_timeout
 
     assert default_timeout(TrainConfig(env=ENV, timesteps=200, eval_episodes=1)) == 120 + 20 + 180
     assert default_timeout(TrainConfig(env=ENV, timesteps=60_000, eval_episodes=5)) == 120 + 6000 + 900

@@ -150,7 +150,8 @@ def test_a_space_is_data() -> None:
 
 def test_training_defaults_per_robot_interface() -> None:
     pytest.importorskip("stable_baselines3")
-    from fpgym.learn.rl_training import TRAIN_DEFAULTS, TrainConfig, sweep_configs
+    from fpgym.learn.rl_training import TRAIN_DEFAULTS, TrainConfig
+    from fpgym.learn.sweep import sweep_configs
 
     irb = TrainConfig(env="fpgym/Irb140Insert-v0")
     assert (irb.policy_period, irb.learning_starts, irb.timesteps, irb.train_freq, irb.space, irb.scale) == (

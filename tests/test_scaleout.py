@@ -114,7 +114,8 @@ def test_train_sweep_on_ray(local_ray, tmp_path: Path) -> None:
 
 
 def test_sweep_needs_distinct_folders_and_known_settings(tmp_path: Path) -> None:
-    from fpgym.learn.rl_training import TrainConfig, ray_sweep, sweep_configs
+    from fpgym.learn.rl_training import TrainConfig
+    from fpgym.learn.sweep import ray_sweep, sweep_configs
 
     base = TrainConfig(out=str(tmp_path))
     configs = sweep_configs(base, {"seed": [0, 1], "scale": [0.01, 0.02]})
@@ -128,7 +129,8 @@ def test_sweep_needs_distinct_folders_and_known_settings(tmp_path: Path) -> None
 
 def test_train_sweep_local_backend(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
-    from fpgym.learn.rl_training import TrainConfig, run_sweep, sweep_configs
+    from fpgym.learn.rl_training import TrainConfig
+    from fpgym.learn.sweep import run_sweep, sweep_configs
 
     base = TrainConfig(env="fpgym/Irb140Polish-v0", timesteps=100, n_envs=1, eval_episodes=1, eval_freq=100_000,
                        checkpoint_freq=100_000, out=str(tmp_path), progress_bar=False)

@@ -1,7 +1,9 @@
 """Learning: trainers and their data (above :mod:`fpgym.eval`, which they use to score what they learn).
 
-* :mod:`fpgym.learn.rl_training` — residual (or from-scratch) RL with stable-baselines3, sweeps (``train.py``;
-  extra ``train``).
+* :mod:`fpgym.learn.rl_training` — residual (or from-scratch) RL with stable-baselines3: one run, its resumable
+  checkpoints (``train.py``; extra ``train``).
+* :mod:`fpgym.learn.sweep` — sweeps of runs, on Ray or in this process, each run's failure its own, resumable
+  (``train.py --sweep``; extra ``train``).
 * :mod:`fpgym.learn.bc_training` — behaviour cloning on demonstrations (extras ``offline`` and ``train``).
 * :mod:`fpgym.learn.demonstrations` — expert demonstrations as Minari datasets (extra ``offline``): expert, noisy and
   replay kinds, with the policy observation and the expert's action per step.
