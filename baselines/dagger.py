@@ -31,7 +31,8 @@ import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import observed_by
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse, report,
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, check_writable, load_datasets, refuse,
+    report,
 )
 
 
@@ -79,26 +80,13 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     from fpgym.eval.runner import run_jobs
-    from fpgym.learn.demonstrations import default_dataset_id, fpgym_metadata, load, recover_env
+    from fpgym.learn.demonstrations import default_dataset_id
 
     try:  # every check of files and arguments before the first gradient step
         if args.json:
-            if os.path.isdir(args.json):
-                raise ValueError(f"{args.json}: --json is a folder")
-            os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+            check_writable(args.json, "--json")
         ids = args.dataset or [default_dataset_id(args.env, "train")]
-        datasets = []
-        for dataset_id in ids:
-            try:
-                dataset = load(dataset_id, args.path)
-            except FileNotFoundError as exc:
-                raise FileNotFoundError(f"{exc} (write it with baselines/collect_demos.py, or give --path)") from None
-            recover_env(dataset, eval_env=True).close()
-            datasets.append(dataset)
-        env_ids = sorted({fpgym_metadata(x)["env_id"] for x in datasets})
-        if len(env_ids) != 1:
-            raise ValueError(f"the datasets come from different envs: {', '.join(env_ids)}")
-        env_id = env_ids[0]
+        datasets, env_id = load_datasets(ids, args.path)
         out = args.out or os.path.join("runs", "dagger", env_id.split("/")[-1])
         if os.path.isfile(out):
             raise ValueError(f"{out}: --out is a file, not a folder")

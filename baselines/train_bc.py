@@ -33,18 +33,13 @@ from typing import Any
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse, report,
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, check_writable, load_datasets, refuse,
+    report,
 )
 
 
 
 
-
-def _check_writable(path: str, what: str) -> None:
-    """Refuses an output path that is a folder or whose folder cannot be created (before anything is trained)."""
-    if os.path.isdir(path):
-        raise ValueError(f"{path}: {what} is a folder")
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
 
 
 def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, Any]]:
@@ -66,24 +61,6 @@ def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, An
         env.close()
     return policy, env_id, kwargs
 
-
-def _checked_datasets(ids: list[str], root: str | None) -> tuple[list[Any], str]:
-    """The datasets, each loaded and checked (:func:`fpgym.learn.demonstrations.load`) and its reporting env built
-    from its checked record (:func:`~fpgym.learn.demonstrations.recover_env`): ``(datasets, env_id)``."""
-    from fpgym.learn.demonstrations import fpgym_metadata, load, recover_env
-
-    datasets = []
-    for dataset_id in ids:
-        try:
-            dataset = load(dataset_id, root)
-        except FileNotFoundError as exc:
-            raise FileNotFoundError(f"{exc} (write it with baselines/collect_demos.py, or give --path)") from None
-        recover_env(dataset, eval_env=True).close()
-        datasets.append(dataset)
-    env_ids = sorted({fpgym_metadata(d)["env_id"] for d in datasets})
-    if len(env_ids) != 1:
-        raise ValueError(f"the datasets come from different envs: {', '.join(env_ids)}")
-    return datasets, env_ids[0]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     # every check of files and arguments, before anything is trained or scored
     try:
         if args.json:
-            _check_writable(args.json, "--json")
+            check_writable(args.json, "--json")
         if args.load is not None:
             policy, env_id, kwargs = _checked_policy(args.load, args.env)
             path = args.load
@@ -133,9 +110,9 @@ def main(argv: list[str] | None = None) -> int:
                               observation=args.observation, label=args.label, base=args.base,
                               ignore=tuple(args.ignore))
             ids = args.dataset or [default_dataset_id(args.env, "train")]
-            datasets, env_id = _checked_datasets(ids, args.path)
+            datasets, env_id = load_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")
-            _check_writable(path, "--out")
+            check_writable(path, "--out")
     except FILE_ERRORS as exc:
         return refuse("train_bc.py", exc)
     if args.load is None:

@@ -25,9 +25,9 @@ import time
 
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
-from fpgym.policies.bc_policy import one_line
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, refuse, report,
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, check_writable, load_datasets, refuse,
+    report,
 )
 
 
@@ -58,21 +58,15 @@ def main(argv: list[str] | None = None) -> int:
                                observation=args.observation)
     except ValueError as exc:
         parser.error(str(exc))
-    from fpgym.learn.demonstrations import default_dataset_id, load, recover_env
+    from fpgym.learn.demonstrations import default_dataset_id
 
     try:  # the datasets and the output paths, before anything is trained
         ids = args.dataset or [default_dataset_id(args.env, "train")]
-        datasets = []
-        for dataset_id in ids:
-            dataset = load(dataset_id, args.path)
-            recover_env(dataset, eval_env=True).close()
-            datasets.append(dataset)
+        datasets, _ = load_datasets(ids, args.path)
         out = args.out or os.path.join("runs", "offline", f"{args.env.split('/')[-1]}.d3")
-        for path in (out, args.json):
-            if path and os.path.isdir(path):
-                raise ValueError(f"{path}: is a folder")
+        for path, what in ((out, "--out"), (args.json, "--json")):
             if path:
-                os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+                check_writable(path, what)
         from fpgym.learn import offline_rl
     except (ImportError, *FILE_ERRORS) as exc:
         return refuse("train_offline.py", exc)
@@ -82,8 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             f"step {step}/{config.steps}: " + ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()),
             file=sys.stderr, flush=True))
     except (ImportError, *FILE_ERRORS) as exc:
-        print(f"train_offline.py: error: {one_line(exc)}", file=sys.stderr)
-        return 2
+        return refuse("train_offline.py", exc)
     algo.save(out)
     print(f"TD3+BC on {', '.join(ids)} ({config.observation} observation): {info['transitions']} transitions, "
           f"{config.steps} steps in {time.perf_counter() - started:.0f} s; saved {out}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import zipfile
 from collections.abc import Sequence
@@ -65,6 +66,44 @@ def check_eval_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -
         parser.error(str(exc))
 
 
+def check_writable(path: str, what: str) -> None:
+    """Refuses an output path that is a folder, and makes its folder (before anything is trained).
+
+    Raises:
+        ValueError: ``path`` is a folder (named with ``what``, e.g. ``--json``).
+        OSError: its folder cannot be made.
+    """
+    from fpgym.tools.outputs import prepare
+
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: {what} is a folder")
+    prepare(path)
+
+
+def load_datasets(ids: Sequence[str], root: str | None) -> tuple[list[Any], str]:
+    """The Minari datasets ``ids`` under ``root``, each with its env rebuilt once from its checked record
+    (:func:`fpgym.learn.demonstrations.recover_env`), all of one env: ``(datasets, env_id)``.
+
+    Raises:
+        FileNotFoundError: a dataset that is not there (saying how to write one).
+        ValueError: a bad record, or datasets of several envs.
+    """
+    from fpgym.learn.demonstrations import fpgym_metadata, load, recover_env
+
+    datasets = []
+    for dataset_id in ids:
+        try:
+            dataset = load(dataset_id, root)
+        except FileNotFoundError as exc:
+            raise FileNotFoundError(f"{exc} (write it with baselines/collect_demos.py, or give --path)") from None
+        recover_env(dataset, eval_env=True).close()
+        datasets.append(dataset)
+    env_ids = sorted({fpgym_metadata(d)["env_id"] for d in datasets})
+    if len(env_ids) != 1:
+        raise ValueError(f"the datasets come from different envs: {', '.join(env_ids)}")
+    return datasets, env_ids[0]
+
+
 def report(rows: list[dict[str, Any]], seeds: Sequence[int], seconds: float, note: str = "",
            json_path: str | None = None, record: dict[str, Any] | None = None) -> dict[str, Any]:
     """Prints the protocol's table of ``rows`` (:func:`fpgym.eval.protocol.summarize`) with its legend, and writes
@@ -93,5 +132,5 @@ def refuse(prog: str, exc: BaseException | str) -> int:
     return 2
 
 
-__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "check_eval_args", "refuse",
-           "report"]
+__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "check_eval_args", "check_writable",
+           "load_datasets", "refuse", "report"]
