@@ -201,11 +201,10 @@ def main(argv: list[str] | None = None) -> int:
         timeout = [default_timeout(jobs[k][0], env_kwargs) for k in todo]
     new: dict[int, tuple[dict[str, Any], Any]] = {}
     failures: list[Any] = []
-    for path in (rows_path, args.json, args.csv):
-        if path and os.path.dirname(path):
-            os.makedirs(os.path.dirname(path), exist_ok=True)  # --json results/x.json in a fresh clone
+    for path in (rows_path, args.json, args.csv):  # their folders made before any episode runs
+        if path:
+            prepare(path)
     fresh = not os.path.exists(rows_path)
-    prepare(rows_path)
     rows_file = open(rows_path, "a", encoding="utf-8")  # noqa: SIM115 - open across the run, closed below
 
     def write_row(i: int, result: tuple[dict[str, Any], Any]) -> None:
@@ -262,13 +261,11 @@ def main(argv: list[str] | None = None) -> int:
         print("\n(each cell: mean (worst) over the episodes; worst is the largest, or the smallest for success and "
               "return: docs/glossary.md)")
     if args.json:
-        prepare(args.json)
         with open(args.json, "w", encoding="utf-8") as f:
             extra = {"protocol": protocol.summarize(rows)} if args.protocol and rows else {}
             json.dump({"episodes": rows, "aggregate": table, **extra}, f, indent=2)
         wrote(args.json)
     if args.csv and table:
-        prepare(args.csv)
         with open(args.csv, "w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=list(table[0]))
             writer.writeheader()
