@@ -49,6 +49,7 @@ import gymnasium as gym
 import numpy as np
 
 from fpgym.extras import require
+from fpgym.registration import RENDER_KWARGS
 from fpgym.policies.versions import VERSION_KEYS, VersionMismatchError, check_record, version_record
 
 RUN_FILE = "run.json"
@@ -558,7 +559,7 @@ class RunPolicy:
         return self.model.predict(obs, deterministic=True)[0]
 
 
-UNSHAPING_KWARGS = ("randomize", "render_mode", "width", "height", "camera")
+UNSHAPING_KWARGS = ("randomize", *RENDER_KWARGS)
 """Env kwargs that change neither the observation nor the action space (left out of :func:`differing_kwargs`)."""
 
 
