@@ -31,8 +31,8 @@ import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import observed_by
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, check_writable, load_datasets, refuse,
-    report,
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, add_fit_args, check_eval_args, check_writable,
+    fit_settings, load_datasets, refuse, report,
 )
 
 
@@ -61,22 +61,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="'expert' (default): the network gives the change from the expert's previous action (a "
                         "signal of the policy observation); 'command': from the last command the robot accepted "
                         "(the IRB140's joint targets); 'none': the whole action")
-    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
-                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
-    parser.add_argument("--steps", type=int, default=b.steps, help="gradient steps per fit")
-    parser.add_argument("--batch-size", type=int, default=b.batch_size)
-    parser.add_argument("--lr", type=float, default=b.learning_rate, help="initial learning rate (cosine decay)")
-    parser.add_argument("--hidden", type=int, nargs="+", default=list(b.hidden), help="hidden layer widths")
-    parser.add_argument("--seed", type=int, default=b.seed, help="training seed")
+    add_fit_args(parser, b, per_fit=True, activation=False)
     add_eval_args(parser, "write the evaluation rows, summary and rounds here")
     args = parser.parse_args(argv)
     check_eval_args(parser, args)
     try:
         config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
                               teacher=args.teacher,
-                              bc=BCConfig(hidden=tuple(args.hidden), steps=args.steps, batch_size=args.batch_size,
-                                          learning_rate=args.lr, seed=args.seed, observation="policy",
-                                          label="expert", base=args.base, ignore=tuple(args.ignore)))
+                              bc=BCConfig(**fit_settings(args), observation="policy", label="expert", base=args.base))
     except ValueError as exc:
         parser.error(str(exc))
     from fpgym.eval.runner import run_jobs

@@ -33,8 +33,8 @@ from typing import Any
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, check_writable, load_datasets, refuse,
-    report,
+    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, add_fit_args, check_eval_args, check_writable,
+    fit_settings, load_datasets, refuse, report,
 )
 
 
@@ -73,14 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     add_dataset_args(parser)
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
-    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
-                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
-    parser.add_argument("--steps", type=int, default=d.steps, help="gradient steps")
-    parser.add_argument("--batch-size", type=int, default=d.batch_size)
-    parser.add_argument("--lr", type=float, default=d.learning_rate, help="initial learning rate (cosine decay)")
-    parser.add_argument("--hidden", type=int, nargs="+", default=list(d.hidden), help="hidden layer widths")
-    parser.add_argument("--activation", choices=("relu", "tanh"), default=d.activation)
-    parser.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    add_fit_args(parser, d)
     parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=d.observation,
                         help="what the policy sees: the env's observation, or the recorded policy observation (the "
                         "expert's signals, task-frame errors, history; it then acts with the expert riding along)")
@@ -105,10 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from fpgym.learn.demonstrations import default_dataset_id
 
-            config = BCConfig(hidden=tuple(args.hidden), activation=args.activation, steps=args.steps,
-                              batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
-                              observation=args.observation, label=args.label, base=args.base,
-                              ignore=tuple(args.ignore))
+            config = BCConfig(**fit_settings(args), observation=args.observation, label=args.label, base=args.base)
             ids = args.dataset or [default_dataset_id(args.env, "train")]
             datasets, env_id = load_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")

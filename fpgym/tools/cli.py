@@ -37,6 +37,33 @@ def add_dataset_args(parser: argparse.ArgumentParser, what: str = "learn from") 
                         help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
 
 
+def add_fit_args(parser: argparse.ArgumentParser, defaults: Any, per_fit: bool = False,
+                 activation: bool = True) -> None:
+    """A behaviour-cloning network's fit settings, defaults from ``defaults`` (a
+    :class:`fpgym.learn.bc_training.BCConfig`): ``--ignore``, ``--steps`` (``per_fit``: of each of several fits),
+    ``--batch-size``, ``--lr``, ``--hidden``, ``--activation`` (if ``activation``) and ``--seed``; read back by
+    :func:`fit_settings`."""
+    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
+                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
+    parser.add_argument("--steps", type=int, default=defaults.steps,
+                        help="gradient steps per fit" if per_fit else "gradient steps")
+    parser.add_argument("--batch-size", type=int, default=defaults.batch_size)
+    parser.add_argument("--lr", type=float, default=defaults.learning_rate, help="initial learning rate (cosine decay)")
+    parser.add_argument("--hidden", type=int, nargs="+", default=list(defaults.hidden), help="hidden layer widths")
+    if activation:
+        parser.add_argument("--activation", choices=("relu", "tanh"), default=defaults.activation)
+    parser.add_argument("--seed", type=int, default=defaults.seed, help="training seed")
+
+
+def fit_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``BCConfig`` fields :func:`add_fit_args`' options set."""
+    out = {"hidden": tuple(args.hidden), "steps": args.steps, "batch_size": args.batch_size,
+           "learning_rate": args.lr, "seed": args.seed, "ignore": tuple(args.ignore)}
+    if hasattr(args, "activation"):
+        out["activation"] = args.activation
+    return out
+
+
 def add_eval_args(parser: argparse.ArgumentParser, json_help: str = "write the evaluation rows and summary here",
                   workers: bool = True) -> None:
     """How a learner is scored by the protocol: ``--episodes`` (the first N evaluation seeds), ``--workers`` (local
@@ -132,5 +159,5 @@ def refuse(prog: str, exc: BaseException | str) -> int:
     return 2
 
 
-__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "check_eval_args", "check_writable",
-           "load_datasets", "refuse", "report"]
+__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "add_fit_args", "check_eval_args",
+           "check_writable", "fit_settings", "load_datasets", "refuse", "report"]
