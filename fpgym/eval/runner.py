@@ -154,7 +154,7 @@ retry succeeds); ``seed=3:raise-once:MARKER`` raises likewise only once. Several
 nothing."""
 
 
-def _inject(fault: str | None, seed: int) -> None:
+def inject_fault(fault: str | None, seed: int) -> None:
     """The faults of :data:`FAULT_ENV` for this seed (a test hook; nothing without one)."""
     if not fault:
         return
@@ -190,7 +190,7 @@ def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = Fa
     ``model``: the bytes of the job's saved model, if it names one (read once by the caller); ``trust``:
     :func:`rollout`'s; ``fault``: the test hook :data:`FAULT_ENV`'s value."""
     env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
-    _inject(fault, seed)
+    inject_fault(fault, seed)
     row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model, trust=trust)
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
 
@@ -246,7 +246,7 @@ class JobFailures(RuntimeError):
         super().__init__(f"{len(failures)} of {len(results)} jobs failed; the first: {failures[0]}")
 
 
-def _error_line(exc: BaseException) -> str:
+def error_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
@@ -413,7 +413,7 @@ def run_jobs(
                     done(k, result)
                     break
                 else:
-                    failed(k, "error", _error_line(error), error)
+                    failed(k, "error", error_line(error), error)
         else:
             _pool_jobs(jobs, kwargs, trace, trust, fault, max(1, workers), limits, retries, retry_exceptions,
                        done, failed)
@@ -481,7 +481,7 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                         if retry_exceptions and raised[k] <= retries:
                             waiting.insert(0, k)
                         else:
-                            failed(k, "error", _error_line(exc), exc)
+                            failed(k, "error", error_line(exc), exc)
                     else:
                         done(k, result)
                 now = time.monotonic()

@@ -44,7 +44,7 @@ except ImportError:  # the train extra missing: named in one line (fpgym.extras)
 
 import fpgym
 from fpgym.eval.runner import aggregate, markdown_table
-from fpgym.eval.runner import _inject as inject_fault  # the evaluation's own, reused
+from fpgym.eval.runner import inject_fault
 from fpgym.experts import ACTION
 from fpgym.eval.run_env import make_run_env
 from fpgym.policies.registry import expert_options

@@ -23,7 +23,7 @@ from typing import Any
 
 
 from fpgym.eval.runner import FAULT_ENV
-from fpgym.eval.runner import _error_line as error_line  # the evaluation's own, reused
+from fpgym.eval.runner import error_line
 from fpgym.learn.rl_training import (
     SWEEP_TOKEN, TrainConfig, WorkerDiedError, checkpoint_step, comparable_config, empty_staging, settle_staging,
     train, train_into,
