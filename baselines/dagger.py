@@ -39,6 +39,54 @@ from fpgym.tools.cli import (
 
 
 
+def _residual_main(parser: argparse.ArgumentParser, args: argparse.Namespace, config: object) -> int:
+    """``--teacher-run``: behaviour cloning and DAgger of a residual run, scored beside the run, the expert and the
+    classical controllers that need no more than the run's sensors."""
+    from fpgym.eval.runner import run_jobs
+    from fpgym.learn import dagger
+    from fpgym.policies.registry import CLASSICAL, policy_env_kwargs, supports
+
+    if args.teacher is not None or args.dataset:
+        parser.error("--teacher-run is the teacher and its episodes the data: leave out --teacher and --dataset")
+    try:
+        if args.json:
+            check_writable(args.json, "--json")
+        spec = dagger.load_teacher(args.teacher_run).spec
+        if spec.env != args.env:
+            raise ValueError(f"{args.teacher_run} was trained on {spec.env}, not --env {args.env}")
+        out = args.out or os.path.join("runs", "dagger", spec.env.split("/")[-1] + "-residual")
+        if os.path.isfile(out):
+            raise ValueError(f"{out}: --out is a file, not a folder")
+        started = time.perf_counter()
+        policy = dagger.run_residual(args.teacher_run, config, args.demos, out,
+                                     progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except FILE_ERRORS as exc:
+        return refuse("dagger.py", exc)
+    log = policy.info["dagger"]
+    first, last = os.path.join(out, "round0.npz"), os.path.join(out, f"round{config.rounds}.npz")
+    print(f"residual DAgger of {args.teacher_run}: {log['initial_transitions']} demonstrated policy steps "
+          f"({args.demos} episodes), {policy.info['transitions']} after {config.rounds} rounds of {config.episodes} "
+          f"episodes, {log['expert_queries']} online teacher queries, {time.perf_counter() - started:.0f} s; saved "
+          f"{out}/round*.npz")
+    if args.no_eval:
+        return 0
+    kwargs = {k: v for k, v in spec.env_kwargs.items() if k != "randomize"}
+    same_sensors = [name for name in CLASSICAL if not name.startswith("privileged") and supports(name, spec.env)
+                    and all(kwargs.get(k) == v for k, v in policy_env_kwargs(name, spec.env).items())]
+    names = {args.teacher_run: f"teacher ({spec.algo} residual run)", first: "bc-residual", last: "dagger-residual"}
+    seeds = EVAL_SEEDS[: args.episodes]
+    started = time.perf_counter()
+    jobs = [(spec.env, name, s, REPORT_LEVEL) for name in (*same_sensors, args.teacher_run, first, last)
+            for s in seeds]
+    rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
+            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
+    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
+           {"policy": last, "info": policy.info})
+    print(f"data: bc-residual {log['initial_transitions']} policy steps, 0 online teacher queries; dagger-residual "
+          f"{policy.info['transitions']} policy steps, {log['expert_queries']} online teacher queries")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     from fpgym.learn.bc_training import BCConfig
@@ -57,6 +105,11 @@ def main(argv: list[str] | None = None) -> int:
                         help="the classical controller that labels the rollouts (default: the dataset's teacher, "
                         "whose signals the policy observation carries; e.g. privileged: the student never sees the "
                         "ground truth, the teacher's labels do); scored beside the expert")
+    parser.add_argument("--teacher-run", default=None, metavar="RUN",
+                        help="a saved residual run (train.py's folder) as the teacher instead of a dataset: behaviour "
+                        "cloning on --demos of its episodes, then DAgger, of a residual student over the run's expert "
+                        "(--dataset, --path, --teacher and --base do not apply)")
+    parser.add_argument("--demos", type=int, default=4, help="with --teacher-run: the teacher's episodes of round 0")
     parser.add_argument("--base", choices=("none", "expert", "command"), default="expert",
                         help="'expert' (default): the network gives the change from the expert's previous action (a "
                         "signal of the policy observation); 'command': from the last command the robot accepted "
@@ -73,6 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     from fpgym.eval.runner import run_jobs
     from fpgym.learn.demonstrations import default_dataset_id
+
+    if args.teacher_run is not None:
+        return _residual_main(parser, args, config)
 
     try:  # every check of files and arguments before the first gradient step
         if args.json:

@@ -112,6 +112,59 @@ class Correctable:
         return additive_act(self, obs, correction)
 
 
+class Corrector:
+    """An expert and one of its residual spaces at an authority: a residual ``a ∈ [-1, 1]ⁿ`` becomes the correction
+    ``scale · a · units`` and the expert's action with it applied (``"action"`` spaces: ``clip(expert(obs) +
+    scale·a, −1, 1)``). What :class:`fpgym.wrappers.Residual` applies at every inner step, and
+    :class:`fpgym.policies.observation.ExpertCorrected` for a policy acting on the env's own action.
+
+    Args:
+        expert: ``obs → action`` (a :class:`Correctable` offers its spaces; a plain callable only ``"action"``,
+            default authority 0.1).
+        space: the residual space's name (``None``: the expert's default).
+        scale: the authority in the space's units (``None``: its ``default_scale``; at most its ``max_scale``).
+        n_action: the env's action size.
+
+    Raises:
+        ValueError: a space the expert does not offer, a scale outside [0, max_scale], an additive space of
+            another size than the action.
+    """
+
+    def __init__(self, expert: Any, space: str | None, scale: float | None, n_action: int) -> None:
+        import numbers
+
+        if hasattr(expert, "residual_space"):
+            rspace = expert.residual_space(space)
+        elif space not in (None, ACTION):
+            raise ValueError(f"{type(expert).__name__} offers no residual space {space!r}; a plain callable offers "
+                             f"only {ACTION!r}")
+        else:
+            rspace = action_space(n_action, 0.1)
+        scale = rspace.default_scale if scale is None else scale
+        if isinstance(scale, bool) or not (isinstance(scale, numbers.Real) and 0 <= scale <= rspace.max_scale):
+            raise ValueError(f"scale must be in [0, {rspace.max_scale:g}] for the {rspace.name!r} residual space, "
+                             f"got {scale!r}")
+        if rspace.additive and rspace.size != n_action:
+            raise ValueError(f"the additive residual space {rspace.name!r} has {rspace.size} dimensions, the env's "
+                             f"action {n_action}")
+        self.expert = expert
+        self.space = rspace
+        self.scale = float(scale)
+        self._units = None if rspace.additive else np.asarray(rspace.units, dtype=float)
+        self._act = expert.act if hasattr(expert, "act") else self._plain_act
+
+    def correction(self, a: np.ndarray) -> np.ndarray:
+        """The correction of a residual already clipped to [-1, 1] (float32, as the expert's action)."""
+        return self.scale * a if self._units is None else self.scale * self._units * a
+
+    def act(self, obs: np.ndarray, correction: np.ndarray) -> np.ndarray:
+        """The expert's action on ``obs`` with ``correction`` applied (zero: ``expert(obs)`` bit for bit)."""
+        return self._act(obs, correction, self.space)
+
+    def _plain_act(self, obs: np.ndarray, correction: np.ndarray, space: Any) -> np.ndarray:
+        return additive_act(self.expert, obs, correction)
+
+
 def _env_with(env: gym.Env, kind: str) -> ContactEnv:
     """The unwrapped fpgym env, checked to have the robot interface ``kind`` (``"drives"`` or ``"link"``)."""
     base = env.unwrapped

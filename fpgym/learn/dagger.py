@@ -222,4 +222,160 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
     return policy
 
 
-__all__ = ["DAggerConfig", "rollout", "run"]
+def load_teacher(source: str) -> Any:
+    """A saved residual run (a run folder or its ``model.zip``) as a residual teacher: its checked
+    :class:`fpgym.policies.saved_run.RunPolicy`, ``policy_obs → a`` on the policy observation of its expert.
+
+    Raises:
+        ValueError: a run that is not a residual policy on the policy observation (from scratch, or on the env's
+            observation), or whose files fail their checks (:class:`fpgym.policies.saved_run.RunFileError`, one line).
+    """
+    from fpgym.policies.registry import expert_options
+    from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
+
+    run = RunPolicy(pack(os.path.join(source, MODEL_FILE) if os.path.isdir(source) else source), source)
+    spec = run.spec
+    if spec is None or not spec.residual or spec.observation != "policy":
+        raise ValueError(f"{source}: a residual teacher must be a residual run on the policy observation (train.py's "
+                         "default), not a policy of the whole action or of the env's observation")
+    expert_options(spec.expert)  # an expert this version does not know: refused here
+    return run
+
+
+def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
+                     student: Callable[[np.ndarray], np.ndarray] | None, seed: int,
+                     beta: float = 0.0) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """One episode of a residual student over the run's expert, every policy step labelled by the teacher.
+
+    The env is the teacher's (``spec.env`` with ``spec.env_kwargs``: its training level); the student and the
+    teacher see the same policy observation (:class:`fpgym.policies.observation.ExpertCorrected` with the run's
+    expert, space, authority, policy period and history), and the residual executed at a policy step is the
+    teacher's with probability ``beta`` (``student=None``: always — a demonstration).
+
+    Returns:
+        ``(policy observations (T, n), the teacher's residuals (T, k), scorecard)`` at the T policy steps.
+    """
+    from fpgym.experts import make_expert
+    from fpgym.policies.observation import ExpertCorrected
+    from fpgym.policies.registry import expert_options
+    from fpgym.wrappers import Scorecard
+
+    env = Scorecard(gym.make(spec.env, **spec.env_kwargs))
+    rng = np.random.default_rng(seed)
+    states: list[np.ndarray] = []
+    labels: list[np.ndarray] = []
+
+    def act(policy_obs: np.ndarray) -> np.ndarray:
+        label = np.asarray(teacher(policy_obs), dtype=np.float32)
+        states.append(policy_obs)
+        labels.append(label)
+        if student is None or (beta > 0 and rng.random() < beta):
+            return label
+        return student(policy_obs)
+
+    corrected = ExpertCorrected(env, act, make_expert(env, **expert_options(spec.expert)), spec.scale, spec.space,
+                                spec.policy_period, spec.history)
+    obs, _ = env.reset(seed=seed)
+    while True:
+        obs, _, terminated, truncated, info = env.step(corrected(obs))
+        if terminated or truncated:
+            break
+    env.close()
+    return np.array(states), np.array(labels), dict(info["scorecard"])
+
+
+def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos: int = 4,
+                 out_dir: str = "runs/dagger", progress: Callable[[str], None] | None = None) -> BCPolicy:
+    """Behaviour cloning, then DAgger, of a residual teacher: a saved residual run (e.g. ``train.py``'s SAC).
+
+    The classical expert's demonstrations teach a clone poorly: the expert acts on internal states (its
+    integrals, its finite differences, its state machine) that the policy observation shows only in part, a step
+    late. A residual run is a policy *of* the policy observation, so a learner that sees the same observation can
+    fit it exactly; and a residual student, like the teacher, corrects the expert at the current step
+    (:class:`fpgym.policies.observation.ExpertCorrected`): a zero residual is the expert, so an imperfect fit
+    errs around the expert, not around nothing.
+
+    Round 0 rolls the teacher out for ``demos`` episodes (its demonstrations: reset seeds ``seed0``, ...) and fits
+    the student on them (behaviour cloning); each round r = 1..``config.rounds`` then rolls the student out for
+    ``config.episodes`` episodes (the teacher's residual executed with probability ``beta ** r`` per policy step),
+    labels every policy step with the teacher's residual (one *teacher query* each), aggregates and refits. Every
+    episode runs at the run's own training level and kwargs; the protocol's evaluation seeds are refused. Each
+    round's policy is saved as ``round<r>.npz`` under ``out_dir``; its ``info`` records the run as ``teacher``,
+    the ``residual`` settings, and under ``dagger`` the rounds' training-level success and e3 RMS, the aggregate's
+    size and the queries.
+
+    Args:
+        teacher_source: the run folder (or its ``model.zip``), checked as the evaluation checks it.
+        config: the rounds, episodes, ``seed0``, ``beta`` and the fit (:class:`DAggerConfig`; its ``teacher`` and
+            the fit's ``observation``, ``label`` and ``base`` are not used: the teacher is the run, the label its
+            residual).
+        demos: the teacher's episodes of round 0 (>= 1).
+        out_dir: where the rounds' policies go.
+        progress: called with a line per round.
+
+    Raises:
+        ValueError: as :func:`load_teacher`; ``demos`` < 1; seeds that meet the protocol's evaluation seeds.
+    """
+    cfg = config or DAggerConfig()
+    if isinstance(demos, bool) or not isinstance(demos, int) or demos < 1:
+        raise ValueError(f"demos must be a whole number >= 1, got {demos!r}")
+    if cfg.teacher is not None:
+        raise ValueError("a residual DAgger's teacher is its run; leave config.teacher unset")
+    clash = sorted(set(range(cfg.seed0, cfg.seed0 + demos + cfg.rounds * cfg.episodes)) & set(EVAL_SEEDS))
+    if clash:
+        raise ValueError(f"demonstration and rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
+                         "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0")
+    teacher = load_teacher(teacher_source)
+    spec = teacher.spec
+    size = None
+    info = {"env_id": spec.env, "env_kwargs": dict(spec.env_kwargs), "observation": "policy", "expert": spec.expert,
+            "history": spec.history, "teacher": os.path.abspath(teacher_source),
+            "residual": {"expert": spec.expert, "space": spec.space, "scale": spec.scale,
+                         "policy_period": spec.policy_period, "history": spec.history}}
+    states_list: list[np.ndarray] = []
+    labels_list: list[np.ndarray] = []
+    rounds: list[dict[str, Any]] = []
+    queries = 0
+
+    def collect(r: int, seeds: list[int], student: BCPolicy | None, beta: float) -> None:
+        nonlocal queries, size
+        cards = []
+        for seed in seeds:
+            x, y, card = residual_rollout(spec, teacher, student, seed, beta)
+            states_list.append(x)
+            labels_list.append(y)
+            size = y.shape[1]
+            if student is not None:
+                queries += len(x)
+            cards.append(card)
+        rounds.append({"round": r, "seeds": seeds, "beta": beta if student is not None else 1.0,
+                       "success": _finite_mean([float(c["success"]) for c in cards]),
+                       "force_err_rms_n": _finite_mean([float(c["force_err_rms_n"]) for c in cards]),
+                       "steps": [int(c["steps"]) for c in cards], "expert_queries": queries,
+                       "transitions": int(sum(len(s) for s in states_list))})
+
+    def refit_and_save(r: int) -> BCPolicy:
+        ones = np.ones(size)
+        policy = fit(np.concatenate(states_list), np.concatenate(labels_list), -ones, ones, cfg.bc, info)
+        policy.info["dagger"] = {"round": r, "rounds": list(rounds), "initial_transitions": rounds[0]["transitions"],
+                                 "expert_queries": queries, "demos": demos, "config": asdict(cfg)}
+        os.makedirs(out_dir, exist_ok=True)
+        policy.save(os.path.join(out_dir, f"round{r}.npz"))
+        if progress is not None:
+            last = rounds[-1]
+            who = "teacher" if r == 0 and last["beta"] == 1.0 else "learner"
+            progress(f"round {r}: {who} success {last['success']:.2f}, e3 RMS {last['force_err_rms_n']:.3g} "
+                     f"(training level, seeds {last['seeds'][0]}..{last['seeds'][-1]}); {last['transitions']} "
+                     f"transitions, {queries} teacher queries, MSE {policy.info['loss']:.4g}")
+        return policy
+
+    collect(0, list(range(cfg.seed0, cfg.seed0 + demos)), None, 1.0)
+    policy = refit_and_save(0)
+    for r in range(1, cfg.rounds + 1):
+        first = cfg.seed0 + demos + (r - 1) * cfg.episodes
+        collect(r, list(range(first, first + cfg.episodes)), policy, cfg.beta ** r if cfg.beta else 0.0)
+        policy = refit_and_save(r)
+    return policy
+
+
+__all__ = ["DAggerConfig", "load_teacher", "residual_rollout", "rollout", "run", "run_residual"]

@@ -256,6 +256,7 @@ class BCPolicy:
             checked_file_env(info.get("env_id"), info.get("env_kwargs"), source)
         try:
             observed_by(info)
+            residual_of(info)
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
@@ -286,6 +287,44 @@ def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
     if not isinstance(expert, str):
         raise ValueError(f"'expert' must be an expert's name, got {one_line(repr(expert))[:50]}")
     return expert, history
+
+
+RESIDUAL_KEYS = ("expert", "space", "scale", "policy_period", "history")
+"""The ``info["residual"]`` record of a residual policy file: :class:`fpgym.policies.observation.ExpertCorrected`'s
+settings."""
+
+
+def residual_of(info: Mapping[str, Any]) -> dict[str, Any] | None:
+    """What a policy's ``info`` says it corrects: ``None`` for a policy of the whole action (no ``residual``),
+    else the ``residual`` record (:data:`RESIDUAL_KEYS`: the expert's name, its residual space, the authority, the
+    policy period and the history), checked — the policy then acts through
+    :class:`fpgym.policies.observation.ExpertCorrected`, on the policy observation of that expert.
+
+    Raises:
+        ValueError: a record that is not one, or that disagrees with ``info``'s ``observation`` / ``expert`` /
+            ``history``.
+    """
+    from fpgym.policies.observation import MAX_HISTORY
+
+    record = info.get("residual")
+    if record is None:
+        return None
+    if not isinstance(record, dict) or sorted(record) != sorted(RESIDUAL_KEYS):
+        raise ValueError(f"'residual' must be a record of {list(RESIDUAL_KEYS)}, got {one_line(repr(record))[:80]}")
+    expert, space, scale, period, history = (record[k] for k in RESIDUAL_KEYS)
+    if not isinstance(expert, str) or not (space is None or isinstance(space, str)):
+        raise ValueError(f"'residual' names its expert and space by name, got {expert!r}, {space!r}")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 <= scale < float("inf"):
+        raise ValueError(f"'residual' scale must be a finite number >= 0, got {one_line(repr(scale))[:50]}")
+    for name, value, top in (("policy_period", period, 10_000), ("history", history, MAX_HISTORY)):
+        if isinstance(value, bool) or not isinstance(value, int) or not (name == "history" or value >= 1) \
+                or not 0 <= value <= top:
+            raise ValueError(f"'residual' {name} must be a whole number in {int(name != 'history')}..{top}, got "
+                             f"{one_line(repr(value))[:50]}")
+    if observed_by(info) != (expert, history):
+        raise ValueError("a residual policy acts on its expert's policy observation: 'observation' must be 'policy' "
+                         "with the residual's expert and history")
+    return dict(record)
 
 
 _VECTORS = ("obs_mean", "obs_std", "act_mean", "act_std", "low", "high")
@@ -374,4 +413,4 @@ def _json_default(value: Any) -> Any:
 
 
 __all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "observed_by",
-           "one_line"]
+           "one_line", "residual_of", "RESIDUAL_KEYS"]

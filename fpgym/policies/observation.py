@@ -127,4 +127,81 @@ class ExpertObserved:
             check((self.observation.size,), env.action_space, f"{name}'s policy observation")
 
 
-__all__ = ["MAX_HISTORY", "PARTS", "ExpertObserved", "PolicyObservation"]
+class ExpertCorrected:
+    """A residual policy acting on the env's own action: the expert acts, and the policy corrects it.
+
+    What :class:`fpgym.wrappers.Residual` does to a residual policy, as a policy ``obs → action`` on the bare env:
+    every ``policy_period`` env steps it builds the policy observation (:class:`PolicyObservation`, at the same
+    steps and with the same history as the wrapper) and asks the inner policy for its residual ``a ∈ [-1, 1]ⁿ``
+    (clipped), held until the next policy step; at every env step the expert acts with the correction applied
+    (:class:`fpgym.experts.Corrector`). So an episode of ``ExpertCorrected(env, policy, expert, ...)`` is the
+    episode of ``policy`` in ``Residual(env, expert, ...)`` with the same settings, value for value (tested), and a
+    zero policy is the expert. A behaviour-cloned residual (``fpgym.learn.dagger.run_residual``) acts through it.
+
+    Args:
+        env: the env it acts in (any wrapper of an fpgym env).
+        policy: ``policy_obs → a`` (with ``check_shapes(obs_shape, action_space, name)``, as
+            :class:`fpgym.policies.bc_policy.BCPolicy`, if it can be checked).
+        expert: the expert it corrects (``fpgym.make_expert(env)`` and its options).
+        scale: the residual authority (``None``: the space's default).
+        space: the expert's residual space (``None``: its default).
+        policy_period: env steps per policy step.
+        history: the history's length (policy steps), as the policy was trained with.
+
+    Attributes:
+        last_policy_obs: the policy observation of the last policy step.
+        residual: the residual it holds (float32, clipped).
+        decided: whether the last call was a policy step (a new residual).
+    """
+
+    def __init__(self, env: gym.Env, policy: Callable[[np.ndarray], np.ndarray], expert: Any,
+                 scale: float | None = None, space: str | None = None, policy_period: int = 1,
+                 history: int = 3) -> None:
+        from fpgym.experts import Corrector
+
+        if isinstance(policy_period, bool) or not isinstance(policy_period, int) or policy_period < 1:
+            raise ValueError(f"policy_period must be a whole number >= 1, got {policy_period!r}")
+        self.policy = policy
+        self.expert = expert
+        self.corrector = Corrector(expert, space, scale, int(np.prod(env.action_space.shape)))
+        self.policy_period = policy_period
+        self.observation = PolicyObservation(env, expert, history)
+        self._base = env.unwrapped
+        self.residual = np.zeros(self.corrector.space.size, dtype=np.float32)
+        self._correction = self.corrector.correction(self.residual)
+        self.last_policy_obs: np.ndarray | None = None
+        self.decided = False
+
+    @property
+    def residual_shape(self) -> tuple[int]:
+        """The residual's shape (the inner policy's action)."""
+        return (self.corrector.space.size,)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        step = self._base.step_index
+        self.decided = step % self.policy_period == 0
+        if self.decided:
+            policy_obs = self.observation(obs, reset=step == 0)
+            self.last_policy_obs = policy_obs
+            a = np.asarray(self.policy(policy_obs), dtype=np.float64)
+            if a.shape != self.residual_shape or not np.isfinite(a).all():
+                raise ValueError(f"the residual policy gave {a!r}: it must be finite of shape {self.residual_shape}")
+            self.residual = np.minimum(np.maximum(a.astype(np.float32), -1.0), 1.0)
+            self._correction = self.corrector.correction(self.residual)
+        return self.corrector.act(obs, self._correction)
+
+    def check(self, env: gym.Env) -> None:
+        """Refuses (one line) another env than the one it was built for, and an inner policy that does not fit:
+        its observation must be the policy observation's size, its action the residual space's."""
+        name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
+        if env.unwrapped is not self._base:
+            raise ValueError(f"this residual policy corrects the expert of the env it was built for, not {name}")
+        check = getattr(self.policy, "check_shapes", None)
+        if check is not None:
+            from gymnasium import spaces
+
+            box = spaces.Box(-1.0, 1.0, self.residual_shape, np.float32)
+            check((self.observation.size,), box, f"{name}'s policy observation and residual")
+
+
+__all__ = ["MAX_HISTORY", "PARTS", "ExpertCorrected", "ExpertObserved", "PolicyObservation"]

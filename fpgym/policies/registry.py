@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
-from fpgym.policies.bc_policy import BCPolicy, observed_by
-from fpgym.policies.observation import ExpertObserved
+from fpgym.policies.bc_policy import BCPolicy, observed_by, residual_of
+from fpgym.policies.observation import ExpertCorrected, ExpertObserved
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
 from fpgym.validation import unknown_choice
@@ -114,11 +114,15 @@ def _build_bc(source: str, env: Any, seed: int, files: dict[str, bytes] | None) 
     observed = observed_by(policy.info)
     if observed is None:
         return policy
-    expert, history = observed  # a policy on the policy observation: its expert rides along
+    expert, history = observed  # a policy on the policy observation: its expert rides along (or is corrected)
     try:
         options = expert_options(expert)
     except ValueError as exc:
         raise ValueError(f"{source}: {exc}") from None
+    residual = residual_of(policy.info)
+    if residual is not None:
+        return ExpertCorrected(env, policy, make_expert(env, **options), residual["scale"], residual["space"],
+                               residual["policy_period"], residual["history"])
     return ExpertObserved(env, policy, make_expert(env, **options), history)
 
 
@@ -164,7 +168,8 @@ REGISTRY: tuple[PolicySpec, ...] = (
 * files: a stable-baselines3 ``model.zip`` with its run files beside it, or its run folder
   (:class:`fpgym.policies.saved_run.RunPolicy`); a behaviour-cloned ``.npz``
   (:class:`fpgym.policies.bc_policy.BCPolicy`; one trained on the policy observation acts with its expert riding
-  along, :class:`fpgym.policies.observation.ExpertObserved`).
+  along, :class:`fpgym.policies.observation.ExpertObserved`; a residual one corrects its expert,
+  :class:`fpgym.policies.observation.ExpertCorrected`).
 """
 
 _BY_NAME: dict[str, PolicySpec] = {spec.name: spec for spec in REGISTRY if spec.matches is None}

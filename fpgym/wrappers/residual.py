@@ -42,7 +42,6 @@ policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to t
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -145,19 +144,16 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
                 raise ValueError(unknown_choice("expert", name, sorted(NAMED)))
             expert = make_expert(env, **NAMED[name])
-        shape = env.action_space.shape
-        self.residual_space = _space_of(expert, space, int(np.prod(shape)))
-        rspace = self.residual_space
-        scale = rspace.default_scale if scale is None else scale
-        if isinstance(scale, bool) or not (isinstance(scale, numbers.Real) and 0 <= scale <= rspace.max_scale):
-            raise ValueError(f"scale must be in [0, {rspace.max_scale:g}] for the {rspace.name!r} residual space, "
-                             f"got {scale!r}")
+        from fpgym.experts import Corrector
+
+        self.corrector = Corrector(expert, space, scale, int(np.prod(env.action_space.shape)))
+        self.residual_space = self.corrector.space
+        self.scale = self.corrector.scale
         if int(policy_period) < 1 or int(history) < 0:
             raise ValueError(f"policy_period must be >= 1 and history >= 0, got {policy_period}, {history}")
         if observation not in OBSERVATIONS or reward not in REWARDS:
             raise ValueError(f"observation must be one of {OBSERVATIONS} and reward one of {REWARDS}")
         self.expert = expert
-        self.scale = float(scale)
         self.policy_period = int(policy_period)
         self.observation_mode, self.reward_mode, self.weights = observation, reward, weights
         self.history = int(history)
@@ -166,17 +162,9 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                   else weights.force_scale_n)
         if not (self._force_scale > 0 and math.isfinite(self._force_scale)):
             raise ValueError(f"weights.force_scale_n must be finite and > 0, got {weights.force_scale_n}")
-        n = rspace.size
+        n = self.residual_space.size
         self.action_space = spaces.Box(-1.0, 1.0, (n,), np.float32)
         self._a_prev = np.zeros(n, dtype=np.float32)
-        if rspace.additive:  # the correction of the action: scale·a, as float32 (the expert's action's dtype)
-            if n != int(np.prod(shape)):
-                raise ValueError(f"the additive residual space {rspace.name!r} has {n} dimensions, the env's "
-                                 f"action {shape}")
-            self._units = None
-        else:
-            self._units = np.asarray(rspace.units, dtype=float)
-        self._act = expert.act if hasattr(expert, "act") else self._plain_act
         self._observation = PolicyObservation(env, expert, self.history)
         self.policy_layout: dict[str, slice] = self._observation.layout
         if observation == "policy":
@@ -199,12 +187,12 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if check.shape != self.action_space.shape or not np.isfinite(check).all():
             raise ValueError(f"residual action must be finite with shape {self.action_space.shape}, got {action}")
         a = np.minimum(np.maximum(np.asarray(action, dtype=np.float32), -1.0), 1.0)  # np.clip, without its overhead
-        correction = self.scale * a if self._units is None else self.scale * self._units * a
+        correction = self.corrector.correction(a)
         total = 0.0
         force_terms, peak, pos, progress = 0.0, 0.0, 0.0, 0.0
-        act, space = self._act, self.residual_space
+        act = self.corrector.act
         for k in range(self.policy_period):
-            command = act(self._obs, correction, space)
+            command = act(self._obs, correction)
             obs, reward, terminated, truncated, info = self.env.step(command)
             self._obs = obs
             total += float(reward)
@@ -236,21 +224,3 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 total += value
         self._a_prev = a
         return self._policy_obs(obs, reset=False), total, terminated, truncated, info
-
-    def _plain_act(self, obs: np.ndarray, correction: np.ndarray, space: Any) -> np.ndarray:
-        """A plain callable expert's action with an additive correction."""
-        from fpgym.experts import additive_act
-
-        return additive_act(self.expert, obs, correction)
-
-
-def _space_of(expert: Any, name: str | None, n_action: int) -> Any:
-    """The expert's residual space ``name`` (a plain callable: an additive space over the action, default 0.1)."""
-    from fpgym.experts import ACTION, action_space
-
-    if hasattr(expert, "residual_space"):
-        return expert.residual_space(name)
-    if name not in (None, ACTION):
-        raise ValueError(f"{type(expert).__name__} offers no residual space {name!r}; a plain callable offers "
-                         f"only {ACTION!r}")
-    return action_space(n_action, 0.1)

@@ -1,0 +1,210 @@
+"""Residual imitation (docs/demonstrations.md, "A residual teacher"): a residual policy acting on the bare env
+(:class:`fpgym.policies.observation.ExpertCorrected`) is the residual wrapper's policy, value for value; a BC file
+that records a residual acts through it; behaviour cloning and DAgger of a saved residual run
+(:func:`fpgym.learn.dagger.run_residual`, ``baselines/dagger.py --teacher-run``) and what they refuse."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fpgym  # noqa: F401
+from fpgym.experts import Corrector, make_expert
+from fpgym.policies.bc_policy import BCPolicy, residual_of
+from fpgym.policies.observation import ExpertCorrected
+from fpgym.wrappers import Residual, Scorecard
+from tests.conftest import run_python
+
+CASES = [("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None),
+         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None),
+         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 2, "action")]
+
+
+def _wobble(n: int):
+    """A deterministic residual policy that moves (not zero): a function of the policy observation."""
+    return lambda o: np.tanh(np.sin(np.arange(n) + o[:n].sum() * 7.0)).astype(np.float32)
+
+
+@pytest.mark.parametrize("env_id,kwargs,period,space", CASES)
+def test_expert_corrected_is_the_residual_wrappers_policy(env_id, kwargs, period, space):
+    """The same residual policy, in the wrapper and as ExpertCorrected on the bare env: the same policy
+    observations at every policy step and the same scorecard, bit for bit."""
+    wrapped = Residual(Scorecard(gym.make(env_id, **kwargs)), policy_period=period, space=space)
+    policy = _wobble(wrapped.action_space.shape[0])
+    obs, _ = wrapped.reset(seed=3)
+    seen = [obs]
+    while True:
+        obs, _, terminated, truncated, info = wrapped.step(policy(obs))
+        seen.append(obs)
+        if terminated or truncated:
+            break
+    env = Scorecard(gym.make(env_id, **kwargs))
+    corrected = ExpertCorrected(env, policy, make_expert(env), None, space, period, 3)
+    corrected.check(env)
+    obs, _ = env.reset(seed=3)
+    built = []
+    while True:
+        action = corrected(obs)
+        if corrected.decided:
+            built.append(corrected.last_policy_obs)
+        obs, _, terminated, truncated, info2 = env.step(action)
+        if terminated or truncated:
+            break
+    assert len(built) == len(seen) - 1 and np.array_equal(np.array(built), np.array(seen[:-1]))
+    assert _same(info["scorecard"], info2["scorecard"])
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Equal scorecards (NaN equal to NaN)."""
+    return a.keys() == b.keys() and all(a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]) for k in a)
+
+
+def test_zero_residual_is_the_expert():
+    env_id, kwargs = "fpgym/Irb140Polish-v0", {"randomize": "train"}
+    cards = []
+    for corrected in (False, True):
+        env = Scorecard(gym.make(env_id, **kwargs))
+        expert = make_expert(env)
+        act = ExpertCorrected(env, lambda o: np.zeros(expert.residual_space().size), expert) if corrected else expert
+        obs, _ = env.reset(seed=5)
+        while True:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            if terminated or truncated:
+                break
+        cards.append(info["scorecard"])
+    assert _same(cards[0], cards[1])
+
+
+def test_expert_corrected_refuses_bad_residuals_and_settings():
+    env = gym.make("fpgym/Irb140Polish-v0")
+    expert = make_expert(env)
+    with pytest.raises(ValueError, match="policy_period"):
+        ExpertCorrected(env, lambda o: 0, expert, policy_period=0)
+    with pytest.raises(ValueError, match="scale must be in"):
+        ExpertCorrected(env, lambda o: 0, expert, scale=1e9)
+    with pytest.raises(ValueError, match="offers no residual space"):
+        ExpertCorrected(env, lambda o: 0, expert, space="nope")
+    obs, _ = env.reset(seed=0)
+    for bad in (np.full(expert.residual_space().size, np.nan), np.zeros(2)):
+        with pytest.raises(ValueError, match="residual policy gave"):
+            ExpertCorrected(env, lambda o, bad=bad: bad, expert)(obs)
+    with pytest.raises(ValueError, match="corrects the expert of the env it was built for"):
+        ExpertCorrected(env, lambda o: 0, expert).check(gym.make("fpgym/Irb140Polish-v0"))
+    assert Corrector(expert, None, None, 6).scale == expert.residual_space().default_scale
+
+
+RECORD = {"expert": "expert", "space": "task", "scale": 0.5, "policy_period": 1, "history": 3}
+
+
+@pytest.mark.parametrize("change,match", [
+    ({"residual": [1, 2]}, "must be a record"),
+    ({"residual": {**RECORD, "extra": 1}}, "must be a record"),
+    ({"residual": {**RECORD, "scale": float("nan")}}, "scale must be a finite"),
+    ({"residual": {**RECORD, "scale": -1}}, "scale must be a finite"),
+    ({"residual": {**RECORD, "policy_period": 0}}, "policy_period must be a whole number"),
+    ({"residual": {**RECORD, "history": 101}}, "history must be a whole number"),
+    ({"residual": {**RECORD, "expert": 3}}, "by name"),
+    ({"history": 2}, "'observation' must be 'policy' with the residual's expert and history"),
+    ({"observation": "env"}, "'observation' must be 'policy'"),
+])
+def test_residual_record_refused(change, match):
+    info = {"observation": "policy", "expert": "expert", "history": 3, "residual": dict(RECORD), **change}
+    with pytest.raises(ValueError, match=match):
+        residual_of(info)
+
+
+def _zero_residual_file(path: str, env_id: str = "fpgym/Irb140Polish-v0", size: int = 0) -> str:
+    """A BC residual file whose network outputs exactly zero, for ``env_id``'s policy observation."""
+    env = gym.make(env_id)
+    wrapped = Residual(env)
+    n_obs, n_act = wrapped.observation_space.shape[0], wrapped.action_space.shape[0]
+    layers = [(np.zeros((n_obs, 8)), np.zeros(8)), (np.zeros((8, n_act)), np.zeros(n_act))]
+    info = {"env_id": env_id, "env_kwargs": {}, "observation": "policy", "expert": "expert", "history": 3,
+            "residual": {"expert": "expert", "space": wrapped.residual_space.name, "scale": wrapped.scale,
+                         "policy_period": 1, "history": 3}}
+    policy = BCPolicy(layers, np.zeros(n_obs), np.ones(n_obs), np.zeros(n_act), np.ones(n_act), -np.ones(n_act),
+                      np.ones(n_act), info=info)
+    return policy.save(path)
+
+
+def test_a_residual_bc_file_acts_through_expert_corrected_and_a_tampered_one_is_refused(tmp_path):
+    from fpgym.eval.runner import rollout
+    from fpgym.policies.registry import make_policy
+
+    path = _zero_residual_file(str(tmp_path / "zero.npz"))
+    env = gym.make("fpgym/Irb140Polish-v0")
+    assert isinstance(make_policy(path, env, 0), ExpertCorrected)
+    row, _ = rollout("fpgym/Irb140Polish-v0", path, 7, {"randomize": "train"})
+    expert_row, _ = rollout("fpgym/Irb140Polish-v0", "expert", 7, {"randomize": "train"})
+    assert {k: row[k] for k in ("success", "force_err_rms_n", "pos_err_max_m")} == \
+        {k: expert_row[k] for k in ("success", "force_err_rms_n", "pos_err_max_m")}
+    with zipfile.ZipFile(path) as z:
+        arrays = {name: z.read(name) for name in z.namelist()}
+    meta = json.loads(np.load(path, allow_pickle=False)["meta"].item())
+    meta["info"]["residual"]["policy_period"] = -4
+    bad = str(tmp_path / "bad.npz")
+    with zipfile.ZipFile(bad, "w") as z:
+        for name, data in arrays.items():
+            if name != "meta.npy":
+                z.writestr(name, data)
+        import io
+        buf = io.BytesIO()
+        np.save(buf, np.array(json.dumps(meta)))
+        z.writestr("meta.npy", buf.getvalue())
+    with pytest.raises(ValueError, match=r"bad\.npz: 'residual' policy_period"):
+        BCPolicy.load(bad)
+
+
+def test_residual_dagger_of_a_saved_run(tiny_run, tmp_path):
+    """Round 0 clones the run's demonstrations, round 1 labels the student's own policy steps (one teacher query
+    each); every round is a residual file over the run's expert that the registry builds as ExpertCorrected."""
+    pytest.importorskip("torch")
+    from fpgym.learn.bc_training import BCConfig
+    from fpgym.learn.dagger import DAggerConfig, run_residual
+    from fpgym.policies.registry import make_policy
+
+    out = str(tmp_path / "dagger")
+    config = DAggerConfig(rounds=1, episodes=1, seed0=500, bc=BCConfig(steps=20, hidden=(16,)))
+    policy = run_residual(str(tiny_run), config, demos=1, out_dir=out)
+    log = policy.info["dagger"]
+    assert sorted(os.listdir(out)) == ["round0.npz", "round1.npz"]
+    run = json.loads((tiny_run / "run.json").read_text())
+    assert policy.info["residual"] == {"expert": run["expert"], "space": run["space"], "scale": run["scale"],
+                                       "policy_period": run["policy_period"], "history": run["history"]}
+    steps = [r["steps"][0] for r in log["rounds"]]
+    period = run["policy_period"]
+    assert log["initial_transitions"] == -(-steps[0] // period)  # one row per policy step
+    assert log["expert_queries"] == -(-steps[1] // period) == policy.info["transitions"] - log["initial_transitions"]
+    assert [r["seeds"] for r in log["rounds"]] == [[500], [501]]
+    loaded = BCPolicy.load(os.path.join(out, "round1.npz"))
+    env = gym.make(run["env"], **run["env_kwargs"])
+    assert isinstance(make_policy(os.path.join(out, "round1.npz"), env, 0), ExpertCorrected)
+    assert loaded.info["teacher"] == os.path.abspath(str(tiny_run))
+    with pytest.raises(ValueError, match="evaluation seeds"):
+        run_residual(str(tiny_run), DAggerConfig(rounds=1, episodes=1, seed0=19_999), demos=1, out_dir=out)
+    with pytest.raises(ValueError, match="demos must be"):
+        run_residual(str(tiny_run), config, demos=0, out_dir=out)
+
+
+def test_dagger_teacher_run_refusals(tiny_run, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(tiny_run, broken)
+    (broken / "policy.pt").write_bytes(b"tampered")
+    result = run_python("baselines/dagger.py", "--teacher-run", str(broken), "--no-eval", "--out",
+                        str(tmp_path / "o"), check=False)
+    assert result.returncode == 2 and "policy.pt does not match its SHA-256" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    result = run_python("baselines/dagger.py", "--teacher-run", str(tiny_run), "--env", "fpgym/Irb140Polish-v0",
+                        "--no-eval", check=False)
+    assert result.returncode == 2 and "was trained on fpgym/PumaPolish-v0, not --env fpgym/Irb140Polish-v0" \
+        in result.stderr
+    result = run_python("baselines/dagger.py", "--teacher-run", str(tiny_run), "--teacher", "privileged",
+                        "--no-eval", check=False)
+    assert result.returncode == 2 and "leave out --teacher" in result.stderr
+    assert not (tmp_path / "o").exists()
