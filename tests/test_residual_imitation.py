@@ -208,3 +208,19 @@ def test_dagger_teacher_run_refusals(tiny_run, tmp_path):
                         "--no-eval", check=False)
     assert result.returncode == 2 and "leave out --teacher" in result.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher(tiny_run, tmp_path):
+    """``dagger.py --teacher-run`` end to end, small: the rounds saved, the protocol table with the expert (the
+    only classical controller without more sensors than the run), the teacher run and both learners."""
+    pytest.importorskip("torch")
+    out, report = tmp_path / "rounds", tmp_path / "report.json"
+    result = run_python("baselines/dagger.py", "--teacher-run", str(tiny_run), "--demos", "1", "--rounds", "1",
+                        "--rollouts", "1", "--steps", "20", "--hidden", "16", "--episodes", "1", "--out", str(out),
+                        "--json", str(report))
+    assert sorted(os.listdir(out)) == ["round0.npz", "round1.npz"]
+    rows = json.loads(report.read_text())["episodes"]
+    assert sorted({r["policy"] for r in rows}) == ["bc-residual", "dagger-residual", "expert",
+                                                   "teacher (sac residual run)"]
+    assert all(r["seed"] == 20000 for r in rows)
+    assert "online teacher queries" in result.stdout
