@@ -64,8 +64,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="a noisy-* dataset: Gaussian noise added to the expert's actions, its standard deviation "
                         "in units of the expert's additive residual authority (0.03 PUMA, 3e-4 IRB140)")
     parser.add_argument("--actors", nargs="+", default=None, metavar="POLICY",
-                        help="a replay-* dataset: these policies act (names or BC .npz files, episode i by actor "
-                        "i %% n), the expert labels every step")
+                        help="a replay-* dataset: these policies act (names, BC .npz files or residual run folders, "
+                        "episode i by actor i %% n), the expert labels every step")
     parser.add_argument("--teacher", default="expert", metavar="POLICY",
                         help="the classical controller that acts and labels (default expert; e.g. expert-wrist, "
                         "whose wrist sensor is added to the env kwargs)")

@@ -224,3 +224,29 @@ def test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher(tiny_run, tm
                                                    "teacher (sac residual run)"]
     assert all(r["seed"] == 20000 for r in rows)
     assert "online teacher queries" in result.stdout
+
+
+def test_a_residual_run_replays_into_a_dataset(tiny_run, tmp_path):
+    """``collect(actors=[run])``: the run acts as a residual over its expert (the dataset's actions are
+    ExpertCorrected's), the expert labels; an env whose policy observation is not the run's is refused first."""
+    pytest.importorskip("minari")
+    from fpgym.learn.dagger import load_teacher
+    from fpgym.learn.demonstrations import collect
+
+    env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.3}
+    data = collect(env_id, 1, "train", 700, env_kwargs=kwargs, data_path=str(tmp_path), actors=[str(tiny_run)])
+    episode = data[0]
+    env = gym.make(env_id, randomize="train", **kwargs)
+    run = load_teacher(str(tiny_run))
+    spec = run.spec
+    corrected = ExpertCorrected(env, run, make_expert(env), spec.scale, spec.space, spec.policy_period, spec.history)
+    obs, _ = env.reset(seed=700)
+    for action in episode.actions:
+        expected = corrected(obs)
+        assert np.array_equal(np.asarray(expected, dtype=action.dtype), action)
+        obs, *_ = env.step(expected)
+    with pytest.raises(ValueError, match=r"expects policy observations of shape .* collect with its env kwargs"):
+        collect(env_id, 1, "train", 800, "fpgym/PumaPolish/replay9-train-v0", {**kwargs, "wrist_sensor": True},
+                str(tmp_path), actors=[str(tiny_run)])
+    with pytest.raises(ValueError, match="was trained on fpgym/PumaPolish-v0, not fpgym/Irb140Polish-v0"):
+        collect("fpgym/Irb140Polish-v0", 1, "train", 800, data_path=str(tmp_path), actors=[str(tiny_run)])

@@ -229,6 +229,34 @@ def check_collection(
     return dataset_id, kwargs, seeds
 
 
+def _residual_run(source: str, env_id: str) -> Any:
+    """A saved residual run as a replay actor: checked (:func:`fpgym.learn.dagger.load_teacher`), of ``env_id``."""
+    from fpgym.learn.dagger import load_teacher
+
+    run = load_teacher(source)
+    if run.spec.env != env_id:
+        raise ValueError(f"actor {source} was trained on {run.spec.env}, not {env_id}")
+    return run
+
+
+def _corrected(run: Any, source: str, env: gym.Env) -> Any:
+    """The run acting on ``env``'s own action: a residual over its expert
+    (:class:`fpgym.policies.observation.ExpertCorrected`), refused in one line if the env's policy observation is
+    not the run's (e.g. a sensor it was trained with left out)."""
+    from fpgym.experts import make_expert
+    from fpgym.policies.observation import ExpertCorrected
+    from fpgym.policies.registry import expert_options
+
+    spec = run.spec
+    corrected = ExpertCorrected(env, run, make_expert(env, **expert_options(spec.expert)), spec.scale, spec.space,
+                                spec.policy_period, spec.history)
+    if (corrected.observation.size,) != tuple(spec.obs_shape):
+        trained = {k: v for k, v in spec.env_kwargs.items() if k != "randomize"}
+        raise ValueError(f"actor {source} expects policy observations of shape {tuple(spec.obs_shape)}, but this env "
+                         f"gives ({corrected.observation.size},): collect with its env kwargs {trained}")
+    return corrected
+
+
 def collect(
     env_id: str,
     episodes: int,
@@ -252,7 +280,8 @@ def collect(
     of standard deviation ``noise`` × the expert's additive residual authority (``residual_space("action")
     .default_scale``: 0.03 of the PUMA's normalised voltages, 3e-4 of the IRB140's normalised joint targets), drawn
     from a generator seeded with the episode's seed, clipped to the action space; with ``actors``, the action of
-    ``actors[i % len(actors)]`` (a policy name or a BC ``.npz``, :func:`fpgym.policies.registry.make_policy`). Each
+    ``actors[i % len(actors)]`` (a policy name or a BC ``.npz``, :func:`fpgym.policies.registry.make_policy`; or a
+    saved residual run, acting as a residual over its expert: :class:`fpgym.policies.observation.ExpertCorrected`). Each
     step's ``infos`` hold the expert's own action on the step's observation (``expert_action``; the final
     observation, on which nothing acts, gets zeros) and, with ``policy_observation``, the policy observation
     (:class:`fpgym.policies.observation.PolicyObservation` of the expert, ``history`` steps): what the residual
@@ -283,7 +312,8 @@ def collect(
         The written ``minari.MinariDataset``.
 
     Raises:
-        ValueError: as :func:`check_collection`; an actor that is not a name or a BC ``.npz`` for the env.
+        ValueError: as :func:`check_collection`; an actor that is not a name, a BC ``.npz`` or a residual run for
+            the env and its kwargs.
     """
     import minari
     from minari.data_collector.episode_buffer import EpisodeBuffer
@@ -301,9 +331,7 @@ def collect(
     dataset_id, kwargs, seeds = check_collection(env_id, episodes, level, seed0, dataset_id, env_kwargs, data_path,
                                                  build=False, quality=quality, noise=noise, history=history,
                                                  teacher=teacher)
-    for actor in actors:
-        if lookup(actor).pack is not None:
-            raise ValueError(f"actor {actor}: a saved run acts in its own wrappers; give a policy name or a BC .npz")
+    runs = {actor: _residual_run(actor, env_id) for actor in actors if lookup(actor).pack is not None}
     try:
         raw = gym.make(env_id, **kwargs)
     except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
@@ -317,7 +345,9 @@ def collect(
     noise_std = float(noise) * expert.residual_space(ACTION).default_scale if noise > 0 else 0.0
     buffers, metadata = [], []
     for i, seed in enumerate(seeds):
-        actor = make_policy(actors[i % len(actors)], env, seed) if actors else None
+        name = actors[i % len(actors)] if actors else None
+        actor = None if name is None else (_corrected(runs[name], name, env) if name in runs
+                                           else make_policy(name, env, seed))
         check = getattr(actor, "check", None)
         if check is not None:
             check(env)
