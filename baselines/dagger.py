@@ -42,7 +42,6 @@ from fpgym.tools.cli import (
 def _residual_main(parser: argparse.ArgumentParser, args: argparse.Namespace, config: object) -> int:
     """``--teacher-run``: behaviour cloning and DAgger of a residual run, scored beside the run, the expert and the
     classical controllers that need no more than the run's sensors."""
-    from fpgym.eval.runner import run_jobs
     from fpgym.learn import dagger
     from fpgym.policies.registry import CLASSICAL, policy_env_kwargs, supports
 
@@ -74,17 +73,25 @@ def _residual_main(parser: argparse.ArgumentParser, args: argparse.Namespace, co
     same_sensors = [name for name in CLASSICAL if not name.startswith("privileged") and supports(name, spec.env)
                     and all(kwargs.get(k) == v for k, v in policy_env_kwargs(name, spec.env).items())]
     names = {args.teacher_run: f"teacher ({spec.algo} residual run)", first: "bc-residual", last: "dagger-residual"}
-    seeds = EVAL_SEEDS[: args.episodes]
-    started = time.perf_counter()
-    jobs = [(spec.env, name, s, REPORT_LEVEL) for name in (*same_sensors, args.teacher_run, first, last)
-            for s in seeds]
-    rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
-            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
-           {"policy": last, "info": policy.info})
+    _score(args, spec.env, [*same_sensors, args.teacher_run, first, last], names, kwargs, policy)
     print(f"data: bc-residual {log['initial_transitions']} policy steps, 0 online teacher queries; dagger-residual "
           f"{policy.info['transitions']} policy steps, {log['expert_queries']} online teacher queries")
     return 0
+
+
+def _score(args: argparse.Namespace, env_id: str, policies: list[str], names: dict[str, str],
+           kwargs: dict[str, object], policy: object) -> None:
+    """The protocol's table of ``policies`` (shown by ``names``) on the first ``--episodes`` evaluation seeds at its
+    reporting level, with the learner's record in ``--json``."""
+    from fpgym.eval.runner import run_jobs
+
+    seeds = EVAL_SEEDS[: args.episodes]
+    started = time.perf_counter()
+    jobs = [(env_id, name, s, REPORT_LEVEL) for name in policies for s in seeds]
+    rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
+            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
+    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
+           {"policy": policies[-1], "info": policy.info})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -124,7 +131,6 @@ def main(argv: list[str] | None = None) -> int:
                               bc=BCConfig(**fit_settings(args), observation="policy", label="expert", base=args.base))
     except ValueError as exc:
         parser.error(str(exc))
-    from fpgym.eval.runner import run_jobs
     from fpgym.learn.demonstrations import default_dataset_id
 
     if args.teacher_run is not None:
@@ -156,16 +162,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.no_eval:
         return 0
     kwargs = dict(policy.info.get("env_kwargs") or {})
-    seeds = EVAL_SEEDS[: args.episodes]
     first = os.path.join(out, "round0.npz")
-    names = {first: "bc-policy-obs", last: "dagger"}
-    started = time.perf_counter()
     teachers = [t for t in (config.teacher, observed_by(policy.info)[0]) if t not in (None, "expert")][:1]
-    jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", *teachers, first, last) for s in seeds]
-    rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
-            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
-           {"policy": last, "info": policy.info})
+    _score(args, env_id, ["expert", *teachers, first, last], {first: "bc-policy-obs", last: "dagger"}, kwargs, policy)
     print(f"data: bc-policy-obs {log['initial_transitions']} transitions, 0 online expert queries; dagger "
           f"{policy.info['transitions']} transitions, {log['expert_queries']} online expert queries")
     return 0

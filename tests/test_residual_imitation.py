@@ -250,3 +250,31 @@ def test_a_residual_run_replays_into_a_dataset(tiny_run, tmp_path):
                 str(tmp_path), actors=[str(tiny_run)])
     with pytest.raises(ValueError, match="was trained on fpgym/PumaPolish-v0, not fpgym/Irb140Polish-v0"):
         collect("fpgym/Irb140Polish-v0", 1, "train", 800, data_path=str(tmp_path), actors=[str(tiny_run)])
+
+
+def test_behaviour_cloning_recovers_a_residual_teacher():
+    """The fit can fail: cloned from 3 demonstrations of a teacher that is a smooth function of the policy
+    observation, the student's residuals on the states it visits itself are within 20 % (RMS) of the teacher's
+    there (10 % measured), while a zero residual misses them by all of their size."""
+    pytest.importorskip("torch")
+    from fpgym.learn.bc_training import BCConfig, fit
+    from fpgym.learn.dagger import residual_rollout
+    from fpgym.policies.saved_run import RunSpec
+
+    spec = RunSpec("fpgym/Irb140Polish-v0", {"randomize": "train"}, "sac", True, 1.0, 1, space="task")
+    part = Residual(gym.make(spec.env)).policy_layout["task_error"]  # the wrist reading − set point: force, moment
+    x0, *_ = residual_rollout(spec, lambda o: np.zeros(3, np.float32), None, 900)
+    mean, std = x0[:, part].mean(0), x0[:, part].std(0)
+    w = np.random.default_rng(0).standard_normal((len(mean), 3)) / np.sqrt(len(mean))
+
+    def teacher(o):
+        return (0.8 * np.tanh(np.clip((o[part] - mean) / std, -3, 3) @ w)).astype(np.float32)
+
+    parts = [residual_rollout(spec, teacher, None, seed) for seed in (901, 902, 903)]
+    student = fit(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), -np.ones(3),
+                  np.ones(3), BCConfig(steps=1500, hidden=(64, 64)))
+    x, y, _ = residual_rollout(spec, teacher, student, 904)
+    got = np.array([student(o) for o in x])
+    rms = float(np.sqrt(np.mean(y ** 2)))
+    assert rms > 0.1  # the zero residual's error
+    assert float(np.sqrt(np.mean((got - y) ** 2))) < 0.2 * rms
