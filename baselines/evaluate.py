@@ -132,8 +132,18 @@ def main(argv: list[str] | None = None) -> int:
         if policy in POLICIES:
             continue
         spec = find(policy)
+        if spec is not None and spec.name == "*.npz":  # a behaviour-cloned policy: NumPy only, checked here
+            from fpgym.policies.bc_policy import BCPolicy
+
+            if not os.path.isfile(policy):
+                _fail(f"{policy}: no such file")
+            try:
+                BCPolicy.load(policy)
+            except ValueError as exc:
+                _fail(str(exc))
+            continue
         if spec is None or spec.pack is None:
-            parser.error(unknown_choice("policy", policy, POLICIES, ", a run folder or a model .zip"))
+            parser.error(unknown_choice("policy", policy, POLICIES, ", a run folder, a model .zip or a BC .npz"))
         if not os.path.exists(policy):
             _fail(f"{policy}: no such file or folder")
         saved.append(policy)

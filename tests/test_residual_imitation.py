@@ -278,3 +278,16 @@ def test_behaviour_cloning_recovers_a_residual_teacher():
     rms = float(np.sqrt(np.mean(y ** 2)))
     assert rms > 0.1  # the zero residual's error
     assert float(np.sqrt(np.mean((got - y) ** 2))) < 0.2 * rms
+
+
+def test_evaluate_scores_a_bc_file_and_refuses_a_broken_one(tmp_path):
+    path = _zero_residual_file(str(tmp_path / "zero.npz"))
+    result = run_python("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", path, "--episodes", "1",
+                        "--json", str(tmp_path / "out.json"))
+    assert f"| fpgym/Irb140Polish-v0 | {path} | 1 |" in result.stdout
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(open(path, "rb").read()[:500])
+    result = run_python("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(broken),
+                        check=False)
+    assert result.returncode == 2 and "broken.npz: not a complete BC policy file" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

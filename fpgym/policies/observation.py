@@ -201,7 +201,12 @@ class ExpertCorrected:
             from gymnasium import spaces
 
             box = spaces.Box(-1.0, 1.0, self.residual_shape, np.float32)
-            check((self.observation.size,), box, f"{name}'s policy observation and residual")
+            trained = dict(getattr(self.policy, "info", {}).get("env_kwargs") or {})
+            trained.pop("randomize", None)
+            try:
+                check((self.observation.size,), box, f"{name}'s policy observation and residual")
+            except ValueError as exc:
+                raise ValueError(f"{exc} (its env kwargs were {trained})" if trained else str(exc)) from None
 
 
 __all__ = ["MAX_HISTORY", "PARTS", "ExpertCorrected", "ExpertObserved", "PolicyObservation"]
