@@ -21,9 +21,9 @@ from fpgym.policies.observation import ExpertCorrected
 from fpgym.wrappers import Residual, Scorecard
 from tests.conftest import run_python
 
-CASES = [("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None),
-         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None),
-         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 2, "action")]
+CASES = [("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None, None, 3),
+         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None, 2.0, 1),
+         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 2, "action", None, 0)]
 
 
 def _wobble(n: int):
@@ -31,11 +31,13 @@ def _wobble(n: int):
     return lambda o: np.tanh(np.sin(np.arange(n) + o[:n].sum() * 7.0)).astype(np.float32)
 
 
-@pytest.mark.parametrize("env_id,kwargs,period,space", CASES)
-def test_expert_corrected_is_the_residual_wrappers_policy(env_id, kwargs, period, space):
-    """The same residual policy, in the wrapper and as ExpertCorrected on the bare env: the same policy
-    observations at every policy step and the same scorecard, bit for bit."""
-    wrapped = Residual(Scorecard(gym.make(env_id, **kwargs)), policy_period=period, space=space)
+@pytest.mark.parametrize("env_id,kwargs,period,space,scale,history", CASES)
+def test_expert_corrected_is_the_residual_wrappers_policy(env_id, kwargs, period, space, scale, history):
+    """The same residual policy, in the wrapper and as ExpertCorrected on the bare env (every setting: period,
+    space, authority, history): the same policy observations at every policy step and the same scorecard, bit for
+    bit."""
+    wrapped = Residual(Scorecard(gym.make(env_id, **kwargs)), policy_period=period, space=space, scale=scale,
+                       history=history)
     policy = _wobble(wrapped.action_space.shape[0])
     obs, _ = wrapped.reset(seed=3)
     seen = [obs]
@@ -45,7 +47,7 @@ def test_expert_corrected_is_the_residual_wrappers_policy(env_id, kwargs, period
         if terminated or truncated:
             break
     env = Scorecard(gym.make(env_id, **kwargs))
-    corrected = ExpertCorrected(env, policy, make_expert(env), None, space, period, 3)
+    corrected = ExpertCorrected(env, policy, make_expert(env), scale, space, period, history)
     corrected.check(env)
     obs, _ = env.reset(seed=3)
     built = []
