@@ -26,6 +26,7 @@ Torch is imported only by the fit (:func:`fpgym.learn.bc_training.fit`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Callable
@@ -306,17 +307,22 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
 
     Args:
         teacher_source: the run folder (or its ``model.zip``), checked as the evaluation checks it.
-        config: the rounds, episodes, ``seed0``, ``beta`` and the fit (:class:`DAggerConfig`; its ``teacher`` and
-            the fit's ``observation``, ``label`` and ``base`` are not used: the teacher is the run, the label its
-            residual).
+        config: the rounds, episodes, ``seed0``, ``beta`` and the fit (:class:`DAggerConfig`; its ``teacher`` must be
+            unset and the fit's ``ignore`` empty; the fit's ``observation``, ``label`` and ``base`` are recorded as
+            ``"policy"``, ``"action"`` and ``"none"``: the teacher is the run, the label its residual, the network's
+            output the whole residual).
         demos: the teacher's episodes of round 0 (>= 1).
         out_dir: where the rounds' policies go.
         progress: called with a line per round.
 
     Raises:
-        ValueError: as :func:`load_teacher`; ``demos`` < 1; seeds that meet the protocol's evaluation seeds.
+        ValueError: as :func:`load_teacher`; ``demos`` < 1; seeds that meet the protocol's evaluation seeds; a
+            ``config.teacher`` or ``bc.ignore``.
     """
     cfg = config or DAggerConfig()
+    if cfg.bc.ignore:
+        raise ValueError("a residual DAgger's student sees the whole policy observation (bc.ignore must be empty)")
+    cfg = dataclasses.replace(cfg, bc=dataclasses.replace(cfg.bc, observation="policy", label="action", base="none"))
     if isinstance(demos, bool) or not isinstance(demos, int) or demos < 1:
         raise ValueError(f"demos must be a whole number >= 1, got {demos!r}")
     if cfg.teacher is not None:
