@@ -293,3 +293,15 @@ def test_evaluate_scores_a_bc_file_and_refuses_a_broken_one(tmp_path):
                         check=False)
     assert result.returncode == 2 and "broken.npz: not a complete BC policy file" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("change", [{"residual": False}, {"observation": "env"}])
+def test_a_teacher_that_is_not_a_residual_on_the_policy_observation_is_refused(tiny_run, tmp_path, change):
+    from fpgym.learn.dagger import load_teacher
+
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run)
+    record = json.loads((run / "run.json").read_text())
+    (run / "run.json").write_text(json.dumps({**record, **change}))
+    with pytest.raises(ValueError, match="a residual teacher must be a residual run on the policy observation"):
+        load_teacher(str(run))
