@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="a saved residual run (train.py's folder) as the teacher instead of a dataset: behaviour "
                         "cloning on --demos of its episodes, then DAgger, of a residual student over the run's expert "
                         "(--dataset, --path, --teacher and --base do not apply)")
-    parser.add_argument("--demos", type=int, default=4, help="with --teacher-run: the teacher's episodes of round 0")
+    parser.add_argument("--demos", type=int, default=8, help="with --teacher-run: the teacher's episodes of round 0")
     parser.add_argument("--base", choices=("none", "expert", "command"), default="expert",
                         help="'expert' (default): the network gives the change from the expert's previous action (a "
                         "signal of the policy observation); 'command': from the last command the robot accepted "

@@ -46,7 +46,7 @@ COVERED: dict[str, str] = {
         "tests/test_datasets.py::test_scripts_collect_train_and_score",
     "python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz":
         "tests/test_datasets.py::test_scripts_collect_train_and_score",
-    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --workers 2":
+    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2":
         "tests/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
     "python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym -n 5000 --num-threads 1":
         "tests/test_zoo.py::test_plain_run_with_the_zoos_defaults",
