@@ -19,7 +19,7 @@ from fpgym.experts import Corrector, make_expert
 from fpgym.policies.bc_policy import BCPolicy, residual_of
 from fpgym.policies.observation import ExpertCorrected
 from fpgym.wrappers import Residual, Scorecard
-from tests.conftest import run_python
+from conftest import run_python
 
 CASES = [("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None, None, 3),
          ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None, 2.0, 1),
