@@ -4,6 +4,7 @@
     python baselines/collect_demos.py --env fpgym/Irb140Polish-v0 --episodes 20 --path datasets
     python baselines/dagger.py --env fpgym/Irb140Polish-v0 --path datasets --out runs/dagger/Irb140Polish
     python baselines/dagger.py --env fpgym/PumaPolish-v0 --path datasets --rounds 3 --rollouts 2 --workers 2
+    python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2
 
 Starts from behaviour cloning on the policy observation of the dataset (``--dataset``; default
 ``fpgym/<EnvName>/expert-train-v0``, which ``collect_demos.py`` records with the policy observation), then runs
@@ -15,6 +16,13 @@ Each round's policy is saved as ``<out>/round<r>.npz`` (round 0: the behaviour c
 ``evaluate.py``'s runner take them). Then the expert (and a teacher other than it), round 0 and the last round run
 on the protocol's evaluation seeds (the first ``--episodes``) at its reporting level (``test``), and the protocol's
 table is printed with each policy's data size and expert queries. ``--json`` writes every row, the summary and the rounds' log.
+
+With ``--teacher-run RUN`` the teacher is a saved residual run (``train.py``'s folder) instead of a dataset: the
+run acts for ``--demos`` episodes at its own training level and kwargs (behaviour cloning on them is round 0), then
+the rounds roll out the student, a residual over the run's expert acting as the run did
+(``fpgym.policies.observation.ExpertCorrected``), with the run labelling every policy step. The rounds go to
+``<out>`` (default ``runs/dagger/<EnvName>-residual``) and are scored beside the run, the expert and the classical
+controllers that need no more sensors than the run had.
 
 Torch runs on one thread (``torch.set_num_threads(1)``: on 2 cores shared with the envs more threads are slower).
 A bad file or argument ends the script with exit code 2 and one line on stderr, before the first gradient step.
