@@ -51,14 +51,14 @@ def _residual_main(parser: argparse.ArgumentParser, args: argparse.Namespace, co
     """``--teacher-run``: behaviour cloning and DAgger of a residual run, scored beside the run, the expert and the
     classical controllers that need no more than the run's sensors."""
     from fpgym.learn import dagger
-    from fpgym.policies.registry import CLASSICAL, policy_env_kwargs, supports
+    from fpgym.policies.registry import CLASSICAL, load_residual_run, policy_env_kwargs, supports
 
     if args.teacher is not None or args.dataset:
         parser.error("--teacher-run is the teacher and its episodes the data: leave out --teacher and --dataset")
     try:
         if args.json:
             check_writable(args.json, "--json")
-        spec = dagger.load_teacher(args.teacher_run).spec
+        spec = load_residual_run(args.teacher_run).spec
         if spec.env != args.env:
             raise ValueError(f"{args.teacher_run} was trained on {spec.env}, not --env {args.env}")
         out = args.out or os.path.join("runs", "dagger", spec.env.split("/")[-1] + "-residual")

@@ -232,14 +232,14 @@ def test_a_residual_run_replays_into_a_dataset(tiny_run, tmp_path):
     """``collect(actors=[run])``: the run acts as a residual over its expert (the dataset's actions are
     ExpertCorrected's), the expert labels; an env whose policy observation is not the run's is refused first."""
     pytest.importorskip("minari")
-    from fpgym.learn.dagger import load_teacher
+    from fpgym.policies.registry import load_residual_run
     from fpgym.learn.demonstrations import collect
 
     env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.3}
     data = collect(env_id, 1, "train", 700, env_kwargs=kwargs, data_path=str(tmp_path), actors=[str(tiny_run)])
     episode = data[0]
     env = gym.make(env_id, randomize="train", **kwargs)
-    run = load_teacher(str(tiny_run))
+    run = load_residual_run(str(tiny_run))
     spec = run.spec
     corrected = ExpertCorrected(env, run, make_expert(env), spec.scale, spec.space, spec.policy_period, spec.history)
     obs, _ = env.reset(seed=700)
@@ -297,11 +297,11 @@ def test_evaluate_scores_a_bc_file_and_refuses_a_broken_one(tmp_path):
 
 @pytest.mark.parametrize("change", [{"residual": False}, {"observation": "env"}])
 def test_a_teacher_that_is_not_a_residual_on_the_policy_observation_is_refused(tiny_run, tmp_path, change):
-    from fpgym.learn.dagger import load_teacher
+    from fpgym.policies.registry import load_residual_run
 
     run = tmp_path / "run"
     shutil.copytree(tiny_run, run)
     record = json.loads((run / "run.json").read_text())
     (run / "run.json").write_text(json.dumps({**record, **change}))
     with pytest.raises(ValueError, match="a residual teacher must be a residual run on the policy observation"):
-        load_teacher(str(run))
+        load_residual_run(str(run))

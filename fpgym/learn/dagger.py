@@ -223,26 +223,6 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
     return policy
 
 
-def load_teacher(source: str) -> Any:
-    """A saved residual run (a run folder or its ``model.zip``) as a residual teacher: its checked
-    :class:`fpgym.policies.saved_run.RunPolicy`, ``policy_obs → a`` on the policy observation of its expert.
-
-    Raises:
-        ValueError: a run that is not a residual policy on the policy observation (from scratch, or on the env's
-            observation), or whose files fail their checks (:class:`fpgym.policies.saved_run.RunFileError`, one line).
-    """
-    from fpgym.policies.registry import expert_options
-    from fpgym.policies.saved_run import MODEL_FILE, RunPolicy, pack
-
-    run = RunPolicy(pack(os.path.join(source, MODEL_FILE) if os.path.isdir(source) else source), source)
-    spec = run.spec
-    if spec is None or not spec.residual or spec.observation != "policy":
-        raise ValueError(f"{source}: a residual teacher must be a residual run on the policy observation (train.py's "
-                         "default), not a policy of the whole action or of the env's observation")
-    expert_options(spec.expert)  # an expert this version does not know: refused here
-    return run
-
-
 def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
                      student: Callable[[np.ndarray], np.ndarray] | None, seed: int,
                      beta: float = 0.0) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
@@ -316,7 +296,7 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
         progress: called with a line per round.
 
     Raises:
-        ValueError: as :func:`load_teacher`; ``demos`` < 1; seeds that meet the protocol's evaluation seeds; a
+        ValueError: as :func:`fpgym.policies.registry.load_residual_run`; ``demos`` < 1; seeds that meet the protocol's evaluation seeds; a
             ``config.teacher`` or ``bc.ignore``.
     """
     cfg = config or DAggerConfig()
@@ -331,7 +311,9 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
     if clash:
         raise ValueError(f"demonstration and rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
                          "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0")
-    teacher = load_teacher(teacher_source)
+    from fpgym.policies.registry import load_residual_run
+
+    teacher = load_residual_run(teacher_source)
     spec = teacher.spec
     size = None
     info = {"env_id": spec.env, "env_kwargs": dict(spec.env_kwargs), "observation": "policy", "expert": spec.expert,
@@ -384,4 +366,4 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
     return policy
 
 
-__all__ = ["DAggerConfig", "load_teacher", "residual_rollout", "rollout", "run", "run_residual"]
+__all__ = ["DAggerConfig", "residual_rollout", "rollout", "run", "run_residual"]

@@ -230,10 +230,11 @@ def check_collection(
 
 
 def _residual_run(source: str, env_id: str) -> Any:
-    """A saved residual run as a replay actor: checked (:func:`fpgym.learn.dagger.load_teacher`), of ``env_id``."""
-    from fpgym.learn.dagger import load_teacher
+    """A saved residual run as a replay actor: checked (:func:`fpgym.policies.registry.load_residual_run`), of
+    ``env_id``."""
+    from fpgym.policies.registry import load_residual_run
 
-    run = load_teacher(source)
+    run = load_residual_run(source)
     if run.spec.env != env_id:
         raise ValueError(f"actor {source} was trained on {run.spec.env}, not {env_id}")
     return run

@@ -223,6 +223,27 @@ def expert_options(name: str) -> Mapping[str, Any]:
     return EXPERTS[name]
 
 
+def load_residual_run(source: str) -> RunPolicy:
+    """A saved residual run (a run folder or its ``model.zip``) as a policy of the policy observation: its checked
+    :class:`fpgym.policies.saved_run.RunPolicy`, ``policy_obs → a``, over its expert (``run.spec``: the expert,
+    space, authority, policy period and history it acts with; :class:`fpgym.policies.observation.ExpertCorrected`
+    acts it on the bare env). A residual teacher (:func:`fpgym.learn.dagger.run_residual`) or a replay actor
+    (:func:`fpgym.learn.demonstrations.collect`).
+
+    Raises:
+        ValueError: a run that is not a residual policy on the policy observation (from scratch, or on the env's
+            observation), over an expert this version does not know, or whose files fail their checks
+            (:class:`fpgym.policies.saved_run.RunFileError`, one line).
+    """
+    run = RunPolicy(pack(os.path.join(source, MODEL_FILE) if os.path.isdir(source) else source), source)
+    spec = run.spec
+    if spec is None or not spec.residual or spec.observation != "policy":
+        raise ValueError(f"{source}: a residual teacher must be a residual run on the policy observation (train.py's "
+                         "default), not a policy of the whole action or of the env's observation")
+    expert_options(spec.expert)
+    return run
+
+
 def make_policy(name: str, env: Any, seed: int, model: dict[str, bytes] | None = None, trust: bool = False) -> Policy:
     """The policy a name or a file means (:data:`REGISTRY`), for ``env`` and the episode's ``seed``.
 
@@ -287,4 +308,4 @@ def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | Non
 
 
 __all__ = ["CLASSICAL", "CLI_NAMES", "EXPERTS", "NAMES", "REGISTRY", "PolicySpec", "applies", "expert_options",
-           "find", "interface_kind", "lookup", "make_policy", "policy_env_kwargs", "supports", "why_not"]
+           "load_residual_run", "find", "interface_kind", "lookup", "make_policy", "policy_env_kwargs", "supports", "why_not"]
