@@ -15,7 +15,8 @@ The teacher is the dataset's (the expert whose signals the policy observation ca
 Each round's policy is saved as ``<out>/round<r>.npz`` (round 0: the behaviour clone; ``train_bc.py --load`` and
 ``evaluate.py``'s runner take them). Then the expert (and a teacher other than it), round 0 and the last round run
 on the protocol's evaluation seeds (the first ``--episodes``) at its reporting level (``test``), and the protocol's
-table is printed with each policy's data size and expert queries. ``--json`` writes every row, the summary and the rounds' log.
+table is printed with each policy's data size and expert queries. ``--json`` writes every row, the summary and the
+rounds' log.
 
 With ``--teacher-run RUN`` the teacher is a saved residual run (``train.py``'s folder) instead of a dataset: the
 run acts for ``--demos`` episodes at its own training level and kwargs (behaviour cloning on them is round 0), then

@@ -296,8 +296,8 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
         progress: called with a line per round.
 
     Raises:
-        ValueError: as :func:`fpgym.policies.registry.load_residual_run`; ``demos`` < 1; seeds that meet the protocol's evaluation seeds; a
-            ``config.teacher`` or ``bc.ignore``.
+        ValueError: as :func:`fpgym.policies.registry.load_residual_run`; ``demos`` < 1; seeds that meet the
+            protocol's evaluation seeds; a ``config.teacher`` or ``bc.ignore``.
     """
     cfg = config or DAggerConfig()
     if cfg.bc.ignore:

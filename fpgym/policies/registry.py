@@ -308,4 +308,5 @@ def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | Non
 
 
 __all__ = ["CLASSICAL", "CLI_NAMES", "EXPERTS", "NAMES", "REGISTRY", "PolicySpec", "applies", "expert_options",
-           "load_residual_run", "find", "interface_kind", "lookup", "make_policy", "policy_env_kwargs", "supports", "why_not"]
+           "find", "interface_kind", "load_residual_run", "lookup", "make_policy", "policy_env_kwargs", "supports",
+           "why_not"]
