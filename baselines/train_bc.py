@@ -13,8 +13,9 @@ the dataset's env kwargs, and prints the protocol's table (mean / IQM [95 % boot
 ``--load`` skips training and scores a saved policy; ``--no-eval`` skips the scoring; ``--json`` writes every row
 and the summary. ``--observation policy`` learns on the recorded policy observation (the policy then acts with the
 expert riding along), ``--base expert|command`` makes the network give the change from the expert's previous action
-or from the last accepted command, ``--label expert`` learns the expert's labels of a noisy or replay dataset
-(docs/demonstrations.md).
+or from the last accepted command, ``--label expert`` learns the expert's labels of a noisy or replay dataset,
+``--label residual`` the residual of the runs a replay dataset holds (a residual policy over their expert;
+docs/demonstrations.md).
 
 Every check runs before anything is trained or scored: each dataset there and its metadata fpgym's (its env id a
 registered fpgym id, its kwargs ones the id takes, the env built from them by fpgym's constructor), a ``--load``
@@ -74,15 +75,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
     add_fit_args(parser, d)
-    parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=d.observation,
-                        help="what the policy sees: the env's observation, or the recorded policy observation (the "
-                        "expert's signals, task-frame errors, history; it then acts with the expert riding along)")
+    parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=None,
+                        help="what the policy sees: the env's observation (default), or the recorded policy "
+                        "observation (the expert's signals, task-frame errors, history; it then acts with the expert "
+                        "riding along; the default with --label residual)")
     parser.add_argument("--base", choices=bc_training.BASES, default=d.base,
                         help="'expert': the network gives the change from the expert's previous action (a signal of "
                         "the policy observation); 'command': from the last command the robot accepted (the "
                         "IRB140's joint targets)")
     parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
-                        help="what it learns: the action the env received, or the expert's own action on the step")
+                        help="what it learns: the action the env received, the expert's own action on the step, or "
+                        "(a replay of residual runs) the runs' residual at each policy step: a residual policy over "
+                        "their expert")
     add_eval_args(parser)
     args = parser.parse_args(argv)
     check_eval_args(parser, args)
@@ -98,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from fpgym.learn.demonstrations import default_dataset_id
 
-            config = BCConfig(**fit_settings(args), observation=args.observation, label=args.label, base=args.base)
+            observation = args.observation or ("policy" if args.label == "residual" else d.observation)
+            config = BCConfig(**fit_settings(args), observation=observation, label=args.label, base=args.base)
             ids = args.dataset or [default_dataset_id(args.env, "train")]
             datasets, env_id = load_datasets(ids, args.path)
             path = args.out or os.path.join("runs", "bc", f"{env_id.split('/')[-1]}.npz")

@@ -305,3 +305,77 @@ def test_a_teacher_that_is_not_a_residual_on_the_policy_observation_is_refused(t
     (run / "run.json").write_text(json.dumps({**record, **change}))
     with pytest.raises(ValueError, match="a residual teacher must be a residual run on the policy observation"):
         load_residual_run(str(run))
+
+
+def test_a_replay_of_a_residual_run_records_its_residual_and_teaches_a_residual_clone(tiny_run, tmp_path):
+    """``collect(actors=[run])`` records, per step, the residual in force, the run's own policy observation and
+    whether the step is a policy step; ``transitions(label="residual")`` gives exactly the (observation, residual)
+    pairs the run decided (what ``residual_rollout`` gives online, bit for bit); BC on them is a residual file over
+    the run's expert."""
+    pytest.importorskip("minari")
+    pytest.importorskip("torch")
+    import dataclasses
+
+    from fpgym.learn import bc_training
+    from fpgym.learn.dagger import residual_rollout
+    from fpgym.learn.demonstrations import collect, residual_record, transitions
+    from fpgym.policies.registry import load_residual_run, make_policy
+
+    env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.3}
+    data = collect(env_id, 2, "train", 710, "fpgym/PumaPolish/replay3-train-v0", kwargs, str(tmp_path),
+                   actors=[str(tiny_run)])
+    run = load_residual_run(str(tiny_run))
+    spec = run.spec
+    record = residual_record(data)
+    assert {k: record[k] for k in ("expert", "space", "scale", "policy_period", "history", "size")} == {
+        "expert": spec.expert, "space": spec.space, "scale": spec.scale, "policy_period": spec.policy_period,
+        "history": spec.history, "size": spec.obs_shape[0]}
+    x, y = transitions([data], "policy", "residual")
+    online = [residual_rollout(dataclasses.replace(spec, env_kwargs={**spec.env_kwargs, **kwargs}), run, None, seed)
+              for seed in (710, 711)]
+    assert np.array_equal(x, np.concatenate([o[0] for o in online]))
+    assert np.array_equal(y, np.concatenate([o[1] for o in online]))
+    assert len(x) == sum(-(-len(e.actions) // spec.policy_period) for e in data.iterate_episodes())
+    config = bc_training.BCConfig(hidden=(16,), steps=20, observation="policy", label="residual")
+    policy = bc_training.train([data], config)
+    assert policy.info["residual"] == {k: record[k] for k in ("expert", "space", "scale", "policy_period", "history")}
+    path = policy.save(str(tmp_path / "clone.npz"))
+    env = gym.make(env_id, randomize="train", **kwargs)
+    assert isinstance(make_policy(path, env, 0), ExpertCorrected)
+
+
+def test_residual_labels_only_from_a_replay_of_residual_runs(tiny_run, tmp_path):
+    """A replay whose actors are not all residual runs of one setting records no residual labels, and behaviour
+    cloning of residuals from it (or from a tampered record) is refused in one line; the CLI says so too."""
+    pytest.importorskip("minari")
+    import copy
+    import types
+
+    from fpgym.learn.bc_training import BCConfig
+    from fpgym.learn.demonstrations import collect, residual_record, transitions
+
+    env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.2}
+    mixed = collect(env_id, 2, "train", 720, "fpgym/PumaPolish/replay4-train-v0", kwargs, str(tmp_path),
+                    actors=[str(tiny_run), "expert"])
+    assert residual_record(mixed) is None and "residual" not in mixed[0].infos
+    with pytest.raises(ValueError, match="holds no residual labels"):
+        transitions([mixed], "policy", "residual")
+    result = run_python("baselines/train_bc.py", "--env", env_id, "--path", str(tmp_path), "--dataset",
+                        "fpgym/PumaPolish/replay4-train-v0", "--label", "residual", "--no-eval", "--out",
+                        str(tmp_path / "x.npz"), check=False)
+    assert result.returncode == 2 and "holds no residual labels" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.npz").exists()
+    with pytest.raises(ValueError, match="label='residual'"):
+        BCConfig(label="residual", observation="env")
+    good = collect(env_id, 1, "train", 730, "fpgym/PumaPolish/replay5-train-v0", kwargs, str(tmp_path),
+                   actors=[str(tiny_run)])
+    for key, value in (("size", 0), ("keys", ["residual"]), ("scale", -1.0), ("history", 1000)):
+        metadata = copy.deepcopy(good.storage.metadata)
+        metadata["fpgym"]["residual"][key] = value
+        stub = types.SimpleNamespace(storage=types.SimpleNamespace(metadata=metadata, data_path=good.storage.data_path))
+        with pytest.raises(ValueError, match="record's residual"):
+            residual_record(stub)
+    from fpgym.learn.dagger import DAggerConfig, run
+
+    with pytest.raises(ValueError, match="dagger.py --teacher-run"):
+        run([good], DAggerConfig(bc=BCConfig(label="residual", observation="policy")), out_dir=str(tmp_path / "d"))

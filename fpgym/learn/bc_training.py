@@ -38,7 +38,7 @@ from fpgym.policies.bc_policy import ACTIVATIONS, OBS_CLIP, BCPolicy, _json_defa
 from fpgym.policies.versions import version_record
 
 OBSERVATIONS = ("env", "policy")
-LABELS = ("action", "expert")
+LABELS = ("action", "expert", "residual")
 BASES = ("none", "expert", "command")
 
 
@@ -58,8 +58,11 @@ class BCConfig:
         observation: what the policy sees: ``"env"`` (the env's observation) or ``"policy"`` (the recorded policy
             observation; the policy then acts with the expert riding along,
             :class:`fpgym.policies.observation.ExpertObserved`).
-        label: what it learns: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on
-            the step: the clean label of a noisy or a learner's episode).
+        label: what it learns: ``"action"`` (what the env received), ``"expert"`` (the expert's own action on
+            the step: the clean label of a noisy or a learner's episode) or ``"residual"`` (a replay of residual
+            runs: their residual at each policy step, on their own policy observation; needs ``observation
+            ="policy"``, ``base="none"``; the policy is then a residual over the runs' expert, acting through
+            :class:`fpgym.policies.observation.ExpertCorrected`).
         base: ``"none"`` (the network gives the action), ``"expert"`` (it gives the change from the expert's
             action at the previous step, the last signal of the policy observation's ``expert`` part, to which the
             policy adds it: the network's error is then a fraction of a step's change, not of the action's range)
@@ -89,6 +92,9 @@ class BCConfig:
         if self.observation not in OBSERVATIONS or self.label not in LABELS or self.base not in BASES:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, label one of {LABELS} and base one of "
                              f"{BASES}, got {self.observation!r}, {self.label!r}, {self.base!r}")
+        if self.label == "residual" and (self.observation != "policy" or self.base != "none" or self.ignore):
+            raise ValueError("label='residual' learns the runs' residual on their own policy observation: it needs "
+                             "observation='policy', base='none' and nothing ignored")
         if self.base == "expert" and self.observation != "policy":
             raise ValueError("base='expert' adds to the expert's previous action, which only the policy observation "
                              "holds (observation='policy')")
@@ -155,6 +161,8 @@ def train(datasets: Any, config: BCConfig | None = None,
     env_ids = {r["env_id"] for r in records if isinstance(r, dict)}
     if len(env_ids) > 1:
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
+    if cfg.label == "residual":
+        return _train_residual(datasets, records, cfg, progress)
     observed: dict[str, Any] = {}
     if cfg.observation == "policy":
         from fpgym.learn.demonstrations import policy_observation_record
@@ -183,6 +191,25 @@ def train(datasets: Any, config: BCConfig | None = None,
         base, scale, offset = command_base(datasets[0])
     return fit(obs, act, space.low, space.high, cfg, info, progress, base, ignored_columns(datasets[0], cfg.ignore),
                scale, offset)
+
+
+def _train_residual(datasets: list[Any], records: list[Any], cfg: BCConfig,
+                    progress: Callable[[int, float], None] | None) -> BCPolicy:
+    """:func:`train` with ``label="residual"``: a residual over the runs' expert, fitted on their policy steps."""
+    from fpgym.learn.demonstrations import residual_record, transitions
+    from fpgym.policies.bc_policy import RESIDUAL_KEYS
+
+    obs, act = transitions(datasets, "policy", "residual")  # checked, the settings equal across the datasets
+    record = residual_record(datasets[0])
+    assert record is not None
+    settings = {k: record[k] for k in RESIDUAL_KEYS}
+    first = records[0] if isinstance(records[0], dict) else {}
+    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
+    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
+            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), "observation": "policy",
+            "expert": settings["expert"], "history": settings["history"], "residual": settings}
+    ones = np.ones(act.shape[1])
+    return fit(obs, act, -ones, ones, cfg, info, progress)
 
 
 def command_base(dataset: Any) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:

@@ -165,6 +165,9 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
     if cfg.bc.observation != "policy":
         raise ValueError("DAgger's learner must see the policy observation (bc.observation='policy'): the expert "
                          "rides along to label its states")
+    if cfg.bc.label == "residual":
+        raise ValueError("DAgger of a dataset learns the classical teacher's actions; a residual run is taught by "
+                         "run_residual (dagger.py --teacher-run RUN)")
     datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
     record = fpgym_metadata(datasets[0])
     env_id, kwargs = record["env_id"], dict(record["env_kwargs"])

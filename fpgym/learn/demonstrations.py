@@ -75,6 +75,9 @@ HISTORY = 3
 """The policy observation's default history (steps), the residual wrapper's."""
 POLICY_OBS_KEY, EXPERT_ACTION_KEY = "policy_observation", "expert_action"
 """The per-step ``infos`` keys of a dataset beside its observations and actions."""
+RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY = "residual", "residual_observation", "policy_step"
+"""The per-step ``infos`` keys of a replay of residual runs (:func:`collect`): the residual in force at the step,
+the run's own policy observation of the policy step it was decided at, and whether the step is a policy step."""
 
 
 def default_dataset_id(env_id: str, level: str, policy: str = POLICY, teacher: str = POLICY,
@@ -258,6 +261,18 @@ def _corrected(run: Any, source: str, env: gym.Env) -> Any:
     return corrected
 
 
+def _residual_settings(runs: dict[str, Any], actors: list[str]) -> dict[str, Any] | None:
+    """The residual settings every actor shares (:data:`fpgym.policies.bc_policy.RESIDUAL_KEYS`, and the size of
+    the run's policy observation), if every actor is a residual run and they share them; else ``None``."""
+    settings = [None if name not in runs else {
+        "expert": runs[name].spec.expert, "space": runs[name].spec.space, "scale": float(runs[name].spec.scale),
+        "policy_period": int(runs[name].spec.policy_period), "history": int(runs[name].spec.history),
+        "size": int(np.prod(runs[name].spec.obs_shape))} for name in actors]
+    if not settings or any(s is None or s != settings[0] for s in settings):
+        return None
+    return settings[0]
+
+
 def collect(
     env_id: str,
     episodes: int,
@@ -333,6 +348,7 @@ def collect(
                                                  build=False, quality=quality, noise=noise, history=history,
                                                  teacher=teacher)
     runs = {actor: _residual_run(actor, env_id) for actor in actors if lookup(actor).pack is not None}
+    residual = _residual_settings(runs, actors)  # residual labels: when every actor is a run of the same settings
     try:
         raw = gym.make(env_id, **kwargs)
     except Exception as exc:  # a constructor's refusal of a value, in one line  # noqa: BLE001
@@ -357,10 +373,17 @@ def collect(
         observations, actions, rewards, terminations, truncations = [obs], [], [], [], []
         labels: list[np.ndarray] = []
         policy_obs = [observer(obs, reset=True)] if observer is not None else []
+        residuals: list[np.ndarray] = []
+        run_obs: list[np.ndarray] = []
+        decided: list[bool] = []
         while True:
             label = np.asarray(expert(obs), dtype=dtype)
             if actor is not None:
                 action = np.asarray(actor(obs), dtype=dtype)
+                if residual is not None:  # what the run decided on what it saw (ExpertCorrected)
+                    residuals.append(actor.residual.copy())
+                    run_obs.append(np.asarray(actor.last_policy_obs, dtype=np.float64).copy())
+                    decided.append(bool(actor.decided))
             elif noise_std:
                 action = np.clip(label + noise_std * rng.standard_normal(label.shape), low, high).astype(dtype)
             else:
@@ -380,6 +403,10 @@ def collect(
         infos = {EXPERT_ACTION_KEY: np.array(labels)}
         if observer is not None:
             infos[POLICY_OBS_KEY] = np.array(policy_obs)
+        if residual is not None:  # zeros on the final observation, on which nothing acts
+            infos[RESIDUAL_KEY] = np.array([*residuals, np.zeros_like(residuals[-1])])
+            infos[RESIDUAL_OBS_KEY] = np.array([*run_obs, np.zeros_like(run_obs[-1])])
+            infos[POLICY_STEP_KEY] = np.array([*decided, False])[:, None]  # (T + 1, 1): Minari's arrow stores rows
         buffers.append(EpisodeBuffer(seed=seed, observations=np.array(observations), actions=np.array(actions),
                                      rewards=rewards, terminations=terminations, truncations=truncations, infos=infos))
         card = {k: _json_value(v) for k, v in info["scorecard"].items()}
@@ -407,6 +434,13 @@ def collect(
                         f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), "
                         f"{history}) "
                         "called before the expert on each observation")}
+    if residual is not None:
+        record["residual"] = {
+            **residual, "keys": [RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY],
+            "about": (f"{RESIDUAL_KEY}: the residual in force at the step; {RESIDUAL_OBS_KEY}: the run's policy "
+                      f"observation it was decided on; {POLICY_STEP_KEY}: whether the step decided it. Behaviour "
+                      "cloning of the runs: train_bc.py --label residual (the policy steps' rows), acting through "
+                      "fpgym.policies.observation.ExpertCorrected with these settings")}
     with datasets_path(data_path) as root:
         os.makedirs(root, exist_ok=True)
         staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
@@ -646,6 +680,36 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
     return record
 
 
+def residual_record(dataset: Any) -> dict[str, Any] | None:
+    """The dataset's record of the residual its runs acted with (a replay of residual runs, :func:`collect`):
+    the settings of :data:`fpgym.policies.bc_policy.RESIDUAL_KEYS`, the ``size`` of the runs' policy observation,
+    the infos ``keys`` and ``about``, checked; ``None`` if it holds none.
+
+    Raises:
+        ValueError: a record that is not one; one line naming the file.
+    """
+    from fpgym.policies.bc_policy import RESIDUAL_KEYS, residual_of
+
+    record = fpgym_metadata(dataset).get("residual")
+    if record is None:
+        return None
+    source = _source(dataset)
+    keys = [RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY]
+    ok = isinstance(record, dict) and record.get("keys") == keys and isinstance(record.get("size"), int) \
+        and not isinstance(record.get("size"), bool) and record["size"] >= 1
+    try:
+        if ok:
+            settings = {k: record.get(k) for k in RESIDUAL_KEYS}
+            residual_of({"observation": "policy", "expert": settings["expert"], "history": settings["history"],
+                         "residual": settings})
+    except ValueError as exc:
+        raise ValueError(f"{source}: the 'fpgym' record's residual: {one_line(exc)}") from None
+    if not ok:
+        raise ValueError(f"{source}: the 'fpgym' record's residual is not a record fpgym writes (the infos keys "
+                         f"{keys} and the size of the runs' policy observation)")
+    return record
+
+
 def transitions(datasets: Sequence[Any], observation: str = "env",
                 label: str = "action") -> tuple[np.ndarray, np.ndarray]:
     """``(observations, actions)`` of every step of the datasets: the observation each action was taken on (the
@@ -655,17 +719,22 @@ def transitions(datasets: Sequence[Any], observation: str = "env",
         datasets: Minari datasets of the same spaces.
         observation: ``"env"`` (the env's observations) or ``"policy"`` (the recorded policy observation,
             ``infos["policy_observation"]``).
-        label: ``"action"`` (what the env received) or ``"expert"`` (the expert's own action on the observation,
-            ``infos["expert_action"]``: what a noisy or a learner's episode would have been taught).
+        label: ``"action"`` (what the env received), ``"expert"`` (the expert's own action on the observation,
+            ``infos["expert_action"]``: what a noisy or a learner's episode would have been taught) or
+            ``"residual"`` (a replay of residual runs, :func:`residual_record`: at each policy step, the residual
+            the run decided, ``infos["residual"]``, on its own policy observation, ``infos["residual_observation"]``,
+            which is then the observation whatever ``observation`` says; one row per policy step).
 
     Raises:
         ValueError: no episodes; an episode unreadable, not float, not finite, or of a shape other than its
             dataset's spaces (``T + 1`` observations, ``T >= 1`` actions); a key the dataset does not hold; one line
             naming the file.
     """
-    if observation not in ("env", "policy") or label not in ("action", "expert"):
-        raise ValueError(f"observation must be 'env' or 'policy' and label 'action' or 'expert', got {observation!r}, "
-                         f"{label!r}")
+    if observation not in ("env", "policy") or label not in ("action", "expert", "residual"):
+        raise ValueError(f"observation must be 'env' or 'policy' and label 'action', 'expert' or 'residual', got "
+                         f"{observation!r}, {label!r}")
+    if label == "residual":
+        return _residual_transitions(datasets)
     obs, act = [], []
     sizes: set[int] = set()
     for dataset in datasets:
@@ -715,6 +784,60 @@ def transitions(datasets: Sequence[Any], observation: str = "env",
     return np.concatenate(obs), np.concatenate(act)
 
 
-__all__ = ["EXPERT_ACTION_KEY", "HISTORY", "LEVELS", "POLICY_OBS_KEY", "QUALITIES", "check_collection",
-           "check_metadata", "collect", "datasets_path", "default_dataset_id", "episode_metadata", "fpgym_metadata",
-           "load", "policy_observation_record", "recover_env", "summary", "transitions"]
+def _residual_transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`transitions` with ``label="residual"``: ``(the runs' policy observations, their residuals)`` at the
+    policy steps of every episode, checked as :func:`transitions` checks (and the datasets' residual settings
+    equal)."""
+    keys = (RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY)
+    obs, act = [], []
+    settings: list[dict[str, Any]] = []
+    for dataset in datasets:
+        source = _source(dataset)
+        record = residual_record(dataset)
+        if record is None:
+            raise ValueError(f"{source}: the dataset holds no residual labels (only a replay of residual runs of "
+                             "the same settings records them: collect_demos.py --actors RUN ...)")
+        settings.append({k: v for k, v in record.items() if k != "about"})
+        try:
+            episodes = [(e.id, len(e.actions), e.infos) for e in dataset.iterate_episodes()]
+        except Exception as exc:  # noqa: BLE001 - whatever the storage raises on a corrupt episode, in one line
+            raise ValueError(f"{source}: episode data unreadable ({type(exc).__name__}: {one_line(exc)})") from None
+        try:
+            for episode_id, steps, infos in episodes:
+                if not isinstance(infos, dict) or any(k not in infos for k in keys):
+                    raise ValueError(f"episode {episode_id} holds no infos {list(keys)}")
+                a, o, mask = (np.asarray(infos[k]) for k in keys)
+                n_res = a.shape[-1] if a.ndim == 2 else -1
+                if steps < 1 or a.shape != (steps + 1, n_res) or o.shape != (steps + 1, record["size"]) \
+                        or mask.shape != (steps + 1, 1):
+                    raise ValueError(f"episode {episode_id} has residuals {a.shape}, their observations {o.shape} "
+                                     f"and policy steps {mask.shape}, not (T + 1, k), (T + 1, {record['size']}) and "
+                                     "(T + 1, 1)")
+                mask = mask[:, 0]
+                if a.dtype.kind != "f" or o.dtype.kind != "f" or mask.dtype != np.bool_:
+                    raise ValueError(f"episode {episode_id} holds {a.dtype} residuals, {o.dtype} observations and "
+                                     f"{mask.dtype} policy steps, not floats and bools")
+                if not (np.all(np.isfinite(o)) and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
+                    raise ValueError(f"episode {episode_id} holds residuals outside [-1, 1] or values that are not "
+                                     "finite")
+                if not mask[0] or mask[-1]:
+                    raise ValueError(f"episode {episode_id}: its first step is not a policy step, or its final "
+                                     "observation is")
+                obs.append(o[mask])
+                act.append(a[mask])
+        except ValueError as exc:
+            raise ValueError(f"{source}: {one_line(exc)}") from None
+    if any(s != settings[0] for s in settings):
+        shown = [{k: s[k] for k in ("expert", "space", "scale", "policy_period", "history")} for s in settings]
+        raise ValueError(f"the datasets' runs acted with different residual settings: {shown}")
+    if len({a.shape[1] for a in act}) > 1:
+        raise ValueError("the datasets' residuals differ in size")
+    if not obs:
+        raise ValueError("the datasets hold no episodes")
+    return np.concatenate(obs), np.concatenate(act)
+
+
+__all__ = ["EXPERT_ACTION_KEY", "HISTORY", "LEVELS", "POLICY_OBS_KEY", "POLICY_STEP_KEY", "QUALITIES", "RESIDUAL_KEY",
+           "RESIDUAL_OBS_KEY", "check_collection", "check_metadata", "collect", "datasets_path", "default_dataset_id",
+           "episode_metadata", "fpgym_metadata", "load", "policy_observation_record", "recover_env", "residual_record",
+           "summary", "transitions"]
