@@ -336,6 +336,15 @@ def test_a_replay_of_a_residual_run_records_its_residual_and_teaches_a_residual_
     assert np.array_equal(x, np.concatenate([o[0] for o in online]))
     assert np.array_equal(y, np.concatenate([o[1] for o in online]))
     assert len(x) == sum(-(-len(e.actions) // spec.policy_period) for e in data.iterate_episodes())
+    from fpgym.learn.demonstrations import episode_metadata, recover_env
+
+    replay_env = recover_env(data)
+    for meta, episode in zip(episode_metadata(data), data.iterate_episodes()):  # replay stays bit-exact
+        obs, _ = replay_env.reset(seed=meta["seed"])
+        assert np.array_equal(obs, episode.observations[0])
+        for k, action in enumerate(episode.actions):
+            obs, *_ = replay_env.step(action)
+            assert np.array_equal(obs, episode.observations[k + 1])
     config = bc_training.BCConfig(hidden=(16,), steps=20, observation="policy", label="residual")
     policy = bc_training.train([data], config)
     assert policy.info["residual"] == {k: record[k] for k in ("expert", "space", "scale", "policy_period", "history")}
