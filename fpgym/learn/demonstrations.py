@@ -297,11 +297,14 @@ def collect(
     .default_scale``: 0.03 of the PUMA's normalised voltages, 3e-4 of the IRB140's normalised joint targets), drawn
     from a generator seeded with the episode's seed, clipped to the action space; with ``actors``, the action of
     ``actors[i % len(actors)]`` (a policy name or a BC ``.npz``, :func:`fpgym.policies.registry.make_policy`; or a
-    saved residual run, acting as a residual over its expert: :class:`fpgym.policies.observation.ExpertCorrected`). Each
-    step's ``infos`` hold the expert's own action on the step's observation (``expert_action``; the final
+    saved residual run, acting as a residual over its expert: :class:`fpgym.policies.observation.ExpertCorrected`).
+    Each step's ``infos`` hold the expert's own action on the step's observation (``expert_action``; the final
     observation, on which nothing acts, gets zeros) and, with ``policy_observation``, the policy observation
     (:class:`fpgym.policies.observation.PolicyObservation` of the expert, ``history`` steps): what the residual
-    wrapper ``fpgym.wrappers.Residual(env, observation="policy", history=history)`` gives online. Each episode's
+    wrapper ``fpgym.wrappers.Residual(env, observation="policy", history=history)`` gives online. When every actor
+    is a residual run with the same settings, they also hold what the run decided (:data:`RESIDUAL_KEY`,
+    :data:`RESIDUAL_OBS_KEY`, :data:`POLICY_STEP_KEY`; the record's ``residual``: :func:`residual_record`). Each
+    episode's
     metadata holds its ``seed``, ``total_steps``, ``scorecard`` (the flat dict of :class:`fpgym.wrappers.Scorecard`),
     ``return`` and ``terminated`` (module docstring). The dataset is written, with its metadata, under a hidden
     folder of the root (``.fpgym-partial-*``, which Minari does not list) and renamed to its id once complete.
