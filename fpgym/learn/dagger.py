@@ -38,7 +38,7 @@ import numpy as np
 
 from fpgym.eval.protocol import EVAL_SEEDS
 from fpgym.learn.bc_training import BCConfig, BCPolicy, fit
-from fpgym.policies.bc_policy import observed_by
+from fpgym.policies.bc_policy import observed_by, residual_settings
 
 
 @dataclass
@@ -239,9 +239,7 @@ def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
     Returns:
         ``(policy observations (T, n), the teacher's residuals (T, k), scorecard)`` at the T policy steps.
     """
-    from fpgym.experts import make_expert
-    from fpgym.policies.observation import ExpertCorrected
-    from fpgym.policies.registry import expert_options
+    from fpgym.policies.registry import expert_corrected
     from fpgym.wrappers import Scorecard
 
     env = Scorecard(gym.make(spec.env, **spec.env_kwargs))
@@ -257,8 +255,7 @@ def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
             return label
         return student(policy_obs)
 
-    corrected = ExpertCorrected(env, act, make_expert(env, **expert_options(spec.expert)), spec.scale, spec.space,
-                                spec.policy_period, spec.history)
+    corrected = expert_corrected(env, act, residual_settings(spec))
     obs, _ = env.reset(seed=seed)
     while True:
         obs, _, terminated, truncated, info = env.step(corrected(obs))
@@ -321,8 +318,7 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
     size = None
     info = {"env_id": spec.env, "env_kwargs": dict(spec.env_kwargs), "observation": "policy", "expert": spec.expert,
             "history": spec.history, "teacher": os.path.abspath(teacher_source),
-            "residual": {"expert": spec.expert, "space": spec.space, "scale": spec.scale,
-                         "policy_period": spec.policy_period, "history": spec.history}}
+            "residual": residual_settings(spec)}
     states_list: list[np.ndarray] = []
     labels_list: list[np.ndarray] = []
     rounds: list[dict[str, Any]] = []

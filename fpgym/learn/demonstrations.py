@@ -247,13 +247,11 @@ def _corrected(run: Any, source: str, env: gym.Env) -> Any:
     """The run acting on ``env``'s own action: a residual over its expert
     (:class:`fpgym.policies.observation.ExpertCorrected`), refused in one line if the env's policy observation is
     not the run's (e.g. a sensor it was trained with left out)."""
-    from fpgym.experts import make_expert
-    from fpgym.policies.observation import ExpertCorrected
-    from fpgym.policies.registry import expert_options
+    from fpgym.policies.bc_policy import residual_settings
+    from fpgym.policies.registry import expert_corrected
 
     spec = run.spec
-    corrected = ExpertCorrected(env, run, make_expert(env, **expert_options(spec.expert)), spec.scale, spec.space,
-                                spec.policy_period, spec.history)
+    corrected = expert_corrected(env, run, residual_settings(spec))
     if (corrected.observation.size,) != tuple(spec.obs_shape):
         trained = {k: v for k, v in spec.env_kwargs.items() if k != "randomize"}
         raise ValueError(f"actor {source} expects policy observations of shape {tuple(spec.obs_shape)}, but this env "
@@ -264,10 +262,10 @@ def _corrected(run: Any, source: str, env: gym.Env) -> Any:
 def _residual_settings(runs: dict[str, Any], actors: list[str]) -> dict[str, Any] | None:
     """The residual settings every actor shares (:data:`fpgym.policies.bc_policy.RESIDUAL_KEYS`, and the size of
     the run's policy observation), if every actor is a residual run and they share them; else ``None``."""
-    settings = [None if name not in runs else {
-        "expert": runs[name].spec.expert, "space": runs[name].spec.space, "scale": float(runs[name].spec.scale),
-        "policy_period": int(runs[name].spec.policy_period), "history": int(runs[name].spec.history),
-        "size": int(np.prod(runs[name].spec.obs_shape))} for name in actors]
+    from fpgym.policies.bc_policy import residual_settings
+
+    settings = [None if name not in runs else {**residual_settings(runs[name].spec),
+                                               "size": int(np.prod(runs[name].spec.obs_shape))} for name in actors]
     if not settings or any(s is None or s != settings[0] for s in settings):
         return None
     return settings[0]
@@ -791,6 +789,8 @@ def _residual_transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarr
     """:func:`transitions` with ``label="residual"``: ``(the runs' policy observations, their residuals)`` at the
     policy steps of every episode, checked as :func:`transitions` checks (and the datasets' residual settings
     equal)."""
+    from fpgym.policies.bc_policy import RESIDUAL_KEYS
+
     keys = (RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY)
     obs, act = [], []
     settings: list[dict[str, Any]] = []
@@ -831,7 +831,7 @@ def _residual_transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarr
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
     if any(s != settings[0] for s in settings):
-        shown = [{k: s[k] for k in ("expert", "space", "scale", "policy_period", "history")} for s in settings]
+        shown = [{k: s[k] for k in RESIDUAL_KEYS} for s in settings]
         raise ValueError(f"the datasets' runs acted with different residual settings: {shown}")
     if len({a.shape[1] for a in act}) > 1:
         raise ValueError("the datasets' residuals differ in size")

@@ -294,6 +294,12 @@ RESIDUAL_KEYS = ("expert", "space", "scale", "policy_period", "history")
 settings."""
 
 
+def residual_settings(spec: Any) -> dict[str, Any]:
+    """The ``residual`` record (:data:`RESIDUAL_KEYS`) of a saved residual run: its
+    :class:`fpgym.policies.saved_run.RunSpec`'s fields of those names."""
+    return {k: getattr(spec, k) for k in RESIDUAL_KEYS}
+
+
 def residual_of(info: Mapping[str, Any]) -> dict[str, Any] | None:
     """What a policy's ``info`` says it corrects: ``None`` for a policy of the whole action (no ``residual``),
     else the ``residual`` record (:data:`RESIDUAL_KEYS`: the expert's name, its residual space, the authority, the
@@ -413,4 +419,4 @@ def _json_default(value: Any) -> Any:
 
 
 __all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "observed_by",
-           "one_line", "residual_of", "RESIDUAL_KEYS"]
+           "one_line", "residual_of", "residual_settings", "RESIDUAL_KEYS"]

@@ -121,8 +121,7 @@ def _build_bc(source: str, env: Any, seed: int, files: dict[str, bytes] | None) 
         raise ValueError(f"{source}: {exc}") from None
     residual = residual_of(policy.info)
     if residual is not None:
-        return ExpertCorrected(env, policy, make_expert(env, **options), residual["scale"], residual["space"],
-                               residual["policy_period"], residual["history"])
+        return expert_corrected(env, policy, residual)
     return ExpertObserved(env, policy, make_expert(env, **options), history)
 
 
@@ -223,6 +222,18 @@ def expert_options(name: str) -> Mapping[str, Any]:
     return EXPERTS[name]
 
 
+def expert_corrected(env: Any, policy: Policy, residual: Mapping[str, Any]) -> ExpertCorrected:
+    """``policy`` (``policy_obs → a``) acting on ``env``'s own action as a residual over its expert, with the
+    settings ``residual`` (:data:`fpgym.policies.bc_policy.RESIDUAL_KEYS`: a BC file's ``residual`` record, or
+    :func:`fpgym.policies.bc_policy.residual_settings` of a saved run).
+
+    Raises:
+        ValueError: an expert this version does not know, or settings :class:`ExpertCorrected` refuses.
+    """
+    return ExpertCorrected(env, policy, make_expert(env, **expert_options(residual["expert"])), residual["scale"],
+                           residual["space"], residual["policy_period"], residual["history"])
+
+
 def load_residual_run(source: str) -> RunPolicy:
     """A saved residual run (a run folder or its ``model.zip``) as a policy of the policy observation: its checked
     :class:`fpgym.policies.saved_run.RunPolicy`, ``policy_obs → a``, over its expert (``run.spec``: the expert,
@@ -307,6 +318,6 @@ def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | Non
     return {**needed, **(env_kwargs or {})}
 
 
-__all__ = ["CLASSICAL", "CLI_NAMES", "EXPERTS", "NAMES", "REGISTRY", "PolicySpec", "applies", "expert_options",
-           "find", "interface_kind", "load_residual_run", "lookup", "make_policy", "policy_env_kwargs", "supports",
-           "why_not"]
+__all__ = ["CLASSICAL", "CLI_NAMES", "EXPERTS", "NAMES", "REGISTRY", "PolicySpec", "applies", "expert_corrected",
+           "expert_options", "find", "interface_kind", "load_residual_run", "lookup", "make_policy",
+           "policy_env_kwargs", "supports", "why_not"]
