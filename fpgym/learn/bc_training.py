@@ -161,8 +161,13 @@ def train(datasets: Any, config: BCConfig | None = None,
     env_ids = {r["env_id"] for r in records if isinstance(r, dict)}
     if len(env_ids) > 1:
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
+    first = records[0] if isinstance(records[0], dict) else {}
+    about = {"env_id": first.get("env_id"),
+             "env_kwargs": {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"},
+             "datasets": [d.id for d in datasets],
+             "levels": sorted({r["level"] for r in records if isinstance(r, dict)})}
     if cfg.label == "residual":
-        return _train_residual(datasets, records, cfg, progress)
+        return _train_residual(datasets, about, cfg, progress)
     observed: dict[str, Any] = {}
     if cfg.observation == "policy":
         from fpgym.learn.demonstrations import policy_observation_record
@@ -181,10 +186,7 @@ def train(datasets: Any, config: BCConfig | None = None,
                 base = (stop - n_act, stop)
     # every episode read and checked (shapes, finite, the keys there) before torch starts
     obs, act = transitions(datasets, cfg.observation, cfg.label)
-    first = records[0] if isinstance(records[0], dict) else {}
-    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
-    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
-            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), **observed}
+    info = {**about, **observed}
     space = datasets[0].action_space
     scale = offset = None
     if cfg.base == "command":
@@ -193,9 +195,10 @@ def train(datasets: Any, config: BCConfig | None = None,
                scale, offset)
 
 
-def _train_residual(datasets: list[Any], records: list[Any], cfg: BCConfig,
+def _train_residual(datasets: list[Any], about: dict[str, Any], cfg: BCConfig,
                     progress: Callable[[int, float], None] | None) -> BCPolicy:
-    """:func:`train` with ``label="residual"``: a residual over the runs' expert, fitted on their policy steps."""
+    """:func:`train` with ``label="residual"``: a residual over the runs' expert, fitted on their policy steps
+    (``about``: the datasets' part of the policy's ``info``)."""
     from fpgym.learn.demonstrations import residual_record, transitions
     from fpgym.policies.bc_policy import RESIDUAL_KEYS
 
@@ -203,11 +206,8 @@ def _train_residual(datasets: list[Any], records: list[Any], cfg: BCConfig,
     record = residual_record(datasets[0])
     assert record is not None
     settings = {k: record[k] for k in RESIDUAL_KEYS}
-    first = records[0] if isinstance(records[0], dict) else {}
-    kwargs = {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"}
-    info = {"env_id": first.get("env_id"), "env_kwargs": kwargs, "datasets": [d.id for d in datasets],
-            "levels": sorted({r["level"] for r in records if isinstance(r, dict)}), "observation": "policy",
-            "expert": settings["expert"], "history": settings["history"], "residual": settings}
+    info = {**about, "observation": "policy", "expert": settings["expert"], "history": settings["history"],
+            "residual": settings}
     ones = np.ones(act.shape[1])
     return fit(obs, act, -ones, ones, cfg, info, progress)
 
