@@ -75,8 +75,14 @@ def test_training_envs_are_reset_with_their_own_seeds(tmp_path: Path) -> None:
 @pytest.mark.parametrize("env_id", RESIDUAL_IDS)
 def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tmp_path: Path) -> None:
     """Trained for fewer policy steps than ``learning_starts`` (train.py's defaults otherwise), the model's e3 RMS
-    on the nominal env is the expert's (within 5 %; in fact bit-identical); the same model with its mean layer's
-    bias set to −2 by hand is not — the comparison can fail."""
+    on the nominal env is the expert's (within 5 %; in fact bit-identical, and so is its mean force error); the
+    same model with its mean layer's bias set to −2 by hand is not — the comparison can fail.
+
+    What the bias must move: a constant residual changes the force the expert applies (the PUMA's voltages, the
+    IRB140's force set point and pose), so the mean force error moves by more than 5 % of the expert's e3 RMS
+    (measured: by 1.1× to 18× of it, on every id, on MuJoCo 4.1 and 4.2). The e3 RMS itself need not move by
+    5 %: on Irb140Insert it is set by how long the peg creeps along the walls, and the bias moved it by −20 % on
+    MuJoCo 4.1 but by +1.7 % on 4.2 (docs/versioning.md, "Engine versions")."""
     import torch
 
     from fpgym.eval.runner import rollout
@@ -97,6 +103,7 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     e3, e3_expert = learned["force_err_rms_n"], expert["force_err_rms_n"]
     assert abs(e3 - e3_expert) <= 0.05 * e3_expert, (e3, e3_expert)
     assert e3 == e3_expert and learned["steps"] == expert["steps"]
+    assert learned["force_mean_err_n"] == expert["force_mean_err_n"]
     weights = torch.load(out / WEIGHTS_FILE, weights_only=True)
     weights["actor.mu.bias"].fill_(-2.0)  # a mean layer that is not zero: the residual acts (a ≈ −0.96)
     torch.save(weights, out / WEIGHTS_FILE)
@@ -104,4 +111,5 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     record["files"][WEIGHTS_FILE] = sha256((out / WEIGHTS_FILE).read_bytes())  # vouched for by hand
     (out / RUN_FILE).write_text(json.dumps(record))
     biased, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)
-    assert abs(biased["force_err_rms_n"] - e3_expert) > 0.05 * e3_expert, (biased["force_err_rms_n"], e3_expert)
+    shift = biased["force_mean_err_n"] - expert["force_mean_err_n"]
+    assert abs(shift) > 0.05 * e3_expert, (biased["force_mean_err_n"], expert["force_mean_err_n"], e3_expert)
