@@ -80,7 +80,7 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
 
     What the bias must move: a constant residual changes the force the expert applies (the PUMA's voltages, the
     IRB140's force set point and pose), so the mean force error moves by more than 5 % of the expert's e3 RMS
-    (measured: by 1.1× to 18× of it, on every id, on MuJoCo 4.1 and 4.2). The e3 RMS itself need not move by
+    (measured: by 1.1× to 80× of it, on every id, on MuJoCo 4.1 and 4.2). The e3 RMS itself need not move by
     5 %: on Irb140Insert it is set by how long the peg creeps along the walls, and the bias moved it by −20 % on
     MuJoCo 4.1 but by +1.7 % on 4.2 (docs/versioning.md, "Engine versions")."""
     import torch

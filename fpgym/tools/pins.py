@@ -92,15 +92,15 @@ def _same(pinned: Any, measured: Any, rel_tol: float, abs_tol: float) -> bool:
     return math.isclose(float(pinned), float(measured), rel_tol=rel_tol, abs_tol=abs_tol)
 
 
-def same_platform(pins: dict[str, Any]) -> bool:
-    """Whether this process runs on the platform the pins were written on (:data:`PLATFORM_KEYS`)."""
-    here, there = platform_record(), pins.get("platform", {})
+def same_platform(pins: dict[str, Any], platform: dict[str, Any] | None = None) -> bool:
+    """Whether ``platform`` (default: this process's) is the one the pins were written on (:data:`PLATFORM_KEYS`)."""
+    here, there = platform or platform_record(), pins.get("platform", {})
     return all(here.get(key) == there.get(key) for key in PLATFORM_KEYS)
 
 
-def tolerance(pins: dict[str, Any]) -> tuple[float, float]:
+def tolerance(pins: dict[str, Any], platform: dict[str, Any] | None = None) -> tuple[float, float]:
     """``(rel, abs)``: :data:`REL_TOL` / :data:`ABS_TOL` on the pins' own platform, else the portable ones."""
-    return (REL_TOL, ABS_TOL) if same_platform(pins) else (PORTABLE_REL_TOL, PORTABLE_ABS_TOL)
+    return (REL_TOL, ABS_TOL) if same_platform(pins, platform) else (PORTABLE_REL_TOL, PORTABLE_ABS_TOL)
 
 
 def differences(pinned: dict[str, Any], measured: dict[str, Any], rel_tol: float = REL_TOL,
@@ -160,19 +160,53 @@ def read_pins(path: Path = PIN_FILE) -> dict[str, Any]:
     return data
 
 
-def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] | None = None) -> list[str]:
+def engine(record: dict[str, Any]) -> str:
+    """The MuJoCo version of a :func:`platform_record` (``"?"`` if it has none)."""
+    return str(record.get("mujoco", "?"))
+
+
+def engine_minor(version: str) -> str:
+    """``"4.1"`` of ``"4.1.0"``: the pins hold across patch releases of one minor version (compared loosely)."""
+    return ".".join(version.split(".")[:2])
+
+
+def engine_problem(pins: dict[str, Any], platform: dict[str, Any] | None = None,
+                   who: str = "this environment") -> str | None:
+    """One line when ``platform`` (default: this process's; ``who`` names it) runs another MuJoCo minor version than
+    the pins were written with, naming both and what to do; ``None`` when they match.
+
+    The engine is the one dependency whose minor releases have moved pinned figures (MuJoCo 4.2 moves the insertion
+    ids' episodes: docs/versioning.md, "Engine versions"); ``pyproject.toml`` allows only the verified minor.
+    """
+    here, there = engine(platform or platform_record()), engine(pins.get("platform", {}))
+    if engine_minor(here) == engine_minor(there):
+        return None
+    minor = engine_minor(there)
+    major, _, low = minor.partition(".")
+    upper = f"{major}.{int(low) + 1}" if low.isdigit() else "?"
+    return (f"{who} runs MuJoCo {here}, but the pins were written with MuJoCo {there}: the pinned figures hold for "
+            f"MuJoCo {minor}.x only (pyproject.toml). Install it (`pip install \"mujoco>={minor},<{upper}\"`), or, to "
+            f"adopt {engine_minor(here)}, report what it moves with "
+            f"`python -m fpgym.tools.drift --with mujoco=={here}` "
+            f"and follow docs/versioning.md, \"Engine versions\"")
+
+
+def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] | None = None,
+             platform: dict[str, Any] | None = None) -> list[str]:
     """What is wrong with one id's pin, one line each (empty: it holds).
 
     Args:
         env_id: a registered id.
         pins: :func:`read_pins`'s dict.
         measured: :func:`measure_id`'s cases, if measured already.
+        platform: where ``measured`` was measured (:func:`platform_record`; default: this process).
     """
     entry = pins["pins"].get(env_id)
     if entry is None:
         return [f"{env_id} has no pinned expert scorecard: pin it with `python -m fpgym.tools.pins --write`"]
     cases = {(c["seed"], c["level"]): c["figures"] for c in entry.get("cases", [])}
-    rel_tol, abs_tol = tolerance(pins)
+    platform = platform or platform_record()
+    rel_tol, abs_tol = tolerance(pins, platform)
     problems = []
     for case in measured if measured is not None else measure_id(env_id):
         key = (case["seed"], case["level"])
@@ -184,13 +218,15 @@ def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] |
         if diff:
             more = f" and {len(diff) - SHOWN} more" if len(diff) > SHOWN else ""
             where = pins.get("platform", {})
+            mismatch = engine_problem(pins, platform)
+            cause = f"{mismatch}; otherwise " if mismatch else ""
             problems.append(f"{env_id}, seed {key[0]} at level {key[1]!r}: the expert's scorecard changed "
-                            f"({'; '.join(diff[:SHOWN])}{more}): {bump_hint(env_id)}. Pinned on "
+                            f"({'; '.join(diff[:SHOWN])}{more}): {cause}{bump_hint(env_id)}. Pinned on "
                             f"{where.get('machine', '?')} with mujoco {where.get('mujoco', '?')}, numpy "
                             f"{where.get('numpy', '?')}, numba {where.get('numba', '?')}"
-                            + ("" if same_platform(pins) else
+                            + ("" if same_platform(pins, platform) else
                                f" (here: another platform, compared to relative {rel_tol:g}: "
-                               + ", ".join(f"{k} {v}" for k, v in platform_record().items() if k in PLATFORM_KEYS)
+                               + ", ".join(f"{k} {v}" for k, v in platform.items() if k in PLATFORM_KEYS)
                                + ")"))
     return problems
 
@@ -246,7 +282,8 @@ def main(argv: list[str] | None = None) -> int:
             print(line)
         print(f"wrote {args.file}")
         return 0
-    problems = []
+    mismatch = engine_problem(data)
+    problems = [mismatch] if mismatch else []
     for env_id in args.env or ids:
         found = check_id(env_id, data)
         print(f"{env_id}: {'ok' if not found else 'CHANGED'}")
