@@ -95,6 +95,19 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+RAY_GROUP = "ray"
+"""The xdist group of every test that starts a local Ray cluster (those using :func:`local_ray`, and those marked
+``@pytest.mark.xdist_group(RAY_GROUP)``): under ``-n`` they share one worker (``--dist loadgroup``, pyproject.toml),
+so that one 2-CPU cluster runs at a time, not one per worker."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Puts the tests that use :func:`local_ray` into the Ray group."""
+    for item in items:
+        if "local_ray" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group(RAY_GROUP))
+
+
 @pytest.fixture(scope="module")
 def local_ray():
     """A local 2-CPU Ray instance for a test module (shut down after it, unless one was running before)."""

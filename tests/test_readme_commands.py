@@ -37,7 +37,7 @@ SMOKE: dict[str, list[str]] = {
 COVERED: dict[str, str] = {
     "pip install .": "tests/test_readme_commands.py::test_the_quick_start_needs_only_the_core_install",
     'pip install ".[train,viz,dev,ray,offline,zoo,docs]"': ".ci/run",
-    "MUJOCO_GL=egl pytest -q": ".ci/run",
+    "MUJOCO_GL=egl pytest -q -n auto": ".ci/run",
     "python baselines/evaluate.py --protocol --randomize test --workers 2":
         "tests/test_benchmark.py::test_evaluate_protocol_cli",
     "python baselines/evaluate.py --env all --policy expert --episodes 20 --randomize none train test --backend ray":
@@ -166,18 +166,26 @@ def test_the_core_blocker_blocks(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One working folder for the smoke runs, in README order (the model the residual run saves is scored next)."""
+    """One working folder for the smoke runs (the model the residual run saves is scored there)."""
     return tmp_path_factory.mktemp("readme")
 
 
+@pytest.fixture(scope="module")
+def trained(workdir: Path) -> subprocess.CompletedProcess:
+    """The README's training command, run small once in :func:`workdir`, whichever of its tests comes first."""
+    pytest.importorskip(NEEDS[TRAIN], reason=f"{TRAIN!r} needs an extra ({NEEDS[TRAIN]})")
+    return run([*shlex.split(TRAIN), *SMOKE[TRAIN]], workdir)
+
+
 @pytest.mark.parametrize("command", [c for c in SMOKE if c != QUICK_START], ids=["train", "score-model", "evaluate"])
-def test_readme_command_runs_small(command: str, workdir: Path) -> None:
+def test_readme_command_runs_small(command: str, workdir: Path, request: pytest.FixtureRequest) -> None:
     if command in NEEDS:
         pytest.importorskip(NEEDS[command], reason=f"{command!r} needs an extra ({NEEDS[command]})")
-    if command == SCORE_MODEL and not (workdir / "runs" / "puma_sac" / "model.zip").exists():
-        trained = run([*shlex.split(TRAIN), *SMOKE[TRAIN]], workdir)  # run alone: the model it scores
-        assert trained.returncode == 0, trained.stderr[-3000:]
-    result = run([*shlex.split(command), *SMOKE[command]], workdir)
+    if command in (TRAIN, SCORE_MODEL):  # the model SCORE_MODEL scores is TRAIN's, in any test order
+        result = request.getfixturevalue("trained")
+        assert result.returncode == 0, result.stderr[-3000:]
+    if command != TRAIN:
+        result = run([*shlex.split(command), *SMOKE[command]], workdir)
     assert result.returncode == 0, result.stderr[-3000:]
     for word in shlex.split(command):
         if word.startswith(("runs/", "results/")) and not word.endswith(".zip"):

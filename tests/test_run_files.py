@@ -393,6 +393,7 @@ def test_the_zoo_export_reads_nothing_by_unpickling(good_run: Path, tmp_path: Pa
         policy_kwargs("__import__('os').system('true')")
 
 
+@pytest.mark.xdist_group("ray")  # it starts a local Ray cluster (tests/conftest.py, RAY_GROUP)
 def test_workers_are_shipped_the_checked_bytes_and_load_them_safely(good_run: Path, tmp_path: Path) -> None:
     """A run folder's checked files go to process-pool and Ray workers as bytes, loaded there as here (same
     rows); a plain SB3 zip is refused in the workers too unless trusted."""

@@ -9,6 +9,7 @@ is named, and the other jobs run on (docs/scaleout.md).
 from __future__ import annotations
 
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -446,6 +447,7 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
         running: dict[Any, tuple[int, float]] = {}
         broken = broken_by_crash = False
         try:
+            wait([pool.submit(_warm) for _ in range(workers)])  # started and importing before any deadline runs
             while (waiting or running) and not broken:
                 while waiting and len(running) < workers:
                     alone = waiting[0] in suspects  # a job in flight when a worker died runs alone: blamed exactly
@@ -502,15 +504,24 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
             pool.shutdown(wait=not broken, cancel_futures=True)
 
 
+def _warm() -> int:
+    """A no-op job: a new pool's workers run it before the real jobs, so that a job's timeout counts its episode,
+    not its worker's start (a fork server's child imports fpgym first: seconds on a loaded machine)."""
+    return os.getpid()
+
+
 def _pool_context() -> Any:
     """The local workers' start method: forked (fast) — unless Ray runs in this process: a process forked beside
     Ray's threads inherits their locks mid-use and can crash (seen: a segmentation fault in a forked worker after a
-    Ray cluster was started in the same test session), so then from a fresh fork server."""
+    Ray cluster was started in the same test session), so then from a fresh fork server, which imports this
+    module once for all its children."""
     import multiprocessing
 
     ray = sys.modules.get("ray")
     if ray is not None and getattr(ray, "is_initialized", lambda: False)():
-        return multiprocessing.get_context("forkserver")
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload([__name__])
+        return context
     return None
 
 
