@@ -79,9 +79,49 @@ def save_tiny_ppo(path: str, max_time_s: float, steps: int = 64, env_id: str = "
 
 
 def run_python(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    """``python ARGS...`` from the repository root, as a user runs a script (output captured)."""
+    """``python ARGS...`` from the repository root, as a user runs a script (output captured). For the one test
+    per script that proves its entry point and the install; the others call :func:`run_main`."""
     return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, check=check,
                           cwd=str(REPO))
+
+
+_SCRIPTS: dict[str, ModuleType] = {}
+
+
+def run_main(script: str, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """``python SCRIPT ARGS...`` (or ``python -m MODULE ARGS...``: ``run_main("-m", MODULE, ...)``) in this process:
+    the script's ``main(argv)`` (the module imported once per test process, :func:`load_script`), its exit status (``main``'s return value, or a ``SystemExit``'s code, as the
+    interpreter would make it) and its output captured — what :func:`run_python` returns, without the seconds a
+    fresh interpreter spends importing torch and fpgym.
+
+    Raises:
+        subprocess.CalledProcessError: with ``check``, on a non-zero status (as :func:`run_python`).
+    """
+    import contextlib
+    import io
+
+    argv = list(args)
+    if script == "-m":  # python -m MODULE ARGS...
+        script, *argv = argv
+    if script not in _SCRIPTS:
+        _SCRIPTS[script] = load_script(script) if script.endswith(".py") else importlib.import_module(script)
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = _SCRIPTS[script].main(argv)
+        except SystemExit as exc:
+            code = exc.code
+    if code is None:
+        status = 0
+    elif isinstance(code, int):
+        status = code
+    else:  # sys.exit("message"): printed to stderr, status 1
+        err.write(f"{code}\n")
+        status = 1
+    result = subprocess.CompletedProcess([script, *args], status, out.getvalue(), err.getvalue())
+    if check and status != 0:
+        raise subprocess.CalledProcessError(status, result.args, result.stdout, result.stderr)
+    return result
 
 
 @pytest.fixture(scope="session")

@@ -378,14 +378,11 @@ def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None
 
 @pytest.mark.parametrize("script", ["baselines/evaluate.py", "baselines/collect_demos.py", "baselines/contact_grid.py",
                                     "baselines/reproduce_filaretov2013.py", "baselines/friction_probe.py"])
-def test_scripts_refuse_an_unknown_kwarg_before_running(script: str, tmp_path) -> None:
-    import subprocess
-    import sys
+def test_scripts_refuse_an_unknown_kwarg_before_running(script: str, tmp_path, monkeypatch) -> None:
+    from conftest import run_main
 
-    from conftest import REPO
-
-    proc = subprocess.run([sys.executable, str(REPO / script), "--set", "nosuch=1"], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=120)
+    monkeypatch.chdir(tmp_path)  # where a script would write by default
+    proc = run_main(script, "--set", "nosuch=1", check=False)
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert "takes no kwarg 'nosuch'" in proc.stderr.splitlines()[-1]
     assert list(tmp_path.iterdir()) == []  # nothing written

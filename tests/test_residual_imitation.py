@@ -19,7 +19,7 @@ from fpgym.experts import Corrector, make_expert
 from fpgym.policies.bc_policy import BCPolicy, residual_of
 from fpgym.policies.observation import ExpertCorrected
 from fpgym.wrappers import Residual, Scorecard
-from conftest import run_python
+from conftest import run_main, run_python
 
 CASES = [("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None, None, 3),
          ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None, 2.0, 1),
@@ -198,16 +198,16 @@ def test_dagger_teacher_run_refusals(tiny_run, tmp_path):
     broken = tmp_path / "broken"
     shutil.copytree(tiny_run, broken)
     (broken / "policy.pt").write_bytes(b"tampered")
-    result = run_python("baselines/dagger.py", "--teacher-run", str(broken), "--no-eval", "--out",
-                        str(tmp_path / "o"), check=False)
+    result = run_main("baselines/dagger.py", "--teacher-run", str(broken), "--no-eval", "--out",
+                      str(tmp_path / "o"), check=False)
     assert result.returncode == 2 and "policy.pt does not match its SHA-256" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
-    result = run_python("baselines/dagger.py", "--teacher-run", str(tiny_run), "--env", "fpgym/Irb140Polish-v0",
-                        "--no-eval", check=False)
+    result = run_main("baselines/dagger.py", "--teacher-run", str(tiny_run), "--env", "fpgym/Irb140Polish-v0",
+                      "--no-eval", check=False)
     assert result.returncode == 2 and "was trained on fpgym/PumaPolish-v0, not --env fpgym/Irb140Polish-v0" \
         in result.stderr
-    result = run_python("baselines/dagger.py", "--teacher-run", str(tiny_run), "--teacher", "privileged",
-                        "--no-eval", check=False)
+    result = run_main("baselines/dagger.py", "--teacher-run", str(tiny_run), "--teacher", "privileged",
+                      "--no-eval", check=False)
     assert result.returncode == 2 and "leave out --teacher" in result.stderr
     assert not (tmp_path / "o").exists()
 
@@ -284,13 +284,13 @@ def test_behaviour_cloning_recovers_a_residual_teacher():
 
 def test_evaluate_scores_a_bc_file_and_refuses_a_broken_one(tmp_path):
     path = _zero_residual_file(str(tmp_path / "zero.npz"))
-    result = run_python("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", path, "--episodes", "1",
-                        "--json", str(tmp_path / "out.json"))
+    result = run_main("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", path, "--episodes", "1",
+                      "--json", str(tmp_path / "out.json"))
     assert f"| fpgym/Irb140Polish-v0 | {path} | 1 |" in result.stdout
     broken = tmp_path / "broken.npz"
     broken.write_bytes(open(path, "rb").read()[:500])
-    result = run_python("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(broken),
-                        check=False)
+    result = run_main("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(broken),
+                      check=False)
     assert result.returncode == 2 and "broken.npz: not a complete BC policy file" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
 
@@ -369,9 +369,9 @@ def test_residual_labels_only_from_a_replay_of_residual_runs(tiny_run, tmp_path)
     assert residual_record(mixed) is None and "residual" not in mixed[0].infos
     with pytest.raises(ValueError, match="holds no residual labels"):
         transitions([mixed], "policy", "residual")
-    result = run_python("baselines/train_bc.py", "--env", env_id, "--path", str(tmp_path), "--dataset",
-                        "fpgym/PumaPolish/replay4-train-v0", "--label", "residual", "--no-eval", "--out",
-                        str(tmp_path / "x.npz"), check=False)
+    result = run_main("baselines/train_bc.py", "--env", env_id, "--path", str(tmp_path), "--dataset",
+                      "fpgym/PumaPolish/replay4-train-v0", "--label", "residual", "--no-eval", "--out",
+                      str(tmp_path / "x.npz"), check=False)
     assert result.returncode == 2 and "holds no residual labels" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.npz").exists()
     with pytest.raises(ValueError, match="label='residual'"):

@@ -6,8 +6,6 @@ spaces and scales are refused in one line; train.py takes per-robot defaults."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -21,7 +19,6 @@ from fpgym.wrappers import Residual, Scorecard
 
 IRB_IDS = [env_id for env_id in ENV_IDS if "Irb140" in env_id]
 PUMA_IDS = [env_id for env_id in ENV_IDS if "Puma" in env_id]
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _episode(env_id: str, seed: int, scale: float | None, actions: str = "random",
@@ -174,8 +171,9 @@ def test_training_defaults_per_robot_interface() -> None:
 ])
 def test_train_py_refuses_bad_spaces_and_scales_in_one_line(args: list[str], message: str, tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
-    done = subprocess.run([sys.executable, str(ROOT / "train.py"), *args, "--out", str(tmp_path / "run")],
-                          capture_output=True, text=True, cwd=tmp_path)
+    from conftest import run_main
+
+    done = run_main("train.py", *args, "--out", str(tmp_path / "run"), check=False)
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "run").exists()
 

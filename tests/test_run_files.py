@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import load_script, run_python
+from conftest import load_script, run_main, run_python
 
 pytest.importorskip("stable_baselines3")
 
@@ -28,7 +28,7 @@ SHORT = {"duration_s": 0.4, "ramp_s": 0.1}
 FILES = ("run.json", "policy.pt", "obs_norm.npz", "model.zip", "vecnormalize.pkl")
 
 
-_run = run_python
+_run = run_main  # the scripts' logic, in this process (a test that needs another process says run_python)
 
 
 @pytest.fixture()
@@ -260,8 +260,8 @@ def test_a_second_run_into_one_out_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "busy"
     with RunLock(str(out)) as lock:
         assert (tmp_path / "busy.lock").read_text().strip() == str(os.getpid())
-        proc = _run("train.py", "--timesteps", "10", "--no-progress-bar", "--out", str(out), check=False)
-        assert proc.returncode == 2, proc.stderr
+        proc = run_python("train.py", "--timesteps", "10", "--no-progress-bar", "--out", str(out), check=False)
+        assert proc.returncode == 2, proc.stderr  # another process: the lock is this one's
         assert f"is in use by another run (pid {os.getpid()}; lock {lock.path})" in proc.stderr.splitlines()[-1]
         assert not out.exists()
     assert not (tmp_path / "busy.lock").exists()

@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import run_python
+from conftest import run_main, run_python
 
 pytest.importorskip("stable_baselines3")
 
 
-_run = run_python
+_run = run_main  # the scripts' logic, in this process; tiny_run (conftest) and test_help_shows_the_defaults run
+# train.py as a user does
 
 
 def test_a_run_carries_how_it_was_trained(tiny_run: Path) -> None:
@@ -82,7 +83,7 @@ def test_an_existing_run_is_not_overwritten(tiny_run: Path) -> None:
 
 
 def test_help_shows_the_defaults() -> None:
-    text = _run("train.py", "--help").stdout
+    text = run_python("train.py", "--help").stdout
     for fragment in ("(default: ['fpgym/PumaPolish-v0'])", "PUMA 100000, IRB140 60000", "PUMA 10, a 100 Hz policy",
                      "IRB140 task 0.5", "(default: 1)", "(default: ['sac'])"):
         assert fragment in " ".join(text.split()), fragment

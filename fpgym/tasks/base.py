@@ -26,6 +26,7 @@ and add up to the reward.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
@@ -144,18 +145,41 @@ def plan_steps(total_s: float, control_dt: float) -> int:
     return n
 
 
-def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float,
-                  force_lag_s: float) -> tuple[int, list[tuple[float, float, float]], list[float], list[int]]:
+def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float, force_lag_s: float
+                  ) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[int, ...]]:
     """A timed task's plan (``spec.total_s``, ``spec.sample(t)``) at each control step k = 0..N, where the interface
     measures it: the TCP ``tcp_lag_s`` before the instant [m], the desired force ``force_lag_s`` before it (the
     period's mean) [N], the phase index at the instant; step 0 is the plan's start (nothing is measured before).
 
+    The plan is a pure function of its arguments (a frozen spec), so it is computed once per distinct set of them in
+    a process (:func:`_timed_samples`; thousands of Python samples per episode plan, most of the time a PUMA env's
+    construction took): envs built alike, as a vector env's are, share it. A spec that cannot be hashed is sampled
+    afresh.
+
     Returns:
-        ``(N, tcp, force, phase)``.
+        ``(N, tcp, force, phase)``, immutable.
 
     Raises:
         ValueError: naming ``control_dt``, when it is longer than the plan.
     """
+    args = (spec, float(control_dt), float(tcp_lag_s), float(force_lag_s))
+    try:
+        hash(args)
+    except TypeError:
+        return _timed_samples.__wrapped__(*args)
+    if plan_steps(spec.total_s, control_dt) > CACHED_PLAN_STEPS:
+        return _timed_samples.__wrapped__(*args)
+    return _timed_samples(*args)
+
+
+CACHED_PLAN_STEPS = 20_000
+"""The longest plan :func:`timed_samples` keeps (≈ 4 MB; a 6 s PUMA plan at 1 kHz has 6 001 steps): a longer one
+is sampled afresh for each env, not held for the process's life."""
+
+
+@functools.lru_cache(maxsize=16)
+def _timed_samples(spec: Any, control_dt: float, tcp_lag_s: float, force_lag_s: float
+                   ) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[int, ...]]:
     n = plan_steps(spec.total_s, control_dt)
     t = np.arange(n + 1) * control_dt
     tcp = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
@@ -163,7 +187,7 @@ def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float,
     phase = [spec.sample(tk)[4] for tk in t]
     tcp[0] = tuple(spec.sample(0.0)[0].tolist())
     force[0] = spec.sample(0.0)[3]
-    return n, tcp, force, phase
+    return n, tuple(tcp), tuple(force), tuple(phase)
 
 
 @dataclass(slots=True)
