@@ -16,6 +16,23 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import fpgym  # noqa: E402  (registers the ids)
 
 ENV_IDS = fpgym.registered_ids()
+FAST_IDS = ("fpgym/PumaInsert-v0", "fpgym/Irb140Polish-v0")
+"""The ids an expensive per-id check runs on in the fast tier (``-m "not slow"``): the PUMA's shortest episode (4.5 s of
+insertion against 6.5 s of polishing) and the IRB140's default env. The full suite runs every id (:func:`per_id`)."""
+
+
+def per_id(ids: list[str] | tuple[str, ...] | None = None, fast: tuple[str, ...] = FAST_IDS) -> list:
+    """``ids`` (default: every registered id) as ``pytest.param``s for a check that runs long per id: those in
+    ``fast`` (else the first id of each robot among ``ids``) stay in the fast tier, the others are marked ``slow``.
+    The test ids are the env ids, as with a plain list."""
+    ids = list(ENV_IDS if ids is None else ids)
+    keep = {i for i in ids if i in fast}
+    if not keep:
+        robots: dict[str, str] = {}
+        for env_id in ids:
+            robots.setdefault(env_id.split("/")[-1][:4], env_id)  # "Puma" / "Irb1"
+        keep = set(robots.values())
+    return [pytest.param(i, marks=() if i in keep else pytest.mark.slow) for i in ids]
 
 
 def short_kwargs(env_id: str) -> dict:
@@ -127,11 +144,12 @@ def run_main(script: str, *args: str, check: bool = True) -> subprocess.Complete
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A tiny residual SAC run of ``train.py`` on the default env (PumaPolish), small authority: it stays near the
-    expert. Shared by the tests of training and of run folders; they copy it before changing anything."""
+    expert. Shared by the tests of training and of run folders; they copy it before changing anything. Trained in
+    this process (:func:`run_main`); the README's smoke runs run train.py as a user does."""
     pytest.importorskip("stable_baselines3")
     out = tmp_path_factory.mktemp("run") / "tiny"
-    run_python("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes",
-               "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
+    run_main("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes",
+             "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
     return out
 
 
@@ -142,10 +160,14 @@ so that one 2-CPU cluster runs at a time, not one per worker."""
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Puts the tests that use :func:`local_ray` into the Ray group."""
+    """Puts the tests that use :func:`local_ray` into the Ray group, and every test of the Ray group into the slow
+    tier (a cluster's start alone takes seconds)."""
     for item in items:
         if "local_ray" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group(RAY_GROUP))
+        group = item.get_closest_marker("xdist_group")
+        if group is not None and (group.args[:1] or (group.kwargs.get("name"),))[0] == RAY_GROUP:
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ import pytest
 from fpgym.tools import speed
 
 
+@pytest.mark.slow
 def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
@@ -38,6 +39,7 @@ def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     assert t["train_policy_steps_per_s"] > 0 and t["env_policy_steps_per_s"] > 0 and "residual SAC training" in table
 
 
+@pytest.mark.slow
 def test_side_by_side_row_with_a_peer_interpreter(tmp_path: Path) -> None:
     """``--peer-python`` runs fpgym/tools/peer_robosuite.py with another interpreter and reports the two real-time
     factors side by side (here a stand-in peer that prints what robosuite's script prints)."""
@@ -69,6 +71,7 @@ def test_set_for_names_an_interface_or_a_measured_id() -> None:
         speed.main(["--env", "fpgym/Irb140Polish-v0", "--set", "timestep=0.001", "--set-for", "arm"])
 
 
+@pytest.mark.slow
 def test_a_saved_models_episode_is_timed_against_the_experts(tiny_run, capsys) -> None:
     """``--model RUN``: the saved policy's evaluation episode beside the expert's on the run's env (the ratio the
     issue's 1.5x target is read from; a smoke test, the speed itself is never asserted)."""

@@ -359,6 +359,7 @@ EXPERT_SEEDS = {"fpgym/PumaCurved-v0": range(2), "fpgym/Irb140Curved-v0": range(
 table is in docs/curved.md)."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", CURVED_IDS)
 def test_the_experts_succeed_where_they_should(env_id: str) -> None:
     """The expert and the privileged controller succeed on every seed of ``none`` and ``train``; on ``test`` the
@@ -371,6 +372,7 @@ def test_the_experts_succeed_where_they_should(env_id: str) -> None:
     assert not failed, failed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", CURVED_IDS)
 def test_trivial_policies_never_succeed(env_id: str) -> None:
     jobs = [(env_id, policy, seed, level) for policy in ("random", "zero") for seed in range(2) for level in LEVELS]

@@ -33,6 +33,7 @@ def mkdocs_installed() -> None:
         pytest.importorskip(module, reason=SKIP_REASON)
 
 
+@pytest.mark.slow
 def test_the_site_builds_strictly(mkdocs_installed: None, tmp_path: Path) -> None:
     result = mkdocs_build(REPO, tmp_path / "site")
     assert result.returncode == 0, result.stderr[-3000:]
@@ -67,6 +68,7 @@ BREAKAGES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("what", list(BREAKAGES))
 def test_a_broken_site_fails_the_strict_build(mkdocs_installed: None, tmp_path: Path, what: str) -> None:
     file, old, new, named = BREAKAGES[what]

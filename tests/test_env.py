@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import ENV_IDS, assert_clone_continues_identically, short_kwargs
+from conftest import ENV_IDS, assert_clone_continues_identically, short_kwargs, per_id
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -78,7 +78,7 @@ def test_async_vector_env_two_processes(env_id: str) -> None:
         envs.close()
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_full_episode_no_mujoco_warnings(env_id: str) -> None:
     env = gym.make(env_id)
     obs, _ = env.reset(seed=0)
@@ -172,7 +172,7 @@ def test_reward_terms_add_up(env_id: str) -> None:
             assert key in info
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_make_without_importing_fpgym_first(env_id: str) -> None:
     code = f"import gymnasium as gym; env = gym.make('fpgym:{env_id}', **{short_kwargs(env_id)!r}); env.reset(seed=0)"
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
@@ -201,7 +201,7 @@ def test_scorecard_of_the_baseline_episode() -> None:
     assert free["pos_err_free_max_m"] > 0 and np.isnan(free["force_err_rms_n"])
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_every_expert_succeeds_on_its_default_env(env_id: str) -> None:
     from fpgym.wrappers import Scorecard
 

@@ -12,6 +12,7 @@ from fpgym.eval.expert_range import irb140_corners, irb140_episode, puma_grid
 IRB140_IDS = [e for e in fpgym.registered_ids() if interface_kind(e) == "link"]
 
 
+@pytest.mark.slow
 def test_torque_split_expert_holds_over_its_range() -> None:
     """Lines and circles at both ends of 30–150 N, the rough end of ζ 0.05–0.3 and the long end of 4–12 s (where
     the force error is largest; the short end and the middle are in the flicker grid of tests/test_plant.py)."""

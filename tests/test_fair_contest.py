@@ -27,6 +27,7 @@ def _tune():
     return load_script("baselines/tune_wrist.py")
 
 
+@pytest.mark.slow
 # ---------------------------------------------------------------- the PUMA expert on the wrist sensor
 @pytest.mark.parametrize("env_id", PUMA_IDS)
 def test_the_wrist_expert_is_at_least_as_good_as_a_plain_integral_loop(env_id: str) -> None:
@@ -180,6 +181,7 @@ def test_a_tilted_circle_runs_on_the_tilted_plane() -> None:
     assert row["success"], row
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", TILTED)
 def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_controller(env_id: str) -> None:
     """On the protocol's first ``test`` seeds: the better model-privileged controller (it plans on the true tilt)

@@ -66,6 +66,7 @@ def _on_disk(root: Path) -> list[str]:
 
 # --- the local backend (this process) ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.timeout(150)
 def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, monkeypatch, capsys) -> None:
     out = tmp_path / "sweep"
@@ -99,6 +100,7 @@ def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, 
     assert [run["config"]["seed"] for run in json.loads((out / "sweep.json").read_text())["runs"]] == [0, 1]
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(120)
 def test_local_exception_retried_only_when_asked_from_its_checkpoint(tmp_path: Path, monkeypatch, capsys) -> None:
     marker = tmp_path / "marker"
@@ -136,6 +138,7 @@ def test_a_resumed_run_ignores_a_checkpoint_that_is_not_whole_or_of_other_settin
     assert latest_checkpoint(staging, cfg) is None
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(90)
 def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_files(tmp_path: Path,
                                                                                    monkeypatch) -> None:

@@ -116,6 +116,7 @@ def test_surface_ids_have_coulomb_friction_and_insertion_the_documented_walls() 
     assert walls[0][1] == walls[1][1]
 
 
+@pytest.mark.slow
 def test_friction_probe_script(tmp_path, capsys) -> None:
     pytest.importorskip("matplotlib")
     module = load_script("baselines/friction_probe.py")

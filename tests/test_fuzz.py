@@ -134,6 +134,7 @@ def test_a_control_period_longer_than_the_plan_is_named() -> None:
         gym.make(PUMA, duration_s=0.01, ramp_s=0.0, control_dt=0.02)
 
 
+@pytest.mark.slow
 def test_the_bounds_admit_every_shipped_value() -> None:
     """The spec files' own values lie inside the bounds (every id builds from its file: tests/test_composition.py);
     the largest allowed plan builds."""

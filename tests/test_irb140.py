@@ -74,6 +74,7 @@ def test_insert_expert_succeeds_on_nine_of_ten_seeds() -> None:
     assert results[0]["scorecard"]["insert_depth_m"] == results[0]["insert_depth_m"]
 
 
+@pytest.mark.slow
 def test_insertion_needs_the_moment_law() -> None:
     """The hole's tilt (3°–5° either way, unknown) is one the peg cannot enter without accommodating: over 10
     seeds the thesis' controller succeeds on ≥ 90 % with the moment law and on ≤ 50 % without it, and the contact

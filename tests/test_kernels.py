@@ -4,6 +4,7 @@ interpolation inside MuJoCo."""
 
 from __future__ import annotations
 
+from conftest import per_id
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -41,7 +42,7 @@ def _episode_difference(env_id: str, seed: int = 0, randomize: str = "none", **o
             return worst, scale, steps
 
 
-@pytest.mark.parametrize("env_id", PUMA_IDS)
+@pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_compiled_expert_equals_the_reference_over_an_episode(env_id: str) -> None:
     """The compiled expert's amplifier inputs equal the NumPy reference's to 1e-12 V at every step of a whole
     episode (on the test level: the model mismatch keeps every term of the law busy)."""
@@ -50,16 +51,21 @@ def test_compiled_expert_equals_the_reference_over_an_episode(env_id: str) -> No
     assert worst <= 1e-12, f"{env_id}: max |ΔŨ| = {worst:.3g} V"
 
 
-@pytest.mark.parametrize("options", [dict(variant="lq"), dict(correction=False), dict(jerk_term=False),
-                                     dict(accel_order=1, friction_sign="measured"), dict(force_kp=0.5),
-                                     dict(privileged=True), dict(force_feedback="wrist"),
-                                     dict(contact_gate_n=80.0, force_integral_max_ns=0.05)])
+OPTIONS = [dict(variant="lq"), dict(correction=False), dict(jerk_term=False),
+           dict(accel_order=1, friction_sign="measured"), dict(force_kp=0.5), dict(privileged=True),
+           dict(force_feedback="wrist"), dict(contact_gate_n=80.0, force_integral_max_ns=0.05)]
+"""Every option of the compiled expert; the fast tier checks the first two (a whole episode each), the slow tier the
+rest."""
+
+
+@pytest.mark.parametrize("options", [pytest.param(o, marks=() if k < 2 else pytest.mark.slow)
+                                     for k, o in enumerate(OPTIONS)])
 def test_compiled_expert_equals_the_reference_for_every_option(options: dict) -> None:
     worst, _, _ = _episode_difference("fpgym/PumaPolish-v0", seed=2, randomize="train", **options)
     assert worst <= 1e-12, f"{options}: max |ΔŨ| = {worst:.3g} V"
 
 
-@pytest.mark.parametrize("env_id", PUMA_IDS)
+@pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_compiled_wrist_expert_equals_the_reference_over_an_episode(env_id: str) -> None:
     """The same with the force loop on the wrist reading (its gating and anti-windup), on every PUMA id."""
     worst, scale, steps = _episode_difference(env_id, seed=3, randomize="test", force_feedback="wrist")
@@ -227,7 +233,7 @@ def test_kernel_rigid_body_terms_equal_pinocchio(name: str) -> None:
 
 
 @pytest.mark.parametrize("wrist", [False, True])
-@pytest.mark.parametrize("env_id", PUMA_IDS)
+@pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_the_fused_period_equals_measure_signals_observe(env_id: str, wrist: bool) -> None:
     """The PUMA interface's one-pass period (what ``env.step`` uses) gives what ``measure``, ``signals`` and
     ``observe`` give separately (the joint torques of the contact force from MuJoCo's joint axes and anchors

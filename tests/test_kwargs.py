@@ -249,6 +249,13 @@ TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = {"curved": CURVED_PROBES}
 """Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe (a task added beside
 polishing, deburring and insertion brings them in its own test module)."""
 CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
+FAST_LEVEL = "test"
+"""The level every kwarg is probed at in the fast tier: the widest draws, so the randomiser's draws and the kwarg
+meet there; ``none`` and ``train`` are the slow tier's (``randomize`` itself is probed at its own value)."""
+LEVEL_CASES = [pytest.param(env_id, name, level, id=f"{env_id.split('/')[1]}-{name}" + ("" if name == "randomize"
+                                                                                           else f"-{level}"),
+                            marks=() if level == FAST_LEVEL or name == "randomize" else pytest.mark.slow)
+               for env_id, name in CASES for level in (("-",) if name == "randomize" else LEVELS)]
 
 
 def test_every_documented_kwarg_has_a_probe() -> None:
@@ -260,8 +267,9 @@ def test_every_documented_kwarg_has_a_probe() -> None:
             assert name in doc, f"{env_id}: {name} is documented neither by its robot nor by its task"
 
 
-@pytest.mark.parametrize("env_id, name", CASES, ids=[f"{e.split('/')[1]}-{n}" for e, n in CASES])
-def test_kwarg_reaches_what_it_names(env_id: str, name: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize("env_id, name, level", LEVEL_CASES)
+def test_kwarg_reaches_what_it_names(env_id: str, name: str, level: str, tmp_path: Path) -> None:
+    """At every level (one test each; ``randomize`` at its own value)."""
     value, probe = _table(env_id)[name]
     if callable(value):
         value = value(env_id, tmp_path)
@@ -270,13 +278,11 @@ def test_kwarg_reaches_what_it_names(env_id: str, name: str, tmp_path: Path) -> 
         short = {**short, "render_mode": "rgb_array", "width": 64, "height": 48}
     if name in PUMA_SENSOR and _robot(env_id) == "puma":
         short = {**short, "wrist_sensor": True}
-    levels = LEVELS if name != "randomize" else (value,)
-    for level in levels:
-        kwargs = {**short, name: value} if name == "randomize" else {**short, name: value, "randomize": level}
-        env = gym.make(env_id, **kwargs)
-        env.reset(seed=3)
-        assert probe(env.unwrapped, value), f"{env_id}: {name}={value!r} at level {level}"
-        env.close()
+    kwargs = {**short, name: value} if name == "randomize" else {**short, name: value, "randomize": level}
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=3)
+    assert probe(env.unwrapped, value), f"{env_id}: {name}={value!r} at level {kwargs['randomize']}"
+    env.close()
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -252,6 +252,7 @@ def test_a_model_refused_names_the_kwarg_that_differs(tiny_run: Path, evaluate, 
 
 # --- learning_table.py scores zoo exports (no learning curve) ---------------------------------------------------------
 
+@pytest.mark.slow
 def test_learning_table_scores_a_run_without_a_learning_curve(tiny_run: Path, learning_table, tmp_path, capsys) -> None:
     zoo, trained = tmp_path / "zoo_sac", tmp_path / "puma_sac_seed0"
     shutil.copytree(tiny_run, zoo)

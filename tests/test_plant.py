@@ -69,6 +69,7 @@ def test_drop_runs() -> None:
     assert drop_runs(np.array([0, 1, 1, 0, 1, 0, 0, 0, 1, 0], dtype=bool)) == [1, 3]  # edges are not drops
 
 
+@pytest.mark.slow
 def test_no_single_step_drops_on_a_grid() -> None:
     """The issue's grid, coarse (the full one: ``python baselines/contact_grid.py``): the expert on lines and
     circles, 30 and 150 N, ζ 0.05 and 0.3, 2 and 6 s — never a contact drop of one or two physics steps."""

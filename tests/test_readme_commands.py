@@ -177,6 +177,7 @@ def trained(workdir: Path) -> subprocess.CompletedProcess:
     return run([*shlex.split(TRAIN), *SMOKE[TRAIN]], workdir)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [c for c in SMOKE if c != QUICK_START], ids=["train", "score-model", "evaluate"])
 def test_readme_command_runs_small(command: str, workdir: Path, request: pytest.FixtureRequest) -> None:
     if command in NEEDS:

@@ -11,6 +11,7 @@ from conftest import load_script
 SCRIPT = "baselines/reproduce_filaretov2013.py"
 
 
+@pytest.mark.slow
 def test_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     pytest.importorskip("matplotlib")
     module = load_script(SCRIPT)
@@ -35,6 +36,7 @@ def test_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> N
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_scorecard_equals_the_reproduction_figures() -> None:
     """The PUMA polish expert's scorecard (evaluate.py's numbers) is what the reproduction script reports."""
     from fpgym.eval.runner import rollout

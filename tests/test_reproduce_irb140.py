@@ -11,6 +11,7 @@ from conftest import load_script
 SCRIPT = "baselines/reproduce_irb140_thesis.py"
 
 
+@pytest.mark.slow
 def test_irb140_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     pytest.importorskip("matplotlib")
     module = load_script(SCRIPT)

@@ -212,6 +212,7 @@ def test_dagger_teacher_run_refusals(tiny_run, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher(tiny_run, tmp_path):
     """``dagger.py --teacher-run`` end to end, small: the rounds saved, the protocol table with the expert (the
     only classical controller without more sensors than the run), the teacher run and both learners."""

@@ -4,6 +4,7 @@ the training envs' seeds and the end-of-run scorecards' stay off the protocol's 
 
 from __future__ import annotations
 
+from conftest import per_id
 import json
 from pathlib import Path
 
@@ -72,7 +73,7 @@ def test_training_envs_are_reset_with_their_own_seeds(tmp_path: Path) -> None:
     assert not training & (set(EVAL_SEEDS) | set(VALIDATION_SEEDS))
 
 
-@pytest.mark.parametrize("env_id", RESIDUAL_IDS)
+@pytest.mark.parametrize("env_id", per_id(RESIDUAL_IDS, fast=("fpgym/Irb140Polish-v0",)))  # a training run per id
 def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tmp_path: Path) -> None:
     """Trained for fewer policy steps than ``learning_starts`` (train.py's defaults otherwise), the model's e3 RMS
     on the nominal env is the expert's (within 5 %; in fact bit-identical, and so is its mean force error); the

@@ -127,6 +127,7 @@ def test_sweep_needs_distinct_folders_and_known_settings(tmp_path: Path) -> None
         ray_sweep([base, base])
 
 
+@pytest.mark.slow
 def test_train_sweep_local_backend(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
     from fpgym.learn.rl_training import TrainConfig

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from conftest import ENV_IDS, REPO, short_kwargs
+from conftest import ENV_IDS, REPO, short_kwargs, per_id
 from fpgym.eval.runner import rollout, run_jobs
 from fpgym.tasks.base import Measurement
 from fpgym.env import make_task
@@ -19,7 +19,7 @@ from fpgym.wrappers import SCORECARD_KEYS
 SEEDS = range(10)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v0",)))  # 20 whole episodes per id
 def test_trivial_policies_never_succeed(env_id: str) -> None:
     """Uniformly random and zero actions succeed on none of 10 seeded episodes each of the default env (the
     protocol's table runs 20 test seeds per level)."""
@@ -33,7 +33,7 @@ GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
 """The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
     """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
     (``privileged``) succeeds on every seed — success is reachable at the hardest level — and

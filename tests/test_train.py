@@ -106,6 +106,7 @@ def test_warm_up_acts_with_a_zero_residual() -> None:
     assert np.abs(warm).max() < 0.5 and np.abs(uniform).max() > 0.9
 
 
+@pytest.mark.slow
 def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Path) -> None:
     """baselines/learning_table.py: the expert and each method on the protocol's seeds, and the learning curves."""
     png, rows = tmp_path / "curves.png", tmp_path / "rows.json"

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs
+from conftest import ENV_IDS, short_kwargs, per_id
 
 SHORT = dict(duration_s=0.2, ramp_s=0.05)  # the PUMA polish env, for the plot tests
 
@@ -36,7 +36,7 @@ def _expert_episode(env: gym.Env) -> None:
             return
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 @pytest.mark.parametrize("camera", ["overview", "closeup"])
 def test_headless_frame_shows_the_robot(env_id: str, camera: str) -> None:
     env = gym.make(env_id, render_mode="rgb_array", camera=camera, width=160, height=120, **short_kwargs(env_id))
@@ -57,7 +57,7 @@ def test_headless_frame_shows_the_robot(env_id: str, camera: str) -> None:
     env.close()
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v0",)))  # a PUMA video renders 50 frames
 def test_record_video(env_id: str, tmp_path: Path) -> None:
     pytest.importorskip("moviepy")
     tiny = dict(max_time_s=0.3) if "Irb140" in env_id else dict(duration_s=0.05, ramp_s=0.01)
@@ -69,7 +69,7 @@ def test_record_video(env_id: str, tmp_path: Path) -> None:
     assert videos and videos[0].stat().st_size > 1000
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_rerun_recording_is_written_and_reads_back(env_id: str, tmp_path: Path) -> None:
     pytest.importorskip("rerun")
     from fpgym.wrappers import RerunRecorder

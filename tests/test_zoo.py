@@ -49,6 +49,7 @@ def test_the_hook_swaps_the_zoos_sac_and_td3_for_the_zero_warmup_variants() -> N
         assert cls._fpgym_zero_warmup and issubclass(cls, base) and cls.__mro__[1] is base
 
 
+@pytest.mark.slow
 def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     import yaml
     from stable_baselines3 import SAC
@@ -83,6 +84,7 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     assert row["policy"] == path and 0 < row["steps"] <= 34 and "success" in row
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id, short", [(IRB, {"max_time_s": 0.5}), (PUMA, {"duration_s": 0.2, "ramp_s": 0.05})])
 def test_plain_run_with_the_zoos_defaults(tmp_path: Path, env_id: str, short: dict[str, float]) -> None:
     """``python -m rl_zoo3.train --algo sac --env ID --gym-packages fpgym``, as the zoo's README runs any env."""
