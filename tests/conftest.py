@@ -147,9 +147,16 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     expert. Shared by the tests of training and of run folders; they copy it before changing anything. Trained in
     this process (:func:`run_main`); the README's smoke runs run train.py as a user does."""
     pytest.importorskip("stable_baselines3")
-    out = tmp_path_factory.mktemp("run") / "tiny"
-    run_main("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005", "--eval-episodes",
-             "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar", "--out", str(out))
+    from filelock import FileLock
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base  # xdist: the session's, every worker's
+    out = shared / "tiny_run" / "tiny"
+    with FileLock(str(shared / "tiny_run.lock")):  # the first worker trains it, the others wait and read it
+        if not (out / "run.json").is_file():
+            run_main("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005",
+                     "--eval-episodes", "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar",
+                     "--overwrite", "--out", str(out))
     return out
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import ENV_IDS
+from conftest import ENV_IDS, per_id
 from fpgym.env import ContactEnv, make_env, make_task
 from fpgym.registration import known_kwargs
 from fpgym.resources import load_specs
@@ -122,7 +122,7 @@ BUILT: dict[str, Callable[[Any], Any]] = {
 }
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_the_spec_file_holds_every_parameter_of_its_robot_and_task(env_id: str) -> None:
     """The file names its robot and task and every kwarg they take — no more (a stray key would reach
     nothing), no fewer (a missing one would need a default in code)."""
@@ -132,7 +132,7 @@ def test_the_spec_file_holds_every_parameter_of_its_robot_and_task(env_id: str) 
     assert set(file) == expected, (sorted(set(file) - expected), sorted(expected - set(file)))
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_an_id_built_from_its_file_alone_carries_every_value_of_the_file(env_id: str) -> None:
     """``ContactEnv(**file kwargs)`` (no registry, no code default involved) — every robot and task parameter
     read back from the built env equals the file's value (the PUMA's sensor values on the same file with the
@@ -156,7 +156,7 @@ def test_an_id_built_from_its_file_alone_carries_every_value_of_the_file(env_id:
     assert base.task.name == file["task"] and base.robot_name == file["robot"]
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_no_part_has_a_default_of_its_own(env_id: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """With the spec files out of reach, a composition given nothing is refused, naming what it needs (the
     robot's and the task's kwargs) — so the files are the only place a default is written."""

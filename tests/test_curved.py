@@ -18,7 +18,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import fpgym
-from conftest import assert_clone_continues_identically, short_kwargs
+from conftest import assert_clone_continues_identically, short_kwargs, per_id
 from fpgym.evaluation import run_jobs
 from fpgym.tasks import TASKS
 from fpgym.tasks.base import Measurement
@@ -149,7 +149,7 @@ def test_every_task_kwarg_has_a_probe_and_a_default() -> None:
         assert names <= set(gym.spec(env_id).kwargs), sorted(names - set(gym.spec(env_id).kwargs))
 
 
-@pytest.mark.parametrize("env_id", CURVED_IDS)
+@pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 def test_gymnasium_check_env(env_id: str) -> None:
     env = gym.make(env_id, **short_kwargs(env_id))
     check_env(env.unwrapped, skip_render_check=True)
@@ -171,14 +171,14 @@ def _rollout(env_id: str, seed: int, steps: int) -> tuple[np.ndarray, np.ndarray
     return np.array(observations), np.array(rewards)
 
 
-@pytest.mark.parametrize("env_id", CURVED_IDS)
+@pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 def test_same_seed_same_rollout(env_id: str) -> None:
     a, b, c = (_rollout(env_id, seed, 200) for seed in (3, 3, 4))
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
     assert not np.array_equal(a[0], c[0])
 
 
-@pytest.mark.parametrize("env_id", CURVED_IDS)
+@pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 def test_pickle_mid_episode_on_a_drawn_radius_continues_identically(env_id: str) -> None:
     """A clone rebuilds the scene at the nominal radius and must reshape it (ContactEnv.__setstate__)."""
     import pickle
@@ -196,7 +196,7 @@ def test_pickle_mid_episode_on_a_drawn_radius_continues_identically(env_id: str)
 
 
 # ------------------------------------------------------------------------------------------------ geometry
-@pytest.mark.parametrize("env_id", CURVED_IDS)
+@pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 @pytest.mark.parametrize("level", LEVELS)
 def test_the_true_cylinder_is_seated_on_the_tool_at_the_path_start(env_id: str, level: str) -> None:
     """Whatever the drawn radius, the tip's centre over the path's planned start is one true radius + tool radius
@@ -360,7 +360,7 @@ table is in docs/curved.md)."""
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env_id", CURVED_IDS)
+@pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 def test_the_experts_succeed_where_they_should(env_id: str) -> None:
     """The expert and the privileged controller succeed on every seed of ``none`` and ``train``; on ``test`` the
     privileged one does (the expert's gap: tests/test_scores.py)."""
@@ -373,7 +373,7 @@ def test_the_experts_succeed_where_they_should(env_id: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env_id", CURVED_IDS)
+@pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 def test_trivial_policies_never_succeed(env_id: str) -> None:
     jobs = [(env_id, policy, seed, level) for policy in ("random", "zero") for seed in range(2) for level in LEVELS]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]

@@ -14,14 +14,14 @@ import fpgym
 from conftest import ENV_IDS, assert_clone_continues_identically, short_kwargs, per_id
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_gymnasium_check_env(env_id: str) -> None:
     env = gym.make(env_id, **short_kwargs(env_id))
     gym_check_env(env.unwrapped, skip_render_check=True)
     env.close()
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_sb3_check_env(env_id: str) -> None:
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env
@@ -46,7 +46,7 @@ def _rollout(env: gym.Env, seed: int, steps: int) -> tuple[np.ndarray, np.ndarra
     return np.array(observations), np.array(rewards)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_same_seed_same_rollout(env_id: str) -> None:
     a = _rollout(gym.make(env_id, **short_kwargs(env_id)), seed=3, steps=300)
     b = _rollout(gym.make(env_id, **short_kwargs(env_id)), seed=3, steps=300)
@@ -55,7 +55,7 @@ def test_same_seed_same_rollout(env_id: str) -> None:
     assert not np.array_equal(a[0], c[0])  # the seed matters (noise, randomised start or surface)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_pickle_round_trip_continues_identically(env_id: str) -> None:
     env = gym.make(env_id, **short_kwargs(env_id))
     obs, _ = env.reset(seed=0)
@@ -65,7 +65,7 @@ def test_pickle_round_trip_continues_identically(env_id: str) -> None:
     assert_clone_continues_identically(env, policy, obs, 50)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_async_vector_env_two_processes(env_id: str) -> None:
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make(env_id, **short_kwargs(env_id))] * 2)
     try:
@@ -95,7 +95,7 @@ def test_full_episode_no_mujoco_warnings(env_id: str) -> None:
     assert all(w.number == 0 for w in env.unwrapped.data.warning)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 @pytest.mark.parametrize(
     "bad, message",
     [
@@ -115,7 +115,7 @@ def test_bad_actions_raise_value_error(env_id: str, bad: np.ndarray, message: st
     assert np.isfinite(obs).all()
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_out_of_range_actions_are_clipped(env_id: str) -> None:
     e1, e2 = gym.make(env_id, **short_kwargs(env_id)), gym.make(env_id, **short_kwargs(env_id))
     e1.reset(seed=0)
@@ -126,13 +126,13 @@ def test_out_of_range_actions_are_clipped(env_id: str) -> None:
     assert np.array_equal(o1, o2)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_unknown_kwarg_is_a_clear_error(env_id: str) -> None:
     with pytest.raises(TypeError, match="no_such_option"):
         gym.make(env_id, no_such_option=1)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_runaway_contact_force_truncates_with_diverged(env_id: str) -> None:
     kwargs = dict(max_contact_force_n=20.0) if "Puma" in env_id else dict(max_contact_force_n=0.5, max_time_s=10.0)
     env = gym.make(env_id, **{**short_kwargs(env_id), **kwargs})
@@ -147,7 +147,7 @@ def test_runaway_contact_force_truncates_with_diverged(env_id: str) -> None:
     assert np.isfinite(obs).all() and np.isfinite(reward)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_non_finite_state_truncates_with_diverged(env_id: str) -> None:
     env = gym.make(env_id, **short_kwargs(env_id))
     obs, _ = env.reset(seed=0)
@@ -159,7 +159,7 @@ def test_non_finite_state_truncates_with_diverged(env_id: str) -> None:
         env.step(np.zeros(6))
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_reward_terms_add_up(env_id: str) -> None:
     env = gym.make(env_id, **short_kwargs(env_id))
     obs, _ = env.reset(seed=0)

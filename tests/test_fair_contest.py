@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import load_script
+from conftest import load_script, per_id
 from fpgym.eval import protocol
 from fpgym.eval.runner import interface_kind, make_policy, rollout, run_jobs, supports
 from fpgym.policies.registry import CLASSICAL
@@ -29,7 +29,7 @@ def _tune():
 
 @pytest.mark.slow
 # ---------------------------------------------------------------- the PUMA expert on the wrist sensor
-@pytest.mark.parametrize("env_id", PUMA_IDS)
+@pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_the_wrist_expert_is_at_least_as_good_as_a_plain_integral_loop(env_id: str) -> None:
     """On the ``train`` level (the tuning seeds), the tuned wrist loop has an e3 RMS and an e3 max no larger
     than the straightforward integral loop on the same reading (the expert's gain, no gating, no limit), and

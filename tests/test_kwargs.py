@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs
+from conftest import ENV_IDS, FAST_IDS, short_kwargs, per_id
 from test_curved import CURVED_PROBES
 
 LEVELS = ("none", "train", "test")
@@ -250,11 +250,12 @@ TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = {"curved": CURVED_PROBES}
 polishing, deburring and insertion brings them in its own test module)."""
 CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
 FAST_LEVEL = "test"
-"""The level every kwarg is probed at in the fast tier: the widest draws, so the randomiser's draws and the kwarg
-meet there; ``none`` and ``train`` are the slow tier's (``randomize`` itself is probed at its own value)."""
+"""The level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at: the widest draws, so the randomiser's
+draws and the kwarg meet there. Every other id and level is the slow tier's (``randomize`` itself is probed at its
+own value)."""
 LEVEL_CASES = [pytest.param(env_id, name, level, id=f"{env_id.split('/')[1]}-{name}" + ("" if name == "randomize"
                                                                                            else f"-{level}"),
-                            marks=() if level == FAST_LEVEL or name == "randomize" else pytest.mark.slow)
+                            marks=() if env_id in FAST_IDS and level in (FAST_LEVEL, "-") else pytest.mark.slow)
                for env_id, name in CASES for level in (("-",) if name == "randomize" else LEVELS)]
 
 
@@ -285,7 +286,7 @@ def test_kwarg_reaches_what_it_names(env_id: str, name: str, level: str, tmp_pat
     env.close()
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_a_kwarg_of_another_robot_or_task_is_refused_naming_it(env_id: str) -> None:
     """Every kwarg some other id takes and this one does not (``burr_count`` on polishing, ``wrist_sensor`` on the
     IRB140, ``path`` on insertion, ...) is refused in one line naming it: it would reach nothing."""
@@ -298,7 +299,7 @@ def test_a_kwarg_of_another_robot_or_task_is_refused_naming_it(env_id: str) -> N
         assert "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_task_kwarg_switches_the_task(env_id: str) -> None:
     """``task=`` composes the id's robot with that task (its kwargs from the id, the rest from that composition's
     spec file), or refuses — naming them — kwargs of the id that the other task does not take."""
@@ -368,7 +369,7 @@ def test_command_line_kwargs_are_literals_or_strings() -> None:
             parse_kwargs(bad)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None:
     from fpgym.registration import check_kwargs, known_kwargs
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, assert_clone_continues_identically, save_tiny_ppo, short_kwargs
+from conftest import ENV_IDS, assert_clone_continues_identically, save_tiny_ppo, short_kwargs, per_id
 from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, Range
 
 
@@ -29,7 +29,7 @@ def test_train_and_test_draws_are_disjoint(table: dict) -> None:
         assert r.draw("none", rng) == r.nominal
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_levels_on_every_id(env_id: str) -> None:
     draws = {}
     for level in ("none", "train", "test"):
@@ -44,7 +44,7 @@ def test_levels_on_every_id(env_id: str) -> None:
         gym.make(env_id, randomize="hard")
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_randomized_env_pickles(env_id: str) -> None:
     env = gym.make(env_id, randomize="test", **short_kwargs(env_id))
     obs, _ = env.reset(seed=5)

@@ -145,6 +145,7 @@ for env_id, kwargs in {cases!r}:
 """
 
 
+@pytest.mark.slow  # check_env renders every id
 def test_check_env_with_its_render_check_passes_on_every_id_without_display():
     """``check_env(env.unwrapped)`` with the default ``skip_render_check=False`` makes an env of every instance
     render mode and renders it: only ``rgb_array`` is offered without a display, and it renders."""

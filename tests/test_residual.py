@@ -9,12 +9,12 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs
+from conftest import ENV_IDS, short_kwargs, per_id
 from fpgym.wrappers import Residual
 from fpgym.wrappers.residual import REWARD_TERMS, huber
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 @pytest.mark.parametrize("observation, space", [("env", None), ("policy", None), ("policy", "action")])
 def test_zero_residual_is_the_expert(env_id: str, observation: str, space: str | None) -> None:
     """In every residual space the expert offers (its default and the additive ``"action"``)."""

@@ -38,7 +38,7 @@ def _episode(env_id: str, seed: int, scale: float | None, actions: str = "random
             return info["scorecard"]
 
 
-@pytest.mark.parametrize("env_id", IRB_IDS)
+@pytest.mark.parametrize("env_id", per_id(IRB_IDS))
 def test_the_irb140_expert_offers_its_own_terms_first(env_id: str) -> None:
     env = Residual(gym.make(env_id))
     space = env.residual_space
@@ -63,7 +63,7 @@ def test_random_residuals_at_the_largest_scale_break_it(env_id: str) -> None:
     assert not any(_episode(env_id, seed, largest)["success"] for seed in (0, 1, 2))
 
 
-@pytest.mark.parametrize("env_id", IRB_IDS)
+@pytest.mark.parametrize("env_id", per_id(IRB_IDS))
 def test_every_dimension_reaches_the_controller(env_id: str) -> None:
     """A constant correction along one dimension changes the joint targets the expert sends."""
     def targets(a: np.ndarray) -> np.ndarray:
@@ -102,7 +102,7 @@ def test_the_force_set_point_correction_is_in_newtons() -> None:
     assert mean_force(1.0) - mean_force(0.0) == pytest.approx(SURFACE_SPACE.units[0], abs=0.05)
 
 
-@pytest.mark.parametrize("env_id", PUMA_IDS)
+@pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_the_puma_keeps_its_additive_space(env_id: str) -> None:
     """The PUMA expert offers only its voltages: ``clip(expert + scale·a)``, exactly as before."""
     env = Residual(gym.make(env_id, duration_s=0.2, ramp_s=0.05), scale=0.05)

@@ -33,7 +33,7 @@ GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
 """The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", per_id())
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v0",)))  # 8 whole episodes per id
 def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
     """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
     (``privileged``) succeeds on every seed — success is reachable at the hardest level — and
@@ -75,7 +75,7 @@ def test_insertion_success_means_inserted() -> None:
         assert card["success"] is False
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", per_id())
 def test_scorecard_and_traces_are_read_the_same_way_on_every_id(env_id: str) -> None:
     """``rollout(..., trace=True)`` works on every id (it once raised a KeyError on the IRB140), the traces hold
     the task's and the robot's signals and every named part of the observation, and the scorecard has every key."""

@@ -12,7 +12,7 @@ import gymnasium as gym
 import pytest
 
 import fpgym
-from conftest import load_script
+from conftest import load_script, per_id
 from fpgym.env import resolved_kwargs
 from fpgym.registration import current_id, env_version, split_version
 
@@ -50,7 +50,7 @@ def _pyproject_version() -> str:
         return tomllib.load(f)["project"]["version"]
 
 
-@pytest.mark.parametrize("env_id", fpgym.registered_ids())
+@pytest.mark.parametrize("env_id", per_id(fpgym.registered_ids()))
 def test_resolved_kwargs_are_what_the_env_is_built_with(env_id: str) -> None:
     given = {"randomize": "train", "w_ctrl": 0.02} if "Puma" in env_id else {"randomize": "train"}
     env = gym.make(env_id, **given)
