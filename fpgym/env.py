@@ -30,7 +30,7 @@ import numpy as np
 
 from fpgym.interfaces import robot_class
 from fpgym.interfaces.base import RobotInterface, RobotSpec
-from fpgym.plant.overlay import draw_force, draw_path
+from fpgym.plant.overlay import draw_force, draw_path, simplify_polyline
 from fpgym.plant.scene import SceneCompileError
 from fpgym.randomization import check_level
 from fpgym.registration import ENV_KWARGS, check_kwargs, composition_defaults, plain
@@ -311,7 +311,9 @@ class ContactEnv(RenderMixin, gym.Env):
         """The task's path (green, moved to the workpiece's real height) and the contact force (red arrow: 0.15 m
         at the target force)."""
         top = self.plant.workpiece_frame()[0][2] - self.task.spec.surface_z_m  # the workpiece's real height
-        draw_path(scene, self._path_points + np.array([0.0, 0.0, top]))
+        if getattr(self, "_drawn_path", None) is None:
+            self._drawn_path = simplify_polyline(self._path_points)  # the same picture, a few segments
+        draw_path(scene, self._drawn_path + np.array([0.0, 0.0, top]))
         force, normal, _ = self.plant.contact_force()
         if normal > 0:
             draw_force(scene, self.plant.contact_point(), force * (100.0 / max(self.task.spec.force_n, 1e-6)))

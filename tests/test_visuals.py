@@ -134,3 +134,34 @@ def test_rerun_recordings_are_compacted_on_close(tmp_path: Path, monkeypatch: py
 
     raw, compacted = record(tmp_path / "raw.rrd", False), record(tmp_path / "compact.rrd", True)
     assert raw > 1000 and compacted < 0.1 * raw, (compacted, raw)
+
+
+def test_the_drawn_path_is_simplified_within_its_tolerance() -> None:
+    """The path overlay keeps the fewest points whose polyline stays within 0.2 mm of every sampled point (a line:
+    its two ends), so a frame renders a few capsules instead of 199, and the picture does not change."""
+    from fpgym.plant.overlay import simplify_polyline
+
+    line = np.linspace([0.0, 0.0, 0.3], [0.0, 0.4, 0.3], 200)
+    assert np.array_equal(simplify_polyline(line), line[[0, -1]])
+    theta = np.linspace(0.0, 2 * np.pi, 200)
+    circle = np.stack([0.5 + 0.1 * np.cos(theta), 0.1 * np.sin(theta), np.full(200, 0.3)], axis=1)
+    kept = simplify_polyline(circle, 2e-4)
+    assert 10 < len(kept) < 200 and np.array_equal(kept[0], circle[0]) and np.array_equal(kept[-1], circle[-1])
+
+    def distance_to_polyline(p: np.ndarray) -> float:
+        a, b = kept[:-1], kept[1:]
+        t = np.clip(np.einsum("ij,ij->i", p - a, b - a) / np.einsum("ij,ij->i", b - a, b - a), 0.0, 1.0)
+        return float(np.min(np.linalg.norm(a + t[:, None] * (b - a) - p, axis=1)))
+
+    assert max(distance_to_polyline(p) for p in circle) <= 2e-4
+    assert len(simplify_polyline(circle, 1e-6)) > len(kept)  # a tighter tolerance keeps more: the bound binds
+    frames = []
+    for full in (False, True):
+        env = gym.make("fpgym/PumaCurved-v0", render_mode="rgb_array", width=160, height=120, camera="closeup")
+        env.reset(seed=0)
+        if full:
+            env.unwrapped._drawn_path = env.unwrapped.path_points
+        frames.append(env.render().astype(int))
+        env.close()
+    assert len(simplify_polyline(env.unwrapped.path_points)) < 20
+    assert np.abs(frames[0] - frames[1]).mean() < 0.1  # the same picture

@@ -19,6 +19,37 @@ def _add(scene: mujoco.MjvScene, geom_type: int, width: float, start: np.ndarray
     scene.ngeom += 1
 
 
+def simplify_polyline(points: np.ndarray, tolerance_m: float = 2e-4) -> np.ndarray:
+    """The fewest of ``points`` (the first and the last kept) whose polyline stays within ``tolerance_m`` of every
+    point dropped (Ramer–Douglas–Peucker): a sampled straight path becomes one segment, a circle a few dozen.
+
+    Each segment :func:`draw_path` adds is a capsule that every frame renders, in the shadow pass too: the 199
+    segments of a 200-point line tripled the cost of a frame on a CPU renderer. At 0.2 mm, far below the drawn
+    line's 3 mm radius, the picture does not change."""
+    pts = np.asarray(points, dtype=float)
+    if len(pts) <= 2:
+        return pts
+    keep = np.zeros(len(pts), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(pts) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        chord = pts[j] - pts[i]
+        rel = pts[i + 1:j] - pts[i]
+        length = float(np.linalg.norm(chord))
+        if length < 1e-12:
+            dist = np.linalg.norm(rel, axis=1)
+        else:
+            dist = np.linalg.norm(rel - np.outer(rel @ chord / length**2, chord), axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance_m:
+            keep[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return pts[keep]
+
+
 def draw_path(scene: mujoco.MjvScene, points: np.ndarray, width: float = 0.003, lift_m: float = 0.0015) -> None:
     """The reference path as a green polyline, lifted slightly above the surface so it stays visible."""
     pts = np.asarray(points, dtype=float) + np.array([0.0, 0.0, lift_m])
