@@ -87,6 +87,7 @@ nav:
       - RL Baselines3 Zoo: zoo.md
   - Seeing it: seeing.md
   - Layout: layout.md
+  - "Contributing: the test suite": contributing.md
   - API reference:
       - fpgym: api/fpgym.md
       - fpgym.env: api/env.md

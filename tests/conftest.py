@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import pytest
 
@@ -164,6 +165,14 @@ RAY_GROUP = "ray"
 """The xdist group of every test that starts a local Ray cluster (those using :func:`local_ray`, and those marked
 ``@pytest.mark.xdist_group(RAY_GROUP)``): under ``-n`` they share one worker (``--dist loadgroup``, pyproject.toml),
 so that one 2-CPU cluster runs at a time, not one per worker."""
+
+
+def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pytest.Config) -> None:
+    """The random order's seed, also under ``-q`` (which hides pytest-randomly's header): a failing order can be run
+    again with ``-p randomly --randomly-seed=N``."""
+    seed = config.getoption("randomly_seed", default=None) if config.pluginmanager.hasplugin("randomly") else None
+    if seed is not None and not isinstance(seed, str):
+        terminalreporter.write_line(f"random order: --randomly-seed={seed}")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

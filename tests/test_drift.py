@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import REPO
 from fpgym.tools import drift, pins
 
 PIN_FILE = Path(__file__).resolve().parent / "pins" / "expert_scorecards.json"
@@ -67,7 +68,9 @@ def test_candidate_requirements_lift_and_replace() -> None:
     assert drift.candidate_requirements(deps, extra=["mujoco==4.2.0"]) == [
         "gymnasium>=1.0", "pin>=4.1,<4.2", "tomli>=2; python_version<'3.11'", "mujoco==4.2.0"]
     assert drift.candidate_requirements(deps, lift=["tomli"])[-1] == "tomli; python_version<'3.11'"
-    assert "mujoco>=4.1,<4.2" in drift.project_dependencies()  # the checkout's own constraint
+    assert "mujoco>=4.1,<4.2" in drift.project_dependencies(REPO)  # the checkout's own constraint
+    with pytest.raises(ValueError, match="run the drift check from the repository's root"):
+        drift.project_dependencies(REPO / "tests")
 
 
 def _measurement(pinned: dict, mujoco: str, rms: float, grid: dict) -> dict:

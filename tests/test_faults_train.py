@@ -76,7 +76,7 @@ def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, 
     assert code == 1 and len(lines) == 1
     (line,) = lines
     assert line.startswith(f"train.py: 1 of 2 runs failed: {ENV} · sac · seed 0 · scale 0.5 · policy_period 1 · "
-                           "randomize train: RuntimeError: injected fault")
+                           "randomize train: RuntimeError: injected fault"), line
     assert f"its checkpoint at step 100 is kept in {out / _name(0)}.partial" in line
     assert f"the 1 finished runs are in {out} (sweep.json, sweep.md); --resume runs only the rest" in line
     assert _on_disk(out) == [f"{_name(0)}.partial", _name(1), "sweep.json", "sweep.md"]  # no lock, no token

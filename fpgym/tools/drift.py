@@ -39,8 +39,10 @@ from typing import Any
 
 from fpgym.tools import pins
 
-REPO = Path(__file__).resolve().parents[2]
-"""The checkout this module runs from (the candidate environment installs it)."""
+_SOURCE = Path(__file__).resolve().parents[2]
+REPO = _SOURCE if (_SOURCE / "pyproject.toml").is_file() else Path.cwd()
+"""The checkout the candidate environment installs: this module's source tree (an editable install or a checkout),
+else the current folder (fpgym installed from the repository into site-packages, run from its root)."""
 GRID_POLICIES = ("expert", "privileged")
 """The policies of the grid: the paper's controller and the controller given the episode's ground truth."""
 GRID_LEVELS = ("none", "train", "test")
@@ -212,8 +214,12 @@ def project_dependencies(root: Path = REPO) -> list[str]:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib  # type: ignore[no-redef]
-    with open(root / "pyproject.toml", "rb") as f:
-        return list(tomllib.load(f)["project"]["dependencies"])
+    try:
+        with open(root / "pyproject.toml", "rb") as f:
+            return list(tomllib.load(f)["project"]["dependencies"])
+    except (OSError, KeyError, ValueError) as exc:
+        raise ValueError(f"{root}: no readable pyproject.toml with [project] dependencies ({type(exc).__name__}): "
+                         f"run the drift check from the repository's root") from None
 
 
 def build_candidate(venv: Path, requirements: Sequence[str], root: Path = REPO) -> Path:
