@@ -109,6 +109,7 @@ def test_exceptions_retried_only_when_asked(evaluate, clean, tmp_path: Path, mon
     assert _dump(json.loads((tmp_path / "b.json").read_text())) == _dump(clean)
 
 
+@pytest.mark.slow  # a fault run: it waits for its timeouts and restarts
 def test_local_pool_timeout_and_dead_worker(evaluate, clean, tmp_path: Path, monkeypatch, capsys) -> None:
     monkeypatch.setenv(FAULT_ENV, f"seed=0:kill:{tmp_path / 'marker'};seed=1:hang")
     out = tmp_path / "out.json"
@@ -122,6 +123,7 @@ def test_local_pool_timeout_and_dead_worker(evaluate, clean, tmp_path: Path, mon
     assert _dump(json.loads(out.read_text())["episodes"]) == _dump([r for r in clean["episodes"] if r["seed"] != 1])
 
 
+@pytest.mark.slow  # a fault run: it waits for its timeouts and restarts
 def test_a_worker_that_keeps_dying_is_named(monkeypatch, tmp_path: Path) -> None:
     monkeypatch.setenv(FAULT_ENV, "seed=1:kill")  # every time
     with pytest.raises(JobFailures) as info:
@@ -198,6 +200,7 @@ def test_ray_resume_matches_a_fault_free_run(local_ray, evaluate, clean, tmp_pat
     assert _dump(json.loads(out.read_text())) == _dump(clean)
 
 
+@pytest.mark.slow  # a fault run: it waits for its timeouts and restarts
 def test_a_timeout_in_this_process_runs_the_jobs_in_a_worker(monkeypatch) -> None:
     monkeypatch.setenv(FAULT_ENV, "seed=0:stop")  # frozen (SIGSTOP): only a worker process can be abandoned
     start = time.monotonic()

@@ -67,6 +67,7 @@ def _insert(seed: int, expert_options: dict | None = None) -> tuple[dict, list[d
             return {**info, "draws": reset_info["randomization"]}, infos
 
 
+@pytest.mark.slow  # ten whole episodes
 def test_insert_expert_succeeds_on_nine_of_ten_seeds() -> None:
     results = [_insert(seed)[0] for seed in range(10)]
     assert sum(bool(r["scorecard"]["success"]) for r in results) >= 9

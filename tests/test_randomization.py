@@ -65,6 +65,7 @@ def test_mismatch_reaches_the_plant_not_the_controller() -> None:
     assert expert.controller.robot.joints[1].link.mass == base.robot.joints[1].link.mass  # nominal model
 
 
+@pytest.mark.slow  # a determinism run across processes
 def test_evaluation_workers_give_the_same_rows_in_order() -> None:
     from fpgym.eval.runner import run_jobs
 

@@ -144,6 +144,7 @@ def run(argv: list[str], cwd: Path, core_only: bool = False) -> subprocess.Compl
                           env=env)
 
 
+@pytest.mark.slow  # a fresh interpreter, as a user runs it
 def test_the_quick_start_needs_only_the_core_install(tmp_path: Path) -> None:
     extras = [name for name in core_dependencies() if name.replace("-", "_") in EXTRA_MODULES]
     assert not extras, f"core dependencies that belong to an extra: {extras}"
@@ -193,6 +194,7 @@ def test_readme_command_runs_small(command: str, workdir: Path, request: pytest.
             assert (workdir / word).exists(), f"{command!r} wrote no {word}"
 
 
+@pytest.mark.slow  # a fresh interpreter, as a user runs it
 def test_the_readmes_python_runs(tmp_path: Path) -> None:
     """The README's ``python`` blocks, in order, as one program."""
     blocks = re.findall(r"^```python\n(.*?)^```", README.read_text(encoding="utf-8"), flags=re.S | re.M)

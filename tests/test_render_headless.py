@@ -81,6 +81,7 @@ def test_rgb_array_without_display_gives_a_frame_or_an_exception():
         assert outcomes[0] == outcomes[1] and "MUJOCO_GL=egl" in outcomes[0] and "osmesa" in outcomes[0]
 
 
+@pytest.mark.slow  # a child process per backend
 def test_user_backend_that_cannot_work_is_an_exception_twice():
     """``MUJOCO_GL=glfw`` with no display (MuJoCo's ``FatalError``, then an abort, before): the user's choice is
     kept (nothing else tried) and both attempts raise the error with the advice."""
@@ -93,6 +94,7 @@ def test_user_backend_that_cannot_work_is_an_exception_twice():
     assert "GL after glfw" in child.stdout
 
 
+@pytest.mark.slow  # a child process per backend
 def test_no_backend_at_all_is_an_exception_naming_each():
     """With PyOpenGL pinned to a platform neither EGL nor OSMesa accepts, both fail in their probes: one error
     naming both, twice, no abort."""
@@ -116,6 +118,7 @@ else:
 """
 
 
+@pytest.mark.slow  # a child process per backend
 @pytest.mark.parametrize("env", [{}, {"DISPLAY": ":0", "MUJOCO_GL": "egl"}, {"MUJOCO_GL": "osmesa"}],
                          ids=["no-display", "display-but-egl", "osmesa"])
 def test_human_without_display_is_a_value_error_at_make(env):
@@ -125,6 +128,7 @@ def test_human_without_display_is_a_value_error_at_make(env):
     assert "render_mode='rgb_array'" in child.stdout
 
 
+@pytest.mark.slow  # a child process per backend
 def test_human_with_a_display_that_opens_no_window_is_an_exception_at_make():
     """``DISPLAY`` names no X server: the viewer would exit the process; the window is probed at construction."""
     child = run_child(MAKE_HUMAN, DISPLAY=":77")

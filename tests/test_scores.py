@@ -19,7 +19,8 @@ from fpgym.wrappers import SCORECARD_KEYS
 SEEDS = range(10)
 
 
-@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v0",)))  # 20 whole episodes per id
+@pytest.mark.slow  # 20 whole episodes per id
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_trivial_policies_never_succeed(env_id: str) -> None:
     """Uniformly random and zero actions succeed on none of 10 seeded episodes each of the default env (the
     protocol's table runs 20 test seeds per level)."""
