@@ -37,7 +37,7 @@ from fpgym.registration import ENV_KWARGS, check_kwargs, composition_defaults, p
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
 from fpgym.tasks.base import Task, take_kwargs
-from fpgym.validation import UnknownKwargError, check_action, integer, unknown_names
+from fpgym.validation import UnknownKwargError, check_action, integer, plain_numbers, unknown_names
 
 REWARD_TERMS = ("reward_pos", "reward_force", "reward_progress", "reward_ctrl")
 """The reward terms of the shipped tasks and robots, in the order they are summed (each is in ``info``; an env's
@@ -168,6 +168,8 @@ class ContactEnv(RenderMixin, gym.Env):
     def __init__(self, robot: str = "puma", task: str = "polish", randomize: str = "none",
                  render_mode: str | None = None, width: int = 640, height: int = 480, camera: str = "overview",
                  **kwargs: Any) -> None:
+        kwargs = {k: plain_numbers(v) for k, v in kwargs.items()}  # NumPy numbers and arrays as Python's, once
+        robot, task, randomize, width, height = (plain_numbers(v) for v in (robot, task, randomize, width, height))
         defaults = composition_defaults(robot, task)
         self._overrides = sorted(k for k, v in kwargs.items() if k not in defaults or _plain(v) != _plain(defaults[k]))
         kwargs = {**defaults, **kwargs}

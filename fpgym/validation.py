@@ -100,17 +100,48 @@ def point(name: str, value: Any, size: int = 2) -> tuple[float, ...]:
     """
     xs = vector(name, value, size)
     if any(abs(x) > MAX_LENGTH_M for x in xs):
-        raise ValueError(f"{name} must lie within ±{MAX_LENGTH_M:g} m, got {value!r}")
+        raise ValueError(f"{name} must lie within ±{MAX_LENGTH_M:g} m, got {_shown(value)}")
     return xs
 
 
+def plain_numbers(value: Any) -> Any:
+    """``value`` with NumPy numbers as Python numbers and NumPy arrays as (nested) lists, inside lists, tuples and
+    dicts too; anything else as it is. Every kwarg goes through it once, first (:class:`fpgym.env.ContactEnv`), so
+    an array of the documented shape is taken as the list it holds and the checks below see only Python values."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, list):
+        return [plain_numbers(v) for v in value]
+    if isinstance(value, tuple):
+        return tuple(plain_numbers(v) for v in value)
+    if isinstance(value, dict):
+        return {k: plain_numbers(v) for k, v in value.items()}
+    return value
+
+
+def _shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a 10**100 or a long list stays one short line)."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 3]}..."
+
+
 def number(name: str, value: Any) -> float:
-    """A finite real number (``bool`` and strings are refused)."""
+    """A finite real number (``bool`` and strings are refused; an integer too large for a float is refused).
+
+    Raises:
+        ValueError: naming ``name``, the value and its type.
+    """
     if isinstance(value, bool) or not isinstance(value, Real):
-        raise ValueError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
-    out = float(value)
+        raise ValueError(f"{name} must be a number, got {_shown(value)} ({type(value).__name__})")
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ValueError(f"{name} must be a finite number, got an integer of {len(str(abs(int(value))))} digits "
+                         f"(beyond a float's ±1.8e308)") from None
     if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise ValueError(f"{name} must be finite, got {_shown(value)}")
     return out
 
 
@@ -118,7 +149,7 @@ def positive(name: str, value: Any) -> float:
     """A finite number > 0."""
     out = number(name, value)
     if out <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
+        raise ValueError(f"{name} must be > 0, got {_shown(value)}")
     return out
 
 
@@ -126,7 +157,7 @@ def non_negative(name: str, value: Any) -> float:
     """A finite number ≥ 0."""
     out = number(name, value)
     if out < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
+        raise ValueError(f"{name} must be >= 0, got {_shown(value)}")
     return out
 
 
@@ -138,7 +169,7 @@ def at_most(name: str, value: Any, high: float, zero: bool = False, low: float =
     """
     x = number(name, value)
     if x > high or x < low or (x == low and not zero):
-        raise ValueError(f"{name} must be in {'[' if zero else '('}{low:g}, {high:g}], got {value!r}")
+        raise ValueError(f"{name} must be in {'[' if zero else '('}{low:g}, {high:g}], got {_shown(value)}")
     return x
 
 
@@ -146,27 +177,27 @@ def fraction(name: str, value: Any, low: float = 0.0, high: float = 1.0) -> floa
     """A finite number in the closed interval [low, high]."""
     out = number(name, value)
     if not low <= out <= high:
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {_shown(value)}")
     return out
 
 
 def integer(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
     """A whole number (``bool`` refused) in [low, high]."""
     if isinstance(value, bool) or not isinstance(value, Integral):
-        raise ValueError(f"{name} must be a whole number, got {value!r} ({type(value).__name__})")
+        raise ValueError(f"{name} must be a whole number, got {_shown(value)} ({type(value).__name__})")
     out = int(value)
     if (low is not None and out < low) or (high is not None and out > high):
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+        raise ValueError(f"{name} must be in [{low}, {high}], got {_shown(value)}")
     return out
 
 
 def vector(name: str, value: Any, size: int) -> tuple[float, ...]:
     """A sequence of ``size`` finite numbers."""
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) and not hasattr(value, "__len__"):
-        raise ValueError(f"{name} must be a sequence of {size} numbers, got {value!r}")
-    items = list(value)
+    if isinstance(value, (str, bytes, dict)) or not isinstance(value, Sequence) and not hasattr(value, "__len__"):
+        raise ValueError(f"{name} must be a sequence of {size} numbers, got {_shown(value)} ({type(value).__name__})")
+    items = list(plain_numbers(value))
     if len(items) != size:
-        raise ValueError(f"{name} must have {size} values, got {len(items)}: {value!r}")
+        raise ValueError(f"{name} must have {size} values, got {len(items)}: {_shown(value)}")
     return tuple(number(f"{name}[{k}]", x) for k, x in enumerate(items))
 
 
@@ -179,7 +210,7 @@ def interval(name: str, value: Any, low: float = 0.0, whole: bool = False,
         pair = ints  # type: ignore[assignment]
     if pair[0] < low or pair[1] < pair[0] or pair[1] > high:
         bound = f" <= {high:g}" if math.isfinite(high) else ""
-        raise ValueError(f"{name} must be (min, max) with {low:g} <= min <= max{bound}, got {value!r}")
+        raise ValueError(f"{name} must be (min, max) with {low:g} <= min <= max{bound}, got {_shown(value)}")
     return pair
 
 
@@ -196,7 +227,7 @@ def flag(name: str, value: Any) -> bool:
         return value
     if isinstance(value, Integral) and value in (0, 1):
         return bool(value)
-    raise ValueError(f"{name} must be True or False, got {value!r}")
+    raise ValueError(f"{name} must be True or False, got {_shown(value)}")
 
 
 def scene_name(value: Any) -> Any:
@@ -208,7 +239,7 @@ def scene_name(value: Any) -> Any:
     """
     if isinstance(value, (str, os.PathLike)):
         return value
-    raise ValueError(f"scene must be a name in envs/scenes or a pathlib.Path, got {value!r}")
+    raise ValueError(f"scene must be a name in envs/scenes or a pathlib.Path, got {_shown(value)}")
 
 
 def substeps(timestep: float, control_dt: float) -> int:
@@ -248,6 +279,40 @@ def check_action(action: Any, size: int) -> np.ndarray:
 def solver_params(name: str, value: Any, size: int) -> tuple[float, ...]:
     """A MuJoCo ``solref``/``solimp``-like tuple: ``size`` finite numbers."""
     return vector(name, value, size)
+
+
+MAX_TIMECONST_S = 1.0
+"""The longest contact time constant (``solref``, ``solreffriction``) accepted [s]: 500× the shipped normal one; a
+contact that slow no longer holds the tool up."""
+MAX_DAMPRATIO = 100.0
+"""The largest contact damping ratio accepted [-] (the shipped ones are 1)."""
+
+
+def solver_ref(name: str, value: Any) -> tuple[float, float]:
+    """A contact's ``(time constant [s], damping ratio)``: in (0, :data:`MAX_TIMECONST_S`] × (0, :data:`MAX_DAMPRATIO`]
+    (MuJoCo's standard, positive form).
+
+    Raises:
+        ValueError: naming ``name`` and what it accepts.
+    """
+    timeconst, ratio = vector(name, value, 2)
+    if not (0.0 < timeconst <= MAX_TIMECONST_S and 0.0 < ratio <= MAX_DAMPRATIO):
+        raise ValueError(f"{name} must be (time constant in (0, {MAX_TIMECONST_S:g}] s, damping ratio in "
+                         f"(0, {MAX_DAMPRATIO:g}]), got {_shown(value)}")
+    return timeconst, ratio
+
+
+def solver_imp(name: str, value: Any) -> tuple[float, float, float]:
+    """A contact's impedance ``(dmin, dmax, width [m])``: dmin and dmax in (0, 1), width in (0, :data:`MAX_LENGTH_M`].
+
+    Raises:
+        ValueError: naming ``name`` and what it accepts.
+    """
+    dmin, dmax, width = vector(name, value, 3)
+    if not (0.0 < dmin < 1.0 and 0.0 < dmax < 1.0 and 0.0 < width <= MAX_LENGTH_M):
+        raise ValueError(f"{name} must be (dmin in (0, 1), dmax in (0, 1), width in (0, {MAX_LENGTH_M:g}] m), got "
+                         f"{_shown(value)}")
+    return dmin, dmax, width
 
 
 def parse_kwargs(items: Sequence[str]) -> dict[str, Any]:

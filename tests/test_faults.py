@@ -210,3 +210,59 @@ def test_a_timeout_in_this_process_runs_the_jobs_in_a_worker(monkeypatch) -> Non
     (failure,) = info.value.failures
     assert (failure.job, failure.kind) == (JOBS[0], "timeout") and "timed out after 3 s" in str(failure)
     assert info.value.results[1][0]["seed"] == 1
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow  # a fault run: the driver is killed
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+def test_local_workers_exit_when_their_driver_is_killed(tmp_path: Path) -> None:
+    """``kill -9`` of a driver whose local pool runs two stuck episodes: its workers end within seconds instead of
+    waiting on the pool's queue for ever (fpgym.eval.runner._exit_with_parent)."""
+    import signal
+    import subprocess
+    import sys
+
+    code = ("import os; from fpgym.eval.runner import run_jobs; "
+            f"os.environ[{FAULT_ENV!r}] = 'seed=0:hang;seed=1:hang'; "
+            f"run_jobs({JOBS[:2]!r}, {SHORT!r}, workers=2, progress=False)")
+    driver = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(workers) < 2:
+            time.sleep(0.2)
+            workers = _children(driver.pid)
+        assert len(workers) >= 2, "the pool's workers did not start"
+        time.sleep(1.0)  # both stuck in their episodes
+        driver.send_signal(signal.SIGKILL)
+        driver.wait(10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.2)
+        assert not [w for w in workers if _alive(w)], "workers of a killed driver are still running"
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+        for w in set(workers) | set(_children(driver.pid)):  # whatever is left (this test's failure): not leaked
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)

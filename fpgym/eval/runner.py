@@ -443,7 +443,7 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
     raised = [0] * len(jobs)
     suspects: set[int] = set()
     while waiting:
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(), initializer=_exit_with_parent)
         running: dict[Any, tuple[int, float]] = {}
         broken = broken_by_crash = False
         try:
@@ -502,6 +502,40 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                 for process in list(getattr(pool, "_processes", {}).values()):
                     process.kill()
             pool.shutdown(wait=not broken, cancel_futures=True)
+
+
+PARENT_POLL_S = 1.0
+"""How often a local worker looks whether the process that started it is still there [s] (where the system cannot
+tell it, :func:`_exit_with_parent`)."""
+
+
+def _exit_with_parent() -> None:
+    """A local worker's start: it ends when the process that started it dies, ``kill -9`` included. A killed
+    driver's workers were left running, holding their memory: a pool's workers wait on its queue for ever.
+
+    On Linux the kernel sends the worker SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)``). Elsewhere,
+    and as a second guard, a daemon thread ends the worker once its parent changes (it is adopted by another)."""
+    import signal
+    import threading
+    import time
+
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # no prctl here: the thread below
+            pass
+    if os.getppid() != parent:  # died before the guard was set
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="fpgym-parent-watch", daemon=True).start()
 
 
 def _warm() -> int:

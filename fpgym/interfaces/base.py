@@ -19,20 +19,40 @@ from gymnasium import spaces
 
 from fpgym.plant.base import ScenePlant
 from fpgym.plant.scene import ContactParams
+from fpgym.plant.sensors import WrenchSensorParams
 from fpgym.robots.model import RobotParams
 from fpgym.tasks.base import Measurement, Rig, Task
-from fpgym.validation import positive, solver_params
+from fpgym.validation import at_most, solver_imp, solver_ref
 
 
 def contact_params(kw: dict[str, Any], friction: float) -> ContactParams:
     """The tool–workpiece contact pair from a robot's kwargs (``solref``, ``solimp``, ``solreffriction``,
     ``impratio``; each checked, a bad value a ``ValueError`` naming it) and the task's ``friction``."""
     return ContactParams(
-        friction=friction, solref=solver_params("solref", kw["solref"], 2),
-        solimp=solver_params("solimp", kw["solimp"], 3),
-        solreffriction=solver_params("solreffriction", kw["solreffriction"], 2),
-        impratio=positive("impratio", kw["impratio"]),
+        friction=friction, solref=solver_ref("solref", kw["solref"]), solimp=solver_imp("solimp", kw["solimp"]),
+        solreffriction=solver_ref("solreffriction", kw["solreffriction"]),
+        impratio=at_most("impratio", kw["impratio"], MAX_IMPRATIO),
     )
+
+
+MAX_IMPRATIO = 1000.0
+"""The largest ``impratio`` accepted [-] (MuJoCo's examples use up to 100; the shipped one is 1)."""
+MAX_FT_N = 1000.0
+"""The largest wrist-sensor noise std or bias range accepted [N] (10× the PUMA's 100 N contact)."""
+MAX_FT_NM = 100.0
+"""The largest wrist-sensor moment noise std or bias range accepted [N·m]."""
+MAX_FT_CUTOFF_HZ = 1e6
+"""The highest low-pass cut-off accepted [Hz] (far above any control rate: unfiltered)."""
+
+
+def wrench_sensor_params(kw: dict[str, Any]) -> WrenchSensorParams:
+    """The wrist sensor's noise, bias and filter from a robot's kwargs (``ft_noise_n``, ``ft_noise_nm``,
+    ``ft_bias_n``, ``ft_bias_nm``, ``ft_cutoff_hz``; each checked, a bad value a ``ValueError`` naming it)."""
+    return WrenchSensorParams(at_most("ft_noise_n", kw["ft_noise_n"], MAX_FT_N, zero=True),
+                              at_most("ft_noise_nm", kw["ft_noise_nm"], MAX_FT_NM, zero=True),
+                              at_most("ft_bias_n", kw["ft_bias_n"], MAX_FT_N, zero=True),
+                              at_most("ft_bias_nm", kw["ft_bias_nm"], MAX_FT_NM, zero=True),
+                              at_most("ft_cutoff_hz", kw["ft_cutoff_hz"], MAX_FT_CUTOFF_HZ))
 
 
 @dataclass(frozen=True)

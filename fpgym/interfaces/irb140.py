@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 
-from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params
+from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params, wrench_sensor_params
 from fpgym.plant.irb140 import Irb140Plant
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import IRB140_RANGES, draw_all
@@ -106,11 +106,9 @@ class Irb140Link(RobotInterface):
             damping_n_s_per_m=positive("damping_n_s_per_m", kw["damping_n_s_per_m"]), contact=contact,
             latency_steps=integer("latency_steps", kw["latency_steps"], 0, 1),
             max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]),
-            placeholders=dict(wp.placeholders),
+            placeholders=dict(wp.placeholders), task=f"the task {task.name!r}",
         )
-        sensor = WrenchSensorParams(*(non_negative(n, kw[n]) for n in ("ft_noise_n", "ft_noise_nm", "ft_bias_n",
-                                                                        "ft_bias_nm")),
-                                    positive("ft_cutoff_hz", kw["ft_cutoff_hz"]))
+        sensor = wrench_sensor_params(kw)
         return cls(robot, plant, sensor, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
 
     def __init__(self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, w_ctrl: float) -> None:

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params
+from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params, wrench_sensor_params
 from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.interfaces.puma_kernels import drive_observation, drive_period, drive_signals
 from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
@@ -126,17 +126,11 @@ class PumaDrives(RobotInterface):
             workpiece_center_xy=wp.center_xy, contact=contact if wp.contact else None, impratio=contact.impratio,
             max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]), hole=wp.hole,
             drive_friction=choice("drive_friction", kw["drive_friction"], DRIVE_FRICTION),
-            placeholders=dict(wp.placeholders),
+            placeholders=dict(wp.placeholders), task=f"the task {task.name!r}",
         )
-        sensor = None
-        if flag("wrist_sensor", kw["wrist_sensor"]):
-            sensor = WrenchSensorParams(*(non_negative(n, kw[n]) for n in ("ft_noise_n", "ft_noise_nm", "ft_bias_n",
-                                                                            "ft_bias_nm")),
-                                        positive("ft_cutoff_hz", kw["ft_cutoff_hz"]))
-        else:
-            for name in ("ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm"):
-                non_negative(name, kw[name])
-            positive("ft_cutoff_hz", kw["ft_cutoff_hz"])
+        sensor = wrench_sensor_params(kw)  # checked with or without the sensor: a bad value is bad either way
+        if not flag("wrist_sensor", kw["wrist_sensor"]):
+            sensor = None
         return cls(robot, plant, control_dt, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]),
                    init_qpos_noise_rad=non_negative("init_qpos_noise_rad", kw["init_qpos_noise_rad"]),
                    sensor=sensor, n_phases=len(task.phases))

@@ -9,7 +9,7 @@ import numpy as np
 
 from fpgym.plant.base import ScenePlant
 from fpgym.plant.hole import FIXTURE_JOINTS, hole_scene_placeholders
-from fpgym.plant.scene import ContactParams, build_scene_xml, compile_scene
+from fpgym.plant.scene import ContactParams, build_scene_xml, compile_scene, workpiece_placeholders
 from fpgym.robots.model import PositionServo, RobotParams
 
 
@@ -36,6 +36,7 @@ class Irb140Plant(ScenePlant):
         max_contact_force_n: divergence threshold [N].
         hole: ``(half width, depth)`` [m] of a square hole in a sprung block instead of the sprung plate.
         placeholders: further scene-template placeholders (a task's own scene).
+        task: the task the scene is for, as a message names it (:func:`fpgym.plant.scene.build_scene_xml`).
     """
 
     def __init__(
@@ -54,6 +55,7 @@ class Irb140Plant(ScenePlant):
         max_contact_force_n: float,
         hole: tuple[float, float] | None = None,
         placeholders: dict[str, str] | None = None,
+        task: str = "",
     ) -> None:
         if not all(isinstance(d, PositionServo) for d in robot.drives):
             raise ValueError("the IRB140 plant needs PositionServo drives")
@@ -77,6 +79,9 @@ class Irb140Plant(ScenePlant):
             substeps=self.substeps,
             **extra,
             **(placeholders or {}),
+            task=task,
+            required=(*workpiece_placeholders(placeholders, hole is not None, contact is not None),
+                      *(("stiffness", "damping") if hole is None else ())),  # the compliant workpiece's spring
         )
         model = compile_scene(self.xml)
         super().__init__(robot, model, max_contact_force_n, self.substeps * timestep)

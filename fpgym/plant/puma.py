@@ -11,7 +11,8 @@ import numpy as np
 from fpgym.plant.base import ScenePlant
 from fpgym.plant.hole import hole_scene_placeholders
 from fpgym.plant.kernels import drive_command
-from fpgym.plant.scene import ContactParams, build_scene_xml, compile_scene, gravity_holding_current
+from fpgym.plant.scene import (ContactParams, build_scene_xml, compile_scene, gravity_holding_current,
+                               workpiece_placeholders)
 from fpgym.robots.model import RobotParams
 
 DRIVE_FRICTION = ("frictionloss", "smooth", "none")
@@ -43,6 +44,7 @@ class PumaPlant(ScenePlant):
             ``"none"``.
         impratio: MuJoCo's ``<option impratio>`` (the contact's; used as given in position-only mode).
         placeholders: further scene-template placeholders (a task's own scene).
+        task: the task the scene is for, as a message names it (:func:`fpgym.plant.scene.build_scene_xml`).
     """
 
     def __init__(
@@ -60,6 +62,7 @@ class PumaPlant(ScenePlant):
         drive_friction: str,
         impratio: float,
         placeholders: dict[str, str] | None = None,
+        task: str = "",
     ) -> None:
         if drive_friction not in DRIVE_FRICTION:
             raise ValueError(f"unknown drive_friction {drive_friction!r}; choose one of {DRIVE_FRICTION}")
@@ -83,6 +86,8 @@ class PumaPlant(ScenePlant):
             substeps=self.substeps,
             **extra,
             **(placeholders or {}),
+            task=task,
+            required=workpiece_placeholders(placeholders, hole is not None, contact is not None),
         )
         model = compile_scene(self.xml)
         super().__init__(robot, model, max_contact_force_n, self.substeps * timestep)

@@ -77,6 +77,8 @@ def build_scene_xml(
     impratio: float,
     workpiece_thickness_m: float | None = None,
     substeps: int = 1,
+    task: str = "",
+    required: tuple[str, ...] = (),
     **extra: str,
 ) -> str:
     """MJCF text of the full scene.
@@ -93,12 +95,20 @@ def build_scene_xml(
         workpiece_thickness_m: a plate of this thickness with its top at ``surface_z_m`` (default: a block from
             the floor); the placeholders ``stand_pos``/``stand_half`` then describe the block under it.
         substeps: physics steps per control period (the samples of the contact-force history).
+        task: the task the scene is built for, as its messages name it (e.g. ``"the task 'polish'"``).
+        required: the placeholders the template must have: where the task's workpiece goes (``hole``,
+            ``contact_pair``, ...).
         extra: further template placeholders (e.g. ``stiffness``, ``damping``).
+
+    Raises:
+        ValueError: the template has a placeholder that neither this function nor ``extra`` fills, or lacks one of
+            ``required``: a scene of another task (``scene="puma_insert.xml"`` for polishing has ``$hole``; the
+            polishing scene has no ``$hole`` for insertion), named with the placeholders.
     """
     half_z = surface_z_m / 2 if workpiece_thickness_m is None else workpiece_thickness_m / 2
     cx, cy = workpiece_center_xy
     mount_z = float(robot.mount.pos[2])
-    return Template(scene_template(scene)).substitute(
+    values = dict(
         timestep=f"{timestep:.17g}",
         pedestal_half=f"{max(mount_z / 2, 1e-3):.17g}",
         closeup_pos=f"{cx + 0.3:.6g} {cy - 0.4:.6g} {surface_z_m + 0.12:.6g}",
@@ -116,6 +126,29 @@ def build_scene_xml(
         actuators=robot_actuators(robot),
         **extra,
     )
+    template = Template(scene_template(scene))
+    found = placeholders_of(template)
+    unfilled, absent = sorted(found - set(values)), sorted(set(required) - found)
+    if unfilled or absent:
+        label = os.fspath(scene) if isinstance(scene, os.PathLike) else scene
+        what = task or "this task"
+        why = (f"it has the placeholders {', '.join('$' + m for m in unfilled)}, which {what} does not fill"
+               if unfilled else f"it has no {', '.join('$' + m for m in absent)}, which {what} fills")
+        raise ValueError(f"scene {label!r} does not fit {what}: {why} (its own scene: scene=\"\")")
+    return template.substitute(values)
+
+
+def workpiece_placeholders(placeholders: dict[str, str] | None, hole: bool, contact: bool) -> tuple[str, ...]:
+    """The placeholders a scene must have for a task's workpiece (:func:`build_scene_xml`'s ``required``): the task's
+    own (``crown_pos``, ...), a hole's (``hole``, ``hole_pairs``), else the tool's contact pair when it touches."""
+    return (*(placeholders or {}), *(("hole", "hole_pairs") if hole else ()),
+            *(("contact_pair",) if contact and not hole else ()))
+
+
+def placeholders_of(template: Template) -> set[str]:
+    """The names of a template's ``$name`` / ``${name}`` placeholders."""
+    return {m.group("named") or m.group("braced") for m in template.pattern.finditer(template.template)
+            if m.group("named") or m.group("braced")}
 
 
 def robot_only_xml(robot: RobotParams, timestep: float = 1e-3) -> str:

@@ -132,16 +132,27 @@ MAX_EPISODE_S = 3600.0
 """The longest event episode (``max_time_s``) and planned motion (``task_duration_s``) a task accepts [s]."""
 
 
+MAX_PLAN_STEPS = 65_000
+"""The most control steps a timed plan may have. The plan, and the PUMA's joint reference along it, are computed
+before the first step, at ≈ 80 µs per control step: the longest shipped plan, 60.5 s at 1 kHz (60 500 steps), takes
+≈ 5 s. A longer one (e.g. 60 s at ``control_dt=1e-5``: 6 million steps, minutes of work) is refused up front."""
+
+
 def plan_steps(total_s: float, control_dt: float) -> int:
-    """The control steps of a timed plan of ``total_s`` [s] (at least one).
+    """The control steps of a timed plan of ``total_s`` [s] (at least one, at most :data:`MAX_PLAN_STEPS`).
 
     Raises:
-        ValueError: naming ``control_dt``, when it is longer than the plan.
+        ValueError: naming ``control_dt``, when it is longer than the plan; naming ``duration_s`` and
+            ``control_dt``, with the figure and the limit, when the plan has too many steps.
     """
     n = int(round(total_s / control_dt))
     if n < 1:
         raise ValueError(f"control_dt ({control_dt:g} s) must not be longer than the plan (ramp_s + duration_s = "
                          f"{total_s:g} s)")
+    if n > MAX_PLAN_STEPS:
+        raise ValueError(f"the plan has {n} control steps (ramp_s + duration_s = {total_s:g} s at control_dt = "
+                         f"{control_dt:g} s), more than the {MAX_PLAN_STEPS} computed before the first step "
+                         f"(≈ 5 s of work): shorten duration_s or lengthen control_dt")
     return n
 
 
