@@ -86,8 +86,9 @@ class Irb140Link(RobotInterface):
                 z) [N/m], [N·s/m].
             solref, solimp, solreffriction, impratio: the probe–workpiece contact pair (as the PUMA's;
                 ``docs/plant.md``).
-            ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm: the sensor's white-noise std and bias range (≥ 0).
-            ft_cutoff_hz: the sensor's first-order low-pass cut-off [Hz] (> 0; a large value is unfiltered).
+            ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm: the sensor's white-noise std and bias range (forces in
+                [0, 1000] N, moments in [0, 100] N·m).
+            ft_cutoff_hz: the sensor's first-order low-pass cut-off [Hz] (in (0, 1e6]; a large value is unfiltered).
             w_ctrl: reward weight on the joint-target rate.
             max_contact_force_n: divergence threshold [N], > 0.
         """

@@ -92,11 +92,12 @@ class PumaDrives(RobotInterface):
             scene: scene template: ``""`` for the task's (``envs/scenes/puma_<task scene>.xml``), a name in
                 ``envs/scenes`` (a string: never a path) or your own template file as a ``pathlib.Path``.
             solref, solimp, solreffriction: MuJoCo parameters of the tool–workpiece contact pair (normal time
-                constant/damping ratio, impedance, tangential time constant/damping ratio); the defaults keep a
+                constant/damping ratio, impedance, tangential time constant/damping ratio; time constants in (0, 1]
+                s, damping ratios in (0, 100], dmin and dmax in (0, 1), width in (0, 10] m); the defaults keep a
                 30–150 N sliding contact steady and free of single-step drop-outs (``docs/plant.md``).
-            impratio: MuJoCo's frictional-to-normal impedance ratio (``<option impratio>``), > 0; with the default
-                ``solreffriction`` (10× ``solref``'s time constant) and 10, the contact carries ζ·F_n from ≈ 1 mm/s
-                of sliding up (``docs/plant.md``, "Surface friction").
+            impratio: MuJoCo's frictional-to-normal impedance ratio (``<option impratio>``), in (0, 1000]; with the
+                default ``solreffriction`` (10× ``solref``'s time constant) and 10, the contact carries ζ·F_n from
+                ≈ 1 mm/s of sliding up (``docs/plant.md``, "Surface friction").
             drive_friction: the drives' Coulomb friction ri·Mdf in the plant: ``"frictionloss"`` (MuJoCo's joint
                 friction loss, a soft constraint that sticks and creeps at low speed — what a real drive does and
                 the torque-split controller does not model), ``"smooth"`` (exactly the controller's own model
@@ -109,7 +110,8 @@ class PumaDrives(RobotInterface):
             wrist_sensor: add the wrist F/T reading to the observation (6 floats, ``obs_layout["wrist_wrench"]``):
                 for learned policies; the torque-split expert stays sensorless.
             ft_noise_n, ft_noise_nm, ft_bias_n, ft_bias_nm, ft_cutoff_hz: the wrist sensor's white-noise std, bias
-                range and low-pass cut-off (used with ``wrist_sensor=True``).
+                range and low-pass cut-off (used with ``wrist_sensor=True``, checked without it too; forces in
+                [0, 1000] N, moments in [0, 100] N·m, the cut-off in (0, 1e6] Hz).
         """
         kw = take_kwargs("robot 'puma'", kwargs, PUMA_KWARGS)
         if not task.timed:
