@@ -476,3 +476,95 @@ def test_a_saved_policy_acts_on_one_torch_thread_unless_told(good_run: Path, mon
         torch.set_num_threads(before)
     proc = run_python("baselines/evaluate.py", "--policy", str(good_run), "--torch-threads", "0", check=False)
     assert proc.returncode == 2 and "--torch-threads must be >= 1" in proc.stderr.splitlines()[-1]
+
+
+# --- the run-folder fuzz (issue 41): tampered settings, special files, huge and deep inputs ---------------------------
+
+def _edit(key: str, value: object, vouch: bool = False):
+    def change(folder: Path) -> None:
+        record = json.loads((folder / "run.json").read_text())
+        target = record
+        *path, last = key.split(".")
+        for part in path:
+            target = target[part]
+        target[last] = value
+        (folder / "run.json").write_text(json.dumps(record))
+    return change
+
+
+def _drop_norm(folder: Path) -> None:
+    """obs_norm.npz deleted together with its entry in ``files``: a run scored without its normalisation."""
+    (folder / "obs_norm.npz").unlink()
+    record = json.loads((folder / "run.json").read_text())
+    del record["files"]["obs_norm.npz"]
+    (folder / "run.json").write_text(json.dumps(record))
+
+
+def _replace(name: str, make):
+    def change(folder: Path) -> None:
+        (folder / name).unlink()
+        make(folder / name)
+    return change
+
+
+def _deep(folder: Path) -> None:
+    (folder / "run.json").write_text("[" * 100_000 + "]" * 100_000)
+
+
+def _sparse(path: Path) -> None:
+    with open(path, "wb") as f:
+        f.truncate(4 << 30)  # 4 GiB of nothing, on no disk
+
+
+FUZZ = [
+    ("policy_period 1e30", _edit("policy_period", 10**30), "policy_period must be a whole number in [1, 1000]"),
+    ("policy_period 0", _edit("policy_period", 0), "policy_period must be a whole number in [1, 1000]"),
+    ("policy_period float", _edit("policy_period", 10.0), "policy_period must be a whole number"),
+    ("scale huge", _edit("scale", 1e300), "scale must be in [0, 4]"),
+    ("scale negative", _edit("scale", -1.0), "scale must be in [0, 4]"),
+    ("history huge", _edit("history", 10**9), "history must be a whole number in [0, 100]"),
+    ("algo", _edit("algo", "dqn"), "algo must be one of"),
+    ("observation", _edit("observation", "pixels"), "observation and reward must be of"),
+    ("residual not bool", _edit("residual", "yes"), "residual must be true or false"),
+    ("obs_shape huge", _edit("obs_shape", [10**9]), "obs_shape must be positive sizes"),
+    ("force scale nan", _edit("reward_force_scale_n", -1.0), "reward_force_scale_n must be null or in (0, 1e6]"),
+    ("action bound huge", _edit("network.action_space.high", [1e30] * 6),
+     "network action space was changed"),
+    ("obs_norm and its entry gone", _drop_norm, "the record and the files disagree"),
+    ("obs_norm flag flipped", _edit("obs_norm", False), "the record and the files disagree"),
+    ("net_arch huge", _edit("network.policy_kwargs.net_arch", [1_000_000, 1_000_000]),
+     "more than the 5e+07 a run may describe"),
+    ("net_arch negative", _edit("network.policy_kwargs.net_arch", [-4]), "net_arch has a layer of -4 units"),
+    ("run.json deep", _deep, "run.json is nested too deep or too large to read"),
+    ("policy.pt -> /dev/zero", _replace("policy.pt", lambda p: p.symlink_to("/dev/zero")),
+     "policy.pt is not a regular file"),
+    ("policy.pt a FIFO", _replace("policy.pt", lambda p: os.mkfifo(p)), "policy.pt is not a regular file"),
+    ("policy.pt sparse 4 GiB", _replace("policy.pt", _sparse), "policy.pt is 4294967296 bytes, more than"),
+    ("run.json a FIFO", _replace("run.json", lambda p: os.mkfifo(p)), "run.json is not a regular file"),
+    ("obs_norm.npz -> /dev/zero", _replace("obs_norm.npz", lambda p: p.symlink_to("/dev/zero")),
+     "obs_norm.npz is not a regular file"),
+]
+
+
+@pytest.mark.parametrize("change, message", [(c, m) for _, c, m in FUZZ], ids=[n for n, _, _ in FUZZ])
+def test_a_tampered_or_special_run_folder_is_refused_in_one_line(run: Path, change, message: str,
+                                                                 capsys: pytest.CaptureFixture) -> None:
+    """No traceback, no hang, no silent score: every change a trainer never writes is refused in one stderr line,
+    exit status 2, within seconds."""
+    import time
+
+    change(run)
+    start = time.monotonic()
+    code, err = _evaluate(capsys, "--policy", str(run))
+    assert time.monotonic() - start < 30
+    assert code == 2 and len(err) == 1 and message in err[0] and "Traceback" not in err[0], err
+
+
+def test_the_trainer_writes_nothing_the_loader_refuses(tmp_path: Path) -> None:
+    """The bounds are the trainer's: a config beyond them is refused before training, in one line."""
+    from fpgym.learn.rl_training import TrainConfig
+
+    with pytest.raises(ValueError, match=r"policy_period must be <= 1000 env steps, got 1001"):
+        TrainConfig(env="fpgym/Irb140Polish-v0", policy_period=1001)
+    with pytest.raises(ValueError, match=r"history must be in \[0, 100\], got 101"):
+        TrainConfig(env="fpgym/Irb140Polish-v0", history=101)

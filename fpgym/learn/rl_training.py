@@ -48,8 +48,9 @@ from fpgym.eval.runner import inject_fault
 from fpgym.experts import ACTION
 from fpgym.eval.run_env import make_run_env
 from fpgym.policies.registry import expert_options
+from fpgym.policies.observation import MAX_HISTORY
 from fpgym.policies.saved_run import (
-    MODEL_FILE, VECNORM_FILE, RunLock, RunSpec, begin_run, network_record, publish_run,
+    MAX_POLICY_PERIOD, MODEL_FILE, VECNORM_FILE, RunLock, RunSpec, begin_run, network_record, publish_run,
     save_run, sha256,
 )
 
@@ -156,6 +157,10 @@ class TrainConfig:
                      "train_freq", "gradient_steps", "buffer_size", "eval_freq", "checkpoint_freq"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.policy_period > MAX_POLICY_PERIOD:
+            raise ValueError(f"policy_period must be <= {MAX_POLICY_PERIOD} env steps, got {self.policy_period}")
+        if not 0 <= int(self.history) <= MAX_HISTORY:
+            raise ValueError(f"history must be in [0, {MAX_HISTORY}], got {self.history}")
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
         if self.learning_starts < 0:

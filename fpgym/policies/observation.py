@@ -30,6 +30,10 @@ PARTS = ("env", "expert", "task_error", "history")
 """The slices of the policy observation, in order."""
 MAX_HISTORY = 100
 """The longest history a file may ask for (steps)."""
+OBSERVATIONS = ("policy", "env")
+"""What a residual policy observes (:class:`fpgym.wrappers.Residual`): this policy observation, or the env's own."""
+REWARDS = ("residual", "env")
+"""What a residual policy is rewarded with (:class:`fpgym.wrappers.Residual`): the residual reward, or the env's."""
 
 
 class PolicyObservation:

@@ -38,8 +38,10 @@ import dataclasses
 import hashlib
 import io
 import json
+import math
 import os
 import shutil
+import stat
 import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -222,6 +224,29 @@ def require_train(what: str) -> None:
     require("train", "torch", "stable_baselines3", what=what)
 
 
+MAX_NETWORK_PARAMS = 50_000_000
+"""The most parameters a run's network may have (200 MB of float32 per copy; train.py's default net has ≈ 40 000):
+a record edited to huge layers is refused before torch tries to allocate them."""
+
+
+def network_size(net_arch: Any, n_obs: int, n_act: int) -> float:
+    """An upper estimate of an MLP policy's parameters: every list of layer widths in ``net_arch`` (a list, or a
+    dict of lists: actor, critic) as a chain from the observation to the action, ×4 for the critics and targets.
+
+    Raises:
+        ValueError: a width that is not a whole number ≥ 1.
+    """
+    chains = net_arch.values() if isinstance(net_arch, Mapping) else [net_arch or [64, 64]]
+    total = 0.0
+    for chain in chains:
+        widths = [n_obs, *chain, n_act]
+        for w in chain:
+            if isinstance(w, bool) or not isinstance(w, int) or w < 1:
+                raise ValueError(f"net_arch has a layer of {str(w)[:30]} units, not a whole number >= 1")
+        total += sum(float(a + 1) * float(b) for a, b in zip(widths[:-1], widths[1:]))
+    return 4.0 * total
+
+
 def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: str = "the run") -> Any:
     """The SB3 ``MlpPolicy`` that ``network`` (:func:`network_record`) describes, built fresh, with the weights
     ``state`` loaded (strictly: every tensor, each of its shape), on the CPU, in evaluation mode — what SB3's own
@@ -244,8 +269,12 @@ def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: s
         if algo == "ddpg":
             kwargs.setdefault("n_critics", 1)
         spaces = _box_of(network["observation_space"]), _box_of(network["action_space"])
+        size = network_size(kwargs.get("net_arch"), int(np.prod(spaces[0].shape)), int(np.prod(spaces[1].shape)))
+        if size > MAX_NETWORK_PARAMS:
+            raise ValueError(f"its layers hold ≈ {size:.3g} parameters, more than the {MAX_NETWORK_PARAMS:.3g} a run "
+                             f"may describe")
         policy = policy_class(*spaces, lambda _: 0.0, **kwargs)
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+    except (KeyError, TypeError, ValueError, AttributeError, RuntimeError, MemoryError, OverflowError) as exc:
         raise RunFileError(f"{source}: {RUN_FILE}'s network cannot be built ({_one_line(exc)})") from None
     try:
         policy.load_state_dict(dict(state), strict=True)
@@ -337,10 +366,15 @@ def norm_bytes(obs_rms: Any, clip_obs: float, epsilon: float) -> bytes:
 # --- run.json ------------------------------------------------------------------------------------------------------
 
 def _record_of(data: bytes, source: str) -> dict[str, Any]:
+    if len(data) > FILE_LIMITS[RUN_FILE]:
+        raise RunFileError(f"{source}: {RUN_FILE} is {len(data)} bytes, more than the {FILE_LIMITS[RUN_FILE]} a run "
+                           "file may have")
     try:
         record = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
         raise RunFileError(f"{source}: {RUN_FILE} is not JSON ({_one_line(exc)})") from None
+    except (RecursionError, MemoryError):
+        raise RunFileError(f"{source}: {RUN_FILE} is nested too deep or too large to read") from None
     if not isinstance(record, dict):
         raise RunFileError(f"{source}: {RUN_FILE} is not a JSON object")
     return record
@@ -355,7 +389,53 @@ def _spec_of(record: dict[str, Any], source: str) -> RunSpec:
         raise RunFileError(f"{source}: {RUN_FILE} is not a run record ({_one_line(exc)})") from None
     if not (isinstance(spec.env, str) and isinstance(spec.env_kwargs, dict) and isinstance(spec.extra, dict)):
         raise RunFileError(f"{source}: {RUN_FILE}'s env must be a string, env_kwargs and extra objects")
+    problem = settings_problem(spec)
+    if problem:
+        raise RunFileError(f"{source}: {RUN_FILE}'s {problem}")
     return spec
+
+
+MAX_POLICY_PERIOD = 1000
+"""The most env steps a policy step may span (1 s of the PUMA's 1 kHz; train.py refuses more)."""
+MAX_SCALE = 4.0
+"""The largest residual authority of any residual space (:class:`fpgym.experts.ResidualSpace`'s ``max_scale``);
+the run env checks a run's against its own space's."""
+MAX_OBS_SIZE = 100_000
+"""The most floats a policy observation may have."""
+
+
+def settings_problem(spec: RunSpec) -> str | None:
+    """What is wrong with a run's settings, against the bounds the trainer keeps (``None``: nothing): a record
+    edited to values it never writes would otherwise be scored as something else."""
+    def whole(value: Any) -> bool:
+        return isinstance(value, int) and not isinstance(value, bool)
+
+    def real(value: Any) -> bool:
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(float(value))
+
+    from fpgym.policies.observation import MAX_HISTORY, OBSERVATIONS, REWARDS
+
+    if spec.algo not in ALGOS:
+        return f"algo must be one of {', '.join(ALGOS)}, not {spec.algo!r}"
+    if not isinstance(spec.residual, bool):
+        return f"residual must be true or false, not {spec.residual!r}"
+    if not (real(spec.scale) and 0.0 <= float(spec.scale) <= MAX_SCALE):
+        return f"scale must be in [0, {MAX_SCALE:g}], not {str(spec.scale)[:40]}"
+    if not (whole(spec.policy_period) and 1 <= spec.policy_period <= MAX_POLICY_PERIOD):
+        return f"policy_period must be a whole number in [1, {MAX_POLICY_PERIOD}], not {str(spec.policy_period)[:40]}"
+    if not (whole(spec.history) and 0 <= spec.history <= MAX_HISTORY):
+        return f"history must be a whole number in [0, {MAX_HISTORY}], not {str(spec.history)[:40]}"
+    if spec.observation not in OBSERVATIONS or spec.reward not in REWARDS:
+        return f"observation and reward must be of {OBSERVATIONS} and {REWARDS}, not {spec.observation!r}, " \
+               f"{spec.reward!r}"
+    if not (spec.obs_shape and all(n >= 1 for n in spec.obs_shape) and math.prod(spec.obs_shape) <= MAX_OBS_SIZE):
+        return f"obs_shape must be positive sizes of at most {MAX_OBS_SIZE} floats in all, not {spec.obs_shape}"
+    if spec.reward_force_scale_n is not None and not (real(spec.reward_force_scale_n)
+                                                      and 0.0 < float(spec.reward_force_scale_n) <= 1e6):
+        return f"reward_force_scale_n must be null or in (0, 1e6] N, not {str(spec.reward_force_scale_n)[:40]}"
+    if not (isinstance(spec.expert, str) and isinstance(spec.space, str)):
+        return "expert and space must be names"
+    return None
 
 
 def _hashes_of(record: dict[str, Any], source: str) -> dict[str, str]:
@@ -402,7 +482,8 @@ def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Ma
         if os.path.isfile(path):
             with open(path, "rb") as f:
                 hashes[name] = sha256(f.read())
-    record = {**spec.to_json(), **versions, "network": dict(network), "files": hashes}
+    record = {**spec.to_json(), **versions, "network": dict(network), "files": hashes,
+              "obs_norm": NORM_FILE in files}
     tmp = os.path.join(folder, RUN_FILE + ".tmp")
     with open(tmp, "w", encoding="utf-8") as f:
         json.dump(record, f, indent=2)
@@ -413,14 +494,39 @@ def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Ma
 
 # --- reading -------------------------------------------------------------------------------------------------------
 
-def _read(path: str, source: str, why: str = "") -> bytes:
+FILE_LIMITS = {RUN_FILE: 4 << 20, WEIGHTS_FILE: 512 << 20, NORM_FILE: 16 << 20, MODEL_FILE: 1 << 30,
+               VECNORM_FILE: 64 << 20}
+"""The largest size a run file may have [bytes]: a run.json of 4 MiB, weights of 512 MiB (a policy of 128 million
+float32 parameters, far above the largest network a run may describe: :data:`MAX_NETWORK_PARAMS`), ... A file
+beyond it, or one that is not a regular file (a FIFO, a device, a symlink to one), is refused before it is
+read: it would hang the reader or exhaust its memory."""
+
+
+def _read(path: str, source: str, why: str = "", size: int | None = None) -> bytes:
+    """A run file's bytes: only a regular file, at most :data:`FILE_LIMITS` of its name (and of ``size`` bytes
+    exactly, when the record gives it).
+
+    Raises:
+        RunFileError: missing, not a regular file, too large, of another size than recorded, or unreadable.
+    """
+    name = os.path.basename(path)
+    limit = FILE_LIMITS.get(name, FILE_LIMITS[MODEL_FILE])
     try:
+        info = os.stat(path)  # follows a symlink: what would be read
+        if not stat.S_ISREG(info.st_mode):
+            raise RunFileError(f"{source}: {name} is not a regular file (a FIFO, a device or a symlink to one is "
+                               f"never read)")
+        if info.st_size > limit:
+            raise RunFileError(f"{source}: {name} is {info.st_size} bytes, more than the {limit} a run file may have")
+        if size is not None and info.st_size != size:
+            raise RunFileError(f"{source}: {name} is {info.st_size} bytes, not the {size} {RUN_FILE} records: the "
+                               f"file was changed or cut short")
         with open(path, "rb") as f:
-            return f.read()
+            return f.read(limit + 1)
     except FileNotFoundError:
-        raise RunFileError(f"{source}: {os.path.basename(path)} is missing{why}") from None
-    except OSError as exc:
-        raise RunFileError(f"{source}: {os.path.basename(path)} cannot be read ({_one_line(exc)})") from None
+        raise RunFileError(f"{source}: {name} is missing{why}") from None
+    except (OSError, MemoryError) as exc:
+        raise RunFileError(f"{source}: {name} cannot be read ({_one_line(exc)})") from None
 
 
 def pack(model_path: str) -> dict[str, bytes]:
@@ -437,6 +543,9 @@ def pack(model_path: str) -> dict[str, bytes]:
     """
     folder = os.path.dirname(os.path.abspath(model_path))
     run_path = os.path.join(folder, RUN_FILE)
+    if os.path.lexists(run_path) and not os.path.isfile(run_path):
+        raise RunFileError(f"{folder}: {RUN_FILE} is not a regular file (a FIFO, a device or a symlink to one is "
+                           "never read)")
     if not os.path.isfile(run_path):
         if os.path.isdir(model_path) or not os.path.exists(model_path):
             raise RunFileError(f"{model_path}: no such model file (and no {RUN_FILE} beside it)")
@@ -520,6 +629,11 @@ class RunPolicy:
                     if name not in hashes:
                         raise RunFileError(f"{source}: {RUN_FILE} does not vouch for {name}")
                     _check_hash(name, files[name], hashes, source)
+            normalised = record.get("obs_norm", VECNORM_FILE in hashes)  # train.py writes both or neither
+            if normalised != (NORM_FILE in hashes):
+                raise RunFileError(f"{source}: {RUN_FILE} records observations {'' if normalised else 'not '}"
+                                   f"normalised, but {'does not vouch' if normalised else 'vouches'} for {NORM_FILE}"
+                                   f": the record and the files disagree")
             network = record.get("network")
             if not isinstance(network, dict):
                 raise RunFileError(f"{source}: {RUN_FILE} describes no network")
@@ -544,6 +658,13 @@ class RunPolicy:
         observation space does not fit the model's."""
         want = tuple(self.model.observation_space.shape)
         have = tuple(env.observation_space.shape)
+        mine, theirs = getattr(self.model, "action_space", None), env.action_space
+        if (self.spec is not None and isinstance(mine, gym.spaces.Box) and isinstance(theirs, gym.spaces.Box)
+                and (mine.shape != theirs.shape or not np.array_equal(mine.low, theirs.low)
+                     or not np.array_equal(mine.high, theirs.high))):
+            raise ValueError(f"{self.source} acts in [{mine.low.min():.3g}, {mine.high.max():.3g}]^{mine.shape}, but "
+                             f"the env it runs in takes [{theirs.low.min():.3g}, {theirs.high.max():.3g}]^"
+                             f"{theirs.shape}: {RUN_FILE}'s network action space was changed")
         if want != have:
             name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
             differ = differing_kwargs(self.spec, env) if self.spec is not None else []

@@ -49,10 +49,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from fpgym.policies.observation import PolicyObservation
+from fpgym.policies.observation import OBSERVATIONS, REWARDS, PolicyObservation  # noqa: F401 (the wrapper's too)
 
-OBSERVATIONS = ("policy", "env")
-REWARDS = ("residual", "env")
 REWARD_TERMS = ("residual_reward_force", "residual_reward_peak", "residual_reward_pos", "residual_reward_progress",
                 "residual_reward_size", "residual_reward_change")
 
