@@ -444,10 +444,13 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
     suspects: set[int] = set()
     while waiting:
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(), initializer=_exit_with_parent)
+        warmed, _ = wait([pool.submit(_warm) for _ in range(workers)])  # started before any deadline runs
+        if any(f.exception() is not None for f in warmed):  # a worker that cannot start: the jobs meet it as before
+            pool.shutdown(wait=False, cancel_futures=True)
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(), initializer=_exit_with_parent)
         running: dict[Any, tuple[int, float]] = {}
         broken = broken_by_crash = False
         try:
-            wait([pool.submit(_warm) for _ in range(workers)])  # started and importing before any deadline runs
             while (waiting or running) and not broken:
                 while waiting and len(running) < workers:
                     alone = waiting[0] in suspects  # a job in flight when a worker died runs alone: blamed exactly
