@@ -114,6 +114,20 @@ def check_resources(num_cpus: int | Sequence[int]) -> None:
                             "start (ask for fewer CPUs per task, or use a bigger cluster)")
 
 
+WARM_TIMEOUT_S = 300.0
+"""How long :func:`ray_map` waits for the cluster's workers to start and import the task's module [s]."""
+
+
+def _warm_worker(module: str) -> int:
+    """A no-op task that imports ``module`` (the real task's): run on every CPU before tasks with a timeout, so a
+    timeout counts the task's own run, not its worker's start (seconds of imports on a loaded machine)."""
+    import importlib
+    import os
+
+    importlib.import_module(module)
+    return os.getpid()
+
+
 def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: int | Sequence[int] = 1,
             on_done: Callable[[int], Any] | None = None, on_result: Callable[[int, Any], Any] | None = None,
             *, retries: int = 3, retry_exceptions: bool = False, timeout: float | Sequence[float] | None = None,
@@ -156,6 +170,9 @@ def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: 
         options["runtime_env"] = {"env_vars": env_vars}
     remote = {c: ray.remote(num_cpus=c, **options)(fn) for c in set(cpus)}
     total = float(ray.cluster_resources().get("CPU", 1.0))
+    if any(limit is not None for limit in limits):  # workers started before any deadline runs: a timeout counts
+        warm = ray.remote(num_cpus=1, **{k: v for k, v in options.items() if k == "runtime_env"})(_warm_worker)
+        ray.get([warm.remote(fn.__module__) for _ in range(max(1, int(total)))], timeout=WARM_TIMEOUT_S)
     results: list[Any] = [None] * n
     errors: list[tuple[int, BaseException | None, TaskFailure]] = []
     waiting = list(range(n))
