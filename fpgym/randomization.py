@@ -116,24 +116,30 @@ def draw_all(table: dict[str, Range], level: str, rng: np.random.Generator) -> d
     return {name: r.draw(level, rng) for name, r in table.items()}
 
 
-PUMA_SURFACE_OFFSET = Range((-1e-3, 0.0), ((-2e-3, -1e-3),), 0.0)
-"""The PUMA workpiece's top (or the hole's mouth) lower than planned [m] (the controller does not know it); never
-higher, so that the tool does not start inside the workpiece. A task draw (:mod:`fpgym.tasks`)."""
+def robot_ranges(robot: str) -> dict[str, Range]:
+    """A robot's randomisation, as written in its spec file's ``[randomization]`` table
+    (``envs/robots/<robot>.toml``): per parameter a ``Range`` of ``train``, ``test`` and ``nominal``, in the file's
+    order (the order of the draws).
 
-PUMA_RANGES: dict[str, Range] = {
-    "friction_scale": Range((0.75, 1.25), ((0.4, 0.75), (1.25, 1.6)), 1.0),  # × friction (ζ tool/workpiece)
-    "contact_timeconst_scale": Range((0.75, 1.25), ((0.5, 0.75), (1.25, 1.5)), 1.0),  # × solref[0]: stiffness
-    "mass_scale": Range((0.9, 1.1), ((0.8, 0.9), (1.1, 1.2)), 1.0),  # plant link + tool masses vs the model
-    "coulomb_scale": Range((0.8, 1.2), ((0.6, 0.8), (1.2, 1.4)), 1.0),  # plant joint Coulomb friction
-}
-"""The PUMA plant's parameters, as factors of the compiled model's (the kwargs)."""
+    Raises:
+        ValueError: an entry that is not such a table (naming the file and the entry).
+    """
+    from fpgym.resources import robot_spec
 
-IRB140_RANGES: dict[str, Range] = {
-    # workpiece / fixture springs: test also 4–12× (1.2–3.6 kN/m at the default), where the fixed-gain PI at
-    # 33 Hz still holds but its force error grows (it rings from ≈ 4 kN/m)
-    "stiffness_scale": Range((0.67, 1.33), ((0.33, 0.67), (4.0, 12.0)), 1.0),
-    "friction_scale": Range((0.5, 1.5), ((0.1, 0.5), (1.5, 2.0)), 1.0),  # × the contact friction
-    "sensor_noise_scale": Range((0.5, 1.5), ((1.5, 2.0),), 1.0),
-    "sensor_bias_scale": Range((0.5, 1.5), ((1.5, 2.0),), 1.0),
-}
-"""The IRB140 plant's and sensor's parameters, as factors of the kwargs."""
+    out = {}
+    for name, entry in robot_spec(robot)["randomization"].items():
+        try:
+            out[name] = Range(tuple(float(x) for x in entry["train"]),  # type: ignore[arg-type]
+                              tuple(tuple(float(x) for x in pair) for pair in entry["test"]),  # type: ignore[misc]
+                              float(entry["nominal"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"envs/robots/{robot}.toml: randomization.{name} is not a range of train, test and "
+                             f"nominal ({type(exc).__name__}: {exc})") from None
+    return out
+
+
+PUMA_RANGES: dict[str, Range] = robot_ranges("puma")
+"""The PUMA plant's parameters, as factors of the compiled model's (the kwargs): ``envs/robots/puma.toml``."""
+
+IRB140_RANGES: dict[str, Range] = robot_ranges("irb140")
+"""The IRB140 plant's and sensor's parameters, as factors of the kwargs: ``envs/robots/irb140.toml``."""

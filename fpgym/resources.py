@@ -1,4 +1,5 @@
-"""Where the env specs (``envs/*.toml``) and scene templates (``envs/scenes/*.xml``) are.
+"""Where the env specs (``envs/*.toml``), the robots' spec files (``envs/robots/*.toml``) and the scene templates
+(``envs/scenes/*.xml``) are, and how an id's spec is read: its robot's kwargs first, then the id file's own.
 
 In a wheel the top-level ``envs/`` folder is shipped as the data package ``fpgym/_envs``; in a source checkout
 (e.g. running the tests without installing) the folder next to the package is used.
@@ -61,8 +62,34 @@ def _shipped_template(path: Path) -> str:
     return path.read_text(encoding="utf-8")
 
 
+def robot_spec(robot: str) -> dict[str, Any]:
+    """A robot's spec file, ``envs/robots/<robot>.toml``: its ``kwargs`` (every id of the robot starts from them)
+    and its ``randomization`` ranges (:mod:`fpgym.randomization`). A robot without a file: empty tables.
+
+    Raises:
+        ValueError: a file that is not a robot spec (a table missing or of another type).
+    """
+    path = envs_dir() / "robots" / f"{robot}.toml"
+    if not path.is_file():
+        return {"kwargs": {}, "randomization": {}}
+    spec = _robot_spec(path)
+    return {"kwargs": dict(spec["kwargs"]), "randomization": dict(spec["randomization"])}
+
+
+@lru_cache(maxsize=None)
+def _robot_spec(path: Path) -> dict[str, Any]:
+    with path.open("rb") as f:
+        spec = tomllib.load(f)
+    for key in ("kwargs", "randomization"):
+        if not isinstance(spec.get(key, {}), dict):
+            raise ValueError(f"robot spec {path.name}: {key!r} must be a table")
+    return {"kwargs": spec.get("kwargs", {}), "randomization": spec.get("randomization", {})}
+
+
 def load_specs() -> list[dict[str, Any]]:
-    """All env specs, sorted by id. Each is the parsed TOML with at least ``id``, ``entry_point``, ``kwargs``."""
+    """All env specs, sorted by id. Each is the parsed TOML with at least ``id``, ``entry_point``, ``kwargs``; its
+    ``kwargs`` are its robot's (:func:`robot_spec`, the id's ``robot``) updated with the id file's own — a robot's
+    kwarg is written once, in its file, and an id writes only what it changes."""
     specs = []
     for path in sorted(envs_dir().glob("*.toml")):
         with path.open("rb") as f:
@@ -70,6 +97,13 @@ def load_specs() -> list[dict[str, Any]]:
         for key in ("id", "entry_point", "kwargs"):
             if key not in spec:
                 raise ValueError(f"env spec {path.name} lacks {key!r}")
+        robot = spec["kwargs"].get("robot")
+        if isinstance(robot, str):
+            own = spec["kwargs"]
+            spec["kwargs"] = {"robot": robot, "task": own.get("task"), **robot_spec(robot)["kwargs"],
+                              **{k: v for k, v in own.items() if k not in ("robot", "task")}}
+            if spec["kwargs"]["task"] is None:
+                del spec["kwargs"]["task"]
         spec["file"] = path.name
         specs.append(spec)
     return sorted(specs, key=lambda s: s["id"])

@@ -29,10 +29,15 @@ SPECS = {spec["id"]: spec for spec in load_specs()}
 
 
 def _file_kwargs(env_id: str) -> dict[str, Any]:
+    """The id's kwargs as its spec files write them: its robot's file (``envs/robots/<robot>.toml``) under the id's
+    own (``envs/<id>.toml``), read here with ``tomllib`` (not through fpgym's loader)."""
     from fpgym.resources import envs_dir
 
     with (envs_dir() / SPECS[env_id]["file"]).open("rb") as f:
-        return tomllib.load(f)["kwargs"]
+        own = tomllib.load(f)["kwargs"]
+    robot = envs_dir() / "robots" / f"{own['robot']}.toml"
+    with robot.open("rb") as f:
+        return {**tomllib.load(f)["kwargs"], **own}
 
 
 def _springs(b: Any) -> np.ndarray:
@@ -198,3 +203,36 @@ def test_the_robot_says_which_schedule_it_runs() -> None:
     polish = TASKS["polish"]
     assert "duration_s" in polish.kwarg_names("timed") and "duration_s" not in polish.kwarg_names("event")
     assert "max_time_s" in polish.kwarg_names("event") and "max_time_s" not in polish.kwarg_names("timed")
+
+
+@pytest.mark.parametrize("robot", ["puma", "irb140"])
+def test_a_robot_file_holds_its_kwargs_once_and_an_id_only_its_changes(robot: str) -> None:
+    """``envs/robots/<robot>.toml`` holds exactly the robot's kwargs (its interface's ``kwarg_names``) and its
+    randomisation ranges; an id file writes a robot kwarg only to change it (never the same value again)."""
+    from fpgym.interfaces import robot_class
+    from fpgym.randomization import Range, robot_ranges
+    from fpgym.resources import envs_dir
+
+    with (envs_dir() / "robots" / f"{robot}.toml").open("rb") as f:
+        spec = tomllib.load(f)
+    assert set(spec["kwargs"]) == set(robot_class(robot).kwarg_names())
+    ranges = robot_ranges(robot)
+    assert list(ranges) == list(spec["randomization"]) and all(isinstance(r, Range) for r in ranges.values())
+    for env_id, entry in SPECS.items():
+        if entry["kwargs"]["robot"] != robot:
+            continue
+        with (envs_dir() / entry["file"]).open("rb") as f:
+            own = tomllib.load(f)["kwargs"]
+        repeated = sorted(k for k in own if k in spec["kwargs"] and own[k] == spec["kwargs"][k])
+        assert not repeated, f"{entry['file']} repeats {repeated} of envs/robots/{robot}.toml"
+        assert len((envs_dir() / entry["file"]).read_text().splitlines()) <= 40
+
+
+def test_a_bad_randomisation_entry_is_refused_naming_the_file(monkeypatch: pytest.MonkeyPatch) -> None:
+    import fpgym.resources
+    from fpgym.randomization import robot_ranges
+
+    monkeypatch.setattr(fpgym.resources, "robot_spec",
+                        lambda robot: {"kwargs": {}, "randomization": {"mass_scale": {"train": [0.9, 1.1]}}})
+    with pytest.raises(ValueError, match=r"envs/robots/puma.toml: randomization.mass_scale is not a range"):
+        robot_ranges("puma")
