@@ -9,6 +9,9 @@ from __future__ import annotations
 from typing import Any
 
 from fpgym.registration import register_all, registered_ids
+from fpgym.retired import RETIRED, install, message
+
+install()  # a retired module path fails naming its new home (fpgym.retired)
 
 __version__ = "0.1.0"
 __all__ = ["ENV_IDS", "make_baseline", "make_env", "make_expert", "registered_ids", "__version__"]
@@ -34,17 +37,19 @@ def make_baseline(env: Any, name: str = "pd") -> Any:
 
 SUBMODULES = ("robots", "controllers", "plant", "tasks", "interfaces", "experts", "policies", "wrappers", "eval",
               "learn", "tools")
-"""What ``fpgym.<name>`` imports on first use, from the bottom layer up (``fpgym.evaluation`` too: the alias of
-``fpgym.eval.runner``, :mod:`fpgym._aliases`)."""
+"""What ``fpgym.<name>`` imports on first use, from the bottom layer up."""
 
 
 def __getattr__(name: str) -> Any:
     """``fpgym.wrappers`` (and the other modules of :data:`SUBMODULES`) on first use, so that ``import fpgym``
-    stays light (no MuJoCo, Pinocchio, torch or rerun until an env, expert or wrapper is used)."""
-    if name in SUBMODULES or name == "evaluation":
+    stays light (no MuJoCo, Pinocchio, torch or rerun until an env, expert or wrapper is used); a retired module
+    is an ``AttributeError`` naming its new home (:mod:`fpgym.retired`)."""
+    if name in SUBMODULES:
         import importlib
 
         return importlib.import_module(f"fpgym.{name}")
+    if f"fpgym.{name}" in RETIRED:
+        raise AttributeError(message(f"fpgym.{name}"))
     raise AttributeError(f"module 'fpgym' has no attribute {name!r}")
 
 

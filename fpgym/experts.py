@@ -252,7 +252,7 @@ class TorqueSplitPolicy(Correctable):
     with eq. (24), from the frozen description (the plan's force and tool velocity, the task's friction) taken
     at the start of each episode. Its memory is cleared when the env is at step 0.
 
-    The range it is meant for (:mod:`fpgym.expert_range`, ``baselines/expert_range.py``: every cell holds, no
+    The range it is meant for (:mod:`fpgym.eval.expert_range`, ``baselines/expert_range.py``: every cell holds, no
     contact lost and e3 RMS ≤ 10 % of the force): lines and circles, 30–150 N, ζ 0.05–0.3, out and back in 4–12 s,
     on the nominal plant. On the ``train``/``test`` levels the model mismatch biases its force estimate (the
     headroom of the benchmark).
@@ -531,7 +531,7 @@ class PositionForcePolicy(Correctable):
     Force gains: polishing (27) K_Pf = diag(0, 1, 1) mm/N, K_If = diag(0, 1, 5) mm/(N·s); insertion (ours) the same
     with x compliant too (diag(1, 1, 1), diag(1, 1, 5)), so that the peg can centre itself in the hole.
 
-    The range it is meant for (:mod:`fpgym.expert_range`): the ``train`` randomisation level — workpiece/fixture
+    The range it is meant for (:mod:`fpgym.eval.expert_range`): the ``train`` randomisation level — workpiece/fixture
     stiffness 0.67–1.33× (200–400 N/m), friction 0.5–1.5×, sensor noise and bias up to 1.5×. The ``test`` level
     goes beyond it (workpieces to 3.6 kN/m, noise and bias to 2×), where its fixed gains lose accuracy.
 
@@ -829,3 +829,11 @@ class StiffnessEstimator:
         gain = p @ phi / (1.0 + phi @ p @ phi)
         self.theta = self.theta + gain * (f - phi @ self.theta)
         self.p = p - np.outer(gain, phi @ p)
+
+
+def __getattr__(name: str) -> Any:
+    """A name that left this module for the policy registry (``NAMED``, ``CLASSICAL``, ...) is an ``AttributeError``
+    naming its new home (:data:`fpgym.retired.MOVED_NAMES`)."""
+    from fpgym.retired import moved_name
+
+    raise moved_name(__name__, name)

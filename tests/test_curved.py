@@ -19,7 +19,7 @@ from gymnasium.utils.env_checker import check_env
 
 import fpgym
 from conftest import assert_clone_continues_identically, short_kwargs, per_id
-from fpgym.evaluation import run_jobs
+from fpgym.eval.runner import run_jobs
 from fpgym.tasks import TASKS
 from fpgym.tasks.base import Measurement
 from fpgym.tasks.curved import CurvedTask, seated

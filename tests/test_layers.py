@@ -3,8 +3,8 @@
 Every module under ``fpgym/`` is read with :mod:`ast` (nothing is imported): each ``import`` and ``from ... import``
 — at the top of the module and inside functions alike — and each ``importlib.import_module("fpgym....")`` with a
 literal name is an edge of the import graph. :data:`LAYERS` maps every module to its layer; the checks fail
-naming the importing module, its line and the imported one. The alias modules of :data:`fpgym._aliases.ALIASES`
-(the old paths, kept for one release) are exempt, and no other module may import one. A package's
+naming the importing module, its line and the imported one. The retired module paths
+(:data:`fpgym.retired.RETIRED`) have no module any more: importing one fails naming its new home. A package's
 ``__init__``, which Python runs before any of its modules, is not counted as an edge of every importer (every
 module would otherwise import the root ``fpgym``); what the ``__init__`` itself imports is.
 """
@@ -15,16 +15,18 @@ import ast
 import importlib
 import importlib.util
 import os
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
-from fpgym._aliases import ALIASES
+from fpgym.retired import RETIRED
 
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "fpgym")
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("fpgym._aliases", "fpgym.extras", "fpgym.resources", "fpgym.randomization",
+    ("foundations", ("fpgym.retired", "fpgym.extras", "fpgym.resources", "fpgym.randomization",
                      "fpgym.validation")),
     ("robots", ("fpgym.robots",)),
     ("controllers", ("fpgym.controllers",)),
@@ -111,7 +113,7 @@ def _edges_of(name: str, source: str, package: bool, known: set[str]) -> list[Ed
 
 
 def import_graph(modules: dict[str, tuple[str, bool]], exempt: set[str] = frozenset()) -> list[Edge]:
-    """Every fpgym import of every module but the ``exempt`` ones (the aliases)."""
+    """Every fpgym import of every module but the ``exempt`` ones."""
     known = set(modules)
     return [edge for name, (source, package) in sorted(modules.items()) if name not in exempt
             for edge in _edges_of(name, source, package, known)]
@@ -185,18 +187,12 @@ def circles(edges: list[Edge]) -> list[str]:
     return out
 
 
-def alias_imports(edges: list[Edge], aliases: set[str]) -> list[str]:
-    """One message per import of a deprecated alias module by a library module."""
-    return [f"{e.where()}: {e.source} imports the deprecated alias {e.target}; import {' / '.join(ALIASES[e.target])}"
-            for e in edges if e.target in aliases]
-
-
 MODULES = read_modules()
-EDGES = import_graph(MODULES, exempt=set(ALIASES))
+EDGES = import_graph(MODULES)
 
 
 def test_every_module_has_a_layer() -> None:
-    unmapped = sorted(m for m in MODULES if m not in ALIASES and layer_of(m) is None)
+    unmapped = sorted(m for m in MODULES if layer_of(m) is None)
     assert not unmapped, f"modules in no layer (add them to LAYERS): {unmapped}"
 
 
@@ -207,11 +203,6 @@ def test_imports_run_only_downward() -> None:
 
 def test_no_import_circle() -> None:
     found = circles(EDGES)
-    assert not found, "\n".join(found)
-
-
-def test_no_library_module_imports_a_deprecated_alias() -> None:
-    found = alias_imports(EDGES, set(ALIASES))
     assert not found, "\n".join(found)
 
 
@@ -243,35 +234,83 @@ def test_the_checker_flags_a_circle_closed_inside_a_function() -> None:
     assert circles([Edge("fpgym.x", "fpgym.x", 1, False)])  # a module importing itself
 
 
-def test_the_checker_flags_an_import_of_an_alias() -> None:
-    edges = import_graph({"fpgym.eval.runner": ("from fpgym.runs import pack\n", False), "fpgym.runs": ("", False)})
-    assert alias_imports(edges, {"fpgym.runs"}) == [
-        "fpgym/eval/runner.py:1: fpgym.eval.runner imports the deprecated alias fpgym.runs; import "
-        "fpgym.policies.saved_run / fpgym.eval.run_env"]
-
-
-def test_every_alias_is_a_module_whose_targets_exist() -> None:
-    for old, new in ALIASES.items():
-        assert old in MODULES, f"{old} is in fpgym._aliases.ALIASES but has no module"
+def test_no_retired_path_has_a_module_and_every_new_home_exists() -> None:
+    for old, new in RETIRED.items():
+        assert old not in MODULES, f"{old} is retired (fpgym.retired.RETIRED) but has a module"
         for target in new:
-            assert target in MODULES and target not in ALIASES, f"{old} → {target}: no such module"
-            assert importlib.util.find_spec(target) is not None
+            assert target in MODULES and importlib.util.find_spec(target) is not None, f"{old} → {target}"
 
 
-def test_the_aliases_warn_naming_the_new_path_and_are_the_new_modules() -> None:
+def test_a_retired_path_fails_in_one_line_naming_its_new_home() -> None:
+    """``import fpgym.training``, ``fpgym.training`` as an attribute, ``python -m fpgym.bench`` and a name that left
+    fpgym.experts: each one line naming where it went (fpgym.retired)."""
     code = f"""
-import importlib, sys, warnings
-aliases = {dict(ALIASES)!r}
-for old, new in aliases.items():
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        module = importlib.import_module(old)
-    messages = [str(w.message) for w in caught if issubclass(w.category, DeprecationWarning)]
-    assert any(old in m and new[0] in m for m in messages), (old, messages)
-    if len(new) == 1 or old == "fpgym.bc":
-        assert module is sys.modules[new[0]], old
-for name in ("make_run_env", "check_compatible", "RunPolicy", "RunSpec", "pack", "load_run", "save_run"):
-    assert hasattr(sys.modules["fpgym.runs"], name), name
-assert sys.modules["fpgym.bc"].BCPolicy is importlib.import_module("fpgym.policies.bc_policy").BCPolicy
+import importlib, fpgym
+retired = {dict(RETIRED)!r}
+for old, new in retired.items():
+    try:
+        importlib.import_module(old)
+    except ModuleNotFoundError as exc:
+        assert str(exc) == f"{{old}} was removed; import {{' / '.join(new)}} instead", exc
+    else:
+        raise AssertionError(old)
+try:
+    fpgym.training
+except AttributeError as exc:
+    assert "fpgym.training was removed; import fpgym.learn.rl_training instead" == str(exc), exc
+import fpgym.experts
+try:
+    fpgym.experts.NAMED
+except AttributeError as exc:
+    assert str(exc) == "fpgym.experts.NAMED was removed; use fpgym.policies.registry.EXPERTS", exc
 """
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
+    done = subprocess.run([sys.executable, "-m", "fpgym.bench"], capture_output=True, text=True, cwd="/")
+    assert done.returncode != 0 and "fpgym.bench was removed; import fpgym.tools.speed instead" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+DOTTED = re.compile(r"(?<![\w/.-])fpgym(?:\.[A-Za-z_][A-Za-z0-9_]*)+")
+"""A dotted fpgym name in text: ``fpgym.eval.runner.rollout`` (an id like ``fpgym/PumaPolish-v0`` is not one)."""
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _resolves(name: str) -> bool:
+    """Whether ``name`` is a module, or an attribute chain of one; a retired path (fpgym.retired) counts: it is
+    documented where it went."""
+    from fpgym.retired import MOVED_NAMES
+
+    if any(name == old or name.startswith(old + ".") for old in (*RETIRED, *MOVED_NAMES)):
+        return True
+    parts = name.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            obj: object = importlib.import_module(".".join(parts[:k]))
+        except ImportError:
+            continue
+        for attr in parts[k:]:
+            if not hasattr(obj, attr):
+                return False
+            obj = getattr(obj, attr)
+        return True
+    return False
+
+
+def test_every_module_or_attribute_the_docs_and_docstrings_name_exists() -> None:
+    """README.md, docs/ and every module of fpgym, baselines and train.py: each dotted ``fpgym.*`` name they write
+    imports, or is a retired path naming its new home. A moved or renamed module leaves no stale pointer."""
+    files = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md")), *sorted((REPO / "fpgym").rglob("*.py")),
+             *sorted((REPO / "baselines").glob("*.py")), REPO / "train.py"]
+    stale: dict[str, set[str]] = {}
+    for file in files:
+        for match in DOTTED.finditer(file.read_text(encoding="utf-8")):
+            if not _resolves(match.group(0)):
+                stale.setdefault(match.group(0), set()).add(str(file.relative_to(REPO)))
+    assert not stale, "; ".join(f"{name} in {', '.join(sorted(where))}" for name, where in sorted(stale.items()))
+
+
+def test_the_reference_check_sees_a_stale_name() -> None:
+    assert _resolves("fpgym.eval.runner.rollout") and _resolves("fpgym.training") and _resolves("fpgym.experts.NAMED")
+    assert not _resolves("fpgym.eval.runner.no_such_function") and not _resolves("fpgym.no_such_module")
+    assert [m.group(0) for m in DOTTED.finditer("see fpgym.env.ContactEnv, fpgym/PumaPolish-v0 and x.fpgym.y")] == [
+        "fpgym.env.ContactEnv"]

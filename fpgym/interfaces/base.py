@@ -97,7 +97,7 @@ class RobotInterface(ABC):
     """Base of the robot interfaces (module docstring).
 
     Attributes:
-        kind: ``"drives"`` or ``"link"`` (what a policy must speak: :func:`fpgym.experts.supports`).
+        kind: ``"drives"`` or ``"link"`` (what a policy must speak: :func:`fpgym.policies.registry.applies`).
         plant: the MuJoCo plant.
         robot: the robot's nominal parameters.
         control_dt: control period [s].

@@ -24,7 +24,7 @@ mismatch causes). What the errors are is the robot interface's (``env.unwrapped.
 :attr:`Residual.policy_layout` names the slices; the build is
 :class:`fpgym.policies.observation.PolicyObservation`'s (the expert's signals are zeros on an episode's first step,
 before its first call). The features are in SI units, not normalised: wrap the vector env in SB3's
-``VecNormalize`` (``fpgym.training`` does, and saves its statistics with the model).
+``VecNormalize`` (``fpgym.learn.rl_training`` does, and saves its statistics with the model).
 
 **Reward** (``reward="residual"``, the default; ``"env"``: the sum of the env's rewards over the policy step), per
 policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to the reward exactly): with
@@ -98,7 +98,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: an fpgym env.
         expert: ``obs → action`` (with ``signals()``, and ``residual_space(name)`` / ``act(obs, correction,
             space)`` if it offers residual spaces: :class:`fpgym.experts.Correctable`; a plain callable offers
-            only ``"action"``), or a classical controller's name (:data:`fpgym.experts.NAMED`, e.g.
+            only ``"action"``), or a classical controller's name (:data:`fpgym.policies.registry.EXPERTS`, e.g.
             ``"expert-wrist"``); default ``fpgym.make_expert(env)``.
         scale: residual authority, in the space's units (``None``: the space's ``default_scale``; at most its
             ``max_scale``).

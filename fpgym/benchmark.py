@@ -1,5 +1,0 @@
-"""Deprecated alias of :mod:`fpgym.eval.protocol`, for one release (:mod:`fpgym._aliases`)."""
-
-from fpgym._aliases import alias
-
-alias(__name__)
