@@ -62,34 +62,42 @@ def _shipped_template(path: Path) -> str:
     return path.read_text(encoding="utf-8")
 
 
+_ROBOT_TABLES = ("kwargs", "task", "randomization")
+
+
 def robot_spec(robot: str) -> dict[str, Any]:
-    """A robot's spec file, ``envs/robots/<robot>.toml``: its ``kwargs`` (every id of the robot starts from them)
-    and its ``randomization`` ranges (:mod:`fpgym.randomization`). A robot without a file: empty tables.
+    """A robot's spec file, ``envs/robots/<robot>.toml``: its ``kwargs`` (every id of the robot starts from them),
+    its ``task`` table (the working point of its paper's experiment: the task kwargs every task of the robot starts
+    from) and its ``randomization`` ranges (:mod:`fpgym.randomization`). A robot without a file: empty tables.
 
     Raises:
         ValueError: a file that is not a robot spec (a table missing or of another type).
     """
     path = envs_dir() / "robots" / f"{robot}.toml"
     if not path.is_file():
-        return {"kwargs": {}, "randomization": {}}
+        return {key: {} for key in _ROBOT_TABLES}
     spec = _robot_spec(path)
-    return {"kwargs": dict(spec["kwargs"]), "randomization": dict(spec["randomization"])}
+    return {key: dict(spec[key]) for key in _ROBOT_TABLES}
 
 
 @lru_cache(maxsize=None)
 def _robot_spec(path: Path) -> dict[str, Any]:
     with path.open("rb") as f:
         spec = tomllib.load(f)
-    for key in ("kwargs", "randomization"):
+    for key in _ROBOT_TABLES:
         if not isinstance(spec.get(key, {}), dict):
             raise ValueError(f"robot spec {path.name}: {key!r} must be a table")
-    return {"kwargs": spec.get("kwargs", {}), "randomization": spec.get("randomization", {})}
+    unknown = sorted(set(spec) - set(_ROBOT_TABLES))
+    if unknown:
+        raise ValueError(f"robot spec {path.name}: unknown table(s) {unknown}; a robot file has {list(_ROBOT_TABLES)}")
+    return {key: spec.get(key, {}) for key in _ROBOT_TABLES}
 
 
 def load_specs() -> list[dict[str, Any]]:
     """All env specs, sorted by id. Each is the parsed TOML with at least ``id``, ``entry_point``, ``kwargs``; its
-    ``kwargs`` are its robot's (:func:`robot_spec`, the id's ``robot``) updated with the id file's own — a robot's
-    kwarg is written once, in its file, and an id writes only what it changes."""
+    ``kwargs`` are its robot's (:func:`robot_spec`, the id's ``robot``: the ``kwargs`` table, then the ``task``
+    table) updated with the id file's own — a value shared by a robot's ids is written once, in its file, and an id
+    writes only its task's values and what it changes."""
     specs = []
     for path in sorted(envs_dir().glob("*.toml")):
         with path.open("rb") as f:
@@ -100,7 +108,8 @@ def load_specs() -> list[dict[str, Any]]:
         robot = spec["kwargs"].get("robot")
         if isinstance(robot, str):
             own = spec["kwargs"]
-            spec["kwargs"] = {"robot": robot, "task": own.get("task"), **robot_spec(robot)["kwargs"],
+            base = robot_spec(robot)
+            spec["kwargs"] = {"robot": robot, "task": own.get("task"), **base["kwargs"], **base["task"],
                               **{k: v for k, v in own.items() if k not in ("robot", "task")}}
             if spec["kwargs"]["task"] is None:
                 del spec["kwargs"]["task"]

@@ -29,15 +29,17 @@ SPECS = {spec["id"]: spec for spec in load_specs()}
 
 
 def _file_kwargs(env_id: str) -> dict[str, Any]:
-    """The id's kwargs as its spec files write them: its robot's file (``envs/robots/<robot>.toml``) under the id's
-    own (``envs/<id>.toml``), read here with ``tomllib`` (not through fpgym's loader)."""
+    """The id's kwargs as its spec files write them: its robot's file (``envs/robots/<robot>.toml``: ``[kwargs]``,
+    then ``[task]``) under the id's own (``envs/<id>.toml``), read here with ``tomllib`` (not through fpgym's
+    loader)."""
     from fpgym.resources import envs_dir
 
     with (envs_dir() / SPECS[env_id]["file"]).open("rb") as f:
         own = tomllib.load(f)["kwargs"]
     robot = envs_dir() / "robots" / f"{own['robot']}.toml"
     with robot.open("rb") as f:
-        return {**tomllib.load(f)["kwargs"], **own}
+        base = tomllib.load(f)
+    return {**base["kwargs"], **base.get("task", {}), **own}
 
 
 def _springs(b: Any) -> np.ndarray:
@@ -207,25 +209,43 @@ def test_the_robot_says_which_schedule_it_runs() -> None:
 
 @pytest.mark.parametrize("robot", ["puma", "irb140"])
 def test_a_robot_file_holds_its_kwargs_once_and_an_id_only_its_changes(robot: str) -> None:
-    """``envs/robots/<robot>.toml`` holds exactly the robot's kwargs (its interface's ``kwarg_names``) and its
-    randomisation ranges; an id file writes a robot kwarg only to change it (never the same value again)."""
+    """``envs/robots/<robot>.toml`` holds exactly the robot's kwargs (its interface's ``kwarg_names``), a ``task``
+    table of kwargs every task takes on the robot's schedule, and its randomisation ranges; an id file writes a
+    value of either table only to change it (never the same value again), in at most 25 lines."""
     from fpgym.interfaces import robot_class
     from fpgym.randomization import Range, robot_ranges
     from fpgym.resources import envs_dir
+    from fpgym.tasks import TASKS
 
     with (envs_dir() / "robots" / f"{robot}.toml").open("rb") as f:
         spec = tomllib.load(f)
+    assert set(spec) == {"kwargs", "task", "randomization"}
     assert set(spec["kwargs"]) == set(robot_class(robot).kwarg_names())
+    schedule = robot_class(robot).schedule
+    for name, task in TASKS.items():
+        assert set(spec["task"]) <= set(task.kwarg_names(schedule)), (name, set(spec["task"]) - set(task.kwarg_names(schedule)))
     ranges = robot_ranges(robot)
     assert list(ranges) == list(spec["randomization"]) and all(isinstance(r, Range) for r in ranges.values())
+    shared = {**spec["kwargs"], **spec["task"]}
     for env_id, entry in SPECS.items():
         if entry["kwargs"]["robot"] != robot:
             continue
         with (envs_dir() / entry["file"]).open("rb") as f:
             own = tomllib.load(f)["kwargs"]
-        repeated = sorted(k for k in own if k in spec["kwargs"] and own[k] == spec["kwargs"][k])
+        repeated = sorted(k for k in own if k in shared and own[k] == shared[k])
         assert not repeated, f"{entry['file']} repeats {repeated} of envs/robots/{robot}.toml"
-        assert len((envs_dir() / entry["file"]).read_text().splitlines()) <= 40
+        assert len((envs_dir() / entry["file"]).read_text().splitlines()) <= 25, entry["file"]
+
+
+def test_a_robot_file_with_another_table_is_refused_naming_it(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A misspelt table (``[tasks]``) would be dropped silently: it is refused, naming the file and the table."""
+    import fpgym.resources
+
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "puma.toml").write_text('[kwargs]\narm = "paper"\n[tasks]\nforce_n = 1.0\n')
+    monkeypatch.setattr(fpgym.resources, "envs_dir", lambda: tmp_path)
+    with pytest.raises(ValueError, match=r"robot spec puma.toml: unknown table\(s\) \['tasks'\]"):
+        fpgym.resources.robot_spec("puma")
 
 
 def test_a_bad_randomisation_entry_is_refused_naming_the_file(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -77,7 +77,7 @@ class Irb140Link(RobotInterface):
         :data:`IRB140_KWARGS` (a bad value is a ``ValueError`` naming its kwarg; a task point out of reach names
         the task's kwargs that place it).
 
-        Arguments (every one a ``gym.make`` kwarg; the defaults are in the spec files ``envs/Irb140*.toml``):
+        Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/robots/irb140.toml``):
             timestep: physics step [s]; control_dt: link period [s] (a multiple of it).
             scene: scene template: ``""`` for the task's (``envs/scenes/irb140_<task scene>.xml``), a name in
                 ``envs/scenes`` (a string: never a path) or your own template file as a ``pathlib.Path``.

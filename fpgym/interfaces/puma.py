@@ -85,7 +85,7 @@ class PumaDrives(RobotInterface):
         """The drives, their plant and its scene for ``task`` from exactly :data:`PUMA_KWARGS` (a bad value is a
         ``ValueError`` naming its kwarg; a task point out of reach names the task's kwargs that place it).
 
-        Arguments (every one a ``gym.make`` kwarg; the defaults are in the spec files ``envs/Puma*.toml``):
+        Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/robots/puma.toml``):
             arm: ``"paper"`` (the arm of [FZ]'s simulation) or ``"puma560"`` (Corke/AKB PUMA 560).
             timestep: physics step [s].
             control_dt: control period [s] (a multiple of ``timestep``).

@@ -313,8 +313,8 @@ class CurvedTask(Task):
     def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "CurvedTask":
         """The task from exactly its kwargs (a bad value is a ``ValueError`` naming its kwarg).
 
-        Arguments (the defaults are in ``envs/*Curved-v0.toml``): ``force_n``, ``friction``, ``path_center``,
-        ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the schedule's —
+        Arguments (defaults: ``envs/*Curved-v0.toml``, ``envs/robots/*.toml``): ``force_n``, ``friction``,
+        ``path_center``, ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the schedule's —
         timed ``duration_s``, ``ramp_s``, ``contact``; event ``start_gap_m``, ``approach_speed_mps``,
         ``task_duration_s``, ``max_time_s`` — as the polishing task's; ``surface_z_m`` the planned crown's
         height [m]; ``path_length_m`` the path's arc length [m]; ``radius_m`` the planned radius [m] (the path may

@@ -174,7 +174,7 @@ class DeburrTask(PolishTask):
         """The task from exactly its kwargs: polishing's along a line (no ``path``, no ``circle_radius_m``:
         :meth:`PolishTask.from_kwargs <fpgym.tasks.polish.PolishTask.from_kwargs>`) and the burrs'.
 
-        Arguments (the defaults are in ``envs/*Deburr-v0.toml``):
+        Arguments (defaults: ``envs/*Deburr-v0.toml``, ``envs/robots/*.toml``):
             burr_count, burr_height_m, burr_width_m: (min, max) of the burrs drawn per episode (count, height [m],
                 width along the path [m]).
             burr_resistance, burr_preston: μ_b and k_p of the process model (module docstring).

@@ -203,7 +203,7 @@ class InsertTask(Task):
     def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "InsertTask":
         """The task from exactly its kwargs (:meth:`kwarg_names`); a bad value is a ``ValueError`` naming it.
 
-        Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/*Insert-v0.toml``):
+        Arguments (every one a ``gym.make`` kwarg; defaults: ``envs/*Insert-v0.toml``, ``envs/robots/*.toml``):
             force_n: the press force at the bottom (timed) / the contact threshold and insertion force (event) [N].
             friction: peg–hole dry friction ζ.
             surface_z_m: planned height of the hole's mouth [m]; path_center: planned (x, y) of its axis [m].

@@ -229,7 +229,7 @@ class PolishTask(Task):
     def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "PolishTask":
         """The task from exactly its kwargs (:meth:`kwarg_names`); a bad value is a ``ValueError`` naming it.
 
-        Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/*Polish-v0.toml``):
+        Arguments (every one a ``gym.make`` kwarg; defaults: ``envs/*Polish-v0.toml``, ``envs/robots/*.toml``):
             force_n: desired normal force [N] (≥ 0 timed, > 0 event: also the contact threshold).
             friction: tool–workpiece dry friction ζ, ≥ 0.
             surface_z_m: planned workpiece top height [m], > 0.
