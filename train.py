@@ -54,14 +54,23 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.sweep import SweepFailures, default_timeout, finished_run, run_sweep, sweep_configs, sweep_table
     from fpgym.policies.saved_run import RunFileError, RunLock
 
+    from fpgym.residual.defaults import AUTHORITY, TRAINING
+
     d = TrainConfig()
+    from fpgym.resources import robot_spec
+
+    puma, irb = TRAINING["drives"], TRAINING["link"]  # the defaults table's (fpgym.residual.defaults)
+
+    def hz(defaults: dict, robot: str) -> str:  # the policy's rate: its period of the robot's control period
+        return f"{1.0 / (defaults['policy_period'] * robot_spec(robot)['kwargs']['control_dt']):.3g} Hz"
+
     p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
     p.add_argument("--env", nargs="+", default=[d.env], help="env id (several with --sweep)")
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="more env kwargs (Python literals), e.g. --set wrist_sensor=True")
     p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo], help="SB3 algorithm (several with --sweep)")
-    p.add_argument("--timesteps", type=int, help="policy steps (default: the robot's, "
-                                                 "fpgym.learn.rl_training.TRAIN_DEFAULTS: PUMA 100000, IRB140 60000)")
+    p.add_argument("--timesteps", type=int, help=f"policy steps (default: the robot's, fpgym.residual.defaults: "
+                                                 f"PUMA {puma['timesteps']}, IRB140 {irb['timesteps']})")
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="parallel envs (SubprocVecEnv when > 1)")
     p.add_argument("--seed", type=int, nargs="+", default=[d.seed], help="training seed (several with --sweep)")
     p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
@@ -72,16 +81,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--space", help="the expert's residual space (default: its own; PUMA: action, the voltages; "
                                    "IRB140: task, its force set point, position, orientation and gains; docs/residual.md)")
     p.add_argument("--scale", type=float, nargs="+", default=[None],
-                   help="residual authority in the space's units (default: PUMA 0.03, IRB140 task 0.5; "
-                        "from scratch: 1)")
+                   help=f"residual authority in the space's units (default: PUMA {AUTHORITY['puma.action'].default:g}, "
+                        f"IRB140 task {irb['scale']['task']:g}; from scratch: {AUTHORITY['zero.action'].default:g})")
     p.add_argument("--policy-period", type=int, nargs="+", default=[None],
-                   help="env steps per policy step (default: PUMA 10, a 100 Hz policy; IRB140 1, its 33 Hz link)")
+                   help=f"env steps per policy step (default: PUMA {puma['policy_period']}, a {hz(puma, 'puma')} "
+                        f"policy; IRB140 {irb['policy_period']}, a {hz(irb, 'irb140')} one: every period of its link)")
     p.add_argument("--observation", choices=("policy", "env"), default=d.observation,
                    help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)")
     p.add_argument("--history", type=int, default=d.history, help="policy steps of error history in the observation")
     p.add_argument("--reward", choices=("residual", "env"), default=d.reward, help="the residual reward, or the env's")
     p.add_argument("--reward-force-scale", type=float,
-                   help="the residual reward's force scale [N] (default: PUMA the task's 10 N, IRB140 0.05 N)")
+                   help=f"the residual reward's force scale [N] (default: PUMA the task's, IRB140 "
+                        f"{irb['reward_force_scale_n']:g} N)")
     p.add_argument("--randomize", nargs="+", choices=("none", "train", "test"), default=[d.randomize],
                    help="training level (the protocol trains on train and reports test)")
     p.add_argument("--out", default=d.out, help="run folder (of the sweep's run folders with --sweep)")
@@ -96,10 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch), help="hidden layer sizes")
     p.add_argument("--batch-size", type=int, default=d.batch_size)
     p.add_argument("--learning-starts", type=int,
-                   help="SAC/TD3: policy steps with a zero residual (plus noise) before learning (default: PUMA 2000, "
-                        "IRB140 1000)")
+                   help=f"SAC/TD3: policy steps with a zero residual (plus noise) before learning (default: PUMA "
+                        f"{puma['learning_starts']}, IRB140 {irb['learning_starts']})")
     p.add_argument("--train-freq", type=int,
-                   help="SAC/TD3: vector-env steps between updates (default: PUMA 8, IRB140 1)")
+                   help=f"SAC/TD3: vector-env steps between updates (default: PUMA {puma['train_freq']}, IRB140 "
+                        f"{irb['train_freq']})")
     p.add_argument("--gradient-steps", type=int, default=d.gradient_steps, help="SAC/TD3: gradient steps per update")
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--sweep", action="store_true", help="run every combination of the listed values")

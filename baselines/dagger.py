@@ -21,7 +21,7 @@ rounds' log.
 With ``--teacher-run RUN`` the teacher is a saved residual run (``train.py``'s folder) instead of a dataset: the
 run acts for ``--demos`` episodes at its own training level and kwargs (behaviour cloning on them is round 0), then
 the rounds roll out the student, a residual over the run's expert acting as the run did
-(``fpgym.policies.observation.ExpertCorrected``), with the run labelling every policy step. The rounds go to
+(``fpgym.residual.observation.ExpertCorrected``), with the run labelling every policy step. The rounds go to
 ``<out>`` (default ``runs/dagger/<EnvName>-residual``) and are scored beside the run, the expert and the classical
 controllers that need no more sensors than the run had.
 

@@ -19,14 +19,20 @@ fpgym.plots             fpgym.tools.plots
 fpgym.peer_robosuite    fpgym.tools.peer_robosuite (run by path too)
 fpgym.env_puma          fpgym.env (ContactEnv(robot="puma", ...): the ids' entry point)
 fpgym.env_irb140        fpgym.env (ContactEnv(robot="irb140", ...))
+fpgym.policies.         fpgym.residual.observation
+observation
+fpgym.wrappers.         fpgym.residual.wrapper (Residual; also fpgym.wrappers.Residual);
+residual                ResidualReward, REWARD_TERMS, huber: fpgym.residual.reward
 ======================  ================================================================
 
 The first thirteen were alias modules for one release, each warning that it would go; they went with issue 37.
-The two env modules went when every id became a composition of :class:`fpgym.env.ContactEnv`. ``import fpgym``
+The two env modules went when every id became a composition of :class:`fpgym.env.ContactEnv`, the last two when
+the residual got its own package, :mod:`fpgym.residual` (issue 37). ``import fpgym``
 puts :class:`RetiredFinder` first on ``sys.meta_path``, so that ``import fpgym.training`` (or ``python -m
 fpgym.bench``) raises :class:`RetiredError`, a ``ModuleNotFoundError``, instead of a plain "No module named".
-The policy tables that left :mod:`fpgym.experts` for the registry are :data:`MOVED_NAMES`:
-``fpgym.experts.NAMED`` is an ``AttributeError`` naming ``fpgym.policies.registry.EXPERTS``.
+The names that left :mod:`fpgym.experts` — its policy tables, for the registry, and the residual's spaces and
+corrector, for :mod:`fpgym.residual` — are :data:`MOVED_NAMES`: ``fpgym.experts.NAMED`` is an ``AttributeError``
+naming ``fpgym.policies.registry.EXPERTS``.
 """
 
 from __future__ import annotations
@@ -51,6 +57,8 @@ RETIRED: dict[str, tuple[str, ...]] = {
     "fpgym.peer_robosuite": ("fpgym.tools.peer_robosuite",),
     "fpgym.env_puma": ("fpgym.env",),
     "fpgym.env_irb140": ("fpgym.env",),
+    "fpgym.policies.observation": ("fpgym.residual.observation",),
+    "fpgym.wrappers.residual": ("fpgym.residual.wrapper", "fpgym.residual.reward"),
 }
 """Each retired module path and the module(s) it moved to."""
 
@@ -62,8 +70,18 @@ MOVED_NAMES: dict[str, str] = {
     "fpgym.experts.ENV_KWARGS": "fpgym.policies.registry.REGISTRY (PolicySpec.env_kwargs)",
     "fpgym.experts.BASELINES": "fpgym.policies.registry.REGISTRY (the pd row; fpgym.experts.make_baseline)",
     "fpgym.experts.supports": "fpgym.policies.registry.applies",
+    "fpgym.experts.ResidualSpace": "fpgym.residual.space.ResidualSpace",
+    "fpgym.experts.ACTION": "fpgym.residual.space.ACTION",
+    "fpgym.experts.action_space": "fpgym.residual.space.action_space",
+    "fpgym.experts.PUMA_ACTION_SPACE": "fpgym.residual.space.PUMA_ACTION_SPACE",
+    "fpgym.experts.SURFACE_SPACE": "fpgym.residual.space.SURFACE_SPACE",
+    "fpgym.experts.INSERT_SPACE": "fpgym.residual.space.INSERT_SPACE",
+    "fpgym.experts.IRB140_ACTION_SPACE": "fpgym.residual.space.IRB140_ACTION_SPACE",
+    "fpgym.experts.additive_act": "fpgym.residual.corrector.additive_act",
+    "fpgym.experts.Correctable": "fpgym.residual.corrector.Correctable",
+    "fpgym.experts.Corrector": "fpgym.residual.corrector.Corrector",
 }
-"""Names that left :mod:`fpgym.experts` for the policy registry."""
+"""Names that left :mod:`fpgym.experts`: for the policy registry, and for :mod:`fpgym.residual`."""
 
 
 class RetiredError(ModuleNotFoundError):

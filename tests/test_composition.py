@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import ENV_IDS, per_id
+from conftest import per_id
 from fpgym.env import ContactEnv, make_env, make_task
 from fpgym.registration import known_kwargs
 from fpgym.resources import load_specs

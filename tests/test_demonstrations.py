@@ -150,7 +150,7 @@ def test_bc_on_the_policy_observation_acts_with_its_expert_riding_along(root: st
     from fpgym.learn import bc_training
     from fpgym.learn.demonstrations import load, policy_observation_record
     from fpgym.policies.bc_policy import BCPolicy
-    from fpgym.policies.observation import ExpertObserved
+    from fpgym.residual.observation import ExpertObserved
     from fpgym.policies.registry import make_policy
     from fpgym.wrappers import Scorecard
 
@@ -230,6 +230,6 @@ def test_a_policy_file_with_a_bad_base_or_observation_is_refused(tmp_path) -> No
 
 def test_import_fpgym_imports_neither_minari_torch_nor_d3rlpy() -> None:
     code = ("import sys, fpgym, fpgym.learn.demonstrations, fpgym.learn.bc_training, fpgym.learn.dagger, "
-            "fpgym.policies.observation; "
+            "fpgym.residual.observation; "
             "bad = [m for m in ('minari', 'torch', 'd3rlpy') if m in sys.modules]; assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)

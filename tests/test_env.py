@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import ENV_IDS, assert_clone_continues_identically, short_kwargs, per_id
+from conftest import assert_clone_continues_identically, short_kwargs, per_id
 
 
 @pytest.mark.parametrize("env_id", per_id())

@@ -34,9 +34,11 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("plant", ("fpgym.plant",)),
     ("interfaces", ("fpgym.interfaces",)),
     ("env", ("fpgym.env", "fpgym.registration", "fpgym.rendering")),
+    ("residual spaces", ("fpgym.residual.defaults", "fpgym.residual.space", "fpgym.residual.corrector",
+                         "fpgym.residual.observation", "fpgym.residual.reward")),
     ("experts", ("fpgym.experts", "fpgym")),
     ("policies", ("fpgym.policies",)),
-    ("wrappers", ("fpgym.wrappers",)),
+    ("wrappers", ("fpgym.wrappers", "fpgym.residual")),
     ("eval", ("fpgym.eval",)),
     ("learn", ("fpgym.learn",)),
     ("tools", ("fpgym.tools",)),
@@ -45,7 +47,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 root ``__init__`` alone — it registers the ids and hands out the env and the experts). A module may import its own
 layer and the layers below it, never one above: robots, controllers and tasks at the bottom (a controller is a
 pure function of state and reference; a task never touches MuJoCo), then the plant, the robot interfaces, the env,
-the experts, the policy registry, the wrappers, evaluation, learning and the tools."""
+the residual's spaces, corrector, observation and reward (the experts offer the spaces), the experts, the policy
+registry, the wrappers (with the residual wrapper and :mod:`fpgym.residual`'s ``__init__``, which hands out every
+residual name lazily), evaluation, learning and the tools."""
 
 
 @dataclass(frozen=True)
@@ -211,12 +215,12 @@ def test_the_checker_flags_an_upward_import_at_the_top_and_inside_a_function() -
             "fpgym.tasks.base": ("", False),
             "fpgym.eval.runner": ("from fpgym.env import ContactEnv\n", False),
             "fpgym.experts": ("def f():\n    from fpgym.eval.runner import rollout\n", False),
-            "fpgym.wrappers.residual": ("from fpgym.learn import rl_training\n", False),
+            "fpgym.residual.wrapper": ("from fpgym.learn import rl_training\n", False),
             "fpgym.learn.rl_training": ("", False)}
     found = upward_imports(import_graph(fake))
     assert len(found) == 2, found
     assert "fpgym/experts.py:2 (inside a function): fpgym.experts (experts) imports fpgym.eval.runner (eval)" in found[0]
-    assert "fpgym/wrappers/residual.py:1: fpgym.wrappers.residual (wrappers) imports fpgym.learn.rl_training" \
+    assert "fpgym/residual/wrapper.py:1: fpgym.residual.wrapper (wrappers) imports fpgym.learn.rl_training" \
         in found[1]
 
 

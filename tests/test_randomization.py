@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, assert_clone_continues_identically, save_tiny_ppo, short_kwargs, per_id
+from conftest import assert_clone_continues_identically, save_tiny_ppo, short_kwargs, per_id
 from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, Range
 
 

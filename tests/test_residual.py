@@ -9,9 +9,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs, per_id
+from conftest import short_kwargs, per_id
 from fpgym.wrappers import Residual
-from fpgym.wrappers.residual import REWARD_TERMS, huber
+from fpgym.residual.reward import REWARD_TERMS, huber
 
 
 @pytest.mark.parametrize("env_id", per_id())

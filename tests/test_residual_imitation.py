@@ -1,5 +1,5 @@
 """Residual imitation (docs/demonstrations.md, "A residual teacher"): a residual policy acting on the bare env
-(:class:`fpgym.policies.observation.ExpertCorrected`) is the residual wrapper's policy, value for value; a BC file
+(:class:`fpgym.residual.observation.ExpertCorrected`) is the residual wrapper's policy, value for value; a BC file
 that records a residual acts through it; behaviour cloning and DAgger of a saved residual run
 (:func:`fpgym.learn.dagger.run_residual`, ``baselines/dagger.py --teacher-run``) and what they refuse."""
 
@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 import fpgym  # noqa: F401
-from fpgym.experts import Corrector, make_expert
+from fpgym.experts import make_expert
+from fpgym.residual.corrector import Corrector
 from fpgym.policies.bc_policy import BCPolicy, residual_of
-from fpgym.policies.observation import ExpertCorrected
+from fpgym.residual.observation import ExpertCorrected
 from fpgym.wrappers import Residual, Scorecard
 from conftest import run_main, run_python
 

@@ -7,6 +7,7 @@ spaces and scales are refused in one line; train.py takes per-robot defaults."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 
 import fpgym
 from conftest import ENV_IDS, per_id
-from fpgym.experts import INSERT_SPACE, SURFACE_SPACE, ResidualSpace
+from fpgym.residual.space import INSERT_SPACE, SURFACE_SPACE, ResidualSpace
 from fpgym.wrappers import Residual, Scorecard
 
 IRB_IDS = [env_id for env_id in ENV_IDS if "Irb140" in env_id]
@@ -207,3 +208,82 @@ def test_the_reward_force_scale_reaches_the_reward() -> None:
     cfg = TrainConfig(env="fpgym/Irb140Polish-v0")
     assert cfg.reward_force_scale_n == 0.05 and TrainConfig().reward_force_scale_n is None
     assert make_run_env(cfg.run_spec())._force_scale == 0.05  # the training env's reward uses it
+
+
+ZOO_FILES = ("fpgym_sac.yml", "fpgym_td3.yml", "fpgym_ppo.yml")
+
+
+def _zoo_entries(name: str) -> dict[str, Any]:
+    yaml = pytest.importorskip("yaml")
+    from conftest import REPO
+
+    with (REPO / "hyperparams" / name).open(encoding="utf-8") as f:
+        return yaml.safe_load(f)
+
+
+def zoo_disagreements(name: str, entries: dict[str, Any]) -> list[str]:
+    """What a zoo hyperparameter file says otherwise than the defaults table (fpgym.residual.defaults), per id."""
+    import ast
+
+    from fpgym.registration import interface_kind
+    from fpgym.residual.defaults import AUTHORITY, LEARNER, TRAINING
+
+    out = []
+    algo = name.split("_")[1].split(".")[0]
+    for env_id in fpgym.registered_ids():
+        if env_id not in entries:
+            out.append(f"{name}: no entry for {env_id}")
+            continue
+        e = entries[env_id]
+        kind = interface_kind(env_id)
+        t = TRAINING[kind]
+        residual = next(w["fpgym.wrappers.Residual"] for w in e["env_wrapper"]
+                        if isinstance(w, dict) and "fpgym.wrappers.Residual" in w)
+        space = residual.get("space", "action")
+        default = (AUTHORITY["puma.action"] if kind == "drives" else AUTHORITY["irb140.action"] if space == "action"
+                   else AUTHORITY["irb140.insert" if "Insert" in env_id else "irb140.surface"]).default
+        want = {"n_timesteps": t["timesteps"], "policy_period": t["policy_period"],
+                "scale": t["scale"].get(space, default),
+                "force_scale_n": t["reward_force_scale_n"], "net_arch": list(LEARNER["net_arch"]),
+                "eval_freq": LEARNER["eval_freq"], "gamma": LEARNER["gamma"],
+                "learning_rate": LEARNER["learning_rate"]}
+        got = {"n_timesteps": e["n_timesteps"], "policy_period": residual.get("policy_period", 1),
+               "scale": residual.get("scale"), "force_scale_n": residual.get("weights", {}).get("force_scale_n"),
+               "net_arch": ast.literal_eval(e["policy_kwargs"].removeprefix("dict(net_arch=").removesuffix(")")),
+               "eval_freq": e["callback"][0]["fpgym.learn.rl_training.LearningCurve"]["eval_freq"],
+               "gamma": e["gamma"], "learning_rate": e["learning_rate"]}
+        if algo == "ppo":
+            want.update(n_steps=LEARNER["ppo_n_steps"], n_epochs=LEARNER["ppo_n_epochs"],
+                        batch_size=LEARNER["batch_size"])
+            got.update(n_steps=e["n_steps"], n_epochs=e["n_epochs"], batch_size=e["batch_size"])
+        else:
+            want.update(learning_starts=t["learning_starts"], train_freq=t["train_freq"],
+                        batch_size=LEARNER["batch_size"], buffer_size=LEARNER["buffer_size"],
+                        gradient_steps=LEARNER["gradient_steps"])
+            got.update({k: e[k] for k in ("learning_starts", "train_freq", "batch_size", "buffer_size",
+                                          "gradient_steps")})
+            if algo == "td3":
+                want["noise_std"], got["noise_std"] = LEARNER["init_std"], e["noise_std"]
+        out += [f"{name}: {env_id} {k} = {got[k]!r}, the table's {want[k]!r}" for k in want if got[k] != want[k]]
+    return out
+
+
+@pytest.mark.parametrize("name", ZOO_FILES)
+def test_the_zoo_files_say_what_the_defaults_table_says(name: str) -> None:
+    """Every registered id has an entry in each zoo file, with the defaults table's training settings
+    (fpgym.residual.defaults: TRAINING, AUTHORITY, LEARNER) — the YAML is the zoo's copy of train.py's defaults."""
+    assert zoo_disagreements(name, _zoo_entries(name)) == []
+
+
+def test_the_zoo_check_fails_on_a_file_that_disagrees() -> None:
+    """Both halves: a changed scale, a changed period and a missing id are each named."""
+    entries = _zoo_entries("fpgym_sac.yml")
+    bad = {k: v for k, v in entries.items() if k != "fpgym/PumaInsert-v0"}
+    bad["fpgym/Irb140Polish-v0"] = {**entries["fpgym/Irb140Polish-v0"], "n_timesteps": 1,
+                                    "env_wrapper": [{"fpgym.wrappers.Residual": {"space": "task", "scale": 0.9,
+                                                                                 "policy_period": 1,
+                                                                                 "weights": {"force_scale_n": 0.05}}}]}
+    found = zoo_disagreements("fpgym_sac.yml", bad)
+    assert any("no entry for fpgym/PumaInsert-v0" in f for f in found)
+    assert any("Irb140Polish-v0 scale = 0.9, the table's 0.5" in f for f in found)
+    assert any("Irb140Polish-v0 n_timesteps = 1, the table's 60000" in f for f in found), found

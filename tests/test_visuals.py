@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import fpgym
-from conftest import ENV_IDS, short_kwargs, per_id
+from conftest import short_kwargs, per_id
 
 SHORT = dict(duration_s=0.2, ramp_s=0.05)  # the PUMA polish env, for the plot tests
 

@@ -136,7 +136,7 @@ class RobotInterface(ABC):
 
     def residual_features(self) -> "ResidualFeatures":
         """What a residual policy sees of the task-frame error on this robot (:class:`ResidualFeatures`; the
-        residual wrapper asks, :mod:`fpgym.wrappers.residual`)."""
+        residual wrapper asks, :mod:`fpgym.residual.wrapper`)."""
         raise NotImplementedError(f"{type(self).__name__} offers no residual features")
 
     def command_in_observation(self) -> tuple[slice, np.ndarray, np.ndarray] | None:

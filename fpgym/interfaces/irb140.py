@@ -239,7 +239,7 @@ class Irb140Link(RobotInterface):
 
 
 class LinkFeatures(ResidualFeatures):
-    """The IRB140 link's residual features (:mod:`fpgym.wrappers.residual`): the wrist reading minus the set point
+    """The IRB140 link's residual features (:mod:`fpgym.residual.wrapper`): the wrist reading minus the set point
     in the sensor frame, f − (0, 0, F_d) [N] and μ − 0 [N·m]; history keys: the same six.
 
     Args:

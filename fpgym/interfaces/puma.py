@@ -291,7 +291,7 @@ class PumaDrives(RobotInterface):
 
 
 class DriveFeatures(ResidualFeatures):
-    """The PUMA drives' residual features (:mod:`fpgym.wrappers.residual`): the TCP's offset from the planned point,
+    """The PUMA drives' residual features (:mod:`fpgym.residual.wrapper`): the TCP's offset from the planned point,
     from the controller's own forward kinematics of α and α_d (world x, y, z) [m]; history keys: F̂ − F_d [N]
     (the expert's signals 0 and 1) and, with a wrist sensor, its normal reading − F_d [N].
 

@@ -16,7 +16,7 @@ A BC policy on the env's observation sees only that: the experts' internal state
 correction units and force integral, the IRB140's state machine and PI integrals) are not in it, and nothing
 corrects the drift away from the demonstrated states — the classic compounding error of behaviour cloning. With
 ``observation="policy"`` it learns on the recorded policy observation instead (the expert's signals, task-frame
-errors, history: :mod:`fpgym.policies.observation`) and acts with the expert riding along; ``base`` lets the network
+errors, history: :mod:`fpgym.residual.observation`) and acts with the expert riding along; ``base`` lets the network
 give the change from the expert's previous action or from the last accepted command rather than the whole action,
 and ``ignore`` hides parts of the observation. docs/demonstrations.md tabulates what each gets.
 
@@ -57,12 +57,12 @@ class BCConfig:
         torch_threads: torch's threads (1: on 2 cores shared with the envs, more threads are slower).
         observation: what the policy sees: ``"env"`` (the env's observation) or ``"policy"`` (the recorded policy
             observation; the policy then acts with the expert riding along,
-            :class:`fpgym.policies.observation.ExpertObserved`).
+            :class:`fpgym.residual.observation.ExpertObserved`).
         label: what it learns: ``"action"`` (what the env received), ``"expert"`` (the expert's own action on
             the step: the clean label of a noisy or a learner's episode) or ``"residual"`` (a replay of residual
             runs: their residual at each policy step, on their own policy observation; needs ``observation
             ="policy"``, ``base="none"``; the policy is then a residual over the runs' expert, acting through
-            :class:`fpgym.policies.observation.ExpertCorrected`).
+            :class:`fpgym.residual.observation.ExpertCorrected`).
         base: ``"none"`` (the network gives the action), ``"expert"`` (it gives the change from the expert's
             action at the previous step, the last signal of the policy observation's ``expert`` part, to which the
             policy adds it: the network's error is then a fraction of a step's change, not of the action's range)

@@ -9,7 +9,7 @@ is a classical controller that can be called on any observation.
 
 :func:`run` starts from behaviour cloning on Minari datasets (:func:`fpgym.learn.bc_training.train`, on the
 policy observation by default), then for each round rolls out the current policy for ``episodes`` episodes at the
-datasets' level and kwargs, with the expert riding along (:class:`fpgym.policies.observation.ExpertObserved`: it
+datasets' level and kwargs, with the expert riding along (:class:`fpgym.residual.observation.ExpertObserved`: it
 builds the policy observation and gives the expert's action on every observation — one *expert query* per step),
 executes the expert's action instead of the learner's with probability ``beta ** round`` per step (DAgger's
 mixture; 0: the learner alone), adds the visited (policy observation, expert action) pairs to the aggregate and
@@ -102,7 +102,7 @@ def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int
         teacher's label (T expert queries).
     """
     from fpgym.experts import make_expert
-    from fpgym.policies.observation import ExpertObserved
+    from fpgym.residual.observation import ExpertObserved
     from fpgym.policies.registry import expert_options
     from fpgym.wrappers import Scorecard
 
@@ -232,7 +232,7 @@ def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
     """One episode of a residual student over the run's expert, every policy step labelled by the teacher.
 
     The env is the teacher's (``spec.env`` with ``spec.env_kwargs``: its training level); the student and the
-    teacher see the same policy observation (:class:`fpgym.policies.observation.ExpertCorrected` with the run's
+    teacher see the same policy observation (:class:`fpgym.residual.observation.ExpertCorrected` with the run's
     expert, space, authority, policy period and history), and the residual executed at a policy step is the
     teacher's with probability ``beta`` (``student=None``: always — a demonstration).
 
@@ -273,7 +273,7 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
     integrals, its finite differences, its state machine) that the policy observation shows only in part, a step
     late. A residual run is a policy *of* the policy observation, so a learner that sees the same observation can
     fit it exactly; and a residual student, like the teacher, corrects the expert at the current step
-    (:class:`fpgym.policies.observation.ExpertCorrected`): a zero residual is the expert, so an imperfect fit
+    (:class:`fpgym.residual.observation.ExpertCorrected`): a zero residual is the expert, so an imperfect fit
     errs around the expert, not around nothing.
 
     Round 0 rolls the teacher out for ``demos`` episodes (its demonstrations: reset seeds ``seed0``, ...) and fits

@@ -6,7 +6,7 @@ per step), the actions the env received, the rewards, terminations and truncatio
 episode's scorecard (:class:`fpgym.wrappers.Scorecard`) **in the episode's own metadata** (Minari's per-episode
 metadata takes any JSON-serialisable dict in the ``arrow`` format used here): ``episode_metadata(dataset)[i]
 ["scorecard"]``. Each step's Minari ``infos`` hold the expert's own action (``expert_action``) and, by default, the
-policy observation the residual wrapper builds (``policy_observation``: :mod:`fpgym.policies.observation`), so that
+policy observation the residual wrapper builds (``policy_observation``: :mod:`fpgym.residual.observation`), so that
 a learner may see what the expert acts on; :func:`policy_observation_record` says how to rebuild it online.
 Besides the expert's episodes (``expert-*``), :func:`collect` writes the expert's with action noise (``noisy-*``) and
 other policies' labelled by the expert (``replay-*``). The dataset's metadata adds an ``fpgym`` record (env id,
@@ -215,7 +215,7 @@ def check_collection(
         raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
     if (quality == "noisy") != (noise > 0):
         raise ValueError(f"a {quality!r} dataset takes noise {'> 0' if quality == 'noisy' else '0'}, got {noise}")
-    from fpgym.policies.observation import MAX_HISTORY
+    from fpgym.residual.observation import MAX_HISTORY
 
     if isinstance(history, bool) or not isinstance(history, int) or not 0 <= history <= MAX_HISTORY:
         raise ValueError(f"history must be a whole number in 0..{MAX_HISTORY}, got {history!r}")
@@ -245,7 +245,7 @@ def _residual_run(source: str, env_id: str) -> Any:
 
 def _corrected(run: Any, source: str, env: gym.Env) -> Any:
     """The run acting on ``env``'s own action: a residual over its expert
-    (:class:`fpgym.policies.observation.ExpertCorrected`), refused in one line if the env's policy observation is
+    (:class:`fpgym.residual.observation.ExpertCorrected`), refused in one line if the env's policy observation is
     not the run's (e.g. a sensor it was trained with left out)."""
     from fpgym.policies.bc_policy import residual_settings
     from fpgym.policies.registry import expert_corrected
@@ -295,10 +295,10 @@ def collect(
     .default_scale``: 0.03 of the PUMA's normalised voltages, 3e-4 of the IRB140's normalised joint targets), drawn
     from a generator seeded with the episode's seed, clipped to the action space; with ``actors``, the action of
     ``actors[i % len(actors)]`` (a policy name or a BC ``.npz``, :func:`fpgym.policies.registry.make_policy`; or a
-    saved residual run, acting as a residual over its expert: :class:`fpgym.policies.observation.ExpertCorrected`).
+    saved residual run, acting as a residual over its expert: :class:`fpgym.residual.observation.ExpertCorrected`).
     Each step's ``infos`` hold the expert's own action on the step's observation (``expert_action``; the final
     observation, on which nothing acts, gets zeros) and, with ``policy_observation``, the policy observation
-    (:class:`fpgym.policies.observation.PolicyObservation` of the expert, ``history`` steps): what the residual
+    (:class:`fpgym.residual.observation.PolicyObservation` of the expert, ``history`` steps): what the residual
     wrapper ``fpgym.wrappers.Residual(env, observation="policy", history=history)`` gives online. When every actor
     is a residual run with the same settings, they also hold what the run decided (:data:`RESIDUAL_KEY`,
     :data:`RESIDUAL_OBS_KEY`, :data:`POLICY_STEP_KEY`; the record's ``residual``: :func:`residual_record`). Each
@@ -338,8 +338,9 @@ def collect(
     from minari.namespace import create_namespace, list_local_namespaces
     from minari.storage import get_dataset_path
 
-    from fpgym.experts import ACTION, make_expert
-    from fpgym.policies.observation import PolicyObservation
+    from fpgym.experts import make_expert
+    from fpgym.residual.space import ACTION
+    from fpgym.residual.observation import PolicyObservation
     from fpgym.policies.registry import expert_options, lookup, make_policy
     from fpgym.wrappers import Scorecard
 
@@ -431,7 +432,7 @@ def collect(
             "key": POLICY_OBS_KEY, "size": observer.size, "layout": observer.names(), "history": history,
             "expert": teacher, "signals": list(getattr(expert, "SIGNALS", ())),
             "rebuild": (f"fpgym.wrappers.Residual(gym.make({env_id!r}, **env_kwargs), observation='policy', "
-                        f"history={history}) with zero residuals, or fpgym.policies.observation.PolicyObservation"
+                        f"history={history}) with zero residuals, or fpgym.residual.observation.PolicyObservation"
                         f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), "
                         f"{history}) "
                         "called before the expert on each observation")}
@@ -441,7 +442,7 @@ def collect(
             "about": (f"{RESIDUAL_KEY}: the residual in force at the step; {RESIDUAL_OBS_KEY}: the run's policy "
                       f"observation it was decided on; {POLICY_STEP_KEY}: whether the step decided it. Behaviour "
                       "cloning of the runs: train_bc.py --label residual (the policy steps' rows), acting through "
-                      "fpgym.policies.observation.ExpertCorrected with these settings")}
+                      "fpgym.residual.observation.ExpertCorrected with these settings")}
     with datasets_path(data_path) as root:
         os.makedirs(root, exist_ok=True)
         staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
@@ -657,7 +658,7 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
         ValueError: a record that is not one (a size, history or layout that do not fit together); one line naming
             the file.
     """
-    from fpgym.policies.observation import MAX_HISTORY, PARTS
+    from fpgym.residual.observation import MAX_HISTORY, PARTS
     from fpgym.policies.registry import EXPERTS
 
     record = fpgym_metadata(dataset).get("policy_observation")

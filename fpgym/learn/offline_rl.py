@@ -11,7 +11,7 @@ standardised, a constant column by 1; actions min-max scaled to the data's range
 files), :func:`policy` makes
 the trained algorithm an ``obs → action`` callable, and :func:`evaluate` scores it on seeds like the protocol's
 runner (the env in :class:`fpgym.wrappers.Scorecard`; on the policy observation with the expert riding along,
-:class:`fpgym.policies.observation.ExpertObserved`), rows that :func:`fpgym.eval.protocol.summarize` takes. The
+:class:`fpgym.residual.observation.ExpertObserved`), rows that :func:`fpgym.eval.protocol.summarize` takes. The
 model is saved with d3rlpy's own ``save`` (``.d3``), which only d3rlpy reads: acting needs d3rlpy and torch.
 
 d3rlpy and torch are imported only inside the functions; ``import fpgym`` imports neither.
@@ -173,7 +173,7 @@ def train(datasets: Any, config: OfflineConfig | None = None,
 
 def policy(algo: Any, env: gym.Env, info: dict[str, Any]) -> Callable[[np.ndarray], np.ndarray]:
     """The trained algorithm as ``obs → action`` in ``env`` (float32, within the action space); on the policy
-    observation, with the expert riding along (:class:`fpgym.policies.observation.ExpertObserved`)."""
+    observation, with the expert riding along (:class:`fpgym.residual.observation.ExpertObserved`)."""
     space = env.action_space
     low, high = np.asarray(space.low, np.float32), np.asarray(space.high, np.float32)
 
@@ -184,7 +184,7 @@ def policy(algo: Any, env: gym.Env, info: dict[str, Any]) -> Callable[[np.ndarra
     if info.get("observation") != "policy":
         return act
     from fpgym.experts import make_expert
-    from fpgym.policies.observation import ExpertObserved
+    from fpgym.residual.observation import ExpertObserved
     from fpgym.policies.registry import expert_options
 
     return ExpertObserved(env, act, make_expert(env, **expert_options(info["expert"])), int(info["history"]))

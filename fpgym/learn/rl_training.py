@@ -45,17 +45,19 @@ except ImportError:  # the train extra missing: named in one line (fpgym.extras)
 import fpgym
 from fpgym.eval.runner import aggregate, markdown_table
 from fpgym.eval.runner import inject_fault
-from fpgym.experts import ACTION
 from fpgym.eval.run_env import make_run_env
 from fpgym.policies.registry import expert_options
-from fpgym.policies.observation import MAX_HISTORY
+from fpgym.registration import interface_kind
+from fpgym.residual.defaults import LEARNER, TRAINING, WRAPPER, training_defaults, training_scale
+from fpgym.residual.observation import MAX_HISTORY
+from fpgym.residual.space import ACTION
 from fpgym.policies.saved_run import (
     MAX_POLICY_PERIOD, MODEL_FILE, VECNORM_FILE, RunLock, RunSpec, begin_run, network_record, publish_run,
     save_run, sha256,
 )
 
 ALGOS = ("sac", "td3", "ppo")
-RESIDUAL_INIT_STD = 0.1
+RESIDUAL_INIT_STD = LEARNER["init_std"]
 """A residual policy's initial exploration standard deviation, in units of its authority (``scale``): SAC's
 initial Gaussian (before its tanh) and PPO's start at it, as does the off-policy warm-up's noise
 (:func:`_zero_warmup`). SB3's defaults are near full authority (SAC: ≈ 1 before the tanh, a sampled spread of
@@ -99,12 +101,13 @@ class TrainConfig:
 
     ``None`` for ``timesteps``, ``policy_period``, ``learning_starts``, ``train_freq``, ``space`` and ``scale``
     takes the robot interface's default (:data:`TRAIN_DEFAULTS`) and the expert's default residual space and its
-    authority (:data:`TRAIN_SCALES`, else the space's ``default_scale``).
+    authority (:func:`fpgym.residual.defaults.training_scale`). Every default is the defaults table's
+    (:mod:`fpgym.residual.defaults`).
     """
 
     env: str = "fpgym/PumaPolish-v0"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    algo: str = "sac"
+    algo: str = LEARNER["algo"]
     timesteps: int | None = None
     n_envs: int = 1
     seed: int = 0
@@ -113,23 +116,23 @@ class TrainConfig:
     space: str | None = None
     scale: float | None = None
     policy_period: int | None = None
-    observation: str = "policy"
-    history: int = 3
-    reward: str = "residual"
+    observation: str = WRAPPER["observation"]
+    history: int = WRAPPER["history"]
+    reward: str = WRAPPER["reward"]
     reward_force_scale_n: float | None = None
     randomize: str = "train"
     out: str = "runs/residual"
     overwrite: bool = False
     eval_episodes: int = 5
-    eval_freq: int = 5_000
-    checkpoint_freq: int = 10_000
+    eval_freq: int = LEARNER["eval_freq"]
+    checkpoint_freq: int = LEARNER["checkpoint_freq"]
     torch_threads: int = 1
-    net_arch: tuple[int, ...] = (128, 128)
-    batch_size: int = 256
+    net_arch: tuple[int, ...] = LEARNER["net_arch"]
+    batch_size: int = LEARNER["batch_size"]
     learning_starts: int | None = None
     train_freq: int | None = None
-    gradient_steps: int = 1
-    buffer_size: int = 200_000
+    gradient_steps: int = LEARNER["gradient_steps"]
+    buffer_size: int = LEARNER["buffer_size"]
     progress_bar: bool = True
     defaulted: tuple[str, ...] = ()
 
@@ -145,7 +148,7 @@ class TrainConfig:
                                        self.expert, self.space)
                 self.space = space.name
                 if self.scale is None:
-                    self.scale = TRAIN_SCALES.get((kind, space.name), space.default_scale)
+                    self.scale = training_scale(kind, space.name, space.default_scale)
                 if not 0 <= self.scale <= space.max_scale:
                     raise ValueError(f"scale must be in [0, {space.max_scale:g}] for the {space.name!r} residual "
                                      f"space of {self.env}, got {self.scale}")
@@ -187,29 +190,11 @@ class TrainConfig:
                        space=self.space if self.residual else ACTION, reward_force_scale_n=self.reward_force_scale_n)
 
 
-TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
-    "drives": {"timesteps": 100_000, "policy_period": 10, "learning_starts": 2_000, "train_freq": 8,
-               "reward_force_scale_n": None},
-    "link": {"timesteps": 60_000, "policy_period": 1, "learning_starts": 1_000, "train_freq": 1,
-             "reward_force_scale_n": 0.05},
-}
-"""The training defaults per robot interface kind (``train.py`` without flags; docs/residual.md, "Training"):
-the PUMA's 1 kHz drives get a 100 Hz policy (10 env steps per policy step), 100 000 policy steps (≈ 280 s of
-simulated time, 25 episodes of PumaPolish), one gradient step per 8 transitions; the IRB140's 33 Hz link a policy
-at every link period (its expert's rate: the corrections act through its PI laws), 60 000 policy steps (≈ 130
-Irb140Polish episodes) and one gradient step per transition (its transitions are 30× rarer per simulated second),
-and a residual reward whose force scale is 0.05 N (about twice the expert's error on the ``train`` level; the
-task's 0.5 N leaves the reward flat where the policy learns, measured: ``ResidualReward.force_scale_n``). The
-residual authority is the expert's residual space's ``default_scale`` unless :data:`TRAIN_SCALES` says otherwise."""
-
-
-TRAIN_SCALES: dict[tuple[str, str], float] = {("link", "task"): 0.5}
-"""train.py's residual authority where it is not the space's ``default_scale`` (robot interface kind, space):
-the IRB140's ``task`` space at half its default — the authority at which random corrections keep the expert's
-success is not the one a learned policy is safe with: trained on the ``train`` level's workpieces, its
-corrections carry over to the ``test`` level's 4–12× stiffer ones, and at 1 they cost 2.3× more there than at
-0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the expert 0.16 N;
-docs/residual.md, "Training")."""
+TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {kind: training_defaults(kind) for kind in TRAINING}
+"""The training defaults per robot interface kind (``train.py`` without flags): the defaults table's
+(:data:`fpgym.residual.defaults.TRAINING`, with its reasons; docs/residual.md, "Training"). The residual authority is
+the expert's residual space's ``default_scale`` unless the table's ``scale`` says otherwise
+(:func:`fpgym.residual.defaults.training_scale`)."""
 
 
 def _registered() -> tuple[str, ...]:
@@ -217,15 +202,6 @@ def _registered() -> tuple[str, ...]:
 
 
 @functools.lru_cache(maxsize=None)
-def interface_kind(env_id: str) -> str:
-    """The robot interface kind (``"drives"``, ``"link"``) of a registered env id."""
-    env = gym.make(env_id)
-    try:
-        return env.unwrapped.interface.kind
-    finally:
-        env.close()
-
-
 @functools.lru_cache(maxsize=None)
 def residual_space(env_id: str, env_kwargs_json: str, expert: str, space: str | None) -> Any:
     """The residual space ``space`` (``None``: the default) that the named expert offers on ``env_id`` (with the
@@ -299,12 +275,14 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
     if cfg.algo == "ppo":
         if cfg.residual:
             common["policy_kwargs"]["log_std_init"] = float(np.log(RESIDUAL_INIT_STD))
-        model = algo_class("ppo")("MlpPolicy", venv, n_steps=max(64, 1024 // cfg.n_envs),
-                                  batch_size=min(cfg.batch_size, 256), n_epochs=5, learning_rate=3e-4, gamma=0.98,
-                                  **common)
+        model = algo_class("ppo")("MlpPolicy", venv, n_steps=max(64, LEARNER["ppo_n_steps"] // cfg.n_envs),
+                                  batch_size=min(cfg.batch_size, LEARNER["batch_size"]),
+                                  n_epochs=LEARNER["ppo_n_epochs"], learning_rate=LEARNER["learning_rate"],
+                                  gamma=LEARNER["gamma"], **common)
     else:
         off = {"learning_starts": cfg.learning_starts, "batch_size": cfg.batch_size, "buffer_size": cfg.buffer_size,
-               "train_freq": cfg.train_freq, "gradient_steps": cfg.gradient_steps, "gamma": 0.98, "learning_rate": 3e-4}
+               "train_freq": cfg.train_freq, "gradient_steps": cfg.gradient_steps, "gamma": LEARNER["gamma"],
+               "learning_rate": LEARNER["learning_rate"]}
         if cfg.algo == "sac":
             model = algo_class("sac")("MlpPolicy", venv, **off, **common)
         else:

@@ -57,7 +57,9 @@ from fpgym.policies.saved_run import (
     norm_bytes, publish_run, read_norm, read_weights, save_run, zip_member,
 )
 
-RESIDUAL = ("fpgym.wrappers.Residual", "fpgym.wrappers.residual.Residual")
+RESIDUAL = ("fpgym.wrappers.Residual", "fpgym.residual.Residual", "fpgym.residual.wrapper.Residual",
+            "fpgym.wrappers.residual.Residual")
+"""The residual wrapper as a zoo config names it (the last: its path before 0.2, in runs exported from then)."""
 PASSIVE = ("fpgym.wrappers.Scorecard", "fpgym.wrappers.scorecard.Scorecard", "stable_baselines3.common.monitor.Monitor")
 """Wrappers that do not change what the policy sees or does (the exported run adds the scorecard itself)."""
 ALGOS = ("sac", "td3", "ppo", "a2c", "ddpg")

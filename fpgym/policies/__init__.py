@@ -7,7 +7,7 @@
   and SB3's ``model.zip``): its record, the policy that acts as it was trained (loaded without unpickling), the
   atomic write and the lock.
 * :mod:`fpgym.policies.bc_policy` — a behaviour-cloned policy, a NumPy MLP in one ``.npz``.
-* :mod:`fpgym.policies.observation` — the policy observation (the env's, the expert's signals, task-frame errors,
+* :mod:`fpgym.residual.observation` — the policy observation (the env's, the expert's signals, task-frame errors,
   history), the residual wrapper's and the datasets' one build, and a policy that acts on it with its expert riding
   along.
 

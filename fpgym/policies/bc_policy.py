@@ -269,12 +269,12 @@ def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
     """What a policy's ``info`` says it acts on: ``None`` for the env's observation (``observation`` absent or
     ``"env"``), else ``(expert, history)`` for the policy observation of that expert (a name of
     :data:`fpgym.policies.registry.EXPERTS`, checked where the expert is built) with that history
-    (:class:`fpgym.policies.observation.ExpertObserved`).
+    (:class:`fpgym.residual.observation.ExpertObserved`).
 
     Raises:
         ValueError: another ``observation``, or a ``history`` or ``expert`` that are not one.
     """
-    from fpgym.policies.observation import MAX_HISTORY
+    from fpgym.residual.observation import MAX_HISTORY
 
     mode = info.get("observation", "env")
     if mode == "env":
@@ -290,7 +290,7 @@ def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
 
 
 RESIDUAL_KEYS = ("expert", "space", "scale", "policy_period", "history")
-"""The ``info["residual"]`` record of a residual policy file: :class:`fpgym.policies.observation.ExpertCorrected`'s
+"""The ``info["residual"]`` record of a residual policy file: :class:`fpgym.residual.observation.ExpertCorrected`'s
 settings."""
 
 
@@ -304,13 +304,13 @@ def residual_of(info: Mapping[str, Any]) -> dict[str, Any] | None:
     """What a policy's ``info`` says it corrects: ``None`` for a policy of the whole action (no ``residual``),
     else the ``residual`` record (:data:`RESIDUAL_KEYS`: the expert's name, its residual space, the authority, the
     policy period and the history), checked — the policy then acts through
-    :class:`fpgym.policies.observation.ExpertCorrected`, on the policy observation of that expert.
+    :class:`fpgym.residual.observation.ExpertCorrected`, on the policy observation of that expert.
 
     Raises:
         ValueError: a record that is not one, or that disagrees with ``info``'s ``observation`` / ``expert`` /
             ``history``.
     """
-    from fpgym.policies.observation import MAX_HISTORY
+    from fpgym.residual.observation import MAX_HISTORY
 
     record = info.get("residual")
     if record is None:

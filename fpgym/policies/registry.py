@@ -27,7 +27,7 @@ import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
 from fpgym.policies.bc_policy import BCPolicy, observed_by, residual_of
-from fpgym.policies.observation import ExpertCorrected, ExpertObserved
+from fpgym.residual.observation import ExpertCorrected, ExpertObserved
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
 from fpgym.validation import unknown_choice
@@ -167,8 +167,8 @@ REGISTRY: tuple[PolicySpec, ...] = (
 * files: a stable-baselines3 ``model.zip`` with its run files beside it, or its run folder
   (:class:`fpgym.policies.saved_run.RunPolicy`); a behaviour-cloned ``.npz``
   (:class:`fpgym.policies.bc_policy.BCPolicy`; one trained on the policy observation acts with its expert riding
-  along, :class:`fpgym.policies.observation.ExpertObserved`; a residual one corrects its expert,
-  :class:`fpgym.policies.observation.ExpertCorrected`).
+  along, :class:`fpgym.residual.observation.ExpertObserved`; a residual one corrects its expert,
+  :class:`fpgym.residual.observation.ExpertCorrected`).
 """
 
 _BY_NAME: dict[str, PolicySpec] = {spec.name: spec for spec in REGISTRY if spec.matches is None}
@@ -237,7 +237,7 @@ def expert_corrected(env: Any, policy: Policy, residual: Mapping[str, Any]) -> E
 def load_residual_run(source: str) -> RunPolicy:
     """A saved residual run (a run folder or its ``model.zip``) as a policy of the policy observation: its checked
     :class:`fpgym.policies.saved_run.RunPolicy`, ``policy_obs → a``, over its expert (``run.spec``: the expert,
-    space, authority, policy period and history it acts with; :class:`fpgym.policies.observation.ExpertCorrected`
+    space, authority, policy period and history it acts with; :class:`fpgym.residual.observation.ExpertCorrected`
     acts it on the bare env). A residual teacher (:func:`fpgym.learn.dagger.run_residual`) or a replay actor
     (:func:`fpgym.learn.demonstrations.collect`).
 

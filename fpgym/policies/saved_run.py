@@ -92,7 +92,7 @@ class RunSpec:
         observation, history, reward: the :class:`fpgym.wrappers.Residual` settings.
         obs_shape: the policy's observation shape.
         extra: training settings (seed, timesteps, network, ...), for the record.
-        space: the expert's residual space the policy acts in (:class:`fpgym.experts.ResidualSpace`; runs written
+        space: the expert's residual space the policy acts in (:class:`fpgym.residual.space.ResidualSpace`; runs written
             before this field: ``"action"``, the only one there was).
         reward_force_scale_n: the residual reward's force scale (``ResidualReward.force_scale_n``; ``None``: the
             task's).
@@ -104,6 +104,8 @@ class RunSpec:
     residual: bool
     scale: float
     policy_period: int
+    # The defaults below are the file format's (what a record that predates the field meant), not the defaults
+    # table's (fpgym.residual.defaults): a record must keep meaning what it meant when the table changes.
     observation: str = "policy"
     history: int = 3
     reward: str = "residual"
@@ -398,7 +400,7 @@ def _spec_of(record: dict[str, Any], source: str) -> RunSpec:
 MAX_POLICY_PERIOD = 1000
 """The most env steps a policy step may span (1 s of the PUMA's 1 kHz; train.py refuses more)."""
 MAX_SCALE = 4.0
-"""The largest residual authority of any residual space (:class:`fpgym.experts.ResidualSpace`'s ``max_scale``);
+"""The largest residual authority of any residual space (:class:`fpgym.residual.space.ResidualSpace`'s ``max_scale``);
 the run env checks a run's against its own space's."""
 MAX_OBS_SIZE = 100_000
 """The most floats a policy observation may have."""
@@ -413,7 +415,8 @@ def settings_problem(spec: RunSpec) -> str | None:
     def real(value: Any) -> bool:
         return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(float(value))
 
-    from fpgym.policies.observation import MAX_HISTORY, OBSERVATIONS, REWARDS
+    from fpgym.residual.observation import MAX_HISTORY, OBSERVATIONS
+    from fpgym.residual.reward import REWARDS
 
     if spec.algo not in ALGOS:
         return f"algo must be one of {', '.join(ALGOS)}, not {spec.algo!r}"

@@ -2,7 +2,8 @@
 a recorder is created)."""
 
 from fpgym.wrappers.rerun_recorder import RerunRecorder
-from fpgym.wrappers.residual import Residual, ResidualReward
+from fpgym.residual.reward import ResidualReward
+from fpgym.residual.wrapper import Residual
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard, summarize
 
 __all__ = ["SCORECARD_KEYS", "RerunRecorder", "Residual", "ResidualReward", "Scorecard", "summarize"]

@@ -7,14 +7,14 @@ in the task frame and a short history of the key error signals at the previous s
 robot interface's: ``env.unwrapped.interface.residual_features()``). Its :attr:`~PolicyObservation.layout` names
 the slices ``env``, ``expert``, ``task_error`` and ``history``.
 
-Two users, one build: :class:`fpgym.wrappers.Residual` (a residual policy's observation) and :class:`ExpertObserved`
+Two users, one build: :class:`fpgym.residual.wrapper.Residual` (a residual policy's observation) and :class:`ExpertObserved`
 (a policy that acts on the env's own action, e.g. a behaviour-cloned MLP, with an expert riding along as the filter
 of the past whose signals it sees). The order is the wrapper's: the observation at step t holds the signals of the
 expert's call on the observation of step t − 1 (zeros on the first step of an episode), and the expert is then
 called on the observation of step t. So a dataset recorded with it (:func:`fpgym.learn.demonstrations.collect`) is
 rebuilt online, value for value, by either.
 
-This module imports no learner and no wrapper.
+This module imports no learner, no wrapper and no expert.
 """
 
 from __future__ import annotations
@@ -26,14 +26,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from fpgym.residual.defaults import WRAPPER
+
 PARTS = ("env", "expert", "task_error", "history")
 """The slices of the policy observation, in order."""
 MAX_HISTORY = 100
 """The longest history a file may ask for (steps)."""
 OBSERVATIONS = ("policy", "env")
-"""What a residual policy observes (:class:`fpgym.wrappers.Residual`): this policy observation, or the env's own."""
-REWARDS = ("residual", "env")
-"""What a residual policy is rewarded with (:class:`fpgym.wrappers.Residual`): the residual reward, or the env's."""
+"""What a residual policy observes (:class:`fpgym.residual.wrapper.Residual`): this policy observation, or the env's own."""
 
 
 class PolicyObservation:
@@ -48,7 +48,7 @@ class PolicyObservation:
         ValueError: a history outside 0..:data:`MAX_HISTORY`.
     """
 
-    def __init__(self, env: gym.Env, expert: Any, history: int = 3) -> None:
+    def __init__(self, env: gym.Env, expert: Any, history: int = WRAPPER["history"]) -> None:
         if isinstance(history, bool) or not 0 <= int(history) <= MAX_HISTORY:
             raise ValueError(f"history must be a whole number in 0..{MAX_HISTORY}, got {history!r}")
         self.expert = expert
@@ -134,11 +134,11 @@ class ExpertObserved:
 class ExpertCorrected:
     """A residual policy acting on the env's own action: the expert acts, and the policy corrects it.
 
-    What :class:`fpgym.wrappers.Residual` does to a residual policy, as a policy ``obs → action`` on the bare env:
+    What :class:`fpgym.residual.wrapper.Residual` does to a residual policy, as a policy ``obs → action`` on the bare env:
     every ``policy_period`` env steps it builds the policy observation (:class:`PolicyObservation`, at the same
     steps and with the same history as the wrapper) and asks the inner policy for its residual ``a ∈ [-1, 1]ⁿ``
     (clipped), held until the next policy step; at every env step the expert acts with the correction applied
-    (:class:`fpgym.experts.Corrector`). So an episode of ``ExpertCorrected(env, policy, expert, ...)`` is the
+    (:class:`fpgym.residual.corrector.Corrector`). So an episode of ``ExpertCorrected(env, policy, expert, ...)`` is the
     episode of ``policy`` in ``Residual(env, expert, ...)`` with the same settings, value for value (tested), and a
     zero policy is the expert. A behaviour-cloned residual (``fpgym.learn.dagger.run_residual``) acts through it.
 
@@ -159,9 +159,9 @@ class ExpertCorrected:
     """
 
     def __init__(self, env: gym.Env, policy: Callable[[np.ndarray], np.ndarray], expert: Any,
-                 scale: float | None = None, space: str | None = None, policy_period: int = 1,
-                 history: int = 3) -> None:
-        from fpgym.experts import Corrector
+                 scale: float | None = None, space: str | None = None,
+                 policy_period: int = WRAPPER["policy_period"], history: int = WRAPPER["history"]) -> None:
+        from fpgym.residual.corrector import Corrector
 
         if isinstance(policy_period, bool) or not isinstance(policy_period, int) or policy_period < 1:
             raise ValueError(f"policy_period must be a whole number >= 1, got {policy_period!r}")

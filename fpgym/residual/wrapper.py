@@ -2,10 +2,10 @@
 reward a residual policy needs.
 
 **Action**: the policy's ``a ∈ [-1, 1]ⁿ`` is the correction ``scale · a · units`` in one of the expert's residual
-spaces (:class:`fpgym.experts.ResidualSpace`; ``space=None``: its default): the PUMA expert offers ``"action"``
+spaces (:class:`fpgym.residual.space.ResidualSpace`; ``space=None``: its default): the PUMA expert offers ``"action"``
 (added to its six normalised voltages, then clipped); the IRB140 expert ``"task"`` (corrections of its force set
-point, its position and orientation commands and its gains: :data:`fpgym.experts.SURFACE_SPACE`,
-:data:`fpgym.experts.INSERT_SPACE`) and ``"action"`` (added to its joint targets). The wrapper asks the expert;
+point, its position and orientation commands and its gains: :data:`fpgym.residual.space.SURFACE_SPACE`,
+:data:`fpgym.residual.space.INSERT_SPACE`) and ``"action"`` (added to its joint targets). The wrapper asks the expert;
 it does not know the robot.
 
 **Observation** (``observation="policy"``, the default; ``"env"`` passes the env's own): the env's observation,
@@ -22,68 +22,26 @@ mismatch causes). What the errors are is the robot interface's (``env.unwrapped.
   the same six at the previous policy steps.
 
 :attr:`Residual.policy_layout` names the slices; the build is
-:class:`fpgym.policies.observation.PolicyObservation`'s (the expert's signals are zeros on an episode's first step,
+:class:`fpgym.residual.observation.PolicyObservation`'s (the expert's signals are zeros on an episode's first step,
 before its first call). The features are in SI units, not normalised: wrap the vector env in SB3's
 ``VecNormalize`` (``fpgym.learn.rl_training`` does, and saves its statistics with the model).
 
-**Reward** (``reward="residual"``, the default; ``"env"``: the sum of the env's rewards over the policy step), per
-policy step, O(1), every term in ``info`` (``residual_reward_*``, adding up to the reward exactly): with
-``x = force_err_n / force_scale_n`` (``ResidualReward.force_scale_n``; ``None``: the task's scale, 10 N PUMA,
-0.5 N IRB140) at each inner step,
-
-* ``residual_reward_force = −w_force · mean(huber(x))`` (quadratic below 1, linear above),
-* ``residual_reward_peak = −w_peak · max(0, max|x| − 1)`` (peaks beyond one scale),
-* ``residual_reward_pos = −w_pos · mean(pos_err_m) / 1 mm`` (the task-frame position error, e1; the insertion's
-  lateral offset),
-* ``residual_reward_progress = sum(reward_progress)`` of the env (burr removed, depth gained),
-* ``residual_reward_size = −w_size · mean(a²)`` and ``residual_reward_change = −w_change · mean((a − a_prev)²)``.
+**Reward** (``reward="residual"``, the default; ``"env"``: the sum of the env's rewards over the policy step):
+:mod:`fpgym.residual.reward`, every term in ``info`` (``residual_reward_*``, adding up to the reward exactly).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from fpgym.policies.observation import OBSERVATIONS, REWARDS, PolicyObservation  # noqa: F401 (the wrapper's too)
-
-REWARD_TERMS = ("residual_reward_force", "residual_reward_peak", "residual_reward_pos", "residual_reward_progress",
-                "residual_reward_size", "residual_reward_change")
-
-
-@dataclass(frozen=True)
-class ResidualReward:
-    """Weights of the residual reward (module docstring).
-
-    Attributes:
-        w_force: Huber force-error term.
-        w_peak: peak term.
-        w_pos: position term (per mm).
-        w_size: residual size, mean(a²).
-        w_change: residual change between policy steps, mean((a − a_prev)²).
-        force_scale_n: the force error of one unit of x [N] (``None``: the task's ``force_scale_n``; train.py's
-            IRB140 default is 0.05 N, about twice the expert's ``train``-level e3 RMS: at the task's 0.5 N the
-            force terms of a residual that doubles the expert's error are ≈ 10⁻³ per step, below SAC's entropy
-            bonus, and the policy drifts).
-    """
-
-    w_force: float = 1.0
-    w_peak: float = 1.0
-    w_pos: float = 0.1
-    w_size: float = 0.05
-    w_change: float = 0.1
-    force_scale_n: float | None = None
-
-
-def huber(x: float) -> float:
-    """Huber loss with δ = 1: x²/2 below 1, |x| − 1/2 above."""
-    ax = abs(x)
-    return 0.5 * x * x if ax <= 1.0 else ax - 0.5
-
+from fpgym.residual.defaults import WRAPPER
+from fpgym.residual.observation import OBSERVATIONS, PolicyObservation
+from fpgym.residual.reward import REWARD_TERMS, REWARDS, ResidualReward, huber, reward_terms
 
 class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """A residual policy's env: the policy outputs ``a ∈ [-1, 1]ⁿ``, the expert acts with the correction
@@ -97,7 +55,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Args:
         env: an fpgym env.
         expert: ``obs → action`` (with ``signals()``, and ``residual_space(name)`` / ``act(obs, correction,
-            space)`` if it offers residual spaces: :class:`fpgym.experts.Correctable`; a plain callable offers
+            space)`` if it offers residual spaces: :class:`fpgym.residual.corrector.Correctable`; a plain callable offers
             only ``"action"``), or a classical controller's name (:data:`fpgym.policies.registry.EXPERTS`, e.g.
             ``"expert-wrist"``); default ``fpgym.make_expert(env)``.
         scale: residual authority, in the space's units (``None``: the space's ``default_scale``; at most its
@@ -119,10 +77,10 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: gym.Env,
         expert: Callable[[np.ndarray], np.ndarray] | str | None = None,
         scale: float | None = None,
-        policy_period: int = 1,
-        observation: str = "policy",
-        history: int = 3,
-        reward: str = "residual",
+        policy_period: int = WRAPPER["policy_period"],
+        observation: str = WRAPPER["observation"],
+        history: int = WRAPPER["history"],
+        reward: str = WRAPPER["reward"],
         weights: ResidualReward | dict[str, float] = ResidualReward(),
         space: str | None = None,
     ) -> None:
@@ -142,7 +100,7 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
                 raise ValueError(unknown_choice("expert", name, sorted(NAMED)))
             expert = make_expert(env, **NAMED[name])
-        from fpgym.experts import Corrector
+        from fpgym.residual.corrector import Corrector
 
         self.corrector = Corrector(expert, space, scale, int(np.prod(env.action_space.shape)))
         self.residual_space = self.corrector.space
@@ -204,18 +162,8 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         n = k + 1
         info["residual_inner_steps"] = n
         if self.reward_mode == "residual":
-            w = self.weights
-            change = a - self._a_prev
-            terms = (
-                -w.w_force * force_terms / n,
-                -w.w_peak * max(0.0, peak - 1.0),
-                -w.w_pos * pos / n / 1e-3,
-                progress,
-                -w.w_size * float(a @ a) / a.size,
-                -w.w_change * float(change @ change) / a.size,
-            )
-            if info.get("diverged"):
-                terms = (terms[0], terms[1], terms[2], 0.0, terms[4], terms[5])
+            terms = reward_terms(self.weights, force_terms, peak, pos, progress, a, a - self._a_prev, n,
+                                 bool(info.get("diverged")))
             total = 0.0
             for name, value in zip(REWARD_TERMS, terms):
                 info[name] = value
