@@ -186,8 +186,10 @@ class ContactEnv(RenderMixin, gym.Env):
         self.interface_kind = interface.kind
         self.randomize = check_level(randomize)
         self.interface, self.task, self.plant = interface, the_task, interface.plant
-        the_task.bind(interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
-        interface.bind(the_task)
+        rig = (interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
+        if rig != (the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s):  # the rig the task was built on
+            raise RuntimeError(f"robot {robot!r} built a period and lags {rig} other than its rig's "
+                               f"{(the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s)}")
         self.reward_terms = tuple(the_task.reward_terms) + tuple(interface.reward_terms)
         self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / interface.control_dt))}
         self.action_space = interface.action_space

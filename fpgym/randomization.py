@@ -75,31 +75,52 @@ def tilt_range(train_max_deg: float, test_max_deg: float) -> Range | Uniform:
     return Range((-a, a), ((-b, -a), (a, b)), 0.0)
 
 
-def offset_draw(name: str, value: Any) -> Range | Uniform:
-    """A task's draw of an unknown offset [m] from its kwarg: a pair ``(low, high)`` is drawn uniformly at every
-    level (``"none"`` included); a table ``{"train": (low, high), "test": (low, high)}`` is drawn at those levels
-    and is 0 at ``"none"`` (the two intervals disjoint).
+def parse_draw(name: str, value: Any, nominal: float = 0.0, positive: bool = False) -> Range | Uniform:
+    """A draw written as a kwarg or in a spec file — the one parser of them: a pair ``(low, high)`` is drawn
+    uniformly at every level (``"none"`` included, :class:`Uniform`); a table ``{"train": (low, high), "test":
+    (low, high) or [(low, high), ...]}`` is drawn at those levels, the test intervals disjoint from the training
+    one, and is ``nominal`` at ``"none"`` (:class:`Range`).
+
+    Args:
+        name: what a message names (the kwarg, or the file's entry).
+        value: the pair or the table.
+        nominal: the value at ``"none"`` of a table.
+        positive: every bound must be > 0 (a radius, a factor).
 
     Raises:
-        ValueError: naming ``name``, for another shape or bad numbers.
+        ValueError: naming ``name``, for another shape, bad numbers or overlapping intervals.
     """
     from fpgym.validation import vector
+
+    def pair(label: str, item: Any) -> tuple[float, float]:
+        low, high = vector(label, item, 2)
+        if positive and not 0.0 < low <= high:
+            raise ValueError(f"{label} must be (low, high) with 0 < low <= high, got {item!r}")
+        if high < low:
+            raise ValueError(f"{label} must be (low, high) with low <= high, got {item!r}")
+        return low, high
 
     if isinstance(value, dict):
         if set(value) != {"train", "test"}:
             raise ValueError(f"{name} as a table needs exactly the keys 'train' and 'test', got {sorted(value)}")
-        train, test = (vector(f"{name}[{k!r}]", value[k], 2) for k in ("train", "test"))
-        for key, (a, b) in (("train", train), ("test", test)):
-            if b < a:
-                raise ValueError(f"{name}[{key!r}] must be (low, high) with low <= high, got {value[key]!r}")
+        train, test = pair(f"{name}['train']", value["train"]), value["test"]
+        nested = isinstance(test, (list, tuple)) and bool(test) and isinstance(test[0], (list, tuple))
+        tests = tuple(pair(f"{name}['test'][{k}]", t) for k, t in enumerate(test)) if nested else (
+            pair(f"{name}['test']", test),)
         try:
-            return Range(train, (test,), 0.0)
+            return Range(train, tests, float(nominal))
         except ValueError as exc:
             raise ValueError(f"{name}: {exc}") from None
-    low, high = vector(name, value, 2)
-    if high < low:
-        raise ValueError(f"{name} must be (low, high) with low <= high, got {value!r}")
-    return Uniform(low, high)
+    return Uniform(*pair(name, value))
+
+
+def offset_draw(name: str, value: Any) -> Range | Uniform:
+    """A task's draw of an unknown offset [m] from its kwarg (:func:`parse_draw`, 0 at ``"none"``).
+
+    Raises:
+        ValueError: naming ``name``, for another shape or bad numbers.
+    """
+    return parse_draw(name, value)
 
 
 def check_level(level: str) -> str:
@@ -126,12 +147,13 @@ def robot_ranges(robot: str) -> dict[str, Range]:
     """
     from fpgym.resources import robot_spec
 
-    out = {}
+    out: dict[str, Range] = {}
     for name, entry in robot_spec(robot)["randomization"].items():
         try:
-            out[name] = Range(tuple(float(x) for x in entry["train"]),  # type: ignore[arg-type]
-                              tuple(tuple(float(x) for x in pair) for pair in entry["test"]),  # type: ignore[misc]
-                              float(entry["nominal"]))
+            drawn = parse_draw(name, {k: entry[k] for k in ("train", "test")}, entry["nominal"], positive=True)
+            if not isinstance(drawn, Range):  # pragma: no cover - a table is always a Range
+                raise TypeError("not a table")
+            out[name] = drawn
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"envs/robots/{robot}.toml: randomization.{name} is not a range of train, test and "
                              f"nominal ({type(exc).__name__}: {exc})") from None

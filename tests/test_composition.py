@@ -256,3 +256,55 @@ def test_a_bad_randomisation_entry_is_refused_naming_the_file(monkeypatch: pytes
                         lambda robot: {"kwargs": {}, "randomization": {"mass_scale": {"train": [0.9, 1.1]}}})
     with pytest.raises(ValueError, match=r"envs/robots/puma.toml: randomization.mass_scale is not a range"):
         robot_ranges("puma")
+
+
+@pytest.mark.parametrize("robot, task", [("puma", "polish"), ("irb140", "insert")])
+def test_construction_runs_one_way(robot: str, task: str) -> None:
+    """The task gets everything it needs of the robot (the rig: schedule, tool radius, control period and the two
+    measurement lags) when it is built; nothing is handed to it or to the robot afterwards (no ``bind``)."""
+    from fpgym.interfaces import robot_class
+    from fpgym.interfaces.base import RobotInterface
+    from fpgym.tasks.base import Task
+
+    assert not hasattr(Task, "bind") and not hasattr(RobotInterface, "bind")
+    built = make_task(robot, task)
+    env = make_env(robot, task)
+    assert (built.control_dt, built.tcp_lag_s, built.force_lag_s) == (
+        env.interface.control_dt, env.interface.tcp_lag_s, env.interface.force_lag_s)
+    assert env.interface.task is env.task and robot_class(robot).schedule == ("timed" if robot == "puma" else "event")
+    if robot == "puma":  # a timed task's plan is made when it is built, at the rig's instants
+        assert built.steps == round(built.spec.total_s / built.control_dt)
+
+
+def test_a_robot_that_builds_another_period_than_its_rig_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The env checks that the robot's built period and lags are the rig's the task was planned on."""
+    from fpgym.interfaces.base import RobotInterface
+
+    monkeypatch.setattr(RobotInterface, "tcp_lag_s", property(lambda self: 2e-4))
+    with pytest.raises(RuntimeError, match="other than its rig's"):
+        make_env("puma", "polish")
+
+
+@pytest.mark.parametrize("value, expected", [
+    ((0.1, 0.2), "Uniform"),
+    ({"train": (0.4, 0.6), "test": (0.6, 1.0)}, "Range"),
+    ({"train": (0.4, 0.6), "test": [(0.2, 0.3), (0.7, 1.0)]}, "Range"),
+    ({"train": (0.4, 0.6), "test": (0.5, 1.0)}, "overlaps the training interval"),
+    ({"train": (0.6, 0.4), "test": (0.7, 1.0)}, r"x\['train'\] must be \(low, high\)"),
+    ({"train": (0.4, 0.6)}, "needs exactly the keys 'train' and 'test'"),
+    ((0.0, 0.2), "must be (low, high) with 0 < low"),
+])
+def test_one_parser_reads_every_drawn_range(value: Any, expected: str) -> None:
+    """``fpgym.randomization.parse_draw`` is what a task's drawn kwarg (surface offset, true radius) and a robot
+    file's range go through: a pair is drawn at every level, a table per level; bad ones are refused naming them."""
+    from fpgym.randomization import parse_draw
+
+    if expected in ("Uniform", "Range"):
+        drawn = parse_draw("x", value, nominal=0.5, positive=True)
+        assert type(drawn).__name__ == expected
+        if expected == "Range":
+            assert drawn.draw("none", np.random.default_rng(0)) == 0.5
+    else:
+        with pytest.raises(ValueError, match=expected if "(" not in expected or "\\" in expected
+                           else expected.replace("(", r"\(").replace(")", r"\)")):
+            parse_draw("x", value, nominal=0.5, positive=True)

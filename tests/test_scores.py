@@ -61,7 +61,6 @@ def test_insertion_success_means_inserted() -> None:
     task = make_task("irb140", "insert", surface_z_m=0.2, path_center=(0.5, 0.0), insert_depth_m=0.03,
                      hole_depth_m=0.03, hole_clearance_m=0.00025)
     assert task.spec.hole_half_width_m == 0.01025 and task.spec.peg_radius_m == 0.01
-    task.bind(0.03, 5e-4, 0.015)
     task.reset(np.random.default_rng(0), "none")
     cases = {(0.5, 0.0, 0.2 - 0.0298): True, (0.5, 0.0, 0.2 - 0.45): False, (0.5, 0.004, 0.2 - 0.03): False,
              (0.5, 0.0, 0.2 - 0.02): False, (0.5003, 0.0002, 0.2 - 0.0305): True}

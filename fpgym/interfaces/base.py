@@ -145,10 +145,6 @@ class RobotInterface(ABC):
         change from it (fpgym.learn.bc_training's ``base="command"``)."""
         return None
 
-    def bind(self, task: Task) -> None:
-        """Called once with the env's task (e.g. to build a joint reference from its plan)."""
-        self.task = task
-
     # --------------------------------------------------------------- episodes
     @abstractmethod
     def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:

@@ -68,8 +68,10 @@ class Irb140Link(RobotInterface):
 
     @classmethod
     def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
-        """Event tasks; the probe's or the peg's radius."""
-        return Rig("event", irb140(peg=tool == "peg").tool_radius_m)
+        """Event tasks; the probe's or the peg's radius; the link period and the physics step."""
+        steps = substeps(kwargs["timestep"], kwargs["control_dt"])  # the plant's period: a whole number of steps
+        return Rig.of("event", irb140(peg=tool == "peg").tool_radius_m, kwargs["timestep"],
+                      steps * float(kwargs["timestep"]))
 
     @classmethod
     def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "Irb140Link":
@@ -110,9 +112,10 @@ class Irb140Link(RobotInterface):
             placeholders=dict(wp.placeholders), task=f"the task {task.name!r}",
         )
         sensor = wrench_sensor_params(kw)
-        return cls(robot, plant, sensor, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
+        return cls(robot, plant, sensor, task, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
 
-    def __init__(self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, w_ctrl: float) -> None:
+    def __init__(self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, task: Task,
+                 w_ctrl: float) -> None:
         self.robot, self.plant = robot, plant
         self.control_dt = plant.substeps * float(plant.model.opt.timestep)
         self.sensor = WrenchSensor(sensor, self.control_dt)
@@ -132,14 +135,15 @@ class Irb140Link(RobotInterface):
         self._wrench = np.zeros(6)
         self._a_prev = np.zeros(N_JOINTS)
         self._a = np.zeros(N_JOINTS)
+        self._start_at(task)
 
     def residual_features(self) -> "LinkFeatures":
         """The wrist reading minus the set point (:class:`LinkFeatures`)."""
         return LinkFeatures(self.obs_layout, float(self.task.force_n))
 
-    def bind(self, task: Task) -> None:
+    def _start_at(self, task: Task) -> None:
         """The start pose: the tool pointing down ``start_gap_m`` above the task's start point (IK)."""
-        super().bind(task)
+        self.task = task
         model = build_pinocchio(self.robot)
         data = model.createData()
         self.start_pose = pin.SE3(TOOL_DOWN_IRB140, np.asarray(task.spec.tool_start, dtype=float))

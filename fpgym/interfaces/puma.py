@@ -77,8 +77,10 @@ class PumaDrives(RobotInterface):
 
     @classmethod
     def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
-        """Timed tasks; the tool's radius from the ``arm`` kwarg."""
-        return Rig("timed", make_robot(choice("arm", kwargs["arm"], ("paper", "puma560")), peg=tool == "peg").tool_radius_m)
+        """Timed tasks; the tool's radius from the ``arm`` kwarg; the control period and the physics step."""
+        radius = make_robot(choice("arm", kwargs["arm"], ("paper", "puma560")), peg=tool == "peg").tool_radius_m
+        substeps(kwargs["timestep"], kwargs["control_dt"])  # a positive multiple
+        return Rig.of("timed", radius, kwargs["timestep"], kwargs["control_dt"])
 
     @classmethod
     def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "PumaDrives":
@@ -133,12 +135,13 @@ class PumaDrives(RobotInterface):
         sensor = wrench_sensor_params(kw)  # checked with or without the sensor: a bad value is bad either way
         if not flag("wrist_sensor", kw["wrist_sensor"]):
             sensor = None
-        return cls(robot, plant, control_dt, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]),
+        return cls(robot, plant, control_dt, task, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]),
                    init_qpos_noise_rad=non_negative("init_qpos_noise_rad", kw["init_qpos_noise_rad"]),
-                   sensor=sensor, n_phases=len(task.phases))
+                   sensor=sensor)
 
-    def __init__(self, robot: RobotParams, plant: PumaPlant, control_dt: float, w_ctrl: float,
-                 init_qpos_noise_rad: float, sensor: WrenchSensorParams | None = None, n_phases: int = 3) -> None:
+    def __init__(self, robot: RobotParams, plant: PumaPlant, control_dt: float, task: Task, w_ctrl: float,
+                 init_qpos_noise_rad: float, sensor: WrenchSensorParams | None = None) -> None:
+        n_phases = len(task.phases)
         self.robot, self.plant, self.control_dt = robot, plant, float(control_dt)
         self.w_ctrl = float(w_ctrl)
         self.init_qpos_noise_rad = float(init_qpos_noise_rad)
@@ -162,16 +165,15 @@ class PumaDrives(RobotInterface):
         self._obs_size = size
         self._no_wrench = np.zeros(0)
         self._views = plant.views  # views into mjData, made once
+        self._follow(task)
 
     def residual_features(self) -> "DriveFeatures":
         """The TCP's offset from the planned point and the force-estimate error (:class:`DriveFeatures`)."""
         return DriveFeatures(self.obs_layout, self.robot)
 
-    def bind(self, task: Task) -> None:
+    def _follow(self, task: Task) -> None:
         """The task's plan as a joint reference (:func:`~fpgym.interfaces.reference.build_reference`)."""
-        super().bind(task)
-        if not task.timed:
-            raise ValueError("the PUMA's drives need a timed task (a planned reference)")
+        self.task = task
         try:
             self.reference: Reference = build_reference(task.spec, self.robot, self.control_dt)
         except IKError as exc:  # inside the reach envelope, but not with the tool pointing down all along the path

@@ -42,16 +42,33 @@ SCHEDULES = ("timed", "event")
 
 @dataclass(frozen=True)
 class Rig:
-    """What a task is told of the robot it is built for (by the robot interface, before the task exists).
+    """What a task is told of the robot it is built for (by the robot interface, from the robot's kwargs, before
+    the task exists): everything the task needs of the robot, so that nothing is handed to it afterwards.
 
     Attributes:
         schedule: ``"timed"`` (the robot follows a planned reference: the PUMA's drives) or ``"event"`` (the
             controller times the motion: the IRB140's link).
         tool_radius_m: the radius of the tool the task asked for (:attr:`Task.tool`) [m].
+        control_dt: the control period [s].
+        tcp_lag_s: how long before each control instant the interface measures the TCP [s] (MuJoCo computes
+            positions at the start of a physics step: one physics step).
+        force_lag_s: how long before it the mean instant of the period's force samples is [s] (one sample at the
+            start of each physics step: (control_dt + timestep) / 2). A timed task compares the TCP and the force
+            with its plan at these instants.
     """
 
     schedule: str
     tool_radius_m: float
+    control_dt: float
+    tcp_lag_s: float
+    force_lag_s: float
+
+    @classmethod
+    def of(cls, schedule: str, tool_radius_m: float, timestep: float, control_dt: float) -> "Rig":
+        """The rig of a robot stepping its physics every ``timestep`` [s] and its control every ``control_dt``
+        [s] (checked by the caller: a positive multiple)."""
+        timestep, control_dt = float(timestep), float(control_dt)
+        return cls(schedule, float(tool_radius_m), control_dt, timestep, 0.5 * (control_dt + timestep))
 
 
 @dataclass(frozen=True)
@@ -270,8 +287,10 @@ class Task(ABC):
     def workpiece(self) -> Workpiece:
         """What the robot's plant builds for the task."""
 
-    def __init__(self, spec: Any) -> None:
+    def __init__(self, spec: Any, rig: Rig) -> None:
         self.spec = spec
+        self.control_dt = float(rig.control_dt)
+        self.tcp_lag_s, self.force_lag_s = float(rig.tcp_lag_s), float(rig.force_lag_s)
         self.terminated = False
         self.draws: dict[str, float] = {}
         self.tool_force = np.zeros(3)  # force applied to the tool over the next period (process forces) [N]
@@ -292,12 +311,11 @@ class Task(ABC):
         """Force mode (the tool touches the workpiece) or position-only mode."""
         return bool(self.spec.contact)
 
-    def bind(self, control_dt: float, tcp_lag_s: float, force_lag_s: float) -> None:
-        """Called once by the env: the control period and how long before each control instant the interface
-        measures the TCP and (on average) the force, so that a timed task compares them with its plan at the
-        same instants."""
-        self.control_dt = float(control_dt)
-        self.tcp_lag_s, self.force_lag_s = float(tcp_lag_s), float(force_lag_s)
+    def timed_plan(self) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[str, ...]]:
+        """A timed task's plan per control step, at the instants the interface measures it (:func:`timed_samples`
+        of the rig's period and lags): ``(N, tcp, force, phase name)``."""
+        steps, tcp, force, phase = timed_samples(self.spec, self.control_dt, self.tcp_lag_s, self.force_lag_s)
+        return steps, tcp, force, tuple(self.phases[i] for i in phase)
 
     @abstractmethod
     def reset(self, rng: np.random.Generator, level: str) -> dict[str, float]:

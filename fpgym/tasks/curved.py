@@ -33,15 +33,15 @@ from typing import Any
 
 import numpy as np
 
-from fpgym.randomization import Range, Uniform, offset_draw
+from fpgym.randomization import Range, Uniform, offset_draw, parse_draw
 from fpgym.tasks.base import (
-    Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs, timed_samples,
+    Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs,
 )
 from fpgym.tasks.paths import out_and_back, smooth_ramp
 from fpgym.tasks.polish import (
     EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES, schedule_params, surface_info, surface_score,
 )
-from fpgym.validation import length, non_negative, point, positive, vector
+from fpgym.validation import length, non_negative, point, positive
 
 CURVED_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "radius_m", "true_radius_m",
                  "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
@@ -68,32 +68,13 @@ def seated(radius_m: float, true_radius_m: float, tool_radius_m: float, half_ang
 
 
 def radius_draw(name: str, value: Any, nominal_m: float) -> Range | Uniform:
-    """The draw of the true radius [m] from its kwarg: a pair ``(low, high)`` is drawn uniformly at every level
-    (``"none"`` included); a table ``{"train": (low, high), "test": (low, high) or [(low, high), ...]}`` is drawn at
-    those levels (the test intervals disjoint from the training one) and is ``nominal_m`` at ``"none"``.
+    """The draw of the true radius [m] from its kwarg (:func:`fpgym.randomization.parse_draw`: a pair drawn at
+    every level, or a table of ``train`` and ``test`` intervals, ``nominal_m`` at ``"none"``; every radius > 0).
 
     Raises:
         ValueError: naming ``name``, for another shape, a radius ≤ 0 or overlapping intervals.
     """
-
-    def pair(label: str, item: Any) -> tuple[float, float]:
-        low, high = vector(label, item, 2)
-        if not 0.0 < low <= high:
-            raise ValueError(f"{label} must be (low, high) with 0 < low <= high [m], got {item!r}")
-        return low, high
-
-    if isinstance(value, dict):
-        if set(value) != {"train", "test"}:
-            raise ValueError(f"{name} as a table needs exactly the keys 'train' and 'test', got {sorted(value)}")
-        test = value["test"]
-        nested = isinstance(test, (list, tuple)) and bool(test) and isinstance(test[0], (list, tuple))
-        tests = tuple(pair(f"{name}['test'][{k}]", t) for k, t in enumerate(test)) if nested else (
-            pair(f"{name}['test']", test),)
-        try:
-            return Range(pair(f"{name}['train']", value["train"]), tests, nominal_m)
-        except ValueError as exc:
-            raise ValueError(f"{name}: {exc}") from None
-    return Uniform(*pair(name, value))
+    return parse_draw(name, value, nominal_m, positive=True)
 
 
 def _lows(draw: Range | Uniform) -> float:
@@ -345,24 +326,18 @@ class CurvedTask(Task):
             force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
         )
         params.update(schedule_params(kw, timed))
-        return cls(CurvedSpec(**params))
+        return cls(CurvedSpec(**params), rig)
 
-    def __init__(self, spec: CurvedSpec) -> None:
-        super().__init__(spec)
+    def __init__(self, spec: CurvedSpec, rig: Rig) -> None:
+        super().__init__(spec, rig)
         self.phases = spec.phases
         self.scored_phases = frozenset({"out", "back"} if spec.timed else {"task"})
+        if spec.timed:  # the plan at the instants the interface measures the TCP and the force, per control step
+            self.steps, self._p, self._f, phases = self.timed_plan()
+            self._phase_at = list(phases)
         self._axis_planned = spec.axis_point.tolist()
         self._reset_episode()
         self._seat(spec.radius_m)
-
-    # ------------------------------------------------------------------ plan (timed)
-    def bind(self, control_dt: float, tcp_lag_s: float, force_lag_s: float) -> None:
-        """Timed: the plan at the instants the interface measures the TCP and the force, per control step."""
-        super().bind(control_dt, tcp_lag_s, force_lag_s)
-        if not self.spec.timed:
-            return
-        self.steps, self._p, self._f, phase = timed_samples(self.spec, control_dt, tcp_lag_s, force_lag_s)
-        self._phase_at = [self.phases[i] for i in phase]
 
     # ------------------------------------------------------------------ episode
     def _reset_episode(self) -> None:

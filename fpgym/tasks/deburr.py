@@ -181,10 +181,10 @@ class DeburrTask(PolishTask):
         """
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
         burrs = BurrParams.from_kwargs(*(kw.pop(name) for name in BURR_KWARGS))
-        return cls(DeburrSpec(burrs=burrs, **surface_params(kw, rig)))
+        return cls(DeburrSpec(burrs=burrs, **surface_params(kw, rig)), rig)
 
-    def __init__(self, spec: DeburrSpec) -> None:
-        super().__init__(spec)
+    def __init__(self, spec: DeburrSpec, rig: Rig) -> None:
+        super().__init__(spec, rig)
         self.burrs: Burrs | None = None
         self._s_prev = 0.0
 

@@ -24,7 +24,7 @@ import numpy as np
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw
 from fpgym.tasks.base import (
-    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs, timed_samples,
+    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs,
 )
 from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
 from fpgym.validation import at_most, interval, length, non_negative, point, positive
@@ -249,23 +249,20 @@ class InsertTask(Task):
                 hole_tilt_range_rad=tuple(float(np.radians(a))
                                           for a in interval("hole_tilt_range_deg", kw["hole_tilt_range_deg"])))
         try:
-            return cls(InsertSpec(**params))
+            spec = InsertSpec(**params)
         except ValueError as exc:
             raise ValueError(str(exc).replace("hole_half_width_m", "hole_clearance_m")) from None
+        return cls(spec, rig)
 
-    def __init__(self, spec: InsertSpec) -> None:
-        super().__init__(spec)
+    def __init__(self, spec: InsertSpec, rig: Rig) -> None:
+        super().__init__(spec, rig)
         self.phases = spec.phases
         self.scored_phases = frozenset({"task", "press"} if spec.timed else {"task"})
+        if spec.timed:  # the plan at the instants the interface measures the TCP and the force, per control step
+            self.steps, tcp, self._f, phases = self.timed_plan()
+            self._z = [p[2] for p in tcp]
+            self._phase_at = list(phases)
         self._reset_episode()
-
-    def bind(self, control_dt: float, tcp_lag_s: float, force_lag_s: float) -> None:
-        super().bind(control_dt, tcp_lag_s, force_lag_s)
-        if not self.spec.timed:
-            return
-        self.steps, tcp, self._f, phase = timed_samples(self.spec, control_dt, tcp_lag_s, force_lag_s)
-        self._z = [p[2] for p in tcp]
-        self._phase_at = [self.phases[i] for i in phase]
 
     def _reset_episode(self) -> None:
         self.terminated = False

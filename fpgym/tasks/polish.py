@@ -26,7 +26,6 @@ from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw, tilt_range
 from fpgym.tasks.base import (
     MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs,
-    timed_samples,
 )
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
 from fpgym.validation import at_most, choice, flag, interval, length, non_negative, point, positive
@@ -249,13 +248,16 @@ class PolishTask(Task):
             task_duration_s: event: planned duration of the motion along the path (planning data) [s].
             max_time_s: event: the episode's time limit [s].
         """
-        return cls(PolishSpec(**surface_params(take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule)),
-                                               rig)))
+        own = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
+        return cls(PolishSpec(**surface_params(own, rig)), rig)
 
-    def __init__(self, spec: PolishSpec) -> None:
-        super().__init__(spec)
+    def __init__(self, spec: PolishSpec, rig: Rig) -> None:
+        super().__init__(spec, rig)
         self.phases = spec.phases
         self.scored_phases = frozenset({"out", "back"} if spec.timed else {"task"})
+        if spec.timed:  # the plan at the instants the interface measures the TCP and the force, per control step
+            self.steps, self._p, self._f, phases = self.timed_plan()
+            self._phase_at = list(phases)
         path = spec.make_path()
         self._circle = isinstance(path, CirclePath)
         start = np.asarray(spec.start_point, dtype=float)
@@ -264,15 +266,6 @@ class PolishTask(Task):
             u = np.subtract(path.end, path.start) / path.length_m
             self._u = u.tolist()
         self._reset_episode()
-
-    # ------------------------------------------------------------------ plan (timed)
-    def bind(self, control_dt: float, tcp_lag_s: float, force_lag_s: float) -> None:
-        """Timed: the plan at the instants the interface measures the TCP and the force, per control step."""
-        super().bind(control_dt, tcp_lag_s, force_lag_s)
-        if not self.spec.timed:
-            return
-        self.steps, self._p, self._f, phase = timed_samples(self.spec, control_dt, tcp_lag_s, force_lag_s)
-        self._phase_at = [self.phases[i] for i in phase]
 
     # ------------------------------------------------------------------ episode
     def _reset_episode(self) -> None:
