@@ -67,15 +67,6 @@ OBS_LIMIT = 1e9
 test, not ``obs @ obs``, which overflows to ``inf`` for finite entries above ≈ 1e154."""
 
 
-def _plain(value: Any) -> Any:
-    """A kwarg's value with tuples as lists (a spec file's and a caller's spelling compare equal)."""
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
-
-
 def observation_fault(obs: np.ndarray) -> str | None:
     """What is wrong with an observation (a non-finite entry, or one beyond :data:`OBS_LIMIT`), or ``None``."""
     peak = float(np.max(np.abs(obs))) if obs.size else 0.0
@@ -171,7 +162,7 @@ class ContactEnv(RenderMixin, gym.Env):
         kwargs = {k: plain_numbers(v) for k, v in kwargs.items()}  # NumPy numbers and arrays as Python's, once
         robot, task, randomize, width, height = (plain_numbers(v) for v in (robot, task, randomize, width, height))
         defaults = composition_defaults(robot, task)
-        self._overrides = sorted(k for k, v in kwargs.items() if k not in defaults or _plain(v) != _plain(defaults[k]))
+        self._overrides = sorted(k for k, v in kwargs.items() if k not in defaults or plain(v) != plain(defaults[k]))
         kwargs = {**defaults, **kwargs}
         self._kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(
             robot=robot, task=task, randomize=randomize, render_mode=render_mode, width=width, height=height,

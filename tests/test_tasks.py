@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from conftest import per_id
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.robots.puma import make_robot
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, quintic
@@ -85,3 +86,20 @@ def test_a_spec_refuses_an_unknown_path() -> None:
         make_task("puma", "polish", path="spiral")
     with pytest.raises(ValueError, match="path"):  # an event-driven polishing task runs along a line
         make_task("irb140", "polish", path="circle")
+
+
+@pytest.mark.parametrize("env_id", per_id())
+def test_every_task_builds_its_step_info_with_the_one_builder(env_id: str) -> None:
+    """Every task's per-step info starts with the same keys, in the same order (fpgym.tasks.base.step_info), at the
+    reset's step and after one; a task's own keys come after them."""
+    import gymnasium as gym
+
+    from fpgym.tasks.base import STEP_INFO_KEYS
+
+    env = gym.make(env_id)
+    _, info = env.reset(seed=0)
+    task_keys = [k for k in env.unwrapped.task.update(0, env.unwrapped.interface.measure())]
+    assert task_keys[: len(STEP_INFO_KEYS)] == list(STEP_INFO_KEYS)
+    _, _, _, _, info = env.step(env.action_space.sample() * 0)
+    assert all(k in info for k in STEP_INFO_KEYS)
+    env.close()

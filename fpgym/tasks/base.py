@@ -139,6 +139,57 @@ def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> d
     return dict(kwargs)
 
 
+STEP_INFO_KEYS = ("time_s", "phase", "pos_err_m", "normal_offset_m", "progress_m", "force_n", "force_d_n",
+                  "force_err_n", "contact", "reward_pos", "reward_force", "reward_progress")
+"""The keys of every task's per-step ``info`` (:func:`step_info`; a task adds its own after them)."""
+
+
+def step_info(spec: Any, k: int, time_s: float, phase: str, pos_err_m: float, normal_offset_m: float,
+              progress_m: float, force_n: float, force_d_n: float, contact: bool, scored_force: bool,
+              reward_progress: float, **extra: Any) -> dict[str, Any]:
+    """A task's ``info`` of control step ``k`` from its errors in the task frame — the one builder, so every task's
+    info has :data:`STEP_INFO_KEYS` (then the task's ``extra``) by construction.
+
+    The reward terms are ``reward_pos = −w_pos·pos_err_m / 1 mm`` and ``reward_force = −w_force·|force_n −
+    force_d_n| / force_scale_n`` (``spec``'s weights; both 0 at step 0, the force term 0 while not ``scored_force``)
+    beside the task's own ``reward_progress``.
+
+    Args:
+        spec: the task's spec (``w_pos``, ``w_force``, ``force_scale_n``).
+        k: the control step (0 after reset).
+        time_s: the control instant [s]; phase: the task's phase.
+        pos_err_m: the position error the task scores (e1 along a surface; the lateral offset in a hole) [m].
+        normal_offset_m: the offset along the normal / the axis from the plan [m].
+        progress_m: how far along the task is (along the path; the peg's depth) [m].
+        force_n, force_d_n: the measured and the desired force along the normal / the axis [N].
+        contact: the tool touched the workpiece in the period.
+        scored_force: the force error counts in the reward (not while approaching).
+        reward_progress: the task's progress term.
+        **extra: the task's own entries (after the common ones).
+    """
+    force_err = force_n - force_d_n
+    if k == 0:
+        r_pos = r_force = 0.0
+    else:
+        r_pos = -spec.w_pos * pos_err_m / MM
+        r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
+    return {
+        "time_s": time_s,
+        "phase": phase,
+        "pos_err_m": pos_err_m,
+        "normal_offset_m": normal_offset_m,
+        "progress_m": progress_m,
+        "force_n": force_n,
+        "force_d_n": force_d_n,
+        "force_err_n": force_err,
+        "contact": contact,
+        "reward_pos": r_pos,
+        "reward_force": r_force,
+        "reward_progress": reward_progress,
+        **extra,
+    }
+
+
 MAX_PLAN_S = 60.0
 """The longest timed motion (``duration_s``) and force ramp (``ramp_s``) a task accepts [s]. The PUMA's joint
 reference is solved by IK at every control step of the plan when the env is built (≈ 0.2 s of construction per

@@ -35,11 +35,21 @@ import numpy as np
 
 from fpgym.randomization import Range, Uniform, offset_draw, parse_draw
 from fpgym.tasks.base import (
-    Measurement, Rig, Task, Workpiece, WorkpieceShape, take_kwargs,
+    Measurement,
+    Rig,
+    Task,
+    Workpiece,
+    WorkpieceShape,
+    step_info,
+    take_kwargs,
 )
 from fpgym.tasks.paths import out_and_back, smooth_ramp
 from fpgym.tasks.polish import (
-    EVENT_KWARGS, EVENT_PHASES, TIMED_KWARGS, TIMED_PHASES, schedule_params, surface_info, surface_score,
+    EVENT_KWARGS,
+    TIMED_KWARGS,
+    SurfaceSpec,
+    schedule_params,
+    surface_score,
 )
 from fpgym.validation import length, non_negative, point, positive
 
@@ -110,73 +120,23 @@ class ArcPath:
 
 
 @dataclass(frozen=True, kw_only=True)
-class CurvedSpec:
-    """Parameters of the curved polishing task (frozen: also the description the experts plan with). The fields
-    without a value are the task's kwargs (:meth:`CurvedTask.from_kwargs`; their defaults live in ``envs/*.toml``)
-    and the tool's radius; a field of the other schedule is ``None``.
+class CurvedSpec(SurfaceSpec):
+    """Parameters of the curved polishing task: a surface task's (:class:`~fpgym.tasks.polish.SurfaceSpec`:
+    ``surface_z_m`` is the planned crown's height, ``path_center`` the crown's point at the path's middle — the
+    axis runs along x under it —, ``path_length_m`` the arc length on the planned surface) and the cylinder's (the
+    task's kwargs, :meth:`CurvedTask.from_kwargs`, and the tool's radius).
 
     Attributes:
-        timed: the task plans the motion in time (:meth:`sample`); else the controller times it (event).
-        force_n: desired normal force [N].
-        friction: dry friction ζ between tool and workpiece (its compiled value; randomised around it).
-        contact: force mode; ``False`` = position tracking only (the workpiece does not collide; timed only).
-        surface_z_m: planned height of the cylinder's crown [m].
-        path_center: (x, y) of the crown's point at the path's middle [m] (the axis runs along x under it).
-        path_length_m: the path's arc length on the planned surface [m].
         radius_m: the radius the plan assumes [m] (a privileged controller's spec holds the true one).
         tool_radius_m: the tool tip's radius [m] (the TCP is its lowest point).
         true_radius: the draw of the cylinder's real radius per level [m].
-        surface_offset: the draw of its real height offset per level [m].
-        w_pos, w_force, w_progress: reward weights.
-        force_scale_n: the force error that costs ``w_force`` per step [N].
-        duration_s: timed: out + back [s].
-        ramp_s: timed: force ramp-in at rest [s].
-        start_gap_m: event: start height of the tool tip above the planned start [m].
-        approach_speed_mps: event: average approach speed (planning data for the controller) [m/s].
-        task_duration_s: event: planned duration of the motion along the path (planning data) [s].
-        max_time_s: event: episode time limit [s].
         half_length_m: the cylinder's half length along its axis [m] (constant; the path is on its mid-plane).
-        settle_s, end_tolerance_m, pos_tolerance_m, force_rms_fraction, friction_speed_eps: as the polishing
-            task's (:class:`~fpgym.tasks.polish.PolishSpec`; constants).
     """
 
-    timed: bool
-    force_n: float
-    friction: float
-    contact: bool
-    surface_z_m: float
-    path_center: tuple[float, float]
-    path_length_m: float
     radius_m: float
     tool_radius_m: float
     true_radius: Range | Uniform
-    surface_offset: Range | Uniform
-    w_pos: float
-    w_force: float
-    w_progress: float
-    force_scale_n: float
-    duration_s: float | None = None
-    ramp_s: float | None = None
-    start_gap_m: float | None = None
-    approach_speed_mps: float | None = None
-    task_duration_s: float | None = None
-    max_time_s: float | None = None
     half_length_m: float = 0.1
-    settle_s: float = 0.3
-    end_tolerance_m: float = 3e-3
-    pos_tolerance_m: float = 1e-3
-    force_rms_fraction: float = 0.1
-    friction_speed_eps: float = 1e-3
-
-    @property
-    def total_s(self) -> float:
-        """Timed: the episode's length [s], ramp + out + back."""
-        return self.ramp_s + self.duration_s
-
-    @property
-    def phases(self) -> tuple[str, ...]:
-        """The phase names (timed or event)."""
-        return TIMED_PHASES if self.timed else EVENT_PHASES
 
     @property
     def half_angle_rad(self) -> float:
@@ -438,8 +398,8 @@ class CurvedTask(Task):
             r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
         fx, fy, fz = meas.force.tolist()
         force = -(fy * ny + fz * nz)  # along the true inward normal
-        return surface_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, force, force_d, contact,
-                            scored_force, r_progress)
+        return step_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, force, force_d, contact,
+                         scored_force, r_progress)
 
     def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
         surface_score(self.spec, self.scored_phases, infos, card)

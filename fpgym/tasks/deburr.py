@@ -26,7 +26,14 @@ from typing import Any
 import numpy as np
 
 from fpgym.tasks.base import MM, Measurement, Rig, take_kwargs
-from fpgym.tasks.polish import EVENT_KWARGS, SURFACE_KWARGS, TIMED_KWARGS, PolishSpec, PolishTask, surface_params
+from fpgym.tasks.polish import (
+    EVENT_KWARGS,
+    SURFACE_KWARGS,
+    TIMED_KWARGS,
+    PolishSpec,
+    PolishTask,
+    surface_params,
+)
 from fpgym.validation import interval, non_negative, positive
 
 MAX_BURRS = 100

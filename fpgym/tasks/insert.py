@@ -24,7 +24,16 @@ import numpy as np
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw
 from fpgym.tasks.base import (
-    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs,
+    MAX_EPISODE_S,
+    MAX_PLAN_S,
+    MIN_PLAN_S,
+    Measurement,
+    Rig,
+    Task,
+    Workpiece,
+    flat_wrench,
+    step_info,
+    take_kwargs,
 )
 from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
 from fpgym.validation import at_most, interval, length, non_negative, point, positive
@@ -329,30 +338,9 @@ class InsertTask(Task):
             seated = depth >= spec.insert_depth_m - spec.depth_tolerance_m and not moving
             self._settled = self._settled + 1 if seated else 0
             self.terminated = self._settled * self.control_dt >= spec.settle_s - 1e-9
-        force = meas.force_n
-        force_err = force - force_d
-        if k == 0:
-            r_pos = r_force = r_progress = 0.0
-        else:
-            r_pos = -spec.w_pos * lateral / MM
-            r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
-            r_progress = spec.w_progress * (depth - before) / spec.insert_depth_m
-        return {
-            "time_s": meas.time_s,
-            "phase": self.phase,
-            "pos_err_m": lateral,
-            "normal_offset_m": axial,
-            "progress_m": depth,
-            "insert_depth_m": depth,
-            "lateral_offset_m": lateral,
-            "force_n": force,
-            "force_d_n": force_d,
-            "force_err_n": force_err,
-            "contact": contact,
-            "reward_pos": r_pos,
-            "reward_force": r_force,
-            "reward_progress": r_progress,
-        }
+        r_progress = spec.w_progress * (depth - before) / spec.insert_depth_m if k > 0 else 0.0
+        return step_info(spec, k, meas.time_s, self.phase, lateral, axial, depth, meas.force_n, force_d, contact,
+                         scored_force, r_progress, insert_depth_m=depth, lateral_offset_m=lateral)
 
     def inserted(self, depth_m: float, lateral_m: float) -> bool:
         """The peg is in the hole at the target depth (module docstring)."""

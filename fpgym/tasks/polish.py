@@ -25,10 +25,28 @@ import numpy as np
 from fpgym.controllers.torque_split import friction_deflected_force
 from fpgym.randomization import Range, Uniform, offset_draw, tilt_range
 from fpgym.tasks.base import (
-    MAX_EPISODE_S, MAX_PLAN_S, MIN_PLAN_S, MM, Measurement, Rig, Task, Workpiece, flat_wrench, take_kwargs,
+    MAX_EPISODE_S,
+    MAX_PLAN_S,
+    MIN_PLAN_S,
+    Measurement,
+    Rig,
+    Task,
+    Workpiece,
+    flat_wrench,
+    step_info,
+    take_kwargs,
 )
 from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, smooth_ramp
-from fpgym.validation import at_most, choice, flag, interval, length, non_negative, point, positive
+from fpgym.validation import (
+    at_most,
+    choice,
+    flag,
+    interval,
+    length,
+    non_negative,
+    point,
+    positive,
+)
 
 SURFACE_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "surface_offset_m",
                   "surface_tilt_deg", "w_pos", "w_force", "w_progress", "force_scale_n")
@@ -47,35 +65,28 @@ moving along the path), ``task`` (moving along it: scored)."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class PolishSpec:
-    """Parameters of a polishing task (frozen: also the description the experts plan with). The fields without a
-    value are the task's kwargs (:meth:`PolishTask.from_kwargs`; their defaults live in ``envs/*.toml``); a field
-    of the other schedule is ``None``.
+class SurfaceSpec:
+    """What every surface task's spec has (:class:`PolishSpec`, :class:`~fpgym.tasks.curved.CurvedSpec`; frozen:
+    also the description the experts plan with). The fields without a value are the task's kwargs (their defaults
+    live in ``envs/``); a field of the other schedule is ``None``.
 
     Attributes:
-        timed: the task plans the motion in time (:meth:`sample`); else the controller times it (event).
-        path: ``"line"`` (along +y, centred on ``path_center``) or ``"circle"`` (around it; timed only).
+        timed: the task plans the motion in time (``sample``); else the controller times it (event).
         force_n: desired normal force [N].
         friction: dry friction ζ between tool and workpiece (its compiled value; randomised around it).
         contact: force mode; ``False`` = position tracking only (the workpiece does not collide).
-        surface_z_m: planned height of the workpiece's top face [m].
+        surface_z_m: planned height of the workpiece's top face (a cylinder's crown) [m].
         path_center: (x, y) of the path's centre on the surface [m].
-        path_length_m: length of the line [m].
-        circle_radius_m: timed: radius of the circle [m].
+        path_length_m: the path's length on the planned surface [m].
+        surface_offset: the draw of the surface's real height offset per level [m].
+        w_pos, w_force, w_progress: reward weights.
+        force_scale_n: the force error that costs ``w_force`` per step [N].
         duration_s: timed: out + back [s].
         ramp_s: timed: force ramp-in at rest [s].
         start_gap_m: event: start height of the tool tip above the planned surface [m].
         approach_speed_mps: event: average approach speed (planning data for the controller) [m/s].
         task_duration_s: event: planned duration of the motion along the path (planning data) [s].
         max_time_s: event: episode time limit [s].
-        surface_offset: the draw of the surface's real height offset per level [m].
-        surface_tilt: the draw of the workpiece's real tilt about the x axis through the path's start, per level
-            [rad] (the surface rises ``tan θ`` per metre along +y: a workpiece seated on its fixture out of level —
-            unknown to the controllers, which plan on a level surface).
-        w_pos, w_force, w_progress: reward weights.
-        force_scale_n: the force error that costs ``w_force`` per step [N].
-        tilt_rad: the slope the plan assumes (a controller given the true tilt plans with it, :meth:`with_truth`;
-            the task's own spec keeps 0, the level surface it was drawn for) [rad].
         settle_s: event: the goal must hold this long to end the episode [s] (constant).
         end_tolerance_m: event: the path counts as covered this close to its end [m] (the thesis' force law
             slows the feed against friction, so the planned end may be reached a little short; constant).
@@ -85,7 +96,6 @@ class PolishSpec:
     """
 
     timed: bool
-    path: str
     force_n: float
     friction: float
     contact: bool
@@ -93,24 +103,52 @@ class PolishSpec:
     path_center: tuple[float, float]
     path_length_m: float
     surface_offset: Range | Uniform
-    surface_tilt: Range | Uniform
     w_pos: float
     w_force: float
     w_progress: float
     force_scale_n: float
-    circle_radius_m: float | None = None
     duration_s: float | None = None
     ramp_s: float | None = None
     start_gap_m: float | None = None
     approach_speed_mps: float | None = None
     task_duration_s: float | None = None
     max_time_s: float | None = None
-    tilt_rad: float = 0.0
     settle_s: float = 0.3
     end_tolerance_m: float = 3e-3
     pos_tolerance_m: float = 1e-3
     force_rms_fraction: float = 0.1
     friction_speed_eps: float = 1e-3
+
+    @property
+    def total_s(self) -> float:
+        """Timed: the episode's length [s], ramp + out + back."""
+        return self.ramp_s + self.duration_s
+
+    @property
+    def phases(self) -> tuple[str, ...]:
+        """The phase names (timed or event)."""
+        return TIMED_PHASES if self.timed else EVENT_PHASES
+
+
+@dataclass(frozen=True, kw_only=True)
+class PolishSpec(SurfaceSpec):
+    """Parameters of a polishing task: a surface task's (:class:`SurfaceSpec`) and its path's (the task's kwargs,
+    :meth:`PolishTask.from_kwargs`).
+
+    Attributes:
+        path: ``"line"`` (along +y, centred on ``path_center``) or ``"circle"`` (around it; timed only).
+        circle_radius_m: timed: radius of the circle [m].
+        surface_tilt: the draw of the workpiece's real tilt about the x axis through the path's start, per level
+            [rad] (the surface rises ``tan θ`` per metre along +y: a workpiece seated on its fixture out of level —
+            unknown to the controllers, which plan on a level surface).
+        tilt_rad: the slope the plan assumes (a controller given the true tilt plans with it, :meth:`with_truth`;
+            the task's own spec keeps 0, the level surface it was drawn for) [rad].
+    """
+
+    path: str
+    surface_tilt: Range | Uniform
+    circle_radius_m: float | None = None
+    tilt_rad: float = 0.0
 
     def __post_init__(self) -> None:
         if self.path not in ("line", "circle"):
@@ -123,16 +161,6 @@ class PolishSpec:
         """Whether the task draws a tilt of the workpiece (:attr:`surface_tilt` is not the constant 0)."""
         t = self.surface_tilt
         return isinstance(t, Range) or t.high > t.low or t.low != 0.0
-
-    @property
-    def total_s(self) -> float:
-        """Timed: the episode's length [s], ramp + out + back."""
-        return self.ramp_s + self.duration_s
-
-    @property
-    def phases(self) -> tuple[str, ...]:
-        """The phase names (timed or event)."""
-        return TIMED_PHASES if self.timed else EVENT_PHASES
 
     @cached_property
     def _path(self) -> LinePath | CirclePath:
@@ -349,38 +377,11 @@ class PolishTask(Task):
             self._settled = self._settled + 1 if at_end else 0
             self.terminated = self._settled * self.control_dt >= spec.settle_s - 1e-9
             r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
-        return surface_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, meas.force_n, force_d, contact,
-                            scored_force, r_progress)
+        return step_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, meas.force_n, force_d, contact,
+                         scored_force, r_progress)
 
     def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
         surface_score(self.spec, self.scored_phases, infos, card)
-
-
-def surface_info(spec: Any, k: int, time_s: float, phase: str, pos_err: float, normal: float, along: float,
-                 force: float, force_d: float, contact: bool, scored_force: bool, r_progress: float) -> dict[str, Any]:
-    """A surface task's ``info`` of control step ``k`` from its errors (``spec``: ``w_pos``, ``w_force``,
-    ``force_scale_n``): the reward terms ``−w_pos·e1/1 mm`` and ``−w_force·|e3|/force_scale_n`` (0 at step 0, the
-    force term 0 while not ``scored_force``) beside the given ``r_progress``."""
-    force_err = force - force_d
-    if k == 0:
-        r_pos = r_force = 0.0
-    else:
-        r_pos = -spec.w_pos * pos_err / MM
-        r_force = -spec.w_force * abs(force_err) / spec.force_scale_n if scored_force else 0.0
-    return {
-        "time_s": time_s,
-        "phase": phase,
-        "pos_err_m": pos_err,
-        "normal_offset_m": normal,
-        "progress_m": along,
-        "force_n": force,
-        "force_d_n": force_d,
-        "force_err_n": force_err,
-        "contact": contact,
-        "reward_pos": r_pos,
-        "reward_force": r_force,
-        "reward_progress": r_progress,
-    }
 
 
 def surface_score(spec: Any, scored_phases: frozenset[str], infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
