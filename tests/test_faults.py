@@ -3,8 +3,8 @@ written as they arrive, a dead worker is retried, a stuck one cancelled at its t
 request refused in one line, and ``--resume`` completes a run with rows identical to a fault-free one — on the local
 backend (this process and a pool) and on a local ``ray.init(num_cpus=2)``.
 
-Faults are injected by the test hook ``FPGYM_FAULT_INJECT`` (:data:`fpgym.eval.runner.FAULT_ENV`), which the
-driver reads and ships with every job (so it reaches Ray workers that started before the test set it)."""
+Faults are injected by ``tests/faults.py`` through the job hook (:mod:`fpgym.eval.job_hook`), which the driver
+reads and ships with every job (so it reaches Ray workers that started before the test set it)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,9 @@ import pytest
 
 from conftest import load_script
 
-from fpgym.eval.runner import FAULT_ENV, JobFailures, run_jobs
+from faults import hook
+from fpgym.eval.job_hook import HOOK_ENV
+from fpgym.eval.runner import JobFailures, run_jobs
 
 ENV = "fpgym/Irb140Polish-v0"
 SHORT = {"max_time_s": 0.5}
@@ -34,7 +36,7 @@ def evaluate():
 def clean(evaluate, tmp_path_factory) -> dict:
     """The fault-free run's JSON (episodes and aggregate), the reference every recovered run must equal."""
     out = tmp_path_factory.mktemp("clean") / "clean.json"
-    os.environ.pop(FAULT_ENV, None)
+    os.environ.pop(HOOK_ENV, None)
     assert evaluate.main([*ARGS, "--json", str(out)]) == 0
     return json.loads(out.read_text())
 
@@ -52,7 +54,7 @@ def _rows(path: Path) -> list[dict]:
 
 
 def test_run_jobs_collects_failures_per_job(monkeypatch) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=1:raise")
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))
     seen = []
     with pytest.raises(JobFailures) as info:
         run_jobs(JOBS, SHORT, progress=False, on_result=lambda k, result: seen.append(k))
@@ -62,15 +64,15 @@ def test_run_jobs_collects_failures_per_job(monkeypatch) -> None:
     (failure,) = exc.failures
     assert (failure.index, failure.kind, failure.job) == (1, "error", JOBS[1])
     assert str(failure) == (f"{ENV} · expert · seed 1 · randomize none: RuntimeError: injected fault "
-                            f"({FAULT_ENV}) in the episode of seed 1")
+                            "in the episode of seed 1")
     assert "1 of 3 jobs failed" in str(exc) and "\n" not in str(exc)
     assert isinstance(exc.__cause__, RuntimeError) and failure.exception is exc.__cause__  # its traceback kept
-    monkeypatch.delenv(FAULT_ENV)
+    monkeypatch.delenv(HOOK_ENV)
     assert len(run_jobs(JOBS, SHORT, progress=False)) == 3  # fault-free: the plain list, as before
 
 
 def test_an_exception_keeps_the_finished_rows(evaluate, clean, tmp_path: Path, monkeypatch, capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=1:raise")
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))
     out = tmp_path / "out.json"
     assert evaluate.main([*ARGS, "--json", str(out)]) == 1
     (line,) = _errors(capsys)
@@ -84,14 +86,14 @@ def test_an_exception_keeps_the_finished_rows(evaluate, clean, tmp_path: Path, m
 
 def test_resume_runs_only_the_rest(evaluate, clean, tmp_path: Path, monkeypatch, capsys) -> None:
     out, rows_file = tmp_path / "out.json", tmp_path / "rows.jsonl"
-    monkeypatch.setenv(FAULT_ENV, "seed=0:raise;seed=2:raise")
+    monkeypatch.setenv(HOOK_ENV, hook("seed=0:raise;seed=2:raise"))
     assert evaluate.main([*ARGS, "--json", str(out), "--rows", str(rows_file)]) == 1
     assert [r["seed"] for r in _rows(rows_file)] == [1]
     with rows_file.open("a") as f:  # a half-written last line, and a row of other env kwargs
         f.write(json.dumps({"key": {"env": ENV, "env_kwargs": {"max_time_s": 0.7}, "policy": "expert",
                                     "randomize": "none", "seed": 0}, "row": clean["episodes"][0]}) + "\n")
         f.write('{"key": {"env": "fpgym/Irb140Polish-v0", "seed": 2}, "row": {"env": "fpgym/Irb1')
-    monkeypatch.setenv(FAULT_ENV, "seed=1:raise")  # seed 1 must not run again
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))  # seed 1 must not run again
     capsys.readouterr()
     assert evaluate.main([*ARGS, "--json", str(out), "--rows", str(rows_file), "--resume"]) == 0
     assert "resuming: 1 of 3 episodes already in" in capsys.readouterr().err
@@ -101,7 +103,7 @@ def test_resume_runs_only_the_rest(evaluate, clean, tmp_path: Path, monkeypatch,
 
 
 def test_exceptions_retried_only_when_asked(evaluate, clean, tmp_path: Path, monkeypatch, capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, f"seed=2:raise-once:{tmp_path / 'marker'}")
+    monkeypatch.setenv(HOOK_ENV, hook(f"seed=2:raise-once:{tmp_path / 'marker'}"))
     assert evaluate.main([*ARGS, "--json", str(tmp_path / "a.json")]) == 1
     assert "seed 2 · randomize none: RuntimeError: injected fault" in _errors(capsys)[0]
     (tmp_path / "marker").unlink()
@@ -111,7 +113,7 @@ def test_exceptions_retried_only_when_asked(evaluate, clean, tmp_path: Path, mon
 
 @pytest.mark.slow  # a fault run: it waits for its timeouts and restarts
 def test_local_pool_timeout_and_dead_worker(evaluate, clean, tmp_path: Path, monkeypatch, capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, f"seed=0:kill:{tmp_path / 'marker'};seed=1:hang")
+    monkeypatch.setenv(HOOK_ENV, hook(f"seed=0:kill:{tmp_path / 'marker'};seed=1:hang"))
     out = tmp_path / "out.json"
     start = time.monotonic()
     assert evaluate.main([*ARGS, "--workers", "2", "--timeout", "4", "--json", str(out)]) == 1
@@ -125,7 +127,7 @@ def test_local_pool_timeout_and_dead_worker(evaluate, clean, tmp_path: Path, mon
 
 @pytest.mark.slow  # a fault run: it waits for its timeouts and restarts
 def test_a_worker_that_keeps_dying_is_named(monkeypatch, tmp_path: Path) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=1:kill")  # every time
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:kill"))  # every time
     with pytest.raises(JobFailures) as info:
         run_jobs(JOBS, SHORT, workers=2, progress=False, retries=1)
     (failure,) = info.value.failures  # its neighbours in flight are rerun alone, not blamed
@@ -141,7 +143,7 @@ def test_a_worker_that_keeps_dying_is_named(monkeypatch, tmp_path: Path) -> None
 
 def test_ray_exception_keeps_rows_and_names_the_job(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,
                                                     capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=2:raise")
+    monkeypatch.setenv(HOOK_ENV, hook("seed=2:raise"))
     out = tmp_path / "out.json"
     assert evaluate.main([*ARGS, "--backend", "ray", "--json", str(out)]) == 1
     (line,) = _errors(capsys)
@@ -154,7 +156,7 @@ def test_ray_exception_keeps_rows_and_names_the_job(local_ray, evaluate, clean, 
 
 def test_ray_retries_a_killed_worker(local_ray, evaluate, clean, tmp_path: Path, monkeypatch) -> None:
     marker = tmp_path / "marker"
-    monkeypatch.setenv(FAULT_ENV, f"seed=1:kill:{marker}")
+    monkeypatch.setenv(HOOK_ENV, hook(f"seed=1:kill:{marker}"))
     out = tmp_path / "out.json"
     assert evaluate.main([*ARGS, "--backend", "ray", "--json", str(out)]) == 0
     assert marker.exists()
@@ -162,7 +164,7 @@ def test_ray_retries_a_killed_worker(local_ray, evaluate, clean, tmp_path: Path,
 
 
 def test_ray_worker_dying_without_retries_is_named(local_ray, tmp_path: Path, monkeypatch) -> None:
-    monkeypatch.setenv(FAULT_ENV, f"seed=1:kill:{tmp_path / 'marker'}")
+    monkeypatch.setenv(HOOK_ENV, hook(f"seed=1:kill:{tmp_path / 'marker'}"))
     with pytest.raises(JobFailures) as info:
         run_jobs(JOBS, SHORT, progress=False, backend="ray", retries=0)
     (failure,) = info.value.failures
@@ -172,7 +174,7 @@ def test_ray_worker_dying_without_retries_is_named(local_ray, tmp_path: Path, mo
 
 def test_ray_cancels_a_frozen_task_at_its_timeout(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,
                                                    capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=0:stop")  # its worker SIGSTOPs itself
+    monkeypatch.setenv(HOOK_ENV, hook("seed=0:stop"))  # its worker SIGSTOPs itself
     out = tmp_path / "out.json"
     start = time.monotonic()
     assert evaluate.main([*ARGS, "--backend", "ray", "--timeout", "4", "--json", str(out)]) == 1
@@ -193,16 +195,16 @@ def test_ray_impossible_resources_exit_2(local_ray, evaluate, tmp_path: Path, ca
 
 def test_ray_resume_matches_a_fault_free_run(local_ray, evaluate, clean, tmp_path: Path, monkeypatch) -> None:
     out, rows_file = tmp_path / "out.json", tmp_path / "rows.jsonl"
-    monkeypatch.setenv(FAULT_ENV, "seed=1:raise")
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))
     assert evaluate.main([*ARGS, "--backend", "ray", "--json", str(out), "--rows", str(rows_file)]) == 1
-    monkeypatch.delenv(FAULT_ENV)
+    monkeypatch.delenv(HOOK_ENV)
     assert evaluate.main([*ARGS, "--backend", "ray", "--json", str(out), "--rows", str(rows_file), "--resume"]) == 0
     assert _dump(json.loads(out.read_text())) == _dump(clean)
 
 
 @pytest.mark.slow  # a fault run: it waits for its timeouts and restarts
 def test_a_timeout_in_this_process_runs_the_jobs_in_a_worker(monkeypatch) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=0:stop")  # frozen (SIGSTOP): only a worker process can be abandoned
+    monkeypatch.setenv(HOOK_ENV, hook("seed=0:stop"))  # frozen (SIGSTOP): only a worker process can be abandoned
     start = time.monotonic()
     with pytest.raises(JobFailures) as info:
         run_jobs(JOBS[:2], SHORT, progress=False, timeout=3)
@@ -243,7 +245,7 @@ def test_local_workers_exit_when_their_driver_is_killed(tmp_path: Path) -> None:
     import sys
 
     code = ("import os; from fpgym.eval.runner import run_jobs; "
-            f"os.environ[{FAULT_ENV!r}] = 'seed=0:hang;seed=1:hang'; "
+            f"os.environ[{HOOK_ENV!r}] = {hook('seed=0:hang;seed=1:hang')!r}; "
             f"run_jobs({JOBS[:2]!r}, {SHORT!r}, workers=2, progress=False)")
     driver = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     workers: list[int] = []
@@ -266,3 +268,17 @@ def test_local_workers_exit_when_their_driver_is_killed(tmp_path: Path) -> None:
         for w in set(workers) | set(_children(driver.pid)):  # whatever is left (this test's failure): not leaked
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+def test_the_job_hook_calls_its_function_and_refuses_a_malformed_one(tmp_path: Path) -> None:
+    """fpgym.eval.job_hook knows nothing of faults: it calls FUNCTION(ARGUMENT, seed) of the named file; unset, it
+    does nothing; a value not of the form PATH:FUNCTION:ARGUMENT is refused naming the variable."""
+    from fpgym.eval.job_hook import call_hook
+
+    probe = tmp_path / "probe.py"
+    probe.write_text("def probe(argument, seed):\n    raise ValueError(f'{argument}|{seed}')\n")
+    with pytest.raises(ValueError, match=r"^a:b\|3$"):
+        call_hook(f"{probe}:probe:a:b", 3)
+    call_hook(None, 3)
+    with pytest.raises(RuntimeError, match=f"{HOOK_ENV} must be PATH:FUNCTION:ARGUMENT"):
+        call_hook("no-colon", 1)

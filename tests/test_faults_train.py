@@ -5,7 +5,7 @@ timeout; an impossible CPU request ends in one line (exit 2) before anything is 
 complete runs and continues the rest; nothing temporary is left but a failed run's checkpoint, kept on purpose —
 on the local backend and on a local ``ray.init(num_cpus=2)``.
 
-Faults come from the test hook ``FPGYM_FAULT_INJECT`` (:data:`fpgym.eval.runner.FAULT_ENV`), which a training run
+Faults come from ``tests/faults.py`` through the job hook (:mod:`fpgym.eval.job_hook`), which a training run
 fires after each checkpoint it writes (``seed=<its training seed>:...``)."""
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ from conftest import load_script
 
 pytest.importorskip("stable_baselines3")
 
-from fpgym.eval.runner import FAULT_ENV  # noqa: E402
+from faults import hook  # noqa: E402
+from fpgym.eval.job_hook import HOOK_ENV  # noqa: E402
 
 pytestmark = pytest.mark.timeout(150)  # every test bounded; the ones that train have their own
 
@@ -71,7 +72,7 @@ def _on_disk(root: Path) -> list[str]:
 def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, monkeypatch, capsys) -> None:
     out = tmp_path / "sweep"
     args = [*TINY, "--backend", "local", "--seed", "0", "1", "--out", str(out)]
-    monkeypatch.setenv(FAULT_ENV, "seed=0:raise")  # after its first checkpoint, every time
+    monkeypatch.setenv(HOOK_ENV, hook("seed=0:raise"))  # after its first checkpoint, every time
     code, lines = _main(capsys, *args)
     assert code == 1 and len(lines) == 1
     (line,) = lines
@@ -87,10 +88,10 @@ def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, 
     assert "seed 0" in (out / "sweep.md").read_text() and _name(1) in (out / "sweep.md").read_text()
     finished = (out / _name(1) / "model.zip").read_bytes()
 
-    monkeypatch.delenv(FAULT_ENV)
+    monkeypatch.delenv(HOOK_ENV)
     code, lines = _main(capsys, *args)  # without --resume a finished run is refused, as before
     assert code == 2 and "holds a run already" in lines[-1] and "--resume" in lines[-1]
-    monkeypatch.setenv(FAULT_ENV, "seed=1:raise")  # seed 1 is complete: it must not run again
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))  # seed 1 is complete: it must not run again
     code, lines = _main(capsys, *args, "--resume")
     assert code == 0 and lines == []
     assert _start_step(out / _name(0)) == 100  # continued from the kept checkpoint
@@ -104,7 +105,7 @@ def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, 
 @pytest.mark.timeout(120)
 def test_local_exception_retried_only_when_asked_from_its_checkpoint(tmp_path: Path, monkeypatch, capsys) -> None:
     marker = tmp_path / "marker"
-    monkeypatch.setenv(FAULT_ENV, f"seed=1:raise-once:{marker}")
+    monkeypatch.setenv(HOOK_ENV, hook(f"seed=1:raise-once:{marker}"))
     out = tmp_path / "sweep"
     code, lines = _main(capsys, *TINY, "--backend", "local", "--seed", "1", "--out", str(out))
     assert code == 1 and "seed 1 · scale 0.5 · policy_period 1 · randomize train: RuntimeError" in lines[-1]
@@ -187,7 +188,7 @@ def test_the_default_timeout_grows_with_the_run() -> None:
 @pytest.mark.timeout(150)
 def test_ray_killed_worker_is_retried_from_its_checkpoint(local_ray, tmp_path: Path, monkeypatch, capsys) -> None:
     marker = tmp_path / "marker"
-    monkeypatch.setenv(FAULT_ENV, f"seed=1:kill:{marker};seed=0:raise")  # seed 1's worker dies once; seed 0 raises
+    monkeypatch.setenv(HOOK_ENV, hook(f"seed=1:kill:{marker};seed=0:raise"))  # seed 1's worker dies once; seed 0 raises
     out = tmp_path / "sweep"
     code, lines = _main(capsys, *TINY, "--seed", "0", "1", "--out", str(out))
     assert code == 1 and marker.exists()
@@ -198,7 +199,7 @@ def test_ray_killed_worker_is_retried_from_its_checkpoint(local_ray, tmp_path: P
     _assert_whole(out / _name(1))
     assert _on_disk(out) == [f"{_name(0)}.partial", _name(1), "sweep.json", "sweep.md"]
 
-    monkeypatch.delenv(FAULT_ENV)
+    monkeypatch.delenv(HOOK_ENV)
     code, lines = _main(capsys, *TINY, "--seed", "0", "1", "--out", str(out), "--resume")
     assert code == 0 and lines == []
     assert _start_step(out / _name(0)) == 100
@@ -209,7 +210,7 @@ def test_ray_killed_worker_is_retried_from_its_checkpoint(local_ray, tmp_path: P
 
 @pytest.mark.timeout(120)
 def test_ray_cancels_a_frozen_run_at_its_timeout(local_ray, tmp_path: Path, monkeypatch, capsys) -> None:
-    monkeypatch.setenv(FAULT_ENV, "seed=0:stop")  # its worker SIGSTOPs itself after the first checkpoint
+    monkeypatch.setenv(HOOK_ENV, hook("seed=0:stop"))  # its worker SIGSTOPs itself after the first checkpoint
     out = tmp_path / "sweep"
     start = time.monotonic()
     code, lines = _main(capsys, *TINY, "--seed", "0", "--timeout", "20", "--out", str(out))

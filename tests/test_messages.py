@@ -17,7 +17,8 @@ import pytest
 
 import fpgym
 from conftest import REPO, load_script
-from fpgym.eval.runner import FAULT_ENV
+from faults import hook
+from fpgym.eval.job_hook import HOOK_ENV
 from fpgym.extras import EXTRAS, MissingExtraError, require
 
 PLOTS_LINE = 'evaluate.py: error: --plots needs the viz extra (matplotlib is not installed): pip install "fpgym[viz]"'
@@ -296,7 +297,7 @@ def test_evaluate_writes_only_where_told_and_names_every_file(evaluate, tmp_path
 def test_evaluate_keeps_its_default_rows_file_under_results(evaluate, tmp_path, monkeypatch, capsys) -> None:
     """A run with a failed episode and no --json/--csv/--rows keeps its rows file: under results/ (ignored by git)."""
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv(FAULT_ENV, "seed=1:raise")
+    monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))
     assert evaluate.main([*SHORT, "--episodes", "2"]) == 1
     assert [str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file()] == [
         "results/evaluate_rows.jsonl"]

@@ -21,6 +21,7 @@ import numpy as np
 from fpgym.policies.registry import (  # noqa: F401  (make_policy, supports, why_not: the runner's API too)
     CLI_NAMES, interface_kind, lookup, make_policy, policy_env_kwargs, supports, why_not,
 )
+from fpgym.eval.job_hook import call_hook, read_hook
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -146,68 +147,30 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
     return env_id, policy, int(seed), kwargs
 
 
-FAULT_ENV = "FPGYM_FAULT_INJECT"
-"""A test hook (``tests/test_faults.py``), read once by :func:`run_jobs` on the driver and shipped with every job:
-``FPGYM_FAULT_INJECT="seed=3:raise"`` makes the job of seed 3 raise a ``RuntimeError``; ``seed=3:hang`` makes it
-sleep for an hour; ``seed=3:stop`` freezes its process (SIGSTOP); ``seed=3:kill`` makes its worker process kill
-itself (SIGKILL), ``seed=3:kill:MARKER`` only until the file ``MARKER`` exists (the fault creates it first, so the
-retry succeeds); ``seed=3:raise-once:MARKER`` raises likewise only once. Several, separated by ``;``. Unset:
-nothing."""
-
-
-def inject_fault(fault: str | None, seed: int) -> None:
-    """The faults of :data:`FAULT_ENV` for this seed (a test hook; nothing without one)."""
-    if not fault:
-        return
-    import os
-    import signal
-    import time
-
-    for part in fault.split(";"):
-        where, _, what = part.strip().partition(":")
-        if where != f"seed={seed}":
-            continue
-        action, _, arg = what.partition(":")
-        if action == "raise":
-            raise RuntimeError(f"injected fault ({FAULT_ENV}) in the episode of seed {seed}")
-        if action == "hang":
-            time.sleep(3600)
-        if action == "stop":  # frozen: SIGSTOP to itself
-            os.kill(os.getpid(), signal.SIGSTOP)
-        if action == "kill" and not arg:
-            os.kill(os.getpid(), signal.SIGKILL)
-        if action in ("kill", "raise-once") and not os.path.exists(arg):
-            with open(arg, "w", encoding="utf-8") as f:
-                f.write(str(os.getpid()))
-            if action == "raise-once":
-                raise RuntimeError(f"injected fault ({FAULT_ENV}) in the episode of seed {seed}, once")
-            os.kill(os.getpid(), signal.SIGKILL)
-
-
 def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
             recording: Any = None, model: dict[str, bytes] | None = None,
-            trust: bool = False, fault: str | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+            trust: bool = False, hook: str | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
     ``model``: the bytes of the job's saved model, if it names one (read once by the caller); ``trust``:
-    :func:`rollout`'s; ``fault``: the test hook :data:`FAULT_ENV`'s value."""
+    :func:`rollout`'s; ``hook``: the job hook's value (:mod:`fpgym.eval.job_hook`: the tests' faults)."""
     env_id, policy, seed, kwargs = job_kwargs(job, env_kwargs)
-    inject_fault(fault, seed)
+    call_hook(hook, seed)
     row, traces = rollout(env_id, policy, seed, kwargs, trace=trace, recording=recording, model=model, trust=trust)
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
 
 
 def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None,
-                 trust: bool = False, fault: str | None = None) -> Any:
+                 trust: bool = False, hook: str | None = None) -> Any:
     """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes, loaded
     as here: :func:`rollout`)."""
     import fpgym  # noqa: F401  (registers the ids in the worker process)
 
-    return run_job(job, env_kwargs, trace, model=model, trust=trust, fault=fault)
+    return run_job(job, env_kwargs, trace, model=model, trust=trust, hook=hook)
 
 
 def _job(args: tuple[Job, dict[str, Any], bool, bool, str | None]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    job, env_kwargs, trace, trust, fault = args
-    return run_job(job, env_kwargs, trace, trust=trust, fault=fault)
+    job, env_kwargs, trace, trust, hook = args
+    return run_job(job, env_kwargs, trace, trust=trust, hook=hook)
 
 
 def job_name(job: Job, env_kwargs: dict[str, Any] | None = None) -> str:
@@ -368,9 +331,8 @@ def run_jobs(
     if any(t is not None and not t > 0 for t in limits):
         raise ValueError(f"a timeout must be > 0 s, got {timeout}")
     _check_saved(jobs, trust)
-    import os
 
-    fault = os.environ.get(FAULT_ENV) or None
+    hook = read_hook()  # shipped with every job: it reaches workers that started before it was set
     bar = _Progress(len(jobs)) if progress else None
     tick = bar.update if bar is not None else (lambda n=1: None)
     results: list[Any] = [None] * len(jobs)
@@ -397,7 +359,7 @@ def run_jobs(
                 pack = lookup(job[1]).pack
                 if pack is not None and job[1] not in models:
                     models[job[1]] = ray.put(pack(job[1]))
-            calls = [(job, kwargs, trace, models.get(job[1]), trust, fault) for job in jobs]
+            calls = [(job, kwargs, trace, models.get(job[1]), trust, hook) for job in jobs]
             lost: list[scaleout.TaskFailure] = []
             scaleout.ray_map(_ray_episode, calls, num_cpus=cpus, on_result=done, retries=retries,
                              retry_exceptions=retry_exceptions, timeout=limits, failures=lost)
@@ -407,7 +369,7 @@ def run_jobs(
             for k, job in enumerate(jobs):
                 for attempt in range(retries + 1 if retry_exceptions else 1):
                     try:
-                        result = run_job(job, kwargs, trace, recording, trust=trust, fault=fault)
+                        result = run_job(job, kwargs, trace, recording, trust=trust, hook=hook)
                     except Exception as exc:  # noqa: BLE001 - every job's outcome is collected
                         error = exc
                         continue
@@ -416,7 +378,7 @@ def run_jobs(
                 else:
                     failed(k, "error", error_line(error), error)
         else:
-            _pool_jobs(jobs, kwargs, trace, trust, fault, max(1, workers), limits, retries, retry_exceptions,
+            _pool_jobs(jobs, kwargs, trace, trust, hook, max(1, workers), limits, retries, retry_exceptions,
                        done, failed)
     finally:
         if bar is not None:
@@ -427,7 +389,7 @@ def run_jobs(
     return results
 
 
-def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: bool, fault: str | None,
+def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: bool, hook: str | None,
                workers: int, limits: list[float | None], retries: int, retry_exceptions: bool,
                done: Callable[[int, Any], Any], failed: Callable[..., Any]) -> None:
     """The jobs in a local process pool, at most ``workers`` in flight (so that a job's timeout counts its own
@@ -458,7 +420,7 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                         break
                     k = waiting.pop(0)
                     deadline = math.inf if limits[k] is None else time.monotonic() + float(limits[k])  # type: ignore
-                    running[pool.submit(_job, (jobs[k], kwargs, trace, trust, fault))] = (k, deadline)
+                    running[pool.submit(_job, (jobs[k], kwargs, trace, trust, hook))] = (k, deadline)
                 soonest = min(d for _, d in running.values())
                 finished, _ = wait(list(running), timeout=None if soonest == math.inf else
                                    max(0.0, soonest - time.monotonic()), return_when=FIRST_COMPLETED)

@@ -44,7 +44,7 @@ except ImportError:  # the train extra missing: named in one line (fpgym.extras)
 
 import fpgym
 from fpgym.eval.runner import aggregate, markdown_table
-from fpgym.eval.runner import inject_fault
+from fpgym.eval.job_hook import call_hook
 from fpgym.eval.run_env import make_run_env
 from fpgym.policies.registry import expert_options
 from fpgym.registration import interface_kind
@@ -366,7 +366,7 @@ def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], leve
     return rows
 
 
-def train(cfg: TrainConfig, resume: bool = False, fault: str | None = None) -> dict[str, Any]:
+def train(cfg: TrainConfig, resume: bool = False, hook: str | None = None) -> dict[str, Any]:
     """Trains, saves the run folder ``cfg.out`` — ``policy.pt``, ``obs_norm.npz``, SB3's ``model.zip`` and
     ``vecnormalize.pkl``, and last ``run.json`` with their hashes (:func:`fpgym.policies.saved_run.save_run`) —
     with checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``), and the expert-vs-learned
@@ -383,7 +383,7 @@ def train(cfg: TrainConfig, resume: bool = False, fault: str | None = None) -> d
     Args:
         cfg: the run.
         resume: continue from the newest checkpoint of these settings in ``<out>.partial``, if there is one.
-        fault: the test hook :data:`fpgym.eval.runner.FAULT_ENV`'s value (fired after each checkpoint).
+        hook: the job hook's value (:mod:`fpgym.eval.job_hook`; called after each checkpoint).
 
     Raises:
         FileExistsError: ``cfg.out`` holds a run already and ``cfg.overwrite`` is not set.
@@ -393,7 +393,7 @@ def train(cfg: TrainConfig, resume: bool = False, fault: str | None = None) -> d
     with RunLock(cfg.out):
         staging = begin_run(cfg.out, cfg.overwrite, keep=resume)
         try:
-            summary = train_into(cfg, staging, resume, fault)
+            summary = train_into(cfg, staging, resume, hook)
             publish_run(staging, cfg.out)
         except BaseException:
             settle_staging(staging)
@@ -452,20 +452,20 @@ class Checkpoints(BaseCallback):
     ``state.json`` (the step, the run's settings, the learning curve so far and the SHA-256 of each file). It is
     built in ``.state_<step>.tmp/`` and renamed into place, so a ``state_<step>/`` is whole; the older states are
     removed after it; ``model_<step>_steps.zip`` is a copy for users (renamed into place too). After each, the
-    test hook :data:`fpgym.eval.runner.FAULT_ENV` fires (``seed=<the run's seed>:...``).
+    job hook (:mod:`fpgym.eval.job_hook`, the tests' faults) is called with the run's seed.
 
     Args:
         folder: the run's (staging) folder.
         cfg: the run.
         curve: its learning curve (saved with the state).
         start: the step the run starts at (a resumed run: its checkpoint's).
-        fault: the test hook's value.
+        hook: the job hook's value (:mod:`fpgym.eval.job_hook`).
     """
 
     def __init__(self, folder: str, cfg: TrainConfig, curve: "LearningCurve", start: int = 0,
-                 fault: str | None = None) -> None:
+                 hook: str | None = None) -> None:
         super().__init__()
-        self.root, self.cfg, self.curve, self.fault = os.path.join(folder, CHECKPOINTS), cfg, curve, fault
+        self.root, self.cfg, self.curve, self.hook = os.path.join(folder, CHECKPOINTS), cfg, curve, hook
         self.freq = int(cfg.checkpoint_freq)
         self._next = (int(start) // self.freq + 1) * self.freq
 
@@ -476,7 +476,7 @@ class Checkpoints(BaseCallback):
         if self.num_timesteps >= self._next:
             self._next = (self.num_timesteps // self.freq + 1) * self.freq
             self.save()
-            inject_fault(self.fault, self.cfg.seed)
+            call_hook(self.hook, self.cfg.seed)
         return True
 
     def save(self) -> str:
@@ -579,7 +579,7 @@ def empty_staging(folder: str) -> None:
             shutil.rmtree(path) if os.path.isdir(path) and not os.path.islink(path) else os.remove(path)
 
 
-def train_into(cfg: TrainConfig, folder: str, resume: bool = False, fault: str | None = None) -> dict[str, Any]:
+def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | None = None) -> dict[str, Any]:
     """:func:`train` writing into ``folder`` (the staging folder; ``resume``: continuing from its newest
     checkpoint of these settings, else emptied first); the summary names ``cfg.out``'s files and carries the
     step training started at (``start_step``: 0, or the checkpoint's)."""
@@ -618,7 +618,7 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, fault: str |
             start = 0
             if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert
                 curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
-        callbacks = CallbackList([Checkpoints(folder, cfg, curve, start, fault), curve,
+        callbacks = CallbackList([Checkpoints(folder, cfg, curve, start, hook), curve,
                                   Progress(cfg.timesteps, enabled=cfg.progress_bar)])
         started = time.perf_counter()
         learn(model, cfg.timesteps - start, callbacks, reset_num_timesteps=checkpoint is None)

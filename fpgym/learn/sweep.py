@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 
-from fpgym.eval.runner import FAULT_ENV
+from fpgym.eval.job_hook import read_hook
 from fpgym.eval.runner import error_line
 from fpgym.learn.rl_training import (
     SWEEP_TOKEN, TrainConfig, WorkerDiedError, checkpoint_step, comparable_config, empty_staging, settle_staging,
@@ -164,7 +164,7 @@ def _holds_token(staging: str, token: str) -> bool:
         return False
 
 
-def _train_task(config: dict[str, Any], staging: str, token: str, fault: str | None = None,
+def _train_task(config: dict[str, Any], staging: str, token: str, hook: str | None = None,
                 retry_exceptions: bool = False) -> dict[str, Any]:
     """A Ray task: one training run. When its worker reaches the driver's staging folder (it holds the driver's
     ``token``: the same machine, or a shared filesystem) the run trains there, in place, and a retry continues
@@ -178,11 +178,11 @@ def _train_task(config: dict[str, Any], staging: str, token: str, fault: str | N
 
     cfg = TrainConfig(**{**config, "progress_bar": False})
     if _holds_token(staging, token):
-        return {"summary": train_into(cfg, staging, resume=True, fault=fault), "files": None}
+        return {"summary": train_into(cfg, staging, resume=True, hook=hook), "files": None}
     scratch = os.path.join(tempfile.gettempdir(), f"fpgym-run-{token}")
     os.makedirs(scratch, exist_ok=True)
     try:
-        summary = train_into(cfg, scratch, resume=True, fault=fault)
+        summary = train_into(cfg, scratch, resume=True, hook=hook)
         files = {}
         for root, _dirs, names in os.walk(scratch):
             for name in names:
@@ -200,7 +200,7 @@ def _train_task(config: dict[str, Any], staging: str, token: str, fault: str | N
 def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cpus: int | None = None,
               on_done: Callable[[TrainConfig], Any] | None = None, *, resume: bool = False, retries: int = 3,
               retry_exceptions: bool = False, timeout: float | Sequence[float] | None = None,
-              fault: str | None = None, failures: list[RunFailure] | None = None) -> list[dict[str, Any] | None]:
+              hook: str | None = None, failures: list[RunFailure] | None = None) -> list[dict[str, Any] | None]:
     """Independent training runs as Ray tasks (:func:`fpgym.eval.scaleout.ray_map`), each asking for ``n_envs``
     CPUs; every run's folder is published as soon as it finishes. Returns the runs' summaries
     (``scorecards.json``'s content, ``model`` pointing at the local copy), in the order of ``configs``.
@@ -217,7 +217,7 @@ def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cp
         on_done: called with each run's config when its folder is published.
         resume: keep a leftover staging folder (its run continues from its checkpoint).
         retries, retry_exceptions, timeout: :func:`fpgym.eval.scaleout.ray_map`'s (per run).
-        fault: the test hook :data:`fpgym.eval.runner.FAULT_ENV`'s value, shipped to every task.
+        hook: the job hook's value (:mod:`fpgym.eval.job_hook`), shipped to every task.
         failures: the failed runs are appended here (:class:`RunFailure`), their summaries left ``None``. Without
             it, :class:`SweepFailures` is raised once every run has ended.
     """
@@ -267,7 +267,7 @@ def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cp
                 on_done(configs[k])
 
         task_failures: list[Any] = []
-        calls = [(asdict(c), stagings[k], tokens[k], fault, retry_exceptions) for k, c in enumerate(configs)]
+        calls = [(asdict(c), stagings[k], tokens[k], hook, retry_exceptions) for k, c in enumerate(configs)]
         scaleout.ray_map(_train_task, calls, num_cpus=cpus, on_result=write, retries=retries,
                          retry_exceptions=retry_exceptions, timeout=timeout, failures=task_failures)
         for failure in task_failures:
@@ -292,7 +292,7 @@ def _sweep_root(configs: Sequence[TrainConfig]) -> str:
 
 
 def _local_run(k: int, cfg: TrainConfig, resume: bool, retries: int, retry_exceptions: bool,
-               fault: str | None) -> tuple[dict[str, Any] | None, RunFailure | None]:
+               hook: str | None) -> tuple[dict[str, Any] | None, RunFailure | None]:
     """One run of a local sweep, in this process: a dead vector-env worker (:class:`WorkerDiedError`) is retried
     up to ``retries`` times, an exception only with ``retry_exceptions``; a retry continues from the run's
     newest checkpoint."""
@@ -301,7 +301,7 @@ def _local_run(k: int, cfg: TrainConfig, resume: bool, retries: int, retry_excep
     staging = os.path.abspath(cfg.out).rstrip(os.sep) + ".partial"
     while True:
         try:
-            return train(cfg, resume=again, fault=fault), None
+            return train(cfg, resume=again, hook=hook), None
         except WorkerDiedError as exc:
             crashes += 1
             if crashes > retries:
@@ -354,7 +354,7 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
         raise ValueError("backend must be 'ray' or 'local'")
     if backend == "local" and timeout is not None:
         raise ValueError("a timeout needs the ray backend: a run in this process cannot be abandoned")
-    fault = os.environ.get(FAULT_ENV) or None
+    hook = read_hook()
     root = _sweep_root(configs)
     summaries: list[dict[str, Any] | None] = [finished_run(c) if resume else None for c in configs]
     todo = [k for k, s in enumerate(summaries) if s is None]
@@ -367,13 +367,13 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
         found: list[RunFailure] = []
         done = ray_sweep([configs[k] for k in todo], address=address, num_cpus=num_cpus, resume=resume,
                          on_done=lambda c: print(f"done: {c.out}", flush=True), retries=retries,
-                         retry_exceptions=retry_exceptions, timeout=limits, fault=fault, failures=found)
+                         retry_exceptions=retry_exceptions, timeout=limits, hook=hook, failures=found)
         for i, k in enumerate(todo):
             summaries[k] = done[i]
         failures = [replace(f, index=todo[f.index]) for f in found]
     elif backend == "local":
         for k in todo:
-            summaries[k], failure = _local_run(k, configs[k], resume, retries, retry_exceptions, fault)
+            summaries[k], failure = _local_run(k, configs[k], resume, retries, retry_exceptions, hook)
             if failure is not None:
                 failures.append(failure)
     os.makedirs(root, exist_ok=True)
