@@ -56,13 +56,6 @@ def _tilt(b: Any) -> list[float]:
     return [math.degrees(draw.train[1]), math.degrees(draw.test[1][1])] if hasattr(draw, "train") else [0.0, 0.0]
 
 
-def _radius_draw(b: Any) -> dict[str, Any]:
-    """The curved task's true-radius draw in its file's form (a test interval as a pair, several as a list)."""
-    draw = b.task.spec.true_radius
-    test = [list(t) for t in draw.test]
-    return {"train": list(draw.train), "test": test[0] if len(test) == 1 else test}
-
-
 def _insert_duration(b: Any) -> float:
     return 2 * b.task.spec.descend_s
 
@@ -124,9 +117,28 @@ BUILT: dict[str, Callable[[Any], Any]] = {
     "hole_clearance_m": lambda b: b.task.spec.clearance_m,
     "hole_offset_range_m": lambda b: b.task.spec.hole_offset_range_m,
     "hole_tilt_range_deg": lambda b: [math.degrees(a) for a in b.task.spec.hole_tilt_range_rad],
-    "radius_m": lambda b: b.task.spec.radius_m,
-    "true_radius_m": _radius_draw,
 }
+"""The robots' and the first three tasks' kwargs; a task or a robot added beside them brings its own as
+``KWARG_BUILT`` in its test module, ``tests/test_<name>.py`` (:func:`own_tables`)."""
+
+
+def own_tables(table: str) -> dict[str, Any]:
+    """The ``table`` (``"KWARG_BUILT"``, ``"KWARG_PROBES"``) of every task's and robot's own test module,
+    ``tests/test_<name>.py``, merged: where a part added after the first ones brings its kwargs' checks."""
+    import importlib
+    import importlib.util
+
+    from fpgym.interfaces import ROBOTS
+    from fpgym.tasks import TASKS
+
+    out: dict[str, Any] = {}
+    for name in (*ROBOTS, *TASKS):
+        if importlib.util.find_spec(f"test_{name}") is not None:
+            out.update(getattr(importlib.import_module(f"test_{name}"), table, {}))
+    return out
+
+
+BUILT.update(own_tables("KWARG_BUILT"))
 
 
 @pytest.mark.parametrize("env_id", per_id())

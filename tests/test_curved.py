@@ -1,8 +1,9 @@
 """The curved polishing task (fpgym/tasks/curved.py) on both robots: registered, Gymnasium-conformant, deterministic,
 picklable on a drawn radius; its geometry (the true cylinder seated on the tool at the path's start, the errors in
 the true surface's frame); the generic hook that reshapes the workpiece (the bounds MuJoCo's compiler would
-compute); every kwarg of the task has a probe (:data:`CURVED_PROBES`, which tests/test_kwargs.py runs on both ids
-at every level) and a bad value is a ``ValueError`` naming it; the experts succeed on every level where they should and trivial policies never do.
+compute); every kwarg of the task has a probe (:data:`KWARG_PROBES`, which tests/test_kwargs.py runs on both ids
+at every level, and :data:`KWARG_BUILT`, which tests/test_composition.py reads back; both find them here by the
+module's name, as they would a new task's) and a bad value is a ``ValueError`` naming it; the experts succeed on every level where they should and trivial policies never do.
 """
 
 from __future__ import annotations
@@ -72,7 +73,19 @@ def _reference_force(base: Any, v: float) -> bool:
     return not base.task.timed or base.interface.reference.force_n[-1] == pytest.approx(v)
 
 
-CURVED_PROBES: dict[str, tuple[Any, Probe]] = {
+def _radius_draw(b: Any) -> dict[str, Any]:
+    """The true-radius draw in its spec file's form (a test interval as a pair, several as a list)."""
+    draw = b.task.spec.true_radius
+    test = [list(t) for t in draw.test]
+    return {"train": list(draw.train), "test": test[0] if len(test) == 1 else test}
+
+
+KWARG_BUILT: dict[str, Callable[[Any], Any]] = {
+    "radius_m": lambda b: b.task.spec.radius_m,
+    "true_radius_m": _radius_draw,
+}
+"""The task's own kwargs → what was built from them, in the spec file's units (tests/test_composition.py)."""
+KWARG_PROBES: dict[str, tuple[Any, Probe]] = {
     "force_n": (2.0, lambda b, v: b.task.spec.force_n == v and b.task.force_n == v and _reference_force(b, v)),
     "friction": (0.2, lambda b, v: b.task.spec.friction == v and b.model.pair_friction[0, 0]
                  == pytest.approx(v * b.randomization["friction_scale"])),
@@ -145,7 +158,7 @@ def test_both_ids_are_registered_compositions_of_the_curved_task() -> None:
 def test_every_task_kwarg_has_a_probe_and_a_default() -> None:
     for env_id in CURVED_IDS:
         names = set(_task_kwargs(env_id))
-        assert names <= set(CURVED_PROBES), sorted(names - set(CURVED_PROBES))
+        assert names <= set(KWARG_PROBES), sorted(names - set(KWARG_PROBES))
         assert names <= set(gym.spec(env_id).kwargs), sorted(names - set(gym.spec(env_id).kwargs))
 
 

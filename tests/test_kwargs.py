@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import fpgym
+from fpgym.interfaces import ROBOTS
 from conftest import ENV_IDS, FAST_IDS, short_kwargs, per_id
-from test_curved import CURVED_PROBES
 
 LEVELS = ("none", "train", "test")
 Probe = Callable[[Any, Any], bool]  # (env.unwrapped, value) -> carries it?
@@ -216,6 +216,8 @@ PUMA_SENSOR = {"ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm", "ft_cutof
 """The PUMA's wrist-sensor kwargs: they reach the sensor of ``wrist_sensor=True``."""
 RENDERED = {"width", "height", "camera"}  # probed on a rendering env (render_mode="rgb_array", small frames)
 TABLES = {"puma": PUMA, "irb140": IRB140}
+"""Robot → the probes of its kwargs and of the first three tasks' on it; a robot added beside them brings its
+table as ``KWARG_PROBES`` in ``tests/test_<robot>.py`` (:func:`own_probes`, below)."""
 
 
 def _robot(env_id: str) -> str:
@@ -245,9 +247,32 @@ def _docstrings(env_id: str) -> str:
                                        task.__doc__, *own))  # a task's own and those it inherits
 
 
-TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = {"curved": CURVED_PROBES}
-"""Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe (a task added beside
-polishing, deburring and insertion brings them in its own test module)."""
+def own_probes(names: Any) -> dict[str, dict[str, tuple[Any, Probe]]]:
+    """Name → ``KWARG_PROBES`` of the test module ``tests/test_<name>.py`` of each name that has one."""
+    import importlib
+    import importlib.util
+
+    out = {}
+    for name in names:
+        if importlib.util.find_spec(f"test_{name}") is not None:
+            probes = getattr(importlib.import_module(f"test_{name}"), "KWARG_PROBES", None)
+            if probes is not None:
+                out[name] = probes
+    return out
+
+
+def _task_probes() -> dict[str, dict[str, tuple[Any, Probe]]]:
+    from fpgym.tasks import TASKS
+
+    return own_probes(TASKS)
+
+
+TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = _task_probes()
+TABLES.update({robot: probes for robot, probes in own_probes(ROBOTS).items()
+               if robot not in TABLES})
+"""Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe: a task added beside
+polishing, deburring and insertion brings them as ``KWARG_PROBES`` in its own test module, ``tests/test_<task>.py``
+(found by its name)."""
 CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
 FAST_LEVEL = "test"
 """The level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at: the widest draws, so the randomiser's
