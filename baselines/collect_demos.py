@@ -38,11 +38,11 @@ import fpgym
 from fpgym.eval.protocol import TRAIN_LEVEL
 from fpgym.learn.demonstrations import HISTORY, LEVELS
 from fpgym.policies.bc_policy import one_line
+from fpgym.registration import command_line_kwargs
 from fpgym.tools.cli import FILE_ERRORS, OneLineParser
 
 FILE_ERRORS = (*FILE_ERRORS, json.JSONDecodeError)
 """And a bad dataset root's JSON (:data:`fpgym.tools.cli.FILE_ERRORS`)."""
-from fpgym.registration import command_line_kwargs
 
 
 

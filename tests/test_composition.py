@@ -239,7 +239,7 @@ def test_a_robot_file_holds_its_kwargs_once_and_an_id_only_its_changes(robot: st
     ranges = robot_ranges(robot)
     assert list(ranges) == list(spec["randomization"]) and all(isinstance(r, Range) for r in ranges.values())
     shared = {**spec["kwargs"], **spec["task"]}
-    for env_id, entry in SPECS.items():
+    for entry in SPECS.values():
         if entry["kwargs"]["robot"] != robot:
             continue
         with (envs_dir() / entry["file"]).open("rb") as f:

@@ -367,7 +367,7 @@ def run_jobs(
                 failed(f.index, f.kind, f.error, f.exception)
         elif workers <= 1 and all(t is None for t in limits):
             for k, job in enumerate(jobs):
-                for attempt in range(retries + 1 if retry_exceptions else 1):
+                for _attempt in range(retries + 1 if retry_exceptions else 1):
                     try:
                         result = run_job(job, kwargs, trace, recording, trust=trust, hook=hook)
                     except Exception as exc:  # noqa: BLE001 - every job's outcome is collected
