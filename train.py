@@ -1,7 +1,8 @@
 """Train a residual policy with stable-baselines3 on an fpgym env; ends with expert-vs-learned scorecards.
 
     python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 --out runs/puma_sac
-    python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --no-residual --out runs/puma_scratch  # from scratch
+    python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --no-residual \\
+        --out runs/puma_scratch  # from scratch
     python baselines/evaluate.py --policy runs/puma_sac/model.zip --randomize test --episodes 20
 
 The policy acts every --policy-period env steps as a residual over the env's expert (fpgym.wrappers.Residual: its
@@ -23,7 +24,8 @@ A sweep runs independent trainings, one per combination of the values given to -
 --scale, --policy-period and --randomize, as Ray tasks (extra ``ray``; --address for a cluster), each in its
 own folder under --out, and writes sweep.json / sweep.md there:
 
-    python train.py --sweep --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 1 --scale 0.02 0.03 --out runs/sweep
+    python train.py --sweep --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 1 --scale 0.02 0.03 \\
+        --out runs/sweep
 
 Failures are per run (docs/scaleout.md): a run that raises, whose worker dies past --retries or that overruns
 --timeout does not stop the others; every finished run's folder is published, sweep.json / sweep.md are written
@@ -53,7 +55,6 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.rl_training import ALGOS, WORKER_ERRORS, TrainConfig, WorkerDiedError, train
     from fpgym.learn.sweep import SweepFailures, default_timeout, finished_run, run_sweep, sweep_configs, sweep_table
     from fpgym.policies.saved_run import RunFileError, RunLock
-
     from fpgym.residual.defaults import AUTHORITY, TRAINING
 
     d = TrainConfig()
@@ -66,73 +67,152 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
     p.add_argument("--env", nargs="+", default=[d.env], help="env id (several with --sweep)")
-    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="more env kwargs (Python literals), e.g. --set wrist_sensor=True")
+    p.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="more env kwargs (Python literals), e.g. --set wrist_sensor=True",
+    )
     p.add_argument("--algo", nargs="+", choices=ALGOS, default=[d.algo], help="SB3 algorithm (several with --sweep)")
-    p.add_argument("--timesteps", type=int, help=f"policy steps (default: the robot's, fpgym.residual.defaults: "
-                                                 f"PUMA {puma['timesteps']}, IRB140 {irb['timesteps']})")
+    p.add_argument(
+        "--timesteps",
+        type=int,
+        help=f"policy steps (default: the robot's, fpgym.residual.defaults: "
+        f"PUMA {puma['timesteps']}, IRB140 {irb['timesteps']})",
+    )
     p.add_argument("--n-envs", type=int, default=d.n_envs, help="parallel envs (SubprocVecEnv when > 1)")
     p.add_argument("--seed", type=int, nargs="+", default=[d.seed], help="training seed (several with --sweep)")
-    p.add_argument("--residual", action=argparse.BooleanOptionalAction, default=d.residual,
-                   help="learn a residual over the expert (--no-residual: the whole action, from scratch)")
-    p.add_argument("--expert", default=d.expert,
-                   help="the classical controller the residual is over (e.g. expert-wrist, with --set "
-                        "wrist_sensor=True)")
-    p.add_argument("--space", help="the expert's residual space (default: its own; PUMA: action, the voltages; "
-                                   "IRB140: task, its force set point, position, orientation and gains; docs/residual.md)")
-    p.add_argument("--scale", type=float, nargs="+", default=[None],
-                   help=f"residual authority in the space's units (default: PUMA {AUTHORITY['puma.action'].default:g}, "
-                        f"IRB140 task {irb['scale']['task']:g}; from scratch: {AUTHORITY['zero.action'].default:g})")
-    p.add_argument("--policy-period", type=int, nargs="+", default=[None],
-                   help=f"env steps per policy step (default: PUMA {puma['policy_period']}, a {hz(puma, 'puma')} "
-                        f"policy; IRB140 {irb['policy_period']}, a {hz(irb, 'irb140')} one: every period of its link)")
-    p.add_argument("--observation", choices=("policy", "env"), default=d.observation,
-                   help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)")
+    p.add_argument(
+        "--residual",
+        action=argparse.BooleanOptionalAction,
+        default=d.residual,
+        help="learn a residual over the expert (--no-residual: the whole action, from scratch)",
+    )
+    p.add_argument(
+        "--expert",
+        default=d.expert,
+        help="the classical controller the residual is over (e.g. expert-wrist, with --set wrist_sensor=True)",
+    )
+    p.add_argument(
+        "--space",
+        help="the expert's residual space (default: its own; PUMA: action, the voltages; "
+        "IRB140: task, its force set point, position, orientation and gains; docs/residual.md)",
+    )
+    p.add_argument(
+        "--scale",
+        type=float,
+        nargs="+",
+        default=[None],
+        help=f"residual authority in the space's units (default: PUMA {AUTHORITY['puma.action'].default:g}, "
+        f"IRB140 task {irb['scale']['task']:g}; from scratch: {AUTHORITY['zero.action'].default:g})",
+    )
+    p.add_argument(
+        "--policy-period",
+        type=int,
+        nargs="+",
+        default=[None],
+        help=f"env steps per policy step (default: PUMA {puma['policy_period']}, a {hz(puma, 'puma')} "
+        f"policy; IRB140 {irb['policy_period']}, a {hz(irb, 'irb140')} one: every period of its link)",
+    )
+    p.add_argument(
+        "--observation",
+        choices=("policy", "env"),
+        default=d.observation,
+        help="the residual wrapper's observation (policy: env obs + expert signals + errors + history)",
+    )
     p.add_argument("--history", type=int, default=d.history, help="policy steps of error history in the observation")
     p.add_argument("--reward", choices=("residual", "env"), default=d.reward, help="the residual reward, or the env's")
-    p.add_argument("--reward-force-scale", type=float,
-                   help=f"the residual reward's force scale [N] (default: PUMA the task's, IRB140 "
-                        f"{irb['reward_force_scale_n']:g} N)")
-    p.add_argument("--randomize", nargs="+", choices=("none", "train", "test"), default=[d.randomize],
-                   help="training level (the protocol trains on train and reports test)")
+    p.add_argument(
+        "--reward-force-scale",
+        type=float,
+        help=f"the residual reward's force scale [N] (default: PUMA the task's, IRB140 "
+        f"{irb['reward_force_scale_n']:g} N)",
+    )
+    p.add_argument(
+        "--randomize",
+        nargs="+",
+        choices=("none", "train", "test"),
+        default=[d.randomize],
+        help="training level (the protocol trains on train and reports test)",
+    )
     p.add_argument("--out", default=d.out, help="run folder (of the sweep's run folders with --sweep)")
     p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
-    p.add_argument("--eval-episodes", type=int, default=d.eval_episodes,
-                   help="held-out test-level episodes at the end, on the validation seeds (at most 20; never the "
-                        "protocol's reporting seeds)")
+    p.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=d.eval_episodes,
+        help="held-out test-level episodes at the end, on the validation seeds (at most 20; never the "
+        "protocol's reporting seeds)",
+    )
     p.add_argument("--eval-freq", type=int, default=d.eval_freq, help="policy steps between scorecard logs")
     p.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq, help="policy steps between checkpoints")
-    p.add_argument("--torch-threads", type=int, default=d.torch_threads,
-                   help="torch threads of the learner (more are far slower on a 2-core machine)")
+    p.add_argument(
+        "--torch-threads",
+        type=int,
+        default=d.torch_threads,
+        help="torch threads of the learner (more are far slower on a 2-core machine)",
+    )
     p.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch), help="hidden layer sizes")
     p.add_argument("--batch-size", type=int, default=d.batch_size)
-    p.add_argument("--learning-starts", type=int,
-                   help=f"SAC/TD3: policy steps with a zero residual (plus noise) before learning (default: PUMA "
-                        f"{puma['learning_starts']}, IRB140 {irb['learning_starts']})")
-    p.add_argument("--train-freq", type=int,
-                   help=f"SAC/TD3: vector-env steps between updates (default: PUMA {puma['train_freq']}, IRB140 "
-                        f"{irb['train_freq']})")
+    p.add_argument(
+        "--learning-starts",
+        type=int,
+        help=f"SAC/TD3: policy steps with a zero residual (plus noise) before learning (default: PUMA "
+        f"{puma['learning_starts']}, IRB140 {irb['learning_starts']})",
+    )
+    p.add_argument(
+        "--train-freq",
+        type=int,
+        help=f"SAC/TD3: vector-env steps between updates (default: PUMA {puma['train_freq']}, IRB140 "
+        f"{irb['train_freq']})",
+    )
     p.add_argument("--gradient-steps", type=int, default=d.gradient_steps, help="SAC/TD3: gradient steps per update")
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--sweep", action="store_true", help="run every combination of the listed values")
-    p.add_argument("--backend", choices=("ray", "local"), default="ray",
-                   help="--sweep: Ray tasks or one run after another in this process")
+    p.add_argument(
+        "--backend",
+        choices=("ray", "local"),
+        default="ray",
+        help="--sweep: Ray tasks or one run after another in this process",
+    )
     p.add_argument("--address", help="--sweep on Ray: the cluster (None: $RAY_ADDRESS, else a local instance)")
     p.add_argument("--num-cpus", type=int, help="--sweep on a local Ray instance: its CPUs (None: all)")
-    p.add_argument("--resume", action="store_true",
-                   help="skip the runs whose folders are complete and valid (same settings); continue the others "
-                        "from their checkpoints in <out>.partial")
-    p.add_argument("--retries", type=int, default=3,
-                   help="--sweep: reruns of a run whose worker process died (Ray's max_retries; --backend local: a "
-                        "dead vector-env worker); a rerun continues from its last checkpoint")
-    p.add_argument("--retry-exceptions", action="store_true",
-                   help="--sweep: also rerun a run that raised (up to --retries times)")
-    p.add_argument("--timeout", type=float, metavar="S",
-                   help="--sweep on Ray: seconds a run may take before it is cancelled (default: 120 + 0.1 x "
-                        "timesteps + 180 x eval-episodes)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the runs whose folders are complete and valid (same settings); continue the others "
+        "from their checkpoints in <out>.partial",
+    )
+    p.add_argument(
+        "--retries",
+        type=int,
+        default=3,
+        help="--sweep: reruns of a run whose worker process died (Ray's max_retries; --backend local: a "
+        "dead vector-env worker); a rerun continues from its last checkpoint",
+    )
+    p.add_argument(
+        "--retry-exceptions", action="store_true", help="--sweep: also rerun a run that raised (up to --retries times)"
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        metavar="S",
+        help="--sweep on Ray: seconds a run may take before it is cancelled (default: 120 + 0.1 x "
+        "timesteps + 180 x eval-episodes)",
+    )
     a = p.parse_args(argv)
-    for name in ("timesteps", "n_envs", "eval_episodes", "eval_freq", "checkpoint_freq", "torch_threads",
-                 "batch_size", "train_freq", "gradient_steps"):
+    for name in (
+        "timesteps",
+        "n_envs",
+        "eval_episodes",
+        "eval_freq",
+        "checkpoint_freq",
+        "torch_threads",
+        "batch_size",
+        "train_freq",
+        "gradient_steps",
+    ):
         if getattr(a, name) is not None and getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(a, name)}")
     from fpgym.eval.protocol import VALIDATION_SEEDS
@@ -148,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     if (a.learning_starts is not None and a.learning_starts < 0) or a.history < 0:
         p.error("--learning-starts and --history must be >= 0")
     if any(period is not None and period < 1 for period in a.policy_period) or any(
-            scale is not None and not scale >= 0 for scale in a.scale):
+        scale is not None and not scale >= 0 for scale in a.scale
+    ):
         p.error("--policy-period must be >= 1 and --scale >= 0")
     import fpgym
     from fpgym.registration import command_line_kwargs
@@ -167,8 +248,14 @@ def main(argv: list[str] | None = None) -> int:
             gym.make(env_id, **env_kwargs).close()
         except (TypeError, ValueError) as exc:
             p.error(f"{env_id}: {exc}")
-    grid = {"env": a.env, "algo": a.algo, "seed": a.seed, "scale": a.scale, "policy_period": a.policy_period,
-            "randomize": a.randomize}
+    grid = {
+        "env": a.env,
+        "algo": a.algo,
+        "seed": a.seed,
+        "scale": a.scale,
+        "policy_period": a.policy_period,
+        "randomize": a.randomize,
+    }
     try:
         base = _config(a, env_kwargs)
     except ValueError as exc:
@@ -188,16 +275,27 @@ def main(argv: list[str] | None = None) -> int:
         if timeout is None and a.backend == "ray":
             timeout = [default_timeout(c) for c in configs]
         try:
-            summaries = run_sweep(configs, a.backend, a.address, a.num_cpus, resume=a.resume, retries=a.retries,
-                                  retry_exceptions=a.retry_exceptions, timeout=timeout)
+            summaries = run_sweep(
+                configs,
+                a.backend,
+                a.address,
+                a.num_cpus,
+                resume=a.resume,
+                retries=a.retries,
+                retry_exceptions=a.retry_exceptions,
+                timeout=timeout,
+            )
         except SweepFailures as exc:
             done = [s for s in exc.summaries if s is not None]
             if done:
                 print(sweep_table(done))
-            print(f"train.py: {len(exc.failures)} of {len(configs)} runs failed: "
-                  + "; ".join(str(f) for f in exc.failures)
-                  + f"; the {len(done)} finished runs are in {exc.root} (sweep.json, sweep.md); --resume runs only "
-                  "the rest", file=sys.stderr)
+            print(
+                f"train.py: {len(exc.failures)} of {len(configs)} runs failed: "
+                + "; ".join(str(f) for f in exc.failures)
+                + f"; the {len(done)} finished runs are in {exc.root} (sweep.json, sweep.md); --resume runs only "
+                "the rest",
+                file=sys.stderr,
+            )
             return 1
         except (RunFileError, FileExistsError, WorkerDiedError, ResourceError) as exc:
             _fail(str(exc))
@@ -240,14 +338,33 @@ def _config(a: argparse.Namespace, env_kwargs: dict) -> TrainConfig:
     from fpgym.learn.rl_training import TrainConfig
 
     return TrainConfig(
-        env=a.env[0], env_kwargs=env_kwargs, algo=a.algo[0], timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed[0],
-        residual=a.residual, expert=a.expert, space=a.space, scale=a.scale[0], policy_period=a.policy_period[0],
-        observation=a.observation, history=a.history, reward=a.reward, reward_force_scale_n=a.reward_force_scale,
-        randomize=a.randomize[0], out=a.out,
+        env=a.env[0],
+        env_kwargs=env_kwargs,
+        algo=a.algo[0],
+        timesteps=a.timesteps,
+        n_envs=a.n_envs,
+        seed=a.seed[0],
+        residual=a.residual,
+        expert=a.expert,
+        space=a.space,
+        scale=a.scale[0],
+        policy_period=a.policy_period[0],
+        observation=a.observation,
+        history=a.history,
+        reward=a.reward,
+        reward_force_scale_n=a.reward_force_scale,
+        randomize=a.randomize[0],
+        out=a.out,
         overwrite=a.overwrite,
-        eval_episodes=a.eval_episodes, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
-        torch_threads=a.torch_threads, net_arch=tuple(a.net_arch), batch_size=a.batch_size,
-        learning_starts=a.learning_starts, train_freq=a.train_freq, gradient_steps=a.gradient_steps,
+        eval_episodes=a.eval_episodes,
+        eval_freq=a.eval_freq,
+        checkpoint_freq=a.checkpoint_freq,
+        torch_threads=a.torch_threads,
+        net_arch=tuple(a.net_arch),
+        batch_size=a.batch_size,
+        learning_starts=a.learning_starts,
+        train_freq=a.train_freq,
+        gradient_steps=a.gradient_steps,
         progress_bar=not a.no_progress_bar,
     )
 

@@ -45,8 +45,6 @@ FILE_ERRORS = (*FILE_ERRORS, json.JSONDecodeError)
 """And a bad dataset root's JSON (:data:`fpgym.tools.cli.FILE_ERRORS`)."""
 
 
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -54,30 +52,54 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=10, help="episodes per env")
     parser.add_argument("--level", choices=LEVELS, default=TRAIN_LEVEL, help="randomisation level of the episodes")
     parser.add_argument("--seed", type=int, default=0, help="reset seed of the first episode (then seed+1, ...)")
-    parser.add_argument("--path", default=None,
-                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
-    parser.add_argument("--id", default=None,
-                        help="dataset id (one env only; default fpgym/<EnvName>/expert-<level>-v0)")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="env kwargs, e.g. --set wrist_sensor=True")
-    parser.add_argument("--noise", type=float, default=0.0,
-                        help="a noisy-* dataset: Gaussian noise added to the expert's actions, its standard deviation "
-                        "in units of the expert's additive residual authority (0.03 PUMA, 3e-4 IRB140)")
-    parser.add_argument("--actors", nargs="+", default=None, metavar="POLICY",
-                        help="a replay-* dataset: these policies act (names, BC .npz files or residual run folders, "
-                        "episode i by actor i %% n), the expert labels every step")
-    parser.add_argument("--teacher", default="expert", metavar="POLICY",
-                        help="the classical controller that acts and labels (default expert; e.g. expert-wrist, "
-                        "whose wrist sensor is added to the env kwargs)")
+    parser.add_argument(
+        "--path", default=None, help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)"
+    )
+    parser.add_argument(
+        "--id", default=None, help="dataset id (one env only; default fpgym/<EnvName>/expert-<level>-v0)"
+    )
+    parser.add_argument(
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="env kwargs, e.g. --set wrist_sensor=True"
+    )
+    parser.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        help="a noisy-* dataset: Gaussian noise added to the expert's actions, its standard deviation "
+        "in units of the expert's additive residual authority (0.03 PUMA, 3e-4 IRB140)",
+    )
+    parser.add_argument(
+        "--actors",
+        nargs="+",
+        default=None,
+        metavar="POLICY",
+        help="a replay-* dataset: these policies act (names, BC .npz files or residual run folders, "
+        "episode i by actor i %% n), the expert labels every step",
+    )
+    parser.add_argument(
+        "--teacher",
+        default="expert",
+        metavar="POLICY",
+        help="the classical controller that acts and labels (default expert; e.g. expert-wrist, "
+        "whose wrist sensor is added to the env kwargs)",
+    )
     parser.add_argument("--history", type=int, default=HISTORY, help="the policy observation's history (steps)")
-    parser.add_argument("--no-policy-observation", action="store_true",
-                        help="do not record the policy observation (the expert's action is recorded anyway)")
+    parser.add_argument(
+        "--no-policy-observation",
+        action="store_true",
+        help="do not record the policy observation (the expert's action is recorded anyway)",
+    )
     args = parser.parse_args(argv)
     if args.noise and args.actors:
         parser.error("--noise and --actors make different datasets (noisy-*, replay-*): give one")
     quality = "replay" if args.actors else ("noisy" if args.noise else "expert")
-    options = {"policy_observation": not args.no_policy_observation, "history": args.history, "noise": args.noise,
-               "actors": args.actors, "teacher": args.teacher}
+    options = {
+        "policy_observation": not args.no_policy_observation,
+        "history": args.history,
+        "noise": args.noise,
+        "actors": args.actors,
+        "teacher": args.teacher,
+    }
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     for env_id in env_ids:
         if env_id not in fpgym.registered_ids():
@@ -96,8 +118,19 @@ def main(argv: list[str] | None = None) -> int:
 
     for env_id in env_ids:  # every check (ids, kwargs and their values, seeds, free dataset ids) before any episode
         try:
-            check_collection(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path,
-                             quality=quality, noise=args.noise, history=args.history, teacher=args.teacher)
+            check_collection(
+                env_id,
+                args.episodes,
+                args.level,
+                args.seed,
+                args.id,
+                env_kwargs,
+                args.path,
+                quality=quality,
+                noise=args.noise,
+                history=args.history,
+                teacher=args.teacher,
+            )
         except FILE_ERRORS as exc:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2
@@ -106,16 +139,18 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in env_ids:
         started = time.perf_counter()
         try:
-            dataset = collect(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path,
-                              **options)
+            dataset = collect(env_id, args.episodes, args.level, args.seed, args.id, env_kwargs, args.path, **options)
         except FILE_ERRORS as exc:
             print(f"collect_demos.py: error: {env_id}: {one_line(exc)}", file=sys.stderr)
             return 2
         s = summary(dataset)
         low, median, high = s["force_err_rms_n_range"]
-        print(f"| {s['id']} | {s['episodes']} | {s['steps']} | {s['success']:.2f} | {s['force_err_rms_n']:.3g} "
-              f"({low:.3g} / {median:.3g} / {high:.3g}) | "
-              f"{time.perf_counter() - started:.1f} | {s['path']} |", flush=True)
+        print(
+            f"| {s['id']} | {s['episodes']} | {s['steps']} | {s['success']:.2f} | {s['force_err_rms_n']:.3g} "
+            f"({low:.3g} / {median:.3g} / {high:.3g}) | "
+            f"{time.perf_counter() - started:.1f} | {s['path']} |",
+            flush=True,
+        )
     return 0
 
 

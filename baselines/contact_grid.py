@@ -35,15 +35,21 @@ def main(argv: list[str] | None = None) -> int:
     rows, t0 = [], time.perf_counter()
     for row in grid(args.paths, args.forces, args.frictions, args.durations, **kwargs):
         rows.append(row)
-        print(f"{row['path']} {row['force_n']:g} N ζ {row['friction']:g} {row['duration_s']:g} s: "
-              f"{row['flicker']} single-step drops, {row['lifts']} lifts", file=sys.stderr, flush=True)
+        print(
+            f"{row['path']} {row['force_n']:g} N ζ {row['friction']:g} {row['duration_s']:g} s: "
+            f"{row['flicker']} single-step drops, {row['lifts']} lifts",
+            file=sys.stderr,
+            flush=True,
+        )
     table = markdown(rows)
     print(table)
     cells = len(rows)
     flicker = sum(r["flicker"] > 0 for r in rows)
     lifted = sum(r["lifts"] > 0 for r in rows)
-    print(f"\n{cells} cells in {time.perf_counter() - t0:.0f} s: {flicker} with single-step drops, {lifted} with lifts "
-          f"(> 2 physics steps){' ' + str(kwargs) if kwargs else ''}")
+    print(
+        f"\n{cells} cells in {time.perf_counter() - t0:.0f} s: {flicker} with single-step drops, {lifted} with lifts "
+        f"(> 2 physics steps){' ' + str(kwargs) if kwargs else ''}"
+    )
     if args.markdown:
         with open(prepare(args.markdown), "w", encoding="utf-8") as f:
             f.write(table + "\n")

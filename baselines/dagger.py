@@ -40,12 +40,18 @@ import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.policies.bc_policy import observed_by
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, add_fit_args, check_eval_args, check_writable,
-    fit_settings, load_datasets, refuse, report,
+    FILE_ERRORS,
+    OneLineParser,
+    add_dataset_args,
+    add_eval_args,
+    add_fit_args,
+    check_eval_args,
+    check_writable,
+    fit_settings,
+    load_datasets,
+    refuse,
+    report,
 )
-
-
-
 
 
 def _residual_main(parser: argparse.ArgumentParser, args: argparse.Namespace, config: object) -> int:
@@ -66,30 +72,46 @@ def _residual_main(parser: argparse.ArgumentParser, args: argparse.Namespace, co
         if os.path.isfile(out):
             raise ValueError(f"{out}: --out is a file, not a folder")
         started = time.perf_counter()
-        policy = dagger.run_residual(args.teacher_run, config, args.demos, out,
-                                     progress=lambda line: print(line, file=sys.stderr, flush=True))
+        policy = dagger.run_residual(
+            args.teacher_run, config, args.demos, out, progress=lambda line: print(line, file=sys.stderr, flush=True)
+        )
     except FILE_ERRORS as exc:
         return refuse("dagger.py", exc)
     log = policy.info["dagger"]
     first, last = os.path.join(out, "round0.npz"), os.path.join(out, f"round{config.rounds}.npz")
-    print(f"residual DAgger of {args.teacher_run}: {log['initial_transitions']} demonstrated policy steps "
-          f"({args.demos} episodes), {policy.info['transitions']} after {config.rounds} rounds of {config.episodes} "
-          f"episodes, {log['expert_queries']} online teacher queries, {time.perf_counter() - started:.0f} s; saved "
-          f"{out}/round*.npz")
+    print(
+        f"residual DAgger of {args.teacher_run}: {log['initial_transitions']} demonstrated policy steps "
+        f"({args.demos} episodes), {policy.info['transitions']} after {config.rounds} rounds of {config.episodes} "
+        f"episodes, {log['expert_queries']} online teacher queries, {time.perf_counter() - started:.0f} s; saved "
+        f"{out}/round*.npz"
+    )
     if args.no_eval:
         return 0
     kwargs = {k: v for k, v in spec.env_kwargs.items() if k != "randomize"}
-    same_sensors = [name for name in CLASSICAL if not name.startswith("privileged") and supports(name, spec.env)
-                    and all(kwargs.get(k) == v for k, v in policy_env_kwargs(name, spec.env).items())]
+    same_sensors = [
+        name
+        for name in CLASSICAL
+        if not name.startswith("privileged")
+        and supports(name, spec.env)
+        and all(kwargs.get(k) == v for k, v in policy_env_kwargs(name, spec.env).items())
+    ]
     names = {args.teacher_run: f"teacher ({spec.algo} residual run)", first: "bc-residual", last: "dagger-residual"}
     _score(args, spec.env, [*same_sensors, args.teacher_run, first, last], names, kwargs, policy)
-    print(f"data: bc-residual {log['initial_transitions']} policy steps, 0 online teacher queries; dagger-residual "
-          f"{policy.info['transitions']} policy steps, {log['expert_queries']} online teacher queries")
+    print(
+        f"data: bc-residual {log['initial_transitions']} policy steps, 0 online teacher queries; dagger-residual "
+        f"{policy.info['transitions']} policy steps, {log['expert_queries']} online teacher queries"
+    )
     return 0
 
 
-def _score(args: argparse.Namespace, env_id: str, policies: list[str], names: dict[str, str],
-           kwargs: dict[str, object], policy: object) -> None:
+def _score(
+    args: argparse.Namespace,
+    env_id: str,
+    policies: list[str],
+    names: dict[str, str],
+    kwargs: dict[str, object],
+    policy: object,
+) -> None:
     """The protocol's table of ``policies`` (shown by ``names``) on the first ``--episodes`` evaluation seeds at its
     reporting level, with the learner's record in ``--json``."""
     from fpgym.eval.runner import run_jobs
@@ -97,10 +119,18 @@ def _score(args: argparse.Namespace, env_id: str, policies: list[str], names: di
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
     jobs = [(env_id, name, s, REPORT_LEVEL) for name in policies for s in seeds]
-    rows = [{**row, "policy": names.get(row["policy"], row["policy"])}
-            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
-           {"policy": policies[-1], "info": policy.info})
+    rows = [
+        {**row, "policy": names.get(row["policy"], row["policy"])}
+        for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)
+    ]
+    report(
+        rows,
+        seeds,
+        time.perf_counter() - started,
+        f"env kwargs {kwargs}" if kwargs else "",
+        args.json,
+        {"policy": policies[-1], "info": policy.info},
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,29 +145,50 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=d.rounds, help="rollout-and-refit rounds")
     parser.add_argument("--rollouts", type=int, default=d.episodes, help="learner episodes per round")
     parser.add_argument("--seed0", type=int, default=d.seed0, help="first rollout reset seed")
-    parser.add_argument("--beta", type=float, default=d.beta,
-                        help="round r executes the expert's action with probability beta**r per step (0: never)")
-    parser.add_argument("--teacher", default=None, metavar="POLICY",
-                        help="the classical controller that labels the rollouts (default: the dataset's teacher, "
-                        "whose signals the policy observation carries; e.g. privileged: the student never sees the "
-                        "ground truth, the teacher's labels do); scored beside the expert")
-    parser.add_argument("--teacher-run", default=None, metavar="RUN",
-                        help="a saved residual run (train.py's folder) as the teacher instead of a dataset: behaviour "
-                        "cloning on --demos of its episodes, then DAgger, of a residual student over the run's expert "
-                        "(--dataset, --path, --teacher and --base do not apply)")
+    parser.add_argument(
+        "--beta",
+        type=float,
+        default=d.beta,
+        help="round r executes the expert's action with probability beta**r per step (0: never)",
+    )
+    parser.add_argument(
+        "--teacher",
+        default=None,
+        metavar="POLICY",
+        help="the classical controller that labels the rollouts (default: the dataset's teacher, "
+        "whose signals the policy observation carries; e.g. privileged: the student never sees the "
+        "ground truth, the teacher's labels do); scored beside the expert",
+    )
+    parser.add_argument(
+        "--teacher-run",
+        default=None,
+        metavar="RUN",
+        help="a saved residual run (train.py's folder) as the teacher instead of a dataset: behaviour "
+        "cloning on --demos of its episodes, then DAgger, of a residual student over the run's expert "
+        "(--dataset, --path, --teacher and --base do not apply)",
+    )
     parser.add_argument("--demos", type=int, default=8, help="with --teacher-run: the teacher's episodes of round 0")
-    parser.add_argument("--base", choices=("none", "expert", "command"), default="expert",
-                        help="'expert' (default): the network gives the change from the expert's previous action (a "
-                        "signal of the policy observation); 'command': from the last command the robot accepted "
-                        "(the IRB140's joint targets); 'none': the whole action")
+    parser.add_argument(
+        "--base",
+        choices=("none", "expert", "command"),
+        default="expert",
+        help="'expert' (default): the network gives the change from the expert's previous action (a "
+        "signal of the policy observation); 'command': from the last command the robot accepted "
+        "(the IRB140's joint targets); 'none': the whole action",
+    )
     add_fit_args(parser, b, per_fit=True, activation=False)
     add_eval_args(parser, "write the evaluation rows, summary and rounds here")
     args = parser.parse_args(argv)
     check_eval_args(parser, args)
     try:
-        config = DAggerConfig(rounds=args.rounds, episodes=args.rollouts, seed0=args.seed0, beta=args.beta,
-                              teacher=args.teacher,
-                              bc=BCConfig(**fit_settings(args), observation="policy", label="expert", base=args.base))
+        config = DAggerConfig(
+            rounds=args.rounds,
+            episodes=args.rollouts,
+            seed0=args.seed0,
+            beta=args.beta,
+            teacher=args.teacher,
+            bc=BCConfig(**fit_settings(args), observation="policy", label="expert", base=args.base),
+        )
     except ValueError as exc:
         parser.error(str(exc))
     from fpgym.learn.demonstrations import default_dataset_id
@@ -164,18 +215,22 @@ def main(argv: list[str] | None = None) -> int:
         return refuse("dagger.py", exc)
     log = policy.info["dagger"]
     last = os.path.join(out, f"round{config.rounds}.npz")
-    print(f"DAgger on {', '.join(ids)}: {log['initial_transitions']} demonstrated transitions, "
-          f"{policy.info['transitions']} after {config.rounds} rounds of {config.episodes} episodes, "
-          f"{log['expert_queries']} online expert queries, {time.perf_counter() - started:.0f} s; saved "
-          f"{out}/round*.npz")
+    print(
+        f"DAgger on {', '.join(ids)}: {log['initial_transitions']} demonstrated transitions, "
+        f"{policy.info['transitions']} after {config.rounds} rounds of {config.episodes} episodes, "
+        f"{log['expert_queries']} online expert queries, {time.perf_counter() - started:.0f} s; saved "
+        f"{out}/round*.npz"
+    )
     if args.no_eval:
         return 0
     kwargs = dict(policy.info.get("env_kwargs") or {})
     first = os.path.join(out, "round0.npz")
     teachers = [t for t in (config.teacher, observed_by(policy.info)[0]) if t not in (None, "expert")][:1]
     _score(args, env_id, ["expert", *teachers, first, last], {first: "bc-policy-obs", last: "dagger"}, kwargs, policy)
-    print(f"data: bc-policy-obs {log['initial_transitions']} transitions, 0 online expert queries; dagger "
-          f"{policy.info['transitions']} transitions, {log['expert_queries']} online expert queries")
+    print(
+        f"data: bc-policy-obs {log['initial_transitions']} transitions, 0 online expert queries; dagger "
+        f"{policy.info['transitions']} transitions, {log['expert_queries']} online expert queries"
+    )
     return 0
 
 

@@ -1,7 +1,8 @@
 """Evaluate policies on fpgym envs and print their scorecards (mean (worst) over episodes).
 
     python baselines/evaluate.py --env fpgym/PumaPolish-v0 --policy expert
-    python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 --json results/e.json --csv results/e.csv
+    python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 \\
+        --json results/e.json --csv results/e.csv
     python baselines/evaluate.py --policy expert --rerun results/episode.rrd --plots results/plots
     python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
     python baselines/evaluate.py --protocol [--policy expert zero random] [--env all] --workers 2
@@ -44,70 +45,129 @@ from typing import Any, NoReturn
 
 import fpgym
 from fpgym.eval import protocol
-from fpgym.extras import MissingExtraError, require
 from fpgym.eval.runner import (
-    BACKENDS, LEVELS, POLICIES, JobFailures, aggregate, job_kwargs, markdown_table, run_jobs, supports, why_not,
+    BACKENDS,
+    LEVELS,
+    POLICIES,
+    JobFailures,
+    aggregate,
+    job_kwargs,
+    markdown_table,
+    run_jobs,
+    supports,
+    why_not,
 )
+from fpgym.extras import MissingExtraError, require
 from fpgym.policies.registry import find
 from fpgym.policies.saved_run import TORCH_THREADS_ENV, RunFileError, load_run
 from fpgym.policies.versions import ALLOW_ENV
+from fpgym.registration import check_env_id, command_line_kwargs
 from fpgym.tools.outputs import RESULTS, prepare, wrote
 from fpgym.tools.plots import episode_figure
-from fpgym.registration import check_env_id, command_line_kwargs
 from fpgym.validation import choice_arg, unknown_choice
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", nargs="+", default=None,
-                        help="env ids, or 'all' (default: fpgym/PumaPolish-v0; with --protocol: all)")
-    parser.add_argument("--protocol", action="store_true",
-                        help="the benchmark protocol: every level, the fixed evaluation seeds, mean/IQM/95 %% CI")
-    parser.add_argument("--policy", nargs="+", default=None,
-                        help=f"any of {', '.join(POLICIES)}, or a run folder of train.py or its model.zip "
-                        "(default: expert; with --protocol: expert zero random)")
-    parser.add_argument("--torch-threads", type=int, default=1,
-                        help="torch's threads while a saved policy acts, here and in local workers (default 1: "
-                             "torch's default, one per core, made an episode 5-6x slower on 2 cores)")
-    parser.add_argument("--trust", action="store_true",
-                        help="also load a plain stable-baselines3 zip (or a run of fpgym's first format) by "
-                             "unpickling it: a pickle runs code, so only for files you made (docs/security.md)")
-    parser.add_argument("--allow-version-mismatch", action="store_true",
-                        help="evaluate a saved run trained on another version of its env id, on kwargs that resolve "
-                             "otherwise here, or recording no version, in the id's current version, with a warning "
-                             "(default: refused; docs/versioning.md)")
+    parser.add_argument(
+        "--env", nargs="+", default=None, help="env ids, or 'all' (default: fpgym/PumaPolish-v0; with --protocol: all)"
+    )
+    parser.add_argument(
+        "--protocol",
+        action="store_true",
+        help="the benchmark protocol: every level, the fixed evaluation seeds, mean/IQM/95 %% CI",
+    )
+    parser.add_argument(
+        "--policy",
+        nargs="+",
+        default=None,
+        help=f"any of {', '.join(POLICIES)}, or a run folder of train.py or its model.zip "
+        "(default: expert; with --protocol: expert zero random)",
+    )
+    parser.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        help="torch's threads while a saved policy acts, here and in local workers (default 1: "
+        "torch's default, one per core, made an episode 5-6x slower on 2 cores)",
+    )
+    parser.add_argument(
+        "--trust",
+        action="store_true",
+        help="also load a plain stable-baselines3 zip (or a run of fpgym's first format) by "
+        "unpickling it: a pickle runs code, so only for files you made (docs/security.md)",
+    )
+    parser.add_argument(
+        "--allow-version-mismatch",
+        action="store_true",
+        help="evaluate a saved run trained on another version of its env id, on kwargs that resolve "
+        "otherwise here, or recording no version, in the id's current version, with a warning "
+        "(default: refused; docs/versioning.md)",
+    )
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="env kwargs, e.g. --set path=circle force_n=50 (values parsed as Python literals)")
+    parser.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env kwargs, e.g. --set path=circle force_n=50 (values parsed as Python literals)",
+    )
     parser.add_argument("--json", help="write every episode's scorecard and the aggregate here")
     parser.add_argument("--csv", help="write the aggregate table here")
-    parser.add_argument("--randomize", nargs="+", type=choice_arg("level", LEVELS), default=None,
-                        metavar="{" + ",".join(LEVELS) + "}",
-                        help="randomisation levels of the envs (fpgym.randomization); each is a group of episodes "
-                             "(default: none; with --protocol: none train test)")
-    parser.add_argument("--workers", type=int, default=1,
-                        help="local: parallel processes (not with --rerun); ray: CPUs of a local Ray instance")
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="local processes, or Ray tasks (extra ray; fpgym must be installed on every node)")
+    parser.add_argument(
+        "--randomize",
+        nargs="+",
+        type=choice_arg("level", LEVELS),
+        default=None,
+        metavar="{" + ",".join(LEVELS) + "}",
+        help="randomisation levels of the envs (fpgym.randomization); each is a group of episodes "
+        "(default: none; with --protocol: none train test)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="local: parallel processes (not with --rerun); ray: CPUs of a local Ray instance",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="local processes, or Ray tasks (extra ray; fpgym must be installed on every node)",
+    )
     parser.add_argument("--address", help="--backend ray: the cluster (default: $RAY_ADDRESS, else a local instance)")
     parser.add_argument("--rerun", metavar="FILE.rrd", help="record the episodes to this Rerun file (extra viz)")
     parser.add_argument("--plots", metavar="DIR", help="write a PNG per episode (errors and forces over time)")
-    parser.add_argument("--rows", metavar="FILE.jsonl",
-                        help="append every finished episode's row here as it arrives (default: beside --json, else "
-                             f"--csv, as NAME.rows.jsonl; else {DEFAULT_ROWS})")
-    parser.add_argument("--resume", action="store_true",
-                        help="skip the episodes whose rows the rows file holds (same env, policy, seed, level, env "
-                             "kwargs); run the rest")
-    parser.add_argument("--retries", type=int, default=3,
-                        help="reruns of an episode whose worker process died (default 3)")
-    parser.add_argument("--retry-exceptions", action="store_true",
-                        help="also rerun an episode that raised (up to --retries times; off: episodes are "
-                             "deterministic)")
-    parser.add_argument("--timeout", type=float, default=None, metavar="S",
-                        help="seconds an episode may run before it is cancelled (default with --workers > 1 or "
-                             "--backend ray: 60 + 50 x its simulated time)")
+    parser.add_argument(
+        "--rows",
+        metavar="FILE.jsonl",
+        help="append every finished episode's row here as it arrives (default: beside --json, else "
+        f"--csv, as NAME.rows.jsonl; else {DEFAULT_ROWS})",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the episodes whose rows the rows file holds (same env, policy, seed, level, env "
+        "kwargs); run the rest",
+    )
+    parser.add_argument(
+        "--retries", type=int, default=3, help="reruns of an episode whose worker process died (default 3)"
+    )
+    parser.add_argument(
+        "--retry-exceptions",
+        action="store_true",
+        help="also rerun an episode that raised (up to --retries times; off: episodes are deterministic)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds an episode may run before it is cancelled (default with --workers > 1 or "
+        "--backend ray: 60 + 50 x its simulated time)",
+    )
     parser.add_argument("--cpus-per-job", type=int, default=1, help="--backend ray: CPUs each episode asks for")
     args = parser.parse_args(argv)
     if args.torch_threads < 1:
@@ -147,9 +207,12 @@ def main(argv: list[str] | None = None) -> int:
         if not os.path.exists(policy):
             _fail(f"{policy}: no such file or folder")
         saved.append(policy)
-    needs = [("viz", ("matplotlib",), "--plots", args.plots), ("viz", ("rerun",), "--rerun", args.rerun),
-             ("ray", ("ray",), "--backend ray", args.backend == "ray"),
-             ("train", ("torch", "stable_baselines3"), f"the saved policy {saved[0]}" if saved else "", saved)]
+    needs = [
+        ("viz", ("matplotlib",), "--plots", args.plots),
+        ("viz", ("rerun",), "--rerun", args.rerun),
+        ("ray", ("ray",), "--backend ray", args.backend == "ray"),
+        ("train", ("torch", "stable_baselines3"), f"the saved policy {saved[0]}" if saved else "", saved),
+    ]
     for extra, modules, what, wanted in needs:  # a missing extra: one line, before anything runs
         if wanted:
             try:
@@ -194,8 +257,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.protocol:
         jobs = protocol.protocol_jobs(env_ids, args.policy, args.randomize or protocol.LEVELS)
     else:
-        jobs = [(env_id, policy, args.seed + k, level) for env_id in env_ids for policy in args.policy
-                for level in args.randomize for k in range(args.episodes) if supports(policy, env_id)]
+        jobs = [
+            (env_id, policy, args.seed + k, level)
+            for env_id in env_ids
+            for policy in args.policy
+            for level in args.randomize
+            for k in range(args.episodes)
+            if supports(policy, env_id)
+        ]
     for env_id in env_ids:
         for policy in args.policy:
             if not supports(policy, env_id):
@@ -222,10 +291,21 @@ def main(argv: list[str] | None = None) -> int:
         rows_file.flush()
 
     try:
-        results = run_jobs([jobs[k] for k in todo], env_kwargs, bool(args.plots), recording, args.workers,
-                           backend=args.backend, address=args.address, trust=args.trust, on_result=write_row,
-                           retries=args.retries, retry_exceptions=args.retry_exceptions, timeout=timeout,
-                           cpus=args.cpus_per_job)
+        results = run_jobs(
+            [jobs[k] for k in todo],
+            env_kwargs,
+            bool(args.plots),
+            recording,
+            args.workers,
+            backend=args.backend,
+            address=args.address,
+            trust=args.trust,
+            on_result=write_row,
+            retries=args.retries,
+            retry_exceptions=args.retry_exceptions,
+            timeout=timeout,
+            cpus=args.cpus_per_job,
+        )
     except JobFailures as exc:
         results, failures = exc.results, exc.failures
     except FILE_ERRORS as exc:  # a file changed since it was checked, or an impossible resource request
@@ -249,8 +329,13 @@ def main(argv: list[str] | None = None) -> int:
                 level = "" if row["randomize"] == "none" else f"_{row['randomize']}"
                 policy = os.path.basename(row["policy"]).removesuffix(".zip")
                 name = f"{row['env'].replace('/', '_')}_{policy}{level}_seed{row['seed']}.png"
-                wrote(episode_figure(traces, os.path.join(args.plots, name),
-                                     f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}"))
+                wrote(
+                    episode_figure(
+                        traces,
+                        os.path.join(args.plots, name),
+                        f"{row['env']} · {policy} · randomize={row['randomize']} · seed {row['seed']}",
+                    )
+                )
     if recording is not None:
         from fpgym.wrappers.rerun_recorder import optimize_rrd
 
@@ -264,12 +349,16 @@ def main(argv: list[str] | None = None) -> int:
     elif args.protocol:
         summary = protocol.summarize(rows)
         print(protocol.protocol_table(summary))
-        print(f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
-              f"{protocol.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.eval.protocol)")
+        print(
+            f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
+            f"{protocol.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.eval.protocol)"
+        )
     else:
         print(markdown_table(table))
-        print("\n(each cell: mean (worst) over the episodes; worst is the largest, or the smallest for success and "
-              "return: docs/glossary.md)")
+        print(
+            "\n(each cell: mean (worst) over the episodes; worst is the largest, or the smallest for success and "
+            "return: docs/glossary.md)"
+        )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             extra = {"protocol": protocol.summarize(rows)} if args.protocol and rows else {}
@@ -283,9 +372,13 @@ def main(argv: list[str] | None = None) -> int:
         wrote(args.csv)
     if failures:
         written = " and ".join(p for p in (args.json, args.csv if table else None) if p)
-        print(f"evaluate.py: {len(failures)} of {len(jobs)} episodes failed; the first: {failures[0]}; the "
-              f"{len(rows)} finished rows are in {rows_path}" + (f" (and {written})" if written else "")
-              + "; --resume runs only the rest", file=sys.stderr)
+        print(
+            f"evaluate.py: {len(failures)} of {len(jobs)} episodes failed; the first: {failures[0]}; the "
+            f"{len(rows)} finished rows are in {rows_path}"
+            + (f" (and {written})" if written else "")
+            + "; --resume runs only the rest",
+            file=sys.stderr,
+        )
         return 1
     if not (args.rows or args.json or args.csv):
         os.remove(rows_path)  # a journal only: the run is whole, its table printed
@@ -333,7 +426,8 @@ def _resume(path: str, keys: Sequence[str]) -> dict[str, dict[str, Any]]:
                     key, row = json.dumps(entry["key"], sort_keys=True), entry["row"]
                     whole = isinstance(row, dict) and all(k in row for k in ("return", *SCORECARD_KEYS))
                     whole = whole and [row.get(k) for k in ("env", "policy", "seed", "randomize")] == [
-                        entry["key"][k] for k in ("env", "policy", "seed", "randomize")]
+                        entry["key"][k] for k in ("env", "policy", "seed", "randomize")
+                    ]
                 except (ValueError, KeyError, TypeError):
                     continue
                 if not whole:
@@ -367,8 +461,16 @@ def default_timeout(env_id: str, env_kwargs: dict[str, Any]) -> float:
 _SIM_SECONDS: dict[str, float] = {}
 
 
-FILE_ERRORS = (RunFileError, ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile,
-               pickle.UnpicklingError)
+FILE_ERRORS = (
+    RunFileError,
+    ValueError,
+    KeyError,
+    TypeError,
+    OSError,
+    EOFError,
+    zipfile.BadZipFile,
+    pickle.UnpicklingError,
+)
 """What a bad policy file or argument raises (json's errors are ValueErrors): ended in one line, exit 2."""
 
 

@@ -15,8 +15,8 @@ import time
 
 import fpgym
 from fpgym.eval.contact_grid import markdown
-from fpgym.eval.runner import interface_kind
 from fpgym.eval.expert_range import irb140_grid, markdown_irb140, puma_grid
+from fpgym.eval.runner import interface_kind
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,8 +31,12 @@ def main(argv: list[str] | None = None) -> int:
         rows = []
         for row in puma_grid():
             rows.append(row)
-            print(f"{row['path']} {row['force_n']:g} N ζ {row['friction']:g} {row['duration_s']:g} s: "
-                  f"{'holds' if row['holds'] else 'FAILS'}", file=sys.stderr, flush=True)
+            print(
+                f"{row['path']} {row['force_n']:g} N ζ {row['friction']:g} {row['duration_s']:g} s: "
+                f"{'holds' if row['holds'] else 'FAILS'}",
+                file=sys.stderr,
+                flush=True,
+            )
         print(markdown(rows))
         print(f"\nPUMA torque-split expert: {sum(r['holds'] for r in rows)}/{len(rows)} cells hold\n")
     if not args.skip_irb140:

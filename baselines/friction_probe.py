@@ -19,28 +19,43 @@ import sys
 import numpy as np
 
 from fpgym.eval.contact_grid import drive_friction_mismatch, friction_along_path
+from fpgym.extras import require_or_exit
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, friction_curve
 from fpgym.plant.scene import ContactParams
-from fpgym.extras import require_or_exit
 from fpgym.registration import command_line_kwargs
 from fpgym.tools.outputs import prepare, wrote
 
 SPEEDS_MPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1)
+
+
 def _contacts() -> dict[str, ContactParams]:
     """The surface ids' contact (PumaPolish-v0's spec file) and the earlier, creeping one."""
     import gymnasium as gym
 
     default = contact_of(gym.make("fpgym/PumaPolish-v0").unwrapped.model)
-    return {"default": default,
-            "earlier (solreffriction 0.05 s, impratio 1)": dataclasses.replace(default, solreffriction=(0.05, 1.0), impratio=1.0)}
-PROBES = {"PUMA (6 kg, 100 N, ζ 0.12)": dict(mass_kg=6.0, normal_force_n=100.0, friction=0.12),
-          "IRB140 (1.5 kg, 1.5 N, ζ 0.1)": dict(mass_kg=1.5, normal_force_n=1.5, friction=0.1)}
+    return {
+        "default": default,
+        "earlier (solreffriction 0.05 s, impratio 1)": dataclasses.replace(
+            default, solreffriction=(0.05, 1.0), impratio=1.0
+        ),
+    }
+
+
+PROBES = {
+    "PUMA (6 kg, 100 N, ζ 0.12)": dict(mass_kg=6.0, normal_force_n=100.0, friction=0.12),
+    "IRB140 (1.5 kg, 1.5 N, ζ 0.1)": dict(mass_kg=1.5, normal_force_n=1.5, friction=0.1),
+}
 
 
 def probe_table() -> tuple[str, dict[str, list[float]]]:
     """The probe's curves as a Markdown table, and the curves by label."""
     head = "| contact | probe | " + " | ".join(f"{v * 1000:g}" for v in SPEEDS_MPS) + " | Coulomb from [mm/s] |"
-    lines = ["Friction carried / (ζ·F_n) at a sliding speed [mm/s]:", "", head, "|---|---|" + "---|" * (len(SPEEDS_MPS) + 1)]
+    lines = [
+        "Friction carried / (ζ·F_n) at a sliding speed [mm/s]:",
+        "",
+        head,
+        "|---|---|" + "---|" * (len(SPEEDS_MPS) + 1),
+    ]
     curves = {}
     for name, base in _contacts().items():
         for label, p in PROBES.items():
@@ -49,30 +64,46 @@ def probe_table() -> tuple[str, dict[str, list[float]]]:
             fractions = [r.coulomb_fraction for r in friction_curve(contact, SPEEDS_MPS, **kw)]
             curves[f"{name}, {label}"] = fractions
             onset = coulomb_onset(contact, **kw)
-            lines.append(f"| {name} | {label} | " + " | ".join(f"{f:.3f}" for f in fractions) + f" | {onset * 1000:.2f} |")
+            lines.append(
+                f"| {name} | {label} | " + " | ".join(f"{f:.3f}" for f in fractions) + f" | {onset * 1000:.2f} |"
+            )
     return "\n".join(lines), curves
 
 
 def path_table(env_kwargs: dict) -> str:
     """The friction along the default expert's PumaPolish-v0 episode, binned by sliding speed."""
     rows = friction_along_path("fpgym/PumaPolish-v0", **env_kwargs)
-    lines = [f"Along fpgym/PumaPolish-v0's expert episode (seed 0) {env_kwargs or '(defaults)'}: |f_t| / (ζ·F_n) per "
-             "control period in contact", "", "| sliding speed [mm/s] | periods | median | 5th percentile | within 5 % |",
-             "|---|---|---|---|---|"]
+    lines = [
+        f"Along fpgym/PumaPolish-v0's expert episode (seed 0) {env_kwargs or '(defaults)'}: |f_t| / (ζ·F_n) per "
+        "control period in contact",
+        "",
+        "| sliding speed [mm/s] | periods | median | 5th percentile | within 5 % |",
+        "|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['low_mps'] * 1000:g}–{r['high_mps'] * 1000:g} | {r['periods']} | {r['median']:.3f} "
-                     f"| {r['p5']:.3f} | {r['within']:.1%} |")
+        lines.append(
+            f"| {r['low_mps'] * 1000:g}–{r['high_mps'] * 1000:g} | {r['periods']} | {r['median']:.3f} "
+            f"| {r['p5']:.3f} | {r['within']:.1%} |"
+        )
     return "\n".join(lines)
 
 
 def drive_table(env_kwargs: dict) -> str:
     """Per joint: the plant's drive friction against the controller's model along the same episode."""
     m = drive_friction_mismatch("fpgym/PumaPolish-v0", **env_kwargs)
-    lines = ["Drive friction along the same episode, per joint: MuJoCo's friction loss − the controller's "
-             "Mdf·tanh(ω_d/0.1) model (joint side)", "", "| | " + " | ".join(f"joint {j + 1}" for j in range(6)) + " |",
-             "|---|" + "---|" * 6]
-    for key, label in (("rms_nm", "difference RMS [N·m]"), ("max_nm", "difference max [N·m]"),
-                       ("max_speed", "largest motor speed [rad/s]"), ("slow_share", "share of steps below 0.3 rad/s")):
+    lines = [
+        "Drive friction along the same episode, per joint: MuJoCo's friction loss − the controller's "
+        "Mdf·tanh(ω_d/0.1) model (joint side)",
+        "",
+        "| | " + " | ".join(f"joint {j + 1}" for j in range(6)) + " |",
+        "|---|" + "---|" * 6,
+    ]
+    for key, label in (
+        ("rms_nm", "difference RMS [N·m]"),
+        ("max_nm", "difference max [N·m]"),
+        ("max_speed", "largest motor speed [rad/s]"),
+        ("slow_share", "share of steps below 0.3 rad/s"),
+    ):
         lines.append(f"| {label} | " + " | ".join(f"{x:.3g}" for x in m[key]) + " |")
     return "\n".join(lines)
 
@@ -104,8 +135,13 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--png", help="write the probe's curves here")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="PumaPolish-v0 kwargs for the along-path table (Python literals)")
+    parser.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="PumaPolish-v0 kwargs for the along-path table (Python literals)",
+    )
     args = parser.parse_args(argv)
     try:
         env_kwargs = command_line_kwargs(args.set, ["fpgym/PumaPolish-v0"])

@@ -50,35 +50,57 @@ def _mean(value: object) -> float:
     return float(value["mean"]) if isinstance(value, dict) else float(value)
 
 
-METRICS = (("force_err_rms_n", "e3 RMS [N]", "{:.2f}"), ("force_err_max_n", "e3 max [N]", "{:.2f}"),
-           ("lateral_offset_m", "lateral offset [m]", "{:.2e}"), ("moment_err_max_nm", "moment err max [N·m]", "{:.3f}"))
+METRICS = (
+    ("force_err_rms_n", "e3 RMS [N]", "{:.2f}"),
+    ("force_err_max_n", "e3 max [N]", "{:.2f}"),
+    ("lateral_offset_m", "lateral offset [m]", "{:.2e}"),
+    ("moment_err_max_nm", "moment err max [N·m]", "{:.3f}"),
+)
 """The table's columns (a column is "–" for an env whose episodes do not all have it, e.g. the lateral offset of
 a surface task), then the success rate."""
 
 
 def _cell(s: dict, fmt: str) -> str:
     """mean / IQM [95 % CI]."""
-    return " / ".join(fmt.format(s[k]) for k in ("mean", "iqm")) + f" [{fmt.format(s['ci_low'])}, " \
+    return (
+        " / ".join(fmt.format(s[k]) for k in ("mean", "iqm")) + f" [{fmt.format(s['ci_low'])}, "
         f"{fmt.format(s['ci_high'])}]"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", help="run folders")
-    parser.add_argument("--level", default=protocol.REPORT_LEVEL, type=choice_arg("level", LEVELS),
-                        metavar="{" + ",".join(LEVELS) + "}", help=f"default {protocol.REPORT_LEVEL}")
+    parser.add_argument(
+        "--level",
+        default=protocol.REPORT_LEVEL,
+        type=choice_arg("level", LEVELS),
+        metavar="{" + ",".join(LEVELS) + "}",
+        help=f"default {protocol.REPORT_LEVEL}",
+    )
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--episodes", type=int, default=len(protocol.EVAL_SEEDS),
-                        help="evaluation seeds per model (the protocol's first N)")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=len(protocol.EVAL_SEEDS),
+        help="evaluation seeds per model (the protocol's first N)",
+    )
     parser.add_argument("--png", help="write the learning curves here")
     parser.add_argument("--json", help="write every episode's row here")
-    parser.add_argument("--torch-threads", type=int, default=1,
-                        help="torch's threads while a saved policy acts, here and in local workers (default 1: "
-                             "torch's default, one per core, made an episode 5-6x slower on 2 cores)")
-    parser.add_argument("--trust", action="store_true",
-                        help="also load runs of fpgym's first format (no hashes) by unpickling their model.zip: only "
-                             "for runs you made (docs/security.md)")
+    parser.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        help="torch's threads while a saved policy acts, here and in local workers (default 1: "
+        "torch's default, one per core, made an episode 5-6x slower on 2 cores)",
+    )
+    parser.add_argument(
+        "--trust",
+        action="store_true",
+        help="also load runs of fpgym's first format (no hashes) by unpickling their model.zip: only "
+        "for runs you made (docs/security.md)",
+    )
     args = parser.parse_args(argv)
     if args.torch_threads < 1:
         parser.error(f"--torch-threads must be >= 1, got {args.torch_threads}")
@@ -97,27 +119,40 @@ def main(argv: list[str] | None = None) -> int:
         try:
             run = load_run(folder, trust=args.trust)
         except (RunFileError, ValueError, KeyError, TypeError, OSError) as exc:
-            parser.error(" ".join(str(exc).split()) if isinstance(exc, ValueError)
-                         else f"{folder}: {type(exc).__name__}: {' '.join(str(exc).split())}")
+            parser.error(
+                " ".join(str(exc).split())
+                if isinstance(exc, ValueError)
+                else f"{folder}: {type(exc).__name__}: {' '.join(str(exc).split())}"
+            )
         if run.spec is None:
             parser.error(f"{folder} holds no {RUN_FILE}: not a run folder of train.py")
         runs.append((folder, path, run.spec.to_json()))
     curved = [folder for folder, _, _ in runs if os.path.isfile(os.path.join(folder, CURVE_FILE))]
     if args.png and not curved:
-        exit_with(PROG, f"--png: none of the runs has a {CURVE_FILE} (an rl_zoo3 export has none); leave --png out "
-                        "to score them")
+        exit_with(
+            PROG,
+            f"--png: none of the runs has a {CURVE_FILE} (an rl_zoo3 export has none); leave --png out to score them",
+        )
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
-    classical = {env_id: list(dict.fromkeys([p for p in CLASSICAL if supports(p, env_id)]
-                                            + [spec.get("expert", "expert") for _, _, spec in runs
-                                               if spec["env"] == env_id])) for env_id in env_ids}
+    classical = {
+        env_id: list(
+            dict.fromkeys(
+                [p for p in CLASSICAL if supports(p, env_id)]
+                + [spec.get("expert", "expert") for _, _, spec in runs if spec["env"] == env_id]
+            )
+        )
+        for env_id in env_ids
+    }
     jobs = [(env_id, policy, seed, args.level) for env_id in env_ids for policy in classical[env_id] for seed in seeds]
     jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in seeds]
     rows = []
     for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
         env_jobs = [j for j in jobs if j[0] == env_id]
-        rows += [row for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False,
-                                            trust=args.trust)]
+        rows += [
+            row
+            for row, _ in run_jobs(env_jobs, kwargs_of[env_id], workers=args.workers, progress=False, trust=args.trust)
+        ]
     label = {path: _method(folder) for folder, path, _ in runs}
     for row in rows:
         row["method"] = label.get(row["policy"], row["policy"])
@@ -134,11 +169,15 @@ def main(argv: list[str] | None = None) -> int:
                 by_run.setdefault(r["policy"], []).append(r)
             per_run = lambda key: [[r[key] for r in g] for g in by_run.values()]  # noqa: E731
             stats[method] = {key: protocol.run_statistics(per_run(key)) for key in keys}
-            stats[method].update(success=sum(bool(r["success"]) for r in group) / len(group),
-                                 runs="—" if method in classical[env_id] else str(len(by_run)),
-                                 per_run=len(group) // len(by_run))
-        best = {key: (min if key != "success" else max)(classical[env_id], key=lambda m: _mean(stats[m][key]))
-                for key in (*keys, "success")}
+            stats[method].update(
+                success=sum(bool(r["success"]) for r in group) / len(group),
+                runs="—" if method in classical[env_id] else str(len(by_run)),
+                per_run=len(group) // len(by_run),
+            )
+        best = {
+            key: (min if key != "success" else max)(classical[env_id], key=lambda m: _mean(stats[m][key]))
+            for key in (*keys, "success")
+        }
 
         def cells(st: dict, named: bool = False) -> str:
             out = []
@@ -157,8 +196,10 @@ def main(argv: list[str] | None = None) -> int:
         for method in learned:
             st = stats[method]
             print(f"| {name} | {method} | {st['runs']} | {st['per_run']} | {cells(st)} |")
-    print("\n(mean / IQM [95 % CI of the mean] of the episodes; the CI resamples training runs, then seeds within each run; "
-          "strongest classical: per metric the best classical controller, named)")
+    print(
+        "\n(mean / IQM [95 % CI of the mean] of the episodes; the CI resamples training runs, then seeds within each "
+        "run; strongest classical: per metric the best classical controller, named)"
+    )
     if args.json:
         prepare(args.json)
         with open(args.json, "w", encoding="utf-8") as f:
@@ -170,15 +211,20 @@ def main(argv: list[str] | None = None) -> int:
         curves: dict[str, list[list[dict[str, float]]]] = {}
         for folder in curved:
             with open(os.path.join(folder, CURVE_FILE), encoding="utf-8") as f:
-                curves.setdefault(_method(folder), []).append([{k: float(v) for k, v in r.items()}
-                                                               for r in csv.DictReader(f)])
+                curves.setdefault(_method(folder), []).append(
+                    [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+                )
         without = [folder for folder, _, _ in runs if folder not in curved]
         if without:
             print(f"not in {args.png} (no {CURVE_FILE}): {', '.join(without)}", file=sys.stderr)
         expert = protocol.statistics([r["force_err_rms_n"] for r in rows if r["method"] == "expert"])["mean"]
         prepare(args.png)
-        path = learning_curves_figure(curves, args.png, title=f"{', '.join(env_ids)}: training episodes (train "
-                                      f"level); dashed: the expert on {args.level}", expert=expert)
+        path = learning_curves_figure(
+            curves,
+            args.png,
+            title=f"{', '.join(env_ids)}: training episodes (train level); dashed: the expert on {args.level}",
+            expert=expert,
+        )
         wrote(path)
     return 0
 

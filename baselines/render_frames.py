@@ -26,8 +26,11 @@ def main(argv: list[str] | None = None) -> None:
     """Writes ``<id>_<camera>.png`` for every registered id during an expert episode (PUMA 1.5 s in, IRB140 8 s
     in: in contact, moving), and one episode plot."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default=os.path.join(RESULTS, "frames"),
-                        help="folder of the PNGs (default results/frames; the README's images: --out docs)")
+    parser.add_argument(
+        "--out",
+        default=os.path.join(RESULTS, "frames"),
+        help="folder of the PNGs (default results/frames; the README's images: --out docs)",
+    )
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     args = parser.parse_args(argv)
@@ -50,8 +53,13 @@ def main(argv: list[str] | None = None) -> None:
             env.close()
             wrote(path)
     _, traces = rollout("fpgym/PumaPolish-v0", "expert", 0, trace=True)
-    wrote(episode_figure(traces, os.path.join(args.out, "PumaPolish-v0_expert_episode.png"),
-                         "fpgym/PumaPolish-v0 · torque-split expert · 100 N, ζ = 0.12"))
+    wrote(
+        episode_figure(
+            traces,
+            os.path.join(args.out, "PumaPolish-v0_expert_episode.png"),
+            "fpgym/PumaPolish-v0 · torque-split expert · 100 N, ζ = 0.12",
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -29,13 +29,19 @@ import numpy as np
 
 import fpgym  # noqa: F401
 from fpgym.eval.runner import rollout
-from fpgym.tools.plots import errors_figure, joint_series_figure, phase_changes
 from fpgym.extras import require_or_exit
 from fpgym.registration import command_line_kwargs
 from fpgym.tools.outputs import RESULTS, wrote
+from fpgym.tools.plots import errors_figure, joint_series_figure, phase_changes
 
 ENV = "fpgym/PumaPolish-v0"
-PAPER = {"e1_max_m": 3.2e-4, "e2_max_m": 2.1e-4, "e3_max_n": 7e-2, "joint_err_max_deg": 0.018, "torque_err_max_nm": 0.0135}
+PAPER = {
+    "e1_max_m": 3.2e-4,
+    "e2_max_m": 2.1e-4,
+    "e3_max_n": 7e-2,
+    "joint_err_max_deg": 0.018,
+    "torque_err_max_nm": 0.0135,
+}
 VARIANTS = {"ours": "expert", "lq": "expert-lq", "paper": "expert-paper"}
 PLANTS = {
     "default": {},
@@ -73,37 +79,44 @@ def run(env_kwargs: dict, plants: tuple[str, ...] = tuple(PLANTS)) -> tuple[list
             sliding = sliding_mask(tr_force, spec)
             e3 = np.abs(tr_force["force_err_n"][sliding])
             tau = np.abs(tr_force["torque_err_nm"][sliding])
-            rows.append({
-                "plant": plant,
-                "variant": name,
-                "e1_max_m": force["pos_err_max_m"],
-                "e2_max_m": free["pos_err_free_max_m"],
-                "e3_max_n": force["force_err_max_n"],
-                "e3_rms_n": force["force_err_rms_n"],
-                "e3_max_sliding_n": float(e3.max()) if e3.size else float("nan"),
-                "force_mean_err_n": force["force_mean_err_n"],
-                "joint_err_max_deg": force["joint_err_max_deg"],  # the scorecard's, as evaluate.py reports it
-                "torque_err_max_nm": force["torque_err_max_nm"],
-                "torque_err_max_sliding_nm": float(tau.max()) if tau.size else float("nan"),
-                "contact_loss_s": force["contact_loss_s"],
-                "diverged": bool(force["diverged"] or free["diverged"]),
-            })
+            rows.append(
+                {
+                    "plant": plant,
+                    "variant": name,
+                    "e1_max_m": force["pos_err_max_m"],
+                    "e2_max_m": free["pos_err_free_max_m"],
+                    "e3_max_n": force["force_err_max_n"],
+                    "e3_rms_n": force["force_err_rms_n"],
+                    "e3_max_sliding_n": float(e3.max()) if e3.size else float("nan"),
+                    "force_mean_err_n": force["force_mean_err_n"],
+                    "joint_err_max_deg": force["joint_err_max_deg"],  # the scorecard's, as evaluate.py reports it
+                    "torque_err_max_nm": force["torque_err_max_nm"],
+                    "torque_err_max_sliding_nm": float(tau.max()) if tau.size else float("nan"),
+                    "contact_loss_s": force["contact_loss_s"],
+                    "diverged": bool(force["diverged"] or free["diverged"]),
+                }
+            )
     return rows, traces
 
 
 def table(rows: list[dict]) -> str:
     """Markdown table beside the paper's figures."""
-    head = ("| plant | variant | e1 max [m] | e2 max [m] | e3 max [N] | e3 RMS [N] | e3 max sliding [N] | mean F error [N] "
-            "| joint err max [deg] | ext. torque err max [N·m] joint (motor) | … sliding, joint [N·m] "
-            "| contact lost [s] | diverged |")
+    head = (
+        "| plant | variant | e1 max [m] | e2 max [m] | e3 max [N] | e3 RMS [N] | e3 max sliding [N] | mean F error [N] "
+        "| joint err max [deg] | ext. torque err max [N·m] joint (motor) | … sliding, joint [N·m] "
+        "| contact lost [s] | diverged |"
+    )
     lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    lines.append(f"| **paper [FZ] §6** | | ≤ {PAPER['e1_max_m']:g} | ≤ {PAPER['e2_max_m']:g} | ≤ {PAPER['e3_max_n']:g} | – | – "
-                 f"| – | ≤ {PAPER['joint_err_max_deg']:g} | ≤ {PAPER['torque_err_max_nm']:g} (side not stated) | – | – | – |")
+    lines.append(
+        f"| **paper [FZ] §6** | | ≤ {PAPER['e1_max_m']:g} | ≤ {PAPER['e2_max_m']:g} | ≤ {PAPER['e3_max_n']:g} | – | – "
+        f"| – | ≤ {PAPER['joint_err_max_deg']:g} | ≤ {PAPER['torque_err_max_nm']:g} (side not stated) | – | – | – |"
+    )
     for r in rows:
         lines.append(
             f"| {r['plant']} | {r['variant']} | {_fmt(r['e1_max_m'])} | {_fmt(r['e2_max_m'])} | {_fmt(r['e3_max_n'])} "
             f"| {_fmt(r['e3_rms_n'])} | {_fmt(r['e3_max_sliding_n'])} | {_fmt(r['force_mean_err_n'])} "
-            f"| {_fmt(r['joint_err_max_deg'])} | {_fmt(r['torque_err_max_nm'])} ({_fmt(r['torque_err_max_nm'] / GEAR)}) "
+            f"| {_fmt(r['joint_err_max_deg'])} | {_fmt(r['torque_err_max_nm'])} "
+            f"({_fmt(r['torque_err_max_nm'] / GEAR)}) "
             f"| {_fmt(r['torque_err_max_sliding_nm'])} | {_fmt(r['contact_loss_s'])} | {r['diverged']} |"
         )
     return "\n".join(lines)
@@ -114,18 +127,33 @@ def plots(traces: dict, out: str) -> list[str]:
     force, free = traces["force"], traces["free"]
     t = force["time_s"]
     paths = [
-        joint_series_figure(t, np.degrees(force["obs/q_d"]), "desired joint angles α_d [deg]",
-                            os.path.join(out, "fig11_desired_joint_angles.png")),
-        joint_series_figure(t, force["obs/tau_ext_d"], "desired joint external torques n_d [N·m]",
-                            os.path.join(out, "fig12_desired_external_torques.png")),
-        joint_series_figure(t, force["joint_err_deg"], "joint errors α − α_d [deg]",
-                            os.path.join(out, "fig13_joint_errors.png")),
-        joint_series_figure(t, force["torque_err_nm"], "external-torque errors n − n_d [N·m]",
-                            os.path.join(out, "fig14_torque_errors.png")),
+        joint_series_figure(
+            t,
+            np.degrees(force["obs/q_d"]),
+            "desired joint angles α_d [deg]",
+            os.path.join(out, "fig11_desired_joint_angles.png"),
+        ),
+        joint_series_figure(
+            t,
+            force["obs/tau_ext_d"],
+            "desired joint external torques n_d [N·m]",
+            os.path.join(out, "fig12_desired_external_torques.png"),
+        ),
+        joint_series_figure(
+            t, force["joint_err_deg"], "joint errors α − α_d [deg]", os.path.join(out, "fig13_joint_errors.png")
+        ),
+        joint_series_figure(
+            t,
+            force["torque_err_nm"],
+            "external-torque errors n − n_d [N·m]",
+            os.path.join(out, "fig14_torque_errors.png"),
+        ),
         errors_figure(
-            [(t, force["pos_err_m"], "e1 [m]\n(along the surface)"),
-             (free["time_s"], free["pos_err_m"], "e2 [m]\n(position only)"),
-             (t, force["force_err_n"], "e3 [N]\n(F − F_d)")],
+            [
+                (t, force["pos_err_m"], "e1 [m]\n(along the surface)"),
+                (free["time_s"], free["pos_err_m"], "e2 [m]\n(position only)"),
+                (t, force["force_err_n"], "e3 [N]\n(F − F_d)"),
+            ],
             os.path.join(out, "fig15_e1_e2_e3.png"),
             "fpgym/PumaPolish-v0, torque-split expert (ours), 100 N, ζ = 0.12 (dotted: the task's phases)",
             phase_changes(t, force["phase"]),
@@ -137,7 +165,9 @@ def plots(traces: dict, out: str) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default=os.path.join(RESULTS, "filaretov2013"), help="folder for the PNG plots and results.json")
+    parser.add_argument(
+        "--out", default=os.path.join(RESULTS, "filaretov2013"), help="folder for the PNG plots and results.json"
+    )
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="env kwargs (Python literals)")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
@@ -148,8 +178,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_plots:  # before the episodes run
         require_or_exit("reproduce_filaretov2013.py", "viz", "matplotlib", what="the plots (--no-plots skips them)")
     rows, traces = run(env_kwargs)
-    print(f"{ENV} {env_kwargs or '(defaults)'}: (a) position only, (b) 100 N with ζ = 0.12; plants: "
-          + "; ".join(f"{k} {v or '(the env as registered)'}" for k, v in PLANTS.items()) + "\n")
+    print(
+        f"{ENV} {env_kwargs or '(defaults)'}: (a) position only, (b) 100 N with ζ = 0.12; plants: "
+        + "; ".join(f"{k} {v or '(the env as registered)'}" for k, v in PLANTS.items())
+        + "\n"
+    )
     print(table(rows))
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "results.json")

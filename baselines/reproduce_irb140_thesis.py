@@ -41,8 +41,16 @@ def run(seed: int) -> tuple[dict, dict]:
     rows = []
     while True:
         obs, _, terminated, truncated, info = env.step(expert(obs))
-        rows.append((info["time_s"], info["force_n"], obs[8], base.plant.tcp_position()[2], info["progress_m"],
-                     expert.state.name))
+        rows.append(
+            (
+                info["time_s"],
+                info["force_n"],
+                obs[8],
+                base.plant.tcp_position()[2],
+                info["progress_m"],
+                expert.state.name,
+            )
+        )
         if terminated or truncated:
             break
     t, force, measured, z, progress = (np.array([r[k] for r in rows]) for k in range(5))
@@ -114,23 +122,32 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_plots:  # before the episodes run
         require_or_exit("reproduce_irb140_thesis.py", "viz", "matplotlib", what="the plots (--no-plots skips them)")
     results, first = [], None
-    print("| seed | surface [mm] | contact [s] | impact peak [N] | stabilise [s] | Task F err mean / RMS / max [N] "
-          "| travelled [mm] | timeline |")
+    print(
+        "| seed | surface [mm] | contact [s] | impact peak [N] | stabilise [s] | Task F err mean / RMS / max [N] "
+        "| travelled [mm] | timeline |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for seed in range(args.seeds):
         figures, traces = run(seed)
         first = first or {**traces, "timeline": figures["timeline"]}
         results.append(figures)
-        print(f"| {seed} | {figures['surface_offset_mm']:+.2f} | {figures['contact_time_s']:.2f} | "
-              f"{figures['impact_peak_n']:.2f} | {figures['time_to_stabilise_s']:.2f} | "
-              f"{figures['task_force_err_mean_n']:+.3f} / {figures['task_force_err_rms_n']:.3f} / "
-              f"{figures['task_force_err_max_n']:.3f} | {figures['progress_mm']:.1f} | "
-              + " → ".join(f"{name} {tt}" for tt, name in figures["timeline"]) + " |")
-    print("\nthesis [TH]: contact at ≈ 6.93 s (approach from further away), peak at 7.17 s ignored, FS until 10.5 s, "
-          "task from 11.4 s; 1.5 N held while moving along y")
+        print(
+            f"| {seed} | {figures['surface_offset_mm']:+.2f} | {figures['contact_time_s']:.2f} | "
+            f"{figures['impact_peak_n']:.2f} | {figures['time_to_stabilise_s']:.2f} | "
+            f"{figures['task_force_err_mean_n']:+.3f} / {figures['task_force_err_rms_n']:.3f} / "
+            f"{figures['task_force_err_max_n']:.3f} | {figures['progress_mm']:.1f} | "
+            + " → ".join(f"{name} {tt}" for tt, name in figures["timeline"])
+            + " |"
+        )
+    print(
+        "\nthesis [TH]: contact at ≈ 6.93 s (approach from further away), peak at 7.17 s ignored, FS until 10.5 s, "
+        "task from 11.4 s; 1.5 N held while moving along y"
+    )
     print("\nmoment experiment (fpgym/Irb140Insert-v0): peg-in-hole, the hole's tilt about y unknown\n")
-    print("| seed | moment law | tilt [deg] | contact [s] | peak F [N] | μ_y after contact mean / RMS / max [N·m] "
-          "| depth [mm] | success | timeline |")
+    print(
+        "| seed | moment law | tilt [deg] | contact [s] | peak F [N] | μ_y after contact mean / RMS / max [N·m] "
+        "| depth [mm] | success | timeline |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     inserts, first_insert = [], None
     for seed in range(args.seeds):
@@ -139,10 +156,14 @@ def main(argv: list[str] | None = None) -> int:
             if law and first_insert is None:
                 first_insert = {**traces, "timeline": figures["timeline"]}
             inserts.append(figures)
-            print(f"| {seed} | {'on' if law else 'off'} | {figures['hole_tilt_deg']:+.2f} | {figures['contact_time_s']:.2f} | "
-                  f"{figures['peak_force_n']:.2f} | {figures['moment_mean_nm']:+.3f} / {figures['moment_rms_nm']:.3f} / "
-                  f"{figures['moment_max_nm']:.3f} | {figures['depth_mm']:.1f} | {figures['success']} | "
-                  + " → ".join(f"{name} {tt}" for tt, name in figures["timeline"]) + " |")
+            print(
+                f"| {seed} | {'on' if law else 'off'} | {figures['hole_tilt_deg']:+.2f} | "
+                f"{figures['contact_time_s']:.2f} | "
+                f"{figures['peak_force_n']:.2f} | {figures['moment_mean_nm']:+.3f} / {figures['moment_rms_nm']:.3f} / "
+                f"{figures['moment_max_nm']:.3f} | {figures['depth_mm']:.1f} | {figures['success']} | "
+                + " → ".join(f"{name} {tt}" for tt, name in figures["timeline"])
+                + " |"
+            )
     ablation = {}
     if args.ablation_seeds > 0:
         print(f"\nmoment-law ablation (fpgym/Irb140Insert-v0, seeds 0–{args.ablation_seeds - 1}):\n")
@@ -161,22 +182,29 @@ def main(argv: list[str] | None = None) -> int:
     wrote(path)
     if not args.no_plots and first is not None:
         path = errors_figure(
-            [(first["t"], np.stack([first["force"], first["measured"]], axis=1), "force along the tool [N]",
-              ["true", "wrist sensor"]),
-             (first["t"], first["z"], "probe height [m]"),
-             (first["t"], 1e3 * first["speed"], "speed along y [mm/s]")],
+            [
+                (
+                    first["t"],
+                    np.stack([first["force"], first["measured"]], axis=1),
+                    "force along the tool [N]",
+                    ["true", "wrist sensor"],
+                ),
+                (first["t"], first["z"], "probe height [m]"),
+                (first["t"], 1e3 * first["speed"], "speed along y [mm/s]"),
+            ],
             os.path.join(args.out, "fig4_force_experiment.png"),
             "fpgym/Irb140Polish-v0, position-based PI force control, seed 0 (dotted: the state machine)",
             phases=first["timeline"],
         )
         wrote(path)
         path = errors_figure(
-            [(first_insert["t"], first_insert["moment"], "μ_y (true) [N·m]"),
-             (first_insert["t"], first_insert["force"], "axial force (true) [N]"),
-             (first_insert["t"], np.degrees(first_insert["q5"]), "joint 5 target [deg]")],
+            [
+                (first_insert["t"], first_insert["moment"], "μ_y (true) [N·m]"),
+                (first_insert["t"], first_insert["force"], "axial force (true) [N]"),
+                (first_insert["t"], np.degrees(first_insert["q5"]), "joint 5 target [deg]"),
+            ],
             os.path.join(args.out, "fig6_moment_experiment.png"),
-            "fpgym/Irb140Insert-v0, PI moment law with quaternion accommodation, seed 0 (dotted: the state "
-            "machine)",
+            "fpgym/Irb140Insert-v0, PI moment law with quaternion accommodation, seed 0 (dotted: the state machine)",
             phases=first_insert["timeline"],
         )
         wrote(path)

@@ -34,13 +34,18 @@ from typing import Any
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, add_fit_args, check_eval_args, check_writable,
-    fit_settings, load_datasets, refuse, report,
+    FILE_ERRORS,
+    OneLineParser,
+    add_dataset_args,
+    add_eval_args,
+    add_fit_args,
+    check_eval_args,
+    check_writable,
+    fit_settings,
+    load_datasets,
+    refuse,
+    report,
 )
-
-
-
-
 
 
 def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, Any]]:
@@ -63,7 +68,6 @@ def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, An
     return policy, env_id, kwargs
 
 
-
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     from fpgym.learn import bc_training
@@ -75,18 +79,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--load", default=None, metavar="MODEL.npz", help="score this saved policy, do not train")
     parser.add_argument("--out", default=None, help="where to save the policy (default: runs/bc/<EnvName>.npz)")
     add_fit_args(parser, d)
-    parser.add_argument("--observation", choices=bc_training.OBSERVATIONS, default=None,
-                        help="what the policy sees: the env's observation (default), or the recorded policy "
-                        "observation (the expert's signals, task-frame errors, history; it then acts with the expert "
-                        "riding along; the default with --label residual)")
-    parser.add_argument("--base", choices=bc_training.BASES, default=d.base,
-                        help="'expert': the network gives the change from the expert's previous action (a signal of "
-                        "the policy observation); 'command': from the last command the robot accepted (the "
-                        "IRB140's joint targets)")
-    parser.add_argument("--label", choices=bc_training.LABELS, default=d.label,
-                        help="what it learns: the action the env received, the expert's own action on the step, or "
-                        "(a replay of residual runs) the runs' residual at each policy step: a residual policy over "
-                        "their expert")
+    parser.add_argument(
+        "--observation",
+        choices=bc_training.OBSERVATIONS,
+        default=None,
+        help="what the policy sees: the env's observation (default), or the recorded policy "
+        "observation (the expert's signals, task-frame errors, history; it then acts with the expert "
+        "riding along; the default with --label residual)",
+    )
+    parser.add_argument(
+        "--base",
+        choices=bc_training.BASES,
+        default=d.base,
+        help="'expert': the network gives the change from the expert's previous action (a signal of "
+        "the policy observation); 'command': from the last command the robot accepted (the "
+        "IRB140's joint targets)",
+    )
+    parser.add_argument(
+        "--label",
+        choices=bc_training.LABELS,
+        default=d.label,
+        help="what it learns: the action the env received, the expert's own action on the step, or "
+        "(a replay of residual runs) the runs' residual at each policy step: a residual policy over "
+        "their expert",
+    )
     add_eval_args(parser)
     args = parser.parse_args(argv)
     check_eval_args(parser, args)
@@ -113,26 +129,42 @@ def main(argv: list[str] | None = None) -> int:
     if args.load is None:
         started = time.perf_counter()
         try:
-            policy = bc_training.train(datasets, config, progress=lambda step, loss: print(
-                f"step {step}/{config.steps}: minibatch MSE {loss:.4g} (standardised actions)", file=sys.stderr,
-                flush=True))
+            policy = bc_training.train(
+                datasets,
+                config,
+                progress=lambda step, loss: print(
+                    f"step {step}/{config.steps}: minibatch MSE {loss:.4g} (standardised actions)",
+                    file=sys.stderr,
+                    flush=True,
+                ),
+            )
             policy.save(path)
         except FILE_ERRORS as exc:
             return refuse("train_bc.py", exc)
         info = policy.info
         kwargs = dict(info.get("env_kwargs") or {})
-        print(f"trained on {', '.join(ids)}: {info['transitions']} transitions, {config.steps} steps in "
-              f"{time.perf_counter() - started:.1f} s, final MSE {info['loss']:.4g} (standardised actions); "
-              f"saved {path}")
+        print(
+            f"trained on {', '.join(ids)}: {info['transitions']} transitions, {config.steps} steps in "
+            f"{time.perf_counter() - started:.1f} s, final MSE {info['loss']:.4g} (standardised actions); "
+            f"saved {path}"
+        )
     if args.no_eval:
         return 0
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
     jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
-    rows = [{**row, "policy": "bc" if row["policy"] == path else row["policy"]}
-            for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)]
-    report(rows, seeds, time.perf_counter() - started, f"env kwargs {kwargs}" if kwargs else "", args.json,
-           {"policy": path, "info": policy.info})
+    rows = [
+        {**row, "policy": "bc" if row["policy"] == path else row["policy"]}
+        for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)
+    ]
+    report(
+        rows,
+        seeds,
+        time.perf_counter() - started,
+        f"env kwargs {kwargs}" if kwargs else "",
+        args.json,
+        {"policy": path, "info": policy.info},
+    )
     return 0
 
 

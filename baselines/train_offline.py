@@ -26,11 +26,16 @@ import time
 import fpgym  # noqa: F401  (registers the ids)
 from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
 from fpgym.tools.cli import (
-    FILE_ERRORS, OneLineParser, add_dataset_args, add_eval_args, check_eval_args, check_writable, load_datasets, refuse,
+    FILE_ERRORS,
+    OneLineParser,
+    add_dataset_args,
+    add_eval_args,
+    check_eval_args,
+    check_writable,
+    load_datasets,
+    refuse,
     report,
 )
-
-
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,8 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     check_eval_args(parser, args)
     try:
-        config = OfflineConfig(steps=args.steps, batch_size=args.batch_size, alpha=args.alpha, seed=args.seed,
-                               observation=args.observation)
+        config = OfflineConfig(
+            steps=args.steps, batch_size=args.batch_size, alpha=args.alpha, seed=args.seed, observation=args.observation
+        )
     except ValueError as exc:
         parser.error(str(exc))
     from fpgym.learn.demonstrations import default_dataset_id
@@ -72,25 +78,43 @@ def main(argv: list[str] | None = None) -> int:
         return refuse("train_offline.py", exc)
     started = time.perf_counter()
     try:
-        algo, info = offline_rl.train(datasets, config, progress=lambda step, metrics: print(
-            f"step {step}/{config.steps}: " + ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()),
-            file=sys.stderr, flush=True))
+        algo, info = offline_rl.train(
+            datasets,
+            config,
+            progress=lambda step, metrics: print(
+                f"step {step}/{config.steps}: " + ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()),
+                file=sys.stderr,
+                flush=True,
+            ),
+        )
     except (ImportError, *FILE_ERRORS) as exc:
         return refuse("train_offline.py", exc)
     algo.save(out)
-    print(f"TD3+BC on {', '.join(ids)} ({config.observation} observation): {info['transitions']} transitions, "
-          f"{config.steps} steps in {time.perf_counter() - started:.0f} s; saved {out}")
+    print(
+        f"TD3+BC on {', '.join(ids)} ({config.observation} observation): {info['transitions']} transitions, "
+        f"{config.steps} steps in {time.perf_counter() - started:.0f} s; saved {out}"
+    )
     if args.no_eval:
         return 0
     from fpgym.eval.runner import run_jobs
 
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
-    rows = [row for row, _ in run_jobs([(info["env_id"], "expert", s, REPORT_LEVEL) for s in seeds],
-                                       info["env_kwargs"], workers=1, progress=False)]
+    rows = [
+        row
+        for row, _ in run_jobs(
+            [(info["env_id"], "expert", s, REPORT_LEVEL) for s in seeds], info["env_kwargs"], workers=1, progress=False
+        )
+    ]
     rows += offline_rl.evaluate(algo, info, seeds, REPORT_LEVEL)
-    report(rows, seeds, time.perf_counter() - started, f"td3+bc: {info['transitions']} transitions, 0 online expert "
-           "queries", args.json, {"model": out, "info": info})
+    report(
+        rows,
+        seeds,
+        time.perf_counter() - started,
+        f"td3+bc: {info['transitions']} transitions, 0 online expert queries",
+        args.json,
+        {"model": out, "info": info},
+    )
     return 0
 
 

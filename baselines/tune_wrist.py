@@ -28,8 +28,12 @@ import numpy as np
 PUMA_IDS = ("fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/PumaInsert-v0")
 TUNE_SEEDS: tuple[int, ...] = tuple(range(50_000, 50_006))
 """The tuning episodes' seeds (``train`` level): not the protocol's evaluation seeds, not its validation seeds."""
-PLAIN: dict[str, float] = {"force_ki": 20.0, "force_kp": 0.0, "contact_gate_n": -math.inf,
-                           "force_integral_max_ns": math.inf}
+PLAIN: dict[str, float] = {
+    "force_ki": 20.0,
+    "force_kp": 0.0,
+    "contact_gate_n": -math.inf,
+    "force_integral_max_ns": math.inf,
+}
 """The straightforward integral loop on the wrist reading: the sensorless expert's gain, no gating, no limit."""
 GRID: dict[str, tuple[float, ...]] = {
     "force_ki": (80.0, 160.0, 320.0, 640.0),
@@ -59,8 +63,11 @@ def episode(env_id: str, seed: int, options: dict[str, float], level: str = "tra
             break
     card = info["scorecard"]
     env.close()
-    return {"rms": float(card["force_err_rms_n"]), "max": float(card["force_err_max_n"]),
-            "success": float(card["success"])}
+    return {
+        "rms": float(card["force_err_rms_n"]),
+        "max": float(card["force_err_max_n"]),
+        "success": float(card["success"]),
+    }
 
 
 def _job(args: tuple[int, str, int, dict[str, float]]) -> tuple[int, str, dict[str, float]]:
@@ -77,8 +84,10 @@ def evaluate(candidates: list[dict[str, float]], seeds: tuple[int, ...], workers
             acc.setdefault((k, env_id), []).append(row)
     out = []
     for k, c in enumerate(candidates):
-        per_id = {env_id: {m: float(np.mean([r[m] for r in acc[(k, env_id)]])) for m in ("rms", "max", "success")}
-                  for env_id in PUMA_IDS}
+        per_id = {
+            env_id: {m: float(np.mean([r[m] for r in acc[(k, env_id)]])) for m in ("rms", "max", "success")}
+            for env_id in PUMA_IDS
+        }
         out.append({"options": c, "ids": per_id})
     return out
 
@@ -116,8 +125,10 @@ def main(argv: list[str] | None = None) -> int:
         o = r["options"]
         cells = " | ".join(f"{m['rms']:.2f} / {m['max']:.1f}, {m['success']:.2f}" for m in r["ids"].values())
         label = " (plain)" if r is plain else ""
-        print(f"| {o['force_ki']:g}{label} | {o['force_kp']:g} | {o['contact_gate_n']:g} | "
-              f"{o['force_integral_max_ns']:g} | {cells} | {score(r, plain):.3f} |")
+        print(
+            f"| {o['force_ki']:g}{label} | {o['force_kp']:g} | {o['contact_gate_n']:g} | "
+            f"{o['force_integral_max_ns']:g} | {cells} | {score(r, plain):.3f} |"
+        )
     best = min(rest, key=lambda r: score(r, plain))
     print("best:", {k: v for k, v in best["options"].items()})
     return 0

@@ -35,8 +35,19 @@ def make_baseline(env: Any, name: str = "pd") -> Any:
     return _make_baseline(env, name)
 
 
-SUBMODULES = ("robots", "controllers", "plant", "tasks", "interfaces", "experts", "policies", "wrappers", "eval",
-              "learn", "tools")
+SUBMODULES = (
+    "robots",
+    "controllers",
+    "plant",
+    "tasks",
+    "interfaces",
+    "experts",
+    "policies",
+    "wrappers",
+    "eval",
+    "learn",
+    "tools",
+)
 """What ``fpgym.<name>`` imports on first use, from the bottom layer up."""
 
 

@@ -156,38 +156,64 @@ class ContactEnv(RenderMixin, gym.Env):
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 1000}
 
-    def __init__(self, robot: str = "puma", task: str = "polish", randomize: str = "none",
-                 render_mode: str | None = None, width: int = 640, height: int = 480, camera: str = "overview",
-                 **kwargs: Any) -> None:
+    def __init__(
+        self,
+        robot: str = "puma",
+        task: str = "polish",
+        randomize: str = "none",
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "overview",
+        **kwargs: Any,
+    ) -> None:
         kwargs = {k: plain_numbers(v) for k, v in kwargs.items()}  # NumPy numbers and arrays as Python's, once
         robot, task, randomize, width, height = (plain_numbers(v) for v in (robot, task, randomize, width, height))
         defaults = composition_defaults(robot, task)
         self._overrides = sorted(k for k, v in kwargs.items() if k not in defaults or plain(v) != plain(defaults[k]))
         kwargs = {**defaults, **kwargs}
-        self._kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(
-            robot=robot, task=task, randomize=randomize, render_mode=render_mode, width=width, height=height,
-            camera=camera, **kwargs).items()}
+        self._kwargs = {
+            k: tuple(v) if isinstance(v, list) else v
+            for k, v in dict(
+                robot=robot,
+                task=task,
+                randomize=randomize,
+                render_mode=render_mode,
+                width=width,
+                height=height,
+                camera=camera,
+                **kwargs,
+            ).items()
+        }
         robot_cls, robot_kwargs, the_task = compose(robot, task, kwargs)
         try:
             interface = robot_cls.from_kwargs(robot_kwargs, the_task)
         except SceneCompileError as exc:  # a workpiece or contact the kwargs make impossible
-            raise SceneCompileError(f"{exc} (changed from the spec file: {', '.join(self._overrides) or 'none'})") \
-                from None
+            raise SceneCompileError(
+                f"{exc} (changed from the spec file: {', '.join(self._overrides) or 'none'})"
+            ) from None
         self.robot_name = robot
         self.interface_kind = interface.kind
         self.randomize = check_level(randomize)
         self.interface, self.task, self.plant = interface, the_task, interface.plant
         rig = (interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
         if rig != (the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s):  # the rig the task was built on
-            raise RuntimeError(f"robot {robot!r} built a period and lags {rig} other than its rig's "
-                               f"{(the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s)}")
+            raise RuntimeError(
+                f"robot {robot!r} built a period and lags {rig} other than its rig's "
+                f"{(the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s)}"
+            )
         self.reward_terms = tuple(the_task.reward_terms) + tuple(interface.reward_terms)
         self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / interface.control_dt))}
         self.action_space = interface.action_space
         self.observation_space = interface.observation_space
         self.obs_layout = dict(interface.obs_layout)
-        self._init_rendering(check_render_mode(render_mode), integer("width", width, 1), integer("height", height, 1),
-                             str(camera), interface.control_dt)
+        self._init_rendering(
+            check_render_mode(render_mode),
+            integer("width", width, 1),
+            integer("height", height, 1),
+            str(camera),
+            interface.control_dt,
+        )
         self._n_act = int(np.prod(self.action_space.shape))
         self._path_points = self._sample_path()
         self.randomization: dict[str, float] = {}
@@ -252,8 +278,10 @@ class ContactEnv(RenderMixin, gym.Env):
         self._obs = self.interface.observe(0)
         fault = observation_fault(self._obs)
         if fault is not None:  # nothing to truncate yet: the kwargs built a state no episode can start from
-            raise ValueError(f"reset gave a {fault}: the kwargs build a state no episode can start from (changed "
-                             f"from the spec file: {', '.join(self._overrides) or 'none'})")
+            raise ValueError(
+                f"reset gave a {fault}: the kwargs build a state no episode can start from (changed "
+                f"from the spec file: {', '.join(self._overrides) or 'none'})"
+            )
         return self._obs, info
 
     def _shape_workpiece(self) -> None:
@@ -363,9 +391,11 @@ def compose(robot: str, task: str, kwargs: dict[str, Any]) -> tuple[type[RobotIn
     unknown = sorted(set(kwargs) - set(own_robot) - set(own_task))
     if unknown:
         names = unknown_names(unknown, (*own_robot, *own_task, *ENV_KWARGS))
-        raise UnknownKwargError(f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg "
-                                f"{names}; the robot takes {', '.join(own_robot)}; the task "
-                                f"takes {', '.join(own_task)}; the env takes {', '.join(ENV_KWARGS)}")
+        raise UnknownKwargError(
+            f"ContactEnv(robot={robot!r}, task={task!r}) takes no kwarg "
+            f"{names}; the robot takes {', '.join(own_robot)}; the task "
+            f"takes {', '.join(own_task)}; the env takes {', '.join(ENV_KWARGS)}"
+        )
     robot_kwargs = take_kwargs(f"robot {robot!r}", {k: v for k, v in kwargs.items() if k in own_robot}, own_robot)
     rig = robot_cls.rig(robot_kwargs, task_cls.tool)
     return robot_cls, robot_kwargs, task_cls.from_kwargs({k: v for k, v in kwargs.items() if k in own_task}, rig)
@@ -390,8 +420,9 @@ def resolved_kwargs(env_id: str, kwargs: dict[str, Any] | None = None) -> dict[s
 
     kwargs = dict(kwargs or {})
     check_kwargs(env_id, kwargs)
-    own = {name: p.default for name, p in inspect.signature(ContactEnv.__init__).parameters.items()
-           if name in ENV_KWARGS}
+    own = {
+        name: p.default for name, p in inspect.signature(ContactEnv.__init__).parameters.items() if name in ENV_KWARGS
+    }
     return plain({**own, **gym.spec(env_id).kwargs, **kwargs})
 
 

@@ -79,8 +79,10 @@ def require(extra: str, *modules: str, what: str | None = None) -> None:
     absent = missing(*(modules or EXTRAS[extra]))
     if absent:
         verb = "is" if len(absent) == 1 else "are"
-        raise MissingExtraError(f"{what or 'this'} needs the {extra} extra ({', '.join(absent)} {verb} not "
-                                f"installed): {install_hint(extra)}")
+        raise MissingExtraError(
+            f"{what or 'this'} needs the {extra} extra ({', '.join(absent)} {verb} not "
+            f"installed): {install_hint(extra)}"
+        )
 
 
 def require_or_exit(prog: str, extra: str, *modules: str, what: str | None = None) -> None:
@@ -98,5 +100,4 @@ def exit_with(prog: str, message: str) -> NoReturn:
     raise SystemExit(2)
 
 
-__all__ = ["EXTRAS", "MissingExtraError", "exit_with", "install_hint", "missing", "require",
-           "require_or_exit"]
+__all__ = ["EXTRAS", "MissingExtraError", "exit_with", "install_hint", "missing", "require", "require_or_exit"]

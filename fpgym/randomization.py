@@ -105,8 +105,11 @@ def parse_draw(name: str, value: Any, nominal: float = 0.0, positive: bool = Fal
             raise ValueError(f"{name} as a table needs exactly the keys 'train' and 'test', got {sorted(value)}")
         train, test = pair(f"{name}['train']", value["train"]), value["test"]
         nested = isinstance(test, (list, tuple)) and bool(test) and isinstance(test[0], (list, tuple))
-        tests = tuple(pair(f"{name}['test'][{k}]", t) for k, t in enumerate(test)) if nested else (
-            pair(f"{name}['test']", test),)
+        tests = (
+            tuple(pair(f"{name}['test'][{k}]", t) for k, t in enumerate(test))
+            if nested
+            else (pair(f"{name}['test']", test),)
+        )
         try:
             return Range(train, tests, float(nominal))
         except ValueError as exc:
@@ -155,8 +158,10 @@ def robot_ranges(robot: str) -> dict[str, Range]:
                 raise TypeError("not a table")
             out[name] = drawn
         except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"envs/robots/{robot}.toml: randomization.{name} is not a range of train, test and "
-                             f"nominal ({type(exc).__name__}: {exc})") from None
+            raise ValueError(
+                f"envs/robots/{robot}.toml: randomization.{name} is not a range of train, test and "
+                f"nominal ({type(exc).__name__}: {exc})"
+            ) from None
     return out
 
 

@@ -46,9 +46,11 @@ BACKEND_LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}
 PROBE_TIMEOUT_S = 60.0
 """How long a probe's child Python may take (importing MuJoCo and one software-rendered frame take ≈ 2 s)."""
 
-HOW_TO_GET_ONE = ("for offscreen rendering set MUJOCO_GL=egl (needs libEGL with Mesa or a GPU driver, e.g. apt "
-                  "install libegl1 libgl1-mesa-dri) or MUJOCO_GL=osmesa (needs libOSMesa, e.g. apt install "
-                  "libosmesa6), or run with a display; render_mode=None needs no OpenGL")
+HOW_TO_GET_ONE = (
+    "for offscreen rendering set MUJOCO_GL=egl (needs libEGL with Mesa or a GPU driver, e.g. apt "
+    "install libegl1 libgl1-mesa-dri) or MUJOCO_GL=osmesa (needs libOSMesa, e.g. apt install "
+    "libosmesa6), or run with a display; render_mode=None needs no OpenGL"
+)
 
 _PROBE_CODE = """
 import sys
@@ -121,8 +123,9 @@ def probe_backend(backend: str, environ: Mapping[str, str] | None = None) -> str
     else:
         environ.pop("MUJOCO_GL", None)
     try:
-        child = subprocess.run([sys.executable, "-c", _PROBE_CODE], env=environ, capture_output=True, text=True,
-                               timeout=PROBE_TIMEOUT_S)
+        child = subprocess.run(
+            [sys.executable, "-c", _PROBE_CODE], env=environ, capture_output=True, text=True, timeout=PROBE_TIMEOUT_S
+        )
     except subprocess.TimeoutExpired:
         return f"no frame within {PROBE_TIMEOUT_S:g} s"
     except OSError as exc:  # no Python to run (a frozen app) — treated as not working
@@ -182,7 +185,8 @@ class _Backend:
         with self.lock:
             self.error = RenderUnavailableError(
                 f"OpenGL failed in this process with MUJOCO_GL={self.chosen or '(unset)'} ({type(exc).__name__}: "
-                f"{str(exc).splitlines()[0] if str(exc) else ''}); {HOW_TO_GET_ONE}")
+                f"{str(exc).splitlines()[0] if str(exc) else ''}); {HOW_TO_GET_ONE}"
+            )
             return self.error
 
 
@@ -231,13 +235,17 @@ def check_render_mode(render_mode: str | None) -> str | None:
         raise ValueError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
     if render_mode == "human":
         if not has_display():
-            raise ValueError("render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY, and MUJOCO_GL not "
-                             f"egl/osmesa; MUJOCO_GL={os.environ.get('MUJOCO_GL', '(unset)')}): use "
-                             "render_mode='rgb_array' for frames without one")
+            raise ValueError(
+                "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY, and MUJOCO_GL not "
+                f"egl/osmesa; MUJOCO_GL={os.environ.get('MUJOCO_GL', '(unset)')}): use "
+                "render_mode='rgb_array' for frames without one"
+            )
         reason = _human_probe()
         if reason is not None:
-            raise RenderUnavailableError(f"render_mode='human' finds a display but no window opens there "
-                                         f"(MUJOCO_GL=glfw: {reason}); use render_mode='rgb_array', {HOW_TO_GET_ONE}")
+            raise RenderUnavailableError(
+                f"render_mode='human' finds a display but no window opens there "
+                f"(MUJOCO_GL=glfw: {reason}); use render_mode='rgb_array', {HOW_TO_GET_ONE}"
+            )
     return render_mode
 
 
@@ -266,12 +274,14 @@ class RenderMixin:
     _renderer: Any
     _viewer: Any
 
-    def _init_rendering(self, render_mode: str | None, width: int, height: int, camera: str,
-                        control_dt: float) -> None:
+    def _init_rendering(self, render_mode: str | None, width: int, height: int, camera: str, control_dt: float) -> None:
         """The render settings; one frame per control step (``metadata["render_fps"]``); ``metadata["render_modes"]``
         lists what this process can serve (no ``human`` without a display)."""
-        self.metadata = {**self.metadata, "render_modes": available_render_modes(),  # type: ignore[has-type]
-                         "render_fps": int(round(1.0 / control_dt))}
+        self.metadata = {
+            **self.metadata,
+            "render_modes": available_render_modes(),  # type: ignore[has-type]
+            "render_fps": int(round(1.0 / control_dt)),
+        }
         self.render_mode = render_mode
         self._width, self._height, self._camera = int(width), int(height), camera
         self._renderer = None

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -49,15 +49,17 @@ def scene_template(name: str | os.PathLike[str]) -> str:
     if not isinstance(name, str):
         raise ValueError(f"scene must be a name in envs/scenes or a pathlib.Path, got {name!r}")
     if Path(name).name != name or name in ("", ".", ".."):
-        raise ValueError(f"scene {name!r} is a path: a string names a file of envs/scenes ({available}); pass your "
-                         "own template as a pathlib.Path")
+        raise ValueError(
+            f"scene {name!r} is a path: a string names a file of envs/scenes ({available}); pass your "
+            "own template as a pathlib.Path"
+        )
     path = scenes / name
     if not path.is_file():
         raise ValueError(f"unknown scene {name!r}; available: {available}, or your own template as a pathlib.Path")
     return _shipped_template(path)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _shipped_template(path: Path) -> str:
     return path.read_text(encoding="utf-8")
 
@@ -80,7 +82,7 @@ def robot_spec(robot: str) -> dict[str, Any]:
     return {key: dict(spec[key]) for key in _ROBOT_TABLES}
 
 
-@lru_cache(maxsize=None)
+@cache
 def _robot_spec(path: Path) -> dict[str, Any]:
     with path.open("rb") as f:
         spec = tomllib.load(f)
@@ -109,8 +111,13 @@ def load_specs() -> list[dict[str, Any]]:
         if isinstance(robot, str):
             own = spec["kwargs"]
             base = robot_spec(robot)
-            spec["kwargs"] = {"robot": robot, "task": own.get("task"), **base["kwargs"], **base["task"],
-                              **{k: v for k, v in own.items() if k not in ("robot", "task")}}
+            spec["kwargs"] = {
+                "robot": robot,
+                "task": own.get("task"),
+                **base["kwargs"],
+                **base["task"],
+                **{k: v for k, v in own.items() if k not in ("robot", "task")},
+            }
             if spec["kwargs"]["task"] is None:
                 del spec["kwargs"]["task"]
         spec["file"] = path.name

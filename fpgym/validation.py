@@ -124,7 +124,7 @@ def plain_numbers(value: Any) -> Any:
 def _shown(value: Any, limit: int = 60) -> str:
     """``repr(value)``, cut to ``limit`` characters (a 10**100 or a long list stays one short line)."""
     text = repr(value)
-    return text if len(text) <= limit else f"{text[:limit - 3]}..."
+    return text if len(text) <= limit else f"{text[: limit - 3]}..."
 
 
 def number(name: str, value: Any) -> float:
@@ -138,8 +138,10 @@ def number(name: str, value: Any) -> float:
     try:
         out = float(value)
     except OverflowError:
-        raise ValueError(f"{name} must be a finite number, got an integer of {len(str(abs(int(value))))} digits "
-                         f"(beyond a float's ±1.8e308)") from None
+        raise ValueError(
+            f"{name} must be a finite number, got an integer of {len(str(abs(int(value))))} digits "
+            f"(beyond a float's ±1.8e308)"
+        ) from None
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {_shown(value)}")
     return out
@@ -201,8 +203,7 @@ def vector(name: str, value: Any, size: int) -> tuple[float, ...]:
     return tuple(number(f"{name}[{k}]", x) for k, x in enumerate(items))
 
 
-def interval(name: str, value: Any, low: float = 0.0, whole: bool = False,
-             high: float = math.inf) -> tuple[Any, Any]:
+def interval(name: str, value: Any, low: float = 0.0, whole: bool = False, high: float = math.inf) -> tuple[Any, Any]:
     """A ``(min, max)`` pair with ``low ≤ min ≤ max ≤ high`` (whole numbers with ``whole``)."""
     pair = vector(name, value, 2)
     if whole:
@@ -297,8 +298,10 @@ def solver_ref(name: str, value: Any) -> tuple[float, float]:
     """
     timeconst, ratio = vector(name, value, 2)
     if not (0.0 < timeconst <= MAX_TIMECONST_S and 0.0 < ratio <= MAX_DAMPRATIO):
-        raise ValueError(f"{name} must be (time constant in (0, {MAX_TIMECONST_S:g}] s, damping ratio in "
-                         f"(0, {MAX_DAMPRATIO:g}]), got {_shown(value)}")
+        raise ValueError(
+            f"{name} must be (time constant in (0, {MAX_TIMECONST_S:g}] s, damping ratio in "
+            f"(0, {MAX_DAMPRATIO:g}]), got {_shown(value)}"
+        )
     return timeconst, ratio
 
 
@@ -310,8 +313,9 @@ def solver_imp(name: str, value: Any) -> tuple[float, float, float]:
     """
     dmin, dmax, width = vector(name, value, 3)
     if not (0.0 < dmin < 1.0 and 0.0 < dmax < 1.0 and 0.0 < width <= MAX_LENGTH_M):
-        raise ValueError(f"{name} must be (dmin in (0, 1), dmax in (0, 1), width in (0, {MAX_LENGTH_M:g}] m), got "
-                         f"{_shown(value)}")
+        raise ValueError(
+            f"{name} must be (dmin in (0, 1), dmax in (0, 1), width in (0, {MAX_LENGTH_M:g}] m), got {_shown(value)}"
+        )
     return dmin, dmax, width
 
 

@@ -99,8 +99,9 @@ def save_tiny_ppo(path: str, max_time_s: float, steps: int = 64, env_id: str = "
 def run_python(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     """``python ARGS...`` from the repository root, as a user runs a script (output captured). For the one test
     per script that proves its entry point and the install; the others call :func:`run_main`."""
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, check=check,
-                          cwd=str(REPO))
+    return subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, timeout=600, check=check, cwd=str(REPO)
+    )
 
 
 _SCRIPTS: dict[str, ModuleType] = {}
@@ -108,7 +109,8 @@ _SCRIPTS: dict[str, ModuleType] = {}
 
 def run_main(script: str, *args: str, check: bool = True) -> subprocess.CompletedProcess:
     """``python SCRIPT ARGS...`` (or ``python -m MODULE ARGS...``: ``run_main("-m", MODULE, ...)``) in this process:
-    the script's ``main(argv)`` (the module imported once per test process, :func:`load_script`), its exit status (``main``'s return value, or a ``SystemExit``'s code, as the
+    the script's ``main(argv)`` (the module imported once per test process, :func:`load_script`), its exit status
+    (``main``'s return value, or a ``SystemExit``'s code, as the
     interpreter would make it) and its output captured — what :func:`run_python` returns, without the seconds a
     fresh interpreter spends importing torch and fpgym.
 
@@ -155,9 +157,25 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = shared / "tiny_run" / "tiny"
     with FileLock(str(shared / "tiny_run.lock")):  # the first worker trains it, the others wait and read it
         if not (out / "run.json").is_file():
-            run_main("train.py", "--timesteps", "300", "--learning-starts", "100", "--scale", "0.0005",
-                     "--eval-episodes", "1", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--no-progress-bar",
-                     "--overwrite", "--out", str(out))
+            run_main(
+                "train.py",
+                "--timesteps",
+                "300",
+                "--learning-starts",
+                "100",
+                "--scale",
+                "0.0005",
+                "--eval-episodes",
+                "1",
+                "--eval-freq",
+                "1000",
+                "--checkpoint-freq",
+                "1000",
+                "--no-progress-bar",
+                "--overwrite",
+                "--out",
+                str(out),
+            )
     return out
 
 

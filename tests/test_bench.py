@@ -14,14 +14,41 @@ from fpgym.tools import speed
 def test_bench_suite_reports_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"
-    assert speed.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "2",
-                       "--physics-steps", "1000", "--training", "fpgym/Irb140Polish-v0", "--training-steps", "150",
-                       "--json", str(out), "--markdown", str(md)]) == 0
+    assert (
+        speed.main(
+            [
+                "--env",
+                "fpgym/Irb140Polish-v0",
+                "--repeats",
+                "1",
+                "--episodes",
+                "2",
+                "--physics-steps",
+                "1000",
+                "--training",
+                "fpgym/Irb140Polish-v0",
+                "--training-steps",
+                "150",
+                "--json",
+                str(out),
+                "--markdown",
+                str(md),
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     (r,) = data["results"]
     assert r["env"] == "fpgym/Irb140Polish-v0" and r["substeps"] == 60 and r["env_steps"] * 60 >= 1000
-    for key in ("raw_physics_steps_per_s", "zero_env_steps_per_s", "expert_env_steps_per_s", "rtf_physics_on_expert_trajectory",
-                "residual_env_steps_per_s", "expert_us_per_step", "rss_peak_mb"):
+    for key in (
+        "raw_physics_steps_per_s",
+        "zero_env_steps_per_s",
+        "expert_env_steps_per_s",
+        "rtf_physics_on_expert_trajectory",
+        "residual_env_steps_per_s",
+        "expert_us_per_step",
+        "rss_peak_mb",
+    ):
         assert r[key] > 0, key
     assert r["ratio_zero_vs_raw"] == r["zero_env_steps_per_s"] * 60 / r["raw_physics_steps_per_s"]
     assert r["rtf_expert"] == pytest.approx(r["expert_env_steps_per_s"] * r["control_dt_s"], rel=1e-12)
@@ -44,13 +71,42 @@ def test_side_by_side_row_with_a_peer_interpreter(tmp_path: Path) -> None:
     """``--peer-python`` runs fpgym/tools/peer_robosuite.py with another interpreter and reports the two real-time
     factors side by side (here a stand-in peer that prints what robosuite's script prints)."""
     peer = tmp_path / "peer-python"
-    line = json.dumps({"env": "stand-in Wipe", "rtf": 2.5, "steps": 200, "control_hz": 20.0, "timestep_s": 0.002,
-                       "robosuite": "1.5.2", "mujoco": "3.3.0"})
+    line = json.dumps(
+        {
+            "env": "stand-in Wipe",
+            "rtf": 2.5,
+            "steps": 200,
+            "control_hz": 20.0,
+            "timestep_s": 0.002,
+            "robosuite": "1.5.2",
+            "mujoco": "3.3.0",
+        }
+    )
     peer.write_text(f"#!/bin/sh\necho '{line}'\n")
     peer.chmod(0o755)
     out = tmp_path / "bench.json"
-    assert speed.main(["--env", "fpgym/Irb140Polish-v0", "--repeats", "1", "--episodes", "0", "--physics-steps", "600",
-                       "--training", "--peer-python", str(peer), "--peer-rounds", "1", "--json", str(out)]) == 0
+    assert (
+        speed.main(
+            [
+                "--env",
+                "fpgym/Irb140Polish-v0",
+                "--repeats",
+                "1",
+                "--episodes",
+                "0",
+                "--physics-steps",
+                "600",
+                "--training",
+                "--peer-python",
+                str(peer),
+                "--peer-rounds",
+                "1",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     side = json.loads(out.read_text())["side_by_side"]
     assert side["env"] == "fpgym/PumaPolish-v0" and side["peer_rtf"] == 2.5 and side["rtf"] > 0
     assert side["ratio"] == pytest.approx(side["rtf"] / 2.5)

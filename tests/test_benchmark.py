@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 from scipy import stats
 
-from conftest import load_script
 from fpgym.eval import protocol
 
 
@@ -55,8 +55,24 @@ def test_protocol_jobs_cover_every_policy_level_and_seed() -> None:
 def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     module = load_script("baselines/evaluate.py")
     out = tmp_path / "protocol.json"
-    assert module.main(["--protocol", "--env", "fpgym/Irb140Polish-v0", "--policy", "zero", "--set", "max_time_s=0.3",
-                        "--workers", "2", "--json", str(out)]) == 0
+    assert (
+        module.main(
+            [
+                "--protocol",
+                "--env",
+                "fpgym/Irb140Polish-v0",
+                "--policy",
+                "zero",
+                "--set",
+                "max_time_s=0.3",
+                "--workers",
+                "2",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     table = capsys.readouterr().out
     assert "| Irb140Polish-v0 | zero | test | 20 | 0.00 / 0.00 [0.00, 0.00] |" in table and "IQM" in table
     summary = json.loads(out.read_text())["protocol"]

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-
 from conftest import per_id
+
 from fpgym.env import ContactEnv, make_env, make_task
 from fpgym.registration import known_kwargs
 from fpgym.resources import load_specs
@@ -67,8 +67,11 @@ BUILT: dict[str, Callable[[Any], Any]] = {
     "timestep": lambda b: b.model.opt.timestep,
     "control_dt": lambda b: b.control_dt,
     "scene": lambda b: "" if f'model="fpgym_{b.robot_name}_' in b.plant.xml else None,
-    "solref": lambda b: b.interface._nominal["pair_solref"][0, :2].tolist() if "pair_solref" in b.interface._nominal
-    else b.model.pair_solref[0, :2].tolist(),
+    "solref": lambda b: (
+        b.interface._nominal["pair_solref"][0, :2].tolist()
+        if "pair_solref" in b.interface._nominal
+        else b.model.pair_solref[0, :2].tolist()
+    ),
     "solimp": lambda b: b.model.pair_solimp[0, :3].tolist(),
     "solreffriction": lambda b: b.model.pair_solreffriction[0].tolist(),
     "impratio": lambda b: b.model.opt.impratio,
@@ -168,8 +171,9 @@ def test_an_id_built_from_its_file_alone_carries_every_value_of_the_file(env_id:
         if isinstance(value, float) or (isinstance(value, list) and value and isinstance(value[0], float)):
             assert built == pytest.approx(value, rel=1e-12, abs=1e-15), (name, built, value)
         elif isinstance(value, dict):
-            assert set(built) == set(value) and all(built[k] == v or built[k] == pytest.approx(v)
-                                                   for k, v in value.items()), (name, built, value)
+            assert set(built) == set(value) and all(
+                built[k] == v or built[k] == pytest.approx(v) for k, v in value.items()
+            ), (name, built, value)
         else:
             assert built == value, (name, built, value)
     assert base.task.name == file["task"] and base.robot_name == file["robot"]
@@ -197,10 +201,12 @@ def test_a_robot_and_a_task_meet_in_one_call() -> None:
     ref = gym.make("fpgym/Irb140Deburr-v0", force_n=2.0).unwrapped
     assert env.task.spec == ref.task.spec and env.plant.xml == ref.plant.xml
     assert make_task("puma", "polish", path="circle").spec.path == "circle"
-    for kwargs, message in ((dict(robot="kuka", task="polish"), "unknown robot 'kuka'; choose one of puma, irb140"),
-                            (dict(robot="puma", task="weld"), "unknown task 'weld'; choose one of polish"),
-                            (dict(robot="irb140", task="polish", wrist_sensor=True), "takes no kwarg 'wrist_sensor'"),
-                            (dict(robot="puma", task="insert", path="line"), "takes no kwarg 'path'")):
+    for kwargs, message in (
+        (dict(robot="kuka", task="polish"), "unknown robot 'kuka'; choose one of puma, irb140"),
+        (dict(robot="puma", task="weld"), "unknown task 'weld'; choose one of polish"),
+        (dict(robot="irb140", task="polish", wrist_sensor=True), "takes no kwarg 'wrist_sensor'"),
+        (dict(robot="puma", task="insert", path="line"), "takes no kwarg 'path'"),
+    ):
         with pytest.raises(ValueError, match=message) as err:
             make_env(**kwargs)
         assert "\n" not in str(err.value)
@@ -235,7 +241,10 @@ def test_a_robot_file_holds_its_kwargs_once_and_an_id_only_its_changes(robot: st
     assert set(spec["kwargs"]) == set(robot_class(robot).kwarg_names())
     schedule = robot_class(robot).schedule
     for name, task in TASKS.items():
-        assert set(spec["task"]) <= set(task.kwarg_names(schedule)), (name, set(spec["task"]) - set(task.kwarg_names(schedule)))
+        assert set(spec["task"]) <= set(task.kwarg_names(schedule)), (
+            name,
+            set(spec["task"]) - set(task.kwarg_names(schedule)),
+        )
     ranges = robot_ranges(robot)
     assert list(ranges) == list(spec["randomization"]) and all(isinstance(r, Range) for r in ranges.values())
     shared = {**spec["kwargs"], **spec["task"]}
@@ -264,8 +273,11 @@ def test_a_bad_randomisation_entry_is_refused_naming_the_file(monkeypatch: pytes
     import fpgym.resources
     from fpgym.randomization import robot_ranges
 
-    monkeypatch.setattr(fpgym.resources, "robot_spec",
-                        lambda robot: {"kwargs": {}, "randomization": {"mass_scale": {"train": [0.9, 1.1]}}})
+    monkeypatch.setattr(
+        fpgym.resources,
+        "robot_spec",
+        lambda robot: {"kwargs": {}, "randomization": {"mass_scale": {"train": [0.9, 1.1]}}},
+    )
     with pytest.raises(ValueError, match=r"envs/robots/puma.toml: randomization.mass_scale is not a range"):
         robot_ranges("puma")
 
@@ -282,7 +294,10 @@ def test_construction_runs_one_way(robot: str, task: str) -> None:
     built = make_task(robot, task)
     env = make_env(robot, task)
     assert (built.control_dt, built.tcp_lag_s, built.force_lag_s) == (
-        env.interface.control_dt, env.interface.tcp_lag_s, env.interface.force_lag_s)
+        env.interface.control_dt,
+        env.interface.tcp_lag_s,
+        env.interface.force_lag_s,
+    )
     assert env.interface.task is env.task and robot_class(robot).schedule == ("timed" if robot == "puma" else "event")
     if robot == "puma":  # a timed task's plan is made when it is built, at the rig's instants
         assert built.steps == round(built.spec.total_s / built.control_dt)
@@ -297,15 +312,18 @@ def test_a_robot_that_builds_another_period_than_its_rig_is_refused(monkeypatch:
         make_env("puma", "polish")
 
 
-@pytest.mark.parametrize("value, expected", [
-    ((0.1, 0.2), "Uniform"),
-    ({"train": (0.4, 0.6), "test": (0.6, 1.0)}, "Range"),
-    ({"train": (0.4, 0.6), "test": [(0.2, 0.3), (0.7, 1.0)]}, "Range"),
-    ({"train": (0.4, 0.6), "test": (0.5, 1.0)}, "overlaps the training interval"),
-    ({"train": (0.6, 0.4), "test": (0.7, 1.0)}, r"x\['train'\] must be \(low, high\)"),
-    ({"train": (0.4, 0.6)}, "needs exactly the keys 'train' and 'test'"),
-    ((0.0, 0.2), "must be (low, high) with 0 < low"),
-])
+@pytest.mark.parametrize(
+    "value, expected",
+    [
+        ((0.1, 0.2), "Uniform"),
+        ({"train": (0.4, 0.6), "test": (0.6, 1.0)}, "Range"),
+        ({"train": (0.4, 0.6), "test": [(0.2, 0.3), (0.7, 1.0)]}, "Range"),
+        ({"train": (0.4, 0.6), "test": (0.5, 1.0)}, "overlaps the training interval"),
+        ({"train": (0.6, 0.4), "test": (0.7, 1.0)}, r"x\['train'\] must be \(low, high\)"),
+        ({"train": (0.4, 0.6)}, "needs exactly the keys 'train' and 'test'"),
+        ((0.0, 0.2), "must be (low, high) with 0 < low"),
+    ],
+)
 def test_one_parser_reads_every_drawn_range(value: Any, expected: str) -> None:
     """``fpgym.randomization.parse_draw`` is what a task's drawn kwarg (surface offset, true radius) and a robot
     file's range go through: a pair is drawn at every level, a table per level; bad ones are refused naming them."""
@@ -317,6 +335,10 @@ def test_one_parser_reads_every_drawn_range(value: Any, expected: str) -> None:
         if expected == "Range":
             assert drawn.draw("none", np.random.default_rng(0)) == 0.5
     else:
-        with pytest.raises(ValueError, match=expected if "(" not in expected or "\\" in expected
-                           else expected.replace("(", r"\(").replace(")", r"\)")):
+        with pytest.raises(
+            ValueError,
+            match=expected
+            if "(" not in expected or "\\" in expected
+            else expected.replace("(", r"\(").replace(")", r"\)"),
+        ):
             parse_draw("x", value, nominal=0.5, positive=True)

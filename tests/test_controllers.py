@@ -32,7 +32,8 @@ def test_synthesized_gains_reproduce_the_printed_feedback() -> None:
 
 @pytest.mark.parametrize("eps", [(5e-3, 85.5, np.inf), (2e-3, 10.0, 1.0), (1e-2, 100.0, 0.1)])
 def test_structural_identities_and_stability(eps: tuple[float, float, float]) -> None:
-    """docs/torque_split.md, "LQ synthesis": Den is fixed by Dλ and the plant, for any diagonal weights; the loop is stable."""
+    """docs/torque_split.md, "LQ synthesis": Den is fixed by Dλ and the plant, for any diagonal weights; the loop is
+    stable."""
     g = synthesize(D, eps_max=eps, u_max=10.0)
     phi, psi = rule9_weights(eps, (10.0,))
     d1, d2, d3 = g.d_lambda
@@ -45,11 +46,14 @@ def test_structural_identities_and_stability(eps: tuple[float, float, float]) ->
 
 
 def test_printed_signs_are_opposite_to_the_lq_design() -> None:
-    """docs/torque_split.md, "Inconsistencies in the paper": the printed D2en, D3en are positive; the LQ formula gives negative values."""
+    """docs/torque_split.md, "Inconsistencies in the paper": the printed D2en, D3en are positive; the LQ formula gives
+    negative values."""
     g = synthesize(D)
     assert PRINTED_GAINS.d_en[1] > 0 > g.d_en[1] and PRINTED_GAINS.d_en[2] > 0 > g.d_en[2]
     assert abs(g.d_en[2]) == pytest.approx(PRINTED_GAINS.d_en[2])  # |D3en| = L/(km ku) = 2e-3 reproduced
-    assert abs(g.d_en[1]) == pytest.approx(2.0e-4, rel=0.01)  # printed 4e-4: not reproducible (docs/torque_split.md, "What LQ reproduces")
+    assert abs(g.d_en[1]) == pytest.approx(
+        2.0e-4, rel=0.01
+    )  # printed 4e-4: not reproducible (docs/torque_split.md, "What LQ reproduces")
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
@@ -136,8 +140,13 @@ def test_correction_unit_makes_the_loaded_drives_follow_the_nominal_model() -> N
 
 @pytest.mark.parametrize(
     "options",
-    [dict(variant="ours"), dict(variant="lq"), dict(variant="ours", correction=False),
-     dict(variant="lq", jerk_term=False), dict(variant="ours", accel_order=1, friction_sign="measured")],
+    [
+        dict(variant="ours"),
+        dict(variant="lq"),
+        dict(variant="ours", correction=False),
+        dict(variant="lq", jerk_term=False),
+        dict(variant="ours", accel_order=1, friction_sign="measured"),
+    ],
 )
 def test_fused_law_equals_the_step_by_step_law(options: dict) -> None:
     """The nominal variants' law (16) + correction unit (20) as one linear map gives the step-by-step numbers."""
@@ -149,8 +158,16 @@ def test_fused_law_equals_the_step_by_step_law(options: dict) -> None:
     q0 = np.asarray(robot.ik_seed, dtype=float)
     for k in range(40):
         q = q0 + 0.05 * np.sin(0.1 * k + np.arange(6))
-        args = (q, 30.0 * rng.standard_normal(6), 2.0 * rng.standard_normal(6), q + 1e-3 * rng.standard_normal(6),
-                30.0 * rng.standard_normal(6), 500.0 * rng.standard_normal(6), 5.0 * rng.standard_normal(6), 100.0)
+        args = (
+            q,
+            30.0 * rng.standard_normal(6),
+            2.0 * rng.standard_normal(6),
+            q + 1e-3 * rng.standard_normal(6),
+            30.0 * rng.standard_normal(6),
+            500.0 * rng.standard_normal(6),
+            5.0 * rng.standard_normal(6),
+            100.0,
+        )
         a, b = fused(*args), plain(*args)
         assert np.allclose(a, b, rtol=1e-10, atol=1e-9 * np.abs(b).max()), (k, a, b)
     assert fused.force_integral == pytest.approx(plain.force_integral, rel=1e-12)

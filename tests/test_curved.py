@@ -3,7 +3,8 @@ picklable on a drawn radius; its geometry (the true cylinder seated on the tool 
 the true surface's frame); the generic hook that reshapes the workpiece (the bounds MuJoCo's compiler would
 compute); every kwarg of the task has a probe (:data:`KWARG_PROBES`, which tests/test_kwargs.py runs on both ids
 at every level, and :data:`KWARG_BUILT`, which tests/test_composition.py reads back; both find them here by the
-module's name, as they would a new task's) and a bad value is a ``ValueError`` naming it; the experts succeed on every level where they should and trivial policies never do.
+module's name, as they would a new task's) and a bad value is a ``ValueError`` naming it; the experts succeed on every
+level where they should and trivial policies never do.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from conftest import assert_clone_continues_identically, per_id, short_kwargs
 from gymnasium.utils.env_checker import check_env
 
 import fpgym
-from conftest import assert_clone_continues_identically, short_kwargs, per_id
 from fpgym.eval.runner import run_jobs
 from fpgym.tasks import TASKS
 from fpgym.tasks.base import Measurement
@@ -87,54 +88,115 @@ KWARG_BUILT: dict[str, Callable[[Any], Any]] = {
 """The task's own kwargs → what was built from them, in the spec file's units (tests/test_composition.py)."""
 KWARG_PROBES: dict[str, tuple[Any, Probe]] = {
     "force_n": (2.0, lambda b, v: b.task.spec.force_n == v and b.task.force_n == v and _reference_force(b, v)),
-    "friction": (0.2, lambda b, v: b.task.spec.friction == v and b.model.pair_friction[0, 0]
-                 == pytest.approx(v * b.randomization["friction_scale"])),
-    "surface_z_m": (0.27, lambda b, v: b.task.spec.surface_z_m == v
-                    and _crown(b)[2] == pytest.approx(_seated_crown(b, v), abs=1e-9)),
-    "path_center": ((0.55, 0.02), lambda b, v: b.task.spec.path_center == v and np.allclose(_crown(b)[:2], v)
-                    and np.allclose(_start_tcp(b)[:2], _planned_start(b.task.spec)[:2], atol=1e-6)),
-    "path_length_m": (0.08, lambda b, v: b.task.spec.path_length_m == v and _start_tcp(b)[1] == pytest.approx(
-        b.task.spec.path_center[1] - (b.task.spec.radius_m + b.task.spec.tool_radius_m)
-        * math.sin(v / (2 * b.task.spec.radius_m)), abs=1e-6)),
-    "radius_m": (0.6, lambda b, v: b.task.spec.radius_m == v and b.task.spec.axis_point[2] == pytest.approx(
-        b.task.spec.surface_z_m - v) and (b.randomize != "none" or _true_radius(b) == v)),
-    "true_radius_m": ({"train": [0.55, 0.6], "test": [[0.35, 0.4], [0.7, 0.8]]},
-                      lambda b, v: _in_draw(b, "true_radius_m", v, b.task.spec.radius_m)
-                      and _true_radius(b) == b.randomization["true_radius_m"]),
-    "surface_offset_m": ({"train": [-0.0005, 0.0], "test": [-0.003, -0.0025]},
-                         lambda b, v: _in_draw(b, "surface_offset_m", v, 0.0)
-                         and _crown(b)[2] == pytest.approx(_seated_crown(b, b.task.spec.surface_z_m), abs=1e-9)),
+    "friction": (
+        0.2,
+        lambda b, v: (
+            b.task.spec.friction == v
+            and b.model.pair_friction[0, 0] == pytest.approx(v * b.randomization["friction_scale"])
+        ),
+    ),
+    "surface_z_m": (
+        0.27,
+        lambda b, v: b.task.spec.surface_z_m == v and _crown(b)[2] == pytest.approx(_seated_crown(b, v), abs=1e-9),
+    ),
+    "path_center": (
+        (0.55, 0.02),
+        lambda b, v: (
+            b.task.spec.path_center == v
+            and np.allclose(_crown(b)[:2], v)
+            and np.allclose(_start_tcp(b)[:2], _planned_start(b.task.spec)[:2], atol=1e-6)
+        ),
+    ),
+    "path_length_m": (
+        0.08,
+        lambda b, v: (
+            b.task.spec.path_length_m == v
+            and _start_tcp(b)[1]
+            == pytest.approx(
+                b.task.spec.path_center[1]
+                - (b.task.spec.radius_m + b.task.spec.tool_radius_m) * math.sin(v / (2 * b.task.spec.radius_m)),
+                abs=1e-6,
+            )
+        ),
+    ),
+    "radius_m": (
+        0.6,
+        lambda b, v: (
+            b.task.spec.radius_m == v
+            and b.task.spec.axis_point[2] == pytest.approx(b.task.spec.surface_z_m - v)
+            and (b.randomize != "none" or _true_radius(b) == v)
+        ),
+    ),
+    "true_radius_m": (
+        {"train": [0.55, 0.6], "test": [[0.35, 0.4], [0.7, 0.8]]},
+        lambda b, v: (
+            _in_draw(b, "true_radius_m", v, b.task.spec.radius_m)
+            and _true_radius(b) == b.randomization["true_radius_m"]
+        ),
+    ),
+    "surface_offset_m": (
+        {"train": [-0.0005, 0.0], "test": [-0.003, -0.0025]},
+        lambda b, v: (
+            _in_draw(b, "surface_offset_m", v, 0.0)
+            and _crown(b)[2] == pytest.approx(_seated_crown(b, b.task.spec.surface_z_m), abs=1e-9)
+        ),
+    ),
     "w_pos": (2.0, lambda b, v: b.task.spec.w_pos == v),
     "w_force": (2.0, lambda b, v: b.task.spec.w_force == v),
     "w_progress": (2.0, lambda b, v: b.task.spec.w_progress == v),
     "force_scale_n": (5.0, lambda b, v: b.task.spec.force_scale_n == v),
     # the timed schedule's (PUMA)
-    "contact": (False, lambda b, v: b.model.npair == 0 and not b.task.contact
-                and not b.interface.reference.force_n.any()),
-    "duration_s": (0.6, lambda b, v: b.task.spec.duration_s == v
-                   and b.interface.reference.steps == round(b.task.spec.total_s / b.control_dt)),
-    "ramp_s": (0.2, lambda b, v: b.task.spec.ramp_s == v and b.interface.reference.phase[
-        round(0.19 / b.control_dt)] == 0 and b.interface.reference.phase[round(0.21 / b.control_dt)] == 1),
+    "contact": (
+        False,
+        lambda b, v: b.model.npair == 0 and not b.task.contact and not b.interface.reference.force_n.any(),
+    ),
+    "duration_s": (
+        0.6,
+        lambda b, v: (
+            b.task.spec.duration_s == v and b.interface.reference.steps == round(b.task.spec.total_s / b.control_dt)
+        ),
+    ),
+    "ramp_s": (
+        0.2,
+        lambda b, v: (
+            b.task.spec.ramp_s == v
+            and b.interface.reference.phase[round(0.19 / b.control_dt)] == 0
+            and b.interface.reference.phase[round(0.21 / b.control_dt)] == 1
+        ),
+    ),
     # the event schedule's (IRB140)
-    "start_gap_m": (0.04, lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(
-        b.task.spec.start_point[2] + v)),
+    "start_gap_m": (
+        0.04,
+        lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(b.task.spec.start_point[2] + v),
+    ),
     "approach_speed_mps": (0.02, lambda b, v: b.task.spec.approach_speed_mps == v),
     "task_duration_s": (6.0, lambda b, v: b.task.spec.task_duration_s == v),
-    "max_time_s": (10.0, lambda b, v: b.task.spec.max_time_s == v and b.task.truncated(v) and not b.task.truncated(
-        v - 0.1)),
+    "max_time_s": (
+        10.0,
+        lambda b, v: b.task.spec.max_time_s == v and b.task.truncated(v) and not b.task.truncated(v - 0.1),
+    ),
 }
 """The curved task's kwarg → (a non-default value, a probe of ``env.unwrapped`` after ``reset`` that it carries the
 value to what it names). Each applies to the ids whose schedule takes it (:meth:`CurvedTask.kwarg_names`)."""
 
 CURVED_BAD: list[tuple[str, Any]] = [
-    ("radius_m", 0.0), ("radius_m", -0.5), ("radius_m", "large"), ("path_length_m", 0.0),
+    ("radius_m", 0.0),
+    ("radius_m", -0.5),
+    ("radius_m", "large"),
+    ("path_length_m", 0.0),
     ("path_length_m", 0.9),  # turns the normal beyond 30° either way
     ("true_radius_m", [0.01, 0.02]),  # the path's ends would not lie over the cylinder
-    ("true_radius_m", [0.6, 0.5]), ("true_radius_m", 0.5), ("true_radius_m", {"train": [0.5, 0.7]}),
+    ("true_radius_m", [0.6, 0.5]),
+    ("true_radius_m", 0.5),
+    ("true_radius_m", {"train": [0.5, 0.7]}),
     ("true_radius_m", {"train": [0.5, 0.7], "test": [0.6, 0.8]}),  # test overlaps train
     ("true_radius_m", {"train": [0.5, 0.7], "test": [[0.3, 0.4], [-1.0, 0.8]]}),
-    ("surface_offset_m", {"train": [0.0, -0.001], "test": [-0.002, -0.001]}), ("surface_z_m", 0.0),
-    ("path_center", (0.5,)), ("force_n", math.nan), ("friction", -0.1), ("force_scale_n", 0.0),
+    ("surface_offset_m", {"train": [0.0, -0.001], "test": [-0.002, -0.001]}),
+    ("surface_z_m", 0.0),
+    ("path_center", (0.5,)),
+    ("force_n", math.nan),
+    ("friction", -0.1),
+    ("force_scale_n", 0.0),
 ]
 """Bad values of the curved task's kwargs (each refused with a ``ValueError`` naming its kwarg)."""
 
@@ -257,12 +319,12 @@ def test_the_plan_presses_along_the_planned_normal_with_friction_along_the_motio
         n = spec.normal(p)
         w = spec.desired_wrench(f, p, v)
         assert w @ n == pytest.approx(-f)  # the friction term is tangential
-        assert np.linalg.norm(w - (w @ n) * n) == pytest.approx(spec.friction * f * np.linalg.norm(v)
-                                                                / math.hypot(np.linalg.norm(v), 1e-3))
+        assert np.linalg.norm(w - (w @ n) * n) == pytest.approx(
+            spec.friction * f * np.linalg.norm(v) / math.hypot(np.linalg.norm(v), 1e-3)
+        )
         assert np.allclose(spec.force_direction(p, v) * f, w)
         assert abs(n @ v) < 1e-12  # the TCP moves along the surface
-    assert math.degrees(math.acos(spec.normal(spec.start_point)[2])) == pytest.approx(
-        math.degrees(spec.half_angle_rad))
+    assert math.degrees(math.acos(spec.normal(spec.start_point)[2])) == pytest.approx(math.degrees(spec.half_angle_rad))
 
 
 def test_feed_runs_along_the_planned_arc() -> None:
@@ -305,23 +367,32 @@ def test_errors_are_measured_in_the_true_surface_frame(timed: bool) -> None:
         assert lifted["pos_err_m"] == pytest.approx(base["pos_err_m"], abs=1e-9)  # normal motion is not e1
     across = task.update(k, _meas(task, tcp + [2e-4, 0.0, 0.0], -3.0 * n))
     if timed:
-        assert across["pos_err_m"] ** 2 == pytest.approx(base["pos_err_m"] ** 2 + 4e-8 + 4e-4 * (
-            tcp[0] - task._p[k][0]), abs=1e-12)
+        assert across["pos_err_m"] ** 2 == pytest.approx(
+            base["pos_err_m"] ** 2 + 4e-8 + 4e-4 * (tcp[0] - task._p[k][0]), abs=1e-12
+        )
     else:
         assert across["pos_err_m"] == pytest.approx(2e-4) and base["pos_err_m"] == pytest.approx(0.0, abs=1e-12)
 
 
 # ------------------------------------------------------------------------------------------------ the generic hook
-@pytest.mark.parametrize("kind, size", [("sphere", (0.3, 0.0, 0.0)), ("capsule", (0.2, 0.5, 0.0)),
-                                        ("cylinder", (0.7, 0.1, 0.0)), ("box", (0.1, 0.2, 0.3)),
-                                        ("ellipsoid", (0.1, 0.4, 0.2))])
+@pytest.mark.parametrize(
+    "kind, size",
+    [
+        ("sphere", (0.3, 0.0, 0.0)),
+        ("capsule", (0.2, 0.5, 0.0)),
+        ("cylinder", (0.7, 0.1, 0.0)),
+        ("box", (0.1, 0.2, 0.3)),
+        ("ellipsoid", (0.1, 0.4, 0.2)),
+    ],
+)
 def test_shape_workpiece_sets_the_bounds_the_compiler_would(kind: str, size: tuple[float, float, float]) -> None:
     from fpgym.plant.base import ScenePlant
 
     def compiled(geom_size: str) -> mujoco.MjModel:
         return mujoco.MjModel.from_xml_string(
             f'<mujoco><worldbody><body name="workpiece"><joint type="slide"/><geom name="workpiece_top" type="{kind}" '
-            f'size="{geom_size}"/><site name="workpiece_top"/></body></worldbody></mujoco>')
+            f'size="{geom_size}"/><site name="workpiece_top"/></body></worldbody></mujoco>'
+        )
 
     target = compiled(" ".join(f"{x:g}" for x in size if x) or "0.1")
     plant = ScenePlant.__new__(ScenePlant)  # the hook reads only the model and the site
@@ -348,8 +419,9 @@ def test_the_other_tasks_do_not_reshape_their_workpiece() -> None:
 BAD_CASES = [(e, n, v) for e in CURVED_IDS for n, v in CURVED_BAD]
 
 
-@pytest.mark.parametrize("env_id, name, value", BAD_CASES,
-                         ids=[f"{e.split('/')[1]}-{n}={v!r}" for e, n, v in BAD_CASES])
+@pytest.mark.parametrize(
+    "env_id, name, value", BAD_CASES, ids=[f"{e.split('/')[1]}-{n}={v!r}" for e, n, v in BAD_CASES]
+)
 def test_bad_kwarg_is_a_value_error_naming_it(env_id: str, name: str, value: Any) -> None:
     with pytest.raises(ValueError, match=name):
         gym.make(env_id, **{name: value})
@@ -378,8 +450,13 @@ def test_the_experts_succeed_where_they_should(env_id: str) -> None:
     """The expert and the privileged controller succeed on every seed of ``none`` and ``train``; on ``test`` the
     privileged one does (the expert's gap: tests/test_scores.py)."""
     seeds = EXPERT_SEEDS[env_id]
-    jobs = [(env_id, policy, seed, level) for level in LEVELS for policy in ("expert", "privileged") for seed in seeds
-            if not (level == "test" and policy == "expert")]
+    jobs = [
+        (env_id, policy, seed, level)
+        for level in LEVELS
+        for policy in ("expert", "privileged")
+        for seed in seeds
+        if not (level == "test" and policy == "expert")
+    ]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
     failed = [(j, round(r["force_err_rms_n"], 3), r["pos_err_max_m"]) for j, r in zip(jobs, rows) if not r["success"]]
     assert not failed, failed

@@ -9,8 +9,8 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-
 from conftest import load_script
+
 from fpgym.eval.protocol import EVAL_SEEDS
 
 minari = pytest.importorskip("minari")
@@ -69,8 +69,7 @@ def test_the_teacher_labels_are_the_experts_actions(root: str) -> None:
     dataset = load("fpgym/Irb140Polish/expert-train-v0", root)
     policy = bc_training.train(dataset, _tiny().bc)
     meta, episode = episode_metadata(dataset)[0], dataset[0]
-    states, labels, card = dagger.rollout(IRB, {**SHORT, "randomize": "train"}, policy, meta["seed"],
-                                          beta=1.0 - 1e-12)
+    states, labels, card = dagger.rollout(IRB, {**SHORT, "randomize": "train"}, policy, meta["seed"], beta=1.0 - 1e-12)
     assert np.array_equal(labels, episode.actions) and card["steps"] == len(episode.actions)
     assert np.array_equal(states, episode.infos["policy_observation"][:-1])
 
@@ -105,8 +104,31 @@ def test_zero_and_random_fail_the_success_criterion_where_the_expert_passes() ->
 def test_the_script_trains_scores_and_refuses(root: str, tmp_path) -> None:
     script = load_script("baselines/dagger.py")
     out, rows = str(tmp_path / "rounds"), str(tmp_path / "rows.json")
-    assert script.main(["--env", IRB, "--path", root, "--out", out, "--rounds", "1", "--rollouts", "1",
-                        "--steps", "5", "--hidden", "8", "--episodes", "1", "--json", rows]) == 0
+    assert (
+        script.main(
+            [
+                "--env",
+                IRB,
+                "--path",
+                root,
+                "--out",
+                out,
+                "--rounds",
+                "1",
+                "--rollouts",
+                "1",
+                "--steps",
+                "5",
+                "--hidden",
+                "8",
+                "--episodes",
+                "1",
+                "--json",
+                rows,
+            ]
+        )
+        == 0
+    )
     with open(rows, encoding="utf-8") as f:
         report = json.load(f)
     assert [r["policy"] for r in report["episodes"]] == ["expert", "bc-policy-obs", "dagger"]

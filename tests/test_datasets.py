@@ -12,11 +12,11 @@ from collections.abc import Iterator
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import load_script
 
 import fpgym
-from conftest import load_script
-from fpgym.eval.protocol import EVAL_SEEDS
 from fpgym.env import resolved_kwargs
+from fpgym.eval.protocol import EVAL_SEEDS
 from fpgym.wrappers import SCORECARD_KEYS
 
 minari = pytest.importorskip("minari")
@@ -42,8 +42,10 @@ def root(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         yield path
 
 
-CASES = [(IRB, "fpgym/Irb140Polish/expert-train-v0", 2, IRB_SEED0), (PUMA, "fpgym/PumaPolish/expert-train-v0", 1,
-                                                                       PUMA_SEED0)]
+CASES = [
+    (IRB, "fpgym/Irb140Polish/expert-train-v0", 2, IRB_SEED0),
+    (PUMA, "fpgym/PumaPolish/expert-train-v0", 1, PUMA_SEED0),
+]
 
 
 def test_default_id_follows_minaris_grammar() -> None:
@@ -56,8 +58,9 @@ def test_default_id_follows_minaris_grammar() -> None:
 
 
 @pytest.mark.parametrize("env_id, dataset_id, episodes, seed0", CASES)
-def test_datasets_load_back_with_ids_counts_and_scorecards(root: str, env_id: str, dataset_id: str, episodes: int,
-                                                           seed0: int) -> None:
+def test_datasets_load_back_with_ids_counts_and_scorecards(
+    root: str, env_id: str, dataset_id: str, episodes: int, seed0: int
+) -> None:
     from fpgym.learn.demonstrations import episode_metadata, fpgym_metadata
 
     assert dataset_id in minari.list_local_datasets()
@@ -91,8 +94,9 @@ def test_datasets_load_back_with_ids_counts_and_scorecards(root: str, env_id: st
 
 
 @pytest.mark.parametrize("env_id, dataset_id, episodes, seed0", CASES)
-def test_replaying_the_actions_reproduces_the_observations(root: str, env_id: str, dataset_id: str, episodes: int,
-                                                           seed0: int) -> None:
+def test_replaying_the_actions_reproduces_the_observations(
+    root: str, env_id: str, dataset_id: str, episodes: int, seed0: int
+) -> None:
     from fpgym.learn.demonstrations import episode_metadata, load, recover_env
 
     dataset = minari.load_dataset(dataset_id)
@@ -135,8 +139,11 @@ def test_bc_trains_and_acts_in_bounds(root: str, tmp_path, env_id: str, dataset_
 
     dataset = minari.load_dataset(dataset_id)
     losses: list[float] = []
-    policy = bc_training.train(dataset, bc_training.BCConfig(hidden=(32, 32), steps=20, batch_size=16),
-                               progress=lambda step, loss: losses.append(loss))
+    policy = bc_training.train(
+        dataset,
+        bc_training.BCConfig(hidden=(32, 32), steps=20, batch_size=16),
+        progress=lambda step, loss: losses.append(loss),
+    )
     assert losses and all(np.isfinite(losses))
     assert policy.info["env_id"] == env_id and policy.info["datasets"] == [dataset_id]
     assert policy.info["env_version"] == 0 and policy.info["fpgym_version"] == fpgym.__version__
@@ -175,21 +182,29 @@ def test_scripts_collect_train_and_score(tmp_path) -> None:
     collect = load_script("baselines/collect_demos.py")
     train = load_script("baselines/train_bc.py")
     path = str(tmp_path / "data")
-    assert collect.main(["--env", IRB, "--episodes", "1", "--seed", "5", "--path", path, "--set", "max_time_s=1.0"]) == 0
+    assert (
+        collect.main(["--env", IRB, "--episodes", "1", "--seed", "5", "--path", path, "--set", "max_time_s=1.0"]) == 0
+    )
     assert collect.main(["--env", IRB, "--episodes", "1", "--seed", "5", "--path", path]) == 2  # exists already
     model = str(tmp_path / "bc.npz")
     out = str(tmp_path / "rows.json")
-    assert train.main(["--env", IRB, "--path", path, "--out", model, "--steps", "5", "--episodes", "1",
-                       "--json", out]) == 0
+    assert (
+        train.main(["--env", IRB, "--path", path, "--out", model, "--steps", "5", "--episodes", "1", "--json", out])
+        == 0
+    )
     with open(out, encoding="utf-8") as f:
         rows = json.load(f)["episodes"]
-    assert [(r["policy"], r["seed"], r["randomize"]) for r in rows] == [("expert", EVAL_SEEDS[0], "test"),
-                                                                         ("bc", EVAL_SEEDS[0], "test")]
+    assert [(r["policy"], r["seed"], r["randomize"]) for r in rows] == [
+        ("expert", EVAL_SEEDS[0], "test"),
+        ("bc", EVAL_SEEDS[0], "test"),
+    ]
     assert rows[0]["steps"] == 33 and rows[1]["steps"] <= 33  # the dataset's kwargs (max_time_s=1.0) reach them
     assert train.main(["--load", model, "--episodes", "1", "--no-eval"]) == 0
 
 
 def test_import_fpgym_imports_neither_minari_nor_torch() -> None:
-    code = ("import sys, fpgym, fpgym.learn.demonstrations, fpgym.learn.bc_training; "
-            "assert 'minari' not in sys.modules and 'torch' not in sys.modules, sorted(sys.modules)")
+    code = (
+        "import sys, fpgym, fpgym.learn.demonstrations, fpgym.learn.bc_training; "
+        "assert 'minari' not in sys.modules and 'torch' not in sys.modules, sorted(sys.modules)"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -46,7 +46,11 @@ def _ids(env_id: str, quality: str = "expert") -> str:
 @pytest.mark.parametrize("env_id", [IRB, PUMA])
 def test_the_dataset_carries_the_policy_observation_and_says_how_to_rebuild_it(root: str, env_id: str) -> None:
     from fpgym.learn.demonstrations import (
-        EXPERT_ACTION_KEY, POLICY_OBS_KEY, load, policy_observation_record, transitions,
+        EXPERT_ACTION_KEY,
+        POLICY_OBS_KEY,
+        load,
+        policy_observation_record,
+        transitions,
     )
 
     dataset = load(_ids(env_id), root)
@@ -74,8 +78,9 @@ def test_the_residual_wrapper_rebuilds_the_recorded_policy_observation_online(ro
     dataset = load(_ids(env_id), root)
     history = policy_observation_record(dataset)["history"]
     for meta, episode in zip(episode_metadata(dataset), dataset.iterate_episodes()):
-        env = Residual(gym.make(env_id, randomize="train", **SHORT[env_id]), observation="policy", history=history,
-                       reward="env")
+        env = Residual(
+            gym.make(env_id, randomize="train", **SHORT[env_id]), observation="policy", history=history, reward="env"
+        )
         online = [env.reset(seed=meta["seed"])[0]]
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
         for _ in episode.actions:
@@ -138,8 +143,9 @@ def test_a_tampered_policy_observation_record_is_refused(root: str) -> None:
     for key, value in (("layout", {"env": [0, 5]}), ("size", 3), ("history", 1000), ("key", "observations")):
         metadata = copy.deepcopy(dataset.storage.metadata)
         metadata["fpgym"]["policy_observation"][key] = value
-        stub = types.SimpleNamespace(storage=types.SimpleNamespace(metadata=metadata,
-                                                                   data_path=dataset.storage.data_path))
+        stub = types.SimpleNamespace(
+            storage=types.SimpleNamespace(metadata=metadata, data_path=dataset.storage.data_path)
+        )
         with pytest.raises(ValueError, match="policy_observation"):
             policy_observation_record(stub)
 
@@ -150,14 +156,15 @@ def test_bc_on_the_policy_observation_acts_with_its_expert_riding_along(root: st
     from fpgym.learn import bc_training
     from fpgym.learn.demonstrations import load, policy_observation_record
     from fpgym.policies.bc_policy import BCPolicy
-    from fpgym.residual.observation import ExpertObserved
     from fpgym.policies.registry import make_policy
+    from fpgym.residual.observation import ExpertObserved
     from fpgym.wrappers import Scorecard
 
     dataset = load(_ids(IRB), root)
     record = policy_observation_record(dataset)
-    config = bc_training.BCConfig(hidden=(32,), steps=30, batch_size=16, observation="policy", label="expert",
-                                  base=base)
+    config = bc_training.BCConfig(
+        hidden=(32,), steps=30, batch_size=16, observation="policy", label="expert", base=base
+    )
     policy = bc_training.train(dataset, config)
     assert policy.obs_shape == (record["size"],)
     assert policy.info["observation"] == "policy" and policy.info["history"] == record["history"]
@@ -184,8 +191,11 @@ def test_bc_on_the_policy_observation_acts_with_its_expert_riding_along(root: st
     if base == "command":  # the IRB140's last joint targets, as the action that commands them
         q_cmd = env.unwrapped.obs_layout["q_cmd"]
         assert loaded.base == (q_cmd.start, q_cmd.stop)
-        assert np.allclose(loaded.base_scale * obs[q_cmd] + loaded.base_offset, env.unwrapped.interface.normalize(
-            obs[q_cmd]), atol=1e-6)
+        assert np.allclose(
+            loaded.base_scale * obs[q_cmd] + loaded.base_offset,
+            env.unwrapped.interface.normalize(obs[q_cmd]),
+            atol=1e-6,
+        )
         with pytest.raises(ValueError, match="holds no command"):
             bc_training.train(load(_ids(PUMA), root), config)  # the PUMA's voltages are not observed
 
@@ -219,8 +229,12 @@ def test_a_policy_file_with_a_bad_base_or_observation_is_refused(tmp_path) -> No
     loaded = BCPolicy.load(good.save(str(tmp_path / "good.npz")))
     obs = np.array([0.0, 0.25, -0.5, 0.0])
     assert np.allclose(loaded(obs), np.clip(obs[1:3] + obs.sum(), -1, 1))  # the base is added
-    for base, info in (((2, 5), {}), ((0, 1), {}), (None, {"observation": "pixels"}),
-                       (None, {"observation": "policy", "history": -1})):
+    for base, info in (
+        ((2, 5), {}),
+        ((0, 1), {}),
+        (None, {"observation": "pixels"}),
+        (None, {"observation": "policy", "history": -1}),
+    ):
         bad = BCPolicy(layers, np.zeros(4), ones, zeros, np.ones(2), -np.ones(2), np.ones(2), info=info)
         bad.base = base
         path = bad.save(str(tmp_path / "bad.npz"))
@@ -229,7 +243,9 @@ def test_a_policy_file_with_a_bad_base_or_observation_is_refused(tmp_path) -> No
 
 
 def test_import_fpgym_imports_neither_minari_torch_nor_d3rlpy() -> None:
-    code = ("import sys, fpgym, fpgym.learn.demonstrations, fpgym.learn.bc_training, fpgym.learn.dagger, "
-            "fpgym.residual.observation; "
-            "bad = [m for m in ('minari', 'torch', 'd3rlpy') if m in sys.modules]; assert not bad, bad")
+    code = (
+        "import sys, fpgym, fpgym.learn.demonstrations, fpgym.learn.bc_training, fpgym.learn.dagger, "
+        "fpgym.residual.observation; "
+        "bad = [m for m in ('minari', 'torch', 'd3rlpy') if m in sys.modules]; assert not bad, bad"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)

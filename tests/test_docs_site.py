@@ -20,10 +20,19 @@ SKIP_REASON = 'mkdocs is not installed: pip install ".[docs]" (CI installs it)'
 def mkdocs_build(root: Path, site: Path) -> subprocess.CompletedProcess:
     """``mkdocs build --strict`` of the site whose ``mkdocs.yml`` is in ``root``, into ``site``; the API pages read
     ``fpgym`` from ``root`` (the mkdocstrings handler's ``paths: [.]``)."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]),
-           "NO_MKDOCS_2_WARNING": "1"}
-    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(root / "mkdocs.yml"),
-                           "-d", str(site)], capture_output=True, text=True, timeout=300, env=env, cwd=str(root))
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]),
+        "NO_MKDOCS_2_WARNING": "1",
+    }
+    return subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(root / "mkdocs.yml"), "-d", str(site)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        cwd=str(root),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +71,12 @@ def replace_once(path: Path, old: str, new: str) -> None:
 
 BREAKAGES = {
     "missing page": ("docs/glossary.md", "(randomisation.md)", "(randomisations.md)", "randomisations.md"),
-    "missing anchor": ("docs/glossary.md", "(benchmark.md#splits-seeds-statistics)",
-                       "(benchmark.md#splits-and-seeds)", "splits-and-seeds"),
+    "missing anchor": (
+        "docs/glossary.md",
+        "(benchmark.md#splits-seeds-statistics)",
+        "(benchmark.md#splits-and-seeds)",
+        "splits-and-seeds",
+    ),
     "page not in the nav": ("mkdocs.yml", "      - Speed: speed.md\n", "", "speed.md"),
 }
 

@@ -9,8 +9,8 @@ import json
 from pathlib import Path
 
 import pytest
-
 from conftest import REPO
+
 from fpgym.tools import drift, pins
 
 PIN_FILE = Path(__file__).resolve().parent / "pins" / "expert_scorecards.json"
@@ -52,8 +52,7 @@ def test_a_moved_figure_on_another_engine_names_the_engine_first(pinned: dict) -
 
 
 def test_the_pin_script_fails_on_another_engine(pinned: dict, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    other = {**pinned, "platform": {**pinned["platform"], "mujoco": "0.1.0"},
-             "pins": {IRB: pinned["pins"][IRB]}}
+    other = {**pinned, "platform": {**pinned["platform"], "mujoco": "0.1.0"}, "pins": {IRB: pinned["pins"][IRB]}}
     file = tmp_path / "pins.json"
     file.write_text(json.dumps(other))
     assert pins.main(["--file", str(file), "--env", IRB]) == 1
@@ -64,9 +63,17 @@ def test_candidate_requirements_lift_and_replace() -> None:
     deps = ["gymnasium>=1.0", "mujoco>=4.1,<4.2", "pin>=4.1,<4.2", "tomli>=2; python_version<'3.11'"]
     assert drift.candidate_requirements(deps) == deps
     assert drift.candidate_requirements(deps, lift=["mujoco"]) == [
-        "gymnasium>=1.0", "mujoco", "pin>=4.1,<4.2", "tomli>=2; python_version<'3.11'"]
+        "gymnasium>=1.0",
+        "mujoco",
+        "pin>=4.1,<4.2",
+        "tomli>=2; python_version<'3.11'",
+    ]
     assert drift.candidate_requirements(deps, extra=["mujoco==4.2.0"]) == [
-        "gymnasium>=1.0", "pin>=4.1,<4.2", "tomli>=2; python_version<'3.11'", "mujoco==4.2.0"]
+        "gymnasium>=1.0",
+        "pin>=4.1,<4.2",
+        "tomli>=2; python_version<'3.11'",
+        "mujoco==4.2.0",
+    ]
     assert drift.candidate_requirements(deps, lift=["tomli"])[-1] == "tomli; python_version<'3.11'"
     assert "mujoco>=4.1,<4.2" in drift.project_dependencies(REPO)  # the checkout's own constraint
     with pytest.raises(ValueError, match="run the drift check from the repository's root"):
@@ -74,10 +81,19 @@ def test_candidate_requirements_lift_and_replace() -> None:
 
 
 def _measurement(pinned: dict, mujoco: str, rms: float, grid: dict) -> dict:
-    return {"format": drift.FORMAT, "platform": {**pinned["platform"], "mujoco": mujoco},
-            "pins": {IRB: [{**pinned["pins"][IRB]["cases"][0],
-                            "figures": {**pinned["pins"][IRB]["cases"][0]["figures"], "force_err_rms_n": rms}}]},
-            "grid": grid}
+    return {
+        "format": drift.FORMAT,
+        "platform": {**pinned["platform"], "mujoco": mujoco},
+        "pins": {
+            IRB: [
+                {
+                    **pinned["pins"][IRB]["cases"][0],
+                    "figures": {**pinned["pins"][IRB]["cases"][0]["figures"], "force_err_rms_n": rms},
+                }
+            ]
+        },
+        "grid": grid,
+    }
 
 
 def test_the_report_names_what_moved_and_only_that(pinned: dict) -> None:
@@ -99,8 +115,26 @@ def test_the_report_names_what_moved_and_only_that(pinned: dict) -> None:
 def test_the_measure_and_report_commands(pinned: dict, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     """``measure`` writes what ``report`` reads; a file that is not a measurement is refused in one line."""
     out = tmp_path / "here.json"
-    assert drift.main(["measure", "--out", str(out), "--env", IRB, "--levels", "none", "--policies", "expert",
-                       "--seeds", "1", "--workers", "1"]) == 0
+    assert (
+        drift.main(
+            [
+                "measure",
+                "--out",
+                str(out),
+                "--env",
+                IRB,
+                "--levels",
+                "none",
+                "--policies",
+                "expert",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
     data = drift.read(out)
     assert list(data["grid"]) == [f"{IRB}|none|expert|0"] and list(data["pins"]) == [IRB]
     capsys.readouterr()

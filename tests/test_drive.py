@@ -1,6 +1,6 @@
 """A MuJoCo ``<dcmotor>`` drive built by fpgym against the paper's motor equations (10) [FZ]:
 
-    L dI/dt + R I + kc ω = ku Ũ,   km I = J ω' + kv ω + Mdf sign(ω) + n*,   α' = ω / ri   (motor side)
+L dI/dt + R I + kc ω = ku Ũ,   km I = J ω' + kv ω + Mdf sign(ω) + n*,   α' = ω / ri   (motor side)
 """
 
 from __future__ import annotations
@@ -60,7 +60,9 @@ def test_no_load_speed_with_viscous_and_coulomb_friction() -> None:
     _run(model, data, volts, 3.0)
     d = DRIVE
     # steady state of (10): km I = kv ω + Mdf and V = R I + kc ω
-    omega = (d.torque_const * volts / d.resistance - d.coulomb) / (d.viscous + d.torque_const * d.back_emf_const / d.resistance)
+    omega = (d.torque_const * volts / d.resistance - d.coulomb) / (
+        d.viscous + d.torque_const * d.back_emf_const / d.resistance
+    )
     assert data.qvel[0] * d.gear == pytest.approx(omega, rel=2e-3)
 
 
@@ -75,8 +77,11 @@ def test_voltage_step_matches_independent_integration_of_eq10() -> None:
 
     def rhs(_t, s):
         i, w, _a = s
-        return [(volts - d.resistance * i - d.back_emf_const * w) / d.inductance,
-                (d.torque_const * i - d.viscous * w) / j_total, w / d.gear]
+        return [
+            (volts - d.resistance * i - d.back_emf_const * w) / d.inductance,
+            (d.torque_const * i - d.viscous * w) / j_total,
+            w / d.gear,
+        ]
 
     ref = solve_ivp(rhs, (0, t[-1]), [0, 0, 0], t_eval=t, rtol=1e-10, atol=1e-12, method="LSODA").y.T
     for col, name in enumerate(["current", "motor speed", "angle"]):

@@ -8,10 +8,10 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_clone_continues_identically, per_id, short_kwargs
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import assert_clone_continues_identically, short_kwargs, per_id
 
 
 @pytest.mark.parametrize("env_id", per_id())
@@ -179,14 +179,17 @@ def test_make_without_importing_fpgym_first(env_id: str) -> None:
 
 
 def test_import_fpgym_imports_neither_torch_nor_rerun() -> None:
-    code = ("import sys, fpgym, fpgym.eval.runner; "
-            "assert not {'torch', 'rerun', 'ray'} & set(sys.modules), 'heavy import'")
+    code = (
+        "import sys, fpgym, fpgym.eval.runner; assert not {'torch', 'rerun', 'ray'} & set(sys.modules), 'heavy import'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
 
 
 def test_import_fpgym_and_its_layer_packages_imports_no_physics() -> None:
-    code = ("import sys, fpgym, fpgym.policies, fpgym.eval, fpgym.learn, fpgym.tools; "
-            "assert not {'torch', 'rerun', 'ray', 'mujoco', 'pinocchio'} & set(sys.modules), 'heavy import'")
+    code = (
+        "import sys, fpgym, fpgym.policies, fpgym.eval, fpgym.learn, fpgym.tools; "
+        "assert not {'torch', 'rerun', 'ray', 'mujoco', 'pinocchio'} & set(sys.modules), 'heavy import'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
 
 

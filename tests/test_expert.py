@@ -29,7 +29,9 @@ def _episode(variant: str = "ours", **kwargs) -> tuple[dict, list[float]]:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(), dict(path="circle", force_n=50.0), dict(arm="puma560")], ids=["line-100N", "circle-50N", "puma560"]
+    "kwargs",
+    [dict(), dict(path="circle", force_n=50.0), dict(arm="puma560")],
+    ids=["line-100N", "circle-50N", "puma560"],
 )
 def test_default_expert_meets_the_force_position_bounds(kwargs: dict) -> None:
     card, forces = _episode(**kwargs)

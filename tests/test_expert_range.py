@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 import fpgym
-from fpgym.eval.runner import interface_kind
 from fpgym.eval.expert_range import irb140_corners, irb140_episode, puma_grid
+from fpgym.eval.runner import interface_kind
 
 IRB140_IDS = [e for e in fpgym.registered_ids() if interface_kind(e) == "link"]
 

@@ -10,13 +10,13 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import load_script, per_id
 
 import fpgym
-from conftest import load_script, per_id
 from fpgym.eval import protocol
 from fpgym.eval.runner import interface_kind, make_policy, rollout, run_jobs, supports
-from fpgym.policies.registry import CLASSICAL
 from fpgym.experts import WRIST_FORCE_LOOP, StiffnessEstimator
+from fpgym.policies.registry import CLASSICAL
 
 PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
 TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
@@ -109,6 +109,7 @@ def test_stiffness_estimator_recovers_the_slope_through_period_two_ringing() -> 
 def test_the_scheduled_expert_follows_a_stiff_workpiece_and_keeps_the_nominal_one() -> None:
     """On a workpiece 8× the nominal stiffness its estimate is several times the nominal and its force error is
     well below the fixed-gain expert's; on the nominal workpiece it scores as the expert within 10 %."""
+
     def run(policy: str, stiffness: float) -> tuple[float, object]:
         env = gym.make("fpgym/Irb140Polish-v0", stiffness_n_per_m=stiffness)
         env = fpgym.wrappers.Scorecard(env)
@@ -151,8 +152,10 @@ def test_the_tilt_kwarg_reaches_the_plant(env_id: str) -> None:
     env.reset(seed=5, options=None)
     none = gym.make(env_id)
     none.reset(seed=5)
-    assert "surface_tilt_rad" not in none.unwrapped.randomization or none.unwrapped.randomization[
-        "surface_tilt_rad"] == 0.0
+    assert (
+        "surface_tilt_rad" not in none.unwrapped.randomization
+        or none.unwrapped.randomization["surface_tilt_rad"] == 0.0
+    )
     train = gym.make(env_id, randomize="train")
     for seed in range(5):
         train.reset(seed=seed)
@@ -207,13 +210,25 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
 # ---------------------------------------------------------------- the strongest classical controller
 def test_the_protocol_table_names_the_strongest_classical_controller_per_metric() -> None:
     stats = lambda m: {"mean": m, "iqm": m, "ci_low": m, "ci_high": m, "n": 4}  # noqa: E731
-    def record(policy: str, success: float, rms: float) -> dict:
-        return {"env": "fpgym/X-v0", "policy": policy, "randomize": "test", "episodes": 4,
-                "success": stats(success), "force_err_rms_n": stats(rms), "force_err_max_n": stats(rms * 3),
-                "pos_err_max_m": stats(1e-4)}
 
-    summary = [record("expert", 0.5, 3.0), record("expert-wrist", 1.0, 1.0), record("privileged", 0.75, 2.0),
-               record("zero", 0.0, 50.0)]
+    def record(policy: str, success: float, rms: float) -> dict:
+        return {
+            "env": "fpgym/X-v0",
+            "policy": policy,
+            "randomize": "test",
+            "episodes": 4,
+            "success": stats(success),
+            "force_err_rms_n": stats(rms),
+            "force_err_max_n": stats(rms * 3),
+            "pos_err_max_m": stats(1e-4),
+        }
+
+    summary = [
+        record("expert", 0.5, 3.0),
+        record("expert-wrist", 1.0, 1.0),
+        record("privileged", 0.75, 2.0),
+        record("zero", 0.0, 50.0),
+    ]
     (best,) = protocol.strongest_classical(summary)
     assert best["best"]["success"] == "expert-wrist" and best["best"]["force_err_rms_n"] == "expert-wrist"
     assert best["force_err_rms_n"]["mean"] == 1.0

@@ -14,10 +14,9 @@ import time
 from pathlib import Path
 
 import pytest
-
 from conftest import load_script
-
 from faults import hook
+
 from fpgym.eval.job_hook import HOOK_ENV
 from fpgym.eval.runner import JobFailures, run_jobs
 
@@ -63,8 +62,9 @@ def test_run_jobs_collects_failures_per_job(monkeypatch) -> None:
     assert [r[0]["seed"] for r in exc.results if r is not None] == [0, 2]
     (failure,) = exc.failures
     assert (failure.index, failure.kind, failure.job) == (1, "error", JOBS[1])
-    assert str(failure) == (f"{ENV} · expert · seed 1 · randomize none: RuntimeError: injected fault "
-                            "in the episode of seed 1")
+    assert str(failure) == (
+        f"{ENV} · expert · seed 1 · randomize none: RuntimeError: injected fault in the episode of seed 1"
+    )
     assert "1 of 3 jobs failed" in str(exc) and "\n" not in str(exc)
     assert isinstance(exc.__cause__, RuntimeError) and failure.exception is exc.__cause__  # its traceback kept
     monkeypatch.delenv(HOOK_ENV)
@@ -90,8 +90,21 @@ def test_resume_runs_only_the_rest(evaluate, clean, tmp_path: Path, monkeypatch,
     assert evaluate.main([*ARGS, "--json", str(out), "--rows", str(rows_file)]) == 1
     assert [r["seed"] for r in _rows(rows_file)] == [1]
     with rows_file.open("a") as f:  # a half-written last line, and a row of other env kwargs
-        f.write(json.dumps({"key": {"env": ENV, "env_kwargs": {"max_time_s": 0.7}, "policy": "expert",
-                                    "randomize": "none", "seed": 0}, "row": clean["episodes"][0]}) + "\n")
+        f.write(
+            json.dumps(
+                {
+                    "key": {
+                        "env": ENV,
+                        "env_kwargs": {"max_time_s": 0.7},
+                        "policy": "expert",
+                        "randomize": "none",
+                        "seed": 0,
+                    },
+                    "row": clean["episodes"][0],
+                }
+            )
+            + "\n"
+        )
         f.write('{"key": {"env": "fpgym/Irb140Polish-v0", "seed": 2}, "row": {"env": "fpgym/Irb1')
     monkeypatch.setenv(HOOK_ENV, hook("seed=1:raise"))  # seed 1 must not run again
     capsys.readouterr()
@@ -120,8 +133,10 @@ def test_local_pool_timeout_and_dead_worker(evaluate, clean, tmp_path: Path, mon
     assert time.monotonic() - start < 25
     assert (tmp_path / "marker").exists()  # the worker did die once; its job was rerun
     (line,) = _errors(capsys)
-    assert "1 of 3 episodes failed; the first: fpgym/Irb140Polish-v0 · expert · seed 1 · randomize none: timed out " \
-           "after 4 s" in line
+    assert (
+        "1 of 3 episodes failed; the first: fpgym/Irb140Polish-v0 · expert · seed 1 · randomize none: timed out "
+        "after 4 s" in line
+    )
     assert _dump(json.loads(out.read_text())["episodes"]) == _dump([r for r in clean["episodes"] if r["seed"] != 1])
 
 
@@ -139,16 +154,19 @@ def test_a_worker_that_keeps_dying_is_named(monkeypatch, tmp_path: Path) -> None
 # --- Ray -----------------------------------------------------------------------------------------------------------
 
 
-
-
-def test_ray_exception_keeps_rows_and_names_the_job(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,
-                                                    capsys) -> None:
+def test_ray_exception_keeps_rows_and_names_the_job(
+    local_ray, evaluate, clean, tmp_path: Path, monkeypatch, capsys
+) -> None:
     monkeypatch.setenv(HOOK_ENV, hook("seed=2:raise"))
     out = tmp_path / "out.json"
     assert evaluate.main([*ARGS, "--backend", "ray", "--json", str(out)]) == 1
     (line,) = _errors(capsys)
-    assert "1 of 3 episodes failed; the first: fpgym/Irb140Polish-v0 · expert · seed 2 · randomize none: " \
-           "RuntimeError: injected fault" in line and "Traceback" not in line
+    assert (
+        "1 of 3 episodes failed; the first: fpgym/Irb140Polish-v0 · expert · seed 2 · randomize none: "
+        "RuntimeError: injected fault"
+        in line
+        and "Traceback" not in line
+    )
     kept = [row for row in clean["episodes"] if row["seed"] != 2]
     assert _dump(json.loads(out.read_text())["episodes"]) == _dump(kept)
     assert sorted(r["seed"] for r in _rows(tmp_path / "out.rows.jsonl")) == [0, 1]
@@ -172,8 +190,9 @@ def test_ray_worker_dying_without_retries_is_named(local_ray, tmp_path: Path, mo
     assert [r is None for r in info.value.results] == [False, True, False]
 
 
-def test_ray_cancels_a_frozen_task_at_its_timeout(local_ray, evaluate, clean, tmp_path: Path, monkeypatch,
-                                                   capsys) -> None:
+def test_ray_cancels_a_frozen_task_at_its_timeout(
+    local_ray, evaluate, clean, tmp_path: Path, monkeypatch, capsys
+) -> None:
     monkeypatch.setenv(HOOK_ENV, hook("seed=0:stop"))  # its worker SIGSTOPs itself
     out = tmp_path / "out.json"
     start = time.monotonic()
@@ -244,9 +263,11 @@ def test_local_workers_exit_when_their_driver_is_killed(tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    code = ("import os; from fpgym.eval.runner import run_jobs; "
-            f"os.environ[{HOOK_ENV!r}] = {hook('seed=0:hang;seed=1:hang')!r}; "
-            f"run_jobs({JOBS[:2]!r}, {SHORT!r}, workers=2, progress=False)")
+    code = (
+        "import os; from fpgym.eval.runner import run_jobs; "
+        f"os.environ[{HOOK_ENV!r}] = {hook('seed=0:hang;seed=1:hang')!r}; "
+        f"run_jobs({JOBS[:2]!r}, {SHORT!r}, workers=2, progress=False)"
+    )
     driver = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     workers: list[int] = []
     try:

@@ -16,20 +16,39 @@ import time
 from pathlib import Path
 
 import pytest
-
 from conftest import load_script
 
 pytest.importorskip("stable_baselines3")
 
 from faults import hook  # noqa: E402
+
 from fpgym.eval.job_hook import HOOK_ENV  # noqa: E402
 
 pytestmark = pytest.mark.timeout(150)  # every test bounded; the ones that train have their own
 
 ENV = "fpgym/Irb140Polish-v0"
-TINY = ["--sweep", "--env", ENV, "--set", "max_time_s=0.5", "--timesteps", "200", "--checkpoint-freq", "100",
-        "--learning-starts", "150", "--batch-size", "16", "--net-arch", "16", "--eval-episodes", "1",
-        "--eval-freq", "100000", "--no-progress-bar"]
+TINY = [
+    "--sweep",
+    "--env",
+    ENV,
+    "--set",
+    "max_time_s=0.5",
+    "--timesteps",
+    "200",
+    "--checkpoint-freq",
+    "100",
+    "--learning-starts",
+    "150",
+    "--batch-size",
+    "16",
+    "--net-arch",
+    "16",
+    "--eval-episodes",
+    "1",
+    "--eval-freq",
+    "100000",
+    "--no-progress-bar",
+]
 """Two checkpoints per run (steps 100 and 200), gradient steps after step 150 (so the replay buffer matters)."""
 
 
@@ -67,6 +86,7 @@ def _on_disk(root: Path) -> list[str]:
 
 # --- the local backend (this process) ------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 @pytest.mark.timeout(150)
 def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, monkeypatch, capsys) -> None:
@@ -76,8 +96,10 @@ def test_local_failure_keeps_the_others_and_resume_continues_it(tmp_path: Path, 
     code, lines = _main(capsys, *args)
     assert code == 1 and len(lines) == 1
     (line,) = lines
-    assert line.startswith(f"train.py: 1 of 2 runs failed: {ENV} · sac · seed 0 · scale 0.5 · policy_period 1 · "
-                           "randomize train: RuntimeError: injected fault"), line
+    assert line.startswith(
+        f"train.py: 1 of 2 runs failed: {ENV} · sac · seed 0 · scale 0.5 · policy_period 1 · "
+        "randomize train: RuntimeError: injected fault"
+    ), line
     assert f"its checkpoint at step 100 is kept in {out / _name(0)}.partial" in line
     assert f"the 1 finished runs are in {out} (sweep.json, sweep.md); --resume runs only the rest" in line
     assert _on_disk(out) == [f"{_name(0)}.partial", _name(1), "sweep.json", "sweep.md"]  # no lock, no token
@@ -128,8 +150,12 @@ def test_a_resumed_run_ignores_a_checkpoint_that_is_not_whole_or_of_other_settin
     from fpgym.learn.rl_training import comparable_config
     from fpgym.policies.saved_run import sha256
 
-    record = {"step": 100, "config": comparable_config(cfg), "curve": {},
-              "files": {name: sha256(name.encode()) for name in ("model.zip", "vecnormalize.pkl")}}
+    record = {
+        "step": 100,
+        "config": comparable_config(cfg),
+        "curve": {},
+        "files": {name: sha256(name.encode()) for name in ("model.zip", "vecnormalize.pkl")},
+    }
     (state / STATE_FILE).write_text(json.dumps(record))
     staging = str(tmp_path / "run.partial")
     assert latest_checkpoint(staging, cfg)[0] == str(state)
@@ -141,8 +167,7 @@ def test_a_resumed_run_ignores_a_checkpoint_that_is_not_whole_or_of_other_settin
 
 @pytest.mark.slow
 @pytest.mark.timeout(90)
-def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_files(tmp_path: Path,
-                                                                                   monkeypatch) -> None:
+def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_files(tmp_path: Path, monkeypatch) -> None:
     """A Ray task whose worker does not find the driver's token in the staging folder (another node, no shared
     filesystem) trains in a scratch folder named after the token, returns the run's files and removes it."""
     import tempfile
@@ -155,20 +180,32 @@ def test_a_task_away_from_the_drivers_folder_trains_in_scratch_and_ships_its_fil
     (tmp_path / "node-tmp").mkdir()
     staging = tmp_path / "run.partial"
     staging.mkdir()  # the driver's, seen without its token
-    cfg = TrainConfig(env=ENV, env_kwargs={"max_time_s": 0.5}, timesteps=100, checkpoint_freq=50, eval_episodes=1,
-                      eval_freq=100_000, net_arch=(16,), out=str(tmp_path / "run"))
+    cfg = TrainConfig(
+        env=ENV,
+        env_kwargs={"max_time_s": 0.5},
+        timesteps=100,
+        checkpoint_freq=50,
+        eval_episodes=1,
+        eval_freq=100_000,
+        net_arch=(16,),
+        out=str(tmp_path / "run"),
+    )
     result = _train_task(asdict(cfg), str(staging), "token123")
     assert {"run.json", "policy.pt", "model.zip", "checkpoints/model_100_steps.zip"} <= set(result["files"])
     assert not any(name.startswith("checkpoints/state_") for name in result["files"])
     assert result["summary"]["start_step"] == 0
     assert [name for name in _on_disk(tmp_path / "node-tmp") if name.startswith("fpgym-run-")] == []  # (torch's own
-    assert _on_disk(staging) == []                                                            # caches may be there)
+    assert _on_disk(staging) == []  # caches may be there)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--backend", "local", "--timeout", "10"], "--timeout needs --sweep on the ray backend"),
-    (["--timeout", "0"], "--timeout must be > 0"), (["--retries", "-1"], "--retries must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--backend", "local", "--timeout", "10"], "--timeout needs --sweep on the ray backend"),
+        (["--timeout", "0"], "--timeout must be > 0"),
+        (["--retries", "-1"], "--retries must be >= 0"),
+    ],
+)
 def test_bad_fault_arguments_are_one_line_errors(args: list[str], message: str, tmp_path: Path, capsys) -> None:
     code, lines = _main(capsys, *TINY, *args, "--out", str(tmp_path / "never"))
     assert code == 2 and message in lines[-1]
@@ -184,6 +221,7 @@ def test_the_default_timeout_grows_with_the_run() -> None:
 
 
 # --- Ray -----------------------------------------------------------------------------------------------------------
+
 
 @pytest.mark.timeout(150)
 def test_ray_killed_worker_is_retried_from_its_checkpoint(local_ray, tmp_path: Path, monkeypatch, capsys) -> None:
@@ -227,6 +265,8 @@ def test_ray_impossible_resources_exit_2(local_ray, tmp_path: Path, capsys) -> N
     out = tmp_path / "sweep"
     code, lines = _main(capsys, *TINY, "--seed", "0", "--n-envs", "3", "--out", str(out))
     assert code == 2
-    assert lines == ["train.py: error: a task asks for 3 CPUs but the Ray cluster has 2 in all: it would never "
-                     "start (ask for fewer CPUs per task, or use a bigger cluster)"]
+    assert lines == [
+        "train.py: error: a task asks for 3 CPUs but the Ray cluster has 2 in all: it would never "
+        "start (ask for fewer CPUs per task, or use a bigger cluster)"
+    ]
     assert _on_disk(tmp_path) == []  # no folder, no lock, no staging

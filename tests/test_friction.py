@@ -10,13 +10,13 @@ from dataclasses import replace
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import expert_after, load_script
 
-from fpgym.eval.contact_grid import friction_along_path
 from fpgym.controllers.torque_split import TorqueSplitConfig
+from fpgym.eval.contact_grid import friction_along_path
 from fpgym.plant.friction_probe import contact_of, coulomb_onset, effective_mass_kg, slide
 from fpgym.plant.puma import SMOOTH_COULOMB_SPEED
 from fpgym.plant.scene import ContactParams
-from conftest import expert_after, load_script
 
 SURFACE_IDS = ["fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/Irb140Polish-v0", "fpgym/Irb140Deburr-v0"]
 EARLIER = dict(solreffriction=(0.05, 1.0), impratio=1.0)

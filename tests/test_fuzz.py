@@ -13,7 +13,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-
 from conftest import ENV_IDS, short_kwargs
 
 hypothesis = pytest.importorskip("hypothesis")
@@ -45,8 +44,27 @@ def _scaled(value: Any, factor: float) -> Any:
     return value
 
 
-ODD = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e-300, 1e300, 10**12, -(10**12), "x", None, True,
-                       [], [1.0], [1.0, 2.0, 3.0, 4.0], {"train": 1.0}, (0.0, math.nan)])
+ODD = st.sampled_from(
+    [
+        math.nan,
+        math.inf,
+        -math.inf,
+        -1.0,
+        0.0,
+        1e-300,
+        1e300,
+        10**12,
+        -(10**12),
+        "x",
+        None,
+        True,
+        [],
+        [1.0],
+        [1.0, 2.0, 3.0, 4.0],
+        {"train": 1.0},
+        (0.0, math.nan),
+    ]
+)
 
 
 @st.composite
@@ -59,7 +77,7 @@ def cases(draw: Any) -> tuple[str, str, Any]:
         value = draw(ODD)
     else:
         exponent = draw(st.integers(-12, 12))
-        value = _scaled(default, draw(st.sampled_from([1.0, -1.0])) * 10.0 ** exponent)
+        value = _scaled(default, draw(st.sampled_from([1.0, -1.0])) * 10.0**exponent)
     return env_id, name, value
 
 
@@ -123,8 +141,9 @@ BOUNDS = [
 @pytest.mark.parametrize("env_id, name, value, message", BOUNDS, ids=[f"{n}={v!r}" for _, n, v, _ in BOUNDS])
 def test_counts_durations_and_periods_have_named_bounds(env_id: str, name: str, value: Any, message: str) -> None:
     start = time.perf_counter()
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")
-                       .replace("]", r"\]")):
+    with pytest.raises(
+        ValueError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")
+    ):
         gym.make(env_id, **{name: value})
     assert time.perf_counter() - start < 20.0  # refused before anything is allocated
 
@@ -143,8 +162,16 @@ def test_the_bounds_admit_every_shipped_value() -> None:
 
 
 # ------------------------------------------------------------------------------------------------ scenes
-@pytest.mark.parametrize("scene", ["../../etc/passwd", "/etc/hosts", "scenes/puma_polish.xml", "..",
-                                   str(Path(__file__).resolve().parents[1] / "envs" / "scenes" / "puma_polish.xml")])
+@pytest.mark.parametrize(
+    "scene",
+    [
+        "../../etc/passwd",
+        "/etc/hosts",
+        "scenes/puma_polish.xml",
+        "..",
+        str(Path(__file__).resolve().parents[1] / "envs" / "scenes" / "puma_polish.xml"),
+    ],
+)
 def test_a_scene_string_names_only_a_shipped_template(scene: str) -> None:
     with pytest.raises(ValueError, match="scene"):
         gym.make(PUMA, scene=scene)
@@ -184,16 +211,25 @@ def test_a_non_finite_reward_is_a_divergence_with_its_reason() -> None:
         assert math.isfinite(reward) and np.isfinite(obs).all()
         if truncated or terminated:
             break
-    assert info["diverged"] and info["diverged_reason"] == "non-finite reward (reward_pos)", info.get(
-        "diverged_reason")
+    assert info["diverged"] and info["diverged_reason"] == "non-finite reward (reward_pos)", info.get("diverged_reason")
 
 
 # ------------------------------------------------------------------------------------------------ classes (issue 41)
 def _class_values(default: Any) -> list[Any]:
     """The value classes a user's mistakes fall in: integers too large for a float, NumPy scalars and 0-d arrays,
     arrays of the documented shape (as lists must be accepted), of other shapes and empty ones."""
-    out: list[Any] = [10**400, -(10**400), [10**400, 1.0], np.float64(1.5), np.int64(3), np.array(2.0),
-                      np.array([1.0, 2.0]), np.array([[0.5], [0.0]]), np.array([]), np.array([1, 2, 3])]
+    out: list[Any] = [
+        10**400,
+        -(10**400),
+        [10**400, 1.0],
+        np.float64(1.5),
+        np.int64(3),
+        np.array(2.0),
+        np.array([1.0, 2.0]),
+        np.array([[0.5], [0.0]]),
+        np.array([]),
+        np.array([1, 2, 3]),
+    ]
     if isinstance(default, (list, tuple)) and not isinstance(default, str):
         out += [np.array(default), np.array(default, dtype=np.float32), np.array([default]), [*default, 0.0]]
     if isinstance(default, dict):
@@ -209,25 +245,40 @@ def _class_cases() -> list[tuple[str, str, Any]]:
         for name in _fuzz_names(env_id):
             cases += [(env_id, name, v) for v in _class_values(gym.spec(env_id).kwargs[name])]
         cases += [(env_id, "scene", p.name) for p in sorted((envs_dir() / "scenes").glob("*.xml"))]  # foreign ones
-    for duration, control_dt, timestep in ((60.0, 1e-5, 1e-6), (60.0, 1e-6, 1e-6), (60.0, 1e-4, 1e-6),
-                                           (30.0, 2e-4, 1e-4), (60.0, 0.001, 1e-6)):  # the products of a plan
-        cases.append(("fpgym/PumaCurved-v0", "duration_s", {"duration_s": duration, "control_dt": control_dt,
-                                                              "timestep": timestep}))
+    for duration, control_dt, timestep in (
+        (60.0, 1e-5, 1e-6),
+        (60.0, 1e-6, 1e-6),
+        (60.0, 1e-4, 1e-6),
+        (30.0, 2e-4, 1e-4),
+        (60.0, 0.001, 1e-6),
+    ):  # the products of a plan
+        cases.append(
+            (
+                "fpgym/PumaCurved-v0",
+                "duration_s",
+                {"duration_s": duration, "control_dt": control_dt, "timestep": timestep},
+            )
+        )
     return cases
 
 
 CLASS_CASES = _class_cases()
-FAST_CLASS_CASES = [CLASS_CASES[k] for k in sorted(np.random.default_rng(41).choice(len(CLASS_CASES), 40,
-                                                                                   replace=False))]
-SLOW_CLASS_CASES = [CLASS_CASES[k] for k in sorted(np.random.default_rng(4141).choice(len(CLASS_CASES), 400,
-                                                                                     replace=False))]
+FAST_CLASS_CASES = [
+    CLASS_CASES[k] for k in sorted(np.random.default_rng(41).choice(len(CLASS_CASES), 40, replace=False))
+]
+SLOW_CLASS_CASES = [
+    CLASS_CASES[k] for k in sorted(np.random.default_rng(4141).choice(len(CLASS_CASES), 400, replace=False))
+]
 
 
 def _check_class_case(env_id: str, name: str, value: Any) -> None:
     """Refused in one line naming the kwarg (a plan's products: ``duration_s``), as a ``ValueError`` or
     ``TypeError``, within seconds; or a working env whose observations stay in their space."""
-    kwargs = dict(value) if name == "duration_s" and isinstance(value, dict) and "control_dt" in value else \
-        {**short_kwargs(env_id), name: value}
+    kwargs = (
+        dict(value)
+        if name == "duration_s" and isinstance(value, dict) and "control_dt" in value
+        else {**short_kwargs(env_id), name: value}
+    )
     start = time.perf_counter()
     try:
         env = gym.make(env_id, **kwargs)
@@ -256,15 +307,15 @@ def test_a_value_of_every_class_is_refused_naming_it_or_works(env_id: str, name:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id, name, value", SLOW_CLASS_CASES, ids=lambda v: repr(v)[:40])
-def test_a_value_of_every_class_is_refused_naming_it_or_works_larger_sample(env_id: str, name: str,
-                                                                             value: Any) -> None:
+def test_a_value_of_every_class_is_refused_naming_it_or_works_larger_sample(env_id: str, name: str, value: Any) -> None:
     _check_class_case(env_id, name, value)
 
 
 def test_arrays_of_the_documented_shape_are_taken_as_the_lists_they_hold() -> None:
     as_list = gym.make(PUMA, solref=[0.002, 1.0], path_center=[0.65, 0.0], **short_kwargs(PUMA))
-    as_array = gym.make(PUMA, solref=np.array([0.002, 1.0]), path_center=np.array([0.65, 0.0], dtype=np.float64),
-                        **short_kwargs(PUMA))
+    as_array = gym.make(
+        PUMA, solref=np.array([0.002, 1.0]), path_center=np.array([0.65, 0.0], dtype=np.float64), **short_kwargs(PUMA)
+    )
     assert as_array.unwrapped.resolved_kwargs == as_list.unwrapped.resolved_kwargs
     assert np.array_equal(as_array.unwrapped.plant.model.pair_solref, as_list.unwrapped.plant.model.pair_solref)
     with pytest.raises(ValueError, match=r"path_center\[0\] must be a number, got \[0.5\] \(list\)"):
@@ -273,14 +324,20 @@ def test_arrays_of_the_documented_shape_are_taken_as_the_lists_they_hold() -> No
         gym.make("fpgym/PumaDeburr-v0", burr_count=np.array([3, 5, 7]))
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"ft_noise_n": 10**100}, "ft_noise_n must be in [0, 1000], got 1000000"),
-    ({"solref": [10**100, 1]}, "solref must be (time constant in (0, 1] s, damping ratio in (0, 100])"),
-    ({"solref": [10**400, 1]}, "solref[0] must be a finite number, got an integer of 401 digits"),
-    ({"ft_cutoff_hz": 10**400}, "ft_cutoff_hz must be a finite number"),
-    ({"scene": "puma_polish.xml"}, "scene 'puma_polish.xml' does not fit the task 'insert': it has no $hole, "
-                                   "$hole_pairs, which the task 'insert' fills"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"ft_noise_n": 10**100}, "ft_noise_n must be in [0, 1000], got 1000000"),
+        ({"solref": [10**100, 1]}, "solref must be (time constant in (0, 1] s, damping ratio in (0, 100])"),
+        ({"solref": [10**400, 1]}, "solref[0] must be a finite number, got an integer of 401 digits"),
+        ({"ft_cutoff_hz": 10**400}, "ft_cutoff_hz must be a finite number"),
+        (
+            {"scene": "puma_polish.xml"},
+            "scene 'puma_polish.xml' does not fit the task 'insert': it has no $hole, "
+            "$hole_pairs, which the task 'insert' fills",
+        ),
+    ],
+)
 def test_the_issues_examples_are_one_line_each(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError) as err:
         gym.make("fpgym/PumaInsert-v0", **kwargs)
@@ -291,8 +348,10 @@ def test_the_issues_examples_are_one_line_each(kwargs: dict, message: str) -> No
 def test_a_foreign_scene_is_refused_naming_the_scene_the_task_and_what_is_missing() -> None:
     with pytest.raises(ValueError) as err:
         gym.make(PUMA, scene="puma_insert.xml")
-    assert str(err.value) == ("scene 'puma_insert.xml' does not fit the task 'polish': it has the placeholders "
-                              "$hole, $hole_pairs, which the task 'polish' does not fill (its own scene: scene=\"\")")
+    assert str(err.value) == (
+        "scene 'puma_insert.xml' does not fit the task 'polish': it has the placeholders "
+        "$hole, $hole_pairs, which the task 'polish' does not fill (its own scene: scene=\"\")"
+    )
     with pytest.raises(ValueError, match=r"\$axis_pos, \$crown_pos, \$cylinder_size"):
         gym.make(IRB, scene="irb140_curved.xml")
     with pytest.raises(ValueError, match=r"it has no \$damping, \$stiffness, which the task 'polish' fills"):
@@ -306,7 +365,9 @@ def test_a_plan_too_long_to_compute_is_refused_up_front_with_its_figure() -> Non
     with pytest.raises(ValueError) as err:
         gym.make("fpgym/PumaCurved-v0", duration_s=60, control_dt=1e-5, timestep=1e-6)
     assert time.perf_counter() - start < 5.0
-    assert str(err.value) == (f"the plan has 6050000 control steps (ramp_s + duration_s = 60.5 s at control_dt = "
-                              f"1e-05 s), more than the {MAX_PLAN_STEPS} computed before the first step (≈ 5 s of "
-                              f"work): shorten duration_s or lengthen control_dt")
+    assert str(err.value) == (
+        f"the plan has 6050000 control steps (ramp_s + duration_s = 60.5 s at control_dt = "
+        f"1e-05 s), more than the {MAX_PLAN_STEPS} computed before the first step (≈ 5 s of "
+        f"work): shorten duration_s or lengthen control_dt"
+    )
     gym.make(PUMA, duration_s=30.0, control_dt=0.0005, timestep=0.00025)  # 61 000 steps: at the limit, built

@@ -4,11 +4,11 @@ interpolation inside MuJoCo."""
 
 from __future__ import annotations
 
-from conftest import per_id
 import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from conftest import per_id
 
 import fpgym
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController
@@ -51,15 +51,23 @@ def test_compiled_expert_equals_the_reference_over_an_episode(env_id: str) -> No
     assert worst <= 1e-12, f"{env_id}: max |ΔŨ| = {worst:.3g} V"
 
 
-OPTIONS = [dict(variant="lq"), dict(correction=False), dict(jerk_term=False),
-           dict(accel_order=1, friction_sign="measured"), dict(force_kp=0.5), dict(privileged=True),
-           dict(force_feedback="wrist"), dict(contact_gate_n=80.0, force_integral_max_ns=0.05)]
+OPTIONS = [
+    dict(variant="lq"),
+    dict(correction=False),
+    dict(jerk_term=False),
+    dict(accel_order=1, friction_sign="measured"),
+    dict(force_kp=0.5),
+    dict(privileged=True),
+    dict(force_feedback="wrist"),
+    dict(contact_gate_n=80.0, force_integral_max_ns=0.05),
+]
 """Every option of the compiled expert; the fast tier checks the first two (a whole episode each), the slow tier the
 rest."""
 
 
-@pytest.mark.parametrize("options", [pytest.param(o, marks=() if k < 2 else pytest.mark.slow)
-                                     for k, o in enumerate(OPTIONS)])
+@pytest.mark.parametrize(
+    "options", [pytest.param(o, marks=() if k < 2 else pytest.mark.slow) for k, o in enumerate(OPTIONS)]
+)
 def test_compiled_expert_equals_the_reference_for_every_option(options: dict) -> None:
     worst, _, _ = _episode_difference("fpgym/PumaPolish-v0", seed=2, randomize="train", **options)
     assert worst <= 1e-12, f"{options}: max |ΔŨ| = {worst:.3g} V"
@@ -100,8 +108,16 @@ def test_compiled_controller_random_inputs_and_memory() -> None:
             ref.reset()
             comp.reset()
         q = q0 + 0.05 * np.sin(0.1 * k + np.arange(6))
-        args = (q, 30.0 * rng.standard_normal(6), 2.0 * rng.standard_normal(6), q + 1e-3 * rng.standard_normal(6),
-                30.0 * rng.standard_normal(6), 500.0 * rng.standard_normal(6), 5.0 * rng.standard_normal(6), 100.0)
+        args = (
+            q,
+            30.0 * rng.standard_normal(6),
+            2.0 * rng.standard_normal(6),
+            q + 1e-3 * rng.standard_normal(6),
+            30.0 * rng.standard_normal(6),
+            500.0 * rng.standard_normal(6),
+            5.0 * rng.standard_normal(6),
+            100.0,
+        )
         force_control = k % 7 != 3
         a = ref(*args, force_control=force_control)
         b = comp(*args, force_control=force_control)

@@ -12,10 +12,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import ENV_IDS, FAST_IDS, per_id, short_kwargs
 
 import fpgym
 from fpgym.interfaces import ROBOTS
-from conftest import ENV_IDS, FAST_IDS, short_kwargs, per_id
 
 LEVELS = ("none", "train", "test")
 Probe = Callable[[Any, Any], bool]  # (env.unwrapped, value) -> carries it?
@@ -83,95 +83,188 @@ def _frame(base: Any) -> np.ndarray:
 
 # kwarg → (a non-default value, or a function of the id and a temp dir giving one; the probe)
 PUMA: dict[str, tuple[Any, Probe]] = {
-    "path": ("circle", lambda b, v: b.task.spec.path == v and np.ptp(b.interface.reference.p[:, 0]) > 0.05),  # leaves x = const
-    "arm": ("puma560", lambda b, v: b.interface.robot.name.startswith("puma560")
-            and b.model.body_mass[b.model.body("link2").id] == pytest.approx(17.4 * _scaled(b, "mass_scale"))),
-    "path_length_m": (0.15, lambda b, v: b.task.spec.path_length_m == v
-                      and np.ptp(b.interface.reference.p[:, 1]) == pytest.approx(v, abs=1e-9)),
+    "path": (
+        "circle",
+        lambda b, v: b.task.spec.path == v and np.ptp(b.interface.reference.p[:, 0]) > 0.05,
+    ),  # leaves x = const
+    "arm": (
+        "puma560",
+        lambda b, v: (
+            b.interface.robot.name.startswith("puma560")
+            and b.model.body_mass[b.model.body("link2").id] == pytest.approx(17.4 * _scaled(b, "mass_scale"))
+        ),
+    ),
+    "path_length_m": (
+        0.15,
+        lambda b, v: (
+            b.task.spec.path_length_m == v and np.ptp(b.interface.reference.p[:, 1]) == pytest.approx(v, abs=1e-9)
+        ),
+    ),
     "circle_radius_m": (0.06, _spec("circle_radius_m")),
     "surface_offset_m": ({"train": [-5e-4, 0.0], "test": [-3e-3, -2e-3]}, lambda b, v: _offset(b, v)),
     "force_scale_n": (5.0, _spec("force_scale_n")),
-    "start_gap_m": (0.02, lambda b, v: b.task.spec.start_gap_m == v
-                    and b.interface.reference.p[0, 2] == pytest.approx(b.task.spec.surface_z_m + v)),
+    "start_gap_m": (
+        0.02,
+        lambda b, v: (
+            b.task.spec.start_gap_m == v and b.interface.reference.p[0, 2] == pytest.approx(b.task.spec.surface_z_m + v)
+        ),
+    ),
     "hole_depth_m": (0.035, lambda b, v: b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
     "force_n": (50.0, lambda b, v: b.task.spec.force_n == v and b.interface.reference.force_n[-1] == pytest.approx(v)),
-    "friction": (0.3, lambda b, v: b.task.spec.friction == v
-                 and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))),
-    "duration_s": (0.6, lambda b, v: b.interface.reference.steps == round((b.task.spec.total_s) / b.control_dt)
-                   and (b.task.spec.duration_s == v if b.task.name != "insert" else b.task.spec.descend_s == v / 2)),
+    "friction": (
+        0.3,
+        lambda b, v: (
+            b.task.spec.friction == v and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))
+        ),
+    ),
+    "duration_s": (
+        0.6,
+        lambda b, v: (
+            b.interface.reference.steps == round((b.task.spec.total_s) / b.control_dt)
+            and (b.task.spec.duration_s == v if b.task.name != "insert" else b.task.spec.descend_s == v / 2)
+        ),
+    ),
     "ramp_s": (0.2, lambda b, v: (b.task.spec.ramp_s if b.task.name != "insert" else b.task.spec.press_ramp_s) == v),
-    "contact": (False, lambda b, v: b.model.npair == 0 and not b.task.contact and not b.interface.reference.force_n.any()),
+    "contact": (
+        False,
+        lambda b, v: b.model.npair == 0 and not b.task.contact and not b.interface.reference.force_n.any(),
+    ),
     "surface_z_m": (0.29, lambda b, v: _site(b)[2] == pytest.approx(v + b.randomization["surface_offset_m"])),
     "surface_tilt_deg": ((0.5, 2.0), _tilt),
     "path_center": ((0.6, 0.05), lambda b, v: np.allclose(_site(b)[:2], v) and b.task.spec.path_center == v),
     "timestep": (2e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 5),
-    "control_dt": (2e-3, lambda b, v: b.control_dt == pytest.approx(v)
-                   and b.plant.substeps == round(v / b.model.opt.timestep) >= 8),
-    "scene": (_own_scene_of,
-              lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
-    "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, 1], 0.9)
-               and np.allclose(b.model.pair_solref[:, 0], 0.003 * _scaled(b, "contact_timeconst_scale"))),
+    "control_dt": (
+        2e-3,
+        lambda b, v: b.control_dt == pytest.approx(v) and b.plant.substeps == round(v / b.model.opt.timestep) >= 8,
+    ),
+    "scene": (_own_scene_of, lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
+    "solref": (
+        (0.003, 0.9),
+        lambda b, v: (
+            np.allclose(b.model.pair_solref[:, 1], 0.9)
+            and np.allclose(b.model.pair_solref[:, 0], 0.003 * _scaled(b, "contact_timeconst_scale"))
+        ),
+    ),
     "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),
     "solreffriction": ((0.04, 0.8), lambda b, v: np.allclose(b.model.pair_solreffriction, v)),
     "impratio": (3.0, lambda b, v: b.model.opt.impratio == v),
-    "drive_friction": ("none", lambda b, v: b.plant.drive_friction == v and not b.model.dof_frictionloss.any()
-                       and not b.plant.coulomb_nm.any()),  # "smooth": tests/test_friction.py
+    "drive_friction": (
+        "none",
+        lambda b, v: (
+            b.plant.drive_friction == v and not b.model.dof_frictionloss.any() and not b.plant.coulomb_nm.any()
+        ),
+    ),  # "smooth": tests/test_friction.py
     "w_pos": (2.0, _spec("w_pos")),
     "w_force": (2.0, _spec("w_force")),
     "w_progress": (2.0, _spec("w_progress")),
     "w_ctrl": (0.5, lambda b, v: b.interface.w_ctrl == v),
     "max_contact_force_n": (1000.0, lambda b, v: b.plant.max_contact_force_n == v),
-    "init_qpos_noise_rad": (1e-3, lambda b, v: b.interface.init_qpos_noise_rad == v
-                            and not np.allclose(b.plant.q, b.interface.reference.q[0], atol=1e-6)),
+    "init_qpos_noise_rad": (
+        1e-3,
+        lambda b, v: (
+            b.interface.init_qpos_noise_rad == v and not np.allclose(b.plant.q, b.interface.reference.q[0], atol=1e-6)
+        ),
+    ),
     "randomize": ("train", lambda b, v: b.randomize == v),
     "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
-    "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
-    "burr_width_m": ((0.004, 0.005), lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all()),
+    "burr_height_m": (
+        (3e-4, 4e-4),
+        lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all(),
+    ),
+    "burr_width_m": (
+        (0.004, 0.005),
+        lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all(),
+    ),
     "burr_resistance": (0.5, lambda b, v: b.task.spec.burrs.resistance == v),
     "burr_preston": (2e-3, lambda b, v: b.task.spec.burrs.preston == v),
-    "insert_depth_m": (0.025, lambda b, v: b.task.spec.insert_depth_m == v
-                       and b.interface.reference.p[-1, 2] == pytest.approx(b.task.spec.surface_z_m - v)),
-    "hole_clearance_m": (3e-4, lambda b, v: b.task.spec.clearance_m == pytest.approx(v)
-                         and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
-                         - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(0.01 + v)),
+    "insert_depth_m": (
+        0.025,
+        lambda b, v: (
+            b.task.spec.insert_depth_m == v
+            and b.interface.reference.p[-1, 2] == pytest.approx(b.task.spec.surface_z_m - v)
+        ),
+    ),
+    "hole_clearance_m": (
+        3e-4,
+        lambda b, v: (
+            b.task.spec.clearance_m == pytest.approx(v)
+            and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
+            - b.model.geom_size[b.model.geom("hole_wall_yp").id][1]
+            == pytest.approx(0.01 + v)
+        ),
+    ),
     "render_mode": ("rgb_array", lambda b, v: b.render_mode == v and _frame(b).ndim == 3),
     "width": (64, lambda b, v: _frame(b).shape[1] == v),
     "height": (48, lambda b, v: _frame(b).shape[0] == v),
     "camera": ("closeup", lambda b, v: b._camera == v and _frame(b).std() > 5),
-    "wrist_sensor": (True, lambda b, v: b.observation_space.shape == (51,) and "wrist_wrench" in b.obs_layout
-                     and b.interface.sensor is not None),
+    "wrist_sensor": (
+        True,
+        lambda b, v: (
+            b.observation_space.shape == (51,) and "wrist_wrench" in b.obs_layout and b.interface.sensor is not None
+        ),
+    ),
     "ft_noise_n": (0.3, lambda b, v: np.allclose(b.interface.sensor.std[:3], v)),
     "ft_noise_nm": (0.03, lambda b, v: np.allclose(b.interface.sensor.std[3:], v)),
-    "ft_bias_n": (0.2, lambda b, v: b.interface.sensor.params.bias_n == v and (np.abs(b.interface.sensor.bias[:3]) <= v).all()),
+    "ft_bias_n": (
+        0.2,
+        lambda b, v: b.interface.sensor.params.bias_n == v and (np.abs(b.interface.sensor.bias[:3]) <= v).all(),
+    ),
     "ft_bias_nm": (0.01, lambda b, v: b.interface.sensor.params.bias_nm == v),
-    "ft_cutoff_hz": (50.0, lambda b, v: b.interface.sensor.alpha == pytest.approx(
-        b.control_dt / (b.control_dt + 1 / (2 * math.pi * v)))),
+    "ft_cutoff_hz": (
+        50.0,
+        lambda b, v: b.interface.sensor.alpha == pytest.approx(b.control_dt / (b.control_dt + 1 / (2 * math.pi * v))),
+    ),
 }
 
 IRB140: dict[str, tuple[Any, Probe]] = {
     "force_n": (2.0, lambda b, v: b.task.spec.force_n == v),
-    "friction": (0.2, lambda b, v: b.task.spec.friction == v
-                 and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))),
-    "stiffness_n_per_m": (500.0, lambda b, v: np.allclose(b.model.jnt_stiffness[6:9] if b.task.name == "insert"
-                                                          else b.model.jnt_stiffness[6:],
-                                                          v * _scaled(b, "stiffness_scale"))),
-    "damping_n_s_per_m": (3.0, lambda b, v: np.allclose(b.model.dof_damping[6:9] if b.task.name == "insert"
-                                                        else b.model.dof_damping[6:], v)),
-    "surface_z_m": (0.24, lambda b, v: b.task.spec.surface_z_m == v and _site(b)[2] == pytest.approx(
-        v + b.randomization.get("surface_offset_m", 0.0), abs=2e-4)),
+    "friction": (
+        0.2,
+        lambda b, v: (
+            b.task.spec.friction == v and b.model.pair_friction[0, 0] == pytest.approx(v * _scaled(b, "friction_scale"))
+        ),
+    ),
+    "stiffness_n_per_m": (
+        500.0,
+        lambda b, v: np.allclose(
+            b.model.jnt_stiffness[6:9] if b.task.name == "insert" else b.model.jnt_stiffness[6:],
+            v * _scaled(b, "stiffness_scale"),
+        ),
+    ),
+    "damping_n_s_per_m": (
+        3.0,
+        lambda b, v: np.allclose(b.model.dof_damping[6:9] if b.task.name == "insert" else b.model.dof_damping[6:], v),
+    ),
+    "surface_z_m": (
+        0.24,
+        lambda b, v: (
+            b.task.spec.surface_z_m == v
+            and _site(b)[2] == pytest.approx(v + b.randomization.get("surface_offset_m", 0.0), abs=2e-4)
+        ),
+    ),
     "surface_offset_m": ((0.001, 0.004), lambda b, v: _offset(b, v)),
     "force_scale_n": (0.25, _spec("force_scale_n")),
-    "scene": (_own_scene_of,
-              lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
+    "scene": (_own_scene_of, lambda b, v: 'model="mine_' in b.plant.xml and b.model.nbody > 8),
     "solref": ((0.003, 0.9), lambda b, v: np.allclose(b.model.pair_solref[:, :2], v)),
     "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),
     "solreffriction": ((0.04, 0.8), lambda b, v: np.allclose(b.model.pair_solreffriction, v)),
     "impratio": (3.0, lambda b, v: b.model.opt.impratio == v),
     "surface_tilt_deg": ((0.5, 2.0), _tilt),
-    "path_center": ((0.48, 0.01), lambda b, v: b.task.spec.path_center == v and np.allclose(
-        b.plant.tcp_position()[:2], (v[0], v[1] - b.task.spec.path_length_m / 2)
-        if b.task.mode == "surface" else v, atol=2e-3)),
-    "start_gap_m": (0.04, lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(b.task.spec.surface_z_m + v)),
+    "path_center": (
+        (0.48, 0.01),
+        lambda b, v: (
+            b.task.spec.path_center == v
+            and np.allclose(
+                b.plant.tcp_position()[:2],
+                (v[0], v[1] - b.task.spec.path_length_m / 2) if b.task.mode == "surface" else v,
+                atol=2e-3,
+            )
+        ),
+    ),
+    "start_gap_m": (
+        0.04,
+        lambda b, v: b.interface.start_pose.translation[2] == pytest.approx(b.task.spec.surface_z_m + v),
+    ),
     "path_length_m": (0.08, _spec("path_length_m")),
     "approach_speed_mps": (0.02, _spec("approach_speed_mps")),
     "task_duration_s": (6.0, _spec("task_duration_s")),
@@ -180,31 +273,65 @@ IRB140: dict[str, tuple[Any, Probe]] = {
     "latency_steps": (1, lambda b, v: b.plant.latency_steps == 1),
     "ft_noise_n": (0.1, lambda b, v: np.allclose(b.interface.sensor.std[:3], v * _scaled(b, "sensor_noise_scale"))),
     "ft_noise_nm": (0.004, lambda b, v: np.allclose(b.interface.sensor.std[3:], v * _scaled(b, "sensor_noise_scale"))),
-    "ft_bias_n": (0.2, lambda b, v: b.interface.sensor.params.bias_n == v
-                  and (np.abs(b.interface.sensor.bias[:3]) <= v * _scaled(b, "sensor_bias_scale")).all()),
-    "ft_bias_nm": (0.004, lambda b, v: b.interface.sensor.params.bias_nm == v
-                   and (np.abs(b.interface.sensor.bias[3:]) <= v * _scaled(b, "sensor_bias_scale")).all()),
-    "ft_cutoff_hz": (5.0, lambda b, v: b.interface.sensor.alpha == pytest.approx(
-        b.control_dt / (b.control_dt + 1 / (2 * math.pi * v)))),
+    "ft_bias_n": (
+        0.2,
+        lambda b, v: (
+            b.interface.sensor.params.bias_n == v
+            and (np.abs(b.interface.sensor.bias[:3]) <= v * _scaled(b, "sensor_bias_scale")).all()
+        ),
+    ),
+    "ft_bias_nm": (
+        0.004,
+        lambda b, v: (
+            b.interface.sensor.params.bias_nm == v
+            and (np.abs(b.interface.sensor.bias[3:]) <= v * _scaled(b, "sensor_bias_scale")).all()
+        ),
+    ),
+    "ft_cutoff_hz": (
+        5.0,
+        lambda b, v: b.interface.sensor.alpha == pytest.approx(b.control_dt / (b.control_dt + 1 / (2 * math.pi * v))),
+    ),
     "max_time_s": (10.0, _spec("max_time_s")),
     "w_force": (2.0, _spec("w_force")),
     "w_pos": (2.0, _spec("w_pos")),
     "w_progress": (2.0, _spec("w_progress")),
     "w_ctrl": (0.5, lambda b, v: b.interface.w_ctrl == v),
     "max_contact_force_n": (150.0, lambda b, v: b.plant.max_contact_force_n == v),
-    "hole_clearance_m": (4e-4, lambda b, v: b.task.spec.hole_half_width_m == pytest.approx(0.01 + v)
-                         and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
-                         - b.model.geom_size[b.model.geom("hole_wall_yp").id][1] == pytest.approx(0.01 + v)),
+    "hole_clearance_m": (
+        4e-4,
+        lambda b, v: (
+            b.task.spec.hole_half_width_m == pytest.approx(0.01 + v)
+            and b.model.geom_pos[b.model.geom("hole_wall_yp").id][1]
+            - b.model.geom_size[b.model.geom("hole_wall_yp").id][1]
+            == pytest.approx(0.01 + v)
+        ),
+    ),
     "hole_depth_m": (0.035, lambda b, v: b.model.geom_size[b.model.geom("hole_wall_xp").id][2] == pytest.approx(v / 2)),
     "insert_depth_m": (0.025, _spec("insert_depth_m")),
-    "hole_offset_range_m": (0.002, lambda b, v: b.task.spec.hole_offset_range_m == v
-                            and max(abs(b.randomization["hole_offset_x_m"]), abs(b.randomization["hole_offset_y_m"])) <= v),
-    "hole_tilt_range_deg": ((1.0, 2.0), lambda b, v: 1.0 <= abs(b.randomization["hole_tilt_deg"]) <= 2.0
-                            and b.task.spec.hole_tilt_range_rad == pytest.approx(tuple(map(math.radians, v)))),
+    "hole_offset_range_m": (
+        0.002,
+        lambda b, v: (
+            b.task.spec.hole_offset_range_m == v
+            and max(abs(b.randomization["hole_offset_x_m"]), abs(b.randomization["hole_offset_y_m"])) <= v
+        ),
+    ),
+    "hole_tilt_range_deg": (
+        (1.0, 2.0),
+        lambda b, v: (
+            1.0 <= abs(b.randomization["hole_tilt_deg"]) <= 2.0
+            and b.task.spec.hole_tilt_range_rad == pytest.approx(tuple(map(math.radians, v)))
+        ),
+    ),
     "randomize": ("test", lambda b, v: b.randomize == v),
     "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
-    "burr_height_m": ((3e-4, 4e-4), lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all()),
-    "burr_width_m": ((0.004, 0.005), lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all()),
+    "burr_height_m": (
+        (3e-4, 4e-4),
+        lambda b, v: ((b.task.burrs.heights_m >= 3e-4) & (b.task.burrs.heights_m <= 4e-4)).all(),
+    ),
+    "burr_width_m": (
+        (0.004, 0.005),
+        lambda b, v: ((b.task.burrs.widths_m >= 0.004) & (b.task.burrs.widths_m <= 0.005)).all(),
+    ),
     "burr_resistance": (1.0, lambda b, v: b.task.spec.burrs.resistance == v),
     "burr_preston": (0.04, lambda b, v: b.task.spec.burrs.preston == v),
     "render_mode": ("rgb_array", lambda b, v: b.render_mode == v and _frame(b).ndim == 3),
@@ -243,8 +370,9 @@ def _docstrings(env_id: str) -> str:
     spec = gym.spec(env_id).kwargs
     task = task_class(spec["task"])
     own = [c.__dict__["from_kwargs"].__func__.__doc__ for c in task.__mro__ if "from_kwargs" in c.__dict__]
-    return "\n".join(str(d) for d in (ContactEnv.__doc__, robot_class(spec["robot"]).from_kwargs.__doc__,
-                                       task.__doc__, *own))  # a task's own and those it inherits
+    return "\n".join(
+        str(d) for d in (ContactEnv.__doc__, robot_class(spec["robot"]).from_kwargs.__doc__, task.__doc__, *own)
+    )  # a task's own and those it inherits
 
 
 def own_probes(names: Any) -> dict[str, dict[str, tuple[Any, Probe]]]:
@@ -268,8 +396,7 @@ def _task_probes() -> dict[str, dict[str, tuple[Any, Probe]]]:
 
 
 TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = _task_probes()
-TABLES.update({robot: probes for robot, probes in own_probes(ROBOTS).items()
-               if robot not in TABLES})
+TABLES.update({robot: probes for robot, probes in own_probes(ROBOTS).items() if robot not in TABLES})
 """Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe: a task added beside
 polishing, deburring and insertion brings them as ``KWARG_PROBES`` in its own test module, ``tests/test_<task>.py``
 (found by its name)."""
@@ -278,10 +405,17 @@ FAST_LEVEL = "test"
 """The level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at: the widest draws, so the randomiser's
 draws and the kwarg meet there. Every other id and level is the slow tier's (``randomize`` itself is probed at its
 own value)."""
-LEVEL_CASES = [pytest.param(env_id, name, level, id=f"{env_id.split('/')[1]}-{name}" + ("" if name == "randomize"
-                                                                                           else f"-{level}"),
-                            marks=() if env_id in FAST_IDS and level in (FAST_LEVEL, "-") else pytest.mark.slow)
-               for env_id, name in CASES for level in (("-",) if name == "randomize" else LEVELS)]
+LEVEL_CASES = [
+    pytest.param(
+        env_id,
+        name,
+        level,
+        id=f"{env_id.split('/')[1]}-{name}" + ("" if name == "randomize" else f"-{level}"),
+        marks=() if env_id in FAST_IDS and level in (FAST_LEVEL, "-") else pytest.mark.slow,
+    )
+    for env_id, name in CASES
+    for level in (("-",) if name == "randomize" else LEVELS)
+]
 
 
 def test_every_documented_kwarg_has_a_probe() -> None:
@@ -335,8 +469,9 @@ def test_task_kwarg_switches_the_task(env_id: str) -> None:
     robot_cls = robot_class(spec["robot"])
     built = 0
     for task, cls in TASKS.items():
-        foreign = sorted(set(spec) - {"robot", "task"} - set(robot_cls.kwarg_names())
-                         - set(cls.kwarg_names(robot_cls.schedule)))
+        foreign = sorted(
+            set(spec) - {"robot", "task"} - set(robot_cls.kwarg_names()) - set(cls.kwarg_names(robot_cls.schedule))
+        )
         if foreign:
             with pytest.raises(ValueError, match="|".join(foreign)):
                 gym.make(env_id, task=task)
@@ -349,28 +484,68 @@ def test_task_kwarg_switches_the_task(env_id: str) -> None:
 
 
 BAD = [
-    ("force_n", -1.0), ("force_n", math.nan), ("force_n", math.inf), ("force_n", "100"), ("timestep", "fast"),
-    ("timestep", 0.0), ("control_dt", -1e-3), ("max_contact_force_n", 0.0), ("max_contact_force_n", -5.0),
-    ("friction", -0.1), ("w_pos", math.nan),
+    ("force_n", -1.0),
+    ("force_n", math.nan),
+    ("force_n", math.inf),
+    ("force_n", "100"),
+    ("timestep", "fast"),
+    ("timestep", 0.0),
+    ("control_dt", -1e-3),
+    ("max_contact_force_n", 0.0),
+    ("max_contact_force_n", -5.0),
+    ("friction", -0.1),
+    ("w_pos", math.nan),
 ]
-BAD_PUMA = [("duration_s", 0.0), ("duration_s", -1.0), ("ramp_s", -0.1), ("solref", (math.nan, 1.0)),
-            ("solimp", (0.05, math.nan, 1e-4)), ("solreffriction", (0.05,)), ("impratio", 0.0),
-            ("impratio", math.inf), ("drive_friction", "coulomb"), ("path_center", (5.0, 0.0)),
-            ("path_center", "middle"), ("path", "spiral"), ("arm", "kuka"), ("robot", "kuka"),
-            ("init_qpos_noise_rad", -1.0), ("surface_offset_m", {"train": (0.0, 1.0)}), ("force_scale_n", 0.0)]
-BAD_IRB140 = [("stiffness_n_per_m", 0.0), ("stiffness_n_per_m", -300.0), ("damping_n_s_per_m", 0.0),
-              ("ft_cutoff_hz", 0.0), ("ft_cutoff_hz", -10.0), ("ft_noise_n", -0.1), ("max_time_s", 0.0),
-              ("path_center", (3.0, 0.0)), ("latency_steps", 2), ("latency_steps", 0.5), ("start_gap_m", 0.0),
-              ("surface_z_m", 0.0), ("task", "weld")]
-BAD_INSERT = [("hole_tilt_range_deg", (5.0, 3.0)), ("hole_tilt_range_deg", 4.0), ("hole_clearance_m", 0.0),
-              ("insert_depth_m", 0.05)]  # (max < min), not a pair, no clearance, deeper than the hole
+BAD_PUMA = [
+    ("duration_s", 0.0),
+    ("duration_s", -1.0),
+    ("ramp_s", -0.1),
+    ("solref", (math.nan, 1.0)),
+    ("solimp", (0.05, math.nan, 1e-4)),
+    ("solreffriction", (0.05,)),
+    ("impratio", 0.0),
+    ("impratio", math.inf),
+    ("drive_friction", "coulomb"),
+    ("path_center", (5.0, 0.0)),
+    ("path_center", "middle"),
+    ("path", "spiral"),
+    ("arm", "kuka"),
+    ("robot", "kuka"),
+    ("init_qpos_noise_rad", -1.0),
+    ("surface_offset_m", {"train": (0.0, 1.0)}),
+    ("force_scale_n", 0.0),
+]
+BAD_IRB140 = [
+    ("stiffness_n_per_m", 0.0),
+    ("stiffness_n_per_m", -300.0),
+    ("damping_n_s_per_m", 0.0),
+    ("ft_cutoff_hz", 0.0),
+    ("ft_cutoff_hz", -10.0),
+    ("ft_noise_n", -0.1),
+    ("max_time_s", 0.0),
+    ("path_center", (3.0, 0.0)),
+    ("latency_steps", 2),
+    ("latency_steps", 0.5),
+    ("start_gap_m", 0.0),
+    ("surface_z_m", 0.0),
+    ("task", "weld"),
+]
+BAD_INSERT = [
+    ("hole_tilt_range_deg", (5.0, 3.0)),
+    ("hole_tilt_range_deg", 4.0),
+    ("hole_clearance_m", 0.0),
+    ("insert_depth_m", 0.05),
+]  # (max < min), not a pair, no clearance, deeper than the hole
 BAD_ROBOT = {"puma": BAD_PUMA, "irb140": BAD_IRB140}
-BAD_CASES = [(e, n, v) for e in ENV_IDS for n, v in BAD + BAD_ROBOT[_robot(e)] if n in _documented(e) + ["robot", "task"]]
+BAD_CASES = [
+    (e, n, v) for e in ENV_IDS for n, v in BAD + BAD_ROBOT[_robot(e)] if n in _documented(e) + ["robot", "task"]
+]
 BAD_CASES += [("fpgym/Irb140Insert-v0", n, v) for n, v in BAD_INSERT]
 
 
-@pytest.mark.parametrize("env_id, name, value", BAD_CASES,
-                         ids=[f"{e.split('/')[1]}-{n}={v!r}" for e, n, v in BAD_CASES])
+@pytest.mark.parametrize(
+    "env_id, name, value", BAD_CASES, ids=[f"{e.split('/')[1]}-{n}={v!r}" for e, n, v in BAD_CASES]
+)
 def test_bad_kwarg_is_a_value_error_naming_it(env_id: str, name: str, value: Any) -> None:
     with pytest.raises(ValueError, match=name):
         gym.make(env_id, **{name: value})
@@ -388,7 +563,11 @@ def test_command_line_kwargs_are_literals_or_strings() -> None:
     from fpgym.validation import parse_kwargs
 
     assert parse_kwargs(["force_n=50", "path=circle", "wrist_sensor=True", "solref=[0.01, 1]"]) == {
-        "force_n": 50, "path": "circle", "wrist_sensor": True, "solref": [0.01, 1]}
+        "force_n": 50,
+        "path": "circle",
+        "wrist_sensor": True,
+        "solref": [0.01, 1],
+    }
     for bad in (["force_n"], ["=3"]):
         with pytest.raises(ValueError, match="KEY=VALUE"):
             parse_kwargs(bad)
@@ -401,15 +580,26 @@ def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None
     known = known_kwargs(env_id)
     assert "randomize" in known and "self" not in known
     check_kwargs(env_id, {name: None for name in known})  # every robot, task and env argument is a kwarg
-    with pytest.raises(ValueError, match=r"takes no kwarg 'force_newtons' \(did you mean 'force_n'\?\), 'nosuch'; "
-                                         "it takes "):
+    with pytest.raises(
+        ValueError,
+        match=r"takes no kwarg 'force_newtons' \(did you mean 'force_n'\?\), 'nosuch'; "
+        "it takes ",
+    ):
         check_kwargs(env_id, {"nosuch": 1, "force_newtons": 2, "randomize": "train"})
     with pytest.raises(ValueError, match="unknown env"):
         check_kwargs(env_id.replace("-v0", "-v9"), {})
 
 
-@pytest.mark.parametrize("script", ["baselines/evaluate.py", "baselines/collect_demos.py", "baselines/contact_grid.py",
-                                    "baselines/reproduce_filaretov2013.py", "baselines/friction_probe.py"])
+@pytest.mark.parametrize(
+    "script",
+    [
+        "baselines/evaluate.py",
+        "baselines/collect_demos.py",
+        "baselines/contact_grid.py",
+        "baselines/reproduce_filaretov2013.py",
+        "baselines/friction_probe.py",
+    ],
+)
 def test_scripts_refuse_an_unknown_kwarg_before_running(script: str, tmp_path, monkeypatch) -> None:
     from conftest import run_main
 

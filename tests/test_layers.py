@@ -26,16 +26,23 @@ from fpgym.retired import RETIRED
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "fpgym")
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("fpgym.retired", "fpgym.extras", "fpgym.resources", "fpgym.randomization",
-                     "fpgym.validation")),
+    ("foundations", ("fpgym.retired", "fpgym.extras", "fpgym.resources", "fpgym.randomization", "fpgym.validation")),
     ("robots", ("fpgym.robots",)),
     ("controllers", ("fpgym.controllers",)),
     ("tasks", ("fpgym.tasks",)),
     ("plant", ("fpgym.plant",)),
     ("interfaces", ("fpgym.interfaces",)),
     ("env", ("fpgym.env", "fpgym.registration", "fpgym.rendering")),
-    ("residual spaces", ("fpgym.residual.defaults", "fpgym.residual.space", "fpgym.residual.corrector",
-                         "fpgym.residual.observation", "fpgym.residual.reward")),
+    (
+        "residual spaces",
+        (
+            "fpgym.residual.defaults",
+            "fpgym.residual.space",
+            "fpgym.residual.corrector",
+            "fpgym.residual.observation",
+            "fpgym.residual.reward",
+        ),
+    ),
     ("experts", ("fpgym.experts", "fpgym")),
     ("policies", ("fpgym.policies",)),
     ("wrappers", ("fpgym.wrappers", "fpgym.residual")),
@@ -106,9 +113,14 @@ def _edges_of(name: str, source: str, package: bool, known: set[str]) -> list[Ed
                 for alias in child.names:
                     sub = f"{base}.{alias.name}"
                     add(sub if sub in known else base, child, lazy)
-            elif (isinstance(child, ast.Call) and isinstance(child.func, (ast.Attribute, ast.Name))
-                  and getattr(child.func, "attr", getattr(child.func, "id", "")) == "import_module"
-                  and child.args and isinstance(child.args[0], ast.Constant) and isinstance(child.args[0].value, str)):
+            elif (
+                isinstance(child, ast.Call)
+                and isinstance(child.func, (ast.Attribute, ast.Name))
+                and getattr(child.func, "attr", getattr(child.func, "id", "")) == "import_module"
+                and child.args
+                and isinstance(child.args[0], ast.Constant)
+                and isinstance(child.args[0].value, str)
+            ):
                 add(child.args[0].value, child, lazy)
             visit(child, inner)
 
@@ -119,8 +131,12 @@ def _edges_of(name: str, source: str, package: bool, known: set[str]) -> list[Ed
 def import_graph(modules: dict[str, tuple[str, bool]], exempt: set[str] = frozenset()) -> list[Edge]:
     """Every fpgym import of every module but the ``exempt`` ones."""
     known = set(modules)
-    return [edge for name, (source, package) in sorted(modules.items()) if name not in exempt
-            for edge in _edges_of(name, source, package, known)]
+    return [
+        edge
+        for name, (source, package) in sorted(modules.items())
+        if name not in exempt
+        for edge in _edges_of(name, source, package, known)
+    ]
 
 
 def layer_of(module: str, layers: tuple[tuple[str, tuple[str, ...]], ...] = LAYERS) -> int | None:
@@ -140,8 +156,10 @@ def upward_imports(edges: list[Edge], layers: tuple[tuple[str, tuple[str, ...]],
     for edge in edges:
         low, high = layer_of(edge.source, layers), layer_of(edge.target, layers)
         if low is not None and high is not None and high > low:
-            out.append(f"{edge.where()}: {edge.source} ({layers[low][0]}) imports {edge.target} "
-                       f"({layers[high][0]}), a higher layer")
+            out.append(
+                f"{edge.where()}: {edge.source} ({layers[low][0]}) imports {edge.target} "
+                f"({layers[high][0]}), a higher layer"
+            )
     return out
 
 
@@ -186,8 +204,9 @@ def circles(edges: list[Edge]) -> list[str]:
     out = []
     for component in found:
         inside = [e for e in edges if e.source in component and e.target in component]
-        out.append(f"import circle {' ↔ '.join(component)}: "
-                   + "; ".join(f"{e.where()} imports {e.target}" for e in inside))
+        out.append(
+            f"import circle {' ↔ '.join(component)}: " + "; ".join(f"{e.where()} imports {e.target}" for e in inside)
+        )
     return out
 
 
@@ -211,25 +230,30 @@ def test_no_import_circle() -> None:
 
 
 def test_the_checker_flags_an_upward_import_at_the_top_and_inside_a_function() -> None:
-    fake = {"fpgym.env": ("import numpy\nfrom fpgym.tasks import base\n", False),
-            "fpgym.tasks.base": ("", False),
-            "fpgym.eval.runner": ("from fpgym.env import ContactEnv\n", False),
-            "fpgym.experts": ("def f():\n    from fpgym.eval.runner import rollout\n", False),
-            "fpgym.residual.wrapper": ("from fpgym.learn import rl_training\n", False),
-            "fpgym.learn.rl_training": ("", False)}
+    fake = {
+        "fpgym.env": ("import numpy\nfrom fpgym.tasks import base\n", False),
+        "fpgym.tasks.base": ("", False),
+        "fpgym.eval.runner": ("from fpgym.env import ContactEnv\n", False),
+        "fpgym.experts": ("def f():\n    from fpgym.eval.runner import rollout\n", False),
+        "fpgym.residual.wrapper": ("from fpgym.learn import rl_training\n", False),
+        "fpgym.learn.rl_training": ("", False),
+    }
     found = upward_imports(import_graph(fake))
     assert len(found) == 2, found
-    assert "fpgym/experts.py:2 (inside a function): fpgym.experts (experts) imports fpgym.eval.runner (eval)" in found[0]
-    assert "fpgym/residual/wrapper.py:1: fpgym.residual.wrapper (wrappers) imports fpgym.learn.rl_training" \
-        in found[1]
+    assert (
+        "fpgym/experts.py:2 (inside a function): fpgym.experts (experts) imports fpgym.eval.runner (eval)" in found[0]
+    )
+    assert "fpgym/residual/wrapper.py:1: fpgym.residual.wrapper (wrappers) imports fpgym.learn.rl_training" in found[1]
 
 
 def test_the_checker_flags_a_circle_closed_inside_a_function() -> None:
-    fake = {"fpgym.eval.a": ("import fpgym.eval.b\n", False),
-            "fpgym.eval.b": ("def f():\n    from fpgym.eval import c\n", False),
-            "fpgym.eval.c": ("def g():\n    import importlib\n    importlib.import_module('fpgym.eval.a')\n", False),
-            "fpgym.eval.d": ("from . import a\n", False),
-            "fpgym.eval": ("", True)}
+    fake = {
+        "fpgym.eval.a": ("import fpgym.eval.b\n", False),
+        "fpgym.eval.b": ("def f():\n    from fpgym.eval import c\n", False),
+        "fpgym.eval.c": ("def g():\n    import importlib\n    importlib.import_module('fpgym.eval.a')\n", False),
+        "fpgym.eval.d": ("from . import a\n", False),
+        "fpgym.eval": ("", True),
+    }
     edges = import_graph(fake)
     found = circles(edges)
     assert len(found) == 1 and "fpgym.eval.a ↔ fpgym.eval.b ↔ fpgym.eval.c" in found[0], found
@@ -303,8 +327,13 @@ def _resolves(name: str) -> bool:
 def test_every_module_or_attribute_the_docs_and_docstrings_name_exists() -> None:
     """README.md, docs/ and every module of fpgym, baselines and train.py: each dotted ``fpgym.*`` name they write
     imports, or is a retired path naming its new home. A moved or renamed module leaves no stale pointer."""
-    files = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md")), *sorted((REPO / "fpgym").rglob("*.py")),
-             *sorted((REPO / "baselines").glob("*.py")), REPO / "train.py"]
+    files = [
+        REPO / "README.md",
+        *sorted((REPO / "docs").rglob("*.md")),
+        *sorted((REPO / "fpgym").rglob("*.py")),
+        *sorted((REPO / "baselines").glob("*.py")),
+        REPO / "train.py",
+    ]
     stale: dict[str, set[str]] = {}
     for file in files:
         for match in DOTTED.finditer(file.read_text(encoding="utf-8")):
@@ -317,4 +346,5 @@ def test_the_reference_check_sees_a_stale_name() -> None:
     assert _resolves("fpgym.eval.runner.rollout") and _resolves("fpgym.training") and _resolves("fpgym.experts.NAMED")
     assert not _resolves("fpgym.eval.runner.no_such_function") and not _resolves("fpgym.no_such_module")
     assert [m.group(0) for m in DOTTED.finditer("see fpgym.env.ContactEnv, fpgym/PumaPolish-v0 and x.fpgym.y")] == [
-        "fpgym.env.ContactEnv"]
+        "fpgym.env.ContactEnv"
+    ]

@@ -18,8 +18,6 @@ ALL_ROBOTS = {**ROBOTS, "irb140": irb140}
 RTOL = 1e-6
 
 
-
-
 def _close(a: np.ndarray, b: np.ndarray) -> None:
     scale = max(np.abs(b).max(), 1e-12)
     assert np.abs(a - b).max() <= RTOL * scale, f"max diff {np.abs(a - b).max():.3e} vs scale {scale:.3e}"
@@ -69,8 +67,14 @@ def _standard_dh(q: np.ndarray, d: list[float], a: list[float], alpha: list[floa
     pose = np.eye(4)
     for qi, di, ai, al in zip(q, d, a, alpha):
         ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(al), np.sin(al)
-        pose = pose @ np.array([[ct, -st * ca, st * sa, ai * ct], [st, ct * ca, -ct * sa, ai * st],
-                                [0.0, sa, ca, di], [0.0, 0.0, 0.0, 1.0]])
+        pose = pose @ np.array(
+            [
+                [ct, -st * ca, st * sa, ai * ct],
+                [st, ct * ca, -ct * sa, ai * st],
+                [0.0, sa, ca, di],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
     return pose
 
 
@@ -78,8 +82,11 @@ def test_puma560_kinematics_are_corkes() -> None:
     """``robot="puma560"`` against Corke's Robotics Toolbox ``Puma560`` (its standard-DH table, d1 = 26.45 in):
     the flange (DH frame 6) agrees to 1e-6 m in Pinocchio and in MuJoCo over random poses."""
     inch = 0.0254
-    rtb = dict(d=[26.45 * inch, 0.0, 0.15005, 0.4318, 0.0, 0.0], a=[0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
-               alpha=[np.pi / 2, 0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, 0.0])
+    rtb = dict(
+        d=[26.45 * inch, 0.0, 0.15005, 0.4318, 0.0, 0.0],
+        a=[0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+        alpha=[np.pi / 2, 0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, 0.0],
+    )
     params = make_robot("puma560")
     pmodel = build_pinocchio(params)
     pdata = pmodel.createData()

@@ -8,8 +8,8 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-
 from conftest import load_script
+
 from fpgym.eval.protocol import EVAL_SEEDS
 
 minari = pytest.importorskip("minari")
@@ -40,8 +40,8 @@ def test_the_episodes_become_transitions_with_rewards_and_episode_ends(root: str
     ends = arrays["terminals"] + arrays["timeouts"]
     assert ends.sum() == 3 and ends[-1] == 1 and set(np.unique(ends)) == {0.0, 1.0}  # one end per episode
     episode = datasets[1][0]
-    assert np.array_equal(arrays["actions"][-len(episode.actions):], episode.actions)  # the executed, noisy ones
-    assert np.array_equal(arrays["rewards"][-len(episode.actions):], episode.rewards)
+    assert np.array_equal(arrays["actions"][-len(episode.actions) :], episode.actions)  # the executed, noisy ones
+    assert np.array_equal(arrays["rewards"][-len(episode.actions) :], episode.rewards)
 
 
 def test_td3_plus_bc_trains_and_is_scored_like_the_protocol(root: str) -> None:
@@ -61,8 +61,27 @@ def test_td3_plus_bc_trains_and_is_scored_like_the_protocol(root: str) -> None:
 def test_the_script_refuses_and_scores(root: str, tmp_path) -> None:
     script = load_script("baselines/train_offline.py")
     rows = str(tmp_path / "rows.json")
-    assert script.main(["--env", IRB, "--path", root, "--steps", "2", "--batch-size", "8", "--episodes", "1",
-                        "--out", str(tmp_path / "m.d3"), "--json", rows]) == 0
+    assert (
+        script.main(
+            [
+                "--env",
+                IRB,
+                "--path",
+                root,
+                "--steps",
+                "2",
+                "--batch-size",
+                "8",
+                "--episodes",
+                "1",
+                "--out",
+                str(tmp_path / "m.d3"),
+                "--json",
+                rows,
+            ]
+        )
+        == 0
+    )
     with open(rows, encoding="utf-8") as f:
         assert [r["policy"] for r in json.load(f)["episodes"]] == ["expert", "td3+bc"]
     assert script.main(["--env", IRB, "--path", str(tmp_path / "nowhere")]) == 2

@@ -16,11 +16,14 @@ def test_cubic_boundary_conditions(ti: float, tf: float, sf: float) -> None:
     ds = lambda t: a1 + 2 * a2 * t + 3 * a3 * t**2  # noqa: E731
     assert s(ti) == pytest.approx(0.0, abs=1e-9) and s(tf) == pytest.approx(sf, abs=1e-9)
     assert ds(ti) == pytest.approx(0.0, abs=1e-9) and ds(tf) == pytest.approx(0.0, abs=1e-9)
-    assert max(abs(cubic(t, ti, tf, sf)[1]) for t in np.linspace(ti, tf, 101)) == pytest.approx(1.5 * abs(sf) / (tf - ti), rel=1e-3)
+    assert max(abs(cubic(t, ti, tf, sf)[1]) for t in np.linspace(ti, tf, 101)) == pytest.approx(
+        1.5 * abs(sf) / (tf - ti), rel=1e-3
+    )
 
 
 def test_printed_a2_is_wrong_when_ti_is_not_zero() -> None:
-    """docs/position_force.md, "Timing law": with the printed a2 = 3(tf − ti)sf/T³, ti = 11.4 s, tf = 15.4 s: s(ti) = −6.9 instead of 0."""
+    """docs/position_force.md, "Timing law": with the printed a2 = 3(tf − ti)sf/T³, ti = 11.4 s, tf = 15.4 s: s(ti) =
+    −6.9 instead of 0."""
     ti, tf, sf = 11.4, 15.4, 0.05
     a0, a1, _, a3 = cubic_coefficients(ti, tf, sf)
     printed_a2 = 3 * (tf - ti) * sf / (tf - ti) ** 3

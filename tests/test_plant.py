@@ -9,10 +9,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from conftest import expert_after
 
 from fpgym.eval.contact_grid import drop_runs, episode_contact, grid
 from fpgym.experts import ImpedancePolicy
-from conftest import expert_after
 
 MUJOCO_DEFAULT_CONTACT = dict(solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001), solreffriction=(0.02, 1.0))
 EARLIER_IMPEDANCE = dict(solimp=(0.7, 0.95, 0.001))

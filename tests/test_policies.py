@@ -42,10 +42,14 @@ def test_where_a_policy_applies_and_what_it_needs() -> None:
     assert registry.supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
     assert not registry.supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert registry.supports("model.zip", "fpgym/Irb140Insert-v0")
-    assert registry.why_not("expert-scheduled") == "it needs the IRB140's joint-target link and it applies to the " \
+    assert (
+        registry.why_not("expert-scheduled") == "it needs the IRB140's joint-target link and it applies to the "
         "surface tasks"
+    )
     assert registry.policy_env_kwargs("expert-wrist", "fpgym/PumaPolish-v0", {"seed_note": 1}) == {
-        "wrist_sensor": True, "seed_note": 1}
+        "wrist_sensor": True,
+        "seed_note": 1,
+    }
     assert registry.policy_env_kwargs("expert-wrist", "fpgym/Irb140Polish-v0") == {}
 
 
@@ -62,9 +66,15 @@ def test_the_rows_build_the_policies_the_names_always_meant(tmp_path) -> None:
     expert = registry.make_policy("expert-lq", env, 0)
     assert type(expert) is type(fpgym.make_expert(env, variant="lq"))
     space = env.action_space
-    policy = BCPolicy([(np.zeros((env.observation_space.shape[0], space.shape[0])), np.zeros(space.shape[0]))],
-                      np.zeros(env.observation_space.shape), np.ones(env.observation_space.shape),
-                      np.zeros(space.shape), np.ones(space.shape), space.low, space.high)
+    policy = BCPolicy(
+        [(np.zeros((env.observation_space.shape[0], space.shape[0])), np.zeros(space.shape[0]))],
+        np.zeros(env.observation_space.shape),
+        np.ones(env.observation_space.shape),
+        np.zeros(space.shape),
+        np.ones(space.shape),
+        space.low,
+        space.high,
+    )
     loaded = registry.make_policy(policy.save(str(tmp_path / "bc.npz")), env, 0)
     assert isinstance(loaded, BCPolicy) and np.array_equal(loaded(obs), policy(obs))
     env.close()

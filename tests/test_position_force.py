@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fpgym.controllers.planner import rotation
 from fpgym.controllers.position_force import (
     ContactFSM,
     ContactState,
@@ -17,7 +18,6 @@ from fpgym.controllers.position_force import (
     quat_mul,
     quat_to_matrix,
 )
-from fpgym.controllers.planner import rotation
 
 
 def test_quaternion_helpers_and_eq26_identity() -> None:
@@ -48,7 +48,8 @@ def test_force_law_units_and_sign() -> None:
 
 @pytest.mark.parametrize("k_e_n_per_m, stable", [(300.0, True), (5000.0, False)])
 def test_force_loop_on_a_spring(k_e_n_per_m: float, stable: bool) -> None:
-    """Discrete PI against a linear spring with one sample of delay: stable for k_e up to ~0.9 N/mm (docs/position_force.md, "Gain units and stability")."""
+    """Discrete PI against a linear spring with one sample of delay: stable for k_e up to ~0.9 N/mm
+    (docs/position_force.md, "Gain units and stability")."""
     law = ForceLaw(dt=0.03)
     x = 0.0  # tool penetration into the spring [m]
     f_hist = []
@@ -63,7 +64,8 @@ def test_force_loop_on_a_spring(k_e_n_per_m: float, stable: bool) -> None:
 
 
 def test_moment_law_orientation_loop() -> None:
-    """docs/position_force.md, "Orientation loop at 33 Hz": with a constant ω_c the commanded orientation settles 2|ω_c|/K_O from Q_d; at 33 Hz with K_O = 100
+    """docs/position_force.md, "Orientation loop at 33 Hz": with a constant ω_c the commanded orientation settles
+    2|ω_c|/K_O from Q_d; at 33 Hz with K_O = 100
     the error alternates with factor −0.5 (stable)."""
     law = MomentLaw(kp=0.0, ki=0.0, ko=100.0, dt=0.03)
     q_d = np.array([1.0, 0, 0, 0])

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_clone_continues_identically, per_id, save_tiny_ppo, short_kwargs
 
 import fpgym
-from conftest import assert_clone_continues_identically, save_tiny_ppo, short_kwargs, per_id
 from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, Range
 
 
@@ -69,7 +68,11 @@ def test_mismatch_reaches_the_plant_not_the_controller() -> None:
 def test_evaluation_workers_give_the_same_rows_in_order() -> None:
     from fpgym.eval.runner import run_jobs
 
-    jobs = [("fpgym/PumaPolish-v0", "expert", 0), ("fpgym/Irb140Polish-v0", "expert", 1), ("fpgym/PumaPolish-v0", "pd", 2)]
+    jobs = [
+        ("fpgym/PumaPolish-v0", "expert", 0),
+        ("fpgym/Irb140Polish-v0", "expert", 1),
+        ("fpgym/PumaPolish-v0", "pd", 2),
+    ]
     kwargs = {"randomize": "train"}
     one = [row for row, _ in run_jobs(jobs, kwargs, workers=1, progress=False)]
     two = [row for row, _ in run_jobs(jobs, kwargs, workers=2, progress=False)]

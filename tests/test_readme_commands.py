@@ -22,13 +22,26 @@ README = REPO / "README.md"
 QUICK_START = "python baselines/evaluate.py --env fpgym/PumaPolish-v0 --policy expert"
 TRAIN = "python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 --out runs/puma_sac"
 SCORE_MODEL = "python baselines/evaluate.py --policy runs/puma_sac/model.zip --randomize test --episodes 20"
-EVALUATE = ("python baselines/evaluate.py --env fpgym/Irb140Polish-v0 --policy expert expert-scheduled --randomize test"
-            " --episodes 5 --json results/irb_polish.json")
+EVALUATE = (
+    "python baselines/evaluate.py --env fpgym/Irb140Polish-v0 --policy expert expert-scheduled --randomize test"
+    " --episodes 5 --json results/irb_polish.json"
+)
 
 SMOKE: dict[str, list[str]] = {
     QUICK_START: [],  # one episode already; run with every extra blocked (the core install)
-    TRAIN: ["--timesteps", "300", "--learning-starts", "100", "--eval-episodes", "1", "--eval-freq", "1000",
-            "--checkpoint-freq", "1000", "--no-progress-bar"],
+    TRAIN: [
+        "--timesteps",
+        "300",
+        "--learning-starts",
+        "100",
+        "--eval-episodes",
+        "1",
+        "--eval-freq",
+        "1000",
+        "--checkpoint-freq",
+        "1000",
+        "--no-progress-bar",
+    ],
     SCORE_MODEL: ["--episodes", "1"],
     EVALUATE: ["--episodes", "1"],
 }
@@ -38,18 +51,12 @@ COVERED: dict[str, str] = {
     "pip install .": "tests/test_readme_commands.py::test_the_quick_start_needs_only_the_core_install",
     'pip install ".[train,viz,dev,ray,offline,zoo,docs]"': ".ci/run",
     "MUJOCO_GL=egl pytest -q -n auto": ".ci/run",
-    "python baselines/evaluate.py --protocol --randomize test --workers 2":
-        "tests/test_benchmark.py::test_evaluate_protocol_cli",
-    "python baselines/evaluate.py --env all --policy expert --episodes 20 --randomize none train test --backend ray":
-        "tests/test_scaleout.py::test_evaluate_cli_on_ray",
-    "python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 20 --path datasets":
-        "tests/test_datasets.py::test_scripts_collect_train_and_score",
-    "python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz":
-        "tests/test_datasets.py::test_scripts_collect_train_and_score",
-    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2":
-        "tests/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
-    "python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym -n 5000 --num-threads 1":
-        "tests/test_zoo.py::test_plain_run_with_the_zoos_defaults",
+    "python baselines/evaluate.py --protocol --randomize test --workers 2": "tests/test_benchmark.py::test_evaluate_protocol_cli",
+    "python baselines/evaluate.py --env all --policy expert --episodes 20 --randomize none train test --backend ray": "tests/test_scaleout.py::test_evaluate_cli_on_ray",
+    "python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 20 --path datasets": "tests/test_datasets.py::test_scripts_collect_train_and_score",
+    "python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz": "tests/test_datasets.py::test_scripts_collect_train_and_score",
+    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2": "tests/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
+    "python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym -n 5000 --num-threads 1": "tests/test_zoo.py::test_plain_run_with_the_zoos_defaults",
     "python -m fpgym.tools.speed": "tests/test_bench.py::test_bench_suite_reports_every_figure",
     "mkdocs build --strict": "tests/test_docs_site.py::test_the_site_builds_strictly",
 }
@@ -58,8 +65,22 @@ COVERED: dict[str, str] = {
 NEEDS = {TRAIN: "stable_baselines3", SCORE_MODEL: "stable_baselines3"}
 """Smoke commands that need an extra's module (skipped, saying which, without it)."""
 
-EXTRA_MODULES = ("torch", "stable_baselines3", "matplotlib", "rerun", "ray", "minari", "moviepy", "rl_zoo3", "tqdm",
-                 "rich", "tensorboard", "mkdocs", "pytest", "hypothesis")
+EXTRA_MODULES = (
+    "torch",
+    "stable_baselines3",
+    "matplotlib",
+    "rerun",
+    "ray",
+    "minari",
+    "moviepy",
+    "rl_zoo3",
+    "tqdm",
+    "rich",
+    "tensorboard",
+    "mkdocs",
+    "pytest",
+    "hypothesis",
+)
 """What the extras install: none of it may be needed by the quick start."""
 
 
@@ -76,8 +97,10 @@ def readme_commands(text: str) -> list[str]:
 
 
 def test_readme_commands_are_parsed() -> None:
-    text = ("x\n```bash\npip install . && python b.py\n# a comment\n\npython a.py --x 1 \\\n    --y 2\n```\n"
-            "```python\nimport a\n```\n")
+    text = (
+        "x\n```bash\npip install . && python b.py\n# a comment\n\npython a.py --x 1 \\\n    --y 2\n```\n"
+        "```python\nimport a\n```\n"
+    )
     assert readme_commands(text) == ["pip install .", "python b.py", "python a.py --x 1 --y 2"]
 
 
@@ -132,16 +155,18 @@ runpy.run_path(sys.argv[0], run_name="__main__")
 def run(argv: list[str], cwd: Path, core_only: bool = False) -> subprocess.CompletedProcess:
     """A README command's argv from ``cwd``, the repository's scripts and ``fpgym`` (with every extra's module
     blocked if ``core_only``)."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
-           "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+        "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+    }
     assert argv[0] == "python"
     args = argv[1:]
     if args[0] != "-m":
         args[0] = str(REPO / args[0])
     if core_only:
         args = ["-c", BLOCKER.format(blocked=set(EXTRA_MODULES), argv=args)]
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, cwd=str(cwd),
-                          env=env)
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, cwd=str(cwd), env=env)
 
 
 @pytest.mark.slow  # a fresh interpreter, as a user runs it
@@ -199,8 +224,13 @@ def test_the_readmes_python_runs(tmp_path: Path) -> None:
     """The README's ``python`` blocks, in order, as one program."""
     blocks = re.findall(r"^```python\n(.*?)^```", README.read_text(encoding="utf-8"), flags=re.S | re.M)
     assert blocks
-    result = subprocess.run([sys.executable, "-c", "\n".join(blocks)], capture_output=True, text=True, timeout=600,
-                            cwd=str(tmp_path), env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
-                                                    "PYTHONPATH": str(REPO)})
+    result = subprocess.run(
+        [sys.executable, "-c", "\n".join(blocks)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=str(tmp_path),
+        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONPATH": str(REPO)},
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert result.stdout.split()[-1] == "True"  # the episode's scorecard: success

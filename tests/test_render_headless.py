@@ -15,8 +15,8 @@ import sys
 
 import mujoco
 import pytest
-
 from conftest import ENV_IDS, REPO, short_kwargs
+
 from fpgym import rendering
 from fpgym.rendering import RenderUnavailableError
 
@@ -31,8 +31,9 @@ def run_child(code: str, timeout_s: float = 300.0, **env: str) -> subprocess.Com
     environ = {k: v for k, v in os.environ.items() if k not in SCRUBBED}
     environ["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in [os.environ.get("PYTHONPATH")] if p])
     environ.update(env)
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s,
-                          env=environ, cwd=str(REPO))
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s, env=environ, cwd=str(REPO)
+    )
 
 
 def assert_no_abort(child: subprocess.CompletedProcess) -> None:
@@ -119,8 +120,11 @@ else:
 
 
 @pytest.mark.slow  # a child process per backend
-@pytest.mark.parametrize("env", [{}, {"DISPLAY": ":0", "MUJOCO_GL": "egl"}, {"MUJOCO_GL": "osmesa"}],
-                         ids=["no-display", "display-but-egl", "osmesa"])
+@pytest.mark.parametrize(
+    "env",
+    [{}, {"DISPLAY": ":0", "MUJOCO_GL": "egl"}, {"MUJOCO_GL": "osmesa"}],
+    ids=["no-display", "display-but-egl", "osmesa"],
+)
 def test_human_without_display_is_a_value_error_at_make(env):
     child = run_child(MAKE_HUMAN, **env)
     assert_no_abort(child)
@@ -133,8 +137,9 @@ def test_human_with_a_display_that_opens_no_window_is_an_exception_at_make():
     """``DISPLAY`` names no X server: the viewer would exit the process; the window is probed at construction."""
     child = run_child(MAKE_HUMAN, DISPLAY=":77")
     assert_no_abort(child)
-    assert child.stdout.startswith("RenderUnavailableError render_mode='human' finds a display but no window"), \
+    assert child.stdout.startswith("RenderUnavailableError render_mode='human' finds a display but no window"), (
         child.stdout
+    )
 
 
 CHECK_EVERY_ID = """
@@ -193,8 +198,11 @@ def test_choose_backend_takes_the_first_that_works_and_otherwise_names_each():
 
     assert rendering.choose_backend(["glfw", "egl", "osmesa"], probe, user_set=False) == "osmesa"
     assert tried == ["glfw", "egl", "osmesa"]
-    with pytest.raises(RenderUnavailableError, match="MUJOCO_GL=glfw fails: glfw broken; MUJOCO_GL=egl fails: egl "
-                       "broken.*MUJOCO_GL=egl.*MUJOCO_GL=osmesa.*a display"):
+    with pytest.raises(
+        RenderUnavailableError,
+        match="MUJOCO_GL=glfw fails: glfw broken; MUJOCO_GL=egl fails: egl "
+        "broken.*MUJOCO_GL=egl.*MUJOCO_GL=osmesa.*a display",
+    ):
         rendering.choose_backend(["glfw", "egl"], probe, user_set=False)
     with pytest.raises(RenderUnavailableError, match="MUJOCO_GL=egl, which you set, fails"):
         rendering.choose_backend(["egl"], probe, user_set=True)
@@ -226,8 +234,11 @@ def test_a_failure_in_this_process_is_raised_again_without_touching_opengl(monke
     monkeypatch.setattr(rendering.mujoco, "Renderer", failing_renderer)
     model = mujoco.MjModel.from_xml_string("<mujoco/>")
     for _ in range(2):
-        with pytest.raises(RenderUnavailableError, match="OpenGL failed in this process with MUJOCO_GL=egl "
-                           r"\(FatalError: an OpenGL platform.*MUJOCO_GL=osmesa"):
+        with pytest.raises(
+            RenderUnavailableError,
+            match="OpenGL failed in this process with MUJOCO_GL=egl "
+            r"\(FatalError: an OpenGL platform.*MUJOCO_GL=osmesa",
+        ):
             rendering.offscreen_renderer(model, 4, 4)
     assert len(calls) == 1
 

@@ -31,8 +31,13 @@ def test_reproduction_script(tmp_path: Path, capsys: pytest.CaptureFixture) -> N
     # ... and what is left is above the paper's 0.07 N at 1 kHz (0.28 N), the torque error below its 0.0135 N·m
     # on the motor side (0.0018)
     assert 0.07 < frictionless["e3_max_n"] < 0.4 and frictionless["torque_err_max_nm"] / 100 < 0.0135
-    for name in ("fig11_desired_joint_angles", "fig12_desired_external_torques", "fig13_joint_errors",
-                 "fig14_torque_errors", "fig15_e1_e2_e3"):
+    for name in (
+        "fig11_desired_joint_angles",
+        "fig12_desired_external_torques",
+        "fig13_joint_errors",
+        "fig14_torque_errors",
+        "fig15_e1_e2_e3",
+    ):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
 
 

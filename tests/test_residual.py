@@ -6,12 +6,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import per_id, short_kwargs
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import fpgym
-from conftest import short_kwargs, per_id
-from fpgym.wrappers import Residual
 from fpgym.residual.reward import REWARD_TERMS, huber
+from fpgym.wrappers import Residual
 
 
 @pytest.mark.parametrize("env_id", per_id())
@@ -28,8 +28,9 @@ def test_zero_residual_is_the_expert(env_id: str, observation: str, space: str |
         expert_rewards.append(reward)
         if terminated or truncated:
             break
-    wrapped = Residual(gym.make(env_id, **short_kwargs(env_id)), scale=0.2, observation=observation, reward="env",
-                       space=space)
+    wrapped = Residual(
+        gym.make(env_id, **short_kwargs(env_id)), scale=0.2, observation=observation, reward="env", space=space
+    )
     obs, _ = wrapped.reset(seed=0)
     part = wrapped.policy_layout["env"] if observation == "policy" else slice(None)
     residual_obs, residual_rewards = [obs[part]], []
@@ -57,12 +58,15 @@ def test_policy_period_and_residual_effect() -> None:
         env.step(np.full(6, np.nan, dtype=np.float32))
 
 
-@pytest.mark.parametrize("env_id, kwargs, size", [
-    ("fpgym/PumaPolish-v0", {}, 45 + 9 + 3 + 3),
-    ("fpgym/PumaPolish-v0", {"wrist_sensor": True}, 51 + 9 + 3 + 2 * 3),
-    ("fpgym/Irb140Polish-v0", {}, 13 + 22 + 6 + 6 * 3),
-    ("fpgym/Irb140Insert-v0", {}, 13 + 22 + 6 + 6 * 3),
-])
+@pytest.mark.parametrize(
+    "env_id, kwargs, size",
+    [
+        ("fpgym/PumaPolish-v0", {}, 45 + 9 + 3 + 3),
+        ("fpgym/PumaPolish-v0", {"wrist_sensor": True}, 51 + 9 + 3 + 2 * 3),
+        ("fpgym/Irb140Polish-v0", {}, 13 + 22 + 6 + 6 * 3),
+        ("fpgym/Irb140Insert-v0", {}, 13 + 22 + 6 + 6 * 3),
+    ],
+)
 def test_the_policy_observation(env_id: str, kwargs: dict, size: int) -> None:
     """Documented parts: the env's observation, the expert's signals, the task-frame errors, the history."""
     period = 10 if "Puma" in env_id else 1  # 30 policy steps: 0.3 s of the PUMA, 0.9 s of the IRB140
@@ -71,7 +75,8 @@ def test_the_policy_observation(env_id: str, kwargs: dict, size: int) -> None:
     assert obs.shape == env.observation_space.shape == (size,)
     layout = env.policy_layout
     assert [layout[k].start for k in ("env", "expert", "task_error", "history")] == sorted(
-        layout[k].start for k in layout)
+        layout[k].start for k in layout
+    )
     assert not obs[layout["history"]].any()  # nothing yet
     for _ in range(30):
         obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))

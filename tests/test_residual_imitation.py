@@ -13,18 +13,20 @@ import zipfile
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import run_main, run_python
 
 import fpgym  # noqa: F401
 from fpgym.experts import make_expert
-from fpgym.residual.corrector import Corrector
 from fpgym.policies.bc_policy import BCPolicy, residual_of
+from fpgym.residual.corrector import Corrector
 from fpgym.residual.observation import ExpertCorrected
 from fpgym.wrappers import Residual, Scorecard
-from conftest import run_main, run_python
 
-CASES = [("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None, None, 3),
-         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None, 2.0, 1),
-         ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 2, "action", None, 0)]
+CASES = [
+    ("fpgym/PumaPolish-v0", {"wrist_sensor": True, "randomize": "train", "duration_s": 1.0}, 10, None, None, 3),
+    ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 1, None, 2.0, 1),
+    ("fpgym/Irb140Polish-v0", {"randomize": "train"}, 2, "action", None, 0),
+]
 
 
 def _wobble(n: int):
@@ -37,8 +39,9 @@ def test_expert_corrected_is_the_residual_wrappers_policy(env_id, kwargs, period
     """The same residual policy, in the wrapper and as ExpertCorrected on the bare env (every setting: period,
     space, authority, history): the same policy observations at every policy step and the same scorecard, bit for
     bit."""
-    wrapped = Residual(Scorecard(gym.make(env_id, **kwargs)), policy_period=period, space=space, scale=scale,
-                       history=history)
+    wrapped = Residual(
+        Scorecard(gym.make(env_id, **kwargs)), policy_period=period, space=space, scale=scale, history=history
+    )
     policy = _wobble(wrapped.action_space.shape[0])
     obs, _ = wrapped.reset(seed=3)
     seen = [obs]
@@ -105,17 +108,20 @@ def test_expert_corrected_refuses_bad_residuals_and_settings():
 RECORD = {"expert": "expert", "space": "task", "scale": 0.5, "policy_period": 1, "history": 3}
 
 
-@pytest.mark.parametrize("change,match", [
-    ({"residual": [1, 2]}, "must be a record"),
-    ({"residual": {**RECORD, "extra": 1}}, "must be a record"),
-    ({"residual": {**RECORD, "scale": float("nan")}}, "scale must be a finite"),
-    ({"residual": {**RECORD, "scale": -1}}, "scale must be a finite"),
-    ({"residual": {**RECORD, "policy_period": 0}}, "policy_period must be a whole number"),
-    ({"residual": {**RECORD, "history": 101}}, "history must be a whole number"),
-    ({"residual": {**RECORD, "expert": 3}}, "by name"),
-    ({"history": 2}, "'observation' must be 'policy' with the residual's expert and history"),
-    ({"observation": "env"}, "'observation' must be 'policy'"),
-])
+@pytest.mark.parametrize(
+    "change,match",
+    [
+        ({"residual": [1, 2]}, "must be a record"),
+        ({"residual": {**RECORD, "extra": 1}}, "must be a record"),
+        ({"residual": {**RECORD, "scale": float("nan")}}, "scale must be a finite"),
+        ({"residual": {**RECORD, "scale": -1}}, "scale must be a finite"),
+        ({"residual": {**RECORD, "policy_period": 0}}, "policy_period must be a whole number"),
+        ({"residual": {**RECORD, "history": 101}}, "history must be a whole number"),
+        ({"residual": {**RECORD, "expert": 3}}, "by name"),
+        ({"history": 2}, "'observation' must be 'policy' with the residual's expert and history"),
+        ({"observation": "env"}, "'observation' must be 'policy'"),
+    ],
+)
 def test_residual_record_refused(change, match):
     info = {"observation": "policy", "expert": "expert", "history": 3, "residual": dict(RECORD), **change}
     with pytest.raises(ValueError, match=match):
@@ -128,11 +134,30 @@ def _zero_residual_file(path: str, env_id: str = "fpgym/Irb140Polish-v0", size: 
     wrapped = Residual(env)
     n_obs, n_act = wrapped.observation_space.shape[0], wrapped.action_space.shape[0]
     layers = [(np.zeros((n_obs, 8)), np.zeros(8)), (np.zeros((8, n_act)), np.zeros(n_act))]
-    info = {"env_id": env_id, "env_kwargs": {}, "observation": "policy", "expert": "expert", "history": 3,
-            "residual": {"expert": "expert", "space": wrapped.residual_space.name, "scale": wrapped.scale,
-                         "policy_period": 1, "history": 3}}
-    policy = BCPolicy(layers, np.zeros(n_obs), np.ones(n_obs), np.zeros(n_act), np.ones(n_act), -np.ones(n_act),
-                      np.ones(n_act), info=info)
+    info = {
+        "env_id": env_id,
+        "env_kwargs": {},
+        "observation": "policy",
+        "expert": "expert",
+        "history": 3,
+        "residual": {
+            "expert": "expert",
+            "space": wrapped.residual_space.name,
+            "scale": wrapped.scale,
+            "policy_period": 1,
+            "history": 3,
+        },
+    }
+    policy = BCPolicy(
+        layers,
+        np.zeros(n_obs),
+        np.ones(n_obs),
+        np.zeros(n_act),
+        np.ones(n_act),
+        -np.ones(n_act),
+        np.ones(n_act),
+        info=info,
+    )
     return policy.save(path)
 
 
@@ -145,8 +170,9 @@ def test_a_residual_bc_file_acts_through_expert_corrected_and_a_tampered_one_is_
     assert isinstance(make_policy(path, env, 0), ExpertCorrected)
     row, _ = rollout("fpgym/Irb140Polish-v0", path, 7, {"randomize": "train"})
     expert_row, _ = rollout("fpgym/Irb140Polish-v0", "expert", 7, {"randomize": "train"})
-    assert {k: row[k] for k in ("success", "force_err_rms_n", "pos_err_max_m")} == \
-        {k: expert_row[k] for k in ("success", "force_err_rms_n", "pos_err_max_m")}
+    assert {k: row[k] for k in ("success", "force_err_rms_n", "pos_err_max_m")} == {
+        k: expert_row[k] for k in ("success", "force_err_rms_n", "pos_err_max_m")
+    }
     with zipfile.ZipFile(path) as z:
         arrays = {name: z.read(name) for name in z.namelist()}
     meta = json.loads(np.load(path, allow_pickle=False)["meta"].item())
@@ -157,6 +183,7 @@ def test_a_residual_bc_file_acts_through_expert_corrected_and_a_tampered_one_is_
             if name != "meta.npy":
                 z.writestr(name, data)
         import io
+
         buf = io.BytesIO()
         np.save(buf, np.array(json.dumps(meta)))
         z.writestr("meta.npy", buf.getvalue())
@@ -178,8 +205,13 @@ def test_residual_dagger_of_a_saved_run(tiny_run, tmp_path):
     log = policy.info["dagger"]
     assert sorted(os.listdir(out)) == ["round0.npz", "round1.npz"]
     run = json.loads((tiny_run / "run.json").read_text())
-    assert policy.info["residual"] == {"expert": run["expert"], "space": run["space"], "scale": run["scale"],
-                                       "policy_period": run["policy_period"], "history": run["history"]}
+    assert policy.info["residual"] == {
+        "expert": run["expert"],
+        "space": run["space"],
+        "scale": run["scale"],
+        "policy_period": run["policy_period"],
+        "history": run["history"],
+    }
     steps = [r["steps"][0] for r in log["rounds"]]
     period = run["policy_period"]
     assert log["initial_transitions"] == -(-steps[0] // period)  # one row per policy step
@@ -199,16 +231,27 @@ def test_dagger_teacher_run_refusals(tiny_run, tmp_path):
     broken = tmp_path / "broken"
     shutil.copytree(tiny_run, broken)
     (broken / "policy.pt").write_bytes(b"tampered")
-    result = run_main("baselines/dagger.py", "--teacher-run", str(broken), "--no-eval", "--out",
-                      str(tmp_path / "o"), check=False)
+    result = run_main(
+        "baselines/dagger.py", "--teacher-run", str(broken), "--no-eval", "--out", str(tmp_path / "o"), check=False
+    )
     assert result.returncode == 2 and "policy.pt does not match its SHA-256" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
-    result = run_main("baselines/dagger.py", "--teacher-run", str(tiny_run), "--env", "fpgym/Irb140Polish-v0",
-                      "--no-eval", check=False)
-    assert result.returncode == 2 and "was trained on fpgym/PumaPolish-v0, not --env fpgym/Irb140Polish-v0" \
-        in result.stderr
-    result = run_main("baselines/dagger.py", "--teacher-run", str(tiny_run), "--teacher", "privileged",
-                      "--no-eval", check=False)
+    result = run_main(
+        "baselines/dagger.py",
+        "--teacher-run",
+        str(tiny_run),
+        "--env",
+        "fpgym/Irb140Polish-v0",
+        "--no-eval",
+        check=False,
+    )
+    assert (
+        result.returncode == 2
+        and "was trained on fpgym/PumaPolish-v0, not --env fpgym/Irb140Polish-v0" in result.stderr
+    )
+    result = run_main(
+        "baselines/dagger.py", "--teacher-run", str(tiny_run), "--teacher", "privileged", "--no-eval", check=False
+    )
     assert result.returncode == 2 and "leave out --teacher" in result.stderr
     assert not (tmp_path / "o").exists()
 
@@ -219,13 +262,35 @@ def test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher(tiny_run, tm
     only classical controller without more sensors than the run), the teacher run and both learners."""
     pytest.importorskip("torch")
     out, report = tmp_path / "rounds", tmp_path / "report.json"
-    result = run_python("baselines/dagger.py", "--teacher-run", str(tiny_run), "--demos", "1", "--rounds", "1",
-                        "--rollouts", "1", "--steps", "20", "--hidden", "16", "--episodes", "1", "--out", str(out),
-                        "--json", str(report))
+    result = run_python(
+        "baselines/dagger.py",
+        "--teacher-run",
+        str(tiny_run),
+        "--demos",
+        "1",
+        "--rounds",
+        "1",
+        "--rollouts",
+        "1",
+        "--steps",
+        "20",
+        "--hidden",
+        "16",
+        "--episodes",
+        "1",
+        "--out",
+        str(out),
+        "--json",
+        str(report),
+    )
     assert sorted(os.listdir(out)) == ["round0.npz", "round1.npz"]
     rows = json.loads(report.read_text())["episodes"]
-    assert sorted({r["policy"] for r in rows}) == ["bc-residual", "dagger-residual", "expert",
-                                                   "teacher (sac residual run)"]
+    assert sorted({r["policy"] for r in rows}) == [
+        "bc-residual",
+        "dagger-residual",
+        "expert",
+        "teacher (sac residual run)",
+    ]
     assert all(r["seed"] == 20000 for r in rows)
     assert "online teacher queries" in result.stdout
 
@@ -234,8 +299,8 @@ def test_a_residual_run_replays_into_a_dataset(tiny_run, tmp_path):
     """``collect(actors=[run])``: the run acts as a residual over its expert (the dataset's actions are
     ExpertCorrected's), the expert labels; an env whose policy observation is not the run's is refused first."""
     pytest.importorskip("minari")
-    from fpgym.policies.registry import load_residual_run
     from fpgym.learn.demonstrations import collect
+    from fpgym.policies.registry import load_residual_run
 
     env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.3}
     data = collect(env_id, 1, "train", 700, env_kwargs=kwargs, data_path=str(tmp_path), actors=[str(tiny_run)])
@@ -250,8 +315,16 @@ def test_a_residual_run_replays_into_a_dataset(tiny_run, tmp_path):
         assert np.array_equal(np.asarray(expected, dtype=action.dtype), action)
         obs, *_ = env.step(expected)
     with pytest.raises(ValueError, match=r"expects policy observations of shape .* collect with its env kwargs"):
-        collect(env_id, 1, "train", 800, "fpgym/PumaPolish/replay9-train-v0", {**kwargs, "wrist_sensor": True},
-                str(tmp_path), actors=[str(tiny_run)])
+        collect(
+            env_id,
+            1,
+            "train",
+            800,
+            "fpgym/PumaPolish/replay9-train-v0",
+            {**kwargs, "wrist_sensor": True},
+            str(tmp_path),
+            actors=[str(tiny_run)],
+        )
     with pytest.raises(ValueError, match="was trained on fpgym/PumaPolish-v0, not fpgym/Irb140Polish-v0"):
         collect("fpgym/Irb140Polish-v0", 1, "train", 800, data_path=str(tmp_path), actors=[str(tiny_run)])
 
@@ -275,24 +348,37 @@ def test_behaviour_cloning_recovers_a_residual_teacher():
         return (0.8 * np.tanh(np.clip((o[part] - mean) / std, -3, 3) @ w)).astype(np.float32)
 
     parts = [residual_rollout(spec, teacher, None, seed) for seed in (901, 902, 903)]
-    student = fit(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), -np.ones(3),
-                  np.ones(3), BCConfig(steps=1500, hidden=(64, 64)))
+    student = fit(
+        np.concatenate([p[0] for p in parts]),
+        np.concatenate([p[1] for p in parts]),
+        -np.ones(3),
+        np.ones(3),
+        BCConfig(steps=1500, hidden=(64, 64)),
+    )
     x, y, _ = residual_rollout(spec, teacher, student, 904)
     got = np.array([student(o) for o in x])
-    rms = float(np.sqrt(np.mean(y ** 2)))
+    rms = float(np.sqrt(np.mean(y**2)))
     assert rms > 0.1  # the zero residual's error
     assert float(np.sqrt(np.mean((got - y) ** 2))) < 0.2 * rms
 
 
 def test_evaluate_scores_a_bc_file_and_refuses_a_broken_one(tmp_path):
     path = _zero_residual_file(str(tmp_path / "zero.npz"))
-    result = run_main("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", path, "--episodes", "1",
-                      "--json", str(tmp_path / "out.json"))
+    result = run_main(
+        "baselines/evaluate.py",
+        "--env",
+        "fpgym/Irb140Polish-v0",
+        "--policy",
+        path,
+        "--episodes",
+        "1",
+        "--json",
+        str(tmp_path / "out.json"),
+    )
     assert f"| fpgym/Irb140Polish-v0 | {path} | 1 |" in result.stdout
     broken = tmp_path / "broken.npz"
     broken.write_bytes(open(path, "rb").read()[:500])
-    result = run_main("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(broken),
-                      check=False)
+    result = run_main("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(broken), check=False)
     assert result.returncode == 2 and "broken.npz: not a complete BC policy file" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
 
@@ -324,17 +410,25 @@ def test_a_replay_of_a_residual_run_records_its_residual_and_teaches_a_residual_
     from fpgym.policies.registry import load_residual_run, make_policy
 
     env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.3}
-    data = collect(env_id, 2, "train", 710, "fpgym/PumaPolish/replay3-train-v0", kwargs, str(tmp_path),
-                   actors=[str(tiny_run)])
+    data = collect(
+        env_id, 2, "train", 710, "fpgym/PumaPolish/replay3-train-v0", kwargs, str(tmp_path), actors=[str(tiny_run)]
+    )
     run = load_residual_run(str(tiny_run))
     spec = run.spec
     record = residual_record(data)
     assert {k: record[k] for k in ("expert", "space", "scale", "policy_period", "history", "size")} == {
-        "expert": spec.expert, "space": spec.space, "scale": spec.scale, "policy_period": spec.policy_period,
-        "history": spec.history, "size": spec.obs_shape[0]}
+        "expert": spec.expert,
+        "space": spec.space,
+        "scale": spec.scale,
+        "policy_period": spec.policy_period,
+        "history": spec.history,
+        "size": spec.obs_shape[0],
+    }
     x, y = transitions([data], "policy", "residual")
-    online = [residual_rollout(dataclasses.replace(spec, env_kwargs={**spec.env_kwargs, **kwargs}), run, None, seed)
-              for seed in (710, 711)]
+    online = [
+        residual_rollout(dataclasses.replace(spec, env_kwargs={**spec.env_kwargs, **kwargs}), run, None, seed)
+        for seed in (710, 711)
+    ]
     assert np.array_equal(x, np.concatenate([o[0] for o in online]))
     assert np.array_equal(y, np.concatenate([o[1] for o in online]))
     assert len(x) == sum(-(-len(e.actions) // spec.policy_period) for e in data.iterate_episodes())
@@ -366,20 +460,41 @@ def test_residual_labels_only_from_a_replay_of_residual_runs(tiny_run, tmp_path)
     from fpgym.learn.demonstrations import collect, residual_record, transitions
 
     env_id, kwargs = "fpgym/PumaPolish-v0", {"duration_s": 0.2}
-    mixed = collect(env_id, 2, "train", 720, "fpgym/PumaPolish/replay4-train-v0", kwargs, str(tmp_path),
-                    actors=[str(tiny_run), "expert"])
+    mixed = collect(
+        env_id,
+        2,
+        "train",
+        720,
+        "fpgym/PumaPolish/replay4-train-v0",
+        kwargs,
+        str(tmp_path),
+        actors=[str(tiny_run), "expert"],
+    )
     assert residual_record(mixed) is None and "residual" not in mixed[0].infos
     with pytest.raises(ValueError, match="holds no residual labels"):
         transitions([mixed], "policy", "residual")
-    result = run_main("baselines/train_bc.py", "--env", env_id, "--path", str(tmp_path), "--dataset",
-                      "fpgym/PumaPolish/replay4-train-v0", "--label", "residual", "--no-eval", "--out",
-                      str(tmp_path / "x.npz"), check=False)
+    result = run_main(
+        "baselines/train_bc.py",
+        "--env",
+        env_id,
+        "--path",
+        str(tmp_path),
+        "--dataset",
+        "fpgym/PumaPolish/replay4-train-v0",
+        "--label",
+        "residual",
+        "--no-eval",
+        "--out",
+        str(tmp_path / "x.npz"),
+        check=False,
+    )
     assert result.returncode == 2 and "holds no residual labels" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.npz").exists()
     with pytest.raises(ValueError, match="label='residual'"):
         BCConfig(label="residual", observation="env")
-    good = collect(env_id, 1, "train", 730, "fpgym/PumaPolish/replay5-train-v0", kwargs, str(tmp_path),
-                   actors=[str(tiny_run)])
+    good = collect(
+        env_id, 1, "train", 730, "fpgym/PumaPolish/replay5-train-v0", kwargs, str(tmp_path), actors=[str(tiny_run)]
+    )
     for key, value in (("size", 0), ("keys", ["residual"]), ("scale", -1.0), ("history", 1000)):
         metadata = copy.deepcopy(good.storage.metadata)
         metadata["fpgym"]["residual"][key] = value

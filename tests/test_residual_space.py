@@ -12,9 +12,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import ENV_IDS, per_id
 
 import fpgym
-from conftest import ENV_IDS, per_id
 from fpgym.residual.space import INSERT_SPACE, SURFACE_SPACE, ResidualSpace
 from fpgym.wrappers import Residual, Scorecard
 
@@ -22,8 +22,7 @@ IRB_IDS = [env_id for env_id in ENV_IDS if "Irb140" in env_id]
 PUMA_IDS = [env_id for env_id in ENV_IDS if "Puma" in env_id]
 
 
-def _episode(env_id: str, seed: int, scale: float | None, actions: str = "random",
-             **kwargs: object) -> dict:
+def _episode(env_id: str, seed: int, scale: float | None, actions: str = "random", **kwargs: object) -> dict:
     """One ``train``-level episode under residuals (``"random"``: uniform in [-1, 1] per policy step; ``"zero"``),
     its scorecard."""
     env = Residual(Scorecard(gym.make(env_id, randomize="train", **kwargs)), scale=scale)
@@ -67,6 +66,7 @@ def test_random_residuals_at_the_largest_scale_break_it(env_id: str) -> None:
 @pytest.mark.parametrize("env_id", per_id(IRB_IDS))
 def test_every_dimension_reaches_the_controller(env_id: str) -> None:
     """A constant correction along one dimension changes the joint targets the expert sends."""
+
     def targets(a: np.ndarray) -> np.ndarray:
         env = Residual(gym.make(env_id, randomize="none"), observation="env")
         obs, _ = env.reset(seed=0)
@@ -89,6 +89,7 @@ def test_every_dimension_reaches_the_controller(env_id: str) -> None:
 def test_the_force_set_point_correction_is_in_newtons() -> None:
     """Held at a = +1 (scale 1: +0.25 N), the force correction raises the force the probe holds during the task
     motion by 0.25 N (the PI integral removes the steady error), on the nominal Irb140Polish."""
+
     def mean_force(a0: float) -> float:
         env = Residual(gym.make("fpgym/Irb140Polish-v0", randomize="none"))
         env.reset(seed=0)
@@ -98,7 +99,7 @@ def test_the_force_set_point_correction_is_in_newtons() -> None:
             if info["phase"] == "task":
                 forces.append(info["force_n"])
             if terminated or truncated:
-                return float(np.mean(forces[len(forces) // 2:]))  # the second half: settled
+                return float(np.mean(forces[len(forces) // 2 :]))  # the second half: settled
 
     assert mean_force(1.0) - mean_force(0.0) == pytest.approx(SURFACE_SPACE.units[0], abs=0.05)
 
@@ -128,12 +129,15 @@ def test_a_plain_callable_offers_only_the_action() -> None:
         Residual(env, expert=lambda obs: expert(obs), space="task")
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"space": "task"}, r"offers no residual space 'task'; it offers \['action'\]"),
-    ({"scale": -0.1}, r"scale must be in \[0, 2\]"),
-    ({"scale": 2.5}, r"scale must be in \[0, 2\]"),
-    ({"scale": float("nan")}, r"scale must be in"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"space": "task"}, r"offers no residual space 'task'; it offers \['action'\]"),
+        ({"scale": -0.1}, r"scale must be in \[0, 2\]"),
+        ({"scale": 2.5}, r"scale must be in \[0, 2\]"),
+        ({"scale": float("nan")}, r"scale must be in"),
+    ],
+)
 def test_bad_spaces_and_scales_are_refused_naming_them(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         Residual(gym.make("fpgym/PumaPolish-v0"), **kwargs)
@@ -153,23 +157,40 @@ def test_training_defaults_per_robot_interface() -> None:
 
     irb = TrainConfig(env="fpgym/Irb140Insert-v0")
     assert (irb.policy_period, irb.learning_starts, irb.timesteps, irb.train_freq, irb.space, irb.scale) == (
-        1, 1_000, 60_000, 1, "task", 0.5)  # half the space's default: fpgym.learn.rl_training.TRAIN_SCALES
+        1,
+        1_000,
+        60_000,
+        1,
+        "task",
+        0.5,
+    )  # half the space's default: fpgym.learn.rl_training.TRAIN_SCALES
     puma = TrainConfig(env="fpgym/PumaPolish-v0")
     assert (puma.policy_period, puma.learning_starts, puma.timesteps, puma.train_freq, puma.space, puma.scale) == (
-        10, 2_000, 100_000, 8, "action", 0.03)
+        10,
+        2_000,
+        100_000,
+        8,
+        "action",
+        0.03,
+    )
     assert TrainConfig(env="fpgym/Irb140Polish-v0", space="action").scale == 3e-4
     assert TrainConfig(env="fpgym/Irb140Polish-v0", policy_period=3).policy_period == 3  # given: kept
     runs = sweep_configs(puma, {"env": ["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"]})
     assert [(c.policy_period, c.scale, c.space) for c in runs] == [(10, 0.03, "action"), (1, 0.5, "task")]
     assert set(TRAIN_DEFAULTS) == {"drives", "link"}
-    assert irb.run_spec().space == "task" and TrainConfig(env="fpgym/Irb140Polish-v0", residual=False).run_spec(
-    ).space == "action"
+    assert (
+        irb.run_spec().space == "task"
+        and TrainConfig(env="fpgym/Irb140Polish-v0", residual=False).run_spec().space == "action"
+    )
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--env", "fpgym/PumaPolish-v0", "--space", "task"], "offers no residual space 'task'"),
-    (["--env", "fpgym/Irb140Polish-v0", "--scale", "5"], "scale must be in [0, 4]"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--env", "fpgym/PumaPolish-v0", "--space", "task"], "offers no residual space 'task'"),
+        (["--env", "fpgym/Irb140Polish-v0", "--scale", "5"], "scale must be in [0, 4]"),
+    ],
+)
 def test_train_py_refuses_bad_spaces_and_scales_in_one_line(args: list[str], message: str, tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
     from conftest import run_main
@@ -237,31 +258,55 @@ def zoo_disagreements(name: str, entries: dict[str, Any]) -> list[str]:
         e = entries[env_id]
         kind = interface_kind(env_id)
         t = TRAINING[kind]
-        residual = next(w["fpgym.wrappers.Residual"] for w in e["env_wrapper"]
-                        if isinstance(w, dict) and "fpgym.wrappers.Residual" in w)
+        residual = next(
+            w["fpgym.wrappers.Residual"]
+            for w in e["env_wrapper"]
+            if isinstance(w, dict) and "fpgym.wrappers.Residual" in w
+        )
         space = residual.get("space", "action")
-        default = (AUTHORITY["puma.action"] if kind == "drives" else AUTHORITY["irb140.action"] if space == "action"
-                   else AUTHORITY["irb140.insert" if "Insert" in env_id else "irb140.surface"]).default
-        want = {"n_timesteps": t["timesteps"], "policy_period": t["policy_period"],
-                "scale": t["scale"].get(space, default),
-                "force_scale_n": t["reward_force_scale_n"], "net_arch": list(LEARNER["net_arch"]),
-                "eval_freq": LEARNER["eval_freq"], "gamma": LEARNER["gamma"],
-                "learning_rate": LEARNER["learning_rate"]}
-        got = {"n_timesteps": e["n_timesteps"], "policy_period": residual.get("policy_period", 1),
-               "scale": residual.get("scale"), "force_scale_n": residual.get("weights", {}).get("force_scale_n"),
-               "net_arch": ast.literal_eval(e["policy_kwargs"].removeprefix("dict(net_arch=").removesuffix(")")),
-               "eval_freq": e["callback"][0]["fpgym.learn.rl_training.LearningCurve"]["eval_freq"],
-               "gamma": e["gamma"], "learning_rate": e["learning_rate"]}
+        default = (
+            AUTHORITY["puma.action"]
+            if kind == "drives"
+            else AUTHORITY["irb140.action"]
+            if space == "action"
+            else AUTHORITY["irb140.insert" if "Insert" in env_id else "irb140.surface"]
+        ).default
+        want = {
+            "n_timesteps": t["timesteps"],
+            "policy_period": t["policy_period"],
+            "scale": t["scale"].get(space, default),
+            "force_scale_n": t["reward_force_scale_n"],
+            "net_arch": list(LEARNER["net_arch"]),
+            "eval_freq": LEARNER["eval_freq"],
+            "gamma": LEARNER["gamma"],
+            "learning_rate": LEARNER["learning_rate"],
+        }
+        got = {
+            "n_timesteps": e["n_timesteps"],
+            "policy_period": residual.get("policy_period", 1),
+            "scale": residual.get("scale"),
+            "force_scale_n": residual.get("weights", {}).get("force_scale_n"),
+            "net_arch": ast.literal_eval(e["policy_kwargs"].removeprefix("dict(net_arch=").removesuffix(")")),
+            "eval_freq": e["callback"][0]["fpgym.learn.rl_training.LearningCurve"]["eval_freq"],
+            "gamma": e["gamma"],
+            "learning_rate": e["learning_rate"],
+        }
         if algo == "ppo":
-            want.update(n_steps=LEARNER["ppo_n_steps"], n_epochs=LEARNER["ppo_n_epochs"],
-                        batch_size=LEARNER["batch_size"])
+            want.update(
+                n_steps=LEARNER["ppo_n_steps"], n_epochs=LEARNER["ppo_n_epochs"], batch_size=LEARNER["batch_size"]
+            )
             got.update(n_steps=e["n_steps"], n_epochs=e["n_epochs"], batch_size=e["batch_size"])
         else:
-            want.update(learning_starts=t["learning_starts"], train_freq=t["train_freq"],
-                        batch_size=LEARNER["batch_size"], buffer_size=LEARNER["buffer_size"],
-                        gradient_steps=LEARNER["gradient_steps"])
-            got.update({k: e[k] for k in ("learning_starts", "train_freq", "batch_size", "buffer_size",
-                                          "gradient_steps")})
+            want.update(
+                learning_starts=t["learning_starts"],
+                train_freq=t["train_freq"],
+                batch_size=LEARNER["batch_size"],
+                buffer_size=LEARNER["buffer_size"],
+                gradient_steps=LEARNER["gradient_steps"],
+            )
+            got.update(
+                {k: e[k] for k in ("learning_starts", "train_freq", "batch_size", "buffer_size", "gradient_steps")}
+            )
             if algo == "td3":
                 want["noise_std"], got["noise_std"] = LEARNER["init_std"], e["noise_std"]
         out += [f"{name}: {env_id} {k} = {got[k]!r}, the table's {want[k]!r}" for k in want if got[k] != want[k]]
@@ -279,10 +324,20 @@ def test_the_zoo_check_fails_on_a_file_that_disagrees() -> None:
     """Both halves: a changed scale, a changed period and a missing id are each named."""
     entries = _zoo_entries("fpgym_sac.yml")
     bad = {k: v for k, v in entries.items() if k != "fpgym/PumaInsert-v0"}
-    bad["fpgym/Irb140Polish-v0"] = {**entries["fpgym/Irb140Polish-v0"], "n_timesteps": 1,
-                                    "env_wrapper": [{"fpgym.wrappers.Residual": {"space": "task", "scale": 0.9,
-                                                                                 "policy_period": 1,
-                                                                                 "weights": {"force_scale_n": 0.05}}}]}
+    bad["fpgym/Irb140Polish-v0"] = {
+        **entries["fpgym/Irb140Polish-v0"],
+        "n_timesteps": 1,
+        "env_wrapper": [
+            {
+                "fpgym.wrappers.Residual": {
+                    "space": "task",
+                    "scale": 0.9,
+                    "policy_period": 1,
+                    "weights": {"force_scale_n": 0.05},
+                }
+            }
+        ],
+    }
     found = zoo_disagreements("fpgym_sac.yml", bad)
     assert any("no entry for fpgym/PumaInsert-v0" in f for f in found)
     assert any("Irb140Polish-v0 scale = 0.9, the table's 0.5" in f for f in found)

@@ -4,20 +4,28 @@ the training envs' seeds and the end-of-run scorecards' stay off the protocol's 
 
 from __future__ import annotations
 
-from conftest import per_id
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import per_id
 
 import fpgym
 from fpgym.eval.protocol import EVAL_SEEDS, VALIDATION_SEEDS
 
 pytest.importorskip("stable_baselines3")
 
-RESIDUAL_IDS = ("fpgym/PumaPolish-v0", "fpgym/PumaDeburr-v0", "fpgym/PumaInsert-v0", "fpgym/PumaCurved-v0",
-                "fpgym/Irb140Polish-v0", "fpgym/Irb140Deburr-v0", "fpgym/Irb140Insert-v0", "fpgym/Irb140Curved-v0")
+RESIDUAL_IDS = (
+    "fpgym/PumaPolish-v0",
+    "fpgym/PumaDeburr-v0",
+    "fpgym/PumaInsert-v0",
+    "fpgym/PumaCurved-v0",
+    "fpgym/Irb140Polish-v0",
+    "fpgym/Irb140Deburr-v0",
+    "fpgym/Irb140Insert-v0",
+    "fpgym/Irb140Curved-v0",
+)
 SEED = 12_345  # neither an evaluation nor a validation seed
 
 
@@ -91,8 +99,18 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     from fpgym.policies.saved_run import RUN_FILE, WEIGHTS_FILE, sha256
 
     out = tmp_path / "run"
-    summary = train(TrainConfig(env=env_id, timesteps=40, learning_starts=2_000, eval_episodes=1, eval_freq=1_000,
-                                checkpoint_freq=1_000, progress_bar=False, out=str(out)))
+    summary = train(
+        TrainConfig(
+            env=env_id,
+            timesteps=40,
+            learning_starts=2_000,
+            eval_episodes=1,
+            eval_freq=1_000,
+            checkpoint_freq=1_000,
+            progress_bar=False,
+            out=str(out),
+        )
+    )
     assert [r["seed"] for r in summary["episodes"]] == [VALIDATION_SEEDS[0]] * 2
     assert json.loads((out / "scorecards.json").read_text())["episodes"][0]["seed"] == VALIDATION_SEEDS[0]
     first = (out / "learning_curve.csv").read_text().splitlines()[1].split(",")  # step 0: the expert's episodes

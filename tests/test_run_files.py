@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import load_script, run_main, run_python
 
 pytest.importorskip("stable_baselines3")
@@ -128,8 +127,9 @@ def test_the_safe_load_acts_bit_for_bit_as_sb3s_own(good_run: Path, tmp_path: Pa
 
 @pytest.mark.parametrize("name", FILES)
 @pytest.mark.parametrize("damage", ["remove", "cut"])
-def test_an_interrupted_or_damaged_run_is_refused_in_one_line(run: Path, name: str, damage: str,
-                                                             capsys: pytest.CaptureFixture) -> None:
+def test_an_interrupted_or_damaged_run_is_refused_in_one_line(
+    run: Path, name: str, damage: str, capsys: pytest.CaptureFixture
+) -> None:
     path = run / name
     if damage == "remove":
         path.unlink()
@@ -152,19 +152,23 @@ def test_the_script_refuses_a_damaged_run_as_a_subprocess(run: Path) -> None:
     (run / "obs_norm.npz").unlink()
     proc = _run("baselines/evaluate.py", "--policy", str(run / "model.zip"), check=False)
     assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [
-        f"evaluate.py: error: {run}: obs_norm.npz is missing (run.json vouches for it): the run was not saved whole"]
+        f"evaluate.py: error: {run}: obs_norm.npz is missing (run.json vouches for it): the run was not saved whole"
+    ]
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda d: {**d, "mean": d["mean"][:-1]}, "mean has shape (59,), the policy's observation (60,)"),
-    (lambda d: {**d, "var": np.zeros_like(d["var"])}, "var is not finite and > 0"),
-    (lambda d: {**d, "var": np.full_like(d["var"], np.inf)}, "var is not finite and > 0"),
-    (lambda d: {**d, "clip": np.array(-10.0)}, "clip is -10.0, not finite and > 0"),
-    (lambda d: {**d, "epsilon": np.array(0.0)}, "epsilon is 0.0, not finite and > 0"),
-    (lambda d: {**d, "mean": np.full_like(d["mean"], np.nan)}, "mean is not finite"),
-    (lambda d: {k: v for k, v in d.items() if k != "clip"}, "lacks clip"),
-    (lambda d: {**d, "mean": d["mean"].astype(object)}, "not a NumPy .npz of arrays"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: {**d, "mean": d["mean"][:-1]}, "mean has shape (59,), the policy's observation (60,)"),
+        (lambda d: {**d, "var": np.zeros_like(d["var"])}, "var is not finite and > 0"),
+        (lambda d: {**d, "var": np.full_like(d["var"], np.inf)}, "var is not finite and > 0"),
+        (lambda d: {**d, "clip": np.array(-10.0)}, "clip is -10.0, not finite and > 0"),
+        (lambda d: {**d, "epsilon": np.array(0.0)}, "epsilon is 0.0, not finite and > 0"),
+        (lambda d: {**d, "mean": np.full_like(d["mean"], np.nan)}, "mean is not finite"),
+        (lambda d: {k: v for k, v in d.items() if k != "clip"}, "lacks clip"),
+        (lambda d: {**d, "mean": d["mean"].astype(object)}, "not a NumPy .npz of arrays"),
+    ],
+)
 def test_a_tampered_obs_norm_is_refused(run: Path, change, message: str) -> None:
     """Rewritten with a matching hash, so only the validation can catch it."""
     from fpgym.policies.saved_run import RunFileError, load_run
@@ -181,12 +185,16 @@ def test_a_tampered_obs_norm_is_refused(run: Path, change, message: str) -> None
 
 def test_bad_records_are_refused_in_one_line(run: Path, capsys: pytest.CaptureFixture) -> None:
     record = json.loads((run / "run.json").read_text())
-    for bad, message in ((["a list"], "run.json is not a JSON object"),
-                         ({k: v for k, v in record.items() if k != "env"}, "run.json lacks the field 'env'"),
-                         ({**record, "files": {**record["files"], "../x": "0" * 64}}, "vouches for '../x'"),
-                         ({**record, "network": {**record["network"], "policy_kwargs": {"net_arch": [64]}}},
-                          "policy.pt does not fit the network run.json describes"),
-                         ({**record, "obs_shape": [59]}, "obs_shape (59,) is not its network's (60,)")):
+    for bad, message in (
+        (["a list"], "run.json is not a JSON object"),
+        ({k: v for k, v in record.items() if k != "env"}, "run.json lacks the field 'env'"),
+        ({**record, "files": {**record["files"], "../x": "0" * 64}}, "vouches for '../x'"),
+        (
+            {**record, "network": {**record["network"], "policy_kwargs": {"net_arch": [64]}}},
+            "policy.pt does not fit the network run.json describes",
+        ),
+        ({**record, "obs_shape": [59]}, "obs_shape (59,) is not its network's (60,)"),
+    ):
         (run / "run.json").write_text(json.dumps(bad))
         code, err = _evaluate(capsys, "--policy", str(run))
         assert code == 2 and len(err) == 1 and message in err[0], err
@@ -221,8 +229,9 @@ def _with_payload_data(source: Path, target: Path, marker: Path) -> Path:
     return target
 
 
-def test_a_payload_in_model_zip_never_runs(run: Path, good_run: Path, tmp_path: Path, marker: Path,
-                                           capsys: pytest.CaptureFixture) -> None:
+def test_a_payload_in_model_zip_never_runs(
+    run: Path, good_run: Path, tmp_path: Path, marker: Path, capsys: pytest.CaptureFixture
+) -> None:
     from fpgym.policies.saved_run import load_run
 
     _with_payload_data(good_run / "model.zip", run / "model.zip", marker)
@@ -279,8 +288,21 @@ def test_a_lock_of_a_dead_process_is_taken_over(tmp_path: Path) -> None:
             RunLock(str(tmp_path / "out")).acquire()
 
 
-IRB_TINY = ("--env", "fpgym/Irb140Polish-v0", "--set", "max_time_s=0.3", "--timesteps", "40", "--learning-starts",
-            "20", "--eval-episodes", "1", "--eval-freq", "1000", "--no-progress-bar")
+IRB_TINY = (
+    "--env",
+    "fpgym/Irb140Polish-v0",
+    "--set",
+    "max_time_s=0.3",
+    "--timesteps",
+    "40",
+    "--learning-starts",
+    "20",
+    "--eval-episodes",
+    "1",
+    "--eval-freq",
+    "1000",
+    "--no-progress-bar",
+)
 
 
 def test_overwrite_replaces_the_whole_folder(tmp_path: Path) -> None:
@@ -330,8 +352,9 @@ def test_a_dead_vector_env_worker_is_one_line() -> None:
         process.kill()
 
 
-def test_train_py_reports_a_dead_worker_in_one_line(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture) -> None:
+def test_train_py_reports_a_dead_worker_in_one_line(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     import fpgym.learn.rl_training as rl
 
     def dies(cfg: rl.TrainConfig) -> dict:
@@ -353,7 +376,8 @@ def _zoo_folder(tmp_path: Path, good_run: Path, vecnormalize: bytes) -> Path:
     (params / "args.yml").write_text("algo: sac\nenv: fpgym/PumaPolish-v0\nseed: 0\n")
     (params / "config.yml").write_text(
         "env_kwargs:\n  randomize: train\nenv_wrapper:\n- fpgym.wrappers.Residual:\n    scale: 0.0005\n"
-        "    policy_period: 10\npolicy_kwargs: dict(net_arch=[128, 128])\n")
+        "    policy_period: 10\npolicy_kwargs: dict(net_arch=[128, 128])\n"
+    )
     (params / "vecnormalize.pkl").write_bytes(vecnormalize)
     return run
 
@@ -388,7 +412,9 @@ def test_the_zoo_export_reads_nothing_by_unpickling(good_run: Path, tmp_path: Pa
     export(str(payload_zip), str(tmp_path / "export3"))  # the zip's data is never unpickled
     assert not marker.exists() and not (tmp_path / "export2").exists()
     assert policy_kwargs("dict(net_arch=dict(pi=[64], qf=[64]), activation_fn=nn.Tanh)") == {
-        "net_arch": {"pi": [64], "qf": [64]}, "activation_fn": "Tanh"}
+        "net_arch": {"pi": [64], "qf": [64]},
+        "activation_fn": "Tanh",
+    }
     with pytest.raises(ValueError, match="cannot read the zoo's policy_kwargs"):
         policy_kwargs("__import__('os').system('true')")
 
@@ -436,8 +462,14 @@ def test_train_takes_the_lock_before_anything(tmp_path: Path) -> None:
     from fpgym.policies.saved_run import RunFileError, RunLock
 
     out = tmp_path / "busy"
-    cfg = TrainConfig(env="fpgym/Irb140Polish-v0", env_kwargs={"max_time_s": 0.3}, timesteps=10, eval_episodes=1,
-                      progress_bar=False, out=str(out))
+    cfg = TrainConfig(
+        env="fpgym/Irb140Polish-v0",
+        env_kwargs={"max_time_s": 0.3},
+        timesteps=10,
+        eval_episodes=1,
+        progress_bar=False,
+        out=str(out),
+    )
     with RunLock(str(out)):
         with pytest.raises(RunFileError, match="is in use by another run"):
             train(cfg)
@@ -480,6 +512,7 @@ def test_a_saved_policy_acts_on_one_torch_thread_unless_told(good_run: Path, mon
 
 # --- the run-folder fuzz (issue 41): tampered settings, special files, huge and deep inputs ---------------------------
 
+
 def _edit(key: str, value: object, vouch: bool = False):
     def change(folder: Path) -> None:
         record = json.loads((folder / "run.json").read_text())
@@ -489,6 +522,7 @@ def _edit(key: str, value: object, vouch: bool = False):
             target = target[part]
         target[last] = value
         (folder / "run.json").write_text(json.dumps(record))
+
     return change
 
 
@@ -504,6 +538,7 @@ def _replace(name: str, make):
     def change(folder: Path) -> None:
         (folder / name).unlink()
         make(folder / name)
+
     return change
 
 
@@ -528,27 +563,36 @@ FUZZ = [
     ("residual not bool", _edit("residual", "yes"), "residual must be true or false"),
     ("obs_shape huge", _edit("obs_shape", [10**9]), "obs_shape must be positive sizes"),
     ("force scale nan", _edit("reward_force_scale_n", -1.0), "reward_force_scale_n must be null or in (0, 1e6]"),
-    ("action bound huge", _edit("network.action_space.high", [1e30] * 6),
-     "network action space was changed"),
+    ("action bound huge", _edit("network.action_space.high", [1e30] * 6), "network action space was changed"),
     ("obs_norm and its entry gone", _drop_norm, "the record and the files disagree"),
     ("obs_norm flag flipped", _edit("obs_norm", False), "the record and the files disagree"),
-    ("net_arch huge", _edit("network.policy_kwargs.net_arch", [1_000_000, 1_000_000]),
-     "more than the 5e+07 a run may describe"),
+    (
+        "net_arch huge",
+        _edit("network.policy_kwargs.net_arch", [1_000_000, 1_000_000]),
+        "more than the 5e+07 a run may describe",
+    ),
     ("net_arch negative", _edit("network.policy_kwargs.net_arch", [-4]), "net_arch has a layer of -4 units"),
     ("run.json deep", _deep, "run.json is nested too deep or too large to read"),
-    ("policy.pt -> /dev/zero", _replace("policy.pt", lambda p: p.symlink_to("/dev/zero")),
-     "policy.pt is not a regular file"),
+    (
+        "policy.pt -> /dev/zero",
+        _replace("policy.pt", lambda p: p.symlink_to("/dev/zero")),
+        "policy.pt is not a regular file",
+    ),
     ("policy.pt a FIFO", _replace("policy.pt", lambda p: os.mkfifo(p)), "policy.pt is not a regular file"),
     ("policy.pt sparse 4 GiB", _replace("policy.pt", _sparse), "policy.pt is 4294967296 bytes, more than"),
     ("run.json a FIFO", _replace("run.json", lambda p: os.mkfifo(p)), "run.json is not a regular file"),
-    ("obs_norm.npz -> /dev/zero", _replace("obs_norm.npz", lambda p: p.symlink_to("/dev/zero")),
-     "obs_norm.npz is not a regular file"),
+    (
+        "obs_norm.npz -> /dev/zero",
+        _replace("obs_norm.npz", lambda p: p.symlink_to("/dev/zero")),
+        "obs_norm.npz is not a regular file",
+    ),
 ]
 
 
 @pytest.mark.parametrize("change, message", [(c, m) for _, c, m in FUZZ], ids=[n for n, _, _ in FUZZ])
-def test_a_tampered_or_special_run_folder_is_refused_in_one_line(run: Path, change, message: str,
-                                                                 capsys: pytest.CaptureFixture) -> None:
+def test_a_tampered_or_special_run_folder_is_refused_in_one_line(
+    run: Path, change, message: str, capsys: pytest.CaptureFixture
+) -> None:
     """No traceback, no hang, no silent score: every change a trainer never writes is refused in one stderr line,
     exit status 2, within seconds."""
     import time

@@ -19,8 +19,6 @@ from fpgym.eval.runner import run_jobs  # noqa: E402
 PUMA_SHORT = {"duration_s": 0.4, "ramp_s": 0.1}
 
 
-
-
 def _same(a: dict, b: dict) -> bool:
     if a.keys() != b.keys():
         return False
@@ -54,18 +52,18 @@ def test_ray_rows_equal_the_local_rows_in_order(local_ray) -> None:
 
 def test_ray_traces_come_back(local_ray) -> None:
     jobs = [("fpgym/PumaPolish-v0", "expert", 0)]
-    (row, traces), = run_jobs(jobs, PUMA_SHORT, trace=True, progress=False, backend="ray")
-    (row_l, traces_l), = run_jobs(jobs, PUMA_SHORT, trace=True, progress=False)
+    ((row, traces),) = run_jobs(jobs, PUMA_SHORT, trace=True, progress=False, backend="ray")
+    ((row_l, traces_l),) = run_jobs(jobs, PUMA_SHORT, trace=True, progress=False)
     assert traces.keys() == traces_l.keys() and len(traces["force_n"]) == row["steps"]
     assert all((traces[k] == traces_l[k]).all() for k in traces)
 
 
 def test_a_saved_model_is_shipped_to_the_workers(local_ray, tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
-    from conftest import save_tiny_ppo
-
     import glob
     import tempfile
+
+    from conftest import save_tiny_ppo
 
     path = save_tiny_ppo(str(tmp_path / "ppo.zip"), max_time_s=0.6, steps=32)
     jobs = [("fpgym/Irb140Polish-v0", path, 0), ("fpgym/Irb140Polish-v0", path, 1)]
@@ -81,14 +79,28 @@ def test_a_saved_model_is_shipped_to_the_workers(local_ray, tmp_path: Path) -> N
 
 def test_evaluate_cli_on_ray(local_ray, tmp_path: Path, capsys) -> None:
     module = load_script("baselines/evaluate.py")
-    args = ["--env", "fpgym/PumaPolish-v0", "--policy", "expert", "zero", "--episodes", "2", "--randomize", "none",
-            "test", "--set", "duration_s=0.4", "ramp_s=0.1"]
+    args = [
+        "--env",
+        "fpgym/PumaPolish-v0",
+        "--policy",
+        "expert",
+        "zero",
+        "--episodes",
+        "2",
+        "--randomize",
+        "none",
+        "test",
+        "--set",
+        "duration_s=0.4",
+        "ramp_s=0.1",
+    ]
     assert module.main([*args, "--json", str(tmp_path / "local.json")]) == 0
     assert module.main([*args, "--backend", "ray", "--json", str(tmp_path / "ray.json")]) == 0
     local = json.loads((tmp_path / "local.json").read_text())
     remote = json.loads((tmp_path / "ray.json").read_text())
     assert [(r["policy"], r["randomize"], r["seed"]) for r in remote["episodes"]] == [
-        (p, level, s) for p in ("expert", "zero") for level in ("none", "test") for s in (0, 1)]
+        (p, level, s) for p in ("expert", "zero") for level in ("none", "test") for s in (0, 1)
+    ]
     assert json.dumps(local, sort_keys=True) == json.dumps(remote, sort_keys=True)
     tables = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| env |")]
     assert len(tables) == 2 and all(line.startswith("| env | policy | randomize | episodes |") for line in tables)
@@ -98,9 +110,32 @@ def test_train_sweep_on_ray(local_ray, tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
     module = load_script("train.py")
     out = tmp_path / "sweep"
-    assert module.main(["--sweep", "--env", "fpgym/Irb140Polish-v0", "--seed", "0", "1", "--timesteps", "200",
-                        "--n-envs", "1", "--eval-episodes", "1", "--eval-freq", "100000", "--checkpoint-freq",
-                        "100000", "--out", str(out), "--no-progress-bar"]) == 0
+    assert (
+        module.main(
+            [
+                "--sweep",
+                "--env",
+                "fpgym/Irb140Polish-v0",
+                "--seed",
+                "0",
+                "1",
+                "--timesteps",
+                "200",
+                "--n-envs",
+                "1",
+                "--eval-episodes",
+                "1",
+                "--eval-freq",
+                "100000",
+                "--checkpoint-freq",
+                "100000",
+                "--out",
+                str(out),
+                "--no-progress-bar",
+            ]
+        )
+        == 0
+    )
     sweep = json.loads((out / "sweep.json").read_text())
     names = [os.path.basename(run["config"]["out"]) for run in sweep["runs"]]
     assert names == ["Irb140Polish-v0_sac_seed0", "Irb140Polish-v0_sac_seed1"]
@@ -133,8 +168,16 @@ def test_train_sweep_local_backend(tmp_path: Path) -> None:
     from fpgym.learn.rl_training import TrainConfig
     from fpgym.learn.sweep import run_sweep, sweep_configs
 
-    base = TrainConfig(env="fpgym/Irb140Polish-v0", timesteps=100, n_envs=1, eval_episodes=1, eval_freq=100_000,
-                       checkpoint_freq=100_000, out=str(tmp_path), progress_bar=False)
+    base = TrainConfig(
+        env="fpgym/Irb140Polish-v0",
+        timesteps=100,
+        n_envs=1,
+        eval_episodes=1,
+        eval_freq=100_000,
+        checkpoint_freq=100_000,
+        out=str(tmp_path),
+        progress_bar=False,
+    )
     configs = sweep_configs(base, {"scale": [0.01, 0.03]})
     summaries = run_sweep(configs, backend="local")
     assert [s["config"]["scale"] for s in summaries] == [0.01, 0.03]

@@ -9,11 +9,11 @@ import re
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import ENV_IDS, REPO, per_id, short_kwargs
 
-from conftest import ENV_IDS, REPO, short_kwargs, per_id
+from fpgym.env import make_task
 from fpgym.eval.runner import rollout, run_jobs
 from fpgym.tasks.base import Measurement
-from fpgym.env import make_task
 from fpgym.wrappers import SCORECARD_KEYS
 
 SEEDS = range(10)
@@ -52,18 +52,32 @@ def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) ->
 
 
 def _meas(tcp: tuple[float, float, float]) -> Measurement:
-    return Measurement(1.0, np.array(tcp), np.zeros(3), 0.0, 0, 10, np.array([0.5, 0.0, 0.2]), np.array([0.0, 0.0, 1.0]))
+    return Measurement(
+        1.0, np.array(tcp), np.zeros(3), 0.0, 0, 10, np.array([0.5, 0.0, 0.2]), np.array([0.0, 0.0, 1.0])
+    )
 
 
 def test_insertion_success_means_inserted() -> None:
     """In the hole at the target depth within the clearance: success; metres below the mouth, or beside the
     axis at the right depth, or short of the depth: not — the same rule on both robots."""
-    task = make_task("irb140", "insert", surface_z_m=0.2, path_center=(0.5, 0.0), insert_depth_m=0.03,
-                     hole_depth_m=0.03, hole_clearance_m=0.00025)
+    task = make_task(
+        "irb140",
+        "insert",
+        surface_z_m=0.2,
+        path_center=(0.5, 0.0),
+        insert_depth_m=0.03,
+        hole_depth_m=0.03,
+        hole_clearance_m=0.00025,
+    )
     assert task.spec.hole_half_width_m == 0.01025 and task.spec.peg_radius_m == 0.01
     task.reset(np.random.default_rng(0), "none")
-    cases = {(0.5, 0.0, 0.2 - 0.0298): True, (0.5, 0.0, 0.2 - 0.45): False, (0.5, 0.004, 0.2 - 0.03): False,
-             (0.5, 0.0, 0.2 - 0.02): False, (0.5003, 0.0002, 0.2 - 0.0305): True}
+    cases = {
+        (0.5, 0.0, 0.2 - 0.0298): True,
+        (0.5, 0.0, 0.2 - 0.45): False,
+        (0.5, 0.004, 0.2 - 0.03): False,
+        (0.5, 0.0, 0.2 - 0.02): False,
+        (0.5003, 0.0002, 0.2 - 0.0305): True,
+    }
     for tcp, expected in cases.items():
         info = task.update(1, _meas(tcp))
         card = dict.fromkeys(SCORECARD_KEYS, np.nan)
@@ -81,8 +95,19 @@ def test_scorecard_and_traces_are_read_the_same_way_on_every_id(env_id: str) -> 
     the task's and the robot's signals and every named part of the observation, and the scorecard has every key."""
     row, traces = rollout(env_id, "expert", 0, short_kwargs(env_id), trace=True)
     assert set(SCORECARD_KEYS) <= set(row)
-    for key in ("time_s", "pos_err_m", "normal_offset_m", "force_n", "force_d_n", "force_err_n", "joint_err_deg",
-                "reward_pos", "reward_force", "reward_progress", "reward_ctrl"):
+    for key in (
+        "time_s",
+        "pos_err_m",
+        "normal_offset_m",
+        "force_n",
+        "force_d_n",
+        "force_err_n",
+        "joint_err_deg",
+        "reward_pos",
+        "reward_force",
+        "reward_progress",
+        "reward_ctrl",
+    ):
         assert len(traces[key]) == row["steps"], key
     layout = gym.make(env_id).unwrapped.obs_layout
     assert {f"obs/{name}" for name in layout} <= set(traces)
@@ -90,8 +115,10 @@ def test_scorecard_and_traces_are_read_the_same_way_on_every_id(env_id: str) -> 
 
 def test_no_consumer_branches_on_ids_or_entry_points() -> None:
     """The product's code reads tasks and interfaces, never an id string or an entry point's text."""
-    pattern = re.compile(r"""["'](fpgym/)?(Puma|Irb140|fpgym\.env)[^"']*["']\s+(not\s+)?in\b"""
-                         r"""|\bin\s+(env_id|str\(gym\.spec)\b|startswith\(["'](fpgym/)?(Puma|Irb140)""")
+    pattern = re.compile(
+        r"""["'](fpgym/)?(Puma|Irb140|fpgym\.env)[^"']*["']\s+(not\s+)?in\b"""
+        r"""|\bin\s+(env_id|str\(gym\.spec)\b|startswith\(["'](fpgym/)?(Puma|Irb140)"""
+    )
     offenders = []
     for folder in ("fpgym", "baselines"):
         for path in sorted((REPO / folder).rglob("*.py")):

@@ -73,8 +73,7 @@ def test_runs_of_different_lengths() -> None:
     """The pooled statistic weights every episode once, however many a run has."""
     low, high = protocol.hierarchical_bootstrap_ci([[1.0, 1.0, 1.0, 1.0], [3.0]], resamples=4000)
     assert low == pytest.approx(1.0) and high == pytest.approx(3.0)
-    means = {protocol.hierarchical_bootstrap_ci([[1.0, 1.0, 1.0, 1.0], [3.0]], confidence=c)[0]
-             for c in (0.2, 0.4)}
+    means = {protocol.hierarchical_bootstrap_ci([[1.0, 1.0, 1.0, 1.0], [3.0]], confidence=c)[0] for c in (0.2, 0.4)}
     assert means <= {1.0, 1.4, 3.0}  # the pooled means: 4 × 1 (1.0), 4 × 1 + 1 × 3 (1.4), or 3 only (3.0)
 
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from conftest import per_id
-from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
-from fpgym.robots.puma import make_robot
-from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, quintic
+
 from fpgym.env import make_task
 from fpgym.interfaces.reference import TOOL_DOWN, build_reference
+from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.robots.puma import make_robot
 from fpgym.tasks.base import flat_wrench
+from fpgym.tasks.paths import CirclePath, LinePath, out_and_back, quintic
 
 DT = 5e-4
 

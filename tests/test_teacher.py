@@ -6,7 +6,6 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-
 from conftest import load_script
 
 minari = pytest.importorskip("minari")
@@ -19,8 +18,26 @@ def test_expert_wrist_acts_labels_and_is_recorded(tmp_path) -> None:
     from fpgym.learn.demonstrations import fpgym_metadata, load, policy_observation_record, transitions
 
     script = load_script("baselines/collect_demos.py")
-    assert script.main(["--env", PUMA, "--episodes", "1", "--seed", "500", "--teacher", "expert-wrist",
-                        "--set", "duration_s=0.2", "ramp_s=0.05", "--path", str(tmp_path)]) == 0
+    assert (
+        script.main(
+            [
+                "--env",
+                PUMA,
+                "--episodes",
+                "1",
+                "--seed",
+                "500",
+                "--teacher",
+                "expert-wrist",
+                "--set",
+                "duration_s=0.2",
+                "ramp_s=0.05",
+                "--path",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     data = load("fpgym/PumaPolish/expert-wrist-train-v0", str(tmp_path))  # the teacher names the default id
     record = fpgym_metadata(data)
     assert record["teacher"] == "expert-wrist" and record["env_kwargs"]["wrist_sensor"] is True  # its sensor added
@@ -41,11 +58,14 @@ def test_expert_wrist_acts_labels_and_is_recorded(tmp_path) -> None:
     np.testing.assert_array_equal(transitions([data], "env", "expert")[1], ours)
 
 
-@pytest.mark.parametrize(("argv", "says"), [
-    (["--teacher", "nobody"], "unknown teacher 'nobody'"),
-    (["--teacher", "expert-wrist", "--env", IRB], "does not apply to fpgym/Irb140Polish-v0"),
-    (["--teacher", "expert-wrist", "--set", "wrist_sensor=False"], "needs the env kwargs"),
-])
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--teacher", "nobody"], "unknown teacher 'nobody'"),
+        (["--teacher", "expert-wrist", "--env", IRB], "does not apply to fpgym/Irb140Polish-v0"),
+        (["--teacher", "expert-wrist", "--set", "wrist_sensor=False"], "needs the env kwargs"),
+    ],
+)
 def test_a_bad_teacher_is_refused_in_one_line(tmp_path, capsys, argv: list[str], says: str) -> None:
     script = load_script("baselines/collect_demos.py")
     assert script.main(["--episodes", "1", "--path", str(tmp_path), *argv]) == 2
@@ -75,8 +95,9 @@ def test_dagger_takes_another_teacher_for_its_labels(tmp_path, capsys) -> None:
     from fpgym.learn.demonstrations import collect
 
     data = collect(IRB, 1, "train", 600, env_kwargs={"max_time_s": 0.5}, data_path=str(tmp_path))
-    bc = bc_training.BCConfig(hidden=(16,), steps=10, batch_size=16, observation="policy", label="expert",
-                              base="expert")
+    bc = bc_training.BCConfig(
+        hidden=(16,), steps=10, batch_size=16, observation="policy", label="expert", base="expert"
+    )
     policy = bc_training.train([data], bc)
     kwargs = {"max_time_s": 4.0, "randomize": "test"}  # a stiff workpiece: the privileged gains differ in contact
     states, labels, _ = dagger.rollout(IRB, kwargs, policy, 701)
@@ -90,6 +111,7 @@ def test_dagger_takes_another_teacher_for_its_labels(tmp_path, capsys) -> None:
     with pytest.raises(ValueError, match="unknown teacher 'nobody'"):
         dagger.DAggerConfig(teacher="nobody")
     with pytest.raises(ValueError, match="does not apply to fpgym/Irb140Polish-v0"):  # before any fit
-        dagger.run([data], dagger.DAggerConfig(bc=bc, teacher="expert-wrist", rounds=1, episodes=1),
-                   str(tmp_path / "out"))
+        dagger.run(
+            [data], dagger.DAggerConfig(bc=bc, teacher="expert-wrist", rounds=1, episodes=1), str(tmp_path / "out")
+        )
     assert not (tmp_path / "out").exists()

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import run_main, run_python
 
 pytest.importorskip("stable_baselines3")
@@ -20,8 +19,17 @@ _run = run_main  # the scripts' logic, in this process; tiny_run (conftest) and 
 
 def test_a_run_carries_how_it_was_trained(tiny_run: Path) -> None:
     files = {p.name for p in tiny_run.iterdir()}
-    assert {"model.zip", "policy.pt", "run.json", "obs_norm.npz", "vecnormalize.pkl", "scorecards.json",
-            "scorecards.md", "learning_curve.csv", "checkpoints"} <= files
+    assert {
+        "model.zip",
+        "policy.pt",
+        "run.json",
+        "obs_norm.npz",
+        "vecnormalize.pkl",
+        "scorecards.json",
+        "scorecards.md",
+        "learning_curve.csv",
+        "checkpoints",
+    } <= files
     run = json.loads((tiny_run / "run.json").read_text())
     assert run["env"] == "fpgym/PumaPolish-v0" and run["residual"] and run["scale"] == 0.0005
     assert run["policy_period"] == 10 and run["env_kwargs"] == {"randomize": "train"} and run["obs_shape"] == [60]
@@ -43,8 +51,9 @@ def test_evaluate_scores_the_model_as_trained(tiny_run: Path, tmp_path: Path) ->
 
 
 def test_a_model_that_does_not_fit_is_refused(tiny_run: Path) -> None:
-    proc = _run("baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(tiny_run / "model.zip"),
-                check=False)
+    proc = _run(
+        "baselines/evaluate.py", "--env", "fpgym/Irb140Polish-v0", "--policy", str(tiny_run / "model.zip"), check=False
+    )
     assert proc.returncode == 2
     assert "was trained on fpgym/PumaPolish-v0, not fpgym/Irb140Polish-v0" in proc.stderr.splitlines()[-1]
 
@@ -61,14 +70,21 @@ def test_a_raw_model_with_other_observations_is_refused(tmp_path: Path) -> None:
     assert "expects observations of shape (13,)" in line and "fpgym/PumaPolish-v0" in line and "(45,)" in line
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--timesteps", "0"], "--timesteps must be >= 1"), (["--timesteps", "-5"], "--timesteps must be >= 1"),
-    (["--n-envs", "0"], "--n-envs must be >= 1"), (["--eval-episodes", "0"], "--eval-episodes must be >= 1"),
-    (["--eval-episodes", "21"], "--eval-episodes must be <= 20 (the validation seeds)"),
-    (["--env", "fpgym/NoSuch-v0"], "unknown env"), (["--set", "force_n=-3"], "force_n must be >= 0"),
-    (["--set", "randomize=test"], "--randomize"), (["--set", "wrist_sensor"], "KEY=VALUE"),
-    (["--set", "nosuch=1"], "takes no kwarg 'nosuch'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--timesteps", "0"], "--timesteps must be >= 1"),
+        (["--timesteps", "-5"], "--timesteps must be >= 1"),
+        (["--n-envs", "0"], "--n-envs must be >= 1"),
+        (["--eval-episodes", "0"], "--eval-episodes must be >= 1"),
+        (["--eval-episodes", "21"], "--eval-episodes must be <= 20 (the validation seeds)"),
+        (["--env", "fpgym/NoSuch-v0"], "unknown env"),
+        (["--set", "force_n=-3"], "force_n must be >= 0"),
+        (["--set", "randomize=test"], "--randomize"),
+        (["--set", "wrist_sensor"], "KEY=VALUE"),
+        (["--set", "nosuch=1"], "takes no kwarg 'nosuch'"),
+    ],
+)
 def test_bad_arguments_are_one_line_errors(args: list[str], message: str, tmp_path: Path) -> None:
     proc = _run("train.py", *args, "--out", str(tmp_path / "never"), check=False)
     assert proc.returncode == 2 and message in proc.stderr.splitlines()[-1], proc.stderr
@@ -84,8 +100,14 @@ def test_an_existing_run_is_not_overwritten(tiny_run: Path) -> None:
 
 def test_help_shows_the_defaults() -> None:
     text = run_python("train.py", "--help").stdout
-    for fragment in ("(default: ['fpgym/PumaPolish-v0'])", "PUMA 100000, IRB140 60000", "PUMA 10, a 100 Hz policy",
-                     "IRB140 task 0.5", "(default: 1)", "(default: ['sac'])"):
+    for fragment in (
+        "(default: ['fpgym/PumaPolish-v0'])",
+        "PUMA 100000, IRB140 60000",
+        "PUMA 10, a 100 Hz policy",
+        "IRB140 task 0.5",
+        "(default: 1)",
+        "(default: ['sac'])",
+    ):
         assert fragment in " ".join(text.split()), fragment
 
 
@@ -110,8 +132,18 @@ def test_warm_up_acts_with_a_zero_residual() -> None:
 def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Path) -> None:
     """baselines/learning_table.py: the expert and each method on the protocol's seeds, and the learning curves."""
     png, rows = tmp_path / "curves.png", tmp_path / "rows.json"
-    proc = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "1", "--workers", "1", "--png", str(png),
-                "--json", str(rows))
+    proc = _run(
+        "baselines/learning_table.py",
+        str(tiny_run),
+        "--episodes",
+        "1",
+        "--workers",
+        "1",
+        "--png",
+        str(png),
+        "--json",
+        str(rows),
+    )
     table = [line for line in proc.stdout.splitlines() if line.startswith("| PumaPolish-v0 |")]
     classical = ["expert", "expert-wrist", "privileged", "privileged-wrist"]  # the classical controllers
     assert [line.split("|")[2].strip() for line in table] == [*classical, "**strongest classical**", "tiny"]
@@ -122,7 +154,9 @@ def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Pa
     assert any(f"({p})" in strongest for p in classical)  # per metric, named
     episodes = json.loads(rows.read_text())
     assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [
-        *((p, 20_000, "test") for p in classical), ("tiny", 20_000, "test")]
+        *((p, 20_000, "test") for p in classical),
+        ("tiny", 20_000, "test"),
+    ]
     assert episodes[-1]["force_err_rms_n"] == pytest.approx(episodes[0]["force_err_rms_n"], rel=0.05)  # scale 5e-4
     assert png.stat().st_size > 10_000
     bad = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "0", check=False)

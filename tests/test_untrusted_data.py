@@ -20,7 +20,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-
 from conftest import REPO, load_script
 
 minari = pytest.importorskip("minari")
@@ -40,7 +39,9 @@ def marker(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     mark = tmp_path / "MARKER"
     (folder / "somemodule.py").write_text(
         f"open({str(mark)!r}, 'w').write('somemodule was imported')\n\n\nclass Entry:\n    pass\n\n\n"
-        "class W:\n    pass\n", encoding="utf-8")
+        "class W:\n    pass\n",
+        encoding="utf-8",
+    )
     monkeypatch.syspath_prepend(str(folder))
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(folder), str(REPO), os.environ.get("PYTHONPATH", "")]))
     sys.modules.pop("somemodule", None)
@@ -82,34 +83,42 @@ def edit_metadata(root: str, edit: Callable[[dict], None]) -> None:
 
 def spec_edit(key: str, **changes: object) -> Callable[[dict], None]:
     """An edit of the JSON string ``meta[key]`` (``env_spec``, ``eval_env_spec``)."""
+
     def edit(meta: dict) -> None:
         spec = json.loads(meta[key])
         spec.update(changes)
         meta[key] = json.dumps(spec)
+
     return edit
 
 
 def record_edit(**changes: object) -> Callable[[dict], None]:
     """An edit of the ``fpgym`` record (``env_kwargs`` merged into the record's)."""
+
     def edit(meta: dict) -> None:
         meta["fpgym"].update({k: v for k, v in changes.items() if k != "env_kwargs"})
         meta["fpgym"]["env_kwargs"].update(changes.get("env_kwargs", {}))
+
     return edit
 
 
 def both(*edits: Callable[[dict], None]) -> Callable[[dict], None]:
     """Several edits in turn."""
+
     def edit(meta: dict) -> None:
         for e in edits:
             e(meta)
+
     return edit
 
 
 def without(*keys: str) -> Callable[[dict], None]:
     """Drops keys of the metadata."""
+
     def edit(meta: dict) -> None:
         for key in keys:
             del meta[key]
+
     return edit
 
 
@@ -122,6 +131,7 @@ def assert_one_line_refusal(message: str, *fragments: str) -> None:
 
 
 # -- controls: the hostile files do run code when they reach gymnasium, Minari or pickle unchecked ----------------
+
 
 def test_control_gymnasium_imports_the_module_part_of_an_id(marker: Path) -> None:
     with pytest.raises(Exception):  # noqa: B017 - whatever gymnasium says once it has imported the module
@@ -147,27 +157,39 @@ DATASET_TAMPERS = {
     "module id in the env_spec": (spec_edit("env_spec", id=HOSTILE_ID), "env_spec names"),
     "foreign entry point": (spec_edit("env_spec", entry_point="somemodule:Entry"), "somemodule:Entry"),
     "foreign eval entry point": (spec_edit("eval_env_spec", entry_point="somemodule:Entry"), "eval_env_spec"),
-    "a stored wrapper": (spec_edit("env_spec", additional_wrappers=[
-        {"name": "W", "entry_point": "somemodule:W", "kwargs": {}}]), "wrappers"),
-    "no spaces, so Minari would build the env_spec": (both(without("observation_space", "action_space"), spec_edit(
-        "env_spec", id=HOSTILE_ID, entry_point="somemodule:Entry")), "no observation_space"),
+    "a stored wrapper": (
+        spec_edit("env_spec", additional_wrappers=[{"name": "W", "entry_point": "somemodule:W", "kwargs": {}}]),
+        "wrappers",
+    ),
+    "no spaces, so Minari would build the env_spec": (
+        both(
+            without("observation_space", "action_space"),
+            spec_edit("env_spec", id=HOSTILE_ID, entry_point="somemodule:Entry"),
+        ),
+        "no observation_space",
+    ),
     "unknown kwarg": (record_edit(env_kwargs={"bogus_kwarg": 1}), "bogus_kwarg"),
-    "unknown kwarg in the env_spec": (spec_edit("env_spec", kwargs={"robot": "irb140", "bogus_kwarg": 1}),
-                                      "bogus_kwarg"),
+    "unknown kwarg in the env_spec": (
+        spec_edit("env_spec", kwargs={"robot": "irb140", "bogus_kwarg": 1}),
+        "bogus_kwarg",
+    ),
     "another robot": (record_edit(env_kwargs={"robot": "puma"}), "robot='puma'"),
     "no fpgym record": (without("fpgym"), "no 'fpgym' record"),
     "another storage format": (lambda meta: meta.update(data_format="hdf5"), "data_format"),
-    "a space that is no Box": (lambda meta: meta.update(action_space=json.dumps(
-        {"type": "Discrete", "dtype": "int64", "start": 0, "n": 3})), "action_space"),
-    "a space of an unknown type": (lambda meta: meta.update(action_space=json.dumps({"type": "Evil"})),
-                                   "action_space unreadable"),
+    "a space that is no Box": (
+        lambda meta: meta.update(action_space=json.dumps({"type": "Discrete", "dtype": "int64", "start": 0, "n": 3})),
+        "action_space",
+    ),
+    "a space of an unknown type": (
+        lambda meta: meta.update(action_space=json.dumps({"type": "Evil"})),
+        "action_space unreadable",
+    ),
     "no episodes": (lambda meta: meta.update(total_episodes=0), "total_episodes"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(DATASET_TAMPERS))
-def test_tampered_dataset_metadata_are_refused_before_anything_is_imported(root: str, marker: Path,
-                                                                           case: str) -> None:
+def test_tampered_dataset_metadata_are_refused_before_anything_is_imported(root: str, marker: Path, case: str) -> None:
     from fpgym.learn.demonstrations import load
 
     edit, fragment = DATASET_TAMPERS[case]
@@ -178,11 +200,18 @@ def test_tampered_dataset_metadata_are_refused_before_anything_is_imported(root:
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("case", ["module id in the fpgym record", "no spaces, so Minari would build the env_spec",
-                                  "unknown kwarg", "foreign entry point"])
-def test_train_bc_refuses_a_tampered_dataset_in_one_line_before_training(root: str, marker: Path, tmp_path: Path,
-                                                                         capsys: pytest.CaptureFixture[str],
-                                                                         case: str) -> None:
+@pytest.mark.parametrize(
+    "case",
+    [
+        "module id in the fpgym record",
+        "no spaces, so Minari would build the env_spec",
+        "unknown kwarg",
+        "foreign entry point",
+    ],
+)
+def test_train_bc_refuses_a_tampered_dataset_in_one_line_before_training(
+    root: str, marker: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], case: str
+) -> None:
     train = load_script("baselines/train_bc.py")
     edit, fragment = DATASET_TAMPERS[case]
     edit_metadata(root, edit)
@@ -194,8 +223,9 @@ def test_train_bc_refuses_a_tampered_dataset_in_one_line_before_training(root: s
     assert not marker.exists()
 
 
-def test_a_bad_kwarg_value_is_refused_naming_it_before_training(root: str, tmp_path: Path,
-                                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_bad_kwarg_value_is_refused_naming_it_before_training(
+    root: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from fpgym.learn.demonstrations import load, recover_env
 
     edit_metadata(root, record_edit(env_kwargs={"max_time_s": -1.0}))
@@ -211,8 +241,9 @@ def test_a_bad_kwarg_value_is_refused_naming_it_before_training(root: str, tmp_p
     assert "minibatch MSE" not in captured.err and captured.out == "" and not out.exists()
 
 
-def test_missing_truncated_and_corrupt_datasets_are_refused_in_one_line(root: str, tmp_path: Path,
-                                                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_missing_truncated_and_corrupt_datasets_are_refused_in_one_line(
+    root: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from fpgym.learn.bc_training import BCConfig, train
     from fpgym.learn.demonstrations import load, transitions
 
@@ -220,8 +251,9 @@ def test_missing_truncated_and_corrupt_datasets_are_refused_in_one_line(root: st
         load("fpgym/Irb140Polish/expert-none-v3", root)
     assert_one_line_refusal(str(missing.value), "expert-none-v3")
     script = load_script("baselines/train_bc.py")
-    assert script.main(["--env", IRB, "--path", root, "--dataset", "fpgym/Irb140Polish/expert-none-v3",
-                        "--no-eval"]) == 2
+    assert (
+        script.main(["--env", IRB, "--path", root, "--dataset", "fpgym/Irb140Polish/expert-none-v3", "--no-eval"]) == 2
+    )
     assert_one_line_refusal(capsys.readouterr().err, "expert-none-v3", "collect_demos.py")
 
     episode = Path(root, DATASET_ID, "data", "0", "part-0.arrow")
@@ -281,19 +313,37 @@ def test_collect_leaves_no_half_written_dataset(tmp_path: Path, monkeypatch: pyt
         load(DATASET_ID, root)
 
 
-def test_collect_demos_checks_every_env_before_collecting(root: str, tmp_path: Path,
-                                                          capsys: pytest.CaptureFixture[str]) -> None:
+def test_collect_demos_checks_every_env_before_collecting(
+    root: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     collect = load_script("baselines/collect_demos.py")
     deburr = os.path.join(root, "fpgym", "Irb140Deburr")
     # the polish dataset exists already: refused before the deburr one (listed first) collects anything
-    assert collect.main(["--env", "fpgym/Irb140Deburr-v0", IRB, "--episodes", "1", "--seed", "5", "--path", root,
-                         "--set", "max_time_s=1.0"]) == 2
+    assert (
+        collect.main(
+            [
+                "--env",
+                "fpgym/Irb140Deburr-v0",
+                IRB,
+                "--episodes",
+                "1",
+                "--seed",
+                "5",
+                "--path",
+                root,
+                "--set",
+                "max_time_s=1.0",
+            ]
+        )
+        == 2
+    )
     captured = capsys.readouterr()
     assert_one_line_refusal(captured.err, IRB, "exists already")
     assert captured.out == "" and not os.path.exists(deburr)
     fresh = str(tmp_path / "fresh")
-    assert collect.main(["--env", IRB, "--episodes", "1", "--seed", "5", "--path", fresh,
-                         "--set", "max_time_s=-1.0"]) == 2
+    assert (
+        collect.main(["--env", IRB, "--episodes", "1", "--seed", "5", "--path", fresh, "--set", "max_time_s=-1.0"]) == 2
+    )
     assert_one_line_refusal(capsys.readouterr().err, IRB, "max_time_s must be in (0, 3600]")
     assert not os.path.exists(os.path.join(fresh, DATASET_ID))
     with pytest.raises(SystemExit) as exit_:
@@ -313,10 +363,21 @@ def good_npz(tmp_path: Path) -> str:
     from fpgym.policies.bc_policy import BCPolicy
 
     rng = np.random.default_rng(0)
-    layers = [(rng.normal(size=(OBS, HIDDEN)), rng.normal(size=HIDDEN)),
-              (rng.normal(size=(HIDDEN, ACT)), rng.normal(size=ACT))]
-    policy = BCPolicy(layers, np.zeros(OBS), np.ones(OBS), np.zeros(ACT), np.full(ACT, 0.1), -np.ones(ACT),
-                      np.ones(ACT), "relu", {"env_id": IRB, "env_kwargs": IRB_KWARGS})
+    layers = [
+        (rng.normal(size=(OBS, HIDDEN)), rng.normal(size=HIDDEN)),
+        (rng.normal(size=(HIDDEN, ACT)), rng.normal(size=ACT)),
+    ]
+    policy = BCPolicy(
+        layers,
+        np.zeros(OBS),
+        np.ones(OBS),
+        np.zeros(ACT),
+        np.full(ACT, 0.1),
+        -np.ones(ACT),
+        np.ones(ACT),
+        "relu",
+        {"env_id": IRB, "env_kwargs": IRB_KWARGS},
+    )
     return policy.save(str(tmp_path / "good.npz"))
 
 
@@ -342,18 +403,22 @@ def rewrite(source: str, target: Path, change: Callable[[dict], None]) -> str:
 
 def set_meta(**changes: object) -> Callable[[dict], None]:
     """A change of the file's ``meta`` JSON (``info`` keys merged into its ``info``)."""
+
     def change(arrays: dict) -> None:
         meta = json.loads(str(arrays["meta"]))
         meta.update({k: v for k, v in changes.items() if k != "info"})
         meta["info"].update(changes.get("info", {}))
         arrays["meta"] = np.array(json.dumps(meta))
+
     return change
 
 
 def set_array(name: str, value: Callable[[np.ndarray], np.ndarray]) -> Callable[[dict], None]:
     """A change of one array."""
+
     def change(arrays: dict) -> None:
         arrays[name] = value(arrays.get(name))
+
     return change
 
 
@@ -375,10 +440,14 @@ NPZ_TAMPERS: dict[str, tuple[Callable[[Path], Callable[[dict], None]], str]] = {
     "NaN weights": (lambda m: set_array("w0", nan_at_first), "not finite"),
     "a zero scale": (lambda m: set_array("obs_std", np.zeros_like), "obs_std"),
     "integer weights": (lambda m: set_array("w0", lambda w: w.astype(np.int64)), "must be float"),
-    "a pickled object array": (lambda m: set_array("w0", lambda w: np.array([OpensTheMarker(m)], dtype=object)),
-                               "allow_pickle=False"),
-    "a pickled meta": (lambda m: set_array("meta", lambda w: np.array([OpensTheMarker(m)], dtype=object)),
-                       "allow_pickle=False"),
+    "a pickled object array": (
+        lambda m: set_array("w0", lambda w: np.array([OpensTheMarker(m)], dtype=object)),
+        "allow_pickle=False",
+    ),
+    "a pickled meta": (
+        lambda m: set_array("meta", lambda w: np.array([OpensTheMarker(m)], dtype=object)),
+        "allow_pickle=False",
+    ),
     "another format": (lambda m: set_meta(format=99), "format"),
     "too many layers": (lambda m: set_meta(layers=3), "arrays missing: b2, w2"),
     "an unknown activation": (lambda m: set_meta(activation="evil"), "activation"),
@@ -386,8 +455,9 @@ NPZ_TAMPERS: dict[str, tuple[Callable[[Path], Callable[[dict], None]], str]] = {
 
 
 @pytest.mark.parametrize("case", sorted(NPZ_TAMPERS))
-def test_tampered_bc_files_are_refused_in_one_line(good_npz: str, tmp_path: Path, marker: Path, case: str,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_tampered_bc_files_are_refused_in_one_line(
+    good_npz: str, tmp_path: Path, marker: Path, case: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     from fpgym.policies.bc_policy import BCPolicy
 
     make, fragment = NPZ_TAMPERS[case]
@@ -401,21 +471,27 @@ def test_tampered_bc_files_are_refused_in_one_line(good_npz: str, tmp_path: Path
     assert not marker.exists()
 
 
-def test_control_a_pickled_array_does_run_code_when_pickles_are_allowed(good_npz: str, tmp_path: Path,
-                                                                        marker: Path) -> None:
+def test_control_a_pickled_array_does_run_code_when_pickles_are_allowed(
+    good_npz: str, tmp_path: Path, marker: Path
+) -> None:
     path = rewrite(good_npz, tmp_path / "tampered.npz", NPZ_TAMPERS["a pickled object array"][0](marker))
     with np.load(path, allow_pickle=True) as data:
         data["w0"]
     assert marker.exists()
 
 
-def test_truncated_and_foreign_bc_files_are_refused_in_one_line(good_npz: str, tmp_path: Path,
-                                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_truncated_and_foreign_bc_files_are_refused_in_one_line(
+    good_npz: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from fpgym.policies.bc_policy import BCPolicy
 
     data = Path(good_npz).read_bytes()
-    cases = {"half.npz": data[: len(data) // 2], "tail.npz": data[: len(data) - 10], "text.npz": b"not a zip\n",
-             "empty.npz": b""}
+    cases = {
+        "half.npz": data[: len(data) // 2],
+        "tail.npz": data[: len(data) - 10],
+        "text.npz": b"not a zip\n",
+        "empty.npz": b"",
+    }
     train = load_script("baselines/train_bc.py")
     for name, content in cases.items():
         path = tmp_path / name
@@ -429,16 +505,18 @@ def test_truncated_and_foreign_bc_files_are_refused_in_one_line(good_npz: str, t
     assert_one_line_refusal(capsys.readouterr().err, "none.npz", "no BC policy file")
 
 
-def test_a_bc_file_for_another_env_or_a_bad_value_is_refused_before_scoring(good_npz: str, tmp_path: Path,
-                                                                            capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_bc_file_for_another_env_or_a_bad_value_is_refused_before_scoring(
+    good_npz: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     train = load_script("baselines/train_bc.py")
     bad_value = rewrite(good_npz, tmp_path / "value.npz", set_meta(info={"env_kwargs": {"max_time_s": -1.0}}))
     assert train.main(["--load", bad_value, "--episodes", "1"]) == 2
     captured = capsys.readouterr()
     assert_one_line_refusal(captured.err, bad_value, "max_time_s must be in (0, 3600]")
     assert captured.out == ""  # nothing scored
-    other = rewrite(good_npz, tmp_path / "other.npz", set_meta(info={"env_id": "fpgym/PumaPolish-v0",
-                                                                     "env_kwargs": {}}))
+    other = rewrite(
+        good_npz, tmp_path / "other.npz", set_meta(info={"env_id": "fpgym/PumaPolish-v0", "env_kwargs": {}})
+    )
     assert train.main(["--load", other, "--episodes", "1"]) == 2
     assert_one_line_refusal(capsys.readouterr().err, other, "another env")
 
@@ -476,16 +554,49 @@ def test_the_scripts_refuse_in_one_stderr_line(root: str, tmp_path: Path, marker
     and one line."""
     edit_metadata(root, record_edit(env_id=HOSTILE_ID))
     out = tmp_path / "bc.npz"
-    run = subprocess.run([sys.executable, str(REPO / "baselines" / "train_bc.py"), "--env", IRB, "--path", root,
-                          "--out", str(out), "--steps", "5", "--no-eval"], capture_output=True, text=True,
-                         cwd=tmp_path, timeout=300)
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "baselines" / "train_bc.py"),
+            "--env",
+            IRB,
+            "--path",
+            root,
+            "--out",
+            str(out),
+            "--steps",
+            "5",
+            "--no-eval",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert run.returncode == 2, run.stderr
     assert_one_line_refusal(run.stderr, metadata_file(root), "not a registered fpgym id")
     assert run.stdout == "" and not out.exists() and not marker.exists()
     fresh = str(tmp_path / "fresh")
-    run = subprocess.run([sys.executable, str(REPO / "baselines" / "collect_demos.py"), "--env", IRB, "--episodes",
-                          "1", "--seed", "5", "--path", fresh, "--set", "max_time_s=-1.0"], capture_output=True,
-                         text=True, cwd=tmp_path, timeout=300)
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "baselines" / "collect_demos.py"),
+            "--env",
+            IRB,
+            "--episodes",
+            "1",
+            "--seed",
+            "5",
+            "--path",
+            fresh,
+            "--set",
+            "max_time_s=-1.0",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert run.returncode == 2, run.stderr
     assert_one_line_refusal(run.stderr, IRB, "max_time_s must be in (0, 3600]")
     assert run.stdout == "" and not os.path.exists(os.path.join(fresh, DATASET_ID))

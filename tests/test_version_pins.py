@@ -35,9 +35,11 @@ def test_the_experts_scorecard_is_the_pinned_one(pinned: dict, env_id: str) -> N
 
 def test_every_registered_id_has_a_pin_and_every_pin_an_id(pinned: dict) -> None:
     ids = fpgym.registered_ids()
-    assert sorted(pinned["pins"]) == sorted(ids), ("run `python -m fpgym.tools.pins --write`: pins for "
-                                                   f"{sorted(set(ids) - set(pinned['pins']))} are missing, "
-                                                   f"{sorted(set(pinned['pins']) - set(ids))} are stale")
+    assert sorted(pinned["pins"]) == sorted(ids), (
+        "run `python -m fpgym.tools.pins --write`: pins for "
+        f"{sorted(set(ids) - set(pinned['pins']))} are missing, "
+        f"{sorted(set(pinned['pins']) - set(ids))} are stale"
+    )
     for env_id in ids:
         cases = [(c["seed"], c["level"]) for c in pinned["pins"][env_id]["cases"]]
         assert cases == list(pins.CASES)
@@ -56,7 +58,7 @@ def test_a_moved_figure_fails_saying_how_to_bump_or_repin(pinned: dict) -> None:
     measured[0]["figures"]["success"] = not measured[0]["figures"]["success"]
     (problem,) = pins.check_id("fpgym/PumaInsert-v0", pinned, measured)
     assert "force_err_rms_n" in problem and "success" in problem and "\n" not in problem
-    assert "rename envs/PumaInsert-v0.toml to envs/PumaInsert-v1.toml with id = \"fpgym/PumaInsert-v1\"" in problem
+    assert 'rename envs/PumaInsert-v0.toml to envs/PumaInsert-v1.toml with id = "fpgym/PumaInsert-v1"' in problem
     assert "`python -m fpgym.tools.pins --repin fpgym/PumaInsert-v0` and justify that in CHANGELOG.md" in problem
     assert f"Pinned on {pinned['platform']['machine']} with mujoco {pinned['platform']['mujoco']}" in problem
 
@@ -65,7 +67,8 @@ def test_the_tolerance_passes_rounding_and_nothing_more() -> None:
     base = {"a": 0.123456789, "b": 1e-6, "c": None, "d": True, "n": 440}
     assert pins.differences(base, {**base, "a": 0.123456789 * (1 + 1e-12), "b": 1e-6 + 1e-13}) == []
     assert pins.differences(base, {**base, "a": 0.123456789 * (1 + 1e-8)}) == [
-        f"a 0.123456789 -> {0.123456789 * (1 + 1e-8)!r}"]
+        f"a 0.123456789 -> {0.123456789 * (1 + 1e-8)!r}"
+    ]
     assert pins.differences(base, {**base, "b": 1e-6 + 1e-11}) != []  # absolute: a µm figure moved by 10 pm
     assert pins.differences(base, {**base, "c": 0.0}) != []  # nan pinned, a number measured
     assert pins.differences(base, {**base, "d": 1}) != []  # a bool is not a number
@@ -112,8 +115,11 @@ def test_the_script_pins_checks_repins_and_drops(tmp_path: Path, capsys: pytest.
     err = capsys.readouterr().err
     assert "return" in err and "fpgym/Irb140Polish-v9 is pinned but not registered" in err
     every = pins.read_pins(PIN_FILE)  # every id pinned: --write measures nothing, but drops the stale id
-    file.write_text(json.dumps({**every, "pins": {**every["pins"], IRB: data["pins"][IRB],
-                                                  "fpgym/Irb140Polish-v9": data["pins"][IRB]}}))
+    file.write_text(
+        json.dumps(
+            {**every, "pins": {**every["pins"], IRB: data["pins"][IRB], "fpgym/Irb140Polish-v9": data["pins"][IRB]}}
+        )
+    )
     assert pins.main(["--file", str(file), "--write"]) == 0
     assert "dropped the pin of fpgym/Irb140Polish-v9" in capsys.readouterr().out
     after = json.loads(file.read_text())

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import gymnasium as gym
 import pytest
+from conftest import load_script, per_id
 
 import fpgym
-from conftest import load_script, per_id
 from fpgym.env import resolved_kwargs
 from fpgym.registration import current_id, env_version, split_version
 
@@ -118,16 +118,21 @@ def test_a_run_of_another_version_is_refused_in_one_line(tiny_run: Path, tmp_pat
         load_run(str(run))
     text = str(info.value)
     assert "\n" not in text
-    assert (f"{run / 'model.zip'}: run.json: trained on fpgym/PumaPolish-v1 (fpgym 9.9.0) but evaluating "
-            f"fpgym/PumaPolish-v0 (fpgym {fpgym.__version__}); evaluate.py --allow-version-mismatch") in text
+    assert (
+        f"{run / 'model.zip'}: run.json: trained on fpgym/PumaPolish-v1 (fpgym 9.9.0) but evaluating "
+        f"fpgym/PumaPolish-v0 (fpgym {fpgym.__version__}); evaluate.py --allow-version-mismatch"
+    ) in text
 
 
 def test_a_run_of_other_resolved_kwargs_is_refused_naming_them(tiny_run: Path, tmp_path: Path) -> None:
     from fpgym.policies.saved_run import RunFileError, load_run
 
     run = _edited(tiny_run, tmp_path, _other_default)
-    with pytest.raises(RunFileError, match=r"with other resolved kwargs than fpgym/PumaPolish-v0 here .*"
-                       r"timestep=0.0002, here 0.0001; old_knob=3 \(a kwarg it no longer takes\)") as info:
+    with pytest.raises(
+        RunFileError,
+        match=r"with other resolved kwargs than fpgym/PumaPolish-v0 here .*"
+        r"timestep=0.0002, here 0.0001; old_knob=3 \(a kwarg it no longer takes\)",
+    ) as info:
         load_run(str(run))
     assert "\n" not in str(info.value)
     camera = _edited(tiny_run, tmp_path / "camera", lambda r: r["env_kwargs_resolved"].update(camera="closeup"))
@@ -146,8 +151,9 @@ def test_an_unversioned_run_is_refused_and_allowed_with_a_warning(tiny_run: Path
     assert policy.spec.env == PUMA and policy.versions == {}
 
 
-def test_allowed_a_run_of_another_version_acts_in_the_current_one(tiny_run: Path, tmp_path: Path,
-                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+def test_allowed_a_run_of_another_version_acts_in_the_current_one(
+    tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from fpgym.policies.saved_run import load_run
     from fpgym.policies.versions import ALLOW_ENV, VersionMismatchWarning
 
@@ -182,8 +188,9 @@ def _evaluate(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str, str]
     return code, out.out, out.err
 
 
-def test_evaluate_refuses_a_mismatch_and_evaluates_it_under_the_flag(tiny_run: Path, tmp_path: Path,
-                                                                      capsys: pytest.CaptureFixture) -> None:
+def test_evaluate_refuses_a_mismatch_and_evaluates_it_under_the_flag(
+    tiny_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     run = _edited(tiny_run, tmp_path, _unversioned)
     rows = str(tmp_path / "rows.jsonl")
     code, _, err = _evaluate(capsys, "--policy", str(run), "--rows", rows)

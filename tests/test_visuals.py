@@ -11,9 +11,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from conftest import per_id, short_kwargs
 
 import fpgym
-from conftest import short_kwargs, per_id
 
 SHORT = dict(duration_s=0.2, ramp_s=0.05)  # the PUMA polish env, for the plot tests
 
@@ -22,8 +22,13 @@ def _rerun(*args: str) -> str:
     """What the ``rerun`` CLI (the one :func:`fpgym.wrappers.rerun_recorder.optimize_rrd` runs) prints."""
     from fpgym.wrappers.rerun_recorder import rerun_command
 
-    return subprocess.run([*rerun_command(), *args], capture_output=True, text=True, check=True,
-                          env={**os.environ, "RERUN_ANALYTICS": "0"}).stdout
+    return subprocess.run(
+        [*rerun_command(), *args],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    ).stdout
 
 
 def _expert_episode(env: gym.Env) -> None:
@@ -102,8 +107,23 @@ def test_evaluate_cli_writes_rerun_and_plots(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     script = Path(__file__).resolve().parents[1] / "baselines" / "evaluate.py"
     rrd, plots = tmp_path / "eval.rrd", tmp_path / "plots"
-    subprocess.run([sys.executable, str(script), "--policy", "expert", "--rerun", str(rrd), "--plots", str(plots),
-                    "--set", "duration_s=0.2", "ramp_s=0.05"], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            str(script),
+            "--policy",
+            "expert",
+            "--rerun",
+            str(rrd),
+            "--plots",
+            str(plots),
+            "--set",
+            "duration_s=0.2",
+            "ramp_s=0.05",
+        ],
+        check=True,
+        capture_output=True,
+    )
     assert rrd.stat().st_size > 10_000 and len(list(plots.glob("*.png"))) == 1
 
 

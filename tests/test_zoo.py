@@ -11,9 +11,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import REPO
 
 import fpgym
-from conftest import REPO
 from fpgym.eval.protocol import EVAL_SEEDS
 
 rl_zoo3 = pytest.importorskip("rl_zoo3")
@@ -26,8 +26,26 @@ CONF = REPO / "hyperparams" / "fpgym_sac.yml"
 def zoo_train(folder: Path, *args: str, env_id: str = IRB) -> Path:
     """Runs ``python -m rl_zoo3.train`` (SAC, no evaluation, seed 0, one thread; the IRB140 polish id unless told)
     in a subprocess with its log folder in ``folder``; returns the run folder."""
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", env_id, "--eval-freq", "-1", "-f",
-           str(folder / "logs"), "--seed", "0", "--num-threads", "1", "--device", "cpu", *args]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "sac",
+        "--env",
+        env_id,
+        "--eval-freq",
+        "-1",
+        "-f",
+        str(folder / "logs"),
+        "--seed",
+        "0",
+        "--num-threads",
+        "1",
+        "--device",
+        "cpu",
+        *args,
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     done = subprocess.run(cmd, cwd=folder, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
@@ -55,14 +73,15 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     from stable_baselines3 import SAC
 
     from fpgym.eval.runner import rollout
+    from fpgym.learn.zoo import export, run_spec
     from fpgym.policies.saved_run import load_run
     from fpgym.wrappers import Residual
-    from fpgym.learn.zoo import export, run_spec
 
     shipped = yaml.safe_load(CONF.read_text())
     assert set(shipped) == set(fpgym.registered_ids())  # an entry for every id
-    run = zoo_train(tmp_path, "--gym-packages", "fpgym.learn.zoo", "-conf", str(CONF), "-n", "300",
-                    "-params", "learning_starts:100")  # 300 policy steps, 200 of them learning
+    run = zoo_train(
+        tmp_path, "--gym-packages", "fpgym.learn.zoo", "-conf", str(CONF), "-n", "300", "-params", "learning_starts:100"
+    )  # 300 policy steps, 200 of them learning
     assert (run / NAME / "vecnormalize.pkl").is_file()  # observations normalised
     model = SAC.load(run / f"{NAME}.zip", device="cpu")
     assert model.num_timesteps >= 300
@@ -70,7 +89,13 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     assert model.observation_space.shape == residual.observation_space.shape != gym.make(IRB).observation_space.shape
     spec, _, _ = run_spec(str(run))
     assert (spec.env, spec.residual, spec.scale, spec.policy_period, spec.algo, spec.space) == (
-        IRB, True, 0.5, 1, "sac", "task")  # train.py's IRB140 defaults: the expert's own terms
+        IRB,
+        True,
+        0.5,
+        1,
+        "sac",
+        "task",
+    )  # train.py's IRB140 defaults: the expert's own terms
     assert spec.reward_force_scale_n == 0.05
     assert spec.env_kwargs == {"randomize": "train"}
     path = export(str(run), str(tmp_path / "export"))
@@ -78,8 +103,9 @@ def test_residual_run_from_the_shipped_hyperparameters(tmp_path: Path) -> None:
     assert policy.spec is not None and policy.spec.obs_shape == model.observation_space.shape
     assert policy._norm is not None  # the zoo's VecNormalize statistics came along
     obs = np.zeros(model.observation_space.shape)
-    assert np.array_equal(policy(obs), model.predict(np.clip((obs - policy._norm[0]) * policy._norm[1], -10, 10),
-                                                     deterministic=True)[0])
+    assert np.array_equal(
+        policy(obs), model.predict(np.clip((obs - policy._norm[0]) * policy._norm[1], -10, 10), deterministic=True)[0]
+    )
     row, _ = rollout(IRB, path, EVAL_SEEDS[0], {"randomize": "test", "max_time_s": 1.0})
     assert row["policy"] == path and 0 < row["steps"] <= 34 and "success" in row
 

@@ -4,7 +4,8 @@ paper's law).
 ``τ = τ_model + Jᵀ [K e + D ė] + n_d`` where ``e`` stacks the TCP position error and the orientation error
 (world axes), ``K`` is zero along the surface normal (so the normal force is the feedforward ``n_d``, not a
 position error times a stiffness), and ``τ_model`` is the inverse dynamics of the reference motion in the
-controller's model, drives included (:func:`drive_friction_torque` plus the reflected rotor inertia). The torque is turned into armature voltages by :func:`drive_voltage`. Pure functions: state and
+controller's model, drives included (:func:`drive_friction_torque` plus the reflected rotor inertia). The torque is
+turned into armature voltages by :func:`drive_voltage`. Pure functions: state and
 reference in, command out.
 """
 

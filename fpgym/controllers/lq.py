@@ -40,7 +40,8 @@ class DriveGains:
 
 PRINTED_GAINS = DriveGains(
     d_lambda=(1.224e3, 0.1, 1.8),  # [FZ] §6, decoded (docs/torque_split.md, "Parameters and printed gains")
-    # [FZ] §6, decoded; signs as printed: opposite to the LQ design (docs/torque_split.md, "Inconsistencies in the paper")
+    # [FZ] §6, decoded; signs as printed: opposite to the LQ design (docs/torque_split.md, "Inconsistencies in the
+    # paper")
     d_en=(0.0, 4e-4, 2e-3),
     source="Filaretov & Zuev 2013, printed",
 )

@@ -30,12 +30,14 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a ⊗ b."""
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return np.array([
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ])
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
@@ -74,11 +76,13 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion."""
     w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def orientation_error(q_d: np.ndarray, q_r: np.ndarray) -> np.ndarray:
@@ -109,8 +113,9 @@ class ForceLaw:
         self.integral = np.zeros(3)
         self.u = np.zeros(3)
 
-    def __call__(self, f_d: np.ndarray, f_e: np.ndarray, r_e: np.ndarray, active: bool = True,
-                 gain: np.ndarray | None = None) -> np.ndarray:
+    def __call__(
+        self, f_d: np.ndarray, f_e: np.ndarray, r_e: np.ndarray, active: bool = True, gain: np.ndarray | None = None
+    ) -> np.ndarray:
         """The base-frame displacement ``p_c = R_e u_f`` [m] (inputs forced to zero when not ``active``).
 
         Args:
@@ -156,7 +161,9 @@ class MomentLaw:
         self.integral = np.zeros(3)
         self.q_r = np.asarray(q_undeformed, float) / np.linalg.norm(q_undeformed)
 
-    def __call__(self, mu_d: np.ndarray, mu_e: np.ndarray, r_e: np.ndarray, q_d: np.ndarray, active: bool = True) -> np.ndarray:
+    def __call__(
+        self, mu_d: np.ndarray, mu_e: np.ndarray, r_e: np.ndarray, q_d: np.ndarray, active: bool = True
+    ) -> np.ndarray:
         """The commanded orientation Q_r after one period (unit quaternion).
 
         Args:

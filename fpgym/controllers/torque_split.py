@@ -158,7 +158,11 @@ class TorqueSplitController:
         self.dt = float(control_dt)
         drives = robot.drives
         arr = lambda f: np.array([f(d) for d in drives], dtype=float)  # noqa: E731
-        self.ri, self.km, self.kc = arr(lambda d: d.gear), arr(lambda d: d.torque_const), arr(lambda d: d.back_emf_const)
+        self.ri, self.km, self.kc = (
+            arr(lambda d: d.gear),
+            arr(lambda d: d.torque_const),
+            arr(lambda d: d.back_emf_const),
+        )
         self.ku, self.L, self.R = arr(lambda d: d.amp_gain), arr(lambda d: d.inductance), arr(lambda d: d.resistance)
         self.J, self.kv, self.mdf = arr(lambda d: d.rotor_inertia), arr(lambda d: d.viscous), arr(lambda d: d.coulomb)
         self.model = build_pinocchio(robot)
@@ -198,8 +202,21 @@ class TorqueSplitController:
         self._buffers = self._kernel_buffers() if self.compiled else None
         self.reset()
 
-    _SIGNALS = ("e1", "e2", "omegadot", "omegadot_d", "n_hat", "nd", "omega_d", "x3d_prev", "t_load", "t_load_prev",
-                "excess*omegadot", "dhs*omegadot", "excess*omegadot_prev")
+    _SIGNALS = (
+        "e1",
+        "e2",
+        "omegadot",
+        "omegadot_d",
+        "n_hat",
+        "nd",
+        "omega_d",
+        "x3d_prev",
+        "t_load",
+        "t_load_prev",
+        "excess*omegadot",
+        "dhs*omegadot",
+        "excess*omegadot_prev",
+    )
 
     def _nominal_law_coefficients(self) -> np.ndarray:
         """Law (16) and the correction unit (20) of the nominal variants as one linear map, for every step but
@@ -214,8 +231,21 @@ class TorqueSplitController:
         cr, cl = (self._corr_r, self._corr_l) if self.config.correction else (0.0 * self.R, 0.0 * self.R)
         jerk = cl if self.config.jerk_term else 0.0 * cl
         k33 = d3en * (a33 - 1.0 / dt)
-        coef = [-d1, -d2, -d3 * jn, d3 * jn + k33 * jn, -(d3 + d2en * a23), d3 + d2en * a23 + k33, d3en * a32,
-                d3en / dt, cr + cl, -cl, cr + jerk, cl, -jerk]
+        coef = [
+            -d1,
+            -d2,
+            -d3 * jn,
+            d3 * jn + k33 * jn,
+            -(d3 + d2en * a23),
+            d3 + d2en * a23 + k33,
+            d3en * a32,
+            d3en / dt,
+            cr + cl,
+            -cl,
+            cr + jerk,
+            cl,
+            -jerk,
+        ]
         assert len(coef) == len(self._SIGNALS)
         n = len(self.J)
         return np.array([np.broadcast_to(c, (n,)) for c in coef], dtype=float)
@@ -237,17 +267,39 @@ class TorqueSplitController:
         cfg = self.config
         n = len(self.J)
         params = np.zeros((18, n))
-        rows = {kn.P_RI: self.ri, kn.P_INV_RI: self._inv_ri, kn.P_INV_RI2: self._inv_ri2, kn.P_KM: self.km,
-                kn.P_J: self.J, kn.P_KV: self.kv, kn.P_MDF: self.mdf, kn.P_ARM: self._armature, kn.P_JN: self.jn,
-                kn.P_D1: self.d1, kn.P_D2: self.d2, kn.P_D3: self.d3, kn.P_D2EN: self.d2en, kn.P_D3EN: self.d3en,
-                kn.P_A23: self._a23_nominal, kn.P_A32: self._a32, kn.P_A33: self._a33, kn.P_CR: self._corr_r}
+        rows = {
+            kn.P_RI: self.ri,
+            kn.P_INV_RI: self._inv_ri,
+            kn.P_INV_RI2: self._inv_ri2,
+            kn.P_KM: self.km,
+            kn.P_J: self.J,
+            kn.P_KV: self.kv,
+            kn.P_MDF: self.mdf,
+            kn.P_ARM: self._armature,
+            kn.P_JN: self.jn,
+            kn.P_D1: self.d1,
+            kn.P_D2: self.d2,
+            kn.P_D3: self.d3,
+            kn.P_D2EN: self.d2en,
+            kn.P_D3EN: self.d3en,
+            kn.P_A23: self._a23_nominal,
+            kn.P_A32: self._a32,
+            kn.P_A33: self._a33,
+            kn.P_CR: self._corr_r,
+        }
         for row, values in rows.items():
             params[row] = values
-        value = {kn.C_DT: self.dt, kn.C_INV_CS: self._inv_coulomb_speed,
-                 kn.C_ACCEL_ORDER: 1.0 if cfg.accel_order == 1 else 2.0,
-                 kn.C_SIGN_MEASURED: 1.0 if cfg.friction_sign == "measured" else 0.0, kn.C_KI: cfg.force_ki,
-                 kn.C_KP: cfg.force_kp, kn.C_CORRECTION: 1.0 if cfg.correction else 0.0,
-                 kn.C_GATE: cfg.contact_gate_n, kn.C_INTEGRAL_MAX: cfg.force_integral_max_ns}
+        value = {
+            kn.C_DT: self.dt,
+            kn.C_INV_CS: self._inv_coulomb_speed,
+            kn.C_ACCEL_ORDER: 1.0 if cfg.accel_order == 1 else 2.0,
+            kn.C_SIGN_MEASURED: 1.0 if cfg.friction_sign == "measured" else 0.0,
+            kn.C_KI: cfg.force_ki,
+            kn.C_KP: cfg.force_kp,
+            kn.C_CORRECTION: 1.0 if cfg.correction else 0.0,
+            kn.C_GATE: cfg.contact_gate_n,
+            kn.C_INTEGRAL_MAX: cfg.force_integral_max_ns,
+        }
         config = np.array([value[c] for c in kn.CONFIG])
         geo = kn.geometry_table(self.model, self.fid)
         return kn.KernelBuffers.allocate(n, geo, params, self._nominal_law_coefficients(), config)
@@ -296,17 +348,23 @@ class TorqueSplitController:
         kn = _kn
         if b.vals[kn.S_SAMPLES] == 0.0:
             return {}
-        return {"n_hat": b.mem[kn.W_NHAT].copy(), "force_hat_n": float(b.vals[kn.S_FORCE_HAT]),
-                "omegadot": b.mem[kn.W_OMEGADOT].copy()}
+        return {
+            "n_hat": b.mem[kn.W_NHAT].copy(),
+            "force_hat_n": float(b.vals[kn.S_FORCE_HAT]),
+            "omegadot": b.mem[kn.W_OMEGADOT].copy(),
+        }
 
     @last.setter
     def last(self, value: dict[str, np.ndarray | float]) -> None:
         self._last = value
 
-    def desired_joint_torques(self, q_d: np.ndarray, force_n: float, friction: float, velocity: np.ndarray) -> np.ndarray:
+    def desired_joint_torques(
+        self, q_d: np.ndarray, force_n: float, friction: float, velocity: np.ndarray
+    ) -> np.ndarray:
         """Recursion (23) with the friction-deflected force (24) at the reference configuration [N·m, joint side].
 
-        In base-frame coordinates the recursion's rotations cancel: ``f_i = f``, ``n_i = n_{i+1} + (p_{i+1} − p_i) × f``,
+        In base-frame coordinates the recursion's rotations cancel: ``f_i = f``, ``n_i = n_{i+1} + (p_{i+1} − p_i) ×
+        f``,
         so ``τ_i = z_i · ((p_tool − p_i) × f) = (z_i × (p_tool − p_i)) · f`` — the linear column of the geometric
         Jacobian dotted with the force. It is evaluated that way (one Pinocchio call); the literal recursion
         :func:`joint_torques_recursion` gives the same numbers (tested to 1e-10 N·m).
@@ -319,7 +377,11 @@ class TorqueSplitController:
         return jac[:3].T @ force_world
 
     def _model_terms(
-        self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, coupling_accel: np.ndarray | None,
+        self,
+        q: np.ndarray,
+        omega: np.ndarray,
+        current: np.ndarray,
+        coupling_accel: np.ndarray | None,
         omega_sign: np.ndarray,
     ) -> dict[str, np.ndarray]:
         """Motor acceleration estimate and the controller model's load terms (motor side): ``docs/torque_split.md``,
@@ -366,8 +428,15 @@ class TorqueSplitController:
 
     def _remember(self, omega: np.ndarray, t: dict[str, np.ndarray], **extra: np.ndarray) -> None:
         prev = self._prev
-        self._prev = {"omega": omega.copy(), "omega2": None if prev is None else prev["omega"],
-                      "omegadot": t["omegadot"], "hs": t["hs"], "ms": t.get("ms"), "t_load": t["t_load"], **extra}
+        self._prev = {
+            "omega": omega.copy(),
+            "omega2": None if prev is None else prev["omega"],
+            "omegadot": t["omegadot"],
+            "hs": t["hs"],
+            "ms": t.get("ms"),
+            "t_load": t["t_load"],
+            **extra,
+        }
 
     def correction_only(self, u: np.ndarray, q: np.ndarray, omega: np.ndarray, current: np.ndarray) -> np.ndarray:
         """The correction unit alone: Ũ that makes the loaded drives follow the nominal drive (19) under the
@@ -409,30 +478,77 @@ class TorqueSplitController:
                 on instead of the current-based estimate F̂; nan (default): the estimate.
         """
         if self.compiled:
-            return self._compiled_call(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, force_d_n,
-                                       force_direction, force_control, out, force_measured_n)
-        u_tilde = self._numpy_call(q, omega, current, q_d, omega_d, omegadot_d, tau_ext_d, force_d_n,
-                                   force_direction, force_control, force_measured_n)
+            return self._compiled_call(
+                q,
+                omega,
+                current,
+                q_d,
+                omega_d,
+                omegadot_d,
+                tau_ext_d,
+                force_d_n,
+                force_direction,
+                force_control,
+                out,
+                force_measured_n,
+            )
+        u_tilde = self._numpy_call(
+            q,
+            omega,
+            current,
+            q_d,
+            omega_d,
+            omegadot_d,
+            tau_ext_d,
+            force_d_n,
+            force_direction,
+            force_control,
+            force_measured_n,
+        )
         if out is None:
             return u_tilde
         out[:] = u_tilde
         return out
 
     def _compiled_call(
-        self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, q_d: np.ndarray, omega_d: np.ndarray,
-        omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
-        force_control: bool, out: np.ndarray | None, force_measured_n: float = math.nan,
+        self,
+        q: np.ndarray,
+        omega: np.ndarray,
+        current: np.ndarray,
+        q_d: np.ndarray,
+        omega_d: np.ndarray,
+        omegadot_d: np.ndarray,
+        tau_ext_d: np.ndarray,
+        force_d_n: float,
+        force_direction: np.ndarray | None,
+        force_control: bool,
+        out: np.ndarray | None,
+        force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """:meth:`__call__` on the compiled kernel (its inputs packed, then :meth:`step_packed`)."""
         x, n = self._buffers.x, len(self.J)
         for k, part in enumerate((q, omega, current, q_d, omega_d, omegadot_d)):
             x[k * n : (k + 1) * n] = part
-        return self.step_packed(x, np.asarray(tau_ext_d, dtype=float), force_d_n, force_direction, force_control,
-                                np.empty(n) if out is None else out, force_measured_n=force_measured_n)
+        return self.step_packed(
+            x,
+            np.asarray(tau_ext_d, dtype=float),
+            force_d_n,
+            force_direction,
+            force_control,
+            np.empty(n) if out is None else out,
+            force_measured_n=force_measured_n,
+        )
 
     def step_packed(
-        self, x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
-        force_control: bool, out: np.ndarray, scale: np.ndarray | None = None, action: np.ndarray | None = None,
+        self,
+        x: np.ndarray,
+        tau_ext_d: np.ndarray,
+        force_d_n: float,
+        force_direction: np.ndarray | None,
+        force_control: bool,
+        out: np.ndarray,
+        scale: np.ndarray | None = None,
+        action: np.ndarray | None = None,
         force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """The compiled step on packed inputs ``x`` = α, ω, I, α_d, ω_d, ω_d' (n each, float64, contiguous: the
@@ -445,17 +561,39 @@ class TorqueSplitController:
             raise RuntimeError("step_packed needs the compiled backend (a nominal variant)")
         force_on = force_control and self.config.variant == "ours"
         direction = self._down if force_direction is None else force_direction
-        ok = _kn.nominal_step(x, tau_ext_d, float(force_d_n), direction, force_on, float(force_measured_n), b.geo,
-                              b.mem, b.vals, b.lu, b.scratch, out, b.no_scale if scale is None else scale,
-                              b.no_action if action is None else action)
+        ok = _kn.nominal_step(
+            x,
+            tau_ext_d,
+            float(force_d_n),
+            direction,
+            force_on,
+            float(force_measured_n),
+            b.geo,
+            b.mem,
+            b.vals,
+            b.lu,
+            b.scratch,
+            out,
+            b.no_scale if scale is None else scale,
+            b.no_action if action is None else action,
+        )
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix: the tool's Jacobian (a singular configuration)")
         return out
 
     def _numpy_call(
-        self, q: np.ndarray, omega: np.ndarray, current: np.ndarray, q_d: np.ndarray, omega_d: np.ndarray,
-        omegadot_d: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_direction: np.ndarray | None,
-        force_control: bool, force_measured_n: float = math.nan,
+        self,
+        q: np.ndarray,
+        omega: np.ndarray,
+        current: np.ndarray,
+        q_d: np.ndarray,
+        omega_d: np.ndarray,
+        omegadot_d: np.ndarray,
+        tau_ext_d: np.ndarray,
+        force_d_n: float,
+        force_direction: np.ndarray | None,
+        force_control: bool,
+        force_measured_n: float = math.nan,
     ) -> np.ndarray:
         """:meth:`__call__` on NumPy (the reference implementation)."""
         cfg, ri, km, dt, prev, inv_ri = self.config, self.ri, self.km, self.dt, self._prev, self._inv_ri
@@ -500,9 +638,21 @@ class TorqueSplitController:
             x3d = self.jn * omegadot_d + nd
             if prev is not None and self.fused:  # law and correction as one linear map (_nominal_law_matrix)
                 excess = jt - self.jn
-                signals = (e1, e2, omegadot, omegadot_d, n_hat, nd, omega_d, prev["x3d"], t["t_load"],
-                           prev["t_load"], excess * omegadot, (t["hs"] - prev["hs"]) * omegadot,
-                           excess * prev["omegadot"])
+                signals = (
+                    e1,
+                    e2,
+                    omegadot,
+                    omegadot_d,
+                    n_hat,
+                    nd,
+                    omega_d,
+                    prev["x3d"],
+                    t["t_load"],
+                    prev["t_load"],
+                    excess * omegadot,
+                    (t["hs"] - prev["hs"]) * omegadot,
+                    excess * prev["omegadot"],
+                )
                 u_tilde = self._law @ np.concatenate(signals)
             else:
                 u_tilde = self._correct(self._nominal_law(e1, e2, t, omegadot_d, omega_d, nd, x3d), t)
@@ -519,8 +669,14 @@ class TorqueSplitController:
         return u_tilde
 
     def _nominal_law(
-        self, e1: np.ndarray, e2: np.ndarray, t: dict[str, np.ndarray], omegadot_d: np.ndarray,
-        omega_d: np.ndarray, nd: np.ndarray, x3d: np.ndarray,
+        self,
+        e1: np.ndarray,
+        e2: np.ndarray,
+        t: dict[str, np.ndarray],
+        omegadot_d: np.ndarray,
+        omega_d: np.ndarray,
+        nd: np.ndarray,
+        x3d: np.ndarray,
     ) -> np.ndarray:
         """Law (16) step by step (U before the correction unit), ``x3d_dot`` from the remembered x3d."""
         prev = self._prev

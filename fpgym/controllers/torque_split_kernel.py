@@ -30,8 +30,26 @@ import numpy as np
 from numba import njit
 
 # rows of KernelBuffers.mem (n values each)
-(P_RI, P_INV_RI, P_INV_RI2, P_KM, P_J, P_KV, P_MDF, P_ARM, P_JN, P_D1, P_D2, P_D3, P_D2EN, P_D3EN, P_A23, P_A32,
- P_A33, P_CR) = range(18)  # the drives' and the law's constants
+(
+    P_RI,
+    P_INV_RI,
+    P_INV_RI2,
+    P_KM,
+    P_J,
+    P_KV,
+    P_MDF,
+    P_ARM,
+    P_JN,
+    P_D1,
+    P_D2,
+    P_D3,
+    P_D2EN,
+    P_D3EN,
+    P_A23,
+    P_A32,
+    P_A33,
+    P_CR,
+) = range(18)  # the drives' and the law's constants
 COEF = 18  # 13 rows: the fused map's coefficients, in the order of TorqueSplitController._SIGNALS
 OMEGA_P, OMEGA_PP, OMEGADOT_P, HS_P, TLOAD_P, X3D_P = range(31, 37)  # the memory for the next step
 W_OMEGADOT, W_HS, W_JT, W_TLOAD, W_NHAT, W_ND, W_E1, W_E2 = range(37, 45)  # this step's signals
@@ -39,8 +57,20 @@ R_QD, R_QDD, R_MDIAG, R_TAU = range(45, 49)  # the rigid-body terms' inputs and 
 JAC = 49  # 6 rows: the tool's Jacobian (local world-aligned: linear rows 0–2, angular 3–5)
 MEM_ROWS = 55
 # entries of KernelBuffers.vals
-(C_DT, C_INV_CS, C_ACCEL_ORDER, C_SIGN_MEASURED, C_KI, C_KP, C_CORRECTION, S_SAMPLES, S_FORCE_INTEGRAL,
- S_FORCE_HAT, C_GATE, C_INTEGRAL_MAX) = range(12)
+(
+    C_DT,
+    C_INV_CS,
+    C_ACCEL_ORDER,
+    C_SIGN_MEASURED,
+    C_KI,
+    C_KP,
+    C_CORRECTION,
+    S_SAMPLES,
+    S_FORCE_INTEGRAL,
+    S_FORCE_HAT,
+    C_GATE,
+    C_INTEGRAL_MAX,
+) = range(12)
 CONFIG = (C_DT, C_INV_CS, C_ACCEL_ORDER, C_SIGN_MEASURED, C_KI, C_KP, C_CORRECTION, C_GATE, C_INTEGRAL_MAX)
 """The entries of ``vals`` that hold the controller's constants, in the order :meth:`KernelBuffers.allocate` takes."""
 GEO_COLS = 25  # per joint: placement rotation (9), translation (3), mass (1), COM (3), inertia about the COM (9)
@@ -93,7 +123,7 @@ class KernelBuffers:
     no_action: np.ndarray
 
     @staticmethod
-    def allocate(n: int, geo: np.ndarray, params: np.ndarray, coef: np.ndarray, config: np.ndarray) -> "KernelBuffers":
+    def allocate(n: int, geo: np.ndarray, params: np.ndarray, coef: np.ndarray, config: np.ndarray) -> KernelBuffers:
         """Buffers for ``n`` joints around the given constants (``params``: 18 rows, ``coef``: 13 rows, ``config``:
         the :data:`CONFIG` values in that order)."""
         mem = np.zeros((MEM_ROWS, n))
@@ -102,8 +132,16 @@ class KernelBuffers:
         vals = np.zeros(12)
         vals[list(CONFIG)] = config
         vals[S_FORCE_HAT] = math.nan
-        return KernelBuffers(np.zeros(6 * n), np.ascontiguousarray(geo, dtype=float), mem, vals,
-                             np.zeros((n, n + 1)), np.zeros((n, 45)), np.zeros(0), np.zeros(0, dtype=np.float32))
+        return KernelBuffers(
+            np.zeros(6 * n),
+            np.ascontiguousarray(geo, dtype=float),
+            mem,
+            vals,
+            np.zeros((n, n + 1)),
+            np.zeros((n, 45)),
+            np.zeros(0),
+            np.zeros(0, dtype=np.float32),
+        )
 
 
 @njit(cache=True, nogil=True)
@@ -112,8 +150,18 @@ def _cross(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> 
 
 
 @njit(cache=True, nogil=True)
-def robot_terms(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, geo: np.ndarray, armature: np.ndarray,
-                s: np.ndarray, m_diag: np.ndarray, tau: np.ndarray, jac: np.ndarray, want_jac: bool) -> None:
+def robot_terms(
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    geo: np.ndarray,
+    armature: np.ndarray,
+    s: np.ndarray,
+    m_diag: np.ndarray,
+    tau: np.ndarray,
+    jac: np.ndarray,
+    want_jac: bool,
+) -> None:
     """Rigid-body terms of a serial chain of revolute-z joints (world-frame recursions, as Pinocchio's ``crba``,
     ``rnea`` and ``computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)`` give them): ``m_diag`` = diag M(q) with the
     armature, ``tau`` = M(q) qdd + C(q, qd) qd + g(q) (+ armature·qdd), and, with ``want_jac``, the tool's 6 × n
@@ -197,8 +245,17 @@ def robot_terms(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, geo: np.ndarray,
         out[30] = mass * (aox + u1[0] + u3[0])
         out[31] = mass * (aoy + u1[1] + u3[1])
         out[32] = mass * (aoz + u1[2] + u3[2])
-        i00, i01, i02, i10, i11, i12, i20, i21, i22 = (out[36], out[37], out[38], out[39], out[40], out[41],
-                                                       out[42], out[43], out[44])
+        i00, i01, i02, i10, i11, i12, i20, i21, i22 = (
+            out[36],
+            out[37],
+            out[38],
+            out[39],
+            out[40],
+            out[41],
+            out[42],
+            out[43],
+            out[44],
+        )
         iwx = i00 * wx + i01 * wy + i02 * wz
         iwy = i10 * wx + i11 * wy + i12 * wz
         iwz = i20 * wx + i21 * wy + i22 * wz
@@ -229,8 +286,11 @@ def robot_terms(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, geo: np.ndarray,
             b = s[k]
             cr = _cross(zx, zy, zz, b[15] - r[9], b[16] - r[10], b[17] - r[11])
             acc += geo[k, 12] * (cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2])
-            acc += (zx * (b[36] * zx + b[37] * zy + b[38] * zz) + zy * (b[39] * zx + b[40] * zy + b[41] * zz)
-                    + zz * (b[42] * zx + b[43] * zy + b[44] * zz))
+            acc += (
+                zx * (b[36] * zx + b[37] * zy + b[38] * zz)
+                + zy * (b[39] * zx + b[40] * zy + b[41] * zz)
+                + zz * (b[42] * zx + b[43] * zy + b[44] * zz)
+            )
         m_diag[j] = acc
     if want_jac:  # the tool point: o_n + R_n · p_tool
         last = s[n - 1]
@@ -277,9 +337,22 @@ def _solve_in_place(lu: np.ndarray, n: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_dir: np.ndarray, force_on: bool,
-                 force_measured_n: float, geo: np.ndarray, mem: np.ndarray, vals: np.ndarray, lu: np.ndarray,
-                 scratch: np.ndarray, out: np.ndarray, scale: np.ndarray, action: np.ndarray) -> bool:
+def nominal_step(
+    x: np.ndarray,
+    tau_ext_d: np.ndarray,
+    force_d_n: float,
+    force_dir: np.ndarray,
+    force_on: bool,
+    force_measured_n: float,
+    geo: np.ndarray,
+    mem: np.ndarray,
+    vals: np.ndarray,
+    lu: np.ndarray,
+    scratch: np.ndarray,
+    out: np.ndarray,
+    scale: np.ndarray,
+    action: np.ndarray,
+) -> bool:
     """One step of law (16) + correction unit (20) (and ``"ours"``' force loop when ``force_on``): writes Ũ [V]
     to ``out`` and, if ``scale`` is not empty, ``clip(Ũ·scale, −1, 1)`` to ``action``.
 
@@ -309,8 +382,9 @@ def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_d
     for j in range(n):  # joint speeds and the coupling acceleration, for the rigid-body terms
         mem[R_QD, j] = omega[j] * inv_ri[j]
         mem[R_QDD, j] = omegadot_d[j] * inv_ri[j]
-    robot_terms(q, mem[R_QD], mem[R_QDD], geo, mem[P_ARM], scratch, mem[R_MDIAG], mem[R_TAU], mem[JAC : JAC + 6],
-                force_on)
+    robot_terms(
+        q, mem[R_QD], mem[R_QDD], geo, mem[P_ARM], scratch, mem[R_MDIAG], mem[R_TAU], mem[JAC : JAC + 6], force_on
+    )
     # motor acceleration, load terms, sensorless torque estimate (docs/torque_split.md)
     for j in range(n):
         if samples == 0:
@@ -379,8 +453,13 @@ def nominal_step(x: np.ndarray, tau_ext_d: np.ndarray, force_d_n: float, force_d
             x3 = jn * w_dot + n_hat
             theta2 = mem[P_A23, j] * (nd - n_hat)
             theta3 = mem[P_A32, j] * omega_d[j] + mem[P_A33, j] * x3d
-            u = (-mem[P_D1, j] * e1 + -mem[P_D2, j] * e2 - mem[P_D3, j] * (x3 - x3d) + mem[P_D2EN, j] * theta2
-                 + mem[P_D3EN, j] * theta3)
+            u = (
+                -mem[P_D1, j] * e1
+                + -mem[P_D2, j] * e2
+                - mem[P_D3, j] * (x3 - x3d)
+                + mem[P_D2EN, j] * theta2
+                + mem[P_D3EN, j] * theta3
+            )
             if vals[C_CORRECTION] != 0.0:
                 u = u + mem[P_CR, j] * (t_load + excess * w_dot)
         else:

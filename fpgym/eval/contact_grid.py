@@ -51,8 +51,9 @@ def expert_steps(env_id: str, seed: int, policy: Any = None, **env_kwargs: Any) 
         env.close()
 
 
-def episode_contact(env_id: str = "fpgym/PumaPolish-v0", policy: Any = None, seed: int = 0,
-                    **env_kwargs: Any) -> dict[str, Any]:
+def episode_contact(
+    env_id: str = "fpgym/PumaPolish-v0", policy: Any = None, seed: int = 0, **env_kwargs: Any
+) -> dict[str, Any]:
     """One episode (the env's expert unless ``policy`` is given: ``env → obs → action``) with the contact
     recorded at every physics step of the scored steps that want contact (desired force > 0).
 
@@ -72,13 +73,26 @@ def episode_contact(env_id: str = "fpgym/PumaPolish-v0", policy: Any = None, see
     flicker = [r for r in runs if r <= FLICKER_STEPS]
     lifts = [r for r in runs if r > FLICKER_STEPS]
     card = info["scorecard"]
-    return {"flicker": len(flicker), "lifts": len(lifts), "lifted_s": sum(lifts) * dt, "steps": int(contact.size),
-            "max_drop_steps": max(runs, default=0), "force_err_rms_n": card["force_err_rms_n"],
-            "contact_loss_s": card["contact_loss_s"], "diverged": bool(card["diverged"])}
+    return {
+        "flicker": len(flicker),
+        "lifts": len(lifts),
+        "lifted_s": sum(lifts) * dt,
+        "steps": int(contact.size),
+        "max_drop_steps": max(runs, default=0),
+        "force_err_rms_n": card["force_err_rms_n"],
+        "contact_loss_s": card["contact_loss_s"],
+        "diverged": bool(card["diverged"]),
+    }
 
 
-def grid(paths: Sequence[str], forces_n: Sequence[float], frictions: Sequence[float], durations_s: Sequence[float],
-         env_id: str = "fpgym/PumaPolish-v0", **env_kwargs: Any) -> Iterable[dict[str, Any]]:
+def grid(
+    paths: Sequence[str],
+    forces_n: Sequence[float],
+    frictions: Sequence[float],
+    durations_s: Sequence[float],
+    env_id: str = "fpgym/PumaPolish-v0",
+    **env_kwargs: Any,
+) -> Iterable[dict[str, Any]]:
     """:func:`episode_contact` over every combination (yields one row per cell, with its settings)."""
     for path, force, friction, duration in itertools.product(paths, forces_n, frictions, durations_s):
         cell = dict(path=path, force_n=float(force), friction=float(friction), duration_s=float(duration))
@@ -87,11 +101,16 @@ def grid(paths: Sequence[str], forces_n: Sequence[float], frictions: Sequence[fl
 
 def markdown(rows: Sequence[dict[str, Any]]) -> str:
     """The grid as a Markdown table."""
-    lines = ["| path | F [N] | ζ | duration [s] | single-step drops | longest drop [steps] | lifts (> 2 steps) "
-             "| lifted [s] | e3 RMS [N] |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| path | F [N] | ζ | duration [s] | single-step drops | longest drop [steps] | lifts (> 2 steps) "
+        "| lifted [s] | e3 RMS [N] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['path']} | {r['force_n']:g} | {r['friction']:g} | {r['duration_s']:g} | {r['flicker']} "
-                     f"| {r['max_drop_steps']} | {r['lifts']} | {r['lifted_s']:.4f} | {r['force_err_rms_n']:.2f} |")
+        lines.append(
+            f"| {r['path']} | {r['force_n']:g} | {r['friction']:g} | {r['duration_s']:g} | {r['flicker']} "
+            f"| {r['max_drop_steps']} | {r['lifts']} | {r['lifted_s']:.4f} | {r['force_err_rms_n']:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -99,8 +118,9 @@ SPEED_BINS_MPS = (0.0, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, np.inf)
 """Sliding-speed bins of :func:`friction_along_path` [m/s]."""
 
 
-def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tolerance: float = 0.05,
-                        **env_kwargs: Any) -> list[dict[str, Any]]:
+def friction_along_path(
+    env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tolerance: float = 0.05, **env_kwargs: Any
+) -> list[dict[str, Any]]:
     """The friction the contact carried along an expert episode, binned by the tool's sliding speed.
 
     Per scored control period in contact: the tool's speed along the surface (TCP displacement over the period)
@@ -115,8 +135,12 @@ def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tole
     for base, _, info in expert_steps(env_id, seed, **env_kwargs):
         tcp = base.plant.tcp_position().copy()
         force, normal, steps = base.plant.period_force()
-        if (before is not None and info["phase"] in base.task.scored_phases and steps == base.plant.period_samples
-                and normal > 1e-3):
+        if (
+            before is not None
+            and info["phase"] in base.task.scored_phases
+            and steps == base.plant.period_samples
+            and normal > 1e-3
+        ):
             axis, move = base.plant.workpiece_frame()[1], tcp - before
             speeds.append(float(np.linalg.norm(move - axis * (move @ axis))) / base.interface.control_dt)
             tangential = float(np.linalg.norm(force - axis * (force @ axis)))
@@ -127,13 +151,22 @@ def friction_along_path(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, tole
     for low, high in zip(SPEED_BINS_MPS[:-1], SPEED_BINS_MPS[1:]):
         r = ratios_a[(speeds_a >= low) & (speeds_a < high)]
         if r.size:
-            rows.append({"low_mps": low, "high_mps": high, "periods": int(r.size), "median": float(np.median(r)),
-                         "p5": float(np.percentile(r, 5)), "within": float(np.mean(np.abs(r - 1) <= tolerance))})
+            rows.append(
+                {
+                    "low_mps": low,
+                    "high_mps": high,
+                    "periods": int(r.size),
+                    "median": float(np.median(r)),
+                    "p5": float(np.percentile(r, 5)),
+                    "within": float(np.mean(np.abs(r - 1) <= tolerance)),
+                }
+            )
     return rows
 
 
-def drive_friction_mismatch(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0,
-                            **env_kwargs: Any) -> dict[str, np.ndarray]:
+def drive_friction_mismatch(
+    env_id: str = "fpgym/PumaPolish-v0", seed: int = 0, **env_kwargs: Any
+) -> dict[str, np.ndarray]:
     """Per joint, over the scored steps of an expert episode on a PUMA id: the plant's drive friction at the period's
     last physics step (MuJoCo's friction-loss constraint force, or the smooth friction the plant applied) minus the
     torque-split controller's model of it, −ri·Mdf·tanh(ω_d / 0.1 rad/s) (joint side [N·m]).
@@ -159,5 +192,9 @@ def drive_friction_mismatch(env_id: str = "fpgym/PumaPolish-v0", seed: int = 0,
             diffs.append(plant + coulomb * np.tanh(obs[layout["motor_speed_d"]] / SMOOTH_COULOMB_SPEED))
             speeds.append(np.abs(obs[layout["motor_speed"]]))
     diff, speed = np.array(diffs), np.array(speeds)
-    return {"rms_nm": np.sqrt((diff**2).mean(axis=0)), "max_nm": np.abs(diff).max(axis=0),
-            "max_speed": speed.max(axis=0), "slow_share": (speed < 0.3).mean(axis=0)}
+    return {
+        "rms_nm": np.sqrt((diff**2).mean(axis=0)),
+        "max_nm": np.abs(diff).max(axis=0),
+        "max_speed": speed.max(axis=0),
+        "slow_share": (speed < 0.3).mean(axis=0),
+    }

@@ -36,12 +36,20 @@ FORCE_RMS_FRACTION = 0.1
 
 def holds(row: dict[str, Any]) -> bool:
     """A cell holds: no lift-off and the force-error RMS within 10 % of the target force."""
-    return row["lifts"] == 0 and row["contact_loss_s"] == 0.0 and row["force_err_rms_n"] <= FORCE_RMS_FRACTION * row["force_n"]
+    return (
+        row["lifts"] == 0
+        and row["contact_loss_s"] == 0.0
+        and row["force_err_rms_n"] <= FORCE_RMS_FRACTION * row["force_n"]
+    )
 
 
-def puma_grid(paths: Sequence[str] = PUMA_RANGE["paths"], forces_n: Sequence[float] = PUMA_RANGE["forces_n"],
-              frictions: Sequence[float] = PUMA_RANGE["frictions"],
-              durations_s: Sequence[float] = PUMA_RANGE["durations_s"], **env_kwargs: Any) -> Iterable[dict[str, Any]]:
+def puma_grid(
+    paths: Sequence[str] = PUMA_RANGE["paths"],
+    forces_n: Sequence[float] = PUMA_RANGE["forces_n"],
+    frictions: Sequence[float] = PUMA_RANGE["frictions"],
+    durations_s: Sequence[float] = PUMA_RANGE["durations_s"],
+    **env_kwargs: Any,
+) -> Iterable[dict[str, Any]]:
     """The torque-split expert on ``fpgym/PumaPolish-v0`` over a grid (default: :data:`PUMA_RANGE`); each row also
     says whether it ``holds``."""
     for row in grid(paths, forces_n, frictions, durations_s, **env_kwargs):
@@ -51,9 +59,15 @@ def puma_grid(paths: Sequence[str] = PUMA_RANGE["paths"], forces_n: Sequence[flo
 def irb140_corners() -> list[dict[str, float]]:
     """The corners of the IRB140's ``train`` level: stiffness × friction at both ends, noise and bias high."""
     r = IRB140_RANGES
-    return [{"stiffness_scale": k, "friction_scale": f, "sensor_noise_scale": r["sensor_noise_scale"].train[1],
-             "sensor_bias_scale": r["sensor_bias_scale"].train[1]}
-            for k, f in itertools.product(r["stiffness_scale"].train, r["friction_scale"].train)]
+    return [
+        {
+            "stiffness_scale": k,
+            "friction_scale": f,
+            "sensor_noise_scale": r["sensor_noise_scale"].train[1],
+            "sensor_bias_scale": r["sensor_bias_scale"].train[1],
+        }
+        for k, f in itertools.product(r["stiffness_scale"].train, r["friction_scale"].train)
+    ]
 
 
 def irb140_episode(env_id: str, draws: dict[str, float], seed: int, policy: str = "expert") -> dict[str, Any]:
@@ -75,9 +89,15 @@ def irb140_episode(env_id: str, draws: dict[str, float], seed: int, policy: str 
     card = info["scorecard"]
     force = base.task.force_n
     ok = bool(card["success"]) and card["contact_loss_s"] == 0.0
-    return {"env": env_id, "seed": seed, **draws, "success": bool(card["success"]),
-            "force_err_rms_n": card["force_err_rms_n"], "contact_loss_s": card["contact_loss_s"],
-            "holds": ok and (base.task.mode == "insertion" or card["force_err_rms_n"] <= FORCE_RMS_FRACTION * force)}
+    return {
+        "env": env_id,
+        "seed": seed,
+        **draws,
+        "success": bool(card["success"]),
+        "force_err_rms_n": card["force_err_rms_n"],
+        "contact_loss_s": card["contact_loss_s"],
+        "holds": ok and (base.task.mode == "insertion" or card["force_err_rms_n"] <= FORCE_RMS_FRACTION * force),
+    }
 
 
 def irb140_grid(env_ids: Sequence[str], seeds: Sequence[int] = (0, 1, 2)) -> Iterable[dict[str, Any]]:
@@ -93,11 +113,15 @@ def markdown_irb140(rows: Sequence[dict[str, Any]]) -> str:
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["env"], r["stiffness_scale"], r["friction_scale"]), []).append(r)
-    lines = ["| id | stiffness × | friction × | noise, bias × | success | e3 RMS worst [N] | holds |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| id | stiffness × | friction × | noise, bias × | success | e3 RMS worst [N] | holds |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for (env_id, k, f), group in groups.items():
         worst = max(g["force_err_rms_n"] for g in group)
-        lines.append(f"| {env_id.removeprefix('fpgym/')} | {k:g} | {f:g} | {group[0]['sensor_noise_scale']:g} "
-                     f"| {sum(g['success'] for g in group)}/{len(group)} | {worst:.3f} "
-                     f"| {'yes' if all(g['holds'] for g in group) else 'no'} |")
+        lines.append(
+            f"| {env_id.removeprefix('fpgym/')} | {k:g} | {f:g} | {group[0]['sensor_noise_scale']:g} "
+            f"| {sum(g['success'] for g in group)}/{len(group)} | {worst:.3f} "
+            f"| {'yes' if all(g['holds'] for g in group) else 'no'} |"
+        )
     return "\n".join(lines)

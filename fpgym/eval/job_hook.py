@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import importlib.util
 import os
+from collections.abc import Callable
 from functools import lru_cache
-from typing import Any, Callable
+from typing import Any
 
 HOOK_ENV = "FPGYM_JOB_HOOK"
 """The environment variable naming the hook (module docstring)."""

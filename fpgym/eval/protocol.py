@@ -33,8 +33,15 @@ so that looking at them does not tune on the reporting seeds. Never reported."""
 LEVELS: tuple[str, ...] = ("none", "train", "test")
 """The levels the protocol table reports (train on ``train``, report ``test``)."""
 TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
-DEFAULT_POLICIES: tuple[str, ...] = ("expert", "expert-wrist", "expert-scheduled", "privileged", "privileged-wrist",
-                                     "zero", "random")
+DEFAULT_POLICIES: tuple[str, ...] = (
+    "expert",
+    "expert-wrist",
+    "expert-scheduled",
+    "privileged",
+    "privileged-wrist",
+    "zero",
+    "random",
+)
 BOOTSTRAP_RESAMPLES = 2000
 METRICS: tuple[tuple[str, str], ...] = (
     ("success", "success"),
@@ -57,8 +64,9 @@ def iqm(values: Sequence[float]) -> float:
     return float(weights @ x / weights.sum())
 
 
-def bootstrap_ci(values: Sequence[float], confidence: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
-                 seed: int = 0) -> tuple[float, float]:
+def bootstrap_ci(
+    values: Sequence[float], confidence: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float]:
     """Percentile-bootstrap confidence interval of the mean (seeded: the same data give the same interval)."""
     x = np.asarray(values, dtype=float)
     if len(x) == 0:
@@ -78,9 +86,13 @@ def _iqm_rows(x: np.ndarray, n: np.ndarray) -> np.ndarray:
     return (weights * np.where(weights > 0, x, 0.0)).sum(axis=1) / weights.sum(axis=1)
 
 
-def hierarchical_bootstrap_ci(groups: Sequence[Sequence[float]], confidence: float = 0.95,
-                              resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0,
-                              statistic: str = "mean") -> tuple[float, float]:
+def hierarchical_bootstrap_ci(
+    groups: Sequence[Sequence[float]],
+    confidence: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+    statistic: str = "mean",
+) -> tuple[float, float]:
     """Percentile-bootstrap confidence interval over training runs: each resample draws as many runs as there
     are, with replacement, then each drawn run's episodes, with replacement; the statistic is the ``mean`` (or
     ``iqm``) of the pooled resample. Unlike :func:`bootstrap_ci` of the pooled episodes, it carries the spread
@@ -119,10 +131,10 @@ def hierarchical_bootstrap_ci(groups: Sequence[Sequence[float]], confidence: flo
         values = padded[chosen[..., None], episodes]  # (b, k, width): each drawn run's episodes, resampled
         used = np.arange(width) < n[..., None]
         if statistic == "mean":
-            stats[start:start + b] = (values * used).sum(axis=(1, 2)) / used.sum(axis=(1, 2))
+            stats[start : start + b] = (values * used).sum(axis=(1, 2)) / used.sum(axis=(1, 2))
         else:
             flat = np.where(used, values, np.inf).reshape(b, -1)
-            stats[start:start + b] = _iqm_rows(flat, used.reshape(b, -1).sum(axis=1))
+            stats[start : start + b] = _iqm_rows(flat, used.reshape(b, -1).sum(axis=1))
     alpha = (1.0 - confidence) / 2
     return float(np.quantile(stats, alpha)), float(np.quantile(stats, 1.0 - alpha))
 
@@ -135,8 +147,14 @@ def run_statistics(groups: Sequence[Sequence[float]]) -> dict[str, float]:
     runs = [r for r in runs if r]
     pooled = [v for r in runs for v in r]
     low, high = hierarchical_bootstrap_ci(runs)
-    return {"mean": float(np.mean(pooled)) if pooled else math.nan, "iqm": iqm(pooled), "ci_low": low,
-            "ci_high": high, "n": len(pooled), "runs": len(runs)}
+    return {
+        "mean": float(np.mean(pooled)) if pooled else math.nan,
+        "iqm": iqm(pooled),
+        "ci_low": low,
+        "ci_high": high,
+        "n": len(pooled),
+        "runs": len(runs),
+    }
 
 
 def statistics(values: Sequence[float]) -> dict[str, float]:
@@ -146,14 +164,21 @@ def statistics(values: Sequence[float]) -> dict[str, float]:
     return {"mean": float(np.mean(x)) if x else math.nan, "iqm": iqm(x), "ci_low": low, "ci_high": high, "n": len(x)}
 
 
-def protocol_jobs(env_ids: Sequence[str], policies: Sequence[str] = DEFAULT_POLICIES,
-                  levels: Sequence[str] = LEVELS) -> list[tuple[str, str, int, str]]:
+def protocol_jobs(
+    env_ids: Sequence[str], policies: Sequence[str] = DEFAULT_POLICIES, levels: Sequence[str] = LEVELS
+) -> list[tuple[str, str, int, str]]:
     """Every episode of the protocol: id × policy × level × :data:`EVAL_SEEDS` (policies an id's robot
     interface cannot run are left out: :func:`fpgym.policies.registry.supports`)."""
     from fpgym.policies.registry import supports
 
-    return [(env_id, policy, seed, level) for env_id in env_ids for policy in policies if supports(policy, env_id)
-            for level in levels for seed in EVAL_SEEDS]
+    return [
+        (env_id, policy, seed, level)
+        for env_id in env_ids
+        for policy in policies
+        if supports(policy, env_id)
+        for level in levels
+        for seed in EVAL_SEEDS
+    ]
 
 
 def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -174,8 +199,9 @@ STRONGEST = "strongest classical"
 """The policy name of :func:`strongest_classical`'s records."""
 
 
-def strongest_classical(summary: Sequence[dict[str, Any]],
-                        classical: Sequence[str] | None = None) -> list[dict[str, Any]]:
+def strongest_classical(
+    summary: Sequence[dict[str, Any]], classical: Sequence[str] | None = None
+) -> list[dict[str, Any]]:
     """Per (id, level): the best of the classical controllers the summary holds
     (:data:`fpgym.policies.registry.CLASSICAL`: the expert, its sensor variants, the model-privileged one) *per
     metric* — the highest mean success, the lowest mean error — as one record named :data:`STRONGEST`, with
@@ -190,8 +216,13 @@ def strongest_classical(summary: Sequence[dict[str, Any]],
             groups.setdefault((r["env"], r["randomize"]), []).append(r)
     out = []
     for (env_id, level), rows in groups.items():
-        record: dict[str, Any] = {"env": env_id, "policy": STRONGEST, "randomize": level,
-                                  "episodes": min(r["episodes"] for r in rows), "best": {}}
+        record: dict[str, Any] = {
+            "env": env_id,
+            "policy": STRONGEST,
+            "randomize": level,
+            "episodes": min(r["episodes"] for r in rows),
+            "best": {},
+        }
         for key, _ in METRICS:
             usable = sorted((r for r in rows if r[key]["n"]), key=lambda r: names.index(r["policy"]))  # ties: the
             # first in CLASSICAL's order (the expert before its variants, the sensorless before the privileged)
@@ -208,8 +239,10 @@ def strongest_classical(summary: Sequence[dict[str, Any]],
 def _cell(stats: dict[str, float], fmt: str) -> str:
     if not stats["n"]:
         return "–"
-    return (f"{fmt.format(stats['mean'])} / {fmt.format(stats['iqm'])} "
-            f"[{fmt.format(stats['ci_low'])}, {fmt.format(stats['ci_high'])}]")
+    return (
+        f"{fmt.format(stats['mean'])} / {fmt.format(stats['iqm'])} "
+        f"[{fmt.format(stats['ci_low'])}, {fmt.format(stats['ci_high'])}]"
+    )
 
 
 def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) -> str:
@@ -223,8 +256,9 @@ def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) ->
     envs = list(dict.fromkeys(r["env"] for r in rows))
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     level_order = {lv: i for i, lv in enumerate(LEVELS)}
-    rows.sort(key=lambda r: (envs.index(r["env"]), level_order.get(r["randomize"], len(LEVELS)),
-                             policies.index(r["policy"])))
+    rows.sort(
+        key=lambda r: (envs.index(r["env"]), level_order.get(r["randomize"], len(LEVELS)), policies.index(r["policy"]))
+    )
     if strongest:
         from fpgym.policies.registry import CLASSICAL
 
@@ -245,6 +279,9 @@ def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) ->
         cells = [_cell(r[key], fmt.get(key, "{:.3g}")) for key, _ in METRICS]
         if r["policy"] == STRONGEST:
             cells = [f"{c} ({r['best'][key]})" if key in r["best"] else c for c, (key, _) in zip(cells, METRICS)]
-        lines.append(f"| {r['env'].removeprefix('fpgym/')} | {r['policy']} | {r['randomize']} | {r['episodes']} | "
-                     + " | ".join(cells) + " |")
+        lines.append(
+            f"| {r['env'].removeprefix('fpgym/')} | {r['policy']} | {r['randomize']} | {r['episodes']} | "
+            + " | ".join(cells)
+            + " |"
+        )
     return "\n".join(lines)

@@ -26,9 +26,17 @@ def make_run_env(spec: RunSpec, env_kwargs: dict[str, Any] | None = None, scorec
     if scorecard:
         env = Scorecard(env)
     expert = spec.expert if spec.residual else ZeroPolicy(env)
-    return Residual(env, expert=expert, scale=spec.scale, policy_period=spec.policy_period,
-                    observation=spec.observation, history=spec.history, reward=spec.reward, space=spec.space,
-                    weights=ResidualReward(force_scale_n=spec.reward_force_scale_n))
+    return Residual(
+        env,
+        expert=expert,
+        scale=spec.scale,
+        policy_period=spec.policy_period,
+        observation=spec.observation,
+        history=spec.history,
+        reward=spec.reward,
+        space=spec.space,
+        weights=ResidualReward(force_scale_n=spec.reward_force_scale_n),
+    )
 
 
 def check_compatible(model_path: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> None:

@@ -18,10 +18,16 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fpgym.policies.registry import (  # noqa: F401  (make_policy, supports, why_not: the runner's API too)
-    CLI_NAMES, interface_kind, lookup, make_policy, policy_env_kwargs, supports, why_not,
-)
 from fpgym.eval.job_hook import call_hook, read_hook
+from fpgym.policies.registry import (  # noqa: F401  (make_policy, supports, why_not: the runner's API too)
+    CLI_NAMES,
+    interface_kind,
+    lookup,
+    make_policy,
+    policy_env_kwargs,
+    supports,
+    why_not,
+)
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -147,9 +153,15 @@ def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, i
     return env_id, policy, int(seed), kwargs
 
 
-def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = False,
-            recording: Any = None, model: dict[str, bytes] | None = None,
-            trust: bool = False, hook: str | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+def run_job(
+    job: Job,
+    env_kwargs: dict[str, Any] | None = None,
+    trace: bool = False,
+    recording: Any = None,
+    model: dict[str, bytes] | None = None,
+    trust: bool = False,
+    hook: str | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One job (see :data:`Job`) as :func:`rollout` does it; the row also carries its ``randomize`` level.
     ``model``: the bytes of the job's saved model, if it names one (read once by the caller); ``trust``:
     :func:`rollout`'s; ``hook``: the job hook's value (:mod:`fpgym.eval.job_hook`: the tests' faults)."""
@@ -159,8 +171,14 @@ def run_job(job: Job, env_kwargs: dict[str, Any] | None = None, trace: bool = Fa
     return {**row, "randomize": kwargs.get("randomize", "none")}, traces
 
 
-def _ray_episode(job: Job, env_kwargs: dict[str, Any], trace: bool, model: dict[str, bytes] | None,
-                 trust: bool = False, hook: str | None = None) -> Any:
+def _ray_episode(
+    job: Job,
+    env_kwargs: dict[str, Any],
+    trace: bool,
+    model: dict[str, bytes] | None,
+    trust: bool = False,
+    hook: str | None = None,
+) -> Any:
     """A Ray task: one episode, its env built in the worker (a saved model arrives as its files' bytes, loaded
     as here: :func:`rollout`)."""
     import fpgym  # noqa: F401  (registers the ids in the worker process)
@@ -318,8 +336,9 @@ def run_jobs(
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
     if recording is not None and (backend != "local" or workers > 1 or timeout is not None):
-        raise ValueError("a Rerun recording is written in this process: use the local backend with one worker "
-                         "and no timeout")
+        raise ValueError(
+            "a Rerun recording is written in this process: use the local backend with one worker and no timeout"
+        )
     if retries < 0:
         raise ValueError(f"retries must be >= 0, got {retries}")
     kwargs = dict(env_kwargs or {})
@@ -361,8 +380,16 @@ def run_jobs(
                     models[job[1]] = ray.put(pack(job[1]))
             calls = [(job, kwargs, trace, models.get(job[1]), trust, hook) for job in jobs]
             lost: list[scaleout.TaskFailure] = []
-            scaleout.ray_map(_ray_episode, calls, num_cpus=cpus, on_result=done, retries=retries,
-                             retry_exceptions=retry_exceptions, timeout=limits, failures=lost)
+            scaleout.ray_map(
+                _ray_episode,
+                calls,
+                num_cpus=cpus,
+                on_result=done,
+                retries=retries,
+                retry_exceptions=retry_exceptions,
+                timeout=limits,
+                failures=lost,
+            )
             for f in lost:
                 failed(f.index, f.kind, f.error, f.exception)
         elif workers <= 1 and all(t is None for t in limits):
@@ -378,8 +405,9 @@ def run_jobs(
                 else:
                     failed(k, "error", error_line(error), error)
         else:
-            _pool_jobs(jobs, kwargs, trace, trust, hook, max(1, workers), limits, retries, retry_exceptions,
-                       done, failed)
+            _pool_jobs(
+                jobs, kwargs, trace, trust, hook, max(1, workers), limits, retries, retry_exceptions, done, failed
+            )
     finally:
         if bar is not None:
             bar.close()
@@ -389,9 +417,19 @@ def run_jobs(
     return results
 
 
-def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: bool, hook: str | None,
-               workers: int, limits: list[float | None], retries: int, retry_exceptions: bool,
-               done: Callable[[int, Any], Any], failed: Callable[..., Any]) -> None:
+def _pool_jobs(
+    jobs: Sequence[Job],
+    kwargs: dict[str, Any],
+    trace: bool,
+    trust: bool,
+    hook: str | None,
+    workers: int,
+    limits: list[float | None],
+    retries: int,
+    retry_exceptions: bool,
+    done: Callable[[int, Any], Any],
+    failed: Callable[..., Any],
+) -> None:
     """The jobs in a local process pool, at most ``workers`` in flight (so that a job's timeout counts its own
     run); a job past its timeout, or a worker that died, ends the pool (its processes killed) and the other jobs
     in flight rerun in a fresh one. A pool does not say whose worker died: the jobs then in flight are suspects,
@@ -422,8 +460,11 @@ def _pool_jobs(jobs: Sequence[Job], kwargs: dict[str, Any], trace: bool, trust: 
                     deadline = math.inf if limits[k] is None else time.monotonic() + float(limits[k])  # type: ignore
                     running[pool.submit(_job, (jobs[k], kwargs, trace, trust, hook))] = (k, deadline)
                 soonest = min(d for _, d in running.values())
-                finished, _ = wait(list(running), timeout=None if soonest == math.inf else
-                                   max(0.0, soonest - time.monotonic()), return_when=FIRST_COMPLETED)
+                finished, _ = wait(
+                    list(running),
+                    timeout=None if soonest == math.inf else max(0.0, soonest - time.monotonic()),
+                    return_when=FIRST_COMPLETED,
+                )
                 flight = len(running)
                 for future in finished:
                     k, _ = running.pop(future)

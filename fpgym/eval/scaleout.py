@@ -20,7 +20,6 @@ from typing import Any
 
 from fpgym.policies.saved_run import TORCH_THREADS_ENV
 
-
 FORWARDED_ENV: tuple[str, ...] = (TORCH_THREADS_ENV,)
 """Environment variables of this process that every task sees too (set in its ``runtime_env``): a worker of a local
 instance inherits the environment the instance was started with, not what changed after, and a cluster's workers
@@ -110,8 +109,10 @@ def check_resources(num_cpus: int | Sequence[int]) -> None:
     if want < 0:
         raise ResourceError(f"a task cannot ask for {want} CPUs")
     if want > have:
-        raise ResourceError(f"a task asks for {want} CPUs but the Ray cluster has {have:g} in all: it would never "
-                            "start (ask for fewer CPUs per task, or use a bigger cluster)")
+        raise ResourceError(
+            f"a task asks for {want} CPUs but the Ray cluster has {have:g} in all: it would never "
+            "start (ask for fewer CPUs per task, or use a bigger cluster)"
+        )
 
 
 WARM_TIMEOUT_S = 300.0
@@ -128,10 +129,18 @@ def _warm_worker(module: str) -> int:
     return os.getpid()
 
 
-def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: int | Sequence[int] = 1,
-            on_done: Callable[[int], Any] | None = None, on_result: Callable[[int, Any], Any] | None = None,
-            *, retries: int = 3, retry_exceptions: bool = False, timeout: float | Sequence[float] | None = None,
-            failures: list[TaskFailure] | None = None) -> list[Any]:
+def ray_map(
+    fn: Callable[..., Any],
+    calls: Sequence[tuple[Any, ...]],
+    num_cpus: int | Sequence[int] = 1,
+    on_done: Callable[[int], Any] | None = None,
+    on_result: Callable[[int, Any], Any] | None = None,
+    *,
+    retries: int = 3,
+    retry_exceptions: bool = False,
+    timeout: float | Sequence[float] | None = None,
+    failures: list[TaskFailure] | None = None,
+) -> list[Any]:
     """``[fn(*call) for call in calls]`` as Ray tasks (on the instance :func:`init` connected to), results in the
     order of ``calls`` whatever order they finish in.
 
@@ -227,4 +236,13 @@ def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: 
     return results
 
 
-__all__ = ["FORWARDED_ENV", "forwarded_env", "ResourceError", "TaskFailure", "check_resources", "describe_error", "init", "ray_map"]
+__all__ = [
+    "FORWARDED_ENV",
+    "forwarded_env",
+    "ResourceError",
+    "TaskFailure",
+    "check_resources",
+    "describe_error",
+    "init",
+    "ray_map",
+]

@@ -21,16 +21,33 @@ from typing import Any
 from fpgym.experts.baselines import ImpedancePolicy, ZeroPolicy, make_baseline
 from fpgym.experts.factory import make_expert
 from fpgym.experts.position_force import (
-    GAIN_DESIGN_STIFFNESS_N_PER_M, IRB140_VARIANTS, PositionForcePolicy, StiffnessEstimator,
+    GAIN_DESIGN_STIFFNESS_N_PER_M,
+    IRB140_VARIANTS,
+    PositionForcePolicy,
+    StiffnessEstimator,
 )
 from fpgym.experts.torque_split import (
-    EXPERT_VARIANTS, FORCE_FEEDBACK, WRIST_FORCE_LOOP, TorqueSplitPolicy, true_robot,
+    EXPERT_VARIANTS,
+    FORCE_FEEDBACK,
+    WRIST_FORCE_LOOP,
+    TorqueSplitPolicy,
+    true_robot,
 )
 
 __all__ = [
-    "EXPERT_VARIANTS", "FORCE_FEEDBACK", "GAIN_DESIGN_STIFFNESS_N_PER_M", "IRB140_VARIANTS", "WRIST_FORCE_LOOP",
-    "ImpedancePolicy", "PositionForcePolicy", "StiffnessEstimator", "TorqueSplitPolicy", "ZeroPolicy",
-    "make_baseline", "make_expert", "true_robot",
+    "EXPERT_VARIANTS",
+    "FORCE_FEEDBACK",
+    "GAIN_DESIGN_STIFFNESS_N_PER_M",
+    "IRB140_VARIANTS",
+    "WRIST_FORCE_LOOP",
+    "ImpedancePolicy",
+    "PositionForcePolicy",
+    "StiffnessEstimator",
+    "TorqueSplitPolicy",
+    "ZeroPolicy",
+    "make_baseline",
+    "make_expert",
+    "true_robot",
 ]
 
 

@@ -74,7 +74,13 @@ class ImpedancePolicy(Correctable):
         )
         tau = impedance_torque(self.gains, jac, pose_err, twist_d - twist, tau_model + o["tau_ext_d"])
         volts = drive_voltage(
-            tau, o["motor_speed"], o["current"], self.gear, self.km, self.kc, self.resistance,
+            tau,
+            o["motor_speed"],
+            o["current"],
+            self.gear,
+            self.km,
+            self.kc,
+            self.resistance,
             self.gains.current_gain,
         )
         return np.clip(volts / self.voltage_max, -1.0, 1.0).astype(np.float32)
@@ -88,7 +94,9 @@ class ZeroPolicy(Correctable):
 
     def __init__(self, env: gym.Env) -> None:
         self._zero = np.zeros(env.action_space.shape, dtype=np.float32)
-        self.residual_spaces = (action_space(int(np.prod(env.action_space.shape)), *AUTHORITY["zero.action"]),)  # all of it
+        self.residual_spaces = (
+            action_space(int(np.prod(env.action_space.shape)), *AUTHORITY["zero.action"]),
+        )  # all of it
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self._zero

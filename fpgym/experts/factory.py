@@ -31,8 +31,12 @@ class ExpertEntry:
 
 EXPERTS_BY_KIND: dict[str, ExpertEntry] = {
     "drives": ExpertEntry(TorqueSplitPolicy, "PUMA", EXPERT_VARIANTS, frozenset(PUMA_OPTIONS)),
-    "link": ExpertEntry(lambda env, variant, **options: PositionForcePolicy(env, **options), "IRB140",
-                        IRB140_VARIANTS, frozenset(IRB140_OPTIONS)),
+    "link": ExpertEntry(
+        lambda env, variant, **options: PositionForcePolicy(env, **options),
+        "IRB140",
+        IRB140_VARIANTS,
+        frozenset(IRB140_OPTIONS),
+    ),
 }
 """The expert of each robot interface kind (a robot of a new kind adds its row here)."""
 
@@ -52,10 +56,14 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     """
     entry = EXPERTS_BY_KIND[interface_kind(env)]
     if variant not in entry.variants:
-        raise ValueError(f"the {entry.robot} expert has no variant {unknown_names([variant], entry.variants)}; its "
-                         f"variants: {', '.join(entry.variants)}")
+        raise ValueError(
+            f"the {entry.robot} expert has no variant {unknown_names([variant], entry.variants)}; its "
+            f"variants: {', '.join(entry.variants)}"
+        )
     unknown = sorted(set(options) - entry.options)
     if unknown:
-        raise UnknownKwargError(f"the {entry.robot} expert has no option {unknown_names(unknown, entry.options)}; its "
-                                f"options: {', '.join(sorted(entry.options))}")
+        raise UnknownKwargError(
+            f"the {entry.robot} expert has no option {unknown_names(unknown, entry.options)}; its "
+            f"options: {', '.join(sorted(entry.options))}"
+        )
     return entry.policy(env, variant, **options)

@@ -37,6 +37,7 @@ GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
 their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
+
 class PositionForcePolicy(Correctable):
     """The thesis' position-based force/moment controller on the IRB140 ([TH]; docs/position_force.md) as a policy.
 
@@ -91,8 +92,15 @@ class PositionForcePolicy(Correctable):
             fixture stiffness the gains do not follow), or together with ``privileged``.
     """
 
-    def __init__(self, env: gym.Env, force_law: Any = None, moment_law: Any = None, fsm: Any = None,
-                 privileged: bool = False, gain_schedule: bool = False) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        force_law: Any = None,
+        moment_law: Any = None,
+        fsm: Any = None,
+        privileged: bool = False,
+        gain_schedule: bool = False,
+    ) -> None:
         self.env = env_with(env, "link")
         desc = self.env.description
         spec, robot = desc.task_spec, desc.robot
@@ -105,8 +113,10 @@ class PositionForcePolicy(Correctable):
         self.privileged = bool(privileged)
         self.gain_schedule = bool(gain_schedule)
         if self.gain_schedule and (self.insert or self.privileged):
-            raise ValueError("gain_schedule applies to the surface tasks, not with privileged (got "
-                             f"task {desc.task!r}, privileged={self.privileged})")
+            raise ValueError(
+                "gain_schedule applies to the surface tasks, not with privileged (got "
+                f"task {desc.task!r}, privileged={self.privileged})"
+            )
         self.stiffness = StiffnessEstimator(float(robot.extra["stiffness_n_per_m"])) if self.gain_schedule else None
         self._k_design = GAIN_DESIGN_STIFFNESS_N_PER_M
         self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
@@ -153,8 +163,13 @@ class PositionForcePolicy(Correctable):
         draws = self.env.randomization
         kp, ki = self._gains
         if self.insert:
-            offset = np.array([draws.get("hole_offset_x_m", 0.0), draws.get("hole_offset_y_m", 0.0),
-                               draws.get("surface_offset_m", 0.0)])
+            offset = np.array(
+                [
+                    draws.get("hole_offset_x_m", 0.0),
+                    draws.get("hole_offset_y_m", 0.0),
+                    draws.get("surface_offset_m", 0.0),
+                ]
+            )
             self._plan(offset, np.radians(draws.get("hole_tilt_deg", 0.0)))
         else:
             k = 1.0 / max(1.0, draws.get("stiffness_scale", 1.0))  # lowered on stiffer workpieces only: raised
@@ -293,7 +308,6 @@ class PositionForcePolicy(Correctable):
             out[10:13], out[13:16] = self._correction
             out[16:] = self.action
         return out
-
 
 
 class StiffnessEstimator:

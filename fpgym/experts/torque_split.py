@@ -24,8 +24,12 @@ from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 EXPERT_VARIANTS = ("ours", "lq", "paper")
 FORCE_FEEDBACK = ("estimate", "wrist")
 """What the PUMA expert's normal-force loop runs on: its current-based estimate ([FZ]) or the wrist sensor."""
-WRIST_FORCE_LOOP: dict[str, float] = {"force_ki": 320.0, "force_kp": 1.2, "contact_gate_n": -math.inf,
-                                      "force_integral_max_ns": 0.1}
+WRIST_FORCE_LOOP: dict[str, float] = {
+    "force_ki": 320.0,
+    "force_kp": 1.2,
+    "contact_gate_n": -math.inf,
+    "force_integral_max_ns": 0.1,
+}
 """The force loop of ``force_feedback="wrist"``: tuned on the ``train`` level by ``baselines/tune_wrist.py``
 (docs/torque_split.md, "With a wrist sensor"): integral gain [1/s] (16× the sensorless loop's: the reading is
 unbiased and fast; at 640 /s the loop rings), proportional gain, no contact gate (it delayed the insertion's
@@ -34,7 +38,8 @@ _Q, _SPEED, _CURRENT = OBS_LAYOUT["q"], OBS_LAYOUT["motor_speed"], OBS_LAYOUT["c
 _Q_D, _SPEED_D, _ACCEL_D = OBS_LAYOUT["q_d"], OBS_LAYOUT["motor_speed_d"], OBS_LAYOUT["motor_accel_d"]
 _PACKED = OBS_LAYOUT["motor_accel_d"].stop  # α, ω, I, α_d, ω_d, ω_d': the controller's packed inputs
 assert [OBS_LAYOUT[k] for k in ("q", "motor_speed", "current", "q_d", "motor_speed_d", "motor_accel_d")] == [
-    slice(6 * i, 6 * i + 6) for i in range(6)]
+    slice(6 * i, 6 * i + 6) for i in range(6)
+]
 
 
 def true_robot(nominal: RobotParams, draws: dict[str, float]) -> RobotParams:
@@ -44,10 +49,13 @@ def true_robot(nominal: RobotParams, draws: dict[str, float]) -> RobotParams:
     if m == 1.0 and c == 1.0:
         return nominal
     scaled = lambda i: Inertial(i.mass * m, i.com, i.inertia * m)  # noqa: E731
-    return replace(nominal, name=f"{nominal.name}_mass{m:.9g}_coulomb{c:.9g}",
-                   joints=tuple(replace(j, link=scaled(j.link)) for j in nominal.joints),
-                   drives=tuple(replace(d, coulomb=d.coulomb * c) for d in nominal.drives),
-                   tool_mass=scaled(nominal.tool_mass))
+    return replace(
+        nominal,
+        name=f"{nominal.name}_mass{m:.9g}_coulomb{c:.9g}",
+        joints=tuple(replace(j, link=scaled(j.link)) for j in nominal.joints),
+        drives=tuple(replace(d, coulomb=d.coulomb * c) for d in nominal.drives),
+        tool_mass=scaled(nominal.tool_mass),
+    )
 
 
 class TorqueSplitPolicy(Correctable):
@@ -91,8 +99,15 @@ class TorqueSplitPolicy(Correctable):
 
     residual_spaces = (PUMA_ACTION_SPACE,)
 
-    def __init__(self, env: gym.Env, variant: str = "ours", robot: Any = None, privileged: bool = False,
-                 force_feedback: str = "estimate", **options: Any) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        variant: str = "ours",
+        robot: Any = None,
+        privileged: bool = False,
+        force_feedback: str = "estimate",
+        **options: Any,
+    ) -> None:
         self.env = env_with(env, "drives")
         desc = self.env.description
         nominal = desc.robot.robot
@@ -103,8 +118,9 @@ class TorqueSplitPolicy(Correctable):
             if "wrist_wrench" not in self.env.obs_layout:
                 raise ValueError("force_feedback='wrist' needs the env built with wrist_sensor=True")
             if variant != "ours":
-                raise ValueError(f"force_feedback='wrist' needs variant 'ours' (the one with a force loop), "
-                                 f"got {variant!r}")
+                raise ValueError(
+                    f"force_feedback='wrist' needs variant 'ours' (the one with a force loop), got {variant!r}"
+                )
             options = {**WRIST_FORCE_LOOP, **options}
             self._wrist = self.env.obs_layout["wrist_wrench"]
             self._fk = build_pinocchio(nominal)
@@ -112,8 +128,9 @@ class TorqueSplitPolicy(Correctable):
             self._fk_tool = self._fk.getFrameId(TOOL_FRAME)
         self.force_feedback = force_feedback
         self.config = TorqueSplitConfig(variant=variant, **options)
-        self.controller = TorqueSplitController(robot if robot is not None else nominal, desc.robot.control_dt,
-                                                self.config)
+        self.controller = TorqueSplitController(
+            robot if robot is not None else nominal, desc.robot.control_dt, self.config
+        )
         self.u_max = np.array([d.u_max for d in nominal.drives])
         self._inv_u_max = 1.0 / self.u_max
         self._u = np.zeros(len(self.u_max))  # the controller's Ũ [V], written in place each step
@@ -143,8 +160,9 @@ class TorqueSplitPolicy(Correctable):
         if ref is not self._ref:
             spec, ctrl = desc.task_spec, self.controller
             self._units = np.array([spec.force_direction(p, v) for p, v in zip(ref.p, ref.v)])
-            self._tau_d = np.array([ctrl.joint_torques_for_force(q, f * u)
-                                    for q, f, u in zip(ref.q, ref.force_n, self._units)])
+            self._tau_d = np.array(
+                [ctrl.joint_torques_for_force(q, f * u) for q, f, u in zip(ref.q, ref.force_n, self._units)]
+            )
             self._forces = ref.force_n.tolist()
             self._ref = ref
 
@@ -163,15 +181,36 @@ class TorqueSplitPolicy(Correctable):
         force_on = self._contact and (force > 0.0 or (self.privileged and k == 0))
         measured = self.measured_force_n(obs) if self._wrist is not None else math.nan
         if ctrl.compiled and not self.privileged:  # one kernel call on the observation's first 36 floats
-            ctrl.step_packed(obs[:_PACKED], tau_d[k], force, units[k], force_on, self._u, self._inv_u_max,
-                             self._action, force_measured_n=measured)
+            ctrl.step_packed(
+                obs[:_PACKED],
+                tau_d[k],
+                force,
+                units[k],
+                force_on,
+                self._u,
+                self._inv_u_max,
+                self._action,
+                force_measured_n=measured,
+            )
         else:
             if self.privileged:
                 q_d, speed_d, accel_d = (table[k] for table in self._plan)
             else:
                 q_d, speed_d, accel_d = obs[_Q_D], obs[_SPEED_D], obs[_ACCEL_D]
-            u = ctrl(obs[_Q], obs[_SPEED], obs[_CURRENT], q_d, speed_d, accel_d, tau_d[k], force,
-                     force_direction=units[k], force_control=force_on, out=self._u, force_measured_n=measured)
+            u = ctrl(
+                obs[_Q],
+                obs[_SPEED],
+                obs[_CURRENT],
+                q_d,
+                speed_d,
+                accel_d,
+                tau_d[k],
+                force,
+                force_direction=units[k],
+                force_control=force_on,
+                out=self._u,
+                force_measured_n=measured,
+            )
             np.clip(u * self._inv_u_max, -1.0, 1.0, out=self._action)
         self._force_d = force
         self.action = self._action.copy()
@@ -204,6 +243,7 @@ class TorqueSplitPolicy(Correctable):
         return out
 
 
-PUMA_OPTIONS = frozenset({"robot", "privileged", "force_feedback"}
-                         | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"})
+PUMA_OPTIONS = frozenset(
+    {"robot", "privileged", "force_feedback"} | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"}
+)
 """:class:`TorqueSplitPolicy`'s own options and its controller's settings (:class:`TorqueSplitConfig`)."""

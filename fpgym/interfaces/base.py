@@ -29,7 +29,9 @@ def contact_params(kw: dict[str, Any], friction: float) -> ContactParams:
     """The tool–workpiece contact pair from a robot's kwargs (``solref``, ``solimp``, ``solreffriction``,
     ``impratio``; each checked, a bad value a ``ValueError`` naming it) and the task's ``friction``."""
     return ContactParams(
-        friction=friction, solref=solver_ref("solref", kw["solref"]), solimp=solver_imp("solimp", kw["solimp"]),
+        friction=friction,
+        solref=solver_ref("solref", kw["solref"]),
+        solimp=solver_imp("solimp", kw["solimp"]),
         solreffriction=solver_ref("solreffriction", kw["solreffriction"]),
         impratio=at_most("impratio", kw["impratio"], MAX_IMPRATIO),
     )
@@ -48,11 +50,13 @@ MAX_FT_CUTOFF_HZ = 1e6
 def wrench_sensor_params(kw: dict[str, Any]) -> WrenchSensorParams:
     """The wrist sensor's noise, bias and filter from a robot's kwargs (``ft_noise_n``, ``ft_noise_nm``,
     ``ft_bias_n``, ``ft_bias_nm``, ``ft_cutoff_hz``; each checked, a bad value a ``ValueError`` naming it)."""
-    return WrenchSensorParams(at_most("ft_noise_n", kw["ft_noise_n"], MAX_FT_N, zero=True),
-                              at_most("ft_noise_nm", kw["ft_noise_nm"], MAX_FT_NM, zero=True),
-                              at_most("ft_bias_n", kw["ft_bias_n"], MAX_FT_N, zero=True),
-                              at_most("ft_bias_nm", kw["ft_bias_nm"], MAX_FT_NM, zero=True),
-                              at_most("ft_cutoff_hz", kw["ft_cutoff_hz"], MAX_FT_CUTOFF_HZ))
+    return WrenchSensorParams(
+        at_most("ft_noise_n", kw["ft_noise_n"], MAX_FT_N, zero=True),
+        at_most("ft_noise_nm", kw["ft_noise_nm"], MAX_FT_NM, zero=True),
+        at_most("ft_bias_n", kw["ft_bias_n"], MAX_FT_N, zero=True),
+        at_most("ft_bias_nm", kw["ft_bias_nm"], MAX_FT_NM, zero=True),
+        at_most("ft_cutoff_hz", kw["ft_cutoff_hz"], MAX_FT_CUTOFF_HZ),
+    )
 
 
 @dataclass(frozen=True)
@@ -131,10 +135,10 @@ class RobotInterface(ABC):
 
     @classmethod
     @abstractmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "RobotInterface":
+    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> RobotInterface:
         """The interface and its plant for ``task`` from exactly the robot's kwargs."""
 
-    def residual_features(self) -> "ResidualFeatures":
+    def residual_features(self) -> ResidualFeatures:
         """What a residual policy sees of the task-frame error on this robot (:class:`ResidualFeatures`; the
         residual wrapper asks, :mod:`fpgym.residual.wrapper`)."""
         raise NotImplementedError(f"{type(self).__name__} offers no residual features")
@@ -193,8 +197,9 @@ class RobotInterface(ABC):
         plant = self.plant
         force, normal_n, steps = plant.period_force()
         top, axis = plant.workpiece_frame()
-        return Measurement(plant.data.time, plant.tcp_position(), force, normal_n, steps, plant.period_samples,
-                           top, axis)
+        return Measurement(
+            plant.data.time, plant.tcp_position(), force, normal_n, steps, plant.period_samples, top, axis
+        )
 
     def period(self, k: int) -> tuple[Measurement, dict[str, Any], np.ndarray]:
         """After control step ``k``: the period's ground truth, the robot's signals and the observation (what

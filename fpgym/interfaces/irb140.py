@@ -22,9 +22,25 @@ from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
 from fpgym.validation import integer, non_negative, positive, scene_name, substeps
 
-IRB140_KWARGS = ("timestep", "control_dt", "scene", "latency_steps", "stiffness_n_per_m", "damping_n_s_per_m",
-                 "solref", "solimp", "solreffriction", "impratio", "ft_noise_n", "ft_noise_nm", "ft_bias_n",
-                 "ft_bias_nm", "ft_cutoff_hz", "w_ctrl", "max_contact_force_n")
+IRB140_KWARGS = (
+    "timestep",
+    "control_dt",
+    "scene",
+    "latency_steps",
+    "stiffness_n_per_m",
+    "damping_n_s_per_m",
+    "solref",
+    "solimp",
+    "solreffriction",
+    "impratio",
+    "ft_noise_n",
+    "ft_noise_nm",
+    "ft_bias_n",
+    "ft_bias_nm",
+    "ft_cutoff_hz",
+    "w_ctrl",
+    "max_contact_force_n",
+)
 """The IRB140's kwargs (:meth:`Irb140Link.from_kwargs`; their defaults live in ``envs/Irb140*.toml``)."""
 
 N_JOINTS = 6
@@ -70,11 +86,12 @@ class Irb140Link(RobotInterface):
     def rig(cls, kwargs: dict[str, Any], tool: str) -> Rig:
         """Event tasks; the probe's or the peg's radius; the link period and the physics step."""
         steps = substeps(kwargs["timestep"], kwargs["control_dt"])  # the plant's period: a whole number of steps
-        return Rig.of("event", irb140(peg=tool == "peg").tool_radius_m, kwargs["timestep"],
-                      steps * float(kwargs["timestep"]))
+        return Rig.of(
+            "event", irb140(peg=tool == "peg").tool_radius_m, kwargs["timestep"], steps * float(kwargs["timestep"])
+        )
 
     @classmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "Irb140Link":
+    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> Irb140Link:
         """The link, its plant (the task's workpiece on springs) and the wrist sensor from exactly
         :data:`IRB140_KWARGS` (a bad value is a ``ValueError`` naming its kwarg; a task point out of reach names
         the task's kwargs that place it).
@@ -103,19 +120,27 @@ class Irb140Link(RobotInterface):
         check_reach(robot, np.array(wp.reach_points), ", ".join(wp.reach_kwargs))
         contact = contact_params(kw, wp.friction)
         plant = Irb140Plant(
-            robot, scene=scene_name(kw["scene"]) or f"irb140_{wp.scene}.xml", timestep=float(kw["timestep"]),
-            control_dt=float(kw["control_dt"]), surface_z_m=wp.surface_z_m, workpiece_center_xy=wp.center_xy,
-            hole=wp.hole, stiffness_n_per_m=positive("stiffness_n_per_m", kw["stiffness_n_per_m"]),
-            damping_n_s_per_m=positive("damping_n_s_per_m", kw["damping_n_s_per_m"]), contact=contact,
+            robot,
+            scene=scene_name(kw["scene"]) or f"irb140_{wp.scene}.xml",
+            timestep=float(kw["timestep"]),
+            control_dt=float(kw["control_dt"]),
+            surface_z_m=wp.surface_z_m,
+            workpiece_center_xy=wp.center_xy,
+            hole=wp.hole,
+            stiffness_n_per_m=positive("stiffness_n_per_m", kw["stiffness_n_per_m"]),
+            damping_n_s_per_m=positive("damping_n_s_per_m", kw["damping_n_s_per_m"]),
+            contact=contact,
             latency_steps=integer("latency_steps", kw["latency_steps"], 0, 1),
             max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]),
-            placeholders=dict(wp.placeholders), task=f"the task {task.name!r}",
+            placeholders=dict(wp.placeholders),
+            task=f"the task {task.name!r}",
         )
         sensor = wrench_sensor_params(kw)
         return cls(robot, plant, sensor, task, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
 
-    def __init__(self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, task: Task,
-                 w_ctrl: float) -> None:
+    def __init__(
+        self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, task: Task, w_ctrl: float
+    ) -> None:
         self.robot, self.plant = robot, plant
         self.control_dt = plant.substeps * float(plant.model.opt.timestep)
         self.sensor = WrenchSensor(sensor, self.control_dt)
@@ -137,7 +162,7 @@ class Irb140Link(RobotInterface):
         self._a = np.zeros(N_JOINTS)
         self._start_at(task)
 
-    def residual_features(self) -> "LinkFeatures":
+    def residual_features(self) -> LinkFeatures:
         """The wrist reading minus the set point (:class:`LinkFeatures`)."""
         return LinkFeatures(self.obs_layout, float(self.task.force_n))
 
@@ -148,18 +173,31 @@ class Irb140Link(RobotInterface):
         data = model.createData()
         self.start_pose = pin.SE3(TOOL_DOWN_IRB140, np.asarray(task.spec.tool_start, dtype=float))
         try:
-            self.q_start = solve_ik(model, data, model.getFrameId(TOOL_FRAME), self.start_pose,
-                                    np.array(self.robot.ik_seed), max_iters=200)
+            self.q_start = solve_ik(
+                model, data, model.getFrameId(TOOL_FRAME), self.start_pose, np.array(self.robot.ik_seed), max_iters=200
+            )
         except IKError as exc:  # inside the reach envelope, but not with the tool pointing down
-            raise ValueError(f"the arm cannot reach the start with its tool down ({exc}); it is placed by "
-                             f"{', '.join(task.workpiece().reach_kwargs)}") from None
+            raise ValueError(
+                f"the arm cannot reach the start with its tool down ({exc}); it is placed by "
+                f"{', '.join(task.workpiece().reach_kwargs)}"
+            ) from None
 
     @property
     def spec(self) -> RobotSpec:
-        return RobotSpec("link", self.robot, self.control_dt, IRB140_OBS_LAYOUT,
-                         {"start_pose": self.start_pose, "q_start": self.q_start, "q_mid": self.q_mid,
-                          "q_half": self.q_half, "tool_rotation": TOOL_DOWN_IRB140,
-                          "stiffness_n_per_m": self.plant.stiffness_n_per_m})
+        return RobotSpec(
+            "link",
+            self.robot,
+            self.control_dt,
+            IRB140_OBS_LAYOUT,
+            {
+                "start_pose": self.start_pose,
+                "q_start": self.q_start,
+                "q_mid": self.q_mid,
+                "q_half": self.q_half,
+                "tool_rotation": TOOL_DOWN_IRB140,
+                "stiffness_n_per_m": self.plant.stiffness_n_per_m,
+            },
+        )
 
     def command_in_observation(self) -> tuple[slice, np.ndarray, np.ndarray]:
         """The last accepted joint targets ``q_cmd`` [rad], as the action that commands them."""
@@ -224,10 +262,18 @@ class Irb140Link(RobotInterface):
     # ---------------------------------------------------------------- pickling
     def state(self) -> dict[str, Any]:
         p, s = self.plant, self.sensor
-        return {**super().state(), "setpoint": p.setpoint.copy(), "pending": p.pending.copy(),
-                "qpos_spring": p.model.qpos_spring.copy(), "tare": s.tare.copy(), "bias": s.bias.copy(),
-                "value": s.value.copy(), "wrench": self._wrench.copy(), "a": self._a.copy(),
-                "a_prev": self._a_prev.copy()}
+        return {
+            **super().state(),
+            "setpoint": p.setpoint.copy(),
+            "pending": p.pending.copy(),
+            "qpos_spring": p.model.qpos_spring.copy(),
+            "tare": s.tare.copy(),
+            "bias": s.bias.copy(),
+            "value": s.value.copy(),
+            "wrench": self._wrench.copy(),
+            "a": self._a.copy(),
+            "a_prev": self._a_prev.copy(),
+        }
 
     def load_state(self, state: dict[str, Any]) -> None:
         super().load_state(state)

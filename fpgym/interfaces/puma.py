@@ -10,8 +10,8 @@ import numpy as np
 from gymnasium import spaces
 
 from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params, wrench_sensor_params
-from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.interfaces.puma_kernels import drive_observation, drive_period, drive_signals
+from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
 from fpgym.randomization import PUMA_RANGES, draw_all
@@ -21,12 +21,31 @@ from fpgym.robots.puma import make_robot
 from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
 from fpgym.validation import choice, flag, non_negative, positive, scene_name, substeps
 
-PUMA_KWARGS = ("arm", "timestep", "control_dt", "scene", "solref", "solimp", "solreffriction", "impratio",
-               "drive_friction", "w_ctrl", "max_contact_force_n", "init_qpos_noise_rad", "wrist_sensor",
-               "ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm", "ft_cutoff_hz")
+PUMA_KWARGS = (
+    "arm",
+    "timestep",
+    "control_dt",
+    "scene",
+    "solref",
+    "solimp",
+    "solreffriction",
+    "impratio",
+    "drive_friction",
+    "w_ctrl",
+    "max_contact_force_n",
+    "init_qpos_noise_rad",
+    "wrist_sensor",
+    "ft_noise_n",
+    "ft_noise_nm",
+    "ft_bias_n",
+    "ft_bias_nm",
+    "ft_cutoff_hz",
+)
 """The PUMA's kwargs (:meth:`PumaDrives.from_kwargs`; their defaults live in ``envs/Puma*.toml``)."""
 
 N_JOINTS = 6
+
+
 def obs_layout(n_phases: int = 3) -> dict[str, slice]:
     """The PUMA observation layout for a task with ``n_phases`` phases (:data:`OBS_LAYOUT`: three)."""
     return {**{k: v for k, v in OBS_LAYOUT.items() if k != "phase"}, "phase": slice(42, 42 + n_phases)}
@@ -83,7 +102,7 @@ class PumaDrives(RobotInterface):
         return Rig.of("timed", radius, kwargs["timestep"], kwargs["control_dt"])
 
     @classmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> "PumaDrives":
+    def from_kwargs(cls, kwargs: dict[str, Any], task: Task) -> PumaDrives:
         """The drives, their plant and its scene for ``task`` from exactly :data:`PUMA_KWARGS` (a bad value is a
         ``ValueError`` naming its kwarg; a task point out of reach names the task's kwargs that place it).
 
@@ -126,21 +145,43 @@ class PumaDrives(RobotInterface):
         contact = contact_params(kw, wp.friction)
         scene = scene_name(kw["scene"]) or f"puma_{wp.scene}.xml"
         plant = PumaPlant(
-            robot, scene=scene, timestep=timestep, substeps=steps, surface_z_m=wp.surface_z_m,
-            workpiece_center_xy=wp.center_xy, contact=contact if wp.contact else None, impratio=contact.impratio,
-            max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]), hole=wp.hole,
+            robot,
+            scene=scene,
+            timestep=timestep,
+            substeps=steps,
+            surface_z_m=wp.surface_z_m,
+            workpiece_center_xy=wp.center_xy,
+            contact=contact if wp.contact else None,
+            impratio=contact.impratio,
+            max_contact_force_n=positive("max_contact_force_n", kw["max_contact_force_n"]),
+            hole=wp.hole,
             drive_friction=choice("drive_friction", kw["drive_friction"], DRIVE_FRICTION),
-            placeholders=dict(wp.placeholders), task=f"the task {task.name!r}",
+            placeholders=dict(wp.placeholders),
+            task=f"the task {task.name!r}",
         )
         sensor = wrench_sensor_params(kw)  # checked with or without the sensor: a bad value is bad either way
         if not flag("wrist_sensor", kw["wrist_sensor"]):
             sensor = None
-        return cls(robot, plant, control_dt, task, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]),
-                   init_qpos_noise_rad=non_negative("init_qpos_noise_rad", kw["init_qpos_noise_rad"]),
-                   sensor=sensor)
+        return cls(
+            robot,
+            plant,
+            control_dt,
+            task,
+            w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]),
+            init_qpos_noise_rad=non_negative("init_qpos_noise_rad", kw["init_qpos_noise_rad"]),
+            sensor=sensor,
+        )
 
-    def __init__(self, robot: RobotParams, plant: PumaPlant, control_dt: float, task: Task, w_ctrl: float,
-                 init_qpos_noise_rad: float, sensor: WrenchSensorParams | None = None) -> None:
+    def __init__(
+        self,
+        robot: RobotParams,
+        plant: PumaPlant,
+        control_dt: float,
+        task: Task,
+        w_ctrl: float,
+        init_qpos_noise_rad: float,
+        sensor: WrenchSensorParams | None = None,
+    ) -> None:
         n_phases = len(task.phases)
         self.robot, self.plant, self.control_dt = robot, plant, float(control_dt)
         self.w_ctrl = float(w_ctrl)
@@ -157,8 +198,10 @@ class PumaDrives(RobotInterface):
         self._robot_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names]
         self._nominal = {
             "pair_friction": m.pair_friction.copy(),
-            "pair_solref": m.pair_solref.copy(), "body_mass": m.body_mass.copy(),
-            "body_inertia": m.body_inertia.copy(), "dof_frictionloss": m.dof_frictionloss.copy(),
+            "pair_solref": m.pair_solref.copy(),
+            "body_mass": m.body_mass.copy(),
+            "body_inertia": m.body_inertia.copy(),
+            "dof_frictionloss": m.dof_frictionloss.copy(),
             "coulomb_nm": plant.coulomb_nm.copy(),
         }
         self._action = np.zeros(N_JOINTS)
@@ -167,7 +210,7 @@ class PumaDrives(RobotInterface):
         self._views = plant.views  # views into mjData, made once
         self._follow(task)
 
-    def residual_features(self) -> "DriveFeatures":
+    def residual_features(self) -> DriveFeatures:
         """The TCP's offset from the planned point and the force-estimate error (:class:`DriveFeatures`)."""
         return DriveFeatures(self.obs_layout, self.robot)
 
@@ -177,8 +220,10 @@ class PumaDrives(RobotInterface):
         try:
             self.reference: Reference = build_reference(task.spec, self.robot, self.control_dt)
         except IKError as exc:  # inside the reach envelope, but not with the tool pointing down all along the path
-            raise ValueError(f"the arm cannot follow the planned path with its tool down ({exc}); it is placed by "
-                             f"{', '.join(task.workpiece().reach_kwargs)}") from None
+            raise ValueError(
+                f"the arm cannot follow the planned path with its tool down ({exc}); it is placed by "
+                f"{', '.join(task.workpiece().reach_kwargs)}"
+            ) from None
         ref, gear = self.reference, self.plant.gear
         onehot = np.eye(len(task.phases))[ref.phase]
         table = np.hstack([ref.q, ref.qd * gear, ref.qdd * gear, ref.tau_ext, onehot])
@@ -218,8 +263,9 @@ class PumaDrives(RobotInterface):
         workpiece ``surface_offset_m`` lower or higher than planned and tilted by ``surface_tilt_rad`` about x
         through ``tilt_pivot_m`` (the path's start: the tool starts on the surface whatever the tilt)."""
         m = self.plant.model
-        self.plant.place_workpiece_top(placement["surface_offset_m"], placement.get("surface_tilt_rad", 0.0),
-                                       placement.get("tilt_pivot_m"))
+        self.plant.place_workpiece_top(
+            placement["surface_offset_m"], placement.get("surface_tilt_rad", 0.0), placement.get("tilt_pivot_m")
+        )
         mujoco.mj_setConst(m, self.plant.data)
         q0 = np.array(self.reference.q[0])
         if self.init_qpos_noise_rad > 0:
@@ -249,10 +295,27 @@ class PumaDrives(RobotInterface):
         plant, v = self.plant, self._views
         obs = np.empty(self._obs_size)
         sig = np.empty((3, N_JOINTS))  # fresh rows for this step's info
-        steps, sq = drive_period(v.period_force, v.workpiece_axis, v.contact_force, v.contact_pos, v.tcp, v.xaxis,
-                                 v.xanchor, v.qpos, v.qvel, v.act, plant.gear, self._ref_obs[k],
-                                 self._wrench_or_none(), self._q_ref[k], self._tau_meas[k], self._action,
-                                 v.period_out, obs, sig)
+        steps, sq = drive_period(
+            v.period_force,
+            v.workpiece_axis,
+            v.contact_force,
+            v.contact_pos,
+            v.tcp,
+            v.xaxis,
+            v.xanchor,
+            v.qpos,
+            v.qvel,
+            v.act,
+            plant.gear,
+            self._ref_obs[k],
+            self._wrench_or_none(),
+            self._q_ref[k],
+            self._tau_meas[k],
+            self._action,
+            v.period_out,
+            obs,
+            sig,
+        )
         out = v.period_out
         top, axis = plant.workpiece_frame()
         meas = Measurement(plant.data.time, v.tcp, out[:3], float(out[3]), steps, plant.period_samples, top, axis)
@@ -261,14 +324,30 @@ class PumaDrives(RobotInterface):
     def signals(self, k: int, meas: Measurement) -> dict[str, Any]:
         v = self._views
         sig = np.empty((3, N_JOINTS))  # fresh rows for this step's info
-        sq = drive_signals(v.qpos, self._q_ref[k], meas.force, meas.contact_steps, v.contact_force, v.contact_pos,
-                           v.tcp, v.xaxis, v.xanchor, self._tau_meas[k], self._action, sig)
+        sq = drive_signals(
+            v.qpos,
+            self._q_ref[k],
+            meas.force,
+            meas.contact_steps,
+            v.contact_force,
+            v.contact_pos,
+            v.tcp,
+            v.xaxis,
+            v.xanchor,
+            self._tau_meas[k],
+            self._action,
+            sig,
+        )
         return self._signals(k, sig, sq)
 
     def _signals(self, k: int, sig: np.ndarray, sq: float) -> dict[str, Any]:
         """The info entries of :func:`~fpgym.interfaces.puma_kernels.drive_signals`' rows and a·a."""
-        return {"joint_err_deg": sig[0], "tau_ext_nm": sig[1], "torque_err_nm": sig[2],
-                "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0}
+        return {
+            "joint_err_deg": sig[0],
+            "tau_ext_nm": sig[1],
+            "torque_err_nm": sig[2],
+            "reward_ctrl": -self.w_ctrl * sq / N_JOINTS if k > 0 else 0.0,
+        }
 
     def _wrench_or_none(self) -> np.ndarray:
         return self._wrench if self.sensor is not None else self._no_wrench

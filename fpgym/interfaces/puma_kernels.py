@@ -12,8 +12,15 @@ from fpgym.plant.kernels import period_mean
 
 
 @njit(cache=True, nogil=True)
-def drive_observation(qpos: np.ndarray, qvel: np.ndarray, gear: np.ndarray, act: np.ndarray, reference: np.ndarray,
-                      wrench: np.ndarray, out: np.ndarray) -> None:
+def drive_observation(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    gear: np.ndarray,
+    act: np.ndarray,
+    reference: np.ndarray,
+    wrench: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """The PUMA's observation (``fpgym.interfaces.puma.OBS_LAYOUT``): α, ω = ri·α', I, the reference row and, if
     ``wrench`` is not empty, the wrist reading, written into ``out``."""
     n = gear.shape[0]
@@ -30,9 +37,20 @@ def drive_observation(qpos: np.ndarray, qvel: np.ndarray, gear: np.ndarray, act:
 
 
 @njit(cache=True, nogil=True)
-def drive_signals(qpos: np.ndarray, q_ref: np.ndarray, force: np.ndarray, steps: int, contact_now: np.ndarray,
-                  contact_pos: np.ndarray, tcp: np.ndarray, xaxis: np.ndarray, xanchor: np.ndarray,
-                  tau_ref: np.ndarray, action: np.ndarray, signals: np.ndarray) -> float:
+def drive_signals(
+    qpos: np.ndarray,
+    q_ref: np.ndarray,
+    force: np.ndarray,
+    steps: int,
+    contact_now: np.ndarray,
+    contact_pos: np.ndarray,
+    tcp: np.ndarray,
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    tau_ref: np.ndarray,
+    action: np.ndarray,
+    signals: np.ndarray,
+) -> float:
     """The PUMA interface's signals into the rows of ``signals``: ``joint_err_deg = (α − α_d)·180/π``,
     ``tau_ext_nm`` — the joint torques of the period's mean ``force`` at the contact point, or at the TCP if the
     tool is not touching just now, ``(axis_j × (p − anchor_j))·f`` from MuJoCo's joint axes and anchors (what
@@ -58,16 +76,33 @@ def drive_signals(qpos: np.ndarray, q_ref: np.ndarray, force: np.ndarray, steps:
 
 
 @njit(cache=True, nogil=True)
-def drive_period(samples: np.ndarray, axis: np.ndarray, contact_now: np.ndarray, contact_pos: np.ndarray,
-                 tcp: np.ndarray, xaxis: np.ndarray, xanchor: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
-                 act: np.ndarray, gear: np.ndarray, reference: np.ndarray, wrench: np.ndarray, q_ref: np.ndarray,
-                 tau_ref: np.ndarray, action: np.ndarray, period_out: np.ndarray, obs: np.ndarray,
-                 signals: np.ndarray) -> tuple[int, float]:
+def drive_period(
+    samples: np.ndarray,
+    axis: np.ndarray,
+    contact_now: np.ndarray,
+    contact_pos: np.ndarray,
+    tcp: np.ndarray,
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    act: np.ndarray,
+    gear: np.ndarray,
+    reference: np.ndarray,
+    wrench: np.ndarray,
+    q_ref: np.ndarray,
+    tau_ref: np.ndarray,
+    action: np.ndarray,
+    period_out: np.ndarray,
+    obs: np.ndarray,
+    signals: np.ndarray,
+) -> tuple[int, float]:
     """The PUMA's whole per-period pass in one call: :func:`period_mean` into ``period_out``, the observation
     (:func:`drive_observation`) into ``obs`` and the signals (:func:`drive_signals`, on the period's mean force)
     into ``signals``. Returns (physics steps in contact, a·a of the action)."""
     steps = period_mean(samples, axis, period_out)
     drive_observation(qpos, qvel, gear, act, reference, wrench, obs)
-    sq = drive_signals(qpos, q_ref, period_out, steps, contact_now, contact_pos, tcp, xaxis, xanchor, tau_ref, action,
-                       signals)
+    sq = drive_signals(
+        qpos, q_ref, period_out, steps, contact_now, contact_pos, tcp, xaxis, xanchor, tau_ref, action, signals
+    )
     return steps, sq

@@ -90,14 +90,20 @@ class BCConfig:
     def __post_init__(self) -> None:
         self.ignore = tuple(str(name) for name in self.ignore)
         if self.observation not in OBSERVATIONS or self.label not in LABELS or self.base not in BASES:
-            raise ValueError(f"observation must be one of {OBSERVATIONS}, label one of {LABELS} and base one of "
-                             f"{BASES}, got {self.observation!r}, {self.label!r}, {self.base!r}")
+            raise ValueError(
+                f"observation must be one of {OBSERVATIONS}, label one of {LABELS} and base one of "
+                f"{BASES}, got {self.observation!r}, {self.label!r}, {self.base!r}"
+            )
         if self.label == "residual" and (self.observation != "policy" or self.base != "none" or self.ignore):
-            raise ValueError("label='residual' learns the runs' residual on their own policy observation: it needs "
-                             "observation='policy', base='none' and nothing ignored")
+            raise ValueError(
+                "label='residual' learns the runs' residual on their own policy observation: it needs "
+                "observation='policy', base='none' and nothing ignored"
+            )
         if self.base == "expert" and self.observation != "policy":
-            raise ValueError("base='expert' adds to the expert's previous action, which only the policy observation "
-                             "holds (observation='policy')")
+            raise ValueError(
+                "base='expert' adds to the expert's previous action, which only the policy observation "
+                "holds (observation='policy')"
+            )
         self.hidden = tuple(int(n) for n in self.hidden)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be one or more positive widths, got {self.hidden}")
@@ -118,8 +124,9 @@ def _standardise(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, std
 
 
-def train(datasets: Any, config: BCConfig | None = None,
-          progress: Callable[[int, float], None] | None = None) -> BCPolicy:
+def train(
+    datasets: Any, config: BCConfig | None = None, progress: Callable[[int, float], None] | None = None
+) -> BCPolicy:
     """Fits a :class:`BCPolicy` on the transitions of Minari datasets (module docstring).
 
     Args:
@@ -151,8 +158,10 @@ def train(datasets: Any, config: BCConfig | None = None,
         raise ValueError("no datasets to learn from")
     for d in datasets:
         if not (isinstance(d.observation_space, gym.spaces.Box) and isinstance(d.action_space, gym.spaces.Box)):
-            raise ValueError(f"{d.id}: behaviour cloning needs Box observation and action spaces, the dataset has "
-                             f"{d.observation_space} and {d.action_space}")
+            raise ValueError(
+                f"{d.id}: behaviour cloning needs Box observation and action spaces, the dataset has "
+                f"{d.observation_space} and {d.action_space}"
+            )
     spaces = {(tuple(d.observation_space.shape), tuple(d.action_space.shape)) for d in datasets}
     if len(spaces) != 1:
         raise ValueError(f"the datasets' observation and action shapes differ: {sorted(spaces)}")
@@ -162,10 +171,12 @@ def train(datasets: Any, config: BCConfig | None = None,
     if len(env_ids) > 1:
         raise ValueError(f"the datasets come from different envs: {sorted(env_ids)}")
     first = records[0] if isinstance(records[0], dict) else {}
-    about = {"env_id": first.get("env_id"),
-             "env_kwargs": {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"},
-             "datasets": [d.id for d in datasets],
-             "levels": sorted({r["level"] for r in records if isinstance(r, dict)})}
+    about = {
+        "env_id": first.get("env_id"),
+        "env_kwargs": {k: v for k, v in first.get("env_kwargs", {}).items() if k != "randomize"},
+        "datasets": [d.id for d in datasets],
+        "levels": sorted({r["level"] for r in records if isinstance(r, dict)}),
+    }
     if cfg.label == "residual":
         return _train_residual(datasets, about, cfg, progress)
     observed: dict[str, Any] = {}
@@ -191,12 +202,24 @@ def train(datasets: Any, config: BCConfig | None = None,
     scale = offset = None
     if cfg.base == "command":
         base, scale, offset = command_base(datasets[0])
-    return fit(obs, act, space.low, space.high, cfg, info, progress, base, ignored_columns(datasets[0], cfg.ignore),
-               scale, offset)
+    return fit(
+        obs,
+        act,
+        space.low,
+        space.high,
+        cfg,
+        info,
+        progress,
+        base,
+        ignored_columns(datasets[0], cfg.ignore),
+        scale,
+        offset,
+    )
 
 
-def _train_residual(datasets: list[Any], about: dict[str, Any], cfg: BCConfig,
-                    progress: Callable[[int, float], None] | None) -> BCPolicy:
+def _train_residual(
+    datasets: list[Any], about: dict[str, Any], cfg: BCConfig, progress: Callable[[int, float], None] | None
+) -> BCPolicy:
     """:func:`train` with ``label="residual"``: a residual over the runs' expert, fitted on their policy steps
     (``about``: the datasets' part of the policy's ``info``)."""
     from fpgym.learn.demonstrations import residual_record, transitions
@@ -206,8 +229,13 @@ def _train_residual(datasets: list[Any], about: dict[str, Any], cfg: BCConfig,
     record = residual_record(datasets[0])
     assert record is not None
     settings = {k: record[k] for k in RESIDUAL_KEYS}
-    info = {**about, "observation": "policy", "expert": settings["expert"], "history": settings["history"],
-            "residual": settings}
+    info = {
+        **about,
+        "observation": "policy",
+        "expert": settings["expert"],
+        "history": settings["history"],
+        "residual": settings,
+    }
     ones = np.ones(act.shape[1])
     return fit(obs, act, -ones, ones, cfg, info, progress)
 
@@ -225,8 +253,9 @@ def command_base(dataset: Any) -> tuple[tuple[int, int], np.ndarray, np.ndarray]
     size = int(np.prod(env.observation_space.shape))
     env.close()
     if found is None:
-        raise ValueError(f"{dataset.id}: the env's observation holds no command to act as a change from "
-                         "(base='command')")
+        raise ValueError(
+            f"{dataset.id}: the env's observation holds no command to act as a change from (base='command')"
+        )
     part, scale, offset = found
     start, stop, _ = part.indices(size)
     return (start, stop), np.asarray(scale, np.float64), np.asarray(offset, np.float64)
@@ -252,10 +281,19 @@ def ignored_columns(dataset: Any, names: tuple[str, ...]) -> list[int]:
     return sorted({i for name in names for i in range(*layout[name].indices(size))})
 
 
-def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, config: BCConfig | None = None,
-        info: dict[str, Any] | None = None, progress: Callable[[int, float], None] | None = None,
-        base: tuple[int, int] | None = None, ignore: list[int] | None = None,
-        base_scale: np.ndarray | None = None, base_offset: np.ndarray | None = None) -> BCPolicy:
+def fit(
+    obs: np.ndarray,
+    act: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    config: BCConfig | None = None,
+    info: dict[str, Any] | None = None,
+    progress: Callable[[int, float], None] | None = None,
+    base: tuple[int, int] | None = None,
+    ignore: list[int] | None = None,
+    base_scale: np.ndarray | None = None,
+    base_offset: np.ndarray | None = None,
+) -> BCPolicy:
     """Fits a :class:`BCPolicy` on arrays of observations and actions (what :func:`train` does once it has read the
     datasets; DAgger, :mod:`fpgym.learn.dagger`, calls it on its aggregate).
 
@@ -322,21 +360,34 @@ def fit(obs: np.ndarray, act: np.ndarray, low: np.ndarray, high: np.ndarray, con
         with torch.no_grad():
             final = float(torch.mean((net(xt) - yt) ** 2))
         linears = [m for m in net if isinstance(m, torch.nn.Linear)]
-        layers = [(m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64))
-                  for m in linears]
+        layers = [
+            (m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64))
+            for m in linears
+        ]
         layers[0][0][ignore, :] = 0.0  # the inputs it never saw
     finally:
         torch.set_num_threads(threads)
-    info = {**(info or {}), "transitions": int(len(x)), "config": asdict(cfg), "loss": final, "ignored": ignore,
-            "train_seconds": seconds}
+    info = {
+        **(info or {}),
+        "transitions": int(len(x)),
+        "config": asdict(cfg),
+        "loss": final,
+        "ignored": ignore,
+        "train_seconds": seconds,
+    }
     if isinstance(info.get("env_id"), str):  # the env the policy acts in: its versions and resolved kwargs
         info.update(version_record(info["env_id"], info.get("env_kwargs", {})))
     info = json.loads(json.dumps(info, default=_json_default))  # as save() writes and load() reads it
     return BCPolicy(layers, obs_mean, obs_std, act_mean, act_std, low, high, cfg.activation, info, base, scale, offset)
 
 
-def rollout(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seed: int,
-            env_kwargs: dict[str, Any] | None = None, label: str = "bc") -> dict[str, Any]:
+def rollout(
+    policy: Callable[[np.ndarray], np.ndarray],
+    env_id: str,
+    seed: int,
+    env_kwargs: dict[str, Any] | None = None,
+    label: str = "bc",
+) -> dict[str, Any]:
     """One seeded episode of ``policy`` as :func:`fpgym.eval.runner.rollout` runs it (the env in
     :class:`fpgym.wrappers.Scorecard`, a :class:`BCPolicy` checked against the env first); returns its row (the
     scorecard plus ``env``, ``policy`` = ``label``, ``seed``, ``return``) with ``randomize``. A saved policy's path

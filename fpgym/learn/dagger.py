@@ -81,12 +81,15 @@ class DAggerConfig:
         seeds = set(range(int(self.seed0), int(self.seed0) + self.rounds * self.episodes))
         clash = sorted(seeds & set(EVAL_SEEDS))
         if clash:
-            raise ValueError(f"rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
-                             "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0")
+            raise ValueError(
+                f"rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
+                "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0"
+            )
 
 
-def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int, beta: float = 0.0,
-            teacher: str | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def rollout(
+    env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int, beta: float = 0.0, teacher: str | None = None
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """One episode of a policy on the policy observation with the expert riding along (module docstring).
 
     Args:
@@ -102,8 +105,8 @@ def rollout(env_id: str, env_kwargs: dict[str, Any], policy: BCPolicy, seed: int
         teacher's label (T expert queries).
     """
     from fpgym.experts import make_expert
-    from fpgym.residual.observation import ExpertObserved
     from fpgym.policies.registry import expert_options
+    from fpgym.residual.observation import ExpertObserved
     from fpgym.wrappers import Scorecard
 
     observed_of = observed_by(policy.info)
@@ -137,8 +140,12 @@ def _finite_mean(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else math.nan
 
 
-def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/dagger",
-        progress: Callable[[str], None] | None = None) -> BCPolicy:
+def run(
+    datasets: Any,
+    config: DAggerConfig | None = None,
+    out_dir: str = "runs/dagger",
+    progress: Callable[[str], None] | None = None,
+) -> BCPolicy:
     """DAgger from Minari datasets (module docstring); every round's policy is saved under ``out_dir`` as
     ``round<r>.npz`` (round 0: behaviour cloning), the last one is returned.
 
@@ -163,11 +170,15 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
 
     cfg = config or DAggerConfig()
     if cfg.bc.observation != "policy":
-        raise ValueError("DAgger's learner must see the policy observation (bc.observation='policy'): the expert "
-                         "rides along to label its states")
+        raise ValueError(
+            "DAgger's learner must see the policy observation (bc.observation='policy'): the expert "
+            "rides along to label its states"
+        )
     if cfg.bc.label == "residual":
-        raise ValueError("DAgger of a dataset learns the classical teacher's actions; a residual run is taught by "
-                         "run_residual (dagger.py --teacher-run RUN)")
+        raise ValueError(
+            "DAgger of a dataset learns the classical teacher's actions; a residual run is taught by "
+            "run_residual (dagger.py --teacher-run RUN)"
+        )
     datasets = [datasets] if not isinstance(datasets, (list, tuple)) else list(datasets)
     record = fpgym_metadata(datasets[0])
     env_id, kwargs = record["env_id"], dict(record["env_kwargs"])
@@ -178,8 +189,10 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
             raise ValueError(f"teacher {cfg.teacher!r} does not apply to {env_id}: {why_not(cfg.teacher)}")
         missing = {k: v for k, v in policy_env_kwargs(cfg.teacher, env_id).items() if kwargs.get(k) != v}
         if missing:
-            raise ValueError(f"teacher {cfg.teacher!r} needs the env kwargs {missing}, which {datasets[0].id} was not "
-                             "collected with (collect it with them)")
+            raise ValueError(
+                f"teacher {cfg.teacher!r} needs the env kwargs {missing}, which {datasets[0].id} was not "
+                "collected with (collect it with them)"
+            )
     policy = bc_training.train(datasets, cfg.bc)
     if observed_by(policy.info) is None:
         raise ValueError(f"{datasets[0].id}: holds no policy observation (collected without it)")
@@ -192,8 +205,13 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
 
     def save(policy: BCPolicy, r: int) -> str:
         path = os.path.join(out_dir, f"round{r}.npz")
-        policy.info["dagger"] = {"round": r, "rounds": list(rounds), "initial_transitions": initial,
-                                 "expert_queries": queries, "config": asdict(cfg)}
+        policy.info["dagger"] = {
+            "round": r,
+            "rounds": list(rounds),
+            "initial_transitions": initial,
+            "expert_queries": queries,
+            "config": asdict(cfg),
+        }
         return policy.save(path)
 
     save(policy, 0)
@@ -204,31 +222,53 @@ def run(datasets: Any, config: DAggerConfig | None = None, out_dir: str = "runs/
         seeds = [cfg.seed0 + (r - 1) * cfg.episodes + j for j in range(cfg.episodes)]
         cards = []
         for seed in seeds:
-            x, y, card = rollout(env_id, kwargs, policy, seed, cfg.beta ** r if cfg.beta else 0.0, cfg.teacher)
+            x, y, card = rollout(env_id, kwargs, policy, seed, cfg.beta**r if cfg.beta else 0.0, cfg.teacher)
             states_list.append(x)
             labels_list.append(y)
             queries += len(x)
             cards.append(card)
-        rounds.append({"round": r, "seeds": seeds, "beta": cfg.beta ** r if cfg.beta else 0.0,
-                       "success": _finite_mean([float(c["success"]) for c in cards]),
-                       "force_err_rms_n": _finite_mean([float(c["force_err_rms_n"]) for c in cards]),
-                       "steps": [int(c["steps"]) for c in cards], "expert_queries": queries,
-                       "transitions": int(sum(len(s) for s in states_list))})
-        policy = fit(np.concatenate(states_list), np.concatenate(labels_list), space.low, space.high, cfg.bc,
-                     base_info, base=policy.base, ignore=policy.info.get("ignored"), base_scale=policy.base_scale,
-                     base_offset=policy.base_offset)
+        rounds.append(
+            {
+                "round": r,
+                "seeds": seeds,
+                "beta": cfg.beta**r if cfg.beta else 0.0,
+                "success": _finite_mean([float(c["success"]) for c in cards]),
+                "force_err_rms_n": _finite_mean([float(c["force_err_rms_n"]) for c in cards]),
+                "steps": [int(c["steps"]) for c in cards],
+                "expert_queries": queries,
+                "transitions": int(sum(len(s) for s in states_list)),
+            }
+        )
+        policy = fit(
+            np.concatenate(states_list),
+            np.concatenate(labels_list),
+            space.low,
+            space.high,
+            cfg.bc,
+            base_info,
+            base=policy.base,
+            ignore=policy.info.get("ignored"),
+            base_scale=policy.base_scale,
+            base_offset=policy.base_offset,
+        )
         save(policy, r)
         if progress is not None:
             last = rounds[-1]
-            progress(f"round {r}: learner success {last['success']:.2f}, e3 RMS {last['force_err_rms_n']:.3g} "
-                     f"(training level, seeds {seeds[0]}..{seeds[-1]}); {last['transitions']} transitions, "
-                     f"{queries} expert queries, MSE {policy.info['loss']:.4g}")
+            progress(
+                f"round {r}: learner success {last['success']:.2f}, e3 RMS {last['force_err_rms_n']:.3g} "
+                f"(training level, seeds {seeds[0]}..{seeds[-1]}); {last['transitions']} transitions, "
+                f"{queries} expert queries, MSE {policy.info['loss']:.4g}"
+            )
     return policy
 
 
-def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
-                     student: Callable[[np.ndarray], np.ndarray] | None, seed: int,
-                     beta: float = 0.0) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def residual_rollout(
+    spec: Any,
+    teacher: Callable[[np.ndarray], np.ndarray],
+    student: Callable[[np.ndarray], np.ndarray] | None,
+    seed: int,
+    beta: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """One episode of a residual student over the run's expert, every policy step labelled by the teacher.
 
     The env is the teacher's (``spec.env`` with ``spec.env_kwargs``: its training level); the student and the
@@ -265,8 +305,13 @@ def residual_rollout(spec: Any, teacher: Callable[[np.ndarray], np.ndarray],
     return np.array(states), np.array(labels), dict(info["scorecard"])
 
 
-def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos: int = 4,
-                 out_dir: str = "runs/dagger", progress: Callable[[str], None] | None = None) -> BCPolicy:
+def run_residual(
+    teacher_source: str,
+    config: DAggerConfig | None = None,
+    demos: int = 4,
+    out_dir: str = "runs/dagger",
+    progress: Callable[[str], None] | None = None,
+) -> BCPolicy:
     """Behaviour cloning, then DAgger, of a residual teacher: a saved residual run (e.g. ``train.py``'s SAC).
 
     The classical expert's demonstrations teach a clone poorly: the expert acts on internal states (its
@@ -309,16 +354,24 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
         raise ValueError("a residual DAgger's teacher is its run; leave config.teacher unset")
     clash = sorted(set(range(cfg.seed0, cfg.seed0 + demos + cfg.rounds * cfg.episodes)) & set(EVAL_SEEDS))
     if clash:
-        raise ValueError(f"demonstration and rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
-                         "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0")
+        raise ValueError(
+            f"demonstration and rollout seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds "
+            "(fpgym.eval.protocol.EVAL_SEEDS): choose another seed0"
+        )
     from fpgym.policies.registry import load_residual_run
 
     teacher = load_residual_run(teacher_source)
     spec = teacher.spec
     size = None
-    info = {"env_id": spec.env, "env_kwargs": dict(spec.env_kwargs), "observation": "policy", "expert": spec.expert,
-            "history": spec.history, "teacher": os.path.abspath(teacher_source),
-            "residual": residual_settings(spec)}
+    info = {
+        "env_id": spec.env,
+        "env_kwargs": dict(spec.env_kwargs),
+        "observation": "policy",
+        "expert": spec.expert,
+        "history": spec.history,
+        "teacher": os.path.abspath(teacher_source),
+        "residual": residual_settings(spec),
+    }
     states_list: list[np.ndarray] = []
     labels_list: list[np.ndarray] = []
     rounds: list[dict[str, Any]] = []
@@ -335,32 +388,47 @@ def run_residual(teacher_source: str, config: DAggerConfig | None = None, demos:
             if student is not None:
                 queries += len(x)
             cards.append(card)
-        rounds.append({"round": r, "seeds": seeds, "beta": beta if student is not None else 1.0,
-                       "success": _finite_mean([float(c["success"]) for c in cards]),
-                       "force_err_rms_n": _finite_mean([float(c["force_err_rms_n"]) for c in cards]),
-                       "steps": [int(c["steps"]) for c in cards], "expert_queries": queries,
-                       "transitions": int(sum(len(s) for s in states_list))})
+        rounds.append(
+            {
+                "round": r,
+                "seeds": seeds,
+                "beta": beta if student is not None else 1.0,
+                "success": _finite_mean([float(c["success"]) for c in cards]),
+                "force_err_rms_n": _finite_mean([float(c["force_err_rms_n"]) for c in cards]),
+                "steps": [int(c["steps"]) for c in cards],
+                "expert_queries": queries,
+                "transitions": int(sum(len(s) for s in states_list)),
+            }
+        )
 
     def refit_and_save(r: int) -> BCPolicy:
         ones = np.ones(size)
         policy = fit(np.concatenate(states_list), np.concatenate(labels_list), -ones, ones, cfg.bc, info)
-        policy.info["dagger"] = {"round": r, "rounds": list(rounds), "initial_transitions": rounds[0]["transitions"],
-                                 "expert_queries": queries, "demos": demos, "config": asdict(cfg)}
+        policy.info["dagger"] = {
+            "round": r,
+            "rounds": list(rounds),
+            "initial_transitions": rounds[0]["transitions"],
+            "expert_queries": queries,
+            "demos": demos,
+            "config": asdict(cfg),
+        }
         os.makedirs(out_dir, exist_ok=True)
         policy.save(os.path.join(out_dir, f"round{r}.npz"))
         if progress is not None:
             last = rounds[-1]
             who = "teacher" if r == 0 and last["beta"] == 1.0 else "learner"
-            progress(f"round {r}: {who} success {last['success']:.2f}, e3 RMS {last['force_err_rms_n']:.3g} "
-                     f"(training level, seeds {last['seeds'][0]}..{last['seeds'][-1]}); {last['transitions']} "
-                     f"transitions, {queries} teacher queries, MSE {policy.info['loss']:.4g}")
+            progress(
+                f"round {r}: {who} success {last['success']:.2f}, e3 RMS {last['force_err_rms_n']:.3g} "
+                f"(training level, seeds {last['seeds'][0]}..{last['seeds'][-1]}); {last['transitions']} "
+                f"transitions, {queries} teacher queries, MSE {policy.info['loss']:.4g}"
+            )
         return policy
 
     collect(0, list(range(cfg.seed0, cfg.seed0 + demos)), None, 1.0)
     policy = refit_and_save(0)
     for r in range(1, cfg.rounds + 1):
         first = cfg.seed0 + demos + (r - 1) * cfg.episodes
-        collect(r, list(range(first, first + cfg.episodes)), policy, cfg.beta ** r if cfg.beta else 0.0)
+        collect(r, list(range(first, first + cfg.episodes)), policy, cfg.beta**r if cfg.beta else 0.0)
         policy = refit_and_save(r)
     return policy
 

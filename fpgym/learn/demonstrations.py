@@ -80,8 +80,7 @@ RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY = "residual", "residual_observat
 the run's own policy observation of the policy step it was decided at, and whether the step is a policy step."""
 
 
-def default_dataset_id(env_id: str, level: str, policy: str = POLICY, teacher: str = POLICY,
-                       version: int = 0) -> str:
+def default_dataset_id(env_id: str, level: str, policy: str = POLICY, teacher: str = POLICY, version: int = 0) -> str:
     """The default dataset id of an env's demonstrations, e.g. ``fpgym/PumaPolish/expert-train-v0``; another teacher
     than the expert names it: ``expert-wrist-train-v0``, ``noisy-expert-wrist-train-v0``.
 
@@ -207,8 +206,10 @@ def check_collection(
     seeds = [int(seed0) + i for i in range(int(episodes))]
     clash = sorted(set(seeds) & set(EVAL_SEEDS))
     if clash:
-        raise ValueError(f"seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds (fpgym.eval.protocol."
-                         "EVAL_SEEDS): demonstrations are training data, choose another seed0")
+        raise ValueError(
+            f"seeds {clash[0]}..{clash[-1]} are the protocol's evaluation seeds (fpgym.eval.protocol."
+            "EVAL_SEEDS): demonstrations are training data, choose another seed0"
+        )
     if quality not in QUALITIES:
         raise ValueError(f"unknown dataset quality {quality!r}; choose one of {QUALITIES}")
     if isinstance(noise, bool) or not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
@@ -254,8 +255,10 @@ def _corrected(run: Any, source: str, env: gym.Env) -> Any:
     corrected = expert_corrected(env, run, residual_settings(spec))
     if (corrected.observation.size,) != tuple(spec.obs_shape):
         trained = {k: v for k, v in spec.env_kwargs.items() if k != "randomize"}
-        raise ValueError(f"actor {source} expects policy observations of shape {tuple(spec.obs_shape)}, but this env "
-                         f"gives ({corrected.observation.size},): collect with its env kwargs {trained}")
+        raise ValueError(
+            f"actor {source} expects policy observations of shape {tuple(spec.obs_shape)}, but this env "
+            f"gives ({corrected.observation.size},): collect with its env kwargs {trained}"
+        )
     return corrected
 
 
@@ -264,8 +267,12 @@ def _residual_settings(runs: dict[str, Any], actors: list[str]) -> dict[str, Any
     the run's policy observation), if every actor is a residual run and they share them; else ``None``."""
     from fpgym.policies.bc_policy import residual_settings
 
-    settings = [None if name not in runs else {**residual_settings(runs[name].spec),
-                                               "size": int(np.prod(runs[name].spec.obs_shape))} for name in actors]
+    settings = [
+        None
+        if name not in runs
+        else {**residual_settings(runs[name].spec), "size": int(np.prod(runs[name].spec.obs_shape))}
+        for name in actors
+    ]
     if not settings or any(s is None or s != settings[0] for s in settings):
         return None
     return settings[0]
@@ -339,16 +346,27 @@ def collect(
     from minari.storage import get_dataset_path
 
     from fpgym.experts import make_expert
-    from fpgym.residual.space import ACTION
-    from fpgym.residual.observation import PolicyObservation
     from fpgym.policies.registry import expert_options, lookup, make_policy
+    from fpgym.residual.observation import PolicyObservation
+    from fpgym.residual.space import ACTION
     from fpgym.wrappers import Scorecard
 
     actors = list(actors or [])
     quality = "replay" if actors else ("noisy" if noise > 0 else POLICY)
-    dataset_id, kwargs, seeds = check_collection(env_id, episodes, level, seed0, dataset_id, env_kwargs, data_path,
-                                                 build=False, quality=quality, noise=noise, history=history,
-                                                 teacher=teacher)
+    dataset_id, kwargs, seeds = check_collection(
+        env_id,
+        episodes,
+        level,
+        seed0,
+        dataset_id,
+        env_kwargs,
+        data_path,
+        build=False,
+        quality=quality,
+        noise=noise,
+        history=history,
+        teacher=teacher,
+    )
     runs = {actor: _residual_run(actor, env_id) for actor in actors if lookup(actor).pack is not None}
     residual = _residual_settings(runs, actors)  # residual labels: when every actor is a run of the same settings
     try:
@@ -365,8 +383,11 @@ def collect(
     buffers, metadata = [], []
     for i, seed in enumerate(seeds):
         name = actors[i % len(actors)] if actors else None
-        actor = None if name is None else (_corrected(runs[name], name, env) if name in runs
-                                           else make_policy(name, env, seed))
+        actor = (
+            None
+            if name is None
+            else (_corrected(runs[name], name, env) if name in runs else make_policy(name, env, seed))
+        )
         check = getattr(actor, "check", None)
         if check is not None:
             check(env)
@@ -409,8 +430,17 @@ def collect(
             infos[RESIDUAL_KEY] = np.array([*residuals, np.zeros_like(residuals[-1])])
             infos[RESIDUAL_OBS_KEY] = np.array([*run_obs, np.zeros_like(run_obs[-1])])
             infos[POLICY_STEP_KEY] = np.array([*decided, False])[:, None]  # (T + 1, 1): Minari's arrow stores rows
-        buffers.append(EpisodeBuffer(seed=seed, observations=np.array(observations), actions=np.array(actions),
-                                     rewards=rewards, terminations=terminations, truncations=truncations, infos=infos))
+        buffers.append(
+            EpisodeBuffer(
+                seed=seed,
+                observations=np.array(observations),
+                actions=np.array(actions),
+                rewards=rewards,
+                terminations=terminations,
+                truncations=truncations,
+                infos=infos,
+            )
+        )
         card = {k: _json_value(v) for k, v in info["scorecard"].items()}
         metadata.append({"scorecard": card, "return": float(np.sum(rewards)), "terminated": bool(terminated)})
     spec = raw.spec
@@ -420,29 +450,52 @@ def collect(
     import fpgym
 
     name = "the expert" if teacher == POLICY else teacher
-    who = {"expert": name, "noisy": f"{name} with Gaussian action noise of std {noise_std:g}",
-           "replay": f"{', '.join(actors)} (labelled by {name})"}[quality]
+    who = {
+        "expert": name,
+        "noisy": f"{name} with Gaussian action noise of std {noise_std:g}",
+        "replay": f"{', '.join(actors)} (labelled by {name})",
+    }[quality]
     record: dict[str, Any] = {
-        "env_id": env_id, "env_kwargs": kwargs, "level": level, "seeds": seeds, "policy": quality,
-        "teacher": teacher, "noise": float(noise), "noise_std": noise_std, "actors": actors,
+        "env_id": env_id,
+        "env_kwargs": kwargs,
+        "level": level,
+        "seeds": seeds,
+        "policy": quality,
+        "teacher": teacher,
+        "noise": float(noise),
+        "noise_std": noise_std,
+        "actors": actors,
         "infos": {EXPERT_ACTION_KEY: f"{name}'s action on the step's observation (zeros on the final one)"},
-        **versions, "minari_version": minari.__version__}
+        **versions,
+        "minari_version": minari.__version__,
+    }
     if observer is not None:
         record["policy_observation"] = {
-            "key": POLICY_OBS_KEY, "size": observer.size, "layout": observer.names(), "history": history,
-            "expert": teacher, "signals": list(getattr(expert, "SIGNALS", ())),
-            "rebuild": (f"fpgym.wrappers.Residual(gym.make({env_id!r}, **env_kwargs), observation='policy', "
-                        f"history={history}) with zero residuals, or fpgym.residual.observation.PolicyObservation"
-                        f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), "
-                        f"{history}) "
-                        "called before the expert on each observation")}
+            "key": POLICY_OBS_KEY,
+            "size": observer.size,
+            "layout": observer.names(),
+            "history": history,
+            "expert": teacher,
+            "signals": list(getattr(expert, "SIGNALS", ())),
+            "rebuild": (
+                f"fpgym.wrappers.Residual(gym.make({env_id!r}, **env_kwargs), observation='policy', "
+                f"history={history}) with zero residuals, or fpgym.residual.observation.PolicyObservation"
+                f"(env, fpgym.make_expert(env, **fpgym.policies.registry.expert_options({teacher!r})), "
+                f"{history}) "
+                "called before the expert on each observation"
+            ),
+        }
     if residual is not None:
         record["residual"] = {
-            **residual, "keys": [RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY],
-            "about": (f"{RESIDUAL_KEY}: the residual in force at the step; {RESIDUAL_OBS_KEY}: the run's policy "
-                      f"observation it was decided on; {POLICY_STEP_KEY}: whether the step decided it. Behaviour "
-                      "cloning of the runs: train_bc.py --label residual (the policy steps' rows), acting through "
-                      "fpgym.residual.observation.ExpertCorrected with these settings")}
+            **residual,
+            "keys": [RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY],
+            "about": (
+                f"{RESIDUAL_KEY}: the residual in force at the step; {RESIDUAL_OBS_KEY}: the run's policy "
+                f"observation it was decided on; {POLICY_STEP_KEY}: whether the step decided it. Behaviour "
+                "cloning of the runs: train_bc.py --label residual (the policy steps' rows), acting through "
+                "fpgym.residual.observation.ExpertCorrected with these settings"
+            ),
+        }
     with datasets_path(data_path) as root:
         os.makedirs(root, exist_ok=True)
         staging = tempfile.mkdtemp(prefix=".fpgym-partial-", dir=root)
@@ -457,9 +510,11 @@ def collect(
                     algorithm_name=f"fpgym {quality}: {who} ({env_id})",
                     author="fpgym",
                     code_permalink=f"fpgym {fpgym.__version__}: fpgym.learn.demonstrations.collect",
-                    description=(f"{len(seeds)} episodes of {who} on {env_id} at randomisation level {level!r}, "
-                                 f"reset seeds {seeds[0]}..{seeds[-1]}; episode metadata: scorecard, return, "
-                                 f"terminated; step infos: {', '.join(infos)}"),
+                    description=(
+                        f"{len(seeds)} episodes of {who} on {env_id} at randomisation level {level!r}, "
+                        f"reset seeds {seeds[0]}..{seeds[-1]}; episode metadata: scorecard, return, "
+                        f"terminated; step infos: {', '.join(infos)}"
+                    ),
                     data_format=DATA_FORMAT,
                     requirements=_requirements(),
                 )
@@ -491,8 +546,10 @@ def _checked_record(record: Any, source: str) -> dict[str, Any]:
     env_id, kwargs = checked_file_env(record.get("env_id"), record.get("env_kwargs"), source)
     level = record.get("level")
     if level not in LEVELS or kwargs.get("randomize", level) != level:
-        raise ValueError(f"{source}: the 'fpgym' record's level {one_line(repr(level))[:50]} is not one of {LEVELS} "
-                         f"or contradicts its kwargs' randomize")
+        raise ValueError(
+            f"{source}: the 'fpgym' record's level {one_line(repr(level))[:50]} is not one of {LEVELS} "
+            f"or contradicts its kwargs' randomize"
+        )
     return {**record, "env_id": env_id, "env_kwargs": kwargs}
 
 
@@ -510,9 +567,11 @@ def _check_env_spec(text: Any, key: str, env_id: str, source: str) -> None:
         raise ValueError(f"{source}: {key} is not a JSON object")
     own = gym.spec(env_id)
     if spec.get("id") != env_id or spec.get("entry_point") != own.entry_point:
-        raise ValueError(f"{source}: {key} names {one_line(repr(spec.get('id')))[:100]} at entry point "
-                         f"{one_line(repr(spec.get('entry_point')))[:100]}, not {env_id} at {own.entry_point!r}; "
-                         "recovering it would build (and import) whatever that names")
+        raise ValueError(
+            f"{source}: {key} names {one_line(repr(spec.get('id')))[:100]} at entry point "
+            f"{one_line(repr(spec.get('entry_point')))[:100]}, not {env_id} at {own.entry_point!r}; "
+            "recovering it would build (and import) whatever that names"
+        )
     if spec.get("additional_wrappers") or spec.get("vector_entry_point") not in (None, own.vector_entry_point):
         raise ValueError(f"{source}: {key} adds wrappers or a vector entry point, which fpgym never writes")
     checked_file_env(env_id, spec.get("kwargs"), f"{source} ({key})")
@@ -531,8 +590,9 @@ def check_metadata(metadata: Any, source: str) -> dict[str, Any]:
         raise ValueError(f"{source}: not a JSON object")
     record = _checked_record(metadata.get("fpgym"), source)
     if metadata.get("data_format") != DATA_FORMAT:
-        raise ValueError(f"{source}: data_format {one_line(repr(metadata.get('data_format')))[:50]}, fpgym writes "
-                         f"{DATA_FORMAT!r}")
+        raise ValueError(
+            f"{source}: data_format {one_line(repr(metadata.get('data_format')))[:50]}, fpgym writes {DATA_FORMAT!r}"
+        )
     for key in ("observation_space", "action_space"):
         text = metadata.get(key)
         if not isinstance(text, str):  # without it, minari.load_dataset would build the env_spec to find the space
@@ -581,8 +641,9 @@ def load(dataset_id: str, data_path: str | os.PathLike[str] | None = None) -> An
                 warnings.simplefilter("ignore")
                 dataset = minari.MinariDataset(folder)
         except Exception as exc:  # noqa: BLE001 - whatever Minari raises on a corrupt dataset, in one line
-            raise ValueError(f"{source}: Minari cannot open the dataset ({type(exc).__name__}: {one_line(exc)})") \
-                from None
+            raise ValueError(
+                f"{source}: Minari cannot open the dataset ({type(exc).__name__}: {one_line(exc)})"
+            ) from None
     if dataset.id != dataset_id:
         raise ValueError(f"{source}: holds dataset {one_line(repr(dataset.id))[:100]}, not {dataset_id}")
     return dataset
@@ -626,8 +687,10 @@ def recover_env(dataset: Any, eval_env: bool = False) -> gym.Env:
     have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))
     if have != want:
         env.close()
-        raise ValueError(f"{source}: {record['env_id']} with the file's kwargs has observations {have[0]} and actions "
-                         f"{have[1]}, the dataset {want[0]} and {want[1]}")
+        raise ValueError(
+            f"{source}: {record['env_id']} with the file's kwargs has observations {have[0]} and actions "
+            f"{have[1]}, the dataset {want[0]} and {want[1]}"
+        )
     return env
 
 
@@ -645,9 +708,15 @@ def summary(dataset: Any) -> dict[str, Any]:
 
     e3 = finite("force_err_rms_n")
     spread = tuple(float(v) for v in np.quantile(e3, (0.0, 0.5, 1.0))) if e3 else (math.nan,) * 3
-    return {"id": dataset.id, "episodes": int(dataset.total_episodes), "steps": int(dataset.total_steps),
-            "path": os.path.dirname(str(dataset.storage.data_path)), "success": mean("success"),
-            "force_err_rms_n": mean("force_err_rms_n"), "force_err_rms_n_range": spread}
+    return {
+        "id": dataset.id,
+        "episodes": int(dataset.total_episodes),
+        "steps": int(dataset.total_steps),
+        "path": os.path.dirname(str(dataset.storage.data_path)),
+        "success": mean("success"),
+        "force_err_rms_n": mean("force_err_rms_n"),
+        "force_err_rms_n_range": spread,
+    }
 
 
 def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
@@ -658,8 +727,8 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
         ValueError: a record that is not one (a size, history or layout that do not fit together); one line naming
             the file.
     """
-    from fpgym.residual.observation import MAX_HISTORY, PARTS
     from fpgym.policies.registry import EXPERTS
+    from fpgym.residual.observation import MAX_HISTORY, PARTS
 
     record = fpgym_metadata(dataset).get("policy_observation")
     if record is None:
@@ -671,14 +740,20 @@ def policy_observation_record(dataset: Any) -> dict[str, Any] | None:
     ok = ok and isinstance(layout, dict) and list(layout) == list(PARTS)
     if ok:
         bounds = [layout[p] for p in PARTS]
-        ok = all(isinstance(b, list) and len(b) == 2 and all(isinstance(v, int) for v in b) for b in bounds) and \
-            bounds[0][0] == 0 and bounds[-1][1] == size and all(b[0] <= b[1] for b in bounds) and \
-            all(bounds[i][1] == bounds[i + 1][0] for i in range(len(bounds) - 1))
+        ok = (
+            all(isinstance(b, list) and len(b) == 2 and all(isinstance(v, int) for v in b) for b in bounds)
+            and bounds[0][0] == 0
+            and bounds[-1][1] == size
+            and all(b[0] <= b[1] for b in bounds)
+            and all(bounds[i][1] == bounds[i + 1][0] for i in range(len(bounds) - 1))
+        )
     if not ok:
-        raise ValueError(f"{source}: the 'fpgym' record's policy_observation is not a record fpgym writes "
-                         f"(key {POLICY_OBS_KEY!r}, an expert of {sorted(EXPERTS)}, a size, a history in "
-                         f"0..{MAX_HISTORY} and "
-                         f"the contiguous layout {PARTS})")
+        raise ValueError(
+            f"{source}: the 'fpgym' record's policy_observation is not a record fpgym writes "
+            f"(key {POLICY_OBS_KEY!r}, an expert of {sorted(EXPERTS)}, a size, a history in "
+            f"0..{MAX_HISTORY} and "
+            f"the contiguous layout {PARTS})"
+        )
     return record
 
 
@@ -697,23 +772,37 @@ def residual_record(dataset: Any) -> dict[str, Any] | None:
         return None
     source = _source(dataset)
     keys = [RESIDUAL_KEY, RESIDUAL_OBS_KEY, POLICY_STEP_KEY]
-    ok = isinstance(record, dict) and record.get("keys") == keys and isinstance(record.get("size"), int) \
-        and not isinstance(record.get("size"), bool) and record["size"] >= 1
+    ok = (
+        isinstance(record, dict)
+        and record.get("keys") == keys
+        and isinstance(record.get("size"), int)
+        and not isinstance(record.get("size"), bool)
+        and record["size"] >= 1
+    )
     try:
         if ok:
             settings = {k: record.get(k) for k in RESIDUAL_KEYS}
-            residual_of({"observation": "policy", "expert": settings["expert"], "history": settings["history"],
-                         "residual": settings})
+            residual_of(
+                {
+                    "observation": "policy",
+                    "expert": settings["expert"],
+                    "history": settings["history"],
+                    "residual": settings,
+                }
+            )
     except ValueError as exc:
         raise ValueError(f"{source}: the 'fpgym' record's residual: {one_line(exc)}") from None
     if not ok:
-        raise ValueError(f"{source}: the 'fpgym' record's residual is not a record fpgym writes (the infos keys "
-                         f"{keys} and the size of the runs' policy observation)")
+        raise ValueError(
+            f"{source}: the 'fpgym' record's residual is not a record fpgym writes (the infos keys "
+            f"{keys} and the size of the runs' policy observation)"
+        )
     return record
 
 
-def transitions(datasets: Sequence[Any], observation: str = "env",
-                label: str = "action") -> tuple[np.ndarray, np.ndarray]:
+def transitions(
+    datasets: Sequence[Any], observation: str = "env", label: str = "action"
+) -> tuple[np.ndarray, np.ndarray]:
     """``(observations, actions)`` of every step of the datasets: the observation each action was taken on (the
     episode's last observation, which has no action, is left out).
 
@@ -733,8 +822,10 @@ def transitions(datasets: Sequence[Any], observation: str = "env",
             naming the file.
     """
     if observation not in ("env", "policy") or label not in ("action", "expert", "residual"):
-        raise ValueError(f"observation must be 'env' or 'policy' and label 'action', 'expert' or 'residual', got "
-                         f"{observation!r}, {label!r}")
+        raise ValueError(
+            f"observation must be 'env' or 'policy' and label 'action', 'expert' or 'residual', got "
+            f"{observation!r}, {label!r}"
+        )
     if label == "residual":
         return _residual_transitions(datasets)
     obs, act = [], []
@@ -749,8 +840,9 @@ def transitions(datasets: Sequence[Any], observation: str = "env",
             obs_shape = (record["size"],)
             sizes.add(record["size"])
         try:
-            episodes = [(e.id, np.asarray(e.observations), np.asarray(e.actions), e.infos)
-                        for e in dataset.iterate_episodes()]
+            episodes = [
+                (e.id, np.asarray(e.observations), np.asarray(e.actions), e.infos) for e in dataset.iterate_episodes()
+            ]
         except Exception as exc:  # noqa: BLE001 - whatever the storage raises on a corrupt episode, in one line
             raise ValueError(f"{source}: episode data unreadable ({type(exc).__name__}: {one_line(exc)})") from None
         try:
@@ -768,11 +860,14 @@ def transitions(datasets: Sequence[Any], observation: str = "env",
                 if label == "expert":
                     a = np.asarray(infos[EXPERT_ACTION_KEY])[:-1]
                 if steps < 1 or o.shape != (steps + 1, *obs_shape) or a.shape != (steps, *act_shape):
-                    raise ValueError(f"episode {episode_id} has observations {o.shape} and actions {a.shape}, not "
-                                     f"(T + 1, {obs_shape}) and (T >= 1, {act_shape})")
+                    raise ValueError(
+                        f"episode {episode_id} has observations {o.shape} and actions {a.shape}, not "
+                        f"(T + 1, {obs_shape}) and (T >= 1, {act_shape})"
+                    )
                 if o.dtype.kind != "f" or a.dtype.kind != "f":
-                    raise ValueError(f"episode {episode_id} holds {o.dtype} observations and {a.dtype} actions, "
-                                     "not floats")
+                    raise ValueError(
+                        f"episode {episode_id} holds {o.dtype} observations and {a.dtype} actions, not floats"
+                    )
                 if not (np.all(np.isfinite(o)) and np.all(np.isfinite(a))):
                     raise ValueError(f"episode {episode_id} holds values that are not finite (NaN or inf)")
                 obs.append(o[:-1])
@@ -799,8 +894,10 @@ def _residual_transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarr
         source = _source(dataset)
         record = residual_record(dataset)
         if record is None:
-            raise ValueError(f"{source}: the dataset holds no residual labels (only a replay of residual runs of "
-                             "the same settings records them: collect_demos.py --actors RUN ...)")
+            raise ValueError(
+                f"{source}: the dataset holds no residual labels (only a replay of residual runs of "
+                "the same settings records them: collect_demos.py --actors RUN ...)"
+            )
         settings.append({k: v for k, v in record.items() if k != "about"})
         try:
             episodes = [(e.id, len(e.actions), e.infos) for e in dataset.iterate_episodes()]
@@ -812,21 +909,31 @@ def _residual_transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarr
                     raise ValueError(f"episode {episode_id} holds no infos {list(keys)}")
                 a, o, mask = (np.asarray(infos[k]) for k in keys)
                 n_res = a.shape[-1] if a.ndim == 2 else -1
-                if steps < 1 or a.shape != (steps + 1, n_res) or o.shape != (steps + 1, record["size"]) \
-                        or mask.shape != (steps + 1, 1):
-                    raise ValueError(f"episode {episode_id} has residuals {a.shape}, their observations {o.shape} "
-                                     f"and policy steps {mask.shape}, not (T + 1, k), (T + 1, {record['size']}) and "
-                                     "(T + 1, 1)")
+                if (
+                    steps < 1
+                    or a.shape != (steps + 1, n_res)
+                    or o.shape != (steps + 1, record["size"])
+                    or mask.shape != (steps + 1, 1)
+                ):
+                    raise ValueError(
+                        f"episode {episode_id} has residuals {a.shape}, their observations {o.shape} "
+                        f"and policy steps {mask.shape}, not (T + 1, k), (T + 1, {record['size']}) and "
+                        "(T + 1, 1)"
+                    )
                 mask = mask[:, 0]
                 if a.dtype.kind != "f" or o.dtype.kind != "f" or mask.dtype != np.bool_:
-                    raise ValueError(f"episode {episode_id} holds {a.dtype} residuals, {o.dtype} observations and "
-                                     f"{mask.dtype} policy steps, not floats and bools")
+                    raise ValueError(
+                        f"episode {episode_id} holds {a.dtype} residuals, {o.dtype} observations and "
+                        f"{mask.dtype} policy steps, not floats and bools"
+                    )
                 if not (np.all(np.isfinite(o)) and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
-                    raise ValueError(f"episode {episode_id} holds residuals outside [-1, 1] or values that are not "
-                                     "finite")
+                    raise ValueError(
+                        f"episode {episode_id} holds residuals outside [-1, 1] or values that are not finite"
+                    )
                 if not mask[0] or mask[-1]:
-                    raise ValueError(f"episode {episode_id}: its first step is not a policy step, or its final "
-                                     "observation is")
+                    raise ValueError(
+                        f"episode {episode_id}: its first step is not a policy step, or its final observation is"
+                    )
                 obs.append(o[mask])
                 act.append(a[mask])
         except ValueError as exc:
@@ -841,7 +948,26 @@ def _residual_transitions(datasets: Sequence[Any]) -> tuple[np.ndarray, np.ndarr
     return np.concatenate(obs), np.concatenate(act)
 
 
-__all__ = ["EXPERT_ACTION_KEY", "HISTORY", "LEVELS", "POLICY_OBS_KEY", "POLICY_STEP_KEY", "QUALITIES", "RESIDUAL_KEY",
-           "RESIDUAL_OBS_KEY", "check_collection", "check_metadata", "collect", "datasets_path", "default_dataset_id",
-           "episode_metadata", "fpgym_metadata", "load", "policy_observation_record", "recover_env", "residual_record",
-           "summary", "transitions"]
+__all__ = [
+    "EXPERT_ACTION_KEY",
+    "HISTORY",
+    "LEVELS",
+    "POLICY_OBS_KEY",
+    "POLICY_STEP_KEY",
+    "QUALITIES",
+    "RESIDUAL_KEY",
+    "RESIDUAL_OBS_KEY",
+    "check_collection",
+    "check_metadata",
+    "collect",
+    "datasets_path",
+    "default_dataset_id",
+    "episode_metadata",
+    "fpgym_metadata",
+    "load",
+    "policy_observation_record",
+    "recover_env",
+    "residual_record",
+    "summary",
+    "transitions",
+]

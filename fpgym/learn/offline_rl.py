@@ -91,8 +91,13 @@ def episode_arrays(datasets: Sequence[Any], observation: str = "policy") -> dict
             rewards.append(r)
             terminals.append(term)
             timeouts.append(out)
-    return {"observations": obs, "actions": act, "rewards": np.concatenate(rewards),
-            "terminals": np.concatenate(terminals), "timeouts": np.concatenate(timeouts)}
+    return {
+        "observations": obs,
+        "actions": act,
+        "rewards": np.concatenate(rewards),
+        "terminals": np.concatenate(terminals),
+        "timeouts": np.concatenate(timeouts),
+    }
 
 
 def mdp_dataset(datasets: Sequence[Any], observation: str = "policy") -> Any:
@@ -106,12 +111,18 @@ def _mdp(arrays: dict[str, np.ndarray]) -> Any:
     require("offline-rl", "d3rlpy", what="TD3+BC")
     import d3rlpy
 
-    return d3rlpy.dataset.MDPDataset(arrays["observations"].astype(np.float32), arrays["actions"].astype(np.float32),
-                                     arrays["rewards"].astype(np.float32), arrays["terminals"], arrays["timeouts"])
+    return d3rlpy.dataset.MDPDataset(
+        arrays["observations"].astype(np.float32),
+        arrays["actions"].astype(np.float32),
+        arrays["rewards"].astype(np.float32),
+        arrays["terminals"],
+        arrays["timeouts"],
+    )
 
 
-def train(datasets: Any, config: OfflineConfig | None = None,
-          progress: Callable[[int, dict[str, float]], None] | None = None) -> tuple[Any, dict[str, Any]]:
+def train(
+    datasets: Any, config: OfflineConfig | None = None, progress: Callable[[int, dict[str, float]], None] | None = None
+) -> tuple[Any, dict[str, Any]]:
     """Fits TD3+BC on the datasets (module docstring).
 
     Returns:
@@ -141,10 +152,15 @@ def train(datasets: Any, config: OfflineConfig | None = None,
     low, high = arrays["actions"].min(axis=0), arrays["actions"].max(axis=0)
     half = np.maximum(0.5 * (high - low), 1e-6)  # a constant action dimension: a range of ±1e-6 around it, not 0/0
     mid = 0.5 * (high + low)
-    info: dict[str, Any] = {"algorithm": "td3+bc", "env_id": records[0]["env_id"],
-                            "env_kwargs": {k: v for k, v in records[0]["env_kwargs"].items() if k != "randomize"},
-                            "datasets": [d.id for d in datasets], "transitions": int(len(arrays["rewards"])),
-                            "observation": cfg.observation, "config": dict(vars(cfg))}
+    info: dict[str, Any] = {
+        "algorithm": "td3+bc",
+        "env_id": records[0]["env_id"],
+        "env_kwargs": {k: v for k, v in records[0]["env_kwargs"].items() if k != "randomize"},
+        "datasets": [d.id for d in datasets],
+        "transitions": int(len(arrays["rewards"])),
+        "observation": cfg.observation,
+        "config": dict(vars(cfg)),
+    }
     if cfg.observation == "policy":
         info.update(history=int(policy_observation_record(datasets[0])["history"]), expert=POLICY)
     threads = torch.get_num_threads()
@@ -152,15 +168,23 @@ def train(datasets: Any, config: OfflineConfig | None = None,
     try:
         d3rlpy.seed(cfg.seed)
         algo = d3rlpy.algos.TD3PlusBCConfig(
-            batch_size=cfg.batch_size, alpha=cfg.alpha, gamma=cfg.gamma,
+            batch_size=cfg.batch_size,
+            alpha=cfg.alpha,
+            gamma=cfg.gamma,
             observation_scaler=d3rlpy.preprocessing.StandardObservationScaler(mean=mean, std=std),
             action_scaler=d3rlpy.preprocessing.MinMaxActionScaler(minimum=mid - half, maximum=mid + half),
         ).create(device="cpu:0")
         started = time.perf_counter()
         every = max(cfg.steps // 10, 1)
-        results = algo.fit(data, n_steps=cfg.steps, n_steps_per_epoch=every, show_progress=False,
-                           logger_adapter=d3rlpy.logging.NoopAdapterFactory(), save_interval=10 ** 9,
-                           epoch_callback=None)
+        results = algo.fit(
+            data,
+            n_steps=cfg.steps,
+            n_steps_per_epoch=every,
+            show_progress=False,
+            logger_adapter=d3rlpy.logging.NoopAdapterFactory(),
+            save_interval=10**9,
+            epoch_callback=None,
+        )
         if progress is not None:
             for epoch, metrics in results:
                 progress(epoch * every, metrics)
@@ -184,14 +208,15 @@ def policy(algo: Any, env: gym.Env, info: dict[str, Any]) -> Callable[[np.ndarra
     if info.get("observation") != "policy":
         return act
     from fpgym.experts import make_expert
-    from fpgym.residual.observation import ExpertObserved
     from fpgym.policies.registry import expert_options
+    from fpgym.residual.observation import ExpertObserved
 
     return ExpertObserved(env, act, make_expert(env, **expert_options(info["expert"])), int(info["history"]))
 
 
-def evaluate(algo: Any, info: dict[str, Any], seeds: Sequence[int], level: str,
-             label: str = "td3+bc") -> list[dict[str, Any]]:
+def evaluate(
+    algo: Any, info: dict[str, Any], seeds: Sequence[int], level: str, label: str = "td3+bc"
+) -> list[dict[str, Any]]:
     """One episode per seed at ``level`` with the dataset's env kwargs; rows as the protocol's runner writes them
     (the scorecard plus ``env``, ``policy``, ``seed``, ``return``, ``randomize``)."""
     from fpgym.wrappers import Scorecard
@@ -208,8 +233,16 @@ def evaluate(algo: Any, info: dict[str, Any], seeds: Sequence[int], level: str,
             if terminated or truncated:
                 break
         env.close()
-        rows.append({"env": info["env_id"], "policy": label, "seed": int(seed), "return": total,
-                     **step_info["scorecard"], "randomize": level})
+        rows.append(
+            {
+                "env": info["env_id"],
+                "policy": label,
+                "seed": int(seed),
+                "return": total,
+                **step_info["scorecard"],
+                "randomize": level,
+            }
+        )
     return rows
 
 

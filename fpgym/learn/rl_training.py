@@ -43,18 +43,26 @@ except ImportError:  # the train extra missing: named in one line (fpgym.extras)
     raise
 
 import fpgym
-from fpgym.eval.runner import aggregate, markdown_table
 from fpgym.eval.job_hook import call_hook
 from fpgym.eval.run_env import make_run_env
+from fpgym.eval.runner import aggregate, markdown_table
 from fpgym.policies.registry import expert_options
+from fpgym.policies.saved_run import (
+    MAX_POLICY_PERIOD,
+    MODEL_FILE,
+    VECNORM_FILE,
+    RunLock,
+    RunSpec,
+    begin_run,
+    network_record,
+    publish_run,
+    save_run,
+    sha256,
+)
 from fpgym.registration import interface_kind
 from fpgym.residual.defaults import LEARNER, TRAINING, WRAPPER, training_defaults, training_scale
 from fpgym.residual.observation import MAX_HISTORY
 from fpgym.residual.space import ACTION
-from fpgym.policies.saved_run import (
-    MAX_POLICY_PERIOD, MODEL_FILE, VECNORM_FILE, RunLock, RunSpec, begin_run, network_record, publish_run,
-    save_run, sha256,
-)
 
 ALGOS = ("sac", "td3", "ppo")
 RESIDUAL_INIT_STD = LEARNER["init_std"]
@@ -144,20 +152,34 @@ class TrainConfig:
                 if getattr(self, name) is None:
                     setattr(self, name, value)
             if self.residual:
-                space = residual_space(self.env, json.dumps(self.env_kwargs, sort_keys=True, default=str),
-                                       self.expert, self.space)
+                space = residual_space(
+                    self.env, json.dumps(self.env_kwargs, sort_keys=True, default=str), self.expert, self.space
+                )
                 self.space = space.name
                 if self.scale is None:
                     self.scale = training_scale(kind, space.name, space.default_scale)
                 if not 0 <= self.scale <= space.max_scale:
-                    raise ValueError(f"scale must be in [0, {space.max_scale:g}] for the {space.name!r} residual "
-                                     f"space of {self.env}, got {self.scale}")
+                    raise ValueError(
+                        f"scale must be in [0, {space.max_scale:g}] for the {space.name!r} residual "
+                        f"space of {self.env}, got {self.scale}"
+                    )
             self.defaulted = tuple(sorted(set(self.defaulted) | set(defaulted)))
         for name in ("scale", "space", "timesteps", "policy_period", "learning_starts", "train_freq"):
             if getattr(self, name) is None and not (name in ("scale", "space") and not self.residual):
                 raise ValueError(f"{name} has no default for env {self.env!r} (not registered): give it")
-        for name in ("timesteps", "n_envs", "eval_episodes", "policy_period", "torch_threads", "batch_size",
-                     "train_freq", "gradient_steps", "buffer_size", "eval_freq", "checkpoint_freq"):
+        for name in (
+            "timesteps",
+            "n_envs",
+            "eval_episodes",
+            "policy_period",
+            "torch_threads",
+            "batch_size",
+            "train_freq",
+            "gradient_steps",
+            "buffer_size",
+            "eval_freq",
+            "checkpoint_freq",
+        ):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.policy_period > MAX_POLICY_PERIOD:
@@ -171,23 +193,51 @@ class TrainConfig:
         from fpgym.eval.protocol import VALIDATION_SEEDS
 
         if self.eval_episodes > len(VALIDATION_SEEDS):
-            raise ValueError(f"eval_episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), "
-                             f"got {self.eval_episodes}")
+            raise ValueError(
+                f"eval_episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), got {self.eval_episodes}"
+            )
         self.net_arch = tuple(int(n) for n in self.net_arch)
 
     def run_spec(self, obs_shape: tuple[int, ...] = ()) -> RunSpec:
         """How this run's model acts (:mod:`fpgym.policies.saved_run`)."""
-        extra = {k: v for k, v in asdict(self).items() if k not in ("env", "env_kwargs", "algo", "residual", "scale",
-                                                                     "policy_period", "observation", "history",
-                                                                     "reward", "out", "expert", "space",
-                                                                     "reward_force_scale_n")}
+        extra = {
+            k: v
+            for k, v in asdict(self).items()
+            if k
+            not in (
+                "env",
+                "env_kwargs",
+                "algo",
+                "residual",
+                "scale",
+                "policy_period",
+                "observation",
+                "history",
+                "reward",
+                "out",
+                "expert",
+                "space",
+                "reward_force_scale_n",
+            )
+        }
         extra["fpgym"] = fpgym.__version__
         expert_options(self.expert)  # a run names an expert the registry knows
-        return RunSpec(env=self.env, env_kwargs={**self.env_kwargs, "randomize": self.randomize}, algo=self.algo,
-                       residual=self.residual, scale=self.scale if self.residual else 1.0,
-                       policy_period=self.policy_period, observation=self.observation, history=self.history,
-                       reward=self.reward, obs_shape=tuple(obs_shape), extra=extra, expert=self.expert,
-                       space=self.space if self.residual else ACTION, reward_force_scale_n=self.reward_force_scale_n)
+        return RunSpec(
+            env=self.env,
+            env_kwargs={**self.env_kwargs, "randomize": self.randomize},
+            algo=self.algo,
+            residual=self.residual,
+            scale=self.scale if self.residual else 1.0,
+            policy_period=self.policy_period,
+            observation=self.observation,
+            history=self.history,
+            reward=self.reward,
+            obs_shape=tuple(obs_shape),
+            extra=extra,
+            expert=self.expert,
+            space=self.space if self.residual else ACTION,
+            reward_force_scale_n=self.reward_force_scale_n,
+        )
 
 
 TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {kind: training_defaults(kind) for kind in TRAINING}
@@ -201,8 +251,8 @@ def _registered() -> tuple[str, ...]:
     return fpgym.registered_ids()
 
 
-@functools.lru_cache(maxsize=None)
-@functools.lru_cache(maxsize=None)
+@functools.cache
+@functools.cache
 def residual_space(env_id: str, env_kwargs_json: str, expert: str, space: str | None) -> Any:
     """The residual space ``space`` (``None``: the default) that the named expert offers on ``env_id`` (with the
     env kwargs, as sorted JSON).
@@ -270,19 +320,36 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
     (``residual=False``) keeps SB3's initialisation: there, a zero action is no expert, only a silent robot.
     """
     log = _tb_folder(cfg.out)
-    common: dict[str, Any] = {"seed": cfg.seed, "device": "cpu", "verbose": 0, "tensorboard_log": log,
-                              "policy_kwargs": {"net_arch": list(cfg.net_arch)}}
+    common: dict[str, Any] = {
+        "seed": cfg.seed,
+        "device": "cpu",
+        "verbose": 0,
+        "tensorboard_log": log,
+        "policy_kwargs": {"net_arch": list(cfg.net_arch)},
+    }
     if cfg.algo == "ppo":
         if cfg.residual:
             common["policy_kwargs"]["log_std_init"] = float(np.log(RESIDUAL_INIT_STD))
-        model = algo_class("ppo")("MlpPolicy", venv, n_steps=max(64, LEARNER["ppo_n_steps"] // cfg.n_envs),
-                                  batch_size=min(cfg.batch_size, LEARNER["batch_size"]),
-                                  n_epochs=LEARNER["ppo_n_epochs"], learning_rate=LEARNER["learning_rate"],
-                                  gamma=LEARNER["gamma"], **common)
+        model = algo_class("ppo")(
+            "MlpPolicy",
+            venv,
+            n_steps=max(64, LEARNER["ppo_n_steps"] // cfg.n_envs),
+            batch_size=min(cfg.batch_size, LEARNER["batch_size"]),
+            n_epochs=LEARNER["ppo_n_epochs"],
+            learning_rate=LEARNER["learning_rate"],
+            gamma=LEARNER["gamma"],
+            **common,
+        )
     else:
-        off = {"learning_starts": cfg.learning_starts, "batch_size": cfg.batch_size, "buffer_size": cfg.buffer_size,
-               "train_freq": cfg.train_freq, "gradient_steps": cfg.gradient_steps, "gamma": LEARNER["gamma"],
-               "learning_rate": LEARNER["learning_rate"]}
+        off = {
+            "learning_starts": cfg.learning_starts,
+            "batch_size": cfg.batch_size,
+            "buffer_size": cfg.buffer_size,
+            "train_freq": cfg.train_freq,
+            "gradient_steps": cfg.gradient_steps,
+            "gamma": LEARNER["gamma"],
+            "learning_rate": LEARNER["learning_rate"],
+        }
         if cfg.algo == "sac":
             model = algo_class("sac")("MlpPolicy", venv, **off, **common)
         else:
@@ -352,7 +419,9 @@ def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
             raise TypeError(f"start_at_zero takes a SAC, TD3 or PPO model, not {type(model).__name__}")
 
 
-def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test") -> list[dict[str, Any]]:
+def scorecard_rows(
+    cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test"
+) -> list[dict[str, Any]]:
     """The run's expert's (``cfg.expert``, labelled ``expert``) and the learned policy's scorecards on the same
     held-out seeds — the learned one evaluated exactly as ``evaluate.py --policy model.zip`` evaluates it
     (:func:`fpgym.eval.runner.rollout`)."""
@@ -462,8 +531,9 @@ class Checkpoints(BaseCallback):
         hook: the job hook's value (:mod:`fpgym.eval.job_hook`).
     """
 
-    def __init__(self, folder: str, cfg: TrainConfig, curve: "LearningCurve", start: int = 0,
-                 hook: str | None = None) -> None:
+    def __init__(
+        self, folder: str, cfg: TrainConfig, curve: LearningCurve, start: int = 0, hook: str | None = None
+    ) -> None:
         super().__init__()
         self.root, self.cfg, self.curve, self.hook = os.path.join(folder, CHECKPOINTS), cfg, curve, hook
         self.freq = int(cfg.checkpoint_freq)
@@ -516,8 +586,11 @@ def _states(folder: str) -> list[tuple[int, str]]:
         names = os.listdir(root)
     except OSError:
         return []
-    found = [(int(n[len(STATE_PREFIX):]), os.path.join(root, n)) for n in names
-             if n.startswith(STATE_PREFIX) and n[len(STATE_PREFIX):].isdigit()]
+    found = [
+        (int(n[len(STATE_PREFIX) :]), os.path.join(root, n))
+        for n in names
+        if n.startswith(STATE_PREFIX) and n[len(STATE_PREFIX) :].isdigit()
+    ]
     return sorted(found, reverse=True)
 
 
@@ -532,10 +605,13 @@ def latest_checkpoint(folder: str, cfg: TrainConfig) -> tuple[str, dict[str, Any
             with open(os.path.join(path, STATE_FILE), encoding="utf-8") as f:
                 state = json.load(f)
             files = state["files"]
-            whole = (state["step"] == step and 0 < step <= int(cfg.timesteps) and state["config"] == want
-                     and {MODEL_FILE, VECNORM_FILE} <= set(files)
-                     and all(os.path.basename(n) == n and _file_sha256(os.path.join(path, n)) == d
-                             for n, d in files.items()))
+            whole = (
+                state["step"] == step
+                and 0 < step <= int(cfg.timesteps)
+                and state["config"] == want
+                and {MODEL_FILE, VECNORM_FILE} <= set(files)
+                and all(os.path.basename(n) == n and _file_sha256(os.path.join(path, n)) == d for n, d in files.items())
+            )
         except (OSError, ValueError, TypeError, KeyError, AttributeError):
             whole = False
         if whole:
@@ -618,18 +694,25 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
             start = 0
             if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert
                 curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
-        callbacks = CallbackList([Checkpoints(folder, cfg, curve, start, hook), curve,
-                                  Progress(cfg.timesteps, enabled=cfg.progress_bar)])
+        callbacks = CallbackList(
+            [Checkpoints(folder, cfg, curve, start, hook), curve, Progress(cfg.timesteps, enabled=cfg.progress_bar)]
+        )
         started = time.perf_counter()
         learn(model, cfg.timesteps - start, callbacks, reset_num_timesteps=checkpoint is None)
         seconds = time.perf_counter() - started
         model.save(os.path.join(folder, MODEL_FILE))
         venv.save(os.path.join(folder, VECNORM_FILE))
         shape = venv.observation_space.shape
-        network = network_record(cfg.algo, model.policy_kwargs, model.policy.observation_space,
-                                 model.policy.action_space, use_sde=bool(getattr(model, "use_sde", False)))
-        save_run(folder, cfg.run_spec(shape), network, model.policy.state_dict(), venv.obs_rms, venv.clip_obs,
-                 venv.epsilon)
+        network = network_record(
+            cfg.algo,
+            model.policy_kwargs,
+            model.policy.observation_space,
+            model.policy.action_space,
+            use_sde=bool(getattr(model, "use_sde", False)),
+        )
+        save_run(
+            folder, cfg.run_spec(shape), network, model.policy.state_dict(), venv.obs_rms, venv.clip_obs, venv.epsilon
+        )
     finally:
         try:
             venv.close()
@@ -639,9 +722,16 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
     rows = scorecard_rows(cfg, os.path.join(folder, MODEL_FILE), VALIDATION_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
     table = aggregate(rows)
     path = os.path.join(cfg.out, MODEL_FILE)
-    summary = {"config": asdict(cfg), "model": path, "episodes": rows, "aggregate": table,
-               "table": markdown_table(table), "train_seconds": seconds, "start_step": start,
-               "policy_steps_per_s": (cfg.timesteps - start) / seconds if seconds > 0 else float("nan")}
+    summary = {
+        "config": asdict(cfg),
+        "model": path,
+        "episodes": rows,
+        "aggregate": table,
+        "table": markdown_table(table),
+        "train_seconds": seconds,
+        "start_step": start,
+        "policy_steps_per_s": (cfg.timesteps - start) / seconds if seconds > 0 else float("nan"),
+    }
     with open(os.path.join(folder, "scorecards.json"), "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2, default=float)
     with open(os.path.join(folder, "scorecards.md"), "w", encoding="utf-8") as f:
@@ -770,7 +860,26 @@ class Progress(BaseCallback):
             self._bar.close()
 
 
-__all__ = ["ALGOS", "CHECKPOINTS", "RESIDUAL_INIT_STD", "WORKER_ERRORS", "Checkpoints", "TrainConfig",
-           "WorkerDiedError", "algo_class", "build_model", "checkpoint_step", "comparable_config", "empty_staging",
-           "latest_checkpoint", "learn", "make_env", "scorecard_rows", "settle_staging", "start_at_zero", "train",
-           "train_env_seed", "train_into"]
+__all__ = [
+    "ALGOS",
+    "CHECKPOINTS",
+    "RESIDUAL_INIT_STD",
+    "WORKER_ERRORS",
+    "Checkpoints",
+    "TrainConfig",
+    "WorkerDiedError",
+    "algo_class",
+    "build_model",
+    "checkpoint_step",
+    "comparable_config",
+    "empty_staging",
+    "latest_checkpoint",
+    "learn",
+    "make_env",
+    "scorecard_rows",
+    "settle_staging",
+    "start_at_zero",
+    "train",
+    "train_env_seed",
+    "train_into",
+]

@@ -21,15 +21,26 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-
 from fpgym.eval.job_hook import read_hook
 from fpgym.eval.runner import error_line
 from fpgym.learn.rl_training import (
-    SWEEP_TOKEN, TrainConfig, WorkerDiedError, checkpoint_step, comparable_config, empty_staging, settle_staging,
-    train, train_into,
+    SWEEP_TOKEN,
+    TrainConfig,
+    WorkerDiedError,
+    checkpoint_step,
+    comparable_config,
+    empty_staging,
+    settle_staging,
+    train,
+    train_into,
 )
 from fpgym.policies.saved_run import (
-    MODEL_FILE, RunFileError, RunLock, begin_run, load_run, publish_run,
+    MODEL_FILE,
+    RunFileError,
+    RunLock,
+    begin_run,
+    load_run,
+    publish_run,
 )
 
 SWEPT = ("env", "algo", "seed", "scale", "policy_period", "randomize")
@@ -50,8 +61,9 @@ def sweep_configs(base: TrainConfig, grid: dict[str, Sequence[Any]]) -> list[Tra
         # the settings base took from its env's defaults are taken again from this run's env
         cfg = replace(base, **{**{k: None for k in base.defaulted}, **setting, "defaulted": ()})
         name = [cfg.env.split("/")[-1], cfg.algo, f"seed{cfg.seed}"]
-        name += [f"{k.replace('_', '')}{setting[k]}" for k in keys
-                 if k not in ("env", "algo", "seed") and len(grid[k]) > 1]
+        name += [
+            f"{k.replace('_', '')}{setting[k]}" for k in keys if k not in ("env", "algo", "seed") and len(grid[k]) > 1
+        ]
         configs.append(replace(cfg, out=os.path.join(base.out, "_".join(name))))
     return configs
 
@@ -59,22 +71,28 @@ def sweep_configs(base: TrainConfig, grid: dict[str, Sequence[Any]]) -> list[Tra
 def sweep_table(summaries: Sequence[dict[str, Any]]) -> str:
     """Markdown table of a sweep: per run, expert vs learned force-error RMS and position-error max (means over
     the held-out test episodes) and the success rate."""
-    lines = ["| run | expert e3 RMS [N] | learned e3 RMS [N] | expert e1 max [m] | learned e1 max [m] | learned success |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| run | expert e3 RMS [N] | learned e3 RMS [N] | expert e1 max [m] | learned e1 max [m] | learned success |",
+        "|---|---|---|---|---|---|",
+    ]
     for summary in summaries:
         by = {row["policy"]: row for row in summary["aggregate"]}
         e, lrn = by["expert"], by["learned"]
-        lines.append(f"| {os.path.basename(summary['config']['out'])} | {e['force_err_rms_n_mean']:.3g} | "
-                     f"{lrn['force_err_rms_n_mean']:.3g} | {e['pos_err_max_m_mean']:.3g} | "
-                     f"{lrn['pos_err_max_m_mean']:.3g} | {lrn['success_mean']:.2f} |")
+        lines.append(
+            f"| {os.path.basename(summary['config']['out'])} | {e['force_err_rms_n_mean']:.3g} | "
+            f"{lrn['force_err_rms_n_mean']:.3g} | {e['pos_err_max_m_mean']:.3g} | "
+            f"{lrn['pos_err_max_m_mean']:.3g} | {lrn['success_mean']:.2f} |"
+        )
     return "\n".join(lines)
 
 
 def run_name(cfg: TrainConfig) -> str:
     """A run in words, every setting a sweep may vary: ``fpgym/PumaPolish-v0 · sac · seed 1 · scale 0.02 ·
     policy_period 10 · randomize train``."""
-    return (f"{cfg.env} · {cfg.algo} · seed {cfg.seed} · scale {cfg.scale:g} · policy_period {cfg.policy_period} · "
-            f"randomize {cfg.randomize}")
+    return (
+        f"{cfg.env} · {cfg.algo} · seed {cfg.seed} · scale {cfg.scale:g} · policy_period {cfg.policy_period} · "
+        f"randomize {cfg.randomize}"
+    )
 
 
 def default_timeout(cfg: TrainConfig) -> float:
@@ -102,20 +120,27 @@ def finished_run(cfg: TrainConfig) -> dict[str, Any] | None:
         load_run(out)
         with open(os.path.join(out, "scorecards.json"), encoding="utf-8") as f:
             summary = json.load(f)
-        if not (isinstance(summary, dict) and isinstance(summary.get("aggregate"), list)
-                and isinstance(summary.get("config"), dict)):
+        if not (
+            isinstance(summary, dict)
+            and isinstance(summary.get("aggregate"), list)
+            and isinstance(summary.get("config"), dict)
+        ):
             raise RunFileError(f"{out}: scorecards.json is not a run's summary")
     except (RunFileError, OSError, ValueError) as exc:
         if cfg.overwrite:
             return None
-        raise RunFileError(f"{out} holds a run that fails its checks ({error_line(exc)}): pass --overwrite to "
-                           "train it again") from None
+        raise RunFileError(
+            f"{out} holds a run that fails its checks ({error_line(exc)}): pass --overwrite to train it again"
+        ) from None
     have, want = comparable_config(summary["config"]), comparable_config(cfg)
     if have != want:
         if cfg.overwrite:
             return None
-        diff = ", ".join(f"{k} {have.get(k)!r}, not {want.get(k)!r}" for k in sorted(set(have) | set(want))
-                         if have.get(k) != want.get(k))
+        diff = ", ".join(
+            f"{k} {have.get(k)!r}, not {want.get(k)!r}"
+            for k in sorted(set(have) | set(want))
+            if have.get(k) != want.get(k)
+        )
         raise RunFileError(f"{out} holds a run of other settings ({diff}): pass --overwrite to replace it")
     summary["model"] = os.path.join(out, MODEL_FILE)
     summary["config"]["out"] = out
@@ -136,8 +161,11 @@ class RunFailure:
     kept_step: int | None = None
 
     def __str__(self) -> str:
-        kept = "" if self.kept_step is None else (f" (its checkpoint at step {self.kept_step} is kept in "
-                                                  f"{os.path.abspath(self.config.out)}.partial)")
+        kept = (
+            ""
+            if self.kept_step is None
+            else (f" (its checkpoint at step {self.kept_step} is kept in {os.path.abspath(self.config.out)}.partial)")
+        )
         return f"{run_name(self.config)}: {self.error}{kept}"
 
 
@@ -164,8 +192,9 @@ def _holds_token(staging: str, token: str) -> bool:
         return False
 
 
-def _train_task(config: dict[str, Any], staging: str, token: str, hook: str | None = None,
-                retry_exceptions: bool = False) -> dict[str, Any]:
+def _train_task(
+    config: dict[str, Any], staging: str, token: str, hook: str | None = None, retry_exceptions: bool = False
+) -> dict[str, Any]:
     """A Ray task: one training run. When its worker reaches the driver's staging folder (it holds the driver's
     ``token``: the same machine, or a shared filesystem) the run trains there, in place, and a retry continues
     from its newest checkpoint; returns the summary. Else it trains in a scratch folder named after the token on
@@ -197,10 +226,19 @@ def _train_task(config: dict[str, Any], staging: str, token: str, hook: str | No
     return {"summary": summary, "files": files}
 
 
-def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cpus: int | None = None,
-              on_done: Callable[[TrainConfig], Any] | None = None, *, resume: bool = False, retries: int = 3,
-              retry_exceptions: bool = False, timeout: float | Sequence[float] | None = None,
-              hook: str | None = None, failures: list[RunFailure] | None = None) -> list[dict[str, Any] | None]:
+def ray_sweep(
+    configs: Sequence[TrainConfig],
+    address: str | None = None,
+    num_cpus: int | None = None,
+    on_done: Callable[[TrainConfig], Any] | None = None,
+    *,
+    resume: bool = False,
+    retries: int = 3,
+    retry_exceptions: bool = False,
+    timeout: float | Sequence[float] | None = None,
+    hook: str | None = None,
+    failures: list[RunFailure] | None = None,
+) -> list[dict[str, Any] | None]:
     """Independent training runs as Ray tasks (:func:`fpgym.eval.scaleout.ray_map`), each asking for ``n_envs``
     CPUs; every run's folder is published as soon as it finishes. Returns the runs' summaries
     (``scorecards.json``'s content, ``model`` pointing at the local copy), in the order of ``configs``.
@@ -268,8 +306,16 @@ def ray_sweep(configs: Sequence[TrainConfig], address: str | None = None, num_cp
 
         task_failures: list[Any] = []
         calls = [(asdict(c), stagings[k], tokens[k], hook, retry_exceptions) for k, c in enumerate(configs)]
-        scaleout.ray_map(_train_task, calls, num_cpus=cpus, on_result=write, retries=retries,
-                         retry_exceptions=retry_exceptions, timeout=timeout, failures=task_failures)
+        scaleout.ray_map(
+            _train_task,
+            calls,
+            num_cpus=cpus,
+            on_result=write,
+            retries=retries,
+            retry_exceptions=retry_exceptions,
+            timeout=timeout,
+            failures=task_failures,
+        )
         for failure in task_failures:
             k = failure.index
             published.add(k)  # settled here
@@ -291,8 +337,9 @@ def _sweep_root(configs: Sequence[TrainConfig]) -> str:
     return os.path.dirname(os.path.abspath(configs[0].out)) if configs else os.path.abspath(".")
 
 
-def _local_run(k: int, cfg: TrainConfig, resume: bool, retries: int, retry_exceptions: bool,
-               hook: str | None) -> tuple[dict[str, Any] | None, RunFailure | None]:
+def _local_run(
+    k: int, cfg: TrainConfig, resume: bool, retries: int, retry_exceptions: bool, hook: str | None
+) -> tuple[dict[str, Any] | None, RunFailure | None]:
     """One run of a local sweep, in this process: a dead vector-env worker (:class:`WorkerDiedError`) is retried
     up to ``retries`` times, an exception only with ``retry_exceptions``; a retry continues from the run's
     newest checkpoint."""
@@ -318,20 +365,44 @@ def write_sweep(root: str, summaries: Sequence[dict[str, Any] | None], failures:
     """``sweep.json`` / ``sweep.md`` in ``root``: every finished run (:func:`sweep_table`) and the failed ones."""
     done = [s for s in summaries if s is not None]
     table = sweep_table(done)
-    failed = [{"run": run_name(f.config), "out": f.config.out, "kind": f.kind, "error": f.error,
-               "checkpoint_step": f.kept_step} for f in failures]
+    failed = [
+        {
+            "run": run_name(f.config),
+            "out": f.config.out,
+            "kind": f.kind,
+            "error": f.error,
+            "checkpoint_step": f.kept_step,
+        }
+        for f in failures
+    ]
     with open(os.path.join(root, "sweep.json"), "w", encoding="utf-8") as f:
-        json.dump({"runs": [{"config": s["config"], "model": s["model"], "aggregate": s["aggregate"]} for s in done],
-                   "failed": failed, "table": table}, f, indent=2, default=float)
+        json.dump(
+            {
+                "runs": [{"config": s["config"], "model": s["model"], "aggregate": s["aggregate"]} for s in done],
+                "failed": failed,
+                "table": table,
+            },
+            f,
+            indent=2,
+            default=float,
+        )
     with open(os.path.join(root, "sweep.md"), "w", encoding="utf-8") as f:
         f.write(table + "\n")
         for failure in failures:
             f.write(f"\nfailed: {failure}\n")
 
 
-def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str | None = None,
-              num_cpus: int | None = None, *, resume: bool = False, retries: int = 3, retry_exceptions: bool = False,
-              timeout: float | Sequence[float] | None = None) -> list[dict[str, Any]]:
+def run_sweep(
+    configs: Sequence[TrainConfig],
+    backend: str = "ray",
+    address: str | None = None,
+    num_cpus: int | None = None,
+    *,
+    resume: bool = False,
+    retries: int = 3,
+    retry_exceptions: bool = False,
+    timeout: float | Sequence[float] | None = None,
+) -> list[dict[str, Any]]:
     """Runs a sweep's configs — ``"ray"``: as Ray tasks (:func:`ray_sweep`), ``"local"``: one after another
     here (:func:`_local_run`) — and writes ``sweep.json`` / ``sweep.md`` (:func:`write_sweep`) in the folder above
     the runs', from every finished run. Returns the runs' summaries in the order of ``configs``.
@@ -359,15 +430,27 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
     summaries: list[dict[str, Any] | None] = [finished_run(c) if resume else None for c in configs]
     todo = [k for k, s in enumerate(summaries) if s is None]
     if resume:
-        print(f"resuming: {len(configs) - len(todo)} of {len(configs)} runs already complete in {root}",
-              file=sys.stderr, flush=True)
+        print(
+            f"resuming: {len(configs) - len(todo)} of {len(configs)} runs already complete in {root}",
+            file=sys.stderr,
+            flush=True,
+        )
     failures: list[RunFailure] = []
     if backend == "ray" and todo:
         limits = timeout if timeout is None or isinstance(timeout, (int, float)) else [timeout[k] for k in todo]
         found: list[RunFailure] = []
-        done = ray_sweep([configs[k] for k in todo], address=address, num_cpus=num_cpus, resume=resume,
-                         on_done=lambda c: print(f"done: {c.out}", flush=True), retries=retries,
-                         retry_exceptions=retry_exceptions, timeout=limits, hook=hook, failures=found)
+        done = ray_sweep(
+            [configs[k] for k in todo],
+            address=address,
+            num_cpus=num_cpus,
+            resume=resume,
+            on_done=lambda c: print(f"done: {c.out}", flush=True),
+            retries=retries,
+            retry_exceptions=retry_exceptions,
+            timeout=limits,
+            hook=hook,
+            failures=found,
+        )
         for i, k in enumerate(todo):
             summaries[k] = done[i]
         failures = [replace(f, index=todo[f.index]) for f in found]
@@ -383,5 +466,16 @@ def run_sweep(configs: Sequence[TrainConfig], backend: str = "ray", address: str
     return summaries  # type: ignore[return-value]  (every run finished)
 
 
-__all__ = ["SWEPT", "RunFailure", "SweepFailures", "default_timeout", "finished_run", "ray_sweep", "run_name",
-           "run_sweep", "sweep_configs", "sweep_table", "write_sweep"]
+__all__ = [
+    "SWEPT",
+    "RunFailure",
+    "SweepFailures",
+    "default_timeout",
+    "finished_run",
+    "ray_sweep",
+    "run_name",
+    "run_sweep",
+    "sweep_configs",
+    "sweep_table",
+    "write_sweep",
+]

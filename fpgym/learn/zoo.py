@@ -53,12 +53,29 @@ import numpy as np
 
 import fpgym
 from fpgym.policies.saved_run import (
-    ACTIVATIONS, MODEL_FILE, VECNORM_FILE, RunFileError, RunLock, RunSpec, begin_run, build_policy, network_record,
-    norm_bytes, publish_run, read_norm, read_weights, save_run, zip_member,
+    ACTIVATIONS,
+    MODEL_FILE,
+    VECNORM_FILE,
+    RunFileError,
+    RunLock,
+    RunSpec,
+    begin_run,
+    build_policy,
+    network_record,
+    norm_bytes,
+    publish_run,
+    read_norm,
+    read_weights,
+    save_run,
+    zip_member,
 )
 
-RESIDUAL = ("fpgym.wrappers.Residual", "fpgym.residual.Residual", "fpgym.residual.wrapper.Residual",
-            "fpgym.wrappers.residual.Residual")
+RESIDUAL = (
+    "fpgym.wrappers.Residual",
+    "fpgym.residual.Residual",
+    "fpgym.residual.wrapper.Residual",
+    "fpgym.wrappers.residual.Residual",
+)
 """The residual wrapper as a zoo config names it (the last: its path before 0.2, in runs exported from then)."""
 PASSIVE = ("fpgym.wrappers.Scorecard", "fpgym.wrappers.scorecard.Scorecard", "stable_baselines3.common.monitor.Monitor")
 """Wrappers that do not change what the policy sees or does (the exported run adds the scorecard itself)."""
@@ -111,7 +128,7 @@ def _wrappers(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     out = []
     for item in entry if isinstance(entry, list) else [entry]:
         if isinstance(item, dict):
-            (name, kwargs), = item.items()
+            ((name, kwargs),) = item.items()
             out.append((str(name), dict(kwargs or {})))
         else:
             out.append((str(item), {}))
@@ -158,7 +175,9 @@ def run_spec(run: str) -> tuple[RunSpec, str, str]:
         if wrapper in RESIDUAL:
             unknown = set(kwargs) - set(settings) - {"weights"}
             if unknown or "expert" in kwargs:
-                raise ValueError(f"{run}: cannot rebuild Residual kwargs {sorted(unknown | ({'expert'} & set(kwargs)))}")
+                raise ValueError(
+                    f"{run}: cannot rebuild Residual kwargs {sorted(unknown | ({'expert'} & set(kwargs)))}"
+                )
             settings.update({k: v for k, v in kwargs.items() if k != "weights"})
             weights = kwargs.get("weights") or {}
             unknown = set(weights) - {"force_scale_n"} if isinstance(weights, dict) else {"weights"}
@@ -177,12 +196,27 @@ def run_spec(run: str) -> tuple[RunSpec, str, str]:
 
         with Residual(gym.make(env_id, **env_kwargs), space=settings["space"], scale=settings["scale"]) as env:
             settings.update(scale=env.scale, space=env.residual_space.name)
-    extra = {"source": "rl_zoo3", "zoo_run": run, "seed": args.get("seed"), "hyperparams": config,
-             "fpgym": fpgym.__version__}
-    spec = RunSpec(env=env_id, env_kwargs=env_kwargs, algo=algo, residual=residual, scale=float(settings["scale"]),
-                   policy_period=int(settings["policy_period"]), observation=str(settings["observation"]),
-                   history=int(settings["history"]), reward=str(settings["reward"]), extra=extra,
-                   space=str(settings["space"]), reward_force_scale_n=force_scale)
+    extra = {
+        "source": "rl_zoo3",
+        "zoo_run": run,
+        "seed": args.get("seed"),
+        "hyperparams": config,
+        "fpgym": fpgym.__version__,
+    }
+    spec = RunSpec(
+        env=env_id,
+        env_kwargs=env_kwargs,
+        algo=algo,
+        residual=residual,
+        scale=float(settings["scale"]),
+        policy_period=int(settings["policy_period"]),
+        observation=str(settings["observation"]),
+        history=int(settings["history"]),
+        reward=str(settings["reward"]),
+        extra=extra,
+        space=str(settings["space"]),
+        reward_force_scale_n=force_scale,
+    )
     return spec, model, params
 
 
@@ -199,14 +233,21 @@ class _Record:
         self.state = state
 
 
-VECNORM_RECORDED = ("stable_baselines3.common.vec_env.vec_normalize.VecNormalize",
-                    "stable_baselines3.common.running_mean_std.RunningMeanStd")
+VECNORM_RECORDED = (
+    "stable_baselines3.common.vec_env.vec_normalize.VecNormalize",
+    "stable_baselines3.common.running_mean_std.RunningMeanStd",
+)
 """The classes of a ``vecnormalize.pkl`` read as :class:`_Record` stand-ins (so are ``gymnasium.spaces`` classes and
 ``numpy.random``'s, which its observation and action spaces carry)."""
 VECNORM_RECORDED_MODULES = ("gymnasium.spaces.", "numpy.random.")
-VECNORM_NUMPY = {("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
-                 ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "scalar"),
-                 ("numpy._core.multiarray", "scalar")}
+VECNORM_NUMPY = {
+    ("numpy", "ndarray"),
+    ("numpy", "dtype"),
+    ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "_reconstruct"),
+    ("numpy.core.multiarray", "scalar"),
+    ("numpy._core.multiarray", "scalar"),
+}
 """The only real callables a ``vecnormalize.pkl`` may name: NumPy's array and dtype reconstruction."""
 
 
@@ -225,8 +266,10 @@ class _VecNormalizeReader(pickle.Unpickler):
             return super().find_class(module, name)
         if qualified in VECNORM_RECORDED or module.startswith(VECNORM_RECORDED_MODULES):
             return type(name, (_Record,), {"qualified": qualified})
-        raise RunFileError(f"{self.source}: refuses to unpickle {qualified}: it reads only VecNormalize's statistics "
-                           "(a pickle can run code)")
+        raise RunFileError(
+            f"{self.source}: refuses to unpickle {qualified}: it reads only VecNormalize's statistics "
+            "(a pickle can run code)"
+        )
 
     def persistent_load(self, pid: Any) -> Any:
         raise RunFileError(f"{self.source}: refuses a persistent id in the pickle")
@@ -257,8 +300,12 @@ def read_vecnormalize(path: str) -> dict[str, Any] | None:
     if not (isinstance(stats, dict) and all(isinstance(stats.get(k), np.ndarray) for k in ("mean", "var"))):
         raise RunFileError(f"{path}: its obs_rms holds no mean and var arrays")
     try:
-        return {"mean": stats["mean"], "var": stats["var"], "clip": float(state["clip_obs"]),
-                "epsilon": float(state["epsilon"])}
+        return {
+            "mean": stats["mean"],
+            "var": stats["var"],
+            "clip": float(state["clip_obs"]),
+            "epsilon": float(state["epsilon"]),
+        }
     except (KeyError, TypeError, ValueError) as exc:
         raise RunFileError(f"{path}: no clip_obs and epsilon numbers ({type(exc).__name__}: {exc})") from None
 
@@ -369,8 +416,10 @@ def export(run: str, out: str, best: bool = False) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m fpgym.learn.zoo RUN --out DIR [--best]``: :func:`export`, then prints the model's path and spec."""
-    parser = argparse.ArgumentParser(description="Export an rl_zoo3 run of an fpgym id as an fpgym run folder "
-                                     "(model.zip, run.json, obs_norm.npz) for baselines/evaluate.py")
+    parser = argparse.ArgumentParser(
+        description="Export an rl_zoo3 run of an fpgym id as an fpgym run folder "
+        "(model.zip, run.json, obs_norm.npz) for baselines/evaluate.py"
+    )
     parser.add_argument("run", help="the zoo's run folder, e.g. logs/sac/fpgym-PumaPolish-v0_1")
     parser.add_argument("--out", required=True, help="the fpgym run folder to write")
     parser.add_argument("--best", action="store_true", help="the zoo's best_model.zip instead of the last model")
@@ -385,9 +434,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc) if isinstance(exc, ValueError) else f"{args.run}: {type(exc).__name__}: {exc}")
     with open(os.path.join(args.out, "run.json"), encoding="utf-8") as f:
         record = json.load(f)
-    print(f"{path}: {record['algo']} on {record['env']} {record['env_kwargs']}, "
-          + (f"residual scale {record['scale']}, every {record['policy_period']} env steps"
-             if record["residual"] else "the whole action (no residual)"))
+    print(
+        f"{path}: {record['algo']} on {record['env']} {record['env_kwargs']}, "
+        + (
+            f"residual scale {record['scale']}, every {record['policy_period']} env steps"
+            if record["residual"]
+            else "the whole action (no residual)"
+        )
+    )
     print(f"score it: python baselines/evaluate.py --protocol --env {record['env']} --policy expert {path}")
     return 0
 

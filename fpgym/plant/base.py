@@ -75,7 +75,9 @@ class ScenePlant:
         self.workpiece_body = int(m.site_bodyid[self.workpiece_site])
         self._wp_pose0 = (m.body_pos[self.workpiece_body].copy(), m.body_quat[self.workpiece_body].copy())
         self.tip_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TOOL_TIP_GEOM)
-        sensor_adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)}
+        sensor_adr = {
+            mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): int(m.sensor_adr[i]) for i in range(m.nsensor)
+        }
         self._ft_adr = sensor_adr["ft_force"]  # ft_force (3) then ft_torque (3)
         self._tcp_adr = sensor_adr["tcp_pos"]
         self._contact_adr = sensor_adr["tool_contact"]  # force (3), pos (3)
@@ -97,8 +99,19 @@ class ScenePlant:
         self._qpos_view = d.qpos[: self.dof]
         self._contact_pos_view = sd[self._contact_adr + 3 : self._contact_adr + 6]
         self._warn_counts = d.warning.number  # a view: MuJoCo's warning counters
-        self.views = PlantViews(self._period_force, self._wp_axis, self._contact_view, self._contact_pos_view,
-                                self._tcp_view, d.xaxis, d.xanchor, d.qpos, d.qvel, d.act, self._period_out)
+        self.views = PlantViews(
+            self._period_force,
+            self._wp_axis,
+            self._contact_view,
+            self._contact_pos_view,
+            self._tcp_view,
+            d.xaxis,
+            d.xanchor,
+            d.qpos,
+            d.qvel,
+            d.act,
+            self._period_out,
+        )
         self._warn0 = np.zeros(len(_WARNINGS), dtype=np.int64)
         self._warn_bytes = b""
         self._t_expected = 0.0
@@ -192,10 +205,13 @@ class ScenePlant:
         geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "workpiece_top")
         a, b, c = (float(x) for x in size)
         g = mujoco.mjtGeom
-        half, bound = {int(g.mjGEOM_SPHERE): ((a, a, a), a), int(g.mjGEOM_CAPSULE): ((a, a, a + b), a + b),
-                       int(g.mjGEOM_CYLINDER): ((a, a, b), math.hypot(a, b)),
-                       int(g.mjGEOM_ELLIPSOID): ((a, b, c), max(a, b, c)),
-                       int(g.mjGEOM_BOX): ((a, b, c), math.sqrt(a * a + b * b + c * c))}[int(m.geom_type[geom])]
+        half, bound = {
+            int(g.mjGEOM_SPHERE): ((a, a, a), a),
+            int(g.mjGEOM_CAPSULE): ((a, a, a + b), a + b),
+            int(g.mjGEOM_CYLINDER): ((a, a, b), math.hypot(a, b)),
+            int(g.mjGEOM_ELLIPSOID): ((a, b, c), max(a, b, c)),
+            int(g.mjGEOM_BOX): ((a, b, c), math.sqrt(a * a + b * b + c * c)),
+        }[int(m.geom_type[geom])]
         m.geom_size[geom], m.geom_pos[geom], m.site_pos[self.workpiece_site] = (a, b, c), pos, site_pos
         m.geom_aabb[geom], m.geom_rbound[geom] = (0.0, 0.0, 0.0, *half), bound
         m.geom_sameframe[geom] = m.site_sameframe[self.workpiece_site] = 0  # mjSAMEFRAME_NONE

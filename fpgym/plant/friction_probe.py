@@ -59,8 +59,15 @@ def probe_xml(contact: ContactParams, mass_kg: float, radius_m: float, timestep:
 </mujoco>"""
 
 
-def slide(contact: ContactParams, speed_mps: float, normal_force_n: float = 100.0, mass_kg: float = 6.0,
-          radius_m: float = 0.01, timestep: float = 1e-4, duration_s: float = 0.6) -> ProbeResult:
+def slide(
+    contact: ContactParams,
+    speed_mps: float,
+    normal_force_n: float = 100.0,
+    mass_kg: float = 6.0,
+    radius_m: float = 0.01,
+    timestep: float = 1e-4,
+    duration_s: float = 0.6,
+) -> ProbeResult:
     """Presses the probe with ``normal_force_n`` (ramped over 0.1 s), drags it at ``speed_mps`` from 0.15 s on,
     and averages the contact force over the second half of ``duration_s``.
 
@@ -86,11 +93,15 @@ def slide(contact: ContactParams, speed_mps: float, normal_force_n: float = 100.
         data.ctrl[0] = speed_mps * min(1.0, max(0.0, (t - 0.15) / 0.05))
         mujoco.mj_step(model, data)
         forces[k] = data.sensordata[:3]
-    steady = forces[n // 2:]
+    steady = forces[n // 2 :]
     normal = np.abs(steady[:, 2])
     tangential = np.hypot(steady[:, 0], steady[:, 1])
-    return ProbeResult(float(speed_mps), float(tangential.mean() / (contact.friction * normal.mean())),
-                       float(normal.mean()), float(np.diff(normal).std()))
+    return ProbeResult(
+        float(speed_mps),
+        float(tangential.mean() / (contact.friction * normal.mean())),
+        float(normal.mean()),
+        float(np.diff(normal).std()),
+    )
 
 
 def friction_curve(contact: ContactParams, speeds_mps: Sequence[float], **probe: float) -> list[ProbeResult]:
@@ -98,8 +109,9 @@ def friction_curve(contact: ContactParams, speeds_mps: Sequence[float], **probe:
     return [slide(contact, v, **probe) for v in speeds_mps]
 
 
-def coulomb_onset(contact: ContactParams, low_mps: float = 1e-5, high_mps: float = 1.0, tolerance: float = 0.05,
-                  **probe: float) -> float:
+def coulomb_onset(
+    contact: ContactParams, low_mps: float = 1e-5, high_mps: float = 1.0, tolerance: float = 0.05, **probe: float
+) -> float:
     """The lowest sliding speed from which the contact carries ζ·F_n within ``tolerance`` (bisection on a log
     scale; the fraction grows monotonically with speed) [m/s]."""
     if slide(contact, high_mps, **probe).coulomb_fraction < 1 - tolerance:
@@ -118,11 +130,13 @@ def coulomb_onset(contact: ContactParams, low_mps: float = 1e-5, high_mps: float
 
 def contact_of(model: mujoco.MjModel, pair: int = 0) -> ContactParams:
     """The :class:`ContactParams` a compiled scene carries on its contact ``pair`` (as randomised, if it was)."""
-    return ContactParams(friction=float(model.pair_friction[pair, 0]),
-                         solref=tuple(float(x) for x in model.pair_solref[pair, :2]),  # type: ignore[arg-type]
-                         solimp=tuple(float(x) for x in model.pair_solimp[pair, :3]),  # type: ignore[arg-type]
-                         solreffriction=tuple(float(x) for x in model.pair_solreffriction[pair, :2]),  # type: ignore[arg-type]
-                         impratio=float(model.opt.impratio))
+    return ContactParams(
+        friction=float(model.pair_friction[pair, 0]),
+        solref=tuple(float(x) for x in model.pair_solref[pair, :2]),  # type: ignore[arg-type]
+        solimp=tuple(float(x) for x in model.pair_solimp[pair, :3]),  # type: ignore[arg-type]
+        solreffriction=tuple(float(x) for x in model.pair_solreffriction[pair, :2]),  # type: ignore[arg-type]
+        impratio=float(model.opt.impratio),
+    )
 
 
 def effective_mass_kg(model: mujoco.MjModel, data: mujoco.MjData, site: int, direction: np.ndarray) -> float:

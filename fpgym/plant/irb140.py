@@ -63,9 +63,16 @@ class Irb140Plant(ScenePlant):
         self.stiffness_n_per_m = float(stiffness_n_per_m)  # the nominal spring (randomised by the interface)
         extra: dict[str, str] = {"stiffness": f"{stiffness_n_per_m:.17g}", "damping": f"{damping_n_s_per_m:.17g}"}
         if hole is not None:  # (half width, depth) of a square hole whose top centre is the "surface" point
-            extra.update(hole_scene_placeholders(workpiece_center_xy, surface_z_m, hole, contact,
-                                                 stiffness_n_per_m=stiffness_n_per_m,
-                                                 damping_n_s_per_m=damping_n_s_per_m))
+            extra.update(
+                hole_scene_placeholders(
+                    workpiece_center_xy,
+                    surface_z_m,
+                    hole,
+                    contact,
+                    stiffness_n_per_m=stiffness_n_per_m,
+                    damping_n_s_per_m=damping_n_s_per_m,
+                )
+            )
         self.xml = build_scene_xml(
             robot,
             scene=scene,
@@ -80,8 +87,10 @@ class Irb140Plant(ScenePlant):
             **extra,
             **(placeholders or {}),
             task=task,
-            required=(*workpiece_placeholders(placeholders, hole is not None, contact is not None),
-                      *(("stiffness", "damping") if hole is None else ())),  # the compliant workpiece's spring
+            required=(
+                *workpiece_placeholders(placeholders, hole is not None, contact is not None),
+                *(("stiffness", "damping") if hole is None else ()),
+            ),  # the compliant workpiece's spring
         )
         model = compile_scene(self.xml)
         super().__init__(robot, model, max_contact_force_n, self.substeps * timestep)

@@ -10,7 +10,9 @@ FORCE_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)
 FORCE_SCALE_M_PER_N = 1.5e-3  # a 100 N force is drawn 0.15 m long
 
 
-def _add(scene: mujoco.MjvScene, geom_type: int, width: float, start: np.ndarray, end: np.ndarray, rgba: np.ndarray) -> None:
+def _add(
+    scene: mujoco.MjvScene, geom_type: int, width: float, start: np.ndarray, end: np.ndarray, rgba: np.ndarray
+) -> None:
     if scene.ngeom >= scene.maxgeom:
         return
     geom = scene.geoms[scene.ngeom]
@@ -37,7 +39,7 @@ def simplify_polyline(points: np.ndarray, tolerance_m: float = 2e-4) -> np.ndarr
         if j <= i + 1:
             continue
         chord = pts[j] - pts[i]
-        rel = pts[i + 1:j] - pts[i]
+        rel = pts[i + 1 : j] - pts[i]
         length = float(np.linalg.norm(chord))
         if length < 1e-12:
             dist = np.linalg.norm(rel, axis=1)

@@ -11,8 +11,13 @@ import numpy as np
 from fpgym.plant.base import ScenePlant
 from fpgym.plant.hole import hole_scene_placeholders
 from fpgym.plant.kernels import drive_command
-from fpgym.plant.scene import (ContactParams, build_scene_xml, compile_scene, gravity_holding_current,
-                               workpiece_placeholders)
+from fpgym.plant.scene import (
+    ContactParams,
+    build_scene_xml,
+    compile_scene,
+    gravity_holding_current,
+    workpiece_placeholders,
+)
 from fpgym.robots.model import RobotParams
 
 DRIVE_FRICTION = ("frictionloss", "smooth", "none")
@@ -105,8 +110,10 @@ class PumaPlant(ScenePlant):
             rotor = np.array([d.rotor_inertia for d in robot.drives]) * self.gear**2  # reflected: ≤ the joint's
             limit = float(np.min(rotor / slope))
             if timestep >= limit:
-                raise ValueError(f"drive_friction='smooth' needs timestep < {limit:.3g} s (its slope at rest, "
-                                 f"{slope.max():.0f} N·m·s/rad, is applied explicitly); got {timestep:g}")
+                raise ValueError(
+                    f"drive_friction='smooth' needs timestep < {limit:.3g} s (its slope at rest, "
+                    f"{slope.max():.0f} N·m·s/rad, is applied explicitly); got {timestep:g}"
+                )
         self.coulomb_nm = coulomb if drive_friction == "smooth" else np.zeros(self.dof)
         """Amplitude of the smooth drive friction per joint [N·m, joint side] (zero unless ``"smooth"``; the
         robot interface's randomisation scales it as it scales the friction loss)."""

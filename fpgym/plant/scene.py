@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-
 from dataclasses import dataclass
 from string import Template
 
@@ -132,23 +131,32 @@ def build_scene_xml(
     if unfilled or absent:
         label = os.fspath(scene) if isinstance(scene, os.PathLike) else scene
         what = task or "this task"
-        why = (f"it has the placeholders {', '.join('$' + m for m in unfilled)}, which {what} does not fill"
-               if unfilled else f"it has no {', '.join('$' + m for m in absent)}, which {what} fills")
-        raise ValueError(f"scene {label!r} does not fit {what}: {why} (its own scene: scene=\"\")")
+        why = (
+            f"it has the placeholders {', '.join('$' + m for m in unfilled)}, which {what} does not fill"
+            if unfilled
+            else f"it has no {', '.join('$' + m for m in absent)}, which {what} fills"
+        )
+        raise ValueError(f'scene {label!r} does not fit {what}: {why} (its own scene: scene="")')
     return template.substitute(values)
 
 
 def workpiece_placeholders(placeholders: dict[str, str] | None, hole: bool, contact: bool) -> tuple[str, ...]:
     """The placeholders a scene must have for a task's workpiece (:func:`build_scene_xml`'s ``required``): the task's
     own (``crown_pos``, ...), a hole's (``hole``, ``hole_pairs``), else the tool's contact pair when it touches."""
-    return (*(placeholders or {}), *(("hole", "hole_pairs") if hole else ()),
-            *(("contact_pair",) if contact and not hole else ()))
+    return (
+        *(placeholders or {}),
+        *(("hole", "hole_pairs") if hole else ()),
+        *(("contact_pair",) if contact and not hole else ()),
+    )
 
 
 def placeholders_of(template: Template) -> set[str]:
     """The names of a template's ``$name`` / ``${name}`` placeholders."""
-    return {m.group("named") or m.group("braced") for m in template.pattern.finditer(template.template)
-            if m.group("named") or m.group("braced")}
+    return {
+        m.group("named") or m.group("braced")
+        for m in template.pattern.finditer(template.template)
+        if m.group("named") or m.group("braced")
+    }
 
 
 def robot_only_xml(robot: RobotParams, timestep: float = 1e-3) -> str:

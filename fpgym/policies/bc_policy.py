@@ -62,13 +62,16 @@ def checked_file_env(env_id: Any, env_kwargs: Any, source: str) -> tuple[str, di
 
     ids = fpgym.registered_ids()
     if not isinstance(env_id, str) or env_id not in ids:
-        raise ValueError(f"{source}: names env {one_line(repr(env_id))[:200]}, which is not a registered fpgym id "
-                         f"(one of {', '.join(ids)}); refused before anything is imported or built")
+        raise ValueError(
+            f"{source}: names env {one_line(repr(env_id))[:200]}, which is not a registered fpgym id "
+            f"(one of {', '.join(ids)}); refused before anything is imported or built"
+        )
     if env_kwargs is None:
         env_kwargs = {}
     if not isinstance(env_kwargs, Mapping) or not all(isinstance(k, str) for k in env_kwargs):
-        raise ValueError(f"{source}: the env kwargs must be a mapping of names to values, got "
-                         f"{one_line(repr(env_kwargs))[:200]}")
+        raise ValueError(
+            f"{source}: the env kwargs must be a mapping of names to values, got {one_line(repr(env_kwargs))[:200]}"
+        )
     kwargs = dict(env_kwargs)
     try:
         check_kwargs(env_id, kwargs)
@@ -77,8 +80,10 @@ def checked_file_env(env_id: Any, env_kwargs: Any, source: str) -> tuple[str, di
     own = gym.spec(env_id).kwargs
     for key in FILE_KWARGS_FIXED:
         if key in kwargs and kwargs[key] != own.get(key):
-            raise ValueError(f"{source}: {key}={one_line(repr(kwargs[key]))[:100]} contradicts {env_id}, whose "
-                             f"{key} is {own.get(key)!r}")
+            raise ValueError(
+                f"{source}: {key}={one_line(repr(kwargs[key]))[:100]} contradicts {env_id}, whose "
+                f"{key} is {own.get(key)!r}"
+            )
     return env_id, kwargs
 
 
@@ -93,8 +98,9 @@ def make_file_env(env_id: Any, env_kwargs: Any, source: str) -> gym.Env:
     try:
         return gym.make(env_id, **kwargs)
     except Exception as exc:  # any failure of a constructor fed from a file is the file's  # noqa: BLE001
-        raise ValueError(f"{source}: {env_id} refuses the file's kwargs: {type(exc).__name__}: "
-                         f"{one_line(exc)}") from None
+        raise ValueError(
+            f"{source}: {env_id} refuses the file's kwargs: {type(exc).__name__}: {one_line(exc)}"
+        ) from None
 
 
 class BCPolicy:
@@ -114,11 +120,21 @@ class BCPolicy:
         base_scale, base_offset: the base's affine map (default 1 and 0).
     """
 
-    def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], obs_mean: np.ndarray, obs_std: np.ndarray,
-                 act_mean: np.ndarray, act_std: np.ndarray, low: np.ndarray, high: np.ndarray,
-                 activation: str = "relu", info: dict[str, Any] | None = None,
-                 base: tuple[int, int] | None = None, base_scale: np.ndarray | None = None,
-                 base_offset: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        layers: Sequence[tuple[np.ndarray, np.ndarray]],
+        obs_mean: np.ndarray,
+        obs_std: np.ndarray,
+        act_mean: np.ndarray,
+        act_std: np.ndarray,
+        low: np.ndarray,
+        high: np.ndarray,
+        activation: str = "relu",
+        info: dict[str, Any] | None = None,
+        base: tuple[int, int] | None = None,
+        base_scale: np.ndarray | None = None,
+        base_offset: np.ndarray | None = None,
+    ) -> None:
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
         self.base = None if base is None else (int(base[0]), int(base[1]))
@@ -132,8 +148,9 @@ class BCPolicy:
         self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
         self.activation = activation
         self.info = dict(info or {})
-        self._act: Callable[[np.ndarray], np.ndarray] = (lambda z: np.maximum(z, 0.0)) if activation == "relu" \
-            else np.tanh
+        self._act: Callable[[np.ndarray], np.ndarray] = (
+            (lambda z: np.maximum(z, 0.0)) if activation == "relu" else np.tanh
+        )
 
     @property
     def obs_shape(self) -> tuple[int, ...]:
@@ -168,14 +185,20 @@ class BCPolicy:
         """:meth:`check` against an observation shape and an action space (``name``: whose, for the message)."""
         have = (tuple(obs_shape), tuple(action_space.shape))
         if have != (self.obs_shape, self.action_shape):
-            raise ValueError(f"the BC policy takes observations {self.obs_shape} and returns actions "
-                             f"{self.action_shape}, but {name} has {have[0]} and {have[1]}: it was trained on "
-                             "another env")
+            raise ValueError(
+                f"the BC policy takes observations {self.obs_shape} and returns actions "
+                f"{self.action_shape}, but {name} has {have[0]} and {have[1]}: it was trained on "
+                "another env"
+            )
         space = action_space
-        if not (np.all(self.low >= np.asarray(space.low, np.float32))
-                and np.all(self.high <= np.asarray(space.high, np.float32))):
-            raise ValueError(f"the BC policy's action bounds [{self.low.min():g}, {self.high.max():g}] exceed "
-                             f"{name}'s action space: it was trained on another env")
+        if not (
+            np.all(self.low >= np.asarray(space.low, np.float32))
+            and np.all(self.high <= np.asarray(space.high, np.float32))
+        ):
+            raise ValueError(
+                f"the BC policy's action bounds [{self.low.min():g}, {self.high.max():g}] exceed "
+                f"{name}'s action space: it was trained on another env"
+            )
 
     def save(self, path: str) -> str:
         """Writes the policy to ``path`` (``.npz``; the folder is created) and returns the path.
@@ -185,9 +208,14 @@ class BCPolicy:
         """
         folder = os.path.dirname(os.path.abspath(path))
         os.makedirs(folder, exist_ok=True)
-        arrays: dict[str, np.ndarray] = {"obs_mean": self.obs_mean, "obs_std": 1.0 / self.obs_inv_std,
-                                         "act_mean": self.act_mean, "act_std": self.act_std, "low": self.low,
-                                         "high": self.high}
+        arrays: dict[str, np.ndarray] = {
+            "obs_mean": self.obs_mean,
+            "obs_std": 1.0 / self.obs_inv_std,
+            "act_mean": self.act_mean,
+            "act_std": self.act_std,
+            "low": self.low,
+            "high": self.high,
+        }
         for k, (w, b) in enumerate(self.layers):
             arrays[f"w{k}"], arrays[f"b{k}"] = w, b
         meta = {"format": FORMAT, "layers": len(self.layers), "activation": self.activation, "info": self.info}
@@ -208,7 +236,7 @@ class BCPolicy:
         return path
 
     @classmethod
-    def load(cls, path: str) -> "BCPolicy":
+    def load(cls, path: str) -> BCPolicy:
         """A policy :meth:`save` wrote, checked (module docstring): read with ``allow_pickle=False``, every array
         present, float, finite and of a shape consistent with the others, the metadata a JSON object with a
         registered fpgym env id (or none) and kwargs it takes.
@@ -220,8 +248,10 @@ class BCPolicy:
         if not os.path.isfile(source):
             raise ValueError(f"{source}: no BC policy file there")
         if not zipfile.is_zipfile(source):  # else np.load would try it as .npy or as a pickle
-            raise ValueError(f"{source}: not a complete BC policy file (not a whole .npz archive: truncated, or "
-                             "another kind of file)")
+            raise ValueError(
+                f"{source}: not a complete BC policy file (not a whole .npz archive: truncated, or "
+                "another kind of file)"
+            )
         try:
             with np.load(source, allow_pickle=False) as data:
                 names = set(data.files)
@@ -229,26 +259,33 @@ class BCPolicy:
                     raise ValueError("no 'meta' array: not a BC policy file")
                 meta = _decode_meta(data["meta"])
                 layers_n = meta["layers"]
-                expected = {"meta", *_VECTORS, *(f"{c}{k}" for k in range(layers_n) for c in "wb"),
-                            *(_BASE_VECTORS if meta.get("base") is not None else ())}
+                expected = {
+                    "meta",
+                    *_VECTORS,
+                    *(f"{c}{k}" for k in range(layers_n) for c in "wb"),
+                    *(_BASE_VECTORS if meta.get("base") is not None else ()),
+                }
                 if names != expected:
                     missing, extra = sorted(expected - names), sorted(names - expected)
-                    parts = ([f"arrays missing: {', '.join(missing)}"] if missing else []) + \
-                        ([f"unexpected arrays: {', '.join(extra)}"] if extra else [])
+                    parts = ([f"arrays missing: {', '.join(missing)}"] if missing else []) + (
+                        [f"unexpected arrays: {', '.join(extra)}"] if extra else []
+                    )
                     raise ValueError("; ".join(parts))
                 arrays = {name: _float_array(data, name) for name in sorted(expected - {"meta"})}
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         except Exception as exc:  # a truncated or corrupt archive, whatever zipfile or NumPy raise  # noqa: BLE001
-            raise ValueError(f"{source}: not a complete BC policy file ({type(exc).__name__}: {one_line(exc)})") \
-                from None
+            raise ValueError(
+                f"{source}: not a complete BC policy file ({type(exc).__name__}: {one_line(exc)})"
+            ) from None
         try:
             _check_shapes(arrays, layers_n)
             base = _checked_base(meta.get("base"), arrays["obs_mean"].size, arrays["act_mean"].size)
             for name in _BASE_VECTORS if base is not None else ():
                 if arrays[name].shape != arrays["act_mean"].shape:
-                    raise ValueError(f"array {name} has shape {arrays[name].shape}, act_mean "
-                                     f"{arrays['act_mean'].shape}")
+                    raise ValueError(
+                        f"array {name} has shape {arrays[name].shape}, act_mean {arrays['act_mean'].shape}"
+                    )
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         info = meta["info"]
@@ -260,9 +297,20 @@ class BCPolicy:
         except ValueError as exc:
             raise ValueError(f"{source}: {one_line(exc)}") from None
         layers = [(arrays[f"w{k}"], arrays[f"b{k}"]) for k in range(layers_n)]
-        return cls(layers, arrays["obs_mean"], arrays["obs_std"], arrays["act_mean"], arrays["act_std"],
-                   arrays["low"], arrays["high"], meta["activation"], info, base, arrays.get("base_scale"),
-                   arrays.get("base_offset"))
+        return cls(
+            layers,
+            arrays["obs_mean"],
+            arrays["obs_std"],
+            arrays["act_mean"],
+            arrays["act_std"],
+            arrays["low"],
+            arrays["high"],
+            meta["activation"],
+            info,
+            base,
+            arrays.get("base_scale"),
+            arrays.get("base_offset"),
+        )
 
 
 def observed_by(info: Mapping[str, Any]) -> tuple[str, int] | None:
@@ -323,13 +371,21 @@ def residual_of(info: Mapping[str, Any]) -> dict[str, Any] | None:
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 <= scale < float("inf"):
         raise ValueError(f"'residual' scale must be a finite number >= 0, got {one_line(repr(scale))[:50]}")
     for name, value, top in (("policy_period", period, 10_000), ("history", history, MAX_HISTORY)):
-        if isinstance(value, bool) or not isinstance(value, int) or not (name == "history" or value >= 1) \
-                or not 0 <= value <= top:
-            raise ValueError(f"'residual' {name} must be a whole number in {int(name != 'history')}..{top}, got "
-                             f"{one_line(repr(value))[:50]}")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int)
+            or not (name == "history" or value >= 1)
+            or not 0 <= value <= top
+        ):
+            raise ValueError(
+                f"'residual' {name} must be a whole number in {int(name != 'history')}..{top}, got "
+                f"{one_line(repr(value))[:50]}"
+            )
     if observed_by(info) != (expert, history):
-        raise ValueError("a residual policy acts on its expert's policy observation: 'observation' must be 'policy' "
-                         "with the residual's expert and history")
+        raise ValueError(
+            "a residual policy acts on its expert's policy observation: 'observation' must be 'policy' "
+            "with the residual's expert and history"
+        )
     return dict(record)
 
 
@@ -366,11 +422,12 @@ def _checked_base(base: Any, n_obs: int, n_act: int) -> tuple[int, int] | None:
     """A file's ``base``: absent, or ``[start, stop]`` of an observation slice of the action's size."""
     if base is None:
         return None
-    ok = isinstance(base, list) and len(base) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
-                                                           for v in base)
+    ok = isinstance(base, list) and len(base) == 2 and all(isinstance(v, int) and not isinstance(v, bool) for v in base)
     if not ok or not 0 <= base[0] < base[1] <= n_obs or base[1] - base[0] != n_act:
-        raise ValueError(f"'base' must be [start, stop] of an observation slice of the action's size {n_act} within "
-                         f"the observation's {n_obs}, got {one_line(repr(base))[:50]}")
+        raise ValueError(
+            f"'base' must be [start, stop] of an observation slice of the action's size {n_act} within "
+            f"the observation's {n_obs}, got {one_line(repr(base))[:50]}"
+        )
     return base[0], base[1]
 
 
@@ -392,8 +449,9 @@ def _check_shapes(arrays: dict[str, np.ndarray], layers: int) -> None:
     n, m = arrays["obs_mean"].shape[0], arrays["act_mean"].shape[0]
     for name, size in (("obs_std", n), ("act_std", m), ("low", m), ("high", m)):
         if arrays[name].shape != (size,):
-            raise ValueError(f"array {name} has shape {arrays[name].shape}, {'obs' if size == n else 'act'}_mean "
-                             f"({size},)")
+            raise ValueError(
+                f"array {name} has shape {arrays[name].shape}, {'obs' if size == n else 'act'}_mean ({size},)"
+            )
     if not np.all(arrays["obs_std"] > 0) or not np.all(arrays["act_std"] > 0):
         raise ValueError("obs_std and act_std must be > 0")
     if not np.all(arrays["low"] <= arrays["high"]):
@@ -403,8 +461,10 @@ def _check_shapes(arrays: dict[str, np.ndarray], layers: int) -> None:
         w, b = arrays[f"w{k}"], arrays[f"b{k}"]
         outputs = m if k == layers - 1 else (w.shape[1] if w.ndim == 2 else -1)
         if w.shape != (inputs, outputs) or outputs < 1:
-            raise ValueError(f"array w{k} has shape {w.shape}, expected ({inputs}, {outputs if outputs > 0 else 'n'})"
-                             f"{' (the action size)' if k == layers - 1 else ''}")
+            raise ValueError(
+                f"array w{k} has shape {w.shape}, expected ({inputs}, {outputs if outputs > 0 else 'n'})"
+                f"{' (the action size)' if k == layers - 1 else ''}"
+            )
         if b.shape != (outputs,):
             raise ValueError(f"array b{k} has shape {b.shape}, expected ({outputs},)")
         inputs = outputs
@@ -418,5 +478,16 @@ def _json_default(value: Any) -> Any:
     return str(value)
 
 
-__all__ = ["ACTIVATIONS", "FORMAT", "OBS_CLIP", "BCPolicy", "checked_file_env", "make_file_env", "observed_by",
-           "one_line", "residual_of", "residual_settings", "RESIDUAL_KEYS"]
+__all__ = [
+    "ACTIVATIONS",
+    "FORMAT",
+    "OBS_CLIP",
+    "BCPolicy",
+    "checked_file_env",
+    "make_file_env",
+    "observed_by",
+    "one_line",
+    "residual_of",
+    "residual_settings",
+    "RESIDUAL_KEYS",
+]

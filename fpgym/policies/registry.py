@@ -27,9 +27,9 @@ import numpy as np
 
 from fpgym.experts import make_baseline, make_expert
 from fpgym.policies.bc_policy import BCPolicy, observed_by, residual_of
-from fpgym.residual.observation import ExpertCorrected, ExpertObserved
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
+from fpgym.residual.observation import ExpertCorrected, ExpertObserved
 from fpgym.validation import unknown_choice
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -131,8 +131,9 @@ def _is_run_folder(source: str) -> bool:
 
 def _classical(name: str, options: dict[str, Any], interface: str | None = None, **spec: Any) -> PolicySpec:
     """A row for one of :func:`fpgym.experts.make_expert`'s controllers."""
-    return PolicySpec(name, functools.partial(_build_expert, **options), interface, expert=MappingProxyType(options),
-                      **spec)
+    return PolicySpec(
+        name, functools.partial(_build_expert, **options), interface, expert=MappingProxyType(options), **spec
+    )
 
 
 WRIST = MappingProxyType({"drives": MappingProxyType({"wrist_sensor": True})})
@@ -147,8 +148,9 @@ REGISTRY: tuple[PolicySpec, ...] = (
     _classical("expert-wrist", {"force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True),
     _classical("expert-scheduled", {"gain_schedule": True}, "link", modes=("surface",), classical=True),
     _classical("privileged", {"privileged": True}, classical=True),
-    _classical("privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST,
-               classical=True),
+    _classical(
+        "privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True
+    ),
     PolicySpec("pd", _build_pd, "drives"),
     PolicySpec("zero", _build_zero),
     PolicySpec("random", _build_random),
@@ -182,11 +184,13 @@ CLASSICAL: tuple[str, ...] = tuple(name for name, spec in _BY_NAME.items() if sp
 """The classical controllers the protocol's strongest-classical column takes the best of (where they apply), in
 the order its ties go by."""
 EXPERTS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
-    {name: spec.expert for name, spec in _BY_NAME.items() if spec.expert is not None})
+    {name: spec.expert for name, spec in _BY_NAME.items() if spec.expert is not None}
+)
 """The classical controllers by name, each with :func:`fpgym.experts.make_expert`'s options: what a residual can
 sit over (:class:`fpgym.wrappers.Residual`'s ``expert``, a run's ``expert``)."""
 NEEDS_TEXT: Mapping[str, str] = MappingProxyType(
-    {"drives": "the PUMA's voltage interface", "link": "the IRB140's joint-target link"})
+    {"drives": "the PUMA's voltage interface", "link": "the IRB140's joint-target link"}
+)
 """What each robot interface is, for a notice that a policy needs it."""
 
 
@@ -230,8 +234,15 @@ def expert_corrected(env: Any, policy: Policy, residual: Mapping[str, Any]) -> E
     Raises:
         ValueError: an expert this version does not know, or settings :class:`ExpertCorrected` refuses.
     """
-    return ExpertCorrected(env, policy, make_expert(env, **expert_options(residual["expert"])), residual["scale"],
-                           residual["space"], residual["policy_period"], residual["history"])
+    return ExpertCorrected(
+        env,
+        policy,
+        make_expert(env, **expert_options(residual["expert"])),
+        residual["scale"],
+        residual["space"],
+        residual["policy_period"],
+        residual["history"],
+    )
 
 
 def load_residual_run(source: str) -> RunPolicy:
@@ -249,8 +260,10 @@ def load_residual_run(source: str) -> RunPolicy:
     run = RunPolicy(pack(os.path.join(source, MODEL_FILE) if os.path.isdir(source) else source), source)
     spec = run.spec
     if spec is None or not spec.residual or spec.observation != "policy":
-        raise ValueError(f"{source}: a residual teacher must be a residual run on the policy observation (train.py's "
-                         "default), not a policy of the whole action or of the env's observation")
+        raise ValueError(
+            f"{source}: a residual teacher must be a residual run on the policy observation (train.py's "
+            "default), not a policy of the whole action or of the env's observation"
+        )
     expert_options(spec.expert)
     return run
 
@@ -284,7 +297,8 @@ def applies(policy: str, interface: str, mode: str | None = None) -> bool:
     if spec is None or spec.matches is not None:
         return True
     return (spec.interface is None or spec.interface == interface) and (
-        mode is None or spec.modes is None or mode in spec.modes)
+        mode is None or spec.modes is None or mode in spec.modes
+    )
 
 
 def supports(policy: str, env_id: str) -> bool:
@@ -318,6 +332,22 @@ def policy_env_kwargs(policy: str, env_id: str, env_kwargs: dict[str, Any] | Non
     return {**needed, **(env_kwargs or {})}
 
 
-__all__ = ["CLASSICAL", "CLI_NAMES", "EXPERTS", "NAMES", "REGISTRY", "PolicySpec", "applies", "expert_corrected",
-           "expert_options", "find", "interface_kind", "load_residual_run", "lookup", "make_policy",
-           "policy_env_kwargs", "supports", "why_not"]
+__all__ = [
+    "CLASSICAL",
+    "CLI_NAMES",
+    "EXPERTS",
+    "NAMES",
+    "REGISTRY",
+    "PolicySpec",
+    "applies",
+    "expert_corrected",
+    "expert_options",
+    "find",
+    "interface_kind",
+    "load_residual_run",
+    "lookup",
+    "make_policy",
+    "policy_env_kwargs",
+    "supports",
+    "why_not",
+]

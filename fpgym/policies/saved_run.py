@@ -51,8 +51,8 @@ import gymnasium as gym
 import numpy as np
 
 from fpgym.extras import require
-from fpgym.registration import RENDER_KWARGS
 from fpgym.policies.versions import VERSION_KEYS, VersionMismatchError, check_record, version_record
+from fpgym.registration import RENDER_KWARGS
 
 RUN_FILE = "run.json"
 NORM_FILE = "obs_norm.npz"
@@ -117,24 +117,50 @@ class RunSpec:
 
     def to_json(self) -> dict[str, Any]:
         """The JSON record (without ``files`` and ``network``: :func:`save_run` adds them)."""
-        return {"format": FORMAT, "env": self.env, "env_kwargs": self.env_kwargs, "algo": self.algo,
-                "residual": self.residual, "scale": self.scale, "policy_period": self.policy_period,
-                "observation": self.observation, "history": self.history, "reward": self.reward,
-                "obs_shape": list(self.obs_shape), "extra": self.extra, "expert": self.expert,
-                "space": self.space, "reward_force_scale_n": self.reward_force_scale_n}
+        return {
+            "format": FORMAT,
+            "env": self.env,
+            "env_kwargs": self.env_kwargs,
+            "algo": self.algo,
+            "residual": self.residual,
+            "scale": self.scale,
+            "policy_period": self.policy_period,
+            "observation": self.observation,
+            "history": self.history,
+            "reward": self.reward,
+            "obs_shape": list(self.obs_shape),
+            "extra": self.extra,
+            "expert": self.expert,
+            "space": self.space,
+            "reward_force_scale_n": self.reward_force_scale_n,
+        }
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> "RunSpec":
+    def from_json(cls, data: dict[str, Any]) -> RunSpec:
         """From a :meth:`to_json` record.
 
         Raises:
             KeyError, TypeError, ValueError: a record that is not one (:func:`_spec_of` turns them into one line).
         """
-        keys = ("env", "env_kwargs", "algo", "residual", "scale", "policy_period", "observation", "history",
-                "reward", "extra")
-        return cls(**{k: data[k] for k in keys}, obs_shape=tuple(int(n) for n in data["obs_shape"]),
-                   expert=data.get("expert", "expert"), space=data.get("space", "action"),
-                   reward_force_scale_n=data.get("reward_force_scale_n"))
+        keys = (
+            "env",
+            "env_kwargs",
+            "algo",
+            "residual",
+            "scale",
+            "policy_period",
+            "observation",
+            "history",
+            "reward",
+            "extra",
+        )
+        return cls(
+            **{k: data[k] for k in keys},
+            obs_shape=tuple(int(n) for n in data["obs_shape"]),
+            expert=data.get("expert", "expert"),
+            space=data.get("space", "action"),
+            reward_force_scale_n=data.get("reward_force_scale_n"),
+        )
 
 
 def sha256(data: bytes) -> str:
@@ -149,14 +175,15 @@ def _one_line(exc: BaseException) -> str:
 
 # --- the network a run's weights fit -------------------------------------------------------------------------------
 
+
 def _box_record(space: gym.Space, what: str) -> dict[str, Any]:
     if not isinstance(space, gym.spaces.Box):
         raise ValueError(f"a run records Box {what} spaces only, not {type(space).__name__}")
+
     def values(bound: np.ndarray) -> list[float | str]:  # strict JSON: an infinite bound as "inf" / "-inf"
         return [v if np.isfinite(v) else str(v) for v in bound.astype(float).ravel().tolist()]
 
-    return {"shape": list(space.shape), "dtype": str(space.dtype), "low": values(space.low),
-            "high": values(space.high)}
+    return {"shape": list(space.shape), "dtype": str(space.dtype), "low": values(space.low), "high": values(space.high)}
 
 
 def _encode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
@@ -178,8 +205,13 @@ def _encode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def network_record(algo: str, policy_kwargs: Mapping[str, Any], observation_space: gym.Space,
-                   action_space: gym.Space, use_sde: bool = False) -> dict[str, Any]:
+def network_record(
+    algo: str,
+    policy_kwargs: Mapping[str, Any],
+    observation_space: gym.Space,
+    action_space: gym.Space,
+    use_sde: bool = False,
+) -> dict[str, Any]:
     """``run.json``'s ``network``: what an SB3 ``MlpPolicy`` is rebuilt from (:func:`build_policy`).
 
     Args:
@@ -194,9 +226,14 @@ def network_record(algo: str, policy_kwargs: Mapping[str, Any], observation_spac
     """
     if algo not in ALGOS:
         raise ValueError(f"a run records the algorithms {ALGOS}, not {algo!r}")
-    return {"algo": algo, "policy": "MlpPolicy", "policy_kwargs": _encode_kwargs(policy_kwargs),
-            "use_sde": bool(use_sde), "observation_space": _box_record(observation_space, "observation"),
-            "action_space": _box_record(action_space, "action")}
+    return {
+        "algo": algo,
+        "policy": "MlpPolicy",
+        "policy_kwargs": _encode_kwargs(policy_kwargs),
+        "use_sde": bool(use_sde),
+        "observation_space": _box_record(observation_space, "observation"),
+        "action_space": _box_record(action_space, "action"),
+    }
 
 
 def _box_of(record: Mapping[str, Any]) -> gym.spaces.Box:
@@ -273,16 +310,18 @@ def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: s
         spaces = _box_of(network["observation_space"]), _box_of(network["action_space"])
         size = network_size(kwargs.get("net_arch"), int(np.prod(spaces[0].shape)), int(np.prod(spaces[1].shape)))
         if size > MAX_NETWORK_PARAMS:
-            raise ValueError(f"its layers hold ≈ {size:.3g} parameters, more than the {MAX_NETWORK_PARAMS:.3g} a run "
-                             f"may describe")
+            raise ValueError(
+                f"its layers hold ≈ {size:.3g} parameters, more than the {MAX_NETWORK_PARAMS:.3g} a run may describe"
+            )
         policy = policy_class(*spaces, lambda _: 0.0, **kwargs)
     except (KeyError, TypeError, ValueError, AttributeError, RuntimeError, MemoryError, OverflowError) as exc:
         raise RunFileError(f"{source}: {RUN_FILE}'s network cannot be built ({_one_line(exc)})") from None
     try:
         policy.load_state_dict(dict(state), strict=True)
     except (RuntimeError, TypeError, ValueError) as exc:
-        raise RunFileError(f"{source}: {WEIGHTS_FILE} does not fit the network {RUN_FILE} describes "
-                           f"({_one_line(exc)})") from None
+        raise RunFileError(
+            f"{source}: {WEIGHTS_FILE} does not fit the network {RUN_FILE} describes ({_one_line(exc)})"
+        ) from None
     policy.set_training_mode(False)
     return policy.to("cpu")
 
@@ -301,8 +340,11 @@ def read_weights(data: bytes, source: str, name: str = WEIGHTS_FILE) -> dict[str
         state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - whatever the bytes are, one line naming the file
         raise RunFileError(f"{source}: {name} is not a plain tensor state dict ({_one_line(exc)})") from None
-    if not isinstance(state, Mapping) or not state or not all(
-            isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()):
+    if (
+        not isinstance(state, Mapping)
+        or not state
+        or not all(isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items())
+    ):
         raise RunFileError(f"{source}: {name} is not a state dict of named tensors")
     return dict(state)
 
@@ -317,6 +359,7 @@ def weights_bytes(state: Mapping[str, Any]) -> bytes:
 
 
 # --- the observation normalisation ---------------------------------------------------------------------------------
+
 
 def read_norm(data: bytes, shape: Sequence[int], source: str) -> tuple[np.ndarray, np.ndarray, float]:
     """``obs_norm.npz`` validated: ``(mean, 1/sqrt(var + epsilon), clip)``.
@@ -367,10 +410,12 @@ def norm_bytes(obs_rms: Any, clip_obs: float, epsilon: float) -> bytes:
 
 # --- run.json ------------------------------------------------------------------------------------------------------
 
+
 def _record_of(data: bytes, source: str) -> dict[str, Any]:
     if len(data) > FILE_LIMITS[RUN_FILE]:
-        raise RunFileError(f"{source}: {RUN_FILE} is {len(data)} bytes, more than the {FILE_LIMITS[RUN_FILE]} a run "
-                           "file may have")
+        raise RunFileError(
+            f"{source}: {RUN_FILE} is {len(data)} bytes, more than the {FILE_LIMITS[RUN_FILE]} a run file may have"
+        )
     try:
         record = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
@@ -409,6 +454,7 @@ MAX_OBS_SIZE = 100_000
 def settings_problem(spec: RunSpec) -> str | None:
     """What is wrong with a run's settings, against the bounds the trainer keeps (``None``: nothing): a record
     edited to values it never writes would otherwise be scored as something else."""
+
     def whole(value: Any) -> bool:
         return isinstance(value, int) and not isinstance(value, bool)
 
@@ -429,12 +475,14 @@ def settings_problem(spec: RunSpec) -> str | None:
     if not (whole(spec.history) and 0 <= spec.history <= MAX_HISTORY):
         return f"history must be a whole number in [0, {MAX_HISTORY}], not {str(spec.history)[:40]}"
     if spec.observation not in OBSERVATIONS or spec.reward not in REWARDS:
-        return f"observation and reward must be of {OBSERVATIONS} and {REWARDS}, not {spec.observation!r}, " \
-               f"{spec.reward!r}"
+        return (
+            f"observation and reward must be of {OBSERVATIONS} and {REWARDS}, not {spec.observation!r}, {spec.reward!r}"
+        )
     if not (spec.obs_shape and all(n >= 1 for n in spec.obs_shape) and math.prod(spec.obs_shape) <= MAX_OBS_SIZE):
         return f"obs_shape must be positive sizes of at most {MAX_OBS_SIZE} floats in all, not {spec.obs_shape}"
-    if spec.reward_force_scale_n is not None and not (real(spec.reward_force_scale_n)
-                                                      and 0.0 < float(spec.reward_force_scale_n) <= 1e6):
+    if spec.reward_force_scale_n is not None and not (
+        real(spec.reward_force_scale_n) and 0.0 < float(spec.reward_force_scale_n) <= 1e6
+    ):
         return f"reward_force_scale_n must be null or in (0, 1e6] N, not {str(spec.reward_force_scale_n)[:40]}"
     if not (isinstance(spec.expert, str) and isinstance(spec.space, str)):
         return "expert and space must be names"
@@ -455,12 +503,21 @@ def _hashes_of(record: dict[str, Any], source: str) -> dict[str, str]:
 
 def _check_hash(name: str, data: bytes, hashes: Mapping[str, str], source: str) -> None:
     if sha256(data) != hashes[name]:
-        raise RunFileError(f"{source}: {name} does not match its SHA-256 in {RUN_FILE}: the file was changed or cut "
-                           "short")
+        raise RunFileError(
+            f"{source}: {name} does not match its SHA-256 in {RUN_FILE}: the file was changed or cut short"
+        )
 
 
-def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Mapping[str, Any], obs_rms: Any = None,
-             clip_obs: float = 10.0, epsilon: float = 1e-8, vouch: Sequence[str] = (MODEL_FILE, VECNORM_FILE)) -> None:
+def save_run(
+    folder: str,
+    spec: RunSpec,
+    network: Mapping[str, Any],
+    weights: Mapping[str, Any],
+    obs_rms: Any = None,
+    clip_obs: float = 10.0,
+    epsilon: float = 1e-8,
+    vouch: Sequence[str] = (MODEL_FILE, VECNORM_FILE),
+) -> None:
     """Writes a run's files into ``folder`` — ``policy.pt`` (``weights``, a state dict), ``obs_norm.npz`` (from a
     VecNormalize's ``obs_rms``, if given) and, last, ``run.json`` with ``network`` (:func:`network_record`) and
     the SHA-256 of those two and of the files of ``vouch`` that ``folder`` holds (SB3's ``model.zip`` and
@@ -485,8 +542,7 @@ def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Ma
         if os.path.isfile(path):
             with open(path, "rb") as f:
                 hashes[name] = sha256(f.read())
-    record = {**spec.to_json(), **versions, "network": dict(network), "files": hashes,
-              "obs_norm": NORM_FILE in files}
+    record = {**spec.to_json(), **versions, "network": dict(network), "files": hashes, "obs_norm": NORM_FILE in files}
     tmp = os.path.join(folder, RUN_FILE + ".tmp")
     with open(tmp, "w", encoding="utf-8") as f:
         json.dump(record, f, indent=2)
@@ -497,8 +553,13 @@ def save_run(folder: str, spec: RunSpec, network: Mapping[str, Any], weights: Ma
 
 # --- reading -------------------------------------------------------------------------------------------------------
 
-FILE_LIMITS = {RUN_FILE: 4 << 20, WEIGHTS_FILE: 512 << 20, NORM_FILE: 16 << 20, MODEL_FILE: 1 << 30,
-               VECNORM_FILE: 64 << 20}
+FILE_LIMITS = {
+    RUN_FILE: 4 << 20,
+    WEIGHTS_FILE: 512 << 20,
+    NORM_FILE: 16 << 20,
+    MODEL_FILE: 1 << 30,
+    VECNORM_FILE: 64 << 20,
+}
 """The largest size a run file may have [bytes]: a run.json of 4 MiB, weights of 512 MiB (a policy of 128 million
 float32 parameters, far above the largest network a run may describe: :data:`MAX_NETWORK_PARAMS`), ... A file
 beyond it, or one that is not a regular file (a FIFO, a device, a symlink to one), is refused before it is
@@ -517,13 +578,16 @@ def _read(path: str, source: str, why: str = "", size: int | None = None) -> byt
     try:
         info = os.stat(path)  # follows a symlink: what would be read
         if not stat.S_ISREG(info.st_mode):
-            raise RunFileError(f"{source}: {name} is not a regular file (a FIFO, a device or a symlink to one is "
-                               f"never read)")
+            raise RunFileError(
+                f"{source}: {name} is not a regular file (a FIFO, a device or a symlink to one is never read)"
+            )
         if info.st_size > limit:
             raise RunFileError(f"{source}: {name} is {info.st_size} bytes, more than the {limit} a run file may have")
         if size is not None and info.st_size != size:
-            raise RunFileError(f"{source}: {name} is {info.st_size} bytes, not the {size} {RUN_FILE} records: the "
-                               f"file was changed or cut short")
+            raise RunFileError(
+                f"{source}: {name} is {info.st_size} bytes, not the {size} {RUN_FILE} records: the "
+                f"file was changed or cut short"
+            )
         with open(path, "rb") as f:
             return f.read(limit + 1)
     except FileNotFoundError:
@@ -547,8 +611,9 @@ def pack(model_path: str) -> dict[str, bytes]:
     folder = os.path.dirname(os.path.abspath(model_path))
     run_path = os.path.join(folder, RUN_FILE)
     if os.path.lexists(run_path) and not os.path.isfile(run_path):
-        raise RunFileError(f"{folder}: {RUN_FILE} is not a regular file (a FIFO, a device or a symlink to one is "
-                           "never read)")
+        raise RunFileError(
+            f"{folder}: {RUN_FILE} is not a regular file (a FIFO, a device or a symlink to one is never read)"
+        )
     if not os.path.isfile(run_path):
         if os.path.isdir(model_path) or not os.path.exists(model_path):
             raise RunFileError(f"{model_path}: no such model file (and no {RUN_FILE} beside it)")
@@ -600,8 +665,13 @@ class RunPolicy:
             line.
     """
 
-    def __init__(self, files: Mapping[str, bytes], source: str = "the model", trust: bool = False,
-                 allow_version_mismatch: bool | None = None) -> None:
+    def __init__(
+        self,
+        files: Mapping[str, bytes],
+        source: str = "the model",
+        trust: bool = False,
+        allow_version_mismatch: bool | None = None,
+    ) -> None:
         require_train(f"the saved policy {source}")
         set_policy_threads()
         self.source = source
@@ -617,8 +687,10 @@ class RunPolicy:
         self.spec = _spec_of(record, source)
         if record.get("format", 1) != FORMAT:
             if not trust:
-                raise RunFileError(f"{source}: {RUN_FILE} is of format {record.get('format', 1)!r}, without hashes, "
-                                   f"and its model loads by unpickling ({TRUST_HINT})")
+                raise RunFileError(
+                    f"{source}: {RUN_FILE} is of format {record.get('format', 1)!r}, without hashes, "
+                    f"and its model loads by unpickling ({TRUST_HINT})"
+                )
             if MODEL_FILE not in files:
                 raise RunFileError(f"{source}: {MODEL_FILE} is missing")
             self.model = _load_sb3(files[MODEL_FILE], source)
@@ -634,23 +706,27 @@ class RunPolicy:
                     _check_hash(name, files[name], hashes, source)
             normalised = record.get("obs_norm", VECNORM_FILE in hashes)  # train.py writes both or neither
             if normalised != (NORM_FILE in hashes):
-                raise RunFileError(f"{source}: {RUN_FILE} records observations {'' if normalised else 'not '}"
-                                   f"normalised, but {'does not vouch' if normalised else 'vouches'} for {NORM_FILE}"
-                                   f": the record and the files disagree")
+                raise RunFileError(
+                    f"{source}: {RUN_FILE} records observations {'' if normalised else 'not '}"
+                    f"normalised, but {'does not vouch' if normalised else 'vouches'} for {NORM_FILE}"
+                    f": the record and the files disagree"
+                )
             network = record.get("network")
             if not isinstance(network, dict):
                 raise RunFileError(f"{source}: {RUN_FILE} describes no network")
             self.model = build_policy(network, read_weights(files[WEIGHTS_FILE], source), source)
             shape = tuple(self.model.observation_space.shape)
             if self.spec.obs_shape != shape:
-                raise RunFileError(f"{source}: {RUN_FILE}'s obs_shape {self.spec.obs_shape} is not its network's "
-                                   f"{shape}")
+                raise RunFileError(
+                    f"{source}: {RUN_FILE}'s obs_shape {self.spec.obs_shape} is not its network's {shape}"
+                )
         if NORM_FILE in files:
             self._norm = read_norm(files[NORM_FILE], shape, source)
         self.versions = {key: record[key] for key in VERSION_KEYS if key in record}
         try:
-            env = check_record(record, self.spec.env, self.spec.env_kwargs, f"{source}: {RUN_FILE}",
-                               allow_version_mismatch)
+            env = check_record(
+                record, self.spec.env, self.spec.env_kwargs, f"{source}: {RUN_FILE}", allow_version_mismatch
+            )
         except VersionMismatchError as exc:
             raise RunFileError(str(exc)) from None
         if env != self.spec.env:
@@ -662,19 +738,30 @@ class RunPolicy:
         want = tuple(self.model.observation_space.shape)
         have = tuple(env.observation_space.shape)
         mine, theirs = getattr(self.model, "action_space", None), env.action_space
-        if (self.spec is not None and isinstance(mine, gym.spaces.Box) and isinstance(theirs, gym.spaces.Box)
-                and (mine.shape != theirs.shape or not np.array_equal(mine.low, theirs.low)
-                     or not np.array_equal(mine.high, theirs.high))):
-            raise ValueError(f"{self.source} acts in [{mine.low.min():.3g}, {mine.high.max():.3g}]^{mine.shape}, but "
-                             f"the env it runs in takes [{theirs.low.min():.3g}, {theirs.high.max():.3g}]^"
-                             f"{theirs.shape}: {RUN_FILE}'s network action space was changed")
+        if (
+            self.spec is not None
+            and isinstance(mine, gym.spaces.Box)
+            and isinstance(theirs, gym.spaces.Box)
+            and (
+                mine.shape != theirs.shape
+                or not np.array_equal(mine.low, theirs.low)
+                or not np.array_equal(mine.high, theirs.high)
+            )
+        ):
+            raise ValueError(
+                f"{self.source} acts in [{mine.low.min():.3g}, {mine.high.max():.3g}]^{mine.shape}, but "
+                f"the env it runs in takes [{theirs.low.min():.3g}, {theirs.high.max():.3g}]^"
+                f"{theirs.shape}: {RUN_FILE}'s network action space was changed"
+            )
         if want != have:
             name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
             differ = differing_kwargs(self.spec, env) if self.spec is not None else []
-            why = (f"the env kwargs differ: {'; '.join(differ)}" if differ
-                   else "it was trained on another env or wrapper")
-            raise ValueError(f"{self.source} expects observations of shape {want}, but {name} (as wrapped here) gives "
-                             f"{have}: {why}")
+            why = (
+                f"the env kwargs differ: {'; '.join(differ)}" if differ else "it was trained on another env or wrapper"
+            )
+            raise ValueError(
+                f"{self.source} expects observations of shape {want}, but {name} (as wrapped here) gives {have}: {why}"
+            )
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if self._norm is not None:
@@ -792,6 +879,7 @@ def zip_member(path: str, member: str, limit: int = 1 << 30) -> bytes:
 
 # --- writing: the lock and the staging folder ----------------------------------------------------------------------
 
+
 class RunLock:
     """``<out>.lock``: one writer per run folder. The file holds the writer's pid under an exclusive ``flock``,
     which the kernel releases when the writer's process ends however it ends: a second writer is refused while the
@@ -832,7 +920,7 @@ class RunLock:
             os.close(fd)
         return None
 
-    def acquire(self) -> "RunLock":
+    def acquire(self) -> RunLock:
         """Takes the lock.
 
         Raises:
@@ -848,8 +936,9 @@ class RunLock:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 except BlockingIOError:
                     os.close(fd)
-                    raise RunFileError(f"{self.out} is in use by another run (pid {self.owner()}; lock {self.path})") \
-                        from None
+                    raise RunFileError(
+                        f"{self.out} is in use by another run (pid {self.owner()}; lock {self.path})"
+                    ) from None
                 try:  # the file may have been released and removed between open and flock: lock the one in place
                     same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
                 except FileNotFoundError:
@@ -875,7 +964,7 @@ class RunLock:
         os.close(self._fd)
         self._fd = None
 
-    def __enter__(self) -> "RunLock":
+    def __enter__(self) -> RunLock:
         return self.acquire()
 
     def __exit__(self, *exc: object) -> None:
@@ -899,8 +988,9 @@ def begin_run(out: str, overwrite: bool = False, keep: bool = False) -> str:
             if not overwrite:
                 raise FileExistsError(f"{out} holds a run already (pass --overwrite to replace it)")
         elif os.listdir(out):
-            raise RunFileError(f"{out} exists and is not a run folder (no {RUN_FILE}): only a run is replaced; "
-                               "choose another --out")
+            raise RunFileError(
+                f"{out} exists and is not a run folder (no {RUN_FILE}): only a run is replaced; choose another --out"
+            )
     staging = out + ".partial"
     if keep and os.path.isdir(staging) and not os.path.islink(staging):
         return staging
@@ -925,7 +1015,35 @@ def publish_run(staging: str, out: str) -> None:
         os.rename(staging, out)
 
 
-__all__ = ["ACTIVATIONS", "ALGOS", "FORMAT", "MODEL_FILE", "NORM_FILE", "RUN_FILE", "TRUST_HINT", "VECNORM_FILE",
-           "TORCH_THREADS_ENV", "VOUCHED", "WEIGHTS_FILE", "RunFileError", "RunLock", "RunPolicy", "RunSpec", "begin_run", "build_policy",
-           "load_run", "network_record", "norm_bytes", "pack", "policy_threads", "publish_run", "read_norm", "read_weights", "save_run",
-           "set_policy_threads", "sha256", "weights_bytes", "zip_member"]
+__all__ = [
+    "ACTIVATIONS",
+    "ALGOS",
+    "FORMAT",
+    "MODEL_FILE",
+    "NORM_FILE",
+    "RUN_FILE",
+    "TRUST_HINT",
+    "VECNORM_FILE",
+    "TORCH_THREADS_ENV",
+    "VOUCHED",
+    "WEIGHTS_FILE",
+    "RunFileError",
+    "RunLock",
+    "RunPolicy",
+    "RunSpec",
+    "begin_run",
+    "build_policy",
+    "load_run",
+    "network_record",
+    "norm_bytes",
+    "pack",
+    "policy_threads",
+    "publish_run",
+    "read_norm",
+    "read_weights",
+    "save_run",
+    "set_policy_threads",
+    "sha256",
+    "weights_bytes",
+    "zip_member",
+]

@@ -66,8 +66,12 @@ def version_record(env_id: str, kwargs: Mapping[str, Any] | None = None) -> dict
     """
     from fpgym.env import resolved_kwargs  # MuJoCo is imported only when a record is made or checked
 
-    return {"env_id": env_id, "env_version": env_version(env_id), "fpgym_version": fpgym_version(),
-            "env_kwargs_resolved": resolved_kwargs(env_id, dict(kwargs or {}))}
+    return {
+        "env_id": env_id,
+        "env_version": env_version(env_id),
+        "fpgym_version": fpgym_version(),
+        "env_kwargs_resolved": resolved_kwargs(env_id, dict(kwargs or {})),
+    }
 
 
 def allowed(allow: bool | None) -> bool:
@@ -112,13 +116,22 @@ def mismatch(record: Mapping[str, Any], env_id: str, kwargs: Mapping[str, Any], 
     if current is None:
         raise VersionMismatchError(f"{source}: trained on {env_id} ({made}), of which {here} registers no version")
     if "env_version" not in record:
-        return (f"{source}: trained on {env_id} by an fpgym that recorded no env version (before fpgym recorded them): "
-                f"its env's dynamics are unknown; {ALLOW_HINT}")
+        return (
+            f"{source}: trained on {env_id} by an fpgym that recorded no env version (before fpgym recorded them): "
+            f"its env's dynamics are unknown; {ALLOW_HINT}"
+        )
     version, resolved = record.get("env_version"), record.get("env_kwargs_resolved")
-    if not isinstance(version, int) or isinstance(version, bool) or version != env_version(env_id) \
-            or record.get("env_id", env_id) != env_id or not isinstance(resolved, dict):
-        raise VersionMismatchError(f"{source}: its env_id, env_version and env_kwargs_resolved do not describe "
-                                   f"{env_id} (a version record fpgym did not write)")
+    if (
+        not isinstance(version, int)
+        or isinstance(version, bool)
+        or version != env_version(env_id)
+        or record.get("env_id", env_id) != env_id
+        or not isinstance(resolved, dict)
+    ):
+        raise VersionMismatchError(
+            f"{source}: its env_id, env_version and env_kwargs_resolved do not describe "
+            f"{env_id} (a version record fpgym did not write)"
+        )
     if current != env_id:
         return f"{source}: trained on {env_id} ({made}) but evaluating {current} ({here}); {ALLOW_HINT}"
     from fpgym.env import resolved_kwargs
@@ -129,12 +142,15 @@ def mismatch(record: Mapping[str, Any], env_id: str, kwargs: Mapping[str, Any], 
     if not differ:
         return None
     more = f" and {len(differ) - SHOWN} more" if len(differ) > SHOWN else ""
-    return (f"{source}: trained on {env_id} ({made}) with other resolved kwargs than {env_id} here ({here}): "
-            f"{'; '.join(differ[:SHOWN])}{more}; {ALLOW_HINT}")
+    return (
+        f"{source}: trained on {env_id} ({made}) with other resolved kwargs than {env_id} here ({here}): "
+        f"{'; '.join(differ[:SHOWN])}{more}; {ALLOW_HINT}"
+    )
 
 
-def check_record(record: Mapping[str, Any], env_id: str, kwargs: Mapping[str, Any], source: str,
-                 allow: bool | None = None) -> str:
+def check_record(
+    record: Mapping[str, Any], env_id: str, kwargs: Mapping[str, Any], source: str, allow: bool | None = None
+) -> str:
     """The id a saved policy of ``record`` acts in: ``env_id`` when the record matches this installation
     (:func:`mismatch`); on a mismatch, a refusal or — allowed — a :class:`VersionMismatchWarning` and the id's
     current version.
@@ -156,5 +172,15 @@ def check_record(record: Mapping[str, Any], env_id: str, kwargs: Mapping[str, An
     return str(current_id(env_id))
 
 
-__all__ = ["ALLOW_ENV", "ALLOW_HINT", "VERSION_KEYS", "VersionMismatchError", "VersionMismatchWarning", "allowed",
-           "check_record", "fpgym_version", "mismatch", "version_record"]
+__all__ = [
+    "ALLOW_ENV",
+    "ALLOW_HINT",
+    "VERSION_KEYS",
+    "VersionMismatchError",
+    "VersionMismatchWarning",
+    "allowed",
+    "check_record",
+    "fpgym_version",
+    "mismatch",
+    "version_record",
+]

@@ -22,13 +22,26 @@ import importlib
 from typing import Any
 
 _HOMES = {
-    "AUTHORITY": "defaults", "TRAINING": "defaults", "WRAPPER": "defaults", "REWARD": "defaults",
+    "AUTHORITY": "defaults",
+    "TRAINING": "defaults",
+    "WRAPPER": "defaults",
+    "REWARD": "defaults",
     "LEARNER": "defaults",
-    "ACTION": "space", "ResidualSpace": "space", "action_space": "space", "PUMA_ACTION_SPACE": "space",
-    "SURFACE_SPACE": "space", "INSERT_SPACE": "space", "IRB140_ACTION_SPACE": "space",
-    "Correctable": "corrector", "Corrector": "corrector", "additive_act": "corrector",
-    "PolicyObservation": "observation", "ExpertCorrected": "observation", "ExpertObserved": "observation",
-    "ResidualReward": "reward", "REWARD_TERMS": "reward",
+    "ACTION": "space",
+    "ResidualSpace": "space",
+    "action_space": "space",
+    "PUMA_ACTION_SPACE": "space",
+    "SURFACE_SPACE": "space",
+    "INSERT_SPACE": "space",
+    "IRB140_ACTION_SPACE": "space",
+    "Correctable": "corrector",
+    "Corrector": "corrector",
+    "additive_act": "corrector",
+    "PolicyObservation": "observation",
+    "ExpertCorrected": "observation",
+    "ExpertObserved": "observation",
+    "ResidualReward": "reward",
+    "REWARD_TERMS": "reward",
     "Residual": "wrapper",
 }
 

@@ -35,8 +35,9 @@ class Correctable:
         for space in spaces_:
             if space.name == name:
                 return space
-        raise ValueError(f"{type(self).__name__} offers no residual space {name!r}; it offers "
-                         f"{[s.name for s in spaces_]}")
+        raise ValueError(
+            f"{type(self).__name__} offers no residual space {name!r}; it offers {[s.name for s in spaces_]}"
+        )
 
     def act(self, obs: np.ndarray, correction: np.ndarray, space: ResidualSpace) -> np.ndarray:
         """The action with ``correction`` (``space``'s units) applied; an all-zero correction gives
@@ -68,17 +69,20 @@ class Corrector:
         if hasattr(expert, "residual_space"):
             rspace = expert.residual_space(space)
         elif space not in (None, ACTION):
-            raise ValueError(f"{type(expert).__name__} offers no residual space {space!r}; a plain callable offers "
-                             f"only {ACTION!r}")
+            raise ValueError(
+                f"{type(expert).__name__} offers no residual space {space!r}; a plain callable offers only {ACTION!r}"
+            )
         else:
             rspace = action_space(n_action, *AUTHORITY["callable.action"])
         scale = rspace.default_scale if scale is None else scale
         if isinstance(scale, bool) or not (isinstance(scale, numbers.Real) and 0 <= scale <= rspace.max_scale):
-            raise ValueError(f"scale must be in [0, {rspace.max_scale:g}] for the {rspace.name!r} residual space, "
-                             f"got {scale!r}")
+            raise ValueError(
+                f"scale must be in [0, {rspace.max_scale:g}] for the {rspace.name!r} residual space, got {scale!r}"
+            )
         if rspace.additive and rspace.size != n_action:
-            raise ValueError(f"the additive residual space {rspace.name!r} has {rspace.size} dimensions, the env's "
-                             f"action {n_action}")
+            raise ValueError(
+                f"the additive residual space {rspace.name!r} has {rspace.size} dimensions, the env's action {n_action}"
+            )
         self.expert = expert
         self.space = rspace
         self.scale = float(scale)

@@ -64,8 +64,14 @@ REWARD: dict[str, float | None] = {
 TRAINING: dict[str, dict[str, Any]] = {
     # the PUMA's 1 kHz drives: a 100 Hz policy, 100 000 policy steps (≈ 280 s of simulated time, 25 episodes of
     # PumaPolish), one gradient step per 8 transitions; the authority: its space's default
-    "drives": {"timesteps": 100_000, "policy_period": 10, "learning_starts": 2_000, "train_freq": 8,
-               "reward_force_scale_n": None, "scale": {}},
+    "drives": {
+        "timesteps": 100_000,
+        "policy_period": 10,
+        "learning_starts": 2_000,
+        "train_freq": 8,
+        "reward_force_scale_n": None,
+        "scale": {},
+    },
     # the IRB140's 33 Hz link: a policy at every link period (its expert's rate), 60 000 policy steps (≈ 130
     # Irb140Polish episodes), one gradient step per transition (they are 30x rarer per simulated second); a reward
     # force scale of 0.05 N, about twice the expert's train-level e3 RMS (at the task's 0.5 N the reward is flat
@@ -73,8 +79,14 @@ TRAINING: dict[str, dict[str, Any]] = {
     # level's workpieces its corrections carry over to the test level's 4-12x stiffer ones, and at 1 they cost 2.3x
     # more there than at 0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the
     # expert 0.16 N; docs/residual.md, "Training")
-    "link": {"timesteps": 60_000, "policy_period": 1, "learning_starts": 1_000, "train_freq": 1,
-             "reward_force_scale_n": 0.05, "scale": {"task": 0.5}},
+    "link": {
+        "timesteps": 60_000,
+        "policy_period": 1,
+        "learning_starts": 1_000,
+        "train_freq": 1,
+        "reward_force_scale_n": 0.05,
+        "scale": {"task": 0.5},
+    },
 }
 """``train.py``'s defaults per robot interface kind (without flags; docs/residual.md, "Training"): ``scale`` maps a
 residual space to train.py's authority in it where it is not the space's default."""

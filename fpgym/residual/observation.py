@@ -7,7 +7,8 @@ in the task frame and a short history of the key error signals at the previous s
 robot interface's: ``env.unwrapped.interface.residual_features()``). Its :attr:`~PolicyObservation.layout` names
 the slices ``env``, ``expert``, ``task_error`` and ``history``.
 
-Two users, one build: :class:`fpgym.residual.wrapper.Residual` (a residual policy's observation) and :class:`ExpertObserved`
+Two users, one build: :class:`fpgym.residual.wrapper.Residual` (a residual policy's observation) and
+:class:`ExpertObserved`
 (a policy that acts on the env's own action, e.g. a behaviour-cloned MLP, with an expert riding along as the filter
 of the past whose signals it sees). The order is the wrapper's: the observation at step t holds the signals of the
 expert's call on the observation of step t − 1 (zeros on the first step of an episode), and the expert is then
@@ -33,7 +34,8 @@ PARTS = ("env", "expert", "task_error", "history")
 MAX_HISTORY = 100
 """The longest history a file may ask for (steps)."""
 OBSERVATIONS = ("policy", "env")
-"""What a residual policy observes (:class:`fpgym.residual.wrapper.Residual`): this policy observation, or the env's own."""
+"""What a residual policy observes (:class:`fpgym.residual.wrapper.Residual`): this policy observation, or the env's
+own."""
 
 
 class PolicyObservation:
@@ -60,8 +62,9 @@ class PolicyObservation:
         self._n_keys = self._features.n_keys
         self.layout: dict[str, slice] = {}
         start = 0
-        for name, size in zip(PARTS, (n_obs, self._zero_signals.size, self._features.n_error,
-                                      self._n_keys * self.history)):
+        for name, size in zip(
+            PARTS, (n_obs, self._zero_signals.size, self._features.n_error, self._n_keys * self.history)
+        ):
             self.layout[name] = slice(start, start + size)
             start += size
         self.size = start
@@ -124,8 +127,10 @@ class ExpertObserved:
         does not fit: its observation must be the policy observation's size, its actions the env's."""
         name = env.unwrapped.spec.id if env.unwrapped.spec is not None else type(env.unwrapped).__name__
         if env.unwrapped is not self._base:
-            raise ValueError(f"this policy's expert rides along in the env it was built for, not in {name}: it was "
-                             "built for another env")
+            raise ValueError(
+                f"this policy's expert rides along in the env it was built for, not in {name}: it was "
+                "built for another env"
+            )
         check = getattr(self.policy, "check_shapes", None)
         if check is not None:
             check((self.observation.size,), env.action_space, f"{name}'s policy observation")
@@ -134,7 +139,8 @@ class ExpertObserved:
 class ExpertCorrected:
     """A residual policy acting on the env's own action: the expert acts, and the policy corrects it.
 
-    What :class:`fpgym.residual.wrapper.Residual` does to a residual policy, as a policy ``obs → action`` on the bare env:
+    What :class:`fpgym.residual.wrapper.Residual` does to a residual policy, as a policy ``obs → action`` on the bare
+    env:
     every ``policy_period`` env steps it builds the policy observation (:class:`PolicyObservation`, at the same
     steps and with the same history as the wrapper) and asks the inner policy for its residual ``a ∈ [-1, 1]ⁿ``
     (clipped), held until the next policy step; at every env step the expert acts with the correction applied
@@ -158,9 +164,16 @@ class ExpertCorrected:
         decided: whether the last call was a policy step (a new residual).
     """
 
-    def __init__(self, env: gym.Env, policy: Callable[[np.ndarray], np.ndarray], expert: Any,
-                 scale: float | None = None, space: str | None = None,
-                 policy_period: int = WRAPPER["policy_period"], history: int = WRAPPER["history"]) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        policy: Callable[[np.ndarray], np.ndarray],
+        expert: Any,
+        scale: float | None = None,
+        space: str | None = None,
+        policy_period: int = WRAPPER["policy_period"],
+        history: int = WRAPPER["history"],
+    ) -> None:
         from fpgym.residual.corrector import Corrector
 
         if isinstance(policy_period, bool) or not isinstance(policy_period, int) or policy_period < 1:

@@ -22,9 +22,16 @@ import numpy as np
 from fpgym.residual.defaults import REWARD
 
 REWARDS = ("residual", "env")
-"""What a residual policy is rewarded with (:class:`fpgym.residual.wrapper.Residual`): the residual reward, or the env's."""
-REWARD_TERMS = ("residual_reward_force", "residual_reward_peak", "residual_reward_pos", "residual_reward_progress",
-                "residual_reward_size", "residual_reward_change")
+"""What a residual policy is rewarded with (:class:`fpgym.residual.wrapper.Residual`): the residual reward, or the
+env's."""
+REWARD_TERMS = (
+    "residual_reward_force",
+    "residual_reward_peak",
+    "residual_reward_pos",
+    "residual_reward_progress",
+    "residual_reward_size",
+    "residual_reward_change",
+)
 
 
 @dataclass(frozen=True)
@@ -57,8 +64,17 @@ def huber(x: float) -> float:
     return 0.5 * x * x if ax <= 1.0 else ax - 0.5
 
 
-def reward_terms(w: ResidualReward, force_terms: float, peak: float, pos: float, progress: float, a: np.ndarray,
-                 change: np.ndarray, n: int, diverged: bool) -> tuple[float, ...]:
+def reward_terms(
+    w: ResidualReward,
+    force_terms: float,
+    peak: float,
+    pos: float,
+    progress: float,
+    a: np.ndarray,
+    change: np.ndarray,
+    n: int,
+    diverged: bool,
+) -> tuple[float, ...]:
     """The terms of :data:`REWARD_TERMS` of one policy step of ``n`` inner steps: the sums over them of huber(x)
     and of the position error [m], the largest |x|, the env's progress reward, the residual ``a`` and its change
     since the last policy step (a diverged step earns no progress)."""

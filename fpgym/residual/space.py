@@ -61,8 +61,8 @@ full ±100 V range; its authorities: :data:`~fpgym.residual.defaults.AUTHORITY` 
 
 
 SURFACE_SPACE = ResidualSpace(
-    "task", ("force_setpoint_n", "axial_offset_m", "axial_gain_log2"), (0.25, 1e-4, 0.5),
-    *AUTHORITY["irb140.surface"])
+    "task", ("force_setpoint_n", "axial_offset_m", "axial_gain_log2"), (0.25, 1e-4, 0.5), *AUTHORITY["irb140.surface"]
+)
 """The IRB140 expert's residual space on the surface tasks (polish, deburr), in its own terms, per link period:
 a correction of the force set point along the tool axis (±0.25 N at scale 1, a sixth of the 1.5 N set point), a
 position offset along the tool axis added to the force law's displacement (±0.1 mm: 0.36 N on the stiffest
@@ -72,13 +72,17 @@ authorities: ``"irb140.surface"`` (uniform random residuals at the default keep 
 ``train`` level; the gain is the sensitive dimension: random gains of 2^±1 alone fail a quarter of Irb140Polish's
 episodes; docs/residual.md, "Residual spaces")."""
 INSERT_SPACE = ResidualSpace(
-    "task", ("force_setpoint_n", "lateral_x_m", "lateral_y_m", "tilt_x_rad", "tilt_y_rad"),
-    (0.25, 2.5e-4, 2.5e-4, 0.005, 0.005), *AUTHORITY["irb140.insert"])
+    "task",
+    ("force_setpoint_n", "lateral_x_m", "lateral_y_m", "tilt_x_rad", "tilt_y_rad"),
+    (0.25, 2.5e-4, 2.5e-4, 0.005, 0.005),
+    *AUTHORITY["irb140.insert"],
+)
 """The IRB140 expert's residual space on the insertion, in its own terms, per link period: a correction of the
 force set point along the peg (±0.25 N at scale 1), a lateral offset of the commanded position across the peg's
 axis (±0.25 mm, the clearance) and a rotation of the commanded orientation about the tool's x and y axes (±5 mrad,
 beside the hole's 3–5° tilt that the moment law accommodates), both in the tool frame. Its authorities:
-``"irb140.insert"``. The force set-point correction acts once the PI laws do (the peg is pressed home while the contact machine is still in FORCE_STAB);
+``"irb140.insert"``. The force set-point correction acts once the PI laws do (the peg is pressed home while the
+contact machine is still in FORCE_STAB);
 on the surface tasks once the machine is in TASK (it stabilises on the nominal set point: a corrected one would
 hold it there)."""
 IRB140_ACTION_SPACE = action_space(6, *AUTHORITY["irb140.action"], what="q")

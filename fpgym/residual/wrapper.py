@@ -33,7 +33,8 @@ before its first call). The features are in SI units, not normalised: wrap the v
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -42,6 +43,7 @@ from gymnasium import spaces
 from fpgym.residual.defaults import WRAPPER
 from fpgym.residual.observation import OBSERVATIONS, PolicyObservation
 from fpgym.residual.reward import REWARD_TERMS, REWARDS, ResidualReward, huber, reward_terms
+
 
 class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """A residual policy's env: the policy outputs ``a ∈ [-1, 1]ⁿ``, the expert acts with the correction
@@ -55,7 +57,8 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Args:
         env: an fpgym env.
         expert: ``obs → action`` (with ``signals()``, and ``residual_space(name)`` / ``act(obs, correction,
-            space)`` if it offers residual spaces: :class:`fpgym.residual.corrector.Correctable`; a plain callable offers
+            space)`` if it offers residual spaces: :class:`fpgym.residual.corrector.Correctable`; a plain callable
+            offers
             only ``"action"``), or a classical controller's name (:data:`fpgym.policies.registry.EXPERTS`, e.g.
             ``"expert-wrist"``); default ``fpgym.make_expert(env)``.
         scale: residual authority, in the space's units (``None``: the space's ``default_scale``; at most its
@@ -84,9 +87,17 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         weights: ResidualReward | dict[str, float] = ResidualReward(),
         space: str | None = None,
     ) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, expert=expert, scale=scale, policy_period=policy_period,
-                                                 observation=observation, history=history, reward=reward,
-                                                 weights=weights, space=space)
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            expert=expert,
+            scale=scale,
+            policy_period=policy_period,
+            observation=observation,
+            history=history,
+            reward=reward,
+            weights=weights,
+            space=space,
+        )
         super().__init__(env)
         if isinstance(weights, dict):  # e.g. from a YAML file (the RL Zoo's env_wrapper kwargs)
             weights = ResidualReward(**weights)
@@ -114,8 +125,9 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.observation_mode, self.reward_mode, self.weights = observation, reward, weights
         self.history = int(history)
         base = env.unwrapped
-        self._force_scale = float(base.task.spec.force_scale_n if weights.force_scale_n is None
-                                  else weights.force_scale_n)
+        self._force_scale = float(
+            base.task.spec.force_scale_n if weights.force_scale_n is None else weights.force_scale_n
+        )
         if not (self._force_scale > 0 and math.isfinite(self._force_scale)):
             raise ValueError(f"weights.force_scale_n must be finite and > 0, got {weights.force_scale_n}")
         n = self.residual_space.size
@@ -162,8 +174,9 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         n = k + 1
         info["residual_inner_steps"] = n
         if self.reward_mode == "residual":
-            terms = reward_terms(self.weights, force_terms, peak, pos, progress, a, a - self._a_prev, n,
-                                 bool(info.get("diverged")))
+            terms = reward_terms(
+                self.weights, force_terms, peak, pos, progress, a, a - self._a_prev, n, bool(info.get("diverged"))
+            )
             total = 0.0
             for name, value in zip(REWARD_TERMS, terms):
                 info[name] = value

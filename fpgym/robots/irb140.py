@@ -25,7 +25,14 @@ DEG = np.pi / 180
 RANGES_DEG = [(-180, 180), (-90, 110), (-230, 50), (-200, 200), (-115, 115), (-400, 400)]
 MAX_SPEED_DEG_S = [200, 200, 260, 360, 360, 450]
 # [synthetic] servo stiffness/damping and reflected motor inertia per joint (about 20 Hz, well damped)
-_SERVO = [(6e4, 1.2e3, 0.8), (6e4, 1.2e3, 0.8), (3e4, 6e2, 0.4), (3e3, 60.0, 0.05), (3e3, 60.0, 0.05), (1e3, 20.0, 0.02)]
+_SERVO = [
+    (6e4, 1.2e3, 0.8),
+    (6e4, 1.2e3, 0.8),
+    (3e4, 6e2, 0.4),
+    (3e3, 60.0, 0.05),
+    (3e3, 60.0, 0.05),
+    (1e3, 20.0, 0.02),
+]
 _EFFORT = [300.0, 300.0, 200.0, 60.0, 60.0, 30.0]  # [synthetic] N·m
 
 TOOL_LENGTH_M = 0.12  # [assumption] probe from the flange to the TCP (sensor + tool)

@@ -111,5 +111,7 @@ def check_reach(robot: RobotParams, points: np.ndarray, name: str) -> None:
     center, radius = reach_sphere(robot)
     distance = np.linalg.norm(np.atleast_2d(points) - center, axis=1)
     if distance.max() > radius:
-        raise ValueError(f"{name} puts the task out of the robot's reach: a point {distance.max():.3f} m from the "
-                         f"shoulder, which reaches {radius:.3f} m at most")
+        raise ValueError(
+            f"{name} puts the task out of the robot's reach: a point {distance.max():.3f} m from the "
+            f"shoulder, which reaches {radius:.3f} m at most"
+        )

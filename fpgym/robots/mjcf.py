@@ -66,12 +66,16 @@ def robot_bodies(robot: RobotParams) -> str:
     tip_center = tcp.act([0.0, 0.0, -tip_offset])
     tool_start = tcp.act([0.0, 0.0, -tip_offset - 0.06])
     if peg:
-        tip_geom = (f'<geom name="{TOOL_TIP_GEOM}" type="cylinder" pos="{_vec(tip_center)}" quat="{_quat(tcp.rot)}" '
-                    f'size="{robot.tool_radius_m:.17g} {robot.peg_half_length_m:.17g}" contype="0" conaffinity="0" '
-                    'rgba="0.8 0.8 0.85 1"/>')
+        tip_geom = (
+            f'<geom name="{TOOL_TIP_GEOM}" type="cylinder" pos="{_vec(tip_center)}" quat="{_quat(tcp.rot)}" '
+            f'size="{robot.tool_radius_m:.17g} {robot.peg_half_length_m:.17g}" contype="0" conaffinity="0" '
+            'rgba="0.8 0.8 0.85 1"/>'
+        )
     else:
-        tip_geom = (f'<geom name="{TOOL_TIP_GEOM}" type="sphere" pos="{_vec(tip_center)}" '
-                    f'size="{robot.tool_radius_m:.17g}" contype="0" conaffinity="0" rgba="0.9 0.2 0.2 1"/>')
+        tip_geom = (
+            f'<geom name="{TOOL_TIP_GEOM}" type="sphere" pos="{_vec(tip_center)}" '
+            f'size="{robot.tool_radius_m:.17g}" contype="0" conaffinity="0" rgba="0.9 0.2 0.2 1"/>'
+        )
     flange = robot.flange
     tool = [
         f'<body name="{TOOL_BODY}" pos="{_vec(flange.pos)}" quat="{_quat(flange.rot)}"{gravcomp}>',
@@ -124,5 +128,3 @@ def robot_actuators(robot: RobotParams) -> str:
             f'ctrllimited="true" ctrlrange="{-d.voltage_max:.17g} {d.voltage_max:.17g}"/>'
         )
     return "\n".join(rows)
-
-

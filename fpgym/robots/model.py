@@ -33,7 +33,7 @@ class Pose:
     rot: np.ndarray = field(default_factory=lambda: np.eye(3))
     pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
-    def __mul__(self, other: "Pose") -> "Pose":
+    def __mul__(self, other: Pose) -> Pose:
         return Pose(self.rot @ other.rot, self.rot @ other.pos + self.pos)
 
     def act(self, point: np.ndarray) -> np.ndarray:
@@ -51,14 +51,14 @@ class Inertial:
     inertia: np.ndarray
 
     @staticmethod
-    def from_corke(mass: float, com: list[float], i6: list[float]) -> "Inertial":
+    def from_corke(mass: float, com: list[float], i6: list[float]) -> Inertial:
         """Builds from Corke's toolbox layout ``I = [Ixx, Iyy, Izz, Ixy, Iyz, Ixz]`` (about the COM)."""
         ixx, iyy, izz, ixy, iyz, ixz = i6
         tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
         return Inertial(float(mass), np.asarray(com, dtype=float), tensor)
 
     @staticmethod
-    def solid_cylinder(mass: float, radius: float, length: float, axis: int, com: list[float]) -> "Inertial":
+    def solid_cylinder(mass: float, radius: float, length: float, axis: int, com: list[float]) -> Inertial:
         """Uniform solid cylinder (or rod of finite thickness) whose axis is the frame axis ``axis``."""
         axial = 0.5 * mass * radius**2
         transverse = mass * (3.0 * radius**2 + length**2) / 12.0
@@ -67,15 +67,15 @@ class Inertial:
         return Inertial(float(mass), np.asarray(com, dtype=float), np.diag(diag))
 
     @staticmethod
-    def solid_sphere(mass: float, radius: float, com: list[float]) -> "Inertial":
+    def solid_sphere(mass: float, radius: float, com: list[float]) -> Inertial:
         """Uniform solid sphere."""
         return Inertial(float(mass), np.asarray(com, dtype=float), np.eye(3) * 0.4 * mass * radius**2)
 
-    def transformed(self, pose: Pose) -> "Inertial":
+    def transformed(self, pose: Pose) -> Inertial:
         """The same body expressed in the parent frame of ``pose`` (``pose`` maps this frame → parent)."""
         return Inertial(self.mass, pose.act(self.com), pose.rot @ self.inertia @ pose.rot.T)
 
-    def __add__(self, other: "Inertial") -> "Inertial":
+    def __add__(self, other: Inertial) -> Inertial:
         """Rigidly joins two bodies expressed in the same frame (parallel-axis theorem)."""
         mass = self.mass + other.mass
         com = (self.mass * self.com + other.mass * other.com) / mass
@@ -241,7 +241,7 @@ class RobotParams:
         """Number of joints."""
         return len(self.joints)
 
-    def with_drives(self, drives: tuple[DCMotorDrive, ...]) -> "RobotParams":
+    def with_drives(self, drives: tuple[DCMotorDrive, ...]) -> RobotParams:
         """A copy with other drives (e.g. for a controller model that differs from the plant)."""
         return replace(self, drives=drives)
 

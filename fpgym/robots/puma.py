@@ -67,7 +67,13 @@ PEG_HALF_LENGTH_M = 0.03  # ... 60 mm long, at the end of the paper's 0.08 m too
 
 
 def _with_paper_drives_and_tool(
-    name: str, joints: tuple, dh_frame6: Pose, *, mount: Pose, provenance: tuple[str, ...], ik_seed: tuple[float, ...],
+    name: str,
+    joints: tuple,
+    dh_frame6: Pose,
+    *,
+    mount: Pose,
+    provenance: tuple[str, ...],
+    ik_seed: tuple[float, ...],
     peg: bool = False,
 ) -> RobotParams:
     """A PUMA parameter set with the paper's drives on every joint and its tool along z of DH frame 6 (ending
@@ -154,8 +160,14 @@ def puma560(peg: bool = False) -> RobotParams:
         Inertial.from_corke(0.09, [0, 0, 0.032], [0.15e-3, 0.15e-3, 0.04e-3, 0, 0, 0]),  # [Corke]
     ]
     # Joint ranges [Corke qlim; Wang & Chen 1991] [deg].
-    limits = [(-160 * deg, 160 * deg), (-45 * deg, 225 * deg), (-225 * deg, 45 * deg),
-              (-110 * deg, 170 * deg), (-100 * deg, 100 * deg), (-266 * deg, 266 * deg)]
+    limits = [
+        (-160 * deg, 160 * deg),
+        (-45 * deg, 225 * deg),
+        (-225 * deg, 45 * deg),
+        (-110 * deg, 170 * deg),
+        (-100 * deg, 100 * deg),
+        (-266 * deg, 266 * deg),
+    ]
     joints, frames = joints_from_standard_dh(table, links, limits, JOINT_NAMES)
     return _with_paper_drives_and_tool(
         "puma560",

@@ -64,7 +64,7 @@ class Rig:
     force_lag_s: float
 
     @classmethod
-    def of(cls, schedule: str, tool_radius_m: float, timestep: float, control_dt: float) -> "Rig":
+    def of(cls, schedule: str, tool_radius_m: float, timestep: float, control_dt: float) -> Rig:
         """The rig of a robot stepping its physics every ``timestep`` [s] and its control every ``control_dt``
         [s] (checked by the caller: a positive multiple)."""
         timestep, control_dt = float(timestep), float(control_dt)
@@ -139,14 +139,38 @@ def take_kwargs(owner: str, kwargs: dict[str, Any], names: tuple[str, ...]) -> d
     return dict(kwargs)
 
 
-STEP_INFO_KEYS = ("time_s", "phase", "pos_err_m", "normal_offset_m", "progress_m", "force_n", "force_d_n",
-                  "force_err_n", "contact", "reward_pos", "reward_force", "reward_progress")
+STEP_INFO_KEYS = (
+    "time_s",
+    "phase",
+    "pos_err_m",
+    "normal_offset_m",
+    "progress_m",
+    "force_n",
+    "force_d_n",
+    "force_err_n",
+    "contact",
+    "reward_pos",
+    "reward_force",
+    "reward_progress",
+)
 """The keys of every task's per-step ``info`` (:func:`step_info`; a task adds its own after them)."""
 
 
-def step_info(spec: Any, k: int, time_s: float, phase: str, pos_err_m: float, normal_offset_m: float,
-              progress_m: float, force_n: float, force_d_n: float, contact: bool, scored_force: bool,
-              reward_progress: float, **extra: Any) -> dict[str, Any]:
+def step_info(
+    spec: Any,
+    k: int,
+    time_s: float,
+    phase: str,
+    pos_err_m: float,
+    normal_offset_m: float,
+    progress_m: float,
+    force_n: float,
+    force_d_n: float,
+    contact: bool,
+    scored_force: bool,
+    reward_progress: float,
+    **extra: Any,
+) -> dict[str, Any]:
     """A task's ``info`` of control step ``k`` from its errors in the task frame — the one builder, so every task's
     info has :data:`STEP_INFO_KEYS` (then the task's ``extra``) by construction.
 
@@ -215,17 +239,21 @@ def plan_steps(total_s: float, control_dt: float) -> int:
     """
     n = int(round(total_s / control_dt))
     if n < 1:
-        raise ValueError(f"control_dt ({control_dt:g} s) must not be longer than the plan (ramp_s + duration_s = "
-                         f"{total_s:g} s)")
+        raise ValueError(
+            f"control_dt ({control_dt:g} s) must not be longer than the plan (ramp_s + duration_s = {total_s:g} s)"
+        )
     if n > MAX_PLAN_STEPS:
-        raise ValueError(f"the plan has {n} control steps (ramp_s + duration_s = {total_s:g} s at control_dt = "
-                         f"{control_dt:g} s), more than the {MAX_PLAN_STEPS} computed before the first step "
-                         f"(≈ 5 s of work): shorten duration_s or lengthen control_dt")
+        raise ValueError(
+            f"the plan has {n} control steps (ramp_s + duration_s = {total_s:g} s at control_dt = "
+            f"{control_dt:g} s), more than the {MAX_PLAN_STEPS} computed before the first step "
+            f"(≈ 5 s of work): shorten duration_s or lengthen control_dt"
+        )
     return n
 
 
-def timed_samples(spec: Any, control_dt: float, tcp_lag_s: float, force_lag_s: float
-                  ) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[int, ...]]:
+def timed_samples(
+    spec: Any, control_dt: float, tcp_lag_s: float, force_lag_s: float
+) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[int, ...]]:
     """A timed task's plan (``spec.total_s``, ``spec.sample(t)``) at each control step k = 0..N, where the interface
     measures it: the TCP ``tcp_lag_s`` before the instant [m], the desired force ``force_lag_s`` before it (the
     period's mean) [N], the phase index at the instant; step 0 is the plan's start (nothing is measured before).
@@ -257,8 +285,9 @@ is sampled afresh for each env, not held for the process's life."""
 
 
 @functools.lru_cache(maxsize=16)
-def _timed_samples(spec: Any, control_dt: float, tcp_lag_s: float, force_lag_s: float
-                   ) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[int, ...]]:
+def _timed_samples(
+    spec: Any, control_dt: float, tcp_lag_s: float, force_lag_s: float
+) -> tuple[int, tuple[tuple[float, float, float], ...], tuple[float, ...], tuple[int, ...]]:
     n = plan_steps(spec.total_s, control_dt)
     t = np.arange(n + 1) * control_dt
     tcp = [tuple(spec.sample(max(tk - tcp_lag_s, 0.0))[0].tolist()) for tk in t]
@@ -330,7 +359,7 @@ class Task(ABC):
 
     @classmethod
     @abstractmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "Task":
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> Task:
         """The task from exactly its own kwargs (:meth:`kwarg_names`; :func:`take_kwargs`), checked: a bad value is
         a ``ValueError`` naming its kwarg."""
 

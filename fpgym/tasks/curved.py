@@ -53,8 +53,20 @@ from fpgym.tasks.polish import (
 )
 from fpgym.validation import length, non_negative, point, positive
 
-CURVED_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "radius_m", "true_radius_m",
-                 "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
+CURVED_KWARGS = (
+    "force_n",
+    "friction",
+    "surface_z_m",
+    "path_center",
+    "path_length_m",
+    "radius_m",
+    "true_radius_m",
+    "surface_offset_m",
+    "w_pos",
+    "w_force",
+    "w_progress",
+    "force_scale_n",
+)
 """The curved task's kwargs on both schedules (then the polishing task's timed or event ones)."""
 MAX_HALF_ANGLE_RAD = math.pi / 6
 """The largest turn of the normal from the crown to the path's ends [rad] (ours: the tool points down; at 30° its
@@ -155,8 +167,12 @@ class CurvedSpec(SurfaceSpec):
 
     def make_path(self) -> ArcPath:
         """The TCP's planned path (:class:`ArcPath`: s = 0 → 1 from the start over the crown to the end)."""
-        return ArcPath(tuple(float(x) for x in self.axis_point), self.radius_m + self.tool_radius_m,
-                       self.half_angle_rad, self.tool_radius_m)
+        return ArcPath(
+            tuple(float(x) for x in self.axis_point),
+            self.radius_m + self.tool_radius_m,
+            self.half_angle_rad,
+            self.tool_radius_m,
+        )
 
     @property
     def start_point(self) -> np.ndarray:
@@ -194,14 +210,18 @@ class CurvedSpec(SurfaceSpec):
         """The speed the plan exceeds over 90 % of its scored motion (its 10th percentile) [m/s]."""
         return float(np.percentile(self.planned_speeds_mps(), 10.0))
 
-    def with_truth(self, draws: dict[str, float]) -> "CurvedSpec":
+    def with_truth(self, draws: dict[str, float]) -> CurvedSpec:
         """The spec planned on the episode's true surface (what a privileged controller plans with): its true
         radius, its crown where the fixture seats it (:func:`seated`) raised by the drawn offset, and the path
         between the same ends (its arc length on the true surface)."""
         true_r = draws.get("true_radius_m", self.radius_m)
         rise, half = seated(self.radius_m, true_r, self.tool_radius_m, self.half_angle_rad)
-        return replace(self, radius_m=true_r, path_length_m=2.0 * half * true_r,
-                       surface_z_m=self.surface_z_m + rise + draws.get("surface_offset_m", 0.0))
+        return replace(
+            self,
+            radius_m=true_r,
+            path_length_m=2.0 * half * true_r,
+            surface_z_m=self.surface_z_m + rise + draws.get("surface_offset_m", 0.0),
+        )
 
     def feed(self, s_m: float) -> np.ndarray:
         """Event: the TCP's planned displacement from where it found the surface after ``s_m`` along the arc
@@ -251,15 +271,17 @@ class CurvedTask(Task):
         return CURVED_KWARGS + (TIMED_KWARGS if schedule == "timed" else EVENT_KWARGS)
 
     @classmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "CurvedTask":
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> CurvedTask:
         """The task from exactly its kwargs (a bad value is a ``ValueError`` naming its kwarg).
 
         Arguments (defaults: ``envs/*Curved-v0.toml``, ``envs/robots/*.toml``): ``force_n``, ``friction``,
-        ``path_center``, ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the schedule's —
+        ``path_center``, ``w_pos``, ``w_force``, ``w_progress``, ``force_scale_n``, ``surface_offset_m`` and the
+        schedule's —
         timed ``duration_s``, ``ramp_s``, ``contact``; event ``start_gap_m``, ``approach_speed_mps``,
         ``task_duration_s``, ``max_time_s`` — as the polishing task's; ``surface_z_m`` the planned crown's
         height [m]; ``path_length_m`` the path's arc length [m]; ``radius_m`` the planned radius [m] (the path may
-        turn the normal by at most :data:`MAX_HALF_ANGLE_RAD` either way); ``true_radius_m`` the true radius's draw (:func:`radius_draw`; every
+        turn the normal by at most :data:`MAX_HALF_ANGLE_RAD` either way); ``true_radius_m`` the true radius's draw
+        (:func:`radius_draw`; every
         radius it can draw must reach under the path's ends).
         """
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
@@ -268,20 +290,30 @@ class CurvedTask(Task):
         path_m = length("path_length_m", kw["path_length_m"])
         turn = path_m / (2.0 * radius)  # the normal's turn from the crown to either end [rad]
         if turn > MAX_HALF_ANGLE_RAD:
-            raise ValueError(f"path_length_m ({path_m}) turns the normal by {math.degrees(turn):.1f}° on radius_m "
-                             f"{radius} [m]; at most {math.degrees(MAX_HALF_ANGLE_RAD):.0f}° either way")
+            raise ValueError(
+                f"path_length_m ({path_m}) turns the normal by {math.degrees(turn):.1f}° on radius_m "
+                f"{radius} [m]; at most {math.degrees(MAX_HALF_ANGLE_RAD):.0f}° either way"
+            )
         true_radius = radius_draw("true_radius_m", kw["true_radius_m"], radius)
         reach = (radius + rig.tool_radius_m) * math.sin(turn)  # the tip's distance from the crown's plane at the ends
         if _lows(true_radius) <= reach:
-            raise ValueError(f"true_radius_m must stay above {reach:.4g} m (the path's ends must lie over the "
-                             f"cylinder), got {kw['true_radius_m']!r}")
+            raise ValueError(
+                f"true_radius_m must stay above {reach:.4g} m (the path's ends must lie over the "
+                f"cylinder), got {kw['true_radius_m']!r}"
+            )
         params: dict[str, Any] = dict(
-            timed=timed, force_n=(non_negative if timed else positive)("force_n", kw["force_n"]),
-            friction=non_negative("friction", kw["friction"]), surface_z_m=length("surface_z_m", kw["surface_z_m"]),
-            path_center=point("path_center", kw["path_center"]), path_length_m=path_m, radius_m=radius,
-            tool_radius_m=float(rig.tool_radius_m), true_radius=true_radius,
+            timed=timed,
+            force_n=(non_negative if timed else positive)("force_n", kw["force_n"]),
+            friction=non_negative("friction", kw["friction"]),
+            surface_z_m=length("surface_z_m", kw["surface_z_m"]),
+            path_center=point("path_center", kw["path_center"]),
+            path_length_m=path_m,
+            radius_m=radius,
+            tool_radius_m=float(rig.tool_radius_m),
+            true_radius=true_radius,
             surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
-            w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
+            w_pos=non_negative("w_pos", kw["w_pos"]),
+            w_force=non_negative("w_force", kw["w_force"]),
             w_progress=non_negative("w_progress", kw["w_progress"]),
             force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
         )
@@ -317,8 +349,10 @@ class CurvedTask(Task):
     def reset(self, rng: np.random.Generator, level: str) -> dict[str, float]:
         """Draws the cylinder's real radius (``spec.true_radius``) and height offset (``spec.surface_offset``)."""
         self._reset_episode()
-        self.draws = {"true_radius_m": self.spec.true_radius.draw(level, rng),
-                      "surface_offset_m": self.spec.surface_offset.draw(level, rng)}
+        self.draws = {
+            "true_radius_m": self.spec.true_radius.draw(level, rng),
+            "surface_offset_m": self.spec.surface_offset.draw(level, rng),
+        }
         self._seat(self.draws["true_radius_m"])
         return dict(self.draws)
 
@@ -326,8 +360,9 @@ class CurvedTask(Task):
         """The true cylinder in the workpiece body (whose origin is the planned crown): its radius, its axis and
         crown (the ``workpiece_top`` site) raised by the seat's rise."""
         rise = self._rise
-        return WorkpieceShape((self._radius, self.spec.half_length_m, 0.0), (0.0, 0.0, rise - self._radius),
-                              (0.0, 0.0, rise))
+        return WorkpieceShape(
+            (self._radius, self.spec.half_length_m, 0.0), (0.0, 0.0, rise - self._radius), (0.0, 0.0, rise)
+        )
 
     def workpiece(self) -> Workpiece:
         """A cylinder section under the path (scene ``curved``; placeholders ``crown_pos``, ``axis_pos``,
@@ -342,11 +377,22 @@ class CurvedTask(Task):
             points = [spec.tool_start, spec.end_point]
             names += ("start_gap_m",)
         cx, cy = spec.path_center
-        holes = (("crown_pos", f"{cx:.17g} {cy:.17g} {spec.surface_z_m:.17g}"),
-                 ("axis_pos", f"0 0 {-spec.radius_m:.17g}"),
-                 ("cylinder_size", f"{spec.radius_m:.17g} {spec.half_length_m:.17g}"))
-        return Workpiece("curved", spec.surface_z_m, spec.path_center, spec.friction, spec.contact, None,
-                         tuple(tuple(float(x) for x in p) for p in points), names, holes)
+        holes = (
+            ("crown_pos", f"{cx:.17g} {cy:.17g} {spec.surface_z_m:.17g}"),
+            ("axis_pos", f"0 0 {-spec.radius_m:.17g}"),
+            ("cylinder_size", f"{spec.radius_m:.17g} {spec.half_length_m:.17g}"),
+        )
+        return Workpiece(
+            "curved",
+            spec.surface_z_m,
+            spec.path_center,
+            spec.friction,
+            spec.contact,
+            None,
+            tuple(tuple(float(x) for x in p) for p in points),
+            names,
+            holes,
+        )
 
     def placement(self) -> dict[str, Any]:
         """The workpiece's height offset (it is not tilted)."""
@@ -398,8 +444,9 @@ class CurvedTask(Task):
             r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
         fx, fy, fz = meas.force.tolist()
         force = -(fy * ny + fz * nz)  # along the true inward normal
-        return step_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, force, force_d, contact,
-                         scored_force, r_progress)
+        return step_info(
+            spec, k, meas.time_s, self.phase, pos_err, normal, along, force, force_d, contact, scored_force, r_progress
+        )
 
     def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
         surface_score(self.spec, self.scored_phases, infos, card)

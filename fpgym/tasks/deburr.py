@@ -67,16 +67,22 @@ class BurrParams:
 
     @classmethod
     def from_kwargs(
-        cls, count: Sequence[int], height_m: Sequence[float], width_m: Sequence[float], resistance: float,
+        cls,
+        count: Sequence[int],
+        height_m: Sequence[float],
+        width_m: Sequence[float],
+        resistance: float,
         preston: float,
-    ) -> "BurrParams":
+    ) -> BurrParams:
         """From an env's ``burr_*`` kwargs (lists, as a TOML spec gives them, are fine); a bad value is a
         ``ValueError`` that names its kwarg."""
-        return cls(count=interval("burr_count", count, low=1, whole=True, high=MAX_BURRS),
-                   height_m=interval("burr_height_m", height_m, low=1e-9),
-                   width_m=interval("burr_width_m", width_m, low=1e-9),
-                   resistance=non_negative("burr_resistance", resistance),
-                   preston=non_negative("burr_preston", preston))
+        return cls(
+            count=interval("burr_count", count, low=1, whole=True, high=MAX_BURRS),
+            height_m=interval("burr_height_m", height_m, low=1e-9),
+            width_m=interval("burr_width_m", width_m, low=1e-9),
+            resistance=non_negative("burr_resistance", resistance),
+            preston=non_negative("burr_preston", preston),
+        )
 
 
 @dataclass
@@ -90,7 +96,7 @@ class Burrs:
     initial_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
-    def draw(cls, params: BurrParams, path_length_m: float, rng: np.random.Generator) -> "Burrs":
+    def draw(cls, params: BurrParams, path_length_m: float, rng: np.random.Generator) -> Burrs:
         """Burrs spread along a path of the given length (no two overlap)."""
         n = int(rng.integers(params.count[0], params.count[1] + 1))
         lo, hi = params.margin_m, path_length_m - params.margin_m
@@ -102,8 +108,9 @@ class Burrs:
 
     def __post_init__(self) -> None:
         # extents along the path and the heights as Python floats: a step looks up ≤ 5 burrs at 1 kHz
-        self._extents = list(zip((self.centers_m - 0.5 * self.widths_m).tolist(),
-                                 (self.centers_m + 0.5 * self.widths_m).tolist()))
+        self._extents = list(
+            zip((self.centers_m - 0.5 * self.widths_m).tolist(), (self.centers_m + 0.5 * self.widths_m).tolist())
+        )
         self._max = float(self.heights_m.max()) if self.heights_m.size else 0.0
         self.removed_m = 0.0  # height removed by the last step [m]
 
@@ -177,7 +184,7 @@ class DeburrTask(PolishTask):
         return SURFACE_KWARGS + timed + BURR_KWARGS
 
     @classmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "DeburrTask":
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> DeburrTask:
         """The task from exactly its kwargs: polishing's along a line (no ``path``, no ``circle_radius_m``:
         :meth:`PolishTask.from_kwargs <fpgym.tasks.polish.PolishTask.from_kwargs>`) and the burrs'.
 

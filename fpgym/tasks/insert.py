@@ -38,8 +38,21 @@ from fpgym.tasks.base import (
 from fpgym.tasks.paths import LinePath, quintic, smooth_ramp
 from fpgym.validation import at_most, interval, length, non_negative, point, positive
 
-INSERT_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "start_gap_m", "insert_depth_m", "hole_depth_m",
-                 "hole_clearance_m", "surface_offset_m", "w_pos", "w_force", "w_progress", "force_scale_n")
+INSERT_KWARGS = (
+    "force_n",
+    "friction",
+    "surface_z_m",
+    "path_center",
+    "start_gap_m",
+    "insert_depth_m",
+    "hole_depth_m",
+    "hole_clearance_m",
+    "surface_offset_m",
+    "w_pos",
+    "w_force",
+    "w_progress",
+    "force_scale_n",
+)
 """The insertion task's kwargs on both schedules (``path_center``: the hole's planned axis)."""
 MAX_HOLE_HALF_WIDTH_M = 0.04
 """The widest hole's half width [m]: the block (``fpgym.plant.hole``: 0.1 m square) keeps walls ≥ 10 mm thick."""
@@ -120,11 +133,14 @@ class InsertSpec:
 
     def __post_init__(self) -> None:
         if self.hole_half_width_m <= self.peg_radius_m:
-            raise ValueError(f"hole_half_width_m ({self.hole_half_width_m}) must exceed the peg's radius "
-                             f"({self.peg_radius_m}): no clearance")
+            raise ValueError(
+                f"hole_half_width_m ({self.hole_half_width_m}) must exceed the peg's radius "
+                f"({self.peg_radius_m}): no clearance"
+            )
         if self.insert_depth_m > self.hole_depth_m + 1e-12:
-            raise ValueError(f"insert_depth_m ({self.insert_depth_m}) must not exceed hole_depth_m "
-                             f"({self.hole_depth_m})")
+            raise ValueError(
+                f"insert_depth_m ({self.insert_depth_m}) must not exceed hole_depth_m ({self.hole_depth_m})"
+            )
 
     @property
     def clearance_m(self) -> float:
@@ -162,7 +178,7 @@ class InsertSpec:
         end = self.start_point - np.array([0.0, 0.0, self.insert_depth_m])
         return LinePath(tuple(self.tool_start.tolist()), tuple(end.tolist()))
 
-    def with_truth(self, draws: dict[str, float]) -> "InsertSpec":
+    def with_truth(self, draws: dict[str, float]) -> InsertSpec:
         """The spec planned at the episode's true mouth height (what a privileged timed controller plans with)."""
         return replace(self, surface_z_m=self.surface_z_m + draws.get("surface_offset_m", 0.0))
 
@@ -209,7 +225,7 @@ class InsertTask(Task):
         return INSERT_KWARGS + (TIMED_INSERT_KWARGS if schedule == "timed" else EVENT_INSERT_KWARGS)
 
     @classmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "InsertTask":
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> InsertTask:
         """The task from exactly its kwargs (:meth:`kwarg_names`); a bad value is a ``ValueError`` naming it.
 
         Arguments (every one a ``gym.make`` kwarg; defaults: ``envs/*Insert-v0.toml``, ``envs/robots/*.toml``):
@@ -233,16 +249,20 @@ class InsertTask(Task):
         kw = take_kwargs(f"task {cls.name!r}", kwargs, cls.kwarg_names(rig.schedule))
         timed = rig.schedule == "timed"
         params: dict[str, Any] = dict(
-            timed=timed, force_n=positive("force_n", kw["force_n"]), friction=non_negative("friction", kw["friction"]),
+            timed=timed,
+            force_n=positive("force_n", kw["force_n"]),
+            friction=non_negative("friction", kw["friction"]),
             surface_z_m=length("surface_z_m", kw["surface_z_m"]),
             path_center=point("path_center", kw["path_center"]),
             start_gap_m=length("start_gap_m", kw["start_gap_m"]),
             insert_depth_m=length("insert_depth_m", kw["insert_depth_m"]),
             hole_depth_m=length("hole_depth_m", kw["hole_depth_m"]),
-            hole_half_width_m=rig.tool_radius_m + at_most("hole_clearance_m", kw["hole_clearance_m"],
-                                                          MAX_HOLE_HALF_WIDTH_M - rig.tool_radius_m),
-            peg_radius_m=rig.tool_radius_m, surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
-            w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
+            hole_half_width_m=rig.tool_radius_m
+            + at_most("hole_clearance_m", kw["hole_clearance_m"], MAX_HOLE_HALF_WIDTH_M - rig.tool_radius_m),
+            peg_radius_m=rig.tool_radius_m,
+            surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
+            w_pos=non_negative("w_pos", kw["w_pos"]),
+            w_force=non_negative("w_force", kw["w_force"]),
             w_progress=non_negative("w_progress", kw["w_progress"]),
             force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
         )
@@ -255,8 +275,10 @@ class InsertTask(Task):
                 approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
                 max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S),
                 hole_offset_range_m=length("hole_offset_range_m", kw["hole_offset_range_m"], zero=True),
-                hole_tilt_range_rad=tuple(float(np.radians(a))
-                                          for a in interval("hole_tilt_range_deg", kw["hole_tilt_range_deg"])))
+                hole_tilt_range_rad=tuple(
+                    float(np.radians(a)) for a in interval("hole_tilt_range_deg", kw["hole_tilt_range_deg"])
+                ),
+            )
         try:
             spec = InsertSpec(**params)
         except ValueError as exc:
@@ -301,15 +323,24 @@ class InsertTask(Task):
         spec = self.spec
         bottom = spec.start_point - np.array([0.0, 0.0, spec.hole_depth_m])
         points = (spec.tool_start, bottom)
-        return Workpiece("insert", spec.surface_z_m, spec.path_center, spec.friction, True,
-                         (spec.hole_half_width_m, spec.hole_depth_m), tuple(tuple(float(x) for x in p) for p in points),
-                         ("path_center", "surface_z_m", "start_gap_m", "hole_depth_m"))
+        return Workpiece(
+            "insert",
+            spec.surface_z_m,
+            spec.path_center,
+            spec.friction,
+            True,
+            (spec.hole_half_width_m, spec.hole_depth_m),
+            tuple(tuple(float(x) for x in p) for p in points),
+            ("path_center", "surface_z_m", "start_gap_m", "hole_depth_m"),
+        )
 
     def placement(self) -> dict[str, Any]:
         d = self.draws
-        return {"surface_offset_m": d.get("surface_offset_m", 0.0),
-                "offset_m": (d.get("hole_offset_x_m", 0.0), d.get("hole_offset_y_m", 0.0), d.get("surface_offset_m", 0.0)),
-                "tilt_y_rad": math.radians(d.get("hole_tilt_deg", 0.0))}
+        return {
+            "surface_offset_m": d.get("surface_offset_m", 0.0),
+            "offset_m": (d.get("hole_offset_x_m", 0.0), d.get("hole_offset_y_m", 0.0), d.get("surface_offset_m", 0.0)),
+            "tilt_y_rad": math.radians(d.get("hole_tilt_deg", 0.0)),
+        }
 
     def update(self, k: int, meas: Measurement) -> dict[str, Any]:
         spec = self.spec
@@ -339,8 +370,22 @@ class InsertTask(Task):
             self._settled = self._settled + 1 if seated else 0
             self.terminated = self._settled * self.control_dt >= spec.settle_s - 1e-9
         r_progress = spec.w_progress * (depth - before) / spec.insert_depth_m if k > 0 else 0.0
-        return step_info(spec, k, meas.time_s, self.phase, lateral, axial, depth, meas.force_n, force_d, contact,
-                         scored_force, r_progress, insert_depth_m=depth, lateral_offset_m=lateral)
+        return step_info(
+            spec,
+            k,
+            meas.time_s,
+            self.phase,
+            lateral,
+            axial,
+            depth,
+            meas.force_n,
+            force_d,
+            contact,
+            scored_force,
+            r_progress,
+            insert_depth_m=depth,
+            lateral_offset_m=lateral,
+        )
 
     def inserted(self, depth_m: float, lateral_m: float) -> bool:
         """The peg is in the hole at the target depth (module docstring)."""

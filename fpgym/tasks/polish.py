@@ -48,8 +48,19 @@ from fpgym.validation import (
     positive,
 )
 
-SURFACE_KWARGS = ("force_n", "friction", "surface_z_m", "path_center", "path_length_m", "surface_offset_m",
-                  "surface_tilt_deg", "w_pos", "w_force", "w_progress", "force_scale_n")
+SURFACE_KWARGS = (
+    "force_n",
+    "friction",
+    "surface_z_m",
+    "path_center",
+    "path_length_m",
+    "surface_offset_m",
+    "surface_tilt_deg",
+    "w_pos",
+    "w_force",
+    "w_progress",
+    "force_scale_n",
+)
 """The kwargs of a surface task on both schedules."""
 TIMED_KWARGS = ("contact", "duration_s", "ramp_s")
 """The surface tasks' kwargs on the timed schedule (the plan's timeline; ``contact=False`` for position only)."""
@@ -201,7 +212,7 @@ class PolishSpec(SurfaceSpec):
         (``docs/plant.md``, "Surface friction")."""
         return float(np.percentile(self.planned_speeds_mps(), 10.0))
 
-    def with_truth(self, draws: dict[str, float]) -> "PolishSpec":
+    def with_truth(self, draws: dict[str, float]) -> PolishSpec:
         """The spec planned on the episode's true surface (its drawn height offset and tilt; what a privileged
         controller plans with)."""
         tilt = {"tilt_rad": draws["surface_tilt_rad"]} if "surface_tilt_rad" in draws else {}
@@ -253,7 +264,7 @@ class PolishTask(Task):
         return SURFACE_KWARGS + (TIMED_KWARGS + ("path", "circle_radius_m") if schedule == "timed" else EVENT_KWARGS)
 
     @classmethod
-    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> "PolishTask":
+    def from_kwargs(cls, kwargs: dict[str, Any], rig: Rig) -> PolishTask:
         """The task from exactly its kwargs (:meth:`kwarg_names`); a bad value is a ``ValueError`` naming it.
 
         Arguments (every one a ``gym.make`` kwarg; defaults: ``envs/*Polish-v0.toml``, ``envs/robots/*.toml``):
@@ -323,13 +334,24 @@ class PolishTask(Task):
         else:
             points = [spec.tool_start, spec.start_point + np.array([0.0, spec.path_length_m, 0.0])]
             names = ("path_center", "surface_z_m", "path_length_m", "start_gap_m")
-        return Workpiece("polish", spec.surface_z_m, spec.path_center, spec.friction, spec.contact, None,
-                         tuple(tuple(float(x) for x in p) for p in points), names)
+        return Workpiece(
+            "polish",
+            spec.surface_z_m,
+            spec.path_center,
+            spec.friction,
+            spec.contact,
+            None,
+            tuple(tuple(float(x) for x in p) for p in points),
+            names,
+        )
 
     def placement(self) -> dict[str, Any]:
         """The workpiece's height offset and its tilt about x through the path's start point (``tilt_pivot_m``)."""
-        return {"surface_offset_m": self.draws.get("surface_offset_m", 0.0),
-                "surface_tilt_rad": self.draws.get("surface_tilt_rad", 0.0), "tilt_pivot_m": self._start}
+        return {
+            "surface_offset_m": self.draws.get("surface_offset_m", 0.0),
+            "surface_tilt_rad": self.draws.get("surface_tilt_rad", 0.0),
+            "tilt_pivot_m": self._start,
+        }
 
     def _along(self, x: float, y: float, z: float) -> tuple[float, float, float]:
         """(coordinate along the path from its start, distance from the path in the surface plane, offset along
@@ -377,8 +399,20 @@ class PolishTask(Task):
             self._settled = self._settled + 1 if at_end else 0
             self.terminated = self._settled * self.control_dt >= spec.settle_s - 1e-9
             r_progress = spec.w_progress * (along - before) / spec.path_length_m if k > 0 else 0.0
-        return step_info(spec, k, meas.time_s, self.phase, pos_err, normal, along, meas.force_n, force_d, contact,
-                         scored_force, r_progress)
+        return step_info(
+            spec,
+            k,
+            meas.time_s,
+            self.phase,
+            pos_err,
+            normal,
+            along,
+            meas.force_n,
+            force_d,
+            contact,
+            scored_force,
+            r_progress,
+        )
 
     def score(self, infos: list[dict[str, Any]], card: dict[str, Any]) -> None:
         surface_score(self.spec, self.scored_phases, infos, card)
@@ -391,9 +425,11 @@ def surface_score(spec: Any, scored_phases: frozenset[str], infos: list[dict[str
     ``pos_tolerance_m``. Event tasks also get ``impact_peak_n``: the largest force before the scored motion."""
     complete = bool(card["complete"])
     if spec.contact:
-        ok = (card["contact_loss_s"] == 0.0
-              and card["force_err_rms_n"] <= spec.force_rms_fraction * max(spec.force_n, 1e-9)
-              and card["pos_err_max_m"] <= spec.pos_tolerance_m)
+        ok = (
+            card["contact_loss_s"] == 0.0
+            and card["force_err_rms_n"] <= spec.force_rms_fraction * max(spec.force_n, 1e-9)
+            and card["pos_err_max_m"] <= spec.pos_tolerance_m
+        )
     else:
         ok = card["pos_err_free_max_m"] <= spec.pos_tolerance_m
     if not spec.timed:  # the largest force before the scored motion: the impact of finding the surface
@@ -415,14 +451,17 @@ def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
         path_length_m=length("path_length_m", kw["path_length_m"]),
         surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
         surface_tilt=tilt_range(*interval("surface_tilt_deg", kw["surface_tilt_deg"])),
-        w_pos=non_negative("w_pos", kw["w_pos"]), w_force=non_negative("w_force", kw["w_force"]),
+        w_pos=non_negative("w_pos", kw["w_pos"]),
+        w_force=non_negative("w_force", kw["w_force"]),
         w_progress=non_negative("w_progress", kw["w_progress"]),
         force_scale_n=positive("force_scale_n", kw["force_scale_n"]),
     )
     params.update(schedule_params(kw, timed))
     if timed and "path" in kw:
-        params.update(path=choice("path", kw["path"], ("line", "circle")),
-                      circle_radius_m=length("circle_radius_m", kw["circle_radius_m"]))
+        params.update(
+            path=choice("path", kw["path"], ("line", "circle")),
+            circle_radius_m=length("circle_radius_m", kw["circle_radius_m"]),
+        )
     else:
         params["path"] = "line"
     return params
@@ -432,10 +471,15 @@ def schedule_params(kw: dict[str, Any], timed: bool) -> dict[str, Any]:
     """A surface task's schedule fields from its kwargs (:data:`TIMED_KWARGS` or :data:`EVENT_KWARGS`), each
     checked (a bad value is a ``ValueError`` naming its kwarg); an event task is always in force mode."""
     if timed:
-        return dict(contact=flag("contact", kw["contact"]),
-                    duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
-                    ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True))
-    return dict(contact=True, start_gap_m=length("start_gap_m", kw["start_gap_m"]),
-                approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
-                task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
-                max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S))
+        return dict(
+            contact=flag("contact", kw["contact"]),
+            duration_s=at_most("duration_s", kw["duration_s"], MAX_PLAN_S, zero=True, low=MIN_PLAN_S),
+            ramp_s=at_most("ramp_s", kw["ramp_s"], MAX_PLAN_S, zero=True),
+        )
+    return dict(
+        contact=True,
+        start_gap_m=length("start_gap_m", kw["start_gap_m"]),
+        approach_speed_mps=positive("approach_speed_mps", kw["approach_speed_mps"]),
+        task_duration_s=at_most("task_duration_s", kw["task_duration_s"], MAX_EPISODE_S),
+        max_time_s=at_most("max_time_s", kw["max_time_s"], MAX_EPISODE_S),
+    )

@@ -13,8 +13,17 @@ from typing import Any, NoReturn
 
 from fpgym.policies.bc_policy import one_line
 
-FILE_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, IndexError, OSError, EOFError,
-                                                zipfile.BadZipFile, AssertionError, NotImplementedError)
+FILE_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,
+    TypeError,
+    KeyError,
+    IndexError,
+    OSError,
+    EOFError,
+    zipfile.BadZipFile,
+    AssertionError,
+    NotImplementedError,
+)
 """What a bad file or argument raises, through fpgym, Minari, NumPy, zipfile or json (json's errors are
 ValueErrors): each ends a script with exit status 2 and one line on stderr."""
 
@@ -31,22 +40,34 @@ class OneLineParser(argparse.ArgumentParser):
 def add_dataset_args(parser: argparse.ArgumentParser, what: str = "learn from") -> None:
     """``--env`` (whose default dataset to ``what``), ``--dataset`` and ``--path``: the datasets a learner reads."""
     parser.add_argument("--env", default="fpgym/PumaPolish-v0", help=f"env whose default dataset to {what}")
-    parser.add_argument("--dataset", nargs="+", default=None,
-                        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)")
-    parser.add_argument("--path", default=None,
-                        help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)")
+    parser.add_argument(
+        "--dataset",
+        nargs="+",
+        default=None,
+        help="Minari dataset ids (default: fpgym/<EnvName>/expert-train-v0 of --env)",
+    )
+    parser.add_argument(
+        "--path", default=None, help="Minari dataset root (default: $MINARI_DATASETS_PATH or ~/.minari)"
+    )
 
 
-def add_fit_args(parser: argparse.ArgumentParser, defaults: Any, per_fit: bool = False,
-                 activation: bool = True) -> None:
+def add_fit_args(
+    parser: argparse.ArgumentParser, defaults: Any, per_fit: bool = False, activation: bool = True
+) -> None:
     """A behaviour-cloning network's fit settings, defaults from ``defaults`` (a
     :class:`fpgym.learn.bc_training.BCConfig`): ``--ignore``, ``--steps`` (``per_fit``: of each of several fits),
     ``--batch-size``, ``--lr``, ``--hidden``, ``--activation`` (if ``activation``) and ``--seed``; read back by
     :func:`fit_settings`."""
-    parser.add_argument("--ignore", nargs="*", default=[], metavar="PART",
-                        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)")
-    parser.add_argument("--steps", type=int, default=defaults.steps,
-                        help="gradient steps per fit" if per_fit else "gradient steps")
+    parser.add_argument(
+        "--ignore",
+        nargs="*",
+        default=[],
+        metavar="PART",
+        help="parts of the env's observation the network does not see (e.g. q_cmd on the IRB140)",
+    )
+    parser.add_argument(
+        "--steps", type=int, default=defaults.steps, help="gradient steps per fit" if per_fit else "gradient steps"
+    )
     parser.add_argument("--batch-size", type=int, default=defaults.batch_size)
     parser.add_argument("--lr", type=float, default=defaults.learning_rate, help="initial learning rate (cosine decay)")
     parser.add_argument("--hidden", type=int, nargs="+", default=list(defaults.hidden), help="hidden layer widths")
@@ -57,15 +78,22 @@ def add_fit_args(parser: argparse.ArgumentParser, defaults: Any, per_fit: bool =
 
 def fit_settings(args: argparse.Namespace) -> dict[str, Any]:
     """The ``BCConfig`` fields :func:`add_fit_args`' options set."""
-    out = {"hidden": tuple(args.hidden), "steps": args.steps, "batch_size": args.batch_size,
-           "learning_rate": args.lr, "seed": args.seed, "ignore": tuple(args.ignore)}
+    out = {
+        "hidden": tuple(args.hidden),
+        "steps": args.steps,
+        "batch_size": args.batch_size,
+        "learning_rate": args.lr,
+        "seed": args.seed,
+        "ignore": tuple(args.ignore),
+    }
     if hasattr(args, "activation"):
         out["activation"] = args.activation
     return out
 
 
-def add_eval_args(parser: argparse.ArgumentParser, json_help: str = "write the evaluation rows and summary here",
-                  workers: bool = True) -> None:
+def add_eval_args(
+    parser: argparse.ArgumentParser, json_help: str = "write the evaluation rows and summary here", workers: bool = True
+) -> None:
     """How a learner is scored by the protocol: ``--episodes`` (the first N evaluation seeds), ``--workers`` (local
     processes; ``workers=False``: the script scores in its own process), ``--no-eval`` and ``--json``."""
     from fpgym.eval.protocol import EVAL_SEEDS
@@ -131,8 +159,14 @@ def load_datasets(ids: Sequence[str], root: str | None) -> tuple[list[Any], str]
     return datasets, env_ids[0]
 
 
-def report(rows: list[dict[str, Any]], seeds: Sequence[int], seconds: float, note: str = "",
-           json_path: str | None = None, record: dict[str, Any] | None = None) -> dict[str, Any]:
+def report(
+    rows: list[dict[str, Any]],
+    seeds: Sequence[int],
+    seconds: float,
+    note: str = "",
+    json_path: str | None = None,
+    record: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """Prints the protocol's table of ``rows`` (:func:`fpgym.eval.protocol.summarize`) with its legend, and writes
     ``record`` with the rows and the summary to ``json_path`` (its folder made; ``wrote PATH`` printed).
 
@@ -144,8 +178,10 @@ def report(rows: list[dict[str, Any]], seeds: Sequence[int], seconds: float, not
 
     summary = protocol.summarize(rows)
     print(protocol.protocol_table(summary))
-    print(f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
-          f"{protocol.REPORT_LEVEL!r}{'; ' + note if note else ''}; {seconds:.0f} s)")
+    print(
+        f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
+        f"{protocol.REPORT_LEVEL!r}{'; ' + note if note else ''}; {seconds:.0f} s)"
+    )
     if json_path:
         with open(prepare(json_path), "w", encoding="utf-8") as f:
             json.dump({**(record or {}), "episodes": rows, "summary": summary}, f, indent=2, default=float)
@@ -159,5 +195,16 @@ def refuse(prog: str, exc: BaseException | str) -> int:
     return 2
 
 
-__all__ = ["FILE_ERRORS", "OneLineParser", "add_dataset_args", "add_eval_args", "add_fit_args", "check_eval_args",
-           "check_writable", "fit_settings", "load_datasets", "refuse", "report"]
+__all__ = [
+    "FILE_ERRORS",
+    "OneLineParser",
+    "add_dataset_args",
+    "add_eval_args",
+    "add_fit_args",
+    "check_eval_args",
+    "check_writable",
+    "fit_settings",
+    "load_datasets",
+    "refuse",
+    "report",
+]

@@ -62,18 +62,30 @@ def _episode(job: tuple[str, str, int, str]) -> tuple[str, dict[str, Any]]:
 
     row, _ = rollout(env_id, policy, seed, {"randomize": level})
     return "|".join((env_id, level, policy, str(seed))), {
-        k: pins._plain(v) for k, v in sorted(row.items()) if k not in pins.CASE_KEYS}
+        k: pins._plain(v) for k, v in sorted(row.items()) if k not in pins.CASE_KEYS
+    }
 
 
-def grid_jobs(env_ids: Sequence[str], levels: Sequence[str], policies: Sequence[str],
-              seeds: int) -> list[tuple[str, str, int, str]]:
+def grid_jobs(
+    env_ids: Sequence[str], levels: Sequence[str], policies: Sequence[str], seeds: int
+) -> list[tuple[str, str, int, str]]:
     """Every ``(env_id, policy, seed, level)`` of the grid, seeds ``0 .. seeds-1``."""
-    return [(env_id, policy, seed, level) for env_id in env_ids for level in levels for policy in policies
-            for seed in range(seeds)]
+    return [
+        (env_id, policy, seed, level)
+        for env_id in env_ids
+        for level in levels
+        for policy in policies
+        for seed in range(seeds)
+    ]
 
 
-def measure(env_ids: Sequence[str] | None = None, levels: Sequence[str] = GRID_LEVELS,
-            policies: Sequence[str] = GRID_POLICIES, seeds: int = 3, workers: int = 1) -> dict[str, Any]:
+def measure(
+    env_ids: Sequence[str] | None = None,
+    levels: Sequence[str] = GRID_LEVELS,
+    policies: Sequence[str] = GRID_POLICIES,
+    seeds: int = 3,
+    workers: int = 1,
+) -> dict[str, Any]:
     """The pinned cases of every id and the grid's episodes, measured in this process (and its workers).
 
     Returns:
@@ -90,8 +102,12 @@ def measure(env_ids: Sequence[str] | None = None, levels: Sequence[str] = GRID_L
             grid = dict(pool.map(_episode, jobs, chunksize=1))
     else:
         grid = dict(map(_episode, jobs))
-    return {"format": FORMAT, "platform": pins.platform_record(),
-            "pins": {env_id: pins.measure_id(env_id) for env_id in ids}, "grid": grid}
+    return {
+        "format": FORMAT,
+        "platform": pins.platform_record(),
+        "pins": {env_id: pins.measure_id(env_id) for env_id in ids},
+        "grid": grid,
+    }
 
 
 def read(path: Path) -> dict[str, Any]:
@@ -129,8 +145,13 @@ def grid_rows(here: dict[str, Any], there: dict[str, Any]) -> list[dict[str, Any
     rows = []
     for (env_id, level, policy), keys in cells.items():
         a, b = [here["grid"][k] for k in keys], [there["grid"][k] for k in keys]
-        row = {"env": env_id, "level": level, "policy": policy, "episodes": len(keys),
-               "identical": sum(x == y for x, y in zip(a, b))}
+        row = {
+            "env": env_id,
+            "level": level,
+            "policy": policy,
+            "episodes": len(keys),
+            "identical": sum(x == y for x, y in zip(a, b)),
+        }
         for name in GRID_FIGURES:
             row[f"{name}_here"] = _mean([float(x[name]) for x in a if x.get(name) is not None])
             row[f"{name}_there"] = _mean([float(y[name]) for y in b if y.get(name) is not None])
@@ -164,26 +185,36 @@ def report(here: dict[str, Any], there: dict[str, Any], pin_data: dict[str, Any]
     """The report in Markdown, and whether anything moved (a pinned figure in the candidate, or a grid episode)."""
     changes = pin_changes(there, pin_data)
     rows = grid_rows(here, there)
-    lines = [f"- here: {platform_line(here['platform'])}",
-             f"- candidate: {platform_line(there['platform'])}",
-             f"- pins written with: {platform_line(pin_data.get('platform', {}))}"]
+    lines = [
+        f"- here: {platform_line(here['platform'])}",
+        f"- candidate: {platform_line(there['platform'])}",
+        f"- pins written with: {platform_line(pin_data.get('platform', {}))}",
+    ]
     mismatch = pins.engine_problem(pin_data, there["platform"], who="the candidate")
     if mismatch:
         lines.append(f"- {mismatch}")
     lines += ["", "## The pinned episodes in the candidate", ""]
     for env_id, moved in changes.items():
-        shown = "; ".join(moved[:pins.SHOWN]) + (f" and {len(moved) - pins.SHOWN} more" if len(moved) > pins.SHOWN
-                                                 else "")
+        shown = "; ".join(moved[: pins.SHOWN]) + (
+            f" and {len(moved) - pins.SHOWN} more" if len(moved) > pins.SHOWN else ""
+        )
         lines.append(f"- {env_id}: " + (f"MOVED ({shown})" if moved else "as pinned"))
     if rows:
-        lines += ["", "## The grid: here vs candidate (means over the seeds)", "",
-                  "| env | level | policy | bit-identical | e3 RMS [N] here | candidate | change | success here | "
-                  "candidate |", "|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## The grid: here vs candidate (means over the seeds)",
+            "",
+            "| env | level | policy | bit-identical | e3 RMS [N] here | candidate | change | success here | "
+            "candidate |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
         for r in rows:
             change = _change(r["force_err_rms_n_here"], r["force_err_rms_n_there"])
-            lines.append(f"| {r['env']} | {r['level']} | {r['policy']} | {r['identical']}/{r['episodes']} | "
-                         f"{_g(r['force_err_rms_n_here'])} | {_g(r['force_err_rms_n_there'])} | {change} | "
-                         f"{_g(r['success_here'])} | {_g(r['success_there'])} |")
+            lines.append(
+                f"| {r['env']} | {r['level']} | {r['policy']} | {r['identical']}/{r['episodes']} | "
+                f"{_g(r['force_err_rms_n_here'])} | {_g(r['force_err_rms_n_there'])} | {change} | "
+                f"{_g(r['success_here'])} | {_g(r['success_there'])} |"
+            )
     moved_any = any(changes.values()) or any(r["identical"] < r["episodes"] for r in rows)
     return "\n".join(lines), moved_any
 
@@ -192,8 +223,9 @@ def _requirement_name(req: str) -> str:
     return re.split(r"[\s<>=!~;\[]", req.strip(), maxsplit=1)[0].lower().replace("_", "-")
 
 
-def candidate_requirements(dependencies: Sequence[str], lift: Sequence[str] = (),
-                           extra: Sequence[str] = ()) -> list[str]:
+def candidate_requirements(
+    dependencies: Sequence[str], lift: Sequence[str] = (), extra: Sequence[str] = ()
+) -> list[str]:
     """The project's dependencies for the candidate: a ``lift`` package loses its version bounds (pip then takes
     its newest release), an ``extra`` requirement replaces the project's own for its package."""
     lifted = {name.lower().replace("_", "-") for name in lift}
@@ -218,8 +250,10 @@ def project_dependencies(root: Path = REPO) -> list[str]:
         with open(root / "pyproject.toml", "rb") as f:
             return list(tomllib.load(f)["project"]["dependencies"])
     except (OSError, KeyError, ValueError) as exc:
-        raise ValueError(f"{root}: no readable pyproject.toml with [project] dependencies ({type(exc).__name__}): "
-                         f"run the drift check from the repository's root") from None
+        raise ValueError(
+            f"{root}: no readable pyproject.toml with [project] dependencies ({type(exc).__name__}): "
+            f"run the drift check from the repository's root"
+        ) from None
 
 
 def build_candidate(venv: Path, requirements: Sequence[str], root: Path = REPO) -> Path:
@@ -232,8 +266,10 @@ def build_candidate(venv: Path, requirements: Sequence[str], root: Path = REPO) 
     python = venv / "bin" / "python"
     if not python.exists():
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    steps = [[str(python), "-m", "pip", "install", "-q", "--upgrade", "--upgrade-strategy", "eager", *requirements],
-             [str(python), "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", str(root)]]
+    steps = [
+        [str(python), "-m", "pip", "install", "-q", "--upgrade", "--upgrade-strategy", "eager", *requirements],
+        [str(python), "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", str(root)],
+    ]
     for cmd in steps:
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
@@ -243,15 +279,24 @@ def build_candidate(venv: Path, requirements: Sequence[str], root: Path = REPO) 
 
 
 def _measure_args(args: argparse.Namespace) -> list[str]:
-    out = ["--seeds", str(args.seeds), "--workers", str(args.workers), "--levels", *args.levels,
-           "--policies", *args.policies]
+    out = [
+        "--seeds",
+        str(args.seeds),
+        "--workers",
+        str(args.workers),
+        "--levels",
+        *args.levels,
+        "--policies",
+        *args.policies,
+    ]
     return out + (["--env", *args.env] if args.env else [])
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point (module docstring)."""
-    parser = argparse.ArgumentParser(prog="python -m fpgym.tools.drift", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m fpgym.tools.drift", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command")
 
     def grid_options(p: argparse.ArgumentParser) -> None:
@@ -262,10 +307,21 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="episode processes")
 
     grid_options(parser)
-    parser.add_argument("--lift", nargs="*", default=[], metavar="PACKAGE",
-                        help="drop these dependencies' version bounds in the candidate (e.g. mujoco)")
-    parser.add_argument("--with", dest="extra", nargs="*", default=[], metavar="REQUIREMENT",
-                        help="requirements that replace the project's own in the candidate (e.g. mujoco==4.2.0)")
+    parser.add_argument(
+        "--lift",
+        nargs="*",
+        default=[],
+        metavar="PACKAGE",
+        help="drop these dependencies' version bounds in the candidate (e.g. mujoco)",
+    )
+    parser.add_argument(
+        "--with",
+        dest="extra",
+        nargs="*",
+        default=[],
+        metavar="REQUIREMENT",
+        help="requirements that replace the project's own in the candidate (e.g. mujoco==4.2.0)",
+    )
     parser.add_argument("--venv", type=Path, default=None, help="the candidate environment (made if missing)")
     parser.add_argument("--file", type=Path, default=pins.PIN_FILE, help="the pin file")
     parser.add_argument("--out", type=Path, default=None, help="also write the report here (Markdown)")
@@ -294,11 +350,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f"candidate environment {venv}: {' '.join(reqs)}", file=sys.stderr)
             python = build_candidate(venv, reqs)
             there_file, here_file = Path(tmp) / "candidate.json", Path(tmp) / "here.json"
-            done = subprocess.run([str(python), "-m", "fpgym.tools.drift", "measure", "--out", str(there_file),
-                                   *_measure_args(args)], cwd=tmp, capture_output=True, text=True)
+            done = subprocess.run(
+                [str(python), "-m", "fpgym.tools.drift", "measure", "--out", str(there_file), *_measure_args(args)],
+                cwd=tmp,
+                capture_output=True,
+                text=True,
+            )
             if done.returncode != 0:
-                raise RuntimeError(f"the candidate's measurement failed: "
-                                   f"{(done.stderr.strip().splitlines() or ['?'])[-1]}")
+                raise RuntimeError(
+                    f"the candidate's measurement failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}"
+                )
             here = measure(args.env, args.levels, args.policies, args.seeds, args.workers)
             here_file.write_text(json.dumps(here, allow_nan=False), encoding="utf-8")
             text, moved = report(here, read(there_file), pin_data)

@@ -31,8 +31,15 @@ def main() -> None:
     import numpy as np
     import robosuite as suite
 
-    env = suite.make("Wipe", robots="Panda", has_renderer=False, has_offscreen_renderer=False,
-                     use_camera_obs=False, reward_shaping=True, hard_reset=False)
+    env = suite.make(
+        "Wipe",
+        robots="Panda",
+        has_renderer=False,
+        has_offscreen_renderer=False,
+        use_camera_obs=False,
+        reward_shaping=True,
+        hard_reset=False,
+    )
     low, _ = env.action_spec
     zero = np.zeros_like(low)
     best = 0.0
@@ -47,9 +54,19 @@ def main() -> None:
             if done:
                 break
         best = max(best, steps / env.control_freq / (time.process_time() - t0))
-    print(json.dumps({"env": "robosuite Wipe (Panda, OSC, zero action)", "rtf": best, "steps": steps,
-                      "control_hz": float(env.control_freq), "timestep_s": float(env.sim.model.opt.timestep),
-                      "robosuite": suite.__version__, "mujoco": mujoco.__version__}))
+    print(
+        json.dumps(
+            {
+                "env": "robosuite Wipe (Panda, OSC, zero action)",
+                "rtf": best,
+                "steps": steps,
+                "control_hz": float(env.control_freq),
+                "timestep_s": float(env.sim.model.opt.timestep),
+                "robosuite": suite.__version__,
+                "mujoco": mujoco.__version__,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -103,8 +103,9 @@ def tolerance(pins: dict[str, Any], platform: dict[str, Any] | None = None) -> t
     return (REL_TOL, ABS_TOL) if same_platform(pins, platform) else (PORTABLE_REL_TOL, PORTABLE_ABS_TOL)
 
 
-def differences(pinned: dict[str, Any], measured: dict[str, Any], rel_tol: float = REL_TOL,
-                abs_tol: float = ABS_TOL) -> list[str]:
+def differences(
+    pinned: dict[str, Any], measured: dict[str, Any], rel_tol: float = REL_TOL, abs_tol: float = ABS_TOL
+) -> list[str]:
     """The figures that differ beyond the tolerance, each as ``name pinned -> measured``."""
     out = []
     for key in sorted(set(pinned) | set(measured)):
@@ -125,16 +126,21 @@ def bump_hint(env_id: str) -> str:
     name, version = split_version(env_id)
     file = next((spec["file"] for spec in load_specs() if spec["id"] == env_id), f"{name.split('/')[-1]}.toml")
     bumped = f"{name}-v{version + 1}"
-    return (f"a change to its dynamics, reward, observation or success rule bumps its version: rename envs/{file} "
-            f"to envs/{bumped.split('/')[-1]}.toml with id = \"{bumped}\", then pin it with "
-            f"`python -m fpgym.tools.pins --write`; a change that is none of these: re-pin it with "
-            f"`python -m fpgym.tools.pins --repin {env_id}` and justify that in CHANGELOG.md (docs/versioning.md)")
+    return (
+        f"a change to its dynamics, reward, observation or success rule bumps its version: rename envs/{file} "
+        f'to envs/{bumped.split("/")[-1]}.toml with id = "{bumped}", then pin it with '
+        f"`python -m fpgym.tools.pins --write`; a change that is none of these: re-pin it with "
+        f"`python -m fpgym.tools.pins --repin {env_id}` and justify that in CHANGELOG.md (docs/versioning.md)"
+    )
 
 
 def platform_record() -> dict[str, str]:
     """Where pins are written (a failure on another platform may be its rounding, not a change)."""
-    out = {"machine": platform.machine(), "processor": platform.processor() or "unknown",
-           "python": platform.python_version()}
+    out = {
+        "machine": platform.machine(),
+        "processor": platform.processor() or "unknown",
+        "python": platform.python_version(),
+    }
     for name in ("mujoco", "numpy", "numba", "pin", "gymnasium"):
         try:
             out[name] = importlib.metadata.version(name)
@@ -170,8 +176,9 @@ def engine_minor(version: str) -> str:
     return ".".join(version.split(".")[:2])
 
 
-def engine_problem(pins: dict[str, Any], platform: dict[str, Any] | None = None,
-                   who: str = "this environment") -> str | None:
+def engine_problem(
+    pins: dict[str, Any], platform: dict[str, Any] | None = None, who: str = "this environment"
+) -> str | None:
     """One line when ``platform`` (default: this process's; ``who`` names it) runs another MuJoCo minor version than
     the pins were written with, naming both and what to do; ``None`` when they match.
 
@@ -184,15 +191,21 @@ def engine_problem(pins: dict[str, Any], platform: dict[str, Any] | None = None,
     minor = engine_minor(there)
     major, _, low = minor.partition(".")
     upper = f"{major}.{int(low) + 1}" if low.isdigit() else "?"
-    return (f"{who} runs MuJoCo {here}, but the pins were written with MuJoCo {there}: the pinned figures hold for "
-            f"MuJoCo {minor}.x only (pyproject.toml). Install it (`pip install \"mujoco>={minor},<{upper}\"`), or, to "
-            f"adopt {engine_minor(here)}, report what it moves with "
-            f"`python -m fpgym.tools.drift --with mujoco=={here}` "
-            f"and follow docs/versioning.md, \"Engine versions\"")
+    return (
+        f"{who} runs MuJoCo {here}, but the pins were written with MuJoCo {there}: the pinned figures hold for "
+        f'MuJoCo {minor}.x only (pyproject.toml). Install it (`pip install "mujoco>={minor},<{upper}"`), or, to '
+        f"adopt {engine_minor(here)}, report what it moves with "
+        f"`python -m fpgym.tools.drift --with mujoco=={here}` "
+        f'and follow docs/versioning.md, "Engine versions"'
+    )
 
 
-def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] | None = None,
-             platform: dict[str, Any] | None = None) -> list[str]:
+def check_id(
+    env_id: str,
+    pins: dict[str, Any],
+    measured: list[dict[str, Any]] | None = None,
+    platform: dict[str, Any] | None = None,
+) -> list[str]:
     """What is wrong with one id's pin, one line each (empty: it holds).
 
     Args:
@@ -211,8 +224,10 @@ def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] |
     for case in measured if measured is not None else measure_id(env_id):
         key = (case["seed"], case["level"])
         if key not in cases:
-            problems.append(f"{env_id}: no pin for seed {key[0]} at level {key[1]!r} (the cases changed): "
-                            f"`python -m fpgym.tools.pins --repin {env_id}`")
+            problems.append(
+                f"{env_id}: no pin for seed {key[0]} at level {key[1]!r} (the cases changed): "
+                f"`python -m fpgym.tools.pins --repin {env_id}`"
+            )
             continue
         diff = differences(cases[key], case["figures"], rel_tol, abs_tol)
         if diff:
@@ -220,14 +235,19 @@ def check_id(env_id: str, pins: dict[str, Any], measured: list[dict[str, Any]] |
             where = pins.get("platform", {})
             mismatch = engine_problem(pins, platform)
             cause = f"{mismatch}; otherwise " if mismatch else ""
-            problems.append(f"{env_id}, seed {key[0]} at level {key[1]!r}: the expert's scorecard changed "
-                            f"({'; '.join(diff[:SHOWN])}{more}): {cause}{bump_hint(env_id)}. Pinned on "
-                            f"{where.get('machine', '?')} with mujoco {where.get('mujoco', '?')}, numpy "
-                            f"{where.get('numpy', '?')}, numba {where.get('numba', '?')}"
-                            + ("" if same_platform(pins, platform) else
-                               f" (here: another platform, compared to relative {rel_tol:g}: "
-                               + ", ".join(f"{k} {v}" for k, v in platform.items() if k in PLATFORM_KEYS)
-                               + ")"))
+            problems.append(
+                f"{env_id}, seed {key[0]} at level {key[1]!r}: the expert's scorecard changed "
+                f"({'; '.join(diff[:SHOWN])}{more}): {cause}{bump_hint(env_id)}. Pinned on "
+                f"{where.get('machine', '?')} with mujoco {where.get('mujoco', '?')}, numpy "
+                f"{where.get('numpy', '?')}, numba {where.get('numba', '?')}"
+                + (
+                    ""
+                    if same_platform(pins, platform)
+                    else f" (here: another platform, compared to relative {rel_tol:g}: "
+                    + ", ".join(f"{k} {v}" for k, v in platform.items() if k in PLATFORM_KEYS)
+                    + ")"
+                )
+            )
     return problems
 
 
@@ -244,10 +264,14 @@ def write_pins(path: Path, env_ids: list[str], data: dict[str, Any]) -> list[str
     for env_id in env_ids:
         data["pins"][env_id] = {"cases": measure_id(env_id)}
         done.append(f"pinned {env_id}")
-    out = {"about": "The expert's scorecard and return per env id and version (fpgym.tools.pins; "
-                    "docs/versioning.md). Written by `python -m fpgym.tools.pins --write`; never edit by hand.",
-           "fpgym_version": fpgym.__version__, "tolerance": {"rel": REL_TOL, "abs": ABS_TOL},
-           "platform": platform_record(), "pins": dict(sorted(data["pins"].items()))}
+    out = {
+        "about": "The expert's scorecard and return per env id and version (fpgym.tools.pins; "
+        "docs/versioning.md). Written by `python -m fpgym.tools.pins --write`; never edit by hand.",
+        "fpgym_version": fpgym.__version__,
+        "tolerance": {"rel": REL_TOL, "abs": ABS_TOL},
+        "platform": platform_record(),
+        "pins": dict(sorted(data["pins"].items())),
+    }
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(out, indent=1, allow_nan=False) + "\n", encoding="utf-8")

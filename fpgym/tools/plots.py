@@ -54,8 +54,9 @@ def phase_changes(t: np.ndarray, phases: np.ndarray) -> list[tuple[float, str]]:
 Panel = tuple[np.ndarray, np.ndarray, str] | tuple[np.ndarray, np.ndarray, str, list[str]]
 
 
-def errors_figure(panels: list[Panel], path: str, title: str = "",
-                  phases: list[tuple[float, str]] | None = None) -> str:
+def errors_figure(
+    panels: list[Panel], path: str, title: str = "", phases: list[tuple[float, str]] | None = None
+) -> str:
     """Stacked time series sharing the time axis: ``panels`` = [(t, y, ylabel[, line labels]), ...] (a 2-D ``y``
     draws one line per column: give its labels, or they are numbered), with the task's phase changes as
     labelled vertical lines; returns ``path``."""
@@ -74,8 +75,16 @@ def errors_figure(panels: list[Panel], path: str, title: str = "",
         for tk, ph in phases or ():
             ax.axvline(tk, color="0.5", lw=0.8, ls=":")
             if n == 0:
-                ax.annotate(ph, (tk, 1.0), xycoords=("data", "axes fraction"), fontsize=7, rotation=90, va="top",
-                            ha="right", color="0.35")
+                ax.annotate(
+                    ph,
+                    (tk, 1.0),
+                    xycoords=("data", "axes fraction"),
+                    fontsize=7,
+                    rotation=90,
+                    va="top",
+                    ha="right",
+                    color="0.35",
+                )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
@@ -103,9 +112,14 @@ def episode_figure(traces: dict[str, np.ndarray], path: str, title: str = "") ->
     )
 
 
-def learning_curves_figure(curves: dict[str, list[dict[str, float]]], path: str, expert: float | None = None,
-                           key: str = "force_err_rms_n", ylabel: str = "e3 RMS of the training episodes [N]",
-                           title: str = "") -> str:
+def learning_curves_figure(
+    curves: dict[str, list[dict[str, float]]],
+    path: str,
+    expert: float | None = None,
+    key: str = "force_err_rms_n",
+    ylabel: str = "e3 RMS of the training episodes [N]",
+    title: str = "",
+) -> str:
     """Learning curves: per label (a method), one line per training run (its ``learning_curve.csv`` rows), the
     expert's level as a dashed line; returns ``path``."""
     plt = _pyplot()

@@ -63,8 +63,9 @@ def _rss_mb() -> float:
     return float("nan")  # pragma: no cover - not Linux
 
 
-def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwargs: dict[str, Any] | None = None,
-            seed: int = 0) -> dict[str, Any]:
+def measure(
+    env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwargs: dict[str, Any] | None = None, seed: int = 0
+) -> dict[str, Any]:
     """The single-process figures of one id (see the module docstring)."""
     import gymnasium as gym
     import mujoco
@@ -138,8 +139,7 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
                 obs, _ = e.reset(seed=seed)
         return n_env / (time.process_time() - t0), spent * 1e-3 / n_env
 
-    runs: dict[str, list[float]] = {"raw": [], "zero": [], "expert": [], "residual": [], "expert_us": [],
-                                    "replay": []}
+    runs: dict[str, list[float]] = {"raw": [], "zero": [], "expert": [], "residual": [], "expert_us": [], "replay": []}
     for _ in range(repeats):
         runs["raw"].append(raw())
         runs["replay"].append(replay())
@@ -185,8 +185,9 @@ def measure(env_id: str, physics_steps: int = 20_000, repeats: int = 5, env_kwar
     }
 
 
-def worker_throughput(env_id: str, episodes: int = 6, env_kwargs: dict[str, Any] | None = None,
-                      repeats: int = 2) -> dict[str, float]:
+def worker_throughput(
+    env_id: str, episodes: int = 6, env_kwargs: dict[str, Any] | None = None, repeats: int = 2
+) -> dict[str, float]:
     """``evaluate.py``'s expert episodes per wall-clock second with 1 and 2 local workers (the process pool's
     start-up included), the same seeds; the runs interleaved, best of ``repeats`` each."""
     from fpgym.eval.runner import run_jobs
@@ -234,8 +235,12 @@ def training_throughput(env_id: str, steps: int = 3000, warmup: int = 600) -> di
         model.learn(steps, reset_num_timesteps=False)
         rate = steps / (time.perf_counter() - t0)
         venv.close()
-    return {"env": env_id, "train_policy_steps_per_s": rate, "env_policy_steps_per_s": env_rate,
-            "policy_period": cfg.policy_period}
+    return {
+        "env": env_id,
+        "train_policy_steps_per_s": rate,
+        "env_policy_steps_per_s": env_rate,
+        "policy_period": cfg.policy_period,
+    }
 
 
 def expert_rtf(env_id: str, episodes: int = 1, seed: int = 0) -> float:
@@ -281,8 +286,13 @@ def model_vs_expert(run: str, repeats: int = 3, seed: int = 1) -> dict[str, Any]
             t0 = time.perf_counter()
             rollout(spec.env, policy, seed, kwargs)
             best[name] = min(best[name], time.perf_counter() - t0)
-    return {"env": spec.env, "run": run, "expert_episode_s": best["expert"], "model_episode_s": best["model"],
-            "ratio": best["model"] / best["expert"]}
+    return {
+        "env": spec.env,
+        "run": run,
+        "expert_episode_s": best["expert"],
+        "model_episode_s": best["model"],
+        "ratio": best["model"] / best["expert"],
+    }
 
 
 def side_by_side(peer_python: str, env_id: str = "fpgym/PumaPolish-v0", rounds: int = 3) -> dict[str, Any]:
@@ -297,14 +307,19 @@ def side_by_side(peer_python: str, env_id: str = "fpgym/PumaPolish-v0", rounds: 
         if proc.returncode != 0:
             raise RuntimeError(f"side-by-side run of {env_id} failed:\n{proc.stderr}")
         ours.append(float(proc.stdout.strip().splitlines()[-1]))
-        proc = subprocess.run([peer_python, peer_script, "--repeats", "1"], capture_output=True, text=True,
-                              check=False)
+        proc = subprocess.run([peer_python, peer_script, "--repeats", "1"], capture_output=True, text=True, check=False)
         if proc.returncode != 0:
             raise RuntimeError(f"the peer ({peer_python} {peer_script}) failed:\n{proc.stderr[-2000:]}")
         info = json.loads(proc.stdout.strip().splitlines()[-1])
         peer.append(float(info["rtf"]))
-    return {"env": env_id, "rtf": max(ours), "peer": info, "peer_rtf": max(peer), "ratio": max(ours) / max(peer),
-            "rounds": rounds}
+    return {
+        "env": env_id,
+        "rtf": max(ours),
+        "peer": info,
+        "peer_rtf": max(peer),
+        "ratio": max(ours) / max(peer),
+        "rounds": rounds,
+    }
 
 
 def machine() -> dict[str, Any]:
@@ -345,20 +360,27 @@ def machine() -> dict[str, Any]:
 
 
 def _child(env_id: str, physics_steps: int, repeats: int, env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    code = ("import json, sys; from fpgym.tools.speed import measure; "
-            "print(json.dumps(measure(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4]))))")
-    proc = subprocess.run([sys.executable, "-c", code, env_id, str(physics_steps), str(repeats), json.dumps(env_kwargs)],
-                          capture_output=True, text=True, check=False)
+    code = (
+        "import json, sys; from fpgym.tools.speed import measure; "
+        "print(json.dumps(measure(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4]))))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code, env_id, str(physics_steps), str(repeats), json.dumps(env_kwargs)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"benchmark of {env_id} failed:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def _training_child(env_id: str, steps: int) -> dict[str, Any]:
-    code = ("import json, sys; from fpgym.tools.speed import training_throughput; "
-            "print(json.dumps(training_throughput(sys.argv[1], int(sys.argv[2]), min(600, int(sys.argv[2])))))")
-    proc = subprocess.run([sys.executable, "-c", code, env_id, str(steps)], capture_output=True, text=True,
-                          check=False)
+    code = (
+        "import json, sys; from fpgym.tools.speed import training_throughput; "
+        "print(json.dumps(training_throughput(sys.argv[1], int(sys.argv[2]), min(600, int(sys.argv[2])))))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, env_id, str(steps)], capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise RuntimeError(f"training benchmark of {env_id} failed:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -366,33 +388,48 @@ def _training_child(env_id: str, steps: int) -> dict[str, Any]:
 
 def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
     """The README's table of :func:`run`'s results, with the machine and a line per target."""
-    head = ("| id | physics dt / control dt | raw `mj_step` [steps/s] | zero action [env steps/s] | ratio zero/raw "
-            "| expert [env steps/s] | expert RTF | physics alone on the expert's path, RTF | expert [µs/step] "
-            "| Residual [env steps/s] | Residual/expert | peak RSS (imports) [MB] "
-            "| evaluate.py 1 → 2 workers [episodes/s] |")
+    head = (
+        "| id | physics dt / control dt | raw `mj_step` [steps/s] | zero action [env steps/s] | ratio zero/raw "
+        "| expert [env steps/s] | expert RTF | physics alone on the expert's path, RTF | expert [µs/step] "
+        "| Residual [env steps/s] | Residual/expert | peak RSS (imports) [MB] "
+        "| evaluate.py 1 → 2 workers [episodes/s] |"
+    )
     lines = [head, "|" + "---|" * 13]
     for r in results:
         w = r.get("workers", {})
-        workers = (f"{w['episodes_per_s_1']:.2f} → {w['episodes_per_s_2']:.2f} ({w['speedup_2_vs_1']:.2f}×; "
-                   f"{w.get('episodes', '?')} ep.)" if w else "–")
+        workers = (
+            f"{w['episodes_per_s_1']:.2f} → {w['episodes_per_s_2']:.2f} ({w['speedup_2_vs_1']:.2f}×; "
+            f"{w.get('episodes', '?')} ep.)"
+            if w
+            else "–"
+        )
         setting = "".join(f", {k}={v}" for k, v in r["env_kwargs"].items())
         lines.append(
-            f"| {r['env'].removeprefix('fpgym/')}{setting} | {r['timestep_s'] * 1e3:g} ms / {r['control_dt_s'] * 1e3:g} ms "
+            f"| {r['env'].removeprefix('fpgym/')}{setting} "
+            f"| {r['timestep_s'] * 1e3:g} ms / {r['control_dt_s'] * 1e3:g} ms "
             f"| {r['raw_physics_steps_per_s']:,.0f} | {r['zero_env_steps_per_s']:,.0f} | {r['ratio_zero_vs_raw']:.2f} "
-            f"| {r['expert_env_steps_per_s']:,.0f} | {r['rtf_expert']:.1f}× | {r['rtf_physics_on_expert_trajectory']:.1f}× "
+            f"| {r['expert_env_steps_per_s']:,.0f} | {r['rtf_expert']:.1f}× "
+            f"| {r['rtf_physics_on_expert_trajectory']:.1f}× "
             f"| {r['expert_us_per_step']:.0f} "
             f"| {r['residual_env_steps_per_s']:,.0f} | {r['ratio_residual_vs_expert']:.2f} "
             f"| {r['rss_peak_mb']:.0f} ({r['rss_imports_mb']:.0f}) | {workers} |"
         )
-    lines += ["", "Per control step, with the expert in the loop [µs] (physics: replayed alone along the expert's "
-              "trajectory; env: the rest of `env.step`; Residual: what its wrapper adds):", "",
-              "| id | physics | env | expert | Residual wrapper | total (expert loop) | expert RTF |", "|" + "---|" * 7]
+    lines += [
+        "",
+        "Per control step, with the expert in the loop [µs] (physics: replayed alone along the expert's "
+        "trajectory; env: the rest of `env.step`; Residual: what its wrapper adds):",
+        "",
+        "| id | physics | env | expert | Residual wrapper | total (expert loop) | expert RTF |",
+        "|" + "---|" * 7,
+    ]
     for r in results:
         sp = r["split_us"]
         setting = "".join(f", {k}={v}" for k, v in r["env_kwargs"].items())
         total = sp["physics"] + sp["env"] + sp["expert"]
-        lines.append(f"| {r['env'].removeprefix('fpgym/')}{setting} | {sp['physics']:.1f} | {sp['env']:.1f} "
-                     f"| {sp['expert']:.1f} | {sp['wrapper']:.1f} | {total:.1f} | {r['rtf_expert']:.1f}× |")
+        lines.append(
+            f"| {r['env'].removeprefix('fpgym/')}{setting} | {sp['physics']:.1f} | {sp['env']:.1f} "
+            f"| {sp['expert']:.1f} | {sp['wrapper']:.1f} | {total:.1f} | {r['rtf_expert']:.1f}× |"
+        )
     cores = info.get("physical_cores")
     lines += [
         "",
@@ -406,14 +443,20 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
         ("2 workers vs 1", f"≥ {TARGET_SPEEDUP}×", "speedup_2_vs_1", TARGET_SPEEDUP, "{:.2f}×"),
     ]
     for label, target, key, bound, fmt in checks:
-        for title, group in (("defaults", [r for r in results if not r["env_kwargs"]]),
-                             ("other settings", [r for r in results if r["env_kwargs"]])):
+        for title, group in (
+            ("defaults", [r for r in results if not r["env_kwargs"]]),
+            ("other settings", [r for r in results if r["env_kwargs"]]),
+        ):
             rows = [r for r in group if key in r or key in r.get("workers", {})]
             if not rows:
                 continue
             value = {id(r): r.get(key, r.get("workers", {}).get(key)) for r in rows}
-            missed = [f"{r['env'].removeprefix('fpgym/')}{''.join(f', {k}={v}' for k, v in r['env_kwargs'].items())} "
-                      f"{fmt.format(value[id(r)])}" for r in rows if value[id(r)] < bound]
+            missed = [
+                f"{r['env'].removeprefix('fpgym/')}{''.join(f', {k}={v}' for k, v in r['env_kwargs'].items())} "
+                f"{fmt.format(value[id(r)])}"
+                for r in rows
+                if value[id(r)] < bound
+            ]
             line = f"- {label} {target}, {title}: {len(rows) - len(missed)}/{len(rows)} met"
             line += f" (missed: {'; '.join(missed)})" if missed else ""
             if key == "speedup_2_vs_1" and (cores or 0) < 2:
@@ -422,8 +465,15 @@ def markdown(results: list[dict[str, Any]], info: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def run(env_ids: list[str], physics_steps: int, repeats: int, episodes: int,
-        extra: dict[str, Any] | None = None, extra_for: str = "", progress: bool = True) -> list[dict[str, Any]]:
+def run(
+    env_ids: list[str],
+    physics_steps: int,
+    repeats: int,
+    episodes: int,
+    extra: dict[str, Any] | None = None,
+    extra_for: str = "",
+    progress: bool = True,
+) -> list[dict[str, Any]]:
     """Measures every id (each in a child process), then its worker throughput; one result per id with its
     defaults, and one more with the ``extra`` kwargs for the ids ``extra_for`` names (``"drives"``: the PUMA ids,
     ``"link"``: the IRB140 ids, or one id; empty: every id)."""
@@ -449,30 +499,55 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", nargs="+", default=["all"], help="ids, or 'all' (default)")
-    parser.add_argument("--physics-steps", type=int, default=20_000,
-                        help="physics steps per loop at least (whole expert episodes)")
+    parser.add_argument(
+        "--physics-steps", type=int, default=20_000, help="physics steps per loop at least (whole expert episodes)"
+    )
     parser.add_argument("--repeats", type=int, default=5, help="interleaved runs of each loop (best reported)")
-    parser.add_argument("--episodes", type=int, default=6,
-                        help="episodes per worker-throughput run, at least (more for short episodes; 0: skip)")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults")
-    parser.add_argument("--set-for", default="",
-                        help="only these ids get the --set row: drives (the PUMA's), link (the IRB140's) or one id")
-    parser.add_argument("--training", nargs="*", default=["fpgym/PumaPolish-v0"], metavar="ID",
-                        help="ids whose residual-SAC training throughput to measure (none: skip; needs the train extra)")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=6,
+        help="episodes per worker-throughput run, at least (more for short episodes; 0: skip)",
+    )
+    parser.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an extra row per id with these env kwargs (e.g. timestep=0.0002), besides the defaults",
+    )
+    parser.add_argument(
+        "--set-for",
+        default="",
+        help="only these ids get the --set row: drives (the PUMA's), link (the IRB140's) or one id",
+    )
+    parser.add_argument(
+        "--training",
+        nargs="*",
+        default=["fpgym/PumaPolish-v0"],
+        metavar="ID",
+        help="ids whose residual-SAC training throughput to measure (none: skip; needs the train extra)",
+    )
     parser.add_argument("--training-steps", type=int, default=3000, help="policy steps of each training measurement")
-    parser.add_argument("--peer-python", metavar="PATH",
-                        help="an interpreter with robosuite 1.5 (MuJoCo 3): adds the side-by-side row of "
-                        "PumaPolish-v0 with its expert against robosuite's Wipe (fpgym/tools/peer_robosuite.py)")
+    parser.add_argument(
+        "--peer-python",
+        metavar="PATH",
+        help="an interpreter with robosuite 1.5 (MuJoCo 3): adds the side-by-side row of "
+        "PumaPolish-v0 with its expert against robosuite's Wipe (fpgym/tools/peer_robosuite.py)",
+    )
     parser.add_argument("--peer-rounds", type=int, default=3, help="interleaved side-by-side rounds (best of each)")
-    parser.add_argument("--model", nargs="*", default=[], metavar="RUN",
-                        help="saved runs whose evaluation episode to time against the expert's (needs train)")
+    parser.add_argument(
+        "--model",
+        nargs="*",
+        default=[],
+        metavar="RUN",
+        help="saved runs whose evaluation episode to time against the expert's (needs train)",
+    )
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--markdown", help="write the table here")
     args = parser.parse_args(argv)
-    from fpgym.validation import parse_kwargs
-
     import fpgym
+    from fpgym.validation import parse_kwargs
 
     env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
     try:
@@ -484,43 +559,62 @@ def main(argv: list[str] | None = None) -> int:
     if args.training or args.model:  # measured in child processes: the extra is named here, before anything is measured
         from fpgym.extras import require_or_exit
 
-        require_or_exit(parser.prog, "train", "torch", "stable_baselines3",
-                        what="--training (give --training with no id to leave it out)" if args.training else "--model")
+        require_or_exit(
+            parser.prog,
+            "train",
+            "torch",
+            "stable_baselines3",
+            what="--training (give --training with no id to leave it out)" if args.training else "--model",
+        )
     results = run(env_ids, args.physics_steps, args.repeats, args.episodes, extra, args.set_for)
     info = machine()
     table = markdown(results, info)
     training = [_training_child(env_id, args.training_steps) for env_id in args.training]
     if training:
-        table += ("\n\n| id | residual SAC training [policy steps/s] | its env alone, zero residual [policy steps/s] "
-                  "| env steps per policy step |\n|---|---|---|---|\n")
-        table += "\n".join(f"| {t['env'].removeprefix('fpgym/')} | {t['train_policy_steps_per_s']:.0f} "
-                            f"| {t['env_policy_steps_per_s']:.0f} | {t['policy_period']} |" for t in training)
+        table += (
+            "\n\n| id | residual SAC training [policy steps/s] | its env alone, zero residual [policy steps/s] "
+            "| env steps per policy step |\n|---|---|---|---|\n"
+        )
+        table += "\n".join(
+            f"| {t['env'].removeprefix('fpgym/')} | {t['train_policy_steps_per_s']:.0f} "
+            f"| {t['env_policy_steps_per_s']:.0f} | {t['policy_period']} |"
+            for t in training
+        )
     models = [model_vs_expert(run, max(1, args.repeats)) for run in args.model]
     if models:
-        table += ("\n\n| saved model | env | its episode [s] | the expert's [s] | ratio (target ≤ "
-                  f"{TARGET_MODEL}×) |\n|---|---|---|---|---|\n")
-        table += "\n".join(f"| {m['run']} | {m['env'].removeprefix('fpgym/')} | {m['model_episode_s']:.2f} "
-                            f"| {m['expert_episode_s']:.2f} | {m['ratio']:.2f} "
-                            f"({'met' if m['ratio'] <= TARGET_MODEL else 'missed'}) |" for m in models)
+        table += (
+            "\n\n| saved model | env | its episode [s] | the expert's [s] | ratio (target ≤ "
+            f"{TARGET_MODEL}×) |\n|---|---|---|---|---|\n"
+        )
+        table += "\n".join(
+            f"| {m['run']} | {m['env'].removeprefix('fpgym/')} | {m['model_episode_s']:.2f} "
+            f"| {m['expert_episode_s']:.2f} | {m['ratio']:.2f} "
+            f"({'met' if m['ratio'] <= TARGET_MODEL else 'missed'}) |"
+            for m in models
+        )
     peer = side_by_side(args.peer_python, rounds=args.peer_rounds) if args.peer_python else None
     if peer is not None:
         p = peer["peer"]
-        table += ("\n\n| side by side (fresh processes, interleaved, best of "
-                  f"{peer['rounds']}) | real-time factor (simulated s per CPU s) |\n|---|---|\n"
-                  f"| {peer['env'].removeprefix('fpgym/')}, expert in the loop (MuJoCo {info['mujoco']}) "
-                  f"| {peer['rtf']:.1f}× |\n"
-                  f"| {p['env']}, robosuite {p['robosuite']}, MuJoCo {p['mujoco']}, {p['timestep_s'] * 1e3:g} ms "
-                  f"physics, {p['control_hz']:g} Hz | {peer['peer_rtf']:.1f}× |\n\n"
-                  f"- {peer['env'].removeprefix('fpgym/')} vs robosuite Wipe ≥ {TARGET_PEER}×: {peer['ratio']:.2f}× "
-                  f"({'met' if peer['ratio'] >= TARGET_PEER else 'missed'})")
+        table += (
+            "\n\n| side by side (fresh processes, interleaved, best of "
+            f"{peer['rounds']}) | real-time factor (simulated s per CPU s) |\n|---|---|\n"
+            f"| {peer['env'].removeprefix('fpgym/')}, expert in the loop (MuJoCo {info['mujoco']}) "
+            f"| {peer['rtf']:.1f}× |\n"
+            f"| {p['env']}, robosuite {p['robosuite']}, MuJoCo {p['mujoco']}, {p['timestep_s'] * 1e3:g} ms "
+            f"physics, {p['control_hz']:g} Hz | {peer['peer_rtf']:.1f}× |\n\n"
+            f"- {peer['env'].removeprefix('fpgym/')} vs robosuite Wipe ≥ {TARGET_PEER}×: {peer['ratio']:.2f}× "
+            f"({'met' if peer['ratio'] >= TARGET_PEER else 'missed'})"
+        )
     print(table)
     from fpgym.tools.outputs import prepare, wrote
 
     if args.json:
         with open(prepare(args.json), "w", encoding="utf-8") as f:
-            json.dump({"machine": info, "results": results, "training": training, "models": models,
-                       "side_by_side": peer}, f,
-                      indent=2)
+            json.dump(
+                {"machine": info, "results": results, "training": training, "models": models, "side_by_side": peer},
+                f,
+                indent=2,
+            )
         wrote(args.json)
     if args.markdown:
         with open(prepare(args.markdown), "w", encoding="utf-8") as f:

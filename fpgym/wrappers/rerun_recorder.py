@@ -77,22 +77,41 @@ class RerunRecorder(gym.Wrapper):
     def _log_static(self) -> None:
         rr, rec, base = self._rr, self.recording, self.env.unwrapped
         if len(base.path_points):
-            rec.log(self._path("world/reference_path"), rr.LineStrips3D([base.path_points], colors=[[30, 200, 80]]),
-                    static=True)
+            rec.log(
+                self._path("world/reference_path"),
+                rr.LineStrips3D([base.path_points], colors=[[30, 200, 80]]),
+                static=True,
+            )
         model, data = base.model, base.data
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "workpiece")
-        kinds = {kind: [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_type[g] == kind]
-                 for kind in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER)}
+        kinds = {
+            kind: [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_type[g] == kind]
+            for kind in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER)
+        }
         boxes, cylinders = kinds[mujoco.mjtGeom.mjGEOM_BOX], kinds[mujoco.mjtGeom.mjGEOM_CYLINDER]
         if boxes:  # the workpiece (a plate, or the block with the hole) at the start of the episode
-            rec.log(self._path("world/workpiece"),
-                    rr.Boxes3D(centers=data.geom_xpos[boxes], half_sizes=model.geom_size[boxes],
-                               quaternions=self._quats(boxes), colors=[[140, 150, 170]]), static=True)
+            rec.log(
+                self._path("world/workpiece"),
+                rr.Boxes3D(
+                    centers=data.geom_xpos[boxes],
+                    half_sizes=model.geom_size[boxes],
+                    quaternions=self._quats(boxes),
+                    colors=[[140, 150, 170]],
+                ),
+                static=True,
+            )
         if cylinders:  # a curved workpiece (its axis along the geom's z, as Rerun's)
-            rec.log(self._path("world/workpiece/cylinders"),
-                    rr.Cylinders3D(lengths=2 * model.geom_size[cylinders, 1], radii=model.geom_size[cylinders, 0],
-                                   centers=data.geom_xpos[cylinders], quaternions=self._quats(cylinders),
-                                   colors=[[140, 150, 170]]), static=True)
+            rec.log(
+                self._path("world/workpiece/cylinders"),
+                rr.Cylinders3D(
+                    lengths=2 * model.geom_size[cylinders, 1],
+                    radii=model.geom_size[cylinders, 0],
+                    centers=data.geom_xpos[cylinders],
+                    quaternions=self._quats(cylinders),
+                    colors=[[140, 150, 170]],
+                ),
+                static=True,
+            )
 
     def _quats(self, geoms: list[int]) -> list[Any]:
         """The geoms' orientations (Rerun quaternions, xyzw)."""
@@ -110,18 +129,25 @@ class RerunRecorder(gym.Wrapper):
         rec.set_time("step", sequence=self._step)
         for b in range(1, model.nbody):
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
-            rec.log(self._path(f"world/bodies/{name}"),
-                    rr.Transform3D(translation=data.xpos[b], mat3x3=data.xmat[b].reshape(3, 3)))
+            rec.log(
+                self._path(f"world/bodies/{name}"),
+                rr.Transform3D(translation=data.xpos[b], mat3x3=data.xmat[b].reshape(3, 3)),
+            )
         rec.log(self._path("world/arm"), rr.LineStrips3D([data.xpos[1:]], colors=[[230, 140, 40]]))
         plant = getattr(base, "plant", None)
         if plant is not None:
             self._tool_path.append(plant.tcp_position().copy())
-            rec.log(self._path("world/tool_path"), rr.LineStrips3D([np.array(self._tool_path)], colors=[[60, 120, 230]]))
+            rec.log(
+                self._path("world/tool_path"), rr.LineStrips3D([np.array(self._tool_path)], colors=[[60, 120, 230]])
+            )
             force, normal, _ = plant.contact_force()
             if normal > 0:
-                rec.log(self._path("world/contact_force"),
-                        rr.Arrows3D(origins=[plant.contact_point()], vectors=[FORCE_SCALE_M_PER_N * force],
-                                    colors=[[240, 40, 30]]))
+                rec.log(
+                    self._path("world/contact_force"),
+                    rr.Arrows3D(
+                        origins=[plant.contact_point()], vectors=[FORCE_SCALE_M_PER_N * force], colors=[[240, 40, 30]]
+                    ),
+                )
             else:
                 rec.log(self._path("world/contact_force"), rr.Clear(recursive=False))
             for j, current in enumerate(getattr(plant, "current", ())):  # DC-motor plants only
@@ -184,8 +210,9 @@ def optimize_rrd(path: str) -> bool:
     import subprocess
 
     tmp = path + ".optimized"
-    proc = subprocess.run([*rerun_command(), "rrd", "optimize", path, "-o", tmp], capture_output=True, text=True,
-                          check=False)
+    proc = subprocess.run(
+        [*rerun_command(), "rrd", "optimize", path, "-o", tmp], capture_output=True, text=True, check=False
+    )
     if proc.returncode != 0 or not os.path.isfile(tmp):
         if os.path.exists(tmp):
             os.remove(tmp)

@@ -45,7 +45,8 @@ GENERIC_KEYS = (
 )
 """The scorecard keys every task has (``nan`` where a robot or mode does not measure one)."""
 SCORECARD_KEYS = GENERIC_KEYS + tuple(dict.fromkeys(f for cls in TASKS.values() for f in cls.scorecard_fields))
-"""Every scorecard key: the generic ones, then the fields each task declares (:attr:`fpgym.tasks.base.Task.scorecard_fields`,
+"""Every scorecard key: the generic ones, then the fields each task declares
+(:attr:`fpgym.tasks.base.Task.scorecard_fields`,
 in registry order); the same names and units for every id (``docs/scorecard.md``)."""
 
 
