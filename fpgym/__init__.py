@@ -41,6 +41,7 @@ SUBMODULES = (
     "plant",
     "tasks",
     "interfaces",
+    "residual",
     "experts",
     "policies",
     "wrappers",
