@@ -14,7 +14,7 @@
 # these wrappers, writes the env's reward per episode to 0.monitor.csv). VecNormalize normalises observations
 # only (the residual features are in SI units). PUMA ids: with the wrist F/T sensor, as train.py's runs.
 # n_timesteps counts policy steps (10 env steps each).
-# Every setting below is a copy of the one defaults table, fpgym.residual.defaults (tests/test_residual_space.py
+# Every setting below is a copy of the one defaults table, fpgym.residual.defaults (tests/residual/test_residual_space.py
 # fails where a file and the table disagree). IRB140 ids: train.py's defaults for the 33 Hz link: the residual acts
 # at every link period in the expert's own terms (space "task": corrections of its force set point, position,
 # orientation and gains, docs/residual.md), at half that space's default authority, with a residual reward whose

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import os
 import subprocess
@@ -177,6 +178,21 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
                 str(out),
             )
     return out
+
+
+def part_test_module(name: str) -> ModuleType | None:
+    """The test module of a task or a robot, ``tests/<layer>/test_<name>.py`` wherever it is (``None``: it has
+    none), imported once under its name, as pytest imports it: where a part added after the first ones brings its
+    kwargs' checks (``KWARG_PROBES``, ``KWARG_BUILT``; docs/composition.md, "Adding a task")."""
+    module = f"test_{name}"
+    if module in sys.modules:
+        return sys.modules[module]
+    found = sorted(Path(__file__).resolve().parent.glob(f"*/{module}.py"))
+    if not found:
+        return None
+    if str(found[0].parent) not in sys.path:
+        sys.path.insert(0, str(found[0].parent))  # as pytest's prepend import mode does for the file's folder
+    return importlib.import_module(module)
 
 
 RAY_GROUP = "ray"

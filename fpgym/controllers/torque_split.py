@@ -224,7 +224,8 @@ class TorqueSplitController:
         13 × n coefficient rows ``c_i``. Expanding ``ε3 = x3 − x3d`` (x3 = Jn ω' + n̂*, x3d = Jn ωd' + n*d),
         ``Θ2 = a23 (n*d − n̂*)``, ``Θ3 = a32 ωd + a33 x3d − (x3d − x3d⁻)/dt`` and the correction
         ``(R/km)/ku [T + (Jt − Jn) ω'] + (L/km)/(ku dt) [ΔT + ΔH* ω' + (Jt − Jn) Δω']`` gives the coefficients
-        below; ``tests/test_controllers.py`` holds the map against the step-by-step form (:meth:`_nominal_law`
+        below; ``tests/controllers/test_controllers.py`` holds the map against the step-by-step form
+        (:meth:`_nominal_law`
         with :meth:`_correct`, ``fused = False``) for every option."""
         d1, d2, d3, d2en, d3en, jn, dt = self.d1, self.d2, self.d3, self.d2en, self.d3en, self.jn, self.dt
         a23, a32, a33 = self._a23_nominal, self._a32, self._a33

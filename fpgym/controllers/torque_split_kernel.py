@@ -8,14 +8,14 @@ with three Pinocchio calls and ≈ 50 small array operations:
   diagonal of the joint-space inertia (reflected rotor inertia included), recursive Newton–Euler inverse dynamics
   with gravity, and the tool's Jacobian in the local world-aligned frame — from the same placements and inertias
   the Pinocchio model is built of (:func:`geometry_table`), held to Pinocchio's ``crba``/``rnea``/
-  ``computeFrameJacobian`` to 1e-12 in ``tests/test_kernels.py``;
+  ``computeFrameJacobian`` to 1e-12 in ``tests/plant/test_kernels.py``;
 * the backward-difference motor acceleration, the load terms, the sensorless torque estimate, the normal-force
   loop of ``"ours"`` (least-squares force estimate, integral, the ``J⁻¹ S J`` projection with a 6 × 6 solve),
   law (16) with the correction unit (20) as the fused linear map, the memory for the next step, and (optionally)
   the normalised, clipped action.
 
 It reads and writes only arrays the controller allocated once (:class:`KernelBuffers`); nothing is allocated per
-step. ``tests/test_kernels.py`` holds its amplifier inputs to the NumPy path's to 1e-12 V over whole episodes.
+step. ``tests/plant/test_kernels.py`` holds its amplifier inputs to the NumPy path's to 1e-12 V over whole episodes.
 The law's coefficients come from :meth:`TorqueSplitController._nominal_law_coefficients` (the numbers the NumPy
 path's matrix is made of). Compiled on first use and cached on disk (``cache=True``: a few seconds once per
 machine, then a fraction of a second per process).

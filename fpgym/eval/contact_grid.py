@@ -2,7 +2,7 @@
 while the tool carries its load), and does the tool really lift?
 
 Behind ``baselines/contact_grid.py`` (the full grid of paths × forces × friction × durations, a table for the
-README) and ``tests/test_plant.py`` (a coarse grid). It reads the contact force at every physics step from the
+README) and ``tests/plant/test_plant.py`` (a coarse grid). It reads the contact force at every physics step from the
 plant's sensor history (:meth:`fpgym.plant.base.ScenePlant.period_force_samples`).
 """
 

@@ -9,7 +9,7 @@ within 10 % of the target (and success) on every cell.
   noisier sensors): that is where a learned correction has room, and a privileged controller shows that success
   stays reachable there (``fpgym.experts``, ``privileged=True``).
 
-Behind ``baselines/expert_range.py`` (the full grids, tables for the README) and ``tests/test_expert_range.py``
+Behind ``baselines/expert_range.py`` (the full grids, tables for the README) and ``tests/eval/test_expert_range.py``
 (coarse grids).
 """
 

@@ -1,6 +1,6 @@
 """Compiled per-period pass of the PUMA's robot interface (numba): its observation and its ``info`` signals, on
 what MuJoCo already computed, written into fresh arrays without NumPy temporaries. Each replaces a handful of
-NumPy calls on 3- and 6-vectors whose cost is Python's, not arithmetic's (``tests/test_kernels.py`` holds each to
+NumPy calls on 3- and 6-vectors whose cost is Python's, not arithmetic's (``tests/plant/test_kernels.py`` holds each to
 its NumPy form)."""
 
 from __future__ import annotations

@@ -315,7 +315,7 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
 
     A residual (``cfg.residual``) starts at the expert (:func:`start_at_zero`): its deterministic action is
     exactly 0 before training, its initial exploration :data:`RESIDUAL_INIT_STD` of its authority — a model
-    trained for fewer steps than ``learning_starts`` scores exactly as the expert (tests/test_residual_start.py;
+    trained for fewer steps than ``learning_starts`` scores exactly as the expert (tests/learn/test_residual_start.py;
     the training episodes of the warm-up carry its noise). From scratch
     (``residual=False``) keeps SB3's initialisation: there, a zero action is no expert, only a silent robot.
     """
@@ -744,7 +744,7 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
 def start_point(cfg: TrainConfig, seeds: Sequence[int]) -> dict[str, float]:
     """The learning curve's point at step 0 for a residual run: the untrained residual's deterministic action is
     exactly 0 (:func:`start_at_zero`), so its episodes are the run's expert's (``cfg.expert``) bit for bit
-    (``tests/test_residual_start.py``) — scored here on ``seeds`` at the training level."""
+    (``tests/learn/test_residual_start.py``) — scored here on ``seeds`` at the training level."""
     from fpgym.eval.runner import rollout
 
     cards = [rollout(cfg.env, cfg.expert, seed, {**cfg.env_kwargs, "randomize": cfg.randomize})[0] for seed in seeds]

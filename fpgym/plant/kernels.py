@@ -1,6 +1,6 @@
 """Compiled per-step helpers of the plants (numba): the period's mean contact force from MuJoCo's sensor history
 and the PUMA's drive command, written into preallocated arrays without NumPy temporaries (the robot interfaces'
-own kernels live beside them, e.g. :mod:`fpgym.interfaces.puma_kernels`; ``tests/test_kernels.py`` holds each to
+own kernels live beside them, e.g. :mod:`fpgym.interfaces.puma_kernels`; ``tests/plant/test_kernels.py`` holds each to
 its NumPy form)."""
 
 from __future__ import annotations

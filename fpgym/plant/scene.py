@@ -24,7 +24,7 @@ class ContactParams:
     soft contact then carries no force at zero penetration and its force grows continuously with it. With a large
     ``dmin`` (0.7, the earlier default) the contact delivered 70 % of a rigid contact's force the instant it
     activated, so a tool riding at zero penetration (joints held by their Coulomb friction) switched the whole load
-    on and off between single 0.1 ms physics steps (``tests/test_plant.py``: the flicker grid). Penetration at
+    on and off between single 0.1 ms physics steps (``tests/plant/test_plant.py``: the flicker grid). Penetration at
     30–150 N: 20–35 µm.
 
     Friction is Coulomb from a sliding speed of ≈ 1 mm/s up (``docs/plant.md``, "Surface friction"): MuJoCo's soft

@@ -5,7 +5,7 @@ A run's ``run.json`` (:func:`fpgym.policies.saved_run.save_run`) and a dataset's
 ``N`` of ``-vN``: ``env_version``), fpgym's version (``fpgym_version``) and every kwarg the env was built with
 (``env_kwargs_resolved``: :func:`fpgym.env.resolved_kwargs`, the spec file's defaults merged with the
 given kwargs). An id's version is bumped on any change to its dynamics, reward, observation or success rule
-(docs/versioning.md; ``tests/test_version_pins.py`` holds the expert's scorecard of every id to it).
+(docs/versioning.md; ``tests/tools/test_version_pins.py`` holds the expert's scorecard of every id to it).
 
 :func:`check_record` compares a record with this installation before a saved policy acts, and refuses in one line
 (:class:`VersionMismatchError`) a record

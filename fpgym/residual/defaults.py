@@ -3,7 +3,8 @@
 Every default a residual policy is built or trained with is written here once, with its provenance; the residual
 spaces (:mod:`fpgym.residual.space`), the wrapper and its reward (:mod:`fpgym.residual.wrapper`,
 :mod:`fpgym.residual.reward`), the training (:class:`fpgym.learn.rl_training.TrainConfig`), ``train.py``'s help
-strings and the RL Zoo's ``hyperparams/fpgym_*.yml`` read it (``tests/test_residual_space.py`` fails when a YAML
+strings and the RL Zoo's ``hyperparams/fpgym_*.yml`` read it (``tests/residual/test_residual_space.py`` fails when a
+YAML
 file and this table disagree). The robot's side of a default is named by its interface's ``kind``: ``"drives"``
 (the PUMA's voltages at 1 kHz) or ``"link"`` (the IRB140's joint targets at 33 Hz).
 
@@ -24,7 +25,7 @@ class Authority(NamedTuple):
 
 AUTHORITY: dict[str, Authority] = {
     # the PUMA experts' "action": the six normalised amplifier inputs; 0.03 = 3 V of ±100 V (uniform random residuals
-    # at it keep the expert's success on the train level, tests/test_residual_space.py); at 2 clip(expert + 2a)
+    # at it keep the expert's success on the train level, tests/residual/test_residual_space.py); at 2 clip(expert + 2a)
     # reaches every action
     "puma.action": Authority(0.03, 2.0),
     # the IRB140 expert's "task" space on the surface tasks and on the insertion, in its own terms: at 1 random

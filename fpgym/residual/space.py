@@ -26,7 +26,7 @@ class ResidualSpace:
         dims: one name per dimension, with its unit (``"force_setpoint_n"``, ``"axial_offset_m"``).
         units: the correction of ``a = 1`` at ``scale = 1``, per dimension [the dimension's unit].
         default_scale: the authority ``Residual`` and ``train.py`` use unless told (measured: uniform random
-            residuals at it keep the expert's success on the ``train`` level; tests/test_residual_space.py).
+            residuals at it keep the expert's success on the ``train`` level; tests/residual/test_residual_space.py).
         max_scale: the largest authority accepted.
         additive: the correction is added to the env's action and clipped (``clip(expert(obs) + c, −1, 1)``): a
             correction of the controller's output, not of its terms.

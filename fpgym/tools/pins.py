@@ -3,7 +3,8 @@
 An id's version (``-vN``) is bumped on any change to its dynamics, reward, observation or success rule
 (docs/versioning.md). To hold every id to it, :data:`PIN_FILE` keeps, per registered id (version included), the
 scorecard and the return of its expert (:func:`fpgym.make_expert`, in :class:`fpgym.wrappers.Scorecard`, as the
-evaluation runs it: :func:`fpgym.eval.runner.rollout`) in the episodes of :data:`CASES`; ``tests/test_version_pins.py``
+evaluation runs it: :func:`fpgym.eval.runner.rollout`) in the episodes of :data:`CASES`;
+``tests/tools/test_version_pins.py``
 recomputes them and fails on a figure that moved beyond :data:`REL_TOL` / :data:`ABS_TOL`, or on an id without a pin.
 
 * ``python -m fpgym.tools.pins`` — recompute every pin and compare (exit status 1 on a difference or a missing pin);

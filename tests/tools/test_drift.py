@@ -13,7 +13,7 @@ from conftest import REPO
 
 from fpgym.tools import drift, pins
 
-PIN_FILE = Path(__file__).resolve().parent / "pins" / "expert_scorecards.json"
+PIN_FILE = Path(__file__).resolve().parents[1] / "pins" / "expert_scorecards.json"
 IRB = "fpgym/Irb140Polish-v0"
 
 

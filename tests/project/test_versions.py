@@ -46,7 +46,7 @@ def _pyproject_version() -> str:
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
 
-    with open(Path(__file__).resolve().parents[1] / "pyproject.toml", "rb") as f:
+    with open(Path(__file__).resolve().parents[2] / "pyproject.toml", "rb") as f:
         return tomllib.load(f)["project"]["version"]
 
 

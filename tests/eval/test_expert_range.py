@@ -15,7 +15,7 @@ IRB140_IDS = [e for e in fpgym.registered_ids() if interface_kind(e) == "link"]
 @pytest.mark.slow
 def test_torque_split_expert_holds_over_its_range() -> None:
     """Lines and circles at both ends of 30–150 N, the rough end of ζ 0.05–0.3 and the long end of 4–12 s (where
-    the force error is largest; the short end and the middle are in the flicker grid of tests/test_plant.py)."""
+    the force error is largest; the short end and the middle are in the flicker grid of tests/plant/test_plant.py)."""
     rows = list(puma_grid(forces_n=(30.0, 150.0), frictions=(0.3,), durations_s=(12.0,)))
     assert len(rows) == 4
     assert all(r["holds"] for r in rows), [r for r in rows if not r["holds"]]

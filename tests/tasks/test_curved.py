@@ -1,8 +1,8 @@
 """The curved polishing task (fpgym/tasks/curved.py) on both robots: registered, Gymnasium-conformant, deterministic,
 picklable on a drawn radius; its geometry (the true cylinder seated on the tool at the path's start, the errors in
 the true surface's frame); the generic hook that reshapes the workpiece (the bounds MuJoCo's compiler would
-compute); every kwarg of the task has a probe (:data:`KWARG_PROBES`, which tests/test_kwargs.py runs on both ids
-at every level, and :data:`KWARG_BUILT`, which tests/test_composition.py reads back; both find them here by the
+compute); every kwarg of the task has a probe (:data:`KWARG_PROBES`, which tests/env/test_kwargs.py runs on both ids
+at every level, and :data:`KWARG_BUILT`, which tests/env/test_composition.py reads back; both find them here by the
 module's name, as they would a new task's) and a bad value is a ``ValueError`` naming it; the experts succeed on every
 level where they should and trivial policies never do.
 """
@@ -85,7 +85,7 @@ KWARG_BUILT: dict[str, Callable[[Any], Any]] = {
     "radius_m": lambda b: b.task.spec.radius_m,
     "true_radius_m": _radius_draw,
 }
-"""The task's own kwargs → what was built from them, in the spec file's units (tests/test_composition.py)."""
+"""The task's own kwargs → what was built from them, in the spec file's units (tests/env/test_composition.py)."""
 KWARG_PROBES: dict[str, tuple[Any, Probe]] = {
     "force_n": (2.0, lambda b, v: b.task.spec.force_n == v and b.task.force_n == v and _reference_force(b, v)),
     "friction": (
@@ -448,7 +448,7 @@ table is in docs/curved.md)."""
 @pytest.mark.parametrize("env_id", per_id(CURVED_IDS))
 def test_the_experts_succeed_where_they_should(env_id: str) -> None:
     """The expert and the privileged controller succeed on every seed of ``none`` and ``train``; on ``test`` the
-    privileged one does (the expert's gap: tests/test_scores.py)."""
+    privileged one does (the expert's gap: tests/tasks/test_scores.py)."""
     seeds = EXPERT_SEEDS[env_id]
     jobs = [
         (env_id, policy, seed, level)

@@ -128,16 +128,14 @@ BUILT: dict[str, Callable[[Any], Any]] = {
 def own_tables(table: str) -> dict[str, Any]:
     """The ``table`` (``"KWARG_BUILT"``, ``"KWARG_PROBES"``) of every task's and robot's own test module,
     ``tests/test_<name>.py``, merged: where a part added after the first ones brings its kwargs' checks."""
-    import importlib
-    import importlib.util
+    from conftest import part_test_module
 
     from fpgym.interfaces import ROBOTS
     from fpgym.tasks import TASKS
 
     out: dict[str, Any] = {}
     for name in (*ROBOTS, *TASKS):
-        if importlib.util.find_spec(f"test_{name}") is not None:
-            out.update(getattr(importlib.import_module(f"test_{name}"), table, {}))
+        out.update(getattr(part_test_module(name), table, {}))
     return out
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 README = REPO / "README.md"
 
 QUICK_START = "python baselines/evaluate.py --env fpgym/PumaPolish-v0 --policy expert"
@@ -48,17 +48,17 @@ SMOKE: dict[str, list[str]] = {
 """README command → the flags appended to run it small."""
 
 COVERED: dict[str, str] = {
-    "pip install .": "tests/test_readme_commands.py::test_the_quick_start_needs_only_the_core_install",
+    "pip install .": "tests/project/test_readme_commands.py::test_the_quick_start_needs_only_the_core_install",
     'pip install ".[train,viz,dev,ray,offline,zoo,docs]"': ".ci/run",
     "MUJOCO_GL=egl pytest -q -n auto": ".ci/run",
-    "python baselines/evaluate.py --protocol --randomize test --workers 2": "tests/test_benchmark.py::test_evaluate_protocol_cli",
-    "python baselines/evaluate.py --env all --policy expert --episodes 20 --randomize none train test --backend ray": "tests/test_scaleout.py::test_evaluate_cli_on_ray",
-    "python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 20 --path datasets": "tests/test_datasets.py::test_scripts_collect_train_and_score",
-    "python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz": "tests/test_datasets.py::test_scripts_collect_train_and_score",
-    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2": "tests/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
-    "python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym -n 5000 --num-threads 1": "tests/test_zoo.py::test_plain_run_with_the_zoos_defaults",
-    "python -m fpgym.tools.speed": "tests/test_bench.py::test_bench_suite_reports_every_figure",
-    "mkdocs build --strict": "tests/test_docs_site.py::test_the_site_builds_strictly",
+    "python baselines/evaluate.py --protocol --randomize test --workers 2": "tests/eval/test_benchmark.py::test_evaluate_protocol_cli",
+    "python baselines/evaluate.py --env all --policy expert --episodes 20 --randomize none train test --backend ray": "tests/eval/test_scaleout.py::test_evaluate_cli_on_ray",
+    "python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 20 --path datasets": "tests/learn/test_datasets.py::test_scripts_collect_train_and_score",
+    "python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz": "tests/learn/test_datasets.py::test_scripts_collect_train_and_score",
+    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2": "tests/learn/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
+    "python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym -n 5000 --num-threads 1": "tests/learn/test_zoo.py::test_plain_run_with_the_zoos_defaults",
+    "python -m fpgym.tools.speed": "tests/tools/test_bench.py::test_bench_suite_reports_every_figure",
+    "mkdocs build --strict": "tests/project/test_docs_site.py::test_the_site_builds_strictly",
 }
 """README command → the test (``file::function``) or the CI script that runs it."""
 

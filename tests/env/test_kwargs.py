@@ -153,7 +153,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
         lambda b, v: (
             b.plant.drive_friction == v and not b.model.dof_frictionloss.any() and not b.plant.coulomb_nm.any()
         ),
-    ),  # "smooth": tests/test_friction.py
+    ),  # "smooth": tests/plant/test_friction.py
     "w_pos": (2.0, _spec("w_pos")),
     "w_force": (2.0, _spec("w_force")),
     "w_progress": (2.0, _spec("w_progress")),
@@ -377,15 +377,13 @@ def _docstrings(env_id: str) -> str:
 
 def own_probes(names: Any) -> dict[str, dict[str, tuple[Any, Probe]]]:
     """Name → ``KWARG_PROBES`` of the test module ``tests/test_<name>.py`` of each name that has one."""
-    import importlib
-    import importlib.util
+    from conftest import part_test_module
 
     out = {}
     for name in names:
-        if importlib.util.find_spec(f"test_{name}") is not None:
-            probes = getattr(importlib.import_module(f"test_{name}"), "KWARG_PROBES", None)
-            if probes is not None:
-                out[name] = probes
+        probes = getattr(part_test_module(name), "KWARG_PROBES", None)
+        if probes is not None:
+            out[name] = probes
     return out
 
 

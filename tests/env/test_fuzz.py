@@ -155,7 +155,7 @@ def test_a_control_period_longer_than_the_plan_is_named() -> None:
 
 @pytest.mark.slow
 def test_the_bounds_admit_every_shipped_value() -> None:
-    """The spec files' own values lie inside the bounds (every id builds from its file: tests/test_composition.py);
+    """The spec files' own values lie inside the bounds (every id builds from its file: tests/env/test_composition.py);
     the largest allowed plan builds."""
     env = gym.make(PUMA, duration_s=60.0, ramp_s=0.5)
     assert env.unwrapped.task.steps == round(60.5 / 0.001)
@@ -169,7 +169,7 @@ def test_the_bounds_admit_every_shipped_value() -> None:
         "/etc/hosts",
         "scenes/puma_polish.xml",
         "..",
-        str(Path(__file__).resolve().parents[1] / "envs" / "scenes" / "puma_polish.xml"),
+        str(Path(__file__).resolve().parents[2] / "envs" / "scenes" / "puma_polish.xml"),
     ],
 )
 def test_a_scene_string_names_only_a_shipped_template(scene: str) -> None:

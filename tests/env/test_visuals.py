@@ -105,7 +105,7 @@ def test_episode_plot_is_written(tmp_path: Path) -> None:
 def test_evaluate_cli_writes_rerun_and_plots(tmp_path: Path) -> None:
     pytest.importorskip("rerun")
     pytest.importorskip("matplotlib")
-    script = Path(__file__).resolve().parents[1] / "baselines" / "evaluate.py"
+    script = Path(__file__).resolve().parents[2] / "baselines" / "evaluate.py"
     rrd, plots = tmp_path / "eval.rrd", tmp_path / "plots"
     subprocess.run(
         [

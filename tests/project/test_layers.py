@@ -23,7 +23,7 @@ from pathlib import Path
 
 from fpgym.retired import RETIRED
 
-ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "fpgym")
+ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "fpgym")
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundations", ("fpgym.retired", "fpgym.extras", "fpgym.resources", "fpgym.randomization", "fpgym.validation")),
@@ -300,7 +300,7 @@ except AttributeError as exc:
 
 DOTTED = re.compile(r"(?<![\w/.-])fpgym(?:\.[A-Za-z_][A-Za-z0-9_]*)+")
 """A dotted fpgym name in text: ``fpgym.eval.runner.rollout`` (an id like ``fpgym/PumaPolish-v0`` is not one)."""
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _resolves(name: str) -> bool:

@@ -17,7 +17,7 @@ from fpgym.tools import pins
 IRB = "fpgym/Irb140Polish-v0"
 
 
-PIN_FILE = Path(__file__).resolve().parent / "pins" / "expert_scorecards.json"
+PIN_FILE = Path(__file__).resolve().parents[1] / "pins" / "expert_scorecards.json"
 """This checkout's pins (fpgym itself may be installed into site-packages, away from the tests)."""
 
 
