@@ -299,7 +299,7 @@ def collect(
     Episode ``i`` is reset with seed ``seed0 + i`` at randomisation level ``level``; the action recorded is the one
     the env received (as the action space's dtype): the expert's; with ``noise``, the expert's plus Gaussian noise
     of standard deviation ``noise`` × the expert's additive residual authority (``residual_space("action")
-    .default_scale``: 0.03 of the PUMA's normalised voltages, 3e-4 of the IRB140's normalised joint targets), drawn
+    .default_scale``, of its normalised action: :data:`fpgym.residual.defaults.AUTHORITY`), drawn
     from a generator seeded with the episode's seed, clipped to the action space; with ``actors``, the action of
     ``actors[i % len(actors)]`` (a policy name or a BC ``.npz``, :func:`fpgym.policies.registry.make_policy`; or a
     saved residual run, acting as a residual over its expert: :class:`fpgym.residual.observation.ExpertCorrected`).
