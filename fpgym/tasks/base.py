@@ -37,7 +37,6 @@ from fpgym.validation import UnknownKwargError, unknown_names
 
 MM = 1e-3  # [m]
 Z = np.array([0.0, 0.0, 1.0])
-SCHEDULES = ("timed", "event")
 
 
 @dataclass(frozen=True)
