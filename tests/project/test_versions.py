@@ -6,7 +6,13 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 import gymnasium as gym
 import pytest
@@ -201,3 +207,13 @@ def test_evaluate_refuses_a_mismatch_and_evaluates_it_under_the_flag(
         code, out, err = _evaluate(capsys, "--policy", str(run), "--rows", rows, "--allow-version-mismatch")
     assert code == 0, err
     assert PUMA in out
+
+
+def test_every_package_of_fpgym_is_shipped() -> None:
+    """The wheel lists its packages by name (pyproject.toml, [tool.setuptools] packages): a package folder missing
+    there is missing from every non-editable install (fpgym.residual and fpgym.experts were, once)."""
+    root = Path(__file__).resolve().parents[2]
+    with open(root / "pyproject.toml", "rb") as f:
+        listed = set(tomllib.load(f)["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(root).parts) for p in (root / "fpgym").rglob("__init__.py")}
+    assert found <= listed, sorted(found - listed)
