@@ -6,9 +6,16 @@
     python baselines/evaluate.py --policy expert --rerun results/episode.rrd --plots results/plots
     python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
     python baselines/evaluate.py --protocol [--policy expert zero random] [--env all] --workers 2
+    python baselines/evaluate.py --headroom --workers 2 [--docs docs/benchmark.md]
 
 --protocol runs the benchmark protocol (fpgym.eval.protocol): every id (default) × policy × level (none, train, test)
 × the 20 evaluation seeds, and prints mean / interquartile mean [95 % bootstrap CI] per cell.
+
+--headroom runs the headroom report (fpgym.eval.headroom): per id × information track × level, each track's
+classical baselines and its privileged reference on the evaluation seeds; it prints the strongest baseline, the
+reference and the gap with 95 % intervals, then per track the normalised scores' aggregates over the ids (0: the
+expert, 1: the reference; rliable, extra ``dev``). --docs FILE writes both tables into FILE between the lines
+``<!-- headroom:begin -->`` and ``<!-- headroom:end -->``.
 
 Episodes (env × policy × randomisation level × seed, in that order) run in this process, in --workers local
 processes, or as Ray tasks (--backend ray, extra ``ray``); the rows and their order are the same either way.
@@ -44,7 +51,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 import fpgym
-from fpgym.eval import protocol
+from fpgym.eval import headroom, protocol
 from fpgym.eval.runner import (
     BACKENDS,
     LEVELS,
@@ -66,6 +73,54 @@ from fpgym.tools.outputs import RESULTS, prepare, wrote
 from fpgym.tools.plots import episode_figure
 from fpgym.validation import choice_arg, unknown_choice
 
+HEADROOM_BEGIN, HEADROOM_END = "<!-- headroom:begin -->", "<!-- headroom:end -->"
+
+
+def headroom_report(rows: list[dict[str, Any]], levels: list[str] | tuple[str, ...]) -> str:
+    """The headroom table and, per track, the aggregates of its baselines' normalised scores over the ids."""
+    from fpgym.policies.tracks import TRACKS
+
+    records = headroom.headroom(rows, levels)
+    parts = [
+        headroom.headroom_table(records),
+        f"\n(over the evaluation seeds {protocol.EVAL_SEEDS[0]}–{protocol.EVAL_SEEDS[-1]}; gap: strongest / reference "
+        f"on e3 RMS and reference − strongest on success, 95 % paired bootstrap intervals; headroom: e3 gap ≥ "
+        f"{headroom.E3_GAP:g} or success gap ≥ {headroom.SUCCESS_GAP:g}; fpgym.eval.headroom)",
+    ]
+    ids = list(dict.fromkeys(r["env"] for r in rows))
+    level = protocol.REPORT_LEVEL if protocol.REPORT_LEVEL in levels else levels[-1]
+    for t in TRACKS:
+        own = [i for i in ids if t in headroom.tracks_for(i)]
+        names = [n for n in t.baselines if any(n in t.baselines_for(i) for i in own)]
+        scores = {n: {} for n in names}
+        for env_id in own:
+            for n, v in headroom.normalised_scores(rows, env_id, t, t.baselines_for(env_id), level).items():
+                scores[n][env_id] = v
+        result = headroom.aggregates(scores) if own and scores else {}
+        if result:
+            parts.append(f"\n{headroom.aggregates_table(t.name, result)}")
+            parts.append(
+                f"\n(normalised e3 score at the `{level}` level, 0: the expert, 1: {t.reference}; over "
+                f"{len(result['ids'])} ids × {result['seeds']} seeds, rliable's stratified bootstrap)"
+            )
+    return "\n".join(parts)
+
+
+def write_between(path: str, text: str) -> None:
+    """Replaces what ``path`` holds between :data:`HEADROOM_BEGIN` and :data:`HEADROOM_END` by ``text``.
+
+    Raises:
+        SystemExit: the file lacks the markers (one line, exit status 2).
+    """
+    with open(path, encoding="utf-8") as f:
+        page = f.read()
+    if HEADROOM_BEGIN not in page or HEADROOM_END not in page:
+        _fail(f"{path}: no {HEADROOM_BEGIN} ... {HEADROOM_END} lines to write the report between")
+    head, rest = page.split(HEADROOM_BEGIN, 1)
+    _, tail = rest.split(HEADROOM_END, 1)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(f"{head}{HEADROOM_BEGIN}\n{text}\n{HEADROOM_END}{tail}")
+
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
@@ -77,6 +132,14 @@ def main(argv: list[str] | None = None) -> int:
         "--protocol",
         action="store_true",
         help="the benchmark protocol: every level, the fixed evaluation seeds, mean/IQM/95 %% CI",
+    )
+    parser.add_argument(
+        "--headroom",
+        action="store_true",
+        help="the headroom report: per id x track x level, the strongest baseline against the privileged reference",
+    )
+    parser.add_argument(
+        "--docs", metavar="FILE", help="--headroom: write its tables into FILE between its begin and end markers"
     )
     parser.add_argument(
         "--policy",
@@ -183,10 +246,26 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--cpus-per-job must be >= 1, got {args.cpus_per_job}")
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.headroom and (args.protocol or args.policy is not None):
+        parser.error("--headroom runs its own policies (each track's baselines and reference): no --policy, --protocol")
+    if args.docs and not args.headroom:
+        parser.error("--docs writes the headroom report: give --headroom")
+    if args.docs and not os.path.isfile(args.docs):
+        _fail(f"{args.docs}: no such file")
+    if args.docs:
+        with open(args.docs, encoding="utf-8") as f:
+            page = f.read()
+        if HEADROOM_BEGIN not in page or HEADROOM_END not in page.split(HEADROOM_BEGIN, 1)[-1]:
+            _fail(f"{args.docs}: no {HEADROOM_BEGIN} ... {HEADROOM_END} lines to write the report between")
+    if args.headroom:
+        try:
+            require("dev", "rliable", what="evaluate.py --headroom (its aggregates)")
+        except MissingExtraError as exc:
+            _fail(str(exc))
     if args.policy is None:
         args.policy = list(protocol.DEFAULT_POLICIES) if args.protocol else ["expert"]
     if args.env is None:
-        args.env = ["all"] if args.protocol else ["fpgym/PumaPolish-v0"]
+        args.env = ["all"] if args.protocol or args.headroom else ["fpgym/PumaPolish-v0"]
     saved = []
     for policy in args.policy:
         if policy in POLICIES:
@@ -252,9 +331,11 @@ def main(argv: list[str] | None = None) -> int:
         recording.save(args.rerun)
     if args.plots:
         os.makedirs(args.plots, exist_ok=True)
-    if not args.protocol and args.randomize is None:
+    if not (args.protocol or args.headroom) and args.randomize is None:
         args.randomize = ["none"]
-    if args.protocol:
+    if args.headroom:
+        jobs = headroom.headroom_jobs(env_ids, args.randomize or protocol.LEVELS)
+    elif args.protocol:
         jobs = protocol.protocol_jobs(env_ids, args.policy, args.randomize or protocol.LEVELS)
     else:
         jobs = [
@@ -266,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             if supports(policy, env_id)
         ]
     for env_id in env_ids:
-        for policy in args.policy:
+        for policy in [] if args.headroom else args.policy:
             if not supports(policy, env_id):
                 print(f"skipping {policy} on {env_id}: {why_not(policy)}", file=sys.stderr)
     rows_path = args.rows or _default_rows(args.json, args.csv)
@@ -346,6 +427,12 @@ def main(argv: list[str] | None = None) -> int:
     table = aggregate(rows)
     if not rows:
         pass
+    elif args.headroom:
+        report = headroom_report(rows, args.randomize or protocol.LEVELS)
+        print(report)
+        if args.docs:
+            write_between(args.docs, report)
+            wrote(args.docs)
     elif args.protocol:
         summary = protocol.summarize(rows)
         print(protocol.protocol_table(summary))

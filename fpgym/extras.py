@@ -21,7 +21,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "ray": ("ray",),
     "offline": ("minari", "pyarrow"),
     "zoo": ("rl_zoo3", "yaml"),
-    "dev": ("pytest", "hypothesis"),
+    "dev": ("pytest", "hypothesis", "rliable"),
     "docs": ("mkdocs", "material", "mkdocstrings"),
     "offline-rl": ("d3rlpy", "h5py", "structlog", "sklearn", "gym"),
 }

@@ -196,43 +196,56 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 STRONGEST = "strongest classical"
-"""The policy name of :func:`strongest_classical`'s records."""
+"""The policy name of :func:`strongest_classical`'s records (with its track: ``strongest classical (puma-wrist)``)."""
+REFERENCE = "reference"
+"""How the protocol table marks a track's privileged controller: a reference row, never a baseline."""
+
+
+def _best_of(rows: list[dict[str, Any]], names: Sequence[str]) -> dict[str, Any]:
+    record: dict[str, Any] = {"episodes": min(r["episodes"] for r in rows), "best": {}}
+    for key, _ in METRICS:
+        usable = sorted((r for r in rows if r[key]["n"]), key=lambda r: names.index(r["policy"]))  # ties: the first
+        if not usable:  # in the track's order (the expert before its variants)
+            record[key] = rows[0][key]
+            continue
+        pick = max if key == "success" else min
+        best = pick(usable, key=lambda r: r[key]["mean"])
+        record[key], record["best"][key] = best[key], best["policy"]
+    return record
 
 
 def strongest_classical(
     summary: Sequence[dict[str, Any]], classical: Sequence[str] | None = None
 ) -> list[dict[str, Any]]:
-    """Per (id, level): the best of the classical controllers the summary holds
-    (:data:`fpgym.policies.registry.CLASSICAL`: the expert, its sensor variants, the model-privileged one) *per
-    metric* — the highest mean success, the lowest mean error — as one record named :data:`STRONGEST`, with
-    ``best`` naming the controller each metric came from. Headroom is measured against it: a learned policy beats
-    the classical state of the art on a metric only where it beats this row."""
-    from fpgym.policies.registry import CLASSICAL
+    """Per (id, level) and information track (:mod:`fpgym.policies.tracks`): the best of the track's classical
+    baselines the summary holds *per metric* — the highest mean success, the lowest mean error — as one record named
+    ``strongest classical (<track>)``, with ``track`` and ``best`` (the controller each metric came from). A track's
+    privileged reference is never among them. Headroom is measured against it: a learned policy of a track beats the
+    classical state of the art on a metric only where it beats its track's row.
 
-    names = tuple(CLASSICAL if classical is None else classical)
+    Args:
+        summary: :func:`summarize`'s records.
+        classical: instead of the tracks, one set of controllers to take the best of (a record per (id, level),
+            named :data:`STRONGEST`, ``track`` ``None``).
+    """
+    from fpgym.policies.tracks import tracks_for
+
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in summary:
-        if r["policy"] in names:
-            groups.setdefault((r["env"], r["randomize"]), []).append(r)
+        groups.setdefault((r["env"], r["randomize"]), []).append(r)
     out = []
     for (env_id, level), rows in groups.items():
-        record: dict[str, Any] = {
-            "env": env_id,
-            "policy": STRONGEST,
-            "randomize": level,
-            "episodes": min(r["episodes"] for r in rows),
-            "best": {},
-        }
-        for key, _ in METRICS:
-            usable = sorted((r for r in rows if r[key]["n"]), key=lambda r: names.index(r["policy"]))  # ties: the
-            # first in CLASSICAL's order (the expert before its variants, the sensorless before the privileged)
-            if not usable:
-                record[key] = rows[0][key]
+        sets = (
+            [(None, tuple(classical))]
+            if classical is not None
+            else [(t.name, t.baselines_for(env_id)) for t in tracks_for(env_id)]
+        )
+        for name, names in sets:
+            own = [r for r in rows if r["policy"] in names]
+            if not own:
                 continue
-            pick = max if key == "success" else min
-            best = pick(usable, key=lambda r: r[key]["mean"])
-            record[key], record["best"][key] = best[key], best["policy"]
-        out.append(record)
+            label = STRONGEST if name is None else f"{STRONGEST} ({name})"
+            out.append({"env": env_id, "policy": label, "randomize": level, "track": name, **_best_of(own, names)})
     return out
 
 
@@ -246,41 +259,50 @@ def _cell(stats: dict[str, float], fmt: str) -> str:
 
 
 def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) -> str:
-    """Markdown: one row per (id, level, policy), in that order; each cell ``mean / IQM [95 % CI]`` over the seeds; with
-    ``strongest``, after each (id, level)'s rows the :func:`strongest_classical` row (where it has two or more
-    classical controllers to choose from), each cell naming the controller it is from."""
+    """Markdown: one row per (id, level, policy), in that order; each cell ``mean / IQM [95 % CI]`` over the seeds; a
+    track's privileged reference marked ``(reference)``; with ``strongest``, after each (id, level)'s rows the
+    :func:`strongest_classical` row of each track with two or more baselines there, each cell naming the controller
+    it is from."""
+    from fpgym.policies.tracks import tracks_for
+
     head = "| env | policy | level | episodes | " + " | ".join(label for _, label in METRICS) + " |"
     lines = [head, "|" + "---|" * (4 + len(METRICS))]
     fmt = {"success": "{:.2f}", "pos_err_max_m": "{:.2e}"}
-    rows = [r for r in summary if r["policy"] != STRONGEST]
+    rows = [r for r in summary if not r["policy"].startswith(STRONGEST)]
     envs = list(dict.fromkeys(r["env"] for r in rows))
-    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    seen = list(dict.fromkeys(r["policy"] for r in rows))  # the protocol's policies in its order, then the others
+    policies = sorted(
+        seen, key=lambda p: (DEFAULT_POLICIES.index(p) if p in DEFAULT_POLICIES else len(seen), seen.index(p))
+    )
     level_order = {lv: i for i, lv in enumerate(LEVELS)}
     rows.sort(
         key=lambda r: (envs.index(r["env"]), level_order.get(r["randomize"], len(LEVELS)), policies.index(r["policy"]))
     )
+    references = {env_id: {t.reference for t in tracks_for(env_id)} for env_id in envs}
     if strongest:
-        from fpgym.policies.registry import CLASSICAL
-
-        best = {(r["env"], r["randomize"]): r for r in strongest_classical(rows)}
-        count: dict[tuple[str, str], int] = {}
-        for r in rows:
-            if r["policy"] in CLASSICAL:
-                count[(r["env"], r["randomize"])] = count.get((r["env"], r["randomize"]), 0) + 1
+        best: dict[tuple[str, str], list[dict[str, Any]]] = {}
+        for r in strongest_classical(rows):
+            present = {x["policy"] for x in rows if (x["env"], x["randomize"]) == (r["env"], r["randomize"])}
+            track = next(t for t in tracks_for(r["env"]) if t.name == r["track"])
+            if len(present & set(track.baselines_for(r["env"]))) >= 2:
+                best.setdefault((r["env"], r["randomize"]), []).append(r)
         ordered: list[dict[str, Any]] = []
         for i, r in enumerate(rows):
             ordered.append(r)
             key = (r["env"], r["randomize"])
             last = i + 1 == len(rows) or (rows[i + 1]["env"], rows[i + 1]["randomize"]) != key
-            if last and count.get(key, 0) >= 2:
-                ordered.append(best[key])
+            if last:
+                ordered += best.get(key, [])
         rows = ordered
     for r in rows:
         cells = [_cell(r[key], fmt.get(key, "{:.3g}")) for key, _ in METRICS]
-        if r["policy"] == STRONGEST:
+        name = r["policy"]
+        if name.startswith(STRONGEST):
             cells = [f"{c} ({r['best'][key]})" if key in r["best"] else c for c, (key, _) in zip(cells, METRICS)]
+        elif name in references.get(r["env"], ()):
+            name = f"{name} ({REFERENCE})"
         lines.append(
-            f"| {r['env'].removeprefix('fpgym/')} | {r['policy']} | {r['randomize']} | {r['episodes']} | "
+            f"| {r['env'].removeprefix('fpgym/')} | {name} | {r['randomize']} | {r['episodes']} | "
             + " | ".join(cells)
             + " |"
         )

@@ -77,3 +77,30 @@ def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) ->
     assert "| Irb140Polish-v0 | zero | test | 20 | 0.00 / 0.00 [0.00, 0.00] |" in table and "IQM" in table
     summary = json.loads(out.read_text())["protocol"]
     assert [(r["randomize"], r["episodes"]) for r in summary] == [(level, 20) for level in protocol.LEVELS]
+
+
+@pytest.mark.slow  # 60 whole IRB140 episodes
+def test_evaluate_headroom_cli_writes_its_report_between_the_markers(tmp_path: Path, capsys) -> None:
+    """``--headroom``: each track's baselines and reference on the evaluation seeds, the table printed and written
+    between the markers of --docs (the rest of the page kept); a page without them, --policy beside it, or --docs
+    without it: one line, exit status 2, before any episode."""
+    module = load_script("baselines/evaluate.py")
+    page = tmp_path / "page.md"
+    page.write_text("# before\n\n<!-- headroom:begin -->\nold\n<!-- headroom:end -->\n\nafter\n")
+    args = ["--headroom", "--env", "fpgym/Irb140Polish-v0", "--randomize", "test"]
+    assert module.main([*args, "--workers", "2", "--docs", str(page)]) == 0
+    text = page.read_text()
+    assert text.startswith("# before") and text.rstrip().endswith("after") and "old" not in text
+    assert "| Irb140Polish-v0 | irb140 | test |" in text and "| irb140: policy | IQM |" in text
+    bare = tmp_path / "bare.md"
+    bare.write_text("# nothing to write between\n")
+    for bad, message in (
+        ([*args, "--docs", str(bare)], "no <!-- headroom:begin -->"),
+        ([*args, "--policy", "expert"], "--headroom runs its own policies"),
+        (["--docs", str(page)], "--docs writes the headroom report"),
+    ):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exit_:
+            module.main(bad)
+        assert exit_.value.code == 2 and message in capsys.readouterr().err
+    assert bare.read_text() == "# nothing to write between\n"

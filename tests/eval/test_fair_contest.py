@@ -208,12 +208,14 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
 
 
 # ---------------------------------------------------------------- the strongest classical controller
-def test_the_protocol_table_names_the_strongest_classical_controller_per_metric() -> None:
+def test_the_protocol_table_names_the_strongest_classical_controller_per_metric_within_a_track() -> None:
+    """Per (id, level) and track: the best of the track's baselines per metric; the privileged reference is marked
+    as one and never chosen, even where it is best; a track with one baseline there gets no row."""
     stats = lambda m: {"mean": m, "iqm": m, "ci_low": m, "ci_high": m, "n": 4}  # noqa: E731
 
     def record(policy: str, success: float, rms: float) -> dict:
         return {
-            "env": "fpgym/X-v0",
+            "env": "fpgym/PumaPolish-v0",
             "policy": policy,
             "randomize": "test",
             "episodes": 4,
@@ -226,15 +228,22 @@ def test_the_protocol_table_names_the_strongest_classical_controller_per_metric(
     summary = [
         record("expert", 0.5, 3.0),
         record("expert-wrist", 1.0, 1.0),
-        record("privileged", 0.75, 2.0),
+        record("privileged", 1.0, 0.5),
+        record("privileged-wrist", 1.0, 0.2),
         record("zero", 0.0, 50.0),
     ]
-    (best,) = protocol.strongest_classical(summary)
-    assert best["best"]["success"] == "expert-wrist" and best["best"]["force_err_rms_n"] == "expert-wrist"
-    assert best["force_err_rms_n"]["mean"] == 1.0
-    summary[2]["force_err_max_n"] = stats(0.5)
-    (best,) = protocol.strongest_classical(summary)
-    assert best["best"]["force_err_max_n"] == "privileged"  # per metric, not one controller for all
+    by_track = {r["track"]: r for r in protocol.strongest_classical(summary)}
+    assert set(by_track) == {"puma-sensorless", "puma-wrist"}
+    wrist = by_track["puma-wrist"]
+    assert wrist["policy"] == "strongest classical (puma-wrist)"
+    assert wrist["best"]["success"] == "expert-wrist" and wrist["best"]["force_err_rms_n"] == "expert-wrist"
+    assert by_track["puma-sensorless"]["best"]["force_err_rms_n"] == "expert"  # not privileged's 0.5
+    summary[0]["force_err_max_n"] = stats(0.5)
+    wrist = {r["track"]: r for r in protocol.strongest_classical(summary)}["puma-wrist"]
+    assert wrist["best"]["force_err_max_n"] == "expert"  # per metric, not one controller for all
     table = protocol.protocol_table(summary)
-    assert "| strongest classical |" in table and "(privileged)" in table and "(expert-wrist)" in table
+    assert "| strongest classical (puma-wrist) |" in table and "(expert-wrist)" in table
+    assert "strongest classical (puma-sensorless)" not in table  # one baseline there: no row
+    assert "| privileged (reference) |" in table and "| privileged-wrist (reference) |" in table
+    assert "(privileged" not in table.replace("privileged (reference)", "").replace("privileged-wrist (reference)", "")
     assert "zero" not in table.splitlines()[-1]

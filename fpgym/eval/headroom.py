@@ -1,0 +1,251 @@
+"""The headroom report: per id × information track × level, what is left to learn (docs/benchmark.md, "Headroom").
+
+Within a track (:mod:`fpgym.policies.tracks`), the **strongest baseline** is, per metric, the best of its classical
+baselines over the protocol's evaluation seeds (the lowest mean e3 RMS; the highest success rate); the
+**reference** is its privileged controller. The **gap** is
+
+* on e3 RMS: ``strongest / reference`` (≥ 1.5: headroom), and
+* on success: ``reference − strongest`` (≥ 0.2: headroom),
+
+each with a 95 % paired bootstrap interval over the seeds (the same seeds for every controller: each resample
+draws seeds, not episodes of one controller). The **reference is upper** where it is at least as good as every
+baseline of its track on e3 RMS and on success — no baseline beats it beyond the 95 % paired interval (a tie within
+the seeds' noise, or within :data:`UPPER_TOLERANCE`, counts as upper); where one does, there is no upper reference
+at that cell, and the report says so. The **normalised score** of a policy on an id and track puts 0 at the paper's
+expert and 1 at the reference, on e3 RMS: ``(e3_expert − e3_policy) / (e3_expert − e3_reference)``; its aggregates
+over the ids (IQM, optimality gap, probability of improvement over the expert, with stratified-bootstrap intervals)
+are :mod:`rliable`'s (:func:`aggregates`).
+
+``python baselines/evaluate.py --headroom [--env ...] [--randomize ...]`` runs it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from fpgym.eval.protocol import BOOTSTRAP_RESAMPLES, EVAL_SEEDS, LEVELS, REPORT_LEVEL
+from fpgym.policies.tracks import Track, tracks_for
+
+E3 = "force_err_rms_n"
+SUCCESS = "success"
+E3_GAP = 1.5
+"""Headroom on e3 RMS: the strongest baseline's at least this many times the reference's."""
+SUCCESS_GAP = 0.2
+"""Headroom on success: the reference's success rate at least this much above the strongest baseline's."""
+UPPER_TOLERANCE = 0.02
+"""A baseline better than the reference by less than this fraction of its e3 RMS leaves it upper (the two are one
+controller at the nominal level, with and without the truth it does not need there)."""
+
+
+def headroom_jobs(
+    env_ids: Sequence[str], levels: Sequence[str] = LEVELS, seeds: Sequence[int] = EVAL_SEEDS
+) -> list[tuple[str, str, int, str]]:
+    """Every episode the report needs: per id, each of its tracks' baselines and references, per level and seed
+    (a controller shared by two tracks runs once)."""
+    jobs = []
+    for env_id in env_ids:
+        names: list[str] = []
+        for t in tracks_for(env_id):
+            names += [n for n in (*t.baselines_for(env_id), t.reference) if n not in names]
+        jobs += [(env_id, name, int(seed), level) for name in names for level in levels for seed in seeds]
+    return jobs
+
+
+def _by_seed(rows: Sequence[dict[str, Any]], env_id: str, policy: str, level: str, key: str) -> dict[int, float]:
+    return {  # the finite values only (an episode without a scored contact has no e3)
+        int(r["seed"]): float(r[key])
+        for r in rows
+        if r["env"] == env_id
+        and r["policy"] == policy
+        and r.get("randomize", "none") == level
+        and math.isfinite(float(r[key]))
+    }
+
+
+def _paired(
+    values: Sequence[dict[int, float]], statistic: Any, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float, float]:
+    """``statistic(*means)`` of the controllers' values on their common seeds and its 95 % paired percentile
+    bootstrap interval (seeds resampled together)."""
+    seeds = sorted(set.intersection(*(set(v) for v in values)))
+    if not seeds:
+        return math.nan, math.nan, math.nan
+    x = np.array([[v[s] for s in seeds] for v in values])  # controllers × seeds
+    point = float(statistic(*x.mean(axis=1)))
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(seeds), size=(resamples, len(seeds)))
+    boot = np.array([statistic(*x[:, p].mean(axis=1)) for p in picks], dtype=float)
+    boot = boot[np.isfinite(boot)]
+    if not boot.size:
+        return point, math.nan, math.nan
+    return point, float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
+
+
+def _ratio(a: float, b: float) -> float:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return math.nan
+    return a / b if b > 0 else (math.inf if a > 0 else 1.0)
+
+
+def cell(rows: Sequence[dict[str, Any]], env_id: str, t: Track, level: str) -> dict[str, Any] | None:
+    """The report's record of one id × track × level (``None``: its controllers have no rows there)."""
+    baselines = [n for n in t.baselines_for(env_id) if _by_seed(rows, env_id, n, level, E3)]
+    ref = {k: _by_seed(rows, env_id, t.reference, level, k) for k in (E3, SUCCESS)}
+    if not baselines or not ref[E3]:
+        return None
+    e3 = {n: _by_seed(rows, env_id, n, level, E3) for n in baselines}
+    ok = {n: _by_seed(rows, env_id, n, level, SUCCESS) for n in baselines}
+    mean = lambda v: float(np.mean(list(v.values())))  # noqa: E731
+    best_e3 = min(baselines, key=lambda n: mean(e3[n]))  # ties: the first in the track's order
+    best_ok = max(baselines, key=lambda n: mean(ok[n]))
+    ratio = _paired([e3[best_e3], ref[E3]], _ratio)
+    gap = _paired([ok[best_ok], ref[SUCCESS]], lambda a, b: b - a)
+    upper = all(  # no baseline beats the reference beyond its 95 % interval (and by 2 %: e3), on either metric
+        _paired([e3[n], ref[E3]], _ratio)[2] >= 1.0 - UPPER_TOLERANCE
+        and _paired([ok[n], ref[SUCCESS]], lambda a, b: b - a)[2] >= 0.0
+        for n in baselines
+    )
+    return {
+        "env": env_id,
+        "track": t.name,
+        "level": level,
+        "episodes": len(ref[E3]),
+        "baselines": {n: {"e3_rms_n": mean(e3[n]), "success": mean(ok[n])} for n in baselines},
+        "strongest_e3": best_e3,
+        "strongest_success": best_ok,
+        "reference": t.reference,
+        "reference_e3_rms_n": mean(ref[E3]),
+        "reference_success": mean(ref[SUCCESS]),
+        "e3_ratio": ratio,
+        "success_gap": gap,
+        "headroom": bool(ratio[0] >= E3_GAP or gap[0] >= SUCCESS_GAP),
+        "reference_upper": bool(upper),
+    }
+
+
+def headroom(rows: Sequence[dict[str, Any]], levels: Sequence[str] = LEVELS) -> list[dict[str, Any]]:
+    """The report's records: every id of ``rows`` × its tracks × ``levels`` (:func:`cell`)."""
+    out = []
+    for env_id in dict.fromkeys(r["env"] for r in rows):
+        for t in tracks_for(env_id):
+            for level in levels:
+                record = cell(rows, env_id, t, level)
+                if record is not None:
+                    out.append(record)
+    return out
+
+
+def normalised_scores(
+    rows: Sequence[dict[str, Any]], env_id: str, t: Track, policies: Sequence[str], level: str = REPORT_LEVEL
+) -> dict[str, np.ndarray]:
+    """Per policy, its normalised e3 score on each common seed of ``env_id`` at ``level``: ``(e3_expert − e3) /
+    (mean e3_expert − mean e3_reference)`` (0: the expert's mean, 1: the reference's); empty where the expert and
+    the reference do not differ."""
+    expert = _by_seed(rows, env_id, "expert", level, E3)
+    ref = _by_seed(rows, env_id, t.reference, level, E3)
+    span = float(np.mean(list(expert.values())) - np.mean(list(ref.values()))) if expert and ref else 0.0
+    out = {}
+    for p in policies:
+        own = _by_seed(rows, env_id, p, level, E3)
+        seeds = sorted(set(own) & set(expert))
+        out[p] = np.array([(expert[s] - own[s]) / span for s in seeds]) if span > 0 and seeds else np.zeros(0)
+    return out
+
+
+def aggregates(scores: dict[str, dict[str, np.ndarray]], resamples: int = BOOTSTRAP_RESAMPLES) -> dict[str, Any]:
+    """rliable's aggregates over ids of normalised scores ``{policy: {env_id: per-seed scores}}``: per policy the
+    IQM and the optimality gap (to 1, the reference) with 95 % stratified-bootstrap intervals, and the probability
+    that it improves on the expert (``"expert"`` among the policies). Ids where a policy has no scores are left
+    out for it.
+
+    Raises:
+        fpgym.extras.MissingExtraError: rliable is not installed (the ``dev`` extra has it).
+    """
+    from fpgym.extras import require
+
+    require("dev", "rliable", what="the headroom report's aggregates (fpgym.eval.headroom)")
+    from rliable import library as rly
+    from rliable import metrics
+
+    ids = sorted(set.intersection(*(set(k for k, v in per.items() if v.size) for per in scores.values())))
+    if not ids:
+        return {}
+    n = min(scores[p][i].size for p in scores for i in ids)
+    matrices = {p: np.stack([scores[p][i][:n] for i in ids], axis=1) for p in scores}  # seeds × ids
+    point, interval = rly.get_interval_estimates(
+        matrices,
+        lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, 1.0)]),
+        reps=resamples,
+    )
+    out: dict[str, Any] = {"ids": ids, "seeds": n}
+    for p in matrices:
+        out[p] = {
+            "iqm": (float(point[p][0]), float(interval[p][0, 0]), float(interval[p][1, 0])),
+            "optimality_gap": (float(point[p][1]), float(interval[p][0, 1]), float(interval[p][1, 1])),
+        }
+    if "expert" in matrices:
+        pairs = {f"{p},expert": (matrices[p], matrices["expert"]) for p in matrices if p != "expert"}
+        if pairs:
+            poi, poi_ci = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=resamples)
+            for key, value in poi.items():
+                p = key.split(",")[0]
+                lo, hi = np.ravel(poi_ci[key])[:2]
+                out[p]["p_improve_on_expert"] = (float(np.ravel(value)[0]), float(lo), float(hi))
+    return out
+
+
+def _ci(value: tuple[float, float, float], fmt: str = "{:.2f}") -> str:
+    v, lo, hi = value
+    if not math.isfinite(v):
+        return "∞" if v == math.inf else "–"
+    return f"{fmt.format(v)} [{fmt.format(lo)}, {fmt.format(hi)}]"
+
+
+def headroom_table(records: Sequence[dict[str, Any]]) -> str:
+    """Markdown: one row per id × track × level."""
+    head = (
+        "| env | track | level | strongest e3 RMS [N] | reference e3 RMS [N] | e3 gap (× ref) | strongest success "
+        "| reference success | success gap | headroom | reference upper |"
+    )
+    lines = [head, "|" + "---|" * 11]
+    for r in records:
+        best, ok = r["strongest_e3"], r["strongest_success"]
+        lines.append(
+            f"| {r['env'].removeprefix('fpgym/')} | {r['track']} | {r['level']} "
+            f"| {r['baselines'][best]['e3_rms_n']:.3g} ({best}) | {r['reference_e3_rms_n']:.3g} ({r['reference']}) "
+            f"| {_ci(r['e3_ratio'])} | {r['baselines'][ok]['success']:.2f} ({ok}) | {r['reference_success']:.2f} "
+            f"| {_ci(r['success_gap'], '{:+.2f}')} | {'yes' if r['headroom'] else 'no'} "
+            f"| {'yes' if r['reference_upper'] else 'no'} |"
+        )
+    return "\n".join(lines)
+
+
+def aggregates_table(track_name: str, result: dict[str, Any]) -> str:
+    """Markdown of :func:`aggregates` for one track."""
+    lines = [
+        f"| {track_name}: policy | IQM | optimality gap | P(improves on expert) |",
+        "|---|---|---|---|",
+    ]
+    for p, r in result.items():
+        if p in ("ids", "seeds"):
+            continue
+        poi = _ci(r["p_improve_on_expert"]) if "p_improve_on_expert" in r else "–"
+        lines.append(f"| {p} | {_ci(r['iqm'])} | {_ci(r['optimality_gap'])} | {poi} |")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "E3_GAP",
+    "SUCCESS_GAP",
+    "aggregates",
+    "aggregates_table",
+    "cell",
+    "headroom",
+    "headroom_jobs",
+    "headroom_table",
+    "normalised_scores",
+]

@@ -1,0 +1,93 @@
+"""The information tracks (fpgym.policies.tracks) and the headroom report on them (fpgym.eval.headroom): each
+track's baselines read its sensors or fewer and are never privileged; its reference is; the report picks the
+strongest baseline per metric, never the reference, and measures the gap with paired intervals (both halves: a
+cell with headroom and one without, an upper reference and one that is not)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import fpgym
+from fpgym.eval import headroom
+from fpgym.policies.tracks import TRACKS, check_tracks, track, tracks_for
+
+
+def test_every_track_is_sound_and_every_id_has_one() -> None:
+    check_tracks()
+    assert [t.name for t in TRACKS] == ["puma-sensorless", "puma-wrist", "irb140"]
+    for env_id in fpgym.registered_ids():
+        own = tracks_for(env_id)
+        assert own and all(t.baselines_for(env_id) for t in own), env_id
+    assert track("puma-wrist").env_kwargs == {"wrist_sensor": True}
+    assert track("irb140").baselines_for("fpgym/Irb140Insert-v0") == ("expert",)  # the schedule: surfaces only
+    with pytest.raises(ValueError, match="unknown track 'puma'"):
+        track("puma")
+
+
+def test_a_privileged_baseline_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    import fpgym.policies.tracks as tracks
+
+    bad = tracks.Track("x", "drives", "", baselines=("expert", "privileged"), reference="privileged-wrist")
+    monkeypatch.setattr(tracks, "TRACKS", (bad,))
+    with pytest.raises(ValueError, match="the privileged privileged cannot be a baseline"):
+        tracks.check_tracks()
+
+
+def _rows(env_id: str, means: dict[str, tuple[float, float]], level: str = "test", n: int = 20) -> list[dict]:
+    rng = np.random.default_rng(0)
+    rows = []
+    for policy, (e3, success) in means.items():
+        for seed in range(n):
+            rows.append(
+                {
+                    "env": env_id,
+                    "policy": policy,
+                    "seed": seed,
+                    "randomize": level,
+                    "force_err_rms_n": e3 * (1 + 0.05 * rng.standard_normal()),
+                    "success": float(seed < round(success * n)),
+                }
+            )
+    return rows
+
+
+def test_the_report_finds_headroom_where_there_is_some_and_none_where_there_is_not() -> None:
+    env_id = "fpgym/Irb140Polish-v0"
+    wide = _rows(env_id, {"expert": (0.12, 0.75), "expert-scheduled": (0.2, 0.7), "privileged": (0.05, 1.0)})
+    (cell,) = headroom.headroom(wide, ["test"])
+    assert cell["track"] == "irb140" and cell["strongest_e3"] == "expert" and cell["reference"] == "privileged"
+    ratio, low, high = cell["e3_ratio"]
+    assert ratio == pytest.approx(2.4, rel=0.05) and low < ratio < high
+    assert cell["success_gap"][0] == pytest.approx(0.25) and cell["headroom"] and cell["reference_upper"]
+    flat = _rows(env_id, {"expert": (0.10, 1.0), "expert-scheduled": (0.2, 0.7), "privileged": (0.09, 1.0)})
+    (cell,) = headroom.headroom(flat, ["test"])
+    assert not cell["headroom"] and cell["reference_upper"]
+    worse = _rows(env_id, {"expert": (0.10, 1.0), "expert-scheduled": (0.2, 0.7), "privileged": (0.3, 1.0)})
+    (cell,) = headroom.headroom(worse, ["test"])
+    assert not cell["reference_upper"] and cell["e3_ratio"][0] < 1
+    table = headroom.headroom_table([cell])
+    assert "| Irb140Polish-v0 | irb140 | test |" in table and table.rstrip().endswith("| no | no |")
+
+
+def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
+    jobs = headroom.headroom_jobs(["fpgym/PumaPolish-v0"], ["test"], seeds=(1, 2))
+    assert sorted({j[1] for j in jobs}) == ["expert", "expert-wrist", "privileged", "privileged-wrist"]
+    assert len(jobs) == 4 * 2
+
+
+def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> None:
+    env_id = "fpgym/Irb140Polish-v0"
+    rows = _rows(env_id, {"expert": (0.12, 1.0), "expert-scheduled": (0.085, 1.0), "privileged": (0.05, 1.0)})
+    t = track("irb140")
+    scores = headroom.normalised_scores(rows, env_id, t, ["expert", "expert-scheduled", "privileged"])
+    assert np.mean(scores["expert"]) == pytest.approx(0.0, abs=1e-12)
+    assert np.mean(scores["privileged"]) == pytest.approx(1.0)
+    assert 0.3 < np.mean(scores["expert-scheduled"]) < 0.7
+    pytest.importorskip("rliable")
+    result = headroom.aggregates({p: {env_id: v} for p, v in scores.items()}, resamples=200)
+    assert result["ids"] == [env_id] and result["privileged"]["iqm"][0] == pytest.approx(1.0, abs=0.1)
+    assert result["expert-scheduled"]["p_improve_on_expert"][0] > 0.5
+    assert math.isclose(result["expert"]["optimality_gap"][0], 1.0, abs_tol=0.05)
