@@ -100,7 +100,8 @@ def headroom_report(rows: list[dict[str, Any]], levels: list[str] | tuple[str, .
         if result:
             parts.append(f"\n{headroom.aggregates_table(t.name, result)}")
             parts.append(
-                f"\n(normalised e3 score at the `{level}` level, 0: the expert, 1: {t.reference}; over "
+                f"\n(normalised e3 score at the `{level}` level, 0: the expert, 1: the best of "
+                f"{', '.join(t.references)}; over "
                 f"{len(result['ids'])} ids × {result['seeds']} seeds, rliable's stratified bootstrap)"
             )
     return "\n".join(parts)

@@ -2,7 +2,7 @@
 
 Within a track (:mod:`fpgym.policies.tracks`), the **strongest baseline** is, per metric, the best of its classical
 baselines over the protocol's evaluation seeds (the lowest mean e3 RMS; the highest success rate); the
-**reference** is its privileged controller. The **gap** is
+**reference** is the best of its privileged controllers, per metric. The **gap** is
 
 * on e3 RMS: ``strongest / reference`` (≥ 1.5: headroom), and
 * on success: ``reference − strongest`` (≥ 0.2: headroom),
@@ -50,7 +50,7 @@ def headroom_jobs(
     for env_id in env_ids:
         names: list[str] = []
         for t in tracks_for(env_id):
-            names += [n for n in (*t.baselines_for(env_id), t.reference) if n not in names]
+            names += [n for n in (*t.baselines_for(env_id), *t.references) if n not in names]
         jobs += [(env_id, name, int(seed), level) for name in names for level in levels for seed in seeds]
     return jobs
 
@@ -94,14 +94,17 @@ def _ratio(a: float, b: float) -> float:
 def cell(rows: Sequence[dict[str, Any]], env_id: str, t: Track, level: str) -> dict[str, Any] | None:
     """The report's record of one id × track × level (``None``: its controllers have no rows there)."""
     baselines = [n for n in t.baselines_for(env_id) if _by_seed(rows, env_id, n, level, E3)]
-    ref = {k: _by_seed(rows, env_id, t.reference, level, k) for k in (E3, SUCCESS)}
-    if not baselines or not ref[E3]:
+    references = [n for n in t.references if _by_seed(rows, env_id, n, level, E3)]
+    if not baselines or not references:
         return None
-    e3 = {n: _by_seed(rows, env_id, n, level, E3) for n in baselines}
-    ok = {n: _by_seed(rows, env_id, n, level, SUCCESS) for n in baselines}
+    e3 = {n: _by_seed(rows, env_id, n, level, E3) for n in (*baselines, *references)}
+    ok = {n: _by_seed(rows, env_id, n, level, SUCCESS) for n in (*baselines, *references)}
     mean = lambda v: float(np.mean(list(v.values())))  # noqa: E731
     best_e3 = min(baselines, key=lambda n: mean(e3[n]))  # ties: the first in the track's order
     best_ok = max(baselines, key=lambda n: mean(ok[n]))
+    ref_e3 = min(references, key=lambda n: mean(e3[n]))  # the best reference per metric
+    ref_ok = max(references, key=lambda n: mean(ok[n]))
+    ref = {E3: e3[ref_e3], SUCCESS: ok[ref_ok]}
     ratio = _paired([e3[best_e3], ref[E3]], _ratio)
     gap = _paired([ok[best_ok], ref[SUCCESS]], lambda a, b: b - a)
     upper = all(  # no baseline beats the reference beyond its 95 % interval (and by 2 %: e3), on either metric
@@ -117,7 +120,8 @@ def cell(rows: Sequence[dict[str, Any]], env_id: str, t: Track, level: str) -> d
         "baselines": {n: {"e3_rms_n": mean(e3[n]), "success": mean(ok[n])} for n in baselines},
         "strongest_e3": best_e3,
         "strongest_success": best_ok,
-        "reference": t.reference,
+        "reference": ref_e3,
+        "reference_for_success": ref_ok,
         "reference_e3_rms_n": mean(ref[E3]),
         "reference_success": mean(ref[SUCCESS]),
         "e3_ratio": ratio,
@@ -143,10 +147,12 @@ def normalised_scores(
     rows: Sequence[dict[str, Any]], env_id: str, t: Track, policies: Sequence[str], level: str = REPORT_LEVEL
 ) -> dict[str, np.ndarray]:
     """Per policy, its normalised e3 score on each common seed of ``env_id`` at ``level``: ``(e3_expert − e3) /
-    (mean e3_expert − mean e3_reference)`` (0: the expert's mean, 1: the reference's); empty where the expert and
-    the reference do not differ."""
+    (mean e3_expert − mean e3_reference)`` (0: the expert's mean, 1: the best reference's); empty where the expert
+    and the reference do not differ."""
     expert = _by_seed(rows, env_id, "expert", level, E3)
-    ref = _by_seed(rows, env_id, t.reference, level, E3)
+    known = [_by_seed(rows, env_id, n, level, E3) for n in t.references]
+    known = [v for v in known if v]
+    ref = min(known, key=lambda v: float(np.mean(list(v.values())))) if known else {}
     span = float(np.mean(list(expert.values())) - np.mean(list(ref.values()))) if expert and ref else 0.0
     out = {}
     for p in policies:
@@ -217,7 +223,8 @@ def headroom_table(records: Sequence[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['env'].removeprefix('fpgym/')} | {r['track']} | {r['level']} "
             f"| {r['baselines'][best]['e3_rms_n']:.3g} ({best}) | {r['reference_e3_rms_n']:.3g} ({r['reference']}) "
-            f"| {_ci(r['e3_ratio'])} | {r['baselines'][ok]['success']:.2f} ({ok}) | {r['reference_success']:.2f} "
+            f"| {_ci(r['e3_ratio'])} | {r['baselines'][ok]['success']:.2f} ({ok}) "
+            f"| {r['reference_success']:.2f} ({r['reference_for_success']}) "
             f"| {_ci(r['success_gap'], '{:+.2f}')} | {'yes' if r['headroom'] else 'no'} "
             f"| {'yes' if r['reference_upper'] else 'no'} |"
         )

@@ -278,7 +278,7 @@ def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) ->
     rows.sort(
         key=lambda r: (envs.index(r["env"]), level_order.get(r["randomize"], len(LEVELS)), policies.index(r["policy"]))
     )
-    references = {env_id: {t.reference for t in tracks_for(env_id)} for env_id in envs}
+    references = {env_id: {n for t in tracks_for(env_id) for n in t.references} for env_id in envs}
     if strongest:
         best: dict[tuple[str, str], list[dict[str, Any]]] = {}
         for r in strongest_classical(rows):

@@ -11,7 +11,7 @@ track              robot       a policy reads                                   
 =================  ==========  ====================================================  =========================
 puma-sensorless    PUMA        joint angles, motor speeds, currents, the reference   expert / privileged
 puma-wrist         PUMA        the same and the wrist F/T sensor                     expert, expert-wrist /
-                                                                                     privileged-wrist
+                                                                                     privileged-wrist, privileged
 irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, expert-scheduled /
                                                                                      privileged
 =================  ==========  ====================================================  =========================
@@ -40,7 +40,10 @@ class Track:
         env_kwargs: the env kwargs that give a policy the track's sensors (a learned policy trains with them).
         baselines: the classical controllers of its tables (each reads the track's sensors or fewer), in the order
             ties go by.
-        reference: the privileged controller of the track (its sensors and the episode's ground truth).
+        references: the privileged controllers of the track (its sensors, or fewer, and the episode's ground
+            truth): a report takes the best of them per metric (on ``puma-wrist`` the sensorless privileged
+            controller is the better one on some nominal episodes, where the wrist loop's noise costs more than it
+            gives).
     """
 
     name: str
@@ -48,7 +51,12 @@ class Track:
     reads: str
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     baselines: tuple[str, ...] = ()
-    reference: str = "privileged"
+    references: tuple[str, ...] = ("privileged",)
+
+    @property
+    def reference(self) -> str:
+        """The track's own privileged controller (the first of :attr:`references`)."""
+        return self.references[0]
 
     def baselines_for(self, env_id: str) -> tuple[str, ...]:
         """The track's baselines that apply to ``env_id`` (e.g. ``expert-scheduled`` only on the surface tasks)."""
@@ -61,7 +69,7 @@ TRACKS: tuple[Track, ...] = (
         "drives",
         "joint angles, motor speeds, motor currents and the planned reference",
         baselines=("expert",),
-        reference="privileged",
+        references=("privileged",),
     ),
     Track(
         "puma-wrist",
@@ -69,14 +77,14 @@ TRACKS: tuple[Track, ...] = (
         "the sensorless track's signals and the wrist force/torque sensor",
         MappingProxyType({"wrist_sensor": True}),
         baselines=("expert", "expert-wrist"),
-        reference="privileged-wrist",
+        references=("privileged-wrist", "privileged"),
     ),
     Track(
         "irb140",
         "link",
         "the commanded joint targets and the wrist force/torque sensor (the IRC5 link's)",
         baselines=("expert", "expert-scheduled"),
-        reference="privileged",
+        references=("privileged",),
     ),
 )
 """Every track (module docstring)."""
@@ -109,12 +117,13 @@ def check_tracks() -> None:
         ValueError: a track that breaks it.
     """
     for t in TRACKS:
-        for name in (*t.baselines, t.reference):
+        for name in (*t.baselines, *t.references):
             spec = lookup(name)
             if not spec.classical or spec.interface not in (None, t.interface):
                 raise ValueError(f"track {t.name}: {name} is not a classical controller of the {t.interface} robots")
-        if t.reference in t.baselines or not lookup(t.reference).expert.get("privileged"):
-            raise ValueError(f"track {t.name}: its reference {t.reference} must be privileged and no baseline")
+        for name in t.references:
+            if name in t.baselines or not lookup(name).expert.get("privileged"):
+                raise ValueError(f"track {t.name}: its reference {name} must be privileged and no baseline")
         for name in t.baselines:
             if lookup(name).expert.get("privileged"):
                 raise ValueError(f"track {t.name}: the privileged {name} cannot be a baseline")

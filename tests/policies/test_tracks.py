@@ -30,7 +30,7 @@ def test_every_track_is_sound_and_every_id_has_one() -> None:
 def test_a_privileged_baseline_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     import fpgym.policies.tracks as tracks
 
-    bad = tracks.Track("x", "drives", "", baselines=("expert", "privileged"), reference="privileged-wrist")
+    bad = tracks.Track("x", "drives", "", baselines=("expert", "privileged"), references=("privileged-wrist",))
     monkeypatch.setattr(tracks, "TRACKS", (bad,))
     with pytest.raises(ValueError, match="the privileged privileged cannot be a baseline"):
         tracks.check_tracks()
@@ -91,3 +91,17 @@ def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> Non
     assert result["ids"] == [env_id] and result["privileged"]["iqm"][0] == pytest.approx(1.0, abs=0.1)
     assert result["expert-scheduled"]["p_improve_on_expert"][0] > 0.5
     assert math.isclose(result["expert"]["optimality_gap"][0], 1.0, abs_tol=0.05)
+
+
+def test_a_track_takes_the_best_of_its_references_per_metric() -> None:
+    """On puma-wrist the sensorless privileged controller is a reference too: where it is the better one (the
+    nominal plant, where the wrist loop's noise costs more than it gives), the report measures against it."""
+    rows = _rows(
+        "fpgym/PumaCurved-v0",
+        {"expert": (0.64, 1.0), "expert-wrist": (1.4, 1.0), "privileged": (0.64, 1.0), "privileged-wrist": (1.42, 1.0)},
+        level="none",
+    )
+    cells = {c["track"]: c for c in headroom.headroom(rows, ["none"])}
+    wrist = cells["puma-wrist"]
+    assert wrist["reference"] == "privileged" and wrist["strongest_e3"] == "expert" and wrist["reference_upper"]
+    assert track("puma-wrist").references == ("privileged-wrist", "privileged")
