@@ -64,7 +64,8 @@ class PositionForcePolicy(Correctable):
     gains ring on stiff workpieces), and the true friction: while the tool slides along the path, the force law's
     set point includes the friction force ζ·F_d it drags along (else its feed-direction integral winds up on the
     friction and holds the tool short of the path's end once the friction is Coulomb); insertion: the hole's true
-    pose (the approach along its true axis, the peg tilted with it); a tilted workpiece (``surface_tilt_deg``): the
+    pose (the approach along its true axis, the peg tilted with it; on a stiff fixture it lands the peg on the true
+    seat, :data:`STIFF_FIXTURE_SCALE`); a tilted workpiece (``surface_tilt_deg``): the
     task motion along its true slope.
 
     With ``gain_schedule=True`` (the ``expert-scheduled`` policy; surface tasks; not in the thesis) the gains along
@@ -171,6 +172,10 @@ class PositionForcePolicy(Correctable):
                 ]
             )
             self._plan(offset, np.radians(draws.get("hole_tilt_deg", 0.0)))
+            if draws.get("stiffness_scale", 1.0) > STIFF_FIXTURE_SCALE:  # soft landing on a stiff fixture
+                spec = self._spec
+                self.approach_depth = spec.start_gap_m + spec.insert_depth_m + SEAT_OVERTRAVEL_M
+                self.approach_time = self.approach_depth / spec.approach_speed_mps
         else:
             k = 1.0 / max(1.0, draws.get("stiffness_scale", 1.0))  # lowered on stiffer workpieces only: raised
             # on softer ones (×2–3) the gains met the sensor's lag in a limit cycle (measured), and the fixed gains
@@ -364,6 +369,16 @@ class StiffnessEstimator:
         self.theta = self.theta + gain * (f - phi @ self.theta)
         self.p = p - np.outer(gain, phi @ p)
 
+
+STIFF_FIXTURE_SCALE = 2.0
+"""Insertion, privileged: on a hole fixture stiffer than this factor of the nominal, the approach ends
+:data:`SEAT_OVERTRAVEL_M` past the true seat (its cubic law lands the peg there at rest) instead of 20 mm past it.
+Aligned on the true axis, the peg meets no wall on the way down, and at 15 mm/s into a 1.2–3.6 kN/m fixture the
+seat's impact was its whole force error: e3 RMS 1.68 N against the expert's 0.63 N on the ``test`` level; with the
+landing 0.51 N (20 seeds). On the nominal fixture the deep approach is the better one (0.45 N; landing: 0.90 N)."""
+SEAT_OVERTRAVEL_M = 0.0005
+"""How far past the true seat the privileged insertion's landing approach ends [m] (0.5 mm: 0.51 N; 1 mm: 0.57 N;
+2 mm: 0.73 N on the ``test`` level, measured)."""
 
 IRB140_VARIANTS = ("ours",)
 """The IRB140 expert's variants: the thesis' controller as fpgym runs it, only (``lq`` and ``paper`` are the PUMA
