@@ -1,15 +1,17 @@
 """Score trained runs by the benchmark protocol and draw their learning curves.
 
-Each run folder (from train.py) holds its run files (policy.pt, obs_norm.npz, model.zip, run.json with their hashes:
-a folder whose files are missing or changed is refused in one line) and learning_curve.csv. Runs are grouped by
-method (their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level
-seeds, with the classical controllers beside them on the same seeds (fpgym.policies.registry.CLASSICAL where they
-apply: the expert, its sensor variants, the model-privileged one) and the **strongest classical** row — per metric
-the best of them, naming which. A table gives per method the number of training runs (``runs``; "—" for a classical
-controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3 max, the lateral offset and the
-moment error max where the task has them (the insertions; mean / IQM of all the method's episodes, and a 95 %
-hierarchical bootstrap CI that resamples runs, then each run's seeds: fpgym.eval.protocol.run_statistics, so that
-the spread between training runs counts) and the success rate; a PNG the learning curves.
+Each run folder (from train.py) holds its run files (policy.pt, obs_norm.npz, model.zip, run.json with their hashes: a
+folder whose files are missing or changed is refused in one line) and learning_curve.csv. Runs are grouped by method
+(their folder name without the ``_seed<N>`` suffix); every model is evaluated on the protocol's 20 test-level seeds,
+with the classical controllers of the runs' information track beside them on the same seeds
+(fpgym.policies.tracks.track_of: ``wrist_sensor=True`` on a PUMA id is ``puma-wrist``; its baselines, the runs'
+experts and its privileged references, marked) and the **strongest classical (<track>)** row — per metric the best of
+the track's baselines, never a reference, naming which. A table gives per method the number of training runs
+(``runs``; "—" for a classical controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3
+max, the lateral offset and the moment error max where the task has them (the insertions; mean / IQM of all the
+method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
+fpgym.eval.protocol.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
+learning curves.
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
 
@@ -30,10 +32,10 @@ import re
 import sys
 
 from fpgym.eval import protocol
-from fpgym.eval.runner import LEVELS, run_jobs, supports
+from fpgym.eval.runner import LEVELS, run_jobs
 from fpgym.extras import exit_with, require_or_exit
-from fpgym.policies.registry import CLASSICAL
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, TORCH_THREADS_ENV, RunFileError, load_run
+from fpgym.policies.tracks import track_of
 from fpgym.tools.outputs import prepare, wrote
 from fpgym.validation import choice_arg
 
@@ -135,15 +137,21 @@ def main(argv: list[str] | None = None) -> int:
         )
     env_ids = sorted({spec["env"] for _, _, spec in runs})
     kwargs_of = {spec["env"]: {k: v for k, v in spec["env_kwargs"].items() if k != "randomize"} for _, _, spec in runs}
-    classical = {
+    track = {env_id: track_of(env_id, kwargs_of[env_id]) for env_id in env_ids}  # what the runs read
+    baselines = {
         env_id: list(
             dict.fromkeys(
-                [p for p in CLASSICAL if supports(p, env_id)]
-                + [spec.get("expert", "expert") for _, _, spec in runs if spec["env"] == env_id]
+                [*track[env_id].baselines_for(env_id)]
+                + [
+                    spec.get("expert", "expert")
+                    for _, _, spec in runs
+                    if spec["env"] == env_id and spec.get("expert", "expert") not in track[env_id].references
+                ]
             )
         )
         for env_id in env_ids
     }
+    classical = {env_id: baselines[env_id] + list(track[env_id].references) for env_id in env_ids}
     jobs = [(env_id, policy, seed, args.level) for env_id in env_ids for policy in classical[env_id] for seed in seeds]
     jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in seeds]
     rows = []
@@ -174,8 +182,8 @@ def main(argv: list[str] | None = None) -> int:
                 runs="—" if method in classical[env_id] else str(len(by_run)),
                 per_run=len(group) // len(by_run),
             )
-        best = {
-            key: (min if key != "success" else max)(classical[env_id], key=lambda m: _mean(stats[m][key]))
+        best = {  # within the runs' track: its baselines, never a privileged reference
+            key: (min if key != "success" else max)(baselines[env_id], key=lambda m: _mean(stats[m][key]))
             for key in (*keys, "success")
         }
 
@@ -190,15 +198,19 @@ def main(argv: list[str] | None = None) -> int:
         name = env_id.removeprefix("fpgym/")
         for method in classical[env_id]:
             st = stats[method]
-            print(f"| {name} | {method} | — | {st['per_run']} | {cells(st)} |")
+            shown = f"{method} (reference)" if method in track[env_id].references else method
+            print(f"| {name} | {shown} | — | {st['per_run']} | {cells(st)} |")
         b = {key: stats[m][key] for key, m in best.items()}
-        print(f"| {name} | **strongest classical** | — | {len(seeds)} | {cells(b, named=True)} |")
+        print(
+            f"| {name} | **strongest classical ({track[env_id].name})** | — | {len(seeds)} | {cells(b, named=True)} |"
+        )
         for method in learned:
             st = stats[method]
             print(f"| {name} | {method} | {st['runs']} | {st['per_run']} | {cells(st)} |")
     print(
         "\n(mean / IQM [95 % CI of the mean] of the episodes; the CI resamples training runs, then seeds within each "
-        "run; strongest classical: per metric the best classical controller, named)"
+        "run; strongest classical: per metric the best classical baseline of the runs' information track, named; "
+        "the track's privileged references beside it, never among them: fpgym.policies.tracks)"
     )
     if args.json:
         prepare(args.json)

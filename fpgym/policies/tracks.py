@@ -109,6 +109,14 @@ def tracks_for(env_id: str) -> tuple[Track, ...]:
     return tuple(t for t in TRACKS if t.interface == kind)
 
 
+def track_of(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Track:
+    """The track of a policy that acts in ``env_id`` built with ``env_kwargs``: of the id's tracks, the one with the
+    most sensors whose env kwargs are all among them (``wrist_sensor=True`` on a PUMA id: ``puma-wrist``)."""
+    given = dict(env_kwargs or {})
+    fits = [t for t in tracks_for(env_id) if all(given.get(k) == v for k, v in t.env_kwargs.items())]
+    return max(fits, key=lambda t: len(t.env_kwargs))
+
+
 def check_tracks() -> None:
     """Every track's baselines and reference are policies of the registry, classical ones, of the track's
     interface, and the reference is no baseline (a failure names them).
@@ -129,4 +137,4 @@ def check_tracks() -> None:
                 raise ValueError(f"track {t.name}: the privileged {name} cannot be a baseline")
 
 
-__all__ = ["BY_NAME", "TRACKS", "Track", "check_tracks", "track", "tracks_for"]
+__all__ = ["BY_NAME", "TRACKS", "Track", "check_tracks", "track", "track_of", "tracks_for"]

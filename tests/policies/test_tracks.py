@@ -105,3 +105,12 @@ def test_a_track_takes_the_best_of_its_references_per_metric() -> None:
     wrist = cells["puma-wrist"]
     assert wrist["reference"] == "privileged" and wrist["strongest_e3"] == "expert" and wrist["reference_upper"]
     assert track("puma-wrist").references == ("privileged-wrist", "privileged")
+
+
+def test_a_policy_s_track_is_what_its_env_kwargs_let_it_read() -> None:
+    from fpgym.policies.tracks import track_of
+
+    assert track_of("fpgym/PumaPolish-v0", {"wrist_sensor": True}).name == "puma-wrist"
+    assert track_of("fpgym/PumaPolish-v0", {"wrist_sensor": False}).name == "puma-sensorless"
+    assert track_of("fpgym/PumaInsert-v0").name == "puma-sensorless"
+    assert track_of("fpgym/Irb140Insert-v0", {"randomize": "train"}).name == "irb140"
