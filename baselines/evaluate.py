@@ -73,55 +73,6 @@ from fpgym.tools.outputs import RESULTS, prepare, wrote
 from fpgym.tools.plots import episode_figure
 from fpgym.validation import choice_arg, unknown_choice
 
-HEADROOM_BEGIN, HEADROOM_END = "<!-- headroom:begin -->", "<!-- headroom:end -->"
-
-
-def headroom_report(rows: list[dict[str, Any]], levels: list[str] | tuple[str, ...]) -> str:
-    """The headroom table and, per track, the aggregates of its baselines' normalised scores over the ids."""
-    from fpgym.policies.tracks import TRACKS
-
-    records = headroom.headroom(rows, levels)
-    parts = [
-        headroom.headroom_table(records),
-        f"\n(over the evaluation seeds {protocol.EVAL_SEEDS[0]}–{protocol.EVAL_SEEDS[-1]}; gap: strongest / reference "
-        f"on e3 RMS and reference − strongest on success, 95 % paired bootstrap intervals; headroom: e3 gap ≥ "
-        f"{headroom.E3_GAP:g} or success gap ≥ {headroom.SUCCESS_GAP:g}; fpgym.eval.headroom)",
-    ]
-    ids = list(dict.fromkeys(r["env"] for r in rows))
-    level = protocol.REPORT_LEVEL if protocol.REPORT_LEVEL in levels else levels[-1]
-    for t in TRACKS:
-        own = [i for i in ids if t in headroom.tracks_for(i)]
-        names = [n for n in t.baselines if any(n in t.baselines_for(i) for i in own)]
-        scores = {n: {} for n in names}
-        for env_id in own:
-            for n, v in headroom.normalised_scores(rows, env_id, t, t.baselines_for(env_id), level).items():
-                scores[n][env_id] = v
-        result = headroom.aggregates(scores) if own and scores else {}
-        if result:
-            parts.append(f"\n{headroom.aggregates_table(t.name, result)}")
-            parts.append(
-                f"\n(normalised e3 score at the `{level}` level, 0: the expert, 1: the best of "
-                f"{', '.join(t.references)}; over "
-                f"{len(result['ids'])} ids × {result['seeds']} seeds, rliable's stratified bootstrap)"
-            )
-    return "\n".join(parts)
-
-
-def write_between(path: str, text: str) -> None:
-    """Replaces what ``path`` holds between :data:`HEADROOM_BEGIN` and :data:`HEADROOM_END` by ``text``.
-
-    Raises:
-        SystemExit: the file lacks the markers (one line, exit status 2).
-    """
-    with open(path, encoding="utf-8") as f:
-        page = f.read()
-    if HEADROOM_BEGIN not in page or HEADROOM_END not in page:
-        _fail(f"{path}: no {HEADROOM_BEGIN} ... {HEADROOM_END} lines to write the report between")
-    head, rest = page.split(HEADROOM_BEGIN, 1)
-    _, tail = rest.split(HEADROOM_END, 1)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(f"{head}{HEADROOM_BEGIN}\n{text}\n{HEADROOM_END}{tail}")
-
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
@@ -255,9 +206,8 @@ def main(argv: list[str] | None = None) -> int:
         _fail(f"{args.docs}: no such file")
     if args.docs:
         with open(args.docs, encoding="utf-8") as f:
-            page = f.read()
-        if HEADROOM_BEGIN not in page or HEADROOM_END not in page.split(HEADROOM_BEGIN, 1)[-1]:
-            _fail(f"{args.docs}: no {HEADROOM_BEGIN} ... {HEADROOM_END} lines to write the report between")
+            if headroom.between(f.read(), "") is None:
+                _fail(f"{args.docs}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
     if args.headroom:
         try:
             require("dev", "rliable", what="evaluate.py --headroom (its aggregates)")
@@ -429,10 +379,15 @@ def main(argv: list[str] | None = None) -> int:
     if not rows:
         pass
     elif args.headroom:
-        report = headroom_report(rows, args.randomize or protocol.LEVELS)
+        report = headroom.report(rows, args.randomize or protocol.LEVELS)
         print(report)
         if args.docs:
-            write_between(args.docs, report)
+            with open(args.docs, encoding="utf-8") as f:
+                page = headroom.between(f.read(), report)
+            if page is None:  # the markers went while the episodes ran
+                _fail(f"{args.docs}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
+            with open(args.docs, "w", encoding="utf-8") as f:
+                f.write(page)
             wrote(args.docs)
     elif args.protocol:
         summary = protocol.summarize(rows)

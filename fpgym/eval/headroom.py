@@ -245,14 +245,63 @@ def aggregates_table(track_name: str, result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+BEGIN, END = "<!-- headroom:begin -->", "<!-- headroom:end -->"
+"""The lines of a docs page between which :func:`between` writes the report."""
+
+
+def between(page: str, text: str) -> str | None:
+    """``page`` with what it holds between :data:`BEGIN` and :data:`END` replaced by ``text`` (``None``: it has no
+    :data:`BEGIN` followed by an :data:`END`)."""
+    head, sep, rest = page.partition(BEGIN)
+    _, sep2, tail = rest.partition(END)
+    if not (sep and sep2):
+        return None
+    return f"{head}{BEGIN}\n{text}\n{END}{tail}"
+
+
+def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] = LEVELS) -> str:
+    """The headroom table (:func:`headroom_table`) and, per track, the aggregates of its baselines' normalised
+    scores over the ids at the reporting level (:func:`aggregates_table`), as ``evaluate.py --headroom`` prints
+    them."""
+    from fpgym.policies.tracks import TRACKS
+
+    parts = [
+        headroom_table(headroom(rows, levels)),
+        f"\n(over the evaluation seeds {EVAL_SEEDS[0]}–{EVAL_SEEDS[-1]}; gap: strongest / reference on e3 RMS and "
+        f"reference − strongest on success, 95 % paired bootstrap intervals; headroom: e3 gap ≥ {E3_GAP:g} or "
+        f"success gap ≥ {SUCCESS_GAP:g}; fpgym.eval.headroom)",
+    ]
+    ids = list(dict.fromkeys(r["env"] for r in rows))
+    level = REPORT_LEVEL if REPORT_LEVEL in levels else levels[-1]
+    for t in TRACKS:
+        own = [i for i in ids if t in tracks_for(i)]
+        scores: dict[str, dict[str, np.ndarray]] = {
+            n: {} for n in t.baselines if any(n in t.baselines_for(i) for i in own)
+        }
+        for env_id in own:
+            for n, v in normalised_scores(rows, env_id, t, t.baselines_for(env_id), level).items():
+                scores[n][env_id] = v
+        result = aggregates(scores) if scores else {}
+        if result:
+            parts.append(f"\n{aggregates_table(t.name, result)}")
+            parts.append(
+                f"\n(normalised e3 score at the `{level}` level, 0: the expert, 1: the best of "
+                f"{', '.join(t.references)}; over {len(result['ids'])} ids × {result['seeds']} seeds, rliable's "
+                "stratified bootstrap)"
+            )
+    return "\n".join(parts)
+
+
 __all__ = [
     "E3_GAP",
     "SUCCESS_GAP",
     "aggregates",
     "aggregates_table",
+    "between",
     "cell",
     "headroom",
     "headroom_jobs",
     "headroom_table",
     "normalised_scores",
+    "report",
 ]
