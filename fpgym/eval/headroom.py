@@ -162,11 +162,13 @@ def normalised_scores(
     return out
 
 
-def aggregates(scores: dict[str, dict[str, np.ndarray]], resamples: int = BOOTSTRAP_RESAMPLES) -> dict[str, Any]:
+def aggregates(
+    scores: dict[str, dict[str, np.ndarray]], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> dict[str, Any]:
     """rliable's aggregates over ids of normalised scores ``{policy: {env_id: per-seed scores}}``: per policy the
     IQM and the optimality gap (to 1, the reference) with 95 % stratified-bootstrap intervals, and the probability
     that it improves on the expert (``"expert"`` among the policies). Ids where a policy has no scores are left
-    out for it.
+    out for it. The bootstrap is seeded (``seed``), as the protocol's is: the same rows give the same intervals.
 
     Raises:
         fpgym.extras.MissingExtraError: rliable is not installed (the ``dev`` extra has it).
@@ -180,6 +182,19 @@ def aggregates(scores: dict[str, dict[str, np.ndarray]], resamples: int = BOOTST
     ids = sorted(set.intersection(*(set(k for k, v in per.items() if v.size) for per in scores.values())))
     if not ids:
         return {}
+    # rliable 1.2 with arch 7 ignores its random_state and draws from NumPy's global generator: seed that, and put
+    # it back as it was afterwards (measured: random_state=RandomState(0) gave other intervals on every call)
+    saved = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        return _aggregates(scores, ids, resamples, rly, metrics)
+    finally:
+        np.random.set_state(saved)
+
+
+def _aggregates(
+    scores: dict[str, dict[str, np.ndarray]], ids: list[str], resamples: int, rly: Any, metrics: Any
+) -> dict[str, Any]:
     n = min(scores[p][i].size for p in scores for i in ids)
     matrices = {p: np.stack([scores[p][i][:n] for i in ids], axis=1) for p in scores}  # seeds × ids
     point, interval = rly.get_interval_estimates(

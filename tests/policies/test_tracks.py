@@ -91,6 +91,10 @@ def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> Non
     assert result["ids"] == [env_id] and result["privileged"]["iqm"][0] == pytest.approx(1.0, abs=0.1)
     assert result["expert-scheduled"]["p_improve_on_expert"][0] > 0.5
     assert math.isclose(result["expert"]["optimality_gap"][0], 1.0, abs_tol=0.05)
+    np.random.seed(7)
+    before = np.random.get_state()[1].copy()
+    assert headroom.aggregates({p: {env_id: v} for p, v in scores.items()}, resamples=200) == result  # seeded
+    assert np.array_equal(np.random.get_state()[1], before)  # NumPy's global generator left as it was
 
 
 def test_a_track_takes_the_best_of_its_references_per_metric() -> None:
