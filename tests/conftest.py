@@ -195,6 +195,13 @@ def part_test_module(name: str) -> ModuleType | None:
     return importlib.import_module(module)
 
 
+def part_tables(table: str, names: Any) -> dict[str, Any]:
+    """Name → the ``table`` (``"KWARG_PROBES"``, ``"KWARG_BUILT"``) of each part's own test module
+    (:func:`part_test_module`) that has one."""
+    found = {name: getattr(part_test_module(name), table, None) for name in names}
+    return {name: value for name, value in found.items() if value is not None}
+
+
 RAY_GROUP = "ray"
 """The xdist group of every test that starts a local Ray cluster (those using :func:`local_ray`, and those marked
 ``@pytest.mark.xdist_group(RAY_GROUP)``): under ``-n`` they share one worker (``--dist loadgroup``, pyproject.toml),

@@ -122,20 +122,20 @@ BUILT: dict[str, Callable[[Any], Any]] = {
     "hole_tilt_range_deg": lambda b: [math.degrees(a) for a in b.task.spec.hole_tilt_range_rad],
 }
 """The robots' and the first three tasks' kwargs; a task or a robot added beside them brings its own as
-``KWARG_BUILT`` in its test module, ``tests/test_<name>.py`` (:func:`own_tables`)."""
+``KWARG_BUILT`` in its test module, ``tests/<layer>/test_<name>.py`` (:func:`own_tables`)."""
 
 
 def own_tables(table: str) -> dict[str, Any]:
     """The ``table`` (``"KWARG_BUILT"``, ``"KWARG_PROBES"``) of every task's and robot's own test module,
-    ``tests/test_<name>.py``, merged: where a part added after the first ones brings its kwargs' checks."""
-    from conftest import part_test_module
+    ``tests/<layer>/test_<name>.py``, merged: where a part added after the first ones brings its kwargs' checks."""
+    from conftest import part_tables
 
     from fpgym.interfaces import ROBOTS
     from fpgym.tasks import TASKS
 
     out: dict[str, Any] = {}
-    for name in (*ROBOTS, *TASKS):
-        out.update(getattr(part_test_module(name), table, {}))
+    for own in part_tables(table, (*ROBOTS, *TASKS)).values():
+        out.update(own)
     return out
 
 

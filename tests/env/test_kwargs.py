@@ -344,7 +344,7 @@ PUMA_SENSOR = {"ft_noise_n", "ft_noise_nm", "ft_bias_n", "ft_bias_nm", "ft_cutof
 RENDERED = {"width", "height", "camera"}  # probed on a rendering env (render_mode="rgb_array", small frames)
 TABLES = {"puma": PUMA, "irb140": IRB140}
 """Robot → the probes of its kwargs and of the first three tasks' on it; a robot added beside them brings its
-table as ``KWARG_PROBES`` in ``tests/test_<robot>.py`` (:func:`own_probes`, below)."""
+table as ``KWARG_PROBES`` in ``tests/<layer>/test_<robot>.py`` (:func:`own_probes`, below)."""
 
 
 def _robot(env_id: str) -> str:
@@ -376,15 +376,10 @@ def _docstrings(env_id: str) -> str:
 
 
 def own_probes(names: Any) -> dict[str, dict[str, tuple[Any, Probe]]]:
-    """Name → ``KWARG_PROBES`` of the test module ``tests/test_<name>.py`` of each name that has one."""
-    from conftest import part_test_module
+    """Name → ``KWARG_PROBES`` of the test module ``tests/<layer>/test_<name>.py`` of each name that has one."""
+    from conftest import part_tables
 
-    out = {}
-    for name in names:
-        probes = getattr(part_test_module(name), "KWARG_PROBES", None)
-        if probes is not None:
-            out[name] = probes
-    return out
+    return part_tables("KWARG_PROBES", names)
 
 
 def _task_probes() -> dict[str, dict[str, tuple[Any, Probe]]]:
@@ -394,10 +389,10 @@ def _task_probes() -> dict[str, dict[str, tuple[Any, Probe]]]:
 
 
 TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = _task_probes()
-TABLES.update({robot: probes for robot, probes in own_probes(ROBOTS).items() if robot not in TABLES})
 """Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe: a task added beside
-polishing, deburring and insertion brings them as ``KWARG_PROBES`` in its own test module, ``tests/test_<task>.py``
-(found by its name)."""
+polishing, deburring and insertion brings them as ``KWARG_PROBES`` in its own test module,
+``tests/<layer>/test_<task>.py`` (found by its name)."""
+TABLES.update({robot: probes for robot, probes in own_probes(ROBOTS).items() if robot not in TABLES})
 CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
 FAST_LEVEL = "test"
 """The level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at: the widest draws, so the randomiser's
