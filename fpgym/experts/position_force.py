@@ -135,9 +135,10 @@ class PositionForcePolicy(Correctable):
         self._plan(np.zeros(3), 0.0)
         self.reset()
 
-    def _plan(self, offset: np.ndarray, tilt_y_rad: float) -> None:
+    def _plan(self, offset: np.ndarray, tilt_y_rad: float, land: bool = False) -> None:
         """The approach and the task motion, for a hole shifted by ``offset`` and tilted about y (the planned
-        hole: zero; the privileged controller: the true ones)."""
+        hole: zero; the privileged controller: the true ones); ``land``: the approach ends
+        :data:`SEAT_OVERTRAVEL_M` past the (true) seat instead of 20 mm past the bottom."""
         spec = self._spec
         c, s = np.cos(tilt_y_rad), np.sin(tilt_y_rad)
         tilt = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -147,6 +148,8 @@ class PositionForcePolicy(Correctable):
         # 20 mm below any surface the task may draw (its documented range) / below the hole's bottom: the approach
         # ends in contact, so the measured force crosses the threshold even on a soft workpiece or fixture
         extra = 0.02 + (spec.hole_depth_m if self.insert else -min(0.0, getattr(spec.surface_offset, "low", 0.0)))
+        if land:
+            extra = spec.insert_depth_m + SEAT_OVERTRAVEL_M
         self.approach_depth = spec.start_gap_m + extra
         mouth = np.asarray(spec.start_point, dtype=float) + offset if self.insert else None
         self.approach_from = self._start if mouth is None else mouth - spec.start_gap_m * down
@@ -171,11 +174,8 @@ class PositionForcePolicy(Correctable):
                     draws.get("surface_offset_m", 0.0),
                 ]
             )
-            self._plan(offset, np.radians(draws.get("hole_tilt_deg", 0.0)))
-            if draws.get("stiffness_scale", 1.0) > STIFF_FIXTURE_SCALE:  # soft landing on a stiff fixture
-                spec = self._spec
-                self.approach_depth = spec.start_gap_m + spec.insert_depth_m + SEAT_OVERTRAVEL_M
-                self.approach_time = self.approach_depth / spec.approach_speed_mps
+            land = draws.get("stiffness_scale", 1.0) > STIFF_FIXTURE_SCALE  # a soft landing on a stiff fixture
+            self._plan(offset, np.radians(draws.get("hole_tilt_deg", 0.0)), land)
         else:
             k = 1.0 / max(1.0, draws.get("stiffness_scale", 1.0))  # lowered on stiffer workpieces only: raised
             # on softer ones (×2–3) the gains met the sensor's lag in a limit cycle (measured), and the fixed gains
