@@ -50,7 +50,6 @@ import zipfile
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-import fpgym
 from fpgym.eval import headroom, protocol
 from fpgym.eval.runner import (
     BACKENDS,
@@ -68,7 +67,7 @@ from fpgym.extras import MissingExtraError, require
 from fpgym.policies.registry import find
 from fpgym.policies.saved_run import TORCH_THREADS_ENV, RunFileError, load_run
 from fpgym.policies.versions import ALLOW_ENV
-from fpgym.registration import check_env_id, command_line_kwargs
+from fpgym.registration import check_env_id, command_line_kwargs, expand_ids
 from fpgym.tools.outputs import RESULTS, prepare, wrote
 from fpgym.tools.plots import episode_figure
 from fpgym.validation import choice_arg, unknown_choice
@@ -78,7 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
-        "--env", nargs="+", default=None, help="env ids, or 'all' (default: fpgym/PumaPolish-v0; with --protocol: all)"
+        "--env",
+        nargs="+",
+        default=None,
+        help="env ids, or 'all', 'latest' (the newest version of each), 'v0', 'v1' (default: fpgym/PumaPolish-v0; "
+        "with --protocol or --headroom: latest)",
     )
     parser.add_argument(
         "--protocol",
@@ -216,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.policy is None:
         args.policy = list(protocol.DEFAULT_POLICIES) if args.protocol else ["expert"]
     if args.env is None:
-        args.env = ["all"] if args.protocol or args.headroom else ["fpgym/PumaPolish-v0"]
+        args.env = ["latest"] if args.protocol or args.headroom else ["fpgym/PumaPolish-v0"]
     saved = []
     for policy in args.policy:
         if policy in POLICIES:
@@ -255,10 +258,15 @@ def main(argv: list[str] | None = None) -> int:
             runs[policy] = load_run(policy, trust=args.trust)
         except FILE_ERRORS as exc:
             _fail(_why(policy, exc))
-    env_ids = fpgym.registered_ids() if args.env == ["all"] else args.env
+    env_ids = expand_ids(args.env)
     for env_id in env_ids:
         try:
             check_env_id(env_id, offer_all=True)
+        except ValueError as exc:
+            parser.error(str(exc))
+    for env_id in env_ids:
+        try:  # a level an id does not have (another version's): one line, before anything runs
+            protocol.id_levels(env_id, args.randomize)
         except ValueError as exc:
             parser.error(str(exc))
     try:
@@ -285,9 +293,9 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.protocol or args.headroom) and args.randomize is None:
         args.randomize = ["none"]
     if args.headroom:
-        jobs = headroom.headroom_jobs(env_ids, args.randomize or protocol.LEVELS)
+        jobs = headroom.headroom_jobs(env_ids, args.randomize)
     elif args.protocol:
-        jobs = protocol.protocol_jobs(env_ids, args.policy, args.randomize or protocol.LEVELS)
+        jobs = protocol.protocol_jobs(env_ids, args.policy, args.randomize)
     else:
         jobs = [
             (env_id, policy, args.seed + k, level)
@@ -379,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     if not rows:
         pass
     elif args.headroom:
-        report = headroom.report(rows, args.randomize or protocol.LEVELS)
+        report = headroom.report(rows, args.randomize)
         print(report)
         if args.docs:
             with open(args.docs, encoding="utf-8") as f:

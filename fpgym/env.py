@@ -21,7 +21,7 @@ and the frozen :attr:`ContactEnv.description`; nothing branches on an id.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -32,7 +32,7 @@ from fpgym.interfaces import robot_class
 from fpgym.interfaces.base import RobotInterface, RobotSpec
 from fpgym.plant.overlay import draw_force, draw_path, simplify_polyline
 from fpgym.plant.scene import SceneCompileError
-from fpgym.randomization import check_level
+from fpgym.randomization import Range, check_level
 from fpgym.registration import ENV_KWARGS, check_kwargs, composition_defaults, plain
 from fpgym.rendering import RENDER_MODES, RenderMixin, check_render_mode
 from fpgym.tasks import task_class
@@ -73,6 +73,23 @@ def observation_fault(obs: np.ndarray) -> str | None:
     if peak <= OBS_LIMIT:
         return None
     return "non-finite observation" if not math.isfinite(peak) else f"observation beyond ±{OBS_LIMIT:g} ({peak:.3g})"
+
+
+def check_task_levels(spec: Any, levels: tuple[str, ...], scheme: str) -> None:
+    """Every table of levels among a task spec's draws (:class:`~fpgym.randomization.Range` fields) has the levels of
+    the robot's scheme, so that no level fails at a reset.
+
+    Raises:
+        ValueError: naming the field, its levels and the scheme's.
+    """
+    for f in fields(spec) if is_dataclass(spec) else ():
+        draw = getattr(spec, f.name)
+        if isinstance(draw, Range) and set(draw.levels) != set(levels):
+            raise ValueError(
+                f"the task's {f.name} draw has the levels {', '.join(draw.levels)}, the randomization scheme "
+                f"{scheme!r} {', '.join(levels)}: write it as a table of the scheme's levels "
+                '(docs/benchmark.md, "Levels")'
+            )
 
 
 class ContactEnv(RenderMixin, gym.Env):
@@ -128,10 +145,12 @@ class ContactEnv(RenderMixin, gym.Env):
     Args:
         robot: the robot.
         task: the task.
-        randomize: ``"none"``, ``"train"`` or ``"test"``: per episode the plant's parameters as factors of the
-            robot's kwargs (``fpgym.randomization.PUMA_RANGES``, ``IRB140_RANGES``; disjoint train and test
-            ranges) and the task's unknowns (the workpiece's height and tilt, the hole's pose) at that level. The
-            draws are in the reset ``info["randomization"]``.
+        randomize: a level of the robot kwarg ``randomization``'s scheme (:data:`fpgym.randomization.SCHEMES`):
+            ``"none"``, ``"train"`` or ``"test"`` on the ``-v0`` ids; ``"none"``, ``"train"`` (the headline
+            distribution), ``"ood-near"`` or ``"ood-far"`` on the ``-v1`` ids. Per episode the plant's parameters
+            as factors of the robot's kwargs (the robot file's ranges of the scheme; training and
+            out-of-distribution ranges disjoint) and the task's unknowns (the workpiece's height and tilt, the
+            hole's pose) are drawn at that level. The draws are in the reset ``info["randomization"]``.
         render_mode: ``None``, ``"rgb_array"`` (offscreen; without a display on EGL or OSMesa, picked at the
             first frame, :mod:`fpgym.rendering`) or ``"human"`` (MuJoCo's passive viewer; a ``ValueError`` here
             without a display). Frames show the path (green) and the contact force (red arrow, 0.15 m at the target
@@ -194,7 +213,8 @@ class ContactEnv(RenderMixin, gym.Env):
             ) from None
         self.robot_name = robot
         self.interface_kind = interface.kind
-        self.randomize = check_level(randomize)
+        self.randomize = check_level(randomize, interface.levels, interface.scheme)
+        check_task_levels(the_task.spec, interface.levels, interface.scheme)
         self.interface, self.task, self.plant = interface, the_task, interface.plant
         rig = (interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
         if rig != (the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s):  # the rig the task was built on

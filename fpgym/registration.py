@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -14,8 +15,16 @@ RENDER_KWARGS = ("render_mode", "width", "height", "camera")
 _VERSIONED = re.compile(r"^(?P<name>.+)-v(?P<version>\d+)$")
 
 
+OUT_OF_DATE = r"(?s).*The environment fpgym/\S+ is out of date"
+"""Gymnasium's warning on ``gym.make`` of an id with a newer version registered, for fpgym's ids: not issued. An
+older fpgym version is kept, not deprecated: ``-v0`` is the papers' reproduction and the ids' first release, ``-v1``
+the benchmark's levels (docs/versioning.md, "Which version")."""
+
+
 def register_all() -> list[str]:
-    """Registers all specs (idempotent) and returns their ids."""
+    """Registers all specs (idempotent) and returns their ids; Gymnasium's out-of-date warning is not issued for
+    them (:data:`OUT_OF_DATE`)."""
+    warnings.filterwarnings("ignore", message=OUT_OF_DATE, category=DeprecationWarning)
     ids = []
     for spec in load_specs():
         if spec["id"] not in gym.registry:
@@ -24,9 +33,64 @@ def register_all() -> list[str]:
     return ids
 
 
-def registered_ids() -> list[str]:
-    """Ids of the fpgym envs (all specs in ``envs/``)."""
-    return [spec["id"] for spec in load_specs()]
+def registered_ids(version: int | None = None) -> list[str]:
+    """Ids of the fpgym envs (all specs in ``envs/``); with ``version``, those of that version only
+    (``registered_ids(1)``: the ``-v1`` ids)."""
+    ids = [spec["id"] for spec in load_specs()]
+    return ids if version is None else [i for i in ids if split_version(i)[1] == version]
+
+
+def latest_ids() -> list[str]:
+    """The newest registered version of every env name (the ids new work should use: docs/versioning.md)."""
+    newest: dict[str, tuple[int, str]] = {}
+    for env_id in registered_ids():
+        name, version = split_version(env_id)
+        if version >= newest.get(name, (-1, ""))[0]:
+            newest[name] = (version, env_id)
+    return sorted(v for _, v in newest.values())
+
+
+def expand_ids(items: list[str]) -> list[str]:
+    """Command-line env ids with the shortcuts ``all`` (every registered id), ``latest`` (:func:`latest_ids`) and
+    ``v0``, ``v1``, ... (every id of that version); other items are kept as given (checked by the caller)."""
+    out: list[str] = []
+    for item in items:
+        if item == "all":
+            found = registered_ids()
+        elif item == "latest":
+            found = latest_ids()
+        elif item[:1] == "v" and item[1:].isdigit():
+            found = registered_ids(int(item[1:]))
+        else:
+            found = [item]
+        out += [i for i in found if i not in out]
+    return out
+
+
+def levels_of(env_id: str, env_kwargs: dict[str, Any] | None = None) -> tuple[str, ...]:
+    """The randomisation levels an id takes (with ``env_kwargs``' ``randomization``, if given): its scheme's,
+    :data:`fpgym.randomization.SCHEMES`."""
+    from fpgym.randomization import SCHEMES, check_scheme
+
+    return SCHEMES[check_scheme(_scheme(env_id, env_kwargs))]
+
+
+def headline_level(env_id: str, env_kwargs: dict[str, Any] | None = None) -> str:
+    """The level an id's headline figures are measured at (:data:`fpgym.randomization.HEADLINE`): ``test`` on the
+    ``-v0`` ids, ``train`` (new seeds of the training distribution) on the ``-v1`` ids."""
+    from fpgym.randomization import HEADLINE, check_scheme
+
+    return HEADLINE[check_scheme(_scheme(env_id, env_kwargs))]
+
+
+def _scheme(env_id: str, env_kwargs: dict[str, Any] | None) -> str:
+    given = (env_kwargs or {}).get("randomization")
+    if given is not None:
+        return str(given)
+    spec = next((s for s in load_specs() if s["id"] == env_id), None)
+    if spec is None:
+        check_env_id(env_id)
+    return str(spec["kwargs"].get("randomization", "v0")) if spec else "v0"
 
 
 ENV_KWARGS = ("randomize", *RENDER_KWARGS)
@@ -35,7 +99,9 @@ ENV_KWARGS = ("randomize", *RENDER_KWARGS)
 
 def composition_defaults(robot: str, task: str) -> dict[str, object]:
     """The kwargs of the spec file (``envs/*.toml``) that composes ``robot`` with ``task`` (without ``robot`` and
-    ``task``), or ``{}`` when none does — the one place a default is written."""
+    ``task``), or ``{}`` when none does — the one place a default is written. Of several versions, the oldest's
+    (``-v0``: a ``ContactEnv(robot=..., task=...)`` built without an id keeps its behaviour when a version is
+    added)."""
     for spec in load_specs():
         kwargs = spec["kwargs"]
         if kwargs.get("robot") == robot and kwargs.get("task") == task:
@@ -62,17 +128,18 @@ def env_version(env_id: str) -> int:
 
 
 def current_id(env_id: str) -> str | None:
-    """The registered fpgym id of the same name as ``env_id`` in any version (``env_id`` itself when it is
-    registered), or ``None``: no version of it is registered."""
+    """The registered fpgym id of the same name as ``env_id``: ``env_id`` itself when it is registered, else the
+    newest registered version of its name, or ``None``: no version of it is registered."""
     ids = registered_ids()
     if env_id in ids:
         return env_id
     name = split_version(env_id)[0]
-    return next((other for other in ids if split_version(other)[0] == name), None)
+    return next((other for other in latest_ids() if split_version(other)[0] == name), None)
 
 
 def composition_id(robot: str, task: str) -> str | None:
-    """The registered id whose spec file composes ``robot`` with ``task`` (``None``: none does)."""
+    """The registered id whose spec file composes ``robot`` with ``task`` (``None``: none does); of several versions,
+    the oldest (as :func:`composition_defaults`)."""
     for spec in load_specs():
         kwargs = spec["kwargs"]
         if kwargs.get("robot") == robot and kwargs.get("task") == task:
@@ -101,7 +168,8 @@ def check_env_id(env_id: str, offer_all: bool = False) -> None:
 
     Args:
         env_id: the id.
-        offer_all: the message also offers ``all`` (a script that takes it for every id, and expands it itself).
+        offer_all: the message also offers the shortcuts of :func:`expand_ids` (a script that takes them, and
+            expands them itself).
 
     Raises:
         ValueError: not a registered fpgym id.
@@ -110,7 +178,7 @@ def check_env_id(env_id: str, offer_all: bool = False) -> None:
 
     ids = registered_ids()
     if env_id not in ids:
-        raise ValueError(unknown_choice("env", env_id, ids, " or all" if offer_all else ""))
+        raise ValueError(unknown_choice("env", env_id, ids, ", all, latest or v0, v1" if offer_all else ""))
 
 
 def _composition(env_id: str) -> tuple[str, str]:

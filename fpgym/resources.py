@@ -64,13 +64,17 @@ def _shipped_template(path: Path) -> str:
     return path.read_text(encoding="utf-8")
 
 
-_ROBOT_TABLES = ("kwargs", "task", "randomization")
+_ROBOT_TABLES = ("kwargs", "task", "randomization", "kwargs-v1", "task-v1", "randomization-v1")
+"""A robot file's tables: what every id of the robot starts from (``kwargs``, ``task``) and the ``-v0`` ids' ranges
+(``randomization``); what the ``-v1`` ids change of them (``kwargs-v1``, ``task-v1``) and their ranges
+(``randomization-v1``, :func:`fpgym.randomization.robot_ranges`)."""
 
 
 def robot_spec(robot: str) -> dict[str, Any]:
     """A robot's spec file, ``envs/robots/<robot>.toml``: its ``kwargs`` (every id of the robot starts from them),
     its ``task`` table (the working point of its paper's experiment: the task kwargs every task of the robot starts
-    from) and its ``randomization`` ranges (:mod:`fpgym.randomization`). A robot without a file: empty tables.
+    from) and its ``randomization`` ranges (:mod:`fpgym.randomization`), then what the ``-v1`` ids change
+    (``kwargs-v1``, ``task-v1``) and their ranges (``randomization-v1``). A robot without a file: empty tables.
 
     Raises:
         ValueError: a file that is not a robot spec (a table missing or of another type).
@@ -95,11 +99,18 @@ def _robot_spec(path: Path) -> dict[str, Any]:
     return {key: spec.get(key, {}) for key in _ROBOT_TABLES}
 
 
+def _version(env_id: str) -> int:
+    """The ``N`` of an id's ``-vN`` (0 for an id without one: the registration refuses it)."""
+    head, _, tail = env_id.rpartition("-v")
+    return int(tail) if head and tail.isdigit() else 0
+
+
 def load_specs() -> list[dict[str, Any]]:
     """All env specs, sorted by id. Each is the parsed TOML with at least ``id``, ``entry_point``, ``kwargs``; its
     ``kwargs`` are its robot's (:func:`robot_spec`, the id's ``robot``: the ``kwargs`` table, then the ``task``
-    table) updated with the id file's own — a value shared by a robot's ids is written once, in its file, and an id
-    writes only its task's values and what it changes."""
+    table; for an id of version 1 or later the ``kwargs-v1`` and ``task-v1`` tables over them) updated with the id
+    file's own — a value shared by a robot's ids is written once, in its file, and an id writes only its task's
+    values and what it changes."""
     specs = []
     for path in sorted(envs_dir().glob("*.toml")):
         with path.open("rb") as f:
@@ -111,11 +122,14 @@ def load_specs() -> list[dict[str, Any]]:
         if isinstance(robot, str):
             own = spec["kwargs"]
             base = robot_spec(robot)
+            newer = _version(str(spec["id"])) >= 1
             spec["kwargs"] = {
                 "robot": robot,
                 "task": own.get("task"),
                 **base["kwargs"],
                 **base["task"],
+                **(base["kwargs-v1"] if newer else {}),
+                **(base["task-v1"] if newer else {}),
                 **{k: v for k, v in own.items() if k not in ("robot", "task")},
             }
             if spec["kwargs"]["task"] is None:

@@ -33,6 +33,10 @@ fpgym/PumaPolish-v0: &puma
 fpgym/PumaDeburr-v0: *puma
 fpgym/PumaInsert-v0: *puma
 fpgym/PumaCurved-v0: *puma
+fpgym/PumaPolish-v1: *puma
+fpgym/PumaDeburr-v1: *puma
+fpgym/PumaInsert-v1: *puma
+fpgym/PumaCurved-v1: *puma
 
 fpgym/Irb140Polish-v0: &irb140
   <<: *puma
@@ -54,3 +58,7 @@ fpgym/Irb140Polish-v0: &irb140
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140
 fpgym/Irb140Curved-v0: *irb140
+fpgym/Irb140Polish-v1: *irb140
+fpgym/Irb140Deburr-v1: *irb140
+fpgym/Irb140Insert-v1: *irb140
+fpgym/Irb140Curved-v1: *irb140

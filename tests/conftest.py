@@ -17,8 +17,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import fpgym  # noqa: E402  (registers the ids)
 
-ENV_IDS = fpgym.registered_ids()
-FAST_IDS = ("fpgym/PumaInsert-v0", "fpgym/Irb140Polish-v0")
+ENV_IDS = fpgym.registration.latest_ids()
+"""The ids the per-id checks run on: the newest version of each env (``-v1``). The older versions stay registered and
+unchanged; their pins (tests/tools/test_version_pins.py) and a smoke test per id (tests/env/test_versions_kept.py)
+hold them, so the suite does not run twice per env."""
+OLDER_IDS = [i for i in fpgym.registered_ids() if i not in ENV_IDS]
+"""The registered ids that a newer version of the same env exists beside (``-v0``)."""
+FAST_IDS = ("fpgym/PumaInsert-v1", "fpgym/Irb140Polish-v1")
 """The ids an expensive per-id check runs on in the fast tier (``-m "not slow"``): the PUMA's shortest episode (4.5 s of
 insertion against 6.5 s of polishing) and the IRB140's default env. The full suite runs every id (:func:`per_id`)."""
 
@@ -35,6 +40,15 @@ def per_id(ids: list[str] | tuple[str, ...] | None = None, fast: tuple[str, ...]
             robots.setdefault(env_id.split("/")[-1][:4], env_id)  # "Puma" / "Irb1"
         keep = set(robots.values())
     return [pytest.param(i, marks=() if i in keep else pytest.mark.slow) for i in ids]
+
+
+def by_scheme(v0: Any, v1: Any) -> Any:
+    """A kwarg probe's value in the form of the id's level scheme (a table of ``train`` and ``test`` on ``-v0``, of
+    ``train``, ``ood-near`` and ``ood-far`` on ``-v1``): a callable ``(env_id, tmp_path) -> value``, as the kwarg
+    tests take one."""
+    from fpgym.registration import levels_of
+
+    return lambda env_id, tmp_path=None: v1 if "ood-far" in levels_of(env_id) else v0
 
 
 def short_kwargs(env_id: str) -> dict:

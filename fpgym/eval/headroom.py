@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from fpgym.eval.protocol import BOOTSTRAP_RESAMPLES, EVAL_SEEDS, LEVELS, REPORT_LEVEL
+from fpgym.eval.protocol import BOOTSTRAP_RESAMPLES, EVAL_SEEDS, id_levels
 from fpgym.policies.tracks import Track, tracks_for
+from fpgym.registration import headline_level, levels_of
 
 E3 = "force_err_rms_n"
 SUCCESS = "success"
@@ -42,16 +43,17 @@ controller at the nominal level, with and without the truth it does not need the
 
 
 def headroom_jobs(
-    env_ids: Sequence[str], levels: Sequence[str] = LEVELS, seeds: Sequence[int] = EVAL_SEEDS
+    env_ids: Sequence[str], levels: Sequence[str] | None = None, seeds: Sequence[int] = EVAL_SEEDS
 ) -> list[tuple[str, str, int, str]]:
-    """Every episode the report needs: per id, each of its tracks' baselines and references, per level and seed
-    (a controller shared by two tracks runs once)."""
+    """Every episode the report needs: per id, each of its tracks' baselines and references, per level (default:
+    the id's own, :func:`fpgym.eval.protocol.id_levels`) and seed (a controller shared by two tracks runs once)."""
     jobs = []
     for env_id in env_ids:
         names: list[str] = []
         for t in tracks_for(env_id):
             names += [n for n in (*t.baselines_for(env_id), *t.references) if n not in names]
-        jobs += [(env_id, name, int(seed), level) for name in names for level in levels for seed in seeds]
+        own = id_levels(env_id, levels)
+        jobs += [(env_id, name, int(seed), level) for name in names for level in own for seed in seeds]
     return jobs
 
 
@@ -131,12 +133,14 @@ def cell(rows: Sequence[dict[str, Any]], env_id: str, t: Track, level: str) -> d
     }
 
 
-def headroom(rows: Sequence[dict[str, Any]], levels: Sequence[str] = LEVELS) -> list[dict[str, Any]]:
-    """The report's records: every id of ``rows`` × its tracks × ``levels`` (:func:`cell`)."""
+def headroom(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """The report's records: every id of ``rows`` × its tracks × ``levels`` of it (default: all of the id's;
+    :func:`cell`)."""
     out = []
     for env_id in dict.fromkeys(r["env"] for r in rows):
+        own = levels_of(env_id)
         for t in tracks_for(env_id):
-            for level in levels:
+            for level in [lv for lv in own if levels is None or lv in levels]:
                 record = cell(rows, env_id, t, level)
                 if record is not None:
                     out.append(record)
@@ -144,11 +148,13 @@ def headroom(rows: Sequence[dict[str, Any]], levels: Sequence[str] = LEVELS) -> 
 
 
 def normalised_scores(
-    rows: Sequence[dict[str, Any]], env_id: str, t: Track, policies: Sequence[str], level: str = REPORT_LEVEL
+    rows: Sequence[dict[str, Any]], env_id: str, t: Track, policies: Sequence[str], level: str | None = None
 ) -> dict[str, np.ndarray]:
     """Per policy, its normalised e3 score on each common seed of ``env_id`` at ``level``: ``(e3_expert − e3) /
     (mean e3_expert − mean e3_reference)`` (0: the expert's mean, 1: the best reference's); empty where the expert
-    and the reference do not differ."""
+    and the reference do not differ. ``level``: default the id's headline level
+    (:func:`fpgym.registration.headline_level`)."""
+    level = level or headline_level(env_id)
     expert = _by_seed(rows, env_id, "expert", level, E3)
     known = [_by_seed(rows, env_id, n, level, E3) for n in t.references]
     known = [v for v in known if v]
@@ -235,8 +241,9 @@ def headroom_table(records: Sequence[dict[str, Any]]) -> str:
     lines = [head, "|" + "---|" * 11]
     for r in records:
         best, ok = r["strongest_e3"], r["strongest_success"]
+        level = f"{r['level']} (headline)" if r["level"] == headline_level(r["env"]) else r["level"]
         lines.append(
-            f"| {r['env'].removeprefix('fpgym/')} | {r['track']} | {r['level']} "
+            f"| {r['env'].removeprefix('fpgym/')} | {r['track']} | {level} "
             f"| {r['baselines'][best]['e3_rms_n']:.3g} ({best}) | {r['reference_e3_rms_n']:.3g} ({r['reference']}) "
             f"| {_ci(r['e3_ratio'])} | {r['baselines'][ok]['success']:.2f} ({ok}) "
             f"| {r['reference_success']:.2f} ({r['reference_for_success']}) "
@@ -274,10 +281,10 @@ def between(page: str, text: str) -> str | None:
     return f"{head}{BEGIN}\n{text}\n{END}{tail}"
 
 
-def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] = LEVELS) -> str:
+def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) -> str:
     """The headroom table (:func:`headroom_table`) and, per track, the aggregates of its baselines' normalised
-    scores over the ids at the reporting level (:func:`aggregates_table`), as ``evaluate.py --headroom`` prints
-    them."""
+    scores over the ids, each at its headline level (:func:`aggregates_table`; ids whose headline level is not
+    among ``levels`` are left out of them), as ``evaluate.py --headroom`` prints them."""
     from fpgym.policies.tracks import TRACKS
 
     parts = [
@@ -286,21 +293,21 @@ def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] = LEVELS) -> st
         f"reference − strongest on success, 95 % paired bootstrap intervals; headroom: e3 gap ≥ {E3_GAP:g} or "
         f"success gap ≥ {SUCCESS_GAP:g}; fpgym.eval.headroom)",
     ]
-    ids = list(dict.fromkeys(r["env"] for r in rows))
-    level = REPORT_LEVEL if REPORT_LEVEL in levels else levels[-1]
+    ids = [i for i in dict.fromkeys(r["env"] for r in rows) if levels is None or headline_level(i) in levels]
     for t in TRACKS:
         own = [i for i in ids if t in tracks_for(i)]
         scores: dict[str, dict[str, np.ndarray]] = {
             n: {} for n in t.baselines if any(n in t.baselines_for(i) for i in own)
         }
         for env_id in own:
-            for n, v in normalised_scores(rows, env_id, t, t.baselines_for(env_id), level).items():
+            for n, v in normalised_scores(rows, env_id, t, t.baselines_for(env_id)).items():
                 scores[n][env_id] = v
         result = aggregates(scores) if scores else {}
         if result:
             parts.append(f"\n{aggregates_table(t.name, result)}")
+            heads = ", ".join(f"`{lv}`" for lv in dict.fromkeys(headline_level(i) for i in result["ids"]))
             parts.append(
-                f"\n(normalised e3 score at the `{level}` level, 0: the expert, 1: the best of "
+                f"\n(normalised e3 score at the headline level ({heads}), 0: the expert, 1: the best of "
                 f"{', '.join(t.references)}; over {len(result['ids'])} ids × {result['seeds']} seeds, rliable's "
                 "stratified bootstrap)"
             )

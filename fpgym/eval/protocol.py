@@ -24,15 +24,20 @@ from typing import Any
 
 import numpy as np
 
+from fpgym.randomization import LEVELS as RANDOMIZATION_LEVELS
+
 EVAL_SEEDS: tuple[int, ...] = tuple(range(20_000, 20_020))
 """The evaluation seeds of every id (20)."""
 VALIDATION_SEEDS: tuple[int, ...] = tuple(range(30_000, 30_020))
 """Seeds for model selection and early looks during development (20; ``train.py``'s end-of-run scorecards):
 disjoint from :data:`EVAL_SEEDS` and from the training envs' seeds (``fpgym.learn.rl_training.train_env_seed``: ≥ 10⁶),
 so that looking at them does not tune on the reporting seeds. Never reported."""
-LEVELS: tuple[str, ...] = ("none", "train", "test")
-"""The levels the protocol table reports (train on ``train``, report ``test``)."""
+LEVELS: tuple[str, ...] = RANDOMIZATION_LEVELS
+"""Every level name, in the tables' order; an id runs those of its scheme (:func:`fpgym.registration.levels_of`:
+``none``, ``train``, ``test`` on ``-v0``; ``none``, ``train``, ``ood-near``, ``ood-far`` on ``-v1``)."""
 TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
+"""Learners train on ``train``; ``REPORT_LEVEL`` is the ``-v0`` ids' headline level (an id's own:
+:func:`fpgym.registration.headline_level`, ``train`` on ``-v1``: new seeds of the training distribution)."""
 DEFAULT_POLICIES: tuple[str, ...] = (
     "expert",
     "expert-wrist",
@@ -164,11 +169,30 @@ def statistics(values: Sequence[float]) -> dict[str, float]:
     return {"mean": float(np.mean(x)) if x else math.nan, "iqm": iqm(x), "ci_low": low, "ci_high": high, "n": len(x)}
 
 
+def id_levels(env_id: str, levels: Sequence[str] | None = None) -> tuple[str, ...]:
+    """The levels to run an id at: all of its scheme's (``levels`` ``None``), or ``levels``, each checked to be one
+    of its scheme's.
+
+    Raises:
+        ValueError: a level the id does not have, naming the id and its levels.
+    """
+    from fpgym.registration import levels_of
+
+    own = levels_of(env_id)
+    if levels is None:
+        return own
+    missing = [lv for lv in levels if lv not in own]
+    if missing:
+        raise ValueError(f"{env_id} has no level {', '.join(map(repr, missing))}; its levels are {', '.join(own)}")
+    return tuple(levels)
+
+
 def protocol_jobs(
-    env_ids: Sequence[str], policies: Sequence[str] = DEFAULT_POLICIES, levels: Sequence[str] = LEVELS
+    env_ids: Sequence[str], policies: Sequence[str] = DEFAULT_POLICIES, levels: Sequence[str] | None = None
 ) -> list[tuple[str, str, int, str]]:
-    """Every episode of the protocol: id × policy × level × :data:`EVAL_SEEDS` (policies an id's robot
-    interface cannot run are left out: :func:`fpgym.policies.registry.supports`)."""
+    """Every episode of the protocol: id × policy × level (default: each id's own, :func:`id_levels`) ×
+    :data:`EVAL_SEEDS` (policies an id's robot interface cannot run are left out:
+    :func:`fpgym.policies.registry.supports`)."""
     from fpgym.policies.registry import supports
 
     return [
@@ -176,7 +200,7 @@ def protocol_jobs(
         for env_id in env_ids
         for policy in policies
         if supports(policy, env_id)
-        for level in levels
+        for level in id_levels(env_id, levels)
         for seed in EVAL_SEEDS
     ]
 

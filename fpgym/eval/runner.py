@@ -28,6 +28,7 @@ from fpgym.policies.registry import (  # noqa: F401  (make_policy, supports, why
     supports,
     why_not,
 )
+from fpgym.randomization import LEVELS as RANDOMIZATION_LEVELS
 from fpgym.wrappers.scorecard import SCORECARD_KEYS, Scorecard
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -138,7 +139,8 @@ Job = tuple[str, str, int] | tuple[str, str, int, str]
 """An episode: ``(env_id, policy, seed)`` or ``(env_id, policy, seed, randomize)`` (a randomisation level of
 :mod:`fpgym.randomization`; default: the ``randomize`` of the shared env kwargs, else ``"none"``)."""
 
-LEVELS = ("none", "train", "test")
+LEVELS = RANDOMIZATION_LEVELS
+"""Every level name (an env takes its scheme's: :func:`fpgym.registration.levels_of`)."""
 
 
 def job_kwargs(job: Job, env_kwargs: dict[str, Any] | None) -> tuple[str, str, int, dict[str, Any]]:

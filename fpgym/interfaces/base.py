@@ -20,6 +20,7 @@ from gymnasium import spaces
 from fpgym.plant.base import ScenePlant
 from fpgym.plant.scene import ContactParams
 from fpgym.plant.sensors import WrenchSensorParams
+from fpgym.randomization import SCHEMES, Range, check_scheme, draw_all, robot_ranges
 from fpgym.robots.model import RobotParams
 from fpgym.tasks.base import Measurement, Rig, Task
 from fpgym.validation import at_most, solver_imp, solver_ref
@@ -107,9 +108,13 @@ class RobotInterface(ABC):
         control_dt: control period [s].
         obs_layout: observation name → slice.
         action_space, observation_space: the env's spaces.
+        scheme: the level scheme of the robot kwarg ``randomization`` (:data:`fpgym.randomization.SCHEMES`).
+        ranges: the plant's randomisation of that scheme (:func:`fpgym.randomization.robot_ranges`).
     """
 
     kind: str = ""
+    spec_file: str = ""
+    """The robot's spec file's name, ``envs/robots/<spec_file>.toml`` (its ranges)."""
     schedule: str = ""
     """The tasks' schedule the interface runs: ``"timed"`` or ``"event"`` (:class:`~fpgym.tasks.base.Rig`)."""
     obs_layout: dict[str, slice] = {}
@@ -121,6 +126,23 @@ class RobotInterface(ABC):
     control_dt: float
     action_space: spaces.Box
     observation_space: spaces.Box
+    scheme: str = "v0"
+    ranges: dict[str, Range] = {}
+
+    def use_scheme(self, scheme: str) -> None:
+        """Draws this episode's plant parameters at the levels of ``scheme`` (the ``randomization`` kwarg): the
+        ranges of the robot file's table of it (:func:`fpgym.randomization.robot_ranges`).
+
+        Raises:
+            ValueError: an unknown scheme, naming ``randomization``.
+        """
+        self.scheme = check_scheme(scheme)
+        self.ranges = robot_ranges(self.spec_file, self.scheme)
+
+    @property
+    def levels(self) -> tuple[str, ...]:
+        """The randomisation levels of this interface's scheme (:data:`fpgym.randomization.SCHEMES`)."""
+        return SCHEMES[self.scheme]
 
     @classmethod
     @abstractmethod
@@ -150,9 +172,12 @@ class RobotInterface(ABC):
         return None
 
     # --------------------------------------------------------------- episodes
-    @abstractmethod
     def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
-        """Draws this episode's plant parameters (factors of the kwargs), applies them, returns them."""
+        """Draws this episode's plant parameters (factors of the kwargs) from :attr:`ranges`, applies them, returns
+        them."""
+        values = draw_all(self.ranges, level, rng)
+        self.apply_randomization(values)
+        return values
 
     @abstractmethod
     def apply_randomization(self, values: dict[str, float]) -> None:

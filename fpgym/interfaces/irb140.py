@@ -14,7 +14,6 @@ from gymnasium import spaces
 from fpgym.interfaces.base import ResidualFeatures, RobotInterface, RobotSpec, contact_params, wrench_sensor_params
 from fpgym.plant.irb140 import Irb140Plant
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
-from fpgym.randomization import IRB140_RANGES, draw_all
 from fpgym.robots.irb140 import irb140
 from fpgym.robots.kinematics import IKError, check_reach, solve_ik
 from fpgym.robots.model import RobotParams
@@ -23,6 +22,7 @@ from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
 from fpgym.validation import integer, non_negative, positive, scene_name, substeps
 
 IRB140_KWARGS = (
+    "randomization",
     "timestep",
     "control_dt",
     "scene",
@@ -64,8 +64,9 @@ class Irb140Link(RobotInterface):
     ``joint_err_deg`` (servo tracking error against the accepted targets), ``moment_err_nm`` (the true moment
     about y of the sensor frame; desired 0), ``wrist_wrench`` (the sensor reading),
     ``reward_ctrl = −w_ctrl·mean((a_k − a_{k−1})²)`` (target rate). Randomised:
-    :data:`fpgym.randomization.IRB140_RANGES` (the workpiece's / the hole fixture's linear springs, friction,
-    sensor noise and bias, as factors of the kwargs).
+    the ranges of the ``randomization`` kwarg's scheme (:attr:`ranges`; ``-v0``:
+    :data:`fpgym.randomization.IRB140_RANGES`): the workpiece's / the hole fixture's linear springs, friction,
+    sensor noise and bias, as factors of the kwargs.
 
     Args:
         robot: the robot parameters.
@@ -75,6 +76,7 @@ class Irb140Link(RobotInterface):
     """
 
     kind = "link"
+    spec_file = "irb140"
     schedule = "event"
     obs_layout = IRB140_OBS_LAYOUT
 
@@ -97,6 +99,8 @@ class Irb140Link(RobotInterface):
         the task's kwargs that place it).
 
         Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/robots/irb140.toml``):
+            randomization: the level scheme, ``"v0"`` or ``"v1"`` (as the PUMA's:
+                :meth:`PumaDrives.from_kwargs <fpgym.interfaces.puma.PumaDrives.from_kwargs>`).
             timestep: physics step [s]; control_dt: link period [s] (a multiple of it).
             scene: scene template: ``""`` for the task's (``envs/scenes/irb140_<task scene>.xml``), a name in
                 ``envs/scenes`` (a string: never a path) or your own template file as a ``pathlib.Path``.
@@ -136,7 +140,9 @@ class Irb140Link(RobotInterface):
             task=f"the task {task.name!r}",
         )
         sensor = wrench_sensor_params(kw)
-        return cls(robot, plant, sensor, task, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
+        link = cls(robot, plant, sensor, task, w_ctrl=non_negative("w_ctrl", kw["w_ctrl"]))
+        link.use_scheme(kw["randomization"])
+        return link
 
     def __init__(
         self, robot: RobotParams, plant: Irb140Plant, sensor: WrenchSensorParams, task: Task, w_ctrl: float
@@ -208,11 +214,6 @@ class Irb140Link(RobotInterface):
         return ((np.asarray(q) - self.q_mid) / self.q_half).astype(np.float32)
 
     # --------------------------------------------------------------- episodes
-    def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
-        values = draw_all(IRB140_RANGES, level, rng)
-        self.apply_randomization(values)
-        return values
-
     def apply_randomization(self, values: dict[str, float]) -> None:
         m, nom = self.plant.model, self._nominal
         m.jnt_stiffness[:] = nom["jnt_stiffness"]

@@ -14,7 +14,6 @@ from fpgym.interfaces.puma_kernels import drive_observation, drive_period, drive
 from fpgym.interfaces.reference import Reference, build_reference
 from fpgym.plant.puma import DRIVE_FRICTION, PumaPlant
 from fpgym.plant.sensors import WrenchSensor, WrenchSensorParams
-from fpgym.randomization import PUMA_RANGES, draw_all
 from fpgym.robots.kinematics import IKError, check_reach
 from fpgym.robots.model import RobotParams
 from fpgym.robots.puma import make_robot
@@ -22,6 +21,7 @@ from fpgym.tasks.base import Measurement, Rig, Task, take_kwargs
 from fpgym.validation import choice, flag, non_negative, positive, scene_name, substeps
 
 PUMA_KWARGS = (
+    "randomization",
     "arm",
     "timestep",
     "control_dt",
@@ -70,8 +70,9 @@ class PumaDrives(RobotInterface):
     Action: 6 normalised amplifier inputs in [-1, 1] (armature voltage ``ku·u_max·a``), clipped. Observation:
     :data:`OBS_LAYOUT`. Signals: ``joint_err_deg`` (α − α_d), ``tau_ext_nm`` (the joint torques of the period's
     mean contact force, ground truth), ``torque_err_nm`` (− n_d), ``reward_ctrl = −w_ctrl·mean(a²)``.
-    Randomised: :data:`fpgym.randomization.PUMA_RANGES` (friction, contact stiffness, link masses and joint
-    Coulomb friction, as factors of the kwargs).
+    Randomised: the ranges of the ``randomization`` kwarg's scheme (:attr:`ranges`; ``-v0``:
+    :data:`fpgym.randomization.PUMA_RANGES`): friction, contact stiffness, link masses and joint Coulomb friction,
+    as factors of the kwargs.
 
     With a wrist sensor (``sensor``), the observation has 6 more floats (``obs_layout["wrist_wrench"]``): the wrist F/T
     reading in the sensor frame — MuJoCo's force and torque at the flange, tared on the unloaded tool at reset, with
@@ -88,6 +89,7 @@ class PumaDrives(RobotInterface):
     """
 
     kind = "drives"
+    spec_file = "puma"
     schedule = "timed"
 
     @classmethod
@@ -107,6 +109,9 @@ class PumaDrives(RobotInterface):
         ``ValueError`` naming its kwarg; a task point out of reach names the task's kwargs that place it).
 
         Arguments (every one a ``gym.make`` kwarg; the defaults are in ``envs/robots/puma.toml``):
+            randomization: the level scheme (:data:`fpgym.randomization.SCHEMES`): ``"v0"`` (levels ``none``,
+                ``train``, ``test``; the robot file's ``[randomization]``) or ``"v1"`` (``none``, ``train``,
+                ``ood-near``, ``ood-far``; ``[randomization-v1]``), the ``randomize`` levels the env takes.
             arm: ``"paper"`` (the arm of [FZ]'s simulation) or ``"puma560"`` (Corke/AKB PUMA 560).
             timestep: physics step [s].
             control_dt: control period [s] (a multiple of ``timestep``).
@@ -162,7 +167,7 @@ class PumaDrives(RobotInterface):
         sensor = wrench_sensor_params(kw)  # checked with or without the sensor: a bad value is bad either way
         if not flag("wrist_sensor", kw["wrist_sensor"]):
             sensor = None
-        return cls(
+        drives = cls(
             robot,
             plant,
             control_dt,
@@ -171,6 +176,8 @@ class PumaDrives(RobotInterface):
             init_qpos_noise_rad=non_negative("init_qpos_noise_rad", kw["init_qpos_noise_rad"]),
             sensor=sensor,
         )
+        drives.use_scheme(kw["randomization"])
+        return drives
 
     def __init__(
         self,
@@ -241,11 +248,6 @@ class PumaDrives(RobotInterface):
         return RobotSpec("drives", self.robot, self.control_dt, dict(self.obs_layout), {"reference": self.reference})
 
     # --------------------------------------------------------------- episodes
-    def randomize(self, level: str, rng: np.random.Generator) -> dict[str, float]:
-        values = draw_all(PUMA_RANGES, level, rng)
-        self.apply_randomization(values)
-        return values
-
     def apply_randomization(self, values: dict[str, float]) -> None:
         m, nom = self.plant.model, self._nominal
         if m.npair:

@@ -91,7 +91,8 @@ def seated(radius_m: float, true_radius_m: float, tool_radius_m: float, half_ang
 
 def radius_draw(name: str, value: Any, nominal_m: float) -> Range | Uniform:
     """The draw of the true radius [m] from its kwarg (:func:`fpgym.randomization.parse_draw`: a pair drawn at
-    every level, or a table of ``train`` and ``test`` intervals, ``nominal_m`` at ``"none"``; every radius > 0).
+    every level, or a table of levels — ``train`` and ``test``, or ``train``, ``ood-near`` and ``ood-far`` — with
+    ``nominal_m`` at ``"none"``; every radius > 0).
 
     Raises:
         ValueError: naming ``name``, for another shape, a radius ≤ 0 or overlapping intervals.
@@ -103,7 +104,7 @@ def _lows(draw: Range | Uniform) -> float:
     """The smallest value a draw can take."""
     if isinstance(draw, Uniform):
         return draw.low
-    return min(draw.nominal, draw.train[0], *(a for a, _ in draw.test))
+    return min(draw.nominal, draw.train[0], *(a for intervals in draw.ood.values() for a, _ in intervals))
 
 
 @dataclass(frozen=True)

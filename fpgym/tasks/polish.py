@@ -41,7 +41,6 @@ from fpgym.validation import (
     at_most,
     choice,
     flag,
-    interval,
     length,
     non_negative,
     point,
@@ -274,10 +273,12 @@ class PolishTask(Task):
             path_center: (x, y) of the path's centre on the surface [m]; a path out of reach is refused.
             path_length_m: the line's length along +y [m].
             surface_offset_m: the workpiece's unknown height offset [m]: a pair (low, high) drawn at every level,
-                or a table ``{"train": (low, high), "test": (low, high)}`` (0 at ``none``; disjoint intervals).
+                or a table of levels ``{"train": (low, high), "test": (low, high)}`` (``-v1``: ``"ood-near"``,
+                ``"ood-far"`` for ``"test"``; 0 at ``none``; disjoint intervals).
             surface_tilt_deg: (train max, test max) of the workpiece's unknown tilt about x through the path's
                 start [deg]: ``train`` draws θ uniformly in ±train max, ``test`` in train max–test max of either
-                sign, ``none`` level; (0, 0): none (docs/benchmark.md, "A tilted workpiece").
+                sign, ``none`` level; (0, 0): none; or a table of levels in degrees (the ``-v1`` ids:
+                :func:`fpgym.randomization.tilt_range`; docs/benchmark.md, "A tilted workpiece").
             w_pos, w_force, w_progress: reward weights; force_scale_n: the force error costing ``w_force`` [N].
             path: timed: ``"line"`` or ``"circle"``; circle_radius_m: timed: the circle's radius [m].
             contact: timed: ``False`` for position tracking only ([FZ] mode 1: no collision, zero force).
@@ -450,7 +451,7 @@ def surface_params(kw: dict[str, Any], rig: Rig) -> dict[str, Any]:
         path_center=point("path_center", kw["path_center"]),
         path_length_m=length("path_length_m", kw["path_length_m"]),
         surface_offset=offset_draw("surface_offset_m", kw["surface_offset_m"]),
-        surface_tilt=tilt_range(*interval("surface_tilt_deg", kw["surface_tilt_deg"])),
+        surface_tilt=tilt_range(kw["surface_tilt_deg"]),
         w_pos=non_negative("w_pos", kw["w_pos"]),
         w_force=non_negative("w_force", kw["w_force"]),
         w_progress=non_negative("w_progress", kw["w_progress"]),

@@ -37,6 +37,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from fpgym.randomization import LEVELS
 from fpgym.tools import pins
 
 _SOURCE = Path(__file__).resolve().parents[2]
@@ -45,7 +46,9 @@ REPO = _SOURCE if (_SOURCE / "pyproject.toml").is_file() else Path.cwd()
 else the current folder (fpgym installed from the repository into site-packages, run from its root)."""
 GRID_POLICIES = ("expert", "privileged")
 """The policies of the grid: the paper's controller and the controller given the episode's ground truth."""
-GRID_LEVELS = ("none", "train", "test")
+GRID_LEVELS = LEVELS
+"""The grid's levels: every id's own of these (``none``, ``train``, ``test`` on ``-v0``; ``none``, ``train``,
+``ood-near``, ``ood-far`` on ``-v1``)."""
 GRID_FIGURES = ("force_err_rms_n", "pos_err_max_m", "success", "return")
 """The figures the grid's table shows per cell (every scorecard figure counts for "bit-identical")."""
 FORMAT = "fpgym-drift-1"
@@ -69,11 +72,15 @@ def _episode(job: tuple[str, str, int, str]) -> tuple[str, dict[str, Any]]:
 def grid_jobs(
     env_ids: Sequence[str], levels: Sequence[str], policies: Sequence[str], seeds: int
 ) -> list[tuple[str, str, int, str]]:
-    """Every ``(env_id, policy, seed, level)`` of the grid, seeds ``0 .. seeds-1``."""
+    """Every ``(env_id, policy, seed, level)`` of the grid, seeds ``0 .. seeds-1``, at each id's own of ``levels``
+    (:func:`fpgym.registration.levels_of`)."""
+    from fpgym.registration import levels_of
+
     return [
         (env_id, policy, seed, level)
         for env_id in env_ids
         for level in levels
+        if level in levels_of(env_id)
         for policy in policies
         for seed in range(seeds)
     ]

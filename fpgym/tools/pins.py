@@ -43,8 +43,18 @@ PORTABLE_ABS_TOL = 1e-9
 PLATFORM_KEYS = ("machine", "mujoco", "numpy", "numba", "pin")
 """What must match for the exact tolerance (:func:`same_platform`)."""
 CASES: tuple[tuple[int, str], ...] = ((0, "test"),)
-"""The episodes pinned per id: ``(seed, randomisation level)``. One whole episode at the protocol's reporting
+"""The episodes pinned per ``-v0`` id: ``(seed, randomisation level)``. One whole episode at the protocol's reporting
 level (:data:`fpgym.eval.protocol.REPORT_LEVEL`): its draws exercise the id's randomisation ranges too."""
+
+
+def cases(env_id: str) -> tuple[tuple[int, str], ...]:
+    """The episodes pinned for an id: seed 0 at its headline level (:func:`fpgym.registration.headline_level`:
+    :data:`CASES` on ``-v0``, ``train`` on ``-v1``)."""
+    from fpgym.registration import headline_level
+
+    return tuple((seed, headline_level(env_id)) for seed, _ in CASES)
+
+
 PIN_PATH = Path("tests") / "pins" / "expert_scorecards.json"
 """Where the pins live, in the repository (not shipped in the wheel)."""
 _SOURCE_PINS = Path(__file__).resolve().parents[2] / PIN_PATH
@@ -81,8 +91,8 @@ def measure(env_id: str, seed: int, level: str) -> dict[str, Any]:
 
 
 def measure_id(env_id: str) -> list[dict[str, Any]]:
-    """Every case of :data:`CASES` of one id: ``[{"seed", "level", "figures"}, ...]``."""
-    return [{"seed": seed, "level": level, "figures": measure(env_id, seed, level)} for seed, level in CASES]
+    """Every case of one id (:func:`cases`): ``[{"seed", "level", "figures"}, ...]``."""
+    return [{"seed": seed, "level": level, "figures": measure(env_id, seed, level)} for seed, level in cases(env_id)]
 
 
 def _same(pinned: Any, measured: Any, rel_tol: float, abs_tol: float) -> bool:

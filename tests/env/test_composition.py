@@ -8,6 +8,7 @@ default of its own; a robot and a task meet in one call (``make_env``) and refus
 from __future__ import annotations
 
 import math
+import re
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -30,8 +31,8 @@ SPECS = {spec["id"]: spec for spec in load_specs()}
 
 def _file_kwargs(env_id: str) -> dict[str, Any]:
     """The id's kwargs as its spec files write them: its robot's file (``envs/robots/<robot>.toml``: ``[kwargs]``,
-    then ``[task]``) under the id's own (``envs/<id>.toml``), read here with ``tomllib`` (not through fpgym's
-    loader)."""
+    then ``[task]``, then for a ``-v1`` id ``[kwargs-v1]`` and ``[task-v1]``) under the id's own (``envs/<id>.toml``),
+    read here with ``tomllib`` (not through fpgym's loader)."""
     from fpgym.resources import envs_dir
 
     with (envs_dir() / SPECS[env_id]["file"]).open("rb") as f:
@@ -39,21 +40,42 @@ def _file_kwargs(env_id: str) -> dict[str, Any]:
     robot = envs_dir() / "robots" / f"{own['robot']}.toml"
     with robot.open("rb") as f:
         base = tomllib.load(f)
-    return {**base["kwargs"], **base.get("task", {}), **own}
+    newer = env_id.endswith("-v1")
+    return {
+        **base["kwargs"],
+        **base.get("task", {}),
+        **(base.get("kwargs-v1", {}) if newer else {}),
+        **(base.get("task-v1", {}) if newer else {}),
+        **own,
+    }
 
 
 def _springs(b: Any) -> np.ndarray:
     return b.interface._nominal["jnt_stiffness"][b.interface._springs]
 
 
+def _levels(draw: Any, scale: float = 1.0) -> dict[str, Any]:
+    """A table of levels as a file writes it (one interval plain, several as a list)."""
+
+    def shown(intervals: Any) -> Any:
+        out = [[a * scale, b * scale] for a, b in intervals]
+        return out[0] if len(out) == 1 else out
+
+    return {"train": [x * scale for x in draw.train], **{lv: shown(v) for lv, v in draw.ood.items()}}
+
+
 def _offset(b: Any) -> Any:
     draw = b.task.spec.surface_offset
-    return [draw.low, draw.high] if hasattr(draw, "low") else {"train": list(draw.train), "test": list(draw.test[0])}
+    return [draw.low, draw.high] if hasattr(draw, "low") else _levels(draw)
 
 
-def _tilt(b: Any) -> list[float]:
+def _tilt(b: Any) -> Any:
     draw = b.task.spec.surface_tilt
-    return [math.degrees(draw.train[1]), math.degrees(draw.test[1][1])] if hasattr(draw, "train") else [0.0, 0.0]
+    if not hasattr(draw, "train"):
+        return [0.0, 0.0]
+    if "test" in draw.ood:  # -v0: (train max, test max)
+        return [math.degrees(draw.train[1]), math.degrees(draw.test[1][1])]
+    return _levels(draw, 180.0 / math.pi)
 
 
 def _insert_duration(b: Any) -> float:
@@ -101,6 +123,7 @@ BUILT: dict[str, Callable[[Any], Any]] = {
     "surface_z_m": lambda b: b.task.spec.surface_z_m,
     "surface_offset_m": _offset,
     "surface_tilt_deg": _tilt,
+    "randomization": lambda b: b.interface.scheme,
     "path_center": lambda b: list(b.task.spec.path_center),
     "start_gap_m": lambda b: b.task.spec.start_gap_m,
     "approach_speed_mps": lambda b: b.task.spec.approach_speed_mps,
@@ -170,7 +193,7 @@ def test_an_id_built_from_its_file_alone_carries_every_value_of_the_file(env_id:
             assert built == pytest.approx(value, rel=1e-12, abs=1e-15), (name, built, value)
         elif isinstance(value, dict):
             assert set(built) == set(value) and all(
-                built[k] == v or built[k] == pytest.approx(v) for k, v in value.items()
+                built[k] == v or np.allclose(built[k], v, rtol=1e-12, atol=1e-15) for k, v in value.items()
             ), (name, built, value)
         else:
             assert built == value, (name, built, value)
@@ -235,20 +258,26 @@ def test_a_robot_file_holds_its_kwargs_once_and_an_id_only_its_changes(robot: st
 
     with (envs_dir() / "robots" / f"{robot}.toml").open("rb") as f:
         spec = tomllib.load(f)
-    assert set(spec) == {"kwargs", "task", "randomization"}
+    assert set(spec) == {"kwargs", "task", "randomization", "kwargs-v1", "task-v1"} - (
+        {"task-v1"} if robot == "irb140" else set()
+    ) | {"randomization-v1"}
     assert set(spec["kwargs"]) == set(robot_class(robot).kwarg_names())
+    assert set(spec["kwargs-v1"]) <= set(spec["kwargs"]) and set(spec.get("task-v1", {})) <= set(spec["task"])
     schedule = robot_class(robot).schedule
     for name, task in TASKS.items():
         assert set(spec["task"]) <= set(task.kwarg_names(schedule)), (
             name,
             set(spec["task"]) - set(task.kwarg_names(schedule)),
         )
-    ranges = robot_ranges(robot)
-    assert list(ranges) == list(spec["randomization"]) and all(isinstance(r, Range) for r in ranges.values())
-    shared = {**spec["kwargs"], **spec["task"]}
+    for scheme, table in (("v0", "randomization"), ("v1", "randomization-v1")):
+        ranges = robot_ranges(robot, scheme)
+        assert list(ranges) == list(spec[table]) and all(isinstance(r, Range) for r in ranges.values())
     for entry in SPECS.values():
         if entry["kwargs"]["robot"] != robot:
             continue
+        newer = entry["id"].endswith("-v1")
+        shared = {**spec["kwargs"], **spec["task"], **(spec["kwargs-v1"] if newer else {})}
+        shared.update(spec.get("task-v1", {}) if newer else {})
         with (envs_dir() / entry["file"]).open("rb") as f:
             own = tomllib.load(f)["kwargs"]
         repeated = sorted(k for k in own if k in shared and own[k] == shared[k])
@@ -318,7 +347,9 @@ def test_a_robot_that_builds_another_period_than_its_rig_is_refused(monkeypatch:
         ({"train": (0.4, 0.6), "test": [(0.2, 0.3), (0.7, 1.0)]}, "Range"),
         ({"train": (0.4, 0.6), "test": (0.5, 1.0)}, "overlaps the training interval"),
         ({"train": (0.6, 0.4), "test": (0.7, 1.0)}, r"x\['train'\] must be \(low, high\)"),
-        ({"train": (0.4, 0.6)}, "needs exactly the keys 'train' and 'test'"),
+        ({"train": (0.4, 0.6)}, "needs exactly the keys ['test', 'train'] or ['ood-far', 'ood-near', 'train']"),
+        ({"train": (0.4, 0.6), "ood-near": (0.6, 0.7), "ood-far": (0.65, 0.8)}, "overlaps the ood-near interval"),
+        ({"train": (0.4, 0.6), "ood-near": (0.5, 0.7), "ood-far": (0.7, 0.8)}, "overlaps the training interval"),
         ((0.0, 0.2), "must be (low, high) with 0 < low"),
     ],
 )
@@ -335,8 +366,6 @@ def test_one_parser_reads_every_drawn_range(value: Any, expected: str) -> None:
     else:
         with pytest.raises(
             ValueError,
-            match=expected
-            if "(" not in expected or "\\" in expected
-            else expected.replace("(", r"\(").replace(")", r"\)"),
+            match=expected if "\\" in expected else re.escape(expected),
         ):
             parse_draw("x", value, nominal=0.5, positive=True)

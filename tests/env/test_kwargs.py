@@ -12,12 +12,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import ENV_IDS, FAST_IDS, per_id, short_kwargs
+from conftest import ENV_IDS, FAST_IDS, by_scheme, per_id, short_kwargs
 
 import fpgym
 from fpgym.interfaces import ROBOTS
+from fpgym.randomization import robot_ranges
+from fpgym.registration import levels_of
 
-LEVELS = ("none", "train", "test")
+TILT_V1 = {"train": [-0.5, 0.5], "ood-near": [[-1.0, -0.5], [0.5, 1.0]], "ood-far": [[-2.0, -1.0], [1.0, 2.0]]}
+"""A ``-v1`` tilt table [deg] for the probes: the ``-v0`` pair (0.5, 2.0)'s ranges, ``test`` split in two."""
 Probe = Callable[[Any, Any], bool]  # (env.unwrapped, value) -> carries it?
 
 
@@ -40,12 +43,19 @@ def _site(base: Any) -> np.ndarray:
     return pivot + back @ (point - pivot)
 
 
-def _tilt(base: Any, value: tuple[float, float]) -> bool:
-    """The drawn tilt is within its level's range and turns the workpiece's normal by it about x."""
+def _tilt(base: Any, value: Any) -> bool:
+    """The drawn tilt is within its level's range and turns the workpiece's normal by it about x (a ``-v0`` pair of
+    magnitudes, or a table of levels in degrees)."""
     theta = base.randomization.get("surface_tilt_rad", 0.0)
-    lo, hi = (math.radians(v) for v in value)
     normal = base.plant.workpiece_frame()[1]
-    in_range = {"none": theta == 0.0, "train": abs(theta) <= lo, "test": lo <= abs(theta) <= hi}[base.randomize]
+    if isinstance(value, dict):
+        item = value.get(base.randomize, [])
+        intervals = item if item and isinstance(item[0], (list, tuple)) else [item]
+        deg = math.degrees(theta)
+        in_range = theta == 0.0 if base.randomize == "none" else any(a <= deg <= b for a, b in intervals)
+    else:
+        lo, hi = (math.radians(v) for v in value)
+        in_range = {"none": theta == 0.0, "train": abs(theta) <= lo, "test": lo <= abs(theta) <= hi}[base.randomize]
     return in_range and math.atan2(-normal[1], normal[2]) == pytest.approx(theta, abs=1e-9)
 
 
@@ -101,7 +111,13 @@ PUMA: dict[str, tuple[Any, Probe]] = {
         ),
     ),
     "circle_radius_m": (0.06, _spec("circle_radius_m")),
-    "surface_offset_m": ({"train": [-5e-4, 0.0], "test": [-3e-3, -2e-3]}, lambda b, v: _offset(b, v)),
+    "surface_offset_m": (
+        by_scheme(
+            {"train": [-5e-4, 0.0], "test": [-3e-3, -2e-3]},
+            {"train": [-5e-4, 0.0], "ood-near": [-2e-3, -1e-3], "ood-far": [-3e-3, -2e-3]},
+        ),
+        lambda b, v: _offset(b, v),
+    ),
     "force_scale_n": (5.0, _spec("force_scale_n")),
     "start_gap_m": (
         0.02,
@@ -130,7 +146,7 @@ PUMA: dict[str, tuple[Any, Probe]] = {
         lambda b, v: b.model.npair == 0 and not b.task.contact and not b.interface.reference.force_n.any(),
     ),
     "surface_z_m": (0.29, lambda b, v: _site(b)[2] == pytest.approx(v + b.randomization["surface_offset_m"])),
-    "surface_tilt_deg": ((0.5, 2.0), _tilt),
+    "surface_tilt_deg": (by_scheme((0.5, 2.0), TILT_V1), _tilt),
     "path_center": ((0.6, 0.05), lambda b, v: np.allclose(_site(b)[:2], v) and b.task.spec.path_center == v),
     "timestep": (2e-4, lambda b, v: b.model.opt.timestep == v and b.plant.substeps == 5),
     "control_dt": (
@@ -249,7 +265,7 @@ IRB140: dict[str, tuple[Any, Probe]] = {
     "solimp": ((0.1, 0.9, 1e-4), lambda b, v: np.allclose(b.model.pair_solimp[:, :3], v)),
     "solreffriction": ((0.04, 0.8), lambda b, v: np.allclose(b.model.pair_solreffriction, v)),
     "impratio": (3.0, lambda b, v: b.model.opt.impratio == v),
-    "surface_tilt_deg": ((0.5, 2.0), _tilt),
+    "surface_tilt_deg": (by_scheme((0.5, 2.0), TILT_V1), _tilt),
     "path_center": (
         (0.48, 0.01),
         lambda b, v: (
@@ -322,7 +338,7 @@ IRB140: dict[str, tuple[Any, Probe]] = {
             and b.task.spec.hole_tilt_range_rad == pytest.approx(tuple(map(math.radians, v)))
         ),
     ),
-    "randomize": ("test", lambda b, v: b.randomize == v),
+    "randomize": (lambda env_id, tmp: levels_of(env_id)[-1], lambda b, v: b.randomize == v),
     "burr_count": ((2, 2), lambda b, v: len(b.task.burrs.heights_m) == 2),
     "burr_height_m": (
         (3e-4, 4e-4),
@@ -388,14 +404,24 @@ def _task_probes() -> dict[str, dict[str, tuple[Any, Probe]]]:
     return own_probes(TASKS)
 
 
+RANDOMIZATION_PROBE: tuple[Any, Probe] = (
+    lambda env_id, tmp: gym.spec(env_id).kwargs["randomization"],  # the class default is "v0": v1 must arrive
+    lambda b, v: b.interface.scheme == v and b.interface.ranges == robot_ranges(b.robot_name, v),
+)
+"""The level scheme (the robot kwarg ``randomization``) reaches the interface: its ranges are its robot file's table
+of it."""
+for _probes in TABLES.values():
+    _probes["randomization"] = RANDOMIZATION_PROBE
+
 TASK_PROBES: dict[str, dict[str, tuple[Any, Probe]]] = _task_probes()
 """Task name → probes of its kwargs, for a task whose kwargs the tables above do not probe: a task added beside
 polishing, deburring and insertion brings them as ``KWARG_PROBES`` in its own test module,
 ``tests/<layer>/test_<task>.py`` (found by its name)."""
 TABLES.update({robot: probes for robot, probes in own_probes(ROBOTS).items() if robot not in TABLES})
 CASES = [(env_id, name) for env_id in ENV_IDS for name in _documented(env_id)]
-FAST_LEVEL = "test"
-"""The level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at: the widest draws, so the randomiser's
+FAST_LEVEL = "-far"
+"""The (end of the name of the) level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at
+(``ood-far``): the widest draws, so the randomiser's
 draws and the kwarg meet there. Every other id and level is the slow tier's (``randomize`` itself is probed at its
 own value)."""
 LEVEL_CASES = [
@@ -404,10 +430,10 @@ LEVEL_CASES = [
         name,
         level,
         id=f"{env_id.split('/')[1]}-{name}" + ("" if name == "randomize" else f"-{level}"),
-        marks=() if env_id in FAST_IDS and level in (FAST_LEVEL, "-") else pytest.mark.slow,
+        marks=() if env_id in FAST_IDS and (level.endswith(FAST_LEVEL) or level == "-") else pytest.mark.slow,
     )
     for env_id, name in CASES
-    for level in (("-",) if name == "randomize" else LEVELS)
+    for level in (("-",) if name == "randomize" else levels_of(env_id))
 ]
 
 
@@ -580,7 +606,7 @@ def test_unknown_kwargs_are_refused_in_one_line_naming_them(env_id: str) -> None
     ):
         check_kwargs(env_id, {"nosuch": 1, "force_newtons": 2, "randomize": "train"})
     with pytest.raises(ValueError, match="unknown env"):
-        check_kwargs(env_id.replace("-v0", "-v9"), {})
+        check_kwargs(env_id.rsplit("-v", 1)[0] + "-v9", {})
 
 
 @pytest.mark.parametrize(

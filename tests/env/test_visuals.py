@@ -62,7 +62,7 @@ def test_headless_frame_shows_the_robot(env_id: str, camera: str) -> None:
     env.close()
 
 
-@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v0",)))  # a PUMA video renders 50 frames
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # a PUMA video renders 50 frames
 def test_record_video(env_id: str, tmp_path: Path) -> None:
     pytest.importorskip("moviepy")
     tiny = dict(max_time_s=0.3) if "Irb140" in env_id else dict(duration_s=0.05, ramp_s=0.01)

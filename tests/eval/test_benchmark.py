@@ -17,11 +17,18 @@ from fpgym.eval import protocol
 def test_protocol_is_fixed() -> None:
     assert len(protocol.EVAL_SEEDS) == 20 and len(set(protocol.EVAL_SEEDS)) == 20
     assert protocol.TRAIN_LEVEL == "train" and protocol.REPORT_LEVEL == "test"
-    from fpgym.randomization import IRB140_RANGES, PUMA_RANGES
+    from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, robot_ranges
 
-    for table in (PUMA_RANGES, IRB140_RANGES):  # the splits are disjoint (Range refuses overlapping intervals)
+    v1 = [robot_ranges(robot, "v1") for robot in ("puma", "irb140")]
+    for table in (PUMA_RANGES, IRB140_RANGES, *v1):  # the splits are disjoint (Range refuses overlapping intervals)
         for r in table.values():
-            assert all(b <= r.train[0] or a >= r.train[1] for a, b in r.test)
+            assert r.ood and all(b <= r.train[0] or a >= r.train[1] for v in r.ood.values() for a, b in v)
+    for old, new in zip((PUMA_RANGES, IRB140_RANGES), v1):  # -v1's train holds every difficulty of -v0's levels
+        assert list(old) == list(new)
+        for name, r in old.items():
+            low = min(r.train[0], *(a for a, _ in r.test))
+            high = max(r.train[1], *(b for _, b in r.test))
+            assert new[name].train[0] <= low and high <= new[name].train[1], name
 
 
 def test_iqm_is_the_interquartile_mean() -> None:
@@ -45,11 +52,23 @@ def test_bootstrap_ci_brackets_the_mean_and_is_seeded() -> None:
 
 
 def test_protocol_jobs_cover_every_policy_level_and_seed() -> None:
-    jobs = protocol.protocol_jobs(["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0"], ("expert", "pd", "zero"))
+    """Every id at its own scheme's levels (three on -v0, four on -v1); a level an id lacks is refused naming it."""
+    ids = ["fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0", "fpgym/Irb140Polish-v1"]
+    jobs = protocol.protocol_jobs(ids, ("expert", "pd", "zero"))
     puma = [j for j in jobs if j[0] == "fpgym/PumaPolish-v0"]
     irb = [j for j in jobs if j[0] == "fpgym/Irb140Polish-v0"]
-    assert len(puma) == 3 * 3 * 20 and len(irb) == 2 * 3 * 20  # pd needs the PUMA's drives
-    assert {j[2] for j in jobs} == set(protocol.EVAL_SEEDS) and {j[3] for j in jobs} == set(protocol.LEVELS)
+    irb1 = [j for j in jobs if j[0] == "fpgym/Irb140Polish-v1"]
+    assert len(puma) == 3 * 3 * 20 and len(irb) == 2 * 3 * 20 and len(irb1) == 2 * 4 * 20  # pd needs the drives
+    assert {j[2] for j in jobs} == set(protocol.EVAL_SEEDS)
+    assert {j[3] for j in irb} == {"none", "train", "test"} and {j[3] for j in irb1} == {
+        "none",
+        "train",
+        "ood-near",
+        "ood-far",
+    }
+    assert {j[3] for j in protocol.protocol_jobs(ids, ("expert",), ["none", "train"])} == {"none", "train"}
+    with pytest.raises(ValueError, match="fpgym/Irb140Polish-v1 has no level 'test'; its levels are none, train, ood"):
+        protocol.protocol_jobs(ids, ("expert",), ["test"])
 
 
 def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -76,7 +95,7 @@ def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) ->
     table = capsys.readouterr().out
     assert "| Irb140Polish-v0 | zero | test | 20 | 0.00 / 0.00 [0.00, 0.00] |" in table and "IQM" in table
     summary = json.loads(out.read_text())["protocol"]
-    assert [(r["randomize"], r["episodes"]) for r in summary] == [(level, 20) for level in protocol.LEVELS]
+    assert [(r["randomize"], r["episodes"]) for r in summary] == [(level, 20) for level in ("none", "train", "test")]
 
 
 @pytest.mark.slow  # 60 whole IRB140 episodes

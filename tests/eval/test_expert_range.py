@@ -9,7 +9,9 @@ import fpgym
 from fpgym.eval.expert_range import irb140_corners, irb140_episode, puma_grid
 from fpgym.eval.runner import interface_kind
 
-IRB140_IDS = [e for e in fpgym.registered_ids() if interface_kind(e) == "link"]
+IRB140_IDS = [e for e in fpgym.registered_ids(0) if interface_kind(e) == "link"]
+"""The ``-v0`` IRB140 ids: the expert's documented range is their ``train`` level's corners (the ``-v1`` train level
+reaches beyond it on purpose, and its insertion's Coulomb walls jam the published law: docs/benchmark.md)."""
 
 
 @pytest.mark.slow

@@ -9,6 +9,7 @@ from conftest import assert_clone_continues_identically, per_id, save_tiny_ppo, 
 
 import fpgym
 from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, Range
+from fpgym.registration import levels_of
 
 
 def test_overlapping_ranges_are_rejected() -> None:
@@ -30,22 +31,33 @@ def test_train_and_test_draws_are_disjoint(table: dict) -> None:
 
 @pytest.mark.parametrize("env_id", per_id())
 def test_levels_on_every_id(env_id: str) -> None:
+    """Every level of the id's scheme draws (seeded; ``none`` nominal; each level within its own intervals, so
+    the out-of-distribution ones outside the training interval); another scheme's level and a made-up one are
+    refused in one line naming the levels."""
     draws = {}
-    for level in ("none", "train", "test"):
+    levels = levels_of(env_id)
+    for level in levels:
         env = gym.make(env_id, randomize=level, **short_kwargs(env_id))
         draws[level] = [env.reset(seed=s)[1]["randomization"] for s in (0, 0, 1)]
         assert draws[level][0] == draws[level][1]  # seeded
-    table = PUMA_RANGES if "friction_scale" in draws["none"][0] and "mass_scale" in draws["none"][0] else IRB140_RANGES
+    table = gym.make(env_id).unwrapped.interface.ranges
     plant = lambda d: {k: d[k] for k in table}  # noqa: E731  (the plant's factors; the task's placement is drawn always)
     assert plant(draws["none"][0]) == plant(draws["none"][2]) == {k: r.nominal for k, r in table.items()}
-    assert plant(draws["train"][0]) != plant(draws["train"][2]) and plant(draws["train"][0]) != plant(draws["test"][0])
-    with pytest.raises(ValueError, match="randomize"):
-        gym.make(env_id, randomize="hard")
+    assert plant(draws["train"][0]) != plant(draws["train"][2])
+    for level in levels[2:]:
+        assert plant(draws["train"][0]) != plant(draws[level][0])
+        for name, r in table.items():
+            value = draws[level][0][name]
+            assert not r.train[0] < value < r.train[1] and any(a <= value <= b for a, b in r.ood[level]), name
+    for bad in ("hard", *(lv for lv in ("test", "ood-near") if lv not in levels)):
+        with pytest.raises(ValueError, match=f"randomize must be one of {', '.join(levels)}") as err:
+            gym.make(env_id, randomize=bad)
+        assert "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize("env_id", per_id())
 def test_randomized_env_pickles(env_id: str) -> None:
-    env = gym.make(env_id, randomize="test", **short_kwargs(env_id))
+    env = gym.make(env_id, randomize=levels_of(env_id)[-1], **short_kwargs(env_id))
     obs, _ = env.reset(seed=5)
     expert = fpgym.make_expert(env)
     for _ in range(30):

@@ -17,14 +17,14 @@ from fpgym.eval.protocol import EVAL_SEEDS, VALIDATION_SEEDS
 pytest.importorskip("stable_baselines3")
 
 RESIDUAL_IDS = (
-    "fpgym/PumaPolish-v0",
-    "fpgym/PumaDeburr-v0",
-    "fpgym/PumaInsert-v0",
-    "fpgym/PumaCurved-v0",
-    "fpgym/Irb140Polish-v0",
-    "fpgym/Irb140Deburr-v0",
-    "fpgym/Irb140Insert-v0",
-    "fpgym/Irb140Curved-v0",
+    "fpgym/PumaPolish-v1",
+    "fpgym/PumaDeburr-v1",
+    "fpgym/PumaInsert-v1",
+    "fpgym/PumaCurved-v1",
+    "fpgym/Irb140Polish-v1",
+    "fpgym/Irb140Deburr-v1",
+    "fpgym/Irb140Insert-v1",
+    "fpgym/Irb140Curved-v1",
 )
 SEED = 12_345  # neither an evaluation nor a validation seed
 
@@ -40,7 +40,7 @@ def _model(env_id: str, algo: str, out: Path, residual: bool = True):
 
 
 def test_every_residual_capable_id_is_listed() -> None:
-    assert set(RESIDUAL_IDS) == set(fpgym.registered_ids())
+    assert set(RESIDUAL_IDS) == set(fpgym.registration.latest_ids())  # the newest version of each (-v0: the same)
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
@@ -81,7 +81,7 @@ def test_training_envs_are_reset_with_their_own_seeds(tmp_path: Path) -> None:
     assert not training & (set(EVAL_SEEDS) | set(VALIDATION_SEEDS))
 
 
-@pytest.mark.parametrize("env_id", per_id(RESIDUAL_IDS, fast=("fpgym/Irb140Polish-v0",)))  # a training run per id
+@pytest.mark.parametrize("env_id", per_id(RESIDUAL_IDS, fast=("fpgym/Irb140Polish-v1",)))  # a training run per id
 def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tmp_path: Path) -> None:
     """Trained for fewer policy steps than ``learning_starts`` (train.py's defaults otherwise), the model's e3 RMS
     on the nominal env is the expert's (within 5 %; in fact bit-identical, and so is its mean force error); the

@@ -15,6 +15,7 @@ from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitControl
 from fpgym.eval.runner import interface_kind
 from fpgym.interfaces.puma_kernels import drive_observation, drive_signals
 from fpgym.plant.kernels import drive_command, period_mean
+from fpgym.registration import levels_of
 from fpgym.robots.puma import make_robot
 
 PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
@@ -46,7 +47,7 @@ def _episode_difference(env_id: str, seed: int = 0, randomize: str = "none", **o
 def test_compiled_expert_equals_the_reference_over_an_episode(env_id: str) -> None:
     """The compiled expert's amplifier inputs equal the NumPy reference's to 1e-12 V at every step of a whole
     episode (on the test level: the model mismatch keeps every term of the law busy)."""
-    worst, scale, steps = _episode_difference(env_id, seed=1, randomize="test")
+    worst, scale, steps = _episode_difference(env_id, seed=1, randomize=levels_of(env_id)[-1])
     assert steps > 1000 and scale > 1e-3
     assert worst <= 1e-12, f"{env_id}: max |ΔŨ| = {worst:.3g} V"
 
@@ -76,7 +77,7 @@ def test_compiled_expert_equals_the_reference_for_every_option(options: dict) ->
 @pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_compiled_wrist_expert_equals_the_reference_over_an_episode(env_id: str) -> None:
     """The same with the force loop on the wrist reading (its gating and anti-windup), on every PUMA id."""
-    worst, scale, steps = _episode_difference(env_id, seed=3, randomize="test", force_feedback="wrist")
+    worst, scale, steps = _episode_difference(env_id, seed=3, randomize=levels_of(env_id)[-1], force_feedback="wrist")
     assert steps > 1000 and scale > 1e-3
     assert worst <= 1e-12, f"{env_id}: max |ΔŨ| = {worst:.3g} V"
 

@@ -69,7 +69,7 @@ def test_the_report_finds_headroom_where_there_is_some_and_none_where_there_is_n
     (cell,) = headroom.headroom(worse, ["test"])
     assert not cell["reference_upper"] and cell["e3_ratio"][0] < 1
     table = headroom.headroom_table([cell])
-    assert "| Irb140Polish-v0 | irb140 | test |" in table and table.rstrip().endswith("| no | no |")
+    assert "| Irb140Polish-v0 | irb140 | test (headline) |" in table and table.rstrip().endswith("| no | no |")
 
 
 def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:

@@ -40,8 +40,9 @@ def test_an_ids_version_is_its_suffix() -> None:
     assert env_version("fpgym/PumaInsert-v12") == 12
     with pytest.raises(ValueError, match="does not end in a version -vN"):
         env_version("fpgym/PumaInsert")
-    assert current_id("fpgym/PumaInsert-v0") == "fpgym/PumaInsert-v0"
-    assert current_id("fpgym/PumaInsert-v7") == "fpgym/PumaInsert-v0"  # the version registered here
+    assert current_id("fpgym/PumaInsert-v0") == "fpgym/PumaInsert-v0"  # kept beside -v1
+    assert current_id("fpgym/PumaInsert-v1") == "fpgym/PumaInsert-v1"
+    assert current_id("fpgym/PumaInsert-v7") == "fpgym/PumaInsert-v1"  # the newest version registered here
     assert current_id("fpgym/PumaJuggle-v0") is None
     assert fpgym.__version__ == _pyproject_version()
 
@@ -100,8 +101,8 @@ def _edited(tiny_run: Path, tmp_path: Path, edit) -> Path:
 
 
 def _newer(record: dict) -> None:
-    """A run trained on a version of its id this fpgym does not have (v1; here: v0)."""
-    record.update(env="fpgym/PumaPolish-v1", env_id="fpgym/PumaPolish-v1", env_version=1, fpgym_version="9.9.0")
+    """A run trained on a version of its id this fpgym does not have (v7; here: v0 and v1)."""
+    record.update(env="fpgym/PumaPolish-v7", env_id="fpgym/PumaPolish-v7", env_version=7, fpgym_version="9.9.0")
 
 
 def _other_default(record: dict) -> None:
@@ -125,8 +126,8 @@ def test_a_run_of_another_version_is_refused_in_one_line(tiny_run: Path, tmp_pat
     text = str(info.value)
     assert "\n" not in text
     assert (
-        f"{run / 'model.zip'}: run.json: trained on fpgym/PumaPolish-v1 (fpgym 9.9.0) but evaluating "
-        f"fpgym/PumaPolish-v0 (fpgym {fpgym.__version__}); evaluate.py --allow-version-mismatch"
+        f"{run / 'model.zip'}: run.json: trained on fpgym/PumaPolish-v7 (fpgym 9.9.0) but evaluating "
+        f"fpgym/PumaPolish-v1 (fpgym {fpgym.__version__}); evaluate.py --allow-version-mismatch"
     ) in text
 
 
@@ -165,10 +166,10 @@ def test_allowed_a_run_of_another_version_acts_in_the_current_one(
 
     run = _edited(tiny_run, tmp_path, _newer)
     monkeypatch.setenv(ALLOW_ENV, "1")  # as evaluate.py's flag sets it for its workers
-    with pytest.warns(VersionMismatchWarning, match="trained on fpgym/PumaPolish-v1"):
+    with pytest.warns(VersionMismatchWarning, match="trained on fpgym/PumaPolish-v7"):
         policy = load_run(str(run))
-    assert policy.spec.env == PUMA and policy.versions["env_version"] == 1
-    with pytest.raises(ValueError, match="recorded no env version|fpgym/PumaPolish-v1"):
+    assert policy.spec.env == "fpgym/PumaPolish-v1" and policy.versions["env_version"] == 7  # the newest here
+    with pytest.raises(ValueError, match="recorded no env version|fpgym/PumaPolish-v7"):
         load_run(str(run), allow_version_mismatch=False)  # the caller's word over the environment's
 
 

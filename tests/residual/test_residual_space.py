@@ -49,14 +49,16 @@ def test_the_irb140_expert_offers_its_own_terms_first(env_id: str) -> None:
     assert joints.residual_space.additive and joints.action_space.shape == (6,) and joints.scale == 3e-4
 
 
-@pytest.mark.parametrize("env_id", per_id(IRB_IDS))
+@pytest.mark.parametrize("env_id", per_id([i.replace("-v1", "-v0") for i in IRB_IDS]))
 def test_random_residuals_at_the_default_scale_keep_the_experts_success(env_id: str) -> None:
+    """On the ``-v0`` ``train`` level, where the expert succeeds (the default authority was set there; the ``-v1``
+    train level holds workpieces where the expert itself fails, by design)."""
     for seed in (0, 1, 2):
         assert _episode(env_id, seed, None, "zero")["success"]  # the expert succeeds there
         assert _episode(env_id, seed, None)["success"], seed  # and so do random corrections at the default scale
 
 
-@pytest.mark.parametrize("env_id", per_id(IRB_IDS))
+@pytest.mark.parametrize("env_id", per_id([i.replace("-v1", "-v0") for i in IRB_IDS]))
 def test_random_residuals_at_the_largest_scale_break_it(env_id: str) -> None:
     """The bound above can fail: at the space's largest authority random corrections fail every episode."""
     largest = Residual(gym.make(env_id)).residual_space.max_scale

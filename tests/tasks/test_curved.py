@@ -17,7 +17,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from conftest import assert_clone_continues_identically, per_id, short_kwargs
+from conftest import assert_clone_continues_identically, by_scheme, per_id, short_kwargs
 from gymnasium.utils.env_checker import check_env
 
 import fpgym
@@ -75,10 +75,10 @@ def _reference_force(base: Any, v: float) -> bool:
 
 
 def _radius_draw(b: Any) -> dict[str, Any]:
-    """The true-radius draw in its spec file's form (a test interval as a pair, several as a list)."""
+    """The true-radius draw in its spec file's form (per level one interval as a pair, several as a list)."""
     draw = b.task.spec.true_radius
-    test = [list(t) for t in draw.test]
-    return {"train": list(draw.train), "test": test[0] if len(test) == 1 else test}
+    shown = {lv: [list(t) for t in v] for lv, v in draw.ood.items()}
+    return {"train": list(draw.train), **{lv: v[0] if len(v) == 1 else v for lv, v in shown.items()}}
 
 
 KWARG_BUILT: dict[str, Callable[[Any], Any]] = {
@@ -128,14 +128,20 @@ KWARG_PROBES: dict[str, tuple[Any, Probe]] = {
         ),
     ),
     "true_radius_m": (
-        {"train": [0.55, 0.6], "test": [[0.35, 0.4], [0.7, 0.8]]},
+        by_scheme(
+            {"train": [0.55, 0.6], "test": [[0.35, 0.4], [0.7, 0.8]]},
+            {"train": [0.55, 0.6], "ood-near": [[0.5, 0.55], [0.6, 0.7]], "ood-far": [[0.35, 0.4], [0.7, 0.8]]},
+        ),
         lambda b, v: (
             _in_draw(b, "true_radius_m", v, b.task.spec.radius_m)
             and _true_radius(b) == b.randomization["true_radius_m"]
         ),
     ),
     "surface_offset_m": (
-        {"train": [-0.0005, 0.0], "test": [-0.003, -0.0025]},
+        by_scheme(
+            {"train": [-0.0005, 0.0], "test": [-0.003, -0.0025]},
+            {"train": [-0.0005, 0.0], "ood-near": [-0.0025, -0.0005], "ood-far": [-0.003, -0.0025]},
+        ),
         lambda b, v: (
             _in_draw(b, "surface_offset_m", v, 0.0)
             and _crown(b)[2] == pytest.approx(_seated_crown(b, b.task.spec.surface_z_m), abs=1e-9)

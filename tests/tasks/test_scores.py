@@ -34,7 +34,7 @@ GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
 """The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v0",)))  # 8 whole episodes per id
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 8 whole episodes per id
 def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
     """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
     (``privileged``) succeeds on every seed — success is reachable at the hardest level — and

@@ -42,7 +42,7 @@ def test_every_registered_id_has_a_pin_and_every_pin_an_id(pinned: dict) -> None
     )
     for env_id in ids:
         cases = [(c["seed"], c["level"]) for c in pinned["pins"][env_id]["cases"]]
-        assert cases == list(pins.CASES)
+        assert cases == list(pins.cases(env_id))
         for case in pinned["pins"][env_id]["cases"]:
             assert {"return", "success", "steps", "pos_err_max_m"} <= set(case["figures"])
 
