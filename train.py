@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.rl_training import ALGOS, WORKER_ERRORS, TrainConfig, WorkerDiedError, train
     from fpgym.learn.sweep import SweepFailures, default_timeout, finished_run, run_sweep, sweep_configs, sweep_table
     from fpgym.policies.saved_run import RunFileError, RunLock
+    from fpgym.randomization import LEVELS
     from fpgym.residual.defaults import AUTHORITY, TRAINING
 
     d = TrainConfig()
@@ -132,9 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--randomize",
         nargs="+",
-        choices=("none", "train", "test"),
+        choices=LEVELS,
         default=[d.randomize],
-        help="training level (the protocol trains on train and reports test)",
+        help="training level (the protocol trains on train; the id must have it: -v0 none/train/test, -v1 "
+        "none/train/ood-near/ood-far)",
     )
     p.add_argument("--out", default=d.out, help="run folder (of the sweep's run folders with --sweep)")
     p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
@@ -142,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
         "--eval-episodes",
         type=int,
         default=d.eval_episodes,
-        help="held-out test-level episodes at the end, on the validation seeds (at most 20; never the "
+        help="held-out episodes at the id's headline level (-v0: test, -v1: train) at the end, on the validation "
+        "seeds (at most 20; never the "
         "protocol's reporting seeds)",
     )
     p.add_argument("--eval-freq", type=int, default=d.eval_freq, help="policy steps between scorecard logs")

@@ -37,8 +37,9 @@ import sys
 import time
 
 import fpgym  # noqa: F401  (registers the ids)
-from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.eval.protocol import EVAL_SEEDS
 from fpgym.policies.bc_policy import observed_by
+from fpgym.registration import headline_level
 from fpgym.tools.cli import (
     FILE_ERRORS,
     OneLineParser,
@@ -118,7 +119,7 @@ def _score(
 
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
-    jobs = [(env_id, name, s, REPORT_LEVEL) for name in policies for s in seeds]
+    jobs = [(env_id, name, s, headline_level(env_id, kwargs)) for name in policies for s in seeds]
     rows = [
         {**row, "policy": names.get(row["policy"], row["policy"])}
         for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)

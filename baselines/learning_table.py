@@ -36,6 +36,7 @@ from fpgym.eval.runner import LEVELS, run_jobs
 from fpgym.extras import exit_with, require_or_exit
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, TORCH_THREADS_ENV, RunFileError, load_run
 from fpgym.policies.tracks import track_of
+from fpgym.registration import headline_level, levels_of
 from fpgym.tools.outputs import prepare, wrote
 from fpgym.validation import choice_arg
 
@@ -76,10 +77,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("runs", nargs="+", help="run folders")
     parser.add_argument(
         "--level",
-        default=protocol.REPORT_LEVEL,
+        default=None,
         type=choice_arg("level", LEVELS),
         metavar="{" + ",".join(LEVELS) + "}",
-        help=f"default {protocol.REPORT_LEVEL}",
+        help="default: each id's headline level (-v0: test, -v1: train at new seeds)",
     )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument(
@@ -152,8 +153,12 @@ def main(argv: list[str] | None = None) -> int:
         for env_id in env_ids
     }
     classical = {env_id: baselines[env_id] + list(track[env_id].references) for env_id in env_ids}
-    jobs = [(env_id, policy, seed, args.level) for env_id in env_ids for policy in classical[env_id] for seed in seeds]
-    jobs += [(spec["env"], path, seed, args.level) for _, path, spec in runs for seed in seeds]
+    level = {env_id: args.level or headline_level(env_id, kwargs_of[env_id]) for env_id in env_ids}
+    for env_id in env_ids:
+        if level[env_id] not in levels_of(env_id, kwargs_of[env_id]):
+            parser.error(f"--level {level[env_id]}: {env_id} has the levels {', '.join(levels_of(env_id))}")
+    jobs = [(e, policy, seed, level[e]) for e in env_ids for policy in classical[e] for seed in seeds]
+    jobs += [(spec["env"], path, seed, level[spec["env"]]) for _, path, spec in runs for seed in seeds]
     rows = []
     for env_id in env_ids:  # the env's kwargs of its runs (e.g. wrist_sensor=True) for the expert too
         env_jobs = [j for j in jobs if j[0] == env_id]
@@ -234,7 +239,8 @@ def main(argv: list[str] | None = None) -> int:
         path = learning_curves_figure(
             curves,
             args.png,
-            title=f"{', '.join(env_ids)}: training episodes (train level); dashed: the expert on {args.level}",
+            title=f"{', '.join(env_ids)}: training episodes (train level); dashed: the expert on "
+            f"{'/'.join(sorted(set(level.values())))}",
             expert=expert,
         )
         wrote(path)

@@ -32,7 +32,8 @@ import time
 from typing import Any
 
 import fpgym  # noqa: F401  (registers the ids)
-from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.eval.protocol import EVAL_SEEDS
+from fpgym.registration import headline_level
 from fpgym.tools.cli import (
     FILE_ERRORS,
     OneLineParser,
@@ -56,7 +57,7 @@ def _checked_policy(path: str, default_env: str) -> tuple[Any, str, dict[str, An
     policy = BCPolicy.load(path)
     env_id = policy.info.get("env_id") or default_env
     kwargs = dict(policy.info.get("env_kwargs") or {})
-    env = make_file_env(env_id, {**kwargs, "randomize": REPORT_LEVEL}, path)
+    env = make_file_env(env_id, {**kwargs, "randomize": headline_level(env_id, kwargs)}, path)
     try:
         from fpgym.policies.registry import make_policy
 
@@ -152,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     seeds = EVAL_SEEDS[: args.episodes]
     started = time.perf_counter()
-    jobs = [(env_id, name, s, REPORT_LEVEL) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
+    level = headline_level(env_id, kwargs)
+    jobs = [(env_id, name, s, level) for name in ("expert", path) for s in seeds]  # a .npz: a named policy
     rows = [
         {**row, "policy": "bc" if row["policy"] == path else row["policy"]}
         for row, _ in run_jobs(jobs, kwargs, workers=args.workers, progress=False)

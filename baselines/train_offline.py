@@ -24,7 +24,8 @@ import sys
 import time
 
 import fpgym  # noqa: F401  (registers the ids)
-from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.eval.protocol import EVAL_SEEDS
+from fpgym.registration import headline_level
 from fpgym.tools.cli import (
     FILE_ERRORS,
     OneLineParser,
@@ -99,14 +100,15 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.eval.runner import run_jobs
 
     seeds = EVAL_SEEDS[: args.episodes]
+    level = headline_level(info["env_id"], info["env_kwargs"])
     started = time.perf_counter()
     rows = [
         row
         for row, _ in run_jobs(
-            [(info["env_id"], "expert", s, REPORT_LEVEL) for s in seeds], info["env_kwargs"], workers=1, progress=False
+            [(info["env_id"], "expert", s, level) for s in seeds], info["env_kwargs"], workers=1, progress=False
         )
     ]
-    rows += offline_rl.evaluate(algo, info, seeds, REPORT_LEVEL)
+    rows += offline_rl.evaluate(algo, info, seeds, level)
     report(
         rows,
         seeds,

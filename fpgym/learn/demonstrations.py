@@ -7,14 +7,14 @@ episode's scorecard (:class:`fpgym.wrappers.Scorecard`) **in the episode's own m
 metadata takes any JSON-serialisable dict in the ``arrow`` format used here): ``episode_metadata(dataset)[i]
 ["scorecard"]``. Each step's Minari ``infos`` hold the expert's own action (``expert_action``) and, by default, the
 policy observation the residual wrapper builds (``policy_observation``: :mod:`fpgym.residual.observation`), so that
-a learner may see what the expert acts on; :func:`policy_observation_record` says how to rebuild it online.
-Besides the expert's episodes (``expert-*``), :func:`collect` writes the expert's with action noise (``noisy-*``) and
-other policies' labelled by the expert (``replay-*``). The dataset's metadata adds an ``fpgym`` record (env id,
-kwargs, level, seeds, policy, noise, actors, the policy observation's layout, versions)
-and the protocol's evaluation env (the same kwargs at :data:`fpgym.eval.protocol.REPORT_LEVEL`) as Minari's
-``eval_env_spec``; the record's versions are :func:`fpgym.policies.versions.version_record`'s (the id's version,
-fpgym's, and every kwarg the env was built with, ``env_kwargs_resolved``). :func:`recover_env` rebuilds the
-collection env and ``recover_env(dataset, eval_env=True)`` the reporting one, through fpgym's own constructor.
+a learner may see what the expert acts on; :func:`policy_observation_record` says how to rebuild it online. Besides the
+expert's episodes (``expert-*``), :func:`collect` writes the expert's with action noise (``noisy-*``) and other
+policies' labelled by the expert (``replay-*``). The dataset's metadata adds an ``fpgym`` record (env id, kwargs, level,
+seeds, policy, noise, actors, the policy observation's layout, versions) and the protocol's evaluation env (the same
+kwargs at the id's headline level, :func:`fpgym.registration.headline_level`) as Minari's ``eval_env_spec``; the
+record's versions are :func:`fpgym.policies.versions.version_record`'s (the id's version, fpgym's, and every kwarg the
+env was built with, ``env_kwargs_resolved``). :func:`recover_env` rebuilds the collection env and ``recover_env(dataset,
+eval_env=True)`` the reporting one, through fpgym's own constructor.
 
 A dataset is data a user may be handed, so nothing in it runs code and nothing half-written is trusted
 (docs/demonstrations.md). Minari's ``recover_environment()`` calls whatever entry point the dataset's ``env_spec``
@@ -59,11 +59,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fpgym.eval.protocol import EVAL_SEEDS, REPORT_LEVEL
+from fpgym.eval.protocol import EVAL_SEEDS
 from fpgym.policies.bc_policy import checked_file_env, make_file_env, one_line
 from fpgym.policies.versions import version_record
+from fpgym.randomization import LEVELS
+from fpgym.registration import headline_level, levels_of
 
-LEVELS = ("none", "train", "test")
 DATA_FORMAT = "arrow"
 POLICY = "expert"
 QUALITIES = ("expert", "noisy", "replay")
@@ -193,8 +194,10 @@ def check_collection(
 
     if env_id not in fpgym.registered_ids():
         raise ValueError(f"unknown env {env_id!r}; choose one of {', '.join(fpgym.registered_ids())}")
-    if level not in LEVELS:
-        raise ValueError(f"unknown randomisation level {level!r}; choose one of {LEVELS}")
+    if level not in levels_of(env_id, env_kwargs):
+        raise ValueError(
+            f"unknown randomisation level {level!r} for {env_id}; choose one of {levels_of(env_id, env_kwargs)}"
+        )
     if int(episodes) < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     kwargs = dict(env_kwargs or {})
@@ -317,7 +320,7 @@ def collect(
     Args:
         env_id: a registered fpgym id.
         episodes: how many episodes (>= 1).
-        level: ``"none"``, ``"train"`` or ``"test"`` (the protocol trains on ``"train"``).
+        level: one of the id's levels (:func:`fpgym.registration.levels_of`; the protocol trains on ``"train"``).
         seed0: the first episode's reset seed.
         dataset_id: Minari id (default :func:`default_dataset_id` of the quality: ``expert``, ``noisy`` with
             ``noise``, ``replay`` with ``actors``).
@@ -446,7 +449,7 @@ def collect(
     spec = raw.spec
     env.close()
     assert spec is not None
-    eval_spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "randomize": REPORT_LEVEL})
+    eval_spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "randomize": headline_level(spec.id, spec.kwargs)})
     import fpgym
 
     name = "the expert" if teacher == POLICY else teacher
@@ -545,10 +548,10 @@ def _checked_record(record: Any, source: str) -> dict[str, Any]:
         raise ValueError(f"{source}: no 'fpgym' record: not a dataset fpgym.learn.demonstrations.collect wrote")
     env_id, kwargs = checked_file_env(record.get("env_id"), record.get("env_kwargs"), source)
     level = record.get("level")
-    if level not in LEVELS or kwargs.get("randomize", level) != level:
+    if level not in levels_of(env_id, kwargs) or kwargs.get("randomize", level) != level:
         raise ValueError(
-            f"{source}: the 'fpgym' record's level {one_line(repr(level))[:50]} is not one of {LEVELS} "
-            f"or contradicts its kwargs' randomize"
+            f"{source}: the 'fpgym' record's level {one_line(repr(level))[:50]} is not one of "
+            f"{levels_of(env_id, kwargs)} or contradicts its kwargs' randomize"
         )
     return {**record, "env_id": env_id, "env_kwargs": kwargs}
 
@@ -672,7 +675,8 @@ def recover_env(dataset: Any, eval_env: bool = False) -> gym.Env:
 
     Args:
         dataset: a dataset :func:`collect` wrote (best opened with :func:`load`).
-        eval_env: the protocol's reporting env instead (the same kwargs at :data:`fpgym.eval.protocol.REPORT_LEVEL`),
+        eval_env: the protocol's reporting env instead (the same kwargs at the id's headline level,
+            :func:`fpgym.registration.headline_level`),
             what ``recover_environment(eval_env=True)`` gives.
 
     Raises:
@@ -681,7 +685,9 @@ def recover_env(dataset: Any, eval_env: bool = False) -> gym.Env:
     """
     source = _source(dataset)
     record = fpgym_metadata(dataset)
-    kwargs = {**record["env_kwargs"], **({"randomize": REPORT_LEVEL} if eval_env else {})}
+    kwargs = {**record["env_kwargs"]}
+    if eval_env:
+        kwargs["randomize"] = headline_level(record["env_id"], kwargs)
     env = make_file_env(record["env_id"], kwargs, source)
     want = (tuple(dataset.observation_space.shape), tuple(dataset.action_space.shape))
     have = (tuple(env.observation_space.shape), tuple(env.action_space.shape))

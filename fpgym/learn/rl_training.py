@@ -1,12 +1,12 @@
 """Residual-policy training with stable-baselines3 (the logic behind ``train.py``; extra ``train``).
 
 A run trains SAC, TD3 or PPO on :func:`fpgym.eval.run_env.make_run_env` — the fpgym env at the ``train`` level, inside
-:class:`fpgym.wrappers.Residual` (its policy observation and reward; from scratch: a zero expert with full
-authority) — behind SB3's ``VecNormalize`` (observations), with one torch thread by default, TensorBoard logs of
-the training episodes' scorecards, checkpoints, and ends with expert-vs-learned scorecards at the ``test`` level
-on the validation seeds (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`: disjoint from the protocol's reporting seeds, so
-that looking at them does not tune on those), evaluated exactly as ``evaluate.py`` evaluates the saved model
-(:mod:`fpgym.policies.saved_run`).
+:class:`fpgym.wrappers.Residual` (its policy observation and reward; from scratch: a zero expert with full authority) —
+behind SB3's ``VecNormalize`` (observations), with one torch thread by default, TensorBoard logs of the training
+episodes' scorecards, checkpoints, and ends with expert-vs-learned scorecards at the id's headline level (``test`` on
+``-v0``, ``train`` on ``-v1``) on the validation seeds (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`: disjoint from the
+protocol's reporting seeds, so that looking at them does not tune on those), evaluated exactly as ``evaluate.py``
+evaluates the saved model (:mod:`fpgym.policies.saved_run`).
 
 A residual starts at the expert: :func:`build_model` zeroes the actor's output mean layer, so that the untrained
 policy's deterministic action is exactly 0 (the wrapper then passes the expert's action bit for bit), and starts
@@ -96,7 +96,7 @@ class TrainConfig:
             the robot's default, :data:`TRAIN_DEFAULTS`: the task's on the PUMA, 0.05 N on the IRB140).
         randomize: the training level (the protocol's: ``"train"``).
         out: the run folder; overwrite: replace an existing run there.
-        eval_episodes: held-out ``test``-level episodes at the end, on the first of the validation seeds
+        eval_episodes: held-out episodes at the id's headline level at the end, on the first of the validation seeds
             (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`, at most 20; never the protocol's reporting seeds).
         eval_freq: policy steps between scorecard logs; checkpoint_freq: between checkpoints.
         torch_threads: torch's threads in the learner (1: on a 2-core machine more threads are many times slower).
@@ -419,9 +419,7 @@ def start_at_zero(model: Any, std: float = RESIDUAL_INIT_STD) -> None:
             raise TypeError(f"start_at_zero takes a SAC, TD3 or PPO model, not {type(model).__name__}")
 
 
-def scorecard_rows(
-    cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str = "test"
-) -> list[dict[str, Any]]:
+def scorecard_rows(cfg: TrainConfig, model_path: str, seeds: Sequence[int], level: str) -> list[dict[str, Any]]:
     """The run's expert's (``cfg.expert``, labelled ``expert``) and the learned policy's scorecards on the same
     held-out seeds — the learned one evaluated exactly as ``evaluate.py --policy model.zip`` evaluates it
     (:func:`fpgym.eval.runner.rollout`)."""
@@ -439,7 +437,8 @@ def train(cfg: TrainConfig, resume: bool = False, hook: str | None = None) -> di
     """Trains, saves the run folder ``cfg.out`` — ``policy.pt``, ``obs_norm.npz``, SB3's ``model.zip`` and
     ``vecnormalize.pkl``, and last ``run.json`` with their hashes (:func:`fpgym.policies.saved_run.save_run`) —
     with checkpoints, TensorBoard logs and a learning curve (``learning_curve.csv``), and the expert-vs-learned
-    scorecards on the ``test`` level and the first ``cfg.eval_episodes`` validation seeds
+    scorecards at the id's headline level (:func:`fpgym.registration.headline_level`: ``test`` on ``-v0``,
+    ``train`` on ``-v1``) and the first ``cfg.eval_episodes`` validation seeds
     (:data:`fpgym.eval.protocol.VALIDATION_SEEDS`; ``scorecards.json``, ``scorecards.md``). Returns the summary.
 
     The run is written in ``<out>.partial`` and renamed into place when complete (``--overwrite``: replacing the
@@ -663,7 +662,8 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
-    from fpgym.eval.protocol import REPORT_LEVEL, VALIDATION_SEEDS
+    from fpgym.eval.protocol import VALIDATION_SEEDS
+    from fpgym.registration import headline_level
 
     torch.set_num_threads(cfg.torch_threads)
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by subprocess envs:
@@ -719,7 +719,8 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
         except WORKER_ERRORS:  # a dead worker: already reported
             pass
     curve.write(os.path.join(folder, "learning_curve.csv"))
-    rows = scorecard_rows(cfg, os.path.join(folder, MODEL_FILE), VALIDATION_SEEDS[: cfg.eval_episodes], REPORT_LEVEL)
+    level = headline_level(cfg.env, cfg.env_kwargs)  # -v0: test; -v1: train (new seeds)
+    rows = scorecard_rows(cfg, os.path.join(folder, MODEL_FILE), VALIDATION_SEEDS[: cfg.eval_episodes], level)
     table = aggregate(rows)
     path = os.path.join(cfg.out, MODEL_FILE)
     summary = {

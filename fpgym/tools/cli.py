@@ -180,7 +180,8 @@ def report(
     print(protocol.protocol_table(summary))
     print(
         f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {seeds[0]}–{seeds[-1]} at level "
-        f"{protocol.REPORT_LEVEL!r}{'; ' + note if note else ''}; {seconds:.0f} s)"
+        f"{'/'.join(sorted({str(r.get('randomize', 'none')) for r in rows}))!r}{'; ' + note if note else ''}; "
+        f"{seconds:.0f} s)"
     )
     if json_path:
         with open(prepare(json_path), "w", encoding="utf-8") as f:
