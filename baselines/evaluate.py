@@ -4,18 +4,20 @@
     python baselines/evaluate.py --env all --policy expert pd zero --episodes 2 \\
         --json results/e.json --csv results/e.csv
     python baselines/evaluate.py --policy expert --rerun results/episode.rrd --plots results/plots
-    python baselines/evaluate.py --env all --episodes 10 --randomize none test --backend ray [--address ADDR]
+    python baselines/evaluate.py --env v0 --episodes 10 --randomize none test --backend ray [--address ADDR]
     python baselines/evaluate.py --protocol [--policy expert zero random] [--env all] --workers 2
-    python baselines/evaluate.py --headroom --workers 2 [--docs docs/benchmark.md]
+    python baselines/evaluate.py --headroom --workers 2 [--docs docs/benchmark.md README.md]
 
---protocol runs the benchmark protocol (fpgym.eval.protocol): every id (default) × policy × level (none, train, test)
-× the 20 evaluation seeds, and prints mean / interquartile mean [95 % bootstrap CI] per cell.
+--protocol runs the benchmark protocol (fpgym.eval.protocol): every id (default: the newest version of each, --env
+latest; v0, v1 and all name the others) × policy × level (the id's own: none, train, test on -v0; none, train, ood-near,
+ood-far on -v1) × the 20 evaluation seeds, and prints mean / interquartile mean [95 % bootstrap CI] per cell.
 
 --headroom runs the headroom report (fpgym.eval.headroom): per id × information track × level, each track's
 classical baselines and its privileged reference on the evaluation seeds; it prints the strongest baseline, the
 reference and the gap with 95 % intervals, then per track the normalised scores' aggregates over the ids (0: the
-expert, 1: the reference; rliable, extra ``dev``). --docs FILE writes both tables into FILE between the lines
-``<!-- headroom:begin -->`` and ``<!-- headroom:end -->``.
+expert, 1: the reference, on e3 RMS and on success; rliable, extra ``dev``). --docs FILE [FILE ...] writes the
+report into each FILE between the lines ``<!-- headroom:begin -->`` and ``<!-- headroom:end -->``, and its headline
+rows between ``<!-- headroom-headline:begin -->`` and ``<!-- headroom-headline:end -->``, wherever FILE has them.
 
 Episodes (env × policy × randomisation level × seed, in that order) run in this process, in --workers local
 processes, or as Ray tasks (--backend ray, extra ``ray``); the rows and their order are the same either way.
@@ -94,7 +96,11 @@ def main(argv: list[str] | None = None) -> int:
         help="the headroom report: per id x track x level, the strongest baseline against the privileged reference",
     )
     parser.add_argument(
-        "--docs", metavar="FILE", help="--headroom: write its tables into FILE between its begin and end markers"
+        "--docs",
+        nargs="+",
+        metavar="FILE",
+        help="--headroom: write its tables into each FILE between its markers (the report between "
+        "<!-- headroom:begin/end -->, the headline rows between <!-- headroom-headline:begin/end -->)",
     )
     parser.add_argument(
         "--policy",
@@ -205,12 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--headroom runs its own policies (each track's baselines and reference): no --policy, --protocol")
     if args.docs and not args.headroom:
         parser.error("--docs writes the headroom report: give --headroom")
-    if args.docs and not os.path.isfile(args.docs):
-        _fail(f"{args.docs}: no such file")
-    if args.docs:
-        with open(args.docs, encoding="utf-8") as f:
-            if headroom.between(f.read(), "") is None:
-                _fail(f"{args.docs}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
+    for page in args.docs or ():
+        if not os.path.isfile(page):
+            _fail(f"{page}: no such file")
+        with open(page, encoding="utf-8") as f:
+            if not headroom.has_markers(f.read()):
+                _fail(f"{page}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
     if args.headroom:
         try:
             require("dev", "rliable", what="evaluate.py --headroom (its aggregates)")
@@ -389,14 +395,14 @@ def main(argv: list[str] | None = None) -> int:
     elif args.headroom:
         report = headroom.report(rows, args.randomize)
         print(report)
-        if args.docs:
-            with open(args.docs, encoding="utf-8") as f:
-                page = headroom.between(f.read(), report)
+        for path in args.docs or ():
+            with open(path, encoding="utf-8") as f:
+                page = headroom.write_docs(f.read(), rows, args.randomize)
             if page is None:  # the markers went while the episodes ran
-                _fail(f"{args.docs}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
-            with open(args.docs, "w", encoding="utf-8") as f:
+                _fail(f"{path}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
+            with open(path, "w", encoding="utf-8") as f:
                 f.write(page)
-            wrote(args.docs)
+            wrote(path)
     elif args.protocol:
         summary = protocol.summarize(rows)
         print(protocol.protocol_table(summary))

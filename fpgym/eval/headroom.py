@@ -11,12 +11,15 @@ each with a 95 % paired bootstrap interval over the seeds (the same seeds for ev
 draws seeds, not episodes of one controller). The **reference is upper** where it is at least as good as every
 baseline of its track on e3 RMS and on success — no baseline beats it beyond the 95 % paired interval (a tie within
 the seeds' noise, or within :data:`UPPER_TOLERANCE`, counts as upper); where one does, there is no upper reference
-at that cell, and the report says so. The **normalised score** of a policy on an id and track puts 0 at the paper's
-expert and 1 at the reference, on e3 RMS: ``(e3_expert − e3_policy) / (e3_expert − e3_reference)``; its aggregates
-over the ids (IQM, optimality gap, probability of improvement over the expert, with stratified-bootstrap intervals)
-are :mod:`rliable`'s (:func:`aggregates`).
+at that cell, and the report says so. The **normalised scores** of a policy on an id and track put 0 at the paper's
+expert and 1 at the reference, at the id's headline level: on e3 RMS ``(e3_expert − e3_policy) / (e3_expert −
+e3_reference)``, and on success ``(success_policy − success_expert) / (success_reference − success_expert)`` (on the
+ids where the two differ); their aggregates over the ids (IQM, optimality gap, probability of improvement over the
+expert, with stratified-bootstrap intervals) are :mod:`rliable`'s (:func:`aggregates`).
 
-``python baselines/evaluate.py --headroom [--env ...] [--randomize ...]`` runs it.
+``python baselines/evaluate.py --headroom [--env ...] [--randomize ...] [--docs FILE ...]`` runs it; the report goes
+between :data:`BEGIN` and :data:`END` of a page, its headline rows (:func:`headline_table`) between
+:data:`HEADLINE_BEGIN` and :data:`HEADLINE_END` (:func:`write_docs`).
 """
 
 from __future__ import annotations
@@ -148,23 +151,30 @@ def headroom(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None
 
 
 def normalised_scores(
-    rows: Sequence[dict[str, Any]], env_id: str, t: Track, policies: Sequence[str], level: str | None = None
+    rows: Sequence[dict[str, Any]],
+    env_id: str,
+    t: Track,
+    policies: Sequence[str],
+    level: str | None = None,
+    metric: str = E3,
 ) -> dict[str, np.ndarray]:
-    """Per policy, its normalised e3 score on each common seed of ``env_id`` at ``level``: ``(e3_expert − e3) /
-    (mean e3_expert − mean e3_reference)`` (0: the expert's mean, 1: the best reference's); empty where the expert
-    and the reference do not differ. ``level``: default the id's headline level
-    (:func:`fpgym.registration.headline_level`)."""
+    """Per policy, its normalised score on each common seed of ``env_id`` at ``level``: 0 at the expert's mean, 1 at
+    the best reference's (:attr:`Track.references`, best by ``metric``'s mean). On e3 RMS (``metric=E3``) the score of
+    a seed is ``(e3_expert − e3) / (mean e3_expert − mean e3_reference)``; on success (``metric=SUCCESS``) it is
+    ``(success − success_expert) / (mean success_reference − mean success_expert)``, the expert's of the same seed.
+    Empty where the expert and the reference do not differ (no gap to normalise by), or the reference is the
+    worse. ``level``: default the id's headline level (:func:`fpgym.registration.headline_level`)."""
     level = level or headline_level(env_id)
-    expert = _by_seed(rows, env_id, "expert", level, E3)
-    known = [_by_seed(rows, env_id, n, level, E3) for n in t.references]
-    known = [v for v in known if v]
-    ref = min(known, key=lambda v: float(np.mean(list(v.values())))) if known else {}
-    span = float(np.mean(list(expert.values())) - np.mean(list(ref.values()))) if expert and ref else 0.0
+    better = 1.0 if metric == SUCCESS else -1.0  # success: higher is better; e3: lower
+    expert = _by_seed(rows, env_id, "expert", level, metric)
+    known = [v for v in (_by_seed(rows, env_id, n, level, metric) for n in t.references) if v]
+    ref = max(known, key=lambda v: better * float(np.mean(list(v.values())))) if known else {}
+    span = better * float(np.mean(list(ref.values())) - np.mean(list(expert.values()))) if expert and ref else 0.0
     out = {}
     for p in policies:
-        own = _by_seed(rows, env_id, p, level, E3)
+        own = _by_seed(rows, env_id, p, level, metric)
         seeds = sorted(set(own) & set(expert))
-        out[p] = np.array([(expert[s] - own[s]) / span for s in seeds]) if span > 0 and seeds else np.zeros(0)
+        out[p] = np.array([better * (own[s] - expert[s]) / span for s in seeds]) if span > 0 and seeds else np.zeros(0)
     return out
 
 
@@ -269,16 +279,58 @@ def aggregates_table(track_name: str, result: dict[str, Any]) -> str:
 
 BEGIN, END = "<!-- headroom:begin -->", "<!-- headroom:end -->"
 """The lines of a docs page between which :func:`between` writes the report."""
+HEADLINE_BEGIN, HEADLINE_END = "<!-- headroom-headline:begin -->", "<!-- headroom-headline:end -->"
+"""The lines between which :func:`write_docs` writes the headline table (:func:`headline_table`: the README's)."""
 
 
-def between(page: str, text: str) -> str | None:
-    """``page`` with what it holds between :data:`BEGIN` and :data:`END` replaced by ``text`` (``None``: it has no
-    :data:`BEGIN` followed by an :data:`END`)."""
-    head, sep, rest = page.partition(BEGIN)
-    _, sep2, tail = rest.partition(END)
+def between(page: str, text: str, begin: str = BEGIN, end: str = END) -> str | None:
+    """``page`` with what it holds between ``begin`` and ``end`` replaced by ``text`` (``None``: it has no ``begin``
+    followed by an ``end``)."""
+    head, sep, rest = page.partition(begin)
+    _, sep2, tail = rest.partition(end)
     if not (sep and sep2):
         return None
-    return f"{head}{BEGIN}\n{text}\n{END}{tail}"
+    return f"{head}{begin}\n{text}\n{end}{tail}"
+
+
+def headline_table(records: Sequence[dict[str, Any]]) -> str:
+    """Markdown: one row per id × track at the id's headline level (the report's short form)."""
+    lines = [
+        "| env | track | strongest baseline: e3 RMS [N], success | reference: e3 RMS [N], success | e3 gap (× ref) "
+        "| success gap | headroom |",
+        "|" + "---|" * 7,
+    ]
+    for r in records:
+        if r["level"] != headline_level(r["env"]):
+            continue
+        best, ok = r["strongest_e3"], r["strongest_success"]
+        lines.append(
+            f"| {r['env'].removeprefix('fpgym/')} | {r['track']} "
+            f"| {r['baselines'][best]['e3_rms_n']:.3g} ({best}), {r['baselines'][ok]['success']:.2f} ({ok}) "
+            f"| {r['reference_e3_rms_n']:.3g}, {r['reference_success']:.2f} ({r['reference']}) "
+            f"| {_ci(r['e3_ratio'])} | {_ci(r['success_gap'], '{:+.2f}')} | {'yes' if r['headroom'] else 'no'} |"
+        )
+    return "\n".join(lines)
+
+
+def has_markers(page: str) -> bool:
+    """Whether :func:`write_docs` has somewhere to write in ``page``."""
+    return any(between(page, "", b, e) is not None for b, e in ((BEGIN, END), (HEADLINE_BEGIN, HEADLINE_END)))
+
+
+def write_docs(page: str, rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) -> str | None:
+    """``page`` with the report (:func:`report`) between :data:`BEGIN` and :data:`END` and the headline table
+    (:func:`headline_table`) between :data:`HEADLINE_BEGIN` and :data:`HEADLINE_END`, wherever it has the markers
+    (``None``: it has neither pair)."""
+    if not has_markers(page):
+        return None
+    for begin, end, make in (
+        (BEGIN, END, lambda: report(rows, levels)),
+        (HEADLINE_BEGIN, HEADLINE_END, lambda: headline_table(headroom(rows, levels))),
+    ):
+        if between(page, "", begin, end) is not None:
+            page = between(page, make(), begin, end) or page
+    return page
 
 
 def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) -> str:
@@ -299,17 +351,22 @@ def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) 
         scores: dict[str, dict[str, np.ndarray]] = {
             n: {} for n in t.baselines if any(n in t.baselines_for(i) for i in own)
         }
-        for env_id in own:
-            for n, v in normalised_scores(rows, env_id, t, t.baselines_for(env_id)).items():
-                scores[n][env_id] = v
-        result = aggregates(scores) if scores else {}
-        if result:
-            parts.append(f"\n{aggregates_table(t.name, result)}")
+        for metric, name in ((E3, "e3"), (SUCCESS, "success")):
+            per: dict[str, dict[str, np.ndarray]] = {k: {} for k in scores}
+            for env_id in own:
+                for n, v in normalised_scores(rows, env_id, t, t.baselines_for(env_id), metric=metric).items():
+                    per[n][env_id] = v
+            result = aggregates(per) if per else {}
+            if not result:
+                parts.append(f"\n({t.name}: no id differs in {name} between the expert and the reference)")
+                continue
+            parts.append(f"\n{aggregates_table(f'{t.name} ({name})', result)}")
             heads = ", ".join(f"`{lv}`" for lv in dict.fromkeys(headline_level(i) for i in result["ids"]))
             parts.append(
-                f"\n(normalised e3 score at the headline level ({heads}), 0: the expert, 1: the best of "
-                f"{', '.join(t.references)}; over {len(result['ids'])} ids × {result['seeds']} seeds, rliable's "
-                "stratified bootstrap)"
+                f"\n(normalised {name} score at the headline level ({heads}), 0: the expert, 1: the best of "
+                f"{', '.join(t.references)}; over the {len(result['ids'])} ids where the two differ "
+                f"({', '.join(i.removeprefix('fpgym/') for i in result['ids'])}) × {result['seeds']} seeds, "
+                "rliable's stratified bootstrap)"
             )
     return "\n".join(parts)
 
@@ -323,7 +380,10 @@ __all__ = [
     "cell",
     "headroom",
     "headroom_jobs",
+    "has_markers",
+    "headline_table",
     "headroom_table",
     "normalised_scores",
+    "write_docs",
     "report",
 ]

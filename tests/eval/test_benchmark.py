@@ -104,13 +104,19 @@ def test_evaluate_headroom_cli_writes_its_report_between_the_markers(tmp_path: P
     between the markers of --docs (the rest of the page kept); a page without them, --policy beside it, or --docs
     without it: one line, exit status 2, before any episode."""
     module = load_script("baselines/evaluate.py")
-    page = tmp_path / "page.md"
+    page, readme = tmp_path / "page.md", tmp_path / "README.md"
     page.write_text("# before\n\n<!-- headroom:begin -->\nold\n<!-- headroom:end -->\n\nafter\n")
+    readme.write_text("# r\n<!-- headroom-headline:begin -->\nold\n<!-- headroom-headline:end -->\nend\n")
     args = ["--headroom", "--env", "fpgym/Irb140Polish-v0", "--randomize", "test"]
-    assert module.main([*args, "--workers", "2", "--docs", str(page)]) == 0
+    assert module.main([*args, "--workers", "2", "--docs", str(page), str(readme)]) == 0
     text = page.read_text()
     assert text.startswith("# before") and text.rstrip().endswith("after") and "old" not in text
-    assert "| Irb140Polish-v0 | irb140 | test |" in text and "| irb140: policy | IQM |" in text
+    assert "| Irb140Polish-v0 | irb140 | test (headline) |" in text and "| irb140 (e3): policy | IQM |" in text
+    short = readme.read_text()  # the headline rows only: the -v0 id's test level
+    assert short.startswith("# r") and short.rstrip().endswith("end") and "old" not in short
+    assert [line.split(" | ")[:2] for line in short.splitlines() if line.startswith("| Irb")] == [
+        ["| Irb140Polish-v0", "irb140"]
+    ]
     bare = tmp_path / "bare.md"
     bare.write_text("# nothing to write between\n")
     for bad, message in (

@@ -97,6 +97,21 @@ def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> Non
     assert np.array_equal(np.random.get_state()[1], before)  # NumPy's global generator left as it was
 
 
+def test_the_success_score_is_0_at_the_expert_and_1_at_the_reference_and_absent_without_a_gap() -> None:
+    """On success, 0 is the expert's rate and 1 the reference's; where the two are equal there is no gap to normalise
+    by, and the id has no success score (its aggregates leave it out)."""
+    env_id = "fpgym/Irb140Polish-v1"
+    rows = _rows(
+        env_id, {"expert": (0.12, 0.5), "expert-scheduled": (0.085, 0.75), "privileged": (0.05, 1.0)}, level="train"
+    )
+    t = track("irb140")
+    scores = headroom.normalised_scores(rows, env_id, t, ["expert", "expert-scheduled"], metric=headroom.SUCCESS)
+    assert np.mean(scores["expert"]) == pytest.approx(0.0) and np.mean(scores["expert-scheduled"]) == pytest.approx(0.5)
+    flat = _rows(env_id, {"expert": (0.12, 1.0), "privileged": (0.05, 1.0)}, level="train")
+    assert headroom.normalised_scores(flat, env_id, t, ["expert"], metric=headroom.SUCCESS)["expert"].size == 0
+    assert headroom.normalised_scores(flat, env_id, t, ["expert"])["expert"].size > 0  # e3 still has its gap
+
+
 def test_a_track_takes_the_best_of_its_references_per_metric() -> None:
     """On puma-wrist the sensorless privileged controller is a reference too: where it is the better one (the
     nominal plant, where the wrist loop's noise costs more than it gives), the report measures against it."""
@@ -118,3 +133,25 @@ def test_a_policy_s_track_is_what_its_env_kwargs_let_it_read() -> None:
     assert track_of("fpgym/PumaPolish-v0", {"wrist_sensor": False}).name == "puma-sensorless"
     assert track_of("fpgym/PumaInsert-v0").name == "puma-sensorless"
     assert track_of("fpgym/Irb140Insert-v0", {"randomize": "train"}).name == "irb140"
+
+
+def test_the_report_writes_between_each_pair_of_markers_a_page_has() -> None:
+    """:func:`headroom.write_docs` fills the report's markers with the whole report and the headline markers with the
+    headline rows only (the README's table), keeps the rest of the page, and has nothing to write in a page
+    without either pair."""
+    pytest.importorskip("rliable")
+    env_id = "fpgym/Irb140Polish-v1"
+    rows = []
+    for level in ("none", "train"):
+        rows += _rows(
+            env_id, {"expert": (0.12, 0.75), "expert-scheduled": (0.2, 0.7), "privileged": (0.05, 1.0)}, level
+        )
+    page = "a\n<!-- headroom:begin -->\nx\n<!-- headroom:end -->\nb\n<!-- headroom-headline:begin -->\ny\n"
+    page += "<!-- headroom-headline:end -->\nc\n"
+    out = headroom.write_docs(page, rows)
+    assert out is not None and out.startswith("a\n") and out.endswith("c\n") and "\nx\n" not in out
+    full, short = out.split("<!-- headroom-headline:begin -->")
+    assert "| Irb140Polish-v1 | irb140 | none |" in full and "| Irb140Polish-v1 | irb140 | train (headline) |" in full
+    assert "| irb140 (e3): policy |" in full and "| irb140 (success): policy |" in full
+    assert [line[:26] for line in short.splitlines() if line.startswith("| Irb")] == ["| Irb140Polish-v1 | irb140"]
+    assert headroom.write_docs("no markers\n", rows) is None and not headroom.has_markers("no markers\n")

@@ -30,25 +30,34 @@ def test_trivial_policies_never_succeed(env_id: str) -> None:
     assert not any(r["success"] for r in rows), [(r["policy"], r["seed"]) for r in rows if r["success"]]
 
 
-GAP = {"fpgym/Irb140Insert-v0": "moment_err_max_nm"}
+GAP = {"fpgym/Irb140Insert-v1": "moment_err_max_nm"}
 """The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 8 whole episodes per id
-def test_the_test_level_leaves_headroom_and_success_is_reachable(env_id: str) -> None:
-    """On ``test`` seeds of the protocol, a controller given the true surface height / hole pose and the true plant
-    (``privileged``) succeeds on every seed — success is reachable at the hardest level — and
-    the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the IRB140:
-    a moment error) at least twice the privileged one. The surface really is off the plan (PUMA: 1–2 mm lower)."""
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 16 whole episodes per id
+def test_the_levels_leave_headroom_and_success_is_reachable(env_id: str) -> None:
+    """On the first 4 evaluation seeds, a controller given the true surface height / hole pose and the true plant
+    (``privileged``) succeeds on every seed at the id's hardest level (``ood-far``) — success is reachable there —
+    and the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the
+    IRB140: a moment error) at least twice the privileged one. At the headline level (``train``, new seeds) the gap
+    is the headroom bar's: fewer successes or at least 1.5× (docs/benchmark.md, "Headroom")."""
     from fpgym.eval.protocol import EVAL_SEEDS
+    from fpgym.registration import headline_level, levels_of
 
-    jobs = [(env_id, policy, seed, "test") for policy in ("expert", "privileged") for seed in EVAL_SEEDS[:4]]
+    hardest, headline = levels_of(env_id)[-1], headline_level(env_id)
+    assert (hardest, headline) == ("ood-far", "train")
+    seeds = EVAL_SEEDS[:4]
+    jobs = [
+        (env_id, p, seed, level) for level in (hardest, headline) for p in ("expert", "privileged") for seed in seeds
+    ]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
-    expert, privileged = rows[:4], rows[4:]
-    assert all(r["success"] for r in privileged), privileged
     key = GAP.get(env_id, "force_err_rms_n")
     mean = lambda group: float(np.nanmean([r[key] for r in group]))  # noqa: E731
-    assert sum(r["success"] for r in expert) < 4 or mean(privileged) < 0.5 * mean(expert), (expert, privileged)
+    for k, (level, factor) in enumerate(((hardest, 2.0), (headline, 1.5))):
+        expert, privileged = rows[8 * k : 8 * k + 4], rows[8 * k + 4 : 8 * k + 8]
+        assert all(r["success"] for r in privileged), (level, privileged)
+        gap = sum(r["success"] for r in expert) < 4 or factor * mean(privileged) < mean(expert)
+        assert gap, (level, mean(expert), mean(privileged))
 
 
 def _meas(tcp: tuple[float, float, float]) -> Measurement:
