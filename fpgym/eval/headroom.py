@@ -364,7 +364,8 @@ def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) 
             heads = ", ".join(f"`{lv}`" for lv in dict.fromkeys(headline_level(i) for i in result["ids"]))
             parts.append(
                 f"\n(normalised {name} score at the headline level ({heads}), 0: the expert, 1: the best of "
-                f"{', '.join(t.references)}; over the {len(result['ids'])} ids where the two differ "
+                f"{', '.join(t.references)}; over the {len(result['ids'])} ids where the two differ and every "
+                "baseline runs "
                 f"({', '.join(i.removeprefix('fpgym/') for i in result['ids'])}) × {result['seeds']} seeds, "
                 "rliable's stratified bootstrap)"
             )
