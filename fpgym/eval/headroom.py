@@ -313,6 +313,22 @@ def headline_table(records: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def scores_table(rows: Sequence[dict[str, Any]]) -> str:
+    """Markdown: per id × track, each baseline's mean normalised score at the id's headline level, on e3 RMS and on
+    success (:func:`normalised_scores`; "–" where the expert and the reference do not differ on it)."""
+    lines = ["| env | track | policy | e3 score | success score |", "|---|---|---|---|---|"]
+    for env_id in dict.fromkeys(r["env"] for r in rows):
+        for t in tracks_for(env_id):
+            names = t.baselines_for(env_id)
+            e3 = normalised_scores(rows, env_id, t, names)
+            ok = normalised_scores(rows, env_id, t, names, metric=SUCCESS)
+            for n in names:
+                cells = [f"{float(np.mean(v[n])):.2f}" if v[n].size else "–" for v in (e3, ok)]
+                if cells != ["–", "–"]:
+                    lines.append(f"| {env_id.removeprefix('fpgym/')} | {t.name} | {n} | {cells[0]} | {cells[1]} |")
+    return "\n".join(lines)
+
+
 def has_markers(page: str) -> bool:
     """Whether :func:`write_docs` has somewhere to write in ``page``."""
     return any(between(page, "", b, e) is not None for b, e in ((BEGIN, END), (HEADLINE_BEGIN, HEADLINE_END)))
@@ -334,9 +350,10 @@ def write_docs(page: str, rows: Sequence[dict[str, Any]], levels: Sequence[str] 
 
 
 def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) -> str:
-    """The headroom table (:func:`headroom_table`) and, per track, the aggregates of its baselines' normalised
-    scores over the ids, each at its headline level (:func:`aggregates_table`; ids whose headline level is not
-    among ``levels`` are left out of them), as ``evaluate.py --headroom`` prints them."""
+    """The headroom table (:func:`headroom_table`), the normalised scores per id (:func:`scores_table`) and, per track,
+    the aggregates of its baselines' normalised scores over the ids, each at its headline level
+    (:func:`aggregates_table`; ids whose headline level is not among ``levels`` are left out of them), as ``evaluate.py
+    --headroom`` prints them."""
     from fpgym.policies.tracks import TRACKS
 
     parts = [
@@ -346,6 +363,12 @@ def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) 
         f"success gap ≥ {SUCCESS_GAP:g}; fpgym.eval.headroom)",
     ]
     ids = [i for i in dict.fromkeys(r["env"] for r in rows) if levels is None or headline_level(i) in levels]
+    parts += [
+        "",
+        scores_table([r for r in rows if r["env"] in ids]),
+        "\n(normalised scores per id at its headline level, the mean over the seeds: 0 the expert, 1 the track's best "
+        "reference; fpgym.eval.headroom.normalised_scores)",
+    ]
     for t in TRACKS:
         own = [i for i in ids if t in tracks_for(i)]
         scores: dict[str, dict[str, np.ndarray]] = {

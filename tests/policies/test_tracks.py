@@ -153,5 +153,7 @@ def test_the_report_writes_between_each_pair_of_markers_a_page_has() -> None:
     full, short = out.split("<!-- headroom-headline:begin -->")
     assert "| Irb140Polish-v1 | irb140 | none |" in full and "| Irb140Polish-v1 | irb140 | train (headline) |" in full
     assert "| irb140 (e3): policy |" in full and "| irb140 (success): policy |" in full
+    assert "| Irb140Polish-v1 | irb140 | expert | 0.00 | 0.00 |" in full  # the per-id normalised scores
+    assert "| Irb140Polish-v1 | irb140 | expert-scheduled | -1.20 | -0.20 |" in full
     assert [line[:26] for line in short.splitlines() if line.startswith("| Irb")] == ["| Irb140Polish-v1 | irb140"]
     assert headroom.write_docs("no markers\n", rows) is None and not headroom.has_markers("no markers\n")
