@@ -75,18 +75,25 @@ def observation_fault(obs: np.ndarray) -> str | None:
     return "non-finite observation" if not math.isfinite(peak) else f"observation beyond ±{OBS_LIMIT:g} ({peak:.3g})"
 
 
-def check_task_levels(spec: Any, levels: tuple[str, ...], scheme: str) -> None:
+def check_task_levels(spec: Any, levels: tuple[str, ...], scheme: str, kwargs: Any = ()) -> None:
     """Every table of levels among a task spec's draws (:class:`~fpgym.randomization.Range` fields) has the levels of
     the robot's scheme, so that no level fails at a reset.
 
+    Args:
+        spec: the task's spec (a dataclass).
+        levels: the scheme's levels; scheme: its name.
+        kwargs: the task's kwarg names, to name the one a draw comes from (``surface_tilt_deg`` for the field
+            ``surface_tilt``: the kwarg is the field's name or starts with it and ``_``).
+
     Raises:
-        ValueError: naming the field, its levels and the scheme's.
+        ValueError: naming the kwarg (or the field), its levels and the scheme's.
     """
     for f in fields(spec) if is_dataclass(spec) else ():
         draw = getattr(spec, f.name)
         if isinstance(draw, Range) and set(draw.levels) != set(levels):
+            name = next((k for k in kwargs if k == f.name or k.startswith(f"{f.name}_")), f.name)
             raise ValueError(
-                f"the task's {f.name} draw has the levels {', '.join(draw.levels)}, the randomization scheme "
+                f"{name}: the task's {f.name} draw has the levels {', '.join(draw.levels)}, the randomization scheme "
                 f"{scheme!r} {', '.join(levels)}: write it as a table of the scheme's levels "
                 '(docs/benchmark.md, "Levels")'
             )
@@ -214,7 +221,7 @@ class ContactEnv(RenderMixin, gym.Env):
         self.robot_name = robot
         self.interface_kind = interface.kind
         self.randomize = check_level(randomize, interface.levels, interface.scheme)
-        check_task_levels(the_task.spec, interface.levels, interface.scheme)
+        check_task_levels(the_task.spec, interface.levels, interface.scheme, kwargs)
         self.interface, self.task, self.plant = interface, the_task, interface.plant
         rig = (interface.control_dt, interface.tcp_lag_s, interface.force_lag_s)
         if rig != (the_task.control_dt, the_task.tcp_lag_s, the_task.force_lag_s):  # the rig the task was built on

@@ -423,7 +423,16 @@ FAST_LEVEL = "-far"
 """The (end of the name of the) level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at
 (``ood-far``): the widest draws, so the randomiser's
 draws and the kwarg meet there. Every other id and level is the slow tier's (``randomize`` itself is probed at its
-own value)."""
+own value): ``none``, ``train`` and the widest out-of-distribution level (:func:`_probed_levels`)."""
+
+
+def _probed_levels(env_id: str) -> tuple[str, ...]:
+    """The levels a kwarg is probed at: ``none``, ``train`` and the id's last (``test`` on ``-v0``, ``ood-far`` on
+    ``-v1``; ``ood-near`` draws from the same tables, between the two, through the same code)."""
+    own = levels_of(env_id)
+    return (*own[:2], own[-1])
+
+
 LEVEL_CASES = [
     pytest.param(
         env_id,
@@ -433,7 +442,7 @@ LEVEL_CASES = [
         marks=() if env_id in FAST_IDS and (level.endswith(FAST_LEVEL) or level == "-") else pytest.mark.slow,
     )
     for env_id, name in CASES
-    for level in (("-",) if name == "randomize" else levels_of(env_id))
+    for level in (("-",) if name == "randomize" else _probed_levels(env_id))
 ]
 
 

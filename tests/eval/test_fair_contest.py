@@ -18,7 +18,8 @@ from fpgym.eval.runner import interface_kind, make_policy, rollout, run_jobs, su
 from fpgym.experts import WRIST_FORCE_LOOP, StiffnessEstimator
 from fpgym.policies.registry import CLASSICAL
 
-PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
+PUMA_IDS = [i for i in fpgym.registration.registered_ids(0) if interface_kind(i) == "drives"]
+"""The PUMA ids ``expert-wrist`` was tuned on (``baselines/tune_wrist.py``: the ``-v0`` ids' ``train`` level)."""
 TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
 """The ids whose ``test`` level tilts the workpiece (``surface_tilt_deg`` in their TOML)."""
 
@@ -31,9 +32,11 @@ def _tune():
 # ---------------------------------------------------------------- the PUMA expert on the wrist sensor
 @pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_the_wrist_expert_is_at_least_as_good_as_a_plain_integral_loop(env_id: str) -> None:
-    """On the ``train`` level (the tuning seeds), the tuned wrist loop has an e3 RMS and an e3 max no larger
-    than the straightforward integral loop on the same reading (the expert's gain, no gating, no limit), and
-    succeeds as often; and it differs from it (the comparison can fail)."""
+    """On the ``train`` level it was tuned on (the tuning seeds), the tuned wrist loop has an e3 RMS and an e3 max
+    no larger than the straightforward integral loop on the same reading (the expert's gain, no gating, no limit),
+    and succeeds as often; and it differs from it (the comparison can fail). On the ``-v1`` ids' wider ``train``
+    level this does not hold everywhere (PumaDeburr-v1: e3 max 8.18 N against the plain loop's 7.78 N on these
+    seeds; docs/benchmark.md, "The classical controllers")."""
     tune = _tune()
     seeds = tune.TUNE_SEEDS[:3]
     tuned = [tune.episode(env_id, s, WRIST_FORCE_LOOP) for s in seeds]

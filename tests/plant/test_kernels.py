@@ -8,7 +8,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from conftest import per_id
+from conftest import ENV_IDS, per_id
 
 import fpgym
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController
@@ -18,7 +18,8 @@ from fpgym.plant.kernels import drive_command, period_mean
 from fpgym.registration import levels_of
 from fpgym.robots.puma import make_robot
 
-PUMA_IDS = [i for i in fpgym.registered_ids() if interface_kind(i) == "drives"]
+PUMA_IDS = [i for i in ENV_IDS if interface_kind(i) == "drives"]
+"""The PUMA ids of the per-id checks (the newest version of each: the older ones share the kernels)."""
 
 
 def _episode_difference(env_id: str, seed: int = 0, randomize: str = "none", **options) -> tuple[float, float, int]:

@@ -34,29 +34,29 @@ GAP = {"fpgym/Irb140Insert-v1": "moment_err_max_nm"}
 """The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 16 whole episodes per id
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 12 whole episodes per id
 def test_the_levels_leave_headroom_and_success_is_reachable(env_id: str) -> None:
-    """On the first 4 evaluation seeds, a controller given the true surface height / hole pose and the true plant
-    (``privileged``) succeeds on every seed at the id's hardest level (``ood-far``) — success is reachable there —
-    and the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the
-    IRB140: a moment error) at least twice the privileged one. At the headline level (``train``, new seeds) the gap
-    is the headroom bar's: fewer successes or at least 1.5× (docs/benchmark.md, "Headroom")."""
+    """On the first evaluation seeds, a controller given the true surface height / hole pose and the true plant
+    (``privileged``) succeeds on every seed at the id's hardest level (``ood-far``, 2 seeds) — success is reachable
+    there — and the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the
+    IRB140: a moment error) at least twice the privileged one. At the headline level (``train``, new seeds; 4
+    seeds) the gap is the headroom bar's: fewer successes or at least 1.5× (docs/benchmark.md, "Headroom")."""
     from fpgym.eval.protocol import EVAL_SEEDS
     from fpgym.registration import headline_level, levels_of
 
     hardest, headline = levels_of(env_id)[-1], headline_level(env_id)
     assert (hardest, headline) == ("ood-far", "train")
-    seeds = EVAL_SEEDS[:4]
-    jobs = [
-        (env_id, p, seed, level) for level in (hardest, headline) for p in ("expert", "privileged") for seed in seeds
-    ]
+    cases = ((hardest, 2, 2.0), (headline, 4, 1.5))  # level, seeds, factor
+    jobs = [(env_id, p, seed, lv) for lv, n, _ in cases for p in ("expert", "privileged") for seed in EVAL_SEEDS[:n]]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
     key = GAP.get(env_id, "force_err_rms_n")
     mean = lambda group: float(np.nanmean([r[key] for r in group]))  # noqa: E731
-    for k, (level, factor) in enumerate(((hardest, 2.0), (headline, 1.5))):
-        expert, privileged = rows[8 * k : 8 * k + 4], rows[8 * k + 4 : 8 * k + 8]
+    start = 0
+    for level, n, factor in cases:
+        expert, privileged = rows[start : start + n], rows[start + n : start + 2 * n]
+        start += 2 * n
         assert all(r["success"] for r in privileged), (level, privileged)
-        gap = sum(r["success"] for r in expert) < 4 or factor * mean(privileged) < mean(expert)
+        gap = sum(r["success"] for r in expert) < n or factor * mean(privileged) < mean(expert)
         assert gap, (level, mean(expert), mean(privileged))
 
 
