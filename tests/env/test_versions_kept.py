@@ -13,7 +13,7 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import ENV_IDS, OLDER_IDS, REPO
+from conftest import ENV_IDS, OLDER_IDS, REPO, per_id
 
 import fpgym
 from fpgym.randomization import Range
@@ -27,7 +27,7 @@ def test_every_env_has_its_v0_beside_its_v1() -> None:
     assert sorted(i.replace("-v0", "-v1") for i in OLDER_IDS) == sorted(ENV_IDS)
 
 
-@pytest.mark.parametrize("env_id", OLDER_IDS)
+@pytest.mark.parametrize("env_id", per_id(OLDER_IDS))  # the fast tier: one id per robot
 def test_an_older_id_runs_at_each_of_its_levels(env_id: str) -> None:
     """A ``-v0`` id builds, resets and steps at ``none``, ``train`` and ``test`` (and refuses the ``-v1`` levels,
     naming its own), with finite observations."""
