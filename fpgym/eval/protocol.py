@@ -41,9 +41,11 @@ TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
 DEFAULT_POLICIES: tuple[str, ...] = (
     "expert",
     "expert-wrist",
+    "wrist-integral",
     "expert-scheduled",
     "privileged",
     "privileged-wrist",
+    "privileged-integral",
     "zero",
     "random",
 )

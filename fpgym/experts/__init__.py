@@ -30,6 +30,7 @@ from fpgym.experts.torque_split import (
     EXPERT_VARIANTS,
     FORCE_FEEDBACK,
     WRIST_FORCE_LOOP,
+    WRIST_INTEGRAL_LOOP,
     TorqueSplitPolicy,
     true_robot,
 )
@@ -40,6 +41,7 @@ __all__ = [
     "GAIN_DESIGN_STIFFNESS_N_PER_M",
     "IRB140_VARIANTS",
     "WRIST_FORCE_LOOP",
+    "WRIST_INTEGRAL_LOOP",
     "ImpedancePolicy",
     "PositionForcePolicy",
     "StiffnessEstimator",

@@ -34,6 +34,15 @@ WRIST_FORCE_LOOP: dict[str, float] = {
 (docs/torque_split.md, "With a wrist sensor"): integral gain [1/s] (16× the sensorless loop's: the reading is
 unbiased and fast; at 640 /s the loop rings), proportional gain, no contact gate (it delayed the insertion's
 contact), anti-windup at 0.1 N·s (≤ 32 N of correction: what keeps the insertion's impact down)."""
+WRIST_INTEGRAL_LOOP: dict[str, float] = {
+    "force_ki": 160.0,
+    "force_kp": 0.0,
+    "contact_gate_n": -math.inf,
+    "force_integral_max_ns": math.inf,
+}
+"""The plain integral loop on the wrist sensor (the ``wrist-integral`` baseline: the floor every wrist controller must
+clear): integral gain [1/s] tuned on the ``-v1`` ``train`` level by ``baselines/tune_wrist_integral.py`` (of 20–320 /s,
+the lowest mean of e3 RMS and max relative to 20 /s), no proportional term, no contact gate, no integral limit."""
 _Q, _SPEED, _CURRENT = OBS_LAYOUT["q"], OBS_LAYOUT["motor_speed"], OBS_LAYOUT["current"]
 _Q_D, _SPEED_D, _ACCEL_D = OBS_LAYOUT["q_d"], OBS_LAYOUT["motor_speed_d"], OBS_LAYOUT["motor_accel_d"]
 _PACKED = OBS_LAYOUT["motor_accel_d"].stop  # α, ω, I, α_d, ω_d, ω_d': the controller's packed inputs

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from fpgym.experts import make_baseline, make_expert
+from fpgym.experts import WRIST_INTEGRAL_LOOP, make_baseline, make_expert
 from fpgym.policies.bc_policy import BCPolicy, observed_by, residual_of
 from fpgym.policies.saved_run import MODEL_FILE, RUN_FILE, RunPolicy, pack
 from fpgym.registration import interface_kind, task_name
@@ -146,10 +146,20 @@ REGISTRY: tuple[PolicySpec, ...] = (
     _classical("expert-lq", {"variant": "lq"}, "drives"),
     _classical("expert-paper", {"variant": "paper"}, "drives"),
     _classical("expert-wrist", {"force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True),
+    _classical(
+        "wrist-integral", {"force_feedback": "wrist", **WRIST_INTEGRAL_LOOP}, "drives", env_kwargs=WRIST, classical=True
+    ),
     _classical("expert-scheduled", {"gain_schedule": True}, "link", modes=("surface",), classical=True),
     _classical("privileged", {"privileged": True}, classical=True),
     _classical(
         "privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True
+    ),
+    _classical(
+        "privileged-integral",
+        {"privileged": True, "force_feedback": "wrist", **WRIST_INTEGRAL_LOOP},
+        "drives",
+        env_kwargs=WRIST,
+        classical=True,
     ),
     PolicySpec("pd", _build_pd, "drives"),
     PolicySpec("zero", _build_zero),
@@ -160,11 +170,13 @@ REGISTRY: tuple[PolicySpec, ...] = (
 )
 """Every policy by name, then every kind of policy file, in this order (a name is matched first, exactly):
 
-* ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` /
-  ``expert-paper`` — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the
-  PUMA expert's force loop on the wrist sensor; ``expert-scheduled`` — the IRB140 expert with gains scheduled on
-  the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the episode's ground
-  truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
+* ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` / ``expert-paper``
+  — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the PUMA expert's force loop
+  on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
+  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``expert-scheduled`` — the IRB140 expert
+  with gains scheduled on the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the
+  episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
+  ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);
 * files: a stable-baselines3 ``model.zip`` with its run files beside it, or its run folder
   (:class:`fpgym.policies.saved_run.RunPolicy`); a behaviour-cloned ``.npz``

@@ -10,8 +10,11 @@ against the strongest baseline of the track, and "how much is left to learn?" ag
 track              robot       a policy reads                                        baselines / reference
 =================  ==========  ====================================================  =========================
 puma-sensorless    PUMA        joint angles, motor speeds, currents, the reference   expert / privileged
-puma-wrist         PUMA        the same and the wrist F/T sensor                     expert, expert-wrist /
-                                                                                     privileged-wrist, privileged
+puma-wrist         PUMA        the same and the wrist F/T sensor                     expert, expert-wrist,
+                                                                                     wrist-integral /
+                                                                                     privileged-wrist,
+                                                                                     privileged-integral,
+                                                                                     privileged
 irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, expert-scheduled /
                                                                                      privileged
 =================  ==========  ====================================================  =========================
@@ -76,8 +79,8 @@ TRACKS: tuple[Track, ...] = (
         "drives",
         "the sensorless track's signals and the wrist force/torque sensor",
         MappingProxyType({"wrist_sensor": True}),
-        baselines=("expert", "expert-wrist"),
-        references=("privileged-wrist", "privileged"),
+        baselines=("expert", "expert-wrist", "wrist-integral"),
+        references=("privileged-wrist", "privileged-integral", "privileged"),
     ),
     Track(
         "irb140",

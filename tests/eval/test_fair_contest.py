@@ -24,10 +24,6 @@ TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
 """The ids whose ``test`` level tilts the workpiece (``surface_tilt_deg`` in their TOML)."""
 
 
-def _tune():
-    return load_script("baselines/tune_wrist.py")
-
-
 @pytest.mark.slow
 # ---------------------------------------------------------------- the PUMA expert on the wrist sensor
 @pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
@@ -36,8 +32,10 @@ def test_the_wrist_expert_is_at_least_as_good_as_a_plain_integral_loop(env_id: s
     no larger than the straightforward integral loop on the same reading (the expert's gain, no gating, no limit),
     and succeeds as often; and it differs from it (the comparison can fail). On the ``-v1`` ids' wider ``train``
     level this does not hold everywhere (PumaDeburr-v1: e3 max 8.18 N against the plain loop's 7.78 N on these
-    seeds; docs/benchmark.md, "The classical controllers")."""
-    tune = _tune()
+    seeds), and the plain loop at its own tuned gain (``wrist-integral``) beats it on the ``-v1`` surface tasks
+    (docs/torque_split.md, "With a wrist sensor")."""
+    from fpgym.eval import tuning as tune
+
     seeds = tune.TUNE_SEEDS[:3]
     tuned = [tune.episode(env_id, s, WRIST_FORCE_LOOP) for s in seeds]
     plain = [tune.episode(env_id, s, tune.PLAIN) for s in seeds]
@@ -250,3 +248,36 @@ def test_the_protocol_table_names_the_strongest_classical_controller_per_metric_
     assert "| privileged (reference) |" in table and "| privileged-wrist (reference) |" in table
     assert "(privileged" not in table.replace("privileged (reference)", "").replace("privileged-wrist (reference)", "")
     assert "zero" not in table.splitlines()[-1]
+
+
+def test_the_plain_wrist_loop_is_a_baseline_of_the_wrist_track_with_its_own_gains() -> None:
+    """``wrist-integral`` builds the wrist loop with only its tuned integral gain (no proportional term, gate or
+    limit), on the wrist track beside ``expert-wrist``, and acts differently from it."""
+    from fpgym.experts import WRIST_INTEGRAL_LOOP
+    from fpgym.policies.tracks import track
+
+    assert "wrist-integral" in track("puma-wrist").baselines and "wrist-integral" in CLASSICAL
+    env = gym.make("fpgym/PumaPolish-v1", wrist_sensor=True)
+    plain, tuned = make_policy("wrist-integral", env, 0), make_policy("expert-wrist", env, 0)
+    cfg = plain.config
+    assert (cfg.force_ki, cfg.force_kp, cfg.force_integral_max_ns) == (WRIST_INTEGRAL_LOOP["force_ki"], 0.0, math.inf)
+    assert cfg.contact_gate_n == -math.inf and plain.force_feedback == "wrist"
+    assert (tuned.config.force_ki, tuned.config.force_kp) != (cfg.force_ki, cfg.force_kp)
+    obs, _ = env.reset(seed=0)
+    actions = []
+    for _ in range(300):
+        a, b = plain(obs), tuned(obs)
+        actions.append(float(np.max(np.abs(a - b))))
+        obs, *_ = env.step(a)
+    assert max(actions) > 1e-6
+    env.close()
+
+
+@pytest.mark.slow  # 32 whole PUMA episodes
+def test_the_plain_loop_tuning_script_prints_its_gain_and_the_validation(capsys: pytest.CaptureFixture) -> None:
+    """``baselines/tune_wrist_integral.py --quick``: the grid's table, the winner, and the validation rows of the
+    winner beside ``expert-wrist``."""
+    module = load_script("baselines/tune_wrist_integral.py")
+    assert module.main(["--quick", "--workers", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "best: {'force_ki':" in out and "| train | wrist-integral (ki " in out and "| train | expert-wrist |" in out

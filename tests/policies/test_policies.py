@@ -15,8 +15,17 @@ from fpgym.policies.bc_policy import BCPolicy
 def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
     names = [spec.name for spec in registry.REGISTRY if spec.matches is None]
     assert len(names) == len(set(names)) and tuple(names) == registry.NAMES
-    assert registry.CLASSICAL == ("expert", "expert-wrist", "expert-scheduled", "privileged", "privileged-wrist")
-    assert set(registry.EXPERTS) == {n for n in names if n.startswith(("expert", "privileged"))}
+    assert registry.CLASSICAL == (
+        "expert",
+        "expert-wrist",
+        "wrist-integral",
+        "expert-scheduled",
+        "privileged",
+        "privileged-wrist",
+        "privileged-integral",
+    )
+    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {"wrist-integral"}  # make_expert's
+    assert set(registry.EXPERTS) == loops
     assert "expert-ours" in registry.NAMES and "expert-ours" not in registry.CLI_NAMES
     for name in registry.CLASSICAL:
         assert registry.lookup(name).expert is not None

@@ -74,8 +74,9 @@ def test_the_report_finds_headroom_where_there_is_some_and_none_where_there_is_n
 
 def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
     jobs = headroom.headroom_jobs(["fpgym/PumaPolish-v0"], ["test"], seeds=(1, 2))
-    assert sorted({j[1] for j in jobs}) == ["expert", "expert-wrist", "privileged", "privileged-wrist"]
-    assert len(jobs) == 4 * 2
+    names = ["expert", "expert-wrist", "privileged", "privileged-integral", "privileged-wrist", "wrist-integral"]
+    assert sorted({j[1] for j in jobs}) == names
+    assert len(jobs) == 6 * 2
 
 
 def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> None:
@@ -123,7 +124,7 @@ def test_a_track_takes_the_best_of_its_references_per_metric() -> None:
     cells = {c["track"]: c for c in headroom.headroom(rows, ["none"])}
     wrist = cells["puma-wrist"]
     assert wrist["reference"] == "privileged" and wrist["strongest_e3"] == "expert" and wrist["reference_upper"]
-    assert track("puma-wrist").references == ("privileged-wrist", "privileged")
+    assert track("puma-wrist").references == ("privileged-wrist", "privileged-integral", "privileged")
 
 
 def test_a_policy_s_track_is_what_its_env_kwargs_let_it_read() -> None:
