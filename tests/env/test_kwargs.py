@@ -423,14 +423,15 @@ FAST_LEVEL = "-far"
 """The (end of the name of the) level the kwargs of the fast tier's ids (conftest.FAST_IDS) are probed at
 (``ood-far``): the widest draws, so the randomiser's
 draws and the kwarg meet there. Every other id and level is the slow tier's (``randomize`` itself is probed at its
-own value): ``none``, ``train`` and the widest out-of-distribution level (:func:`_probed_levels`)."""
+own value): ``none`` and the widest out-of-distribution level (:func:`_probed_levels`)."""
 
 
 def _probed_levels(env_id: str) -> tuple[str, ...]:
-    """The levels a kwarg is probed at: ``none``, ``train`` and the id's last (``test`` on ``-v0``, ``ood-far`` on
-    ``-v1``; ``ood-near`` draws from the same tables, between the two, through the same code)."""
+    """The levels a kwarg is probed at: ``none`` (nothing drawn: the kwarg as given) and the id's last (``test`` on
+    ``-v0``, ``ood-far`` on ``-v1``: the widest draws around it). ``train`` and ``ood-near`` draw from the same tables
+    through the same code, between the two."""
     own = levels_of(env_id)
-    return (*own[:2], own[-1])
+    return (own[0], own[-1])
 
 
 LEVEL_CASES = [
