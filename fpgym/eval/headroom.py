@@ -344,7 +344,7 @@ def write_docs(page: str, rows: Sequence[dict[str, Any]], levels: Sequence[str] 
         (BEGIN, END, lambda: report(rows, levels)),
         (HEADLINE_BEGIN, HEADLINE_END, lambda: headline_table(headroom(rows, levels))),
     ):
-        if between(page, "", begin, end) is not None:
+        if between(page, "", begin, end) is not None:  # the report is made only for a page that has its markers
             page = between(page, make(), begin, end) or page
     return page
 
@@ -371,11 +371,9 @@ def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) 
     ]
     for t in TRACKS:
         own = [i for i in ids if t in tracks_for(i)]
-        scores: dict[str, dict[str, np.ndarray]] = {
-            n: {} for n in t.baselines if any(n in t.baselines_for(i) for i in own)
-        }
+        names = [n for n in t.baselines if any(n in t.baselines_for(i) for i in own)]
         for metric, name in ((E3, "e3"), (SUCCESS, "success")):
-            per: dict[str, dict[str, np.ndarray]] = {k: {} for k in scores}
+            per: dict[str, dict[str, np.ndarray]] = {n: {} for n in names}
             for env_id in own:
                 for n, v in normalised_scores(rows, env_id, t, t.baselines_for(env_id), metric=metric).items():
                     per[n][env_id] = v
@@ -396,18 +394,23 @@ def report(rows: Sequence[dict[str, Any]], levels: Sequence[str] | None = None) 
 
 
 __all__ = [
+    "BEGIN",
     "E3_GAP",
+    "END",
+    "HEADLINE_BEGIN",
+    "HEADLINE_END",
     "SUCCESS_GAP",
     "aggregates",
     "aggregates_table",
     "between",
     "cell",
-    "headroom",
-    "headroom_jobs",
     "has_markers",
     "headline_table",
+    "headroom",
+    "headroom_jobs",
     "headroom_table",
     "normalised_scores",
-    "write_docs",
     "report",
+    "scores_table",
+    "write_docs",
 ]

@@ -49,6 +49,9 @@ DEFAULT_POLICIES: tuple[str, ...] = (
     "zero",
     "random",
 )
+"""``--protocol``'s policies: :data:`fpgym.policies.registry.CLASSICAL` in its order, then ``zero`` and ``random``
+(written out, so that importing the protocol does not import the controllers; tests/eval/test_benchmark.py holds
+the two together)."""
 BOOTSTRAP_RESAMPLES = 2000
 METRICS: tuple[tuple[str, str], ...] = (
     ("success", "success"),

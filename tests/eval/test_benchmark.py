@@ -17,6 +17,11 @@ from fpgym.eval import protocol
 def test_protocol_is_fixed() -> None:
     assert len(protocol.EVAL_SEEDS) == 20 and len(set(protocol.EVAL_SEEDS)) == 20
     assert protocol.TRAIN_LEVEL == "train" and protocol.REPORT_LEVEL == "test"
+    from fpgym.policies.registry import CLASSICAL
+
+    # the protocol's policies are the registry's classical controllers, in their order (written out in the protocol
+    # so that importing it does not import the controllers), then the trivial ones
+    assert protocol.DEFAULT_POLICIES == (*CLASSICAL, "zero", "random")
     from fpgym.randomization import IRB140_RANGES, PUMA_RANGES, robot_ranges
 
     v1 = [robot_ranges(robot, "v1") for robot in ("puma", "irb140")]
