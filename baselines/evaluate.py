@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         metavar="FILE",
         help="--headroom: write its tables into each FILE between its markers (the report between "
-        "<!-- headroom:begin/end -->, the headline rows between <!-- headroom-headline:begin/end -->)",
+        "<!-- headroom:begin/end -->, the headline rows between <!-- headroom-headline:begin/end -->); --protocol: "
+        "its per-track tables between <!-- protocol-tracks:begin/end -->",
     )
     parser.add_argument(
         "--policy",
@@ -209,14 +210,17 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.headroom and (args.protocol or args.policy is not None):
         parser.error("--headroom runs its own policies (each track's baselines and reference): no --policy, --protocol")
-    if args.docs and not args.headroom:
-        parser.error("--docs writes the headroom report: give --headroom")
+    if args.docs and not (args.headroom or args.protocol):
+        parser.error("--docs writes the headroom report or the protocol's track tables: give --headroom or --protocol")
     for page in args.docs or ():
         if not os.path.isfile(page):
             _fail(f"{page}: no such file")
         with open(page, encoding="utf-8") as f:
-            if not headroom.has_markers(f.read()):
-                _fail(f"{page}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
+            text = f.read()
+        if args.headroom and not headroom.has_markers(text):
+            _fail(f"{page}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
+        if args.protocol and protocol.write_track_tables(text, []) is None:
+            _fail(f"{page}: no {protocol.TRACKS_BEGIN} ... {protocol.TRACKS_END} lines to write the tables between")
     if args.headroom:
         try:
             require("dev", "rliable", what="evaluate.py --headroom (its aggregates)")
@@ -408,8 +412,18 @@ def main(argv: list[str] | None = None) -> int:
         print(protocol.protocol_table(summary))
         print(
             f"\n(mean / IQM [95 % bootstrap CI of the mean] over the evaluation seeds {protocol.EVAL_SEEDS[0]}–"
-            f"{protocol.EVAL_SEEDS[-1]}; train on `train`, report `test`: fpgym.eval.protocol)"
+            f"{protocol.EVAL_SEEDS[-1]}; train on `train`; the headline is each id's own level: "
+            "fpgym.registration.headline_level)"
         )
+        print("\n" + protocol.track_tables(summary))
+        for path in args.docs or ():
+            with open(path, encoding="utf-8") as f:
+                page = protocol.write_track_tables(f.read(), summary)
+            if page is None:  # the markers went while the episodes ran
+                _fail(f"{path}: no {protocol.TRACKS_BEGIN} ... {protocol.TRACKS_END} lines to write the tables between")
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(page)
+            wrote(path)
     else:
         print(markdown_table(table))
         print(

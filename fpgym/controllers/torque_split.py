@@ -112,6 +112,14 @@ class TorqueSplitConfig:
         contact_gate_n: ``"ours"``: the force integral moves only while the normal force the loop runs on is at
             or above this [N] (contact gating: no wind-up while the tool is still in the air; ``-inf``: always).
         force_integral_max_ns: ``"ours"``: anti-windup — the force integral is held within ± this [N·s].
+        free_integral_max_ns: ``"ours"``: anti-windup out of contact — while the normal force the loop runs on is
+            below ``contact_n`` the integral is held within ± this [N·s] (what the tool may wind up in the air
+            before it touches: the impact), and is free once in contact (a genuine drift is not capped).
+        contact_n: ``"ours"``: the normal force from which the tool counts as in contact [N] (for
+            ``free_integral_max_ns``).
+        saturation_hold: ``"ours"``: conditional integration on the drives' limits — after a step where a
+            drive's amplifier input Ũ reached its limit ±u_max the integral does not grow in magnitude (Åström &
+            Hägglund 2006, *Advanced PID Control*, §3.5, "Integrator windup").
         coulomb_speed: motor speed over which the model's Coulomb friction reaches ±Mdf, tanh(ω/this) [rad/s].
         correction: apply the self-adjusting correction unit (20) (``False``: the law alone).
         jerk_term: keep ``L (Jt − Jn) ω''`` in (20) (the paper drops it: "the component with ω'' can be
@@ -131,6 +139,9 @@ class TorqueSplitConfig:
     force_kp: float = 0.0
     contact_gate_n: float = -math.inf
     force_integral_max_ns: float = math.inf
+    free_integral_max_ns: float = math.inf
+    contact_n: float = 1.0
+    saturation_hold: bool = False
     coulomb_speed: float = 0.1
     friction_sign: str = "desired"
     accel_order: int = 2
@@ -165,6 +176,7 @@ class TorqueSplitController:
         )
         self.ku, self.L, self.R = arr(lambda d: d.amp_gain), arr(lambda d: d.inductance), arr(lambda d: d.resistance)
         self.J, self.kv, self.mdf = arr(lambda d: d.rotor_inertia), arr(lambda d: d.viscous), arr(lambda d: d.coulomb)
+        self.u_max = arr(lambda d: d.u_max)  # the amplifier inputs' limits [V] (conditional integration)
         self.model = build_pinocchio(robot)
         self.data = self.model.createData()
         if config.nominal_inertia == "rotor":
@@ -267,7 +279,7 @@ class TorqueSplitController:
         kn = _kn
         cfg = self.config
         n = len(self.J)
-        params = np.zeros((18, n))
+        params = np.zeros((kn.N_PARAMS, n))
         rows = {
             kn.P_RI: self.ri,
             kn.P_INV_RI: self._inv_ri,
@@ -287,6 +299,7 @@ class TorqueSplitController:
             kn.P_A32: self._a32,
             kn.P_A33: self._a33,
             kn.P_CR: self._corr_r,
+            kn.P_UMAX: self.u_max,
         }
         for row, values in rows.items():
             params[row] = values
@@ -300,6 +313,9 @@ class TorqueSplitController:
             kn.C_CORRECTION: 1.0 if cfg.correction else 0.0,
             kn.C_GATE: cfg.contact_gate_n,
             kn.C_INTEGRAL_MAX: cfg.force_integral_max_ns,
+            kn.C_FREE_MAX: cfg.free_integral_max_ns,
+            kn.C_CONTACT_N: cfg.contact_n,
+            kn.C_SAT_HOLD: 1.0 if cfg.saturation_hold else 0.0,
         }
         config = np.array([value[c] for c in kn.CONFIG])
         geo = kn.geometry_table(self.model, self.fid)
@@ -315,6 +331,8 @@ class TorqueSplitController:
             kn = _kn
             b.mem[kn.OMEGA_P :] = 0.0
             b.vals[kn.S_SAMPLES], b.vals[kn.S_FORCE_INTEGRAL], b.vals[kn.S_FORCE_HAT] = 0.0, 0.0, math.nan
+            b.vals[kn.S_SATURATED] = 0.0
+        self._saturated = False
 
     @property
     def force_integral(self) -> float:
@@ -612,8 +630,11 @@ class TorqueSplitController:
             g = (self._down if force_direction is None else force_direction) @ jac[:3]
             force_hat = float(g @ (ri * n_hat)) / float(g @ g) if math.isnan(force_measured_n) else force_measured_n
             err = force_d_n - force_hat
-            if force_hat >= cfg.contact_gate_n:  # contact gating, then anti-windup
+            held = self._saturated and err * self.force_integral > 0.0  # conditional integration (the drives)
+            if force_hat >= cfg.contact_gate_n and not held:  # contact gating, then anti-windup
                 limit = cfg.force_integral_max_ns
+                if force_hat < cfg.contact_n:  # out of contact: the approach's limit
+                    limit = min(limit, cfg.free_integral_max_ns)
                 self.force_integral = min(max(self.force_integral + dt * err, -limit), limit)
             df = cfg.force_ki * self.force_integral + cfg.force_kp * err
             jz_r = jac[2] * inv_ri  # J_z per motor radian
@@ -659,12 +680,14 @@ class TorqueSplitController:
                 u_tilde = self._correct(self._nominal_law(e1, e2, t, omegadot_d, omega_d, nd, x3d), t)
             self._remember(omega, t, nd=nd, x3d=x3d)
             self.last = {"n_hat": n_hat, "force_hat_n": force_hat, "omegadot": omegadot}
+            self._saturated = cfg.saturation_hold and bool(np.any(np.abs(u_tilde) >= self.u_max))
             return u_tilde
         theta2 = a23 * (nd - n_hat)
         theta3 = a32 * omega_d + a33 * x3d - x3d_dot
         u = self._neg_d1 * e1 + self._neg_d2 * e2 - self.d3 * (x3 - x3d) + self.d2en * theta2 + self.d3en * theta3
 
         u_tilde = self._correct(u, t)
+        self._saturated = cfg.saturation_hold and bool(np.any(np.abs(u_tilde) >= self.u_max))
         self._remember(omega, t, nd=nd, x3d=x3d)
         self.last = {"n_hat": n_hat, "force_hat_n": force_hat, "omegadot": omegadot}
         return u_tilde

@@ -49,13 +49,15 @@ from numba import njit
     P_A32,
     P_A33,
     P_CR,
-) = range(18)  # the drives' and the law's constants
-COEF = 18  # 13 rows: the fused map's coefficients, in the order of TorqueSplitController._SIGNALS
-OMEGA_P, OMEGA_PP, OMEGADOT_P, HS_P, TLOAD_P, X3D_P = range(31, 37)  # the memory for the next step
-W_OMEGADOT, W_HS, W_JT, W_TLOAD, W_NHAT, W_ND, W_E1, W_E2 = range(37, 45)  # this step's signals
-R_QD, R_QDD, R_MDIAG, R_TAU = range(45, 49)  # the rigid-body terms' inputs and outputs
-JAC = 49  # 6 rows: the tool's Jacobian (local world-aligned: linear rows 0–2, angular 3–5)
-MEM_ROWS = 55
+    P_UMAX,
+) = range(19)  # the drives' and the law's constants
+N_PARAMS = 19
+COEF = 19  # 13 rows: the fused map's coefficients, in the order of TorqueSplitController._SIGNALS
+OMEGA_P, OMEGA_PP, OMEGADOT_P, HS_P, TLOAD_P, X3D_P = range(32, 38)  # the memory for the next step
+W_OMEGADOT, W_HS, W_JT, W_TLOAD, W_NHAT, W_ND, W_E1, W_E2 = range(38, 46)  # this step's signals
+R_QD, R_QDD, R_MDIAG, R_TAU = range(46, 50)  # the rigid-body terms' inputs and outputs
+JAC = 50  # 6 rows: the tool's Jacobian (local world-aligned: linear rows 0–2, angular 3–5)
+MEM_ROWS = 56
 # entries of KernelBuffers.vals
 (
     C_DT,
@@ -70,8 +72,26 @@ MEM_ROWS = 55
     S_FORCE_HAT,
     C_GATE,
     C_INTEGRAL_MAX,
-) = range(12)
-CONFIG = (C_DT, C_INV_CS, C_ACCEL_ORDER, C_SIGN_MEASURED, C_KI, C_KP, C_CORRECTION, C_GATE, C_INTEGRAL_MAX)
+    C_FREE_MAX,
+    C_CONTACT_N,
+    C_SAT_HOLD,
+    S_SATURATED,
+) = range(16)
+N_VALS = 16
+CONFIG = (
+    C_DT,
+    C_INV_CS,
+    C_ACCEL_ORDER,
+    C_SIGN_MEASURED,
+    C_KI,
+    C_KP,
+    C_CORRECTION,
+    C_GATE,
+    C_INTEGRAL_MAX,
+    C_FREE_MAX,
+    C_CONTACT_N,
+    C_SAT_HOLD,
+)
 """The entries of ``vals`` that hold the controller's constants, in the order :meth:`KernelBuffers.allocate` takes."""
 GEO_COLS = 25  # per joint: placement rotation (9), translation (3), mass (1), COM (3), inertia about the COM (9)
 
@@ -124,12 +144,12 @@ class KernelBuffers:
 
     @staticmethod
     def allocate(n: int, geo: np.ndarray, params: np.ndarray, coef: np.ndarray, config: np.ndarray) -> KernelBuffers:
-        """Buffers for ``n`` joints around the given constants (``params``: 18 rows, ``coef``: 13 rows, ``config``:
+        """Buffers for ``n`` joints around the given constants (``params``: :data:`N_PARAMS` rows, ``coef``: 13 rows, ``config``:
         the :data:`CONFIG` values in that order)."""
         mem = np.zeros((MEM_ROWS, n))
-        mem[:18] = params
+        mem[:N_PARAMS] = params
         mem[COEF : COEF + 13] = coef
-        vals = np.zeros(12)
+        vals = np.zeros(N_VALS)
         vals[list(CONFIG)] = config
         vals[S_FORCE_HAT] = math.nan
         return KernelBuffers(
@@ -363,7 +383,10 @@ def nominal_step(
         force_on: run the force loop (``"ours"`` in a force-controlled phase).
         force_measured_n: the normal force the loop runs on when finite (a force sensor's) [N]; nan: the
             current-based estimate F̂. The integral moves only while this force is at or above ``vals[C_GATE]``
-            (contact gating) and stays within ``±vals[C_INTEGRAL_MAX]`` [N·s] (anti-windup).
+            (contact gating) and stays within ``±vals[C_INTEGRAL_MAX]`` [N·s] (anti-windup), within
+            ``±vals[C_FREE_MAX]`` while this force is below ``vals[C_CONTACT_N]`` (out of contact); with
+            ``vals[C_SAT_HOLD]`` it does not grow in magnitude after a step where a drive's Ũ reached its limit
+            ``P_UMAX`` (conditional integration).
         geo, mem, vals, lu, scratch: :class:`KernelBuffers`.
 
     Returns:
@@ -419,9 +442,13 @@ def nominal_step(
             den += g * g
         force_hat = num / den if math.isnan(force_measured_n) else force_measured_n
         err = force_d_n - force_hat
-        if force_hat >= vals[C_GATE]:
+        # conditional integration: not while a drive saturated at the last step and the error would grow it
+        held = vals[S_SATURATED] != 0.0 and err * integral > 0.0
+        if force_hat >= vals[C_GATE] and not held:
             integral += dt * err
             limit = vals[C_INTEGRAL_MAX]
+            if force_hat < vals[C_CONTACT_N] and vals[C_FREE_MAX] < limit:  # out of contact: the approach limit
+                limit = vals[C_FREE_MAX]
             integral = -limit if integral < -limit else (limit if integral > limit else integral)
         df = vals[C_KI] * integral + vals[C_KP] * err
         s1 = 0.0
@@ -443,6 +470,7 @@ def nominal_step(
             mem[W_E2, j] -= (mem[P_RI, j] * sol) * s2
     # law (16) and correction unit (20): the fused map, or step by step on the first sample (as the reference)
     normalise = scale.shape[0] == n
+    saturated = False
     for j in range(n):
         w_dot, hs, jt, t_load = mem[W_OMEGADOT, j], mem[W_HS, j], mem[W_JT, j], mem[W_TLOAD, j]
         n_hat, nd, e1, e2 = mem[W_NHAT, j], mem[W_ND, j], mem[W_E1, j], mem[W_E2, j]
@@ -477,6 +505,8 @@ def nominal_step(
             u += mem[COEF + 11, j] * ((hs - mem[HS_P, j]) * w_dot)
             u += mem[COEF + 12, j] * (excess * mem[OMEGADOT_P, j])
         out[j] = u
+        if abs(u) >= mem[P_UMAX, j]:
+            saturated = True
         if normalise:
             v = u * scale[j]
             action[j] = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
@@ -490,4 +520,5 @@ def nominal_step(
     vals[S_SAMPLES] = min(samples + 1, 2)
     vals[S_FORCE_INTEGRAL] = integral
     vals[S_FORCE_HAT] = force_hat
+    vals[S_SATURATED] = 1.0 if (saturated and vals[C_SAT_HOLD] != 0.0) else 0.0
     return True

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from fpgym.eval.protocol import BOOTSTRAP_RESAMPLES, EVAL_SEEDS, id_levels
+from fpgym.eval.protocol import between as protocol_between
 from fpgym.policies.tracks import Track, tracks_for
 from fpgym.registration import headline_level, levels_of
 
@@ -285,12 +286,8 @@ HEADLINE_BEGIN, HEADLINE_END = "<!-- headroom-headline:begin -->", "<!-- headroo
 
 def between(page: str, text: str, begin: str = BEGIN, end: str = END) -> str | None:
     """``page`` with what it holds between ``begin`` and ``end`` replaced by ``text`` (``None``: it has no ``begin``
-    followed by an ``end``)."""
-    head, sep, rest = page.partition(begin)
-    _, sep2, tail = rest.partition(end)
-    if not (sep and sep2):
-        return None
-    return f"{head}{begin}\n{text}\n{end}{tail}"
+    followed by an ``end``; :func:`fpgym.eval.protocol.between` with the report's markers by default)."""
+    return protocol_between(page, text, begin, end)
 
 
 def headline_table(records: Sequence[dict[str, Any]]) -> str:

@@ -336,3 +336,72 @@ def protocol_table(summary: Sequence[dict[str, Any]], strongest: bool = True) ->
             + " |"
         )
     return "\n".join(lines)
+
+
+TRACKS_BEGIN, TRACKS_END = "<!-- protocol-tracks:begin -->", "<!-- protocol-tracks:end -->"
+"""The lines of a page between which :func:`write_track_tables` writes the per-track tables."""
+
+
+def between(page: str, text: str, begin: str, end: str) -> str | None:
+    """``page`` with what it holds between ``begin`` and ``end`` replaced by ``text`` (``None``: it has no ``begin``
+    followed by an ``end``)."""
+    head, sep, rest = page.partition(begin)
+    _, sep2, tail = rest.partition(end)
+    if not (sep and sep2):
+        return None
+    return f"{head}{begin}\n{text}\n{end}{tail}"
+
+
+def track_tables(summary: Sequence[dict[str, Any]]) -> str:
+    """Markdown: per information track (:mod:`fpgym.policies.tracks`), one table of its baselines and references on
+    every id of its robot, a column per level; each cell ``e3 RMS mean [95 % CI] · success`` over the seeds (``–``:
+    not run). The references are marked ``(reference)`` and come after the baselines; a policy that is neither (zero,
+    random, a learned one) is not a row."""
+    from fpgym.policies.tracks import tracks_for
+    from fpgym.registration import headline_level
+
+    by_key = {(r["env"], r["policy"], r["randomize"]): r for r in summary}
+    envs = list(dict.fromkeys(r["env"] for r in summary))
+    out: list[str] = []
+    seen: list[str] = []
+    for env_id in envs:
+        for t in tracks_for(env_id):
+            if t.name not in seen:
+                seen.append(t.name)
+    for name in seen:
+        t_envs = [e for e in envs if any(t.name == name for t in tracks_for(e))]
+        levels = [lv for lv in LEVELS if any(k[0] in t_envs and k[2] == lv for k in by_key)]
+        lines = [
+            f"**{name}** (e3 RMS [N], mean [95 % CI] · success; 20 evaluation seeds per cell)",
+            "",
+            "| env | policy | " + " | ".join(levels) + " |",
+            "|" + "---|" * (2 + len(levels)),
+        ]
+        for env_id in t_envs:
+            t = next(t for t in tracks_for(env_id) if t.name == name)
+            policies = [(p, "") for p in t.baselines_for(env_id)] + [(p, f" ({REFERENCE})") for p in t.references]
+            for policy, mark in policies:
+                cells = []
+                for lv in levels:
+                    r = by_key.get((env_id, policy, lv))
+                    if r is None:
+                        cells.append("–")
+                        continue
+                    e3, ok = r["force_err_rms_n"], r["success"]
+                    e3_text = f"{e3['mean']:.3g} [{e3['ci_low']:.3g}, {e3['ci_high']:.3g}]" if e3["n"] else "–"
+                    cells.append(f"{e3_text} · {ok['mean']:.2f}")
+                if set(cells) != {"–"}:
+                    lines.append(f"| {env_id.removeprefix('fpgym/')} | {policy}{mark} | " + " | ".join(cells) + " |")
+        heads = sorted({headline_level(e) for e in t_envs})
+        lines.append("")
+        lines.append(f"Headline level: {', '.join(heads)}.")
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
+
+
+def write_track_tables(page: str, summary: Sequence[dict[str, Any]]) -> str | None:
+    """``page`` with :func:`track_tables` between :data:`TRACKS_BEGIN` and :data:`TRACKS_END` (``None``: it has no
+    such lines)."""
+    if between(page, "", TRACKS_BEGIN, TRACKS_END) is None:
+        return None
+    return between(page, track_tables(summary), TRACKS_BEGIN, TRACKS_END)

@@ -62,6 +62,7 @@ OPTIONS = [
     dict(privileged=True),
     dict(force_feedback="wrist"),
     dict(contact_gate_n=80.0, force_integral_max_ns=0.05),
+    dict(force_feedback="wrist", free_integral_max_ns=0.02, contact_n=5.0, saturation_hold=True),
 ]
 """Every option of the compiled expert; the fast tier checks the first two (a whole episode each), the slow tier the
 rest."""

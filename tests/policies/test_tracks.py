@@ -158,3 +158,32 @@ def test_the_report_writes_between_each_pair_of_markers_a_page_has() -> None:
     assert "| Irb140Polish-v1 | irb140 | expert-scheduled | -1.20 | -0.20 |" in full
     assert [line[:26] for line in short.splitlines() if line.startswith("| Irb")] == ["| Irb140Polish-v1 | irb140"]
     assert headroom.write_docs("no markers\n", rows) is None and not headroom.has_markers("no markers\n")
+
+
+def test_the_protocol_writes_a_table_per_track_with_every_level_and_its_intervals() -> None:
+    """:func:`protocol.track_tables`: per track, its baselines then its references (marked) on its robot's ids, a
+    column per level, each cell ``e3 RMS mean [CI] · success``; policies of no track (zero) are no rows; a cell
+    not run is ``–``; :func:`protocol.write_track_tables` writes between its markers and refuses a page without."""
+    from fpgym.eval import protocol
+
+    rows = []
+    for level in ("none", "train"):
+        rows += _rows("fpgym/Irb140Polish-v1", {"expert": (0.12, 0.75), "privileged": (0.05, 1.0)}, level)
+        rows += _rows("fpgym/PumaPolish-v1", {"expert": (6.0, 1.0), "zero": (9.0, 0.0)}, level)
+    rows += _rows("fpgym/PumaPolish-v1", {"wrist-integral": (0.7, 1.0)}, "train")
+    rows = [{"force_err_max_n": 1.0, "pos_err_max_m": 1e-4, **r} for r in rows]
+    summary = protocol.summarize(rows)
+    text = protocol.track_tables(summary)
+    tables = {part.lstrip("*").split("**")[0]: part for part in text.split("\n\n**")}
+    assert set(tables) == {"irb140", "puma-sensorless", "puma-wrist"}
+    irb = tables["irb140"]
+    assert "| env | policy | none | train |" in irb
+    expert = next(line for line in irb.splitlines() if line.startswith("| Irb140Polish-v1 | expert |"))
+    assert expert.count(" · 0.75") == 2 and expert.count("[") == 2
+    assert "| Irb140Polish-v1 | privileged (reference) |" in irb
+    wrist = tables["puma-wrist"]
+    assert "| PumaPolish-v1 | wrist-integral | – | 0.69" in wrist  # run at train only
+    assert "zero" not in text
+    page = protocol.write_track_tables(f"a\n{protocol.TRACKS_BEGIN}\nold\n{protocol.TRACKS_END}\nb\n", summary)
+    assert page is not None and "old" not in page and page.startswith("a\n") and page.endswith("b\n")
+    assert protocol.write_track_tables("no markers", summary) is None
