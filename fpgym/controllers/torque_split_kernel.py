@@ -144,8 +144,8 @@ class KernelBuffers:
 
     @staticmethod
     def allocate(n: int, geo: np.ndarray, params: np.ndarray, coef: np.ndarray, config: np.ndarray) -> KernelBuffers:
-        """Buffers for ``n`` joints around the given constants (``params``: :data:`N_PARAMS` rows, ``coef``: 13 rows, ``config``:
-        the :data:`CONFIG` values in that order)."""
+        """Buffers for ``n`` joints around the given constants (``params``: :data:`N_PARAMS` rows, ``coef``: 13 rows,
+        ``config``: the :data:`CONFIG` values in that order)."""
         mem = np.zeros((MEM_ROWS, n))
         mem[:N_PARAMS] = params
         mem[COEF : COEF + 13] = coef
