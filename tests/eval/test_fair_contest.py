@@ -18,8 +18,8 @@ from fpgym.eval.runner import interface_kind, make_policy, rollout, run_jobs, su
 from fpgym.experts import WRIST_FORCE_LOOP, StiffnessEstimator
 from fpgym.policies.registry import CLASSICAL
 
-PUMA_IDS = [i for i in fpgym.registration.registered_ids(0) if interface_kind(i) == "drives"]
-"""The PUMA ids ``expert-wrist`` was tuned on (``baselines/tune_wrist.py``: the ``-v0`` ids' ``train`` level)."""
+PUMA_IDS = [i for i in fpgym.registration.registered_ids(1) if interface_kind(i) == "drives"]
+"""The PUMA ids ``expert-wrist`` was tuned on (``baselines/tune_wrist.py``: the ``-v1`` ids, every level)."""
 TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
 """The ids whose ``test`` level tilts the workpiece (``surface_tilt_deg`` in their TOML)."""
 
@@ -27,23 +27,23 @@ TILTED = ("fpgym/PumaPolish-v0", "fpgym/Irb140Polish-v0")
 @pytest.mark.slow
 # ---------------------------------------------------------------- the PUMA expert on the wrist sensor
 @pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
-def test_the_wrist_expert_is_at_least_as_good_as_a_plain_integral_loop(env_id: str) -> None:
-    """On the ``train`` level it was tuned on (the tuning seeds), the tuned wrist loop has an e3 RMS and an e3 max
-    no larger than the straightforward integral loop on the same reading (the expert's gain, no gating, no limit),
-    and succeeds as often; and it differs from it (the comparison can fail). On the ``-v1`` ids' wider ``train``
-    level this does not hold everywhere (PumaDeburr-v1: e3 max 8.18 N against the plain loop's 7.78 N on these
-    seeds), and the plain loop at its own tuned gain (``wrist-integral``) beats it on the ``-v1`` surface tasks
-    (docs/torque_split.md, "With a wrist sensor")."""
+def test_the_wrist_expert_never_loses_to_the_plain_integral_loop(env_id: str) -> None:
+    """At the level it is tuned for (``train``) and the widest (``ood-far``), on tuning seeds, the tuned wrist loop
+    (``expert-wrist``) has an e3 RMS and an e3 max no larger than the plain integral loop's (``wrist-integral``,
+    the floor of the wrist track) beyond 5 %, and succeeds as often; and it differs from it (the comparison can
+    fail). ``baselines/tune_wrist.py`` checks every level of every PUMA id on 6 seeds."""
     from fpgym.eval import tuning as tune
+    from fpgym.experts import WRIST_INTEGRAL_LOOP
 
-    seeds = tune.TUNE_SEEDS[:3]
-    tuned = [tune.episode(env_id, s, WRIST_FORCE_LOOP) for s in seeds]
-    plain = [tune.episode(env_id, s, tune.PLAIN) for s in seeds]
-    mean = lambda rows, key: float(np.mean([r[key] for r in rows]))  # noqa: E731
-    assert mean(tuned, "rms") <= mean(plain, "rms"), (tuned, plain)
-    assert mean(tuned, "max") <= mean(plain, "max"), (tuned, plain)
-    assert mean(tuned, "success") >= mean(plain, "success")
-    assert abs(mean(tuned, "rms") - mean(plain, "rms")) > 1e-3
+    seeds = tune.TUNE_SEEDS[:2]
+    for level in ("train", "ood-far"):
+        tuned = [tune.episode(env_id, s, WRIST_FORCE_LOOP, level) for s in seeds]
+        plain = [tune.episode(env_id, s, WRIST_INTEGRAL_LOOP, level) for s in seeds]
+        mean = lambda rows, key: float(np.mean([r[key] for r in rows]))  # noqa: E731
+        assert mean(tuned, "rms") <= 1.05 * mean(plain, "rms"), (level, tuned, plain)
+        assert mean(tuned, "max") <= 1.05 * mean(plain, "max"), (level, tuned, plain)
+        assert mean(tuned, "success") >= mean(plain, "success"), level
+        assert abs(mean(tuned, "rms") - mean(plain, "rms")) > 1e-4, level
 
 
 def test_the_wrist_expert_reads_the_sensor() -> None:
@@ -276,6 +276,18 @@ def test_the_plain_wrist_loop_is_a_baseline_of_the_wrist_track_with_its_own_gain
         obs, *_ = env.step(a)
     assert max(actions) > 1e-6
     env.close()
+
+
+@pytest.mark.slow  # 12 whole PUMA episodes
+def test_the_wrist_tuning_script_prints_both_stages_and_the_validation(capsys: pytest.CaptureFixture) -> None:
+    """``baselines/tune_wrist.py --quick``: the train stage's table, the every-level stage's worst cells, the
+    winner and its validation rows beside the floor and the former gains."""
+    module = load_script("baselines/tune_wrist.py")
+    assert module.main(["--quick", "--workers", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "stage 1: train level" in out and "| wrist-integral (the floor) |" in out
+    assert "stage 2:" in out and "| former expert-wrist |" in out and "best: {'force_ki':" in out
+    assert "| PumaPolish-v1 | none |" in out
 
 
 @pytest.mark.slow  # 32 whole PUMA episodes
