@@ -9,6 +9,7 @@ from typing import Any
 import gymnasium as gym
 
 from fpgym.experts.common import interface_kind
+from fpgym.experts.insertion import JamAwarePolicy
 from fpgym.experts.position_force import (
     IRB140_OPTIONS,
     IRB140_VARIANTS,
@@ -16,6 +17,12 @@ from fpgym.experts.position_force import (
 )
 from fpgym.experts.torque_split import EXPERT_VARIANTS, PUMA_OPTIONS, TorqueSplitPolicy
 from fpgym.validation import UnknownKwargError, unknown_names
+
+
+JAM_OPTIONS = frozenset({"jam_aware", "jam"})
+"""The IRB140 expert's insertion options: ``jam_aware=True`` wraps it in the jam supervisor
+(:class:`~fpgym.experts.insertion.JamAwarePolicy`; the ``jam-aware`` policy), ``jam`` its settings
+(:class:`~fpgym.controllers.insertion.JamConfig`)."""
 
 
 @dataclass(frozen=True)
@@ -32,10 +39,12 @@ class ExpertEntry:
 EXPERTS_BY_KIND: dict[str, ExpertEntry] = {
     "drives": ExpertEntry(TorqueSplitPolicy, "PUMA", EXPERT_VARIANTS, frozenset(PUMA_OPTIONS)),
     "link": ExpertEntry(
-        lambda env, variant, **options: PositionForcePolicy(env, **options),
+        lambda env, variant, jam_aware=False, jam=None, **options: (
+            JamAwarePolicy(env, jam, **options) if jam_aware else PositionForcePolicy(env, **options)
+        ),
         "IRB140",
         IRB140_VARIANTS,
-        frozenset(IRB140_OPTIONS),
+        frozenset(IRB140_OPTIONS | JAM_OPTIONS),
     ),
 }
 """The expert of each robot interface kind (a robot of a new kind adds its row here)."""
@@ -47,7 +56,7 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     — the default, the only one that regulates force in rigid contact —, ``"lq"`` or ``"paper"``;
     ``force_feedback="wrist"``; ``privileged=True``); for the IRB140 envs the thesis' position-based force
     controller (:class:`~fpgym.experts.position_force.PositionForcePolicy`: one variant, ``"ours"``;
-    ``gain_schedule=True``; ``privileged=True``).
+    ``gain_schedule=True``; ``privileged=True``; on the insertion ``jam_aware=True``, with ``jam`` its settings).
 
     Raises:
         ValueError: a variant the robot's expert does not have, or a bad value of an option (named, with the
