@@ -66,21 +66,21 @@ class JamConfig:
         search: ``"tilt"`` or ``"spiral"`` (:data:`SEARCHES`).
     """
 
-    window_s: float = 0.6
-    stall_m: float = 0.5e-3
-    force_fraction: float = 0.5
-    moment_nm: float = 0.03
-    lag_m: float = 3e-3
-    depth_margin_m: float = 1e-3
-    backoff_s: float = 0.5
-    backoff_n: float = 0.5
-    ramp_s: float = 0.5
-    rearm_s: float = 1.0
-    tilt_step_rad: float = math.radians(1.0)
-    max_tilt_rad: float = math.radians(6.0)
-    spiral_pitch_m: float = 2.5e-4
+    window_s: float = 0.6  # 20 link periods: longer than the force law's settling after the impact (ours)
+    stall_m: float = 0.5e-3  # < 1 mm/s: a tenth of the expert's mean insertion speed (35 mm in 4 s) (ours)
+    force_fraction: float = 0.5  # (ours)
+    moment_nm: float = 0.03  # wedged IRB140 pegs: 0.06-0.2 N·m; clean ones below 0.01 (measured; tune_jam.py)
+    lag_m: float = 3e-3  # (ours): twelve times the IRB140 hole's 0.25 mm clearance
+    depth_margin_m: float = 1e-3  # the task's depth tolerance (fpgym.tasks.insert.InsertSpec.depth_tolerance_m)
+    backoff_s: float = 0.5  # (ours)
+    backoff_n: float = 0.5  # (ours): at K_If 5 mm/(N·s) the peg rises ≈ 2 mm/s
+    ramp_s: float = 0.5  # (ours)
+    rearm_s: float = 1.0  # (ours)
+    tilt_step_rad: float = math.radians(1.0)  # the default; JAM_CONFIG's is tuned
+    max_tilt_rad: float = math.radians(6.0)  # beyond the holes' 3-5° (the description's hole_tilt_range_deg)
+    spiral_pitch_m: float = 2.5e-4  # the IRB140 hole's clearance per side: no gap skipped (Chhatpar & Branicky)
     spiral_step_rad: float = math.pi / 2
-    spiral_max_m: float = 1e-3
+    spiral_max_m: float = 1e-3  # the hole's drawn offset range
     search: str = "tilt"
 
     def __post_init__(self) -> None:
@@ -271,8 +271,10 @@ class JamSupervisor:
         )
 
 
-JAM_CONFIG = JamConfig()
-"""The IRB140 supervisor's settings: tuned on the ``-v1`` ``train`` tuning seeds by ``baselines/tune_jam.py``
-(docs/deburr_insert.md, "Jam-aware insertion")."""
+JAM_CONFIG = JamConfig(tilt_step_rad=math.radians(2.0))
+"""The IRB140 supervisor's settings: the tilt step of 2° tuned by ``baselines/tune_jam.py`` on the ``-v1`` ``train``
+tuning seeds (of 0.5°, 1°, 2° at 0.03 N·m and 1° at 0.06 N·m every one inserted all six; 2° the fastest, 10.9 s
+against 12.9 s at 1°), the rest the defaults of :class:`JamConfig` (docs/deburr_insert.md, "Jam-aware
+insertion")."""
 
 __all__ = ["IDLE", "JAM_CONFIG", "SEARCHES", "JamCommand", "JamConfig", "JamDetector", "JamSupervisor", "spiral_point"]

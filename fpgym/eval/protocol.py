@@ -43,6 +43,7 @@ DEFAULT_POLICIES: tuple[str, ...] = (
     "expert-wrist",
     "wrist-integral",
     "expert-scheduled",
+    "jam-aware",
     "privileged",
     "privileged-wrist",
     "privileged-integral",

@@ -18,7 +18,6 @@ from fpgym.experts.position_force import (
 from fpgym.experts.torque_split import EXPERT_VARIANTS, PUMA_OPTIONS, TorqueSplitPolicy
 from fpgym.validation import UnknownKwargError, unknown_names
 
-
 JAM_OPTIONS = frozenset({"jam_aware", "jam"})
 """The IRB140 expert's insertion options: ``jam_aware=True`` wraps it in the jam supervisor
 (:class:`~fpgym.experts.insertion.JamAwarePolicy`; the ``jam-aware`` policy), ``jam`` its settings

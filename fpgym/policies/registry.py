@@ -150,6 +150,7 @@ REGISTRY: tuple[PolicySpec, ...] = (
         "wrist-integral", {"force_feedback": "wrist", **WRIST_INTEGRAL_LOOP}, "drives", env_kwargs=WRIST, classical=True
     ),
     _classical("expert-scheduled", {"gain_schedule": True}, "link", modes=("surface",), classical=True),
+    _classical("jam-aware", {"jam_aware": True}, "link", modes=("insertion",), classical=True),
     _classical("privileged", {"privileged": True}, classical=True),
     _classical(
         "privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True
@@ -174,7 +175,9 @@ REGISTRY: tuple[PolicySpec, ...] = (
   — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the PUMA expert's force loop
   on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
   (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``expert-scheduled`` — the IRB140 expert
-  with gains scheduled on the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the
+  with gains scheduled on the estimated stiffness (surface tasks); ``jam-aware`` — the IRB140 expert under a jam
+  supervisor that backs the peg off and tilts it when the wrist wrench says it is wedged (insertion;
+  :class:`fpgym.experts.insertion.JamAwarePolicy`); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
   ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);
@@ -316,7 +319,8 @@ def applies(policy: str, interface: str, mode: str | None = None) -> bool:
 def supports(policy: str, env_id: str) -> bool:
     """Whether a policy applies to a registered env (:func:`applies` with the id's robot interface and task: the
     ``pd`` baseline and the torque-split variants need the PUMA's voltage interface, ``expert-scheduled`` the
-    IRB140's surface tasks; a saved model is assumed to match the env it is evaluated on)."""
+    IRB140's surface tasks, ``jam-aware`` its insertion; a saved model is assumed to match the env it is evaluated
+    on)."""
     from fpgym.tasks import task_class
 
     spec = find(policy)

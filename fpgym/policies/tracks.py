@@ -15,8 +15,8 @@ puma-wrist         PUMA        the same and the wrist F/T sensor                
                                                                                      privileged-wrist,
                                                                                      privileged-integral,
                                                                                      privileged
-irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, expert-scheduled /
-                                                                                     privileged
+irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, expert-scheduled,
+                                                                                     jam-aware / privileged
 =================  ==========  ====================================================  =========================
 """
 
@@ -86,7 +86,7 @@ TRACKS: tuple[Track, ...] = (
         "irb140",
         "link",
         "the commanded joint targets and the wrist force/torque sensor (the IRC5 link's)",
-        baselines=("expert", "expert-scheduled"),
+        baselines=("expert", "expert-scheduled", "jam-aware"),
         references=("privileged",),
     ),
 )

@@ -86,6 +86,8 @@ def test_named_classical_policies_apply_where_they_can() -> None:
     assert supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
     assert not supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert not supports("expert-scheduled", "fpgym/PumaPolish-v0")
+    assert supports("jam-aware", "fpgym/Irb140Insert-v1")  # the jam supervisor: the IRB140's insertion only
+    assert not supports("jam-aware", "fpgym/Irb140Deburr-v1") and not supports("jam-aware", "fpgym/PumaInsert-v1")
     assert all(supports("privileged", i) for i in fpgym.registered_ids())
     row, _ = rollout("fpgym/PumaInsert-v0", "expert-wrist", 0)  # the evaluation builds its env with the sensor
     assert row["policy"] == "expert-wrist" and np.isfinite(row["force_err_rms_n"])

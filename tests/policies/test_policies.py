@@ -20,11 +20,15 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
         "expert-wrist",
         "wrist-integral",
         "expert-scheduled",
+        "jam-aware",
         "privileged",
         "privileged-wrist",
         "privileged-integral",
     )
-    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {"wrist-integral"}  # make_expert's
+    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {
+        "wrist-integral",
+        "jam-aware",
+    }  # make_expert's
     assert set(registry.EXPERTS) == loops
     assert "expert-ours" in registry.NAMES and "expert-ours" not in registry.CLI_NAMES
     for name in registry.CLASSICAL:
@@ -50,6 +54,10 @@ def test_where_a_policy_applies_and_what_it_needs() -> None:
     assert registry.supports("pd", "fpgym/PumaPolish-v0") and not registry.supports("pd", "fpgym/Irb140Polish-v0")
     assert registry.supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
     assert not registry.supports("expert-scheduled", "fpgym/Irb140Insert-v0")
+    assert registry.supports("jam-aware", "fpgym/Irb140Insert-v1") and not registry.supports(
+        "jam-aware", "fpgym/Irb140Polish-v1"
+    )
+    assert not registry.supports("jam-aware", "fpgym/PumaInsert-v1")
     assert registry.supports("model.zip", "fpgym/Irb140Insert-v0")
     assert (
         registry.why_not("expert-scheduled") == "it needs the IRB140's joint-target link and it applies to the "

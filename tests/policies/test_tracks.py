@@ -22,7 +22,8 @@ def test_every_track_is_sound_and_every_id_has_one() -> None:
         own = tracks_for(env_id)
         assert own and all(t.baselines_for(env_id) for t in own), env_id
     assert track("puma-wrist").env_kwargs == {"wrist_sensor": True}
-    assert track("irb140").baselines_for("fpgym/Irb140Insert-v0") == ("expert",)  # the schedule: surfaces only
+    assert track("irb140").baselines_for("fpgym/Irb140Insert-v0") == ("expert", "jam-aware")  # the schedule:
+    assert track("irb140").baselines_for("fpgym/Irb140Polish-v1") == ("expert", "expert-scheduled")  # surfaces only
     with pytest.raises(ValueError, match="unknown track 'puma'"):
         track("puma")
 
@@ -77,6 +78,8 @@ def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
     names = ["expert", "expert-wrist", "privileged", "privileged-integral", "privileged-wrist", "wrist-integral"]
     assert sorted({j[1] for j in jobs}) == names
     assert len(jobs) == 6 * 2
+    jobs = headroom.headroom_jobs(["fpgym/Irb140Insert-v1"], ["train"], seeds=(1, 2))
+    assert sorted({j[1] for j in jobs}) == ["expert", "jam-aware", "privileged"] and len(jobs) == 3 * 2
 
 
 def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> None:

@@ -1,0 +1,147 @@
+"""Tune the jam supervisor of the IRB140 insertion (``jam-aware``) on the ``-v1`` ``train`` level, then validate it
+on every level of both insertion ids beside the paper's law.
+
+The supervisor (:mod:`fpgym.controllers.insertion`) has two numbers that decide what it does on a wedged peg: the
+tilt search's step (how far each re-alignment rotates the peg) and the lateral moment at and above which a stalled
+peg counts as wedged. They are searched on :data:`GRID` on ``fpgym/Irb140Insert-v1`` (``train``, the tuning seeds
+50000–50005: neither the protocol's evaluation nor its validation seeds); a candidate's score is its inserted
+fraction, ties broken by the mean time to insert. The winner is :data:`fpgym.controllers.insertion.JAM_CONFIG`'s.
+The script then prints, on every level of ``fpgym/Irb140Insert-v1``, the winner beside the thesis' law
+(``expert``) and the privileged reference, and on every level of ``fpgym/PumaInsert-v1`` the paper's law
+(``expert``, ``expert-wrist``): inserted fraction, mean time to insert (over the inserted episodes), e3 RMS / max.
+
+    python baselines/tune_jam.py               # ≈ 4 min on one core: the grid, the winner, every level
+    python baselines/tune_jam.py --quick       # 2 candidates, 2 seeds, train only: a smoke test
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from fpgym.eval.tuning import TUNE_SEEDS
+
+IRB140_ID, PUMA_ID = "fpgym/Irb140Insert-v1", "fpgym/PumaInsert-v1"
+GRID: tuple[tuple[float, float], ...] = ((1.0, 0.03), (2.0, 0.03), (1.0, 0.06), (0.5, 0.03))
+"""The searched (tilt step [deg], wedging moment [N·m]): the first is the default the supervisor was built with."""
+
+
+def candidate(tilt_step_deg: float, moment_nm: float) -> dict[str, Any]:
+    """``make_expert``'s options of the jam-aware policy at these settings."""
+    from fpgym.controllers.insertion import JAM_CONFIG
+
+    jam = dataclasses.replace(JAM_CONFIG, tilt_step_rad=math.radians(tilt_step_deg), moment_nm=moment_nm)
+    return {"jam_aware": True, "jam": jam}
+
+
+def episode(env_id: str, seed: int, policy: str | dict[str, Any], level: str) -> dict[str, float]:
+    """One episode of a registered policy (a name) or of ``make_expert(env, **options)`` (a dict): inserted
+    (success), the time the peg first reached the seat [s] (nan: never), e3 RMS and max [N]."""
+    import gymnasium as gym
+
+    import fpgym
+    from fpgym.policies.registry import make_policy, policy_env_kwargs
+    from fpgym.wrappers.scorecard import Scorecard
+
+    if isinstance(policy, str):
+        env = Scorecard(gym.make(env_id, **policy_env_kwargs(policy, env_id, {"randomize": level})))
+        act = make_policy(policy, env, seed)
+    else:
+        env = Scorecard(gym.make(env_id, randomize=level))
+        act = fpgym.make_expert(env, **policy)
+    task = env.unwrapped.task
+    obs, _ = env.reset(seed=seed)
+    seated_s = math.nan
+    while True:
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        if math.isnan(seated_s) and task.inserted(info["insert_depth_m"], info["lateral_offset_m"]):
+            seated_s = float(info["time_s"])
+        if terminated or truncated:
+            break
+    card = info["scorecard"]
+    env.close()
+    return {
+        "success": float(card["success"]),
+        "time": seated_s,
+        "rms": float(card["force_err_rms_n"]),
+        "max": float(card["force_err_max_n"]),
+    }
+
+
+def _job(args: tuple[int, str, int, Any, str]) -> tuple[int, dict[str, float]]:
+    k, env_id, seed, policy, level = args
+    return k, episode(env_id, seed, policy, level)
+
+
+def evaluate(policies: Sequence[Any], env_id: str, seeds: Sequence[int], level: str, workers: int) -> list[dict]:
+    """Per policy: the inserted fraction, the mean time to insert over the inserted episodes, e3 RMS and max."""
+    jobs = [(k, env_id, s, p, level) for k, p in enumerate(policies) for s in seeds]
+    rows: dict[int, list[dict[str, float]]] = {k: [] for k in range(len(policies))}
+    if workers <= 1:
+        for job in jobs:
+            k, row = _job(job)
+            rows[k].append(row)
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            for k, row in pool.map(_job, jobs):
+                rows[k].append(row)
+    out = []
+    for k in range(len(policies)):
+        r = rows[k]
+        times = [x["time"] for x in r if x["success"]]
+        out.append(
+            {
+                "success": float(np.mean([x["success"] for x in r])),
+                "time": float(np.mean(times)) if times else math.nan,
+                "rms": float(np.mean([x["rms"] for x in r])),
+                "max": float(np.mean([x["max"] for x in r])),
+            }
+        )
+    return out
+
+
+def cells(m: dict[str, float]) -> str:
+    """A table row's cells: inserted fraction, time to insert [s], e3 RMS / max [N]."""
+    return f"{m['success']:.2f} | {m['time']:.1f} | {m['rms']:.2f} / {m['max']:.2f}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    from fpgym.registration import levels_of
+
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
+    args = parser.parse_args(argv)
+    grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)
+    results = evaluate([candidate(*g) for g in grid], IRB140_ID, seeds, "train", args.workers)
+    print(f"jam supervisor on {IRB140_ID}, train level, {len(seeds)} tuning seeds")
+    print("| tilt step [deg] | wedging moment [N·m] | inserted | time to insert [s] | e3 RMS / max [N] |")
+    print("|---|---|---|---|---|")
+    for g, r in zip(grid, results):
+        print(f"| {g[0]:g} | {g[1]:g} | {cells(r)} |")
+    k = min(range(len(grid)), key=lambda i: (-results[i]["success"], results[i]["time"], i))
+    best = grid[k]
+    print("best:", {"tilt_step_deg": best[0], "moment_nm": best[1]})
+    levels = ("train",) if args.quick else levels_of(IRB140_ID)
+    print(f"\nvalidation on every level ({len(seeds)} tuning seeds per cell)")
+    print("| id | level | policy | inserted | time to insert [s] | e3 RMS / max [N] |")
+    print("|---|---|---|---|---|---|")
+    for env_id, names in ((IRB140_ID, ("jam-aware", "expert", "privileged")), (PUMA_ID, ("expert", "expert-wrist"))):
+        for level in levels:
+            policies: list[Any] = [candidate(*best) if n == "jam-aware" else n for n in names]
+            for name, r in zip(names, evaluate(policies, env_id, seeds, level, args.workers)):
+                label = f"jam-aware ({best[0]:g} deg, {best[1]:g} N·m)" if name == "jam-aware" else name
+                print(f"| {env_id.split('/')[-1]} | {level} | {label} | {cells(r)} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
