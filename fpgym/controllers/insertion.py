@@ -14,9 +14,12 @@ the measured axial force and the measured moment about the tool's lateral axes. 
   IRB140 expert stops commanding once its task motion is over) nor wind its force integral up;
 * **detects a jam** (:class:`JamDetector`) — over the last :attr:`JamConfig.window_s` the depth advanced less than
   :attr:`JamConfig.stall_m`, the mean axial force is at least :attr:`JamConfig.force_fraction` of the desired one
-  and the mean lateral moment is at least :attr:`JamConfig.moment_nm` (the wedging signature);
-* **backs off** — for :attr:`JamConfig.backoff_s` the force set point is lowered to −:attr:`JamConfig.backoff_n`
-  (the force law lifts the peg off its two-point contact);
+  and steady (its standard deviation at most :attr:`JamConfig.steady_fraction` of it: a wedge is quasi-static, a
+  ringing force loop is no jam), and the mean lateral moment is at least :attr:`JamConfig.moment_nm` (the wedging
+  signature);
+* **backs off** — for :attr:`JamConfig.backoff_s`, or until the peg has risen :attr:`JamConfig.backoff_m`, the
+  force set point is lowered to −:attr:`JamConfig.backoff_n` (the force law lifts the peg off its two-point
+  contact);
 * **re-aligns** — a tilt search: each jam adds one tilt step of :attr:`JamConfig.tilt_step_rad` about the lateral
   axis the moment is about, in the direction that unloads it (the sign of the measured moment tells which way the
   hole is tilted), ramped in over :attr:`JamConfig.ramp_s`, the total bounded by :attr:`JamConfig.max_tilt_rad`
@@ -51,11 +54,14 @@ class JamConfig:
         window_s: the detection window [s].
         stall_m: the depth advance below which the peg counts as stalled over the window [m].
         force_fraction: the mean axial force must be at least this fraction of the desired one [-].
+        steady_fraction: the axial force's standard deviation over the window must be at most this fraction of the
+            desired force [-].
         moment_nm: the mean lateral moment magnitude at and above which a stall is a wedge [N·m].
         lag_m: the plan waits while it runs ahead of the peg by more than this [m].
         depth_margin_m: the peg counts as home within this of the target depth (no jam, no wait) [m].
         backoff_s: how long the force set point is lowered after a jam [s].
         backoff_n: the set point during the back-off: −this [N] (the peg is lifted off its contact).
+        backoff_m: the back-off ends once the peg has risen this far [m].
         ramp_s: the re-alignment step is ramped in over this [s].
         rearm_s: the detector waits this long after a re-alignment [s].
         tilt_step_rad: the tilt search's step [rad].
@@ -69,11 +75,13 @@ class JamConfig:
     window_s: float = 0.6  # 20 link periods: longer than the force law's settling after the impact (ours)
     stall_m: float = 0.5e-3  # < 1 mm/s: a tenth of the expert's mean insertion speed (35 mm in 4 s) (ours)
     force_fraction: float = 0.5  # (ours)
+    steady_fraction: float = 0.5  # (ours): wedged IRB140 pegs ≤ 0.1 N at 1 N; its ringing loop on stiff fixtures ≈ 2 N
     moment_nm: float = 0.03  # wedged IRB140 pegs: 0.06-0.2 N·m; clean ones below 0.01 (measured; tune_jam.py)
     lag_m: float = 3e-3  # (ours): twelve times the IRB140 hole's 0.25 mm clearance
     depth_margin_m: float = 1e-3  # the task's depth tolerance (fpgym.tasks.insert.InsertSpec.depth_tolerance_m)
     backoff_s: float = 0.5  # (ours)
-    backoff_n: float = 0.5  # (ours): at K_If 5 mm/(N·s) the peg rises ≈ 2 mm/s
+    backoff_n: float = 0.5  # (ours): at K_If 5 mm/(N·s) the peg rises ≈ 7 mm/s while in contact, 2.5 mm/s after
+    backoff_m: float = 2e-3  # (ours): well inside the 30 mm hole, never out of it
     ramp_s: float = 0.5  # (ours)
     rearm_s: float = 1.0  # (ours)
     tilt_step_rad: float = math.radians(1.0)  # the default; JAM_CONFIG's is tuned
@@ -131,7 +139,8 @@ class JamDetector:
             return False
         stalled = self._depth[-1] - self._depth[0] < c.stall_m
         pressed = float(np.mean(self._force)) >= c.force_fraction * force_d_n
-        return bool(stalled and pressed and np.linalg.norm(self.mean_moment_nm) >= c.moment_nm)
+        steady = float(np.std(self._force)) <= c.steady_fraction * force_d_n
+        return bool(stalled and pressed and steady and np.linalg.norm(self.mean_moment_nm) >= c.moment_nm)
 
     @property
     def mean_moment_nm(self) -> np.ndarray:
@@ -191,6 +200,7 @@ class JamSupervisor:
         self.jams = 0
         self.held_s = 0.0  # how long the wrapped plan has been held [s]
         self._t_mode = 0.0
+        self._jam_depth_m = 0.0  # the commanded depth at the last jam [m]
         self._armed_at = -math.inf
         self._tilt = np.zeros(2)  # the tilt kept so far [rad]
         self._tilt_from = np.zeros(2)
@@ -226,11 +236,12 @@ class JamSupervisor:
             jam = self.detector.update(depth_m, axial_force_n, moment_nm, force_d_n)
             if engaged and short and jam and t - self._armed_at >= c.rearm_s:
                 self._start_search(t)
+                self._jam_depth_m = depth_m
             else:
                 hold = engaged and short and lag_m > c.lag_m
                 return self._command(hold, 0.0)
         if self.mode == "backoff":
-            if t - self._t_mode >= c.backoff_s:
+            if t - self._t_mode >= c.backoff_s or depth_m <= self._jam_depth_m - c.backoff_m:
                 self.mode, self._t_mode = "realign", t
             return self._command(True, -force_d_n - c.backoff_n)
         frac = min(1.0, (t - self._t_mode + self.dt) / c.ramp_s)  # realign

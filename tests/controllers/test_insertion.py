@@ -32,6 +32,8 @@ def test_the_detector_fires_on_a_wedged_peg_and_not_on_a_clean_insertion() -> No
     assert not any(seated)
     unloaded = _feed(JamDetector(JAM_CONFIG, DT), np.full(n, 8e-3), 0.1, (0.0, -0.1))
     assert not any(unloaded)  # the axial force is not at its target: the peg is not pushed
+    ringing = JamDetector(JAM_CONFIG, DT)  # the force loop rings on a stiff fixture: ±2 N about the target
+    assert not any(ringing.update(8e-3, 1.0 + 2.0 * (-1) ** k, np.array([0.0, -0.1]), 1.0) for k in range(n))
 
 
 def test_the_spiral_grows_by_its_pitch_per_turn_and_stays_bounded() -> None:
@@ -63,6 +65,16 @@ def test_the_supervisor_is_idle_without_a_jam_then_backs_off_and_tilts_against_t
     assert steps == int(steps) and steps == sup.jams  # one step per jam, once ramped in
     other = JamSupervisor(JAM_CONFIG, DT, 0.03)
     assert np.array([c.tilt_rad for c in _run(other, 200, 8e-3, (0.1, 0.0))])[-1, 0] < 0  # about x, against it
+
+
+def test_the_back_off_ends_once_the_peg_has_risen_its_distance() -> None:
+    sup = JamSupervisor(JAM_CONFIG, DT, 0.03)
+    _run(sup, 21, 8e-3, (0.0, -0.1))  # the window fills: a jam at 8 mm
+    assert sup.mode == "backoff"
+    sup.step(21 * DT, 8e-3 - 0.5 * JAM_CONFIG.backoff_m, 0.0, np.zeros(2), 1.0, 0.0, True)
+    assert sup.mode == "backoff"  # risen half of it, well within backoff_s
+    sup.step(22 * DT, 8e-3 - JAM_CONFIG.backoff_m, 0.0, np.zeros(2), 1.0, 0.0, True)
+    assert sup.mode == "realign"
 
 
 def test_the_tilt_search_is_bounded_and_a_seated_peg_is_left_alone() -> None:
