@@ -10,7 +10,7 @@ The script then prints, on every level of ``fpgym/Irb140Insert-v1``, the winner 
 (``expert``) and the privileged reference, and on every level of ``fpgym/PumaInsert-v1`` the paper's law
 (``expert``, ``expert-wrist``): inserted fraction, mean time to insert (over the inserted episodes), e3 RMS / max.
 
-    python baselines/tune_jam.py               # ≈ 4 min on one core: the grid, the winner, every level
+    python baselines/tune_jam.py               # ≈ 5 min on one core: the grid, the winner, every level
     python baselines/tune_jam.py --quick       # 2 candidates, 2 seeds, train only: a smoke test
 """
 

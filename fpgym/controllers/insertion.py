@@ -284,8 +284,8 @@ class JamSupervisor:
 
 JAM_CONFIG = JamConfig(tilt_step_rad=math.radians(2.0))
 """The IRB140 supervisor's settings: the tilt step of 2° tuned by ``baselines/tune_jam.py`` on the ``-v1`` ``train``
-tuning seeds (of 0.5°, 1°, 2° at 0.03 N·m and 1° at 0.06 N·m every one inserted all six; 2° the fastest, 10.9 s
-against 12.9 s at 1°), the rest the defaults of :class:`JamConfig` (docs/deburr_insert.md, "Jam-aware
+tuning seeds (of 0.5°, 1°, 2° at 0.03 N·m and 1° at 0.06 N·m every one inserted all six; 2° the fastest, 10.0 s
+against 12.4 s at 1°), the rest the defaults of :class:`JamConfig` (docs/deburr_insert.md, "Jam-aware
 insertion")."""
 
 __all__ = ["IDLE", "JAM_CONFIG", "SEARCHES", "JamCommand", "JamConfig", "JamDetector", "JamSupervisor", "spiral_point"]

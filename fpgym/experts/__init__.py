@@ -4,6 +4,8 @@ on its robot's interface, and the baselines that are no paper's (docs/glossary.m
 * :mod:`fpgym.experts.torque_split` — the PUMA's expert (:class:`TorqueSplitPolicy`, Filaretov & Zuev 2013);
 * :mod:`fpgym.experts.position_force` — the IRB140's expert (:class:`PositionForcePolicy`, the thesis) and its
   stiffness estimate;
+* :mod:`fpgym.experts.insertion` — the IRB140 expert under a jam supervisor
+  (:class:`~fpgym.experts.insertion.JamAwarePolicy`, the ``jam-aware`` policy; :mod:`fpgym.controllers.insertion`);
 * :mod:`fpgym.experts.baselines` — the PUMA's impedance controller (``"pd"``) and the zero action;
 * :mod:`fpgym.experts.factory` — :func:`make_expert`, an env's expert by its robot interface.
 

@@ -107,5 +107,13 @@ class JamAwarePolicy(Correctable):
         self.action = expert(obs, c if c.any() else None)
         return self.action
 
+    SIGNALS = PositionForcePolicy.SIGNALS
+    """The internal signals :meth:`signals` returns: the wrapped expert's."""
+
+    def signals(self) -> np.ndarray:
+        """The wrapped expert's signals (:meth:`PositionForcePolicy.signals
+        <fpgym.experts.position_force.PositionForcePolicy.signals>`), for a residual policy over this one."""
+        return self.expert.signals()
+
 
 __all__ = ["JamAwarePolicy"]

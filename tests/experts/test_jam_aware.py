@@ -24,6 +24,9 @@ def test_the_name_and_the_options_reach_the_supervisor() -> None:
     spiral = fpgym.make_expert(env, jam_aware=True, jam=JamConfig(search="spiral", tilt_step_rad=0.01))
     assert spiral.supervisor.config.search == "spiral" and spiral.supervisor.config.tilt_step_rad == 0.01
     assert not isinstance(fpgym.make_expert(env), JamAwarePolicy)
+    named.env.reset(seed=0)
+    named(np.zeros(env.observation_space.shape, dtype=np.float32))
+    assert np.array_equal(named.signals(), named.expert.signals()) and len(named.signals()) == 22
     env.close()
     with pytest.raises(ValueError, match="for the insertion task"):
         fpgym.make_expert(gym.make("fpgym/Irb140Polish-v1"), jam_aware=True)
