@@ -11,6 +11,7 @@ The script then prints, on every level of ``fpgym/Irb140Insert-v1``, the winner 
 (``expert``, ``expert-wrist``): inserted fraction, mean time to insert (over the inserted episodes), e3 RMS / max.
 
     python baselines/tune_jam.py               # ≈ 5 min on one core: the grid, the winner, every level
+    python baselines/tune_jam.py --fresh 20    # the validation on 20 fresh seeds (FRESH_SEED...) instead: ≈ 15 min
     python baselines/tune_jam.py --quick       # 2 candidates, 2 seeds, train only: a smoke test
 """
 
@@ -29,6 +30,9 @@ import numpy as np
 from fpgym.eval.tuning import TUNE_SEEDS
 
 IRB140_ID, PUMA_ID = "fpgym/Irb140Insert-v1", "fpgym/PumaInsert-v1"
+FRESH_SEED = 60_000
+"""``--fresh N`` validates on the seeds ``FRESH_SEED`` … ``FRESH_SEED + N − 1``: none of the protocol's evaluation
+(20000–) or validation (30000–) seeds, nor the tuning seeds (50000–50005), nor a training env's (≥ 10⁶)."""
 GRID: tuple[tuple[float, float], ...] = ((1.0, 0.03), (2.0, 0.03), (1.0, 0.06), (0.5, 0.03))
 """The searched (tilt step [deg], wedging moment [N·m]): the first is the default the supervisor was built with."""
 
@@ -119,8 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
+    parser.add_argument("--fresh", type=int, default=0, help="validate on this many fresh seeds (FRESH_SEED ...)")
     args = parser.parse_args(argv)
     grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)
+    checks = tuple(range(FRESH_SEED, FRESH_SEED + args.fresh)) if args.fresh > 0 else seeds
     results = evaluate([candidate(*g) for g in grid], IRB140_ID, seeds, "train", args.workers)
     print(f"jam supervisor on {IRB140_ID}, train level, {len(seeds)} tuning seeds")
     print("| tilt step [deg] | wedging moment [N·m] | inserted | time to insert [s] | e3 RMS / max [N] |")
@@ -131,13 +137,14 @@ def main(argv: list[str] | None = None) -> int:
     best = grid[k]
     print("best:", {"tilt_step_deg": best[0], "moment_nm": best[1]})
     levels = ("train",) if args.quick else levels_of(IRB140_ID)
-    print(f"\nvalidation on every level ({len(seeds)} tuning seeds per cell)")
+    which = f"{len(checks)} fresh seeds from {FRESH_SEED}" if args.fresh > 0 else f"{len(checks)} tuning seeds"
+    print(f"\nvalidation on every level ({which} per cell)")
     print("| id | level | policy | inserted | time to insert [s] | e3 RMS / max [N] |")
     print("|---|---|---|---|---|---|")
     for env_id, names in ((IRB140_ID, ("jam-aware", "expert", "privileged")), (PUMA_ID, ("expert", "expert-wrist"))):
         for level in levels:
             policies: list[Any] = [candidate(*best) if n == "jam-aware" else n for n in names]
-            for name, r in zip(names, evaluate(policies, env_id, seeds, level, args.workers)):
+            for name, r in zip(names, evaluate(policies, env_id, checks, level, args.workers)):
                 label = f"jam-aware ({best[0]:g} deg, {best[1]:g} N·m)" if name == "jam-aware" else name
                 print(f"| {env_id.split('/')[-1]} | {level} | {label} | {cells(r)} |", flush=True)
     return 0

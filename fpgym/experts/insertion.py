@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from fpgym.controllers.insertion import JAM_CONFIG, JamConfig, JamSupervisor
+from fpgym.controllers.position_force import ContactState
 from fpgym.experts.common import env_with
 from fpgym.experts.position_force import PositionForcePolicy
 from fpgym.interfaces.irb140 import IRB140_OBS_LAYOUT
@@ -26,7 +27,7 @@ from fpgym.residual.space import INSERT_SPACE, IRB140_ACTION_SPACE
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 _DIMS = {name: i for i, name in enumerate(INSERT_SPACE.dims)}
 _LAG = 12  # the force-law displacement along the tool axis in the expert's signals (PositionForcePolicy.SIGNALS)
-_TASK = 2  # the one-hot slot of its contact machine's TASK state
+_TASK = int(ContactState.TASK)  # the one-hot slot of its contact machine's TASK state there
 
 
 class JamAwarePolicy(Correctable):
@@ -62,7 +63,6 @@ class JamAwarePolicy(Correctable):
         self._down = np.array([0.0, 0.0, -1.0])  # the planned axis, into the hole
         self._force_d = float(spec.force_n)
         self._model, self._data, self._tcp = self.expert.model, self.expert.model.createData(), self.expert.tcp
-        self._obs = np.zeros(IRB140_OBS_LAYOUT["time"].stop, dtype=np.float32)
         self._correction = np.zeros(len(INSERT_SPACE.dims))
 
     @property
@@ -96,8 +96,7 @@ class JamAwarePolicy(Correctable):
             self.action = expert(obs)
             return self.action
         if sup.held_s > 0.0:
-            seen = self._obs
-            seen[:] = obs
+            seen = obs.copy()
             seen[_TIME] = obs[_TIME] - sup.held_s  # the expert's clock: its plan waits while held
             obs = seen
         c = self._correction

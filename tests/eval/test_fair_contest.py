@@ -290,12 +290,17 @@ def test_the_plain_loop_tuning_script_prints_its_gain_and_the_validation(capsys:
     assert "best: {'force_ki':" in out and "| train | wrist-integral (ki " in out and "| train | expert-wrist |" in out
 
 
-@pytest.mark.slow  # 18 whole insertion episodes
+@pytest.mark.slow  # 9 whole insertion episodes
 def test_the_jam_tuning_script_prints_its_settings_and_the_validation(capsys: pytest.CaptureFixture) -> None:
-    """``baselines/tune_jam.py --quick``: the grid's table, the winner, and the validation rows of the winner beside
-    the thesis' law and the privileged reference on the IRB140, and the paper's law on the PUMA."""
+    """``baselines/tune_jam.py --quick --fresh 1``: the grid's table, the winner, and the validation rows (on one
+    fresh seed) of the winner beside the thesis' law and the privileged reference on the IRB140, and the paper's law
+    on the PUMA."""
     module = load_script("baselines/tune_jam.py")
-    assert module.main(["--quick", "--workers", "1"]) == 0
+    assert module.main(["--quick", "--fresh", "1", "--workers", "1"]) == 0
     out = capsys.readouterr().out
-    assert "best: {'tilt_step_deg':" in out and "| Irb140Insert-v1 | train | jam-aware (" in out
+    assert (
+        "best: {'tilt_step_deg':" in out
+        and "(1 fresh seeds from 60000 per cell)" in out
+        and "| Irb140Insert-v1 | train | jam-aware (" in out
+    )
     assert "| Irb140Insert-v1 | train | expert |" in out and "| PumaInsert-v1 | train | expert-wrist |" in out
