@@ -1,11 +1,13 @@
 """Tune the jam supervisor of the IRB140 insertion (``jam-aware``) on the ``-v1`` ``train`` level, then validate it
 on every level of both insertion ids beside the paper's law.
 
-The supervisor (:mod:`fpgym.controllers.insertion`) has two numbers that decide what it does on a wedged peg: the
-tilt search's step (how far each re-alignment rotates the peg) and the lateral moment at and above which a stalled
-peg counts as wedged. They are searched on :data:`GRID` on ``fpgym/Irb140Insert-v1`` (``train``, the tuning seeds
-50000–50005: neither the protocol's evaluation nor its validation seeds); a candidate's score is its inserted
-fraction, ties broken by the mean time to insert. The winner is :data:`fpgym.controllers.insertion.JAM_CONFIG`'s.
+The supervisor (:mod:`fpgym.controllers.insertion`) has three numbers that decide what it does on a wedged peg: the
+tilt search's step (how far each re-alignment rotates the peg), the lateral moment at and above which a stalled peg
+counts as wedged, and the back-off's set point (−0.5 N lifts the peg, 0 N only unloads it). They are searched on
+:data:`GRID` on ``fpgym/Irb140Insert-v1`` (``train``, the tuning seeds 50000–50005: neither the protocol's
+evaluation nor its validation seeds). A candidate's score is its inserted fraction first; among the candidates
+that insert as often as the best, the lowest ½·(time to insert / the first's + e3 RMS / the first's). The winner is
+:data:`fpgym.controllers.insertion.JAM_CONFIG`'s.
 The script then prints, on every level of ``fpgym/Irb140Insert-v1``, the winner beside the thesis' law
 (``expert``) and the privileged reference, and on every level of ``fpgym/PumaInsert-v1`` the paper's law
 (``expert``, ``expert-wrist``): inserted fraction, mean time to insert (over the inserted episodes), e3 RMS / max.
@@ -18,7 +20,6 @@ The script then prints, on every level of ``fpgym/Irb140Insert-v1``, the winner 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 from collections.abc import Sequence
@@ -33,16 +34,31 @@ IRB140_ID, PUMA_ID = "fpgym/Irb140Insert-v1", "fpgym/PumaInsert-v1"
 FRESH_SEED = 60_000
 """``--fresh N`` validates on the seeds ``FRESH_SEED`` … ``FRESH_SEED + N − 1``: none of the protocol's evaluation
 (20000–) or validation (30000–) seeds, nor the tuning seeds (50000–50005), nor a training env's (≥ 10⁶)."""
-GRID: tuple[tuple[float, float], ...] = ((1.0, 0.03), (2.0, 0.03), (1.0, 0.06), (0.5, 0.03))
-"""The searched (tilt step [deg], wedging moment [N·m]): the first is the default the supervisor was built with."""
+GRID: tuple[tuple[float, float, float], ...] = (
+    (1.0, 0.03, 0.5),
+    (2.0, 0.03, 0.5),
+    (1.0, 0.06, 0.5),
+    (0.5, 0.03, 0.5),
+    (1.0, 0.03, 0.0),
+    (2.0, 0.03, 0.0),
+    (2.0, 0.06, 0.0),
+)
+"""The searched (tilt step [deg], wedging moment [N·m], back-off set point −[N]): the first is the default
+:class:`~fpgym.controllers.insertion.JamConfig` the supervisor was built with."""
 
 
-def candidate(tilt_step_deg: float, moment_nm: float) -> dict[str, Any]:
-    """``make_expert``'s options of the jam-aware policy at these settings."""
-    from fpgym.controllers.insertion import JAM_CONFIG
+def candidate(tilt_step_deg: float, moment_nm: float, backoff_n: float) -> dict[str, Any]:
+    """``make_expert``'s options of the jam-aware policy at these settings (the others :class:`JamConfig`'s
+    defaults)."""
+    from fpgym.controllers.insertion import JamConfig
 
-    jam = dataclasses.replace(JAM_CONFIG, tilt_step_rad=math.radians(tilt_step_deg), moment_nm=moment_nm)
+    jam = JamConfig(tilt_step_rad=math.radians(tilt_step_deg), moment_nm=moment_nm, backoff_n=backoff_n)
     return {"jam_aware": True, "jam": jam}
+
+
+def score(result: dict[str, float], reference: dict[str, float]) -> float:
+    """½·(time to insert / the reference's + e3 RMS / the reference's) (module docstring)."""
+    return 0.5 * (result["time"] / reference["time"] + result["rms"] / reference["rms"])
 
 
 def episode(env_id: str, seed: int, policy: str | dict[str, Any], level: str) -> dict[str, float]:
@@ -129,13 +145,17 @@ def main(argv: list[str] | None = None) -> int:
     checks = tuple(range(FRESH_SEED, FRESH_SEED + args.fresh)) if args.fresh > 0 else seeds
     results = evaluate([candidate(*g) for g in grid], IRB140_ID, seeds, "train", args.workers)
     print(f"jam supervisor on {IRB140_ID}, train level, {len(seeds)} tuning seeds")
-    print("| tilt step [deg] | wedging moment [N·m] | inserted | time to insert [s] | e3 RMS / max [N] |")
-    print("|---|---|---|---|---|")
+    print(
+        "| tilt step [deg] | wedging moment [N·m] | back-off [N] | inserted | time to insert [s] | e3 RMS / max [N] "
+        "| score |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for g, r in zip(grid, results):
-        print(f"| {g[0]:g} | {g[1]:g} | {cells(r)} |")
-    k = min(range(len(grid)), key=lambda i: (-results[i]["success"], results[i]["time"], i))
+        print(f"| {g[0]:g} | {g[1]:g} | {0.0 - g[2]:g} | {cells(r)} | {score(r, results[0]):.3f} |")
+    top = max(r["success"] for r in results)
+    k = min((i for i in range(len(grid)) if results[i]["success"] == top), key=lambda i: score(results[i], results[0]))
     best = grid[k]
-    print("best:", {"tilt_step_deg": best[0], "moment_nm": best[1]})
+    print("best:", {"tilt_step_deg": best[0], "moment_nm": best[1], "backoff_n": best[2]})
     levels = ("train",) if args.quick else levels_of(IRB140_ID)
     which = f"{len(checks)} fresh seeds from {FRESH_SEED}" if args.fresh > 0 else f"{len(checks)} tuning seeds"
     print(f"\nvalidation on every level ({which} per cell)")
@@ -145,7 +165,11 @@ def main(argv: list[str] | None = None) -> int:
         for level in levels:
             policies: list[Any] = [candidate(*best) if n == "jam-aware" else n for n in names]
             for name, r in zip(names, evaluate(policies, env_id, checks, level, args.workers)):
-                label = f"jam-aware ({best[0]:g} deg, {best[1]:g} N·m)" if name == "jam-aware" else name
+                label = (
+                    f"jam-aware ({best[0]:g} deg, {best[1]:g} N·m, {0.0 - best[2]:g} N)"
+                    if name == "jam-aware"
+                    else name
+                )
                 print(f"| {env_id.split('/')[-1]} | {level} | {label} | {cells(r)} |", flush=True)
     return 0
 

@@ -18,8 +18,8 @@ the measured axial force and the measured moment about the tool's lateral axes. 
   ringing force loop is no jam), and the mean lateral moment is at least :attr:`JamConfig.moment_nm` (the wedging
   signature);
 * **backs off** — for :attr:`JamConfig.backoff_s`, or until the peg has risen :attr:`JamConfig.backoff_m`, the
-  force set point is lowered to −:attr:`JamConfig.backoff_n` (the force law lifts the peg off its two-point
-  contact);
+  force set point is lowered to −:attr:`JamConfig.backoff_n` (at 0 the force law unloads the two-point contact, below
+  0 it lifts the peg off it);
 * **re-aligns** — a tilt search: each jam adds one tilt step of :attr:`JamConfig.tilt_step_rad` about the lateral
   axis the moment is about, in the direction that unloads it (the sign of the measured moment tells which way the
   hole is tilted), ramped in over :attr:`JamConfig.ramp_s`, the total bounded by :attr:`JamConfig.max_tilt_rad`
@@ -80,7 +80,7 @@ class JamConfig:
     lag_m: float = 3e-3  # (ours): twelve times the IRB140 hole's 0.25 mm clearance
     depth_margin_m: float = 1e-3  # the task's depth tolerance (fpgym.tasks.insert.InsertSpec.depth_tolerance_m)
     backoff_s: float = 0.5  # (ours)
-    backoff_n: float = 0.5  # (ours): at K_If 5 mm/(N·s) the peg rises ≈ 7 mm/s while in contact, 2.5 mm/s after
+    backoff_n: float = 0.5  # the default; JAM_CONFIG's (0: unload only) is tuned
     backoff_m: float = 2e-3  # (ours): well inside the 30 mm hole, never out of it
     ramp_s: float = 0.5  # (ours)
     rearm_s: float = 1.0  # (ours)
@@ -282,10 +282,10 @@ class JamSupervisor:
         )
 
 
-JAM_CONFIG = JamConfig(tilt_step_rad=math.radians(2.0))
-"""The IRB140 supervisor's settings: the tilt step of 2° tuned by ``baselines/tune_jam.py`` on the ``-v1`` ``train``
-tuning seeds (of 0.5°, 1°, 2° at 0.03 N·m and 1° at 0.06 N·m every one inserted all six; 2° the fastest, 10.0 s
-against 12.4 s at 1°), the rest the defaults of :class:`JamConfig` (docs/deburr_insert.md, "Jam-aware
-insertion")."""
+JAM_CONFIG = JamConfig(tilt_step_rad=math.radians(2.0), backoff_n=0.0)
+"""The IRB140 supervisor's settings: the tilt step of 2° and the back-off to a set point of 0 N (unload, do not lift)
+tuned by ``baselines/tune_jam.py`` on the ``-v1`` ``train`` tuning seeds (all seven candidates inserted all six; this
+one the fastest, 9.9 s against 12.4 s for the defaults, and its e3 max 1.8 N against 2.8 N with the −0.5 N
+back-off), the rest the defaults of :class:`JamConfig` (docs/deburr_insert.md, "Jam-aware insertion")."""
 
 __all__ = ["IDLE", "JAM_CONFIG", "SEARCHES", "JamCommand", "JamConfig", "JamDetector", "JamSupervisor", "spiral_point"]
