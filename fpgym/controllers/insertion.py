@@ -235,8 +235,7 @@ class JamSupervisor:
         if self.mode == "run":
             jam = self.detector.update(depth_m, axial_force_n, moment_nm, force_d_n)
             if engaged and short and jam and t - self._armed_at >= c.rearm_s:
-                self._start_search(t)
-                self._jam_depth_m = depth_m
+                self._start_search(t, depth_m)
             else:
                 hold = engaged and short and lag_m > c.lag_m
                 return self._command(hold, 0.0)
@@ -252,11 +251,11 @@ class JamSupervisor:
             self.detector.reset()
         return self._command(True, -force_d_n - c.backoff_n)
 
-    def _start_search(self, t: float) -> None:
-        """A jam: the next search point, then back off."""
+    def _start_search(self, t: float, depth_m: float) -> None:
+        """A jam at time t [s] and commanded depth [m]: the next search point, then back off."""
         c = self.config
         self.jams += 1
-        self.mode, self._t_mode = "backoff", t
+        self.mode, self._t_mode, self._jam_depth_m = "backoff", t, depth_m
         self._tilt_from, self._lateral_from = self._tilt.copy(), self._lateral.copy()
         self._tilt_to, self._lateral_to = self._tilt.copy(), self._lateral.copy()
         if c.search == "tilt":
