@@ -86,6 +86,8 @@ def test_named_classical_policies_apply_where_they_can() -> None:
     assert supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
     assert not supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert not supports("expert-scheduled", "fpgym/PumaPolish-v0")
+    assert supports("jam-aware", "fpgym/Irb140Insert-v1")  # the jam supervisor: the IRB140's insertion only
+    assert not supports("jam-aware", "fpgym/Irb140Deburr-v1") and not supports("jam-aware", "fpgym/PumaInsert-v1")
     assert all(supports("privileged", i) for i in fpgym.registered_ids())
     row, _ = rollout("fpgym/PumaInsert-v0", "expert-wrist", 0)  # the evaluation builds its env with the sensor
     assert row["policy"] == "expert-wrist" and np.isfinite(row["force_err_rms_n"])
@@ -298,3 +300,19 @@ def test_the_plain_loop_tuning_script_prints_its_gain_and_the_validation(capsys:
     assert module.main(["--quick", "--workers", "2"]) == 0
     out = capsys.readouterr().out
     assert "best: {'force_ki':" in out and "| train | wrist-integral (ki " in out and "| train | expert-wrist |" in out
+
+
+@pytest.mark.slow  # 9 whole insertion episodes
+def test_the_jam_tuning_script_prints_its_settings_and_the_validation(capsys: pytest.CaptureFixture) -> None:
+    """``baselines/tune_jam.py --quick --fresh 1``: the grid's table, the winner, and the validation rows (on one
+    fresh seed) of the winner beside the thesis' law and the privileged reference on the IRB140, and the paper's law
+    on the PUMA."""
+    module = load_script("baselines/tune_jam.py")
+    assert module.main(["--quick", "--fresh", "1", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert (
+        "best: {'tilt_step_deg':" in out
+        and "(1 fresh seeds from 60000 per cell)" in out
+        and "| Irb140Insert-v1 | train | jam-aware (" in out
+    )
+    assert "| Irb140Insert-v1 | train | expert |" in out and "| PumaInsert-v1 | train | expert-wrist |" in out
