@@ -250,3 +250,103 @@ class ContactFSM:
     def task_started(self) -> bool:
         """TASK entered at least t2 ago (as of the last update): the task trajectory may run."""
         return self.state is ContactState.TASK and self.history[-1][0] + self.t2 <= self._last_t
+
+
+def jury_bound_n_per_m(kp_mm_per_n: float, ki_mm_per_ns: float, dt: float) -> float:
+    """The stiffness below which the PI force law (21)–(22) on one axis is stable with the link's one-period delay
+    [N/m] (``docs/position_force.md``, "Adaptive stiffness").
+
+    The contact as a spring k behind one link period, ``f_{k+1} = k·u_k``, and ``u_k = K_P Δf_k + K_I T Σ Δf``
+    close to ``z² + (a + b − 1) z − a = 0`` with ``a = k K_P``, ``b = k K_I T``; Jury's test holds it inside the
+    unit circle iff ``a < 1`` and ``2a + b < 2``, i.e. ``k < 2 / (2 K_P + K_I T)`` (and ``k < 1 / K_P``; the first
+    is the tighter for ``K_I T < ...`` any positive K_I). The thesis' axial gains (27), 1 mm/N and 5 mm/(N·s) at
+    33 Hz: ≈ 930 N/m.
+
+    Args:
+        kp_mm_per_n: K_P [mm/N] (≥ 0).
+        ki_mm_per_ns: K_I [mm/(N·s)] (≥ 0).
+        dt: link period T [s].
+    """
+    loop = MM * (2.0 * kp_mm_per_n + ki_mm_per_ns * dt)  # [m/N]
+    return 2.0 / loop if loop > 0 else float("inf")
+
+
+@dataclass
+class RlsStiffness:
+    """Recursive least squares of the contact's stiffness from the force loop's own signals, with exponential
+    forgetting (``docs/position_force.md``, "Adaptive stiffness"; Åström & Wittenmark, *Adaptive Control*, 2nd ed.
+    1995, §2.2).
+
+    Model: the measured axial force against the axial position commanded one period earlier (the link's delay),
+    ``f_k = k·(x_{k−1} − x_ref) + b`` with the unknown contact point in the offset b. The pairs are strictly causal,
+    one sample each (no averaging window): the command at k−1 depends on the sensor's noise up to k−1, not on the
+    noise at k, so the closed loop does not bias the fit (an averaging window over both signals does: it pulls k̂
+    towards 0 on a stiff workpiece). A sample counts only in contact (``f > contact_n``) and the estimate is
+    projected on ``[k_min, k_max]`` (Ioannou & Sun, *Robust Adaptive Control*, 1996, §8.5: projection).
+
+    Attributes:
+        k_prior: the estimate before any data [N/m] (the cautious start: the stiffest workpiece designed for).
+        prior_mm: weight of the prior [mm of commanded travel] (the data rule after a few times that).
+        forgetting: λ in (0, 1] per sample (1: none).
+        contact_n: the least force a sample needs to count [N] (below it the tool may be off the surface).
+        k_min, k_max: the projection's bounds [N/m].
+    """
+
+    k_prior: float
+    prior_mm: float = 0.2
+    forgetting: float = 0.98
+    contact_n: float = 0.3
+    k_min: float = 10.0
+    k_max: float = 1e5
+    theta: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    p: np.ndarray = field(default_factory=lambda: np.eye(2))
+    x_ref: float | None = None
+    samples: int = 0
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """A new contact: the prior, no data."""
+        self.theta = np.array([float(self.k_prior), 0.0])  # k [N/m], offset b [N]
+        self.p = np.diag([1.0 / (self.prior_mm * MM) ** 2, 1e6])
+        self.x_ref, self.samples = None, 0
+
+    @property
+    def k_n_per_m(self) -> float:
+        """The estimate [N/m]."""
+        return float(self.theta[0])
+
+    def update(self, x_prev_m: float, force_n: float) -> None:
+        """One period: the axial position commanded the period before [m] and the measured axial force now [N]."""
+        if force_n <= self.contact_n:
+            return
+        if self.x_ref is None:
+            self.x_ref = float(x_prev_m)
+            self.theta[1] = float(force_n)  # the offset starts at the first force (k·0 + b)
+        phi = np.array([x_prev_m - self.x_ref, 1.0])
+        p, lam = self.p, self.forgetting
+        gain = p @ phi / (lam + phi @ p @ phi)
+        self.theta = self.theta + gain * (force_n - phi @ self.theta)
+        self.p = (p - np.outer(gain, phi @ p)) / lam
+        self.theta[0] = min(max(self.theta[0], self.k_min), self.k_max)  # projection
+        self.samples += 1
+
+
+def adaptive_gain_scales(
+    k_hat_n_per_m: float, kp_mm_per_n: float, ki_mm_per_ns: float, dt: float, a_max: float, b_max: float
+) -> tuple[float, float]:
+    """The factors on the axial K_P and K_I for an estimated stiffness: each loop gain held at its ceiling,
+    ``a = k̂·K_P·s_P ≤ a_max`` and ``b = k̂·K_I·T·s_I ≤ b_max``, and the thesis' gains where they are below it
+    (``docs/position_force.md``, "Adaptive stiffness"). With ``2·a_max + b_max < 2`` the loop stays inside Jury's
+    bound (:func:`jury_bound_n_per_m`) at any k̂.
+
+    Args:
+        k_hat_n_per_m: the estimated stiffness [N/m] (> 0).
+        kp_mm_per_n, ki_mm_per_ns: the unscaled K_P [mm/N] and K_I [mm/(N·s)].
+        dt: link period T [s].
+        a_max, b_max: the ceilings of the proportional and integral loop gains [-] (> 0).
+    """
+    k = max(k_hat_n_per_m, 1e-9)
+    a, b = k * MM * kp_mm_per_n, k * MM * ki_mm_per_ns * dt  # the unscaled loop gains [-]
+    return (min(1.0, a_max / a) if a > 0 else 1.0), (min(1.0, b_max / b) if b > 0 else 1.0)

@@ -17,6 +17,9 @@ from fpgym.controllers.position_force import (
     ContactState,
     ForceLaw,
     MomentLaw,
+    RlsStiffness,
+    adaptive_gain_scales,
+    jury_bound_n_per_m,
     quat_from_matrix,
     quat_to_matrix,
 )
@@ -31,10 +34,19 @@ from fpgym.residual.space import (
 )
 from fpgym.robots.kinematics import IKError, solve_ik
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.validation import positive
 
 GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
 """The workpiece stiffness the IRB140 force gains (27) are used with [N/m]: fpgym's compliant workpiece, well inside
 their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
+ADAPTIVE_KP_LOOP = 0.5
+"""The adaptive law's ceiling on the proportional loop gain k̂·K_P (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_KI_LOOP = 0.5
+"""The adaptive law's ceiling on the integral loop gain k̂·K_I·T (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_PRIOR_N_PER_M = 6000.0
+"""The adaptive law's cautious start [N/m]: the stiffest workpiece it is designed for (20× the nominal 300 N/m)."""
+ADAPTIVE_FORGETTING = 0.98
+"""The adaptive law's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
 
@@ -101,6 +113,11 @@ class PositionForcePolicy(Correctable):
         fsm: Any = None,
         privileged: bool = False,
         gain_schedule: bool = False,
+        adaptive_stiffness: bool = False,
+        adaptive_kp_loop: float = ADAPTIVE_KP_LOOP,
+        adaptive_ki_loop: float = ADAPTIVE_KI_LOOP,
+        adaptive_prior_n_per_m: float = ADAPTIVE_PRIOR_N_PER_M,
+        adaptive_forgetting: float = ADAPTIVE_FORGETTING,
     ) -> None:
         self.env = env_with(env, "link")
         desc = self.env.description
@@ -119,6 +136,24 @@ class PositionForcePolicy(Correctable):
                 f"task {desc.task!r}, privileged={self.privileged})"
             )
         self.stiffness = StiffnessEstimator(float(robot.extra["stiffness_n_per_m"])) if self.gain_schedule else None
+        self.adaptive_stiffness = bool(adaptive_stiffness)
+        if self.adaptive_stiffness and (self.insert or self.privileged or self.gain_schedule):
+            raise ValueError(
+                "adaptive_stiffness applies to the surface tasks, not with privileged or gain_schedule (got "
+                f"task {desc.task!r}, privileged={self.privileged}, gain_schedule={self.gain_schedule})"
+            )
+        self.adaptive_loop = (positive("adaptive_kp_loop", adaptive_kp_loop), positive("adaptive_ki_loop", adaptive_ki_loop))
+        self.rls = (
+            RlsStiffness(positive("adaptive_prior_n_per_m", adaptive_prior_n_per_m), forgetting=adaptive_forgetting)
+            if self.adaptive_stiffness
+            else None
+        )
+        if self.rls is not None and not 0.0 < self.rls.forgetting <= 1.0:
+            raise ValueError(f"adaptive_forgetting must be in (0, 1], got {adaptive_forgetting!r}")
+        self.k_jury_n_per_m = jury_bound_n_per_m(self._gains[0][2], self._gains[1][2], dt)  # the thesis' axial
+        # gains' bound [N/m]
+        self.gain_scale = (1.0, 1.0)  # the adaptive law's factors on the axial K_P, K_I
+        self._dt = dt
         self._k_design = GAIN_DESIGN_STIFFNESS_N_PER_M
         self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
         self.fsm = fsm if fsm is not None else ContactFSM(h_d=spec.force_n)
@@ -185,6 +220,16 @@ class PositionForcePolicy(Correctable):
             self._friction_n = self._spec.friction * draws.get("friction_scale", 1.0) * self.force_d
             self._path_spec = self._spec.with_truth(draws)  # the task motion along the true surface
 
+    def _adapt(self) -> None:
+        """The axial gains for the current estimate (:func:`adaptive_gain_scales`), bumpless: the integral rescaled
+        so that K_I·∫Δf, the displacement it holds, does not jump when K_I changes."""
+        kp, ki = self._gains
+        s_p, s_i = adaptive_gain_scales(self.rls.k_n_per_m, kp[2], ki[2], self._dt, *self.adaptive_loop)
+        self.force_law.integral[2] *= self.gain_scale[1] / s_i
+        self.gain_scale = (s_p, s_i)
+        self.force_law.kp_mm_per_n = (kp[0], kp[1], kp[2] * s_p)
+        self.force_law.ki_mm_per_ns = (ki[0], ki[1], ki[2] * s_i)
+
     def _schedule(self, ratio: float) -> None:
         """The axial gains divided by ``ratio`` where it is above 1 (the nominal gains below)."""
         kp, ki = self._gains
@@ -206,6 +251,9 @@ class PositionForcePolicy(Correctable):
             self.stiffness.reset()
             self._schedule(1.0)
         self.force_law.reset()
+        if self.rls is not None:
+            self.rls.reset()
+            self._adapt()
         self.moment_law.reset(self.q_d)
         self.fsm.reset(0.0)
         self.p_prev = self.approach_from.copy()
@@ -277,6 +325,9 @@ class PositionForcePolicy(Correctable):
             axis = r_e[:, 2]  # the tool axis (world), along which the commanded position presses
             self.stiffness.update(float(axis @ self._commanded), float(f_e[2]))
             self._schedule(self.stiffness.k_n_per_m / self._k_design)
+        if self.rls is not None and state is not ContactState.APPROACH and self.t_task is None:  # held in contact
+            self.rls.update(float(r_e[:, 2] @ self._commanded), float(f_e[2]))  # the command sent a period ago
+            self._adapt()
         p_c = self.force_law(f_d, f_e, r_e, active=active, gain=gain)
         rot = self.rot_d
         if self.insert:
@@ -383,5 +434,18 @@ SEAT_OVERTRAVEL_M = 0.0005
 IRB140_VARIANTS = ("ours",)
 """The IRB140 expert's variants: the thesis' controller as fpgym runs it, only (``lq`` and ``paper`` are the PUMA
 torque split's)."""
-IRB140_OPTIONS = frozenset({"force_law", "moment_law", "fsm", "privileged", "gain_schedule"})
+IRB140_OPTIONS = frozenset(
+    {
+        "force_law",
+        "moment_law",
+        "fsm",
+        "privileged",
+        "gain_schedule",
+        "adaptive_stiffness",
+        "adaptive_kp_loop",
+        "adaptive_ki_loop",
+        "adaptive_prior_n_per_m",
+        "adaptive_forgetting",
+    }
+)
 """:class:`PositionForcePolicy`'s options."""
