@@ -42,7 +42,7 @@ DEFAULT_POLICIES: tuple[str, ...] = (
     "expert",
     "expert-wrist",
     "wrist-integral",
-    "expert-scheduled",
+    "adaptive-stiffness",
     "privileged",
     "privileged-wrist",
     "privileged-integral",

@@ -39,9 +39,9 @@ from fpgym.validation import positive
 GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
 """The workpiece stiffness the IRB140 force gains (27) are used with [N/m]: fpgym's compliant workpiece, well inside
 their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
-ADAPTIVE_KP_LOOP = 0.5
+ADAPTIVE_KP_LOOP = 0.15
 """The adaptive law's ceiling on the proportional loop gain k̂·K_P (tuned by baselines/tune_adaptive_stiffness.py)."""
-ADAPTIVE_KI_LOOP = 0.5
+ADAPTIVE_KI_LOOP = 1.0
 """The adaptive law's ceiling on the integral loop gain k̂·K_I·T (tuned by baselines/tune_adaptive_stiffness.py)."""
 ADAPTIVE_PRIOR_N_PER_M = 6000.0
 """The adaptive law's cautious start [N/m]: the stiffest workpiece it is designed for (20× the nominal 300 N/m)."""

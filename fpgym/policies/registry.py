@@ -149,7 +149,8 @@ REGISTRY: tuple[PolicySpec, ...] = (
     _classical(
         "wrist-integral", {"force_feedback": "wrist", **WRIST_INTEGRAL_LOOP}, "drives", env_kwargs=WRIST, classical=True
     ),
-    _classical("expert-scheduled", {"gain_schedule": True}, "link", modes=("surface",), classical=True),
+    _classical("adaptive-stiffness", {"adaptive_stiffness": True}, "link", modes=("surface",), classical=True),
+    _classical("expert-scheduled", {"gain_schedule": True}, "link", modes=("surface",)),
     _classical("privileged", {"privileged": True}, classical=True),
     _classical(
         "privileged-wrist", {"privileged": True, "force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True
@@ -173,8 +174,10 @@ REGISTRY: tuple[PolicySpec, ...] = (
 * ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` / ``expert-paper``
   — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the PUMA expert's force loop
   on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
-  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``expert-scheduled`` — the IRB140 expert
-  with gains scheduled on the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the
+  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``adaptive-stiffness`` — the IRB140 expert with its
+  axial gains adapted to the contact stiffness it estimates online (surface tasks; docs/position_force.md, "Adaptive
+  stiffness"); ``expert-scheduled`` — the earlier schedule on an estimated stiffness, a measured negative kept
+  callable by name (worse than the fixed-gain expert; not a classical baseline); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
   ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);
@@ -315,8 +318,8 @@ def applies(policy: str, interface: str, mode: str | None = None) -> bool:
 
 def supports(policy: str, env_id: str) -> bool:
     """Whether a policy applies to a registered env (:func:`applies` with the id's robot interface and task: the
-    ``pd`` baseline and the torque-split variants need the PUMA's voltage interface, ``expert-scheduled`` the
-    IRB140's surface tasks; a saved model is assumed to match the env it is evaluated on)."""
+    ``pd`` baseline and the torque-split variants need the PUMA's voltage interface, ``adaptive-stiffness`` and
+    ``expert-scheduled`` the IRB140's surface tasks; a saved model is assumed to match the env it is evaluated on)."""
     from fpgym.tasks import task_class
 
     spec = find(policy)

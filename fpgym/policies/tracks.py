@@ -15,8 +15,8 @@ puma-wrist         PUMA        the same and the wrist F/T sensor                
                                                                                      privileged-wrist,
                                                                                      privileged-integral,
                                                                                      privileged
-irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, expert-scheduled /
-                                                                                     privileged
+irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, adaptive-stiffness
+                                                                                     / privileged
 =================  ==========  ====================================================  =========================
 """
 
@@ -62,7 +62,7 @@ class Track:
         return self.references[0]
 
     def baselines_for(self, env_id: str) -> tuple[str, ...]:
-        """The track's baselines that apply to ``env_id`` (e.g. ``expert-scheduled`` only on the surface tasks)."""
+        """The track's baselines that apply to ``env_id`` (e.g. ``adaptive-stiffness`` only on the surface tasks)."""
         return tuple(name for name in self.baselines if supports(name, env_id))
 
 
@@ -86,7 +86,7 @@ TRACKS: tuple[Track, ...] = (
         "irb140",
         "link",
         "the commanded joint targets and the wrist force/torque sensor (the IRC5 link's)",
-        baselines=("expert", "expert-scheduled"),
+        baselines=("expert", "adaptive-stiffness"),
         references=("privileged",),
     ),
 )

@@ -19,12 +19,12 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
         "expert",
         "expert-wrist",
         "wrist-integral",
-        "expert-scheduled",
+        "adaptive-stiffness",
         "privileged",
         "privileged-wrist",
         "privileged-integral",
     )
-    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {"wrist-integral"}  # make_expert's
+    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {"wrist-integral", "adaptive-stiffness"}
     assert set(registry.EXPERTS) == loops
     assert "expert-ours" in registry.NAMES and "expert-ours" not in registry.CLI_NAMES
     for name in registry.CLASSICAL:
@@ -49,6 +49,9 @@ def test_a_name_or_a_file_finds_its_row(tmp_path) -> None:
 def test_where_a_policy_applies_and_what_it_needs() -> None:
     assert registry.supports("pd", "fpgym/PumaPolish-v0") and not registry.supports("pd", "fpgym/Irb140Polish-v0")
     assert registry.supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
+    assert registry.supports("adaptive-stiffness", "fpgym/Irb140Curved-v1")
+    assert not registry.supports("adaptive-stiffness", "fpgym/Irb140Insert-v1")
+    assert not registry.supports("adaptive-stiffness", "fpgym/PumaPolish-v1")
     assert not registry.supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert registry.supports("model.zip", "fpgym/Irb140Insert-v0")
     assert (

@@ -1,0 +1,152 @@
+"""Tune the IRB140's adaptive-stiffness force loop (``adaptive-stiffness``) on the ``-v1`` ``train`` level.
+
+The loop is the thesis' PI force law with its axial gains adapted online to the contact's stiffness as the
+controller measures it (:class:`fpgym.controllers.position_force.RlsStiffness`: recursive least squares of the
+measured axial force against the axial position commanded a period earlier) and capped so that the loop gains
+``k̂·K_P`` and ``k̂·K_I·T`` stay below ``a_max`` and ``b_max`` (:func:`~fpgym.controllers.position_force.
+adaptive_gain_scales`; Jury's bound of the delayed loop is ``2a + b < 2``; docs/position_force.md, "Adaptive
+stiffness"). Its two numbers are searched on :data:`GRID`, each candidate run on the three IRB140 surface ids
+(``train``, the tuning seeds 50000–50005: neither the protocol's evaluation nor its validation seeds). A candidate's
+score is the mean over the ids of ½·(e3 RMS / RMS_expert + e3 max / max_expert) relative to the fixed-gain
+``expert``; a candidate that succeeds less often than the expert on an id does not count. The winner is
+:data:`fpgym.experts.position_force.ADAPTIVE_KP_LOOP`, :data:`~fpgym.experts.position_force.ADAPTIVE_KI_LOOP`;
+the script then validates it beside ``expert`` and ``expert-scheduled`` on every level (the same tuning seeds) and
+prints them side by side.
+
+    python baselines/tune_adaptive_stiffness.py             # ≈ 3 min on one core: the grid, the winner, every level
+    python baselines/tune_adaptive_stiffness.py --quick     # 2 candidates, 2 seeds, train only: a smoke test
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from fpgym.eval.tuning import TUNE_SEEDS
+
+IRB140_SURFACE_IDS = ("fpgym/Irb140Polish-v1", "fpgym/Irb140Deburr-v1", "fpgym/Irb140Curved-v1")
+GRID: tuple[tuple[float, float], ...] = ((0.5, 0.5), (0.25, 0.5), (0.5, 1.0), (0.25, 1.0), (0.15, 1.0), (0.1, 1.0))
+"""The searched ceilings (a_max, b_max) of the proportional and integral loop gains [-], all inside Jury's bound
+2a + b < 2; b_max ≥ 0.75 leaves K_I at the thesis' value up to 5 kN/m."""
+REFERENCES: dict[str, dict[str, Any]] = {"expert": {}, "expert-scheduled": {"gain_schedule": True}}
+"""The policies the winner is validated beside: the fixed-gain expert and the earlier scheduled one."""
+
+
+def loop(a_max: float, b_max: float) -> dict[str, Any]:
+    """The adaptive loop's expert options at the ceilings ``a_max``, ``b_max``."""
+    return {"adaptive_stiffness": True, "adaptive_kp_loop": a_max, "adaptive_ki_loop": b_max}
+
+
+def episode(env_id: str, seed: int, options: dict[str, Any], level: str = "train") -> dict[str, float]:
+    """One episode of the IRB140 expert with ``options``; its e3 RMS, e3 max [N] and success (a diverged episode:
+    e3 RMS and max infinite)."""
+    import gymnasium as gym
+
+    import fpgym
+    from fpgym.wrappers.scorecard import Scorecard
+
+    env = Scorecard(gym.make(env_id, randomize=level))
+    policy = fpgym.make_expert(env, **options)
+    obs, _ = env.reset(seed=seed)
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        if terminated or truncated:
+            break
+    card = info["scorecard"]
+    env.close()
+    rms, peak = float(card["force_err_rms_n"]), float(card["force_err_max_n"])
+    return {
+        "rms": rms if math.isfinite(rms) else math.inf,
+        "max": peak if math.isfinite(peak) else math.inf,
+        "success": float(card["success"]),
+    }
+
+
+def _job(args: tuple[int, str, int, dict[str, Any], str]) -> tuple[int, str, dict[str, float]]:
+    k, env_id, seed, options, level = args
+    return k, env_id, episode(env_id, seed, options, level)
+
+
+def evaluate(
+    candidates: list[dict[str, Any]], seeds: Sequence[int], workers: int, ids: Sequence[str], level: str = "train"
+) -> list[dict[str, Any]]:
+    """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level``."""
+    jobs = [(k, env_id, seed, c, level) for k, c in enumerate(candidates) for env_id in ids for seed in seeds]
+    acc: dict[tuple[int, str], list[dict[str, float]]] = {}
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            rows = list(pool.map(_job, jobs, chunksize=4))
+    else:
+        rows = [_job(j) for j in jobs]
+    for k, env_id, row in rows:
+        acc.setdefault((k, env_id), []).append(row)
+    return [
+        {
+            "options": c,
+            "ids": {
+                env_id: {m: float(np.mean([r[m] for r in acc[(k, env_id)]])) for m in ("rms", "max", "success")}
+                for env_id in ids
+            },
+        }
+        for k, c in enumerate(candidates)
+    ]
+
+
+def score(result: dict[str, Any], reference: dict[str, Any]) -> float:
+    """½·(RMS/RMS_ref + max/max_ref) averaged over the ids; inf where it succeeds less often than ``reference``."""
+    total = 0.0
+    for env_id, m in result["ids"].items():
+        p = reference["ids"][env_id]
+        if m["success"] < p["success"]:
+            return math.inf
+        total += 0.5 * (m["rms"] / p["rms"] + m["max"] / p["max"])
+    return total / len(result["ids"])
+
+
+def cells(result: dict[str, Any]) -> str:
+    """A table row's cells of :func:`evaluate`'s result: ``e3 RMS / e3 max, success`` per id."""
+    return " | ".join(f"{m['rms']:.3f} / {m['max']:.3f}, {m['success']:.2f}" for m in result["ids"].values())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    from fpgym.registration import levels_of
+
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
+    args = parser.parse_args(argv)
+    grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)
+    ids = IRB140_SURFACE_IDS
+    short = [i.split("/")[-1] for i in ids]
+    (reference,) = evaluate([REFERENCES["expert"]], seeds, args.workers, ids)
+    results = evaluate([loop(a, b) for a, b in grid], seeds, args.workers, ids)
+    print(f"adaptive-stiffness loop, train level, {len(seeds)} seeds per id; e3 RMS / max [N], success")
+    print("| a_max | b_max | " + " | ".join(short) + " | score |")
+    print("|---" * (3 + len(short)) + "|")
+    print(f"| expert | | {cells(reference)} | 1.000 |")
+    for (a, b), r in zip(grid, results):
+        print(f"| {a:g} | {b:g} | {cells(r)} | {score(r, reference):.3f} |")
+    best = min(results, key=lambda r: score(r, reference))
+    a_max, b_max = best["options"]["adaptive_kp_loop"], best["options"]["adaptive_ki_loop"]
+    print("best:", {"adaptive_kp_loop": a_max, "adaptive_ki_loop": b_max})
+    levels = ("train",) if args.quick else levels_of(ids[0])
+    print(f"\nvalidation on every level ({len(seeds)} seeds per id): e3 RMS / e3 max [N], success")
+    print("| level | policy | " + " | ".join(short) + " |")
+    print("|---" * (2 + len(short)) + "|")
+    names = [f"adaptive-stiffness ({a_max:g}, {b_max:g})", *REFERENCES]
+    for level in levels:
+        rows = evaluate([best["options"], *REFERENCES.values()], seeds, args.workers, ids, level)
+        for name, r in zip(names, rows):
+            print(f"| {level} | {name} | {cells(r)} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
