@@ -39,7 +39,7 @@ from fpgym.validation import positive
 GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
 """The workpiece stiffness the IRB140 force gains (27) are used with [N/m]: fpgym's compliant workpiece, well inside
 their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
-ADAPTIVE_KP_LOOP = 0.15
+ADAPTIVE_KP_LOOP = 0.1
 """The adaptive law's ceiling on the proportional loop gain k̂·K_P (tuned by baselines/tune_adaptive_stiffness.py)."""
 ADAPTIVE_KI_LOOP = 1.0
 """The adaptive law's ceiling on the integral loop gain k̂·K_I·T (tuned by baselines/tune_adaptive_stiffness.py)."""
@@ -142,7 +142,10 @@ class PositionForcePolicy(Correctable):
                 "adaptive_stiffness applies to the surface tasks, not with privileged or gain_schedule (got "
                 f"task {desc.task!r}, privileged={self.privileged}, gain_schedule={self.gain_schedule})"
             )
-        self.adaptive_loop = (positive("adaptive_kp_loop", adaptive_kp_loop), positive("adaptive_ki_loop", adaptive_ki_loop))
+        self.adaptive_loop = (
+            positive("adaptive_kp_loop", adaptive_kp_loop),
+            positive("adaptive_ki_loop", adaptive_ki_loop),
+        )
         self.rls = (
             RlsStiffness(positive("adaptive_prior_n_per_m", adaptive_prior_n_per_m), forgetting=adaptive_forgetting)
             if self.adaptive_stiffness

@@ -174,10 +174,11 @@ REGISTRY: tuple[PolicySpec, ...] = (
 * ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` / ``expert-paper``
   — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the PUMA expert's force loop
   on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
-  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``adaptive-stiffness`` — the IRB140 expert with its
-  axial gains adapted to the contact stiffness it estimates online (surface tasks; docs/position_force.md, "Adaptive
-  stiffness"); ``expert-scheduled`` — the earlier schedule on an estimated stiffness, a measured negative kept
-  callable by name (worse than the fixed-gain expert; not a classical baseline); ``privileged`` — the model-privileged expert (the
+  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``adaptive-stiffness`` — the IRB140
+  expert with its axial gains adapted to the contact stiffness it estimates online (surface tasks;
+  docs/position_force.md, "Adaptive stiffness"); ``expert-scheduled`` — the earlier schedule on an estimated
+  stiffness, a measured negative kept callable by name (worse than the fixed-gain expert; not a classical
+  baseline); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
   ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);

@@ -6,12 +6,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import load_script
 
 import fpgym
 from fpgym.controllers.position_force import RlsStiffness, adaptive_gain_scales, jury_bound_n_per_m
 from fpgym.experts.position_force import ADAPTIVE_KI_LOOP, ADAPTIVE_KP_LOOP
 from fpgym.policies.registry import make_policy
-from conftest import load_script
 
 DT = 0.03  # the IRC5 link's period [s]
 
@@ -81,7 +81,11 @@ def test_the_gain_law_keeps_the_loop_inside_the_bound_at_any_stiffness() -> None
 def test_the_options_reach_the_controller() -> None:
     env = gym.make("fpgym/Irb140Polish-v1")
     policy = fpgym.make_expert(
-        env, adaptive_stiffness=True, adaptive_kp_loop=0.4, adaptive_ki_loop=0.3, adaptive_prior_n_per_m=2000.0,
+        env,
+        adaptive_stiffness=True,
+        adaptive_kp_loop=0.4,
+        adaptive_ki_loop=0.3,
+        adaptive_prior_n_per_m=2000.0,
         adaptive_forgetting=0.9,
     )
     assert policy.adaptive_loop == (0.4, 0.3) and policy.rls.forgetting == 0.9 and policy.rls.k_prior == 2000.0

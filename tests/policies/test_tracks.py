@@ -56,16 +56,16 @@ def _rows(env_id: str, means: dict[str, tuple[float, float]], level: str = "test
 
 def test_the_report_finds_headroom_where_there_is_some_and_none_where_there_is_not() -> None:
     env_id = "fpgym/Irb140Polish-v0"
-    wide = _rows(env_id, {"expert": (0.12, 0.75), "expert-scheduled": (0.2, 0.7), "privileged": (0.05, 1.0)})
+    wide = _rows(env_id, {"expert": (0.12, 0.75), "adaptive-stiffness": (0.2, 0.7), "privileged": (0.05, 1.0)})
     (cell,) = headroom.headroom(wide, ["test"])
     assert cell["track"] == "irb140" and cell["strongest_e3"] == "expert" and cell["reference"] == "privileged"
     ratio, low, high = cell["e3_ratio"]
     assert ratio == pytest.approx(2.4, rel=0.05) and low < ratio < high
     assert cell["success_gap"][0] == pytest.approx(0.25) and cell["headroom"] and cell["reference_upper"]
-    flat = _rows(env_id, {"expert": (0.10, 1.0), "expert-scheduled": (0.2, 0.7), "privileged": (0.09, 1.0)})
+    flat = _rows(env_id, {"expert": (0.10, 1.0), "adaptive-stiffness": (0.2, 0.7), "privileged": (0.09, 1.0)})
     (cell,) = headroom.headroom(flat, ["test"])
     assert not cell["headroom"] and cell["reference_upper"]
-    worse = _rows(env_id, {"expert": (0.10, 1.0), "expert-scheduled": (0.2, 0.7), "privileged": (0.3, 1.0)})
+    worse = _rows(env_id, {"expert": (0.10, 1.0), "adaptive-stiffness": (0.2, 0.7), "privileged": (0.3, 1.0)})
     (cell,) = headroom.headroom(worse, ["test"])
     assert not cell["reference_upper"] and cell["e3_ratio"][0] < 1
     table = headroom.headroom_table([cell])
@@ -81,16 +81,16 @@ def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
 
 def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> None:
     env_id = "fpgym/Irb140Polish-v0"
-    rows = _rows(env_id, {"expert": (0.12, 1.0), "expert-scheduled": (0.085, 1.0), "privileged": (0.05, 1.0)})
+    rows = _rows(env_id, {"expert": (0.12, 1.0), "adaptive-stiffness": (0.085, 1.0), "privileged": (0.05, 1.0)})
     t = track("irb140")
-    scores = headroom.normalised_scores(rows, env_id, t, ["expert", "expert-scheduled", "privileged"])
+    scores = headroom.normalised_scores(rows, env_id, t, ["expert", "adaptive-stiffness", "privileged"])
     assert np.mean(scores["expert"]) == pytest.approx(0.0, abs=1e-12)
     assert np.mean(scores["privileged"]) == pytest.approx(1.0)
-    assert 0.3 < np.mean(scores["expert-scheduled"]) < 0.7
+    assert 0.3 < np.mean(scores["adaptive-stiffness"]) < 0.7
     pytest.importorskip("rliable")
     result = headroom.aggregates({p: {env_id: v} for p, v in scores.items()}, resamples=200)
     assert result["ids"] == [env_id] and result["privileged"]["iqm"][0] == pytest.approx(1.0, abs=0.1)
-    assert result["expert-scheduled"]["p_improve_on_expert"][0] > 0.5
+    assert result["adaptive-stiffness"]["p_improve_on_expert"][0] > 0.5
     assert math.isclose(result["expert"]["optimality_gap"][0], 1.0, abs_tol=0.05)
     np.random.seed(7)
     before = np.random.get_state()[1].copy()
@@ -103,11 +103,13 @@ def test_the_success_score_is_0_at_the_expert_and_1_at_the_reference_and_absent_
     by, and the id has no success score (its aggregates leave it out)."""
     env_id = "fpgym/Irb140Polish-v1"
     rows = _rows(
-        env_id, {"expert": (0.12, 0.5), "expert-scheduled": (0.085, 0.75), "privileged": (0.05, 1.0)}, level="train"
+        env_id, {"expert": (0.12, 0.5), "adaptive-stiffness": (0.085, 0.75), "privileged": (0.05, 1.0)}, level="train"
     )
     t = track("irb140")
-    scores = headroom.normalised_scores(rows, env_id, t, ["expert", "expert-scheduled"], metric=headroom.SUCCESS)
-    assert np.mean(scores["expert"]) == pytest.approx(0.0) and np.mean(scores["expert-scheduled"]) == pytest.approx(0.5)
+    scores = headroom.normalised_scores(rows, env_id, t, ["expert", "adaptive-stiffness"], metric=headroom.SUCCESS)
+    assert np.mean(scores["expert"]) == pytest.approx(0.0) and np.mean(scores["adaptive-stiffness"]) == pytest.approx(
+        0.5
+    )
     flat = _rows(env_id, {"expert": (0.12, 1.0), "privileged": (0.05, 1.0)}, level="train")
     assert headroom.normalised_scores(flat, env_id, t, ["expert"], metric=headroom.SUCCESS)["expert"].size == 0
     assert headroom.normalised_scores(flat, env_id, t, ["expert"])["expert"].size > 0  # e3 still has its gap
@@ -145,7 +147,7 @@ def test_the_report_writes_between_each_pair_of_markers_a_page_has() -> None:
     rows = []
     for level in ("none", "train"):
         rows += _rows(
-            env_id, {"expert": (0.12, 0.75), "expert-scheduled": (0.2, 0.7), "privileged": (0.05, 1.0)}, level
+            env_id, {"expert": (0.12, 0.75), "adaptive-stiffness": (0.2, 0.7), "privileged": (0.05, 1.0)}, level
         )
     page = "a\n<!-- headroom:begin -->\nx\n<!-- headroom:end -->\nb\n<!-- headroom-headline:begin -->\ny\n"
     page += "<!-- headroom-headline:end -->\nc\n"
@@ -155,6 +157,6 @@ def test_the_report_writes_between_each_pair_of_markers_a_page_has() -> None:
     assert "| Irb140Polish-v1 | irb140 | none |" in full and "| Irb140Polish-v1 | irb140 | train (headline) |" in full
     assert "| irb140 (e3): policy |" in full and "| irb140 (success): policy |" in full
     assert "| Irb140Polish-v1 | irb140 | expert | 0.00 | 0.00 |" in full  # the per-id normalised scores
-    assert "| Irb140Polish-v1 | irb140 | expert-scheduled | -1.20 | -0.20 |" in full
+    assert "| Irb140Polish-v1 | irb140 | adaptive-stiffness | -1.20 | -0.20 |" in full
     assert [line[:26] for line in short.splitlines() if line.startswith("| Irb")] == ["| Irb140Polish-v1 | irb140"]
     assert headroom.write_docs("no markers\n", rows) is None and not headroom.has_markers("no markers\n")
