@@ -31,16 +31,23 @@ import numpy as np
 from fpgym.eval.tuning import TUNE_SEEDS
 
 IRB140_SURFACE_IDS = ("fpgym/Irb140Polish-v1", "fpgym/Irb140Deburr-v1", "fpgym/Irb140Curved-v1")
-GRID: tuple[tuple[float, float], ...] = ((0.5, 0.5), (0.25, 0.5), (0.5, 1.0), (0.25, 1.0), (0.15, 1.0), (0.1, 1.0))
+GRID: tuple[tuple[float, float, float], ...] = tuple(
+    (a, b, lam) for a, b in ((0.5, 0.5), (0.25, 1.0), (0.1, 1.0)) for lam in (0.9, 0.95, 0.99)
+)
 """The searched ceilings (a_max, b_max) of the proportional and integral loop gains [-], all inside Jury's bound
-2a + b < 2; b_max ≥ 0.75 leaves K_I at the thesis' value up to 5 kN/m."""
+2a + b < 2 (b_max ≥ 0.75 leaves K_I at the thesis' value up to 5 kN/m), and the surface-slope fit's forgetting λ."""
 REFERENCES: dict[str, dict[str, Any]] = {"expert": {}, "expert-scheduled": {"gain_schedule": True}}
 """The policies the winner is validated beside: the fixed-gain expert and the earlier scheduled one."""
 
 
-def loop(a_max: float, b_max: float) -> dict[str, Any]:
-    """The adaptive loop's expert options at the ceilings ``a_max``, ``b_max``."""
-    return {"adaptive_stiffness": True, "adaptive_kp_loop": a_max, "adaptive_ki_loop": b_max}
+def loop(a_max: float, b_max: float, slope_forgetting: float) -> dict[str, Any]:
+    """The adaptive loop's expert options at the ceilings ``a_max``, ``b_max`` and the slope fit's forgetting."""
+    return {
+        "adaptive_stiffness": True,
+        "adaptive_kp_loop": a_max,
+        "adaptive_ki_loop": b_max,
+        "adaptive_slope_forgetting": slope_forgetting,
+    }
 
 
 def episode(env_id: str, seed: int, options: dict[str, Any], level: str = "train") -> dict[str, float]:
@@ -122,25 +129,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
     args = parser.parse_args(argv)
-    grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)
+    grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)  # --quick: 2 candidates
     ids = IRB140_SURFACE_IDS
     short = [i.split("/")[-1] for i in ids]
     (reference,) = evaluate([REFERENCES["expert"]], seeds, args.workers, ids)
-    results = evaluate([loop(a, b) for a, b in grid], seeds, args.workers, ids)
+    results = evaluate([loop(*c) for c in grid], seeds, args.workers, ids)
     print(f"adaptive-stiffness loop, train level, {len(seeds)} seeds per id; e3 RMS / max [N], success")
-    print("| a_max | b_max | " + " | ".join(short) + " | score |")
-    print("|---" * (3 + len(short)) + "|")
-    print(f"| expert | | {cells(reference)} | 1.000 |")
-    for (a, b), r in zip(grid, results):
-        print(f"| {a:g} | {b:g} | {cells(r)} | {score(r, reference):.3f} |")
+    print("| a_max | b_max | slope λ | " + " | ".join(short) + " | score |")
+    print("|---" * (4 + len(short)) + "|")
+    print(f"| expert | | | {cells(reference)} | 1.000 |")
+    for (a, b, lam), r in zip(grid, results):
+        print(f"| {a:g} | {b:g} | {lam:g} | {cells(r)} | {score(r, reference):.3f} |")
     best = min(results, key=lambda r: score(r, reference))
-    a_max, b_max = best["options"]["adaptive_kp_loop"], best["options"]["adaptive_ki_loop"]
-    print("best:", {"adaptive_kp_loop": a_max, "adaptive_ki_loop": b_max})
+    chosen = {k: v for k, v in best["options"].items() if k != "adaptive_stiffness"}
+    print("best:", chosen)
     levels = ("train",) if args.quick else levels_of(ids[0])
     print(f"\nvalidation on every level ({len(seeds)} seeds per id): e3 RMS / e3 max [N], success")
     print("| level | policy | " + " | ".join(short) + " |")
     print("|---" * (2 + len(short)) + "|")
-    names = [f"adaptive-stiffness ({a_max:g}, {b_max:g})", *REFERENCES]
+    names = ["adaptive-stiffness (" + ", ".join(f"{v:g}" for v in chosen.values()) + ")", *REFERENCES]
     for level in levels:
         rows = evaluate([best["options"], *REFERENCES.values()], seeds, args.workers, ids, level)
         for name, r in zip(names, rows):

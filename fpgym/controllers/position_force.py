@@ -258,8 +258,8 @@ def jury_bound_n_per_m(kp_mm_per_n: float, ki_mm_per_ns: float, dt: float) -> fl
 
     The contact as a spring k behind one link period, ``f_{k+1} = k·u_k``, and ``u_k = K_P Δf_k + K_I T Σ Δf``
     close to ``z² + (a + b − 1) z − a = 0`` with ``a = k K_P``, ``b = k K_I T``; Jury's test holds it inside the
-    unit circle iff ``a < 1`` and ``2a + b < 2``, i.e. ``k < 2 / (2 K_P + K_I T)`` (and ``k < 1 / K_P``; the first
-    is the tighter for ``K_I T < ...`` any positive K_I). The thesis' axial gains (27), 1 mm/N and 5 mm/(N·s) at
+    unit circle iff ``a < 1`` and ``2a + b < 2`` (which implies the first for any K_I ≥ 0), i.e.
+    ``k < 2 / (2 K_P + K_I T)``. The thesis' axial gains (27), 1 mm/N and 5 mm/(N·s) at
     33 Hz: ≈ 930 N/m.
 
     Args:
@@ -350,3 +350,45 @@ def adaptive_gain_scales(
     k = max(k_hat_n_per_m, 1e-9)
     a, b = k * MM * kp_mm_per_n, k * MM * ki_mm_per_ns * dt  # the unscaled loop gains [-]
     return (min(1.0, a_max / a) if a > 0 else 1.0), (min(1.0, b_max / b) if b > 0 else 1.0)
+
+
+@dataclass
+class SurfaceSlope:
+    """Recursive least squares of the surface's height along the path, with forgetting: where the contact point
+    lies along the tool axis, relative to the planned pose, against the path's progress s — ``r ≈ c₀ + c₁·s`` — from
+    the loop's own signals, ``r_k = (the axial correction commanded a period earlier) − f_k / k̂`` (the environment's
+    location, estimated as in Seraji & Colbaugh 1997, "Force tracking in impedance control"). The slope c₁ feeds
+    the task motion forward (``docs/position_force.md``, "Adaptive stiffness").
+
+    Attributes:
+        forgetting: λ in (0, 1] per sample (a local fit: the slope of a curved surface changes along it).
+        slope_prior: the slope before any data [m/m] (0: the planned surface).
+        prior_m: weight of the prior slope [m of path].
+    """
+
+    forgetting: float = 0.95
+    slope_prior: float = 0.0
+    prior_m: float = 0.002
+    theta: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    p: np.ndarray = field(default_factory=lambda: np.eye(2))
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """A new path: the prior slope, the offset unknown."""
+        self.theta = np.array([0.0, float(self.slope_prior)])
+        self.p = np.diag([1e6, 1.0 / self.prior_m**2])
+
+    @property
+    def slope(self) -> float:
+        """The estimated slope dr/ds [m/m]."""
+        return float(self.theta[1])
+
+    def update(self, s_m: float, r_m: float) -> None:
+        """One period: the path's progress [m] and the contact point's offset from the plan along the tool axis [m]."""
+        phi = np.array([1.0, s_m])
+        p, lam = self.p, self.forgetting
+        gain = p @ phi / (lam + phi @ p @ phi)
+        self.theta = self.theta + gain * (r_m - phi @ self.theta)
+        self.p = (p - np.outer(gain, phi @ p)) / lam

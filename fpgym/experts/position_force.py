@@ -18,6 +18,7 @@ from fpgym.controllers.position_force import (
     ForceLaw,
     MomentLaw,
     RlsStiffness,
+    SurfaceSlope,
     adaptive_gain_scales,
     jury_bound_n_per_m,
     quat_from_matrix,
@@ -47,6 +48,8 @@ ADAPTIVE_PRIOR_N_PER_M = 6000.0
 """The adaptive law's cautious start [N/m]: the stiffest workpiece it is designed for (20× the nominal 300 N/m)."""
 ADAPTIVE_FORGETTING = 0.98
 """The adaptive law's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_SLOPE_FORGETTING = 0.95
+"""The surface-slope fit's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
 
@@ -87,7 +90,19 @@ class PositionForcePolicy(Correctable):
     motion; frozen once the tool slides, where the surface's height along the path would bias the fit; its prior
     the env's nominal stiffness), and the gains are divided by ``k̂ / k_design`` where that is above 1
     (:data:`GAIN_DESIGN_STIFFNESS_N_PER_M`, the workpiece the gains are for) — the privileged controller's rule on
-    an estimate.
+    an estimate. It is a measured negative (worse than the fixed gains on the ``-v1`` ids: docs/position_force.md,
+    "Adaptive stiffness"), kept callable by name.
+
+    With ``adaptive_stiffness=True`` (the ``adaptive-stiffness`` policy; surface tasks; not in the thesis;
+    docs/position_force.md, "Adaptive stiffness") the axial gains follow the contact's stiffness as the controller
+    measures it, from the first contact on: :class:`~fpgym.controllers.position_force.RlsStiffness` fits the
+    measured axial force against the axial position commanded a period earlier (forgetting ``adaptive_forgetting``,
+    cautious prior ``adaptive_prior_n_per_m``: the gains start low), and
+    :func:`~fpgym.controllers.position_force.adaptive_gain_scales` caps the loop gains k̂·K_P at
+    ``adaptive_kp_loop`` and k̂·K_I·T at ``adaptive_ki_loop`` (inside Jury's bound 2a + b < 2 of the delayed loop),
+    bumpless; the fit freezes once the tool slides. While it slides, with ``adaptive_slope`` (default),
+    :class:`~fpgym.controllers.position_force.SurfaceSlope` fits the surface's height along the path from the same
+    signals (forgetting ``adaptive_slope_forgetting``) and feeds its slope forward along the tool axis.
 
     A residual policy corrects it in its own terms (:attr:`residual_spaces`: :data:`SURFACE_SPACE` or
     :data:`INSERT_SPACE`, then the joint targets :data:`IRB140_ACTION_SPACE`; :meth:`act`).
@@ -118,6 +133,8 @@ class PositionForcePolicy(Correctable):
         adaptive_ki_loop: float = ADAPTIVE_KI_LOOP,
         adaptive_prior_n_per_m: float = ADAPTIVE_PRIOR_N_PER_M,
         adaptive_forgetting: float = ADAPTIVE_FORGETTING,
+        adaptive_slope: bool = True,
+        adaptive_slope_forgetting: float = ADAPTIVE_SLOPE_FORGETTING,
     ) -> None:
         self.env = env_with(env, "link")
         desc = self.env.description
@@ -156,6 +173,9 @@ class PositionForcePolicy(Correctable):
         self.k_jury_n_per_m = jury_bound_n_per_m(self._gains[0][2], self._gains[1][2], dt)  # the thesis' axial
         # gains' bound [N/m]
         self.gain_scale = (1.0, 1.0)  # the adaptive law's factors on the axial K_P, K_I
+        self.slope = SurfaceSlope(adaptive_slope_forgetting) if self.adaptive_stiffness and adaptive_slope else None
+        if self.slope is not None and not 0.0 < self.slope.forgetting <= 1.0:
+            raise ValueError(f"adaptive_slope_forgetting must be in (0, 1], got {adaptive_slope_forgetting!r}")
         self._dt = dt
         self._k_design = GAIN_DESIGN_STIFFNESS_N_PER_M
         self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
@@ -257,6 +277,11 @@ class PositionForcePolicy(Correctable):
         if self.rls is not None:
             self.rls.reset()
             self._adapt()
+        if self.slope is not None:
+            self.slope.reset()
+        self._feed_m = 0.0  # the slope's feed-forward along the tool axis [m]
+        self._s_sent = 0.0  # the path's progress of the last pose sent [m]
+        self._pd_sent = self.approach_from.copy()  # the planned pose of the last pose sent [m]
         self.moment_law.reset(self.q_d)
         self.fsm.reset(0.0)
         self.p_prev = self.approach_from.copy()
@@ -332,6 +357,14 @@ class PositionForcePolicy(Correctable):
             self.rls.update(float(r_e[:, 2] @ self._commanded), float(f_e[2]))  # the command sent a period ago
             self._adapt()
         p_c = self.force_law(f_d, f_e, r_e, active=active, gain=gain)
+        if self.slope is not None and self.t_task is not None:  # sliding: the surface's slope, fed forward
+            axis = r_e[:, 2]
+            if f_e[2] > self.rls.contact_n:
+                r = float(axis @ (self._commanded - self._pd_sent)) - float(f_e[2]) / self.rls.k_n_per_m
+                self.slope.update(self._s_sent, r)
+            if not self.done:
+                self._feed_m += self.slope.slope * (self._s - self._s_sent)
+            p_c = p_c + self._feed_m * axis
         rot = self.rot_d
         if self.insert:
             rot = quat_to_matrix(self.moment_law(np.zeros(3), mu_e, r_e, self.q_d, active=active))
@@ -345,6 +378,7 @@ class PositionForcePolicy(Correctable):
             try:
                 q_target = solve_ik(self.model, self.data, self.tcp, pin.SE3(rot, p_d + p_c), q_cmd, tol=1e-14)
                 self._commanded = p_d + p_c
+                self._pd_sent, self._s_sent = p_d, self._s
             except IKError:  # unreachable this period: hold the last target
                 pass
         self.action = ((q_target - self.q_mid) / self.q_half).astype(np.float32)
@@ -449,6 +483,8 @@ IRB140_OPTIONS = frozenset(
         "adaptive_ki_loop",
         "adaptive_prior_n_per_m",
         "adaptive_forgetting",
+        "adaptive_slope",
+        "adaptive_slope_forgetting",
     }
 )
 """:class:`PositionForcePolicy`'s options."""

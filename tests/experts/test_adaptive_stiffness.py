@@ -9,7 +9,7 @@ import pytest
 from conftest import load_script
 
 import fpgym
-from fpgym.controllers.position_force import RlsStiffness, adaptive_gain_scales, jury_bound_n_per_m
+from fpgym.controllers.position_force import RlsStiffness, SurfaceSlope, adaptive_gain_scales, jury_bound_n_per_m
 from fpgym.experts.position_force import ADAPTIVE_KI_LOOP, ADAPTIVE_KP_LOOP
 from fpgym.policies.registry import make_policy
 
@@ -51,6 +51,23 @@ def test_the_estimator_ignores_samples_off_the_surface_and_projects() -> None:
     assert est.k_n_per_m == 800.0
 
 
+def test_the_slope_fit_finds_a_tilted_surface_and_follows_a_curved_one() -> None:
+    """A 2° tilt seen through noisy contact points: the slope within 5 % of tan 2° from the prior 0; on a crown of
+    radius 0.4 m the local fit with forgetting follows the slope s / R along the path (within 10 % of the span)."""
+    rng = np.random.default_rng(1)
+    fit = SurfaceSlope(0.95)
+    slope = np.tan(np.radians(2.0))
+    for s in np.linspace(0.0, 0.1, 260):
+        fit.update(s, 0.003 - slope * s + 2e-5 * rng.standard_normal())
+    assert fit.slope == pytest.approx(-slope, rel=0.05)
+    crown = SurfaceSlope(0.9)
+    errors = []
+    for s in np.linspace(-0.05, 0.05, 260):
+        crown.update(s, s**2 / (2 * 0.4))
+        errors.append(crown.slope - s / 0.4)
+    assert max(abs(e) for e in errors[60:]) < 0.1 * (0.1 / 0.4)
+
+
 def test_jurys_bound_separates_a_stable_delayed_loop_from_an_unstable_one() -> None:
     """The thesis' axial gains (1 mm/N, 5 mm/(N·s)) at 33 Hz: 930 N/m; simulated, the delayed PI loop on a spring
     converges 10 % below it and diverges 10 % above."""
@@ -87,14 +104,19 @@ def test_the_options_reach_the_controller() -> None:
         adaptive_ki_loop=0.3,
         adaptive_prior_n_per_m=2000.0,
         adaptive_forgetting=0.9,
+        adaptive_slope_forgetting=0.8,
     )
     assert policy.adaptive_loop == (0.4, 0.3) and policy.rls.forgetting == 0.9 and policy.rls.k_prior == 2000.0
+    assert policy.slope.forgetting == 0.8
+    assert fpgym.make_expert(env, adaptive_stiffness=True, adaptive_slope=False).slope is None
     # the cautious start: the gains for the prior, a = 0.4 → K_P = 0.2 mm/N, b = 0.3 → K_I = 5 mm/(N·s)·0.3/0.3
     assert policy.force_law.kp_mm_per_n[2] == pytest.approx(0.4 / 2.0)
     assert policy.force_law.ki_mm_per_ns[2] == pytest.approx(5.0 * min(1.0, 0.3 / (2000.0 * 5e-3 * DT)))
     assert fpgym.make_expert(env).force_law.kp_mm_per_n[2] == 1.0  # the fixed-gain expert is untouched
     with pytest.raises(ValueError, match="adaptive_forgetting"):
         fpgym.make_expert(env, adaptive_stiffness=True, adaptive_forgetting=1.5)
+    with pytest.raises(ValueError, match="adaptive_slope_forgetting"):
+        fpgym.make_expert(env, adaptive_stiffness=True, adaptive_slope_forgetting=0.0)
     with pytest.raises(ValueError, match="adaptive_kp_loop"):
         fpgym.make_expert(env, adaptive_stiffness=True, adaptive_kp_loop=0.0)
     env.close()
@@ -146,3 +168,22 @@ def test_the_tuning_script_prints_its_ceilings_and_the_validation(capsys: pytest
     out = capsys.readouterr().out
     assert "best: {'adaptive_kp_loop':" in out and "| train | adaptive-stiffness (" in out
     assert "| train | expert |" in out and "| train | expert-scheduled |" in out
+
+
+def test_the_slope_feed_forward_reaches_the_commands() -> None:
+    """On a tilted train episode the commands with the slope fed forward leave those without it once the tool
+    slides, and the fit has read a slope."""
+    actions = {}
+    for slope in (True, False):
+        env = gym.make("fpgym/Irb140Polish-v1", randomize="train")
+        policy = fpgym.make_expert(env, adaptive_stiffness=True, adaptive_slope=slope)
+        obs, _ = env.reset(seed=50000)
+        rows = []
+        for _ in range(320):
+            rows.append(policy(obs))
+            obs, *_ = env.step(rows[-1])
+        actions[slope] = np.array(rows)
+        if slope:
+            assert policy.t_task is not None and abs(policy.slope.slope) > 1e-3
+        env.close()
+    assert np.max(np.abs(actions[True] - actions[False])) > 1e-5
