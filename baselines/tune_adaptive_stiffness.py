@@ -118,7 +118,7 @@ def score(result: dict[str, Any], reference: dict[str, Any]) -> float:
 
 def cells(result: dict[str, Any]) -> str:
     """A table row's cells of :func:`evaluate`'s result: ``e3 RMS / e3 max, success`` per id."""
-    return " | ".join(f"{m['rms']:.3f} / {m['max']:.3f}, {m['success']:.2f}" for m in result["ids"].values())
+    return " | ".join(f"{m['rms']:.4f} / {m['max']:.3f}, {m['success']:.2f}" for m in result["ids"].values())
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -358,37 +358,48 @@ class SurfaceSlope:
     lies along the tool axis, relative to the planned pose, against the path's progress s — ``r ≈ c₀ + c₁·s`` — from
     the loop's own signals, ``r_k = (the axial correction commanded a period earlier) − f_k / k̂`` (the environment's
     location, estimated as in Seraji & Colbaugh 1997, "Force tracking in impedance control"). The slope c₁ feeds
-    the task motion forward (``docs/position_force.md``, "Adaptive stiffness").
+    the task motion forward, shrunk by its own uncertainty: ``ĉ₁·ĉ₁² / (ĉ₁² + var ĉ₁)`` with ``var ĉ₁ = σ̂²·P₁₁``
+    and σ̂² the residuals' forgetting mean square, so that on a flat surface the fit's noise is not fed forward
+    (``docs/position_force.md``, "Adaptive stiffness").
 
     Attributes:
         forgetting: λ in (0, 1] per sample (a local fit: the slope of a curved surface changes along it).
-        slope_prior: the slope before any data [m/m] (0: the planned surface).
-        prior_m: weight of the prior slope [m of path].
+        prior_m: weight of the prior slope 0 (the planned surface) [m of path].
     """
 
     forgetting: float = 0.95
-    slope_prior: float = 0.0
     prior_m: float = 0.002
     theta: np.ndarray = field(default_factory=lambda: np.zeros(2))
     p: np.ndarray = field(default_factory=lambda: np.eye(2))
+    noise_m2: float = 0.0
+    samples: int = 0
 
     def __post_init__(self) -> None:
         self.reset()
 
     def reset(self) -> None:
-        """A new path: the prior slope, the offset unknown."""
-        self.theta = np.array([0.0, float(self.slope_prior)])
+        """A new path: slope 0, the offset unknown."""
+        self.theta = np.zeros(2)
         self.p = np.diag([1e6, 1.0 / self.prior_m**2])
+        self.noise_m2, self.samples = 0.0, 0
 
     @property
     def slope(self) -> float:
-        """The estimated slope dr/ds [m/m]."""
-        return float(self.theta[1])
+        """The estimated slope dr/ds [m/m], shrunk by its uncertainty (0 before the residuals' scale is known)."""
+        c = float(self.theta[1])
+        if self.samples < 3:
+            return 0.0
+        var = self.noise_m2 * float(self.p[1, 1])
+        return c * c * c / (c * c + var) if c * c + var > 0 else 0.0
 
     def update(self, s_m: float, r_m: float) -> None:
         """One period: the path's progress [m] and the contact point's offset from the plan along the tool axis [m]."""
         phi = np.array([1.0, s_m])
         p, lam = self.p, self.forgetting
+        residual = r_m - phi @ self.theta
+        if self.samples >= 2:  # the first two fix the offset and the slope's scale
+            self.noise_m2 = lam * self.noise_m2 + (1.0 - lam) * residual**2 / (1.0 + phi @ p @ phi)
         gain = p @ phi / (lam + phi @ p @ phi)
-        self.theta = self.theta + gain * (r_m - phi @ self.theta)
+        self.theta = self.theta + gain * residual
         self.p = (p - np.outer(gain, phi @ p)) / lam
+        self.samples += 1
