@@ -86,6 +86,9 @@ def test_named_classical_policies_apply_where_they_can() -> None:
     assert supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
     assert not supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert not supports("expert-scheduled", "fpgym/PumaPolish-v0")
+    assert supports("adaptive-stiffness", "fpgym/Irb140Polish-v1")
+    assert not supports("adaptive-stiffness", "fpgym/Irb140Insert-v1")
+    assert not supports("adaptive-stiffness", "fpgym/PumaPolish-v1")
     assert all(supports("privileged", i) for i in fpgym.registered_ids())
     row, _ = rollout("fpgym/PumaInsert-v0", "expert-wrist", 0)  # the evaluation builds its env with the sensor
     assert row["policy"] == "expert-wrist" and np.isfinite(row["force_err_rms_n"])
@@ -193,7 +196,9 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     ``expert-wrist``, ``expert-scheduled``) fails on some, or its mean e3 RMS is at least twice the privileged one's;
     zero and random actions succeed on none. The plain integral loop on the PUMA's wrist sensor (``wrist-integral``,
     added with the ``-v1`` ids) does saturate PumaPolish-v0's tilted ``test`` level: within 1.2× of the best
-    privileged controller (measured 0.62 against 0.58 N; docs/benchmark.md, "A tilted workpiece")."""
+    privileged controller (measured 0.62 against 0.58 N; docs/benchmark.md, "A tilted workpiece"); so does the
+    IRB140's adaptive loop (``adaptive-stiffness``, issue 39: it feeds the slope it fits forward) on
+    Irb140Polish-v0's: within 1.6× (measured 0.046 against 0.032 N, every seed a success)."""
     seeds = protocol.EVAL_SEEDS[:4]
     names = [p for p in CLASSICAL if supports(p, env_id)] + ["zero", "random"]
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]
@@ -206,8 +211,11 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     privileged = rms(best)
     if "wrist-integral" in names:
         assert rms("wrist-integral") < 1.2 * privileged, (rms("wrist-integral"), privileged)
+    if "adaptive-stiffness" in names:
+        assert all(r["success"] for r in by["adaptive-stiffness"]), by["adaptive-stiffness"]
+        assert rms("adaptive-stiffness") < 1.6 * privileged, (rms("adaptive-stiffness"), privileged)
     for p in names:
-        if p.startswith("privileged") or p in ("zero", "random", "wrist-integral"):
+        if p.startswith("privileged") or p in ("zero", "random", "wrist-integral", "adaptive-stiffness"):
             continue
         rms = float(np.mean([r["force_err_rms_n"] for r in by[p]]))
         assert sum(r["success"] for r in by[p]) < len(seeds) or rms >= 2 * privileged, (p, rms, privileged)
@@ -253,6 +261,20 @@ def test_the_protocol_table_names_the_strongest_classical_controller_per_metric_
     assert "| privileged (reference) |" in table and "| privileged-wrist (reference) |" in table
     assert "(privileged" not in table.replace("privileged (reference)", "").replace("privileged-wrist (reference)", "")
     assert "zero" not in table.splitlines()[-1]
+
+
+def test_the_adaptive_loop_replaces_the_scheduled_one_among_the_irb140_baselines() -> None:
+    """``adaptive-stiffness`` is a classical baseline of the ``irb140`` track; ``expert-scheduled``, a measured
+    negative (docs/position_force.md, "Adaptive stiffness"), is in neither the track's table nor the protocol's
+    defaults, and still builds by name."""
+    from fpgym.policies.tracks import track
+
+    assert track("irb140").baselines == ("expert", "adaptive-stiffness") and "adaptive-stiffness" in CLASSICAL
+    assert "expert-scheduled" not in CLASSICAL and "expert-scheduled" not in protocol.DEFAULT_POLICIES
+    env = gym.make("fpgym/Irb140Polish-v1")
+    assert make_policy("adaptive-stiffness", env, 0).rls is not None
+    assert make_policy("expert-scheduled", env, 0).stiffness is not None
+    env.close()
 
 
 def test_the_plain_wrist_loop_is_a_baseline_of_the_wrist_track_with_its_own_gains() -> None:
