@@ -13,7 +13,7 @@ score is the mean over the ids of ½·(e3 RMS / RMS_expert + e3 max / max_expert
 the script then validates it beside ``expert`` and ``expert-scheduled`` on every level (the same tuning seeds) and
 prints them side by side.
 
-    python baselines/tune_adaptive_stiffness.py             # ≈ 3 min on one core: the grid, the winner, every level
+    python baselines/tune_adaptive_stiffness.py             # ≈ 10 min on one core: the grid, the winner, every level
     python baselines/tune_adaptive_stiffness.py --quick     # 2 candidates, 2 seeds, train only: a smoke test
 """
 
@@ -31,22 +31,25 @@ import numpy as np
 from fpgym.eval.tuning import TUNE_SEEDS
 
 IRB140_SURFACE_IDS = ("fpgym/Irb140Polish-v1", "fpgym/Irb140Deburr-v1", "fpgym/Irb140Curved-v1")
-GRID: tuple[tuple[float, float, float], ...] = tuple(
-    (a, b, lam) for a, b in ((0.5, 0.5), (0.25, 1.0), (0.1, 1.0)) for lam in (0.9, 0.95, 0.99)
+GRID: tuple[tuple[float, float, float, float], ...] = tuple(
+    (a, b, lam, z) for a, b in ((0.5, 0.5), (0.25, 1.0), (0.1, 1.0)) for lam in (0.9, 0.95, 0.99) for z in (1.0, 2.0)
 )
 """The searched ceilings (a_max, b_max) of the proportional and integral loop gains [-], all inside Jury's bound
-2a + b < 2 (b_max ≥ 0.75 leaves K_I at the thesis' value up to 5 kN/m), and the surface-slope fit's forgetting λ."""
+2a + b < 2 (b_max ≥ 0.75 leaves K_I at the thesis' value up to 5 kN/m), the surface-slope fit's forgetting λ and
+its significance z [standard deviations]."""
 REFERENCES: dict[str, dict[str, Any]] = {"expert": {}, "expert-scheduled": {"gain_schedule": True}}
 """The policies the winner is validated beside: the fixed-gain expert and the earlier scheduled one."""
 
 
-def loop(a_max: float, b_max: float, slope_forgetting: float) -> dict[str, Any]:
-    """The adaptive loop's expert options at the ceilings ``a_max``, ``b_max`` and the slope fit's forgetting."""
+def loop(a_max: float, b_max: float, slope_forgetting: float, significance: float) -> dict[str, Any]:
+    """The adaptive loop's expert options at the ceilings ``a_max``, ``b_max`` and the slope fit's forgetting and
+    significance."""
     return {
         "adaptive_stiffness": True,
         "adaptive_kp_loop": a_max,
         "adaptive_ki_loop": b_max,
         "adaptive_slope_forgetting": slope_forgetting,
+        "adaptive_slope_significance": significance,
     }
 
 
@@ -135,11 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     (reference,) = evaluate([REFERENCES["expert"]], seeds, args.workers, ids)
     results = evaluate([loop(*c) for c in grid], seeds, args.workers, ids)
     print(f"adaptive-stiffness loop, train level, {len(seeds)} seeds per id; e3 RMS / max [N], success")
-    print("| a_max | b_max | slope λ | " + " | ".join(short) + " | score |")
-    print("|---" * (4 + len(short)) + "|")
-    print(f"| expert | | | {cells(reference)} | 1.000 |")
-    for (a, b, lam), r in zip(grid, results):
-        print(f"| {a:g} | {b:g} | {lam:g} | {cells(r)} | {score(r, reference):.3f} |")
+    print("| a_max | b_max | slope λ | slope z | " + " | ".join(short) + " | score |")
+    print("|---" * (5 + len(short)) + "|")
+    print(f"| expert | | | | {cells(reference)} | 1.000 |")
+    for (a, b, lam, z), r in zip(grid, results):
+        print(f"| {a:g} | {b:g} | {lam:g} | {z:g} | {cells(r)} | {score(r, reference):.3f} |")
     best = min(results, key=lambda r: score(r, reference))
     chosen = {k: v for k, v in best["options"].items() if k != "adaptive_stiffness"}
     print("best:", chosen)

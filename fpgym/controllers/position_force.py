@@ -12,6 +12,9 @@
   "Moment law").
 * A four-state contact machine (``docs/position_force.md``, "Contact state machine"): APPROACH → FORCE_STAB →
   TASK → STOP, never back.
+* The adaptive loop's pieces (not in [TH]; ``docs/position_force.md``, "Adaptive stiffness"): the delayed PI loop's
+  Jury bound :func:`jury_bound_n_per_m`, the stiffness fit :class:`RlsStiffness`, the gain law
+  :func:`adaptive_gain_scales` that caps the loop gains inside it, and the surface-slope fit :class:`SurfaceSlope`.
 
 Quaternions are ``[w, x, y, z]`` (Hamilton), R(Q) maps body vectors to the base.
 """
@@ -358,16 +361,18 @@ class SurfaceSlope:
     lies along the tool axis, relative to the planned pose, against the path's progress s — ``r ≈ c₀ + c₁·s`` — from
     the loop's own signals, ``r_k = (the axial correction commanded a period earlier) − f_k / k̂`` (the environment's
     location, estimated as in Seraji & Colbaugh 1997, "Force tracking in impedance control"). The slope c₁ feeds
-    the task motion forward, shrunk by its own uncertainty: ``ĉ₁·ĉ₁² / (ĉ₁² + var ĉ₁)`` with ``var ĉ₁ = σ̂²·P₁₁``
-    and σ̂² the residuals' forgetting mean square, so that on a flat surface the fit's noise is not fed forward
-    (``docs/position_force.md``, "Adaptive stiffness").
+    the task motion forward, shrunk by its own uncertainty: ``ĉ₁·ĉ₁² / (ĉ₁² + z²·var ĉ₁)`` with
+    ``var ĉ₁ = σ̂²·P₁₁``, σ̂² the residuals' forgetting mean square and z the ``significance`` in standard deviations,
+    so that on a flat surface the fit's noise is not fed forward (``docs/position_force.md``, "Adaptive stiffness").
 
     Attributes:
         forgetting: λ in (0, 1] per sample (a local fit: the slope of a curved surface changes along it).
+        significance: z, the slope's size in standard deviations at which half of it is fed forward (> 0).
         prior_m: weight of the prior slope 0 (the planned surface) [m of path].
     """
 
     forgetting: float = 0.95
+    significance: float = 1.0
     prior_m: float = 0.002
     theta: np.ndarray = field(default_factory=lambda: np.zeros(2))
     p: np.ndarray = field(default_factory=lambda: np.eye(2))
@@ -389,7 +394,7 @@ class SurfaceSlope:
         c = float(self.theta[1])
         if self.samples < 3:
             return 0.0
-        var = self.noise_m2 * float(self.p[1, 1])
+        var = self.significance**2 * self.noise_m2 * float(self.p[1, 1])
         return c * c * c / (c * c + var) if c * c + var > 0 else 0.0
 
     def update(self, s_m: float, r_m: float) -> None:

@@ -47,7 +47,7 @@ def make_expert(env: gym.Env, variant: str = "ours", **options: Any) -> Any:
     — the default, the only one that regulates force in rigid contact —, ``"lq"`` or ``"paper"``;
     ``force_feedback="wrist"``; ``privileged=True``); for the IRB140 envs the thesis' position-based force
     controller (:class:`~fpgym.experts.position_force.PositionForcePolicy`: one variant, ``"ours"``;
-    ``gain_schedule=True``; ``privileged=True``).
+    ``adaptive_stiffness=True``; ``gain_schedule=True``; ``privileged=True``).
 
     Raises:
         ValueError: a variant the robot's expert does not have, or a bad value of an option (named, with the

@@ -50,6 +50,9 @@ ADAPTIVE_FORGETTING = 0.98
 """The adaptive law's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
 ADAPTIVE_SLOPE_FORGETTING = 0.95
 """The surface-slope fit's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_SLOPE_SIGNIFICANCE = 2.0
+"""The slope's size in standard deviations at which half of it is fed forward (tuned by
+baselines/tune_adaptive_stiffness.py)."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
 
@@ -102,7 +105,8 @@ class PositionForcePolicy(Correctable):
     ``adaptive_kp_loop`` and k̂·K_I·T at ``adaptive_ki_loop`` (inside Jury's bound 2a + b < 2 of the delayed loop),
     bumpless; the fit freezes once the tool slides. While it slides, with ``adaptive_slope`` (default),
     :class:`~fpgym.controllers.position_force.SurfaceSlope` fits the surface's height along the path from the same
-    signals (forgetting ``adaptive_slope_forgetting``) and feeds its slope forward along the tool axis.
+    signals (forgetting ``adaptive_slope_forgetting``) and feeds its slope forward along the tool axis, shrunk by its
+    uncertainty (``adaptive_slope_significance`` standard deviations: half fed forward).
 
     A residual policy corrects it in its own terms (:attr:`residual_spaces`: :data:`SURFACE_SPACE` or
     :data:`INSERT_SPACE`, then the joint targets :data:`IRB140_ACTION_SPACE`; :meth:`act`).
@@ -135,6 +139,7 @@ class PositionForcePolicy(Correctable):
         adaptive_forgetting: float = ADAPTIVE_FORGETTING,
         adaptive_slope: bool = True,
         adaptive_slope_forgetting: float = ADAPTIVE_SLOPE_FORGETTING,
+        adaptive_slope_significance: float = ADAPTIVE_SLOPE_SIGNIFICANCE,
     ) -> None:
         self.env = env_with(env, "link")
         desc = self.env.description
@@ -173,7 +178,13 @@ class PositionForcePolicy(Correctable):
         self.k_jury_n_per_m = jury_bound_n_per_m(self._gains[0][2], self._gains[1][2], dt)  # the thesis' axial
         # gains' bound [N/m]
         self.gain_scale = (1.0, 1.0)  # the adaptive law's factors on the axial K_P, K_I
-        self.slope = SurfaceSlope(adaptive_slope_forgetting) if self.adaptive_stiffness and adaptive_slope else None
+        self.slope = (
+            SurfaceSlope(
+                adaptive_slope_forgetting, positive("adaptive_slope_significance", adaptive_slope_significance)
+            )
+            if self.adaptive_stiffness and adaptive_slope
+            else None
+        )
         if self.slope is not None and not 0.0 < self.slope.forgetting <= 1.0:
             raise ValueError(f"adaptive_slope_forgetting must be in (0, 1], got {adaptive_slope_forgetting!r}")
         self._dt = dt
@@ -485,6 +496,7 @@ IRB140_OPTIONS = frozenset(
         "adaptive_forgetting",
         "adaptive_slope",
         "adaptive_slope_forgetting",
+        "adaptive_slope_significance",
     }
 )
 """:class:`PositionForcePolicy`'s options."""

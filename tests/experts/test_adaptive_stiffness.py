@@ -60,6 +60,10 @@ def test_the_slope_fit_finds_a_tilted_surface_and_follows_a_curved_one() -> None
     for s in np.linspace(0.0, 0.1, 260):
         fit.update(s, 0.003 - slope * s + 2e-5 * rng.standard_normal())
     assert fit.slope == pytest.approx(-slope, rel=0.05)
+    flat = SurfaceSlope(0.95, significance=2.0)  # a level surface: the fit's noise is hardly fed forward
+    for s in np.linspace(0.0, 0.1, 260):
+        flat.update(s, 0.003 + 2e-5 * rng.standard_normal())
+    assert abs(flat.slope) < 0.25 * abs(float(flat.theta[1])) + 1e-6
     crown = SurfaceSlope(0.9)
     errors = []
     for s in np.linspace(-0.05, 0.05, 260):
@@ -105,9 +109,10 @@ def test_the_options_reach_the_controller() -> None:
         adaptive_prior_n_per_m=2000.0,
         adaptive_forgetting=0.9,
         adaptive_slope_forgetting=0.8,
+        adaptive_slope_significance=3.0,
     )
     assert policy.adaptive_loop == (0.4, 0.3) and policy.rls.forgetting == 0.9 and policy.rls.k_prior == 2000.0
-    assert policy.slope.forgetting == 0.8
+    assert policy.slope.forgetting == 0.8 and policy.slope.significance == 3.0
     assert fpgym.make_expert(env, adaptive_stiffness=True, adaptive_slope=False).slope is None
     # the cautious start: the gains for the prior, a = 0.4 → K_P = 0.2 mm/N, b = 0.3 → K_I = 5 mm/(N·s)·0.3/0.3
     assert policy.force_law.kp_mm_per_n[2] == pytest.approx(0.4 / 2.0)
@@ -117,6 +122,8 @@ def test_the_options_reach_the_controller() -> None:
         fpgym.make_expert(env, adaptive_stiffness=True, adaptive_forgetting=1.5)
     with pytest.raises(ValueError, match="adaptive_slope_forgetting"):
         fpgym.make_expert(env, adaptive_stiffness=True, adaptive_slope_forgetting=0.0)
+    with pytest.raises(ValueError, match="adaptive_slope_significance"):
+        fpgym.make_expert(env, adaptive_stiffness=True, adaptive_slope_significance=-1.0)
     with pytest.raises(ValueError, match="adaptive_kp_loop"):
         fpgym.make_expert(env, adaptive_stiffness=True, adaptive_kp_loop=0.0)
     env.close()
