@@ -53,6 +53,10 @@ ADAPTIVE_SLOPE_FORGETTING = 0.95
 ADAPTIVE_SLOPE_SIGNIFICANCE = 2.0
 """The slope's size in standard deviations at which half of it is fed forward (tuned by
 baselines/tune_adaptive_stiffness.py)."""
+APPROACH_SAMPLES = 5
+"""The adaptive loop takes the approach's fit as its prior where the approach gave at least this many contact samples
+(a workpiece softer than ≈ 400 N/m at the approach's 15 mm/s: 1.5 N takes ≥ 5 periods to build up; on a stiffer one
+the cautious prior stays)."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
 
@@ -173,6 +177,7 @@ class PositionForcePolicy(Correctable):
             if self.adaptive_stiffness
             else None
         )
+        self.approach_fit = RlsStiffness(self.rls.k_prior, forgetting=1.0) if self.rls is not None else None
         if self.rls is not None and not 0.0 < self.rls.forgetting <= 1.0:
             raise ValueError(f"adaptive_forgetting must be in (0, 1], got {adaptive_forgetting!r}")
         self.k_jury_n_per_m = jury_bound_n_per_m(self._gains[0][2], self._gains[1][2], dt)  # the thesis' axial
@@ -287,6 +292,7 @@ class PositionForcePolicy(Correctable):
         self.force_law.reset()
         if self.rls is not None:
             self.rls.reset()
+            self.approach_fit.reset()
             self._adapt()
         if self.slope is not None:
             self.slope.reset()
@@ -364,8 +370,14 @@ class PositionForcePolicy(Correctable):
             axis = r_e[:, 2]  # the tool axis (world), along which the commanded position presses
             self.stiffness.update(float(axis @ self._commanded), float(f_e[2]))
             self._schedule(self.stiffness.k_n_per_m / self._k_design)
-        if self.rls is not None and state is not ContactState.APPROACH and self.t_task is None:  # held in contact
-            self.rls.update(float(r_e[:, 2] @ self._commanded), float(f_e[2]))  # the command sent a period ago
+        if self.rls is not None and self.t_task is None:  # in contact, before the tool slides
+            x_prev = float(r_e[:, 2] @ self._commanded)  # the axial command sent a period ago
+            if state is ContactState.APPROACH:  # the approach's ramp into the surface: a prior for a soft one
+                self.approach_fit.update(x_prev, float(f_e[2]))
+            else:
+                if before is ContactState.APPROACH and self.approach_fit.samples >= APPROACH_SAMPLES:
+                    self.rls.theta[0] = self.approach_fit.k_n_per_m
+                self.rls.update(x_prev, float(f_e[2]))
             self._adapt()
         p_c = self.force_law(f_d, f_e, r_e, active=active, gain=gain)
         if self.slope is not None and self.t_task is not None:  # sliding: the surface's slope, fed forward
