@@ -15,6 +15,7 @@ prints them side by side.
 
     python baselines/tune_adaptive_stiffness.py             # ≈ 10 min on one core: the grid, the winner, every level
     python baselines/tune_adaptive_stiffness.py --quick     # 2 candidates, 2 seeds, train only: a smoke test
+    python baselines/tune_adaptive_stiffness.py --soft      # only the soft-workpiece probe (75 and 100 N/m)
 """
 
 from __future__ import annotations
@@ -53,7 +54,14 @@ def loop(a_max: float, b_max: float, slope_forgetting: float, significance: floa
     }
 
 
-def episode(env_id: str, seed: int, options: dict[str, Any], level: str = "train") -> dict[str, float]:
+SOFT_N_PER_M: tuple[float, ...] = (75.0, 100.0)
+"""The soft workpieces the ``--soft`` probe runs at level ``none`` [N/m] (0.25× and 0.33× the nominal: the soft end of
+``ood-near`` and of ``train``; the tuning seeds' ``ood-near`` and ``ood-far`` draws are all on the stiff side)."""
+
+
+def episode(
+    env_id: str, seed: int, options: dict[str, Any], level: str = "train", **env_kwargs: Any
+) -> dict[str, float]:
     """One episode of the IRB140 expert with ``options``; its e3 RMS, e3 max [N] and success (a diverged episode:
     e3 RMS and max infinite)."""
     import gymnasium as gym
@@ -61,7 +69,7 @@ def episode(env_id: str, seed: int, options: dict[str, Any], level: str = "train
     import fpgym
     from fpgym.wrappers.scorecard import Scorecard
 
-    env = Scorecard(gym.make(env_id, randomize=level))
+    env = Scorecard(gym.make(env_id, randomize=level, **env_kwargs))
     policy = fpgym.make_expert(env, **options)
     obs, _ = env.reset(seed=seed)
     while True:
@@ -78,16 +86,24 @@ def episode(env_id: str, seed: int, options: dict[str, Any], level: str = "train
     }
 
 
-def _job(args: tuple[int, str, int, dict[str, Any], str]) -> tuple[int, str, dict[str, float]]:
-    k, env_id, seed, options, level = args
-    return k, env_id, episode(env_id, seed, options, level)
+def _job(args: tuple[int, str, int, dict[str, Any], str, dict[str, Any]]) -> tuple[int, str, dict[str, float]]:
+    k, env_id, seed, options, level, env_kwargs = args
+    return k, env_id, episode(env_id, seed, options, level, **env_kwargs)
 
 
 def evaluate(
-    candidates: list[dict[str, Any]], seeds: Sequence[int], workers: int, ids: Sequence[str], level: str = "train"
+    candidates: list[dict[str, Any]],
+    seeds: Sequence[int],
+    workers: int,
+    ids: Sequence[str],
+    level: str = "train",
+    **env_kwargs: Any,
 ) -> list[dict[str, Any]]:
-    """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level``."""
-    jobs = [(k, env_id, seed, c, level) for k, c in enumerate(candidates) for env_id in ids for seed in seeds]
+    """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level`` (``env_kwargs``: passed
+    to ``gym.make``)."""
+    jobs = [
+        (k, env_id, seed, c, level, env_kwargs) for k, c in enumerate(candidates) for env_id in ids for seed in seeds
+    ]
     acc: dict[tuple[int, str], list[dict[str, float]]] = {}
     if workers > 1:
         with ProcessPoolExecutor(workers) as pool:
@@ -131,7 +147,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
+    parser.add_argument("--soft", action="store_true", help="only the soft-workpiece probe of the default loop")
     args = parser.parse_args(argv)
+    if args.soft:
+        return soft_probe(TUNE_SEEDS[:2], args.workers)
     grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)  # --quick: 2 candidates
     ids = IRB140_SURFACE_IDS
     short = [i.split("/")[-1] for i in ids]
@@ -155,6 +174,21 @@ def main(argv: list[str] | None = None) -> int:
         rows = evaluate([best["options"], *REFERENCES.values()], seeds, args.workers, ids, level)
         for name, r in zip(names, rows):
             print(f"| {level} | {name} | {cells(r)} |")
+    if not args.quick:
+        soft_probe(seeds[:2], args.workers)
+    return 0
+
+
+def soft_probe(seeds: Sequence[int], workers: int) -> int:
+    """The default adaptive loop beside ``expert`` on the soft workpieces :data:`SOFT_N_PER_M` at level ``none``."""
+    ids = IRB140_SURFACE_IDS
+    print(f"\nsoft workpieces at level none ({len(seeds)} seeds per id): e3 RMS / e3 max [N], success")
+    print("| stiffness [N/m] | policy | " + " | ".join(i.split("/")[-1] for i in ids) + " |")
+    print("|---" * (2 + len(ids)) + "|")
+    for k in SOFT_N_PER_M:
+        rows = evaluate([{"adaptive_stiffness": True}, {}], seeds, workers, ids, "none", stiffness_n_per_m=k)
+        for name, r in zip(("adaptive-stiffness", "expert"), rows):
+            print(f"| {k:g} | {name} | {cells(r)} |")
     return 0
 
 

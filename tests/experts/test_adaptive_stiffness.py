@@ -194,3 +194,24 @@ def test_the_slope_feed_forward_reaches_the_commands() -> None:
             assert policy.t_task is not None and abs(policy.slope.slope) > 1e-3
         env.close()
     assert np.max(np.abs(actions[True] - actions[False])) > 1e-5
+
+
+def test_on_a_soft_workpiece_the_approach_sets_the_prior() -> None:
+    """75 N/m (a quarter of the nominal spring, the soft end of ``ood-near``): the approach's ramp into the surface
+    gives the fit a soft prior, so the estimate ends below 2× the spring (from the cautious prior alone it stayed
+    near 580 N/m), the thesis' gains hold, and its e3 RMS is at most the fixed-gain expert's."""
+    cards = {}
+    for name, options in (("adaptive", {"adaptive_stiffness": True}), ("expert", {})):
+        env = fpgym.wrappers.Scorecard(gym.make("fpgym/Irb140Polish-v1", stiffness_n_per_m=75.0))
+        policy = fpgym.make_expert(env, **options)
+        obs, _ = env.reset(seed=50000)
+        while True:
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            if terminated or truncated:
+                break
+        cards[name] = info["scorecard"]
+        if name == "adaptive":
+            assert policy.approach_fit.samples >= 5 and policy.rls.k_n_per_m < 150.0
+            assert policy.gain_scale == (1.0, 1.0)
+        env.close()
+    assert cards["adaptive"]["success"] and cards["adaptive"]["force_err_rms_n"] <= cards["expert"]["force_err_rms_n"]
