@@ -77,6 +77,8 @@ def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
     names = ["expert", "expert-wrist", "privileged", "privileged-integral", "privileged-wrist", "wrist-integral"]
     assert sorted({j[1] for j in jobs}) == names
     assert len(jobs) == 6 * 2
+    irb = headroom.headroom_jobs(["fpgym/Irb140Polish-v1"], ["train"], seeds=(1, 2))  # expert-scheduled: out
+    assert sorted({j[1] for j in irb}) == ["adaptive-stiffness", "expert", "privileged"] and len(irb) == 3 * 2
 
 
 def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> None:
