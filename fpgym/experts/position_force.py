@@ -45,9 +45,11 @@ ADAPTIVE_KP_LOOP = 0.1
 ADAPTIVE_KI_LOOP = 1.0
 """The adaptive law's ceiling on the integral loop gain k̂·K_I·T (tuned by baselines/tune_adaptive_stiffness.py)."""
 ADAPTIVE_PRIOR_N_PER_M = 6000.0
-"""The adaptive law's cautious start [N/m]: the stiffest workpiece it is designed for (20× the nominal 300 N/m)."""
+"""The adaptive law's cautious start [N/m]: the stiffest workpiece it is designed for (20× the nominal 300 N/m, the
+top of the ``-v1`` ``ood-far`` range; ours, not tuned)."""
 ADAPTIVE_FORGETTING = 0.98
-"""The adaptive law's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
+"""The stiffness fit's forgetting factor λ per link period (ours, not tuned: a memory of ≈ 50 periods, 1.5 s, about
+the force stabilisation's length, so that its first, fast samples fade)."""
 ADAPTIVE_SLOPE_FORGETTING = 0.95
 """The surface-slope fit's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
 ADAPTIVE_SLOPE_SIGNIFICANCE = 2.0
@@ -55,8 +57,8 @@ ADAPTIVE_SLOPE_SIGNIFICANCE = 2.0
 baselines/tune_adaptive_stiffness.py)."""
 APPROACH_SAMPLES = 5
 """The adaptive loop takes the approach's fit as its prior where the approach gave at least this many contact samples
-(a workpiece softer than ≈ 400 N/m at the approach's 15 mm/s: 1.5 N takes ≥ 5 periods to build up; on a stiffer one
-the cautious prior stays)."""
+(ours, not tuned: a workpiece softer than ≈ 400 N/m at the approach's ≈ 22 mm/s peak, where 1.5 N takes ≥ 5 periods
+to build up; on a stiffer one the cautious prior stays)."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
 
@@ -102,9 +104,10 @@ class PositionForcePolicy(Correctable):
 
     With ``adaptive_stiffness=True`` (the ``adaptive-stiffness`` policy; surface tasks; not in the thesis;
     docs/position_force.md, "Adaptive stiffness") the axial gains follow the contact's stiffness as the controller
-    measures it, from the first contact on: :class:`~fpgym.controllers.position_force.RlsStiffness` fits the
+    measures it: once the tool is held in contact, :class:`~fpgym.controllers.position_force.RlsStiffness` fits the
     measured axial force against the axial position commanded a period earlier (forgetting ``adaptive_forgetting``,
-    cautious prior ``adaptive_prior_n_per_m``: the gains start low), and
+    cautious prior ``adaptive_prior_n_per_m``: the gains start low; on a soft workpiece the approach's own fit is the
+    prior, :data:`APPROACH_SAMPLES`), and
     :func:`~fpgym.controllers.position_force.adaptive_gain_scales` caps the loop gains k̂·K_P at
     ``adaptive_kp_loop`` and k̂·K_I·T at ``adaptive_ki_loop`` (inside Jury's bound 2a + b < 2 of the delayed loop),
     bumpless; the fit freezes once the tool slides. While it slides, with ``adaptive_slope`` (default),
