@@ -17,6 +17,10 @@ from fpgym.controllers.position_force import (
     ContactState,
     ForceLaw,
     MomentLaw,
+    RlsStiffness,
+    SurfaceSlope,
+    adaptive_gain_scales,
+    jury_bound_n_per_m,
     quat_from_matrix,
     quat_to_matrix,
 )
@@ -31,10 +35,30 @@ from fpgym.residual.space import (
 )
 from fpgym.robots.kinematics import IKError, solve_ik
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
+from fpgym.validation import positive
 
 GAIN_DESIGN_STIFFNESS_N_PER_M = 300.0
 """The workpiece stiffness the IRB140 force gains (27) are used with [N/m]: fpgym's compliant workpiece, well inside
 their stable bound of ≈ 930 N/m ([TH] gains in mm/N; docs/position_force.md, "Gain units and stability")."""
+ADAPTIVE_KP_LOOP = 0.1
+"""The adaptive law's ceiling on the proportional loop gain k̂·K_P (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_KI_LOOP = 1.0
+"""The adaptive law's ceiling on the integral loop gain k̂·K_I·T (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_PRIOR_N_PER_M = 6000.0
+"""The adaptive law's cautious start [N/m]: the stiffest workpiece it is designed for (20× the nominal 300 N/m, the
+top of the ``-v1`` ``ood-far`` range; ours, not tuned)."""
+ADAPTIVE_FORGETTING = 0.98
+"""The stiffness fit's forgetting factor λ per link period (ours, not tuned: a memory of ≈ 50 periods, 1.5 s, about
+the force stabilisation's length, so that its first, fast samples fade)."""
+ADAPTIVE_SLOPE_FORGETTING = 0.95
+"""The surface-slope fit's forgetting factor λ per link period (tuned by baselines/tune_adaptive_stiffness.py)."""
+ADAPTIVE_SLOPE_SIGNIFICANCE = 2.0
+"""The slope's size in standard deviations at which half of it is fed forward (tuned by
+baselines/tune_adaptive_stiffness.py)."""
+APPROACH_SAMPLES = 5
+"""The adaptive loop takes the approach's fit as its prior where the approach gave at least this many contact samples
+(ours, not tuned: a workpiece softer than ≈ 400 N/m at the approach's ≈ 22 mm/s peak, where 1.5 N takes ≥ 5 periods
+to build up; on a stiffer one the cautious prior stays)."""
 _Q_CMD, _FORCE, _MOMENT, _TIME = (IRB140_OBS_LAYOUT[k] for k in ("q_cmd", "force", "moment", "time"))
 
 
@@ -75,7 +99,21 @@ class PositionForcePolicy(Correctable):
     motion; frozen once the tool slides, where the surface's height along the path would bias the fit; its prior
     the env's nominal stiffness), and the gains are divided by ``k̂ / k_design`` where that is above 1
     (:data:`GAIN_DESIGN_STIFFNESS_N_PER_M`, the workpiece the gains are for) — the privileged controller's rule on
-    an estimate.
+    an estimate. It is a measured negative (worse than the fixed gains on the ``-v1`` ids: docs/position_force.md,
+    "Adaptive stiffness"), kept callable by name.
+
+    With ``adaptive_stiffness=True`` (the ``adaptive-stiffness`` policy; surface tasks; not in the thesis;
+    docs/position_force.md, "Adaptive stiffness") the axial gains follow the contact's stiffness as the controller
+    measures it: once the tool is held in contact, :class:`~fpgym.controllers.position_force.RlsStiffness` fits the
+    measured axial force against the axial position commanded a period earlier (forgetting ``adaptive_forgetting``,
+    cautious prior ``adaptive_prior_n_per_m``: the gains start low; on a soft workpiece the approach's own fit is the
+    prior, :data:`APPROACH_SAMPLES`), and
+    :func:`~fpgym.controllers.position_force.adaptive_gain_scales` caps the loop gains k̂·K_P at
+    ``adaptive_kp_loop`` and k̂·K_I·T at ``adaptive_ki_loop`` (inside Jury's bound 2a + b < 2 of the delayed loop),
+    bumpless; the fit freezes once the tool slides. While it slides, with ``adaptive_slope`` (default),
+    :class:`~fpgym.controllers.position_force.SurfaceSlope` fits the surface's height along the path from the same
+    signals (forgetting ``adaptive_slope_forgetting``) and feeds its slope forward along the tool axis, shrunk by its
+    uncertainty (``adaptive_slope_significance`` standard deviations: half fed forward).
 
     A residual policy corrects it in its own terms (:attr:`residual_spaces`: :data:`SURFACE_SPACE` or
     :data:`INSERT_SPACE`, then the joint targets :data:`IRB140_ACTION_SPACE`; :meth:`act`).
@@ -101,6 +139,14 @@ class PositionForcePolicy(Correctable):
         fsm: Any = None,
         privileged: bool = False,
         gain_schedule: bool = False,
+        adaptive_stiffness: bool = False,
+        adaptive_kp_loop: float = ADAPTIVE_KP_LOOP,
+        adaptive_ki_loop: float = ADAPTIVE_KI_LOOP,
+        adaptive_prior_n_per_m: float = ADAPTIVE_PRIOR_N_PER_M,
+        adaptive_forgetting: float = ADAPTIVE_FORGETTING,
+        adaptive_slope: bool = True,
+        adaptive_slope_forgetting: float = ADAPTIVE_SLOPE_FORGETTING,
+        adaptive_slope_significance: float = ADAPTIVE_SLOPE_SIGNIFICANCE,
     ) -> None:
         self.env = env_with(env, "link")
         desc = self.env.description
@@ -119,6 +165,37 @@ class PositionForcePolicy(Correctable):
                 f"task {desc.task!r}, privileged={self.privileged})"
             )
         self.stiffness = StiffnessEstimator(float(robot.extra["stiffness_n_per_m"])) if self.gain_schedule else None
+        self.adaptive_stiffness = bool(adaptive_stiffness)
+        if self.adaptive_stiffness and (self.insert or self.privileged or self.gain_schedule):
+            raise ValueError(
+                "adaptive_stiffness applies to the surface tasks, not with privileged or gain_schedule (got "
+                f"task {desc.task!r}, privileged={self.privileged}, gain_schedule={self.gain_schedule})"
+            )
+        self.adaptive_loop = (
+            positive("adaptive_kp_loop", adaptive_kp_loop),
+            positive("adaptive_ki_loop", adaptive_ki_loop),
+        )
+        self.rls = (
+            RlsStiffness(positive("adaptive_prior_n_per_m", adaptive_prior_n_per_m), forgetting=adaptive_forgetting)
+            if self.adaptive_stiffness
+            else None
+        )
+        self.approach_fit = RlsStiffness(self.rls.k_prior, forgetting=1.0) if self.rls is not None else None
+        if self.rls is not None and not 0.0 < self.rls.forgetting <= 1.0:
+            raise ValueError(f"adaptive_forgetting must be in (0, 1], got {adaptive_forgetting!r}")
+        self.k_jury_n_per_m = jury_bound_n_per_m(self._gains[0][2], self._gains[1][2], dt)  # the thesis' axial
+        # gains' bound [N/m]
+        self.gain_scale = (1.0, 1.0)  # the adaptive law's factors on the axial K_P, K_I
+        self.slope = (
+            SurfaceSlope(
+                adaptive_slope_forgetting, positive("adaptive_slope_significance", adaptive_slope_significance)
+            )
+            if self.adaptive_stiffness and adaptive_slope
+            else None
+        )
+        if self.slope is not None and not 0.0 < self.slope.forgetting <= 1.0:
+            raise ValueError(f"adaptive_slope_forgetting must be in (0, 1], got {adaptive_slope_forgetting!r}")
+        self._dt = dt
         self._k_design = GAIN_DESIGN_STIFFNESS_N_PER_M
         self.moment_law = moment_law if moment_law is not None else MomentLaw(dt=dt)
         self.fsm = fsm if fsm is not None else ContactFSM(h_d=spec.force_n)
@@ -185,6 +262,16 @@ class PositionForcePolicy(Correctable):
             self._friction_n = self._spec.friction * draws.get("friction_scale", 1.0) * self.force_d
             self._path_spec = self._spec.with_truth(draws)  # the task motion along the true surface
 
+    def _adapt(self) -> None:
+        """The axial gains for the current estimate (:func:`adaptive_gain_scales`), bumpless: the integral rescaled
+        so that K_I·∫Δf, the displacement it holds, does not jump when K_I changes."""
+        kp, ki = self._gains
+        s_p, s_i = adaptive_gain_scales(self.rls.k_n_per_m, kp[2], ki[2], self._dt, *self.adaptive_loop)
+        self.force_law.integral[2] *= self.gain_scale[1] / s_i
+        self.gain_scale = (s_p, s_i)
+        self.force_law.kp_mm_per_n = (kp[0], kp[1], kp[2] * s_p)
+        self.force_law.ki_mm_per_ns = (ki[0], ki[1], ki[2] * s_i)
+
     def _schedule(self, ratio: float) -> None:
         """The axial gains divided by ``ratio`` where it is above 1 (the nominal gains below)."""
         kp, ki = self._gains
@@ -206,6 +293,15 @@ class PositionForcePolicy(Correctable):
             self.stiffness.reset()
             self._schedule(1.0)
         self.force_law.reset()
+        if self.rls is not None:
+            self.rls.reset()
+            self.approach_fit.reset()
+            self._adapt()
+        if self.slope is not None:
+            self.slope.reset()
+        self._feed_m = 0.0  # the slope's feed-forward along the tool axis [m]
+        self._s_sent = 0.0  # the path's progress of the last pose sent [m]
+        self._pd_sent = self.approach_from.copy()  # the planned pose of the last pose sent [m]
         self.moment_law.reset(self.q_d)
         self.fsm.reset(0.0)
         self.p_prev = self.approach_from.copy()
@@ -277,7 +373,24 @@ class PositionForcePolicy(Correctable):
             axis = r_e[:, 2]  # the tool axis (world), along which the commanded position presses
             self.stiffness.update(float(axis @ self._commanded), float(f_e[2]))
             self._schedule(self.stiffness.k_n_per_m / self._k_design)
+        if self.rls is not None and self.t_task is None:  # in contact, before the tool slides
+            x_prev = float(r_e[:, 2] @ self._commanded)  # the axial command sent a period ago
+            if state is ContactState.APPROACH:  # the approach's ramp into the surface: a prior for a soft one
+                self.approach_fit.update(x_prev, float(f_e[2]))
+            else:
+                if before is ContactState.APPROACH and self.approach_fit.samples >= APPROACH_SAMPLES:
+                    self.rls.theta[0] = self.approach_fit.k_n_per_m
+                self.rls.update(x_prev, float(f_e[2]))
+            self._adapt()
         p_c = self.force_law(f_d, f_e, r_e, active=active, gain=gain)
+        if self.slope is not None and self.t_task is not None:  # sliding: the surface's slope, fed forward
+            axis = r_e[:, 2]
+            if f_e[2] > self.rls.contact_n:
+                r = float(axis @ (self._commanded - self._pd_sent)) - float(f_e[2]) / self.rls.k_n_per_m
+                self.slope.update(self._s_sent, r)
+            if not self.done:
+                self._feed_m += self.slope.slope * (self._s - self._s_sent)
+            p_c = p_c + self._feed_m * axis
         rot = self.rot_d
         if self.insert:
             rot = quat_to_matrix(self.moment_law(np.zeros(3), mu_e, r_e, self.q_d, active=active))
@@ -291,6 +404,7 @@ class PositionForcePolicy(Correctable):
             try:
                 q_target = solve_ik(self.model, self.data, self.tcp, pin.SE3(rot, p_d + p_c), q_cmd, tol=1e-14)
                 self._commanded = p_d + p_c
+                self._pd_sent, self._s_sent = p_d, self._s
             except IKError:  # unreachable this period: hold the last target
                 pass
         self.action = ((q_target - self.q_mid) / self.q_half).astype(np.float32)
@@ -383,5 +497,21 @@ SEAT_OVERTRAVEL_M = 0.0005
 IRB140_VARIANTS = ("ours",)
 """The IRB140 expert's variants: the thesis' controller as fpgym runs it, only (``lq`` and ``paper`` are the PUMA
 torque split's)."""
-IRB140_OPTIONS = frozenset({"force_law", "moment_law", "fsm", "privileged", "gain_schedule"})
+IRB140_OPTIONS = frozenset(
+    {
+        "force_law",
+        "moment_law",
+        "fsm",
+        "privileged",
+        "gain_schedule",
+        "adaptive_stiffness",
+        "adaptive_kp_loop",
+        "adaptive_ki_loop",
+        "adaptive_prior_n_per_m",
+        "adaptive_forgetting",
+        "adaptive_slope",
+        "adaptive_slope_forgetting",
+        "adaptive_slope_significance",
+    }
+)
 """:class:`PositionForcePolicy`'s options."""

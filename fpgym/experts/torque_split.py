@@ -24,16 +24,21 @@ from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 EXPERT_VARIANTS = ("ours", "lq", "paper")
 FORCE_FEEDBACK = ("estimate", "wrist")
 """What the PUMA expert's normal-force loop runs on: its current-based estimate ([FZ]) or the wrist sensor."""
-WRIST_FORCE_LOOP: dict[str, float] = {
-    "force_ki": 320.0,
-    "force_kp": 1.2,
+WRIST_FORCE_LOOP: dict[str, Any] = {
+    "force_ki": 240.0,
+    "force_kp": 0.6,
     "contact_gate_n": -math.inf,
-    "force_integral_max_ns": 0.1,
+    "force_integral_max_ns": math.inf,
+    "free_integral_max_ns": 0.1,
+    "contact_n": 2.0,
+    "saturation_hold": True,
 }
-"""The force loop of ``force_feedback="wrist"``: tuned on the ``train`` level by ``baselines/tune_wrist.py``
-(docs/torque_split.md, "With a wrist sensor"): integral gain [1/s] (16× the sensorless loop's: the reading is
-unbiased and fast; at 640 /s the loop rings), proportional gain, no contact gate (it delayed the insertion's
-contact), anti-windup at 0.1 N·s (≤ 32 N of correction: what keeps the insertion's impact down)."""
+"""The force loop of ``force_feedback="wrist"`` (``expert-wrist``): tuned for its worst level by
+``baselines/tune_wrist.py`` — of 36 candidates on the ``-v1`` ``train`` level, the 4 best run on every level of every
+PUMA id, the one whose worst cell relative to the plain integral loop (``wrist-integral``) is smallest (1.007×,
+PumaCurved-v1 ``ood-near``) — (docs/torque_split.md, "With a wrist sensor"): integral gain [1/s], proportional gain
+[-], no contact gate, no cap in contact (a genuine drift is corrected in full), ±0.1 N·s out of contact (below 2 N:
+what the tool may wind up in the air is what it lands with), and the integral held while a drive is at its limit."""
 WRIST_INTEGRAL_LOOP: dict[str, float] = {
     "force_ki": 160.0,
     "force_kp": 0.0,

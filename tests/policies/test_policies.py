@@ -19,7 +19,7 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
         "expert",
         "expert-wrist",
         "wrist-integral",
-        "expert-scheduled",
+        "adaptive-stiffness",
         "jam-aware",
         "privileged",
         "privileged-wrist",
@@ -27,6 +27,7 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
     )
     loops = {n for n in names if n.startswith(("expert", "privileged"))} | {
         "wrist-integral",
+        "adaptive-stiffness",
         "jam-aware",
     }  # make_expert's
     assert set(registry.EXPERTS) == loops
@@ -53,6 +54,9 @@ def test_a_name_or_a_file_finds_its_row(tmp_path) -> None:
 def test_where_a_policy_applies_and_what_it_needs() -> None:
     assert registry.supports("pd", "fpgym/PumaPolish-v0") and not registry.supports("pd", "fpgym/Irb140Polish-v0")
     assert registry.supports("expert-scheduled", "fpgym/Irb140Deburr-v0")
+    assert registry.supports("adaptive-stiffness", "fpgym/Irb140Curved-v1")
+    assert not registry.supports("adaptive-stiffness", "fpgym/Irb140Insert-v1")
+    assert not registry.supports("adaptive-stiffness", "fpgym/PumaPolish-v1")
     assert not registry.supports("expert-scheduled", "fpgym/Irb140Insert-v0")
     assert registry.supports("jam-aware", "fpgym/Irb140Insert-v1") and not registry.supports(
         "jam-aware", "fpgym/Irb140Polish-v1"
