@@ -196,9 +196,10 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     """On the protocol's first ``test`` seeds: the better model-privileged controller (it plans on the true tilt)
     succeeds on every one; the best non-privileged classical controller of the ``-v0`` tables (``expert``,
     ``expert-wrist``, ``expert-scheduled``) fails on some, or its mean e3 RMS is at least twice the privileged one's;
-    zero and random actions succeed on none. The plain integral loop on the PUMA's wrist sensor (``wrist-integral``,
-    added with the ``-v1`` ids) does saturate PumaPolish-v0's tilted ``test`` level: within 1.2× of the best
-    privileged controller (measured 0.62 against 0.58 N; docs/benchmark.md, "A tilted workpiece"); so does the
+    zero and random actions succeed on none. The wrist-sensor loops tuned on the ``-v1`` levels (``wrist-integral``,
+    and ``expert-wrist`` retuned for its worst level in issue 39) do saturate PumaPolish-v0's tilted ``test`` level:
+    within 1.2× of the best privileged controller (measured 0.62 against 0.58 N for the plain loop;
+    docs/benchmark.md, "A tilted workpiece"); so does the
     IRB140's adaptive loop (``adaptive-stiffness``, issue 39: it feeds the slope it fits forward) on
     Irb140Polish-v0's: within 1.6× (measured 0.046 against 0.032 N, every seed a success)."""
     seeds = protocol.EVAL_SEEDS[:4]
@@ -211,13 +212,20 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     assert all(r["success"] for r in by[best]), by[best]
     assert not any(r["success"] for p in ("zero", "random") for r in by[p])
     privileged = rms(best)
-    if "wrist-integral" in names:
-        assert rms("wrist-integral") < 1.2 * privileged, (rms("wrist-integral"), privileged)
+    for p in ("wrist-integral", "expert-wrist"):
+        if p in names:
+            assert rms(p) < 1.2 * privileged, (p, rms(p), privileged)
     if "adaptive-stiffness" in names:
         assert all(r["success"] for r in by["adaptive-stiffness"]), by["adaptive-stiffness"]
         assert rms("adaptive-stiffness") < 1.6 * privileged, (rms("adaptive-stiffness"), privileged)
     for p in names:
-        if p.startswith("privileged") or p in ("zero", "random", "wrist-integral", "adaptive-stiffness"):
+        if p.startswith("privileged") or p in (
+            "zero",
+            "random",
+            "wrist-integral",
+            "expert-wrist",
+            "adaptive-stiffness",
+        ):
             continue
         rms = float(np.mean([r["force_err_rms_n"] for r in by[p]]))
         assert sum(r["success"] for r in by[p]) < len(seeds) or rms >= 2 * privileged, (p, rms, privileged)
@@ -271,7 +279,8 @@ def test_the_adaptive_loop_replaces_the_scheduled_one_among_the_irb140_baselines
     defaults, and still builds by name."""
     from fpgym.policies.tracks import track
 
-    assert track("irb140").baselines == ("expert", "adaptive-stiffness") and "adaptive-stiffness" in CLASSICAL
+    assert track("irb140").baselines == ("expert", "adaptive-stiffness", "jam-aware")
+    assert "adaptive-stiffness" in CLASSICAL
     assert "expert-scheduled" not in CLASSICAL and "expert-scheduled" not in protocol.DEFAULT_POLICIES
     env = gym.make("fpgym/Irb140Polish-v1")
     assert make_policy("adaptive-stiffness", env, 0).rls is not None

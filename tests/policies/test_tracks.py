@@ -22,8 +22,8 @@ def test_every_track_is_sound_and_every_id_has_one() -> None:
         own = tracks_for(env_id)
         assert own and all(t.baselines_for(env_id) for t in own), env_id
     assert track("puma-wrist").env_kwargs == {"wrist_sensor": True}
-    assert track("irb140").baselines_for("fpgym/Irb140Insert-v0") == ("expert", "jam-aware")  # the schedule:
-    assert track("irb140").baselines_for("fpgym/Irb140Polish-v1") == ("expert", "expert-scheduled")  # surfaces only
+    assert track("irb140").baselines_for("fpgym/Irb140Insert-v0") == ("expert", "jam-aware")  # insertion only
+    assert track("irb140").baselines_for("fpgym/Irb140Polish-v1") == ("expert", "adaptive-stiffness")  # surfaces only
     with pytest.raises(ValueError, match="unknown track 'puma'"):
         track("puma")
 
