@@ -19,7 +19,8 @@ the measured figures are in ``docs/observer.md``):
   so that ṙ = K_O·(τ_ext − r): r is the external joint torque (the environment's on the robot) through a
   first-order filter of bandwidth K_O [1/s], without the joint accelerations.
 * **Normal force** (:func:`normal_force`): the least-squares size F̂ of a contact force of known direction from the
-  external joint torques, ``τ_ext = −F·g``, ``g = J_vᵀ f_unit`` (the torque-split expert's own fit).
+  external joint torques, ``τ_ext = −F·g``, ``g = J_vᵀ f_unit`` (the torque-split expert's own fit), optionally
+  weighted to leave out the joints at rest (:func:`moving_weights`: their friction is anywhere within ±Fc).
 """
 
 from __future__ import annotations
@@ -182,12 +183,27 @@ class MomentumObserver:
         return self.r
 
 
-def normal_force(tau_ext: np.ndarray, jac_v: np.ndarray, force_unit: np.ndarray) -> float:
+def normal_force(
+    tau_ext: np.ndarray, jac_v: np.ndarray, force_unit: np.ndarray, weights: np.ndarray | None = None
+) -> float:
     """The least-squares size F̂ [N] of the tool's force ``F·force_unit`` (world axes, the force the tool exerts)
-    from external joint torques ``tau_ext`` (the environment's on the robot: ``τ_ext = −F·g``, ``g = J_vᵀ·unit``);
-    ``jac_v``: the tool point's linear Jacobian in world axes (3 × n)."""
+    from external joint torques ``tau_ext`` (the environment's on the robot: ``τ_ext = −F·g``, ``g = J_vᵀ·unit``):
+    ``F̂ = −Σ w g τ / Σ w g²`` with per-joint ``weights`` (default 1); ``jac_v``: the tool point's linear Jacobian in
+    world axes (3 × n)."""
     g = force_unit @ jac_v
-    return -float(g @ tau_ext) / float(g @ g)
+    if weights is None:
+        return -float(g @ tau_ext) / float(g @ g)
+    wg = weights * g
+    return -float(wg @ tau_ext) / float(wg @ g)
 
 
-__all__ = ["OBSERVER_GAIN", "FrictionFit", "MomentumObserver", "fit_friction", "link_torques", "normal_force"]
+def moving_weights(qd: np.ndarray, stick_speed: float, floor: float = 1e-3) -> np.ndarray:
+    """Per-joint weights of :func:`normal_force` that leave out the joints at rest: ``1 − exp(−(q̇/v_s)²)`` (at
+    least ``floor``). A joint at rest holds any Coulomb torque within ±Fc, so its observer residual is unknown by up
+    to ±Fc; a moving joint's friction is the model's. ``stick_speed`` v_s [rad/s]; 0: all ones."""
+    if stick_speed <= 0.0:
+        return np.ones_like(qd)
+    return np.maximum(1.0 - np.exp(-((qd / stick_speed) ** 2)), floor)
+
+
+__all__ = ["OBSERVER_GAIN", "FrictionFit", "MomentumObserver", "fit_friction", "link_torques", "moving_weights", "normal_force"]

@@ -67,10 +67,12 @@ class Record:
     touching_steps: int
 
 
-def excitation_plan(q0: np.ndarray, lift_dq: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def excitation_plan(
+    q0: np.ndarray, lift_dq: np.ndarray, dt: float, speeds: tuple[float, ...] = SWEEP_SPEEDS
+) -> tuple[np.ndarray, np.ndarray]:
     """The excitation's joint positions per step from ``q0`` and which steps are on a constant-speed stretch.
 
-    Lift to ``q0 + lift_dq`` in :data:`LIFT_S`, then for every speed of :data:`SWEEP_SPEEDS` a stroke from −
+    Lift to ``q0 + lift_dq`` in :data:`LIFT_S`, then for every speed of ``speeds`` [rad/s] a stroke from −
     to + :data:`SWEEP_RAD` and back about the lifted pose (all joints together), corners rounded by a moving
     average of :data:`BLEND_S`."""
     n_blend = max(1, int(round(BLEND_S / dt)))
@@ -80,7 +82,7 @@ def excitation_plan(q0: np.ndarray, lift_dq: np.ndarray, dt: float) -> tuple[np.
     top = q0 + lift_dq
     offsets, steady = [np.zeros(len(lift))], [np.zeros(len(lift), dtype=bool)]
     current = 0.0
-    for v in SWEEP_SPEEDS:
+    for v in speeds:
         for target in (-SWEEP_RAD, SWEEP_RAD, -SWEEP_RAD) if current == 0.0 else (SWEEP_RAD, -SWEEP_RAD):
             n = max(2, int(round(abs(target - current) / (v * dt))))
             offsets.append(np.linspace(current, target, n + 1)[1:])
@@ -89,7 +91,7 @@ def excitation_plan(q0: np.ndarray, lift_dq: np.ndarray, dt: float) -> tuple[np.
             # the first stroke (from the middle) is half a stroke: keep it out of the fit
             steady.append(flags if target != -SWEEP_RAD or current != 0.0 else np.zeros(n, dtype=bool))
             current = target
-    back = int(round(abs(current) / (SWEEP_SPEEDS[0] * dt)))
+    back = int(round(abs(current) / (speeds[0] * dt)))
     offsets.append(np.linspace(current, 0.0, back + 1)[1:])
     steady.append(np.zeros(back, dtype=bool))
     offsets.append(np.zeros(n_blend * 4))
@@ -111,9 +113,10 @@ def lift_offset(model: pin.Model, q0: np.ndarray, height_m: float) -> np.ndarray
     return np.linalg.solve(jac, np.array([0.0, 0.0, height_m, 0.0, 0.0, 0.0]))
 
 
-def excite(env: gym.Env, obs: np.ndarray) -> Record:
-    """Runs the excitation on a PUMA env from its current state (observation ``obs``, the arm at rest), through
-    its action interface; returns the measured record. Stops early if the env's episode ends."""
+def excite(env: gym.Env, obs: np.ndarray, speeds: tuple[float, ...] = SWEEP_SPEEDS) -> Record:
+    """Runs the excitation (:func:`excitation_plan` at ``speeds`` [rad/s]) on a PUMA env from its current state
+    (observation ``obs``, the arm at rest), through its action interface; returns the measured record. Stops early
+    if the env's episode ends."""
     base = env_with(env, "drives")
     robot, dt, lay = base.robot, base.control_dt, base.obs_layout
     model = build_pinocchio(robot)
@@ -124,7 +127,7 @@ def excite(env: gym.Env, obs: np.ndarray) -> Record:
     volt_max = np.array([d.voltage_max for d in drives])
     coulomb, viscous = np.array([d.joint_coulomb for d in drives]), np.array([d.joint_damping for d in drives])
     q0 = obs[lay["q"]].copy()
-    plan, steady = excitation_plan(q0, lift_offset(model, q0, LIFT_M), dt)
+    plan, steady = excitation_plan(q0, lift_offset(model, q0, LIFT_M), dt, speeds)
     plan_qd = np.gradient(plan, dt, axis=0)
     kp, kd = PD_GAINS
     qs, qds, taus, touching = [], [], [], 0

@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitController
 from fpgym.experts.common import env_with
+from fpgym.experts.observer import OBSERVER_FORCE_LOOP, OBSERVER_OPTIONS, ObserverForce
 from fpgym.interfaces.puma import OBS_LAYOUT
 from fpgym.residual.corrector import Correctable
 from fpgym.residual.space import PUMA_ACTION_SPACE
@@ -22,8 +23,10 @@ from fpgym.robots.model import Inertial, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 
 EXPERT_VARIANTS = ("ours", "lq", "paper")
-FORCE_FEEDBACK = ("estimate", "wrist")
-"""What the PUMA expert's normal-force loop runs on: its current-based estimate ([FZ]) or the wrist sensor."""
+FORCE_FEEDBACK = ("estimate", "wrist", "observer")
+"""What the PUMA expert's normal-force loop runs on: its current-based estimate ([FZ]), the wrist sensor, or a
+generalized-momentum observer on a calibrated friction model (:class:`fpgym.experts.observer.ObserverForce`;
+docs/observer.md)."""
 WRIST_FORCE_LOOP: dict[str, float] = {
     "force_ki": 320.0,
     "force_kp": 1.2,
@@ -135,6 +138,14 @@ class TorqueSplitPolicy(Correctable):
             self._fk = build_pinocchio(nominal)
             self._fk_data = self._fk.createData()
             self._fk_tool = self._fk.getFrameId(TOOL_FRAME)
+        self._observer: ObserverForce | None = None
+        if force_feedback == "observer":
+            if variant != "ours":
+                raise ValueError(
+                    f"force_feedback='observer' needs variant 'ours' (the one with a force loop), got {variant!r}"
+                )
+            options = {**OBSERVER_FORCE_LOOP, **options}
+            self._observer = ObserverForce(self.env, nominal, **{k: options.pop(k) for k in OBSERVER_OPTIONS})
         self.force_feedback = force_feedback
         self.config = TorqueSplitConfig(variant=variant, **options)
         self.controller = TorqueSplitController(
@@ -182,6 +193,8 @@ class TorqueSplitPolicy(Correctable):
         if k == 0:
             ctrl.reset()
             self._take(self.env.description)
+            if self._observer is not None:
+                self._observer.start(obs)
         units, tau_d = self._units, self._tau_d
         force = self._forces[k]
         # the privileged plan starts on the true surface, below the tool's start (the planned one): its position
@@ -189,6 +202,9 @@ class TorqueSplitPolicy(Correctable):
         # Coulomb friction then holds as ~100 N of extra force)
         force_on = self._contact and (force > 0.0 or (self.privileged and k == 0))
         measured = self.measured_force_n(obs) if self._wrist is not None else math.nan
+        if self._observer is not None:
+            estimate = self._observer(obs, units[k])  # the observer runs at every step, the loop where force is on
+            measured = estimate if force_on else math.nan
         if ctrl.compiled and not self.privileged:  # one kernel call on the observation's first 36 floats
             ctrl.step_packed(
                 obs[:_PACKED],
@@ -253,6 +269,6 @@ class TorqueSplitPolicy(Correctable):
 
 
 PUMA_OPTIONS = frozenset(
-    {"robot", "privileged", "force_feedback"} | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"}
+    {"robot", "privileged", "force_feedback", *OBSERVER_OPTIONS} | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"}
 )
 """:class:`TorqueSplitPolicy`'s own options and its controller's settings (:class:`TorqueSplitConfig`)."""
