@@ -206,4 +206,12 @@ def moving_weights(qd: np.ndarray, stick_speed: float, floor: float = 1e-3) -> n
     return np.maximum(1.0 - np.exp(-((qd / stick_speed) ** 2)), floor)
 
 
-__all__ = ["OBSERVER_GAIN", "FrictionFit", "MomentumObserver", "fit_friction", "link_torques", "moving_weights", "normal_force"]
+__all__ = [
+    "OBSERVER_GAIN",
+    "FrictionFit",
+    "MomentumObserver",
+    "fit_friction",
+    "link_torques",
+    "moving_weights",
+    "normal_force",
+]

@@ -1,10 +1,10 @@
-"""Tuning the PUMA expert's force loop on the wrist sensor: episodes of candidate gains and their scores (the logic
-behind ``baselines/tune_wrist.py`` and ``baselines/tune_wrist_integral.py``; docs/torque_split.md, "With a wrist
-sensor").
+"""Tuning the PUMA expert's force loop on the wrist sensor or the momentum observer: episodes of candidate gains and
+their scores (the logic behind ``baselines/tune_wrist.py``, ``baselines/tune_wrist_integral.py`` and
+``baselines/tune_observer.py``; docs/torque_split.md, "With a wrist sensor", and docs/observer.md).
 
 A candidate is a dict of the torque-split expert's force-loop options (``force_ki`` [1/s], ``force_kp`` [-],
 ``contact_gate_n`` [N], ``force_integral_max_ns`` [N·s]), run with ``force_feedback="wrist"`` on an env built with
-``wrist_sensor=True``, on the tuning seeds :data:`TUNE_SEEDS` only: neither the protocol's evaluation seeds nor its
+``wrist_sensor=True`` (or with ``force_feedback="observer"`` and the observer's options, sensorless), on the tuning seeds :data:`TUNE_SEEDS` only: neither the protocol's evaluation seeds nor its
 validation seeds.
 """
 
@@ -28,15 +28,18 @@ PLAIN: dict[str, float] = {
 """The straightforward integral loop on the wrist reading: the sensorless expert's gain, no gating, no limit."""
 
 
-def episode(env_id: str, seed: int, options: dict[str, float], level: str = "train") -> dict[str, float]:
-    """One episode of the wrist-loop expert with ``options``; its e3 RMS, e3 max [N] and success."""
+def episode(
+    env_id: str, seed: int, options: dict[str, float], level: str = "train", feedback: str = "wrist"
+) -> dict[str, float]:
+    """One episode of the expert with ``options`` and its force loop on ``feedback`` (``"wrist"``: on an env
+    built with the wrist sensor; ``"observer"``, ``"estimate"``: sensorless); its e3 RMS, e3 max [N] and success."""
     import gymnasium as gym
 
     import fpgym
     from fpgym.wrappers.scorecard import Scorecard
 
-    env = Scorecard(gym.make(env_id, wrist_sensor=True, randomize=level))
-    policy = fpgym.make_expert(env, force_feedback="wrist", **options)
+    env = Scorecard(gym.make(env_id, wrist_sensor=feedback == "wrist", randomize=level))
+    policy = fpgym.make_expert(env, force_feedback=feedback, **options)
     obs, _ = env.reset(seed=seed)
     while True:
         obs, _, terminated, truncated, info = env.step(policy(obs))
@@ -51,9 +54,9 @@ def episode(env_id: str, seed: int, options: dict[str, float], level: str = "tra
     }
 
 
-def _job(args: tuple[int, str, int, dict[str, float], str]) -> tuple[int, str, dict[str, float]]:
-    k, env_id, seed, options, level = args
-    return k, env_id, episode(env_id, seed, options, level)
+def _job(args: tuple[int, str, int, dict[str, float], str, str]) -> tuple[int, str, dict[str, float]]:
+    k, env_id, seed, options, level, feedback = args
+    return k, env_id, episode(env_id, seed, options, level, feedback)
 
 
 def evaluate(
@@ -62,9 +65,11 @@ def evaluate(
     workers: int,
     ids: Sequence[str],
     level: str = "train",
+    feedback: str = "wrist",
 ) -> list[dict[str, Any]]:
-    """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level``."""
-    jobs = [(k, env_id, seed, c, level) for k, c in enumerate(candidates) for env_id in ids for seed in seeds]
+    """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level``, the force loop on
+    ``feedback`` (:func:`episode`)."""
+    jobs = [(k, env_id, seed, c, level, feedback) for k, c in enumerate(candidates) for env_id in ids for seed in seeds]
     acc: dict[tuple[int, str], list[dict[str, float]]] = {}
     with ProcessPoolExecutor(workers) as pool:
         for k, env_id, row in pool.map(_job, jobs, chunksize=4):

@@ -68,10 +68,13 @@ class ObserverForce:
         calibrate: bool = True,
     ) -> None:
         if observer_friction_sign not in FRICTION_SIGNS:
-            raise ValueError(f"unknown observer_friction_sign {observer_friction_sign!r}; choose one of {FRICTION_SIGNS}")
+            raise ValueError(
+                f"unknown observer_friction_sign {observer_friction_sign!r}; choose one of {FRICTION_SIGNS}"
+            )
         if not observer_gain > 0 or not observer_coulomb_speed > 0:
-            raise ValueError(f"observer_gain and observer_coulomb_speed must be > 0, got {observer_gain}, "
-                             f"{observer_coulomb_speed}")
+            raise ValueError(
+                f"observer_gain and observer_coulomb_speed must be > 0, got {observer_gain}, {observer_coulomb_speed}"
+            )
         self.env, self.nominal = env, nominal
         self.gain, self.coulomb_speed = float(observer_gain), float(observer_coulomb_speed)
         self.desired_sign = observer_friction_sign == "desired"
@@ -92,7 +95,11 @@ class ObserverForce:
         drives = self.nominal.drives
         n = len(drives)
         return FrictionFit(
-            np.array([d.joint_coulomb for d in drives]), np.array([d.joint_damping for d in drives]), 1.0, np.zeros(n), 0
+            np.array([d.joint_coulomb for d in drives]),
+            np.array([d.joint_damping for d in drives]),
+            1.0,
+            np.zeros(n),
+            0,
         )
 
     def start(self, obs: np.ndarray) -> None:

@@ -269,6 +269,7 @@ class TorqueSplitPolicy(Correctable):
 
 
 PUMA_OPTIONS = frozenset(
-    {"robot", "privileged", "force_feedback", *OBSERVER_OPTIONS} | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"}
+    {"robot", "privileged", "force_feedback", *OBSERVER_OPTIONS}
+    | {f.name for f in dataclasses.fields(TorqueSplitConfig)} - {"variant"}
 )
 """:class:`TorqueSplitPolicy`'s own options and its controller's settings (:class:`TorqueSplitConfig`)."""
