@@ -6,15 +6,15 @@ level, after the friction identification's table.
    (MuJoCo's ``dof_frictionloss`` and the ``<dcmotor>``'s damping × gear²) and the relative errors; then the same
    fit with the nominal friction, i.e. what the relative error would be without the calibration.
 2. **Tuning**: the force loop's integral gain ``force_ki`` [1/s] on :data:`GAINS` at the observer's default gain,
-   then the observer's gain ``observer_gain`` K_O [1/s] on :data:`OBSERVER_GAINS` at the best ``force_ki``; each
-   candidate run on the four PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's
+   then the observer's gain ``observer_gain`` K_O [1/s] on :data:`OBSERVER_GAINS` at the best ``force_ki``, then
+   :data:`EXTRAS` (an integral limit, a proportional term) at the best of those; each candidate run on the four PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's
    evaluation nor its validation seeds). A candidate's score is the mean over the ids of
    ½·(e3 RMS / RMS_expert + e3 max / max_expert) relative to the paper's sensorless ``expert``; a candidate that
    succeeds less often than it on an id does not count. The winner is
    :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`.
 3. **Validation**: the winner beside ``expert`` on every level (the same tuning seeds).
 
-    python baselines/tune_observer.py --workers 1          # ≈ 25 min on one core
+    python baselines/tune_observer.py --workers 1          # ≈ 30 min on one core
     python baselines/tune_observer.py --quick --workers 1  # 1 gain each, 2 seeds, train only: a smoke test
 """
 
@@ -33,6 +33,8 @@ GAINS: tuple[float, ...] = (20.0, 40.0, 80.0, 160.0)
 """The searched force-loop integral gains [1/s]: from the sensorless expert's own up to half the wrist loop's."""
 OBSERVER_GAINS: tuple[float, ...] = (25.0, 50.0, 100.0)
 """The searched observer gains K_O [1/s] (bandwidths of 4–16 Hz)."""
+EXTRAS: tuple[dict[str, float], ...] = ({"force_integral_max_ns": 0.1}, {"force_kp": 0.5})
+"""Last, at the best gains: the wrist loop's anti-windup limit [N·s], a proportional term [-]."""
 
 
 def identification_rows(ids: tuple[str, ...], levels: tuple[str, ...], seed: int) -> list[dict[str, Any]]:
@@ -127,14 +129,17 @@ def main(argv: list[str] | None = None) -> int:
         [loop(best["options"]["force_ki"], g) for g in more], seeds, args.workers, ids, feedback="observer"
     )
     print(f"\nobserver loop, train level, {len(seeds)} seeds per id; e3 RMS / max [N], success; score vs expert")
-    print("| force_ki [1/s] | K_O [1/s] | " + " | ".join(short) + " | score |")
-    print("|---" * (3 + len(short)) + "|")
-    print(f"| expert | – | {cells(reference)} | 1 |")
+    print("| force_ki [1/s] | K_O [1/s] | max ∫ [N·s] | kp | " + " | ".join(short) + " | score |")
+    print("|---" * (5 + len(short)) + "|")
+    print(f"| expert | – | – | – | {cells(reference)} | 1 |")
     for r in results:
         o = r["options"]
-        print(f"| {o['force_ki']:g} | {o['observer_gain']:g} | {cells(r)} | {score(r, reference, strict=False):.3f} |")
+        print(
+            f"| {o['force_ki']:g} | {o['observer_gain']:g} | {o['force_integral_max_ns']:g} | {o['force_kp']:g} "
+            f"| {cells(r)} | {score(r, reference, strict=False):.3f} |"
+        )
     best = min(results, key=lambda r: score(r, reference, strict=False))
-    print("best:", {k: best["options"][k] for k in ("force_ki", "observer_gain")})
+    print("best:", {k: best["options"][k] for k in ("force_ki", "observer_gain", "force_integral_max_ns", "force_kp")})
 
     print(f"\nvalidation on every level ({len(seeds)} seeds per id): e3 RMS / e3 max [N], success")
     print("| level | policy | " + " | ".join(short) + " |")
