@@ -40,6 +40,7 @@ TRAIN_LEVEL, REPORT_LEVEL = "train", "test"
 :func:`fpgym.registration.headline_level`, ``train`` on ``-v1``: new seeds of the training distribution)."""
 DEFAULT_POLICIES: tuple[str, ...] = (
     "expert",
+    "observer",
     "expert-wrist",
     "wrist-integral",
     "expert-scheduled",

@@ -145,6 +145,7 @@ REGISTRY: tuple[PolicySpec, ...] = (
     _classical("expert-ours", {"variant": "ours"}, "drives", cli=False),
     _classical("expert-lq", {"variant": "lq"}, "drives"),
     _classical("expert-paper", {"variant": "paper"}, "drives"),
+    _classical("observer", {"force_feedback": "observer"}, "drives", classical=True),
     _classical("expert-wrist", {"force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True),
     _classical(
         "wrist-integral", {"force_feedback": "wrist", **WRIST_INTEGRAL_LOOP}, "drives", env_kwargs=WRIST, classical=True
@@ -171,8 +172,9 @@ REGISTRY: tuple[PolicySpec, ...] = (
 """Every policy by name, then every kind of policy file, in this order (a name is matched first, exactly):
 
 * ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` / ``expert-paper``
-  — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the PUMA expert's force loop
-  on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
+  — the PUMA expert's variants (``expert-ours`` spells out its default); ``observer`` — the PUMA expert's force loop
+  on a generalized-momentum observer with the joint friction calibrated per episode (sensorless,
+  :mod:`fpgym.experts.observer`); ``expert-wrist`` — the PUMA expert's force loop on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
   (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``expert-scheduled`` — the IRB140 expert
   with gains scheduled on the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;

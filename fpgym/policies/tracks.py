@@ -9,8 +9,10 @@ against the strongest baseline of the track, and "how much is left to learn?" ag
 =================  ==========  ====================================================  =========================
 track              robot       a policy reads                                        baselines / reference
 =================  ==========  ====================================================  =========================
-puma-sensorless    PUMA        joint angles, motor speeds, currents, the reference   expert / privileged
-puma-wrist         PUMA        the same and the wrist F/T sensor                     expert, expert-wrist,
+puma-sensorless    PUMA        joint angles, motor speeds, currents, the reference   expert, observer /
+                                                                                     privileged
+puma-wrist         PUMA        the same and the wrist F/T sensor                     expert, observer,
+                                                                                     expert-wrist,
                                                                                      wrist-integral /
                                                                                      privileged-wrist,
                                                                                      privileged-integral,
@@ -71,7 +73,7 @@ TRACKS: tuple[Track, ...] = (
         "puma-sensorless",
         "drives",
         "joint angles, motor speeds, motor currents and the planned reference",
-        baselines=("expert",),
+        baselines=("expert", "observer"),
         references=("privileged",),
     ),
     Track(
@@ -79,7 +81,7 @@ TRACKS: tuple[Track, ...] = (
         "drives",
         "the sensorless track's signals and the wrist force/torque sensor",
         MappingProxyType({"wrist_sensor": True}),
-        baselines=("expert", "expert-wrist", "wrist-integral"),
+        baselines=("expert", "observer", "expert-wrist", "wrist-integral"),
         references=("privileged-wrist", "privileged-integral", "privileged"),
     ),
     Track(

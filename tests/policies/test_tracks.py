@@ -74,9 +74,17 @@ def test_the_report_finds_headroom_where_there_is_some_and_none_where_there_is_n
 
 def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
     jobs = headroom.headroom_jobs(["fpgym/PumaPolish-v0"], ["test"], seeds=(1, 2))
-    names = ["expert", "expert-wrist", "privileged", "privileged-integral", "privileged-wrist", "wrist-integral"]
+    names = [
+        "expert",
+        "expert-wrist",
+        "observer",
+        "privileged",
+        "privileged-integral",
+        "privileged-wrist",
+        "wrist-integral",
+    ]
     assert sorted({j[1] for j in jobs}) == names
-    assert len(jobs) == 6 * 2
+    assert len(jobs) == 7 * 2
 
 
 def test_the_normalised_score_is_0_at_the_expert_and_1_at_the_reference() -> None:
