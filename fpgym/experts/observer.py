@@ -104,10 +104,13 @@ class ObserverForce:
 
     def start(self, obs: np.ndarray) -> None:
         """A new episode at observation ``obs`` (step 0): the calibration, then a fresh observer."""
-        from fpgym.experts.torque_split import true_robot  # the scaled model (a lazy import: that module imports this)
-
         self.fit = calibrate_episode(self.env, obs) if self.calibrate else self.nominal_fit()
-        model = build_pinocchio(true_robot(self.nominal, {"mass_scale": self.fit.mass_scale}))
+        model = build_pinocchio(self.nominal)
+        for i in range(1, model.njoints):  # the links' and tool's inertial parameters × the identified scale
+            body = model.inertias[i]
+            model.inertias[i] = pin.Inertia(
+                body.mass * self.fit.mass_scale, body.lever, body.inertia * self.fit.mass_scale
+            )
         self._model, self._data = model, model.createData()
         self._tool = model.getFrameId(TOOL_FRAME)
         self.observer = MomentumObserver(model, self.env.control_dt, self.gain, self.fit, self.coulomb_speed)
