@@ -1,5 +1,5 @@
-"""Tune the ``observer`` baseline (the torque-split force loop on a generalized-momentum observer) on the ``-v1`` ``train``
-level, after the friction identification's table.
+"""Tune the ``observer`` baseline (the torque-split force loop on a generalized-momentum observer) on the ``-v1``
+``train`` level, after the friction identification's table.
 
 1. **Identification**: on the four PUMA ``-v1`` ids' first tuning seed at every level, the per-joint Coulomb and
    viscous friction identified by the free-space excitation (:mod:`fpgym.experts.calibration`) beside the plant's
@@ -7,8 +7,9 @@ level, after the friction identification's table.
    fit with the nominal friction, i.e. what the relative error would be without the calibration.
 2. **Tuning**: the force loop's integral gain ``force_ki`` [1/s] on :data:`GAINS` at the observer's default gain,
    then the observer's gain ``observer_gain`` K_O [1/s] on :data:`OBSERVER_GAINS` at the best ``force_ki``, then
-   :data:`EXTRAS` (an integral limit, a proportional term) at the best of those; each candidate run on the four PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's
-   evaluation nor its validation seeds). A candidate's score is the mean over the ids of
+   :data:`EXTRAS` (an integral limit, a proportional term) at the best of those; each candidate run on the four
+   PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's evaluation nor its validation
+   seeds). A candidate's score is the mean over the ids of
    ½·(e3 RMS / RMS_expert + e3 max / max_expert) relative to the paper's sensorless ``expert``; a candidate that
    succeeds less often than it on an id does not count. The winner is
    :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`.

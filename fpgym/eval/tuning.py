@@ -4,8 +4,8 @@ their scores (the logic behind ``baselines/tune_wrist.py``, ``baselines/tune_wri
 
 A candidate is a dict of the torque-split expert's force-loop options (``force_ki`` [1/s], ``force_kp`` [-],
 ``contact_gate_n`` [N], ``force_integral_max_ns`` [N·s]), run with ``force_feedback="wrist"`` on an env built with
-``wrist_sensor=True`` (or with ``force_feedback="observer"`` and the observer's options, sensorless), on the tuning seeds :data:`TUNE_SEEDS` only: neither the protocol's evaluation seeds nor its
-validation seeds.
+``wrist_sensor=True`` (or with ``force_feedback="observer"`` and the observer's options, sensorless), on the tuning
+seeds :data:`TUNE_SEEDS` only: neither the protocol's evaluation seeds nor its validation seeds.
 """
 
 from __future__ import annotations

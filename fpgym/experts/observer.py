@@ -35,7 +35,8 @@ OBSERVER_FORCE_LOOP: dict[str, Any] = {
 """The ``force_feedback="observer"`` loop (the ``observer`` baseline): the observer's gain K_O [1/s], the joint speed
 over which its Coulomb model reaches ±Fc, tanh(v/this) [rad/s], the speed whose sign that model takes
 (``"desired"``: the reference's, ``"measured"``), the joint speed below which a joint is left out of the force's
-fit (:func:`~fpgym.controllers.momentum_observer.moving_weights`; 0: never) [rad/s], and the torque-split force loop's gains and limits on its estimate."""
+fit (:func:`~fpgym.controllers.momentum_observer.moving_weights`; 0: never) [rad/s], and the torque-split force
+loop's gains and limits on its estimate."""
 OBSERVER_OPTIONS = ("observer_gain", "observer_coulomb_speed", "observer_friction_sign", "observer_stick_speed")
 """The options of ``force_feedback="observer"`` that are the observer's (the others are the controller's)."""
 FRICTION_SIGNS = ("desired", "measured")

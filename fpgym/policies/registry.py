@@ -174,9 +174,10 @@ REGISTRY: tuple[PolicySpec, ...] = (
 * ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` / ``expert-paper``
   — the PUMA expert's variants (``expert-ours`` spells out its default); ``observer`` — the PUMA expert's force loop
   on a generalized-momentum observer with the joint friction calibrated per episode (sensorless,
-  :mod:`fpgym.experts.observer`); ``expert-wrist`` — the PUMA expert's force loop on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
-  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``expert-scheduled`` — the IRB140 expert
-  with gains scheduled on the estimated stiffness (surface tasks); ``privileged`` — the model-privileged expert (the
+  :mod:`fpgym.experts.observer`); ``expert-wrist`` — the PUMA expert's force loop on the wrist sensor;
+  ``wrist-integral`` — the plain integral loop on the same reading (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the
+  floor of the wrist track); ``expert-scheduled`` — the IRB140 expert with gains scheduled on the estimated
+  stiffness (surface tasks); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
   ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);

@@ -25,7 +25,7 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
         "privileged-wrist",
         "privileged-integral",
     )
-    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {"wrist-integral", "observer"}  # make_expert's
+    loops = {n for n in names if n.startswith(("expert", "privileged"))} | {"wrist-integral", "observer"}  # experts
     assert set(registry.EXPERTS) == loops
     assert "expert-ours" in registry.NAMES and "expert-ours" not in registry.CLI_NAMES
     for name in registry.CLASSICAL:
