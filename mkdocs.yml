@@ -72,6 +72,7 @@ nav:
   - The experts:
       - The torque-split expert: puma_expert.md
       - "Theory: torque-split control": torque_split.md
+      - "Sensorless: a momentum observer": observer.md
       - "Theory: position-based force/moment control": position_force.md
   - Evaluation:
       - Scorecard and evaluation: evaluation.md
