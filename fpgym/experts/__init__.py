@@ -2,6 +2,8 @@
 on its robot's interface, and the baselines that are no paper's (docs/glossary.md, "Controller, expert, baseline").
 
 * :mod:`fpgym.experts.torque_split` — the PUMA's expert (:class:`TorqueSplitPolicy`, Filaretov & Zuev 2013);
+* :mod:`fpgym.experts.observer` and :mod:`fpgym.experts.calibration` — its force loop on a generalized-momentum
+  observer with the joint friction identified per episode by a free-space excitation (the ``observer`` baseline);
 * :mod:`fpgym.experts.position_force` — the IRB140's expert (:class:`PositionForcePolicy`, the thesis) and its
   stiffness estimate;
 * :mod:`fpgym.experts.baselines` — the PUMA's impedance controller (``"pd"``) and the zero action;

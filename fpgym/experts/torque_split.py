@@ -90,6 +90,11 @@ class TorqueSplitPolicy(Correctable):
     ``baselines/tune_wrist.py`` (docs/torque_split.md, "With a wrist sensor"). The rest of the law (the
     sensorless torque estimate in the drive's state) is unchanged.
 
+    With ``force_feedback="observer"`` (the ``observer`` policy; sensorless) the same loop runs on the normal force of
+    a generalized-momentum observer whose joint friction and link-mass scale are identified at each episode's start
+    by a free-space excitation of a copy of the episode's plant (:class:`fpgym.experts.observer.ObserverForce`;
+    docs/observer.md); its options and gains: :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`.
+
     With ``privileged=True`` it is a *model-privileged* controller: at each episode start it also takes the episode's
     ground truth (``env.unwrapped.randomization``) — its model is the plant's true robot (:func:`true_robot`) and
     it plans on the surface's true height and tilt (its own joint reference). Not an upper bound of every controller: a
@@ -100,13 +105,15 @@ class TorqueSplitPolicy(Correctable):
         variant: ``"ours"`` (default), ``"lq"`` or ``"paper"``.
         robot: the controller's model of the robot (default: the env's nominal — no mismatch).
         privileged: the model-privileged controller (above).
-        force_feedback: ``"estimate"`` (default, sensorless as in [FZ]) or ``"wrist"`` (``"ours"`` only).
+        force_feedback: ``"estimate"`` (default, sensorless as in [FZ]), ``"wrist"`` or ``"observer"`` (the last
+            two ``"ours"`` only).
         **options: more :class:`~fpgym.controllers.torque_split.TorqueSplitConfig` fields (with ``"wrist"``
-            they override :data:`WRIST_FORCE_LOOP`).
+            they override :data:`WRIST_FORCE_LOOP`; with ``"observer"`` they and the observer's options
+            override :data:`~fpgym.experts.observer.OBSERVER_FORCE_LOOP`).
 
     Raises:
-        ValueError: an unknown ``force_feedback``, ``"wrist"`` on an env without the wrist sensor or with a
-            variant that has no force loop.
+        ValueError: an unknown ``force_feedback``, ``"wrist"`` on an env without the wrist sensor, ``"wrist"`` or
+            ``"observer"`` with a variant that has no force loop.
     """
 
     residual_spaces = (PUMA_ACTION_SPACE,)
