@@ -7,7 +7,7 @@
    fit with the nominal friction, i.e. what the relative error would be without the calibration.
 2. **Tuning**: the force loop's integral gain ``force_ki`` [1/s] on :data:`GAINS` at the observer's default gain,
    then the observer's gain ``observer_gain`` K_O [1/s] on :data:`OBSERVER_GAINS` at the best ``force_ki``, then
-   :data:`EXTRAS` (an integral limit, a proportional term) at the best of those; each candidate run on the four
+   :data:`EXTRAS` (two integral limits, a proportional term) at the best of those; each candidate run on the four
    PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's evaluation nor its validation
    seeds). A candidate's score is the mean over the ids of
    ½·(e3 RMS / RMS_expert + e3 max / max_expert) relative to the paper's sensorless ``expert``; a candidate that
@@ -34,8 +34,13 @@ GAINS: tuple[float, ...] = (20.0, 40.0, 80.0, 160.0)
 """The searched force-loop integral gains [1/s]: from the sensorless expert's own up to half the wrist loop's."""
 OBSERVER_GAINS: tuple[float, ...] = (25.0, 50.0, 100.0)
 """The searched observer gains K_O [1/s] (bandwidths of 4–16 Hz)."""
-EXTRAS: tuple[dict[str, float], ...] = ({"force_integral_max_ns": 0.1}, {"force_kp": 0.5})
-"""Last, at the best gains: the wrist loop's anti-windup limit [N·s], a proportional term [-]."""
+EXTRAS: tuple[dict[str, float], ...] = (
+    {"force_integral_max_ns": 0.1},
+    {"force_integral_max_ns": 1.0},
+    {"force_kp": 0.5},
+)
+"""Last, at the best gains: anti-windup limits of the force integral [N·s] (the wrist loop's 0.1, which keeps the
+insertion's impact down, and 10× that), a proportional term [-]."""
 
 
 def identification_rows(ids: tuple[str, ...], levels: tuple[str, ...], seed: int) -> list[dict[str, Any]]:
@@ -129,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
     results += evaluate(
         [loop(best["options"]["force_ki"], g) for g in more], seeds, args.workers, ids, feedback="observer"
     )
+    if not args.quick:
+        best = min(results, key=lambda r: score(r, reference, strict=False))
+        extras = [{**best["options"], **e} for e in EXTRAS]
+        results += evaluate(extras, seeds, args.workers, ids, feedback="observer")
     print(f"\nobserver loop, train level, {len(seeds)} seeds per id; e3 RMS / max [N], success; score vs expert")
     print("| force_ki [1/s] | K_O [1/s] | max ∫ [N·s] | kp | " + " | ".join(short) + " | score |")
     print("|---" * (5 + len(short)) + "|")
