@@ -163,6 +163,35 @@ def test_the_observer_options_reach_the_observer_and_the_force_loop() -> None:
         fpgym.make_expert(env, force_feedback="observer", observer_gain=0.0)
 
 
+@pytest.mark.slow  # ≈ 5 s: two calibration runs and 1.5 s of contact
+def test_on_the_plant_the_calibrated_observer_tracks_the_normal_force_and_the_nominal_friction_does_not() -> None:
+    """On a drawn ``train`` plant in sliding contact (PumaPolish-v1, Coulomb friction × 1.35), the calibrated
+    observer's normal force is within a few newtons of the plant's (RMS over 0.8–1.5 s) — the zero estimate is off by
+    the whole ≈ 100 N — and better than the same observer on the nominal friction and masses (measured: 1.0 N
+    against 3.6 N and 102 N)."""
+    env = gym.make("fpgym/PumaPolish-v1", randomize="train")
+    policy = fpgym.make_expert(env, force_feedback="observer")
+    obs, info = env.reset(seed=50_000)
+    assert abs(info["randomization"]["coulomb_scale"] - 1.0) > 0.3
+    nominal = ObserverForce(env.unwrapped, env.unwrapped.robot, calibrate=False, **_observer_options())
+    nominal.start(obs)
+    errors, blind, forces = [], [], []
+    for k in range(1500):
+        action = policy(obs)  # its observer's update on this observation
+        blind.append(nominal(obs, policy._units[k]))
+        errors.append(policy._observer.force_n)
+        obs, _, _, _, info = env.step(action)
+        forces.append(info["force_n"])  # the period's true normal force (one step after the estimates' samples)
+    rms = lambda e: float(np.sqrt(np.mean(np.square(np.subtract(e, forces)[800:]))))  # noqa: E731
+    assert np.mean(forces[800:]) > 80.0
+    assert rms(errors) < 3.0, rms(errors)
+    assert rms(blind) > 2.0 * rms(errors), (rms(blind), rms(errors))
+
+
+def _observer_options() -> dict:
+    return {k: v for k, v in OBSERVER_FORCE_LOOP.items() if k.startswith("observer_")}
+
+
 def test_the_observer_is_a_sensorless_baseline_of_both_puma_tracks() -> None:
     assert "observer" in track("puma-sensorless").baselines and "observer" in track("puma-wrist").baselines
     assert "observer" in fpgym.policies.registry.CLASSICAL
