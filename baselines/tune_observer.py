@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from typing import Any
 
@@ -104,16 +105,23 @@ def print_identification(rows: list[dict[str, Any]]) -> None:
 
 
 def loop(ki: float, observer_gain: float) -> dict[str, float]:
-    """The observer loop's options at force-loop gain ``ki`` [1/s] and observer gain ``observer_gain`` [1/s]."""
-    from fpgym.experts.observer import OBSERVER_FORCE_LOOP
+    """The observer loop's options at force-loop gain ``ki`` [1/s] and observer gain ``observer_gain`` [1/s]: the
+    observer's own settings of :data:`~fpgym.experts.observer.OBSERVER_FORCE_LOOP`, a plain integral force loop (no
+    proportional term, gate or limit)."""
+    from fpgym.experts.observer import OBSERVER_FORCE_LOOP, OBSERVER_OPTIONS
 
-    return {**OBSERVER_FORCE_LOOP, "force_ki": ki, "observer_gain": observer_gain}
+    own = {k: OBSERVER_FORCE_LOOP[k] for k in OBSERVER_OPTIONS}
+    plain = {"force_kp": 0.0, "contact_gate_n": -math.inf, "force_integral_max_ns": math.inf}
+    return {**own, **plain, "force_ki": ki, "observer_gain": observer_gain}
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     from fpgym.experts.observer import OBSERVER_FORCE_LOOP
     from fpgym.registration import levels_of
+
+    def shipped(options: dict[str, Any]) -> str:
+        return "yes" if all(OBSERVER_FORCE_LOOP[k] == v for k, v in options.items()) else "no"
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
@@ -127,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = TUNE_SEEDS[:2] if args.quick else TUNE_SEEDS
     short = [i.split("/")[-1] for i in ids]
     reference = evaluate([{}], seeds, args.workers, ids, feedback="estimate")[0]
-    k_o = OBSERVER_FORCE_LOOP["observer_gain"]
+    k_o = 50.0  # stage 1's observer gain [1/s]
     results = evaluate([loop(ki, k_o) for ki in gains], seeds, args.workers, ids, feedback="observer")
     best = min(results, key=lambda r: score(r, reference, strict=False))
     more = [g for g in observer_gains if g != k_o]
@@ -150,6 +158,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     best = min(results, key=lambda r: score(r, reference, strict=False))
     print("best:", {k: best["options"][k] for k in ("force_ki", "observer_gain", "force_integral_max_ns", "force_kp")})
+    print("the shipped OBSERVER_FORCE_LOOP is this winner:", shipped(best["options"]))
 
     print(f"\nvalidation on every level ({len(seeds)} seeds per id): e3 RMS / e3 max [N], success")
     print("| level | policy | " + " | ".join(short) + " |")

@@ -23,14 +23,14 @@ from fpgym.robots.model import RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 
 OBSERVER_FORCE_LOOP: dict[str, Any] = {
-    "observer_gain": 50.0,
-    "observer_coulomb_speed": 0.003,
-    "observer_friction_sign": "measured",
-    "observer_stick_speed": 0.0,
-    "force_ki": 20.0,
-    "force_kp": 0.0,
-    "contact_gate_n": -float("inf"),
-    "force_integral_max_ns": float("inf"),
+    "observer_gain": 100.0,  # K_O [1/s]: tuned by baselines/tune_observer.py (of 25, 50, 100)
+    "observer_coulomb_speed": 0.003,  # [rad/s]: between the plant's measured creep speeds (docs/observer.md)
+    "observer_friction_sign": "measured",  # docs/observer.md, "Which speed gives the Coulomb sign"
+    "observer_stick_speed": 0.0,  # off: it did not help (docs/observer.md)
+    "force_ki": 20.0,  # [1/s]: tuned by baselines/tune_observer.py (of 20–160; the sensorless expert's own)
+    "force_kp": 0.5,  # [-]: tuned by baselines/tune_observer.py (third stage)
+    "contact_gate_n": -float("inf"),  # no contact gate
+    "force_integral_max_ns": float("inf"),  # no limit: 0.1 and 1 N·s cost the surface tasks (tune_observer.py)
 }
 """The ``force_feedback="observer"`` loop (the ``observer`` baseline): the observer's gain K_O [1/s], the joint speed
 over which its Coulomb model reaches ±Fc, tanh(v/this) [rad/s], the speed whose sign that model takes
@@ -62,10 +62,10 @@ class ObserverForce:
         self,
         env: Any,
         nominal: RobotParams,
-        observer_gain: float = 50.0,
-        observer_coulomb_speed: float = 0.002,
-        observer_friction_sign: str = "desired",
-        observer_stick_speed: float = 0.0,
+        observer_gain: float = OBSERVER_FORCE_LOOP["observer_gain"],
+        observer_coulomb_speed: float = OBSERVER_FORCE_LOOP["observer_coulomb_speed"],
+        observer_friction_sign: str = OBSERVER_FORCE_LOOP["observer_friction_sign"],
+        observer_stick_speed: float = OBSERVER_FORCE_LOOP["observer_stick_speed"],
         calibrate: bool = True,
     ) -> None:
         if observer_friction_sign not in FRICTION_SIGNS:
