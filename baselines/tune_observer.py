@@ -5,11 +5,11 @@
    viscous friction identified by the free-space excitation (:mod:`fpgym.experts.calibration`) beside the plant's
    (MuJoCo's ``dof_frictionloss`` and the ``<dcmotor>``'s damping × gear²) and the relative errors; then the same
    fit with the nominal friction, i.e. what the relative error would be without the calibration.
-2. **Tuning**: the force loop's integral gain ``force_ki`` [1/s] on :data:`GAINS` at the observer's default gain,
-   then the observer's gain ``observer_gain`` K_O [1/s] on :data:`OBSERVER_GAINS` at the best ``force_ki``, then
-   :data:`EXTRAS` (two integral limits, a proportional term) at the best of those; each candidate run on the four
-   PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's evaluation nor its validation
-   seeds). A candidate's score is the mean over the ids of
+2. **Tuning**: the force loop's integral gain ``force_ki`` [1/s] on :data:`GAINS` at K_O = 50 /s, then the
+   observer's gain ``observer_gain`` K_O [1/s] on :data:`OBSERVER_GAINS` at the best ``force_ki``, then
+   :data:`EXTRAS` (two integral limits, a proportional term, a contact gate) at the best of those; each candidate
+   run on the four PUMA ``-v1`` ids (``train``, the tuning seeds 50000–50005: neither the protocol's evaluation nor
+   its validation seeds). A candidate's score is the mean over the ids of
    ½·(e3 RMS / RMS_expert + e3 max / max_expert) relative to the paper's sensorless ``expert``; a candidate that
    succeeds less often than it on an id does not count. The winner is
    :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`.
@@ -39,9 +39,12 @@ EXTRAS: tuple[dict[str, float], ...] = (
     {"force_integral_max_ns": 0.1},
     {"force_integral_max_ns": 1.0},
     {"force_kp": 0.5},
+    {"contact_gate_n": 5.0},
+    {"force_kp": 0.5, "contact_gate_n": 5.0},
 )
 """Last, at the best gains: anti-windup limits of the force integral [N·s] (the wrist loop's 0.1, which keeps the
-insertion's impact down, and 10× that), a proportional term [-]."""
+insertion's impact down, and 10× that), a proportional term [-], a contact gate [N] (the integral moves only while
+the estimate is at least this: no wind-up with the peg in the air), and the last two together."""
 
 
 def identification_rows(ids: tuple[str, ...], levels: tuple[str, ...], seed: int) -> list[dict[str, Any]]:
@@ -147,17 +150,18 @@ def main(argv: list[str] | None = None) -> int:
         extras = [{**best["options"], **e} for e in EXTRAS]
         results += evaluate(extras, seeds, args.workers, ids, feedback="observer")
     print(f"\nobserver loop, train level, {len(seeds)} seeds per id; e3 RMS / max [N], success; score vs expert")
-    print("| force_ki [1/s] | K_O [1/s] | max ∫ [N·s] | kp | " + " | ".join(short) + " | score |")
-    print("|---" * (5 + len(short)) + "|")
-    print(f"| expert | – | – | – | {cells(reference)} | 1 |")
+    print("| force_ki [1/s] | K_O [1/s] | max ∫ [N·s] | kp | gate [N] | " + " | ".join(short) + " | score |")
+    print("|---" * (6 + len(short)) + "|")
+    print(f"| expert | – | – | – | – | {cells(reference)} | 1 |")
     for r in results:
         o = r["options"]
         print(
             f"| {o['force_ki']:g} | {o['observer_gain']:g} | {o['force_integral_max_ns']:g} | {o['force_kp']:g} "
-            f"| {cells(r)} | {score(r, reference, strict=False):.3f} |"
+            f"| {o['contact_gate_n']:g} | {cells(r)} | {score(r, reference, strict=False):.3f} |"
         )
     best = min(results, key=lambda r: score(r, reference, strict=False))
-    print("best:", {k: best["options"][k] for k in ("force_ki", "observer_gain", "force_integral_max_ns", "force_kp")})
+    keys = ("force_ki", "observer_gain", "force_integral_max_ns", "force_kp", "contact_gate_n")
+    print("best:", {k: best["options"][k] for k in keys})
     print("the shipped OBSERVER_FORCE_LOOP is this winner:", shipped(best["options"]))
 
     print(f"\nvalidation on every level ({len(seeds)} seeds per id): e3 RMS / e3 max [N], success")
