@@ -41,8 +41,8 @@ SWEEP_SPEEDS = (0.08, 0.16, 0.32)
 BLEND_S = 0.04
 """Width of the moving average that rounds the sweep's corners [s]; the fit leaves 2× this out around them."""
 PD_GAINS = (3000.0, 120.0)
-"""The excitation loop's joint stiffness [N·m/rad] and damping [N·m·s/rad] (ours: ≈ 25 rad/s on the links'
-reflected inertia of 1–4 kg·m², inside the drives' 100 rad/s electrical bandwidth)."""
+"""The excitation loop's joint stiffness [N·m/rad] and damping [N·m·s/rad] (ours: 25–55 rad/s on the joints'
+inertia of 1–4 kg·m² with the reflected rotors, inside the drives' 100 rad/s electrical bandwidth)."""
 
 
 @dataclass(frozen=True)
