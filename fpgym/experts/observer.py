@@ -29,7 +29,7 @@ OBSERVER_FORCE_LOOP: dict[str, Any] = {
     "observer_stick_speed": 0.0,  # off: it did not help (docs/observer.md)
     "force_ki": 20.0,  # [1/s]: tuned by baselines/tune_observer.py (of 20–160; the sensorless expert's own)
     "force_kp": 0.5,  # [-]: tuned by baselines/tune_observer.py (third stage)
-    "contact_gate_n": -float("inf"),  # no contact gate
+    "contact_gate_n": 5.0,  # [N]: tuned by baselines/tune_observer.py (third stage; the insertion's e3 max 47 → 22 N)
     "force_integral_max_ns": float("inf"),  # no limit: 0.1 and 1 N·s cost the surface tasks (tune_observer.py)
 }
 """The ``force_feedback="observer"`` loop (the ``observer`` baseline): the observer's gain K_O [1/s], the joint speed
