@@ -15,7 +15,7 @@
    :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`.
 3. **Validation**: the winner beside ``expert`` on every level (the same tuning seeds).
 
-    python baselines/tune_observer.py --workers 1          # ≈ 16 min on one core (measured)
+    python baselines/tune_observer.py --workers 1          # ≈ 17 min on one core (measured)
     python baselines/tune_observer.py --quick --workers 1  # 1 gain each, 2 seeds, train only: a smoke test
 """
 
