@@ -194,7 +194,7 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     zero and random actions succeed on none. The plain integral loop on the PUMA's wrist sensor (``wrist-integral``,
     added with the ``-v1`` ids) does saturate PumaPolish-v0's tilted ``test`` level: within 1.2× of the best
     privileged controller (measured 0.62 against 0.58 N; docs/benchmark.md, "A tilted workpiece"). The sensorless
-    ``observer`` does not: it succeeds on every seed with an e3 RMS of 2.08 N (measured), over twice the reference."""
+    ``observer`` does not: it succeeds on every seed with an e3 RMS of 1.94 N (measured), over twice the reference."""
     seeds = protocol.EVAL_SEEDS[:4]
     names = [p for p in CLASSICAL if supports(p, env_id)] + ["zero", "random"]
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]
