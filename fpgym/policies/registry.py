@@ -145,6 +145,7 @@ REGISTRY: tuple[PolicySpec, ...] = (
     _classical("expert-ours", {"variant": "ours"}, "drives", cli=False),
     _classical("expert-lq", {"variant": "lq"}, "drives"),
     _classical("expert-paper", {"variant": "paper"}, "drives"),
+    _classical("observer", {"force_feedback": "observer"}, "drives", classical=True),
     _classical("expert-wrist", {"force_feedback": "wrist"}, "drives", env_kwargs=WRIST, classical=True),
     _classical(
         "wrist-integral", {"force_feedback": "wrist", **WRIST_INTEGRAL_LOOP}, "drives", env_kwargs=WRIST, classical=True
@@ -173,15 +174,16 @@ REGISTRY: tuple[PolicySpec, ...] = (
 """Every policy by name, then every kind of policy file, in this order (a name is matched first, exactly):
 
 * ``expert`` — the env's expert (:func:`fpgym.experts.make_expert`); ``expert-ours`` / ``expert-lq`` / ``expert-paper``
-  — the PUMA expert's variants (``expert-ours`` spells out its default); ``expert-wrist`` — the PUMA expert's force loop
-  on the wrist sensor; ``wrist-integral`` — the plain integral loop on the same reading
-  (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the floor of the wrist track); ``adaptive-stiffness`` — the IRB140
-  expert with its axial gains adapted to the contact stiffness it estimates online (surface tasks;
-  docs/position_force.md, "Adaptive stiffness"); ``expert-scheduled`` — the earlier schedule on an estimated
-  stiffness, a measured negative kept callable by name (worse than the fixed-gain expert; not a classical
-  baseline); ``jam-aware`` — the IRB140 expert under a jam supervisor that backs the peg off and tilts it when the
-  wrist wrench says it is wedged (insertion; :class:`fpgym.experts.insertion.JamAwarePolicy`); ``privileged`` — the
-  model-privileged expert (the
+  — the PUMA expert's variants (``expert-ours`` spells out its default); ``observer`` — the PUMA expert's force loop
+  on a generalized-momentum observer with the joint friction calibrated per episode (sensorless,
+  :mod:`fpgym.experts.observer`); ``expert-wrist`` — the PUMA expert's force loop on the wrist sensor;
+  ``wrist-integral`` — the plain integral loop on the same reading (:data:`fpgym.experts.WRIST_INTEGRAL_LOOP`: the
+  floor of the wrist track); ``adaptive-stiffness`` — the IRB140 expert with its axial gains adapted to the contact
+  stiffness it estimates online (surface tasks; docs/position_force.md, "Adaptive stiffness"); ``expert-scheduled``
+  — the earlier schedule on an estimated stiffness, a measured negative kept callable by name (worse than the
+  fixed-gain expert; not a classical baseline); ``jam-aware`` — the IRB140 expert under a jam supervisor that backs
+  the peg off and tilts it when the wrist wrench says it is wedged (insertion;
+  :class:`fpgym.experts.insertion.JamAwarePolicy`); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
   ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);

@@ -201,7 +201,8 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     within 1.2× of the best privileged controller (measured 0.62 against 0.58 N for the plain loop;
     docs/benchmark.md, "A tilted workpiece"); so does the
     IRB140's adaptive loop (``adaptive-stiffness``, issue 39: it feeds the slope it fits forward) on
-    Irb140Polish-v0's: within 1.6× (measured 0.046 against 0.032 N, every seed a success)."""
+    Irb140Polish-v0's: within 1.6× (measured 0.046 against 0.032 N, every seed a success). The sensorless
+    ``observer`` does not: it succeeds on every seed with an e3 RMS of 1.94 N (measured), over twice the reference."""
     seeds = protocol.EVAL_SEEDS[:4]
     names = [p for p in CLASSICAL if supports(p, env_id)] + ["zero", "random"]
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]

@@ -17,6 +17,7 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
     assert len(names) == len(set(names)) and tuple(names) == registry.NAMES
     assert registry.CLASSICAL == (
         "expert",
+        "observer",
         "expert-wrist",
         "wrist-integral",
         "adaptive-stiffness",
@@ -27,6 +28,7 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
     )
     loops = {n for n in names if n.startswith(("expert", "privileged"))} | {
         "wrist-integral",
+        "observer",
         "adaptive-stiffness",
         "jam-aware",
     }  # make_expert's

@@ -75,9 +75,17 @@ def test_the_report_finds_headroom_where_there_is_some_and_none_where_there_is_n
 
 def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
     jobs = headroom.headroom_jobs(["fpgym/PumaPolish-v0"], ["test"], seeds=(1, 2))
-    names = ["expert", "expert-wrist", "privileged", "privileged-integral", "privileged-wrist", "wrist-integral"]
+    names = [
+        "expert",
+        "expert-wrist",
+        "observer",
+        "privileged",
+        "privileged-integral",
+        "privileged-wrist",
+        "wrist-integral",
+    ]
     assert sorted({j[1] for j in jobs}) == names
-    assert len(jobs) == 6 * 2
+    assert len(jobs) == 7 * 2
     jobs = headroom.headroom_jobs(["fpgym/Irb140Insert-v1"], ["train"], seeds=(1, 2))
     assert sorted({j[1] for j in jobs}) == ["expert", "jam-aware", "privileged"] and len(jobs) == 3 * 2
     irb = headroom.headroom_jobs(["fpgym/Irb140Polish-v1"], ["train"], seeds=(1, 2))  # expert-scheduled: out
