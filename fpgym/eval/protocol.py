@@ -48,6 +48,7 @@ DEFAULT_POLICIES: tuple[str, ...] = (
     "privileged",
     "privileged-wrist",
     "privileged-integral",
+    "privileged-observer",
     "zero",
     "random",
 )

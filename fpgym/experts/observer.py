@@ -103,9 +103,25 @@ class ObserverForce:
             0,
         )
 
-    def start(self, obs: np.ndarray) -> None:
-        """A new episode at observation ``obs`` (step 0): the calibration, then a fresh observer."""
-        self.fit = calibrate_episode(self.env, obs) if self.calibrate else self.nominal_fit()
+    def true_fit(self, draws: dict[str, float]) -> FrictionFit:
+        """The episode's true friction and masses as a fit, from its draws (``coulomb_scale`` × the nominal Coulomb
+        friction, the nominal viscous friction — not drawn —, ``mass_scale``): what a privileged observer runs on."""
+        nominal = self.nominal_fit()
+        return FrictionFit(
+            nominal.coulomb_nm * draws.get("coulomb_scale", 1.0),
+            nominal.viscous_nms,
+            float(draws.get("mass_scale", 1.0)),
+            nominal.residual_rms_nm,
+            0,
+        )
+
+    def start(self, obs: np.ndarray, truth: dict[str, float] | None = None) -> None:
+        """A new episode at observation ``obs`` (step 0): the calibration (or, given the episode's draws ``truth``,
+        its true friction and masses: the privileged observer), then a fresh observer."""
+        if truth is not None:
+            self.fit = self.true_fit(truth)
+        else:
+            self.fit = calibrate_episode(self.env, obs) if self.calibrate else self.nominal_fit()
         model = build_pinocchio(self.nominal)
         for i in range(1, model.njoints):  # the links' and tool's inertial parameters × the identified scale
             body = model.inertias[i]

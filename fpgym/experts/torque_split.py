@@ -205,8 +205,8 @@ class TorqueSplitPolicy(Correctable):
         if k == 0:
             ctrl.reset()
             self._take(self.env.description)
-            if self._observer is not None:
-                self._observer.start(obs)
+            if self._observer is not None:  # privileged: the episode's true friction and masses, no calibration
+                self._observer.start(obs, self.env.randomization if self.privileged else None)
         units, tau_d = self._units, self._tau_d
         force = self._forces[k]
         # the privileged plan starts on the true surface, below the tool's start (the planned one): its position

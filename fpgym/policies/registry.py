@@ -164,6 +164,7 @@ REGISTRY: tuple[PolicySpec, ...] = (
         env_kwargs=WRIST,
         classical=True,
     ),
+    _classical("privileged-observer", {"privileged": True, "force_feedback": "observer"}, "drives", classical=True),
     PolicySpec("pd", _build_pd, "drives"),
     PolicySpec("zero", _build_zero),
     PolicySpec("random", _build_random),
@@ -186,6 +187,8 @@ REGISTRY: tuple[PolicySpec, ...] = (
   :class:`fpgym.experts.insertion.JamAwarePolicy`); ``privileged`` — the model-privileged expert (the
   episode's ground truth); ``privileged-wrist`` — the same with the PUMA's force loop on the wrist sensor;
   ``privileged-integral`` — the same with the plain integral loop on it (``wrist-integral``'s);
+  ``privileged-observer`` — ``observer`` given the episode's true friction and masses (no calibration) and its
+  true plan;
 * ``pd`` — the impedance baseline (:func:`fpgym.experts.make_baseline`); ``zero``; ``random`` (uniform actions);
 * files: a stable-baselines3 ``model.zip`` with its run files beside it, or its run folder
   (:class:`fpgym.policies.saved_run.RunPolicy`); a behaviour-cloned ``.npz``

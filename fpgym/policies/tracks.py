@@ -10,13 +10,15 @@ against the strongest baseline of the track, and "how much is left to learn?" ag
 track              robot       a policy reads                                        baselines / reference
 =================  ==========  ====================================================  =========================
 puma-sensorless    PUMA        joint angles, motor speeds, currents, the reference   expert, observer /
-                                                                                     privileged
+                                                                                     privileged,
+                                                                                     privileged-observer
 puma-wrist         PUMA        the same and the wrist F/T sensor                     expert, observer,
                                                                                      expert-wrist,
                                                                                      wrist-integral /
                                                                                      privileged-wrist,
                                                                                      privileged-integral,
-                                                                                     privileged
+                                                                                     privileged,
+                                                                                     privileged-observer
 irb140             IRB140      the commanded joints and the wrist F/T sensor         expert, adaptive-stiffness,
                                                                                      jam-aware / privileged
 =================  ==========  ====================================================  =========================
@@ -74,7 +76,7 @@ TRACKS: tuple[Track, ...] = (
         "drives",
         "joint angles, motor speeds, motor currents and the planned reference",
         baselines=("expert", "observer"),
-        references=("privileged",),
+        references=("privileged", "privileged-observer"),
     ),
     Track(
         "puma-wrist",
@@ -82,7 +84,7 @@ TRACKS: tuple[Track, ...] = (
         "the sensorless track's signals and the wrist force/torque sensor",
         MappingProxyType({"wrist_sensor": True}),
         baselines=("expert", "observer", "expert-wrist", "wrist-integral"),
-        references=("privileged-wrist", "privileged-integral", "privileged"),
+        references=("privileged-wrist", "privileged-integral", "privileged", "privileged-observer"),
     ),
     Track(
         "irb140",

@@ -104,6 +104,28 @@ def test_evaluate_protocol_cli(tmp_path: Path, capsys: pytest.CaptureFixture) ->
 
 
 @pytest.mark.slow  # 60 whole IRB140 episodes
+def test_evaluate_protocol_cli_writes_the_track_tables_between_their_markers(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """``--protocol --docs FILE``: the per-track tables (every level run, the track's baselines) written between
+    ``<!-- protocol-tracks:begin/end -->``; a page without those lines is refused before any episode runs."""
+    module = load_script("baselines/evaluate.py")
+    page = tmp_path / "bench.md"
+    page.write_text("# b\n<!-- protocol-tracks:begin -->\nold\n<!-- protocol-tracks:end -->\nend\n")
+    args = ["--protocol", "--env", "fpgym/Irb140Polish-v0", "--policy", "expert", "--randomize", "none"]
+    args += ["--set", "max_time_s=0.3", "--workers", "2", "--rows", str(tmp_path / "rows.jsonl")]
+    assert module.main([*args, "--docs", str(page)]) == 0
+    text = page.read_text()
+    assert "old" not in text and "**irb140**" in text and "| Irb140Polish-v0 | expert | " in text
+    assert text.startswith("# b\n") and text.endswith("end\n")
+    bare = tmp_path / "bare.md"
+    bare.write_text("no markers\n")
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        module.main([*args, "--docs", str(bare)])
+    assert "no <!-- protocol-tracks:begin -->" in capsys.readouterr().err
+
+
 def test_evaluate_headroom_cli_writes_its_report_between_the_markers(tmp_path: Path, capsys) -> None:
     """``--headroom``: each track's baselines and reference on the evaluation seeds, the table printed and written
     between the markers of --docs (the rest of the page kept); a page without them, --policy beside it, or --docs

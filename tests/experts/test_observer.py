@@ -230,3 +230,26 @@ def test_the_observer_tuning_script_prints_the_identification_the_gains_and_the_
     out = capsys.readouterr().out
     assert "friction identification" in out and "largest relative error" in out
     assert "best: {'force_ki':" in out and "| train | observer |" in out and "| train | expert |" in out
+
+
+def test_the_privileged_observer_runs_on_the_episode_s_true_friction_and_masses() -> None:
+    """``privileged-observer`` (a reference of the PUMA tracks) skips the calibration and takes the episode's drawn
+    Coulomb scale and mass scale; the calibrated observer identifies nearly the same (within 1 %), and the nominal
+    fit is off by the draw (the test can fail)."""
+    from fpgym.policies.registry import make_policy
+
+    env = gym.make("fpgym/PumaPolish-v1", randomize="ood-far")
+    obs, _ = env.reset(seed=50_001)
+    draws = env.unwrapped.randomization
+    privileged, calibrated = make_policy("privileged-observer", env, 0), make_policy("observer", env, 0)
+    privileged(obs)
+    calibrated(obs)
+    truth, fit = privileged._observer.fit, calibrated._observer.fit
+    nominal = privileged._observer.nominal_fit()
+    assert truth.mass_scale == pytest.approx(draws["mass_scale"]) and truth.samples == 0
+    assert np.allclose(truth.coulomb_nm, nominal.coulomb_nm * draws["coulomb_scale"])
+    assert np.allclose(fit.coulomb_nm, truth.coulomb_nm, rtol=0.01) and fit.mass_scale == pytest.approx(
+        truth.mass_scale, rel=0.01
+    )
+    assert not np.allclose(nominal.coulomb_nm, truth.coulomb_nm, rtol=0.2)
+    env.close()

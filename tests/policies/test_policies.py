@@ -25,6 +25,7 @@ def test_every_name_is_one_row_and_the_views_read_the_rows() -> None:
         "privileged",
         "privileged-wrist",
         "privileged-integral",
+        "privileged-observer",
     )
     loops = {n for n in names if n.startswith(("expert", "privileged"))} | {
         "wrist-integral",

@@ -81,11 +81,12 @@ def test_the_report_runs_every_track_of_an_id_once_per_controller() -> None:
         "observer",
         "privileged",
         "privileged-integral",
+        "privileged-observer",
         "privileged-wrist",
         "wrist-integral",
     ]
     assert sorted({j[1] for j in jobs}) == names
-    assert len(jobs) == 7 * 2
+    assert len(jobs) == 8 * 2
     jobs = headroom.headroom_jobs(["fpgym/Irb140Insert-v1"], ["train"], seeds=(1, 2))
     assert sorted({j[1] for j in jobs}) == ["expert", "jam-aware", "privileged"] and len(jobs) == 3 * 2
     irb = headroom.headroom_jobs(["fpgym/Irb140Polish-v1"], ["train"], seeds=(1, 2))  # expert-scheduled: out
@@ -139,7 +140,12 @@ def test_a_track_takes_the_best_of_its_references_per_metric() -> None:
     cells = {c["track"]: c for c in headroom.headroom(rows, ["none"])}
     wrist = cells["puma-wrist"]
     assert wrist["reference"] == "privileged" and wrist["strongest_e3"] == "expert" and wrist["reference_upper"]
-    assert track("puma-wrist").references == ("privileged-wrist", "privileged-integral", "privileged")
+    assert track("puma-wrist").references == (
+        "privileged-wrist",
+        "privileged-integral",
+        "privileged",
+        "privileged-observer",
+    )
 
 
 def test_a_policy_s_track_is_what_its_env_kwargs_let_it_read() -> None:

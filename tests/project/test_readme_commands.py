@@ -51,7 +51,7 @@ COVERED: dict[str, str] = {
     "pip install .": "tests/project/test_readme_commands.py::test_the_quick_start_needs_only_the_core_install",
     'pip install ".[train,viz,dev,ray,offline,zoo,docs]"': ".ci/run",
     "MUJOCO_GL=egl pytest -q -n auto": ".ci/run",
-    "python baselines/evaluate.py --protocol --env v0 --randomize test --workers 2": "tests/eval/test_benchmark.py::test_evaluate_protocol_cli",
+    "python baselines/evaluate.py --protocol --workers 2": "tests/eval/test_benchmark.py::test_evaluate_protocol_cli",
     "python baselines/evaluate.py --headroom --workers 2": "tests/eval/test_benchmark.py::test_evaluate_headroom_cli_writes_its_report_between_the_markers",
     "python baselines/evaluate.py --env v0 --policy expert --episodes 20 --randomize none train test --backend ray": "tests/eval/test_scaleout.py::test_evaluate_cli_on_ray",
     "python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 20 --path datasets": "tests/learn/test_datasets.py::test_scripts_collect_train_and_score",
