@@ -24,11 +24,9 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-import numpy as np
-
+from fpgym.eval import tuning
 from fpgym.eval.tuning import TUNE_SEEDS
 
 IRB140_SURFACE_IDS = ("fpgym/Irb140Polish-v1", "fpgym/Irb140Deburr-v1", "fpgym/Irb140Curved-v1")
@@ -59,38 +57,6 @@ SOFT_N_PER_M: tuple[float, ...] = (75.0, 100.0)
 ``ood-near`` and of ``train``; the tuning seeds' ``ood-near`` and ``ood-far`` draws are all on the stiff side)."""
 
 
-def episode(
-    env_id: str, seed: int, options: dict[str, Any], level: str = "train", **env_kwargs: Any
-) -> dict[str, float]:
-    """One episode of the IRB140 expert with ``options``; its e3 RMS, e3 max [N] and success (a diverged episode:
-    e3 RMS and max infinite)."""
-    import gymnasium as gym
-
-    import fpgym
-    from fpgym.wrappers.scorecard import Scorecard
-
-    env = Scorecard(gym.make(env_id, randomize=level, **env_kwargs))
-    policy = fpgym.make_expert(env, **options)
-    obs, _ = env.reset(seed=seed)
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
-        if terminated or truncated:
-            break
-    card = info["scorecard"]
-    env.close()
-    rms, peak = float(card["force_err_rms_n"]), float(card["force_err_max_n"])
-    return {
-        "rms": rms if math.isfinite(rms) else math.inf,
-        "max": peak if math.isfinite(peak) else math.inf,
-        "success": float(card["success"]),
-    }
-
-
-def _job(args: tuple[int, str, int, dict[str, Any], str, dict[str, Any]]) -> tuple[int, str, dict[str, float]]:
-    k, env_id, seed, options, level, env_kwargs = args
-    return k, env_id, episode(env_id, seed, options, level, **env_kwargs)
-
-
 def evaluate(
     candidates: list[dict[str, Any]],
     seeds: Sequence[int],
@@ -99,29 +65,9 @@ def evaluate(
     level: str = "train",
     **env_kwargs: Any,
 ) -> list[dict[str, Any]]:
-    """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level`` (``env_kwargs``: passed
-    to ``gym.make``)."""
-    jobs = [
-        (k, env_id, seed, c, level, env_kwargs) for k, c in enumerate(candidates) for env_id in ids for seed in seeds
-    ]
-    acc: dict[tuple[int, str], list[dict[str, float]]] = {}
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            rows = list(pool.map(_job, jobs, chunksize=4))
-    else:
-        rows = [_job(j) for j in jobs]
-    for k, env_id, row in rows:
-        acc.setdefault((k, env_id), []).append(row)
-    return [
-        {
-            "options": c,
-            "ids": {
-                env_id: {m: float(np.mean([r[m] for r in acc[(k, env_id)]])) for m in ("rms", "max", "success")}
-                for env_id in ids
-            },
-        }
-        for k, c in enumerate(candidates)
-    ]
+    """:func:`fpgym.eval.tuning.evaluate` for the IRB140's expert (no force-feedback option, no wrist-sensor kwarg:
+    the IRB140 always reads its sensor)."""
+    return tuning.evaluate(candidates, seeds, workers, ids, level, None, **env_kwargs)
 
 
 def score(result: dict[str, Any], reference: dict[str, Any]) -> float:

@@ -29,17 +29,30 @@ PLAIN: dict[str, float] = {
 
 
 def episode(
-    env_id: str, seed: int, options: dict[str, float], level: str = "train", feedback: str = "wrist"
+    env_id: str,
+    seed: int,
+    options: dict[str, Any],
+    level: str = "train",
+    feedback: str | None = "wrist",
+    **env_kwargs: Any,
 ) -> dict[str, float]:
-    """One episode of the expert with ``options`` and its force loop on ``feedback`` (``"wrist"``: on an env
-    built with the wrist sensor; ``"observer"``, ``"estimate"``: sensorless); its e3 RMS, e3 max [N] and success."""
+    """One episode of the env's expert with ``options``; its e3 RMS, e3 max [N] and success (a diverged episode:
+    e3 RMS and max infinite).
+
+    Args:
+        env_id: the id; options: :func:`fpgym.make_expert`'s options; level: the randomisation level.
+        feedback: the PUMA force loop's ``force_feedback`` (``"wrist"``: on an env built with the wrist sensor;
+            ``"observer"``, ``"estimate"``: sensorless); ``None``: none passed (the IRB140's expert).
+        **env_kwargs: more ``gym.make`` kwargs (e.g. a workpiece stiffness).
+    """
     import gymnasium as gym
 
     import fpgym
     from fpgym.wrappers.scorecard import Scorecard
 
-    env = Scorecard(gym.make(env_id, wrist_sensor=feedback == "wrist", randomize=level))
-    policy = fpgym.make_expert(env, force_feedback=feedback, **options)
+    sensor = {"wrist_sensor": True} if feedback == "wrist" else {}
+    env = Scorecard(gym.make(env_id, randomize=level, **sensor, **env_kwargs))
+    policy = fpgym.make_expert(env, **({} if feedback is None else {"force_feedback": feedback}), **options)
     obs, _ = env.reset(seed=seed)
     while True:
         obs, _, terminated, truncated, info = env.step(policy(obs))
@@ -47,33 +60,46 @@ def episode(
             break
     card = info["scorecard"]
     env.close()
+    rms, peak = float(card["force_err_rms_n"]), float(card["force_err_max_n"])
     return {
-        "rms": float(card["force_err_rms_n"]),
-        "max": float(card["force_err_max_n"]),
+        "rms": rms if math.isfinite(rms) else math.inf,
+        "max": peak if math.isfinite(peak) else math.inf,
         "success": float(card["success"]),
     }
 
 
-def _job(args: tuple[int, str, int, dict[str, float], str, str]) -> tuple[int, str, dict[str, float]]:
-    k, env_id, seed, options, level, feedback = args
-    return k, env_id, episode(env_id, seed, options, level, feedback)
+def _job(
+    args: tuple[int, str, int, dict[str, Any], str, str | None, dict[str, Any]],
+) -> tuple[int, str, dict[str, float]]:
+    k, env_id, seed, options, level, feedback, env_kwargs = args
+    return k, env_id, episode(env_id, seed, options, level, feedback, **env_kwargs)
 
 
 def evaluate(
-    candidates: list[dict[str, float]],
+    candidates: list[dict[str, Any]],
     seeds: Sequence[int],
     workers: int,
     ids: Sequence[str],
     level: str = "train",
-    feedback: str = "wrist",
+    feedback: str | None = "wrist",
+    **env_kwargs: Any,
 ) -> list[dict[str, Any]]:
     """Per candidate and id: the mean e3 RMS, e3 max and success over ``seeds`` at ``level``, the force loop on
-    ``feedback`` (:func:`episode`)."""
-    jobs = [(k, env_id, seed, c, level, feedback) for k, c in enumerate(candidates) for env_id in ids for seed in seeds]
+    ``feedback``, the env built with ``env_kwargs`` (:func:`episode`); ``workers`` ≤ 1 runs in this process."""
+    jobs = [
+        (k, env_id, seed, c, level, feedback, env_kwargs)
+        for k, c in enumerate(candidates)
+        for env_id in ids
+        for seed in seeds
+    ]
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            rows = list(pool.map(_job, jobs, chunksize=4))
+    else:
+        rows = [_job(j) for j in jobs]
     acc: dict[tuple[int, str], list[dict[str, float]]] = {}
-    with ProcessPoolExecutor(workers) as pool:
-        for k, env_id, row in pool.map(_job, jobs, chunksize=4):
-            acc.setdefault((k, env_id), []).append(row)
+    for k, env_id, row in rows:
+        acc.setdefault((k, env_id), []).append(row)
     out = []
     for k, c in enumerate(candidates):
         per_id = {
