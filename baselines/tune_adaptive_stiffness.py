@@ -14,7 +14,7 @@ the script then validates it beside ``expert`` and ``expert-scheduled`` on every
 prints them side by side.
 
     python baselines/tune_adaptive_stiffness.py             # ≈ 10 min on one core: the grid, the winner, every level
-    python baselines/tune_adaptive_stiffness.py --quick     # 2 candidates, 2 seeds, train only: a smoke test
+    python baselines/tune_adaptive_stiffness.py --quick     # 2 candidates, 1 seed, train only: a smoke test
     python baselines/tune_adaptive_stiffness.py --soft      # only the soft-workpiece probe (75 and 100 N/m)
 """
 
@@ -92,12 +92,12 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
+    parser.add_argument("--quick", action="store_true", help="2 candidates on 1 seed, train only (a smoke test)")
     parser.add_argument("--soft", action="store_true", help="only the soft-workpiece probe of the default loop")
     args = parser.parse_args(argv)
     if args.soft:
         return soft_probe(TUNE_SEEDS[:2], args.workers)
-    grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)  # --quick: 2 candidates
+    grid, seeds = (GRID[:2], TUNE_SEEDS[:1]) if args.quick else (GRID, TUNE_SEEDS)  # --quick: 2 candidates
     ids = IRB140_SURFACE_IDS
     short = [i.split("/")[-1] for i in ids]
     (reference,) = evaluate([REFERENCES["expert"]], seeds, args.workers, ids)

@@ -14,7 +14,7 @@ The script then prints, on every level of ``fpgym/Irb140Insert-v1``, the winner 
 
     python baselines/tune_jam.py               # ≈ 5 min on one core: the grid, the winner, every level
     python baselines/tune_jam.py --fresh 20    # the validation on 20 fresh seeds (FRESH_SEED...) instead: ≈ 15 min
-    python baselines/tune_jam.py --quick       # 2 candidates, 2 seeds, train only: a smoke test
+    python baselines/tune_jam.py --quick       # 2 candidates, 1 seed, train only: a smoke test
 """
 
 from __future__ import annotations
@@ -138,10 +138,10 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--quick", action="store_true", help="2 candidates on 2 seeds, train only (a smoke test)")
+    parser.add_argument("--quick", action="store_true", help="2 candidates on 1 seed, train only (a smoke test)")
     parser.add_argument("--fresh", type=int, default=0, help="validate on this many fresh seeds (FRESH_SEED ...)")
     args = parser.parse_args(argv)
-    grid, seeds = (GRID[:2], TUNE_SEEDS[:2]) if args.quick else (GRID, TUNE_SEEDS)
+    grid, seeds = (GRID[:2], TUNE_SEEDS[:1]) if args.quick else (GRID, TUNE_SEEDS)
     checks = tuple(range(FRESH_SEED, FRESH_SEED + args.fresh)) if args.fresh > 0 else seeds
     results = evaluate([candidate(*g) for g in grid], IRB140_ID, seeds, "train", args.workers)
     print(f"jam supervisor on {IRB140_ID}, train level, {len(seeds)} tuning seeds")

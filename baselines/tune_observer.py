@@ -16,7 +16,7 @@
 3. **Validation**: the winner beside ``expert`` on every level (the same tuning seeds).
 
     python baselines/tune_observer.py --workers 1          # ≈ 17 min on one core (measured)
-    python baselines/tune_observer.py --quick --workers 1  # 1 gain each, 2 seeds, train only: a smoke test
+    python baselines/tune_observer.py --quick --workers 1  # 1 gain each, 1 seed, train only: a smoke test
 """
 
 from __future__ import annotations
@@ -128,14 +128,14 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--quick", action="store_true", help="1 gain each, 2 seeds, train only (a smoke test)")
+    parser.add_argument("--quick", action="store_true", help="1 gain each, 1 seed, train only (a smoke test)")
     args = parser.parse_args(argv)
     ids = PUMA_V1_IDS
     levels = ("train",) if args.quick else levels_of(ids[0])
     print_identification(identification_rows(ids[:1] if args.quick else ids, levels, TUNE_SEEDS[0]))
 
     gains, observer_gains = (GAINS[:1], OBSERVER_GAINS[1:2]) if args.quick else (GAINS, OBSERVER_GAINS)
-    seeds = TUNE_SEEDS[:2] if args.quick else TUNE_SEEDS
+    seeds = TUNE_SEEDS[:1] if args.quick else TUNE_SEEDS
     short = [i.split("/")[-1] for i in ids]
     reference = evaluate([{}], seeds, args.workers, ids, feedback="estimate")[0]
     k_o = 50.0  # stage 1's observer gain [1/s]

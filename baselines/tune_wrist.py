@@ -23,7 +23,7 @@ The script prints both tables, the winner, and the winner beside the floor and t
 320 /s, 1.2, a ±0.1 N·s cap at all times) per id and level.
 
     python baselines/tune_wrist.py            # ≈ 15 min on 2 cores
-    python baselines/tune_wrist.py --quick    # 2 candidates, 2 seeds, 2 ids, train then none: a smoke test
+    python baselines/tune_wrist.py --quick    # 2 candidates, 1 seed, 1 id, train then none: a smoke test
 """
 
 from __future__ import annotations
@@ -109,13 +109,13 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--quick", action="store_true", help="2 candidates, 2 seeds, 2 ids (a smoke test)")
+    parser.add_argument("--quick", action="store_true", help="2 candidates, 1 seed, 1 id (a smoke test)")
     args = parser.parse_args(argv)
     names = list(GRID)
     candidates = [{**dict(zip(names, values)), **FIXED} for values in itertools.product(*GRID.values())]
     seeds, v1_ids, all_ids, shortlist = TUNE_SEEDS, PUMA_V1_IDS, PUMA_V1_IDS + PUMA_V0_IDS, SHORTLIST
     if args.quick:
-        candidates, seeds, v1_ids, shortlist = candidates[:2], TUNE_SEEDS[:2], PUMA_V1_IDS[:2], 1
+        candidates, seeds, v1_ids, shortlist = candidates[:2], TUNE_SEEDS[:1], PUMA_V1_IDS[:1], 1
         all_ids = v1_ids
     floor_options = dict(WRIST_INTEGRAL_LOOP)
 

@@ -258,8 +258,9 @@ def test_dagger_teacher_run_refusals(tiny_run, tmp_path):
 
 @pytest.mark.slow
 def test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher(tiny_run, tmp_path):
-    """``dagger.py --teacher-run`` end to end, small: the rounds saved, the protocol table with the expert (the
-    only classical controller without more sensors than the run), the teacher run and both learners."""
+    """``dagger.py --teacher-run`` end to end, small: the rounds saved, the protocol table with the classical
+    controllers without more sensors than the run (the expert and the observer), the teacher run and both
+    learners."""
     pytest.importorskip("torch")
     out, report = tmp_path / "rounds", tmp_path / "report.json"
     result = run_python(
@@ -289,6 +290,7 @@ def test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher(tiny_run, tm
         "bc-residual",
         "dagger-residual",
         "expert",
+        "observer",
         "teacher (sac residual run)",
     ]
     assert all(r["seed"] == 20000 for r in rows)

@@ -146,23 +146,23 @@ def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Pa
     )
     table = [line for line in proc.stdout.splitlines() if line.startswith("| PumaPolish-v0 |")]
     # the tiny run reads no wrist sensor: its track is puma-sensorless (baselines: the expert and the observer;
-    # reference: privileged)
-    shown = ["expert", "observer", "privileged (reference)"]
+    # references: privileged, privileged-observer)
+    shown = ["expert", "observer", "privileged (reference)", "privileged-observer (reference)"]
     assert [line.split("|")[2].strip() for line in table] == [
         *shown,
         "**strongest classical (puma-sensorless)**",
         "tiny",
     ]
     assert "| runs | episodes per run |" in proc.stdout
-    assert [line.split("|")[3].strip() for line in table] == ["—"] * 4 + ["1"]  # training runs (classical: none)
+    assert [line.split("|")[3].strip() for line in table] == ["—"] * 5 + ["1"]  # training runs (classical: none)
     assert all(line.split("|")[4].strip() == "1" for line in table)
-    strongest = table[3]
+    strongest = table[4]
     assert (
         "(expert)" in strongest or "(observer)" in strongest
     ) and "(privileged" not in strongest  # per metric, named: a baseline, never a reference
     episodes = json.loads(rows.read_text())
     assert [(r["method"], r["seed"], r["randomize"]) for r in episodes] == [
-        *((p, 20_000, "test") for p in ("expert", "observer", "privileged")),
+        *((p, 20_000, "test") for p in ("expert", "observer", "privileged", "privileged-observer")),
         ("tiny", 20_000, "test"),
     ]
     assert episodes[-1]["force_err_rms_n"] == pytest.approx(episodes[0]["force_err_rms_n"], rel=0.05)  # scale 5e-4
