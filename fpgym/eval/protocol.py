@@ -375,7 +375,7 @@ def track_tables(summary: Sequence[dict[str, Any]]) -> str:
         t_envs = [e for e in envs if any(t.name == name for t in tracks_for(e))]
         levels = [lv for lv in LEVELS if any(k[0] in t_envs and k[2] == lv for k in by_key)]
         lines = [
-            f"**{name}** (e3 RMS [N], mean [95 % CI] · success; 20 evaluation seeds per cell)",
+            f"**{name}** (e3 RMS [N], mean [95 % CI] · success; {len(EVAL_SEEDS)} evaluation seeds per cell)",
             "",
             "| env | policy | " + " | ".join(levels) + " |",
             "|" + "---|" * (2 + len(levels)),

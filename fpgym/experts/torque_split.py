@@ -91,14 +91,16 @@ class TorqueSplitPolicy(Correctable):
     With ``force_feedback="wrist"`` (an env built with ``wrist_sensor=True``; the ``expert-wrist`` policy) the
     normal-force loop runs on the wrist F/T reading — its world-vertical component, rotated by the controller's
     forward kinematics of the measured angles — instead of the current-based estimate, with anti-windup (a contact
-    gate is an option; tuned off); its gains (:data:`WRIST_FORCE_LOOP`) were tuned on the ``train`` level by
+    gate is an option; tuned off); its gains (:data:`WRIST_FORCE_LOOP`) were tuned for their worst level by
     ``baselines/tune_wrist.py`` (docs/torque_split.md, "With a wrist sensor"). The rest of the law (the
     sensorless torque estimate in the drive's state) is unchanged.
 
     With ``force_feedback="observer"`` (the ``observer`` policy; sensorless) the same loop runs on the normal force of
     a generalized-momentum observer whose joint friction and link-mass scale are identified at each episode's start
     by a free-space excitation of a copy of the episode's plant (:class:`fpgym.experts.observer.ObserverForce`;
-    docs/observer.md); its options and gains: :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`.
+    docs/observer.md); its options and gains: :data:`fpgym.experts.observer.OBSERVER_FORCE_LOOP`. With
+    ``privileged=True`` as well (``privileged-observer``) the observer takes the episode's true friction and masses
+    instead of calibrating.
 
     With ``privileged=True`` it is a *model-privileged* controller: at each episode start it also takes the episode's
     ground truth (``env.unwrapped.randomization``) — its model is the plant's true robot (:func:`true_robot`) and

@@ -205,9 +205,11 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     docs/benchmark.md, "A tilted workpiece"); so does the
     IRB140's adaptive loop (``adaptive-stiffness``, issue 39: it feeds the slope it fits forward) on
     Irb140Polish-v0's: within 1.6× (measured 0.046 against 0.032 N, every seed a success). The sensorless
-    ``observer`` does not: it succeeds on every seed with an e3 RMS of 1.94 N (measured), over twice the reference."""
+    ``observer`` does not: it succeeds on every seed with an e3 RMS of 1.94 N (measured), over twice the reference;
+    it and ``privileged-observer`` (whose calibration costs) are left out here: the ``-v1`` tables measure them."""
     seeds = protocol.EVAL_SEEDS[:4]
-    names = [p for p in CLASSICAL if supports(p, env_id)] + ["zero", "random"]
+    measured_on_v1 = ("observer", "privileged-observer")  # issue 39's, measured in the -v1 tables (docs/observer.md)
+    names = [p for p in CLASSICAL if supports(p, env_id) and p not in measured_on_v1] + ["zero", "random"]
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]
     rows = [r for r, _ in run_jobs(jobs, workers=2, progress=False)]
     by = {p: [r for r in rows if r["policy"] == p] for p in names}

@@ -356,6 +356,7 @@ def test_train_py_reports_a_dead_worker_in_one_line(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
     import fpgym.learn.rl_training as rl
+    import fpgym.learn.sweep  # noqa: F401  imported first: it binds rl.train by name, and must not bind the stub below
 
     def dies(cfg: rl.TrainConfig) -> dict:
         raise rl.WorkerDiedError("a vector-env worker died (EOFError: )")
