@@ -16,7 +16,7 @@
 3. **Validation**: the winner beside ``expert`` on every level (the same tuning seeds).
 
     python baselines/tune_observer.py --workers 1          # ≈ 17 min on one core (measured)
-    python baselines/tune_observer.py --quick --workers 1  # 1 gain each, 1 seed, 2 ids, train only: a smoke test
+    python baselines/tune_observer.py --quick --workers 1  # 1 gain each, 1 seed, 1 id, train only: a smoke test
 """
 
 from __future__ import annotations
@@ -128,9 +128,9 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--quick", action="store_true", help="1 gain each, 1 seed, 2 ids, train only (a smoke test)")
+    parser.add_argument("--quick", action="store_true", help="1 gain each, 1 seed, 1 id, train only (a smoke test)")
     args = parser.parse_args(argv)
-    ids = PUMA_V1_IDS[:2] if args.quick else PUMA_V1_IDS
+    ids = PUMA_V1_IDS[:1] if args.quick else PUMA_V1_IDS
     levels = ("train",) if args.quick else levels_of(ids[0])
     print_identification(identification_rows(ids[:1] if args.quick else ids, levels, TUNE_SEEDS[0]))
 

@@ -11,7 +11,7 @@ succeeds less often than that on an id does not count. The winner is
 level (the same tuning seeds) and prints the two side by side.
 
     python baselines/tune_wrist_integral.py             # ≈ 3 min on 2 cores: the grid, the winner, every level
-    python baselines/tune_wrist_integral.py --quick     # 2 gains, 1 seed, 2 ids, train only: a smoke test
+    python baselines/tune_wrist_integral.py --quick     # 2 gains, 1 seed, 1 id, train only: a smoke test
 """
 
 from __future__ import annotations
@@ -40,10 +40,10 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--quick", action="store_true", help="2 gains on 1 seed and 2 ids, train only (a smoke test)")
+    parser.add_argument("--quick", action="store_true", help="2 gains on 1 seed and 1 id, train only (a smoke test)")
     args = parser.parse_args(argv)
     gains, seeds = (GAINS[:2], TUNE_SEEDS[:1]) if args.quick else (GAINS, TUNE_SEEDS)
-    ids = PUMA_V1_IDS[:2] if args.quick else PUMA_V1_IDS
+    ids = PUMA_V1_IDS[:1] if args.quick else PUMA_V1_IDS
     results = evaluate([loop(k) for k in gains], seeds, args.workers, ids)
     reference = results[0]
     short = [i.split("/")[-1] for i in ids]

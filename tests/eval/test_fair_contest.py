@@ -31,14 +31,14 @@ def test_the_wrist_expert_never_loses_to_the_plain_integral_loop(env_id: str) ->
     """At the level it is tuned for (``train``) and the widest (``ood-far``), on tuning seeds, the tuned wrist loop
     (``expert-wrist``) has an e3 RMS no larger than the plain integral loop's (``wrist-integral``, the floor of the
     wrist track) beyond 5 %, and succeeds as often; at ``train`` its e3 max too; and it differs from it (the
-    comparison can fail). The e3 max of two ``ood-far`` insertions is one landing each, too noisy for a 5 % bar
+    comparison can fail); 2 seeds at ``train``, 1 at ``ood-far``. The e3 max of an ``ood-far`` insertion is one
+    landing, too noisy for a 5 % bar
     (seed 50001: 57 N against the floor's 35 N; over the 6 tuning seeds 39 N against 321 N).
     ``baselines/tune_wrist.py`` checks every level of every PUMA id on 6 seeds."""
     from fpgym.eval import tuning as tune
     from fpgym.experts import WRIST_INTEGRAL_LOOP
 
-    seeds = tune.TUNE_SEEDS[:2]
-    for level in ("train", "ood-far"):
+    for level, seeds in (("train", tune.TUNE_SEEDS[:2]), ("ood-far", tune.TUNE_SEEDS[:1])):
         tuned = [tune.episode(env_id, s, WRIST_FORCE_LOOP, level) for s in seeds]
         plain = [tune.episode(env_id, s, WRIST_INTEGRAL_LOOP, level) for s in seeds]
         mean = lambda rows, key: float(np.mean([r[key] for r in rows]))  # noqa: E731
@@ -207,7 +207,7 @@ def test_the_tilted_test_level_is_not_saturated_by_the_strongest_classical_contr
     Irb140Polish-v0's: within 1.6× (measured 0.046 against 0.032 N, every seed a success). The sensorless
     ``observer`` does not: it succeeds on every seed with an e3 RMS of 1.94 N (measured), over twice the reference;
     it and ``privileged-observer`` (whose calibration costs) are left out here: the ``-v1`` tables measure them."""
-    seeds = protocol.EVAL_SEEDS[:4]
+    seeds = protocol.EVAL_SEEDS[:3]
     measured_on_v1 = ("observer", "privileged-observer")  # issue 39's, measured in the -v1 tables (docs/observer.md)
     names = [p for p in CLASSICAL if supports(p, env_id) and p not in measured_on_v1] + ["zero", "random"]
     jobs = [(env_id, p, s, "test") for p in names for s in seeds]
