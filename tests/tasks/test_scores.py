@@ -34,19 +34,19 @@ GAP = {"fpgym/Irb140Insert-v1": "moment_err_max_nm"}
 """The figure the headroom shows in, per id (default: the force-error RMS)."""
 
 
-@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 8 whole episodes per id
+@pytest.mark.parametrize("env_id", per_id(fast=("fpgym/Irb140Polish-v1",)))  # 10 whole episodes per id
 def test_the_levels_leave_headroom_and_success_is_reachable(env_id: str) -> None:
     """On the first evaluation seeds, a controller given the true surface height / hole pose and the true plant
     (``privileged``) succeeds on every seed at the id's hardest level (``ood-far``, 2 seeds) — success is reachable
     there — and the expert, which knows none of it, leaves a gap: fewer successes, or a force error (insertion on the
-    IRB140: a moment error) at least twice the privileged one. At the headline level (``train``, new seeds; 2
+    IRB140: a moment error) at least twice the privileged one. At the headline level (``train``, new seeds; 3
     seeds) the gap is the headroom bar's: fewer successes or at least 1.5× (docs/benchmark.md, "Headroom")."""
     from fpgym.eval.protocol import EVAL_SEEDS
     from fpgym.registration import headline_level, levels_of
 
     hardest, headline = levels_of(env_id)[-1], headline_level(env_id)
     assert (hardest, headline) == ("ood-far", "train")
-    cases = ((hardest, 2, 2.0), (headline, 2, 1.5))  # level, seeds, factor
+    cases = ((hardest, 2, 2.0), (headline, 3, 1.5))  # level, seeds, factor
     jobs = [(env_id, p, seed, lv) for lv, n, _ in cases for p in ("expert", "privileged") for seed in EVAL_SEEDS[:n]]
     rows = [row for row, _ in run_jobs(jobs, workers=2, progress=False)]
     key = GAP.get(env_id, "force_err_rms_n")
