@@ -126,6 +126,7 @@ def test_evaluate_protocol_cli_writes_the_track_tables_between_their_markers(
     assert "no <!-- protocol-tracks:begin -->" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # 60 whole IRB140 episodes (≈ 24 s): the fast tier's largest test
 def test_evaluate_headroom_cli_writes_its_report_between_the_markers(tmp_path: Path, capsys) -> None:
     """``--headroom``: each track's baselines and reference on the evaluation seeds, the table printed and written
     between the markers of --docs (the rest of the page kept); a page without them, --policy beside it, or --docs
