@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
             text = f.read()
         if args.headroom and not headroom.has_markers(text):
             _fail(f"{page}: no {headroom.BEGIN} ... {headroom.END} lines to write the report between")
-        if args.protocol and protocol.write_track_tables(text, []) is None:
+        if args.protocol and protocol.between(text, "", protocol.TRACKS_BEGIN, protocol.TRACKS_END) is None:
             _fail(f"{page}: no {protocol.TRACKS_BEGIN} ... {protocol.TRACKS_END} lines to write the tables between")
     if args.headroom:
         try:
