@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     from fpgym.learn.sweep import SweepFailures, default_timeout, finished_run, run_sweep, sweep_configs, sweep_table
     from fpgym.policies.saved_run import RunFileError, RunLock
     from fpgym.randomization import LEVELS
-    from fpgym.residual.defaults import AUTHORITY, TRAINING
+    from fpgym.residual.defaults import AUTHORITY, LEARNER, RECIPES, TRAINING
 
     d = TrainConfig()
     from fpgym.resources import robot_spec
@@ -148,7 +148,12 @@ def main(argv: list[str] | None = None) -> int:
         "seeds (at most 20; never the "
         "protocol's reporting seeds)",
     )
-    p.add_argument("--eval-freq", type=int, default=d.eval_freq, help="policy steps between scorecard logs")
+    p.add_argument(
+        "--eval-freq",
+        type=int,
+        default=d.eval_freq,
+        help="policy steps between the learning curve's validation evaluations (and the gate's checks)",
+    )
     p.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq, help="policy steps between checkpoints")
     p.add_argument(
         "--torch-threads",
@@ -171,6 +176,18 @@ def main(argv: list[str] | None = None) -> int:
         f"{irb['train_freq']})",
     )
     p.add_argument("--gradient-steps", type=int, default=d.gradient_steps, help="SAC/TD3: gradient steps per update")
+    p.add_argument(
+        "--recipe",
+        choices=list(RECIPES),
+        help=f"the residual learner's recipe, each adding one component to the one before (docs/learning.md): "
+        f"{', '.join(RECIPES)} (default: {LEARNER['recipe']} for a residual of SAC/TD3, else plain)",
+    )
+    p.add_argument(
+        "--critic-warmup",
+        type=int,
+        help=f"policy steps after --learning-starts in which only the critic learns, the actor frozen (default: "
+        f"PUMA {puma['critic_warmup']}, IRB140 {irb['critic_warmup']})",
+    )
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--sweep", action="store_true", help="run every combination of the listed values")
     p.add_argument(
@@ -368,6 +385,8 @@ def _config(a: argparse.Namespace, env_kwargs: dict) -> TrainConfig:
         learning_starts=a.learning_starts,
         train_freq=a.train_freq,
         gradient_steps=a.gradient_steps,
+        recipe=a.recipe,
+        critic_warmup=a.critic_warmup,
         progress_bar=not a.no_progress_bar,
     )
 

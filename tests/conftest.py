@@ -180,6 +180,8 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
                 "100",
                 "--scale",
                 "0.0005",
+                "--recipe",
+                "plain",  # the actor learns from step 100 (the default recipe's critic warm-up would freeze it)
                 "--eval-episodes",
                 "1",
                 "--eval-freq",

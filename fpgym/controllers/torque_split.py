@@ -390,6 +390,13 @@ class TorqueSplitController:
         """
         return self.joint_torques_for_force(q_d, friction_deflected_force(force_n, friction, velocity))
 
+    def joint_offset_for(self, q_d: np.ndarray, offset_world: np.ndarray) -> np.ndarray:
+        """The joint offset [rad] that moves the tool by ``offset_world`` (world axes) [m] at ``q_d`` and keeps its
+        orientation, to first order: the least-squares solution of the model's whole (6 × n) frame Jacobian."""
+        jac = pin.computeFrameJacobian(self.model, self.data, q_d, self.fid, LWA)
+        twist = np.concatenate([offset_world, np.zeros(3)])
+        return np.linalg.lstsq(jac, twist, rcond=None)[0]
+
     def joint_torques_for_force(self, q_d: np.ndarray, force_world: np.ndarray) -> np.ndarray:
         """:meth:`desired_joint_torques` for a given tool force (world axes) [N·m]."""
         jac = pin.computeFrameJacobian(self.model, self.data, q_d, self.fid, LWA)

@@ -17,8 +17,8 @@ from fpgym.controllers.torque_split import TorqueSplitConfig, TorqueSplitControl
 from fpgym.experts.common import env_with
 from fpgym.experts.observer import OBSERVER_FORCE_LOOP, OBSERVER_OPTIONS, ObserverForce
 from fpgym.interfaces.puma import OBS_LAYOUT
-from fpgym.residual.corrector import Correctable
-from fpgym.residual.space import PUMA_ACTION_SPACE
+from fpgym.residual.corrector import Correctable, additive_act
+from fpgym.residual.space import PUMA_ACTION_SPACE, PUMA_TASK_SPACE, ResidualSpace
 from fpgym.robots.model import Inertial, RobotParams
 from fpgym.robots.pinocchio_model import TOOL_FRAME, build_pinocchio
 
@@ -75,6 +75,10 @@ def true_robot(nominal: RobotParams, draws: dict[str, float]) -> RobotParams:
     )
 
 
+DEPTH_TAU_S = 0.05
+"""The time constant of the ``"task"`` residual's depth offset on its way to the joint reference [s] (ours)."""
+
+
 class TorqueSplitPolicy(Correctable):
     """The torque-split expert of Filaretov & Zuev (2013) on a PUMA env (:mod:`fpgym.controllers.torque_split`).
 
@@ -123,7 +127,7 @@ class TorqueSplitPolicy(Correctable):
             ``"observer"`` with a variant that has no force loop.
     """
 
-    residual_spaces = (PUMA_ACTION_SPACE,)
+    residual_spaces = (PUMA_ACTION_SPACE, PUMA_TASK_SPACE)
 
     def __init__(
         self,
@@ -200,8 +204,28 @@ class TorqueSplitPolicy(Correctable):
             self._forces = ref.force_n.tolist()
             self._ref = ref
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Normalised action for an observation."""
+    def act(self, obs: np.ndarray, correction: np.ndarray, space: ResidualSpace) -> np.ndarray:
+        """The action with a residual correction: added to the voltages (``"action"``) or in the controller's own
+        terms (``"task"``: :data:`fpgym.residual.space.PUMA_TASK_SPACE` — the force set point [N] and the plan's
+        depth along the force direction [m], sent to the joint reference α_d); zero: the expert's, bit for bit."""
+        if space.additive:
+            return additive_act(self, obs, correction)
+        k = self.env.step_index
+        if k == 0:  # the episode's plan is taken in __call__; the depth offset's filter starts at 0
+            self._depth_m = 0.0
+            return self(obs)
+        force_delta, depth = float(correction[0]), float(correction[1])
+        # the depth offset reaches the reference through a first-order filter of DEPTH_TAU_S (a step of the joint
+        # reference would kick the position loop into the drives' limits)
+        self._depth_m += (depth - self._depth_m) * min(self.controller.dt / DEPTH_TAU_S, 1.0)
+        if self._depth_m != 0.0:
+            obs = obs.copy()
+            obs[_Q_D] += self.controller.joint_offset_for(obs[_Q_D], self._depth_m * self._units[k])
+        return self(obs, force_delta)
+
+    def __call__(self, obs: np.ndarray, force_delta_n: float = 0.0) -> np.ndarray:
+        """Normalised action for an observation (``force_delta_n``: a correction of the desired force [N], applied
+        where the force loop runs, with the desired joint torques of the corrected force)."""
         ctrl = self.controller
         k = self.env.step_index
         if k == 0:
@@ -209,12 +233,15 @@ class TorqueSplitPolicy(Correctable):
             self._take(self.env.description)
             if self._observer is not None:  # privileged: the episode's true friction and masses, no calibration
                 self._observer.start(obs, self.env.randomization if self.privileged else None)
-        units, tau_d = self._units, self._tau_d
+        units, tau_k = self._units, self._tau_d[k]
         force = self._forces[k]
+        if force_delta_n and force > 0.0:
+            force = max(force + force_delta_n, 0.0)
+            tau_k = tau_k * (force / self._forces[k])  # recursion (23) is linear in the force
         # the privileged plan starts on the true surface, below the tool's start (the planned one): its position
         # loop must not pull the tool down there at k = 0, before the force ramp starts (a kick that the joints'
         # Coulomb friction then holds as ~100 N of extra force)
-        force_on = self._contact and (force > 0.0 or (self.privileged and k == 0))
+        force_on = self._contact and (self._forces[k] > 0.0 or (self.privileged and k == 0))  # the plan's, uncorrected
         measured = self.measured_force_n(obs) if self._wrist is not None else math.nan
         if self._observer is not None:
             estimate = self._observer(obs, units[k])  # the observer runs at every step, the loop where force is on
@@ -222,7 +249,7 @@ class TorqueSplitPolicy(Correctable):
         if ctrl.compiled and not self.privileged:  # one kernel call on the observation's first 36 floats
             ctrl.step_packed(
                 obs[:_PACKED],
-                tau_d[k],
+                tau_k,
                 force,
                 units[k],
                 force_on,
@@ -243,7 +270,7 @@ class TorqueSplitPolicy(Correctable):
                 q_d,
                 speed_d,
                 accel_d,
-                tau_d[k],
+                tau_k,
                 force,
                 force_direction=units[k],
                 force_control=force_on,

@@ -50,6 +50,7 @@ from fpgym.policies.registry import expert_options
 from fpgym.policies.saved_run import (
     MAX_POLICY_PERIOD,
     MODEL_FILE,
+    POLICY_NAMES,
     VECNORM_FILE,
     RunLock,
     RunSpec,
@@ -60,7 +61,7 @@ from fpgym.policies.saved_run import (
     sha256,
 )
 from fpgym.registration import interface_kind
-from fpgym.residual.defaults import LEARNER, TRAINING, WRAPPER, training_defaults, training_scale
+from fpgym.residual.defaults import LEARNER, RECIPES, TRAINING, WRAPPER, training_defaults, training_scale
 from fpgym.residual.observation import MAX_HISTORY
 from fpgym.residual.space import ACTION
 
@@ -103,11 +104,17 @@ class TrainConfig:
         net_arch: hidden layers of the actor and critic networks.
         batch_size, learning_starts, train_freq, gradient_steps, buffer_size: SAC/TD3 settings (learning starts
             after ``learning_starts`` policy steps with a zero residual, plus a little noise, not random actions).
+        recipe: the residual learner's recipe (:data:`fpgym.residual.defaults.RECIPES`, each adding one component
+            to the one before: ``plain``, ``warmup``, ``explore``, ``norm``, ``gated``; SAC and TD3 — PPO takes
+            ``plain`` only; ``None``: ``gated`` for a residual of SAC/TD3, else ``plain``).
+        critic_warmup: policy steps after ``learning_starts`` during which the critic alone learns, the actor (and
+            SAC's temperature) frozen, in the recipes with a critic warm-up.
         progress_bar: a progress bar on a terminal (lines when piped).
         defaulted: the settings given as ``None`` and taken from the env's defaults (:data:`TRAIN_DEFAULTS`, the
             residual space; filled in here: a sweep takes them again from each run's env).
 
-    ``None`` for ``timesteps``, ``policy_period``, ``learning_starts``, ``train_freq``, ``space`` and ``scale``
+    ``None`` for ``timesteps``, ``policy_period``, ``learning_starts``, ``train_freq``, ``critic_warmup``, ``space``
+    and ``scale``
     takes the robot interface's default (:data:`TRAIN_DEFAULTS`) and the expert's default residual space and its
     authority (:func:`fpgym.residual.defaults.training_scale`). Every default is the defaults table's
     (:mod:`fpgym.residual.defaults`).
@@ -141,6 +148,8 @@ class TrainConfig:
     train_freq: int | None = None
     gradient_steps: int = LEARNER["gradient_steps"]
     buffer_size: int = LEARNER["buffer_size"]
+    recipe: str | None = None
+    critic_warmup: int | None = None
     progress_bar: bool = True
     defaulted: tuple[str, ...] = ()
 
@@ -164,7 +173,7 @@ class TrainConfig:
                         f"space of {self.env}, got {self.scale}"
                     )
             self.defaulted = tuple(sorted(set(self.defaulted) | set(defaulted)))
-        for name in ("scale", "space", "timesteps", "policy_period", "learning_starts", "train_freq"):
+        for name in ("scale", "space", "timesteps", "policy_period", "learning_starts", "train_freq", "critic_warmup"):
             if getattr(self, name) is None and not (name in ("scale", "space") and not self.residual):
                 raise ValueError(f"{name} has no default for env {self.env!r} (not registered): give it")
         for name in (
@@ -188,15 +197,47 @@ class TrainConfig:
             raise ValueError(f"history must be in [0, {MAX_HISTORY}], got {self.history}")
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
-        if self.learning_starts < 0:
-            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+        if self.learning_starts < 0 or self.critic_warmup < 0:
+            raise ValueError(
+                f"learning_starts and critic_warmup must be >= 0, got {self.learning_starts}, {self.critic_warmup}"
+            )
+        if self.recipe is None:  # the learner's recipe for a residual of SAC/TD3; PPO and from scratch: SB3's
+            self.recipe = LEARNER["recipe"] if self.residual and self.algo != "ppo" else "plain"
+            self.defaulted = tuple(sorted({*self.defaulted, "recipe"}))
+        if self.recipe not in RECIPES:
+            from fpgym.validation import unknown_choice
+
+            raise ValueError(unknown_choice("recipe", self.recipe, list(RECIPES)))
+        if self.recipe != "plain" and (self.algo == "ppo" or not self.residual):
+            raise ValueError(
+                f"recipe {self.recipe!r} is a residual learner's of SAC or TD3: give recipe='plain' with "
+                f"{'ppo' if self.algo == 'ppo' else 'a policy from scratch'}"
+            )
         from fpgym.eval.protocol import VALIDATION_SEEDS
 
         if self.eval_episodes > len(VALIDATION_SEEDS):
             raise ValueError(
                 f"eval_episodes must be <= {len(VALIDATION_SEEDS)} (the validation seeds), got {self.eval_episodes}"
             )
+        if RECIPES[self.recipe]["gate"] and self.eval_episodes > len(VALIDATION_SEEDS) // 2:
+            raise ValueError(
+                f"with the gate (recipe {self.recipe!r}) eval_episodes must be <= {len(VALIDATION_SEEDS) // 2} (the "
+                f"gate scores on the other half of the validation seeds), got {self.eval_episodes}"
+            )
         self.net_arch = tuple(int(n) for n in self.net_arch)
+
+    @property
+    def actor_starts(self) -> int:
+        """The policy step from which the actor learns: ``learning_starts``, plus ``critic_warmup`` in a recipe with
+        the critic's warm-up."""
+        warm = RECIPES[self.recipe]["critic_warmup"] and self.residual and self.algo != "ppo"
+        return int(self.learning_starts) + (int(self.critic_warmup) if warm else 0)
+
+    @property
+    def explore_std(self) -> float:
+        """A residual's initial exploration std (of its authority): the recipe's small one, else
+        :data:`RESIDUAL_INIT_STD`."""
+        return float(RECIPES[self.recipe]["explore_std"] or RESIDUAL_INIT_STD)
 
     def run_spec(self, obs_shape: tuple[int, ...] = ()) -> RunSpec:
         """How this run's model acts (:mod:`fpgym.policies.saved_run`)."""
@@ -296,15 +337,31 @@ def _env_fn(cfg: TrainConfig, rank: int) -> Callable[[], gym.Env]:
 
 def _zero_warmup(cls: type, noise: float = RESIDUAL_INIT_STD) -> type:
     """An off-policy algorithm whose warm-up acts with a zero residual plus Gaussian noise of ``noise`` (of the
-    residual's authority), instead of SB3's uniform random actions over the whole range."""
+    residual's authority; a model's ``warmup_noise`` attribute, if set, instead), instead of SB3's uniform random
+    actions over the whole range; and whose actor (and SAC's temperature) stay frozen — their learning rate 0 —
+    until the policy step ``actor_starts`` (a model attribute; 0: SB3's schedule from the first update): the
+    critic's warm-up on the base's transitions (:data:`fpgym.residual.defaults.RECIPES`)."""
 
     class ZeroWarmup(cls):  # type: ignore[misc, valid-type]
+        actor_starts = 0
+        warmup_noise: float | None = None
+
         def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1) -> Any:
             if self.num_timesteps < learning_starts:
                 shape = (n_envs, *self.action_space.shape)
-                scaled = np.clip(noise * np.random.standard_normal(shape), -1.0, 1.0).astype(np.float32)
+                std = noise if self.warmup_noise is None else self.warmup_noise
+                scaled = np.clip(std * np.random.standard_normal(shape), -1.0, 1.0).astype(np.float32)
                 return self.policy.unscale_action(scaled), scaled  # (the env's action, the buffer's)
             return super()._sample_action(learning_starts, action_noise, n_envs)
+
+        def _update_learning_rate(self, optimizers: Any) -> None:
+            super()._update_learning_rate(optimizers)
+            if self.num_timesteps < self.actor_starts:  # the critic's warm-up: only the critic's optimiser steps
+                critic = self.critic.optimizer
+                for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
+                    if optimizer is not critic:
+                        for group in optimizer.param_groups:
+                            group["lr"] = 0.0
 
     ZeroWarmup.__name__ = ZeroWarmup.__qualname__ = cls.__name__
     return ZeroWarmup
@@ -350,19 +407,31 @@ def build_model(cfg: TrainConfig, venv: Any) -> Any:
             "gamma": LEARNER["gamma"],
             "learning_rate": LEARNER["learning_rate"],
         }
+        recipe = RECIPES[cfg.recipe]
+        policy: Any = "MlpPolicy"
+        if recipe["critic_norm"]:
+            from fpgym.policies.critic_norm import POLICIES
+
+            policy = POLICIES[cfg.algo]
+        std = cfg.explore_std
         if cfg.algo == "sac":
-            model = algo_class("sac")("MlpPolicy", venv, **off, **common)
+            if recipe["explore_std"] is not None:  # the entropy of a Gaussian of that std, per dimension
+                n = int(np.prod(venv.action_space.shape))
+                off["target_entropy"] = n * 0.5 * float(np.log(2.0 * np.pi * np.e * std**2))
+            model = algo_class("sac")(policy, venv, **off, **common)
         else:
             from stable_baselines3.common.noise import NormalActionNoise
 
             shape = venv.action_space.shape
-            noise = NormalActionNoise(np.zeros(shape), RESIDUAL_INIT_STD * np.ones(shape))
-            model = algo_class("td3")("MlpPolicy", venv, action_noise=noise, **off, **common)
+            noise = NormalActionNoise(np.zeros(shape), std * np.ones(shape))
+            model = algo_class("td3")(policy, venv, action_noise=noise, **off, **common)
+        model.actor_starts = cfg.actor_starts
+        model.warmup_noise = std
     # SB3 seeds its vector env with seed + rank at the first reset of learn(), which would replace the envs' own
     # reset seeds (_env_fn): set the training seeds again, so that they stay far from the evaluation seeds.
     venv.seed(train_env_seed(cfg.seed))
     if cfg.residual:
-        start_at_zero(model)
+        start_at_zero(model, cfg.explore_std)
     return model
 
 
@@ -494,6 +563,8 @@ run trains the newest resumable state ``state_<step>/`` (:class:`Checkpoints`; r
 STATE_PREFIX = "state_"
 STATE_FILE = "state.json"
 REPLAY_FILE = "replay_buffer.pkl"
+DEPLOYED_FILE = "deployed_actor.pt"
+"""With the gate, a checkpoint's deployed actor (the model beside it is the candidate training continues from)."""
 SWEEP_TOKEN = ".sweep-token"
 """A file the sweep's driver writes in a run's staging folder (a random id): a Ray task that finds it there reaches
 the driver's folder (same machine or a shared filesystem) and trains in it (:func:`_train_task`)."""
@@ -525,16 +596,25 @@ class Checkpoints(BaseCallback):
     Args:
         folder: the run's (staging) folder.
         cfg: the run.
-        curve: its learning curve (saved with the state).
+        curve: its training curve (saved with the state).
         start: the step the run starts at (a resumed run: its checkpoint's).
         hook: the job hook's value (:mod:`fpgym.eval.job_hook`).
+        validation: its validation curve and gate (:class:`fpgym.learn.validation.ValidationCurve`; saved with the
+            state, with the gate's deployed actor: :data:`DEPLOYED_FILE`).
     """
 
     def __init__(
-        self, folder: str, cfg: TrainConfig, curve: LearningCurve, start: int = 0, hook: str | None = None
+        self,
+        folder: str,
+        cfg: TrainConfig,
+        curve: LearningCurve,
+        start: int = 0,
+        hook: str | None = None,
+        validation: Any = None,
     ) -> None:
         super().__init__()
         self.root, self.cfg, self.curve, self.hook = os.path.join(folder, CHECKPOINTS), cfg, curve, hook
+        self.validation = validation
         self.freq = int(cfg.checkpoint_freq)
         self._next = (int(start) // self.freq + 1) * self.freq
 
@@ -560,8 +640,16 @@ class Checkpoints(BaseCallback):
         self.model.get_vec_normalize_env().save(os.path.join(tmp, VECNORM_FILE))
         if getattr(self.model, "replay_buffer", None) is not None:
             self.model.save_replay_buffer(os.path.join(tmp, REPLAY_FILE))
+        if self.validation is not None:
+            self.validation.save_deployed(os.path.join(tmp, DEPLOYED_FILE))
         files = {name: _file_sha256(os.path.join(tmp, name)) for name in sorted(os.listdir(tmp))}
-        state = {"step": step, "config": comparable_config(self.cfg), "curve": self.curve.state(), "files": files}
+        state = {
+            "step": step,
+            "config": comparable_config(self.cfg),
+            "curve": self.curve.state(),
+            "validation": self.validation.state() if self.validation is not None else None,
+            "files": files,
+        }
         with open(os.path.join(tmp, STATE_FILE), "w", encoding="utf-8") as f:
             json.dump(state, f)
             f.flush()
@@ -678,8 +766,10 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
         venv = VecNormalize.load(os.path.join(checkpoint[0], VECNORM_FILE), inner)
     else:
         venv = VecNormalize(inner, norm_obs=True, norm_reward=False, clip_obs=10.0, gamma=0.98)
+    level = headline_level(cfg.env, cfg.env_kwargs)  # -v0: test; -v1: train (new seeds)
     try:
         curve = LearningCurve(cfg.eval_freq)
+        validation = validation_curve(cfg, venv.observation_space.shape, level)
         if checkpoint is not None:
             path, state = checkpoint
             model = algo_class(cfg.algo).load(os.path.join(path, MODEL_FILE), env=venv, device="cpu")
@@ -687,19 +777,27 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
             if os.path.isfile(os.path.join(path, REPLAY_FILE)):
                 model.load_replay_buffer(os.path.join(path, REPLAY_FILE))
             curve.restore(state["curve"])
+            if state.get("validation"):
+                validation.restore(state["validation"])
+            if os.path.isfile(os.path.join(path, DEPLOYED_FILE)):
+                validation.load_deployed(os.path.join(path, DEPLOYED_FILE))
             start = int(model.num_timesteps)
             print(f"{cfg.out}: resuming from its checkpoint at step {start}", file=sys.stderr, flush=True)
         else:
             model = build_model(work, venv)
             start = 0
-            if cfg.residual:  # the curve's first point, at step 0: the untrained residual, which is the expert
-                curve.rows.append(start_point(cfg, VALIDATION_SEEDS[: cfg.eval_episodes]))
-        callbacks = CallbackList(
-            [Checkpoints(folder, cfg, curve, start, hook), curve, Progress(cfg.timesteps, enabled=cfg.progress_bar)]
+        callbacks = CallbackList(  # the validation curve (and its gate) before a checkpoint of the same step
+            [
+                curve,
+                validation,
+                Checkpoints(folder, cfg, curve, start, hook, validation),
+                Progress(cfg.timesteps, enabled=cfg.progress_bar),
+            ]
         )
         started = time.perf_counter()
         learn(model, cfg.timesteps - start, callbacks, reset_num_timesteps=checkpoint is None)
         seconds = time.perf_counter() - started
+        validation.deploy()
         model.save(os.path.join(folder, MODEL_FILE))
         venv.save(os.path.join(folder, VECNORM_FILE))
         shape = venv.observation_space.shape
@@ -709,6 +807,7 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
             model.policy.observation_space,
             model.policy.action_space,
             use_sde=bool(getattr(model, "use_sde", False)),
+            policy=POLICY_NAMES[1] if RECIPES[cfg.recipe]["critic_norm"] else "MlpPolicy",
         )
         save_run(
             folder, cfg.run_spec(shape), network, model.policy.state_dict(), venv.obs_rms, venv.clip_obs, venv.epsilon
@@ -718,8 +817,9 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
             venv.close()
         except WORKER_ERRORS:  # a dead worker: already reported
             pass
-    curve.write(os.path.join(folder, "learning_curve.csv"))
-    level = headline_level(cfg.env, cfg.env_kwargs)  # -v0: test; -v1: train (new seeds)
+    curve.write(os.path.join(folder, TRAINING_CURVE_FILE))
+    validation.write(os.path.join(folder, CURVE_FILE))
+    plot_curve(validation.rows, os.path.join(folder, CURVE_PLOT), cfg)
     rows = scorecard_rows(cfg, os.path.join(folder, MODEL_FILE), VALIDATION_SEEDS[: cfg.eval_episodes], level)
     table = aggregate(rows)
     path = os.path.join(cfg.out, MODEL_FILE)
@@ -729,6 +829,7 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
         "episodes": rows,
         "aggregate": table,
         "table": markdown_table(table),
+        "curve": validation.rows,
         "train_seconds": seconds,
         "start_step": start,
         "policy_steps_per_s": (cfg.timesteps - start) / seconds if seconds > 0 else float("nan"),
@@ -742,14 +843,47 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
     return summary
 
 
-def start_point(cfg: TrainConfig, seeds: Sequence[int]) -> dict[str, float]:
-    """The learning curve's point at step 0 for a residual run: the untrained residual's deterministic action is
-    exactly 0 (:func:`start_at_zero`), so its episodes are the run's expert's (``cfg.expert``) bit for bit
-    (``tests/learn/test_residual_start.py``) — scored here on ``seeds`` at the training level."""
-    from fpgym.eval.runner import rollout
+CURVE_FILE = "learning_curve.csv"
+"""A run's learning curve: full evaluations of its deployed policy on validation seeds (:mod:`fpgym.learn.validation`)."""
+TRAINING_CURVE_FILE = "training_curve.csv"
+"""The scorecards of a run's training episodes, per ``eval_freq`` interval (:class:`LearningCurve`; exploration
+included: not the curve to judge a policy by)."""
+CURVE_PLOT = "learning_curve.png"
+"""The learning curve's plot, beside the run (with the ``viz`` extra's matplotlib; skipped without it)."""
 
-    cards = [rollout(cfg.env, cfg.expert, seed, {**cfg.env_kwargs, "randomize": cfg.randomize})[0] for seed in seeds]
-    return LearningCurve.point(0, cards)
+
+def validation_curve(cfg: TrainConfig, obs_shape: tuple[int, ...], level: str) -> Any:
+    """The run's :class:`fpgym.learn.validation.ValidationCurve`: its first ``eval_episodes`` validation seeds at
+    the headline ``level``, and with the gate (the recipe's) :data:`fpgym.learn.validation.GATE_SEEDS`' first
+    ``LEARNER["gate_episodes"]`` at the training level."""
+    from fpgym.eval.protocol import VALIDATION_SEEDS
+    from fpgym.learn.validation import GATE_SEEDS, ValidationCurve
+
+    gate = RECIPES[cfg.recipe]["gate"]
+    return ValidationCurve(
+        cfg.run_spec(obs_shape),
+        cfg.eval_freq,
+        VALIDATION_SEEDS[: cfg.eval_episodes],
+        level,
+        policy_period=cfg.policy_period,
+        gate_seeds=GATE_SEEDS[: LEARNER["gate_episodes"]] if gate else (),
+        gate_level=cfg.randomize,
+        actor_starts=cfg.actor_starts if cfg.residual else 0,
+    )
+
+
+def plot_curve(rows: Sequence[dict[str, float]], path: str, cfg: TrainConfig) -> str | None:
+    """The learning curve's plot (:func:`fpgym.tools.plots.validation_curves_figure`: e3 RMS and success of the
+    deployed policy on the validation episodes, the base dashed); ``None`` without matplotlib (extra ``viz``)."""
+    from fpgym.extras import MissingExtraError
+
+    try:
+        from fpgym.tools.plots import validation_curves_figure
+
+        label = f"{cfg.recipe} over {cfg.expert}" if cfg.residual else "from scratch"
+        return validation_curves_figure({label: [list(rows)]}, path, title=f"{cfg.env}, seed {cfg.seed}")
+    except (ImportError, MissingExtraError):  # pragma: no cover - the viz extra missing
+        return None
 
 
 class LearningCurve(BaseCallback):

@@ -205,12 +205,18 @@ def _encode_kwargs(kwargs: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+POLICY_NAMES = ("MlpPolicy", "LayerNormCriticPolicy")
+"""The policy classes a run may name: SB3's ``MlpPolicy``, or SAC's/TD3's with LayerNorm critics
+(:mod:`fpgym.policies.critic_norm`, whose :data:`~fpgym.policies.critic_norm.POLICY_NAME` is the second)."""
+
+
 def network_record(
     algo: str,
     policy_kwargs: Mapping[str, Any],
     observation_space: gym.Space,
     action_space: gym.Space,
     use_sde: bool = False,
+    policy: str = "MlpPolicy",
 ) -> dict[str, Any]:
     """``run.json``'s ``network``: what an SB3 ``MlpPolicy`` is rebuilt from (:func:`build_policy`).
 
@@ -220,15 +226,19 @@ def network_record(
             optimiser's kwargs are left out).
         observation_space, action_space: the policy's Box spaces.
         use_sde: PPO/A2C: the algorithm's ``use_sde`` (SAC/TD3 carry it in ``policy_kwargs``).
+        policy: ``"MlpPolicy"`` (SB3's), or SAC's/TD3's with LayerNorm critics
+            (:data:`fpgym.policies.critic_norm.POLICY_NAME`).
 
     Raises:
         ValueError: an algorithm, a space or a kwarg a run cannot record as plain data.
     """
     if algo not in ALGOS:
         raise ValueError(f"a run records the algorithms {ALGOS}, not {algo!r}")
+    if policy not in POLICY_NAMES or (policy != "MlpPolicy" and algo not in ("sac", "td3")):
+        raise ValueError(f"a run records the policies {POLICY_NAMES} (the second for SAC/TD3), not {policy!r}")
     return {
         "algo": algo,
-        "policy": "MlpPolicy",
+        "policy": policy,
         "policy_kwargs": _encode_kwargs(policy_kwargs),
         "use_sde": bool(use_sde),
         "observation_space": _box_record(observation_space, "observation"),
@@ -299,9 +309,15 @@ def build_policy(network: Mapping[str, Any], state: Mapping[str, Any], source: s
 
     try:
         algo = str(network["algo"])
-        if algo not in ALGOS or network.get("policy", "MlpPolicy") != "MlpPolicy":
-            raise ValueError(f"an MlpPolicy of {ALGOS}, not {network.get('policy')!r} of {algo!r}")
-        policy_class = getattr(sb3, algo.upper()).policy_aliases["MlpPolicy"]
+        name = network.get("policy", "MlpPolicy")
+        if algo not in ALGOS or name not in POLICY_NAMES or (name != "MlpPolicy" and algo not in ("sac", "td3")):
+            raise ValueError(f"one of {POLICY_NAMES} of {ALGOS}, not {name!r} of {algo!r}")
+        if name == "MlpPolicy":
+            policy_class = getattr(sb3, algo.upper()).policy_aliases["MlpPolicy"]
+        else:  # a class of fpgym's own table, by name: the file carries no code
+            from fpgym.policies.critic_norm import POLICIES
+
+            policy_class = POLICIES[algo]
         kwargs = _decode_kwargs(network.get("policy_kwargs") or {})
         if algo in ("ppo", "a2c"):
             kwargs["use_sde"] = bool(network.get("use_sde", False))

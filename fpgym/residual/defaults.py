@@ -28,6 +28,10 @@ AUTHORITY: dict[str, Authority] = {
     # at it keep the expert's success on the train level, tests/residual/test_residual_space.py); at 2 clip(expert + 2a)
     # reaches every action
     "puma.action": Authority(0.03, 2.0),
+    # the PUMA experts' "task" space (insertion axis): at 1 (±5 N of set point, ±1 mm of plan depth, the train
+    # level's surface offset) random residuals keep the expert's success on the train level; at 4 they do not
+    # (tests/residual/test_residual_space.py)
+    "puma.task": Authority(1.0, 4.0),
     # the IRB140 expert's "task" space on the surface tasks and on the insertion, in its own terms: at 1 random
     # residuals keep its train-level success, at 4 every episode fails (measured; docs/residual.md)
     "irb140.surface": Authority(1.0, 4.0),
@@ -71,6 +75,7 @@ TRAINING: dict[str, dict[str, Any]] = {
         "learning_starts": 2_000,
         "train_freq": 8,
         "reward_force_scale_n": None,
+        "critic_warmup": 5_000,
         "scale": {},
     },
     # the IRB140's 33 Hz link: a policy at every link period (its expert's rate), 60 000 policy steps (≈ 130
@@ -86,6 +91,7 @@ TRAINING: dict[str, dict[str, Any]] = {
         "learning_starts": 1_000,
         "train_freq": 1,
         "reward_force_scale_n": 0.05,
+        "critic_warmup": 3_000,
         "scale": {"task": 0.5},
     },
 }
@@ -103,10 +109,33 @@ LEARNER: dict[str, Any] = {
     "ppo_n_steps": 1024,  # PPO: rollout steps (split over the vector env's envs, at least 64 each)
     "ppo_n_epochs": 5,
     "init_std": 0.1,  # a residual's initial exploration std, in units of its authority (SB3's: ≈ 1)
-    "eval_freq": 5_000,  # policy steps between scorecard logs
-    "checkpoint_freq": 10_000,  # policy steps between checkpoints
+    "eval_freq": 5_000,  # policy steps between the learning curve's validation evaluations (and the gate's)
+    "checkpoint_freq": 10_000,  # policy steps between checkpoints (with the gate: a multiple of eval_freq)
+    "recipe": "gated",  # the learner's recipe (RECIPES)
+    "gate_episodes": 5,  # the acceptance gate's episodes per check (validation seeds 30010-, the training level)
 }
 """The learner's settings (:func:`fpgym.learn.rl_training.build_model`; SAC/TD3/PPO)."""
+
+
+RECIPES: dict[str, dict[str, Any]] = {
+    # SAC as SB3 has it, with the zero start (a zero output mean, an initial std of init_std, a zero-residual
+    # warm-up of learning_starts steps): the learner before issue 40
+    "plain": {"critic_warmup": False, "explore_std": None, "critic_norm": False, "gate": False},
+    # + a critic warm-up: after learning_starts, the critic alone learns on the base's own transitions for the
+    # robot's critic_warmup policy steps (TRAINING), the actor and SAC's temperature frozen (their learning rate 0):
+    # Silver et al. 2018 ("Residual Policy Learning", actor learning rate 0 until the critic settles), ResFiT 2025
+    "warmup": {"critic_warmup": True, "explore_std": None, "critic_norm": False, "gate": False},
+    # + small exploration: SAC's initial std and its entropy target those of a Gaussian of 0.05 of the authority
+    # (ResFiT's σ ≈ 0.05; SB3's target, -dim, is a std of ≈ 0.24 per dimension before the tanh)
+    "explore": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": False, "gate": False},
+    # + a normalised critic: LayerNorm after every hidden layer of the Q networks (ResFiT, DAWN)
+    "norm": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": True, "gate": False},
+    # + the acceptance gate: the deployed actor changes only to a candidate that scores no worse than it on
+    # gate_episodes validation episodes at the training level (fpgym.learn.validation.ValidationCurve)
+    "gated": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": True, "gate": True},
+}
+"""The residual learner's recipes (``train.py --recipe``; docs/learning.md, "The ablation"): each adds one component
+to the one before it."""
 
 
 def training_defaults(kind: str) -> dict[str, Any]:

@@ -60,6 +60,17 @@ PUMA_ACTION_SPACE = action_space(6, *AUTHORITY["puma.action"], what="u")
 full ±100 V range; its authorities: :data:`~fpgym.residual.defaults.AUTHORITY` ``"puma.action"``)."""
 
 
+PUMA_TASK_SPACE = ResidualSpace(
+    "task", ("force_setpoint_n", "axial_offset_m"), (5.0, 1e-3), *AUTHORITY["puma.task"]
+)
+"""The PUMA experts' residual space in their own terms, per control step: a correction of the force set point
+(±5 N at scale 1; applied where the force loop runs, with the desired joint torques of the corrected force) and an
+offset of the planned position along the force direction — into the workpiece, the hole's axis on the insertion —
+(±1 mm at scale 1, the ``train`` level's range of the workpiece's unknown offset), sent to the joint reference by
+the controller model's position Jacobian (least squares). What the base lacks on the insertion: the hole's bottom
+is up to 1 mm below the plan, and the planned force ramp rises while the peg is still in the air (docs/residual.md,
+"Residual spaces"). Its authorities: ``"puma.task"``."""
+
 SURFACE_SPACE = ResidualSpace(
     "task", ("force_setpoint_n", "axial_offset_m", "axial_gain_log2"), (0.25, 1e-4, 0.5), *AUTHORITY["irb140.surface"]
 )

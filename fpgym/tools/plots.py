@@ -119,6 +119,7 @@ def learning_curves_figure(
     key: str = "force_err_rms_n",
     ylabel: str = "e3 RMS of the training episodes [N]",
     title: str = "",
+    xlabel: str = "policy steps",
 ) -> str:
     """Learning curves: per label (a method), one line per training run (its ``learning_curve.csv`` rows), the
     expert's level as a dashed line; returns ``path``."""
@@ -132,11 +133,53 @@ def learning_curves_figure(
             ax.plot(x, y, color=colors[k % len(colors)], lw=1.2, alpha=0.85, label=label if j == 0 else None)
     if expert is not None:
         ax.axhline(expert, color="k", ls="--", lw=1, label="expert alone")
-    ax.set_xlabel("policy steps")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_yscale("log")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
+def validation_curves_figure(
+    curves: dict[str, list[list[dict[str, float]]]],
+    path: str,
+    title: str = "",
+    xlabel: str = "policy steps (warm-ups included)",
+) -> str:
+    """Learning curves on validation episodes (``learning_curve.csv`` rows of :mod:`fpgym.learn.validation`): per
+    label (a method, e.g. a recipe), one line per training run, e3 RMS above (log scale where it is positive) and
+    success below; the first run's step-0 point (the base) dashed. Returns ``path``."""
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, height_ratios=(2, 1))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    positive = False
+    base = None
+    for k, (label, runs) in enumerate(curves.items()):
+        for j, rows in enumerate(runs):
+            x = [r["timesteps"] for r in rows]
+            e3 = [r["force_err_rms_n"] for r in rows]
+            positive |= any(np.isfinite(v) and v > 0 for v in e3)
+            color = colors[k % len(colors)]
+            top.plot(x, e3, color=color, lw=1.2, alpha=0.85, marker=".", label=label if j == 0 else None)
+            bottom.plot(x, [r["success"] for r in rows], color=color, lw=1.2, alpha=0.85, marker=".")
+            if base is None and rows:
+                base = rows[0]
+    if base is not None:
+        if np.isfinite(base["force_err_rms_n"]) and base["force_err_rms_n"] > 0:
+            top.axhline(base["force_err_rms_n"], color="k", ls="--", lw=1, label="base (step 0)")
+        bottom.axhline(base["success"], color="k", ls="--", lw=1)
+    if positive:
+        top.set_yscale("log")
+    top.set_ylabel("e3 RMS [N]")
+    bottom.set_ylabel("success")
+    bottom.set_ylim(-0.05, 1.05)
+    bottom.set_xlabel(xlabel)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3, which="both")
+    top.legend(fontsize=8)
+    if title:
+        top.set_title(title, fontsize=9)
     return _save(fig, path)

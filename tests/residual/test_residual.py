@@ -15,9 +15,11 @@ from fpgym.wrappers import Residual
 
 
 @pytest.mark.parametrize("env_id", per_id())
-@pytest.mark.parametrize("observation, space", [("env", None), ("policy", None), ("policy", "action")])
+@pytest.mark.parametrize(
+    "observation, space", [("env", None), ("policy", None), ("policy", "action"), ("policy", "task")]
+)
 def test_zero_residual_is_the_expert(env_id: str, observation: str, space: str | None) -> None:
-    """In every residual space the expert offers (its default and the additive ``"action"``)."""
+    """In every residual space the expert offers (the additive ``"action"`` and its own terms, ``"task"``)."""
     plain = gym.make(env_id, **short_kwargs(env_id))
     expert = fpgym.make_expert(plain)
     obs, _ = plain.reset(seed=0)

@@ -15,7 +15,7 @@ import pytest
 from conftest import ENV_IDS, per_id
 
 import fpgym
-from fpgym.residual.space import INSERT_SPACE, SURFACE_SPACE, ResidualSpace
+from fpgym.residual.space import INSERT_SPACE, PUMA_TASK_SPACE, SURFACE_SPACE, ResidualSpace
 from fpgym.wrappers import Residual, Scorecard
 
 IRB_IDS = [env_id for env_id in ENV_IDS if "Irb140" in env_id]
@@ -108,9 +108,12 @@ def test_the_force_set_point_correction_is_in_newtons() -> None:
 
 @pytest.mark.parametrize("env_id", per_id(PUMA_IDS))
 def test_the_puma_keeps_its_additive_space(env_id: str) -> None:
-    """The PUMA expert offers only its voltages: ``clip(expert + scale·a)``, exactly as before."""
+    """The PUMA expert offers its voltages first: ``clip(expert + scale·a)``, exactly as before; then its own
+    terms (``"task"``: the force set point and the plan's depth)."""
     env = Residual(gym.make(env_id, duration_s=0.2, ramp_s=0.05), scale=0.05)
     assert env.residual_space.name == "action" and env.residual_space.additive
+    task = Residual(gym.make(env_id, duration_s=0.2), space="task")
+    assert task.residual_space is PUMA_TASK_SPACE and task.scale == 1.0 and task.action_space.shape == (2,)
     assert Residual(gym.make(env_id, duration_s=0.2)).scale == 0.03  # train.py's default authority
     expert = fpgym.make_expert(plain := gym.make(env_id, duration_s=0.2, ramp_s=0.05))
     obs_p, _ = plain.reset(seed=1)
@@ -120,6 +123,45 @@ def test_the_puma_keeps_its_additive_space(env_id: str) -> None:
         obs_p, *_ = plain.step(np.minimum(np.maximum(expert(obs_p) + 0.05 * a, -1.0), 1.0))
         obs_r, *_ = env.step(a)
     assert np.array_equal(obs_r[env.policy_layout["env"]], obs_p)
+
+
+def _puma_task_episode(seed: int, scale: float, a: np.ndarray | None = None) -> dict:
+    """One PumaInsert-v1 ``train`` episode over ``expert-wrist`` in its ``"task"`` space, 100 Hz residuals: uniform
+    random per policy step (``a=None``) or held at ``a``; its scorecard."""
+    env = Residual(
+        Scorecard(gym.make("fpgym/PumaInsert-v1", randomize="train", wrist_sensor=True)),
+        expert="expert-wrist",
+        space="task",
+        scale=scale,
+        policy_period=10,
+    )
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    while True:
+        act = rng.uniform(-1.0, 1.0, 2).astype(np.float32) if a is None else a
+        _, _, terminated, truncated, info = env.step(act)
+        if terminated or truncated:
+            return info["scorecard"]
+
+
+@pytest.mark.slow
+def test_random_puma_task_residuals_keep_success_at_the_default_and_break_it_at_the_largest() -> None:
+    """The PUMA's ``"task"`` authorities (``"puma.task"``), measured on the insertion: random corrections at the
+    default keep every episode inserted; at the largest the first (a bottom 0.7 mm below the plan) fails."""
+    seeds = (30000, 30001, 30002)
+    assert all(_puma_task_episode(s, PUMA_TASK_SPACE.default_scale)["success"] for s in seeds)
+    assert not _puma_task_episode(seeds[0], PUMA_TASK_SPACE.max_scale)["success"]
+
+
+@pytest.mark.slow
+def test_every_puma_task_dimension_reaches_the_controller() -> None:
+    """Held at +1: the set point's +5 N raises the pressed force; the plan 1 mm deeper reaches the bottom sooner
+    (the base's error on this episode is the force ramp rising in the air: it falls by more than half)."""
+    zero = _puma_task_episode(30000, 1.0, np.zeros(2, dtype=np.float32))
+    deeper = _puma_task_episode(30000, 1.0, np.array([0.0, 1.0], dtype=np.float32))
+    harder = _puma_task_episode(30000, 1.0, np.array([1.0, 0.0], dtype=np.float32))
+    assert deeper["force_err_rms_n"] < 0.5 * zero["force_err_rms_n"], (deeper, zero)
+    assert harder["force_err_rms_n"] > zero["force_err_rms_n"]  # (it presses 5 N above the task's set point)
 
 
 def test_a_plain_callable_offers_only_the_action() -> None:
