@@ -349,8 +349,38 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # --out cannot be written, say
         _fail(f"{a.out}: {type(exc).__name__}: {exc}")
     print(summary["table"])
+    _curve_lines(base, summary["curve"])
     print(f"\nmodel: {summary['model']} ({summary['policy_steps_per_s']:.0f} policy steps/s)")
     return 0
+
+
+def _curve_lines(cfg: TrainConfig, curve: list[dict]) -> None:
+    """The learning curve's worst point against its base (step 0) and last point, printed, and its plot beside the
+    run (``learning_curve.png``; with the viz extra)."""
+    from fpgym.extras import MissingExtraError
+    from fpgym.learn.rl_training import CURVE_PLOT
+    from fpgym.learn.validation import curve_holds, worst_dip
+
+    if not curve:
+        return
+    ratio, drop = worst_dip(curve)
+    base, last = curve[0], curve[-1]
+    print(
+        f"\nlearning curve ({len(curve)} validation evaluations, {cfg.recipe}): base e3 RMS "
+        f"{base['force_err_rms_n']:.3g} N, success {base['success']:.2f}; worst point {ratio:.2f}x the base's e3 RMS, "
+        f"success {drop:.2f} below it ({'within' if curve_holds(curve) else 'outside'} 1.2x / 0.1); last "
+        f"{last['force_err_rms_n']:.3g} N, success {last['success']:.2f}"
+    )
+    try:
+        from fpgym.tools.plots import validation_curves_figure
+
+        label = f"{cfg.recipe} over {cfg.expert}" if cfg.residual else "from scratch"
+        path = validation_curves_figure(
+            {label: [curve]}, os.path.join(cfg.out, CURVE_PLOT), title=f"{cfg.env}, seed {cfg.seed}"
+        )
+        print(f"plot: {path}")
+    except (ImportError, MissingExtraError):  # the viz extra missing: the curve is in learning_curve.csv
+        pass
 
 
 def _config(a: argparse.Namespace, env_kwargs: dict) -> TrainConfig:

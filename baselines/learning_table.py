@@ -10,8 +10,10 @@ the track's baselines, never a reference, naming which. A table gives per method
 (``runs``; "—" for a classical controller: deterministic, nothing trained), the episodes per run, the e3 RMS and e3
 max, the lateral offset and the moment error max where the task has them (the insertions; mean / IQM of all the
 method's episodes, and a 95 % hierarchical bootstrap CI that resamples runs, then each run's seeds:
-fpgym.eval.protocol.run_statistics, so that the spread between training runs counts) and the success rate; a PNG the
-learning curves.
+fpgym.eval.protocol.run_statistics, so that the spread between training runs counts) and the success rate; a second
+table gives per run its learning curve's worst point against its base (step 0: the untrained residual; the largest
+e3 RMS ratio and fall of success, fpgym.learn.validation.worst_dip, and whether it holds issue 40's bound of 1.2x
+and 0.1) and its last point; a PNG the learning curves (e3 RMS and success of the validation episodes per method).
 
     python baselines/learning_table.py runs/puma_sac_seed0 runs/puma_sac_seed1 ... [--png docs/learning.png]
 
@@ -41,7 +43,8 @@ from fpgym.tools.outputs import prepare, wrote
 from fpgym.validation import choice_arg
 
 CURVE_FILE = "learning_curve.csv"
-"""A train.py run's learning curve (training episodes); an rl_zoo3 export has none."""
+"""A train.py run's learning curve (full evaluations of its deployed policy on validation seeds,
+fpgym.learn.validation); an rl_zoo3 export has none."""
 PROG = "learning_table.py"
 
 
@@ -217,31 +220,49 @@ def main(argv: list[str] | None = None) -> int:
         "run; strongest classical: per metric the best classical baseline of the runs' information track, named; "
         "the track's privileged references beside it, never among them: fpgym.policies.tracks)"
     )
+    curves: dict[str, list[tuple[str, list[dict[str, float]]]]] = {}
+    for folder in curved:
+        with open(os.path.join(folder, CURVE_FILE), encoding="utf-8") as f:
+            rows_ = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        if rows_:
+            curves.setdefault(_method(folder), []).append((os.path.basename(os.path.normpath(folder)), rows_))
+    if curves:
+        from fpgym.learn.validation import MAX_DIP_RATIO, MAX_SUCCESS_DROP, curve_holds, worst_dip
+
+        print(
+            "\n| method | run | points | base e3 RMS [N] · success | worst e3 RMS / base | worst success fall | "
+            f"holds ({MAX_DIP_RATIO:g}x, {MAX_SUCCESS_DROP:g}) | last e3 RMS / base · success |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
+        for method, runs_ in curves.items():
+            for name, curve in runs_:
+                ratio, drop = worst_dip(curve)
+                base, last = curve[0], curve[-1]
+                print(
+                    f"| {method} | {name} | {len(curve)} | {base['force_err_rms_n']:.2f} · {base['success']:.2f} | "
+                    f"{ratio:.2f} | {drop:.2f} | {'yes' if curve_holds(curve) else '**no**'} | "
+                    f"{last['force_err_rms_n'] / base['force_err_rms_n']:.2f} · {last['success']:.2f} |"
+                )
+        print(
+            "\n(the learning curves: full episodes of the deployed policy on validation seeds at the headline level, "
+            "every eval_freq policy steps, warm-ups counted; step 0 is the untrained residual, i.e. its base)"
+        )
     if args.json:
         prepare(args.json)
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=2, default=float)
         wrote(args.json)
     if args.png:
-        from fpgym.tools.plots import learning_curves_figure
+        from fpgym.tools.plots import validation_curves_figure
 
-        curves: dict[str, list[list[dict[str, float]]]] = {}
-        for folder in curved:
-            with open(os.path.join(folder, CURVE_FILE), encoding="utf-8") as f:
-                curves.setdefault(_method(folder), []).append(
-                    [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-                )
         without = [folder for folder, _, _ in runs if folder not in curved]
         if without:
             print(f"not in {args.png} (no {CURVE_FILE}): {', '.join(without)}", file=sys.stderr)
-        expert = protocol.statistics([r["force_err_rms_n"] for r in rows if r["method"] == "expert"])["mean"]
         prepare(args.png)
-        path = learning_curves_figure(
-            curves,
+        path = validation_curves_figure(
+            {method: [curve for _, curve in runs_] for method, runs_ in curves.items()},
             args.png,
-            title=f"{', '.join(env_ids)}: training episodes (train level); dashed: the expert on "
-            f"{'/'.join(sorted(set(level.values())))}",
-            expert=expert,
+            title=f"{', '.join(env_ids)}: validation episodes at the headline level; dashed: the base (step 0)",
         )
         wrote(path)
     return 0

@@ -819,7 +819,6 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
             pass
     curve.write(os.path.join(folder, TRAINING_CURVE_FILE))
     validation.write(os.path.join(folder, CURVE_FILE))
-    plot_curve(validation.rows, os.path.join(folder, CURVE_PLOT), cfg)
     rows = scorecard_rows(cfg, os.path.join(folder, MODEL_FILE), VALIDATION_SEEDS[: cfg.eval_episodes], level)
     table = aggregate(rows)
     path = os.path.join(cfg.out, MODEL_FILE)
@@ -844,12 +843,14 @@ def train_into(cfg: TrainConfig, folder: str, resume: bool = False, hook: str | 
 
 
 CURVE_FILE = "learning_curve.csv"
-"""A run's learning curve: full evaluations of its deployed policy on validation seeds (:mod:`fpgym.learn.validation`)."""
+"""A run's learning curve: full evaluations of its deployed policy on validation seeds
+(:mod:`fpgym.learn.validation`)."""
 TRAINING_CURVE_FILE = "training_curve.csv"
 """The scorecards of a run's training episodes, per ``eval_freq`` interval (:class:`LearningCurve`; exploration
 included: not the curve to judge a policy by)."""
 CURVE_PLOT = "learning_curve.png"
-"""The learning curve's plot, beside the run (with the ``viz`` extra's matplotlib; skipped without it)."""
+"""The learning curve's plot, which ``train.py`` draws beside the run (with the ``viz`` extra's matplotlib; skipped
+without it)."""
 
 
 def validation_curve(cfg: TrainConfig, obs_shape: tuple[int, ...], level: str) -> Any:
@@ -870,20 +871,6 @@ def validation_curve(cfg: TrainConfig, obs_shape: tuple[int, ...], level: str) -
         gate_level=cfg.randomize,
         actor_starts=cfg.actor_starts if cfg.residual else 0,
     )
-
-
-def plot_curve(rows: Sequence[dict[str, float]], path: str, cfg: TrainConfig) -> str | None:
-    """The learning curve's plot (:func:`fpgym.tools.plots.validation_curves_figure`: e3 RMS and success of the
-    deployed policy on the validation episodes, the base dashed); ``None`` without matplotlib (extra ``viz``)."""
-    from fpgym.extras import MissingExtraError
-
-    try:
-        from fpgym.tools.plots import validation_curves_figure
-
-        label = f"{cfg.recipe} over {cfg.expert}" if cfg.residual else "from scratch"
-        return validation_curves_figure({label: [list(rows)]}, path, title=f"{cfg.env}, seed {cfg.seed}")
-    except (ImportError, MissingExtraError):  # pragma: no cover - the viz extra missing
-        return None
 
 
 class LearningCurve(BaseCallback):

@@ -125,7 +125,15 @@ class ValidationCurve(BaseCallback):
             no gate check, no freeze).
     """
 
-    COLUMNS = ("timesteps", "env_steps", "episodes", *KEYS, "candidate_force_err_rms_n", "candidate_success", "accepted")
+    COLUMNS = (
+        "timesteps",
+        "env_steps",
+        "episodes",
+        *KEYS,
+        "candidate_force_err_rms_n",
+        "candidate_success",
+        "accepted",
+    )
 
     def __init__(
         self,

@@ -60,9 +60,7 @@ PUMA_ACTION_SPACE = action_space(6, *AUTHORITY["puma.action"], what="u")
 full ±100 V range; its authorities: :data:`~fpgym.residual.defaults.AUTHORITY` ``"puma.action"``)."""
 
 
-PUMA_TASK_SPACE = ResidualSpace(
-    "task", ("force_setpoint_n", "axial_offset_m"), (5.0, 1e-3), *AUTHORITY["puma.task"]
-)
+PUMA_TASK_SPACE = ResidualSpace("task", ("force_setpoint_n", "axial_offset_m"), (5.0, 1e-3), *AUTHORITY["puma.task"])
 """The PUMA experts' residual space in their own terms, per control step: a correction of the force set point
 (±5 N at scale 1; applied where the force loop runs, with the desired joint torques of the corrected force) and an
 offset of the planned position along the force direction — into the workpiece, the hole's axis on the insertion —

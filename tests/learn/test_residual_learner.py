@@ -172,7 +172,11 @@ def test_the_curve_criterion_fails_a_dip_and_passes_a_held_curve() -> None:
     """issue 40's "done when": no point worse than the base (step 0) by more than 1.2x in e3 RMS or 0.1 in
     success. A plain run's measured dip (docs/learning.md) fails it, a flat or improving curve passes."""
     base = {"timesteps": 0.0, "force_err_rms_n": 2.0, "success": 1.0}
-    held = [base, {**base, "timesteps": 5.0, "force_err_rms_n": 2.3}, {**base, "timesteps": 9.0, "force_err_rms_n": 1.5}]
+    held = [
+        base,
+        {**base, "timesteps": 5.0, "force_err_rms_n": 2.3},
+        {**base, "timesteps": 9.0, "force_err_rms_n": 1.5},
+    ]
     dip = [base, {**base, "timesteps": 5.0, "force_err_rms_n": 9.0, "success": 0.6}, held[2]]
     assert curve_holds(held) and worst_dip(held) == pytest.approx((1.15, 0.0))
     assert not curve_holds(dip) and worst_dip(dip) == pytest.approx((4.5, 0.4))
@@ -183,8 +187,8 @@ def test_the_curve_criterion_fails_a_dip_and_passes_a_held_curve() -> None:
 @pytest.mark.slow
 def test_a_gated_run_writes_its_curve_and_plot_beside_it(tmp_path: Path) -> None:
     """A default-recipe run whose actor learns (no critic warm-up): its curve starts at the base, every point is
-    a validation evaluation with the gate's decision, the curve and its plot are in the run folder, and the saved
-    actor is the deployed one."""
+    a validation evaluation with the gate's decision, the curve is in the run folder, and the saved actor is the
+    deployed one. (train.py draws it beside the run: tests/learn/test_train.py.)"""
     cfg = _cfg(tmp_path, env_kwargs={}, timesteps=60, critic_warmup=0, eval_freq=25, checkpoint_freq=30)
     summary = train(cfg)
     run = tmp_path / "run"
@@ -192,7 +196,7 @@ def test_a_gated_run_writes_its_curve_and_plot_beside_it(tmp_path: Path) -> None
     assert [r["timesteps"] for r in rows] == [0.0, 25.0, 50.0, 60.0]
     assert all(r["accepted"] in (0.0, 1.0) for r in rows[1:]) and np.isnan(rows[0]["accepted"])
     assert (run / "learning_curve.csv").read_text().splitlines()[0].startswith("timesteps,env_steps,episodes")
-    assert (run / "learning_curve.png").stat().st_size > 1000 and (run / "training_curve.csv").is_file()
+    assert (run / "training_curve.csv").is_file()
     final = [r for r in summary["episodes"] if r["policy"] == "learned"][0]
     assert final["force_err_rms_n"] == pytest.approx(rows[-1]["force_err_rms_n"], rel=1e-6)  # the saved policy
     base = [r for r in summary["episodes"] if r["policy"] == "expert"][0]

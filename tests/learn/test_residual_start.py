@@ -4,6 +4,7 @@ the training envs' seeds and the end-of-run scorecards' stay off the protocol's 
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -48,15 +49,17 @@ def test_the_untrained_residual_is_exactly_zero(algo: str, tmp_path: Path) -> No
     import torch
 
     from fpgym.learn.rl_training import RESIDUAL_INIT_STD
+    from fpgym.residual.defaults import LEARNER, RECIPES
 
     model, venv = _model("fpgym/PumaPolish-v0", algo, tmp_path)
     obs = np.random.default_rng(0).standard_normal((64, *venv.observation_space.shape)).astype(np.float32)
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (64, 6) and not action.any()
     with torch.no_grad():
-        if algo == "sac":  # the initial exploration: 0.1 of the authority, not SB3's ≈ 0.65
+        if algo == "sac":  # the initial exploration: the default recipe's 0.05 of the authority, not SB3's ≈ 0.65
             sampled = model.actor(torch.as_tensor(obs).repeat(200, 1), deterministic=False).numpy()
-            assert sampled.std() == pytest.approx(RESIDUAL_INIT_STD, rel=0.05)
+            assert model.warmup_noise == RECIPES[LEARNER["recipe"]]["explore_std"] == 0.05
+            assert sampled.std() == pytest.approx(model.warmup_noise, rel=0.05)
         elif algo == "td3":
             assert not model.actor_target(torch.as_tensor(obs)).numpy().any()
         else:
@@ -113,9 +116,12 @@ def test_a_run_shorter_than_learning_starts_scores_as_the_expert(env_id: str, tm
     )
     assert [r["seed"] for r in summary["episodes"]] == [VALIDATION_SEEDS[0]] * 2
     assert json.loads((out / "scorecards.json").read_text())["episodes"][0]["seed"] == VALIDATION_SEEDS[0]
-    first = (out / "learning_curve.csv").read_text().splitlines()[1].split(",")  # step 0: the expert's episodes
-    expert_train, _ = rollout(env_id, "expert", VALIDATION_SEEDS[0], {"randomize": "train"})
-    assert float(first[0]) == 0.0 and float(first[2]) == pytest.approx(expert_train["force_err_rms_n"], rel=1e-5)
+    with open(out / "learning_curve.csv", encoding="utf-8") as f:
+        first = next(csv.DictReader(f))  # step 0: the untrained residual's episodes, i.e. the expert's
+    level = fpgym.registration.headline_level(env_id)
+    expert_first, _ = rollout(env_id, "expert", VALIDATION_SEEDS[0], {"randomize": level})
+    assert float(first["timesteps"]) == 0.0
+    assert float(first["force_err_rms_n"]) == pytest.approx(expert_first["force_err_rms_n"], rel=1e-5)
     nominal = {"randomize": "none"}
     expert, _ = rollout(env_id, "expert", SEED, nominal)
     learned, _ = rollout(env_id, str(out / "model.zip"), SEED, nominal)

@@ -28,6 +28,8 @@ def test_a_run_carries_how_it_was_trained(tiny_run: Path) -> None:
         "scorecards.json",
         "scorecards.md",
         "learning_curve.csv",
+        "learning_curve.png",  # drawn by train.py beside the run
+        "training_curve.csv",
         "checkpoints",
     } <= files
     run = json.loads((tiny_run / "run.json").read_text())
@@ -167,5 +169,7 @@ def test_learning_table_scores_runs_by_the_protocol(tiny_run: Path, tmp_path: Pa
     ]
     assert episodes[-1]["force_err_rms_n"] == pytest.approx(episodes[0]["force_err_rms_n"], rel=0.05)  # scale 5e-4
     assert png.stat().st_size > 10_000
+    curve = [line.split("|")[1:-1] for line in proc.stdout.splitlines() if line.startswith("| tiny | tiny |")]
+    assert len(curve) == 1 and curve[0][2].strip() == "2"  # its learning curve: step 0 and the last step
     bad = _run("baselines/learning_table.py", str(tiny_run), "--episodes", "0", check=False)
     assert bad.returncode == 2 and "--episodes" in bad.stderr.splitlines()[-1]

@@ -176,7 +176,7 @@ def test_a_plain_callable_offers_only_the_action() -> None:
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"space": "task"}, r"offers no residual space 'task'; it offers \['action'\]"),
+        ({"space": "joints"}, r"offers no residual space 'joints'; it offers \['action', 'task'\]"),
         ({"scale": -0.1}, r"scale must be in \[0, 2\]"),
         ({"scale": 2.5}, r"scale must be in \[0, 2\]"),
         ({"scale": float("nan")}, r"scale must be in"),
@@ -231,7 +231,7 @@ def test_training_defaults_per_robot_interface() -> None:
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--env", "fpgym/PumaPolish-v0", "--space", "task"], "offers no residual space 'task'"),
+        (["--env", "fpgym/PumaPolish-v0", "--space", "joints"], "offers no residual space 'joints'"),
         (["--env", "fpgym/Irb140Polish-v0", "--scale", "5"], "scale must be in [0, 4]"),
     ],
 )
