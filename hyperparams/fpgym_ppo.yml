@@ -4,7 +4,7 @@
 # settings (--algo ppo -conf hyperparams/fpgym_ppo.yml).
 
 fpgym/PumaPolish-v0: &puma
-  n_timesteps: 100000
+  n_timesteps: 40000
   policy: MlpPolicy
   n_envs: 1
   env_kwargs:
@@ -48,7 +48,7 @@ fpgym/Irb140Polish-v0: &irb140
         weights:
           force_scale_n: 0.05
     - stable_baselines3.common.monitor.Monitor
-  n_timesteps: 60000
+  n_timesteps: 20000
 
 fpgym/Irb140Deburr-v0: *irb140
 fpgym/Irb140Insert-v0: *irb140

@@ -18,10 +18,10 @@
 # fails where a file and the table disagree). IRB140 ids: train.py's defaults for the 33 Hz link: the residual acts
 # at every link period in the expert's own terms (space "task": corrections of its force set point, position,
 # orientation and gains, docs/residual.md), at half that space's default authority, with a residual reward whose
-# force scale is 0.05 N, 60 000 policy steps, one gradient step per transition, learning after 1 000 steps.
+# force scale is 0.05 N, 20 000 policy steps, one gradient step per transition, learning after 1 000 steps.
 
 fpgym/PumaPolish-v0: &puma
-  n_timesteps: 100000
+  n_timesteps: 40000
   policy: MlpPolicy
   n_envs: 1
   env_kwargs:
@@ -67,7 +67,7 @@ fpgym/Irb140Polish-v0: &irb140
         weights:
           force_scale_n: 0.05
     - stable_baselines3.common.monitor.Monitor
-  n_timesteps: 60000
+  n_timesteps: 20000
   learning_starts: 1000
   train_freq: 1
 

@@ -3,7 +3,7 @@
 # wrappers and the commands, the fpgym.learn.zoo hook and the IRB140 settings (--algo td3 -conf hyperparams/fpgym_td3.yml).
 
 fpgym/PumaPolish-v0: &puma
-  n_timesteps: 100000
+  n_timesteps: 40000
   policy: MlpPolicy
   n_envs: 1
   env_kwargs:
@@ -51,7 +51,7 @@ fpgym/Irb140Polish-v0: &irb140
         weights:
           force_scale_n: 0.05
     - stable_baselines3.common.monitor.Monitor
-  n_timesteps: 60000
+  n_timesteps: 20000
   learning_starts: 1000
   train_freq: 1
 

@@ -67,10 +67,12 @@ REWARD: dict[str, float | None] = {
 """The residual reward's weights (:class:`fpgym.residual.reward.ResidualReward`)."""
 
 TRAINING: dict[str, dict[str, Any]] = {
-    # the PUMA's 1 kHz drives: a 100 Hz policy, 100 000 policy steps (≈ 280 s of simulated time, 25 episodes of
-    # PumaPolish), one gradient step per 8 transitions; the authority: its space's default
+    # the PUMA's 1 kHz drives: a 100 Hz policy, 40 000 policy steps (≈ 90 PumaInsert episodes; ≈ 5 minutes with the
+    # gate's and the curve's evaluations on 2 cores, two runs side by side: docs/learning.md — 100 000 before the
+    # learner's recipes, where the plain learner had not returned to its base by the end), one gradient step per
+    # 8 transitions; the critic's warm-up 5 000 steps; the authority: its space's default
     "drives": {
-        "timesteps": 100_000,
+        "timesteps": 40_000,
         "policy_period": 10,
         "learning_starts": 2_000,
         "train_freq": 8,
@@ -78,15 +80,16 @@ TRAINING: dict[str, dict[str, Any]] = {
         "critic_warmup": 5_000,
         "scale": {},
     },
-    # the IRB140's 33 Hz link: a policy at every link period (its expert's rate), 60 000 policy steps (≈ 130
-    # Irb140Polish episodes), one gradient step per transition (they are 30x rarer per simulated second); a reward
+    # the IRB140's 33 Hz link: a policy at every link period (its expert's rate), 20 000 policy steps (≈ 45
+    # Irb140Polish episodes, ≈ 6 minutes on 2 cores; 60 000 before the learner's recipes), one gradient step per
+    # transition (they are 30x rarer per simulated second); the critic's warm-up 3 000 steps; a reward
     # force scale of 0.05 N, about twice the expert's train-level e3 RMS (at the task's 0.5 N the reward is flat
     # where the policy learns, measured); the "task" space at half its default authority: trained on the train
     # level's workpieces its corrections carry over to the test level's 4-12x stiffer ones, and at 1 they cost 2.3x
     # more there than at 0.5 (e3 RMS 0.64 against 0.28 N on 5 validation seeds, one 20 000-step run each; the
     # expert 0.16 N; docs/residual.md, "Training")
     "link": {
-        "timesteps": 60_000,
+        "timesteps": 20_000,
         "policy_period": 1,
         "learning_starts": 1_000,
         "train_freq": 1,

@@ -153,13 +153,13 @@ def test_the_gate_reverts_a_worse_candidate_and_deploys_a_better_one() -> None:
             model.actor.w.fill_(w)  # what training made of the actor
         curve.num_timesteps = step
         curve._check()
-        assert float(model.actor.w[0]) == kept, step  # worse, better, less success, diverged
+        assert float(model.actor.w[0].detach()) == kept, step  # worse, better, less success, diverged
     assert [r["accepted"] for r in curve.rows[1:]] == [0.0, 1.0, 0.0, 0.0]
     assert curve.deployed_score == _s(0.5)
     with torch.no_grad():
         model.actor.w.fill_(9.0)
     curve.deploy()
-    assert float(model.actor.w[0]) == 2.0
+    assert float(model.actor.w[0].detach()) == 2.0
 
 
 def test_without_the_gate_the_candidate_is_deployed() -> None:

@@ -104,7 +104,7 @@ def test_help_shows_the_defaults() -> None:
     text = run_python("train.py", "--help").stdout
     for fragment in (
         "(default: ['fpgym/PumaPolish-v0'])",
-        "PUMA 100000, IRB140 60000",
+        "PUMA 40000, IRB140 20000",
         "PUMA 10, a 100 Hz policy",
         "IRB140 task 0.5",
         "(default: 1)",
