@@ -5,8 +5,8 @@ Every ``eval_freq`` policy steps of a run, :class:`ValidationCurve`
 1. with the gate (recipe ``gated``, :data:`fpgym.residual.defaults.RECIPES`), once the actor learns: scores the
    *candidate* — the actor as training has left it, deterministic — on the gate's episodes (validation seeds
    :data:`GATE_SEEDS`, at the training level) and compares it with the *deployed* actor's score on the same
-   episodes. The candidate is deployed if it is no worse: its success rate at least the deployed one's and its
-   mean e3 RMS at most the deployed one's. Otherwise the actor's weights go back to the deployed ones (the
+   episodes. The candidate is deployed if it is no worse (:func:`no_worse`): its success rate at least the
+   deployed one's, its mean e3 RMS and mean e3 max at most the deployed one's. Otherwise the actor's weights go back to the deployed ones (the
    critic keeps what it learned). A high-confidence policy improvement test in its plainest form (Thomas et al.
    2015, "High Confidence Policy Improvement"): the deployed policy changes only on evidence that it improves.
    The observation normalisation is frozen when the actor starts learning, so a deployed actor's score stays its
@@ -80,11 +80,17 @@ def summary(cards: Sequence[dict[str, Any]]) -> dict[str, float]:
 
 
 def no_worse(candidate: dict[str, float], deployed: dict[str, float]) -> bool:
-    """The gate's test: the candidate's success rate at least the deployed one's and its mean e3 RMS at most it."""
-    e3, e3_deployed = candidate["force_err_rms_n"], deployed["force_err_rms_n"]
-    if math.isnan(e3) and math.isnan(e3_deployed):  # episodes too short to be scored: success decides
-        return candidate["success"] >= deployed["success"]
-    return math.isfinite(e3) and candidate["success"] >= deployed["success"] and not e3 > e3_deployed
+    """The gate's test: the candidate's success rate at least the deployed one's, and its mean e3 RMS and mean e3
+    max (the papers' two force figures) at most the deployed one's."""
+    if candidate["success"] < deployed["success"]:
+        return False
+    for key in ("force_err_rms_n", "force_err_max_n"):
+        value, deployed_value = candidate[key], deployed[key]
+        if math.isnan(value) and math.isnan(deployed_value):  # episodes too short to be scored: success decides
+            continue
+        if not math.isfinite(value) or value > deployed_value:
+            return False
+    return True
 
 
 MAX_DIP_RATIO = 1.2

@@ -133,8 +133,8 @@ RECIPES: dict[str, dict[str, Any]] = {
     "explore": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": False, "gate": False},
     # + a normalised critic: LayerNorm after every hidden layer of the Q networks (ResFiT, DAWN)
     "norm": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": True, "gate": False},
-    # + the acceptance gate: the deployed actor changes only to a candidate that scores no worse than it on
-    # gate_episodes validation episodes at the training level (fpgym.learn.validation.ValidationCurve)
+    # + the acceptance gate: the deployed actor changes only to a candidate that scores no worse than it (success,
+    # e3 RMS, e3 max) on gate_episodes validation episodes at the training level (fpgym.learn.validation)
     "gated": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": True, "gate": True},
 }
 """The residual learner's recipes (``train.py --recipe``; docs/learning.md, "The ablation"): each adds one component

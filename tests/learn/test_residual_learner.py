@@ -140,7 +140,7 @@ def _gate(scores: list[dict[str, float]]) -> tuple[ValidationCurve, _Model]:
     return curve, model
 
 
-def _s(e3: float, success: float = 1.0) -> dict[str, float]:
+def _s(e3: float, success: float = 1.0) -> dict[str, float]:  # (its e3 max = its e3 RMS)
     return {"episodes": 1.0, "force_err_rms_n": e3, "force_err_max_n": e3, "pos_err_max_m": 0.0, "success": success}
 
 
@@ -166,6 +166,7 @@ def test_without_the_gate_the_candidate_is_deployed() -> None:
     curve = ValidationCurve(None, 10, (1,), "train", actor_starts=0)  # type: ignore[arg-type]
     assert not curve.gated and no_worse(_s(1.0), _s(1.0)) and not no_worse(_s(1.01), _s(1.0))
     assert not no_worse(_s(0.5, 0.9), _s(1.0, 1.0))
+    assert not no_worse({**_s(0.5), "force_err_max_n": 1.5}, _s(1.0))  # a lower RMS with a higher peak
 
 
 def test_the_curve_criterion_fails_a_dip_and_passes_a_held_curve() -> None:
