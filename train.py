@@ -11,14 +11,17 @@ behind VecNormalize. The PUMA's wrist sensor (--set wrist_sensor=True) is what l
 sensorless expert cannot (docs/residual.md). The run folder gets policy.pt (the weights), obs_norm.npz and run.json
 (how it was trained, with the SHA-256 of each file: evaluate.py scores it exactly so, loading nothing by
 unpickling), SB3's model.zip and vecnormalize.pkl, checkpoints/, tb/ (TensorBoard: `tensorboard --logdir runs`),
-learning_curve.csv, scorecards.json and scorecards.md (expert vs learned at the test level, on the validation seeds
+learning_curve.csv and learning_curve.png (full validation episodes of the deployed policy every --eval-freq steps,
+from step 0), scorecards.json and scorecards.md (expert vs learned at the headline level, on the validation seeds
 fpgym.eval.protocol.VALIDATION_SEEDS: disjoint from the protocol's reporting seeds, which baselines/evaluate.py and
 baselines/learning_table.py use). The run is written in <out>.partial and renamed into place when complete, under
 the lock <out>.lock: a second train.py into the same --out is refused; --overwrite replaces the whole folder.
 
 A residual starts at the expert: its untrained deterministic action is exactly zero and its initial exploration
-0.1 of --scale (fpgym.learn.rl_training.start_at_zero), so a run shorter than --learning-starts scores as the expert;
---no-residual keeps stable-baselines3's initialisation.
+small (fpgym.learn.rl_training.start_at_zero), so a run shorter than --learning-starts scores as the expert;
+--no-residual keeps stable-baselines3's initialisation. The learner (--recipe, default gated: docs/learning.md)
+warms its critic up on the expert's own transitions with the actor frozen, explores little, normalises its
+critics, and deploys a new actor only when it scores no worse than the deployed one on validation episodes.
 
 A sweep runs independent trainings, one per combination of the values given to --env, --algo, --seed,
 --scale, --policy-period and --randomize, as Ray tasks (extra ``ray``; --address for a cluster), each in its

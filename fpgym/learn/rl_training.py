@@ -10,7 +10,12 @@ evaluates the saved model (:mod:`fpgym.policies.saved_run`).
 
 A residual starts at the expert: :func:`build_model` zeroes the actor's output mean layer, so that the untrained
 policy's deterministic action is exactly 0 (the wrapper then passes the expert's action bit for bit), and starts
-its exploration at :data:`RESIDUAL_INIT_STD` of the residual's authority.
+its exploration at :data:`RESIDUAL_INIT_STD` of the residual's authority (the recipe's smaller one where it has one).
+
+The learner is the recipe's (:data:`fpgym.residual.defaults.RECIPES`, ``TrainConfig.recipe``; default ``gated``): a
+critic warm-up with the actor frozen (:func:`_zero_warmup`), small exploration, LayerNorm critics
+(:mod:`fpgym.policies.critic_norm`) and the acceptance gate, whose validation curve (:mod:`fpgym.learn.validation`)
+is the run's learning curve.
 
 A run writes resumable checkpoints (:class:`Checkpoints`) in its staging folder, and a retried or resumed run
 continues from the newest whole one (:func:`latest_checkpoint`). Sweeps of runs are :mod:`fpgym.learn.sweep`'s.
@@ -875,9 +880,9 @@ def validation_curve(cfg: TrainConfig, obs_shape: tuple[int, ...], level: str) -
 
 class LearningCurve(BaseCallback):
     """Logs the scorecard of every finished training episode (``scorecard/<key>`` in the SB3 logger and
-    TensorBoard, averaged per ``eval_freq`` interval) and keeps the learning curve: per interval, the policy steps,
-    the episodes and their mean e3 RMS, e3 max, e1 max and success (a residual run's first row, at step 0, is
-    :func:`start_point`).
+    TensorBoard, averaged per ``eval_freq`` interval) and keeps their curve (:data:`TRAINING_CURVE_FILE`): per
+    interval, the policy steps, the episodes and their mean e3 RMS, e3 max, e1 max and success — exploration
+    included. The learning curve to judge a policy by is the validation one (:func:`validation_curve`).
 
     Args:
         eval_freq: policy steps per interval.

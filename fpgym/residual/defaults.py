@@ -129,7 +129,7 @@ RECIPES: dict[str, dict[str, Any]] = {
     # Silver et al. 2018 ("Residual Policy Learning", actor learning rate 0 until the critic settles), ResFiT 2025
     "warmup": {"critic_warmup": True, "explore_std": None, "critic_norm": False, "gate": False},
     # + small exploration: SAC's initial std and its entropy target those of a Gaussian of 0.05 of the authority
-    # (ResFiT's σ ≈ 0.05; SB3's target, -dim, is a std of ≈ 0.24 per dimension before the tanh)
+    # (ResFiT's σ ≈ 0.05; SB3's target, -dim, is the entropy of σ ≈ 0.09 per dimension, before the tanh)
     "explore": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": False, "gate": False},
     # + a normalised critic: LayerNorm after every hidden layer of the Q networks (ResFiT, DAWN)
     "norm": {"critic_warmup": True, "explore_std": 0.05, "critic_norm": True, "gate": False},

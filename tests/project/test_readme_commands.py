@@ -20,8 +20,11 @@ REPO = Path(__file__).resolve().parents[2]
 README = REPO / "README.md"
 
 QUICK_START = "python baselines/evaluate.py --env fpgym/PumaPolish-v0 --policy expert"
-TRAIN = "python train.py --env fpgym/PumaPolish-v0 --set wrist_sensor=True --seed 0 --out runs/puma_sac"
-SCORE_MODEL = "python baselines/evaluate.py --policy runs/puma_sac/model.zip --randomize test --episodes 20"
+TRAIN = (
+    "python train.py --env fpgym/PumaInsert-v1 --set wrist_sensor=True --expert expert-wrist --space task --seed 0"
+    " --out runs/puma_insert"
+)
+SCORE_MODEL = "python baselines/learning_table.py runs/puma_insert"
 EVALUATE = (
     "python baselines/evaluate.py --env fpgym/Irb140Polish-v0 --policy expert expert-scheduled --randomize test"
     " --episodes 5 --json results/irb_polish.json"
@@ -42,7 +45,7 @@ SMOKE: dict[str, list[str]] = {
         "1000",
         "--no-progress-bar",
     ],
-    SCORE_MODEL: ["--episodes", "1"],
+    SCORE_MODEL: ["--episodes", "1", "--workers", "1"],
     EVALUATE: ["--episodes", "1"],
 }
 """README command → the flags appended to run it small."""
@@ -56,7 +59,7 @@ COVERED: dict[str, str] = {
     "python baselines/evaluate.py --env v0 --policy expert --episodes 20 --randomize none train test --backend ray": "tests/eval/test_scaleout.py::test_evaluate_cli_on_ray",
     "python baselines/collect_demos.py --env fpgym/PumaPolish-v0 --episodes 20 --path datasets": "tests/learn/test_datasets.py::test_scripts_collect_train_and_score",
     "python baselines/train_bc.py --env fpgym/PumaPolish-v0 --path datasets --out runs/bc/PumaPolish.npz": "tests/learn/test_datasets.py::test_scripts_collect_train_and_score",
-    "python baselines/dagger.py --env fpgym/PumaPolish-v0 --teacher-run runs/puma_sac --rounds 3 --workers 2": "tests/learn/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
+    "python baselines/dagger.py --env fpgym/PumaInsert-v1 --teacher-run runs/puma_insert --rounds 3 --workers 2": "tests/learn/test_residual_imitation.py::test_dagger_teacher_run_cli_scores_the_clone_beside_the_teacher",
     "python -m rl_zoo3.train --algo sac --env fpgym/PumaPolish-v0 --gym-packages fpgym -n 5000 --num-threads 1": "tests/learn/test_zoo.py::test_plain_run_with_the_zoos_defaults",
     "python -m fpgym.tools.speed": "tests/tools/test_bench.py::test_bench_suite_reports_every_figure",
     "mkdocs build --strict": "tests/project/test_docs_site.py::test_the_site_builds_strictly",
