@@ -6,9 +6,10 @@ Every ``eval_freq`` policy steps of a run, :class:`ValidationCurve`
    *candidate* — the actor as training has left it, deterministic — on the gate's episodes (validation seeds
    :data:`GATE_SEEDS`, at the training level) and compares it with the *deployed* actor's score on the same
    episodes. The candidate is deployed if it is no worse (:func:`no_worse`): its success rate at least the
-   deployed one's, its mean e3 RMS and mean e3 max at most the deployed one's. Otherwise the actor's weights go back to the deployed ones (the
-   critic keeps what it learned). A high-confidence policy improvement test in its plainest form (Thomas et al.
-   2015, "High Confidence Policy Improvement"): the deployed policy changes only on evidence that it improves.
+   deployed one's, its mean e3 RMS and mean e3 max at most the deployed one's. Otherwise the actor's weights go
+   back to the deployed ones (the critic keeps what it learned). A high-confidence policy improvement test in its
+   plainest form (Thomas et al. 2015, "High Confidence Policy Improvement"): the deployed policy changes only on
+   evidence, on episodes, that it is no worse.
    The observation normalisation is frozen when the actor starts learning, so a deployed actor's score stays its
    score (the same weights, statistics and seeds give the same episodes);
 2. scores the deployed actor on the curve's episodes (the first ``eval_episodes`` validation seeds,

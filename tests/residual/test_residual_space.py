@@ -203,7 +203,7 @@ def test_training_defaults_per_robot_interface() -> None:
     assert (irb.policy_period, irb.learning_starts, irb.timesteps, irb.train_freq, irb.space, irb.scale) == (
         1,
         1_000,
-        60_000,
+        20_000,
         1,
         "task",
         0.5,
@@ -212,7 +212,7 @@ def test_training_defaults_per_robot_interface() -> None:
     assert (puma.policy_period, puma.learning_starts, puma.timesteps, puma.train_freq, puma.space, puma.scale) == (
         10,
         2_000,
-        100_000,
+        40_000,
         8,
         "action",
         0.03,
@@ -385,4 +385,4 @@ def test_the_zoo_check_fails_on_a_file_that_disagrees() -> None:
     found = zoo_disagreements("fpgym_sac.yml", bad)
     assert any("no entry for fpgym/PumaInsert-v0" in f for f in found)
     assert any("Irb140Polish-v0 scale = 0.9, the table's 0.5" in f for f in found)
-    assert any("Irb140Polish-v0 n_timesteps = 1, the table's 60000" in f for f in found), found
+    assert any("Irb140Polish-v0 n_timesteps = 1, the table's 20000" in f for f in found), found
