@@ -362,7 +362,7 @@ def _curve_lines(cfg: TrainConfig, curve: list[dict]) -> None:
     run (``learning_curve.png``; with the viz extra)."""
     from fpgym.extras import MissingExtraError
     from fpgym.learn.rl_training import CURVE_PLOT
-    from fpgym.learn.validation import curve_holds, worst_dip
+    from fpgym.learn.validation import MAX_DIP_RATIO, MAX_SUCCESS_DROP, curve_holds, worst_dip
 
     if not curve:
         return
@@ -371,7 +371,7 @@ def _curve_lines(cfg: TrainConfig, curve: list[dict]) -> None:
     print(
         f"\nlearning curve ({len(curve)} validation evaluations, {cfg.recipe}): base e3 RMS "
         f"{base['force_err_rms_n']:.3g} N, success {base['success']:.2f}; worst point {ratio:.2f}x the base's e3 RMS, "
-        f"success {drop:.2f} below it ({'within' if curve_holds(curve) else 'outside'} 1.2x / 0.1); last "
+        f"success {drop:.2f} below it ({'within' if curve_holds(curve) else 'outside'} {MAX_DIP_RATIO:g}x / {MAX_SUCCESS_DROP:g}); last "
         f"{last['force_err_rms_n']:.3g} N, success {last['success']:.2f}"
     )
     try:

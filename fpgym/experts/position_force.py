@@ -30,6 +30,7 @@ from fpgym.residual.corrector import Correctable, additive_act
 from fpgym.residual.space import (
     INSERT_SPACE,
     IRB140_ACTION_SPACE,
+    SURFACE_FEED_SPACE,
     SURFACE_SPACE,
     ResidualSpace,
 )
@@ -207,8 +208,13 @@ class PositionForcePolicy(Correctable):
         self.q_mid, self.q_half = robot.extra["q_mid"], robot.extra["q_half"]
         self.force_d = spec.force_n
         self._start = robot.extra["start_pose"].translation.copy()
-        self.residual_spaces = (INSERT_SPACE if self.insert else SURFACE_SPACE, IRB140_ACTION_SPACE)
-        self._dims = {name: i for i, name in enumerate(self.residual_spaces[0].dims)}
+        self.residual_spaces = (
+            (INSERT_SPACE, IRB140_ACTION_SPACE)
+            if self.insert
+            else (SURFACE_SPACE, IRB140_ACTION_SPACE, SURFACE_FEED_SPACE)
+        )
+        self._space_dims = {s.name: {name: i for i, name in enumerate(s.dims)} for s in self.residual_spaces}
+        self._dims = self._space_dims[self.residual_spaces[0].name]
         self._plan(np.zeros(3), 0.0)
         self.reset()
 
@@ -331,6 +337,7 @@ class PositionForcePolicy(Correctable):
         controller's own terms (``"task"``: :data:`SURFACE_SPACE`, :data:`INSERT_SPACE`); zero: the expert's."""
         if space.additive:
             return additive_act(self, obs, correction)
+        self._dims = self._space_dims[space.name]
         return self(obs, correction if correction.any() else None)
 
     def __call__(self, obs: np.ndarray, correction: np.ndarray | None = None) -> np.ndarray:
@@ -343,6 +350,7 @@ class PositionForcePolicy(Correctable):
         before = self.fsm.state
         state = self.fsm.update(t, float(f_e[2]), trajectory_done=self.done)
         gain = offset = tilt = None
+        feed = 0.0
         force_d = self.force_d
         if correction is not None:  # the residual, in the controller's terms (SURFACE_SPACE, INSERT_SPACE)
             c, dims = np.asarray(correction, dtype=float), self._dims
@@ -358,6 +366,8 @@ class PositionForcePolicy(Correctable):
                 gain = np.array([1.0, 1.0, 2.0 ** c[dims["axial_gain_log2"]]])
             if "tilt_x_rad" in dims:
                 tilt = np.array([c[dims["tilt_x_rad"]], c[dims["tilt_y_rad"]], 0.0])
+            if "feed_offset_m" in dims:
+                feed = float(c[dims["feed_offset_m"]])
         if before is ContactState.APPROACH and state is ContactState.FORCE_STAB:
             self.p_hold = self.p_prev.copy()  # the planned pose just before the crossing
         p_d = self._planned(t)
@@ -396,6 +406,9 @@ class PositionForcePolicy(Correctable):
             rot = quat_to_matrix(self.moment_law(np.zeros(3), mu_e, r_e, self.q_d, active=active))
         if offset is not None:
             p_c = p_c + r_e @ offset
+        if feed and self.t_task is not None:  # along the path's feed direction, from the task motion's start
+            tangent = self._path_spec.feed_tangent(self._s)
+            p_c = p_c + feed * tangent / np.linalg.norm(tangent)
         if tilt is not None:
             rot = rot @ pin.exp3(tilt)  # about the tool's own axes
         self._correction = (r_e.T @ p_c, pin.log3(rot @ self.rot_d.T))  # sensor-frame displacement, rotation

@@ -36,6 +36,9 @@ AUTHORITY: dict[str, Authority] = {
     # residuals keep its train-level success, at 4 every episode fails (measured; docs/residual.md)
     "irb140.surface": Authority(1.0, 4.0),
     "irb140.insert": Authority(1.0, 4.0),
+    # the IRB140 expert's "task-feed" space (the surface space and the feed): at 1 random residuals keep its -v0
+    # train-level success, at 4 they do not (tests/residual/test_residual_space.py)
+    "irb140.feed": Authority(1.0, 4.0),
     # the IRB140 expert's "action": its joint targets normalised to the half-ranges (≈ 3 rad): 3e-4 ≈ 1 mrad per
     # joint (at 3e-3 random residuals make its episodes fail)
     "irb140.action": Authority(3e-4, 2.0),
@@ -95,7 +98,7 @@ TRAINING: dict[str, dict[str, Any]] = {
         "train_freq": 1,
         "reward_force_scale_n": 0.05,
         "critic_warmup": 3_000,
-        "scale": {"task": 0.5},
+        "scale": {"task": 0.5, "task-feed": 0.5},
     },
 }
 """``train.py``'s defaults per robot interface kind (without flags; docs/residual.md, "Training"): ``scale`` maps a

@@ -80,6 +80,17 @@ applies from the true stiffness; ×½ helps most on the ``test`` level's stiff w
 authorities: ``"irb140.surface"`` (uniform random residuals at the default keep the expert's success on the
 ``train`` level; the gain is the sensitive dimension: random gains of 2^±1 alone fail a quarter of Irb140Polish's
 episodes; docs/residual.md, "Residual spaces")."""
+SURFACE_FEED_SPACE = ResidualSpace(
+    "task-feed",
+    (*SURFACE_SPACE.dims, "feed_offset_m"),
+    (*SURFACE_SPACE.units, 5e-4),
+    *AUTHORITY["irb140.feed"],
+)
+"""The IRB140 expert's surface space with a handle along the feed (``"task-feed"``): :data:`SURFACE_SPACE`'s three
+dimensions and an offset of the commanded position along the path's feed direction (±0.5 mm at scale 1), from the
+start of the task motion to the end of the episode — what the base lacks where it fails: on stiff, high-friction
+workpieces (``ood-far``) it stalls short of the path's end and the episode times out (docs/learning.md). Its
+authorities: ``"irb140.feed"``."""
 INSERT_SPACE = ResidualSpace(
     "task",
     ("force_setpoint_n", "lateral_x_m", "lateral_y_m", "tilt_x_rad", "tilt_y_rad"),

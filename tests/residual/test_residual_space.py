@@ -15,7 +15,7 @@ import pytest
 from conftest import ENV_IDS, per_id
 
 import fpgym
-from fpgym.residual.space import INSERT_SPACE, PUMA_TASK_SPACE, SURFACE_SPACE, ResidualSpace
+from fpgym.residual.space import INSERT_SPACE, PUMA_TASK_SPACE, SURFACE_FEED_SPACE, SURFACE_SPACE, ResidualSpace
 from fpgym.wrappers import Residual, Scorecard
 
 IRB_IDS = [env_id for env_id in ENV_IDS if "Irb140" in env_id]
@@ -86,6 +86,63 @@ def test_every_dimension_reaches_the_controller(env_id: str) -> None:
         pushed = targets(np.eye(space.size, dtype=np.float32)[i])
         n = min(len(pushed), len(zero))
         assert np.abs(pushed[:n] - zero[:n]).max() > 1e-7, name
+
+
+IRB_SURFACE_V0 = [i.replace("-v1", "-v0") for i in IRB_IDS if "Insert" not in i]
+
+
+@pytest.mark.parametrize("env_id", per_id(IRB_IDS))
+def test_the_feed_space_is_offered_on_the_surfaces_only(env_id: str) -> None:
+    if "Insert" in env_id:
+        with pytest.raises(ValueError, match="offers no residual space 'task-feed'"):
+            Residual(gym.make(env_id), space="task-feed")
+        return
+    env = Residual(gym.make(env_id), space="task-feed")
+    assert env.residual_space is SURFACE_FEED_SPACE and env.action_space.shape == (4,) and env.scale == 1.0
+    assert SURFACE_FEED_SPACE.dims[:3] == SURFACE_SPACE.dims and SURFACE_FEED_SPACE.units[:3] == SURFACE_SPACE.units
+
+
+def _feed_episode(env_id: str, seed: int, scale: float, a: np.ndarray | None = None, **kwargs: Any) -> dict:
+    """One episode over the default expert in its ``"task-feed"`` space: uniform random residuals per link period
+    (``a=None``) or held at ``a``; its scorecard."""
+    env = Residual(Scorecard(gym.make(env_id, **kwargs)), space="task-feed", scale=scale)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    while True:
+        act = rng.uniform(-1.0, 1.0, 4).astype(np.float32) if a is None else a
+        _, _, terminated, truncated, info = env.step(act)
+        if terminated or truncated:
+            return info["scorecard"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", per_id(IRB_SURFACE_V0))
+def test_random_feed_residuals_keep_success_at_the_default_and_break_it_at_the_largest(env_id: str) -> None:
+    """The ``"task-feed"`` authorities (``"irb140.feed"``), on the ``-v0`` ``train`` level as the surface space's."""
+    assert all(_feed_episode(env_id, s, 1.0, randomize="train")["success"] for s in (0, 1, 2))
+    assert not any(_feed_episode(env_id, s, 4.0, randomize="train")["success"] for s in (0, 1, 2))
+
+
+def test_the_feed_offset_carries_the_tool_past_a_stall() -> None:
+    """What the handle is for: on an ``ood-far`` workpiece 17x stiffer with 2.8x the friction (evaluation seed
+    20005) ``adaptive-stiffness`` stalls short of the path's end and times out; held at +0.5 mm along the feed
+    (a = +1 on ``feed_offset_m``, scale 1) it completes the path. Zero is the base, bit for bit."""
+    kwargs = {"randomize": "ood-far"}
+
+    def run(a: list[float]) -> dict:
+        env = Residual(Scorecard(gym.make("fpgym/Irb140Polish-v1", **kwargs)), "adaptive-stiffness", space="task-feed")
+        env.reset(seed=20005)
+        while True:
+            _, _, terminated, truncated, info = env.step(np.asarray(a, dtype=np.float32))
+            if terminated or truncated:
+                return info["scorecard"]
+
+    from fpgym.eval.runner import rollout
+
+    base, _ = rollout("fpgym/Irb140Polish-v1", "adaptive-stiffness", 20005, kwargs)
+    zero, pushed = run([0.0, 0.0, 0.0, 0.0]), run([0.0, 0.0, 0.0, 1.0])
+    assert not base["success"] and zero["force_err_rms_n"] == base["force_err_rms_n"] and not zero["success"]
+    assert pushed["success"] and pushed["steps"] < zero["steps"]
 
 
 def test_the_force_set_point_correction_is_in_newtons() -> None:
