@@ -371,7 +371,8 @@ def _curve_lines(cfg: TrainConfig, curve: list[dict]) -> None:
     print(
         f"\nlearning curve ({len(curve)} validation evaluations, {cfg.recipe}): base e3 RMS "
         f"{base['force_err_rms_n']:.3g} N, success {base['success']:.2f}; worst point {ratio:.2f}x the base's e3 RMS, "
-        f"success {drop:.2f} below it ({'within' if curve_holds(curve) else 'outside'} {MAX_DIP_RATIO:g}x / {MAX_SUCCESS_DROP:g}); last "
+        f"success {drop:.2f} below it ({'within' if curve_holds(curve) else 'outside'} {MAX_DIP_RATIO:g}x / "
+        f"{MAX_SUCCESS_DROP:g}); last "
         f"{last['force_err_rms_n']:.3g} N, success {last['success']:.2f}"
     )
     try:
