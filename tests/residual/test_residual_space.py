@@ -102,17 +102,21 @@ def test_the_feed_space_is_offered_on_the_surfaces_only(env_id: str) -> None:
     assert SURFACE_FEED_SPACE.dims[:3] == SURFACE_SPACE.dims and SURFACE_FEED_SPACE.units[:3] == SURFACE_SPACE.units
 
 
-def _feed_episode(env_id: str, seed: int, scale: float, a: np.ndarray | None = None, **kwargs: Any) -> dict:
-    """One episode over the default expert in its ``"task-feed"`` space: uniform random residuals per link period
-    (``a=None``) or held at ``a``; its scorecard."""
-    env = Residual(Scorecard(gym.make(env_id, **kwargs)), space="task-feed", scale=scale)
+def _space_episode(env: gym.Env, seed: int, a: np.ndarray | None = None) -> dict:
+    """One episode of a residual env from reset ``seed``: uniform random residuals per policy step (``a=None``) or
+    held at ``a``; its scorecard."""
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     while True:
-        act = rng.uniform(-1.0, 1.0, 4).astype(np.float32) if a is None else a
+        act = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32) if a is None else a
         _, _, terminated, truncated, info = env.step(act)
         if terminated or truncated:
             return info["scorecard"]
+
+
+def _feed_episode(env_id: str, seed: int, scale: float, **kwargs: Any) -> dict:
+    """One episode over the default expert in its ``"task-feed"`` space, random residuals; its scorecard."""
+    return _space_episode(Residual(Scorecard(gym.make(env_id, **kwargs)), space="task-feed", scale=scale), seed)
 
 
 @pytest.mark.slow
@@ -192,13 +196,7 @@ def _puma_task_episode(seed: int, scale: float, a: np.ndarray | None = None) -> 
         scale=scale,
         policy_period=10,
     )
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
-    while True:
-        act = rng.uniform(-1.0, 1.0, 2).astype(np.float32) if a is None else a
-        _, _, terminated, truncated, info = env.step(act)
-        if terminated or truncated:
-            return info["scorecard"]
+    return _space_episode(env, seed, a)
 
 
 @pytest.mark.slow
