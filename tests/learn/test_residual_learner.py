@@ -202,3 +202,29 @@ def test_a_gated_run_writes_its_curve_and_plot_beside_it(tmp_path: Path) -> None
     assert final["force_err_rms_n"] == pytest.approx(rows[-1]["force_err_rms_n"], rel=1e-6)  # the saved policy
     base = [r for r in summary["episodes"] if r["policy"] == "expert"][0]
     assert base["force_err_rms_n"] == pytest.approx(rows[0]["force_err_rms_n"], rel=1e-9)  # step 0: the base
+
+
+@pytest.mark.slow
+def test_a_gated_run_resumes_with_its_deployed_actor(tmp_path: Path) -> None:
+    """A gated run that fails after a checkpoint keeps, in it, the actor the gate deployed (the model there is the
+    candidate) and its curve; resumed, it continues both: the same curve points up to the checkpoint, the deployed
+    actor restored, and the rest of the curve after it."""
+    from faults import hook
+
+    from fpgym.learn.rl_training import DEPLOYED_FILE
+
+    cfg = _cfg(tmp_path, env_kwargs={}, timesteps=60, critic_warmup=0, eval_freq=25, checkpoint_freq=30)
+    with pytest.raises(RuntimeError, match="injected fault"):
+        train(cfg, hook=hook("seed=0:raise"))  # after the first checkpoint (step 30)
+    state = tmp_path / "run.partial" / "checkpoints" / "state_30"
+    assert (state / DEPLOYED_FILE).is_file()
+    kept = json.loads((state / "state.json").read_text())["validation"]
+    assert [r["timesteps"] for r in kept["rows"]] == [0.0, 25.0] and kept["deployed_score"] is not None
+    summary = train(cfg, resume=True)
+    assert summary["start_step"] == 30
+    rows = summary["curve"]
+    assert [r["timesteps"] for r in rows] == [0.0, 25.0, 50.0, 60.0]
+    for got, want in zip(rows[:2], kept["rows"]):
+        np.testing.assert_equal(got, want)  # the kept points (nan equal to nan)
+    final = [r for r in summary["episodes"] if r["policy"] == "learned"][0]
+    assert final["force_err_rms_n"] == pytest.approx(rows[-1]["force_err_rms_n"], rel=1e-6)
