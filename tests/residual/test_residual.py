@@ -16,16 +16,24 @@ from fpgym.wrappers import Residual
 
 @pytest.mark.parametrize("env_id", per_id())
 @pytest.mark.parametrize(
-    "observation, space",
-    [("env", None), ("policy", None), ("policy", "action"), ("policy", "task"), ("policy", "task-feed")],
+    "observation, space", [("env", None), ("policy", None), ("policy", "action"), ("policy", "task")]
 )
 def test_zero_residual_is_the_expert(env_id: str, observation: str, space: str | None) -> None:
-    """In every residual space the expert offers (the additive ``"action"``, its own terms ``"task"`` and, on the
-    IRB140's surfaces, ``"task-feed"``)."""
+    """In every residual space every expert offers (the additive ``"action"`` and its own terms, ``"task"``)."""
+    _zero_is_the_expert(env_id, observation, space)
+
+
+@pytest.mark.parametrize(
+    "env_id", per_id([i for i in fpgym.registration.latest_ids() if "Irb140" in i and "Insert" not in i])
+)
+def test_zero_feed_residual_is_the_expert(env_id: str) -> None:
+    """And in the IRB140 surfaces' ``"task-feed"`` space."""
+    _zero_is_the_expert(env_id, "policy", "task-feed")
+
+
+def _zero_is_the_expert(env_id: str, observation: str, space: str | None) -> None:
     plain = gym.make(env_id, **short_kwargs(env_id))
     expert = fpgym.make_expert(plain)
-    if space is not None and space not in [s.name for s in expert.residual_spaces]:
-        pytest.skip(f"{env_id}'s expert offers no {space!r} space")
     obs, _ = plain.reset(seed=0)
     expert_obs, expert_rewards = [obs], []
     while True:
