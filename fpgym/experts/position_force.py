@@ -214,7 +214,6 @@ class PositionForcePolicy(Correctable):
             else (SURFACE_SPACE, IRB140_ACTION_SPACE, SURFACE_FEED_SPACE)
         )
         self._space_dims = {s.name: {name: i for i, name in enumerate(s.dims)} for s in self.residual_spaces}
-        self._dims = self._space_dims[self.residual_spaces[0].name]
         self._plan(np.zeros(3), 0.0)
         self.reset()
 
@@ -337,12 +336,11 @@ class PositionForcePolicy(Correctable):
         controller's own terms (``"task"``: :data:`SURFACE_SPACE`, :data:`INSERT_SPACE`); zero: the expert's."""
         if space.additive:
             return additive_act(self, obs, correction)
-        self._dims = self._space_dims[space.name]
-        return self(obs, correction if correction.any() else None)
+        return self(obs, correction if correction.any() else None, space.name)
 
-    def __call__(self, obs: np.ndarray, correction: np.ndarray | None = None) -> np.ndarray:
-        """Normalised joint targets for an observation, with a correction in its ``"task"`` residual space's units
-        (``None``: none)."""
+    def __call__(self, obs: np.ndarray, correction: np.ndarray | None = None, space: str | None = None) -> np.ndarray:
+        """Normalised joint targets for an observation, with a correction in the units of its residual space
+        ``space`` (``None``: its default, ``"task"``; ``correction=None``: none)."""
         if self.env.step_index == 0:
             self.reset()
         q_cmd, f_e, mu_e = obs[_Q_CMD], obs[_FORCE], obs[_MOMENT]
@@ -353,7 +351,8 @@ class PositionForcePolicy(Correctable):
         feed = 0.0
         force_d = self.force_d
         if correction is not None:  # the residual, in the controller's terms (SURFACE_SPACE, INSERT_SPACE)
-            c, dims = np.asarray(correction, dtype=float), self._dims
+            c = np.asarray(correction, dtype=float)
+            dims = self._space_dims[space or self.residual_spaces[0].name]
             # surface tasks: the machine stabilises on the nominal set point, corrected in TASK only; the insertion
             # happens while it stabilises (the force law presses the peg home), corrected once the PI acts
             if state is ContactState.TASK or (self.insert and self.fsm.pi_active):

@@ -176,6 +176,7 @@ class TorqueSplitPolicy(Correctable):
         self._gear = np.array([d.gear for d in nominal.drives])
         self.variant = variant
         self.privileged = bool(privileged)
+        self._depth_m = 0.0  # the "task" residual's filtered depth offset [m] (act)
         self._ref: Any = None
         self._take(desc)
 
